@@ -1,0 +1,37 @@
+"""The one error type for bad robot tables and expressions.
+
+A `TableError` renders as a single line naming the file, the link (1-based) and the
+field, and what was expected; the CLI prints it and exits with status 2.
+"""
+
+from __future__ import annotations
+
+
+class TableError(ValueError):
+    """A robot table (or an expression inside it) is not valid."""
+
+    def __init__(self, message: str, *, file: str | None = None,
+                 link: int | None = None, field: str | None = None):
+        self.file = file
+        self.link = link
+        self.field = field
+        self.message = message
+        super().__init__(self._render())
+
+    def _render(self) -> str:
+        where = []
+        if self.file:
+            where.append(self.file)
+        if self.link is not None:
+            where.append(f"link {self.link}")
+        if self.field:
+            where.append(f"field '{self.field}'")
+        return (": ".join([", ".join(where), self.message]) if where
+                else self.message)
+
+    def located(self, *, file: str | None = None, link: int | None = None,
+                field: str | None = None) -> "TableError":
+        """The same error with missing location parts filled in."""
+        return TableError(self.message, file=self.file or file,
+                          link=self.link if self.link is not None else link,
+                          field=self.field or field)

@@ -1,0 +1,330 @@
+"""The robot description: DH table files, their validation, and the immutable Robot.
+
+A table is TOML (primary) or JSON with the same keys; see README, "The table schema".
+Every value that may be numeric may instead be a string: an expression in the safe
+grammar of `derive.expr` (``"pi/2"``) or a symbol name (``"m2"``) that stays symbolic.
+Units are SI throughout: m, rad, kg, kg m^2, N m s/rad, N m.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import json
+import math
+import re
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import sympy as sp
+
+from . import symbols
+from .errors import TableError
+from .expr import NAME_PATTERN, parse_expression
+
+ROBOT_NAME = re.compile(r"[a-z_][a-z0-9_]*\Z")
+MAX_JOINTS = 32
+DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
+# A float angle this close to a multiple of pi/2 is taken as exact, so that
+# `alpha = 1.5707963267948966` (math.pi/2 pasted from Python) gives cos(alpha) = 0.
+ANGLE_SNAP = 1e-12
+
+_TOP_FIELDS = ("name", "convention", "gravity", "source", "description", "links")
+_LINK_FIELDS = ("joint", "a", "alpha", "d", "theta", "mass", "com", "inertia",
+                "motor_inertia", "gear_ratio", "viscous", "coulomb", "limits", "name")
+_REQUIRED_LINK_FIELDS = ("joint", "a", "alpha", "d")
+_JOINTS = {"revolute": "R", "r": "R", "prismatic": "P", "p": "P"}
+_CONVENTIONS = ("standard", "modified")
+
+
+@dataclass(frozen=True)
+class Link:
+    """One row of the DH table and the inertial data of the link it moves.
+
+    Geometry: `a`, `alpha`, `d`, `theta` as in the table (the joint variable is added
+    to `theta` for a revolute joint and to `d` for a prismatic one). Inertia: `mass`,
+    `com` (3,) in link frame {i}, `inertia` (6,) Ixx Iyy Izz Ixy Iyz Ixz about the
+    centre of mass in frame-{i} axes. Drive: `motor_inertia` Jm, `gear_ratio` G,
+    `viscous` B and `coulomb` (Tc+, Tc-), all motor side. All are SymPy expressions.
+    """
+
+    joint: str                      # "R" or "P"
+    a: sp.Expr
+    alpha: sp.Expr
+    d: sp.Expr
+    theta: sp.Expr
+    mass: sp.Expr
+    com: tuple[sp.Expr, sp.Expr, sp.Expr]
+    inertia: tuple[sp.Expr, ...]
+    motor_inertia: sp.Expr
+    gear_ratio: sp.Expr
+    viscous: sp.Expr
+    coulomb: tuple[sp.Expr, sp.Expr]
+    limits: tuple[float, float] | None
+    name: str | None = None
+
+    @property
+    def revolute(self) -> bool:
+        return self.joint == "R"
+
+    def inertia_matrix(self) -> sp.Matrix:
+        """3x3 inertia tensor about the centre of mass, frame-{i} axes."""
+        xx, yy, zz, xy, yz, xz = self.inertia
+        return sp.Matrix([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+
+
+@dataclass(frozen=True)
+class Robot:
+    """An immutable serial manipulator, as read from a DH table.
+
+    `params` lists the table's symbol names in order of first appearance; generated
+    functions take their values as the `params` array in that order.
+    """
+
+    name: str
+    convention: str                 # "standard" or "modified"
+    gravity: tuple[sp.Expr, sp.Expr, sp.Expr]
+    links: tuple[Link, ...]
+    params: tuple[str, ...]
+    source: str = ""
+    file: str = ""                  # the table's file name (no directories)
+    digest: str = ""                # sha256 of the table file's bytes
+
+    @property
+    def n(self) -> int:
+        return len(self.links)
+
+    @property
+    def param_symbols(self) -> tuple[sp.Symbol, ...]:
+        return tuple(symbols.param(p) for p in self.params)
+
+    @property
+    def joint_types(self) -> str:
+        return "".join(link.joint for link in self.links)
+
+
+def zoo_names() -> list[str]:
+    """Names of the bundled robots."""
+    root = resources.files("derive") / "robots"
+    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+
+
+def zoo_path(name: str) -> Path:
+    return Path(str(resources.files("derive") / "robots" / f"{name}.toml"))
+
+
+def load_robot(source: str | Path) -> Robot:
+    """Read a table file (.toml or .json) or a zoo robot by name; validate it.
+
+    Raises TableError with a one-line message naming file, link and field.
+    """
+    path = Path(source)
+    if not path.exists():
+        if isinstance(source, str) and source in zoo_names():
+            path = zoo_path(source)
+        else:
+            raise TableError(f"no such table file or zoo robot {str(source)!r} "
+                             f"(zoo: {', '.join(zoo_names())})")
+    if path.is_dir():
+        raise TableError("expected a table file, found a folder", file=str(source))
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise TableError(f"cannot read: {exc.strerror}", file=str(source)) from None
+    return parse_table(raw, path.name, suffix=path.suffix.lower(), display=str(source))
+
+
+def parse_table(raw: bytes, filename: str, *, suffix: str, display: str | None = None) -> Robot:
+    """Parse the bytes of a table; `suffix` (".toml" or ".json") picks the format."""
+    display = display or filename
+    data = _decode(raw, suffix, display)
+    return _Builder(display).robot(data, filename, hashlib.sha256(raw).hexdigest())
+
+
+def _decode(raw: bytes, suffix: str, display: str) -> dict[str, Any]:
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise TableError("not UTF-8 text", file=display) from None
+    if suffix == ".toml":
+        try:
+            return tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise TableError(f"invalid TOML: {exc}", file=display) from None
+    if suffix == ".json":
+        try:
+            data = json.loads(text, parse_constant=_reject_constant)
+        except json.JSONDecodeError as exc:
+            raise TableError(f"invalid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})",
+                             file=display) from None
+        except ValueError as exc:
+            raise TableError(f"invalid JSON: {exc}", file=display) from None
+        if not isinstance(data, dict):
+            raise TableError("expected a JSON object at the top level", file=display)
+        return data
+    raise TableError(f"unknown table format {suffix or '(no extension)'!r}: "
+                     "expected .toml or .json", file=display)
+
+
+def _reject_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a number a table may hold")
+
+
+def _unknown(key: str, allowed: tuple[str, ...]) -> str:
+    near = difflib.get_close_matches(key, allowed, n=1)
+    hint = f" (did you mean '{near[0]}'?)" if near else ""
+    return f"unknown field{hint}; expected one of: {', '.join(allowed)}"
+
+
+class _Builder:
+    """Turns decoded table data into a Robot, keeping track of where it is."""
+
+    def __init__(self, display: str):
+        self.file = display
+        self.link: int | None = None
+        self.params: list[str] = []
+
+    def error(self, field: str | None, message: str) -> TableError:
+        return TableError(message, file=self.file, link=self.link, field=field)
+
+    def robot(self, data: dict[str, Any], filename: str, digest: str) -> Robot:
+        for key in data:
+            if key not in _TOP_FIELDS:
+                raise self.error(key, _unknown(key, _TOP_FIELDS))
+        name = data.get("name")
+        if name is None:
+            raise self.error("name", "missing; expected a robot name like 'puma560'")
+        if not isinstance(name, str) or not ROBOT_NAME.match(name) or len(name) > 64:
+            raise self.error("name", f"expected a C identifier in lower case "
+                                     f"([a-z_][a-z0-9_]*, at most 64 characters), got {name!r}")
+        if symbols.is_reserved(name) or name in ("generated", "derive", "codegen"):
+            raise self.error("name", f"{name!r} is reserved; choose another robot name")
+        convention = data.get("convention", "standard")
+        if convention not in _CONVENTIONS:
+            raise self.error("convention", f"expected 'standard' or 'modified', got {convention!r}")
+        source = data.get("source", "")
+        if not isinstance(source, str):
+            raise self.error("source", "expected a string")
+        description = data.get("description", "")
+        if not isinstance(description, str):
+            raise self.error("description", "expected a string")
+        gravity = self.vector(data.get("gravity", list(DEFAULT_GRAVITY)), "gravity", 3)
+        links = data.get("links")
+        if links is None:
+            raise self.error("links", "missing; expected a list of [[links]] tables")
+        if not isinstance(links, list) or not all(isinstance(x, dict) for x in links):
+            raise self.error("links", "expected a list of tables ([[links]] in TOML)")
+        if not links:
+            raise self.error("links", "empty; expected at least one link")
+        if len(links) > MAX_JOINTS:
+            raise self.error("links", f"{len(links)} links; at most {MAX_JOINTS} are supported")
+        parsed = []
+        for i, row in enumerate(links, start=1):
+            self.link = i
+            parsed.append(self.link_row(row))
+        self.link = None
+        return Robot(name=name, convention=convention, gravity=gravity,
+                     links=tuple(parsed), params=tuple(self.params), source=source,
+                     file=filename, digest=digest)
+
+    def link_row(self, row: dict[str, Any]) -> Link:
+        for key in row:
+            if key not in _LINK_FIELDS:
+                raise self.error(key, _unknown(key, _LINK_FIELDS))
+        for key in _REQUIRED_LINK_FIELDS:
+            if key not in row:
+                raise self.error(key, "missing")
+        joint = row["joint"]
+        if not isinstance(joint, str) or joint.lower() not in _JOINTS:
+            raise self.error("joint", f"expected 'revolute' or 'prismatic' (or 'R' / 'P'), got {joint!r}")
+        mass = self.scalar(row.get("mass", 0.0), "mass")
+        if mass.is_number and mass < 0:
+            raise self.error("mass", f"expected a mass >= 0 kg, got {float(mass)}")
+        inertia = self.vector(row.get("inertia", [0.0] * 6), "inertia", 6)
+        for label, value in zip(("Ixx", "Iyy", "Izz"), inertia[:3]):
+            if value.is_number and value < 0:
+                raise self.error("inertia", f"expected a moment {label} >= 0, got {float(value)}")
+        coulomb = row.get("coulomb", 0.0)
+        if isinstance(coulomb, list):
+            tc = self.vector(coulomb, "coulomb", 2)
+        else:
+            c = self.scalar(coulomb, "coulomb")
+            tc = (c, -c)
+        name = row.get("name")
+        if name is not None and not isinstance(name, str):
+            raise self.error("name", "expected a string")
+        return Link(
+            joint=_JOINTS[joint.lower()],
+            a=self.scalar(row["a"], "a"),
+            alpha=self.scalar(row["alpha"], "alpha", angle=True),
+            d=self.scalar(row["d"], "d"),
+            theta=self.scalar(row.get("theta", 0.0), "theta", angle=True),
+            mass=mass,
+            com=self.vector(row.get("com", [0.0] * 3), "com", 3),
+            inertia=inertia,
+            motor_inertia=self.scalar(row.get("motor_inertia", 0.0), "motor_inertia"),
+            gear_ratio=self.scalar(row.get("gear_ratio", 1.0), "gear_ratio"),
+            viscous=self.scalar(row.get("viscous", 0.0), "viscous"),
+            coulomb=tc,
+            limits=self.limits(row.get("limits")),
+            name=name,
+        )
+
+    def symbol(self, field: str):
+        def make(name: str) -> sp.Symbol:
+            if not NAME_PATTERN.match(name) or len(name) > 64:
+                raise self.error(field, f"invalid symbol name {name!r}")
+            if symbols.is_reserved(name):
+                raise self.error(field, f"symbol name {name!r} is reserved "
+                                        "(joint variables, sin/cos atoms and code names)")
+            if name not in self.params:
+                self.params.append(name)
+            return symbols.param(name)
+        return make
+
+    def scalar(self, value: Any, field: str, *, angle: bool = False) -> sp.Expr:
+        if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+            raise self.error(field, f"expected a number or an expression string, "
+                                    f"got {type(value).__name__} {value!r}")
+        if isinstance(value, str):
+            try:
+                e = parse_expression(value, self.symbol(field))
+            except TableError as exc:
+                raise exc.located(file=self.file, link=self.link, field=field) from None
+            if not e.free_symbols:
+                if e.has(sp.zoo, sp.nan, sp.oo, -sp.oo) or not e.is_real:
+                    raise self.error(field, f"expression {value!r} is not a finite real number")
+                if e.is_Rational:
+                    e = sp.Float(float(e))
+            return e
+        if not math.isfinite(value):
+            raise self.error(field, f"expected a finite number, got {value}")
+        if isinstance(value, int):
+            if abs(value) > 10**12:
+                raise self.error(field, f"expected a number of sensible size, got {value}")
+            return sp.Integer(value)
+        if angle:
+            k = round(value / (math.pi / 2))
+            if abs(value - k * math.pi / 2) <= ANGLE_SNAP:
+                return k * sp.pi / 2
+        return sp.Float(value)
+
+    def vector(self, value: Any, field: str, length: int) -> tuple[sp.Expr, ...]:
+        if not isinstance(value, list) or len(value) != length:
+            got = f"{len(value)} entries" if isinstance(value, list) else type(value).__name__
+            raise self.error(field, f"expected a list of {length} numbers, got {got}")
+        return tuple(self.scalar(v, field) for v in value)
+
+    def limits(self, value: Any) -> tuple[float, float] | None:
+        if value is None:
+            return None
+        lo, hi = self.vector(value, "limits", 2)
+        if not (lo.is_number and hi.is_number):
+            raise self.error("limits", "expected two numbers (limits cannot be symbolic)")
+        if not lo < hi:
+            raise self.error("limits", f"expected [lower, upper] with lower < upper, got "
+                                       f"[{float(lo)}, {float(hi)}]")
+        return (float(lo), float(hi))

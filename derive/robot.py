@@ -306,6 +306,8 @@ class _Builder:
             if abs(value) > 10**12:
                 raise self.error(field, f"expected a number of sensible size, got {value}")
             return sp.Integer(value)
+        if value.is_integer():
+            return sp.Integer(int(value))
         if angle:
             k = round(value / (math.pi / 2))
             if abs(value - k * math.pi / 2) <= ANGLE_SNAP:

@@ -1,0 +1,26 @@
+"""eomgen's code generator: lowers a ModuleSpec (codegen.ir) and emits numpy code.
+
+It knows nothing of robots, only the intermediate representation.
+"""
+
+from .emit_numpy import emit_numpy, lower_module
+from .ir import Argument, Call, FunctionSpec, ModuleSpec, Output, SolveSpec, validate
+from .load import load
+from .manifest import MANIFEST, emit_manifest
+from .write import OutputError, write_folder
+
+__all__ = ["Argument", "Call", "FunctionSpec", "ModuleSpec", "Output", "SolveSpec",
+           "validate", "emit_numpy", "lower_module", "emit_manifest", "write_folder",
+           "OutputError", "load", "MANIFEST", "generate"]
+
+
+def generate(spec: ModuleSpec, outdir, *, meta: dict, force: bool = False):
+    """Validate, lower, emit and write `spec` to outdir/<name>; returns (folder, lowered)."""
+    validate(spec)
+    lowered = lower_module(spec)
+    files = emit_numpy(spec, lowered)
+    ops = {k: {"adds": v.ops.adds, "muls": v.ops.muls, "divs": v.ops.divs,
+               "functions": v.ops.functions, "total": v.ops.total}
+           for k, v in lowered.items()}
+    files[MANIFEST] = emit_manifest(spec.name, meta, files, ops)
+    return write_folder(files, outdir, spec.name, force=force), lowered

@@ -1,0 +1,120 @@
+"""The numpy emitter: a ModuleSpec becomes the text of one Python module.
+
+Every function takes arrays whose last axis is the argument vector and any leading
+(batch) axes, broadcast together; the output has the batch shape followed by its own.
+"""
+
+from __future__ import annotations
+
+import textwrap
+from dataclasses import dataclass
+
+import sympy as sp
+from sympy.printing.numpy import NumPyPrinter
+
+from .ir import Call, FunctionSpec, ModuleSpec, SolveSpec
+from .lower import LoweredFunction, lower
+from .templating import render
+
+
+class _Printer(NumPyPrinter):
+    """NumPy printer with `numpy.` prefixes and full float precision."""
+
+    def __init__(self):
+        super().__init__({"fully_qualified_modules": True, "inline": True,
+                          "allow_unknown_functions": False})
+
+    def _print_Float(self, expr):
+        return repr(float(expr))
+
+
+@dataclass(frozen=True)
+class _Function:
+    """What the template needs of one function: every line already decided."""
+
+    name: str
+    signature: str
+    doc: str
+    body: tuple[str, ...]
+
+
+def _index(shape: tuple[int, ...], flat: int) -> str:
+    idx = []
+    for s in reversed(shape):
+        idx.append(flat % s)
+        flat //= s
+    return ", ".join(str(i) for i in reversed(idx))
+
+
+def _prelude(f: FunctionSpec | SolveSpec) -> list[str]:
+    lines = [f"{a.name} = _argument({a.name}, {a.size}, {f.name!r}, {a.name!r})"
+             for a in f.arguments]
+    batch = ", ".join(f"{a.name}.shape[:-1]" for a in f.arguments)
+    lines.append(f"shape = numpy.broadcast_shapes({batch})")
+    return lines
+
+
+def _function_lines(lf: LoweredFunction, printer: _Printer) -> list[str]:
+    f = lf.spec
+    lines = _prelude(f)
+    for a in f.arguments:
+        for k, s in enumerate(a.symbols):
+            lines.append(f"{printer.doprint(s)} = {a.name}[..., {k}]")
+    for s, e in lf.locals + lf.temporaries:
+        lines.append(f"{printer.doprint(s)} = {printer.doprint(e)}")
+    shape = f.output.shape
+    lines.append(f"out = numpy.zeros(shape + {shape!r})")
+    for k, e in enumerate(lf.entries):
+        if e == 0:
+            continue
+        where = "..." if shape == () else f"..., {_index(shape, k)}"
+        lines.append(f"out[{where}] = {printer.doprint(e)}")
+    lines.append("return out")
+    return lines
+
+
+def _term(t: str | Call) -> str:
+    return t if isinstance(t, str) else f"{t.function}({', '.join(t.arguments)})"
+
+
+def _solve_lines(f: SolveSpec) -> list[str]:
+    lines = _prelude(f)
+    rhs = " ".join(("- " if sign < 0 else "+ ") + _term(t) for sign, t in f.rhs)
+    rhs = rhs[2:] if rhs.startswith("+ ") else "-" + rhs[2:]
+    lines.append(f"A = numpy.broadcast_to({_term(f.matrix)}, shape + {f.shape * 2!r})")
+    lines.append(f"b = numpy.broadcast_to({rhs}, shape + {f.shape!r})")
+    lines.append("return _solve(A, b)")
+    return lines
+
+
+def _doc(f: FunctionSpec | SolveSpec, extra: str = "") -> str:
+    args = "\n".join(f"    {a.name}: array (..., {a.size}){': ' + a.doc if a.doc else ''}"
+                     for a in f.arguments)
+    text = "\n    ".join(textwrap.wrap(f.doc, 84)) + f"\n\n    Arguments:\n{args}"
+    return text + (f"\n\n    {extra}" if extra else "")
+
+
+def emit_numpy(spec: ModuleSpec, lowered: dict[str, LoweredFunction] | None = None) -> dict[str, str]:
+    """Render `spec` as {relative path: text}: `<name>.py` and `__init__.py`."""
+    printer = _Printer()
+    lowered = lowered if lowered is not None else lower_module(spec)
+    functions = []
+    for f in spec.functions:
+        sig = ", ".join(a.name for a in f.arguments)
+        if isinstance(f, FunctionSpec):
+            lf = lowered[f.name]
+            functions.append(_Function(f.name, sig, _doc(f, f"Cost: {lf.ops}."),
+                                       tuple(_function_lines(lf, printer))))
+        else:
+            functions.append(_Function(f.name, sig, _doc(f), tuple(_solve_lines(f))))
+    constants = [f"{k} = {v!r}" for k, v in spec.constants]
+    module = render("numpy/module.py.jinja", header=spec.header, doc=spec.doc,
+                    constants=constants, functions=functions,
+                    names=[k for k, _ in spec.constants] + [f.name for f in spec.functions])
+    init = render("numpy/__init__.py.jinja", header=spec.header, name=spec.name,
+                  names=[k for k, _ in spec.constants] + [f.name for f in spec.functions])
+    return {f"{spec.name}.py": module, "__init__.py": init}
+
+
+def lower_module(spec: ModuleSpec) -> dict[str, LoweredFunction]:
+    return {f.name: lower(f) for f in spec.functions if isinstance(f, FunctionSpec)}

@@ -1,0 +1,58 @@
+"""Kinetic and potential energy and the generalized inertia matrix.
+
+M is built from the link Jacobians, not by differentiating T twice (the lecture's
+impractical route):
+
+    M = sum_i  m_i Jv_i^T Jv_i + Jw_i^T R_i I_i R_i^T Jw_i  +  diag(Jm_i G_i^2)
+
+with Jv_i the Jacobian of link i's centre of mass, Jw_i its angular part, R_i the
+orientation of frame {i} and I_i the inertia about the centre of mass in frame-{i}
+axes. The rotational term is evaluated in frame {i}: (R_i^T e_j)^T I_i (R_i^T e_k).
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from .kinematics import Chain, com_position, point_jacobian
+
+
+def mass_matrix(ch: Chain) -> sp.Matrix:
+    """Generalized inertia matrix M(q), shape (n, n), joint space, motor inertia included.
+
+    Entries of the upper triangle are named _M{j}_{k} in the chain's program."""
+    n, links = ch.n, ch.robot.links
+    M = sp.zeros(n, n)
+    for i in range(1, n + 1):
+        link = links[i - 1]
+        R = ch.frames[i].R
+        Jc = point_jacobian(ch, i, com_position(ch, i))
+        w = [R.T * Jc[0:3, j] for j in range(i)]          # joint axes in frame {i}
+        I = link.inertia_matrix()
+        for j in range(i):
+            for k in range(j, i):
+                term = link.mass * Jc[3:6, j].dot(Jc[3:6, k])
+                if links[j].revolute and links[k].revolute:
+                    term += (w[j].T * I * w[k])[0, 0]
+                M[j, k] += term
+    for j, link in enumerate(links):
+        M[j, j] += link.motor_inertia * link.gear_ratio ** 2
+    for j in range(n):
+        for k in range(j, n):
+            M[j, k] = ch.program.bind(f"_M{j + 1}_{k + 1}", M[j, k])
+        for k in range(j):
+            M[j, k] = M[k, j]
+    return M
+
+
+def kinetic_energy(M: sp.Matrix, qd: tuple[sp.Symbol, ...]) -> sp.Expr:
+    """T = 1/2 qd^T M qd, a scalar."""
+    v = sp.Matrix(qd)
+    return (v.T * M * v)[0, 0] / 2
+
+
+def potential_energy(ch: Chain) -> sp.Expr:
+    """V = -sum_i m_i g^T c_i, a scalar; g is the gravity vector in base-frame axes."""
+    g = sp.Matrix(ch.robot.gravity)
+    return -sp.Add(*[ch.robot.links[i - 1].mass * g.dot(com_position(ch, i))
+                     for i in range(1, ch.n + 1)])

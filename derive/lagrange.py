@@ -1,0 +1,129 @@
+"""The Euler-Lagrange terms of a serial manipulator.
+
+    tau = M(q) qdd + Mdot qd - dT/dq + dV/dq + tau_friction
+        = M(q) qdd + C(q, qd) qd + g(q) + tau_friction
+
+Derivatives are taken with the memoized chain-rule operator of derive.calculus on the
+shared graph of M, never on expanded expressions and never with `simplify`:
+  dM/dq_k  once per joint; Mdot = sum_k qd_k dM/dq_k; (dT/dq)_k = 1/2 qd^T dM/dq_k qd;
+  C_kj = sum_i Gamma_ijk qd_i with the Christoffel symbols
+  Gamma_ijk = 1/2 (dM_kj/dq_i + dM_ki/dq_j - dM_ij/dq_k),
+so that Mdot - 2C is skew-symmetric and C qd = Mdot qd - dT/dq.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from . import symbols
+from .calculus import Derivative
+from .energy import kinetic_energy, mass_matrix, potential_energy
+from .kinematics import Chain, chain, fk, jacobian
+from .program import Program
+from .robot import Robot
+
+
+@dataclass(frozen=True)
+class Model:
+    """Every symbolic quantity of a robot, in the atoms q, qd, qdd, s, c and params.
+
+    fk (4, 4) pose of frame {n} in {0}; jacobian, jacobian_dot (6, n), rows [omega; v],
+    base axes; M, Mdot, C (n, n) joint space; dTdq, dVdq, friction, tau (n, 1); T, V scalars.
+    """
+
+    robot: Robot
+    chain: Chain
+    program: Program
+    fk: sp.Matrix
+    jacobian: sp.Matrix
+    jacobian_dot: sp.Matrix
+    M: sp.Matrix
+    Mdot: sp.Matrix
+    dTdq: sp.Matrix
+    dVdq: sp.Matrix
+    C: sp.Matrix
+    friction: sp.Matrix
+    T: sp.Expr
+    V: sp.Expr
+
+    @property
+    def nonlinear_effects(self) -> sp.Matrix:
+        """tau at qdd = 0: Mdot qd - dT/dq + dV/dq + friction, (n, 1)."""
+        qd = sp.Matrix(symbols.joint_symbols(self.robot.n)[1])
+        return self.Mdot * qd - self.dTdq + self.dVdq + self.friction
+
+    @property
+    def tau(self) -> sp.Matrix:
+        """Inverse dynamics, (n, 1)."""
+        qdd = sp.Matrix(symbols.joint_symbols(self.robot.n)[2])
+        return self.M * qdd + self.nonlinear_effects
+
+
+def partials(robot: Robot, program: Program) -> list[Derivative]:
+    """d/dq_k for each joint, acting on expressions in the trigonometric atoms and the
+    intermediates of `program` (derivatives named <symbol>_q<k>)."""
+    q, _, _ = symbols.joint_symbols(robot.n)
+    s, c = symbols.trig_atoms(robot.n)
+    return [Derivative({s[k]: c[k], c[k]: -s[k]} if link.revolute else {q[k]: sp.S.One},
+                       program, f"q{k + 1}")
+            for k, link in enumerate(robot.links)]
+
+
+def time_derivative(robot: Robot, program: Program) -> Derivative:
+    """d/dt along the motion, acting on expressions in q (prismatic), s, c and the
+    intermediates of `program` (derivatives named <symbol>_t)."""
+    q, qd, _ = symbols.joint_symbols(robot.n)
+    s, c = symbols.trig_atoms(robot.n)
+    rules = {}
+    for k, link in enumerate(robot.links):
+        if link.revolute:
+            rules[s[k]] = c[k] * qd[k]
+            rules[c[k]] = -s[k] * qd[k]
+        else:
+            rules[q[k]] = qd[k]
+    return Derivative(rules, program, "t")
+
+
+def friction(robot: Robot) -> sp.Matrix:
+    """Joint friction torque, (n, 1): G^2 B qd + |G| Tc(sign qd), Tc = Tc+ for qd > 0,
+    Tc- for qd < 0, 0 at rest (the Robotics Toolbox's model, referred to the joint)."""
+    _, qd, _ = symbols.joint_symbols(robot.n)
+    out = []
+    for v, link in zip(qd, robot.links):
+        G = link.gear_ratio
+        tp, tn = link.coulomb
+        f = G ** 2 * link.viscous * v
+        if tp != 0 or tn != 0:
+            f += sp.Abs(G) * sp.Piecewise((tp, v > 0), (tn, v < 0), (0, True))
+        out.append(f)
+    return sp.Matrix(out)
+
+
+def euler_lagrange(robot: Robot) -> Model:
+    """Derive every quantity of `Model` for `robot`."""
+    n = robot.n
+    _, qd, _ = symbols.joint_symbols(n)
+    program = Program()
+    ch = chain(robot, program)
+    M = mass_matrix(ch)
+    dq = partials(robot, program)
+    dM = [d.matrix(M) for d in dq]
+    Mdot = sp.zeros(n, n)
+    for k in range(n):
+        Mdot += qd[k] * dM[k]
+    v = sp.Matrix(qd)
+    dTdq = sp.Matrix([(v.T * dM[k] * v)[0, 0] / 2 for k in range(n)])
+    V = potential_energy(ch)
+    dVdq = sp.Matrix([d(V) for d in dq])
+    C = sp.zeros(n, n)
+    for k in range(n):
+        for j in range(n):
+            C[k, j] = sp.Add(*[(dM[i][k, j] + dM[j][k, i] - dM[k][i, j]) * qd[i]
+                               for i in range(n)]) / 2
+    J = jacobian(ch)
+    Jdot = time_derivative(robot, program).matrix(J)
+    return Model(robot=robot, chain=ch, program=program, fk=fk(ch), jacobian=J, jacobian_dot=Jdot, M=M,
+                 Mdot=Mdot, dTdq=dTdq, dVdq=dVdq, C=C, friction=friction(robot),
+                 T=kinetic_energy(M, qd), V=V)

@@ -1,0 +1,198 @@
+"""An independent numeric reference: plain numpy rigid-body algorithms on a Robot.
+
+Nothing here shares code with the symbolic derivation: frames are multiplied out
+numerically, M comes from the composite-rigid-body algorithm (spatial inertias summed
+in the base frame), tau from the recursive Newton-Euler algorithm (velocities and
+accelerations outward, forces and moments inward). `eomgen check` and the tests use it
+as one of the oracles for the generated code.
+
+Shapes: q, qd, qdd (n,); frames 4x4 in the base frame; Jacobians 6 x n, rows [omega; v].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import sympy as sp
+
+from .robot import Robot
+
+
+def _number(e: sp.Expr, values: dict[sp.Symbol, float]) -> float:
+    if e.free_symbols:
+        e = e.xreplace({s: sp.Float(values[s]) for s in e.free_symbols})
+    return float(e)
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+class NumericRobot:
+    """A Robot with numbers for all its parameters (`params`: name -> value)."""
+
+    def __init__(self, robot: Robot, params: dict[str, float] | None = None):
+        params = params or {}
+        missing = [p for p in robot.params if p not in params]
+        if missing:
+            raise ValueError(f"values needed for the table's symbols: {', '.join(missing)}")
+        vals = {sp.Symbol(k, real=True): float(v) for k, v in params.items()}
+
+        def num(e):
+            return _number(e, vals)
+
+        self.n = robot.n
+        self.standard = robot.convention == "standard"
+        self.revolute = np.array([link.revolute for link in robot.links])
+        self.geometry = np.array([[num(link.a), num(link.alpha), num(link.d), num(link.theta)]
+                                  for link in robot.links])
+        self.mass = np.array([num(link.mass) for link in robot.links])
+        self.com = np.array([[num(x) for x in link.com] for link in robot.links])
+        self.inertia = np.array([[[num(x) for x in row] for row in link.inertia_matrix().tolist()]
+                                 for link in robot.links])
+        G = np.array([num(link.gear_ratio) for link in robot.links])
+        self.armature = np.array([num(link.motor_inertia) for link in robot.links]) * G ** 2
+        self.viscous = np.array([num(link.viscous) for link in robot.links]) * G ** 2
+        self.coulomb = np.array([[num(c) for c in link.coulomb] for link in robot.links]) \
+            * np.abs(G)[:, None]
+        self.g = np.array([num(x) for x in robot.gravity])
+
+    # -- kinematics -------------------------------------------------------------------
+    def _link(self, i: int, qi: float) -> np.ndarray:
+        a, alpha, d, theta = self.geometry[i]
+        if self.revolute[i]:
+            theta = theta + qi
+        else:
+            d = d + qi
+        ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
+        Rz = np.array([[ct, -st, 0, 0], [st, ct, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+        Rx = np.array([[1.0, 0, 0, 0], [0, ca, -sa, 0], [0, sa, ca, 0], [0, 0, 0, 1]])
+        Tz, Tx = np.eye(4), np.eye(4)
+        Tz[2, 3], Tx[0, 3] = d, a
+        return Rz @ Tz @ Tx @ Rx if self.standard else Rx @ Tx @ Rz @ Tz
+
+    def frames(self, q) -> list[np.ndarray]:
+        """^0T_i for i = 0..n, each 4x4."""
+        out = [np.eye(4)]
+        for i in range(self.n):
+            out.append(out[-1] @ self._link(i, q[i]))
+        return out
+
+    def axes(self, frames) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(e_j, o_j) of each joint axis in the base frame."""
+        k = 0 if self.standard else 1
+        return [(frames[j + k][:3, 2], frames[j + k][:3, 3]) for j in range(self.n)]
+
+    def fk(self, q) -> np.ndarray:
+        return self.frames(q)[-1]
+
+    def jacobian(self, q) -> np.ndarray:
+        """Geometric Jacobian of frame {n}'s origin, 6 x n, rows [omega; v]."""
+        F = self.frames(q)
+        p = F[-1][:3, 3]
+        J = np.zeros((6, self.n))
+        for j, (e, o) in enumerate(self.axes(F)):
+            if self.revolute[j]:
+                J[:3, j], J[3:, j] = e, np.cross(e, p - o)
+            else:
+                J[3:, j] = e
+        return J
+
+    # -- dynamics ---------------------------------------------------------------------
+    def _bodies(self, F):
+        """Per link: centre of mass (3,) and inertia about it (3x3), base axes."""
+        c = [F[i + 1][:3, :3] @ self.com[i] + F[i + 1][:3, 3] for i in range(self.n)]
+        Ic = [F[i + 1][:3, :3] @ self.inertia[i] @ F[i + 1][:3, :3].T for i in range(self.n)]
+        return c, Ic
+
+    def M(self, q) -> np.ndarray:
+        """Composite-rigid-body algorithm in base-frame Plucker coordinates [omega; v]:
+        M_jk = S_j^T (sum of spatial inertias of links >= max(j, k)) S_k."""
+        F = self.frames(q)
+        c, Ic = self._bodies(F)
+        S = np.zeros((6, self.n))
+        for j, (e, o) in enumerate(self.axes(F)):
+            S[:, j] = np.r_[e, np.cross(o, e)] if self.revolute[j] else np.r_[np.zeros(3), e]
+        composite = np.zeros((6, 6))
+        M = np.zeros((self.n, self.n))
+        for i in reversed(range(self.n)):
+            C = _skew(c[i])
+            m = self.mass[i]
+            composite += np.block([[Ic[i] + m * C @ C.T, m * C], [m * C.T, m * np.eye(3)]])
+            for j in range(i + 1):
+                M[j, i] = M[i, j] = S[:, j] @ composite @ S[:, i]
+        return M + np.diag(self.armature)
+
+    def friction(self, qd) -> np.ndarray:
+        qd = np.asarray(qd, dtype=float)
+        coul = np.where(qd > 0, self.coulomb[:, 0], np.where(qd < 0, self.coulomb[:, 1], 0.0))
+        return self.viscous * qd + coul
+
+    def rnea(self, q, qd, qdd, *, gravity: bool = True, friction: bool = True) -> np.ndarray:
+        """Recursive Newton-Euler: joint torques (n,) for the motion (q, qd, qdd)."""
+        F = self.frames(q)
+        c, Ic = self._bodies(F)
+        axes = self.axes(F)
+        p = [f[:3, 3] for f in F]
+        w, dw = np.zeros(3), np.zeros(3)
+        a = -self.g if gravity else np.zeros(3)      # acceleration of frame origin p_i
+        acc, omega, alpha = [], [], []
+        for i in range(self.n):
+            e = axes[i][0]
+            r = p[i + 1] - p[i]
+            if self.standard:
+                # joint i sits at p_i-1 (a point of link i-1 on the axis); r moves with link i
+                if self.revolute[i]:
+                    dw = dw + e * qdd[i] + np.cross(w, e * qd[i])
+                    w = w + e * qd[i]
+                    a = a + np.cross(dw, r) + np.cross(w, np.cross(w, r))
+                else:
+                    a = (a + np.cross(dw, r) + np.cross(w, np.cross(w, r))
+                         + e * qdd[i] + 2 * np.cross(w, e * qd[i]))
+            else:
+                # joint i sits at p_i; r is fixed in link i-1 (plus the slide along e)
+                a = a + np.cross(dw, r) + np.cross(w, np.cross(w, r))
+                if self.revolute[i]:
+                    dw = dw + e * qdd[i] + np.cross(w, e * qd[i])
+                    w = w + e * qd[i]
+                else:
+                    a = a + e * qdd[i] + 2 * np.cross(w, e * qd[i])
+            rc = c[i] - p[i + 1]
+            acc.append(a + np.cross(dw, rc) + np.cross(w, np.cross(w, rc)))
+            omega.append(w)
+            alpha.append(dw)
+        tau = np.zeros(self.n)
+        f_next, n_next, o_next = np.zeros(3), np.zeros(3), np.zeros(3)
+        for i in reversed(range(self.n)):
+            e, o = axes[i]
+            fc = self.mass[i] * acc[i]
+            f = fc + f_next
+            n = (Ic[i] @ alpha[i] + np.cross(omega[i], Ic[i] @ omega[i])
+                 + np.cross(c[i] - o, fc) + n_next + np.cross(o_next - o, f_next))
+            tau[i] = e @ n if self.revolute[i] else e @ f
+            f_next, n_next, o_next = f, n, o
+        tau = tau + self.armature * np.asarray(qdd, dtype=float)
+        return tau + self.friction(qd) if friction else tau
+
+    def gravity(self, q) -> np.ndarray:
+        z = np.zeros(self.n)
+        return self.rnea(q, z, z, friction=False)
+
+    def kinetic_energy(self, q, qd) -> float:
+        """Sum over links of 1/2 m v_c^2 + 1/2 omega^T I omega, plus the rotors'."""
+        F = self.frames(q)
+        c, Ic = self._bodies(F)
+        T = 0.5 * self.armature @ np.square(qd)
+        for i in range(self.n):
+            Jw, Jv = np.zeros(3), np.zeros(3)
+            for j, (e, o) in enumerate(self.axes(F)[: i + 1]):
+                if self.revolute[j]:
+                    Jw = Jw + e * qd[j]
+                    Jv = Jv + np.cross(e, c[i] - o) * qd[j]
+                else:
+                    Jv = Jv + e * qd[j]
+            T += 0.5 * self.mass[i] * Jv @ Jv + 0.5 * Jw @ Ic[i] @ Jw
+        return float(T)
+
+    def potential_energy(self, q) -> float:
+        c, _ = self._bodies(self.frames(q))
+        return float(-sum(m * self.g @ ci for m, ci in zip(self.mass, c)))

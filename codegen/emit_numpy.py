@@ -21,8 +21,10 @@ class _Printer(NumPyPrinter):
     """NumPy printer with `numpy.` prefixes and full float precision."""
 
     def __init__(self):
+        # order="none": terms print as stored, which is deterministic and much faster
+        # than sorting them again.
         super().__init__({"fully_qualified_modules": True, "inline": True,
-                          "allow_unknown_functions": False})
+                          "allow_unknown_functions": False, "order": "none"})
 
     def _print_Float(self, expr):
         return repr(float(expr))

@@ -39,17 +39,25 @@ class LoweredFunction:
 
 
 def count_ops(exprs) -> OpCount:
-    """Arithmetic operations in `exprs`, grouped as adds (incl. subtractions), muls
-    (incl. negations), divisions and function calls (sin, cos, sqrt, powers, ...)."""
-    total = sp.S.Zero
-    for e in exprs:
-        total += sp.count_ops(e, visual=True)
-    counts = {str(k): int(v) for k, v in total.as_coefficients_dict().items()
-              if not k.is_Number}
-    adds = counts.pop("ADD", 0) + counts.pop("SUB", 0)
-    muls = counts.pop("MUL", 0) + counts.pop("NEG", 0)
-    divs = counts.pop("DIV", 0)
-    return OpCount(adds, muls, divs, sum(counts.values()))
+    """Arithmetic operations in the (already CSE'd) trees `exprs`: an n-ary sum is n-1
+    adds (subtractions included), an n-ary product n-1 muls (negations included), a
+    reciprocal one division; sin, cos, sqrt, other powers and branches are functions."""
+    adds = muls = divs = funcs = 0
+    stack = list(exprs)
+    while stack:
+        e = stack.pop()
+        if e.is_Atom:
+            continue
+        if e.is_Add:
+            adds += len(e.args) - 1
+        elif e.is_Mul:
+            muls += len(e.args) - 1
+        elif e.is_Pow and e.args[1] == -1:
+            divs += 1
+        elif isinstance(e, sp.Expr):
+            funcs += 1
+        stack.extend(e.args)
+    return OpCount(adds, muls, divs, funcs)
 
 
 def _is_cheap(e: sp.Basic) -> bool:

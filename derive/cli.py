@@ -1,0 +1,165 @@
+"""The `eomgen` command line: generate, check and list robot models.
+
+Exit status: 0 success, 1 a check failed, 2 bad input (table, option or output folder),
+3 an internal error (rerun with --debug for the traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+import traceback
+from pathlib import Path
+
+from . import __version__
+from .errors import TableError
+from .robot import load_robot, zoo_names
+
+EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+
+
+class UsageError(Exception):
+    """A bad option value: reported like a table error, exit status 2."""
+
+
+class _Progress:
+    def __init__(self, quiet: bool):
+        self.quiet = quiet
+        self.start = time.perf_counter()
+
+    def __call__(self, message: str) -> None:
+        if not self.quiet:
+            print(f"[{time.perf_counter() - self.start:6.1f} s] {message}", file=sys.stderr)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="eomgen",
+        description="Symbolic equations of motion of serial manipulators from a DH table, "
+                    "emitted as verified numpy code.")
+    p.add_argument("--version", action="version", version=f"eomgen {__version__}")
+    p.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    g = sub.add_parser("generate", help="derive a robot's model and write its generated module",
+                       description="Derive the equations of motion of SOURCE (a .toml/.json "
+                                   "table or a zoo name) and write OUTDIR/<name>/.")
+    g.add_argument("source", metavar="SOURCE", help="table file or zoo robot name")
+    g.add_argument("-o", "--outdir", default="generated", help="output folder (default: ./generated)")
+    g.add_argument("--backend", default="numpy", choices=["numpy", "c", "all"],
+                   help="code to emit (default: numpy)")
+    g.add_argument("--force", action="store_true",
+                   help="replace an output folder that eomgen did not generate")
+    g.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+
+    c = sub.add_parser("check", help="compare generated code with independent references",
+                       description="Derive SOURCE, generate it into a temporary folder and "
+                                   "compare every function at seeded random states with the "
+                                   "symbolic expressions, a plain numpy RNEA/CRBA, finite "
+                                   "differences and Pinocchio (when installed).")
+    c.add_argument("source", metavar="SOURCE", help="table file or zoo robot name")
+    c.add_argument("--states", type=int, default=10, help="random states (default 10)")
+    c.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    c.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="value of a table symbol (default: seeded random values in [0.5, 1.5])")
+    c.add_argument("--no-pinocchio", action="store_true", help="skip Pinocchio even if installed")
+    c.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+
+    sub.add_parser("list", help="list the bundled robots (the zoo)")
+    return p
+
+
+def _params(robot, pairs: list[str], seed: int) -> dict[str, float]:
+    import numpy as np
+    values = {}
+    for pair in pairs:
+        name, sep, value = pair.partition("=")
+        if not sep:
+            raise UsageError(f"--param {pair!r}: expected NAME=VALUE")
+        if name not in robot.params:
+            raise UsageError(f"--param {name!r}: the table has no symbol of that name "
+                             f"(symbols: {', '.join(robot.params) or 'none'})")
+        try:
+            values[name] = float(value)
+        except ValueError:
+            raise UsageError(f"--param {name}: expected a number, got {value!r}") from None
+    rng = np.random.default_rng(seed)
+    for name in robot.params:
+        values.setdefault(name, float(rng.uniform(0.5, 1.5)))
+    return values
+
+
+def _generate(args) -> int:
+    from .export import generate
+    from .lagrange import euler_lagrange
+    if args.backend != "numpy":
+        raise UsageError(f"--backend {args.backend}: the C backend is not available yet; "
+                         "use --backend numpy")
+    progress = _Progress(args.quiet)
+    robot = load_robot(args.source)
+    progress(f"read {robot.file}: {robot.name}, {robot.n} joints ({robot.joint_types}), "
+             f"{robot.convention} DH")
+    model = euler_lagrange(robot)
+    progress(f"derived the Euler-Lagrange terms ({len(model.program.definitions)} intermediates)")
+    folder, lowered = generate(robot, args.outdir, force=args.force, model=model)
+    total = sum(f.ops.total for f in lowered.values())
+    progress(f"wrote {folder} ({total} operations in {len(lowered)} functions)")
+    print(folder)
+    return EXIT_OK
+
+
+def _check(args) -> int:
+    from .check import compare, format_table
+    from .export import generate, load
+    from .lagrange import euler_lagrange
+    if args.states < 1:
+        raise UsageError("--states: expected a positive number")
+    progress = _Progress(args.quiet)
+    robot = load_robot(args.source)
+    params = _params(robot, args.param, args.seed)
+    model = euler_lagrange(robot)
+    progress(f"derived {robot.name}")
+    with tempfile.TemporaryDirectory(prefix="eomgen-check-") as tmp:
+        folder, _ = generate(robot, tmp, model=model)
+        progress("generated into a temporary folder")
+        rows = compare(model, load(folder), states=args.states, seed=args.seed,
+                       params=params or None, use_pinocchio=not args.no_pinocchio)
+    progress("compared")
+    if params:
+        print("params: " + ", ".join(f"{k}={v:.6g}" for k, v in params.items()))
+    print(format_table(robot.name, rows))
+    return EXIT_OK if all(r.ok for r in rows) else EXIT_CHECK_FAILED
+
+
+def _list(args) -> int:
+    for name in zoo_names():
+        robot = load_robot(name)
+        print(f"{name:<10} {robot.n} joints  {robot.joint_types:<8} {robot.convention}")
+    return EXIT_OK
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    from .export import OutputError
+    try:
+        return {"generate": _generate, "check": _check, "list": _list}[args.command](args)
+    except (TableError, UsageError, OutputError) as exc:
+        if args.debug:
+            traceback.print_exc()
+        print(f"eomgen: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("eomgen: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 -- one line for users, traceback with --debug
+        if args.debug:
+            traceback.print_exc()
+        print(f"eomgen: internal error: {type(exc).__name__}: {exc} (rerun with --debug)",
+              file=sys.stderr)
+        return EXIT_INTERNAL
+
+
+if __name__ == "__main__":
+    sys.exit(main())

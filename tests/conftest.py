@@ -1,0 +1,58 @@
+"""Shared fixtures: the repository's generated zoo modules and seeded random states."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import codegen
+from derive import load_robot, zoo_names
+
+REPO = Path(__file__).resolve().parent.parent
+GENERATED = REPO / "generated"
+ZOO = zoo_names()
+
+
+@pytest.fixture(scope="session")
+def zoo_module():
+    """name -> the generated numpy module in the repository's generated/ folder.
+
+    The golden test (test_golden.py) proves these are what the derivation produces."""
+    cache = {}
+
+    def get(name):
+        if name not in cache:
+            cache[name] = codegen.load(GENERATED / name)
+        return cache[name]
+    return get
+
+
+def states(robot, count=10, seed=0):
+    """Seeded (q, qd, qdd) arrays (count, n); q within the joint limits."""
+    rng = np.random.default_rng(seed)
+    lo = [l.limits[0] if l.limits else -np.pi for l in robot.links]
+    hi = [l.limits[1] if l.limits else np.pi for l in robot.links]
+    q = rng.uniform(lo, hi, size=(count, robot.n))
+    qd = rng.uniform(-2, 2, size=(count, robot.n))
+    qdd = rng.uniform(-2, 2, size=(count, robot.n))
+    return q, qd, qdd
+
+
+def rel(a, b):
+    """Largest absolute difference over the largest magnitude of b (absolute if b ~ 0)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    scale = np.abs(b).max()
+    d = np.abs(a - b).max()
+    return d / scale if scale > 1e-12 else d
+
+
+@pytest.fixture(params=ZOO)
+def zoo_name(request):
+    return request.param
+
+
+@pytest.fixture
+def robot(zoo_name):
+    return load_robot(zoo_name)

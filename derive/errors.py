@@ -19,15 +19,16 @@ class TableError(ValueError):
         super().__init__(self._render())
 
     def _render(self) -> str:
+        # "file: link 2, field 'mass': expected ..."
+        parts = [self.file] if self.file else []
         where = []
-        if self.file:
-            where.append(self.file)
         if self.link is not None:
             where.append(f"link {self.link}")
         if self.field:
             where.append(f"field '{self.field}'")
-        return (": ".join([", ".join(where), self.message]) if where
-                else self.message)
+        if where:
+            parts.append(", ".join(where))
+        return ": ".join(parts + [self.message])
 
     def located(self, *, file: str | None = None, link: int | None = None,
                 field: str | None = None) -> "TableError":

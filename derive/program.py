@@ -44,6 +44,24 @@ class Program:
     def items(self):
         return self.definitions.items()
 
+    def inline(self, expr: sp.Expr) -> sp.Expr:
+        """`expr` with every intermediate replaced by its definition (memoized), for
+        printing small models; large ones grow quickly when inlined."""
+        memo: dict[sp.Basic, sp.Basic] = {}
+
+        def go(e):
+            hit = memo.get(e)
+            if hit is None:
+                if e in self.definitions:
+                    hit = go(self.definitions[e])
+                elif not e.args:
+                    hit = e
+                else:
+                    hit = e.func(*[go(a) for a in e.args])
+                memo[e] = hit
+            return hit
+        return go(sp.sympify(expr))
+
 
 def _trivial(e: sp.Expr) -> bool:
     if e.is_Atom:

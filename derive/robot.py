@@ -80,8 +80,10 @@ class Link:
 class Robot:
     """An immutable serial manipulator, as read from a DH table.
 
-    `params` lists the table's symbol names in order of first appearance; generated
-    functions take their values as the `params` array in that order.
+    `params` lists the table's symbol names in order of first appearance, reading
+    `gravity` first, then link by link in schema order (joint, a, alpha, d, theta, mass,
+    com, inertia, motor_inertia, gear_ratio, viscous, coulomb); generated functions take
+    their values as the `params` array in that order.
     """
 
     name: str
@@ -240,38 +242,36 @@ class _Builder:
         joint = row["joint"]
         if not isinstance(joint, str) or joint.lower() not in _JOINTS:
             raise self.error("joint", f"expected 'revolute' or 'prismatic' (or 'R' / 'P'), got {joint!r}")
+        # Parse in schema order, so that params list symbols in a documented order.
+        a = self.scalar(row["a"], "a")
+        alpha = self.scalar(row["alpha"], "alpha", angle=True)
+        d = self.scalar(row["d"], "d")
+        theta = self.scalar(row.get("theta", 0.0), "theta", angle=True)
         mass = self.scalar(row.get("mass", 0.0), "mass")
         if mass.is_number and mass < 0:
             raise self.error("mass", f"expected a mass >= 0 kg, got {float(mass)}")
+        com = self.vector(row.get("com", [0.0] * 3), "com", 3)
         inertia = self.vector(row.get("inertia", [0.0] * 6), "inertia", 6)
         for label, value in zip(("Ixx", "Iyy", "Izz"), inertia[:3]):
             if value.is_number and value < 0:
                 raise self.error("inertia", f"expected a moment {label} >= 0, got {float(value)}")
+        motor_inertia = self.scalar(row.get("motor_inertia", 0.0), "motor_inertia")
+        gear_ratio = self.scalar(row.get("gear_ratio", 1.0), "gear_ratio")
+        viscous = self.scalar(row.get("viscous", 0.0), "viscous")
         coulomb = row.get("coulomb", 0.0)
         if isinstance(coulomb, list):
             tc = self.vector(coulomb, "coulomb", 2)
         else:
             c = self.scalar(coulomb, "coulomb")
             tc = (c, -c)
+        limits = self.limits(row.get("limits"))
         name = row.get("name")
         if name is not None and not isinstance(name, str):
             raise self.error("name", "expected a string")
-        return Link(
-            joint=_JOINTS[joint.lower()],
-            a=self.scalar(row["a"], "a"),
-            alpha=self.scalar(row["alpha"], "alpha", angle=True),
-            d=self.scalar(row["d"], "d"),
-            theta=self.scalar(row.get("theta", 0.0), "theta", angle=True),
-            mass=mass,
-            com=self.vector(row.get("com", [0.0] * 3), "com", 3),
-            inertia=inertia,
-            motor_inertia=self.scalar(row.get("motor_inertia", 0.0), "motor_inertia"),
-            gear_ratio=self.scalar(row.get("gear_ratio", 1.0), "gear_ratio"),
-            viscous=self.scalar(row.get("viscous", 0.0), "viscous"),
-            coulomb=tc,
-            limits=self.limits(row.get("limits")),
-            name=name,
-        )
+        return Link(joint=_JOINTS[joint.lower()], a=a, alpha=alpha, d=d, theta=theta,
+                    mass=mass, com=com, inertia=inertia, motor_inertia=motor_inertia,
+                    gear_ratio=gear_ratio, viscous=viscous, coulomb=tc, limits=limits,
+                    name=name)
 
     def symbol(self, field: str):
         def make(name: str) -> sp.Symbol:

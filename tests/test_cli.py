@@ -1,0 +1,109 @@
+"""The eomgen command line: generate, check, list, errors and exit codes."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import codegen
+from derive.cli import main
+from tests.conftest import REPO, ZOO
+
+
+def run(*args, cwd=REPO):
+    return subprocess.run([sys.executable, "-m", "derive", *args], cwd=cwd,
+                          capture_output=True, text=True)
+
+
+def test_list(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for name in ZOO:
+        assert name in out
+
+
+def test_generate_import_and_compare(tmp_path, capsys):
+    """The tutorial: write a table, generate, import, compare with a hand formula."""
+    table = tmp_path / "pendulum.toml"
+    table.write_text('name = "pendulum"\ngravity = [0, -9.81, 0]\n'
+                     '[[links]]\njoint = "R"\na = 0.5\nalpha = 0\nd = 0\nmass = 2.0\n')
+    assert main(["generate", str(table), "-o", str(tmp_path / "out"), "-q"]) == 0
+    pend = codegen.load(tmp_path / "out" / "pendulum")
+    q = np.array([0.3])
+    # point mass 2 kg at 0.5 m: M = m l^2, gravity torque = m g l cos q
+    assert np.isclose(pend.M(q)[0, 0], 2.0 * 0.25, rtol=1e-15)
+    assert np.isclose(pend.gravity(q)[0], 2.0 * 9.81 * 0.5 * np.cos(0.3), rtol=1e-15)
+
+
+def test_massless_last_joint_forward_dynamics_raises(tmp_path):
+    table = tmp_path / "bad.toml"
+    table.write_text('name = "bad"\n[[links]]\njoint = "R"\na = 1\nalpha = 0\nd = 0\nmass = 1\n'
+                     '[[links]]\njoint = "R"\na = 0\nalpha = 0\nd = 0\n')
+    assert main(["generate", str(table), "-o", str(tmp_path), "-q"]) == 0
+    gen = codegen.load(tmp_path / "bad")
+    with pytest.raises(np.linalg.LinAlgError):
+        gen.forward_dynamics([0.1, 0.2], [0, 0], [1, 1])
+
+
+@pytest.mark.parametrize("name", ["planar2r", "planar3r"])
+def test_check_passes(name):
+    r = run("check", name, "--states", "4", "-q")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert f"{name}: " in r.stdout and " 0 failed" in r.stdout
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["puma560", "stanford", "ur5", "panda"])
+def test_check_passes_for_the_zoo(name):
+    assert main(["check", name, "--states", "3", "-q"]) == 0
+
+
+def test_check_symbolic_table_with_params(capsys):
+    table = REPO / "tests" / "data" / "planar2r_symbolic.toml"
+    assert main(["check", str(table), "--states", "3", "-q", "--param", "g=9.81"]) == 0
+    assert "params: g=9.81" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args, message", [
+    (["generate", "nonexistent"], "no such table file or zoo robot 'nonexistent'"),
+    (["generate", "planar2r", "--backend", "c"], "the C backend is not available yet"),
+    (["check", "planar2r", "--param", "x=1"], "the table has no symbol of that name"),
+])
+def test_bad_input_exit_2_without_traceback(args, message):
+    r = run(*args)
+    assert r.returncode == 2
+    assert message in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_bad_table_error_names_file_link_field(tmp_path):
+    table = tmp_path / "t.toml"
+    table.write_text('name = "t"\n[[links]]\njoint = "R"\na = 1\nalpha = 0\nd = 0\nmass = -3\n')
+    r = run("generate", str(table), "-o", str(tmp_path))
+    assert r.returncode == 2
+    assert f"{table}: link 1, field 'mass': expected a mass >= 0 kg, got -3.0" in r.stderr
+    assert not (tmp_path / "t").exists()
+    r = run("--debug", "generate", str(table), "-o", str(tmp_path))
+    assert "Traceback" in r.stderr
+
+
+def test_refuses_to_replace_a_folder_it_did_not_generate(tmp_path):
+    (tmp_path / "planar2r").mkdir()
+    (tmp_path / "planar2r" / "mine.txt").write_text("keep me")
+    r = run("generate", "planar2r", "-o", str(tmp_path), "-q")
+    assert r.returncode == 2 and "--force" in r.stderr
+    assert (tmp_path / "planar2r" / "mine.txt").read_text() == "keep me"
+    assert run("generate", "planar2r", "-o", str(tmp_path), "-q", "--force").returncode == 0
+    assert (tmp_path / "planar2r" / "manifest.json").is_file()
+    # regenerating over its own output is fine and leaves no temporaries behind
+    assert run("generate", "planar2r", "-o", str(tmp_path), "-q").returncode == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["planar2r"]
+
+
+def test_import_generated_from_repo_root():
+    r = subprocess.run([sys.executable, "-c", "import generated.puma560 as p; print(p.n, p.M([0]*6).shape)"],
+                       cwd=REPO, capture_output=True, text=True)
+    assert r.stdout.strip() == "6 (6, 6)", r.stderr

@@ -1,0 +1,81 @@
+"""Exact symbolic results: the planar 2R arm against its textbook closed form, written out
+by hand here (e.g. Spong, Hutchinson & Vidyasagar, "Robot Modeling and Control", 7.4.2)."""
+
+from __future__ import annotations
+
+import numpy as np
+import sympy as sp
+
+from derive import load_robot
+from derive import symbols as S
+from derive.calculus import Derivative
+from derive.lagrange import euler_lagrange
+from tests.conftest import REPO
+
+TABLE = REPO / "tests" / "data" / "planar2r_symbolic.toml"
+
+
+def _trig(model, expr):
+    n = model.robot.n
+    q, _, _ = S.joint_symbols(n)
+    s, c = S.trig_atoms(n)
+    e = model.program.inline(expr)
+    return e.xreplace({**{s[i]: sp.sin(q[i]) for i in range(n)},
+                       **{c[i]: sp.cos(q[i]) for i in range(n)}})
+
+
+def _zero(e):
+    return sp.simplify(sp.expand_trig(sp.expand(e))) == 0
+
+
+def test_planar2r_closed_form():
+    robot = load_robot(TABLE)
+    assert robot.params == ("g", "l1", "m1", "lc1", "I1", "l2", "m2", "lc2", "I2")
+    model = euler_lagrange(robot)
+    g, l1, m1, lc1, I1, l2, m2, lc2, I2 = sp.symbols("g l1 m1 lc1 I1 l2 m2 lc2 I2", real=True)
+    (q1, q2), (qd1, qd2), _ = S.joint_symbols(2)
+    M = sp.Matrix([
+        [m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * sp.cos(q2)) + I1 + I2,
+         m2 * (lc2**2 + l1 * lc2 * sp.cos(q2)) + I2],
+        [m2 * (lc2**2 + l1 * lc2 * sp.cos(q2)) + I2, m2 * lc2**2 + I2]])
+    h = -m2 * l1 * lc2 * sp.sin(q2)
+    C = sp.Matrix([[h * qd2, h * (qd1 + qd2)], [-h * qd1, 0]])
+    grav = sp.Matrix([(m1 * lc1 + m2 * l1) * g * sp.cos(q1) + m2 * lc2 * g * sp.cos(q1 + q2),
+                      m2 * lc2 * g * sp.cos(q1 + q2)])
+    for k in range(4):
+        assert _zero(_trig(model, model.M[k]) - M[k]), f"M entry {k}"
+        assert _zero(_trig(model, model.C[k]) - C[k]), f"C entry {k}"
+    for k in range(2):
+        assert _zero(_trig(model, model.dVdq[k]) - grav[k]), f"gravity entry {k}"
+    Mdot = M.diff(q1) * qd1 + M.diff(q2) * qd2
+    for k in range(4):
+        assert _zero(_trig(model, model.Mdot[k]) - Mdot[k]), f"Mdot entry {k}"
+
+
+def test_chain_rule_derivative_matches_sympy_diff():
+    x, y, a = sp.symbols("x y a", real=True)
+    e = (x**3 * y + a * x) * (y - 2) ** 2 / 7 + sp.cos(a) * x
+    d = Derivative({x: sp.S.One})
+    assert sp.expand(d(e) - sp.diff(e, x)) == 0
+    # chain rule through atoms: d/dt with x' = y, y' = -x
+    dt = Derivative({x: y, y: -x})
+    assert sp.expand(dt(e) - (sp.diff(e, x) * y - sp.diff(e, y) * x)) == 0
+
+
+def test_symbolic_table_generates_params_api(tmp_path):
+    """A table with symbols gives functions taking `params`, matching the numpy reference."""
+    from derive.export import generate, load
+    from derive.numeric import NumericRobot
+    robot = load_robot(TABLE)
+    folder, _ = generate(robot, tmp_path)
+    gen = load(folder)
+    assert gen.param_names == robot.params
+    values = dict(zip(robot.params, [9.81, 1.1, 2.0, 0.4, 0.05, 0.8, 1.5, 0.35, 0.03]))
+    p = np.array([values[k] for k in robot.params])
+    num = NumericRobot(robot, values)
+    q, qd, qdd = np.array([0.3, -0.7]), np.array([1.2, 0.4]), np.array([-0.5, 2.0])
+    np.testing.assert_allclose(gen.M(q, p), num.M(q), rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(gen.inverse_dynamics(q, qd, qdd, p), num.rnea(q, qd, qdd),
+                               rtol=1e-12)
+    # params broadcast against a batch of states
+    assert gen.M(np.zeros((4, 2)), p).shape == (4, 2, 2)

@@ -150,6 +150,7 @@ def _pinocchio_rows(model, gen, num, q, qd, qdd, tau, extra, params, record):
         record("gravity", ref, gen.gravity(x, *extra), pin.computeGeneralizedGravity(pm, data, x))
         cq = pin.rnea(pm, data, x, v, np.zeros(num.n)) - pin.computeGeneralizedGravity(pm, data, x)
         record("coriolis", "Pinocchio, C qd", gen.coriolis(x, v, *extra) @ v, cq)
+        record("coriolis", ref, gen.coriolis(x, v, *extra), pin.computeCoriolisMatrix(pm, data, x, v))
         tau_pin = pin.rnea(pm, data, x, v, a) + num.armature * a + num.friction(v)
         record("inverse_dynamics", ref, gen.inverse_dynamics(x, v, a, *extra), tau_pin)
         h = pin.rnea(pm, data, x, v, np.zeros(num.n)) + num.friction(v)

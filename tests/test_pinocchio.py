@@ -48,6 +48,8 @@ def test_dynamics(robot, zoo_module, oracle):
         assert rel(gen.gravity(q), g) < TOL
         h = pin.rnea(model, data, q, qd, z)
         assert rel(gen.coriolis(q, qd) @ qd, h - g) < TOL
+        # Pinocchio's Coriolis matrix is the Christoffel one too
+        assert rel(gen.coriolis(q, qd), pin.computeCoriolisMatrix(model, data, q, qd)) < TOL
         assert rel(gen.Mdot(q, qd) @ qd - gen.dTdq(q, qd), h - g) < TOL
         tau = pin.rnea(model, data, q, qd, qdd) + num.armature * qdd + num.friction(qd)
         assert rel(gen.inverse_dynamics(q, qd, qdd), tau) < TOL

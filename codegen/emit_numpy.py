@@ -9,7 +9,6 @@ from __future__ import annotations
 import textwrap
 from dataclasses import dataclass
 
-import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
 
 from .ir import Call, FunctionSpec, ModuleSpec, SolveSpec

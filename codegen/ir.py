@@ -53,9 +53,10 @@ class Output:
 class FunctionSpec:
     """A function: ordered arguments, one output array, and two kinds of named values.
 
-    locals: emitted as named assignments, in order, when the output needs them.
-    definitions: named subexpressions the lowering substitutes into the output before
-    common-subexpression elimination, so sharing is found across all of them.
+    locals: emitted first, as named assignments, when the output needs them.
+    definitions: named intermediates (a straight-line program); the lowering keeps
+    those the output reaches as assignments and runs one common-subexpression pass over
+    them and the output together.
     Both are (symbol, expression) pairs, each using only arguments and earlier names.
     """
 

@@ -1,8 +1,10 @@
 """Lowering: one common-subexpression elimination per function, over all its outputs.
 
-A LoweredFunction is straight-line code: the locals it needs, temporaries _t0, _t1, ...
-and the output entries, with integer powers up to 4 rewritten as products (by SymPy's
-rewriting optimizations, not by editing printed text), and its operation count.
+A LoweredFunction is straight-line code: the locals it needs (e.g. s1 = sin(q1)), then its
+definitions and temporaries _t0, _t1, ... in dependency order, then the output entries.
+Nodes are rebuilt without re-evaluation (SymPy's own `cse` re-evaluates every node it
+rebuilds, which dominated the run time); integer powers 2..4 become products. The
+operation count is stored with the function.
 """
 
 from __future__ import annotations

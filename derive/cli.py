@@ -11,7 +11,6 @@ import sys
 import tempfile
 import time
 import traceback
-from pathlib import Path
 
 from . import __version__
 from .errors import TableError

@@ -107,3 +107,23 @@ def test_import_generated_from_repo_root():
     r = subprocess.run([sys.executable, "-c", "import generated.puma560 as p; print(p.n, p.M([0]*6).shape)"],
                        cwd=REPO, capture_output=True, text=True)
     assert r.stdout.strip() == "6 (6, 6)", r.stderr
+
+
+def test_check_detects_a_wrong_module(tmp_path, monkeypatch, capsys):
+    """The comparison can fail: a module whose M is off by 1e-6 fails, and check exits 1."""
+    import types
+    from derive import load_robot
+    from derive.check import compare
+    from derive.export import generate, load
+    from derive.lagrange import euler_lagrange
+    model = euler_lagrange(load_robot("planar2r"))
+    good = load(generate(model.robot, tmp_path, model=model)[0])
+    bad = types.SimpleNamespace(**{k: getattr(good, k) for k in good.__all__})
+    bad.M = lambda q: good.M(q) + 1e-6
+    rows = {(r.quantity, r.reference): r for r in compare(model, bad, states=2, use_pinocchio=False)}
+    assert not rows[("M", "CRBA (numpy)")].ok and not rows[("M", "symbolic, evaluated")].ok
+    assert rows[("fk", "numeric frames")].ok
+    import derive.check
+    monkeypatch.setattr(derive.check, "compare", lambda *a, **k: list(rows.values()))
+    assert main(["check", "planar2r", "-q"]) == 1
+    assert "FAIL" in capsys.readouterr().out

@@ -3,6 +3,7 @@
 It knows nothing of robots, only the intermediate representation.
 """
 
+from .emit_c import emit_c
 from .emit_numpy import emit_numpy, lower_module
 from .ir import Argument, Call, FunctionSpec, ModuleSpec, Output, SolveSpec, validate
 from .load import load
@@ -10,15 +11,26 @@ from .manifest import MANIFEST, emit_manifest
 from .write import OutputError, write_folder
 
 __all__ = ["Argument", "Call", "FunctionSpec", "ModuleSpec", "Output", "SolveSpec",
-           "validate", "emit_numpy", "lower_module", "emit_manifest", "write_folder",
+           "validate", "emit_numpy", "emit_c", "BACKENDS", "lower_module", "emit_manifest", "write_folder",
            "OutputError", "load", "MANIFEST", "generate"]
 
 
-def generate(spec: ModuleSpec, outdir, *, meta: dict, force: bool = False):
-    """Validate, lower, emit and write `spec` to outdir/<name>; returns (folder, lowered)."""
+BACKENDS = ("numpy", "c", "all")
+
+
+def generate(spec: ModuleSpec, outdir, *, meta: dict, force: bool = False,
+             backend: str = "all"):
+    """Validate, lower, emit and write `spec` to outdir/<name>; returns (folder, lowered).
+
+    The numpy module is always written; backend "c" or "all" adds `<name>.h`, `<name>.c`.
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")
     validate(spec)
     lowered = lower_module(spec)
     files = emit_numpy(spec, lowered)
+    if backend in ("c", "all"):
+        files.update(emit_c(spec, lowered))
     ops = {k: {"adds": v.ops.adds, "muls": v.ops.muls, "divs": v.ops.divs,
                "functions": v.ops.functions, "total": v.ops.total}
            for k, v in lowered.items()}

@@ -19,6 +19,9 @@ def load(path: str | os.PathLike, backend: str = "numpy") -> ModuleType:
     Returns a module with `name`, `n`, `param_names` and the generated functions.
     Raises FileNotFoundError or ValueError with a one-line message.
     """
+    if backend == "c":
+        raise ValueError("backend 'c': the Python binding of the generated C is not available "
+                         "yet; compile <name>.c yourself or use backend='numpy'")
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")
     folder = Path(path)

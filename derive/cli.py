@@ -47,8 +47,9 @@ def _parser() -> argparse.ArgumentParser:
                                    "table or a zoo name) and write OUTDIR/<name>/.")
     g.add_argument("source", metavar="SOURCE", help="table file or zoo robot name")
     g.add_argument("-o", "--outdir", default="generated", help="output folder (default: ./generated)")
-    g.add_argument("--backend", default="numpy", choices=["numpy", "c", "all"],
-                   help="code to emit (default: numpy)")
+    g.add_argument("--backend", default="all", choices=["numpy", "c", "all"],
+                   help="numpy: the numpy module only; c or all: also the C99 header and "
+                        "source (default: all)")
     g.add_argument("--force", action="store_true",
                    help="replace an output folder that eomgen did not generate")
     g.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
@@ -93,16 +94,14 @@ def _params(robot, pairs: list[str], seed: int) -> dict[str, float]:
 def _generate(args) -> int:
     from .export import generate
     from .lagrange import euler_lagrange
-    if args.backend != "numpy":
-        raise UsageError(f"--backend {args.backend}: the C backend is not available yet; "
-                         "use --backend numpy")
     progress = _Progress(args.quiet)
     robot = load_robot(args.source)
     progress(f"read {robot.file}: {robot.name}, {robot.n} joints ({robot.joint_types}), "
              f"{robot.convention} DH")
     model = euler_lagrange(robot)
     progress(f"derived the Euler-Lagrange terms ({len(model.program.definitions)} intermediates)")
-    folder, lowered = generate(robot, args.outdir, force=args.force, model=model)
+    folder, lowered = generate(robot, args.outdir, force=args.force, model=model,
+                               backend=args.backend)
     total = sum(f.ops.total for f in lowered.values())
     progress(f"wrote {folder} ({total} operations in {len(lowered)} functions)")
     print(folder)

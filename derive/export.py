@@ -128,10 +128,12 @@ def manifest_meta(robot: Robot) -> dict:
 
 
 def generate(robot: Robot, outdir: str | os.PathLike = "generated", *, force: bool = False,
-             model: Model | None = None):
-    """Derive (unless `model` is given), emit and write robot's module to outdir/<name>.
+             model: Model | None = None, backend: str = "all"):
+    """Derive (unless `model` is given), emit and write robot's module to outdir/<name>:
+    numpy always, C too for backend "c" or "all".
 
     Returns (folder, {function name: LoweredFunction}).
     """
     model = model or euler_lagrange(robot)
-    return codegen.generate(module_spec(model), outdir, meta=manifest_meta(robot), force=force)
+    return codegen.generate(module_spec(model), outdir, meta=manifest_meta(robot), force=force,
+                            backend=backend)

@@ -15,7 +15,9 @@ from functools import lru_cache
 
 import sympy as sp
 
-_RESERVED_PATTERN = re.compile(r"(q|qd|qdd|s|c|tau|_t)\d+\Z|_.*")
+# Names starting or ending with "_" are reserved: intermediates are _R1_00 in Python and
+# R1_00_ in C (leading underscores before a capital are reserved in C).
+_RESERVED_PATTERN = re.compile(r"(q|qd|qdd|s|c|tau|_t)\d+\Z|_.*|.*_\Z")
 # Names the generated numpy and C code uses itself, plus C keywords.
 _RESERVED_NAMES = frozenset("""
 pi sqrt sin cos numpy np math params q qd qdd tau out shape name n param_names

@@ -1,0 +1,165 @@
+"""The C emitter: a ModuleSpec becomes a C99 header and source.
+
+C99, no allocation, no globals, reentrant: `const double *` inputs, caller-owned
+row-major outputs, one function per quantity named `<module>_<function>`. A SolveSpec
+becomes a function that solves its system by Gaussian elimination with partial pivoting
+on stack arrays and returns 0, or -1 when the matrix is singular.
+"""
+
+from __future__ import annotations
+
+import textwrap
+from dataclasses import dataclass
+
+import sympy as sp
+from sympy.printing.c import C99CodePrinter
+
+from .ir import Call, FunctionSpec, ModuleSpec, SolveSpec
+from .lower import LoweredFunction
+from .templating import render
+
+
+def c_name(sym: sp.Symbol) -> str:
+    """Identifiers that start with an underscore are reserved in C: `_R1_00` -> `R1_00_`."""
+    return sym.name[1:] + "_" if sym.name.startswith("_") else sym.name
+
+
+class _Printer(C99CodePrinter):
+    def __init__(self):
+        super().__init__({"order": "none"})
+
+    def _print_Symbol(self, expr):
+        return c_name(expr)
+
+    def _print_Float(self, expr):
+        return repr(float(expr))
+
+    def _print_Piecewise(self, expr):
+        out = self._print(expr.args[-1].expr) if expr.args[-1].cond == sp.true else "NAN"
+        for value, cond in reversed(expr.args[:-1] if expr.args[-1].cond == sp.true else expr.args):
+            out = f"(({self._print(cond)}) ? ({self._print(value)}) : ({out}))"
+        return out
+
+
+@dataclass(frozen=True)
+class _CFunction:
+    name: str
+    signature: str
+    doc: tuple[str, ...]
+    body: tuple[str, ...]
+    returns_status: bool
+
+
+def _size(shape: tuple[int, ...]) -> int:
+    out = 1
+    for s in shape:
+        out *= s
+    return out
+
+
+def _signature(prefix: str, f, out_size: int) -> str:
+    args = ", ".join(f"const double *{a.name}" for a in f.arguments)
+    ret = "int" if isinstance(f, SolveSpec) else "void"
+    return f"{ret} {prefix}_{f.name}({args}, double *out)"
+
+
+def _function_body(lf: LoweredFunction, printer: _Printer) -> list[str]:
+    f = lf.spec
+    used = set()
+    for _, e in lf.locals + lf.temporaries:
+        used |= e.free_symbols
+    for e in lf.entries:
+        used |= e.free_symbols
+    lines = [f"(void){a.name};" for a in f.arguments]
+    for a in f.arguments:
+        for k, s in enumerate(a.symbols):
+            if s in used:
+                lines.append(f"const double {c_name(s)} = {a.name}[{k}];")
+    for s, e in lf.locals + lf.temporaries:
+        lines.append(f"const double {c_name(s)} = {printer.doprint(e)};")
+    for k, e in enumerate(lf.entries):
+        lines.append(f"out[{k}] = {printer.doprint(e)};")
+    return lines
+
+
+def _solve_body(prefix: str, f: SolveSpec) -> list[str]:
+    n = f.shape[0]
+    call_args = {}
+    lines = [f"double A[{n * n}], b[{n}], t[{n}];", "int i, j, k;"]
+    lines.append(f"{prefix}_{f.matrix.function}({', '.join(f.matrix.arguments)}, A);")
+    first = True
+    for sign, term in f.rhs:
+        if isinstance(term, Call):
+            lines.append(f"{prefix}_{term.function}({', '.join(term.arguments)}, t);")
+            src = "t[i]"
+        else:
+            src = f"{term}[i]"
+        op = "=" if first else ("+=" if sign > 0 else "-=")
+        val = src if (sign > 0 or not first) else f"-{src}"
+        lines.append(f"for (i = 0; i < {n}; ++i) b[i] {op} {val};")
+        first = False
+    del call_args
+    lines += [
+        "/* Gaussian elimination with partial pivoting */",
+        f"for (k = 0; k < {n}; ++k) {{",
+        "    int p = k;",
+        "    double big = fabs(A[k * %d + k]);" % n,
+        f"    for (i = k + 1; i < {n}; ++i) {{",
+        f"        if (fabs(A[i * {n} + k]) > big) {{ big = fabs(A[i * {n} + k]); p = i; }}",
+        "    }",
+        "    if (!(big > 0.0)) return -1;",
+        "    if (p != k) {",
+        f"        for (j = 0; j < {n}; ++j) {{ double s = A[k * {n} + j]; "
+        f"A[k * {n} + j] = A[p * {n} + j]; A[p * {n} + j] = s; }}",
+        "        { double s = b[k]; b[k] = b[p]; b[p] = s; }",
+        "    }",
+        f"    for (i = k + 1; i < {n}; ++i) {{",
+        f"        double m = A[i * {n} + k] / A[k * {n} + k];",
+        f"        for (j = k; j < {n}; ++j) A[i * {n} + j] -= m * A[k * {n} + j];",
+        "        b[i] -= m * b[k];",
+        "    }",
+        "}",
+        f"for (i = {n} - 1; i >= 0; --i) {{",
+        "    double s = b[i];",
+        f"    for (j = i + 1; j < {n}; ++j) s -= A[i * {n} + j] * out[j];",
+        f"    out[i] = s / A[i * {n} + i];",
+        "}",
+        "return 0;",
+    ]
+    return lines
+
+
+def _doc(f, out_size: int, shape) -> tuple[str, ...]:
+    lines = textwrap.wrap(f.doc, 84)
+    for a in f.arguments:
+        lines.append(f"{a.name}: {a.size} doubles{' (' + a.doc + ')' if a.doc else ''}")
+    dims = " x ".join(str(s) for s in shape) if shape else "scalar"
+    lines.append(f"out: {out_size} doubles, {dims}, row-major")
+    if isinstance(f, SolveSpec):
+        lines.append("Returns 0, or -1 (out undefined) when the matrix is singular.")
+    return tuple(lines)
+
+
+def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, str]:
+    """Render `spec` as {relative path: text}: `<name>.h` and `<name>.c`."""
+    printer = _Printer()
+    prefix = spec.name
+    functions = []
+    for f in spec.functions:
+        if isinstance(f, FunctionSpec):
+            shape = f.output.shape
+            size = _size(shape)
+            lf = lowered[f.name]
+            doc = _doc(f, size, shape) + (f"Cost: {lf.ops}.",)
+            functions.append(_CFunction(f.name, _signature(prefix, f, size), doc,
+                                        tuple(_function_body(lf, printer)), False))
+        else:
+            size = _size(f.shape)
+            functions.append(_CFunction(f.name, _signature(prefix, f, size),
+                                        _doc(f, size, f.shape), tuple(_solve_body(prefix, f)), True))
+    guard = f"EOMGEN_{prefix.upper()}_H"
+    consts = [(k, v) for k, v in spec.constants if isinstance(v, int) and not isinstance(v, bool)]
+    header = render("c/module.h.jinja", header=spec.header, doc=spec.doc, guard=guard,
+                    prefix=prefix.upper(), constants=consts, functions=functions)
+    source = render("c/module.c.jinja", header=spec.header, name=prefix, functions=functions)
+    return {f"{prefix}.h": header, f"{prefix}.c": source}

@@ -7,7 +7,7 @@ from .emit_c import emit_c
 from .emit_numpy import emit_numpy, lower_module
 from .ir import Argument, Call, FunctionSpec, ModuleSpec, Output, SolveSpec, validate
 from .load import load
-from .manifest import MANIFEST, emit_manifest
+from .manifest import MANIFEST, emit_manifest, interface
 from .write import OutputError, write_folder
 
 __all__ = ["Argument", "Call", "FunctionSpec", "ModuleSpec", "Output", "SolveSpec",
@@ -34,5 +34,5 @@ def generate(spec: ModuleSpec, outdir, *, meta: dict, force: bool = False,
     ops = {k: {"adds": v.ops.adds, "muls": v.ops.muls, "divs": v.ops.divs,
                "functions": v.ops.functions, "total": v.ops.total}
            for k, v in lowered.items()}
-    files[MANIFEST] = emit_manifest(spec.name, meta, files, ops)
+    files[MANIFEST] = emit_manifest(spec.name, meta, files, ops, interface(spec))
     return write_folder(files, outdir, spec.name, force=force), lowered

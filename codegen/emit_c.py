@@ -4,6 +4,9 @@ C99, no allocation, no globals, reentrant: `const double *` inputs, caller-owned
 row-major outputs, one function per quantity named `<module>_<function>`. A SolveSpec
 becomes a function that solves its system by Gaussian elimination with partial pivoting
 on stack arrays and returns 0, or -1 when the matrix is singular.
+
+Every function also has a batch entry point `<module>_<function>_batch(size_t count,
+...)`: the same arguments, each holding `count` consecutive states, looped in C.
 """
 
 from __future__ import annotations
@@ -48,6 +51,9 @@ class _CFunction:
     doc: tuple[str, ...]
     body: tuple[str, ...]
     returns_status: bool
+    batch_signature: str
+    batch_doc: tuple[str, ...]
+    batch_body: tuple[str, ...]
 
 
 def _size(shape: tuple[int, ...]) -> int:
@@ -61,6 +67,20 @@ def _signature(prefix: str, f, out_size: int) -> str:
     args = ", ".join(f"const double *{a.name}" for a in f.arguments)
     ret = "int" if isinstance(f, SolveSpec) else "void"
     return f"{ret} {prefix}_{f.name}({args}, double *out)"
+
+
+def _batch(prefix: str, f, out_size: int) -> tuple[str, tuple[str, ...], tuple[str, ...]]:
+    """The batch entry point: signature, doc and body looping the single-state function."""
+    args = ", ".join(f"const double *{a.name}" for a in f.arguments)
+    status = isinstance(f, SolveSpec)
+    sig = f"{'int' if status else 'void'} {prefix}_{f.name}_batch(size_t count, {args}, double *out)"
+    call = ", ".join(f"{a.name} + i * {a.size}" for a in f.arguments)
+    call = f"{prefix}_{f.name}({call}, out + i * {out_size})"
+    if not status:
+        return sig, _batch_doc(f, out_size), ("size_t i;", "for (i = 0; i < count; ++i) " + call + ";")
+    return sig, _batch_doc(f, out_size), ("size_t i;", "int status = 0;",
+                 "for (i = 0; i < count; ++i) if (" + call + " != 0) status = -1;",
+                 "return status;")
 
 
 def _function_body(lf: LoweredFunction, printer: _Printer) -> list[str]:
@@ -129,6 +149,15 @@ def _solve_body(prefix: str, f: SolveSpec) -> list[str]:
     return lines
 
 
+def _batch_doc(f, out_size: int) -> tuple[str, ...]:
+    lines = [f"{f.name} at `count` states: each argument holds count consecutive vectors "
+             f"(count x size), out holds count x {out_size} doubles."]
+    if isinstance(f, SolveSpec):
+        lines.append("Returns 0, or -1 when the matrix is singular at some state (its out is "
+                     "undefined; the others are solved).")
+    return tuple(line for text in lines for line in textwrap.wrap(text, 84))
+
+
 def _doc(f, out_size: int, shape) -> tuple[str, ...]:
     lines = textwrap.wrap(f.doc, 84)
     for a in f.arguments:
@@ -151,12 +180,13 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
             size = _size(shape)
             lf = lowered[f.name]
             doc = _doc(f, size, shape) + (f"Cost: {lf.ops}.",)
-            functions.append(_CFunction(f.name, _signature(prefix, f, size), doc,
-                                        tuple(_function_body(lf, printer)), False))
+            body, status = tuple(_function_body(lf, printer)), False
         else:
-            size = _size(f.shape)
-            functions.append(_CFunction(f.name, _signature(prefix, f, size),
-                                        _doc(f, size, f.shape), tuple(_solve_body(prefix, f)), True))
+            shape = f.shape
+            size = _size(shape)
+            doc, body, status = _doc(f, size, shape), tuple(_solve_body(prefix, f)), True
+        functions.append(_CFunction(f.name, _signature(prefix, f, size), doc, body, status,
+                                    *_batch(prefix, f, size)))
     guard = f"EOMGEN_{prefix.upper()}_H"
     consts = [(k, v) for k, v in spec.constants if isinstance(v, int) and not isinstance(v, bool)]
     header = render("c/module.h.jinja", header=spec.header, doc=spec.doc, guard=guard,

@@ -1,29 +1,22 @@
-"""Loading a generated folder as a module-like object."""
+"""Loading a generated folder as a module-like object, with the numpy or the C backend."""
 
 from __future__ import annotations
 
+import importlib.machinery
 import importlib.util
 import os
 import sys
+import warnings
 from pathlib import Path
 from types import ModuleType
 
+from .build import BuildError, build
 from .manifest import MANIFEST, read_manifest
 
-BACKENDS = ("numpy",)
+BACKENDS = ("auto", "c", "numpy")
 
 
-def load(path: str | os.PathLike, backend: str = "numpy") -> ModuleType:
-    """Import the generated module in `path` (its folder, or the folder's manifest.json).
-
-    Returns a module with `name`, `n`, `param_names` and the generated functions.
-    Raises FileNotFoundError or ValueError with a one-line message.
-    """
-    if backend == "c":
-        raise ValueError("backend 'c': the Python binding of the generated C is not available "
-                         "yet; compile <name>.c yourself or use backend='numpy'")
-    if backend not in BACKENDS:
-        raise ValueError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")
+def _manifest(path) -> tuple[Path, dict]:
     folder = Path(path)
     if folder.name == MANIFEST:
         folder = folder.parent
@@ -31,9 +24,39 @@ def load(path: str | os.PathLike, backend: str = "numpy") -> ModuleType:
     if not manifest_path.is_file():
         raise FileNotFoundError(f"{folder}: no {MANIFEST}; not a folder written by eomgen generate")
     try:
-        manifest = read_manifest(manifest_path.read_text(encoding="utf-8"))
+        return folder, read_manifest(manifest_path.read_text(encoding="utf-8"))
     except ValueError as exc:
         raise ValueError(f"{manifest_path}: {exc}") from None
+
+
+def load(path: str | os.PathLike, backend: str = "auto", *,
+         cache: str | os.PathLike | None = None) -> ModuleType:
+    """The generated module in `path` (its folder, or the folder's manifest.json).
+
+    backend "numpy" imports `<name>.py`; "c" builds (once, into the build cache, see
+    codegen.build) and imports the C extension, with the same functions, argument names,
+    shapes and batch broadcasting; "auto" takes C when the folder has it and it builds,
+    else numpy with one warning saying why. The module has `name`, `n`, `joint_types`,
+    `convention`, `param_names`, `backend` and the generated functions.
+    Raises FileNotFoundError or ValueError with a one-line message, and BuildError
+    (backend "c") when the C cannot be built.
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")
+    folder, manifest = _manifest(path)
+    if backend == "numpy":
+        return _load_numpy(folder, manifest)
+    if backend == "c":
+        return _load_c(folder, manifest, cache)
+    try:
+        return _load_c(folder, manifest, cache)
+    except BuildError as exc:
+        warnings.warn(f"eomgen: using the numpy backend for {manifest['name']}: {exc}",
+                      RuntimeWarning, stacklevel=2)
+        return _load_numpy(folder, manifest)
+
+
+def _load_numpy(folder: Path, manifest: dict) -> ModuleType:
     name = manifest["name"]
     source = folder / f"{name}.py"
     digest = manifest["files"].get(f"{name}.py", "")[:16]
@@ -45,5 +68,24 @@ def load(path: str | os.PathLike, backend: str = "numpy") -> ModuleType:
         raise FileNotFoundError(f"{source}: cannot be imported")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
+    module.backend = "numpy"
+    sys.modules[module_name] = module
+    return module
+
+
+def _load_c(folder: Path, manifest: dict, cache) -> ModuleType:
+    path = build(folder, manifest, cache=cache)
+    module_name = path.name.split(".")[0]
+    if module_name in sys.modules:
+        return sys.modules[module_name]
+    loader = importlib.machinery.ExtensionFileLoader(module_name, str(path))
+    spec = importlib.util.spec_from_file_location(module_name, path, loader=loader)
+    module = importlib.util.module_from_spec(spec)
+    loader.exec_module(module)
+    for key, value in manifest["interface"]["constants"].items():
+        setattr(module, key, tuple(value) if isinstance(value, list) else value)
+    module.backend = "c"
+    module.__all__ = [*manifest["interface"]["constants"],
+                      *(f["name"] for f in manifest["interface"]["functions"])]
     sys.modules[module_name] = module
     return module

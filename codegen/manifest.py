@@ -6,11 +6,32 @@ import hashlib
 import json
 
 MANIFEST = "manifest.json"
-FORMAT = 1
+FORMAT = 2
 
 
-def emit_manifest(name: str, meta: dict, files: dict[str, str], ops: dict[str, dict]) -> str:
-    """JSON text: `meta` (from the caller), file hashes and operation counts, sorted keys."""
+def interface(spec) -> dict:
+    """The module's API as data: its constants and, per function, its arguments (name,
+    size, doc), output shape and docstring; what the C binding is rendered from."""
+    from .ir import SolveSpec
+
+    functions = []
+    for f in spec.functions:
+        solve = isinstance(f, SolveSpec)
+        functions.append({
+            "name": f.name,
+            "doc": f.doc,
+            "arguments": [{"name": a.name, "size": a.size, "doc": a.doc} for a in f.arguments],
+            "shape": list(f.shape if solve else f.output.shape),
+            "solve": f.matrix.function if solve else None,
+        })
+    constants = {k: list(v) if isinstance(v, tuple) else v for k, v in spec.constants}
+    return {"constants": constants, "functions": functions}
+
+
+def emit_manifest(name: str, meta: dict, files: dict[str, str], ops: dict[str, dict],
+                  api: dict | None = None) -> str:
+    """JSON text: `meta` (from the caller), file hashes, operation counts and the API
+    (`interface`), sorted keys."""
     body = {
         "format": FORMAT,
         "generator": "eomgen",
@@ -19,6 +40,7 @@ def emit_manifest(name: str, meta: dict, files: dict[str, str], ops: dict[str, d
         "files": {path: hashlib.sha256(text.encode()).hexdigest()
                   for path, text in sorted(files.items())},
         "operations": ops,
+        **({"interface": api} if api is not None else {}),
     }
     return json.dumps(body, indent=2, sort_keys=True) + "\n"
 

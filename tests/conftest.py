@@ -24,7 +24,7 @@ def zoo_module():
 
     def get(name):
         if name not in cache:
-            cache[name] = codegen.load(GENERATED / name)
+            cache[name] = codegen.load(GENERATED / name, backend="numpy")
         return cache[name]
     return get
 

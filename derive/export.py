@@ -85,10 +85,12 @@ def module_spec(model: Model) -> ModuleSpec:
         fn("kinetic_energy", ("q", "qd"), model.T, (), "Kinetic energy T, scalar (J)."),
         fn("potential_energy", ("q",), model.V, (),
            "Potential energy V, scalar (J), zero with every centre of mass at the base origin."),
-        fn("nonlinear_effects", ("q", "qd"), model.nonlinear_effects, (n,),
-           "Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction."),
-        fn("inverse_dynamics", ("q", "qd", "qdd"), model.tau, (n,),
-           "Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,)."),
+        fn("nonlinear_effects", ("q", "qd"), model.rnea_nonlinear, (n,),
+           "Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction "
+           "(computed by recursive Newton-Euler)."),
+        fn("inverse_dynamics", ("q", "qd", "qdd"), model.rnea_tau, (n,),
+           "Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) "
+           "(computed by recursive Newton-Euler)."),
         SolveSpec("forward_dynamics",
                   "Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear "
                   "solve; a singular M raises numpy.linalg.LinAlgError.",

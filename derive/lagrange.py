@@ -5,7 +5,8 @@
 
 Derivatives are taken with the memoized chain-rule operator of derive.calculus on the
 shared graph of M, never on expanded expressions and never with `simplify`:
-  dM/dq_k  once per joint; Mdot = sum_k qd_k dM/dq_k; (dT/dq)_k = 1/2 qd^T dM/dq_k qd;
+  dM/dq_k  once per joint; Mdot = d/dt M in forward mode along the motion (the same
+  value as sum_k qd_k dM/dq_k, in fewer operations); (dT/dq)_k = 1/2 qd^T dM/dq_k qd;
   C_kj = sum_i Gamma_ijk qd_i with the Christoffel symbols
   Gamma_ijk = 1/2 (dM_kj/dq_i + dM_ki/dq_j - dM_ij/dq_k),
 so that Mdot - 2C is skew-symmetric and C qd = Mdot qd - dT/dq.
@@ -17,7 +18,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from . import symbols
+from . import newton_euler, symbols
 from .calculus import Derivative
 from .energy import kinetic_energy, mass_matrix, potential_energy
 from .kinematics import Chain, chain, fk, jacobian
@@ -31,6 +32,8 @@ class Model:
 
     fk (4, 4) pose of frame {n} in {0}; jacobian, jacobian_dot (6, n), rows [omega; v],
     base axes; M, Mdot, C (n, n) joint space; dTdq, dVdq, friction, tau (n, 1); T, V scalars.
+    rnea_tau, rnea_nonlinear (n, 1): the same tau and tau(qdd = 0) by recursive
+    Newton-Euler (derive.newton_euler), motors and friction included: fewer operations.
     """
 
     robot: Robot
@@ -47,6 +50,8 @@ class Model:
     friction: sp.Matrix
     T: sp.Expr
     V: sp.Expr
+    rnea_tau: sp.Matrix
+    rnea_nonlinear: sp.Matrix
 
     @property
     def nonlinear_effects(self) -> sp.Matrix:
@@ -101,18 +106,26 @@ def friction(robot: Robot) -> sp.Matrix:
     return sp.Matrix(out)
 
 
-def euler_lagrange(robot: Robot) -> Model:
-    """Derive every quantity of `Model` for `robot`."""
+def euler_lagrange(robot: Robot, mass: str = "crba") -> Model:
+    """Derive every quantity of `Model` for `robot`.
+
+    mass: "crba" builds M by composite rigid bodies in link frames (fewest operations),
+    "jacobian" from the base-frame link Jacobians (derive.energy); both are tested equal.
+    """
     n = robot.n
-    _, qd, _ = symbols.joint_symbols(n)
+    _, qd, qdd = symbols.joint_symbols(n)
     program = Program()
     ch = chain(robot, program)
-    M = mass_matrix(ch)
+    if mass == "crba":
+        M = newton_euler.crba(robot, program)
+    elif mass == "jacobian":
+        M = mass_matrix(ch)
+    else:
+        raise ValueError(f"mass: expected 'crba' or 'jacobian', got {mass!r}")
     dq = partials(robot, program)
     dM = [d.matrix(M) for d in dq]
-    Mdot = sp.zeros(n, n)
-    for k in range(n):
-        Mdot += qd[k] * dM[k]
+    ddt = time_derivative(robot, program)
+    Mdot = ddt.matrix(M)   # forward mode along the motion: cheaper than sum_k qd_k dM/dq_k
     v = sp.Matrix(qd)
     dTdq = sp.Matrix([(v.T * dM[k] * v)[0, 0] / 2 for k in range(n)])
     V = potential_energy(ch)
@@ -123,7 +136,13 @@ def euler_lagrange(robot: Robot) -> Model:
             C[k, j] = sp.Add(*[(dM[i][k, j] + dM[j][k, i] - dM[k][i, j]) * qd[i]
                                for i in range(n)]) / 2
     J = jacobian(ch)
-    Jdot = time_derivative(robot, program).matrix(J)
+    Jdot = ddt.matrix(J)
+    fr = friction(robot)
+    w = newton_euler.velocities(robot, program)
+    motors = sp.Matrix([link.motor_inertia * link.gear_ratio ** 2 * a
+                        for link, a in zip(robot.links, qdd)])
+    rnea_tau = newton_euler.rnea(robot, program, w, qdd, "id") + motors + fr
+    rnea_nonlinear = newton_euler.rnea(robot, program, w, [0] * n, "h") + fr
     return Model(robot=robot, chain=ch, program=program, fk=fk(ch), jacobian=J, jacobian_dot=Jdot, M=M,
-                 Mdot=Mdot, dTdq=dTdq, dVdq=dVdq, C=C, friction=friction(robot),
-                 T=kinetic_energy(M, qd), V=V)
+                 Mdot=Mdot, dTdq=dTdq, dVdq=dVdq, C=C, friction=fr,
+                 T=kinetic_energy(M, qd), V=V, rnea_tau=rnea_tau, rnea_nonlinear=rnea_nonlinear)

@@ -21,6 +21,8 @@
 #ifndef EOMGEN_PANDA_H
 #define EOMGEN_PANDA_H
 
+#include <stddef.h>
+
 #define PANDA_N 7
 
 /*
@@ -32,6 +34,12 @@
 void panda_fk(const double *q, double *out);
 
 /*
+ * fk at `count` states: each argument holds count consecutive vectors (count x size),
+ * out holds count x 16 doubles.
+ */
+void panda_fk_batch(size_t count, const double *q, double *out);
+
+/*
  * Geometric Jacobian of the origin of frame {n}, 6 x n, rows [omega; v], base-frame
  * axes.
  * q: 7 doubles (joint positions (rad or m))
@@ -39,6 +47,12 @@ void panda_fk(const double *q, double *out);
  * Cost: 225 ops (61 add, 152 mul, 0 div, 12 function).
  */
 void panda_jacobian(const double *q, double *out);
+
+/*
+ * jacobian at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 42 doubles.
+ */
+void panda_jacobian_batch(size_t count, const double *q, double *out);
 
 /*
  * Time derivative of `jacobian`, 6 x n, rows [omega; v], base-frame axes.
@@ -50,30 +64,54 @@ void panda_jacobian(const double *q, double *out);
 void panda_jacobian_dot(const double *q, const double *qd, double *out);
 
 /*
+ * jacobian_dot at `count` states: each argument holds count consecutive vectors (count
+ * x size), out holds count x 42 doubles.
+ */
+void panda_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out);
+
+/*
  * Generalized inertia matrix M(q), n x n, motor inertia included.
  * q: 7 doubles (joint positions (rad or m))
  * out: 49 doubles, 7 x 7, row-major
- * Cost: 2991 ops (1004 add, 1973 mul, 0 div, 14 function).
+ * Cost: 511 ops (171 add, 328 mul, 0 div, 12 function).
  */
 void panda_M(const double *q, double *out);
+
+/*
+ * M at `count` states: each argument holds count consecutive vectors (count x size),
+ * out holds count x 49 doubles.
+ */
+void panda_M_batch(size_t count, const double *q, double *out);
 
 /*
  * Time derivative of M, n x n.
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 49 doubles, 7 x 7, row-major
- * Cost: 25313 ops (8741 add, 16558 mul, 0 div, 14 function).
+ * Cost: 1621 ops (468 add, 1141 mul, 0 div, 12 function).
  */
 void panda_Mdot(const double *q, const double *qd, double *out);
+
+/*
+ * Mdot at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 49 doubles.
+ */
+void panda_Mdot_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Partial derivative of the kinetic energy by q, (n,).
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 7 doubles, 7, row-major
- * Cost: 25726 ops (8909 add, 16803 mul, 0 div, 14 function).
+ * Cost: 2262 ops (724 add, 1526 mul, 0 div, 12 function).
  */
 void panda_dTdq(const double *q, const double *qd, double *out);
+
+/*
+ * dTdq at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 7 doubles.
+ */
+void panda_dTdq_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
@@ -84,14 +122,26 @@ void panda_dTdq(const double *q, const double *qd, double *out);
 void panda_gravity(const double *q, double *out);
 
 /*
+ * gravity at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 7 doubles.
+ */
+void panda_gravity_batch(size_t count, const double *q, double *out);
+
+/*
  * Coriolis matrix C(q, qd), n x n, Christoffel form: Mdot - 2C is skew-symmetric and C
  * qd = Mdot qd - dT/dq.
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 49 doubles, 7 x 7, row-major
- * Cost: 26370 ops (9119 add, 17237 mul, 0 div, 14 function).
+ * Cost: 2766 ops (878 add, 1876 mul, 0 div, 12 function).
  */
 void panda_coriolis(const double *q, const double *qd, double *out);
+
+/*
+ * coriolis at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 49 doubles.
+ */
+void panda_coriolis_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Joint friction torque, (n,): G^2 B qd + |G| Tc(sign qd); zero at qd = 0.
@@ -102,13 +152,25 @@ void panda_coriolis(const double *q, const double *qd, double *out);
 void panda_friction(const double *qd, double *out);
 
 /*
+ * friction at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 7 doubles.
+ */
+void panda_friction_batch(size_t count, const double *qd, double *out);
+
+/*
  * Kinetic energy T, scalar (J).
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 3102 ops (1052 add, 2036 mul, 0 div, 14 function).
+ * Cost: 622 ops (219 add, 391 mul, 0 div, 12 function).
  */
 void panda_kinetic_energy(const double *q, const double *qd, double *out);
+
+/*
+ * kinetic_energy at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 1 doubles.
+ */
+void panda_kinetic_energy_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Potential energy V, scalar (J), zero with every centre of mass at the base origin.
@@ -119,23 +181,43 @@ void panda_kinetic_energy(const double *q, const double *qd, double *out);
 void panda_potential_energy(const double *q, double *out);
 
 /*
- * Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction.
+ * potential_energy at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 1 doubles.
+ */
+void panda_potential_energy_batch(size_t count, const double *q, double *out);
+
+/*
+ * Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction (computed by
+ * recursive Newton-Euler).
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 7 doubles, 7, row-major
- * Cost: 26161 ops (9137 add, 17010 mul, 0 div, 14 function).
+ * Cost: 849 ops (279 add, 558 mul, 0 div, 12 function).
  */
 void panda_nonlinear_effects(const double *q, const double *qd, double *out);
 
 /*
- * Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,).
+ * nonlinear_effects at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 7 doubles.
+ */
+void panda_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out);
+
+/*
+ * Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) (computed by
+ * recursive Newton-Euler).
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * qdd: 7 doubles (joint accelerations)
  * out: 7 doubles, 7, row-major
- * Cost: 27100 ops (9520 add, 17566 mul, 0 div, 14 function).
+ * Cost: 880 ops (294 add, 574 mul, 0 div, 12 function).
  */
 void panda_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
+
+/*
+ * inverse_dynamics at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 7 doubles.
+ */
+void panda_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out);
 
 /*
  * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve; a
@@ -147,5 +229,13 @@ void panda_inverse_dynamics(const double *q, const double *qd, const double *qdd
  * Returns 0, or -1 (out undefined) when the matrix is singular.
  */
 int panda_forward_dynamics(const double *q, const double *qd, const double *tau, double *out);
+
+/*
+ * forward_dynamics at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 7 doubles.
+ * Returns 0, or -1 when the matrix is singular at some state (its out is undefined;
+ * the others are solved).
+ */
+int panda_forward_dynamics_batch(size_t count, const double *q, const double *qd, const double *tau, double *out);
 
 #endif

@@ -47,6 +47,12 @@ void planar2r_fk(const double *q, double *out)
     out[15] = 1;
 }
 
+void planar2r_fk_batch(size_t count, const double *q, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar2r_fk(q + i * 2, out + i * 16);
+}
+
 void planar2r_jacobian(const double *q, double *out)
 {
     (void)q;
@@ -70,6 +76,12 @@ void planar2r_jacobian(const double *q, double *out)
     out[9] = p2_0_ - c1;
     out[10] = 0;
     out[11] = 0;
+}
+
+void planar2r_jacobian_batch(size_t count, const double *q, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar2r_jacobian(q + i * 2, out + i * 12);
 }
 
 void planar2r_jacobian_dot(const double *q, const double *qd, double *out)
@@ -101,147 +113,74 @@ void planar2r_jacobian_dot(const double *q, const double *qd, double *out)
     out[11] = 0;
 }
 
+void planar2r_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar2r_jacobian_dot(q + i * 2, qd + i * 2, out + i * 12);
+}
+
 void planar2r_M(const double *q, double *out)
 {
     (void)q;
-    const double q1 = q[0];
     const double q2 = q[1];
-    const double s1 = sin(q1);
-    const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
-    const double t0_ = c1*c2;
-    const double t1_ = -s1*s2;
-    const double R2_00_ = t0_ + t1_;
-    const double t2_ = c1*s2;
-    const double t3_ = c2*s1;
-    const double R2_10_ = t2_ + t3_;
-    const double p2_0_ = c1 + t0_ + t1_;
-    const double p2_1_ = s1 + t2_ + t3_;
-    const double pc2_0_ = p2_0_ - 0.5*R2_00_;
-    const double pc2_1_ = p2_1_ - 0.5*R2_10_;
-    const double M1_1_ = 0.16666666666666666 + pc2_0_*pc2_0_ + pc2_1_*pc2_1_ + 0.25*(c1*c1) + 0.25*(s1*s1);
-    const double t4_ = pc2_0_ - c1;
-    const double t5_ = s1 - pc2_1_;
-    const double M1_2_ = 0.08333333333333333 + pc2_0_*t4_ - pc2_1_*t5_;
-    const double M2_2_ = 0.08333333333333333 + t4_*t4_ + t5_*t5_;
+    const double hc1_0_ = -0.5 + 0.5*c2;
+    const double Sn1_1_2_ = 0.6666666666666666 + hc1_0_;
+    const double Sf1_1_1_ = 2 + hc1_0_;
+    const double Sn2_1_2_ = -0.16666666666666669 + 0.5*(c2*c2) + 0.5*(s2*s2);
+    const double M1_1_ = Sf1_1_1_ + Sn1_1_2_;
+    const double M1_2_ = Sn2_1_2_ + 0.5*c2;
     out[0] = M1_1_;
     out[1] = M1_2_;
     out[2] = M1_2_;
-    out[3] = M2_2_;
+    out[3] = 0.3333333333333333;
+}
+
+void planar2r_M_batch(size_t count, const double *q, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar2r_M(q + i * 2, out + i * 4);
 }
 
 void planar2r_Mdot(const double *q, const double *qd, double *out)
 {
     (void)q;
     (void)qd;
-    const double q1 = q[0];
     const double q2 = q[1];
-    const double qd1 = qd[0];
     const double qd2 = qd[1];
-    const double s1 = sin(q1);
-    const double c1 = cos(q1);
     const double s2 = sin(q2);
-    const double c2 = cos(q2);
-    const double t0_ = c1*c2;
-    const double t1_ = -s1*s2;
-    const double t2_ = t0_ + t1_;
-    const double R2_00_ = t2_;
-    const double t3_ = c1*s2;
-    const double t4_ = c2*s1;
-    const double R2_10_ = t3_ + t4_;
-    const double t5_ = c1 + t0_ + t1_;
-    const double p2_0_ = t5_;
-    const double p2_1_ = s1 + t3_ + t4_;
-    const double pc2_0_ = p2_0_ - 0.5*R2_00_;
-    const double pc2_1_ = p2_1_ - 0.5*R2_10_;
-    const double t6_ = -c1*s2;
-    const double t7_ = -c2*s1;
-    const double p2_0_q1_ = -s1 + t6_ + t7_;
-    const double t8_ = t6_ + t7_;
-    const double R2_00_q1_ = t8_;
-    const double pc2_0_q1_ = p2_0_q1_ - 0.5*R2_00_q1_;
-    const double p2_1_q1_ = t5_;
-    const double R2_10_q1_ = t2_;
-    const double pc2_1_q1_ = p2_1_q1_ - 0.5*R2_10_q1_;
-    const double M1_1_q1_ = 2*pc2_0_*pc2_0_q1_ + 2*pc2_1_*pc2_1_q1_;
-    const double t9_ = pc2_0_q1_ + s1;
-    const double t10_ = pc2_0_ - c1;
-    const double t11_ = c1 - pc2_1_q1_;
-    const double t12_ = s1 - pc2_1_;
-    const double M1_2_q1_ = pc2_0_*t9_ + pc2_0_q1_*t10_ - pc2_1_*t11_ - pc2_1_q1_*t12_;
-    const double t13_ = -2*c1 + 2*pc2_0_;
-    const double t14_ = -2*pc2_1_ + 2*s1;
-    const double M2_2_q1_ = t9_*t13_ + t11_*t14_;
-    const double p2_0_q2_ = t8_;
-    const double R2_00_q2_ = t8_;
-    const double pc2_0_q2_ = p2_0_q2_ - 0.5*R2_00_q2_;
-    const double p2_1_q2_ = t2_;
-    const double R2_10_q2_ = t2_;
-    const double pc2_1_q2_ = p2_1_q2_ - 0.5*R2_10_q2_;
-    const double M1_1_q2_ = 2*pc2_0_*pc2_0_q2_ + 2*pc2_1_*pc2_1_q2_;
-    const double M1_2_q2_ = pc2_0_*pc2_0_q2_ + pc2_0_q2_*t10_ + pc2_1_*pc2_1_q2_ - pc2_1_q2_*t12_;
-    const double M2_2_q2_ = pc2_0_q2_*t13_ - pc2_1_q2_*t14_;
-    const double t15_ = M1_2_q1_*qd1 + M1_2_q2_*qd2;
-    out[0] = M1_1_q1_*qd1 + M1_1_q2_*qd2;
-    out[1] = t15_;
-    out[2] = t15_;
-    out[3] = M2_2_q1_*qd1 + M2_2_q2_*qd2;
+    const double t0_ = -0.5*qd2*s2;
+    const double hc1_0_t_ = t0_;
+    const double M1_2_t_ = t0_;
+    out[0] = 2*hc1_0_t_;
+    out[1] = M1_2_t_;
+    out[2] = M1_2_t_;
+    out[3] = 0;
+}
+
+void planar2r_Mdot_batch(size_t count, const double *q, const double *qd, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar2r_Mdot(q + i * 2, qd + i * 2, out + i * 4);
 }
 
 void planar2r_dTdq(const double *q, const double *qd, double *out)
 {
     (void)q;
     (void)qd;
-    const double q1 = q[0];
     const double q2 = q[1];
     const double qd1 = qd[0];
     const double qd2 = qd[1];
-    const double s1 = sin(q1);
-    const double c1 = cos(q1);
     const double s2 = sin(q2);
-    const double c2 = cos(q2);
-    const double t0_ = c1*c2;
-    const double t1_ = -s1*s2;
-    const double t2_ = t0_ + t1_;
-    const double R2_00_ = t2_;
-    const double t3_ = c1*s2;
-    const double t4_ = c2*s1;
-    const double R2_10_ = t3_ + t4_;
-    const double t5_ = c1 + t0_ + t1_;
-    const double p2_0_ = t5_;
-    const double p2_1_ = s1 + t3_ + t4_;
-    const double pc2_0_ = p2_0_ - 0.5*R2_00_;
-    const double pc2_1_ = p2_1_ - 0.5*R2_10_;
-    const double t6_ = -c1*s2;
-    const double t7_ = -c2*s1;
-    const double p2_0_q1_ = -s1 + t6_ + t7_;
-    const double t8_ = t6_ + t7_;
-    const double R2_00_q1_ = t8_;
-    const double pc2_0_q1_ = p2_0_q1_ - 0.5*R2_00_q1_;
-    const double p2_1_q1_ = t5_;
-    const double R2_10_q1_ = t2_;
-    const double pc2_1_q1_ = p2_1_q1_ - 0.5*R2_10_q1_;
-    const double M1_1_q1_ = 2*pc2_0_*pc2_0_q1_ + 2*pc2_1_*pc2_1_q1_;
-    const double t9_ = pc2_0_q1_ + s1;
-    const double t10_ = pc2_0_ - c1;
-    const double t11_ = c1 - pc2_1_q1_;
-    const double t12_ = s1 - pc2_1_;
-    const double M1_2_q1_ = pc2_0_*t9_ + pc2_0_q1_*t10_ - pc2_1_*t11_ - pc2_1_q1_*t12_;
-    const double t13_ = -2*c1 + 2*pc2_0_;
-    const double t14_ = -2*pc2_1_ + 2*s1;
-    const double M2_2_q1_ = t9_*t13_ + t11_*t14_;
-    const double p2_0_q2_ = t8_;
-    const double R2_00_q2_ = t8_;
-    const double pc2_0_q2_ = p2_0_q2_ - 0.5*R2_00_q2_;
-    const double p2_1_q2_ = t2_;
-    const double R2_10_q2_ = t2_;
-    const double pc2_1_q2_ = p2_1_q2_ - 0.5*R2_10_q2_;
-    const double M1_1_q2_ = 2*pc2_0_*pc2_0_q2_ + 2*pc2_1_*pc2_1_q2_;
-    const double M1_2_q2_ = pc2_0_*pc2_0_q2_ + pc2_0_q2_*t10_ + pc2_1_*pc2_1_q2_ - pc2_1_q2_*t12_;
-    const double M2_2_q2_ = pc2_0_q2_*t13_ - pc2_1_q2_*t14_;
-    out[0] = (1.0/2.0)*qd1*(M1_1_q1_*qd1 + M1_2_q1_*qd2) + (1.0/2.0)*qd2*(M1_2_q1_*qd1 + M2_2_q1_*qd2);
-    out[1] = (1.0/2.0)*qd1*(M1_1_q2_*qd1 + M1_2_q2_*qd2) + (1.0/2.0)*qd2*(M1_2_q2_*qd1 + M2_2_q2_*qd2);
+    out[0] = 0;
+    out[1] = (1.0/2.0)*qd1*(-0.5*qd2*s2 - 1.0*qd1*s2) - 0.25*qd1*qd2*s2;
+}
+
+void planar2r_dTdq_batch(size_t count, const double *q, const double *qd, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar2r_dTdq(q + i * 2, qd + i * 2, out + i * 2);
 }
 
 void planar2r_gravity(const double *q, double *out)
@@ -266,61 +205,31 @@ void planar2r_gravity(const double *q, double *out)
     out[1] = 9.81*pc2_1_q2_;
 }
 
+void planar2r_gravity_batch(size_t count, const double *q, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar2r_gravity(q + i * 2, out + i * 2);
+}
+
 void planar2r_coriolis(const double *q, const double *qd, double *out)
 {
     (void)q;
     (void)qd;
-    const double q1 = q[0];
     const double q2 = q[1];
     const double qd1 = qd[0];
     const double qd2 = qd[1];
-    const double s1 = sin(q1);
-    const double c1 = cos(q1);
     const double s2 = sin(q2);
-    const double c2 = cos(q2);
-    const double t0_ = c1*c2;
-    const double t1_ = -s1*s2;
-    const double t2_ = t0_ + t1_;
-    const double R2_00_ = t2_;
-    const double t3_ = c1*s2;
-    const double t4_ = c2*s1;
-    const double R2_10_ = t3_ + t4_;
-    const double t5_ = c1 + t0_ + t1_;
-    const double p2_0_ = t5_;
-    const double p2_1_ = s1 + t3_ + t4_;
-    const double pc2_0_ = p2_0_ - 0.5*R2_00_;
-    const double pc2_1_ = p2_1_ - 0.5*R2_10_;
-    const double t6_ = -c1*s2;
-    const double t7_ = -c2*s1;
-    const double p2_0_q1_ = -s1 + t6_ + t7_;
-    const double t8_ = t6_ + t7_;
-    const double R2_00_q1_ = t8_;
-    const double pc2_0_q1_ = p2_0_q1_ - 0.5*R2_00_q1_;
-    const double p2_1_q1_ = t5_;
-    const double R2_10_q1_ = t2_;
-    const double pc2_1_q1_ = p2_1_q1_ - 0.5*R2_10_q1_;
-    const double M1_1_q1_ = 2*pc2_0_*pc2_0_q1_ + 2*pc2_1_*pc2_1_q1_;
-    const double t9_ = pc2_0_q1_ + s1;
-    const double t10_ = pc2_0_ - c1;
-    const double t11_ = c1 - pc2_1_q1_;
-    const double t12_ = s1 - pc2_1_;
-    const double M1_2_q1_ = pc2_0_*t9_ + pc2_0_q1_*t10_ - pc2_1_*t11_ - pc2_1_q1_*t12_;
-    const double t13_ = -2*c1 + 2*pc2_0_;
-    const double t14_ = -2*pc2_1_ + 2*s1;
-    const double M2_2_q1_ = t9_*t13_ + t11_*t14_;
-    const double p2_0_q2_ = t8_;
-    const double R2_00_q2_ = t8_;
-    const double pc2_0_q2_ = p2_0_q2_ - 0.5*R2_00_q2_;
-    const double p2_1_q2_ = t2_;
-    const double R2_10_q2_ = t2_;
-    const double pc2_1_q2_ = p2_1_q2_ - 0.5*R2_10_q2_;
-    const double M1_1_q2_ = 2*pc2_0_*pc2_0_q2_ + 2*pc2_1_*pc2_1_q2_;
-    const double M1_2_q2_ = pc2_0_*pc2_0_q2_ + pc2_0_q2_*t10_ + pc2_1_*pc2_1_q2_ - pc2_1_q2_*t12_;
-    const double M2_2_q2_ = pc2_0_q2_*t13_ - pc2_1_q2_*t14_;
-    out[0] = (1.0/2.0)*M1_1_q1_*qd1 + (1.0/2.0)*M1_1_q2_*qd2;
-    out[1] = (1.0/2.0)*M1_1_q2_*qd1 + (1.0/2.0)*qd2*(-M2_2_q1_ + 2*M1_2_q2_);
-    out[2] = (1.0/2.0)*M2_2_q1_*qd2 + (1.0/2.0)*qd1*(-M1_1_q2_ + 2*M1_2_q1_);
-    out[3] = (1.0/2.0)*M2_2_q1_*qd1 + (1.0/2.0)*M2_2_q2_*qd2;
+    const double t0_ = -0.5*qd2*s2;
+    out[0] = t0_;
+    out[1] = -0.5*qd1*s2 + t0_;
+    out[2] = 0.5*qd1*s2;
+    out[3] = 0;
+}
+
+void planar2r_coriolis_batch(size_t count, const double *q, const double *qd, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar2r_coriolis(q + i * 2, qd + i * 2, out + i * 4);
 }
 
 void planar2r_friction(const double *qd, double *out)
@@ -330,34 +239,34 @@ void planar2r_friction(const double *qd, double *out)
     out[1] = 0;
 }
 
+void planar2r_friction_batch(size_t count, const double *qd, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar2r_friction(qd + i * 2, out + i * 2);
+}
+
 void planar2r_kinetic_energy(const double *q, const double *qd, double *out)
 {
     (void)q;
     (void)qd;
-    const double q1 = q[0];
     const double q2 = q[1];
     const double qd1 = qd[0];
     const double qd2 = qd[1];
-    const double s1 = sin(q1);
-    const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
-    const double t0_ = c1*c2;
-    const double t1_ = -s1*s2;
-    const double R2_00_ = t0_ + t1_;
-    const double t2_ = c1*s2;
-    const double t3_ = c2*s1;
-    const double R2_10_ = t2_ + t3_;
-    const double p2_0_ = c1 + t0_ + t1_;
-    const double p2_1_ = s1 + t2_ + t3_;
-    const double pc2_0_ = p2_0_ - 0.5*R2_00_;
-    const double pc2_1_ = p2_1_ - 0.5*R2_10_;
-    const double M1_1_ = 0.16666666666666666 + pc2_0_*pc2_0_ + pc2_1_*pc2_1_ + 0.25*(c1*c1) + 0.25*(s1*s1);
-    const double t4_ = pc2_0_ - c1;
-    const double t5_ = s1 - pc2_1_;
-    const double M1_2_ = 0.08333333333333333 + pc2_0_*t4_ - pc2_1_*t5_;
-    const double M2_2_ = 0.08333333333333333 + t4_*t4_ + t5_*t5_;
-    out[0] = (1.0/2.0)*qd1*(M1_1_*qd1 + M1_2_*qd2) + (1.0/2.0)*qd2*(M1_2_*qd1 + M2_2_*qd2);
+    const double hc1_0_ = -0.5 + 0.5*c2;
+    const double Sn1_1_2_ = 0.6666666666666666 + hc1_0_;
+    const double Sf1_1_1_ = 2 + hc1_0_;
+    const double Sn2_1_2_ = -0.16666666666666669 + 0.5*(c2*c2) + 0.5*(s2*s2);
+    const double M1_1_ = Sf1_1_1_ + Sn1_1_2_;
+    const double M1_2_ = Sn2_1_2_ + 0.5*c2;
+    out[0] = (1.0/2.0)*qd1*(M1_1_*qd1 + M1_2_*qd2) + (1.0/2.0)*qd2*(0.3333333333333333*qd2 + M1_2_*qd1);
+}
+
+void planar2r_kinetic_energy_batch(size_t count, const double *q, const double *qd, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar2r_kinetic_energy(q + i * 2, qd + i * 2, out + i * 1);
 }
 
 void planar2r_potential_energy(const double *q, double *out)
@@ -377,6 +286,12 @@ void planar2r_potential_energy(const double *q, double *out)
     out[0] = 4.905*s1 + 9.81*pc2_1_;
 }
 
+void planar2r_potential_energy_batch(size_t count, const double *q, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar2r_potential_energy(q + i * 2, out + i * 1);
+}
+
 void planar2r_nonlinear_effects(const double *q, const double *qd, double *out)
 {
     (void)q;
@@ -389,52 +304,22 @@ void planar2r_nonlinear_effects(const double *q, const double *qd, double *out)
     const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
-    const double t0_ = c1*c2;
-    const double t1_ = -s1*s2;
-    const double t2_ = t0_ + t1_;
-    const double R2_00_ = t2_;
-    const double t3_ = c1*s2;
-    const double t4_ = c2*s1;
-    const double R2_10_ = t3_ + t4_;
-    const double t5_ = c1 + t0_ + t1_;
-    const double p2_0_ = t5_;
-    const double p2_1_ = s1 + t3_ + t4_;
-    const double pc2_0_ = p2_0_ - 0.5*R2_00_;
-    const double pc2_1_ = p2_1_ - 0.5*R2_10_;
-    const double t6_ = -c1*s2;
-    const double t7_ = -c2*s1;
-    const double p2_0_q1_ = -s1 + t6_ + t7_;
-    const double t8_ = t6_ + t7_;
-    const double R2_00_q1_ = t8_;
-    const double pc2_0_q1_ = p2_0_q1_ - 0.5*R2_00_q1_;
-    const double p2_1_q1_ = t5_;
-    const double R2_10_q1_ = t2_;
-    const double pc2_1_q1_ = p2_1_q1_ - 0.5*R2_10_q1_;
-    const double M1_1_q1_ = 2*pc2_0_*pc2_0_q1_ + 2*pc2_1_*pc2_1_q1_;
-    const double t9_ = pc2_0_q1_ + s1;
-    const double t10_ = pc2_0_ - c1;
-    const double t11_ = c1 - pc2_1_q1_;
-    const double t12_ = s1 - pc2_1_;
-    const double M1_2_q1_ = pc2_0_*t9_ + pc2_0_q1_*t10_ - pc2_1_*t11_ - pc2_1_q1_*t12_;
-    const double t13_ = -2*c1 + 2*pc2_0_;
-    const double t14_ = -2*pc2_1_ + 2*s1;
-    const double M2_2_q1_ = t9_*t13_ + t11_*t14_;
-    const double p2_0_q2_ = t8_;
-    const double R2_00_q2_ = t8_;
-    const double pc2_0_q2_ = p2_0_q2_ - 0.5*R2_00_q2_;
-    const double p2_1_q2_ = t2_;
-    const double R2_10_q2_ = t2_;
-    const double pc2_1_q2_ = p2_1_q2_ - 0.5*R2_10_q2_;
-    const double M1_1_q2_ = 2*pc2_0_*pc2_0_q2_ + 2*pc2_1_*pc2_1_q2_;
-    const double M1_2_q2_ = pc2_0_*pc2_0_q2_ + pc2_0_q2_*t10_ + pc2_1_*pc2_1_q2_ - pc2_1_q2_*t12_;
-    const double M2_2_q2_ = pc2_0_q2_*t13_ - pc2_1_q2_*t14_;
-    const double t15_ = M1_1_q1_*qd1;
-    const double t16_ = M1_2_q1_*qd1;
-    const double t17_ = M1_2_q2_*qd2;
-    const double t18_ = t16_ + t17_;
-    const double t19_ = M2_2_q2_*qd2;
-    out[0] = 4.905*c1 + 9.81*pc2_1_q1_ + qd1*(t15_ + M1_1_q2_*qd2) + qd2*t18_ - 1.0/2.0*qd1*(t15_ + M1_2_q1_*qd2) - 1.0/2.0*qd2*(t16_ + M2_2_q1_*qd2);
-    out[1] = 9.81*pc2_1_q2_ + qd1*t18_ + qd2*(M2_2_q1_*qd1 + t19_) - 1.0/2.0*qd1*(M1_1_q2_*qd1 + t17_) - 1.0/2.0*qd2*(M1_2_q2_*qd1 + t19_);
+    const double w2_2_ = qd1 + qd2;
+    const double h_vd1_0_ = -qd1*qd1 + 9.81*s1;
+    const double t0_ = w2_2_*w2_2_;
+    const double h_vd2_0_ = -t0_ + h_vd1_0_*c2 + 9.81*c1*s2;
+    const double h_vd2_1_ = -h_vd1_0_*s2 + 9.81*c1*c2;
+    const double h_F2_0_ = h_vd2_0_ + 0.5*t0_;
+    const double h_f1_1_ = 9.81*c1 + h_F2_0_*s2 + h_vd2_1_*c2;
+    const double h_n1_2_ = -0.5*h_vd2_1_ - 4.905*c1 + h_vd2_1_*(c2*c2) + h_vd2_1_*(s2*s2);
+    out[0] = h_f1_1_ + h_n1_2_;
+    out[1] = 0.5*h_vd2_1_;
+}
+
+void planar2r_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar2r_nonlinear_effects(q + i * 2, qd + i * 2, out + i * 2);
 }
 
 void planar2r_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out)
@@ -452,55 +337,27 @@ void planar2r_inverse_dynamics(const double *q, const double *qd, const double *
     const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
-    const double t0_ = c1*c2;
-    const double t1_ = -s1*s2;
-    const double t2_ = t0_ + t1_;
-    const double R2_00_ = t2_;
-    const double t3_ = c1*s2;
-    const double t4_ = c2*s1;
-    const double R2_10_ = t3_ + t4_;
-    const double t5_ = c1 + t0_ + t1_;
-    const double p2_0_ = t5_;
-    const double p2_1_ = s1 + t3_ + t4_;
-    const double pc2_0_ = p2_0_ - 0.5*R2_00_;
-    const double pc2_1_ = p2_1_ - 0.5*R2_10_;
-    const double M1_1_ = 0.16666666666666666 + pc2_0_*pc2_0_ + pc2_1_*pc2_1_ + 0.25*(c1*c1) + 0.25*(s1*s1);
-    const double t6_ = pc2_0_ - c1;
-    const double t7_ = s1 - pc2_1_;
-    const double M1_2_ = 0.08333333333333333 + pc2_0_*t6_ - pc2_1_*t7_;
-    const double M2_2_ = 0.08333333333333333 + t6_*t6_ + t7_*t7_;
-    const double t8_ = -c1*s2;
-    const double t9_ = -c2*s1;
-    const double p2_0_q1_ = -s1 + t8_ + t9_;
-    const double t10_ = t8_ + t9_;
-    const double R2_00_q1_ = t10_;
-    const double pc2_0_q1_ = p2_0_q1_ - 0.5*R2_00_q1_;
-    const double p2_1_q1_ = t5_;
-    const double R2_10_q1_ = t2_;
-    const double pc2_1_q1_ = p2_1_q1_ - 0.5*R2_10_q1_;
-    const double M1_1_q1_ = 2*pc2_0_*pc2_0_q1_ + 2*pc2_1_*pc2_1_q1_;
-    const double t11_ = pc2_0_q1_ + s1;
-    const double t12_ = c1 - pc2_1_q1_;
-    const double M1_2_q1_ = pc2_0_*t11_ + pc2_0_q1_*t6_ - pc2_1_*t12_ - pc2_1_q1_*t7_;
-    const double t13_ = -2*c1 + 2*pc2_0_;
-    const double t14_ = -2*pc2_1_ + 2*s1;
-    const double M2_2_q1_ = t11_*t13_ + t12_*t14_;
-    const double p2_0_q2_ = t10_;
-    const double R2_00_q2_ = t10_;
-    const double pc2_0_q2_ = p2_0_q2_ - 0.5*R2_00_q2_;
-    const double p2_1_q2_ = t2_;
-    const double R2_10_q2_ = t2_;
-    const double pc2_1_q2_ = p2_1_q2_ - 0.5*R2_10_q2_;
-    const double M1_1_q2_ = 2*pc2_0_*pc2_0_q2_ + 2*pc2_1_*pc2_1_q2_;
-    const double M1_2_q2_ = pc2_0_*pc2_0_q2_ + pc2_0_q2_*t6_ + pc2_1_*pc2_1_q2_ - pc2_1_q2_*t7_;
-    const double M2_2_q2_ = pc2_0_q2_*t13_ - pc2_1_q2_*t14_;
-    const double t15_ = M1_1_q1_*qd1;
-    const double t16_ = M1_2_q1_*qd1;
-    const double t17_ = M1_2_q2_*qd2;
-    const double t18_ = t16_ + t17_;
-    const double t19_ = M2_2_q2_*qd2;
-    out[0] = 4.905*c1 + 9.81*pc2_1_q1_ + M1_1_*qdd1 + M1_2_*qdd2 + qd1*(t15_ + M1_1_q2_*qd2) + qd2*t18_ - 1.0/2.0*qd1*(t15_ + M1_2_q1_*qd2) - 1.0/2.0*qd2*(t16_ + M2_2_q1_*qd2);
-    out[1] = 9.81*pc2_1_q2_ + M1_2_*qdd1 + M2_2_*qdd2 + qd1*t18_ + qd2*(M2_2_q1_*qd1 + t19_) - 1.0/2.0*qd1*(M1_1_q2_*qd1 + t17_) - 1.0/2.0*qd2*(M1_2_q2_*qd1 + t19_);
+    const double w2_2_ = qd1 + qd2;
+    const double id_vd1_0_ = -qd1*qd1 + 9.81*s1;
+    const double id_vd1_1_ = qdd1 + 9.81*c1;
+    const double id_F1_1_ = id_vd1_1_ - 0.5*qdd1;
+    const double id_wd2_2_ = qdd1 + qdd2;
+    const double t0_ = w2_2_*w2_2_;
+    const double id_vd2_0_ = -t0_ + id_vd1_0_*c2 + id_vd1_1_*s2;
+    const double id_vd2_1_ = qdd1 + qdd2 + id_vd1_1_*c2 - id_vd1_0_*s2;
+    const double id_F2_0_ = id_vd2_0_ + 0.5*t0_;
+    const double id_F2_1_ = id_vd2_1_ - 0.5*id_wd2_2_;
+    const double id_n2_2_ = 0.08333333333333333*id_wd2_2_ - 0.5*id_F2_1_;
+    const double id_f1_1_ = id_F1_1_ + id_F2_0_*s2 + id_F2_1_*c2;
+    const double id_n1_2_ = id_n2_2_ + 0.08333333333333333*qdd1 - 0.5*id_F1_1_ + id_F2_1_*(c2*c2) + id_F2_1_*(s2*s2);
+    out[0] = id_f1_1_ + id_n1_2_;
+    out[1] = id_F2_1_ + id_n2_2_;
+}
+
+void planar2r_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar2r_inverse_dynamics(q + i * 2, qd + i * 2, qdd + i * 2, out + i * 2);
 }
 
 int planar2r_forward_dynamics(const double *q, const double *qd, const double *tau, double *out)
@@ -535,4 +392,12 @@ int planar2r_forward_dynamics(const double *q, const double *qd, const double *t
         out[i] = s / A[i * 2 + i];
     }
     return 0;
+}
+
+int planar2r_forward_dynamics_batch(size_t count, const double *q, const double *qd, const double *tau, double *out)
+{
+    size_t i;
+    int status = 0;
+    for (i = 0; i < count; ++i) if (planar2r_forward_dynamics(q + i * 2, qd + i * 2, tau + i * 2, out + i * 2) != 0) status = -1;
+    return status;
 }

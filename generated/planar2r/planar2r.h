@@ -19,6 +19,8 @@
 #ifndef EOMGEN_PLANAR2R_H
 #define EOMGEN_PLANAR2R_H
 
+#include <stddef.h>
+
 #define PLANAR2R_N 2
 
 /*
@@ -30,6 +32,12 @@
 void planar2r_fk(const double *q, double *out);
 
 /*
+ * fk at `count` states: each argument holds count consecutive vectors (count x size),
+ * out holds count x 16 doubles.
+ */
+void planar2r_fk_batch(size_t count, const double *q, double *out);
+
+/*
  * Geometric Jacobian of the origin of frame {n}, 6 x n, rows [omega; v], base-frame
  * axes.
  * q: 2 doubles (joint positions (rad or m))
@@ -37,6 +45,12 @@ void planar2r_fk(const double *q, double *out);
  * Cost: 18 ops (6 add, 8 mul, 0 div, 4 function).
  */
 void planar2r_jacobian(const double *q, double *out);
+
+/*
+ * jacobian at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 12 doubles.
+ */
+void planar2r_jacobian_batch(size_t count, const double *q, double *out);
 
 /*
  * Time derivative of `jacobian`, 6 x n, rows [omega; v], base-frame axes.
@@ -48,30 +62,54 @@ void planar2r_jacobian(const double *q, double *out);
 void planar2r_jacobian_dot(const double *q, const double *qd, double *out);
 
 /*
+ * jacobian_dot at `count` states: each argument holds count consecutive vectors (count
+ * x size), out holds count x 12 doubles.
+ */
+void planar2r_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out);
+
+/*
  * Generalized inertia matrix M(q), n x n, motor inertia included.
  * q: 2 doubles (joint positions (rad or m))
  * out: 4 doubles, 2 x 2, row-major
- * Cost: 42 ops (18 add, 20 mul, 0 div, 4 function).
+ * Cost: 15 ops (7 add, 6 mul, 0 div, 2 function).
  */
 void planar2r_M(const double *q, double *out);
+
+/*
+ * M at `count` states: each argument holds count consecutive vectors (count x size),
+ * out holds count x 4 doubles.
+ */
+void planar2r_M_batch(size_t count, const double *q, double *out);
 
 /*
  * Time derivative of M, n x n.
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 4 doubles, 2 x 2, row-major
- * Cost: 91 ops (34 add, 53 mul, 0 div, 4 function).
+ * Cost: 4 ops (0 add, 3 mul, 0 div, 1 function).
  */
 void planar2r_Mdot(const double *q, const double *qd, double *out);
+
+/*
+ * Mdot at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 4 doubles.
+ */
+void planar2r_Mdot_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Partial derivative of the kinetic energy by q, (n,).
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 2 doubles, 2, row-major
- * Cost: 104 ops (37 add, 63 mul, 0 div, 4 function).
+ * Cost: 12 ops (2 add, 9 mul, 0 div, 1 function).
  */
 void planar2r_dTdq(const double *q, const double *qd, double *out);
+
+/*
+ * dTdq at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 2 doubles.
+ */
+void planar2r_dTdq_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
@@ -82,14 +120,26 @@ void planar2r_dTdq(const double *q, const double *qd, double *out);
 void planar2r_gravity(const double *q, double *out);
 
 /*
+ * gravity at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 2 doubles.
+ */
+void planar2r_gravity_batch(size_t count, const double *q, double *out);
+
+/*
  * Coriolis matrix C(q, qd), n x n, Christoffel form: Mdot - 2C is skew-symmetric and C
  * qd = Mdot qd - dT/dq.
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 4 doubles, 2 x 2, row-major
- * Cost: 108 ops (37 add, 67 mul, 0 div, 4 function).
+ * Cost: 8 ops (1 add, 6 mul, 0 div, 1 function).
  */
 void planar2r_coriolis(const double *q, const double *qd, double *out);
+
+/*
+ * coriolis at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 4 doubles.
+ */
+void planar2r_coriolis_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Joint friction torque, (n,): G^2 B qd + |G| Tc(sign qd); zero at qd = 0.
@@ -100,13 +150,25 @@ void planar2r_coriolis(const double *q, const double *qd, double *out);
 void planar2r_friction(const double *qd, double *out);
 
 /*
+ * friction at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 2 doubles.
+ */
+void planar2r_friction_batch(size_t count, const double *qd, double *out);
+
+/*
  * Kinetic energy T, scalar (J).
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 53 ops (21 add, 28 mul, 0 div, 4 function).
+ * Cost: 26 ops (10 add, 14 mul, 0 div, 2 function).
  */
 void planar2r_kinetic_energy(const double *q, const double *qd, double *out);
+
+/*
+ * kinetic_energy at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 1 doubles.
+ */
+void planar2r_kinetic_energy_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Potential energy V, scalar (J), zero with every centre of mass at the base origin.
@@ -117,23 +179,43 @@ void planar2r_kinetic_energy(const double *q, const double *qd, double *out);
 void planar2r_potential_energy(const double *q, double *out);
 
 /*
- * Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction.
+ * potential_energy at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 1 doubles.
+ */
+void planar2r_potential_energy_batch(size_t count, const double *q, double *out);
+
+/*
+ * Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction (computed by
+ * recursive Newton-Euler).
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 2 doubles, 2, row-major
- * Cost: 123 ops (47 add, 72 mul, 0 div, 4 function).
+ * Cost: 39 ops (12 add, 23 mul, 0 div, 4 function).
  */
 void planar2r_nonlinear_effects(const double *q, const double *qd, double *out);
 
 /*
- * Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,).
+ * nonlinear_effects at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 2 doubles.
+ */
+void planar2r_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out);
+
+/*
+ * Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) (computed by
+ * recursive Newton-Euler).
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * qdd: 2 doubles (joint accelerations)
  * out: 2 doubles, 2, row-major
- * Cost: 150 ops (59 add, 87 mul, 0 div, 4 function).
+ * Cost: 49 ops (21 add, 24 mul, 0 div, 4 function).
  */
 void planar2r_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
+
+/*
+ * inverse_dynamics at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 2 doubles.
+ */
+void planar2r_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out);
 
 /*
  * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve; a
@@ -145,5 +227,13 @@ void planar2r_inverse_dynamics(const double *q, const double *qd, const double *
  * Returns 0, or -1 (out undefined) when the matrix is singular.
  */
 int planar2r_forward_dynamics(const double *q, const double *qd, const double *tau, double *out);
+
+/*
+ * forward_dynamics at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 2 doubles.
+ * Returns 0, or -1 when the matrix is singular at some state (its out is undefined;
+ * the others are solved).
+ */
+int planar2r_forward_dynamics_batch(size_t count, const double *q, const double *qd, const double *tau, double *out);
 
 #endif

@@ -142,36 +142,25 @@ def M(q):
     Arguments:
     q: array (..., 2): joint positions (rad or m)
 
-    Cost: 42 ops (18 add, 20 mul, 0 div, 4 function).
+    Cost: 15 ops (7 add, 6 mul, 0 div, 2 function).
     """
     q = _argument(q, 2, 'M', 'q')
     shape = numpy.broadcast_shapes(q.shape[:-1])
     q1 = q[..., 0]
     q2 = q[..., 1]
-    s1 = numpy.sin(q1)
-    c1 = numpy.cos(q1)
     s2 = numpy.sin(q2)
     c2 = numpy.cos(q2)
-    _t0 = c1*c2
-    _t1 = -s1*s2
-    _R2_00 = _t0 + _t1
-    _t2 = c1*s2
-    _t3 = c2*s1
-    _R2_10 = _t2 + _t3
-    _p2_0 = c1 + _t0 + _t1
-    _p2_1 = s1 + _t2 + _t3
-    _pc2_0 = _p2_0 - 0.5*_R2_00
-    _pc2_1 = _p2_1 - 0.5*_R2_10
-    _M1_1 = 0.16666666666666666 + _pc2_0*_pc2_0 + _pc2_1*_pc2_1 + 0.25*(c1*c1) + 0.25*(s1*s1)
-    _t4 = _pc2_0 - c1
-    _t5 = s1 - _pc2_1
-    _M1_2 = 0.08333333333333333 + _pc2_0*_t4 - _pc2_1*_t5
-    _M2_2 = 0.08333333333333333 + _t4*_t4 + _t5*_t5
+    _hc1_0 = -0.5 + 0.5*c2
+    _Sn1_1_2 = 0.6666666666666666 + _hc1_0
+    _Sf1_1_1 = 2 + _hc1_0
+    _Sn2_1_2 = -0.16666666666666669 + 0.5*(c2*c2) + 0.5*(s2*s2)
+    _M1_1 = _Sf1_1_1 + _Sn1_1_2
+    _M1_2 = _Sn2_1_2 + 0.5*c2
     out = numpy.zeros(shape + (2, 2))
     out[..., 0, 0] = _M1_1
     out[..., 0, 1] = _M1_2
     out[..., 1, 0] = _M1_2
-    out[..., 1, 1] = _M2_2
+    out[..., 1, 1] = 0.3333333333333333
     return out
 
 
@@ -182,7 +171,7 @@ def Mdot(q, qd):
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
 
-    Cost: 91 ops (34 add, 53 mul, 0 div, 4 function).
+    Cost: 4 ops (0 add, 3 mul, 0 div, 1 function).
     """
     q = _argument(q, 2, 'Mdot', 'q')
     qd = _argument(qd, 2, 'Mdot', 'qd')
@@ -191,55 +180,14 @@ def Mdot(q, qd):
     q2 = q[..., 1]
     qd1 = qd[..., 0]
     qd2 = qd[..., 1]
-    s1 = numpy.sin(q1)
-    c1 = numpy.cos(q1)
     s2 = numpy.sin(q2)
-    c2 = numpy.cos(q2)
-    _t0 = c1*c2
-    _t1 = -s1*s2
-    _t2 = _t0 + _t1
-    _R2_00 = _t2
-    _t3 = c1*s2
-    _t4 = c2*s1
-    _R2_10 = _t3 + _t4
-    _t5 = c1 + _t0 + _t1
-    _p2_0 = _t5
-    _p2_1 = s1 + _t3 + _t4
-    _pc2_0 = _p2_0 - 0.5*_R2_00
-    _pc2_1 = _p2_1 - 0.5*_R2_10
-    _t6 = -c1*s2
-    _t7 = -c2*s1
-    _p2_0_q1 = -s1 + _t6 + _t7
-    _t8 = _t6 + _t7
-    _R2_00_q1 = _t8
-    _pc2_0_q1 = _p2_0_q1 - 0.5*_R2_00_q1
-    _p2_1_q1 = _t5
-    _R2_10_q1 = _t2
-    _pc2_1_q1 = _p2_1_q1 - 0.5*_R2_10_q1
-    _M1_1_q1 = 2*_pc2_0*_pc2_0_q1 + 2*_pc2_1*_pc2_1_q1
-    _t9 = _pc2_0_q1 + s1
-    _t10 = _pc2_0 - c1
-    _t11 = c1 - _pc2_1_q1
-    _t12 = s1 - _pc2_1
-    _M1_2_q1 = _pc2_0*_t9 + _pc2_0_q1*_t10 - _pc2_1*_t11 - _pc2_1_q1*_t12
-    _t13 = -2*c1 + 2*_pc2_0
-    _t14 = -2*_pc2_1 + 2*s1
-    _M2_2_q1 = _t9*_t13 + _t11*_t14
-    _p2_0_q2 = _t8
-    _R2_00_q2 = _t8
-    _pc2_0_q2 = _p2_0_q2 - 0.5*_R2_00_q2
-    _p2_1_q2 = _t2
-    _R2_10_q2 = _t2
-    _pc2_1_q2 = _p2_1_q2 - 0.5*_R2_10_q2
-    _M1_1_q2 = 2*_pc2_0*_pc2_0_q2 + 2*_pc2_1*_pc2_1_q2
-    _M1_2_q2 = _pc2_0*_pc2_0_q2 + _pc2_0_q2*_t10 + _pc2_1*_pc2_1_q2 - _pc2_1_q2*_t12
-    _M2_2_q2 = _pc2_0_q2*_t13 - _pc2_1_q2*_t14
-    _t15 = _M1_2_q1*qd1 + _M1_2_q2*qd2
+    _t0 = -0.5*qd2*s2
+    _hc1_0_t = _t0
+    _M1_2_t = _t0
     out = numpy.zeros(shape + (2, 2))
-    out[..., 0, 0] = _M1_1_q1*qd1 + _M1_1_q2*qd2
-    out[..., 0, 1] = _t15
-    out[..., 1, 0] = _t15
-    out[..., 1, 1] = _M2_2_q1*qd1 + _M2_2_q2*qd2
+    out[..., 0, 0] = 2*_hc1_0_t
+    out[..., 0, 1] = _M1_2_t
+    out[..., 1, 0] = _M1_2_t
     return out
 
 
@@ -250,7 +198,7 @@ def dTdq(q, qd):
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
 
-    Cost: 104 ops (37 add, 63 mul, 0 div, 4 function).
+    Cost: 12 ops (2 add, 9 mul, 0 div, 1 function).
     """
     q = _argument(q, 2, 'dTdq', 'q')
     qd = _argument(qd, 2, 'dTdq', 'qd')
@@ -259,52 +207,9 @@ def dTdq(q, qd):
     q2 = q[..., 1]
     qd1 = qd[..., 0]
     qd2 = qd[..., 1]
-    s1 = numpy.sin(q1)
-    c1 = numpy.cos(q1)
     s2 = numpy.sin(q2)
-    c2 = numpy.cos(q2)
-    _t0 = c1*c2
-    _t1 = -s1*s2
-    _t2 = _t0 + _t1
-    _R2_00 = _t2
-    _t3 = c1*s2
-    _t4 = c2*s1
-    _R2_10 = _t3 + _t4
-    _t5 = c1 + _t0 + _t1
-    _p2_0 = _t5
-    _p2_1 = s1 + _t3 + _t4
-    _pc2_0 = _p2_0 - 0.5*_R2_00
-    _pc2_1 = _p2_1 - 0.5*_R2_10
-    _t6 = -c1*s2
-    _t7 = -c2*s1
-    _p2_0_q1 = -s1 + _t6 + _t7
-    _t8 = _t6 + _t7
-    _R2_00_q1 = _t8
-    _pc2_0_q1 = _p2_0_q1 - 0.5*_R2_00_q1
-    _p2_1_q1 = _t5
-    _R2_10_q1 = _t2
-    _pc2_1_q1 = _p2_1_q1 - 0.5*_R2_10_q1
-    _M1_1_q1 = 2*_pc2_0*_pc2_0_q1 + 2*_pc2_1*_pc2_1_q1
-    _t9 = _pc2_0_q1 + s1
-    _t10 = _pc2_0 - c1
-    _t11 = c1 - _pc2_1_q1
-    _t12 = s1 - _pc2_1
-    _M1_2_q1 = _pc2_0*_t9 + _pc2_0_q1*_t10 - _pc2_1*_t11 - _pc2_1_q1*_t12
-    _t13 = -2*c1 + 2*_pc2_0
-    _t14 = -2*_pc2_1 + 2*s1
-    _M2_2_q1 = _t9*_t13 + _t11*_t14
-    _p2_0_q2 = _t8
-    _R2_00_q2 = _t8
-    _pc2_0_q2 = _p2_0_q2 - 0.5*_R2_00_q2
-    _p2_1_q2 = _t2
-    _R2_10_q2 = _t2
-    _pc2_1_q2 = _p2_1_q2 - 0.5*_R2_10_q2
-    _M1_1_q2 = 2*_pc2_0*_pc2_0_q2 + 2*_pc2_1*_pc2_1_q2
-    _M1_2_q2 = _pc2_0*_pc2_0_q2 + _pc2_0_q2*_t10 + _pc2_1*_pc2_1_q2 - _pc2_1_q2*_t12
-    _M2_2_q2 = _pc2_0_q2*_t13 - _pc2_1_q2*_t14
     out = numpy.zeros(shape + (2,))
-    out[..., 0] = (1/2)*qd1*(_M1_1_q1*qd1 + _M1_2_q1*qd2) + (1/2)*qd2*(_M1_2_q1*qd1 + _M2_2_q1*qd2)
-    out[..., 1] = (1/2)*qd1*(_M1_1_q2*qd1 + _M1_2_q2*qd2) + (1/2)*qd2*(_M1_2_q2*qd1 + _M2_2_q2*qd2)
+    out[..., 1] = (1/2)*qd1*(-0.5*qd2*s2 - 1.0*qd1*s2) - 0.25*qd1*qd2*s2
     return out
 
 
@@ -347,7 +252,7 @@ def coriolis(q, qd):
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
 
-    Cost: 108 ops (37 add, 67 mul, 0 div, 4 function).
+    Cost: 8 ops (1 add, 6 mul, 0 div, 1 function).
     """
     q = _argument(q, 2, 'coriolis', 'q')
     qd = _argument(qd, 2, 'coriolis', 'qd')
@@ -356,54 +261,12 @@ def coriolis(q, qd):
     q2 = q[..., 1]
     qd1 = qd[..., 0]
     qd2 = qd[..., 1]
-    s1 = numpy.sin(q1)
-    c1 = numpy.cos(q1)
     s2 = numpy.sin(q2)
-    c2 = numpy.cos(q2)
-    _t0 = c1*c2
-    _t1 = -s1*s2
-    _t2 = _t0 + _t1
-    _R2_00 = _t2
-    _t3 = c1*s2
-    _t4 = c2*s1
-    _R2_10 = _t3 + _t4
-    _t5 = c1 + _t0 + _t1
-    _p2_0 = _t5
-    _p2_1 = s1 + _t3 + _t4
-    _pc2_0 = _p2_0 - 0.5*_R2_00
-    _pc2_1 = _p2_1 - 0.5*_R2_10
-    _t6 = -c1*s2
-    _t7 = -c2*s1
-    _p2_0_q1 = -s1 + _t6 + _t7
-    _t8 = _t6 + _t7
-    _R2_00_q1 = _t8
-    _pc2_0_q1 = _p2_0_q1 - 0.5*_R2_00_q1
-    _p2_1_q1 = _t5
-    _R2_10_q1 = _t2
-    _pc2_1_q1 = _p2_1_q1 - 0.5*_R2_10_q1
-    _M1_1_q1 = 2*_pc2_0*_pc2_0_q1 + 2*_pc2_1*_pc2_1_q1
-    _t9 = _pc2_0_q1 + s1
-    _t10 = _pc2_0 - c1
-    _t11 = c1 - _pc2_1_q1
-    _t12 = s1 - _pc2_1
-    _M1_2_q1 = _pc2_0*_t9 + _pc2_0_q1*_t10 - _pc2_1*_t11 - _pc2_1_q1*_t12
-    _t13 = -2*c1 + 2*_pc2_0
-    _t14 = -2*_pc2_1 + 2*s1
-    _M2_2_q1 = _t9*_t13 + _t11*_t14
-    _p2_0_q2 = _t8
-    _R2_00_q2 = _t8
-    _pc2_0_q2 = _p2_0_q2 - 0.5*_R2_00_q2
-    _p2_1_q2 = _t2
-    _R2_10_q2 = _t2
-    _pc2_1_q2 = _p2_1_q2 - 0.5*_R2_10_q2
-    _M1_1_q2 = 2*_pc2_0*_pc2_0_q2 + 2*_pc2_1*_pc2_1_q2
-    _M1_2_q2 = _pc2_0*_pc2_0_q2 + _pc2_0_q2*_t10 + _pc2_1*_pc2_1_q2 - _pc2_1_q2*_t12
-    _M2_2_q2 = _pc2_0_q2*_t13 - _pc2_1_q2*_t14
+    _t0 = -0.5*qd2*s2
     out = numpy.zeros(shape + (2, 2))
-    out[..., 0, 0] = (1/2)*_M1_1_q1*qd1 + (1/2)*_M1_1_q2*qd2
-    out[..., 0, 1] = (1/2)*_M1_1_q2*qd1 + (1/2)*qd2*(-_M2_2_q1 + 2*_M1_2_q2)
-    out[..., 1, 0] = (1/2)*_M2_2_q1*qd2 + (1/2)*qd1*(-_M1_1_q2 + 2*_M1_2_q1)
-    out[..., 1, 1] = (1/2)*_M2_2_q1*qd1 + (1/2)*_M2_2_q2*qd2
+    out[..., 0, 0] = _t0
+    out[..., 0, 1] = -0.5*qd1*s2 + _t0
+    out[..., 1, 0] = 0.5*qd1*s2
     return out
 
 
@@ -430,7 +293,7 @@ def kinetic_energy(q, qd):
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
 
-    Cost: 53 ops (21 add, 28 mul, 0 div, 4 function).
+    Cost: 26 ops (10 add, 14 mul, 0 div, 2 function).
     """
     q = _argument(q, 2, 'kinetic_energy', 'q')
     qd = _argument(qd, 2, 'kinetic_energy', 'qd')
@@ -439,27 +302,16 @@ def kinetic_energy(q, qd):
     q2 = q[..., 1]
     qd1 = qd[..., 0]
     qd2 = qd[..., 1]
-    s1 = numpy.sin(q1)
-    c1 = numpy.cos(q1)
     s2 = numpy.sin(q2)
     c2 = numpy.cos(q2)
-    _t0 = c1*c2
-    _t1 = -s1*s2
-    _R2_00 = _t0 + _t1
-    _t2 = c1*s2
-    _t3 = c2*s1
-    _R2_10 = _t2 + _t3
-    _p2_0 = c1 + _t0 + _t1
-    _p2_1 = s1 + _t2 + _t3
-    _pc2_0 = _p2_0 - 0.5*_R2_00
-    _pc2_1 = _p2_1 - 0.5*_R2_10
-    _M1_1 = 0.16666666666666666 + _pc2_0*_pc2_0 + _pc2_1*_pc2_1 + 0.25*(c1*c1) + 0.25*(s1*s1)
-    _t4 = _pc2_0 - c1
-    _t5 = s1 - _pc2_1
-    _M1_2 = 0.08333333333333333 + _pc2_0*_t4 - _pc2_1*_t5
-    _M2_2 = 0.08333333333333333 + _t4*_t4 + _t5*_t5
+    _hc1_0 = -0.5 + 0.5*c2
+    _Sn1_1_2 = 0.6666666666666666 + _hc1_0
+    _Sf1_1_1 = 2 + _hc1_0
+    _Sn2_1_2 = -0.16666666666666669 + 0.5*(c2*c2) + 0.5*(s2*s2)
+    _M1_1 = _Sf1_1_1 + _Sn1_1_2
+    _M1_2 = _Sn2_1_2 + 0.5*c2
     out = numpy.zeros(shape + ())
-    out[...] = (1/2)*qd1*(_M1_1*qd1 + _M1_2*qd2) + (1/2)*qd2*(_M1_2*qd1 + _M2_2*qd2)
+    out[...] = (1/2)*qd1*(_M1_1*qd1 + _M1_2*qd2) + (1/2)*qd2*(0.3333333333333333*qd2 + _M1_2*qd1)
     return out
 
 
@@ -490,13 +342,14 @@ def potential_energy(q):
 
 
 def nonlinear_effects(q, qd):
-    """Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction.
+    """Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction (computed by
+    recursive Newton-Euler).
 
     Arguments:
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
 
-    Cost: 123 ops (47 add, 72 mul, 0 div, 4 function).
+    Cost: 39 ops (12 add, 23 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'nonlinear_effects', 'q')
     qd = _argument(qd, 2, 'nonlinear_effects', 'qd')
@@ -509,65 +362,30 @@ def nonlinear_effects(q, qd):
     c1 = numpy.cos(q1)
     s2 = numpy.sin(q2)
     c2 = numpy.cos(q2)
-    _t0 = c1*c2
-    _t1 = -s1*s2
-    _t2 = _t0 + _t1
-    _R2_00 = _t2
-    _t3 = c1*s2
-    _t4 = c2*s1
-    _R2_10 = _t3 + _t4
-    _t5 = c1 + _t0 + _t1
-    _p2_0 = _t5
-    _p2_1 = s1 + _t3 + _t4
-    _pc2_0 = _p2_0 - 0.5*_R2_00
-    _pc2_1 = _p2_1 - 0.5*_R2_10
-    _t6 = -c1*s2
-    _t7 = -c2*s1
-    _p2_0_q1 = -s1 + _t6 + _t7
-    _t8 = _t6 + _t7
-    _R2_00_q1 = _t8
-    _pc2_0_q1 = _p2_0_q1 - 0.5*_R2_00_q1
-    _p2_1_q1 = _t5
-    _R2_10_q1 = _t2
-    _pc2_1_q1 = _p2_1_q1 - 0.5*_R2_10_q1
-    _M1_1_q1 = 2*_pc2_0*_pc2_0_q1 + 2*_pc2_1*_pc2_1_q1
-    _t9 = _pc2_0_q1 + s1
-    _t10 = _pc2_0 - c1
-    _t11 = c1 - _pc2_1_q1
-    _t12 = s1 - _pc2_1
-    _M1_2_q1 = _pc2_0*_t9 + _pc2_0_q1*_t10 - _pc2_1*_t11 - _pc2_1_q1*_t12
-    _t13 = -2*c1 + 2*_pc2_0
-    _t14 = -2*_pc2_1 + 2*s1
-    _M2_2_q1 = _t9*_t13 + _t11*_t14
-    _p2_0_q2 = _t8
-    _R2_00_q2 = _t8
-    _pc2_0_q2 = _p2_0_q2 - 0.5*_R2_00_q2
-    _p2_1_q2 = _t2
-    _R2_10_q2 = _t2
-    _pc2_1_q2 = _p2_1_q2 - 0.5*_R2_10_q2
-    _M1_1_q2 = 2*_pc2_0*_pc2_0_q2 + 2*_pc2_1*_pc2_1_q2
-    _M1_2_q2 = _pc2_0*_pc2_0_q2 + _pc2_0_q2*_t10 + _pc2_1*_pc2_1_q2 - _pc2_1_q2*_t12
-    _M2_2_q2 = _pc2_0_q2*_t13 - _pc2_1_q2*_t14
-    _t15 = _M1_1_q1*qd1
-    _t16 = _M1_2_q1*qd1
-    _t17 = _M1_2_q2*qd2
-    _t18 = _t16 + _t17
-    _t19 = _M2_2_q2*qd2
+    _w2_2 = qd1 + qd2
+    _h_vd1_0 = -qd1*qd1 + 9.81*s1
+    _t0 = _w2_2*_w2_2
+    _h_vd2_0 = -_t0 + _h_vd1_0*c2 + 9.81*c1*s2
+    _h_vd2_1 = -_h_vd1_0*s2 + 9.81*c1*c2
+    _h_F2_0 = _h_vd2_0 + 0.5*_t0
+    _h_f1_1 = 9.81*c1 + _h_F2_0*s2 + _h_vd2_1*c2
+    _h_n1_2 = -0.5*_h_vd2_1 - 4.905*c1 + _h_vd2_1*(c2*c2) + _h_vd2_1*(s2*s2)
     out = numpy.zeros(shape + (2,))
-    out[..., 0] = 4.905*c1 + 9.81*_pc2_1_q1 + qd1*(_t15 + _M1_1_q2*qd2) + qd2*_t18 - 1/2*qd1*(_t15 + _M1_2_q1*qd2) - 1/2*qd2*(_t16 + _M2_2_q1*qd2)
-    out[..., 1] = 9.81*_pc2_1_q2 + qd1*_t18 + qd2*(_M2_2_q1*qd1 + _t19) - 1/2*qd1*(_M1_1_q2*qd1 + _t17) - 1/2*qd2*(_M1_2_q2*qd1 + _t19)
+    out[..., 0] = _h_f1_1 + _h_n1_2
+    out[..., 1] = 0.5*_h_vd2_1
     return out
 
 
 def inverse_dynamics(q, qd, qdd):
-    """Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,).
+    """Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) (computed by
+    recursive Newton-Euler).
 
     Arguments:
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
     qdd: array (..., 2): joint accelerations
 
-    Cost: 150 ops (59 add, 87 mul, 0 div, 4 function).
+    Cost: 49 ops (21 add, 24 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'inverse_dynamics', 'q')
     qd = _argument(qd, 2, 'inverse_dynamics', 'qd')
@@ -583,56 +401,22 @@ def inverse_dynamics(q, qd, qdd):
     c1 = numpy.cos(q1)
     s2 = numpy.sin(q2)
     c2 = numpy.cos(q2)
-    _t0 = c1*c2
-    _t1 = -s1*s2
-    _t2 = _t0 + _t1
-    _R2_00 = _t2
-    _t3 = c1*s2
-    _t4 = c2*s1
-    _R2_10 = _t3 + _t4
-    _t5 = c1 + _t0 + _t1
-    _p2_0 = _t5
-    _p2_1 = s1 + _t3 + _t4
-    _pc2_0 = _p2_0 - 0.5*_R2_00
-    _pc2_1 = _p2_1 - 0.5*_R2_10
-    _M1_1 = 0.16666666666666666 + _pc2_0*_pc2_0 + _pc2_1*_pc2_1 + 0.25*(c1*c1) + 0.25*(s1*s1)
-    _t6 = _pc2_0 - c1
-    _t7 = s1 - _pc2_1
-    _M1_2 = 0.08333333333333333 + _pc2_0*_t6 - _pc2_1*_t7
-    _M2_2 = 0.08333333333333333 + _t6*_t6 + _t7*_t7
-    _t8 = -c1*s2
-    _t9 = -c2*s1
-    _p2_0_q1 = -s1 + _t8 + _t9
-    _t10 = _t8 + _t9
-    _R2_00_q1 = _t10
-    _pc2_0_q1 = _p2_0_q1 - 0.5*_R2_00_q1
-    _p2_1_q1 = _t5
-    _R2_10_q1 = _t2
-    _pc2_1_q1 = _p2_1_q1 - 0.5*_R2_10_q1
-    _M1_1_q1 = 2*_pc2_0*_pc2_0_q1 + 2*_pc2_1*_pc2_1_q1
-    _t11 = _pc2_0_q1 + s1
-    _t12 = c1 - _pc2_1_q1
-    _M1_2_q1 = _pc2_0*_t11 + _pc2_0_q1*_t6 - _pc2_1*_t12 - _pc2_1_q1*_t7
-    _t13 = -2*c1 + 2*_pc2_0
-    _t14 = -2*_pc2_1 + 2*s1
-    _M2_2_q1 = _t11*_t13 + _t12*_t14
-    _p2_0_q2 = _t10
-    _R2_00_q2 = _t10
-    _pc2_0_q2 = _p2_0_q2 - 0.5*_R2_00_q2
-    _p2_1_q2 = _t2
-    _R2_10_q2 = _t2
-    _pc2_1_q2 = _p2_1_q2 - 0.5*_R2_10_q2
-    _M1_1_q2 = 2*_pc2_0*_pc2_0_q2 + 2*_pc2_1*_pc2_1_q2
-    _M1_2_q2 = _pc2_0*_pc2_0_q2 + _pc2_0_q2*_t6 + _pc2_1*_pc2_1_q2 - _pc2_1_q2*_t7
-    _M2_2_q2 = _pc2_0_q2*_t13 - _pc2_1_q2*_t14
-    _t15 = _M1_1_q1*qd1
-    _t16 = _M1_2_q1*qd1
-    _t17 = _M1_2_q2*qd2
-    _t18 = _t16 + _t17
-    _t19 = _M2_2_q2*qd2
+    _w2_2 = qd1 + qd2
+    _id_vd1_0 = -qd1*qd1 + 9.81*s1
+    _id_vd1_1 = qdd1 + 9.81*c1
+    _id_F1_1 = _id_vd1_1 - 0.5*qdd1
+    _id_wd2_2 = qdd1 + qdd2
+    _t0 = _w2_2*_w2_2
+    _id_vd2_0 = -_t0 + _id_vd1_0*c2 + _id_vd1_1*s2
+    _id_vd2_1 = qdd1 + qdd2 + _id_vd1_1*c2 - _id_vd1_0*s2
+    _id_F2_0 = _id_vd2_0 + 0.5*_t0
+    _id_F2_1 = _id_vd2_1 - 0.5*_id_wd2_2
+    _id_n2_2 = 0.08333333333333333*_id_wd2_2 - 0.5*_id_F2_1
+    _id_f1_1 = _id_F1_1 + _id_F2_0*s2 + _id_F2_1*c2
+    _id_n1_2 = _id_n2_2 + 0.08333333333333333*qdd1 - 0.5*_id_F1_1 + _id_F2_1*(c2*c2) + _id_F2_1*(s2*s2)
     out = numpy.zeros(shape + (2,))
-    out[..., 0] = 4.905*c1 + 9.81*_pc2_1_q1 + _M1_1*qdd1 + _M1_2*qdd2 + qd1*(_t15 + _M1_1_q2*qd2) + qd2*_t18 - 1/2*qd1*(_t15 + _M1_2_q1*qd2) - 1/2*qd2*(_t16 + _M2_2_q1*qd2)
-    out[..., 1] = 9.81*_pc2_1_q2 + _M1_2*qdd1 + _M2_2*qdd2 + qd1*_t18 + qd2*(_M2_2_q1*qd1 + _t19) - 1/2*qd1*(_M1_1_q2*qd1 + _t17) - 1/2*qd2*(_M1_2_q2*qd1 + _t19)
+    out[..., 0] = _id_f1_1 + _id_n1_2
+    out[..., 1] = _id_F2_1 + _id_n2_2
     return out
 
 

@@ -60,6 +60,12 @@ void planar3r_fk(const double *q, double *out)
     out[15] = 1;
 }
 
+void planar3r_fk_batch(size_t count, const double *q, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar3r_fk(q + i * 3, out + i * 16);
+}
+
 void planar3r_jacobian(const double *q, double *out)
 {
     (void)q;
@@ -103,6 +109,12 @@ void planar3r_jacobian(const double *q, double *out)
     out[15] = 0;
     out[16] = 0;
     out[17] = 0;
+}
+
+void planar3r_jacobian_batch(size_t count, const double *q, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar3r_jacobian(q + i * 3, out + i * 18);
 }
 
 void planar3r_jacobian_dot(const double *q, const double *qd, double *out)
@@ -164,53 +176,41 @@ void planar3r_jacobian_dot(const double *q, const double *qd, double *out)
     out[17] = 0;
 }
 
+void planar3r_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar3r_jacobian_dot(q + i * 3, qd + i * 3, out + i * 18);
+}
+
 void planar3r_M(const double *q, double *out)
 {
     (void)q;
-    const double q1 = q[0];
     const double q2 = q[1];
     const double q3 = q[2];
-    const double s1 = sin(q1);
-    const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
     const double s3 = sin(q3);
     const double c3 = cos(q3);
-    const double t0_ = c1*c2;
-    const double t1_ = -s1*s2;
-    const double t2_ = t0_ + t1_;
-    const double R2_00_ = t2_;
-    const double R2_01_ = -c1*s2 - c2*s1;
-    const double t3_ = c1*s2;
-    const double t4_ = c2*s1;
-    const double R2_10_ = t3_ + t4_;
-    const double R2_11_ = t2_;
-    const double p2_0_ = c1 + t0_ + t1_;
-    const double p2_1_ = s1 + t3_ + t4_;
-    const double t5_ = R2_00_*c3;
-    const double t6_ = R2_01_*s3;
-    const double R3_00_ = t5_ + t6_;
-    const double t7_ = R2_10_*c3;
-    const double t8_ = R2_11_*s3;
-    const double R3_10_ = t7_ + t8_;
-    const double p3_0_ = p2_0_ + t5_ + t6_;
-    const double p3_1_ = p2_1_ + t7_ + t8_;
-    const double pc2_0_ = p2_0_ - 0.5*R2_00_;
-    const double pc2_1_ = p2_1_ - 0.5*R2_10_;
-    const double pc3_0_ = p3_0_ - 0.5*R3_00_;
-    const double pc3_1_ = p3_1_ - 0.5*R3_10_;
-    const double M1_1_ = 0.25 + pc2_0_*pc2_0_ + pc2_1_*pc2_1_ + pc3_0_*pc3_0_ + pc3_1_*pc3_1_ + 0.25*(c1*c1) + 0.25*(s1*s1);
-    const double t9_ = pc2_0_ - c1;
-    const double t10_ = pc3_0_ - c1;
-    const double t11_ = s1 - pc2_1_;
-    const double t12_ = s1 - pc3_1_;
-    const double M1_2_ = 0.16666666666666666 + pc2_0_*t9_ + pc3_0_*t10_ - pc2_1_*t11_ - pc3_1_*t12_;
-    const double t13_ = pc3_0_ - p2_0_;
-    const double t14_ = p2_1_ - pc3_1_;
-    const double M1_3_ = 0.08333333333333333 + pc3_0_*t13_ - pc3_1_*t14_;
-    const double M2_2_ = 0.16666666666666666 + t9_*t9_ + t10_*t10_ + t11_*t11_ + t12_*t12_;
-    const double M2_3_ = 0.08333333333333333 + t14_*t12_ + t13_*t10_;
-    const double M3_3_ = 0.08333333333333333 + t14_*t14_ + t13_*t13_;
+    const double hc2_0_ = -0.5 + 0.5*c3;
+    const double t0_ = -0.5*s2*s3;
+    const double hc1_0_ = -0.5 + 2*c2 + hc2_0_*c2 + t0_;
+    const double t1_ = c2*c2;
+    const double t2_ = s2*s2;
+    const double Ic1_22_ = 1.0 + 2*t1_ + 2*t2_ + 2*hc2_0_*t1_ + 2*hc2_0_*t2_;
+    const double Sn1_1_2_ = Ic1_22_ + hc1_0_;
+    const double Sf1_1_1_ = 3 + hc1_0_;
+    const double Sn2_2_2_ = 0.6666666666666666 + hc2_0_;
+    const double Sf2_2_1_ = 2 + hc2_0_;
+    const double Sf2_1_1_ = Sf2_2_1_*c2 + t0_;
+    const double Sn2_1_2_ = Sn2_2_2_ + Sf2_2_1_*t1_ + Sf2_2_1_*t2_;
+    const double Sn3_2_2_ = -0.16666666666666669 + 0.5*(c3*c3) + 0.5*(s3*s3);
+    const double Sf3_1_1_ = 0.5*c2*c3 + t0_;
+    const double Sn3_1_2_ = Sn3_2_2_ + 0.5*c3*t1_ + 0.5*c3*t2_;
+    const double M1_1_ = Sf1_1_1_ + Sn1_1_2_;
+    const double M1_2_ = Sf2_1_1_ + Sn2_1_2_;
+    const double M1_3_ = Sf3_1_1_ + Sn3_1_2_;
+    const double M2_2_ = Sf2_2_1_ + Sn2_2_2_;
+    const double M2_3_ = Sn3_2_2_ + 0.5*c3;
     out[0] = M1_1_;
     out[1] = M1_2_;
     out[2] = M1_3_;
@@ -219,294 +219,107 @@ void planar3r_M(const double *q, double *out)
     out[5] = M2_3_;
     out[6] = M1_3_;
     out[7] = M2_3_;
-    out[8] = M3_3_;
+    out[8] = 0.3333333333333333;
+}
+
+void planar3r_M_batch(size_t count, const double *q, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar3r_M(q + i * 3, out + i * 9);
 }
 
 void planar3r_Mdot(const double *q, const double *qd, double *out)
 {
     (void)q;
     (void)qd;
-    const double q1 = q[0];
     const double q2 = q[1];
     const double q3 = q[2];
-    const double qd1 = qd[0];
     const double qd2 = qd[1];
     const double qd3 = qd[2];
-    const double s1 = sin(q1);
-    const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
     const double s3 = sin(q3);
     const double c3 = cos(q3);
-    const double t0_ = c1*c2;
-    const double t1_ = -s1*s2;
-    const double t2_ = t0_ + t1_;
-    const double R2_00_ = t2_;
-    const double t3_ = -c1*s2;
-    const double t4_ = -c2*s1;
-    const double t5_ = t3_ + t4_;
-    const double R2_01_ = t5_;
-    const double t6_ = c1*s2;
-    const double t7_ = c2*s1;
-    const double R2_10_ = t6_ + t7_;
-    const double R2_11_ = t2_;
-    const double t8_ = c1 + t0_ + t1_;
-    const double p2_0_ = t8_;
-    const double p2_1_ = s1 + t6_ + t7_;
-    const double t9_ = R2_00_*c3;
-    const double t10_ = R2_01_*s3;
-    const double R3_00_ = t9_ + t10_;
-    const double t11_ = R2_10_*c3;
-    const double t12_ = R2_11_*s3;
-    const double R3_10_ = t11_ + t12_;
-    const double p3_0_ = p2_0_ + t9_ + t10_;
-    const double p3_1_ = p2_1_ + t11_ + t12_;
-    const double pc2_0_ = p2_0_ - 0.5*R2_00_;
-    const double pc2_1_ = p2_1_ - 0.5*R2_10_;
-    const double pc3_0_ = p3_0_ - 0.5*R3_00_;
-    const double pc3_1_ = p3_1_ - 0.5*R3_10_;
-    const double p2_0_q1_ = -s1 + t3_ + t4_;
-    const double R2_00_q1_ = t5_;
-    const double pc2_0_q1_ = p2_0_q1_ - 0.5*R2_00_q1_;
-    const double p2_1_q1_ = t8_;
-    const double R2_10_q1_ = t2_;
-    const double pc2_1_q1_ = p2_1_q1_ - 0.5*R2_10_q1_;
-    const double t13_ = s1*s2 - c1*c2;
-    const double R2_01_q1_ = t13_;
-    const double t14_ = R2_00_q1_*c3;
-    const double t15_ = R2_01_q1_*s3;
-    const double p3_0_q1_ = p2_0_q1_ + t14_ + t15_;
-    const double R3_00_q1_ = t14_ + t15_;
-    const double pc3_0_q1_ = p3_0_q1_ - 0.5*R3_00_q1_;
-    const double R2_11_q1_ = t5_;
-    const double t16_ = R2_10_q1_*c3;
-    const double t17_ = R2_11_q1_*s3;
-    const double p3_1_q1_ = p2_1_q1_ + t16_ + t17_;
-    const double R3_10_q1_ = t16_ + t17_;
-    const double pc3_1_q1_ = p3_1_q1_ - 0.5*R3_10_q1_;
-    const double M1_1_q1_ = 2*pc2_0_*pc2_0_q1_ + 2*pc2_1_*pc2_1_q1_ + 2*pc3_0_*pc3_0_q1_ + 2*pc3_1_*pc3_1_q1_;
-    const double t18_ = pc2_0_q1_ + s1;
-    const double t19_ = pc2_0_ - c1;
-    const double t20_ = pc3_0_q1_ + s1;
-    const double t21_ = pc3_0_ - c1;
-    const double t22_ = c1 - pc2_1_q1_;
-    const double t23_ = s1 - pc2_1_;
-    const double t24_ = c1 - pc3_1_q1_;
-    const double t25_ = s1 - pc3_1_;
-    const double M1_2_q1_ = pc2_0_*t18_ + pc2_0_q1_*t19_ + pc3_0_*t20_ + pc3_0_q1_*t21_ - pc2_1_*t22_ - pc2_1_q1_*t23_ - pc3_1_*t24_ - pc3_1_q1_*t25_;
-    const double t26_ = pc3_0_q1_ - p2_0_q1_;
-    const double t27_ = pc3_0_ - p2_0_;
-    const double t28_ = p2_1_q1_ - pc3_1_q1_;
-    const double t29_ = p2_1_ - pc3_1_;
-    const double M1_3_q1_ = pc3_0_*t26_ + pc3_0_q1_*t27_ - pc3_1_*t28_ - pc3_1_q1_*t29_;
-    const double t30_ = -2*c1 + 2*pc2_0_;
-    const double t31_ = -2*c1 + 2*pc3_0_;
-    const double t32_ = -2*pc2_1_ + 2*s1;
-    const double t33_ = -2*pc3_1_ + 2*s1;
-    const double M2_2_q1_ = t18_*t30_ + t20_*t31_ + t22_*t32_ + t24_*t33_;
-    const double M2_3_q1_ = t29_*t24_ + t28_*t25_ + t27_*t20_ + t21_*t26_;
-    const double t34_ = -2*pc3_1_ + 2*p2_1_;
-    const double t35_ = -2*p2_0_ + 2*pc3_0_;
-    const double M3_3_q1_ = t28_*t34_ + t26_*t35_;
-    const double p2_0_q2_ = t5_;
-    const double R2_00_q2_ = t5_;
-    const double pc2_0_q2_ = p2_0_q2_ - 0.5*R2_00_q2_;
-    const double p2_1_q2_ = t2_;
-    const double R2_10_q2_ = t2_;
-    const double pc2_1_q2_ = p2_1_q2_ - 0.5*R2_10_q2_;
-    const double R2_01_q2_ = t13_;
-    const double t36_ = R2_00_q2_*c3;
-    const double t37_ = R2_01_q2_*s3;
-    const double p3_0_q2_ = p2_0_q2_ + t36_ + t37_;
-    const double R3_00_q2_ = t36_ + t37_;
-    const double pc3_0_q2_ = p3_0_q2_ - 0.5*R3_00_q2_;
-    const double R2_11_q2_ = t5_;
-    const double t38_ = R2_10_q2_*c3;
-    const double t39_ = R2_11_q2_*s3;
-    const double p3_1_q2_ = p2_1_q2_ + t38_ + t39_;
-    const double R3_10_q2_ = t38_ + t39_;
-    const double pc3_1_q2_ = p3_1_q2_ - 0.5*R3_10_q2_;
-    const double M1_1_q2_ = 2*pc2_0_*pc2_0_q2_ + 2*pc2_1_*pc2_1_q2_ + 2*pc3_0_*pc3_0_q2_ + 2*pc3_1_*pc3_1_q2_;
-    const double M1_2_q2_ = pc2_0_*pc2_0_q2_ + pc2_0_q2_*t19_ + pc2_1_*pc2_1_q2_ + pc3_0_*pc3_0_q2_ + pc3_0_q2_*t21_ + pc3_1_*pc3_1_q2_ - pc2_1_q2_*t23_ - pc3_1_q2_*t25_;
-    const double t40_ = pc3_0_q2_ - p2_0_q2_;
-    const double t41_ = pc3_0_q2_*t27_;
-    const double t42_ = p2_1_q2_ - pc3_1_q2_;
-    const double t43_ = -pc3_1_q2_*t29_;
-    const double M1_3_q2_ = pc3_0_*t40_ + t41_ - pc3_1_*t42_ + t43_;
-    const double M2_2_q2_ = pc2_0_q2_*t30_ + pc3_0_q2_*t31_ - pc2_1_q2_*t32_ - pc3_1_q2_*t33_;
-    const double M2_3_q2_ = t41_ + t42_*t25_ + t21_*t40_ + t43_;
-    const double M3_3_q2_ = t42_*t34_ + t40_*t35_;
-    const double t44_ = R2_01_*c3 - R2_00_*s3;
-    const double p3_0_q3_ = t44_;
-    const double R3_00_q3_ = t44_;
-    const double pc3_0_q3_ = p3_0_q3_ - 0.5*R3_00_q3_;
-    const double t45_ = R2_11_*c3 - R2_10_*s3;
-    const double p3_1_q3_ = t45_;
-    const double R3_10_q3_ = t45_;
-    const double pc3_1_q3_ = p3_1_q3_ - 0.5*R3_10_q3_;
-    const double M1_1_q3_ = 2*pc3_0_*pc3_0_q3_ + 2*pc3_1_*pc3_1_q3_;
-    const double t46_ = pc3_0_*pc3_0_q3_;
-    const double t47_ = pc3_0_q3_*t21_;
-    const double t48_ = pc3_1_*pc3_1_q3_;
-    const double t49_ = -pc3_1_q3_*t25_;
-    const double M1_2_q3_ = t46_ + t47_ + t48_ + t49_;
-    const double t50_ = pc3_0_q3_*t27_;
-    const double t51_ = -pc3_1_q3_*t29_;
-    const double M1_3_q3_ = t46_ + t50_ + t48_ + t51_;
-    const double M2_2_q3_ = pc3_0_q3_*t31_ - pc3_1_q3_*t33_;
-    const double M2_3_q3_ = t50_ + t47_ + t51_ + t49_;
-    const double M3_3_q3_ = pc3_0_q3_*t35_ - pc3_1_q3_*t34_;
-    const double t52_ = M1_2_q1_*qd1 + M1_2_q2_*qd2 + M1_2_q3_*qd3;
-    const double t53_ = M1_3_q1_*qd1 + M1_3_q2_*qd2 + M1_3_q3_*qd3;
-    const double t54_ = M2_3_q1_*qd1 + M2_3_q2_*qd2 + M2_3_q3_*qd3;
-    out[0] = M1_1_q1_*qd1 + M1_1_q2_*qd2 + M1_1_q3_*qd3;
-    out[1] = t52_;
-    out[2] = t53_;
-    out[3] = t52_;
-    out[4] = M2_2_q1_*qd1 + M2_2_q2_*qd2 + M2_2_q3_*qd3;
-    out[5] = t54_;
-    out[6] = t53_;
-    out[7] = t54_;
-    out[8] = M3_3_q1_*qd1 + M3_3_q2_*qd2 + M3_3_q3_*qd3;
+    const double hc2_0_ = -0.5 + 0.5*c3;
+    const double Sf2_2_1_ = 2 + hc2_0_;
+    const double t0_ = -0.5*qd3*s3;
+    const double hc2_0_t_ = t0_;
+    const double t1_ = hc2_0_t_*c2;
+    const double t2_ = -0.5*c2*qd2*s3;
+    const double t3_ = -0.5*c3*qd3*s2;
+    const double hc1_0_t_ = t1_ - 2*qd2*s2 - hc2_0_*qd2*s2 + t2_ + t3_;
+    const double t4_ = c2*c2;
+    const double t5_ = s2*s2;
+    const double Ic1_22_t_ = 2*hc2_0_t_*t4_ + 2*hc2_0_t_*t5_;
+    const double Sn1_1_2_t_ = Ic1_22_t_ + hc1_0_t_;
+    const double M1_1_t_ = Sn1_1_2_t_ + hc1_0_t_;
+    const double Sf2_1_1_t_ = t1_ - Sf2_2_1_*qd2*s2 + t2_ + t3_;
+    const double Sn2_1_2_t_ = hc2_0_t_ + hc2_0_t_*t4_ + hc2_0_t_*t5_;
+    const double M1_2_t_ = Sf2_1_1_t_ + Sn2_1_2_t_;
+    const double Sf3_1_1_t_ = t2_ - 0.5*c2*qd3*s3 - 0.5*c3*qd2*s2 + t3_;
+    const double Sn3_1_2_t_ = -0.5*qd3*s3*t4_ - 0.5*qd3*s3*t5_;
+    const double M1_3_t_ = Sf3_1_1_t_ + Sn3_1_2_t_;
+    const double M2_3_t_ = t0_;
+    out[0] = M1_1_t_;
+    out[1] = M1_2_t_;
+    out[2] = M1_3_t_;
+    out[3] = M1_2_t_;
+    out[4] = 2*hc2_0_t_;
+    out[5] = M2_3_t_;
+    out[6] = M1_3_t_;
+    out[7] = M2_3_t_;
+    out[8] = 0;
+}
+
+void planar3r_Mdot_batch(size_t count, const double *q, const double *qd, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar3r_Mdot(q + i * 3, qd + i * 3, out + i * 9);
 }
 
 void planar3r_dTdq(const double *q, const double *qd, double *out)
 {
     (void)q;
     (void)qd;
-    const double q1 = q[0];
     const double q2 = q[1];
     const double q3 = q[2];
     const double qd1 = qd[0];
     const double qd2 = qd[1];
     const double qd3 = qd[2];
-    const double s1 = sin(q1);
-    const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
     const double s3 = sin(q3);
     const double c3 = cos(q3);
-    const double t0_ = c1*c2;
-    const double t1_ = -s1*s2;
-    const double t2_ = t0_ + t1_;
-    const double R2_00_ = t2_;
-    const double t3_ = -c1*s2;
-    const double t4_ = -c2*s1;
-    const double t5_ = t3_ + t4_;
-    const double R2_01_ = t5_;
-    const double t6_ = c1*s2;
-    const double t7_ = c2*s1;
-    const double R2_10_ = t6_ + t7_;
-    const double R2_11_ = t2_;
-    const double t8_ = c1 + t0_ + t1_;
-    const double p2_0_ = t8_;
-    const double p2_1_ = s1 + t6_ + t7_;
-    const double t9_ = R2_00_*c3;
-    const double t10_ = R2_01_*s3;
-    const double R3_00_ = t9_ + t10_;
-    const double t11_ = R2_10_*c3;
-    const double t12_ = R2_11_*s3;
-    const double R3_10_ = t11_ + t12_;
-    const double p3_0_ = p2_0_ + t9_ + t10_;
-    const double p3_1_ = p2_1_ + t11_ + t12_;
-    const double pc2_0_ = p2_0_ - 0.5*R2_00_;
-    const double pc2_1_ = p2_1_ - 0.5*R2_10_;
-    const double pc3_0_ = p3_0_ - 0.5*R3_00_;
-    const double pc3_1_ = p3_1_ - 0.5*R3_10_;
-    const double p2_0_q1_ = -s1 + t3_ + t4_;
-    const double R2_00_q1_ = t5_;
-    const double pc2_0_q1_ = p2_0_q1_ - 0.5*R2_00_q1_;
-    const double p2_1_q1_ = t8_;
-    const double R2_10_q1_ = t2_;
-    const double pc2_1_q1_ = p2_1_q1_ - 0.5*R2_10_q1_;
-    const double t13_ = s1*s2 - c1*c2;
-    const double R2_01_q1_ = t13_;
-    const double t14_ = R2_00_q1_*c3;
-    const double t15_ = R2_01_q1_*s3;
-    const double p3_0_q1_ = p2_0_q1_ + t14_ + t15_;
-    const double R3_00_q1_ = t14_ + t15_;
-    const double pc3_0_q1_ = p3_0_q1_ - 0.5*R3_00_q1_;
-    const double R2_11_q1_ = t5_;
-    const double t16_ = R2_10_q1_*c3;
-    const double t17_ = R2_11_q1_*s3;
-    const double p3_1_q1_ = p2_1_q1_ + t16_ + t17_;
-    const double R3_10_q1_ = t16_ + t17_;
-    const double pc3_1_q1_ = p3_1_q1_ - 0.5*R3_10_q1_;
-    const double M1_1_q1_ = 2*pc2_0_*pc2_0_q1_ + 2*pc2_1_*pc2_1_q1_ + 2*pc3_0_*pc3_0_q1_ + 2*pc3_1_*pc3_1_q1_;
-    const double t18_ = pc2_0_q1_ + s1;
-    const double t19_ = pc2_0_ - c1;
-    const double t20_ = pc3_0_q1_ + s1;
-    const double t21_ = pc3_0_ - c1;
-    const double t22_ = c1 - pc2_1_q1_;
-    const double t23_ = s1 - pc2_1_;
-    const double t24_ = c1 - pc3_1_q1_;
-    const double t25_ = s1 - pc3_1_;
-    const double M1_2_q1_ = pc2_0_*t18_ + pc2_0_q1_*t19_ + pc3_0_*t20_ + pc3_0_q1_*t21_ - pc2_1_*t22_ - pc2_1_q1_*t23_ - pc3_1_*t24_ - pc3_1_q1_*t25_;
-    const double t26_ = pc3_0_q1_ - p2_0_q1_;
-    const double t27_ = pc3_0_ - p2_0_;
-    const double t28_ = p2_1_q1_ - pc3_1_q1_;
-    const double t29_ = p2_1_ - pc3_1_;
-    const double M1_3_q1_ = pc3_0_*t26_ + pc3_0_q1_*t27_ - pc3_1_*t28_ - pc3_1_q1_*t29_;
-    const double t30_ = -2*c1 + 2*pc2_0_;
-    const double t31_ = -2*c1 + 2*pc3_0_;
-    const double t32_ = -2*pc2_1_ + 2*s1;
-    const double t33_ = -2*pc3_1_ + 2*s1;
-    const double M2_2_q1_ = t18_*t30_ + t20_*t31_ + t22_*t32_ + t24_*t33_;
-    const double M2_3_q1_ = t29_*t24_ + t28_*t25_ + t27_*t20_ + t21_*t26_;
-    const double t34_ = -2*pc3_1_ + 2*p2_1_;
-    const double t35_ = -2*p2_0_ + 2*pc3_0_;
-    const double M3_3_q1_ = t28_*t34_ + t26_*t35_;
-    const double p2_0_q2_ = t5_;
-    const double R2_00_q2_ = t5_;
-    const double pc2_0_q2_ = p2_0_q2_ - 0.5*R2_00_q2_;
-    const double p2_1_q2_ = t2_;
-    const double R2_10_q2_ = t2_;
-    const double pc2_1_q2_ = p2_1_q2_ - 0.5*R2_10_q2_;
-    const double R2_01_q2_ = t13_;
-    const double t36_ = R2_00_q2_*c3;
-    const double t37_ = R2_01_q2_*s3;
-    const double p3_0_q2_ = p2_0_q2_ + t36_ + t37_;
-    const double R3_00_q2_ = t36_ + t37_;
-    const double pc3_0_q2_ = p3_0_q2_ - 0.5*R3_00_q2_;
-    const double R2_11_q2_ = t5_;
-    const double t38_ = R2_10_q2_*c3;
-    const double t39_ = R2_11_q2_*s3;
-    const double p3_1_q2_ = p2_1_q2_ + t38_ + t39_;
-    const double R3_10_q2_ = t38_ + t39_;
-    const double pc3_1_q2_ = p3_1_q2_ - 0.5*R3_10_q2_;
-    const double M1_1_q2_ = 2*pc2_0_*pc2_0_q2_ + 2*pc2_1_*pc2_1_q2_ + 2*pc3_0_*pc3_0_q2_ + 2*pc3_1_*pc3_1_q2_;
-    const double M1_2_q2_ = pc2_0_*pc2_0_q2_ + pc2_0_q2_*t19_ + pc2_1_*pc2_1_q2_ + pc3_0_*pc3_0_q2_ + pc3_0_q2_*t21_ + pc3_1_*pc3_1_q2_ - pc2_1_q2_*t23_ - pc3_1_q2_*t25_;
-    const double t40_ = pc3_0_q2_ - p2_0_q2_;
-    const double t41_ = pc3_0_q2_*t27_;
-    const double t42_ = p2_1_q2_ - pc3_1_q2_;
-    const double t43_ = -pc3_1_q2_*t29_;
-    const double M1_3_q2_ = pc3_0_*t40_ + t41_ - pc3_1_*t42_ + t43_;
-    const double M2_2_q2_ = pc2_0_q2_*t30_ + pc3_0_q2_*t31_ - pc2_1_q2_*t32_ - pc3_1_q2_*t33_;
-    const double M2_3_q2_ = t41_ + t42_*t25_ + t21_*t40_ + t43_;
-    const double M3_3_q2_ = t42_*t34_ + t40_*t35_;
-    const double t44_ = R2_01_*c3 - R2_00_*s3;
-    const double p3_0_q3_ = t44_;
-    const double R3_00_q3_ = t44_;
-    const double pc3_0_q3_ = p3_0_q3_ - 0.5*R3_00_q3_;
-    const double t45_ = R2_11_*c3 - R2_10_*s3;
-    const double p3_1_q3_ = t45_;
-    const double R3_10_q3_ = t45_;
-    const double pc3_1_q3_ = p3_1_q3_ - 0.5*R3_10_q3_;
-    const double M1_1_q3_ = 2*pc3_0_*pc3_0_q3_ + 2*pc3_1_*pc3_1_q3_;
-    const double t46_ = pc3_0_*pc3_0_q3_;
-    const double t47_ = pc3_0_q3_*t21_;
-    const double t48_ = pc3_1_*pc3_1_q3_;
-    const double t49_ = -pc3_1_q3_*t25_;
-    const double M1_2_q3_ = t46_ + t47_ + t48_ + t49_;
-    const double t50_ = pc3_0_q3_*t27_;
-    const double t51_ = -pc3_1_q3_*t29_;
-    const double M1_3_q3_ = t46_ + t50_ + t48_ + t51_;
-    const double M2_2_q3_ = pc3_0_q3_*t31_ - pc3_1_q3_*t33_;
-    const double M2_3_q3_ = t50_ + t47_ + t51_ + t49_;
-    const double M3_3_q3_ = pc3_0_q3_*t35_ - pc3_1_q3_*t34_;
-    out[0] = (1.0/2.0)*qd1*(M1_1_q1_*qd1 + M1_2_q1_*qd2 + M1_3_q1_*qd3) + (1.0/2.0)*qd2*(M1_2_q1_*qd1 + M2_2_q1_*qd2 + M2_3_q1_*qd3) + (1.0/2.0)*qd3*(M1_3_q1_*qd1 + M2_3_q1_*qd2 + M3_3_q1_*qd3);
-    out[1] = (1.0/2.0)*qd1*(M1_1_q2_*qd1 + M1_2_q2_*qd2 + M1_3_q2_*qd3) + (1.0/2.0)*qd2*(M1_2_q2_*qd1 + M2_2_q2_*qd2 + M2_3_q2_*qd3) + (1.0/2.0)*qd3*(M1_3_q2_*qd1 + M2_3_q2_*qd2 + M3_3_q2_*qd3);
-    out[2] = (1.0/2.0)*qd1*(M1_1_q3_*qd1 + M1_2_q3_*qd2 + M1_3_q3_*qd3) + (1.0/2.0)*qd2*(M1_2_q3_*qd1 + M2_2_q3_*qd2 + M2_3_q3_*qd3) + (1.0/2.0)*qd3*(M1_3_q3_*qd1 + M2_3_q3_*qd2 + M3_3_q3_*qd3);
+    const double hc2_0_ = -0.5 + 0.5*c3;
+    const double Sf2_2_1_ = 2 + hc2_0_;
+    const double t0_ = -0.5*c2*s3;
+    const double hc1_0_q2_ = -2*s2 - hc2_0_*s2 + t0_;
+    const double Sf2_1_1_q2_ = -Sf2_2_1_*s2 + t0_;
+    const double t1_ = t0_ - 0.5*c3*s2;
+    const double Sf3_1_1_q2_ = t1_;
+    const double hc1_0_q3_ = t1_;
+    const double t2_ = c2*c2;
+    const double t3_ = s2*s2;
+    const double Ic1_22_q3_ = -1.0*s3*t2_ - 1.0*s3*t3_;
+    const double Sn1_1_2_q3_ = Ic1_22_q3_ + hc1_0_q3_;
+    const double M1_1_q3_ = Sn1_1_2_q3_ + hc1_0_q3_;
+    const double Sf2_1_1_q3_ = t1_;
+    const double t4_ = -0.5*s3*t2_;
+    const double t5_ = -0.5*s3*t3_;
+    const double Sn2_1_2_q3_ = -0.5*s3 + t4_ + t5_;
+    const double M1_2_q3_ = Sf2_1_1_q3_ + Sn2_1_2_q3_;
+    const double Sf3_1_1_q3_ = t1_;
+    const double Sn3_1_2_q3_ = t4_ + t5_;
+    const double M1_3_q3_ = Sf3_1_1_q3_ + Sn3_1_2_q3_;
+    out[0] = 0;
+    out[1] = (1.0/2.0)*qd1*(Sf2_1_1_q2_*qd2 + Sf3_1_1_q2_*qd3 + 2*hc1_0_q2_*qd1) + (1.0/2.0)*Sf2_1_1_q2_*qd1*qd2 + (1.0/2.0)*Sf3_1_1_q2_*qd1*qd3;
+    out[2] = (1.0/2.0)*qd1*(M1_1_q3_*qd1 + M1_2_q3_*qd2 + M1_3_q3_*qd3) + (1.0/2.0)*qd2*(M1_2_q3_*qd1 - 0.5*qd3*s3 - 1.0*qd2*s3) + (1.0/2.0)*qd3*(M1_3_q3_*qd1 - 0.5*qd2*s3);
+}
+
+void planar3r_dTdq_batch(size_t count, const double *q, const double *qd, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar3r_dTdq(q + i * 3, qd + i * 3, out + i * 3);
 }
 
 void planar3r_gravity(const double *q, double *out)
@@ -554,152 +367,65 @@ void planar3r_gravity(const double *q, double *out)
     out[2] = 9.81*pc3_1_q3_;
 }
 
+void planar3r_gravity_batch(size_t count, const double *q, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar3r_gravity(q + i * 3, out + i * 3);
+}
+
 void planar3r_coriolis(const double *q, const double *qd, double *out)
 {
     (void)q;
     (void)qd;
-    const double q1 = q[0];
     const double q2 = q[1];
     const double q3 = q[2];
     const double qd1 = qd[0];
     const double qd2 = qd[1];
     const double qd3 = qd[2];
-    const double s1 = sin(q1);
-    const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
     const double s3 = sin(q3);
     const double c3 = cos(q3);
-    const double t0_ = c1*c2;
-    const double t1_ = -s1*s2;
-    const double t2_ = t0_ + t1_;
-    const double R2_00_ = t2_;
-    const double t3_ = -c1*s2;
-    const double t4_ = -c2*s1;
-    const double t5_ = t3_ + t4_;
-    const double R2_01_ = t5_;
-    const double t6_ = c1*s2;
-    const double t7_ = c2*s1;
-    const double R2_10_ = t6_ + t7_;
-    const double R2_11_ = t2_;
-    const double t8_ = c1 + t0_ + t1_;
-    const double p2_0_ = t8_;
-    const double p2_1_ = s1 + t6_ + t7_;
-    const double t9_ = R2_00_*c3;
-    const double t10_ = R2_01_*s3;
-    const double R3_00_ = t9_ + t10_;
-    const double t11_ = R2_10_*c3;
-    const double t12_ = R2_11_*s3;
-    const double R3_10_ = t11_ + t12_;
-    const double p3_0_ = p2_0_ + t9_ + t10_;
-    const double p3_1_ = p2_1_ + t11_ + t12_;
-    const double pc2_0_ = p2_0_ - 0.5*R2_00_;
-    const double pc2_1_ = p2_1_ - 0.5*R2_10_;
-    const double pc3_0_ = p3_0_ - 0.5*R3_00_;
-    const double pc3_1_ = p3_1_ - 0.5*R3_10_;
-    const double p2_0_q1_ = -s1 + t3_ + t4_;
-    const double R2_00_q1_ = t5_;
-    const double pc2_0_q1_ = p2_0_q1_ - 0.5*R2_00_q1_;
-    const double p2_1_q1_ = t8_;
-    const double R2_10_q1_ = t2_;
-    const double pc2_1_q1_ = p2_1_q1_ - 0.5*R2_10_q1_;
-    const double t13_ = s1*s2 - c1*c2;
-    const double R2_01_q1_ = t13_;
-    const double t14_ = R2_00_q1_*c3;
-    const double t15_ = R2_01_q1_*s3;
-    const double p3_0_q1_ = p2_0_q1_ + t14_ + t15_;
-    const double R3_00_q1_ = t14_ + t15_;
-    const double pc3_0_q1_ = p3_0_q1_ - 0.5*R3_00_q1_;
-    const double R2_11_q1_ = t5_;
-    const double t16_ = R2_10_q1_*c3;
-    const double t17_ = R2_11_q1_*s3;
-    const double p3_1_q1_ = p2_1_q1_ + t16_ + t17_;
-    const double R3_10_q1_ = t16_ + t17_;
-    const double pc3_1_q1_ = p3_1_q1_ - 0.5*R3_10_q1_;
-    const double M1_1_q1_ = 2*pc2_0_*pc2_0_q1_ + 2*pc2_1_*pc2_1_q1_ + 2*pc3_0_*pc3_0_q1_ + 2*pc3_1_*pc3_1_q1_;
-    const double t18_ = pc2_0_q1_ + s1;
-    const double t19_ = pc2_0_ - c1;
-    const double t20_ = pc3_0_q1_ + s1;
-    const double t21_ = pc3_0_ - c1;
-    const double t22_ = c1 - pc2_1_q1_;
-    const double t23_ = s1 - pc2_1_;
-    const double t24_ = c1 - pc3_1_q1_;
-    const double t25_ = s1 - pc3_1_;
-    const double M1_2_q1_ = pc2_0_*t18_ + pc2_0_q1_*t19_ + pc3_0_*t20_ + pc3_0_q1_*t21_ - pc2_1_*t22_ - pc2_1_q1_*t23_ - pc3_1_*t24_ - pc3_1_q1_*t25_;
-    const double t26_ = pc3_0_q1_ - p2_0_q1_;
-    const double t27_ = pc3_0_ - p2_0_;
-    const double t28_ = p2_1_q1_ - pc3_1_q1_;
-    const double t29_ = p2_1_ - pc3_1_;
-    const double M1_3_q1_ = pc3_0_*t26_ + pc3_0_q1_*t27_ - pc3_1_*t28_ - pc3_1_q1_*t29_;
-    const double t30_ = -2*c1 + 2*pc2_0_;
-    const double t31_ = -2*c1 + 2*pc3_0_;
-    const double t32_ = -2*pc2_1_ + 2*s1;
-    const double t33_ = -2*pc3_1_ + 2*s1;
-    const double M2_2_q1_ = t18_*t30_ + t20_*t31_ + t22_*t32_ + t24_*t33_;
-    const double M2_3_q1_ = t29_*t24_ + t28_*t25_ + t27_*t20_ + t21_*t26_;
-    const double t34_ = -2*pc3_1_ + 2*p2_1_;
-    const double t35_ = -2*p2_0_ + 2*pc3_0_;
-    const double M3_3_q1_ = t28_*t34_ + t26_*t35_;
-    const double p2_0_q2_ = t5_;
-    const double R2_00_q2_ = t5_;
-    const double pc2_0_q2_ = p2_0_q2_ - 0.5*R2_00_q2_;
-    const double p2_1_q2_ = t2_;
-    const double R2_10_q2_ = t2_;
-    const double pc2_1_q2_ = p2_1_q2_ - 0.5*R2_10_q2_;
-    const double R2_01_q2_ = t13_;
-    const double t36_ = R2_00_q2_*c3;
-    const double t37_ = R2_01_q2_*s3;
-    const double p3_0_q2_ = p2_0_q2_ + t36_ + t37_;
-    const double R3_00_q2_ = t36_ + t37_;
-    const double pc3_0_q2_ = p3_0_q2_ - 0.5*R3_00_q2_;
-    const double R2_11_q2_ = t5_;
-    const double t38_ = R2_10_q2_*c3;
-    const double t39_ = R2_11_q2_*s3;
-    const double p3_1_q2_ = p2_1_q2_ + t38_ + t39_;
-    const double R3_10_q2_ = t38_ + t39_;
-    const double pc3_1_q2_ = p3_1_q2_ - 0.5*R3_10_q2_;
-    const double M1_1_q2_ = 2*pc2_0_*pc2_0_q2_ + 2*pc2_1_*pc2_1_q2_ + 2*pc3_0_*pc3_0_q2_ + 2*pc3_1_*pc3_1_q2_;
-    const double M1_2_q2_ = pc2_0_*pc2_0_q2_ + pc2_0_q2_*t19_ + pc2_1_*pc2_1_q2_ + pc3_0_*pc3_0_q2_ + pc3_0_q2_*t21_ + pc3_1_*pc3_1_q2_ - pc2_1_q2_*t23_ - pc3_1_q2_*t25_;
-    const double t40_ = pc3_0_q2_ - p2_0_q2_;
-    const double t41_ = pc3_0_q2_*t27_;
-    const double t42_ = p2_1_q2_ - pc3_1_q2_;
-    const double t43_ = -pc3_1_q2_*t29_;
-    const double M1_3_q2_ = pc3_0_*t40_ + t41_ - pc3_1_*t42_ + t43_;
-    const double M2_2_q2_ = pc2_0_q2_*t30_ + pc3_0_q2_*t31_ - pc2_1_q2_*t32_ - pc3_1_q2_*t33_;
-    const double M2_3_q2_ = t41_ + t42_*t25_ + t21_*t40_ + t43_;
-    const double M3_3_q2_ = t42_*t34_ + t40_*t35_;
-    const double t44_ = R2_01_*c3 - R2_00_*s3;
-    const double p3_0_q3_ = t44_;
-    const double R3_00_q3_ = t44_;
-    const double pc3_0_q3_ = p3_0_q3_ - 0.5*R3_00_q3_;
-    const double t45_ = R2_11_*c3 - R2_10_*s3;
-    const double p3_1_q3_ = t45_;
-    const double R3_10_q3_ = t45_;
-    const double pc3_1_q3_ = p3_1_q3_ - 0.5*R3_10_q3_;
-    const double M1_1_q3_ = 2*pc3_0_*pc3_0_q3_ + 2*pc3_1_*pc3_1_q3_;
-    const double t46_ = pc3_0_*pc3_0_q3_;
-    const double t47_ = pc3_0_q3_*t21_;
-    const double t48_ = pc3_1_*pc3_1_q3_;
-    const double t49_ = -pc3_1_q3_*t25_;
-    const double M1_2_q3_ = t46_ + t47_ + t48_ + t49_;
-    const double t50_ = pc3_0_q3_*t27_;
-    const double t51_ = -pc3_1_q3_*t29_;
-    const double M1_3_q3_ = t46_ + t50_ + t48_ + t51_;
-    const double M2_2_q3_ = pc3_0_q3_*t31_ - pc3_1_q3_*t33_;
-    const double M2_3_q3_ = t50_ + t47_ + t51_ + t49_;
-    const double M3_3_q3_ = pc3_0_q3_*t35_ - pc3_1_q3_*t34_;
-    const double t52_ = M1_2_q3_ + M1_3_q2_ - M2_3_q1_;
-    const double t53_ = M1_2_q3_ + M2_3_q1_ - M1_3_q2_;
-    const double t54_ = M1_3_q2_ + M2_3_q1_ - M1_2_q3_;
-    out[0] = (1.0/2.0)*M1_1_q1_*qd1 + (1.0/2.0)*M1_1_q2_*qd2 + (1.0/2.0)*M1_1_q3_*qd3;
-    out[1] = (1.0/2.0)*M1_1_q2_*qd1 + (1.0/2.0)*qd2*(-M2_2_q1_ + 2*M1_2_q2_) + (1.0/2.0)*qd3*t52_;
-    out[2] = (1.0/2.0)*M1_1_q3_*qd1 + (1.0/2.0)*qd2*t52_ + (1.0/2.0)*qd3*(-M3_3_q1_ + 2*M1_3_q3_);
-    out[3] = (1.0/2.0)*M2_2_q1_*qd2 + (1.0/2.0)*qd1*(-M1_1_q2_ + 2*M1_2_q1_) + (1.0/2.0)*qd3*t53_;
-    out[4] = (1.0/2.0)*M2_2_q1_*qd1 + (1.0/2.0)*M2_2_q2_*qd2 + (1.0/2.0)*M2_2_q3_*qd3;
-    out[5] = (1.0/2.0)*M2_2_q3_*qd2 + (1.0/2.0)*qd1*t53_ + (1.0/2.0)*qd3*(-M3_3_q2_ + 2*M2_3_q3_);
-    out[6] = (1.0/2.0)*M3_3_q1_*qd3 + (1.0/2.0)*qd1*(-M1_1_q3_ + 2*M1_3_q1_) + (1.0/2.0)*qd2*t54_;
-    out[7] = (1.0/2.0)*M3_3_q2_*qd3 + (1.0/2.0)*qd1*t54_ + (1.0/2.0)*qd2*(-M2_2_q3_ + 2*M2_3_q2_);
-    out[8] = (1.0/2.0)*M3_3_q1_*qd1 + (1.0/2.0)*M3_3_q2_*qd2 + (1.0/2.0)*M3_3_q3_*qd3;
+    const double hc2_0_ = -0.5 + 0.5*c3;
+    const double Sf2_2_1_ = 2 + hc2_0_;
+    const double t0_ = -0.5*c2*s3;
+    const double hc1_0_q2_ = -2*s2 - hc2_0_*s2 + t0_;
+    const double Sf2_1_1_q2_ = -Sf2_2_1_*s2 + t0_;
+    const double t1_ = t0_ - 0.5*c3*s2;
+    const double Sf3_1_1_q2_ = t1_;
+    const double hc1_0_q3_ = t1_;
+    const double t2_ = c2*c2;
+    const double t3_ = s2*s2;
+    const double Ic1_22_q3_ = -1.0*s3*t2_ - 1.0*s3*t3_;
+    const double Sn1_1_2_q3_ = Ic1_22_q3_ + hc1_0_q3_;
+    const double M1_1_q3_ = Sn1_1_2_q3_ + hc1_0_q3_;
+    const double Sf2_1_1_q3_ = t1_;
+    const double t4_ = -0.5*s3*t2_;
+    const double t5_ = -0.5*s3*t3_;
+    const double Sn2_1_2_q3_ = -0.5*s3 + t4_ + t5_;
+    const double M1_2_q3_ = Sf2_1_1_q3_ + Sn2_1_2_q3_;
+    const double Sf3_1_1_q3_ = t1_;
+    const double Sn3_1_2_q3_ = t4_ + t5_;
+    const double M1_3_q3_ = Sf3_1_1_q3_ + Sn3_1_2_q3_;
+    const double t6_ = M1_2_q3_ + Sf3_1_1_q2_;
+    const double t7_ = M1_2_q3_ - Sf3_1_1_q2_;
+    const double t8_ = -0.5*qd3*s3;
+    const double t9_ = Sf3_1_1_q2_ - M1_2_q3_;
+    out[0] = hc1_0_q2_*qd2 + (1.0/2.0)*M1_1_q3_*qd3;
+    out[1] = Sf2_1_1_q2_*qd2 + hc1_0_q2_*qd1 + (1.0/2.0)*qd3*t6_;
+    out[2] = M1_3_q3_*qd3 + (1.0/2.0)*M1_1_q3_*qd1 + (1.0/2.0)*qd2*t6_;
+    out[3] = (1.0/2.0)*qd3*t7_ - hc1_0_q2_*qd1;
+    out[4] = t8_;
+    out[5] = (1.0/2.0)*qd1*t7_ - 0.5*qd2*s3 + t8_;
+    out[6] = (1.0/2.0)*qd2*t9_ - 1.0/2.0*M1_1_q3_*qd1;
+    out[7] = (1.0/2.0)*qd1*t9_ + 0.5*qd2*s3;
+    out[8] = 0;
+}
+
+void planar3r_coriolis_batch(size_t count, const double *q, const double *qd, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar3r_coriolis(q + i * 3, qd + i * 3, out + i * 9);
 }
 
 void planar3r_friction(const double *qd, double *out)
@@ -710,58 +436,52 @@ void planar3r_friction(const double *qd, double *out)
     out[2] = 0;
 }
 
+void planar3r_friction_batch(size_t count, const double *qd, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar3r_friction(qd + i * 3, out + i * 3);
+}
+
 void planar3r_kinetic_energy(const double *q, const double *qd, double *out)
 {
     (void)q;
     (void)qd;
-    const double q1 = q[0];
     const double q2 = q[1];
     const double q3 = q[2];
     const double qd1 = qd[0];
     const double qd2 = qd[1];
     const double qd3 = qd[2];
-    const double s1 = sin(q1);
-    const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
     const double s3 = sin(q3);
     const double c3 = cos(q3);
-    const double t0_ = c1*c2;
-    const double t1_ = -s1*s2;
-    const double t2_ = t0_ + t1_;
-    const double R2_00_ = t2_;
-    const double R2_01_ = -c1*s2 - c2*s1;
-    const double t3_ = c1*s2;
-    const double t4_ = c2*s1;
-    const double R2_10_ = t3_ + t4_;
-    const double R2_11_ = t2_;
-    const double p2_0_ = c1 + t0_ + t1_;
-    const double p2_1_ = s1 + t3_ + t4_;
-    const double t5_ = R2_00_*c3;
-    const double t6_ = R2_01_*s3;
-    const double R3_00_ = t5_ + t6_;
-    const double t7_ = R2_10_*c3;
-    const double t8_ = R2_11_*s3;
-    const double R3_10_ = t7_ + t8_;
-    const double p3_0_ = p2_0_ + t5_ + t6_;
-    const double p3_1_ = p2_1_ + t7_ + t8_;
-    const double pc2_0_ = p2_0_ - 0.5*R2_00_;
-    const double pc2_1_ = p2_1_ - 0.5*R2_10_;
-    const double pc3_0_ = p3_0_ - 0.5*R3_00_;
-    const double pc3_1_ = p3_1_ - 0.5*R3_10_;
-    const double M1_1_ = 0.25 + pc2_0_*pc2_0_ + pc2_1_*pc2_1_ + pc3_0_*pc3_0_ + pc3_1_*pc3_1_ + 0.25*(c1*c1) + 0.25*(s1*s1);
-    const double t9_ = pc2_0_ - c1;
-    const double t10_ = pc3_0_ - c1;
-    const double t11_ = s1 - pc2_1_;
-    const double t12_ = s1 - pc3_1_;
-    const double M1_2_ = 0.16666666666666666 + pc2_0_*t9_ + pc3_0_*t10_ - pc2_1_*t11_ - pc3_1_*t12_;
-    const double t13_ = pc3_0_ - p2_0_;
-    const double t14_ = p2_1_ - pc3_1_;
-    const double M1_3_ = 0.08333333333333333 + pc3_0_*t13_ - pc3_1_*t14_;
-    const double M2_2_ = 0.16666666666666666 + t9_*t9_ + t10_*t10_ + t11_*t11_ + t12_*t12_;
-    const double M2_3_ = 0.08333333333333333 + t14_*t12_ + t13_*t10_;
-    const double M3_3_ = 0.08333333333333333 + t14_*t14_ + t13_*t13_;
-    out[0] = (1.0/2.0)*qd1*(M1_1_*qd1 + M1_2_*qd2 + M1_3_*qd3) + (1.0/2.0)*qd2*(M1_2_*qd1 + M2_2_*qd2 + M2_3_*qd3) + (1.0/2.0)*qd3*(M1_3_*qd1 + M2_3_*qd2 + M3_3_*qd3);
+    const double hc2_0_ = -0.5 + 0.5*c3;
+    const double t0_ = -0.5*s2*s3;
+    const double hc1_0_ = -0.5 + 2*c2 + hc2_0_*c2 + t0_;
+    const double t1_ = c2*c2;
+    const double t2_ = s2*s2;
+    const double Ic1_22_ = 1.0 + 2*t1_ + 2*t2_ + 2*hc2_0_*t1_ + 2*hc2_0_*t2_;
+    const double Sn1_1_2_ = Ic1_22_ + hc1_0_;
+    const double Sf1_1_1_ = 3 + hc1_0_;
+    const double Sn2_2_2_ = 0.6666666666666666 + hc2_0_;
+    const double Sf2_2_1_ = 2 + hc2_0_;
+    const double Sf2_1_1_ = Sf2_2_1_*c2 + t0_;
+    const double Sn2_1_2_ = Sn2_2_2_ + Sf2_2_1_*t1_ + Sf2_2_1_*t2_;
+    const double Sn3_2_2_ = -0.16666666666666669 + 0.5*(c3*c3) + 0.5*(s3*s3);
+    const double Sf3_1_1_ = 0.5*c2*c3 + t0_;
+    const double Sn3_1_2_ = Sn3_2_2_ + 0.5*c3*t1_ + 0.5*c3*t2_;
+    const double M1_1_ = Sf1_1_1_ + Sn1_1_2_;
+    const double M1_2_ = Sf2_1_1_ + Sn2_1_2_;
+    const double M1_3_ = Sf3_1_1_ + Sn3_1_2_;
+    const double M2_2_ = Sf2_2_1_ + Sn2_2_2_;
+    const double M2_3_ = Sn3_2_2_ + 0.5*c3;
+    out[0] = (1.0/2.0)*qd1*(M1_1_*qd1 + M1_2_*qd2 + M1_3_*qd3) + (1.0/2.0)*qd2*(M1_2_*qd1 + M2_2_*qd2 + M2_3_*qd3) + (1.0/2.0)*qd3*(0.3333333333333333*qd3 + M1_3_*qd1 + M2_3_*qd2);
+}
+
+void planar3r_kinetic_energy_batch(size_t count, const double *q, const double *qd, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar3r_kinetic_energy(q + i * 3, qd + i * 3, out + i * 1);
 }
 
 void planar3r_potential_energy(const double *q, double *out)
@@ -790,6 +510,12 @@ void planar3r_potential_energy(const double *q, double *out)
     out[0] = 4.905*s1 + 9.81*pc2_1_ + 9.81*pc3_1_;
 }
 
+void planar3r_potential_energy_batch(size_t count, const double *q, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar3r_potential_energy(q + i * 3, out + i * 1);
+}
+
 void planar3r_nonlinear_effects(const double *q, const double *qd, double *out)
 {
     (void)q;
@@ -806,139 +532,31 @@ void planar3r_nonlinear_effects(const double *q, const double *qd, double *out)
     const double c2 = cos(q2);
     const double s3 = sin(q3);
     const double c3 = cos(q3);
-    const double t0_ = c1*c2;
-    const double t1_ = -s1*s2;
-    const double t2_ = t0_ + t1_;
-    const double R2_00_ = t2_;
-    const double t3_ = -c1*s2;
-    const double t4_ = -c2*s1;
-    const double t5_ = t3_ + t4_;
-    const double R2_01_ = t5_;
-    const double t6_ = c1*s2;
-    const double t7_ = c2*s1;
-    const double R2_10_ = t6_ + t7_;
-    const double R2_11_ = t2_;
-    const double t8_ = c1 + t0_ + t1_;
-    const double p2_0_ = t8_;
-    const double p2_1_ = s1 + t6_ + t7_;
-    const double t9_ = R2_00_*c3;
-    const double t10_ = R2_01_*s3;
-    const double R3_00_ = t9_ + t10_;
-    const double t11_ = R2_10_*c3;
-    const double t12_ = R2_11_*s3;
-    const double R3_10_ = t11_ + t12_;
-    const double p3_0_ = p2_0_ + t9_ + t10_;
-    const double p3_1_ = p2_1_ + t11_ + t12_;
-    const double pc2_0_ = p2_0_ - 0.5*R2_00_;
-    const double pc2_1_ = p2_1_ - 0.5*R2_10_;
-    const double pc3_0_ = p3_0_ - 0.5*R3_00_;
-    const double pc3_1_ = p3_1_ - 0.5*R3_10_;
-    const double p2_0_q1_ = -s1 + t3_ + t4_;
-    const double R2_00_q1_ = t5_;
-    const double pc2_0_q1_ = p2_0_q1_ - 0.5*R2_00_q1_;
-    const double p2_1_q1_ = t8_;
-    const double R2_10_q1_ = t2_;
-    const double pc2_1_q1_ = p2_1_q1_ - 0.5*R2_10_q1_;
-    const double t13_ = s1*s2 - c1*c2;
-    const double R2_01_q1_ = t13_;
-    const double t14_ = R2_00_q1_*c3;
-    const double t15_ = R2_01_q1_*s3;
-    const double p3_0_q1_ = p2_0_q1_ + t14_ + t15_;
-    const double R3_00_q1_ = t14_ + t15_;
-    const double pc3_0_q1_ = p3_0_q1_ - 0.5*R3_00_q1_;
-    const double R2_11_q1_ = t5_;
-    const double t16_ = R2_10_q1_*c3;
-    const double t17_ = R2_11_q1_*s3;
-    const double p3_1_q1_ = p2_1_q1_ + t16_ + t17_;
-    const double R3_10_q1_ = t16_ + t17_;
-    const double pc3_1_q1_ = p3_1_q1_ - 0.5*R3_10_q1_;
-    const double M1_1_q1_ = 2*pc2_0_*pc2_0_q1_ + 2*pc2_1_*pc2_1_q1_ + 2*pc3_0_*pc3_0_q1_ + 2*pc3_1_*pc3_1_q1_;
-    const double t18_ = pc2_0_q1_ + s1;
-    const double t19_ = pc2_0_ - c1;
-    const double t20_ = pc3_0_q1_ + s1;
-    const double t21_ = pc3_0_ - c1;
-    const double t22_ = c1 - pc2_1_q1_;
-    const double t23_ = s1 - pc2_1_;
-    const double t24_ = c1 - pc3_1_q1_;
-    const double t25_ = s1 - pc3_1_;
-    const double M1_2_q1_ = pc2_0_*t18_ + pc2_0_q1_*t19_ + pc3_0_*t20_ + pc3_0_q1_*t21_ - pc2_1_*t22_ - pc2_1_q1_*t23_ - pc3_1_*t24_ - pc3_1_q1_*t25_;
-    const double t26_ = pc3_0_q1_ - p2_0_q1_;
-    const double t27_ = pc3_0_ - p2_0_;
-    const double t28_ = p2_1_q1_ - pc3_1_q1_;
-    const double t29_ = p2_1_ - pc3_1_;
-    const double M1_3_q1_ = pc3_0_*t26_ + pc3_0_q1_*t27_ - pc3_1_*t28_ - pc3_1_q1_*t29_;
-    const double t30_ = -2*c1 + 2*pc2_0_;
-    const double t31_ = -2*c1 + 2*pc3_0_;
-    const double t32_ = -2*pc2_1_ + 2*s1;
-    const double t33_ = -2*pc3_1_ + 2*s1;
-    const double M2_2_q1_ = t18_*t30_ + t20_*t31_ + t22_*t32_ + t24_*t33_;
-    const double M2_3_q1_ = t29_*t24_ + t28_*t25_ + t27_*t20_ + t21_*t26_;
-    const double t34_ = -2*pc3_1_ + 2*p2_1_;
-    const double t35_ = -2*p2_0_ + 2*pc3_0_;
-    const double M3_3_q1_ = t28_*t34_ + t26_*t35_;
-    const double p2_0_q2_ = t5_;
-    const double R2_00_q2_ = t5_;
-    const double pc2_0_q2_ = p2_0_q2_ - 0.5*R2_00_q2_;
-    const double p2_1_q2_ = t2_;
-    const double R2_10_q2_ = t2_;
-    const double pc2_1_q2_ = p2_1_q2_ - 0.5*R2_10_q2_;
-    const double R2_01_q2_ = t13_;
-    const double t36_ = R2_00_q2_*c3;
-    const double t37_ = R2_01_q2_*s3;
-    const double p3_0_q2_ = p2_0_q2_ + t36_ + t37_;
-    const double R3_00_q2_ = t36_ + t37_;
-    const double pc3_0_q2_ = p3_0_q2_ - 0.5*R3_00_q2_;
-    const double R2_11_q2_ = t5_;
-    const double t38_ = R2_10_q2_*c3;
-    const double t39_ = R2_11_q2_*s3;
-    const double p3_1_q2_ = p2_1_q2_ + t38_ + t39_;
-    const double R3_10_q2_ = t38_ + t39_;
-    const double pc3_1_q2_ = p3_1_q2_ - 0.5*R3_10_q2_;
-    const double M1_1_q2_ = 2*pc2_0_*pc2_0_q2_ + 2*pc2_1_*pc2_1_q2_ + 2*pc3_0_*pc3_0_q2_ + 2*pc3_1_*pc3_1_q2_;
-    const double M1_2_q2_ = pc2_0_*pc2_0_q2_ + pc2_0_q2_*t19_ + pc2_1_*pc2_1_q2_ + pc3_0_*pc3_0_q2_ + pc3_0_q2_*t21_ + pc3_1_*pc3_1_q2_ - pc2_1_q2_*t23_ - pc3_1_q2_*t25_;
-    const double t40_ = pc3_0_q2_ - p2_0_q2_;
-    const double t41_ = pc3_0_q2_*t27_;
-    const double t42_ = p2_1_q2_ - pc3_1_q2_;
-    const double t43_ = -pc3_1_q2_*t29_;
-    const double M1_3_q2_ = pc3_0_*t40_ + t41_ - pc3_1_*t42_ + t43_;
-    const double M2_2_q2_ = pc2_0_q2_*t30_ + pc3_0_q2_*t31_ - pc2_1_q2_*t32_ - pc3_1_q2_*t33_;
-    const double M2_3_q2_ = t41_ + t42_*t25_ + t21_*t40_ + t43_;
-    const double M3_3_q2_ = t42_*t34_ + t40_*t35_;
-    const double t44_ = R2_01_*c3 - R2_00_*s3;
-    const double p3_0_q3_ = t44_;
-    const double R3_00_q3_ = t44_;
-    const double pc3_0_q3_ = p3_0_q3_ - 0.5*R3_00_q3_;
-    const double t45_ = R2_11_*c3 - R2_10_*s3;
-    const double p3_1_q3_ = t45_;
-    const double R3_10_q3_ = t45_;
-    const double pc3_1_q3_ = p3_1_q3_ - 0.5*R3_10_q3_;
-    const double M1_1_q3_ = 2*pc3_0_*pc3_0_q3_ + 2*pc3_1_*pc3_1_q3_;
-    const double t46_ = pc3_0_*pc3_0_q3_;
-    const double t47_ = pc3_0_q3_*t21_;
-    const double t48_ = pc3_1_*pc3_1_q3_;
-    const double t49_ = -pc3_1_q3_*t25_;
-    const double M1_2_q3_ = t46_ + t47_ + t48_ + t49_;
-    const double t50_ = pc3_0_q3_*t27_;
-    const double t51_ = -pc3_1_q3_*t29_;
-    const double M1_3_q3_ = t46_ + t50_ + t48_ + t51_;
-    const double M2_2_q3_ = pc3_0_q3_*t31_ - pc3_1_q3_*t33_;
-    const double M2_3_q3_ = t50_ + t47_ + t51_ + t49_;
-    const double M3_3_q3_ = pc3_0_q3_*t35_ - pc3_1_q3_*t34_;
-    const double t52_ = M1_1_q1_*qd1;
-    const double t53_ = M1_2_q1_*qd1;
-    const double t54_ = M1_2_q2_*qd2;
-    const double t55_ = t53_ + t54_ + M1_2_q3_*qd3;
-    const double t56_ = M1_3_q1_*qd1;
-    const double t57_ = M1_3_q3_*qd3;
-    const double t58_ = t56_ + M1_3_q2_*qd2 + t57_;
-    const double t59_ = M2_2_q2_*qd2;
-    const double t60_ = M2_3_q2_*qd2;
-    const double t61_ = M2_3_q3_*qd3;
-    const double t62_ = M2_3_q1_*qd1 + t60_ + t61_;
-    const double t63_ = M3_3_q3_*qd3;
-    out[0] = 4.905*c1 + 9.81*pc2_1_q1_ + 9.81*pc3_1_q1_ + qd1*(t52_ + M1_1_q2_*qd2 + M1_1_q3_*qd3) + qd2*t55_ + qd3*t58_ - 1.0/2.0*qd1*(t52_ + M1_2_q1_*qd2 + M1_3_q1_*qd3) - 1.0/2.0*qd2*(t53_ + M2_2_q1_*qd2 + M2_3_q1_*qd3) - 1.0/2.0*qd3*(t56_ + M2_3_q1_*qd2 + M3_3_q1_*qd3);
-    out[1] = 9.81*pc2_1_q2_ + 9.81*pc3_1_q2_ + qd1*t55_ + qd2*(M2_2_q1_*qd1 + t59_ + M2_2_q3_*qd3) + qd3*t62_ - 1.0/2.0*qd1*(M1_1_q2_*qd1 + t54_ + M1_3_q2_*qd3) - 1.0/2.0*qd2*(M1_2_q2_*qd1 + t59_ + M2_3_q2_*qd3) - 1.0/2.0*qd3*(M1_3_q2_*qd1 + t60_ + M3_3_q2_*qd3);
-    out[2] = 9.81*pc3_1_q3_ + qd1*t58_ + qd2*t62_ + qd3*(M3_3_q1_*qd1 + M3_3_q2_*qd2 + t63_) - 1.0/2.0*qd1*(M1_1_q3_*qd1 + M1_2_q3_*qd2 + t57_) - 1.0/2.0*qd2*(M1_2_q3_*qd1 + M2_2_q3_*qd2 + t61_) - 1.0/2.0*qd3*(M1_3_q3_*qd1 + M2_3_q3_*qd2 + t63_);
+    const double w2_2_ = qd1 + qd2;
+    const double w3_2_ = w2_2_ + qd3;
+    const double h_vd1_0_ = -qd1*qd1 + 9.81*s1;
+    const double t0_ = w2_2_*w2_2_;
+    const double h_vd2_0_ = -t0_ + h_vd1_0_*c2 + 9.81*c1*s2;
+    const double h_vd2_1_ = -h_vd1_0_*s2 + 9.81*c1*c2;
+    const double h_F2_0_ = h_vd2_0_ + 0.5*t0_;
+    const double t1_ = w3_2_*w3_2_;
+    const double h_vd3_0_ = -t1_ + h_vd2_0_*c3 + h_vd2_1_*s3;
+    const double h_vd3_1_ = h_vd2_1_*c3 - h_vd2_0_*s3;
+    const double h_F3_0_ = h_vd3_0_ + 0.5*t1_;
+    const double h_f2_0_ = h_F2_0_ + h_F3_0_*c3 - h_vd3_1_*s3;
+    const double h_f2_1_ = h_vd2_1_ + h_F3_0_*s3 + h_vd3_1_*c3;
+    const double h_n2_2_ = -0.5*h_vd2_1_ - 0.5*h_vd3_1_ + h_vd3_1_*(c3*c3) + h_vd3_1_*(s3*s3);
+    const double h_f1_1_ = 9.81*c1 + h_f2_0_*s2 + h_f2_1_*c2;
+    const double h_n1_2_ = h_n2_2_ - 4.905*c1 + h_f2_1_*(c2*c2) + h_f2_1_*(s2*s2);
+    out[0] = h_f1_1_ + h_n1_2_;
+    out[1] = h_f2_1_ + h_n2_2_;
+    out[2] = 0.5*h_vd3_1_;
+}
+
+void planar3r_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar3r_nonlinear_effects(q + i * 3, qd + i * 3, out + i * 3);
 }
 
 void planar3r_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out)
@@ -961,145 +579,38 @@ void planar3r_inverse_dynamics(const double *q, const double *qd, const double *
     const double c2 = cos(q2);
     const double s3 = sin(q3);
     const double c3 = cos(q3);
-    const double t0_ = c1*c2;
-    const double t1_ = -s1*s2;
-    const double t2_ = t0_ + t1_;
-    const double R2_00_ = t2_;
-    const double t3_ = -c1*s2;
-    const double t4_ = -c2*s1;
-    const double t5_ = t3_ + t4_;
-    const double R2_01_ = t5_;
-    const double t6_ = c1*s2;
-    const double t7_ = c2*s1;
-    const double R2_10_ = t6_ + t7_;
-    const double R2_11_ = t2_;
-    const double t8_ = c1 + t0_ + t1_;
-    const double p2_0_ = t8_;
-    const double p2_1_ = s1 + t6_ + t7_;
-    const double t9_ = R2_00_*c3;
-    const double t10_ = R2_01_*s3;
-    const double R3_00_ = t9_ + t10_;
-    const double t11_ = R2_10_*c3;
-    const double t12_ = R2_11_*s3;
-    const double R3_10_ = t11_ + t12_;
-    const double p3_0_ = p2_0_ + t9_ + t10_;
-    const double p3_1_ = p2_1_ + t11_ + t12_;
-    const double pc2_0_ = p2_0_ - 0.5*R2_00_;
-    const double pc2_1_ = p2_1_ - 0.5*R2_10_;
-    const double pc3_0_ = p3_0_ - 0.5*R3_00_;
-    const double pc3_1_ = p3_1_ - 0.5*R3_10_;
-    const double M1_1_ = 0.25 + pc2_0_*pc2_0_ + pc2_1_*pc2_1_ + pc3_0_*pc3_0_ + pc3_1_*pc3_1_ + 0.25*(c1*c1) + 0.25*(s1*s1);
-    const double t13_ = pc2_0_ - c1;
-    const double t14_ = pc3_0_ - c1;
-    const double t15_ = s1 - pc2_1_;
-    const double t16_ = s1 - pc3_1_;
-    const double M1_2_ = 0.16666666666666666 + pc2_0_*t13_ + pc3_0_*t14_ - pc2_1_*t15_ - pc3_1_*t16_;
-    const double t17_ = pc3_0_ - p2_0_;
-    const double t18_ = p2_1_ - pc3_1_;
-    const double M1_3_ = 0.08333333333333333 + pc3_0_*t17_ - pc3_1_*t18_;
-    const double M2_2_ = 0.16666666666666666 + t13_*t13_ + t14_*t14_ + t15_*t15_ + t16_*t16_;
-    const double M2_3_ = 0.08333333333333333 + t18_*t16_ + t17_*t14_;
-    const double M3_3_ = 0.08333333333333333 + t18_*t18_ + t17_*t17_;
-    const double p2_0_q1_ = -s1 + t3_ + t4_;
-    const double R2_00_q1_ = t5_;
-    const double pc2_0_q1_ = p2_0_q1_ - 0.5*R2_00_q1_;
-    const double p2_1_q1_ = t8_;
-    const double R2_10_q1_ = t2_;
-    const double pc2_1_q1_ = p2_1_q1_ - 0.5*R2_10_q1_;
-    const double t19_ = s1*s2 - c1*c2;
-    const double R2_01_q1_ = t19_;
-    const double t20_ = R2_00_q1_*c3;
-    const double t21_ = R2_01_q1_*s3;
-    const double p3_0_q1_ = p2_0_q1_ + t20_ + t21_;
-    const double R3_00_q1_ = t20_ + t21_;
-    const double pc3_0_q1_ = p3_0_q1_ - 0.5*R3_00_q1_;
-    const double R2_11_q1_ = t5_;
-    const double t22_ = R2_10_q1_*c3;
-    const double t23_ = R2_11_q1_*s3;
-    const double p3_1_q1_ = p2_1_q1_ + t22_ + t23_;
-    const double R3_10_q1_ = t22_ + t23_;
-    const double pc3_1_q1_ = p3_1_q1_ - 0.5*R3_10_q1_;
-    const double M1_1_q1_ = 2*pc2_0_*pc2_0_q1_ + 2*pc2_1_*pc2_1_q1_ + 2*pc3_0_*pc3_0_q1_ + 2*pc3_1_*pc3_1_q1_;
-    const double t24_ = pc2_0_q1_ + s1;
-    const double t25_ = pc3_0_q1_ + s1;
-    const double t26_ = c1 - pc2_1_q1_;
-    const double t27_ = c1 - pc3_1_q1_;
-    const double M1_2_q1_ = pc2_0_*t24_ + pc2_0_q1_*t13_ + pc3_0_*t25_ + pc3_0_q1_*t14_ - pc2_1_*t26_ - pc2_1_q1_*t15_ - pc3_1_*t27_ - pc3_1_q1_*t16_;
-    const double t28_ = pc3_0_q1_ - p2_0_q1_;
-    const double t29_ = p2_1_q1_ - pc3_1_q1_;
-    const double M1_3_q1_ = pc3_0_*t28_ + pc3_0_q1_*t17_ - pc3_1_*t29_ - pc3_1_q1_*t18_;
-    const double t30_ = -2*c1 + 2*pc2_0_;
-    const double t31_ = -2*c1 + 2*pc3_0_;
-    const double t32_ = -2*pc2_1_ + 2*s1;
-    const double t33_ = -2*pc3_1_ + 2*s1;
-    const double M2_2_q1_ = t24_*t30_ + t25_*t31_ + t26_*t32_ + t27_*t33_;
-    const double M2_3_q1_ = t18_*t27_ + t29_*t16_ + t17_*t25_ + t14_*t28_;
-    const double t34_ = -2*pc3_1_ + 2*p2_1_;
-    const double t35_ = -2*p2_0_ + 2*pc3_0_;
-    const double M3_3_q1_ = t29_*t34_ + t28_*t35_;
-    const double p2_0_q2_ = t5_;
-    const double R2_00_q2_ = t5_;
-    const double pc2_0_q2_ = p2_0_q2_ - 0.5*R2_00_q2_;
-    const double p2_1_q2_ = t2_;
-    const double R2_10_q2_ = t2_;
-    const double pc2_1_q2_ = p2_1_q2_ - 0.5*R2_10_q2_;
-    const double R2_01_q2_ = t19_;
-    const double t36_ = R2_00_q2_*c3;
-    const double t37_ = R2_01_q2_*s3;
-    const double p3_0_q2_ = p2_0_q2_ + t36_ + t37_;
-    const double R3_00_q2_ = t36_ + t37_;
-    const double pc3_0_q2_ = p3_0_q2_ - 0.5*R3_00_q2_;
-    const double R2_11_q2_ = t5_;
-    const double t38_ = R2_10_q2_*c3;
-    const double t39_ = R2_11_q2_*s3;
-    const double p3_1_q2_ = p2_1_q2_ + t38_ + t39_;
-    const double R3_10_q2_ = t38_ + t39_;
-    const double pc3_1_q2_ = p3_1_q2_ - 0.5*R3_10_q2_;
-    const double M1_1_q2_ = 2*pc2_0_*pc2_0_q2_ + 2*pc2_1_*pc2_1_q2_ + 2*pc3_0_*pc3_0_q2_ + 2*pc3_1_*pc3_1_q2_;
-    const double M1_2_q2_ = pc2_0_*pc2_0_q2_ + pc2_0_q2_*t13_ + pc2_1_*pc2_1_q2_ + pc3_0_*pc3_0_q2_ + pc3_0_q2_*t14_ + pc3_1_*pc3_1_q2_ - pc2_1_q2_*t15_ - pc3_1_q2_*t16_;
-    const double t40_ = pc3_0_q2_ - p2_0_q2_;
-    const double t41_ = pc3_0_q2_*t17_;
-    const double t42_ = p2_1_q2_ - pc3_1_q2_;
-    const double t43_ = -pc3_1_q2_*t18_;
-    const double M1_3_q2_ = pc3_0_*t40_ + t41_ - pc3_1_*t42_ + t43_;
-    const double M2_2_q2_ = pc2_0_q2_*t30_ + pc3_0_q2_*t31_ - pc2_1_q2_*t32_ - pc3_1_q2_*t33_;
-    const double M2_3_q2_ = t41_ + t42_*t16_ + t14_*t40_ + t43_;
-    const double M3_3_q2_ = t42_*t34_ + t40_*t35_;
-    const double t44_ = R2_01_*c3 - R2_00_*s3;
-    const double p3_0_q3_ = t44_;
-    const double R3_00_q3_ = t44_;
-    const double pc3_0_q3_ = p3_0_q3_ - 0.5*R3_00_q3_;
-    const double t45_ = R2_11_*c3 - R2_10_*s3;
-    const double p3_1_q3_ = t45_;
-    const double R3_10_q3_ = t45_;
-    const double pc3_1_q3_ = p3_1_q3_ - 0.5*R3_10_q3_;
-    const double M1_1_q3_ = 2*pc3_0_*pc3_0_q3_ + 2*pc3_1_*pc3_1_q3_;
-    const double t46_ = pc3_0_*pc3_0_q3_;
-    const double t47_ = pc3_0_q3_*t14_;
-    const double t48_ = pc3_1_*pc3_1_q3_;
-    const double t49_ = -pc3_1_q3_*t16_;
-    const double M1_2_q3_ = t46_ + t47_ + t48_ + t49_;
-    const double t50_ = pc3_0_q3_*t17_;
-    const double t51_ = -pc3_1_q3_*t18_;
-    const double M1_3_q3_ = t46_ + t50_ + t48_ + t51_;
-    const double M2_2_q3_ = pc3_0_q3_*t31_ - pc3_1_q3_*t33_;
-    const double M2_3_q3_ = t50_ + t47_ + t51_ + t49_;
-    const double M3_3_q3_ = pc3_0_q3_*t35_ - pc3_1_q3_*t34_;
-    const double t52_ = M1_1_q1_*qd1;
-    const double t53_ = M1_2_q1_*qd1;
-    const double t54_ = M1_2_q2_*qd2;
-    const double t55_ = t53_ + t54_ + M1_2_q3_*qd3;
-    const double t56_ = M1_3_q1_*qd1;
-    const double t57_ = M1_3_q3_*qd3;
-    const double t58_ = t56_ + M1_3_q2_*qd2 + t57_;
-    const double t59_ = M2_2_q2_*qd2;
-    const double t60_ = M2_3_q2_*qd2;
-    const double t61_ = M2_3_q3_*qd3;
-    const double t62_ = M2_3_q1_*qd1 + t60_ + t61_;
-    const double t63_ = M3_3_q3_*qd3;
-    out[0] = 4.905*c1 + 9.81*pc2_1_q1_ + 9.81*pc3_1_q1_ + M1_1_*qdd1 + M1_2_*qdd2 + M1_3_*qdd3 + qd1*(t52_ + M1_1_q2_*qd2 + M1_1_q3_*qd3) + qd2*t55_ + qd3*t58_ - 1.0/2.0*qd1*(t52_ + M1_2_q1_*qd2 + M1_3_q1_*qd3) - 1.0/2.0*qd2*(t53_ + M2_2_q1_*qd2 + M2_3_q1_*qd3) - 1.0/2.0*qd3*(t56_ + M2_3_q1_*qd2 + M3_3_q1_*qd3);
-    out[1] = 9.81*pc2_1_q2_ + 9.81*pc3_1_q2_ + M1_2_*qdd1 + M2_2_*qdd2 + M2_3_*qdd3 + qd1*t55_ + qd2*(M2_2_q1_*qd1 + t59_ + M2_2_q3_*qd3) + qd3*t62_ - 1.0/2.0*qd1*(M1_1_q2_*qd1 + t54_ + M1_3_q2_*qd3) - 1.0/2.0*qd2*(M1_2_q2_*qd1 + t59_ + M2_3_q2_*qd3) - 1.0/2.0*qd3*(M1_3_q2_*qd1 + t60_ + M3_3_q2_*qd3);
-    out[2] = 9.81*pc3_1_q3_ + M1_3_*qdd1 + M2_3_*qdd2 + M3_3_*qdd3 + qd1*t58_ + qd2*t62_ + qd3*(M3_3_q1_*qd1 + M3_3_q2_*qd2 + t63_) - 1.0/2.0*qd1*(M1_1_q3_*qd1 + M1_2_q3_*qd2 + t57_) - 1.0/2.0*qd2*(M1_2_q3_*qd1 + M2_2_q3_*qd2 + t61_) - 1.0/2.0*qd3*(M1_3_q3_*qd1 + M2_3_q3_*qd2 + t63_);
+    const double w2_2_ = qd1 + qd2;
+    const double w3_2_ = w2_2_ + qd3;
+    const double id_vd1_0_ = -qd1*qd1 + 9.81*s1;
+    const double id_vd1_1_ = qdd1 + 9.81*c1;
+    const double id_F1_1_ = id_vd1_1_ - 0.5*qdd1;
+    const double id_wd2_2_ = qdd1 + qdd2;
+    const double t0_ = w2_2_*w2_2_;
+    const double id_vd2_0_ = -t0_ + id_vd1_0_*c2 + id_vd1_1_*s2;
+    const double id_vd2_1_ = qdd1 + qdd2 + id_vd1_1_*c2 - id_vd1_0_*s2;
+    const double id_F2_0_ = id_vd2_0_ + 0.5*t0_;
+    const double id_F2_1_ = id_vd2_1_ - 0.5*id_wd2_2_;
+    const double id_wd3_2_ = id_wd2_2_ + qdd3;
+    const double t1_ = w3_2_*w3_2_;
+    const double id_vd3_0_ = -t1_ + id_vd2_0_*c3 + id_vd2_1_*s3;
+    const double id_vd3_1_ = id_wd2_2_ + qdd3 + id_vd2_1_*c3 - id_vd2_0_*s3;
+    const double id_F3_0_ = id_vd3_0_ + 0.5*t1_;
+    const double id_F3_1_ = id_vd3_1_ - 0.5*id_wd3_2_;
+    const double id_n3_2_ = 0.08333333333333333*id_wd3_2_ - 0.5*id_F3_1_;
+    const double id_f2_0_ = id_F2_0_ + id_F3_0_*c3 - id_F3_1_*s3;
+    const double id_f2_1_ = id_F2_1_ + id_F3_0_*s3 + id_F3_1_*c3;
+    const double id_n2_2_ = id_n3_2_ + 0.08333333333333333*id_wd2_2_ - 0.5*id_F2_1_ + id_F3_1_*(c3*c3) + id_F3_1_*(s3*s3);
+    const double id_f1_1_ = id_F1_1_ + id_f2_0_*s2 + id_f2_1_*c2;
+    const double id_n1_2_ = id_n2_2_ + 0.08333333333333333*qdd1 - 0.5*id_F1_1_ + id_f2_1_*(c2*c2) + id_f2_1_*(s2*s2);
+    out[0] = id_f1_1_ + id_n1_2_;
+    out[1] = id_f2_1_ + id_n2_2_;
+    out[2] = id_F3_1_ + id_n3_2_;
+}
+
+void planar3r_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar3r_inverse_dynamics(q + i * 3, qd + i * 3, qdd + i * 3, out + i * 3);
 }
 
 int planar3r_forward_dynamics(const double *q, const double *qd, const double *tau, double *out)
@@ -1134,4 +645,12 @@ int planar3r_forward_dynamics(const double *q, const double *qd, const double *t
         out[i] = s / A[i * 3 + i];
     }
     return 0;
+}
+
+int planar3r_forward_dynamics_batch(size_t count, const double *q, const double *qd, const double *tau, double *out)
+{
+    size_t i;
+    int status = 0;
+    for (i = 0; i < count; ++i) if (planar3r_forward_dynamics(q + i * 3, qd + i * 3, tau + i * 3, out + i * 3) != 0) status = -1;
+    return status;
 }

@@ -19,6 +19,8 @@
 #ifndef EOMGEN_PLANAR3R_H
 #define EOMGEN_PLANAR3R_H
 
+#include <stddef.h>
+
 #define PLANAR3R_N 3
 
 /*
@@ -30,6 +32,12 @@
 void planar3r_fk(const double *q, double *out);
 
 /*
+ * fk at `count` states: each argument holds count consecutive vectors (count x size),
+ * out holds count x 16 doubles.
+ */
+void planar3r_fk_batch(size_t count, const double *q, double *out);
+
+/*
  * Geometric Jacobian of the origin of frame {n}, 6 x n, rows [omega; v], base-frame
  * axes.
  * q: 3 doubles (joint positions (rad or m))
@@ -37,6 +45,12 @@ void planar3r_fk(const double *q, double *out);
  * Cost: 39 ops (15 add, 18 mul, 0 div, 6 function).
  */
 void planar3r_jacobian(const double *q, double *out);
+
+/*
+ * jacobian at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 18 doubles.
+ */
+void planar3r_jacobian_batch(size_t count, const double *q, double *out);
 
 /*
  * Time derivative of `jacobian`, 6 x n, rows [omega; v], base-frame axes.
@@ -48,30 +62,54 @@ void planar3r_jacobian(const double *q, double *out);
 void planar3r_jacobian_dot(const double *q, const double *qd, double *out);
 
 /*
+ * jacobian_dot at `count` states: each argument holds count consecutive vectors (count
+ * x size), out holds count x 18 doubles.
+ */
+void planar3r_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out);
+
+/*
  * Generalized inertia matrix M(q), n x n, motor inertia included.
  * q: 3 doubles (joint positions (rad or m))
  * out: 9 doubles, 3 x 3, row-major
- * Cost: 97 ops (43 add, 48 mul, 0 div, 6 function).
+ * Cost: 56 ops (25 add, 27 mul, 0 div, 4 function).
  */
 void planar3r_M(const double *q, double *out);
+
+/*
+ * M at `count` states: each argument holds count consecutive vectors (count x size),
+ * out holds count x 9 doubles.
+ */
+void planar3r_M_batch(size_t count, const double *q, double *out);
 
 /*
  * Time derivative of M, n x n.
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 9 doubles, 3 x 3, row-major
- * Cost: 309 ops (128 add, 175 mul, 0 div, 6 function).
+ * Cost: 63 ops (20 add, 39 mul, 0 div, 4 function).
  */
 void planar3r_Mdot(const double *q, const double *qd, double *out);
+
+/*
+ * Mdot at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 9 doubles.
+ */
+void planar3r_Mdot_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Partial derivative of the kinetic energy by q, (n,).
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 3 doubles, 3, row-major
- * Cost: 348 ops (140 add, 202 mul, 0 div, 6 function).
+ * Cost: 79 ops (25 add, 50 mul, 0 div, 4 function).
  */
 void planar3r_dTdq(const double *q, const double *qd, double *out);
+
+/*
+ * dTdq at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 3 doubles.
+ */
+void planar3r_dTdq_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
@@ -82,14 +120,26 @@ void planar3r_dTdq(const double *q, const double *qd, double *out);
 void planar3r_gravity(const double *q, double *out);
 
 /*
+ * gravity at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 3 doubles.
+ */
+void planar3r_gravity_batch(size_t count, const double *q, double *out);
+
+/*
  * Coriolis matrix C(q, qd), n x n, Christoffel form: Mdot - 2C is skew-symmetric and C
  * qd = Mdot qd - dT/dq.
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 9 doubles, 3 x 3, row-major
- * Cost: 378 ops (146 add, 226 mul, 0 div, 6 function).
+ * Cost: 84 ops (27 add, 53 mul, 0 div, 4 function).
  */
 void planar3r_coriolis(const double *q, const double *qd, double *out);
+
+/*
+ * coriolis at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 9 doubles.
+ */
+void planar3r_coriolis_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Joint friction torque, (n,): G^2 B qd + |G| Tc(sign qd); zero at qd = 0.
@@ -100,13 +150,25 @@ void planar3r_coriolis(const double *q, const double *qd, double *out);
 void planar3r_friction(const double *qd, double *out);
 
 /*
+ * friction at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 3 doubles.
+ */
+void planar3r_friction_batch(size_t count, const double *qd, double *out);
+
+/*
  * Kinetic energy T, scalar (J).
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 120 ops (51 add, 63 mul, 0 div, 6 function).
+ * Cost: 79 ops (33 add, 42 mul, 0 div, 4 function).
  */
 void planar3r_kinetic_energy(const double *q, const double *qd, double *out);
+
+/*
+ * kinetic_energy at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 1 doubles.
+ */
+void planar3r_kinetic_energy_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Potential energy V, scalar (J), zero with every centre of mass at the base origin.
@@ -117,23 +179,43 @@ void planar3r_kinetic_energy(const double *q, const double *qd, double *out);
 void planar3r_potential_energy(const double *q, double *out);
 
 /*
- * Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction.
+ * potential_energy at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 1 doubles.
+ */
+void planar3r_potential_energy_batch(size_t count, const double *q, double *out);
+
+/*
+ * Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction (computed by
+ * recursive Newton-Euler).
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 3 doubles, 3, row-major
- * Cost: 399 ops (167 add, 226 mul, 0 div, 6 function).
+ * Cost: 72 ops (25 add, 41 mul, 0 div, 6 function).
  */
 void planar3r_nonlinear_effects(const double *q, const double *qd, double *out);
 
 /*
- * Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,).
+ * nonlinear_effects at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 3 doubles.
+ */
+void planar3r_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out);
+
+/*
+ * Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) (computed by
+ * recursive Newton-Euler).
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * qdd: 3 doubles (joint accelerations)
  * out: 3 doubles, 3, row-major
- * Cost: 462 ops (196 add, 260 mul, 0 div, 6 function).
+ * Cost: 89 ops (39 add, 44 mul, 0 div, 6 function).
  */
 void planar3r_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
+
+/*
+ * inverse_dynamics at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 3 doubles.
+ */
+void planar3r_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out);
 
 /*
  * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve; a
@@ -145,5 +227,13 @@ void planar3r_inverse_dynamics(const double *q, const double *qd, const double *
  * Returns 0, or -1 (out undefined) when the matrix is singular.
  */
 int planar3r_forward_dynamics(const double *q, const double *qd, const double *tau, double *out);
+
+/*
+ * forward_dynamics at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 3 doubles.
+ * Returns 0, or -1 when the matrix is singular at some state (its out is undefined;
+ * the others are solved).
+ */
+int planar3r_forward_dynamics_batch(size_t count, const double *q, const double *qd, const double *tau, double *out);
 
 #endif

@@ -21,6 +21,8 @@
 #ifndef EOMGEN_PUMA560_H
 #define EOMGEN_PUMA560_H
 
+#include <stddef.h>
+
 #define PUMA560_N 6
 
 /*
@@ -32,6 +34,12 @@
 void puma560_fk(const double *q, double *out);
 
 /*
+ * fk at `count` states: each argument holds count consecutive vectors (count x size),
+ * out holds count x 16 doubles.
+ */
+void puma560_fk_batch(size_t count, const double *q, double *out);
+
+/*
  * Geometric Jacobian of the origin of frame {n}, 6 x n, rows [omega; v], base-frame
  * axes.
  * q: 6 doubles (joint positions (rad or m))
@@ -39,6 +47,12 @@ void puma560_fk(const double *q, double *out);
  * Cost: 141 ops (37 add, 94 mul, 0 div, 10 function).
  */
 void puma560_jacobian(const double *q, double *out);
+
+/*
+ * jacobian at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 36 doubles.
+ */
+void puma560_jacobian_batch(size_t count, const double *q, double *out);
 
 /*
  * Time derivative of `jacobian`, 6 x n, rows [omega; v], base-frame axes.
@@ -50,30 +64,54 @@ void puma560_jacobian(const double *q, double *out);
 void puma560_jacobian_dot(const double *q, const double *qd, double *out);
 
 /*
+ * jacobian_dot at `count` states: each argument holds count consecutive vectors (count
+ * x size), out holds count x 36 doubles.
+ */
+void puma560_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out);
+
+/*
  * Generalized inertia matrix M(q), n x n, motor inertia included.
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 1384 ops (473 add, 899 mul, 0 div, 12 function).
+ * Cost: 374 ops (133 add, 231 mul, 0 div, 10 function).
  */
 void puma560_M(const double *q, double *out);
+
+/*
+ * M at `count` states: each argument holds count consecutive vectors (count x size),
+ * out holds count x 36 doubles.
+ */
+void puma560_M_batch(size_t count, const double *q, double *out);
 
 /*
  * Time derivative of M, n x n.
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 9347 ops (3361 add, 5974 mul, 0 div, 12 function).
+ * Cost: 1029 ops (294 add, 725 mul, 0 div, 10 function).
  */
 void puma560_Mdot(const double *q, const double *qd, double *out);
+
+/*
+ * Mdot at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 36 doubles.
+ */
+void puma560_Mdot_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Partial derivative of the kinetic energy by q, (n,).
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 9614 ops (3466 add, 6136 mul, 0 div, 12 function).
+ * Cost: 1171 ops (385 add, 776 mul, 0 div, 10 function).
  */
 void puma560_dTdq(const double *q, const double *qd, double *out);
+
+/*
+ * dTdq at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 6 doubles.
+ */
+void puma560_dTdq_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
@@ -84,14 +122,26 @@ void puma560_dTdq(const double *q, const double *qd, double *out);
 void puma560_gravity(const double *q, double *out);
 
 /*
+ * gravity at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 6 doubles.
+ */
+void puma560_gravity_batch(size_t count, const double *q, double *out);
+
+/*
  * Coriolis matrix C(q, qd), n x n, Christoffel form: Mdot - 2C is skew-symmetric and C
  * qd = Mdot qd - dT/dq.
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 9998 ops (3586 add, 6400 mul, 0 div, 12 function).
+ * Cost: 1377 ops (449 add, 918 mul, 0 div, 10 function).
  */
 void puma560_coriolis(const double *q, const double *qd, double *out);
+
+/*
+ * coriolis at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 36 doubles.
+ */
+void puma560_coriolis_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Joint friction torque, (n,): G^2 B qd + |G| Tc(sign qd); zero at qd = 0.
@@ -102,13 +152,25 @@ void puma560_coriolis(const double *q, const double *qd, double *out);
 void puma560_friction(const double *qd, double *out);
 
 /*
+ * friction at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 6 doubles.
+ */
+void puma560_friction_batch(size_t count, const double *qd, double *out);
+
+/*
  * Kinetic energy T, scalar (J).
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 1467 ops (508 add, 947 mul, 0 div, 12 function).
+ * Cost: 447 ops (164 add, 273 mul, 0 div, 10 function).
  */
 void puma560_kinetic_energy(const double *q, const double *qd, double *out);
+
+/*
+ * kinetic_energy at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 1 doubles.
+ */
+void puma560_kinetic_energy_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Potential energy V, scalar (J), zero with every centre of mass at the base origin.
@@ -119,23 +181,43 @@ void puma560_kinetic_energy(const double *q, const double *qd, double *out);
 void puma560_potential_energy(const double *q, double *out);
 
 /*
- * Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction.
+ * potential_energy at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 1 doubles.
+ */
+void puma560_potential_energy_batch(size_t count, const double *q, double *out);
+
+/*
+ * Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction (computed by
+ * recursive Newton-Euler).
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 9933 ops (3630 add, 6285 mul, 0 div, 18 function).
+ * Cost: 637 ops (206 add, 415 mul, 0 div, 16 function).
  */
 void puma560_nonlinear_effects(const double *q, const double *qd, double *out);
 
 /*
- * Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,).
+ * nonlinear_effects at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 6 doubles.
+ */
+void puma560_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out);
+
+/*
+ * Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) (computed by
+ * recursive Newton-Euler).
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 10739 ops (3939 add, 6782 mul, 0 div, 18 function).
+ * Cost: 693 ops (233 add, 444 mul, 0 div, 16 function).
  */
 void puma560_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
+
+/*
+ * inverse_dynamics at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 6 doubles.
+ */
+void puma560_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out);
 
 /*
  * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve; a
@@ -147,5 +229,13 @@ void puma560_inverse_dynamics(const double *q, const double *qd, const double *q
  * Returns 0, or -1 (out undefined) when the matrix is singular.
  */
 int puma560_forward_dynamics(const double *q, const double *qd, const double *tau, double *out);
+
+/*
+ * forward_dynamics at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 6 doubles.
+ * Returns 0, or -1 when the matrix is singular at some state (its out is undefined;
+ * the others are solved).
+ */
+int puma560_forward_dynamics_batch(size_t count, const double *q, const double *qd, const double *tau, double *out);
 
 #endif

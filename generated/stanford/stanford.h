@@ -21,6 +21,8 @@
 #ifndef EOMGEN_STANFORD_H
 #define EOMGEN_STANFORD_H
 
+#include <stddef.h>
+
 #define STANFORD_N 6
 
 /*
@@ -32,6 +34,12 @@
 void stanford_fk(const double *q, double *out);
 
 /*
+ * fk at `count` states: each argument holds count consecutive vectors (count x size),
+ * out holds count x 16 doubles.
+ */
+void stanford_fk_batch(size_t count, const double *q, double *out);
+
+/*
  * Geometric Jacobian of the origin of frame {n}, 6 x n, rows [omega; v], base-frame
  * axes.
  * q: 6 doubles (joint positions (rad or m))
@@ -39,6 +47,12 @@ void stanford_fk(const double *q, double *out);
  * Cost: 57 ops (12 add, 37 mul, 0 div, 8 function).
  */
 void stanford_jacobian(const double *q, double *out);
+
+/*
+ * jacobian at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 36 doubles.
+ */
+void stanford_jacobian_batch(size_t count, const double *q, double *out);
 
 /*
  * Time derivative of `jacobian`, 6 x n, rows [omega; v], base-frame axes.
@@ -50,30 +64,54 @@ void stanford_jacobian(const double *q, double *out);
 void stanford_jacobian_dot(const double *q, const double *qd, double *out);
 
 /*
+ * jacobian_dot at `count` states: each argument holds count consecutive vectors (count
+ * x size), out holds count x 36 doubles.
+ */
+void stanford_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out);
+
+/*
  * Generalized inertia matrix M(q), n x n, motor inertia included.
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 1148 ops (364 add, 774 mul, 0 div, 10 function).
+ * Cost: 228 ops (72 add, 148 mul, 0 div, 8 function).
  */
 void stanford_M(const double *q, double *out);
+
+/*
+ * M at `count` states: each argument holds count consecutive vectors (count x size),
+ * out holds count x 36 doubles.
+ */
+void stanford_M_batch(size_t count, const double *q, double *out);
 
 /*
  * Time derivative of M, n x n.
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 7159 ops (2292 add, 4857 mul, 0 div, 10 function).
+ * Cost: 540 ops (144 add, 388 mul, 0 div, 8 function).
  */
 void stanford_Mdot(const double *q, const double *qd, double *out);
+
+/*
+ * Mdot at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 36 doubles.
+ */
+void stanford_Mdot_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Partial derivative of the kinetic energy by q, (n,).
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 7402 ops (2386 add, 5006 mul, 0 div, 10 function).
+ * Cost: 657 ops (194 add, 455 mul, 0 div, 8 function).
  */
 void stanford_dTdq(const double *q, const double *qd, double *out);
+
+/*
+ * dTdq at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 6 doubles.
+ */
+void stanford_dTdq_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
@@ -84,14 +122,26 @@ void stanford_dTdq(const double *q, const double *qd, double *out);
 void stanford_gravity(const double *q, double *out);
 
 /*
+ * gravity at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 6 doubles.
+ */
+void stanford_gravity_batch(size_t count, const double *q, double *out);
+
+/*
  * Coriolis matrix C(q, qd), n x n, Christoffel form: Mdot - 2C is skew-symmetric and C
  * qd = Mdot qd - dT/dq.
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 7741 ops (2491 add, 5240 mul, 0 div, 10 function).
+ * Cost: 807 ops (243 add, 556 mul, 0 div, 8 function).
  */
 void stanford_coriolis(const double *q, const double *qd, double *out);
+
+/*
+ * coriolis at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 36 doubles.
+ */
+void stanford_coriolis_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Joint friction torque, (n,): G^2 B qd + |G| Tc(sign qd); zero at qd = 0.
@@ -102,13 +152,25 @@ void stanford_coriolis(const double *q, const double *qd, double *out);
 void stanford_friction(const double *qd, double *out);
 
 /*
+ * friction at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 6 doubles.
+ */
+void stanford_friction_batch(size_t count, const double *qd, double *out);
+
+/*
  * Kinetic energy T, scalar (J).
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 1231 ops (399 add, 822 mul, 0 div, 10 function).
+ * Cost: 299 ops (101 add, 190 mul, 0 div, 8 function).
  */
 void stanford_kinetic_energy(const double *q, const double *qd, double *out);
+
+/*
+ * kinetic_energy at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 1 doubles.
+ */
+void stanford_kinetic_energy_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Potential energy V, scalar (J), zero with every centre of mass at the base origin.
@@ -119,23 +181,43 @@ void stanford_kinetic_energy(const double *q, const double *qd, double *out);
 void stanford_potential_energy(const double *q, double *out);
 
 /*
- * Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction.
+ * potential_energy at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 1 doubles.
+ */
+void stanford_potential_energy_batch(size_t count, const double *q, double *out);
+
+/*
+ * Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction (computed by
+ * recursive Newton-Euler).
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 7656 ops (2518 add, 5128 mul, 0 div, 10 function).
+ * Cost: 449 ops (151 add, 290 mul, 0 div, 8 function).
  */
 void stanford_nonlinear_effects(const double *q, const double *qd, double *out);
 
 /*
- * Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,).
+ * nonlinear_effects at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 6 doubles.
+ */
+void stanford_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out);
+
+/*
+ * Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) (computed by
+ * recursive Newton-Euler).
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 8349 ops (2763 add, 5576 mul, 0 div, 10 function).
+ * Cost: 493 ops (172 add, 313 mul, 0 div, 8 function).
  */
 void stanford_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
+
+/*
+ * inverse_dynamics at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 6 doubles.
+ */
+void stanford_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out);
 
 /*
  * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve; a
@@ -147,5 +229,13 @@ void stanford_inverse_dynamics(const double *q, const double *qd, const double *
  * Returns 0, or -1 (out undefined) when the matrix is singular.
  */
 int stanford_forward_dynamics(const double *q, const double *qd, const double *tau, double *out);
+
+/*
+ * forward_dynamics at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 6 doubles.
+ * Returns 0, or -1 when the matrix is singular at some state (its out is undefined;
+ * the others are solved).
+ */
+int stanford_forward_dynamics_batch(size_t count, const double *q, const double *qd, const double *tau, double *out);
 
 #endif

@@ -22,6 +22,8 @@
 #ifndef EOMGEN_UR5_H
 #define EOMGEN_UR5_H
 
+#include <stddef.h>
+
 #define UR5_N 6
 
 /*
@@ -33,6 +35,12 @@
 void ur5_fk(const double *q, double *out);
 
 /*
+ * fk at `count` states: each argument holds count consecutive vectors (count x size),
+ * out holds count x 16 doubles.
+ */
+void ur5_fk_batch(size_t count, const double *q, double *out);
+
+/*
  * Geometric Jacobian of the origin of frame {n}, 6 x n, rows [omega; v], base-frame
  * axes.
  * q: 6 doubles (joint positions (rad or m))
@@ -40,6 +48,12 @@ void ur5_fk(const double *q, double *out);
  * Cost: 181 ops (50 add, 121 mul, 0 div, 10 function).
  */
 void ur5_jacobian(const double *q, double *out);
+
+/*
+ * jacobian at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 36 doubles.
+ */
+void ur5_jacobian_batch(size_t count, const double *q, double *out);
 
 /*
  * Time derivative of `jacobian`, 6 x n, rows [omega; v], base-frame axes.
@@ -51,30 +65,54 @@ void ur5_jacobian(const double *q, double *out);
 void ur5_jacobian_dot(const double *q, const double *qd, double *out);
 
 /*
+ * jacobian_dot at `count` states: each argument holds count consecutive vectors (count
+ * x size), out holds count x 36 doubles.
+ */
+void ur5_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out);
+
+/*
  * Generalized inertia matrix M(q), n x n, motor inertia included.
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 1290 ops (454 add, 824 mul, 0 div, 12 function).
+ * Cost: 354 ops (123 add, 221 mul, 0 div, 10 function).
  */
 void ur5_M(const double *q, double *out);
+
+/*
+ * M at `count` states: each argument holds count consecutive vectors (count x size),
+ * out holds count x 36 doubles.
+ */
+void ur5_M_batch(size_t count, const double *q, double *out);
 
 /*
  * Time derivative of M, n x n.
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 8582 ops (3235 add, 5335 mul, 0 div, 12 function).
+ * Cost: 996 ops (281 add, 705 mul, 0 div, 10 function).
  */
 void ur5_Mdot(const double *q, const double *qd, double *out);
+
+/*
+ * Mdot at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 36 doubles.
+ */
+void ur5_Mdot_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Partial derivative of the kinetic energy by q, (n,).
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 8849 ops (3340 add, 5497 mul, 0 div, 12 function).
+ * Cost: 1132 ops (364 add, 758 mul, 0 div, 10 function).
  */
 void ur5_dTdq(const double *q, const double *qd, double *out);
+
+/*
+ * dTdq at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 6 doubles.
+ */
+void ur5_dTdq_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
@@ -85,14 +123,26 @@ void ur5_dTdq(const double *q, const double *qd, double *out);
 void ur5_gravity(const double *q, double *out);
 
 /*
+ * gravity at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 6 doubles.
+ */
+void ur5_gravity_batch(size_t count, const double *q, double *out);
+
+/*
  * Coriolis matrix C(q, qd), n x n, Christoffel form: Mdot - 2C is skew-symmetric and C
  * qd = Mdot qd - dT/dq.
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 9233 ops (3460 add, 5761 mul, 0 div, 12 function).
+ * Cost: 1316 ops (419 add, 887 mul, 0 div, 10 function).
  */
 void ur5_coriolis(const double *q, const double *qd, double *out);
+
+/*
+ * coriolis at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 36 doubles.
+ */
+void ur5_coriolis_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Joint friction torque, (n,): G^2 B qd + |G| Tc(sign qd); zero at qd = 0.
@@ -103,13 +153,25 @@ void ur5_coriolis(const double *q, const double *qd, double *out);
 void ur5_friction(const double *qd, double *out);
 
 /*
+ * friction at `count` states: each argument holds count consecutive vectors (count x
+ * size), out holds count x 6 doubles.
+ */
+void ur5_friction_batch(size_t count, const double *qd, double *out);
+
+/*
  * Kinetic energy T, scalar (J).
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 1373 ops (489 add, 872 mul, 0 div, 12 function).
+ * Cost: 429 ops (156 add, 263 mul, 0 div, 10 function).
  */
 void ur5_kinetic_energy(const double *q, const double *qd, double *out);
+
+/*
+ * kinetic_energy at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 1 doubles.
+ */
+void ur5_kinetic_energy_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
  * Potential energy V, scalar (J), zero with every centre of mass at the base origin.
@@ -120,23 +182,43 @@ void ur5_kinetic_energy(const double *q, const double *qd, double *out);
 void ur5_potential_energy(const double *q, double *out);
 
 /*
- * Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction.
+ * potential_energy at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 1 doubles.
+ */
+void ur5_potential_energy_batch(size_t count, const double *q, double *out);
+
+/*
+ * Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction (computed by
+ * recursive Newton-Euler).
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 9142 ops (3494 add, 5636 mul, 0 div, 12 function).
+ * Cost: 664 ops (217 add, 437 mul, 0 div, 10 function).
  */
 void ur5_nonlinear_effects(const double *q, const double *qd, double *out);
 
 /*
- * Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,).
+ * nonlinear_effects at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 6 doubles.
+ */
+void ur5_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out);
+
+/*
+ * Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) (computed by
+ * recursive Newton-Euler).
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 9965 ops (3813 add, 6140 mul, 0 div, 12 function).
+ * Cost: 707 ops (239 add, 458 mul, 0 div, 10 function).
  */
 void ur5_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
+
+/*
+ * inverse_dynamics at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 6 doubles.
+ */
+void ur5_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out);
 
 /*
  * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve; a
@@ -148,5 +230,13 @@ void ur5_inverse_dynamics(const double *q, const double *qd, const double *qdd, 
  * Returns 0, or -1 (out undefined) when the matrix is singular.
  */
 int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, double *out);
+
+/*
+ * forward_dynamics at `count` states: each argument holds count consecutive vectors
+ * (count x size), out holds count x 6 doubles.
+ * Returns 0, or -1 when the matrix is singular at some state (its out is undefined;
+ * the others are solved).
+ */
+int ur5_forward_dynamics_batch(size_t count, const double *q, const double *qd, const double *tau, double *out);
 
 #endif

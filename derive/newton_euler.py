@@ -1,0 +1,206 @@
+"""Recursive Newton-Euler inverse dynamics and the composite-rigid-body M, symbolically.
+
+Everything of link i is expressed in its own frame {i}, about its origin o_i, so each
+step uses only the link's local transform ^{i-1}T_i = (R_i, p_i), whose entries are
+short in s_i, c_i and mostly zero for DH geometry: that is what makes these the
+cheapest forms of tau and M (the base-frame Jacobians of derive.energy are longer).
+
+Joint i, in frame-{i} axes: unit axis u_i through the point A_i, with r_i = o_i - A_i.
+  standard DH: the axis is z_{i-1} through o_{i-1}: u = (0, sin alpha, cos alpha),
+               r = (a, d sin alpha, d cos alpha);
+  modified DH: the axis is z_i through o_i: u = (0, 0, 1), r = 0.
+
+Outward (gravity enters as the base acceleration vd_0 = -g):
+  w_i  = R^T w_{i-1} + qd u                                  (prismatic: no qd u)
+  wd_i = R^T wd_{i-1} + qdd u + (R^T w_{i-1}) x qd u          (prismatic: R^T wd_{i-1})
+  revolute:  vd_i = R^T (vd_{i-1} + wd_{i-1} x pA + w_{i-1} x (w_{i-1} x pA))
+                    + wd_i x r + w_i x (w_i x r),   pA = p - R r (A_i in frame {i-1})
+  prismatic: vd_i = R^T (vd_{i-1} + wd_{i-1} x p + w_{i-1} x (w_{i-1} x p))
+                    + 2 w_i x qd u + qdd u
+  centre of mass c_i:  ac_i = vd_i + wd_i x c + w_i x (w_i x c)
+  F_i = m ac_i,  N_i = I wd_i + w_i x (I w_i)                 (I about c_i, frame {i})
+Inward (the wrench that links i..n need, about o_i, frame {i}):
+  f_i = F_i + R_{i+1} f_{i+1}
+  n_i = N_i + c x F_i + R_{i+1} n_{i+1} + p_{i+1} x (R_{i+1} f_{i+1})
+  tau_i = u . (n_i + r x f_i)   (revolute),   u . f_i   (prismatic)
+plus motor inertia Jm G^2 qdd and friction.
+
+CRBA: the composite inertia of links i..n about o_i (mass, first moment h, inertia
+about o_i) is built inward; M_jj = S_j . (I^c_j S_j) with the joint's unit twist
+S_j = [u; u x r] (revolute) or [0; u] (prismatic), and M_ij (i < j) the same wrench
+carried inward to frame {i} and paired with S_i.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from . import symbols
+from .kinematics import cross, link_transform
+from .program import Program
+from .robot import Robot
+
+Z = sp.Matrix([0, 0, 1])
+
+
+@dataclass(frozen=True)
+class Joint:
+    """Local data of joint/link i: ^{i-1}R_i (3x3) and ^{i-1}p_i (3x1, frame {i-1}),
+    the axis u (3x1) and r = o_i - A (3x1) in frame {i}, and pA = A - o_{i-1} (3x1,
+    frame {i-1}): o_{i-1} itself for standard DH, o_i for modified DH."""
+
+    R: sp.Matrix
+    p: sp.Matrix
+    u: sp.Matrix
+    r: sp.Matrix
+    pA: sp.Matrix
+    revolute: bool
+
+
+def joints(robot: Robot) -> tuple[Joint, ...]:
+    q, _, _ = symbols.joint_symbols(robot.n)
+    s, c = symbols.trig_atoms(robot.n)
+    out = []
+    for i, link in enumerate(robot.links):
+        fr = link_transform(link, robot.convention, q[i], s[i], c[i])
+        if robot.convention == "standard":
+            sa, ca = sp.sin(link.alpha), sp.cos(link.alpha)
+            d = link.d if link.revolute else q[i] + link.d
+            u, r = sp.Matrix([0, sa, ca]), sp.Matrix([link.a, d * sa, d * ca])
+            pA = sp.zeros(3, 1)
+        else:
+            u, r, pA = Z, sp.zeros(3, 1), fr.p
+        out.append(Joint(fr.R, fr.p, u, r, pA, link.revolute))
+    return tuple(out)
+
+
+def _skew(v: sp.Matrix) -> sp.Matrix:
+    return sp.Matrix([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+
+
+def velocities(robot: Robot, program: Program) -> tuple[sp.Matrix, ...]:
+    """Angular velocity w_i of each link in frame {i} (3x1), named _w{i}_{r}."""
+    _, qd, _ = symbols.joint_symbols(robot.n)
+    w = sp.zeros(3, 1)
+    out = []
+    for i, jt in enumerate(joints(robot)):
+        w = jt.R.T * w + (qd[i] * jt.u if jt.revolute else sp.zeros(3, 1))
+        w = program.bind_matrix(f"_w{i + 1}", w)
+        out.append(w)
+    return tuple(out)
+
+
+def rnea(robot: Robot, program: Program, w: tuple[sp.Matrix, ...], qdd, tag: str,
+         gravity: bool = True) -> sp.Matrix:
+    """Joint torques (n, 1) at angular velocities `w` (from `velocities`) and
+    accelerations `qdd` (symbols or zeros), rigid bodies only (no motors, no friction).
+
+    Intermediates are named _{tag}_wd{i}_{r}, _{tag}_vd{i}_{r}, _{tag}_f{i}_{r}, ..."""
+    n = robot.n
+    _, qd, _ = symbols.joint_symbols(n)
+    js = joints(robot)
+    links = robot.links
+    zero = sp.zeros(3, 1)
+    w_prev, wd_prev = zero, zero
+    vd_prev = -sp.Matrix(robot.gravity) if gravity else zero
+    F, N = [], []
+    for i, jt in enumerate(js):
+        Rt = jt.R.T
+        if jt.revolute:
+            wd = Rt * wd_prev + qdd[i] * jt.u + cross(Rt * w_prev, qd[i] * jt.u)
+            pA = jt.pA
+            vd = Rt * (vd_prev + cross(wd_prev, pA) + cross(w_prev, cross(w_prev, pA)))
+            vd += cross(wd, jt.r) + cross(w[i], cross(w[i], jt.r))
+        else:
+            wd = Rt * wd_prev
+            vd = Rt * (vd_prev + cross(wd_prev, jt.p) + cross(w_prev, cross(w_prev, jt.p)))
+            vd += 2 * cross(w[i], qd[i] * jt.u) + qdd[i] * jt.u
+        wd = program.bind_matrix(f"_{tag}_wd{i + 1}", sp.expand(wd))
+        vd = program.bind_matrix(f"_{tag}_vd{i + 1}", sp.expand(vd))
+        c = sp.Matrix(links[i].com)
+        I = links[i].inertia_matrix()
+        ac = vd + cross(wd, c) + cross(w[i], cross(w[i], c))
+        F.append(program.bind_matrix(f"_{tag}_F{i + 1}", links[i].mass * ac))
+        N.append(program.bind_matrix(f"_{tag}_N{i + 1}", I * wd + cross(w[i], I * w[i])))
+        w_prev, wd_prev, vd_prev = w[i], wd, vd
+    tau = [sp.S.Zero] * n
+    f_next, n_next = zero, zero
+    for i in reversed(range(n)):
+        c = sp.Matrix(links[i].com)
+        if i + 1 < n:
+            Rn, pn = js[i + 1].R, js[i + 1].p
+            f_rot = Rn * f_next
+            f = F[i] + f_rot
+            m = N[i] + cross(c, F[i]) + Rn * n_next + cross(pn, f_rot)
+        else:
+            f = F[i]
+            m = N[i] + cross(c, F[i])
+        f = program.bind_matrix(f"_{tag}_f{i + 1}", sp.expand(f))
+        m = program.bind_matrix(f"_{tag}_n{i + 1}", sp.expand(m))
+        jt = js[i]
+        tau[i] = jt.u.dot(m + cross(jt.r, f)) if jt.revolute else jt.u.dot(f)
+        f_next, n_next = f, m
+    return sp.Matrix(tau)
+
+
+def crba(robot: Robot, program: Program) -> sp.Matrix:
+    """Generalized inertia matrix (n, n) by composite rigid bodies, motor inertia
+    included; the upper triangle is named _M{j}_{k} in `program`."""
+    n = robot.n
+    js = joints(robot)
+    links = robot.links
+    # Own spatial inertia of each link about o_i, frame {i}: mass, h = m c, I_o.
+    comp = []
+    for i in range(n):
+        m = links[i].mass
+        c = sp.Matrix(links[i].com)
+        comp.append([m, m * c, links[i].inertia_matrix() - m * _skew(c) * _skew(c)])
+    for i in reversed(range(n - 1)):
+        m, h, I = comp[i + 1]
+        R, p = js[i + 1].R, js[i + 1].p
+        h_rot = R * h
+        P, H = _skew(p), _skew(h_rot)
+        I_par = R * I * R.T - H * P - P * H - m * P * P
+        comp[i][0] = comp[i][0] + m
+        comp[i][1] = program.bind_matrix(f"_hc{i + 1}", sp.expand(comp[i][1] + h_rot + m * p))
+        I_new = sp.expand(comp[i][2] + I_par)
+        comp[i][2] = _bind_symmetric(program, f"_Ic{i + 1}", I_new)
+
+    def unit_twist(jt):
+        if jt.revolute:
+            return jt.u, cross(jt.u, jt.r)
+        return sp.zeros(3, 1), jt.u
+
+    M = sp.zeros(n, n)
+    for j in range(n):
+        m, h, I = comp[j]
+        ws, vs = unit_twist(js[j])
+        nn = I * ws + cross(h, vs)           # angular momentum about o_j
+        ff = m * vs + cross(ws, h)           # linear momentum
+        nn = program.bind_matrix(f"_Sn{j + 1}_{j + 1}", sp.expand(nn))
+        ff = program.bind_matrix(f"_Sf{j + 1}_{j + 1}", sp.expand(ff))
+        M[j, j] = ws.dot(nn) + vs.dot(ff) + links[j].motor_inertia * links[j].gear_ratio ** 2
+        for i in reversed(range(j)):
+            R, p = js[i + 1].R, js[i + 1].p
+            ff = R * ff
+            nn = R * nn + cross(p, ff)
+            ff = program.bind_matrix(f"_Sf{j + 1}_{i + 1}", sp.expand(ff))
+            nn = program.bind_matrix(f"_Sn{j + 1}_{i + 1}", sp.expand(nn))
+            wi, vi = unit_twist(js[i])
+            M[i, j] = wi.dot(nn) + vi.dot(ff)
+    for j in range(n):
+        for k in range(j, n):
+            M[j, k] = program.bind(f"_M{j + 1}_{k + 1}", M[j, k])
+        for k in range(j):
+            M[j, k] = M[k, j]
+    return M
+
+
+def _bind_symmetric(program: Program, name: str, m: sp.Matrix) -> sp.Matrix:
+    out = sp.zeros(3, 3)
+    for r in range(3):
+        for c in range(r, 3):
+            out[r, c] = out[c, r] = program.bind(f"{name}_{r}{c}", m[r, c])
+    return out

@@ -123,8 +123,11 @@ def _symbolic_rows(model, gen, x, v, a, extra, params, record):
     record("Mdot", ref, gen.Mdot(x, v, *extra), ev.matrix(model.Mdot))
     record("coriolis", ref, gen.coriolis(x, v, *extra), ev.matrix(model.C))
     record("jacobian_dot", ref, gen.jacobian_dot(x, v, *extra), ev.matrix(model.jacobian_dot))
-    record("inverse_dynamics", ref, gen.inverse_dynamics(x, v, a, *extra),
+    # The generated tau comes from Newton-Euler; these are the Lagrange forms.
+    record("inverse_dynamics", "Lagrange form, evaluated", gen.inverse_dynamics(x, v, a, *extra),
            ev.matrix(model.tau)[:, 0])
+    record("nonlinear_effects", "Lagrange form, evaluated", gen.nonlinear_effects(x, v, *extra),
+           ev.matrix(model.nonlinear_effects)[:, 0])
 
 
 def _pinocchio_rows(model, gen, num, q, qd, qdd, tau, extra, params, record):

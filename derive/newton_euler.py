@@ -49,7 +49,9 @@ Z = sp.Matrix([0, 0, 1])
 class Joint:
     """Local data of joint/link i: ^{i-1}R_i (3x3) and ^{i-1}p_i (3x1, frame {i-1}),
     the axis u (3x1) and r = o_i - A (3x1) in frame {i}, and pA = A - o_{i-1} (3x1,
-    frame {i-1}): o_{i-1} itself for standard DH, o_i for modified DH."""
+    frame {i-1}): o_{i-1} itself for standard DH, o_i for modified DH. r_parent: for
+    standard DH, o_i - o_{i-1} in frame-{i} axes (= r, free of q_i's trigonometry),
+    else None (modified DH's p is already free of it)."""
 
     R: sp.Matrix
     p: sp.Matrix
@@ -57,6 +59,7 @@ class Joint:
     r: sp.Matrix
     pA: sp.Matrix
     revolute: bool
+    r_parent: sp.Matrix | None
 
 
 def joints(robot: Robot) -> tuple[Joint, ...]:
@@ -72,8 +75,18 @@ def joints(robot: Robot) -> tuple[Joint, ...]:
             pA = sp.zeros(3, 1)
         else:
             u, r, pA = Z, sp.zeros(3, 1), fr.p
-        out.append(Joint(fr.R, fr.p, u, r, pA, link.revolute))
+        out.append(Joint(fr.R, fr.p, u, r, pA, link.revolute,
+                         r if robot.convention == "standard" else None))
     return tuple(out)
+
+
+def transport(jt: Joint, n: sp.Matrix, f: sp.Matrix) -> tuple[sp.Matrix, sp.Matrix]:
+    """A wrench (n about o_i, f; frame {i} axes) as the same wrench about o_{i-1} in
+    frame-{i-1} axes; jt is joint i."""
+    if jt.r_parent is not None:       # standard DH: cross in frame {i}, then rotate
+        return jt.R * (n + cross(jt.r_parent, f)), jt.R * f
+    f_par = jt.R * f
+    return jt.R * n + cross(jt.p, f_par), f_par
 
 
 def _skew(v: sp.Matrix) -> sp.Matrix:
@@ -130,10 +143,9 @@ def rnea(robot: Robot, program: Program, w: tuple[sp.Matrix, ...], qdd, tag: str
     for i in reversed(range(n)):
         c = sp.Matrix(links[i].com)
         if i + 1 < n:
-            Rn, pn = js[i + 1].R, js[i + 1].p
-            f_rot = Rn * f_next
-            f = F[i] + f_rot
-            m = N[i] + cross(c, F[i]) + Rn * n_next + cross(pn, f_rot)
+            n_par, f_par = transport(js[i + 1], n_next, f_next)
+            f = F[i] + f_par
+            m = N[i] + cross(c, F[i]) + n_par
         else:
             f = F[i]
             m = N[i] + cross(c, F[i])
@@ -159,12 +171,14 @@ def crba(robot: Robot, program: Program) -> sp.Matrix:
         comp.append([m, m * c, links[i].inertia_matrix() - m * _skew(c) * _skew(c)])
     for i in reversed(range(n - 1)):
         m, h, I = comp[i + 1]
-        R, p = js[i + 1].R, js[i + 1].p
-        h_rot = R * h
-        P, H = _skew(p), _skew(h_rot)
+        jt = js[i + 1]
+        R = jt.R
+        # rotate into frame {i}, then move the origin from o_{i+1} to o_i
+        P, H = _skew(jt.p), _skew(R * h)
+        h_par = R * h + m * jt.p
         I_par = R * I * R.T - H * P - P * H - m * P * P
         comp[i][0] = comp[i][0] + m
-        comp[i][1] = program.bind_matrix(f"_hc{i + 1}", sp.expand(comp[i][1] + h_rot + m * p))
+        comp[i][1] = program.bind_matrix(f"_hc{i + 1}", sp.expand(comp[i][1] + h_par))
         I_new = sp.expand(comp[i][2] + I_par)
         comp[i][2] = _bind_symmetric(program, f"_Ic{i + 1}", I_new)
 
@@ -183,9 +197,7 @@ def crba(robot: Robot, program: Program) -> sp.Matrix:
         ff = program.bind_matrix(f"_Sf{j + 1}_{j + 1}", sp.expand(ff))
         M[j, j] = ws.dot(nn) + vs.dot(ff) + links[j].motor_inertia * links[j].gear_ratio ** 2
         for i in reversed(range(j)):
-            R, p = js[i + 1].R, js[i + 1].p
-            ff = R * ff
-            nn = R * nn + cross(p, ff)
+            nn, ff = transport(js[i + 1], nn, ff)
             ff = program.bind_matrix(f"_Sf{j + 1}_{i + 1}", sp.expand(ff))
             nn = program.bind_matrix(f"_Sn{j + 1}_{i + 1}", sp.expand(nn))
             wi, vi = unit_twist(js[i])

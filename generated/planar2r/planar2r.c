@@ -123,14 +123,12 @@ void planar2r_M(const double *q, double *out)
 {
     (void)q;
     const double q2 = q[1];
-    const double s2 = sin(q2);
     const double c2 = cos(q2);
     const double hc1_0_ = -0.5 + 0.5*c2;
     const double Sn1_1_2_ = 0.6666666666666666 + hc1_0_;
     const double Sf1_1_1_ = 2 + hc1_0_;
-    const double Sn2_1_2_ = -0.16666666666666669 + 0.5*(c2*c2) + 0.5*(s2*s2);
     const double M1_1_ = Sf1_1_1_ + Sn1_1_2_;
-    const double M1_2_ = Sn2_1_2_ + 0.5*c2;
+    const double M1_2_ = 0.3333333333333333 + 0.5*c2;
     out[0] = M1_1_;
     out[1] = M1_2_;
     out[2] = M1_2_;
@@ -252,14 +250,12 @@ void planar2r_kinetic_energy(const double *q, const double *qd, double *out)
     const double q2 = q[1];
     const double qd1 = qd[0];
     const double qd2 = qd[1];
-    const double s2 = sin(q2);
     const double c2 = cos(q2);
     const double hc1_0_ = -0.5 + 0.5*c2;
     const double Sn1_1_2_ = 0.6666666666666666 + hc1_0_;
     const double Sf1_1_1_ = 2 + hc1_0_;
-    const double Sn2_1_2_ = -0.16666666666666669 + 0.5*(c2*c2) + 0.5*(s2*s2);
     const double M1_1_ = Sf1_1_1_ + Sn1_1_2_;
-    const double M1_2_ = Sn2_1_2_ + 0.5*c2;
+    const double M1_2_ = 0.3333333333333333 + 0.5*c2;
     out[0] = (1.0/2.0)*qd1*(M1_1_*qd1 + M1_2_*qd2) + (1.0/2.0)*qd2*(0.3333333333333333*qd2 + M1_2_*qd1);
 }
 
@@ -311,7 +307,7 @@ void planar2r_nonlinear_effects(const double *q, const double *qd, double *out)
     const double h_vd2_1_ = -h_vd1_0_*s2 + 9.81*c1*c2;
     const double h_F2_0_ = h_vd2_0_ + 0.5*t0_;
     const double h_f1_1_ = 9.81*c1 + h_F2_0_*s2 + h_vd2_1_*c2;
-    const double h_n1_2_ = -0.5*h_vd2_1_ - 4.905*c1 + h_vd2_1_*(c2*c2) + h_vd2_1_*(s2*s2);
+    const double h_n1_2_ = 0.5*h_vd2_1_ - 4.905*c1;
     out[0] = h_f1_1_ + h_n1_2_;
     out[1] = 0.5*h_vd2_1_;
 }
@@ -349,7 +345,7 @@ void planar2r_inverse_dynamics(const double *q, const double *qd, const double *
     const double id_F2_1_ = id_vd2_1_ - 0.5*id_wd2_2_;
     const double id_n2_2_ = 0.08333333333333333*id_wd2_2_ - 0.5*id_F2_1_;
     const double id_f1_1_ = id_F1_1_ + id_F2_0_*s2 + id_F2_1_*c2;
-    const double id_n1_2_ = id_n2_2_ + 0.08333333333333333*qdd1 - 0.5*id_F1_1_ + id_F2_1_*(c2*c2) + id_F2_1_*(s2*s2);
+    const double id_n1_2_ = id_F2_1_ + id_n2_2_ + 0.08333333333333333*qdd1 - 0.5*id_F1_1_;
     out[0] = id_f1_1_ + id_n1_2_;
     out[1] = id_F2_1_ + id_n2_2_;
 }

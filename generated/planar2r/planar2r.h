@@ -71,7 +71,7 @@ void planar2r_jacobian_dot_batch(size_t count, const double *q, const double *qd
  * Generalized inertia matrix M(q), n x n, motor inertia included.
  * q: 2 doubles (joint positions (rad or m))
  * out: 4 doubles, 2 x 2, row-major
- * Cost: 15 ops (7 add, 6 mul, 0 div, 2 function).
+ * Cost: 8 ops (5 add, 2 mul, 0 div, 1 function).
  */
 void planar2r_M(const double *q, double *out);
 
@@ -160,7 +160,7 @@ void planar2r_friction_batch(size_t count, const double *qd, double *out);
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 26 ops (10 add, 14 mul, 0 div, 2 function).
+ * Cost: 19 ops (8 add, 10 mul, 0 div, 1 function).
  */
 void planar2r_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -190,7 +190,7 @@ void planar2r_potential_energy_batch(size_t count, const double *q, double *out)
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 2 doubles, 2, row-major
- * Cost: 39 ops (12 add, 23 mul, 0 div, 4 function).
+ * Cost: 33 ops (10 add, 19 mul, 0 div, 4 function).
  */
 void planar2r_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -207,7 +207,7 @@ void planar2r_nonlinear_effects_batch(size_t count, const double *q, const doubl
  * qd: 2 doubles (joint velocities)
  * qdd: 2 doubles (joint accelerations)
  * out: 2 doubles, 2, row-major
- * Cost: 49 ops (21 add, 24 mul, 0 div, 4 function).
+ * Cost: 44 ops (20 add, 20 mul, 0 div, 4 function).
  */
 void planar2r_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

@@ -142,20 +142,18 @@ def M(q):
     Arguments:
     q: array (..., 2): joint positions (rad or m)
 
-    Cost: 15 ops (7 add, 6 mul, 0 div, 2 function).
+    Cost: 8 ops (5 add, 2 mul, 0 div, 1 function).
     """
     q = _argument(q, 2, 'M', 'q')
     shape = numpy.broadcast_shapes(q.shape[:-1])
     q1 = q[..., 0]
     q2 = q[..., 1]
-    s2 = numpy.sin(q2)
     c2 = numpy.cos(q2)
     _hc1_0 = -0.5 + 0.5*c2
     _Sn1_1_2 = 0.6666666666666666 + _hc1_0
     _Sf1_1_1 = 2 + _hc1_0
-    _Sn2_1_2 = -0.16666666666666669 + 0.5*(c2*c2) + 0.5*(s2*s2)
     _M1_1 = _Sf1_1_1 + _Sn1_1_2
-    _M1_2 = _Sn2_1_2 + 0.5*c2
+    _M1_2 = 0.3333333333333333 + 0.5*c2
     out = numpy.zeros(shape + (2, 2))
     out[..., 0, 0] = _M1_1
     out[..., 0, 1] = _M1_2
@@ -293,7 +291,7 @@ def kinetic_energy(q, qd):
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
 
-    Cost: 26 ops (10 add, 14 mul, 0 div, 2 function).
+    Cost: 19 ops (8 add, 10 mul, 0 div, 1 function).
     """
     q = _argument(q, 2, 'kinetic_energy', 'q')
     qd = _argument(qd, 2, 'kinetic_energy', 'qd')
@@ -302,14 +300,12 @@ def kinetic_energy(q, qd):
     q2 = q[..., 1]
     qd1 = qd[..., 0]
     qd2 = qd[..., 1]
-    s2 = numpy.sin(q2)
     c2 = numpy.cos(q2)
     _hc1_0 = -0.5 + 0.5*c2
     _Sn1_1_2 = 0.6666666666666666 + _hc1_0
     _Sf1_1_1 = 2 + _hc1_0
-    _Sn2_1_2 = -0.16666666666666669 + 0.5*(c2*c2) + 0.5*(s2*s2)
     _M1_1 = _Sf1_1_1 + _Sn1_1_2
-    _M1_2 = _Sn2_1_2 + 0.5*c2
+    _M1_2 = 0.3333333333333333 + 0.5*c2
     out = numpy.zeros(shape + ())
     out[...] = (1/2)*qd1*(_M1_1*qd1 + _M1_2*qd2) + (1/2)*qd2*(0.3333333333333333*qd2 + _M1_2*qd1)
     return out
@@ -349,7 +345,7 @@ def nonlinear_effects(q, qd):
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
 
-    Cost: 39 ops (12 add, 23 mul, 0 div, 4 function).
+    Cost: 33 ops (10 add, 19 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'nonlinear_effects', 'q')
     qd = _argument(qd, 2, 'nonlinear_effects', 'qd')
@@ -369,7 +365,7 @@ def nonlinear_effects(q, qd):
     _h_vd2_1 = -_h_vd1_0*s2 + 9.81*c1*c2
     _h_F2_0 = _h_vd2_0 + 0.5*_t0
     _h_f1_1 = 9.81*c1 + _h_F2_0*s2 + _h_vd2_1*c2
-    _h_n1_2 = -0.5*_h_vd2_1 - 4.905*c1 + _h_vd2_1*(c2*c2) + _h_vd2_1*(s2*s2)
+    _h_n1_2 = 0.5*_h_vd2_1 - 4.905*c1
     out = numpy.zeros(shape + (2,))
     out[..., 0] = _h_f1_1 + _h_n1_2
     out[..., 1] = 0.5*_h_vd2_1
@@ -385,7 +381,7 @@ def inverse_dynamics(q, qd, qdd):
     qd: array (..., 2): joint velocities
     qdd: array (..., 2): joint accelerations
 
-    Cost: 49 ops (21 add, 24 mul, 0 div, 4 function).
+    Cost: 44 ops (20 add, 20 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'inverse_dynamics', 'q')
     qd = _argument(qd, 2, 'inverse_dynamics', 'qd')
@@ -413,7 +409,7 @@ def inverse_dynamics(q, qd, qdd):
     _id_F2_1 = _id_vd2_1 - 0.5*_id_wd2_2
     _id_n2_2 = 0.08333333333333333*_id_wd2_2 - 0.5*_id_F2_1
     _id_f1_1 = _id_F1_1 + _id_F2_0*s2 + _id_F2_1*c2
-    _id_n1_2 = _id_n2_2 + 0.08333333333333333*qdd1 - 0.5*_id_F1_1 + _id_F2_1*(c2*c2) + _id_F2_1*(s2*s2)
+    _id_n1_2 = _id_F2_1 + _id_n2_2 + 0.08333333333333333*qdd1 - 0.5*_id_F1_1
     out = numpy.zeros(shape + (2,))
     out[..., 0] = _id_f1_1 + _id_n1_2
     out[..., 1] = _id_F2_1 + _id_n2_2

@@ -198,7 +198,7 @@ def M(q):
     Arguments:
     q: array (..., 3): joint positions (rad or m)
 
-    Cost: 56 ops (25 add, 27 mul, 0 div, 4 function).
+    Cost: 40 ops (19 add, 17 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'M', 'q')
     shape = numpy.broadcast_shapes(q.shape[:-1])
@@ -220,15 +220,16 @@ def M(q):
     _Sn2_2_2 = 0.6666666666666666 + _hc2_0
     _Sf2_2_1 = 2 + _hc2_0
     _Sf2_1_1 = _Sf2_2_1*c2 + _t0
-    _Sn2_1_2 = _Sn2_2_2 + _Sf2_2_1*_t1 + _Sf2_2_1*_t2
-    _Sn3_2_2 = -0.16666666666666669 + 0.5*(c3*c3) + 0.5*(s3*s3)
+    _t3 = _Sf2_2_1 + _Sn2_2_2
+    _Sn2_1_2 = _t3
     _Sf3_1_1 = 0.5*c2*c3 + _t0
-    _Sn3_1_2 = _Sn3_2_2 + 0.5*c3*_t1 + 0.5*c3*_t2
+    _t4 = 0.3333333333333333 + 0.5*c3
+    _Sn3_1_2 = _t4
     _M1_1 = _Sf1_1_1 + _Sn1_1_2
     _M1_2 = _Sf2_1_1 + _Sn2_1_2
     _M1_3 = _Sf3_1_1 + _Sn3_1_2
-    _M2_2 = _Sf2_2_1 + _Sn2_2_2
-    _M2_3 = _Sn3_2_2 + 0.5*c3
+    _M2_2 = _t3
+    _M2_3 = _t4
     out = numpy.zeros(shape + (3, 3))
     out[..., 0, 0] = _M1_1
     out[..., 0, 1] = _M1_2
@@ -249,7 +250,7 @@ def Mdot(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 63 ops (20 add, 39 mul, 0 div, 4 function).
+    Cost: 53 ops (17 add, 32 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'Mdot', 'q')
     qd = _argument(qd, 3, 'Mdot', 'qd')
@@ -272,16 +273,13 @@ def Mdot(q, qd):
     _t2 = -0.5*c2*qd2*s3
     _t3 = -0.5*c3*qd3*s2
     _hc1_0_t = _t1 - 2*qd2*s2 - _hc2_0*qd2*s2 + _t2 + _t3
-    _t4 = c2*c2
-    _t5 = s2*s2
-    _Ic1_22_t = 2*_hc2_0_t*_t4 + 2*_hc2_0_t*_t5
+    _Ic1_22_t = 2*_hc2_0_t*(c2*c2) + 2*_hc2_0_t*(s2*s2)
     _Sn1_1_2_t = _Ic1_22_t + _hc1_0_t
     _M1_1_t = _Sn1_1_2_t + _hc1_0_t
     _Sf2_1_1_t = _t1 - _Sf2_2_1*qd2*s2 + _t2 + _t3
-    _Sn2_1_2_t = _hc2_0_t + _hc2_0_t*_t4 + _hc2_0_t*_t5
-    _M1_2_t = _Sf2_1_1_t + _Sn2_1_2_t
+    _M1_2_t = _Sf2_1_1_t + 2*_hc2_0_t
     _Sf3_1_1_t = _t2 - 0.5*c2*qd3*s3 - 0.5*c3*qd2*s2 + _t3
-    _Sn3_1_2_t = -0.5*qd3*s3*_t4 - 0.5*qd3*s3*_t5
+    _Sn3_1_2_t = _t0
     _M1_3_t = _Sf3_1_1_t + _Sn3_1_2_t
     _M2_3_t = _t0
     out = numpy.zeros(shape + (3, 3))
@@ -303,7 +301,7 @@ def dTdq(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 79 ops (25 add, 50 mul, 0 div, 4 function).
+    Cost: 73 ops (22 add, 47 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'dTdq', 'q')
     qd = _argument(qd, 3, 'dTdq', 'qd')
@@ -326,19 +324,13 @@ def dTdq(q, qd):
     _t1 = _t0 - 0.5*c3*s2
     _Sf3_1_1_q2 = _t1
     _hc1_0_q3 = _t1
-    _t2 = c2*c2
-    _t3 = s2*s2
-    _Ic1_22_q3 = -1.0*s3*_t2 - 1.0*s3*_t3
+    _Ic1_22_q3 = -1.0*s3*c2*c2 - 1.0*s3*s2*s2
     _Sn1_1_2_q3 = _Ic1_22_q3 + _hc1_0_q3
     _M1_1_q3 = _Sn1_1_2_q3 + _hc1_0_q3
     _Sf2_1_1_q3 = _t1
-    _t4 = -0.5*s3*_t2
-    _t5 = -0.5*s3*_t3
-    _Sn2_1_2_q3 = -0.5*s3 + _t4 + _t5
-    _M1_2_q3 = _Sf2_1_1_q3 + _Sn2_1_2_q3
+    _M1_2_q3 = _Sf2_1_1_q3 - 1.0*s3
     _Sf3_1_1_q3 = _t1
-    _Sn3_1_2_q3 = _t4 + _t5
-    _M1_3_q3 = _Sf3_1_1_q3 + _Sn3_1_2_q3
+    _M1_3_q3 = _Sf3_1_1_q3 - 0.5*s3
     out = numpy.zeros(shape + (3,))
     out[..., 1] = (1/2)*qd1*(_Sf2_1_1_q2*qd2 + _Sf3_1_1_q2*qd3 + 2*_hc1_0_q2*qd1) + (1/2)*_Sf2_1_1_q2*qd1*qd2 + (1/2)*_Sf3_1_1_q2*qd1*qd3
     out[..., 2] = (1/2)*qd1*(_M1_1_q3*qd1 + _M1_2_q3*qd2 + _M1_3_q3*qd3) + (1/2)*qd2*(_M1_2_q3*qd1 - 0.5*qd3*s3 - 1.0*qd2*s3) + (1/2)*qd3*(_M1_3_q3*qd1 - 0.5*qd2*s3)
@@ -407,7 +399,7 @@ def coriolis(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 84 ops (27 add, 53 mul, 0 div, 4 function).
+    Cost: 78 ops (24 add, 50 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'coriolis', 'q')
     qd = _argument(qd, 3, 'coriolis', 'qd')
@@ -430,32 +422,26 @@ def coriolis(q, qd):
     _t1 = _t0 - 0.5*c3*s2
     _Sf3_1_1_q2 = _t1
     _hc1_0_q3 = _t1
-    _t2 = c2*c2
-    _t3 = s2*s2
-    _Ic1_22_q3 = -1.0*s3*_t2 - 1.0*s3*_t3
+    _Ic1_22_q3 = -1.0*s3*c2*c2 - 1.0*s3*s2*s2
     _Sn1_1_2_q3 = _Ic1_22_q3 + _hc1_0_q3
     _M1_1_q3 = _Sn1_1_2_q3 + _hc1_0_q3
     _Sf2_1_1_q3 = _t1
-    _t4 = -0.5*s3*_t2
-    _t5 = -0.5*s3*_t3
-    _Sn2_1_2_q3 = -0.5*s3 + _t4 + _t5
-    _M1_2_q3 = _Sf2_1_1_q3 + _Sn2_1_2_q3
+    _M1_2_q3 = _Sf2_1_1_q3 - 1.0*s3
     _Sf3_1_1_q3 = _t1
-    _Sn3_1_2_q3 = _t4 + _t5
-    _M1_3_q3 = _Sf3_1_1_q3 + _Sn3_1_2_q3
-    _t6 = _M1_2_q3 + _Sf3_1_1_q2
-    _t7 = _M1_2_q3 - _Sf3_1_1_q2
-    _t8 = -0.5*qd3*s3
-    _t9 = _Sf3_1_1_q2 - _M1_2_q3
+    _M1_3_q3 = _Sf3_1_1_q3 - 0.5*s3
+    _t2 = _M1_2_q3 + _Sf3_1_1_q2
+    _t3 = _M1_2_q3 - _Sf3_1_1_q2
+    _t4 = -0.5*qd3*s3
+    _t5 = _Sf3_1_1_q2 - _M1_2_q3
     out = numpy.zeros(shape + (3, 3))
     out[..., 0, 0] = _hc1_0_q2*qd2 + (1/2)*_M1_1_q3*qd3
-    out[..., 0, 1] = _Sf2_1_1_q2*qd2 + _hc1_0_q2*qd1 + (1/2)*qd3*_t6
-    out[..., 0, 2] = _M1_3_q3*qd3 + (1/2)*_M1_1_q3*qd1 + (1/2)*qd2*_t6
-    out[..., 1, 0] = (1/2)*qd3*_t7 - _hc1_0_q2*qd1
-    out[..., 1, 1] = _t8
-    out[..., 1, 2] = (1/2)*qd1*_t7 - 0.5*qd2*s3 + _t8
-    out[..., 2, 0] = (1/2)*qd2*_t9 - 1/2*_M1_1_q3*qd1
-    out[..., 2, 1] = (1/2)*qd1*_t9 + 0.5*qd2*s3
+    out[..., 0, 1] = _Sf2_1_1_q2*qd2 + _hc1_0_q2*qd1 + (1/2)*qd3*_t2
+    out[..., 0, 2] = _M1_3_q3*qd3 + (1/2)*_M1_1_q3*qd1 + (1/2)*qd2*_t2
+    out[..., 1, 0] = (1/2)*qd3*_t3 - _hc1_0_q2*qd1
+    out[..., 1, 1] = _t4
+    out[..., 1, 2] = (1/2)*qd1*_t3 - 0.5*qd2*s3 + _t4
+    out[..., 2, 0] = (1/2)*qd2*_t5 - 1/2*_M1_1_q3*qd1
+    out[..., 2, 1] = (1/2)*qd1*_t5 + 0.5*qd2*s3
     return out
 
 
@@ -483,7 +469,7 @@ def kinetic_energy(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 79 ops (33 add, 42 mul, 0 div, 4 function).
+    Cost: 63 ops (27 add, 32 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'kinetic_energy', 'q')
     qd = _argument(qd, 3, 'kinetic_energy', 'qd')
@@ -509,15 +495,16 @@ def kinetic_energy(q, qd):
     _Sn2_2_2 = 0.6666666666666666 + _hc2_0
     _Sf2_2_1 = 2 + _hc2_0
     _Sf2_1_1 = _Sf2_2_1*c2 + _t0
-    _Sn2_1_2 = _Sn2_2_2 + _Sf2_2_1*_t1 + _Sf2_2_1*_t2
-    _Sn3_2_2 = -0.16666666666666669 + 0.5*(c3*c3) + 0.5*(s3*s3)
+    _t3 = _Sf2_2_1 + _Sn2_2_2
+    _Sn2_1_2 = _t3
     _Sf3_1_1 = 0.5*c2*c3 + _t0
-    _Sn3_1_2 = _Sn3_2_2 + 0.5*c3*_t1 + 0.5*c3*_t2
+    _t4 = 0.3333333333333333 + 0.5*c3
+    _Sn3_1_2 = _t4
     _M1_1 = _Sf1_1_1 + _Sn1_1_2
     _M1_2 = _Sf2_1_1 + _Sn2_1_2
     _M1_3 = _Sf3_1_1 + _Sn3_1_2
-    _M2_2 = _Sf2_2_1 + _Sn2_2_2
-    _M2_3 = _Sn3_2_2 + 0.5*c3
+    _M2_2 = _t3
+    _M2_3 = _t4
     out = numpy.zeros(shape + ())
     out[...] = (1/2)*qd1*(_M1_1*qd1 + _M1_2*qd2 + _M1_3*qd3) + (1/2)*qd2*(_M1_2*qd1 + _M2_2*qd2 + _M2_3*qd3) + (1/2)*qd3*(0.3333333333333333*qd3 + _M1_3*qd1 + _M2_3*qd2)
     return out
@@ -566,7 +553,7 @@ def nonlinear_effects(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 72 ops (25 add, 41 mul, 0 div, 6 function).
+    Cost: 61 ops (22 add, 33 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'nonlinear_effects', 'q')
     qd = _argument(qd, 3, 'nonlinear_effects', 'qd')
@@ -596,9 +583,9 @@ def nonlinear_effects(q, qd):
     _h_F3_0 = _h_vd3_0 + 0.5*_t1
     _h_f2_0 = _h_F2_0 + _h_F3_0*c3 - _h_vd3_1*s3
     _h_f2_1 = _h_vd2_1 + _h_F3_0*s3 + _h_vd3_1*c3
-    _h_n2_2 = -0.5*_h_vd2_1 - 0.5*_h_vd3_1 + _h_vd3_1*(c3*c3) + _h_vd3_1*(s3*s3)
+    _h_n2_2 = 0.5*_h_vd3_1 - 0.5*_h_vd2_1
     _h_f1_1 = 9.81*c1 + _h_f2_0*s2 + _h_f2_1*c2
-    _h_n1_2 = _h_n2_2 - 4.905*c1 + _h_f2_1*(c2*c2) + _h_f2_1*(s2*s2)
+    _h_n1_2 = _h_f2_1 + _h_n2_2 - 4.905*c1
     out = numpy.zeros(shape + (3,))
     out[..., 0] = _h_f1_1 + _h_n1_2
     out[..., 1] = _h_f2_1 + _h_n2_2
@@ -615,7 +602,7 @@ def inverse_dynamics(q, qd, qdd):
     qd: array (..., 3): joint velocities
     qdd: array (..., 3): joint accelerations
 
-    Cost: 89 ops (39 add, 44 mul, 0 div, 6 function).
+    Cost: 79 ops (37 add, 36 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'inverse_dynamics', 'q')
     qd = _argument(qd, 3, 'inverse_dynamics', 'qd')
@@ -656,9 +643,9 @@ def inverse_dynamics(q, qd, qdd):
     _id_n3_2 = 0.08333333333333333*_id_wd3_2 - 0.5*_id_F3_1
     _id_f2_0 = _id_F2_0 + _id_F3_0*c3 - _id_F3_1*s3
     _id_f2_1 = _id_F2_1 + _id_F3_0*s3 + _id_F3_1*c3
-    _id_n2_2 = _id_n3_2 + 0.08333333333333333*_id_wd2_2 - 0.5*_id_F2_1 + _id_F3_1*(c3*c3) + _id_F3_1*(s3*s3)
+    _id_n2_2 = _id_F3_1 + _id_n3_2 + 0.08333333333333333*_id_wd2_2 - 0.5*_id_F2_1
     _id_f1_1 = _id_F1_1 + _id_f2_0*s2 + _id_f2_1*c2
-    _id_n1_2 = _id_n2_2 + 0.08333333333333333*qdd1 - 0.5*_id_F1_1 + _id_f2_1*(c2*c2) + _id_f2_1*(s2*s2)
+    _id_n1_2 = _id_f2_1 + _id_n2_2 + 0.08333333333333333*qdd1 - 0.5*_id_F1_1
     out = numpy.zeros(shape + (3,))
     out[..., 0] = _id_f1_1 + _id_n1_2
     out[..., 1] = _id_f2_1 + _id_n2_2

@@ -73,7 +73,7 @@ void puma560_jacobian_dot_batch(size_t count, const double *q, const double *qd,
  * Generalized inertia matrix M(q), n x n, motor inertia included.
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 374 ops (133 add, 231 mul, 0 div, 10 function).
+ * Cost: 363 ops (130 add, 223 mul, 0 div, 10 function).
  */
 void puma560_M(const double *q, double *out);
 
@@ -88,7 +88,7 @@ void puma560_M_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 1029 ops (294 add, 725 mul, 0 div, 10 function).
+ * Cost: 1013 ops (290 add, 713 mul, 0 div, 10 function).
  */
 void puma560_Mdot(const double *q, const double *qd, double *out);
 
@@ -103,7 +103,7 @@ void puma560_Mdot_batch(size_t count, const double *q, const double *qd, double 
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 1171 ops (385 add, 776 mul, 0 div, 10 function).
+ * Cost: 1150 ops (379 add, 761 mul, 0 div, 10 function).
  */
 void puma560_dTdq(const double *q, const double *qd, double *out);
 
@@ -133,7 +133,7 @@ void puma560_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 1377 ops (449 add, 918 mul, 0 div, 10 function).
+ * Cost: 1356 ops (443 add, 903 mul, 0 div, 10 function).
  */
 void puma560_coriolis(const double *q, const double *qd, double *out);
 
@@ -162,7 +162,7 @@ void puma560_friction_batch(size_t count, const double *qd, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 447 ops (164 add, 273 mul, 0 div, 10 function).
+ * Cost: 436 ops (161 add, 265 mul, 0 div, 10 function).
  */
 void puma560_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -192,7 +192,7 @@ void puma560_potential_energy_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 637 ops (206 add, 415 mul, 0 div, 16 function).
+ * Cost: 631 ops (205 add, 410 mul, 0 div, 16 function).
  */
 void puma560_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -209,7 +209,7 @@ void puma560_nonlinear_effects_batch(size_t count, const double *q, const double
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 693 ops (233 add, 444 mul, 0 div, 16 function).
+ * Cost: 687 ops (232 add, 439 mul, 0 div, 16 function).
  */
 void puma560_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

@@ -74,7 +74,7 @@ void ur5_jacobian_dot_batch(size_t count, const double *q, const double *qd, dou
  * Generalized inertia matrix M(q), n x n, motor inertia included.
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 354 ops (123 add, 221 mul, 0 div, 10 function).
+ * Cost: 335 ops (117 add, 208 mul, 0 div, 10 function).
  */
 void ur5_M(const double *q, double *out);
 
@@ -89,7 +89,7 @@ void ur5_M_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 996 ops (281 add, 705 mul, 0 div, 10 function).
+ * Cost: 978 ops (275 add, 693 mul, 0 div, 10 function).
  */
 void ur5_Mdot(const double *q, const double *qd, double *out);
 
@@ -104,7 +104,7 @@ void ur5_Mdot_batch(size_t count, const double *q, const double *qd, double *out
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 1132 ops (364 add, 758 mul, 0 div, 10 function).
+ * Cost: 1099 ops (354 add, 735 mul, 0 div, 10 function).
  */
 void ur5_dTdq(const double *q, const double *qd, double *out);
 
@@ -134,7 +134,7 @@ void ur5_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 1316 ops (419 add, 887 mul, 0 div, 10 function).
+ * Cost: 1283 ops (409 add, 864 mul, 0 div, 10 function).
  */
 void ur5_coriolis(const double *q, const double *qd, double *out);
 
@@ -163,7 +163,7 @@ void ur5_friction_batch(size_t count, const double *qd, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 429 ops (156 add, 263 mul, 0 div, 10 function).
+ * Cost: 410 ops (150 add, 250 mul, 0 div, 10 function).
  */
 void ur5_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -193,7 +193,7 @@ void ur5_potential_energy_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 664 ops (217 add, 437 mul, 0 div, 10 function).
+ * Cost: 658 ops (216 add, 432 mul, 0 div, 10 function).
  */
 void ur5_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -210,7 +210,7 @@ void ur5_nonlinear_effects_batch(size_t count, const double *q, const double *qd
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 707 ops (239 add, 458 mul, 0 div, 10 function).
+ * Cost: 701 ops (238 add, 453 mul, 0 div, 10 function).
  */
 void ur5_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

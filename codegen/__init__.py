@@ -6,13 +6,14 @@ It knows nothing of robots, only the intermediate representation.
 from .emit_c import emit_c
 from .emit_numpy import emit_numpy, lower_module
 from .ir import Argument, Call, FunctionSpec, ModuleSpec, Output, SolveSpec, validate
-from .load import load
+from .build import BuildError
+from .load import build_extension, load
 from .manifest import MANIFEST, emit_manifest, interface
 from .write import OutputError, write_folder
 
 __all__ = ["Argument", "Call", "FunctionSpec", "ModuleSpec", "Output", "SolveSpec",
            "validate", "emit_numpy", "emit_c", "BACKENDS", "lower_module", "emit_manifest", "write_folder",
-           "OutputError", "load", "MANIFEST", "generate"]
+           "OutputError", "load", "build_extension", "BuildError", "MANIFEST", "generate"]
 
 
 BACKENDS = ("numpy", "c", "all")

@@ -84,14 +84,16 @@ def _includes() -> list[str]:
     return [sysconfig.get_paths()["include"], numpy.get_include()]
 
 
-def build_key(folder: Path, manifest: dict, cc: list[str]) -> str:
+def build_key(folder: Path, manifest: dict) -> str:
+    """What the shared object depends on, hashed; the compiler is left out so that a
+    cached build is used on a machine without one."""
     name = manifest["name"]
     h = hashlib.sha256()
     for part in (
         (folder / f"{name}.c").read_bytes(),
         (folder / f"{name}.h").read_bytes(),
         render_binding(manifest, "_eomgen_binding").encode(),
-        " ".join(cc + list(FLAGS)).encode(),
+        " ".join(FLAGS).encode(),
         sysconfig.get_config_var("EXT_SUFFIX").encode(),
         sys.version.encode(),
         numpy.__version__.encode(),
@@ -111,21 +113,21 @@ def build(folder: Path, manifest: dict, *, cache: str | os.PathLike | None = Non
             raise BuildError(f"{folder}: no {name}{suffix}; generate with --backend c or all")
     if "interface" not in manifest:
         raise BuildError(f"{folder}: manifest has no interface; regenerate with this eomgen")
-    cc = compiler()
-    if cc is None:
-        raise BuildError("backend 'c' needs a C compiler: none found ($CC unset and no cc, gcc or "
-                         "clang on PATH); install one (e.g. apt install gcc) or use "
-                         "backend='numpy'")
-    include = Path(sysconfig.get_paths()["include"]) / "Python.h"
-    if not include.is_file():
-        raise BuildError(f"backend 'c' needs the Python headers: {include} is missing "
-                         "(e.g. apt install python3-dev)")
-    key = build_key(folder, manifest, cc)
+    key = build_key(folder, manifest)
     module = f"_eomgen_{name}_{key}"
     root = Path(cache) if cache is not None else cache_dir()
     target = root / key / (module + sysconfig.get_config_var("EXT_SUFFIX"))
     if target.is_file():
         return target
+    cc = compiler()
+    if cc is None:
+        raise BuildError("backend 'c' needs a C compiler: none found ($CC unset or not found, and "
+                         "no cc, gcc or clang on PATH); install one (e.g. apt install gcc) or use "
+                         "backend='numpy'")
+    include = Path(sysconfig.get_paths()["include"]) / "Python.h"
+    if not include.is_file():
+        raise BuildError(f"backend 'c' needs the Python headers: {include} is missing "
+                         "(e.g. apt install python3-dev)")
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=target.parent, prefix=".build-") as tmp:
         src = Path(tmp) / f"{module}.c"

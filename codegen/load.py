@@ -56,6 +56,13 @@ def load(path: str | os.PathLike, backend: str = "auto", *,
         return _load_numpy(folder, manifest)
 
 
+def build_extension(path: str | os.PathLike, *, cache: str | os.PathLike | None = None) -> Path:
+    """Build (or find in the cache) the C extension of the generated folder `path`;
+    returns the shared object's path. Raises BuildError."""
+    folder, manifest = _manifest(path)
+    return build(folder, manifest, cache=cache)
+
+
 def _load_numpy(folder: Path, manifest: dict) -> ModuleType:
     name = manifest["name"]
     source = folder / f"{name}.py"

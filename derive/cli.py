@@ -65,6 +65,9 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="value of a table symbol (default: seeded random values in [0.5, 1.5])")
     c.add_argument("--no-pinocchio", action="store_true", help="skip Pinocchio even if installed")
+    c.add_argument("--backend", default="all", choices=["numpy", "c", "all"],
+                   help="which generated backend to check; all (default): numpy, and C "
+                        "when a compiler is available")
     c.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
 
     sub.add_parser("list", help="list the bundled robots (the zoo)")
@@ -110,7 +113,7 @@ def _generate(args) -> int:
 
 def _check(args) -> int:
     from .check import compare, format_table
-    from .export import generate, load
+    from .export import BuildError, generate, load
     from .lagrange import euler_lagrange
     if args.states < 1:
         raise UsageError("--states: expected a positive number")
@@ -119,16 +122,28 @@ def _check(args) -> int:
     params = _params(robot, args.param, args.seed)
     model = euler_lagrange(robot)
     progress(f"derived {robot.name}")
+    tables = []
     with tempfile.TemporaryDirectory(prefix="eomgen-check-") as tmp:
         folder, _ = generate(robot, tmp, model=model)
         progress("generated into a temporary folder")
-        rows = compare(model, load(folder), states=args.states, seed=args.seed,
-                       params=params or None, use_pinocchio=not args.no_pinocchio)
+        backends = ["numpy", "c"] if args.backend == "all" else [args.backend]
+        for backend in backends:
+            try:
+                gen = load(folder, backend=backend)
+            except BuildError as exc:
+                if args.backend == "c":
+                    raise UsageError(str(exc)) from None
+                print(f"eomgen: C backend not checked: {exc}", file=sys.stderr)
+                continue
+            progress(f"loaded the {backend} backend")
+            rows = compare(model, gen, states=args.states, seed=args.seed,
+                           params=params or None, use_pinocchio=not args.no_pinocchio)
+            tables.append((f"{robot.name} ({backend})", rows))
     progress("compared")
     if params:
         print("params: " + ", ".join(f"{k}={v:.6g}" for k, v in params.items()))
-    print(format_table(robot.name, rows))
-    return EXIT_OK if all(r.ok for r in rows) else EXIT_CHECK_FAILED
+    print("\n\n".join(format_table(name, rows) for name, rows in tables))
+    return EXIT_OK if all(r.ok for _, rows in tables for r in rows) else EXIT_CHECK_FAILED
 
 
 def _list(args) -> int:

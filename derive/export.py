@@ -20,6 +20,7 @@ from .robot import Robot
 
 load = codegen.load
 OutputError = codegen.OutputError
+BuildError = codegen.BuildError
 
 
 def _arguments(robot: Robot):

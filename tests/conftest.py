@@ -15,6 +15,20 @@ GENERATED = REPO / "generated"
 ZOO = zoo_names()
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _build_cache(tmp_path_factory):
+    """C builds of the test run (also by `eomgen` subprocesses) go to a temporary cache,
+    not the user's ~/.cache/eomgen."""
+    import os
+    old = os.environ.get("EOMGEN_CACHE")
+    os.environ["EOMGEN_CACHE"] = str(tmp_path_factory.mktemp("eomgen-build-cache"))
+    yield
+    if old is None:
+        os.environ.pop("EOMGEN_CACHE", None)
+    else:
+        os.environ["EOMGEN_CACHE"] = old
+
+
 @pytest.fixture(scope="session")
 def zoo_module():
     """name -> the generated numpy module in the repository's generated/ folder.

@@ -22,13 +22,19 @@ MAIN = """#include <stdio.h>
 int main(void) {{
     const double q[{n}] = {{{q}}}, qd[{n}] = {{{qd}}}, qdd[{n}] = {{{qdd}}};
     double M[{n} * {n}], tau[{n}], qdd2[{n}];
+    double qb[2 * {n}], qdb[2 * {n}], qddb[2 * {n}], taub[2 * {n}], Mb[2 * {n} * {n}];
     int i;
+    for (i = 0; i < 2 * {n}; ++i) {{ qb[i] = q[i % {n}]; qdb[i] = qd[i % {n}]; qddb[i] = qdd[i % {n}]; }}
+    {name}_M_batch(2, qb, Mb);
+    {name}_inverse_dynamics_batch(2, qb, qdb, qddb, taub);
     {name}_M(q, M);
     {name}_inverse_dynamics(q, qd, qdd, tau);
     if ({name}_forward_dynamics(q, qd, tau, qdd2) != 0) return 1;
     for (i = 0; i < {n} * {n}; ++i) printf("%.17g\\n", M[i]);
     for (i = 0; i < {n}; ++i) printf("%.17g\\n", tau[i]);
     for (i = 0; i < {n}; ++i) printf("%.17g\\n", qdd2[i]);
+    for (i = 0; i < 2 * {n} * {n}; ++i) printf("%.17g\\n", Mb[i]);
+    for (i = 0; i < 2 * {n}; ++i) printf("%.17g\\n", taub[i]);
     return 0;
 }}
 """
@@ -49,7 +55,9 @@ def test_standalone_c_matches_numpy(tmp_path, zoo_module, name, cc):
                    check=True, capture_output=True, text=True)
     out = np.array([float(x) for x in subprocess.run([str(exe)], check=True, capture_output=True,
                                                      text=True).stdout.split()])
-    M, tau, qdd2 = out[: n * n].reshape(n, n), out[n * n: n * n + n], out[n * n + n:]
+    M, tau, qdd2 = out[: n * n].reshape(n, n), out[n * n: n * n + n], out[n * n + n: n * n + 2 * n]
+    Mb, taub = out[n * n + 2 * n: 3 * n * n + 2 * n], out[3 * n * n + 2 * n:]
+    assert (Mb == np.tile(M.ravel(), 2)).all() and (taub == np.tile(tau, 2)).all()  # batch entry points
     assert rel(M, gen.M(q)) < 1e-12
     assert rel(tau, gen.inverse_dynamics(q, qd, qdd)) < 1e-12
     assert rel(qdd2, qdd) < 1e-9

@@ -52,7 +52,10 @@ def test_massless_last_joint_forward_dynamics_raises(tmp_path):
 def test_check_passes(name):
     r = run("check", name, "--states", "4", "-q")
     assert r.returncode == 0, r.stdout + r.stderr
-    assert f"{name}: " in r.stdout and " 0 failed" in r.stdout
+    assert f"{name} (numpy): " in r.stdout and " 0 failed" in r.stdout
+    assert f"{name} (c): " in r.stdout or "C backend not checked" in r.stderr
+    assert " failed" in r.stdout and not any(
+        line.endswith("failed") and not line.endswith(" 0 failed") for line in r.stdout.splitlines())
 
 
 @pytest.mark.slow

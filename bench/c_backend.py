@@ -1,0 +1,175 @@
+"""Benchmark: the generated C backend against Pinocchio, in one process, same states.
+
+    python bench/c_backend.py [robot ...]        (default: puma560 panda; needs `pin`)
+
+Prints, per robot, nanoseconds per call (min and median over repeats) of
+  - single calls from Python: M vs pinocchio.crba, inverse_dynamics vs pinocchio.rnea;
+  - a batch of 20 000 states: inverse_dynamics on (20000, n) arrays vs
+    pinocchio.rneaInParallel on one thread;
+  - the C functions alone, timed in C (clock_gettime around a loop over 256 states);
+  - the binding mechanism: the CPython extension vs ctypes calling the same symbol;
+and the operation counts of the generated functions. Our M and tau include motor
+inertia and friction (Puma560); Pinocchio's do not, so the comparison favours it.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import timeit
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+import codegen  # noqa: E402
+from codegen.build import FLAGS, compiler  # noqa: E402
+from derive import load_robot  # noqa: E402
+from derive.pinocchio_model import build  # noqa: E402
+
+BATCH = 20000
+
+TIMER = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <time.h>
+#include "{name}.h"
+enum {{ K = 256, N = {n} }};
+static double q[K * N], qd[K * N], qdd[K * N], out[4 * N * N];
+static double now(void) {{ struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec + 1e-9 * t.tv_nsec; }}
+int main(void) {{
+    int i, r, it; double sink = 0;
+    for (i = 0; i < K * N; ++i) {{ q[i] = 0.001 * i - 0.7; qd[i] = 0.3 - 0.0005 * i; qdd[i] = 0.1 + 0.0002 * i; }}
+    for (r = 0; r < 7; ++r) {{
+        double t0 = now();
+        for (it = 0; it < 200; ++it) for (i = 0; i < K; ++i) {name}_M(q + N * i, out + N * N * (i & 3));
+        double t1 = now();
+        for (it = 0; it < 200; ++it) for (i = 0; i < K; ++i) {name}_inverse_dynamics(q + N * i, qd + N * i, qdd + N * i, out + N * (i & 3));
+        double t2 = now();
+        sink += out[1];
+        printf("%.2f %.2f\n", (t1 - t0) / (200.0 * K) * 1e9, (t2 - t1) / (200.0 * K) * 1e9);
+    }}
+    return sink == 1234.5;
+}}
+"""
+
+
+def per_call(f, number, repeat=7):
+    times = [t / number * 1e9 for t in timeit.repeat(f, number=number, repeat=repeat)]
+    return min(times), statistics.median(times)
+
+
+def c_alone(folder: Path, name: str, n: int) -> tuple[tuple[float, float], tuple[float, float]]:
+    cc = compiler()
+    with tempfile.TemporaryDirectory() as tmp:
+        main = Path(tmp) / "timer.c"
+        main.write_text(TIMER.format(name=name, n=n))
+        exe = Path(tmp) / "timer"
+        subprocess.run([*cc, FLAGS[0], f"-I{folder}", str(main), str(folder / f"{name}.c"),
+                        "-o", str(exe), "-lm"], check=True)
+        rows = [tuple(map(float, line.split()))
+                for line in subprocess.run([str(exe)], check=True, capture_output=True,
+                                           text=True).stdout.split("\n") if line]
+    m, t = zip(*rows)
+    return (min(m), statistics.median(m)), (min(t), statistics.median(t))
+
+
+def ctypes_M(lib_path: str, name: str, n: int):
+    lib = ctypes.CDLL(lib_path)
+    f = getattr(lib, f"{name}_M")
+    f.argtypes, f.restype = [ctypes.c_void_p, ctypes.c_void_p], None
+
+    def M(q):   # the same checks as the extension: convert, check the shape, new output
+        q = np.ascontiguousarray(q, dtype=float)
+        if q.shape != (n,):
+            raise ValueError(f"M: q must have shape ({n},)")
+        out = np.empty((n, n))
+        f(q.ctypes.data, out.ctypes.data)
+        return out
+    return M
+
+
+def rigid_variant(name: str, tmp: Path) -> Path:
+    """The zoo table without motors and friction (what pinocchio.rnea models), generated
+    into tmp; returns the generated folder."""
+    import tomllib
+
+    from derive.export import generate
+    data = tomllib.loads((REPO / "derive" / "robots" / f"{name}.toml").read_text())
+    data["name"] = f"{name}_rigid"
+    for link in data["links"]:
+        for key in ("motor_inertia", "gear_ratio", "viscous", "coulomb"):
+            link.pop(key, None)
+    table = tmp / f"{name}_rigid.json"
+    table.write_text(json.dumps(data))
+    return generate(load_robot(str(table)), tmp / "out")[0]
+
+
+def bench(name: str, folder: Path | None = None) -> list[tuple[str, str, str, str]]:
+    import pinocchio as pin
+    folder = folder or REPO / "generated" / name
+    robot = load_robot(name)
+    n = robot.n
+    gen = codegen.load(folder, backend="c")
+    model, data, _ = build(robot, {})
+    rng = np.random.default_rng(0)
+    q, qd, qdd = rng.uniform(-1, 1, (3, n))
+    rows = []
+
+    def row(what, ours, theirs):
+        rows.append((what, f"{ours[0]:.0f} / {ours[1]:.0f}",
+                     f"{theirs[0]:.0f} / {theirs[1]:.0f}" if theirs else "",
+                     f"{ours[0] / theirs[0]:.2f}" if theirs else ""))
+
+    row("M(q), one call from Python", per_call(lambda: gen.M(q), 20000),
+        per_call(lambda: pin.crba(model, data, q), 20000))
+    row("inverse_dynamics, one call from Python",
+        per_call(lambda: gen.inverse_dynamics(q, qd, qdd), 20000),
+        per_call(lambda: pin.rnea(model, data, q, qd, qdd), 20000))
+    Q, QD, QDD = rng.uniform(-1, 1, (3, BATCH, n))
+    pool = pin.ModelPool(model, 1)
+    Qf, QDf, QDDf = (np.asfortranarray(x.T) for x in (Q, QD, QDD))
+    tau = np.zeros((n, BATCH), order="F")
+    ours = [t / BATCH for t in per_call(lambda: gen.inverse_dynamics(Q, QD, QDD), 1, 9)]
+    theirs = [t / BATCH for t in per_call(lambda: pin.rneaInParallel(1, pool, Qf, QDf, QDDf, tau),
+                                          1, 9)]
+    row(f"inverse_dynamics, batch of {BATCH}, per state", ours, theirs)
+    cname = gen.name
+    m_alone, t_alone = c_alone(folder, cname, n)
+    row("M, C alone", m_alone, None)
+    row("inverse_dynamics, C alone", t_alone, None)
+    via_ctypes = ctypes_M(gen.__file__, cname, n)
+    assert np.array_equal(via_ctypes(q), gen.M(q))
+    row("M via ctypes on the same .so (vs the extension)", per_call(lambda: via_ctypes(q), 20000),
+        per_call(lambda: gen.M(q), 20000))
+    return rows
+
+
+def main(argv: list[str]) -> None:
+    names = argv or ["puma560", "panda"]
+    runs = [(name, None) for name in names]
+    tmp = Path(tempfile.mkdtemp(prefix="eomgen-bench-"))
+    if "puma560" in names:
+        runs.append(("puma560", rigid_variant("puma560", tmp)))
+    for name, folder in runs:
+        rows = bench(name, folder)
+        folder = folder or REPO / "generated" / name
+        ops = json.loads((folder / "manifest.json").read_text())["operations"]
+        label = folder.name + (" (no motors, no friction: the same physics as pinocchio.rnea)"
+                               if folder.name.endswith("_rigid") else "")
+        print(f"\n{label}: ns per call, min / median (ratio = ours / theirs, by min)\n")
+        print("| measurement | eomgen C | Pinocchio (or extension) | ratio |")
+        print("|---|---:|---:|---:|")
+        for r in rows:
+            print("| " + " | ".join(r) + " |")
+        print("\noperations: " + ", ".join(f"{k} {v['total']}" for k, v in sorted(ops.items())))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -7,7 +7,8 @@ Prints, per robot, nanoseconds per call (min and median over repeats) of
   - a batch of 20 000 states: inverse_dynamics on (20000, n) arrays vs
     pinocchio.rneaInParallel on one thread;
   - the C functions alone, timed in C (clock_gettime around a loop over 256 states);
-  - the binding mechanism: the CPython extension vs ctypes calling the same symbol;
+  - the binding mechanism: the CPython extension vs ctypes calling the same symbol, and
+    vs cffi's API mode when cffi is installed;
 and the operation counts of the generated functions. Our M and tau include motor
 inertia and friction (Puma560); Pinocchio's do not, so the comparison favours it.
 """
@@ -111,6 +112,33 @@ def rigid_variant(name: str, tmp: Path) -> Path:
     return generate(load_robot(str(table)), tmp / "out")[0]
 
 
+def cffi_M(folder: Path, name: str, n: int, tmp: Path):
+    """M through cffi's API mode (compiled from the same source), with the same checks;
+    None when cffi is not installed."""
+    try:
+        import cffi
+    except ImportError:
+        return None
+    ffi = cffi.FFI()
+    ffi.cdef(f"void {name}_M(const double *q, double *out);")
+    module = f"_bench_cffi_{name}"
+    ffi.set_source(module, f'#include "{name}.h"', sources=[str(folder / f"{name}.c")],
+                   include_dirs=[str(folder)], extra_compile_args=[FLAGS[0]], libraries=["m"])
+    ffi.compile(tmpdir=str(tmp), verbose=False)
+    sys.path.insert(0, str(tmp))
+    lib = __import__(module).lib
+    f = getattr(lib, f"{name}_M")
+
+    def M(q):
+        q = np.ascontiguousarray(q, dtype=float)
+        if q.shape != (n,):
+            raise ValueError(f"M: q must have shape ({n},)")
+        out = np.empty((n, n))
+        f(ffi.from_buffer("double[]", q), ffi.from_buffer("double[]", out))
+        return out
+    return M
+
+
 def bench(name: str, folder: Path | None = None) -> list[tuple[str, str, str, str]]:
     import pinocchio as pin
     folder = folder or REPO / "generated" / name
@@ -148,6 +176,12 @@ def bench(name: str, folder: Path | None = None) -> list[tuple[str, str, str, st
     assert np.array_equal(via_ctypes(q), gen.M(q))
     row("M via ctypes on the same .so (vs the extension)", per_call(lambda: via_ctypes(q), 20000),
         per_call(lambda: gen.M(q), 20000))
+    with tempfile.TemporaryDirectory() as tmp:
+        via_cffi = cffi_M(folder, cname, n, Path(tmp))
+        if via_cffi is not None:
+            assert np.array_equal(via_cffi(q), gen.M(q))
+            row("M via cffi API mode (vs the extension)", per_call(lambda: via_cffi(q), 20000),
+                per_call(lambda: gen.M(q), 20000))
     return rows
 
 

@@ -70,7 +70,8 @@ def compare(model: Model, gen: ModuleType, *, states: int = 10, seed: int = 0,
     """Largest error per (quantity, reference) over the sampled states."""
     robot = model.robot
     num = NumericRobot(robot, params)
-    pvec = np.array([params[p] for p in robot.params]) if robot.params else None
+    names = model.param_names
+    pvec = np.array([params[p] for p in names]) if names else None
     extra = (pvec,) if pvec is not None else ()
     q, qd, qdd, tau = sample_states(model, states, seed)
     worst: dict[tuple[str, str], Row] = {}

@@ -53,6 +53,9 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--force", action="store_true",
                    help="replace an output folder that eomgen did not generate")
     g.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    g.add_argument("--symbolic-inertia", action="store_true",
+                   help="make every link's 10 inertial parameters (m, m*c, inertia about the "
+                        "frame origin) symbols, appended to params (see README)")
 
     c = sub.add_parser("check", help="compare generated code with independent references",
                        description="Derive SOURCE, generate it into a temporary folder and "
@@ -69,6 +72,20 @@ def _parser() -> argparse.ArgumentParser:
                    help="which generated backend to check; all (default): numpy, and C "
                         "when a compiler is available")
     c.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    c.add_argument("--symbolic-inertia", action="store_true",
+                   help="make every link's 10 inertial parameters (m, m*c, inertia about the "
+                        "frame origin) symbols, appended to params (see README)")
+
+    s = sub.add_parser("show", help="print what a robot's generated functions cost",
+                       description="Derive SOURCE and print, per generated function, its "
+                                   "operation count after common-subexpression elimination "
+                                   "(adds, muls, divisions, function calls).")
+    s.add_argument("source", metavar="SOURCE", help="table file or zoo robot name")
+    s.add_argument("--ops", action="store_true", help="operation counts (the default)")
+    s.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    s.add_argument("--symbolic-inertia", action="store_true",
+                   help="make every link's 10 inertial parameters (m, m*c, inertia about the "
+                        "frame origin) symbols, appended to params (see README)")
 
     sub.add_parser("list", help="list the bundled robots (the zoo)")
     return p
@@ -101,8 +118,9 @@ def _generate(args) -> int:
     robot = load_robot(args.source)
     progress(f"read {robot.file}: {robot.name}, {robot.n} joints ({robot.joint_types}), "
              f"{robot.convention} DH")
-    model = euler_lagrange(robot)
-    progress(f"derived the Euler-Lagrange terms ({len(model.program.definitions)} intermediates)")
+    model = euler_lagrange(robot, symbolic_inertia=args.symbolic_inertia,
+                           progress=lambda stage: progress(f"derived {stage}"))
+    progress(f"derived the equations of motion ({len(model.program.definitions)} intermediates)")
     folder, lowered = generate(robot, args.outdir, force=args.force, model=model,
                                backend=args.backend)
     total = sum(f.ops.total for f in lowered.values())
@@ -120,7 +138,10 @@ def _check(args) -> int:
     progress = _Progress(args.quiet)
     robot = load_robot(args.source)
     params = _params(robot, args.param, args.seed)
-    model = euler_lagrange(robot)
+    model = euler_lagrange(robot, symbolic_inertia=args.symbolic_inertia)
+    if args.symbolic_inertia:
+        from .inertia import values
+        params.update(values(robot, params))   # the table's own inertial parameters
     progress(f"derived {robot.name}")
     tables = []
     with tempfile.TemporaryDirectory(prefix="eomgen-check-") as tmp:
@@ -146,6 +167,24 @@ def _check(args) -> int:
     return EXIT_OK if all(r.ok for _, rows in tables for r in rows) else EXIT_CHECK_FAILED
 
 
+def _show(args) -> int:
+    from .export import lower_model
+    from .lagrange import euler_lagrange
+    progress = _Progress(args.quiet)
+    robot = load_robot(args.source)
+    model = euler_lagrange(robot, symbolic_inertia=args.symbolic_inertia)
+    progress(f"derived {robot.name}")
+    lowered = lower_model(model)
+    progress("lowered")
+    kind = "symbolic" if args.symbolic_inertia else "numeric"
+    print(f"{robot.name}: operations after CSE ({kind} inertial parameters)")
+    print(f"{'function':<18} {'adds':>7} {'muls':>7} {'divs':>5} {'funcs':>6} {'total':>7}")
+    for name, f in lowered.items():
+        o = f.ops
+        print(f"{name:<18} {o.adds:>7} {o.muls:>7} {o.divs:>5} {o.functions:>6} {o.total:>7}")
+    return EXIT_OK
+
+
 def _list(args) -> int:
     for name in zoo_names():
         robot = load_robot(name)
@@ -157,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     from .export import OutputError
     try:
-        return {"generate": _generate, "check": _check, "list": _list}[args.command](args)
+        return {"generate": _generate, "check": _check, "show": _show, "list": _list}[args.command](args)
     except (TableError, UsageError, OutputError) as exc:
         if args.debug:
             traceback.print_exc()

@@ -51,8 +51,14 @@ def kinetic_energy(M: sp.Matrix, qd: tuple[sp.Symbol, ...]) -> sp.Expr:
     return (v.T * M * v)[0, 0] / 2
 
 
-def potential_energy(ch: Chain) -> sp.Expr:
-    """V = -sum_i m_i g^T c_i, a scalar; g is the gravity vector in base-frame axes."""
+def potential_energy(ch: Chain, bodies=None) -> sp.Expr:
+    """V = -sum_i m_i g^T c_i, a scalar; g is the gravity vector in base-frame axes.
+
+    With `bodies` (derive.inertia) it is written in their first moments instead,
+    m_i c_i = m_i p_i + R_i h_i, so that it is linear in the inertial parameters."""
     g = sp.Matrix(ch.robot.gravity)
-    return -sp.Add(*[ch.robot.links[i - 1].mass * g.dot(com_position(ch, i))
-                     for i in range(1, ch.n + 1)])
+    if bodies is None:
+        return -sp.Add(*[ch.robot.links[i - 1].mass * g.dot(com_position(ch, i))
+                         for i in range(1, ch.n + 1)])
+    return -sp.Add(*[g.dot(b.m * ch.frames[i].p + ch.frames[i].R * b.h)
+                     for i, b in enumerate(bodies, start=1)])

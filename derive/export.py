@@ -23,7 +23,7 @@ OutputError = codegen.OutputError
 BuildError = codegen.BuildError
 
 
-def _arguments(robot: Robot):
+def _arguments(robot: Robot, params: tuple[sp.Symbol, ...] | None = None):
     n = robot.n
     q, qd, qdd = symbols.joint_symbols(n)
     args = {
@@ -33,9 +33,9 @@ def _arguments(robot: Robot):
         "tau": Argument("tau", tuple(sp.Symbol(f"tau{i + 1}", real=True) for i in range(n)),
                         "joint torques or forces"),
     }
-    if robot.params:
-        args["params"] = Argument("params", robot.param_symbols,
-                                  "table parameters, in the order of param_names")
+    params = robot.param_symbols if params is None else params
+    if params:
+        args["params"] = Argument("params", params, "parameters, in the order of param_names")
     return args
 
 
@@ -53,8 +53,8 @@ def module_spec(model: Model) -> ModuleSpec:
     """The generated API of a robot (README, "The generated API")."""
     robot = model.robot
     n = robot.n
-    args = _arguments(robot)
-    extra = ("params",) if robot.params else ()
+    args = _arguments(robot, model.param_symbols)
+    extra = ("params",) if model.param_symbols else ()
     trig = _trig_locals(robot)
     program = tuple(model.program.items())
 
@@ -113,21 +113,34 @@ def module_spec(model: Model) -> ModuleSpec:
         "axes broadcast, and the result has the batch shape followed by its own shape.",
         "Arrays are row-major numpy arrays of float64. Units are SI.",
     ]
-    if robot.params:
-        doc.append(f"`params` holds the table's symbols in this order: {', '.join(robot.params)}.")
+    if model.param_symbols:
+        doc += textwrap.wrap("`params` holds, in this order: " + ", ".join(model.param_names) + ".", 88)
+    if len(model.param_symbols) > len(robot.params):
+        doc += textwrap.wrap(
+            "Symbolic inertia: per link i, in frame-{i} axes, m_i, the first moment "
+            "(mx, my, mz)_i = m_i c_i and the inertia tensor about the frame origin o_i "
+            "(Ixx, Ixy, Ixz, Iyy, Iyz, Izz)_i = I_c - m_i [c_i x]^2 (parallel-axis theorem); "
+            "see derive.inertia.", 88)
     if robot.source:
         doc.append("")
         doc += textwrap.wrap("Data: " + robot.source, 88)
     constants = (("name", robot.name), ("n", n), ("joint_types", robot.joint_types),
-                 ("convention", robot.convention), ("param_names", tuple(robot.params)))
+                 ("convention", robot.convention), ("param_names", model.param_names))
     return ModuleSpec(robot.name, header, constants, functions, tuple(doc))
 
 
-def manifest_meta(robot: Robot) -> dict:
+def lower_model(model: Model) -> dict:
+    """{function name: LoweredFunction} of the generated API, without writing anything."""
+    return codegen.lower_module(module_spec(model))
+
+
+def manifest_meta(model: Model) -> dict:
+    robot = model.robot
     return {"eomgen": __version__, "sympy": sp.__version__, "table": robot.file,
             "table_sha256": robot.digest, "joints": robot.n,
             "joint_types": robot.joint_types, "convention": robot.convention,
-            "param_names": list(robot.params)}
+            "param_names": list(model.param_names),
+            "symbolic_inertia": len(model.param_symbols) > len(robot.params)}
 
 
 def generate(robot: Robot, outdir: str | os.PathLike = "generated", *, force: bool = False,
@@ -138,5 +151,5 @@ def generate(robot: Robot, outdir: str | os.PathLike = "generated", *, force: bo
     Returns (folder, {function name: LoweredFunction}).
     """
     model = model or euler_lagrange(robot)
-    return codegen.generate(module_spec(model), outdir, meta=manifest_meta(robot), force=force,
+    return codegen.generate(module_spec(model), outdir, meta=manifest_meta(model), force=force,
                             backend=backend)

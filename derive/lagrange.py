@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from . import newton_euler, symbols
+from . import inertia, newton_euler, symbols
 from .calculus import Derivative
 from .energy import kinetic_energy, mass_matrix, potential_energy
 from .kinematics import Chain, chain, fk, jacobian
@@ -52,6 +52,13 @@ class Model:
     V: sp.Expr
     rnea_tau: sp.Matrix
     rnea_nonlinear: sp.Matrix
+    param_symbols: tuple[sp.Symbol, ...] = ()
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        """The names of the generated functions' `params`, in order: the table's
+        symbols, then (with symbolic inertia) m1, mx1, ..., Izz1, m2, ..."""
+        return tuple(s.name for s in self.param_symbols)
 
     @property
     def nonlinear_effects(self) -> sp.Matrix:
@@ -106,43 +113,60 @@ def friction(robot: Robot) -> sp.Matrix:
     return sp.Matrix(out)
 
 
-def euler_lagrange(robot: Robot, mass: str = "crba") -> Model:
+def euler_lagrange(robot: Robot, mass: str = "crba", symbolic_inertia: bool = False,
+                   progress=None) -> Model:
     """Derive every quantity of `Model` for `robot`.
 
     mass: "crba" builds M by composite rigid bodies in link frames (fewest operations),
     "jacobian" from the base-frame link Jacobians (derive.energy); both are tested equal.
+    symbolic_inertia: the ten inertial parameters of each link become symbols
+    (derive.inertia), appended to the table's in `Model.param_symbols`; needs "crba".
+    progress: called with a short stage name as each stage ends.
     """
+    progress = progress or (lambda stage: None)
     n = robot.n
     _, qd, qdd = symbols.joint_symbols(n)
     program = Program()
     ch = chain(robot, program)
+    params = robot.param_symbols
+    if symbolic_inertia:
+        bodies, extra = inertia.symbolic(robot)
+        params = params + extra
+    else:
+        bodies = inertia.numeric(robot)
+    progress("frames")
     if mass == "crba":
-        M = newton_euler.crba(robot, program)
-    elif mass == "jacobian":
+        M = newton_euler.crba(robot, program, bodies)
+    elif mass == "jacobian" and not symbolic_inertia:
         M = mass_matrix(ch)
     else:
-        raise ValueError(f"mass: expected 'crba' or 'jacobian', got {mass!r}")
+        raise ValueError(f"mass: expected 'crba' or 'jacobian' (numeric inertia only), got {mass!r}")
+    progress("M")
     dq = partials(robot, program)
     dM = [d.matrix(M) for d in dq]
     ddt = time_derivative(robot, program)
     Mdot = ddt.matrix(M)   # forward mode along the motion: cheaper than sum_k qd_k dM/dq_k
     v = sp.Matrix(qd)
     dTdq = sp.Matrix([(v.T * dM[k] * v)[0, 0] / 2 for k in range(n)])
-    V = potential_energy(ch)
+    progress("dM/dq")
+    V = potential_energy(ch, bodies)
     dVdq = sp.Matrix([d(V) for d in dq])
     C = sp.zeros(n, n)
     for k in range(n):
         for j in range(n):
             C[k, j] = sp.Add(*[(dM[i][k, j] + dM[j][k, i] - dM[k][i, j]) * qd[i]
                                for i in range(n)]) / 2
+    progress("Mdot, dT/dq, dV/dq, C")
     J = jacobian(ch)
     Jdot = ddt.matrix(J)
     fr = friction(robot)
     w = newton_euler.velocities(robot, program)
     motors = sp.Matrix([link.motor_inertia * link.gear_ratio ** 2 * a
                         for link, a in zip(robot.links, qdd)])
-    rnea_tau = newton_euler.rnea(robot, program, w, qdd, "id") + motors + fr
-    rnea_nonlinear = newton_euler.rnea(robot, program, w, [0] * n, "h") + fr
+    rnea_tau = newton_euler.rnea(robot, program, w, qdd, "id", bodies) + motors + fr
+    rnea_nonlinear = newton_euler.rnea(robot, program, w, [0] * n, "h", bodies) + fr
+    progress("Newton-Euler")
     return Model(robot=robot, chain=ch, program=program, fk=fk(ch), jacobian=J, jacobian_dot=Jdot, M=M,
                  Mdot=Mdot, dTdq=dTdq, dVdq=dVdq, C=C, friction=fr,
-                 T=kinetic_energy(M, qd), V=V, rnea_tau=rnea_tau, rnea_nonlinear=rnea_nonlinear)
+                 T=kinetic_energy(M, qd), V=V, rnea_tau=rnea_tau, rnea_nonlinear=rnea_nonlinear,
+                 param_symbols=params)

@@ -13,15 +13,18 @@ Joint i, in frame-{i} axes: unit axis u_i through the point A_i, with r_i = o_i 
 Outward (gravity enters as the base acceleration vd_0 = -g):
   w_i  = R^T w_{i-1} + qd u                                  (prismatic: no qd u)
   wd_i = R^T wd_{i-1} + qdd u + (R^T w_{i-1}) x qd u          (prismatic: R^T wd_{i-1})
+       = R^T wd_{i-1} + qdd u + w_i x qd u
   revolute:  vd_i = R^T (vd_{i-1} + wd_{i-1} x pA + w_{i-1} x (w_{i-1} x pA))
                     + wd_i x r + w_i x (w_i x r),   pA = p - R r (A_i in frame {i-1})
   prismatic: vd_i = R^T (vd_{i-1} + wd_{i-1} x p + w_{i-1} x (w_{i-1} x p))
                     + 2 w_i x qd u + qdd u
-  centre of mass c_i:  ac_i = vd_i + wd_i x c + w_i x (w_i x c)
-  F_i = m ac_i,  N_i = I wd_i + w_i x (I w_i)                 (I about c_i, frame {i})
+  the link's momentum rate, with h = m c and I about o_i (derive.inertia, linear in them):
+  F_i = m vd_i + wd_i x h + w_i x (w_i x h),  N_i = I wd_i + w_i x (I w_i) + h x vd_i
+  (numeric tables: F_i = m ac_i, N_i = Ic wd_i + w_i x (Ic w_i) + c x F_i with the
+  centre-of-mass acceleration ac_i and Ic about it: the same wrench, fewer operations)
 Inward (the wrench that links i..n need, about o_i, frame {i}):
   f_i = F_i + R_{i+1} f_{i+1}
-  n_i = N_i + c x F_i + R_{i+1} n_{i+1} + p_{i+1} x (R_{i+1} f_{i+1})
+  n_i = N_i + R_{i+1} n_{i+1} + p_{i+1} x (R_{i+1} f_{i+1})
   tau_i = u . (n_i + r x f_i)   (revolute),   u . f_i   (prismatic)
 plus motor inertia Jm G^2 qdd and friction.
 
@@ -38,6 +41,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from . import symbols
+from .inertia import Body, skew as _skew
 from .kinematics import cross, link_transform
 from .program import Program
 from .robot import Robot
@@ -89,10 +93,6 @@ def transport(jt: Joint, n: sp.Matrix, f: sp.Matrix) -> tuple[sp.Matrix, sp.Matr
     return jt.R * n + cross(jt.p, f_par), f_par
 
 
-def _skew(v: sp.Matrix) -> sp.Matrix:
-    return sp.Matrix([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-
-
 def velocities(robot: Robot, program: Program) -> tuple[sp.Matrix, ...]:
     """Angular velocity w_i of each link in frame {i} (3x1), named _w{i}_{r}."""
     _, qd, _ = symbols.joint_symbols(robot.n)
@@ -106,15 +106,15 @@ def velocities(robot: Robot, program: Program) -> tuple[sp.Matrix, ...]:
 
 
 def rnea(robot: Robot, program: Program, w: tuple[sp.Matrix, ...], qdd, tag: str,
-         gravity: bool = True) -> sp.Matrix:
+         bodies: tuple[Body, ...], gravity: bool = True) -> sp.Matrix:
     """Joint torques (n, 1) at angular velocities `w` (from `velocities`) and
-    accelerations `qdd` (symbols or zeros), rigid bodies only (no motors, no friction).
+    accelerations `qdd` (symbols or zeros), for the links' `bodies` (derive.inertia),
+    rigid bodies only (no motors, no friction).
 
     Intermediates are named _{tag}_wd{i}_{r}, _{tag}_vd{i}_{r}, _{tag}_f{i}_{r}, ..."""
     n = robot.n
     _, qd, _ = symbols.joint_symbols(n)
     js = joints(robot)
-    links = robot.links
     zero = sp.zeros(3, 1)
     w_prev, wd_prev = zero, zero
     vd_prev = -sp.Matrix(robot.gravity) if gravity else zero
@@ -122,33 +122,41 @@ def rnea(robot: Robot, program: Program, w: tuple[sp.Matrix, ...], qdd, tag: str
     for i, jt in enumerate(js):
         Rt = jt.R.T
         if jt.revolute:
-            wd = Rt * wd_prev + qdd[i] * jt.u + cross(Rt * w_prev, qd[i] * jt.u)
+            # (R^T w_{i-1}) x qd u = w_i x qd u, since u x u = 0: reuses w_i
+            wd = Rt * wd_prev + qdd[i] * jt.u + cross(w[i], qd[i] * jt.u)
+            wd = program.bind_matrix(f"_{tag}_wd{i + 1}", sp.expand(wd))
             pA = jt.pA
             vd = Rt * (vd_prev + cross(wd_prev, pA) + cross(w_prev, cross(w_prev, pA)))
             vd += cross(wd, jt.r) + cross(w[i], cross(w[i], jt.r))
         else:
-            wd = Rt * wd_prev
+            wd = program.bind_matrix(f"_{tag}_wd{i + 1}", sp.expand(Rt * wd_prev))
             vd = Rt * (vd_prev + cross(wd_prev, jt.p) + cross(w_prev, cross(w_prev, jt.p)))
             vd += 2 * cross(w[i], qd[i] * jt.u) + qdd[i] * jt.u
-        wd = program.bind_matrix(f"_{tag}_wd{i + 1}", sp.expand(wd))
         vd = program.bind_matrix(f"_{tag}_vd{i + 1}", sp.expand(vd))
-        c = sp.Matrix(links[i].com)
-        I = links[i].inertia_matrix()
-        ac = vd + cross(wd, c) + cross(w[i], cross(w[i], c))
-        F.append(program.bind_matrix(f"_{tag}_F{i + 1}", links[i].mass * ac))
-        N.append(program.bind_matrix(f"_{tag}_N{i + 1}", I * wd + cross(w[i], I * w[i])))
+        b = bodies[i]
+        # the link's momentum rate about o_i: force and moment
+        if b.c is None:
+            # symbolic parameters: name w x h and I w, whose expansion would cost more
+            wh = program.bind_matrix(f"_{tag}_wh{i + 1}", cross(w[i], b.h))
+            Iw = program.bind_matrix(f"_{tag}_Iw{i + 1}", b.I * w[i])
+            F_i = b.m * vd + cross(wd, b.h) + cross(w[i], wh)
+            F_i = program.bind_matrix(f"_{tag}_F{i + 1}", sp.expand(F_i))
+            N_i = b.I * wd + cross(w[i], Iw) + cross(b.h, vd)
+        else:   # numeric: about the centre of mass, then moved to o_i (fewer operations)
+            F_i = b.m * (vd + cross(wd, b.c) + cross(w[i], cross(w[i], b.c)))
+            F_i = program.bind_matrix(f"_{tag}_F{i + 1}", sp.expand(F_i))
+            N_i = b.Ic * wd + cross(w[i], b.Ic * w[i]) + cross(b.c, F_i)
+        F.append(F_i)
+        N.append(program.bind_matrix(f"_{tag}_N{i + 1}", sp.expand(N_i)))
         w_prev, wd_prev, vd_prev = w[i], wd, vd
     tau = [sp.S.Zero] * n
     f_next, n_next = zero, zero
     for i in reversed(range(n)):
-        c = sp.Matrix(links[i].com)
         if i + 1 < n:
             n_par, f_par = transport(js[i + 1], n_next, f_next)
-            f = F[i] + f_par
-            m = N[i] + cross(c, F[i]) + n_par
+            f, m = F[i] + f_par, N[i] + n_par
         else:
-            f = F[i]
-            m = N[i] + cross(c, F[i])
+            f, m = F[i], N[i]
         f = program.bind_matrix(f"_{tag}_f{i + 1}", sp.expand(f))
         m = program.bind_matrix(f"_{tag}_n{i + 1}", sp.expand(m))
         jt = js[i]
@@ -157,27 +165,27 @@ def rnea(robot: Robot, program: Program, w: tuple[sp.Matrix, ...], qdd, tag: str
     return sp.Matrix(tau)
 
 
-def crba(robot: Robot, program: Program) -> sp.Matrix:
-    """Generalized inertia matrix (n, n) by composite rigid bodies, motor inertia
-    included; the upper triangle is named _M{j}_{k} in `program`."""
+def crba(robot: Robot, program: Program, bodies: tuple[Body, ...]) -> sp.Matrix:
+    """Generalized inertia matrix (n, n) by composite rigid bodies of the links'
+    `bodies` (derive.inertia), motor inertia included; the upper triangle is named
+    _M{j}_{k} in `program`."""
     n = robot.n
     js = joints(robot)
     links = robot.links
-    # Own spatial inertia of each link about o_i, frame {i}: mass, h = m c, I_o.
-    comp = []
-    for i in range(n):
-        m = links[i].mass
-        c = sp.Matrix(links[i].com)
-        comp.append([m, m * c, links[i].inertia_matrix() - m * _skew(c) * _skew(c)])
+    # composite spatial inertia of links i..n about o_i, frame {i}: mass, h, I
+    comp = [[b.m, b.h, b.I] for b in bodies]
     for i in reversed(range(n - 1)):
         m, h, I = comp[i + 1]
         jt = js[i + 1]
         R = jt.R
-        # rotate into frame {i}, then move the origin from o_{i+1} to o_i
-        P, H = _skew(jt.p), _skew(R * h)
-        h_par = R * h + m * jt.p
-        I_par = R * I * R.T - H * P - P * H - m * P * P
-        comp[i][0] = comp[i][0] + m
+        # rotate into frame {i}, then move the origin from o_{i+1} to o_i; R I is named
+        # first, since expanding R I R^T at once would repeat its products
+        RI = program.bind_matrix(f"_RIc{i + 2}", sp.expand(R * I))
+        Rh = program.bind_matrix(f"_Rhc{i + 2}", sp.expand(R * h))
+        P, H = _skew(jt.p), _skew(Rh)
+        h_par = Rh + m * jt.p
+        I_par = RI * R.T - H * P - P * H - m * P * P
+        comp[i][0] = program.bind(f"_mc{i + 1}", comp[i][0] + m)
         comp[i][1] = program.bind_matrix(f"_hc{i + 1}", sp.expand(comp[i][1] + h_par))
         I_new = sp.expand(comp[i][2] + I_par)
         comp[i][2] = _bind_symmetric(program, f"_Ic{i + 1}", I_new)

@@ -73,7 +73,7 @@ void panda_jacobian_dot_batch(size_t count, const double *q, const double *qd, d
  * Generalized inertia matrix M(q), n x n, motor inertia included.
  * q: 7 doubles (joint positions (rad or m))
  * out: 49 doubles, 7 x 7, row-major
- * Cost: 511 ops (171 add, 328 mul, 0 div, 12 function).
+ * Cost: 492 ops (167 add, 313 mul, 0 div, 12 function).
  */
 void panda_M(const double *q, double *out);
 
@@ -88,7 +88,7 @@ void panda_M_batch(size_t count, const double *q, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 49 doubles, 7 x 7, row-major
- * Cost: 1621 ops (468 add, 1141 mul, 0 div, 12 function).
+ * Cost: 1556 ops (465 add, 1079 mul, 0 div, 12 function).
  */
 void panda_Mdot(const double *q, const double *qd, double *out);
 
@@ -103,7 +103,7 @@ void panda_Mdot_batch(size_t count, const double *q, const double *qd, double *o
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 7 doubles, 7, row-major
- * Cost: 2262 ops (724 add, 1526 mul, 0 div, 12 function).
+ * Cost: 2257 ops (733 add, 1512 mul, 0 div, 12 function).
  */
 void panda_dTdq(const double *q, const double *qd, double *out);
 
@@ -133,7 +133,7 @@ void panda_gravity_batch(size_t count, const double *q, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 49 doubles, 7 x 7, row-major
- * Cost: 2766 ops (878 add, 1876 mul, 0 div, 12 function).
+ * Cost: 2761 ops (887 add, 1862 mul, 0 div, 12 function).
  */
 void panda_coriolis(const double *q, const double *qd, double *out);
 
@@ -162,7 +162,7 @@ void panda_friction_batch(size_t count, const double *qd, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 622 ops (219 add, 391 mul, 0 div, 12 function).
+ * Cost: 603 ops (215 add, 376 mul, 0 div, 12 function).
  */
 void panda_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -192,7 +192,7 @@ void panda_potential_energy_batch(size_t count, const double *q, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 7 doubles, 7, row-major
- * Cost: 849 ops (279 add, 558 mul, 0 div, 12 function).
+ * Cost: 859 ops (287 add, 560 mul, 0 div, 12 function).
  */
 void panda_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -209,7 +209,7 @@ void panda_nonlinear_effects_batch(size_t count, const double *q, const double *
  * qd: 7 doubles (joint velocities)
  * qdd: 7 doubles (joint accelerations)
  * out: 7 doubles, 7, row-major
- * Cost: 880 ops (294 add, 574 mul, 0 div, 12 function).
+ * Cost: 890 ops (302 add, 576 mul, 0 div, 12 function).
  */
 void panda_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

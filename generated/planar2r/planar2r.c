@@ -195,12 +195,10 @@ void planar2r_gravity(const double *q, double *out)
     const double p2_1_q1_ = c1 + t0_ + t1_;
     const double t2_ = t0_ + t1_;
     const double R2_10_q1_ = t2_;
-    const double pc2_1_q1_ = p2_1_q1_ - 0.5*R2_10_q1_;
     const double p2_1_q2_ = t2_;
     const double R2_10_q2_ = t2_;
-    const double pc2_1_q2_ = p2_1_q2_ - 0.5*R2_10_q2_;
-    out[0] = 4.905*c1 + 9.81*pc2_1_q1_;
-    out[1] = 9.81*pc2_1_q2_;
+    out[0] = 4.905*c1 + 9.81*p2_1_q1_ - 4.905*R2_10_q1_;
+    out[1] = 9.81*p2_1_q2_ - 4.905*R2_10_q2_;
 }
 
 void planar2r_gravity_batch(size_t count, const double *q, double *out)
@@ -278,8 +276,7 @@ void planar2r_potential_energy(const double *q, double *out)
     const double t1_ = c2*s1;
     const double R2_10_ = t0_ + t1_;
     const double p2_1_ = s1 + t0_ + t1_;
-    const double pc2_1_ = p2_1_ - 0.5*R2_10_;
-    out[0] = 4.905*s1 + 9.81*pc2_1_;
+    out[0] = 4.905*s1 + 9.81*p2_1_ - 4.905*R2_10_;
 }
 
 void planar2r_potential_energy_batch(size_t count, const double *q, double *out)
@@ -337,17 +334,18 @@ void planar2r_inverse_dynamics(const double *q, const double *qd, const double *
     const double id_vd1_0_ = -qd1*qd1 + 9.81*s1;
     const double id_vd1_1_ = qdd1 + 9.81*c1;
     const double id_F1_1_ = id_vd1_1_ - 0.5*qdd1;
+    const double id_N1_2_ = 0.08333333333333333*qdd1 - 0.5*id_F1_1_;
     const double id_wd2_2_ = qdd1 + qdd2;
     const double t0_ = w2_2_*w2_2_;
     const double id_vd2_0_ = -t0_ + id_vd1_0_*c2 + id_vd1_1_*s2;
-    const double id_vd2_1_ = qdd1 + qdd2 + id_vd1_1_*c2 - id_vd1_0_*s2;
+    const double id_vd2_1_ = id_wd2_2_ + id_vd1_1_*c2 - id_vd1_0_*s2;
     const double id_F2_0_ = id_vd2_0_ + 0.5*t0_;
     const double id_F2_1_ = id_vd2_1_ - 0.5*id_wd2_2_;
-    const double id_n2_2_ = 0.08333333333333333*id_wd2_2_ - 0.5*id_F2_1_;
+    const double id_N2_2_ = 0.08333333333333333*id_wd2_2_ - 0.5*id_F2_1_;
     const double id_f1_1_ = id_F1_1_ + id_F2_0_*s2 + id_F2_1_*c2;
-    const double id_n1_2_ = id_F2_1_ + id_n2_2_ + 0.08333333333333333*qdd1 - 0.5*id_F1_1_;
+    const double id_n1_2_ = id_F2_1_ + id_N1_2_ + id_N2_2_;
     out[0] = id_f1_1_ + id_n1_2_;
-    out[1] = id_F2_1_ + id_n2_2_;
+    out[1] = id_F2_1_ + id_N2_2_;
 }
 
 void planar2r_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out)

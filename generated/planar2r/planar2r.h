@@ -207,7 +207,7 @@ void planar2r_nonlinear_effects_batch(size_t count, const double *q, const doubl
  * qd: 2 doubles (joint velocities)
  * qdd: 2 doubles (joint accelerations)
  * out: 2 doubles, 2, row-major
- * Cost: 44 ops (20 add, 20 mul, 0 div, 4 function).
+ * Cost: 43 ops (19 add, 20 mul, 0 div, 4 function).
  */
 void planar2r_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

@@ -232,13 +232,11 @@ def gravity(q):
     _p2_1_q1 = c1 + _t0 + _t1
     _t2 = _t0 + _t1
     _R2_10_q1 = _t2
-    _pc2_1_q1 = _p2_1_q1 - 0.5*_R2_10_q1
     _p2_1_q2 = _t2
     _R2_10_q2 = _t2
-    _pc2_1_q2 = _p2_1_q2 - 0.5*_R2_10_q2
     out = numpy.zeros(shape + (2,))
-    out[..., 0] = 4.905*c1 + 9.81*_pc2_1_q1
-    out[..., 1] = 9.81*_pc2_1_q2
+    out[..., 0] = 4.905*c1 + 9.81*_p2_1_q1 - 4.905*_R2_10_q1
+    out[..., 1] = 9.81*_p2_1_q2 - 4.905*_R2_10_q2
     return out
 
 
@@ -331,9 +329,8 @@ def potential_energy(q):
     _t1 = c2*s1
     _R2_10 = _t0 + _t1
     _p2_1 = s1 + _t0 + _t1
-    _pc2_1 = _p2_1 - 0.5*_R2_10
     out = numpy.zeros(shape + ())
-    out[...] = 4.905*s1 + 9.81*_pc2_1
+    out[...] = 4.905*s1 + 9.81*_p2_1 - 4.905*_R2_10
     return out
 
 
@@ -381,7 +378,7 @@ def inverse_dynamics(q, qd, qdd):
     qd: array (..., 2): joint velocities
     qdd: array (..., 2): joint accelerations
 
-    Cost: 44 ops (20 add, 20 mul, 0 div, 4 function).
+    Cost: 43 ops (19 add, 20 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'inverse_dynamics', 'q')
     qd = _argument(qd, 2, 'inverse_dynamics', 'qd')
@@ -401,18 +398,19 @@ def inverse_dynamics(q, qd, qdd):
     _id_vd1_0 = -qd1*qd1 + 9.81*s1
     _id_vd1_1 = qdd1 + 9.81*c1
     _id_F1_1 = _id_vd1_1 - 0.5*qdd1
+    _id_N1_2 = 0.08333333333333333*qdd1 - 0.5*_id_F1_1
     _id_wd2_2 = qdd1 + qdd2
     _t0 = _w2_2*_w2_2
     _id_vd2_0 = -_t0 + _id_vd1_0*c2 + _id_vd1_1*s2
-    _id_vd2_1 = qdd1 + qdd2 + _id_vd1_1*c2 - _id_vd1_0*s2
+    _id_vd2_1 = _id_wd2_2 + _id_vd1_1*c2 - _id_vd1_0*s2
     _id_F2_0 = _id_vd2_0 + 0.5*_t0
     _id_F2_1 = _id_vd2_1 - 0.5*_id_wd2_2
-    _id_n2_2 = 0.08333333333333333*_id_wd2_2 - 0.5*_id_F2_1
+    _id_N2_2 = 0.08333333333333333*_id_wd2_2 - 0.5*_id_F2_1
     _id_f1_1 = _id_F1_1 + _id_F2_0*s2 + _id_F2_1*c2
-    _id_n1_2 = _id_F2_1 + _id_n2_2 + 0.08333333333333333*qdd1 - 0.5*_id_F1_1
+    _id_n1_2 = _id_F2_1 + _id_N1_2 + _id_N2_2
     out = numpy.zeros(shape + (2,))
     out[..., 0] = _id_f1_1 + _id_n1_2
-    out[..., 1] = _id_F2_1 + _id_n2_2
+    out[..., 1] = _id_F2_1 + _id_N2_2
     return out
 
 

@@ -71,7 +71,7 @@ void planar3r_jacobian_dot_batch(size_t count, const double *q, const double *qd
  * Generalized inertia matrix M(q), n x n, motor inertia included.
  * q: 3 doubles (joint positions (rad or m))
  * out: 9 doubles, 3 x 3, row-major
- * Cost: 40 ops (19 add, 17 mul, 0 div, 4 function).
+ * Cost: 44 ops (20 add, 20 mul, 0 div, 4 function).
  */
 void planar3r_M(const double *q, double *out);
 
@@ -86,7 +86,7 @@ void planar3r_M_batch(size_t count, const double *q, double *out);
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 9 doubles, 3 x 3, row-major
- * Cost: 53 ops (17 add, 32 mul, 0 div, 4 function).
+ * Cost: 79 ops (24 add, 51 mul, 0 div, 4 function).
  */
 void planar3r_Mdot(const double *q, const double *qd, double *out);
 
@@ -101,7 +101,7 @@ void planar3r_Mdot_batch(size_t count, const double *q, const double *qd, double
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 3 doubles, 3, row-major
- * Cost: 73 ops (22 add, 47 mul, 0 div, 4 function).
+ * Cost: 94 ops (30 add, 60 mul, 0 div, 4 function).
  */
 void planar3r_dTdq(const double *q, const double *qd, double *out);
 
@@ -131,7 +131,7 @@ void planar3r_gravity_batch(size_t count, const double *q, double *out);
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 9 doubles, 3 x 3, row-major
- * Cost: 78 ops (24 add, 50 mul, 0 div, 4 function).
+ * Cost: 102 ops (32 add, 66 mul, 0 div, 4 function).
  */
 void planar3r_coriolis(const double *q, const double *qd, double *out);
 
@@ -160,7 +160,7 @@ void planar3r_friction_batch(size_t count, const double *qd, double *out);
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 63 ops (27 add, 32 mul, 0 div, 4 function).
+ * Cost: 67 ops (28 add, 35 mul, 0 div, 4 function).
  */
 void planar3r_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -207,7 +207,7 @@ void planar3r_nonlinear_effects_batch(size_t count, const double *q, const doubl
  * qd: 3 doubles (joint velocities)
  * qdd: 3 doubles (joint accelerations)
  * out: 3 doubles, 3, row-major
- * Cost: 79 ops (37 add, 36 mul, 0 div, 6 function).
+ * Cost: 77 ops (35 add, 36 mul, 0 div, 6 function).
  */
 void planar3r_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

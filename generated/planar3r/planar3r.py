@@ -198,7 +198,7 @@ def M(q):
     Arguments:
     q: array (..., 3): joint positions (rad or m)
 
-    Cost: 40 ops (19 add, 17 mul, 0 div, 4 function).
+    Cost: 44 ops (20 add, 20 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'M', 'q')
     shape = numpy.broadcast_shapes(q.shape[:-1])
@@ -211,25 +211,25 @@ def M(q):
     c3 = numpy.cos(q3)
     _hc2_0 = -0.5 + 0.5*c3
     _t0 = -0.5*s2*s3
-    _hc1_0 = -0.5 + 2*c2 + _hc2_0*c2 + _t0
-    _t1 = c2*c2
-    _t2 = s2*s2
-    _Ic1_22 = 1.0 + 2*_t1 + 2*_t2 + 2*_hc2_0*_t1 + 2*_hc2_0*_t2
+    _Rhc2_0 = _hc2_0*c2 + _t0
+    _Rhc2_1 = _hc2_0*s2 + 0.5*c2*s3
+    _hc1_0 = -0.5 + _Rhc2_0 + 2*c2
+    _Ic1_22 = 1.0 + 2*(c2*c2) + 2*(s2*s2) + 2*_Rhc2_0*c2 + 2*_Rhc2_1*s2
     _Sn1_1_2 = _Ic1_22 + _hc1_0
     _Sf1_1_1 = 3 + _hc1_0
     _Sn2_2_2 = 0.6666666666666666 + _hc2_0
     _Sf2_2_1 = 2 + _hc2_0
     _Sf2_1_1 = _Sf2_2_1*c2 + _t0
-    _t3 = _Sf2_2_1 + _Sn2_2_2
-    _Sn2_1_2 = _t3
+    _t1 = _Sf2_2_1 + _Sn2_2_2
+    _Sn2_1_2 = _t1
     _Sf3_1_1 = 0.5*c2*c3 + _t0
-    _t4 = 0.3333333333333333 + 0.5*c3
-    _Sn3_1_2 = _t4
+    _t2 = 0.3333333333333333 + 0.5*c3
+    _Sn3_1_2 = _t2
     _M1_1 = _Sf1_1_1 + _Sn1_1_2
     _M1_2 = _Sf2_1_1 + _Sn2_1_2
     _M1_3 = _Sf3_1_1 + _Sn3_1_2
-    _M2_2 = _t3
-    _M2_3 = _t4
+    _M2_2 = _t1
+    _M2_3 = _t2
     out = numpy.zeros(shape + (3, 3))
     out[..., 0, 0] = _M1_1
     out[..., 0, 1] = _M1_2
@@ -250,7 +250,7 @@ def Mdot(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 53 ops (17 add, 32 mul, 0 div, 4 function).
+    Cost: 79 ops (24 add, 51 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'Mdot', 'q')
     qd = _argument(qd, 3, 'Mdot', 'qd')
@@ -266,14 +266,18 @@ def Mdot(q, qd):
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
     _hc2_0 = -0.5 + 0.5*c3
+    _Rhc2_0 = _hc2_0*c2 - 0.5*s2*s3
+    _Rhc2_1 = _hc2_0*s2 + 0.5*c2*s3
     _Sf2_2_1 = 2 + _hc2_0
     _t0 = -0.5*qd3*s3
     _hc2_0_t = _t0
     _t1 = _hc2_0_t*c2
     _t2 = -0.5*c2*qd2*s3
     _t3 = -0.5*c3*qd3*s2
-    _hc1_0_t = _t1 - 2*qd2*s2 - _hc2_0*qd2*s2 + _t2 + _t3
-    _Ic1_22_t = 2*_hc2_0_t*(c2*c2) + 2*_hc2_0_t*(s2*s2)
+    _Rhc2_0_t = _t1 - _hc2_0*qd2*s2 + _t2 + _t3
+    _hc1_0_t = _Rhc2_0_t - 2*qd2*s2
+    _Rhc2_1_t = _hc2_0_t*s2 + _hc2_0*c2*qd2 + 0.5*c2*c3*qd3 - 0.5*qd2*s2*s3
+    _Ic1_22_t = 2*_Rhc2_0_t*c2 + 2*_Rhc2_1_t*s2 - 2*_Rhc2_0*qd2*s2 + 2*_Rhc2_1*c2*qd2
     _Sn1_1_2_t = _Ic1_22_t + _hc1_0_t
     _M1_1_t = _Sn1_1_2_t + _hc1_0_t
     _Sf2_1_1_t = _t1 - _Sf2_2_1*qd2*s2 + _t2 + _t3
@@ -301,7 +305,7 @@ def dTdq(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 73 ops (22 add, 47 mul, 0 div, 4 function).
+    Cost: 94 ops (30 add, 60 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'dTdq', 'q')
     qd = _argument(qd, 3, 'dTdq', 'qd')
@@ -317,22 +321,32 @@ def dTdq(q, qd):
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
     _hc2_0 = -0.5 + 0.5*c3
+    _t0 = -0.5*s2*s3
+    _t1 = _hc2_0*c2 + _t0
+    _Rhc2_0 = _t1
+    _Rhc2_1 = _hc2_0*s2 + 0.5*c2*s3
     _Sf2_2_1 = 2 + _hc2_0
-    _t0 = -0.5*c2*s3
-    _hc1_0_q2 = -2*s2 - _hc2_0*s2 + _t0
-    _Sf2_1_1_q2 = -_Sf2_2_1*s2 + _t0
-    _t1 = _t0 - 0.5*c3*s2
-    _Sf3_1_1_q2 = _t1
-    _hc1_0_q3 = _t1
-    _Ic1_22_q3 = -1.0*s3*c2*c2 - 1.0*s3*s2*s2
-    _Sn1_1_2_q3 = _Ic1_22_q3 + _hc1_0_q3
-    _M1_1_q3 = _Sn1_1_2_q3 + _hc1_0_q3
-    _Sf2_1_1_q3 = _t1
+    _t2 = -0.5*c2*s3
+    _Rhc2_0_q2 = -_hc2_0*s2 + _t2
+    _hc1_0_q2 = _Rhc2_0_q2 - 2*s2
+    _Rhc2_1_q2 = _t1
+    _Ic1_22_q2 = -2*_Rhc2_0*s2 + 2*_Rhc2_0_q2*c2 + 2*_Rhc2_1*c2 + 2*_Rhc2_1_q2*s2
+    _Sn1_1_2_q2 = _Ic1_22_q2 + _hc1_0_q2
+    _M1_1_q2 = _Sn1_1_2_q2 + _hc1_0_q2
+    _Sf2_1_1_q2 = -_Sf2_2_1*s2 + _t2
+    _t3 = _t2 - 0.5*c3*s2
+    _Sf3_1_1_q2 = _t3
+    _Rhc2_0_q3 = _t3
+    _Rhc2_1_q3 = 0.5*c2*c3 + _t0
+    _Ic1_22_q3 = 2*_Rhc2_0_q3*c2 + 2*_Rhc2_1_q3*s2
+    _Sn1_1_2_q3 = _Ic1_22_q3 + _Rhc2_0_q3
+    _M1_1_q3 = _Rhc2_0_q3 + _Sn1_1_2_q3
+    _Sf2_1_1_q3 = _t3
     _M1_2_q3 = _Sf2_1_1_q3 - 1.0*s3
-    _Sf3_1_1_q3 = _t1
+    _Sf3_1_1_q3 = _t3
     _M1_3_q3 = _Sf3_1_1_q3 - 0.5*s3
     out = numpy.zeros(shape + (3,))
-    out[..., 1] = (1/2)*qd1*(_Sf2_1_1_q2*qd2 + _Sf3_1_1_q2*qd3 + 2*_hc1_0_q2*qd1) + (1/2)*_Sf2_1_1_q2*qd1*qd2 + (1/2)*_Sf3_1_1_q2*qd1*qd3
+    out[..., 1] = (1/2)*qd1*(_M1_1_q2*qd1 + _Sf2_1_1_q2*qd2 + _Sf3_1_1_q2*qd3) + (1/2)*_Sf2_1_1_q2*qd1*qd2 + (1/2)*_Sf3_1_1_q2*qd1*qd3
     out[..., 2] = (1/2)*qd1*(_M1_1_q3*qd1 + _M1_2_q3*qd2 + _M1_3_q3*qd3) + (1/2)*qd2*(_M1_2_q3*qd1 - 0.5*qd3*s3 - 1.0*qd2*s3) + (1/2)*qd3*(_M1_3_q3*qd1 - 0.5*qd2*s3)
     return out
 
@@ -363,31 +377,26 @@ def gravity(q):
     _R2_11 = _t2
     _p2_1_q1 = c1 + _t0 + _t1
     _R2_10_q1 = _t2
-    _pc2_1_q1 = _p2_1_q1 - 0.5*_R2_10_q1
     _t3 = -c1*s2 - c2*s1
     _R2_11_q1 = _t3
     _t4 = _R2_10_q1*c3
     _t5 = _R2_11_q1*s3
     _p3_1_q1 = _p2_1_q1 + _t4 + _t5
     _R3_10_q1 = _t4 + _t5
-    _pc3_1_q1 = _p3_1_q1 - 0.5*_R3_10_q1
     _p2_1_q2 = _t2
     _R2_10_q2 = _t2
-    _pc2_1_q2 = _p2_1_q2 - 0.5*_R2_10_q2
     _R2_11_q2 = _t3
     _t6 = _R2_10_q2*c3
     _t7 = _R2_11_q2*s3
     _p3_1_q2 = _p2_1_q2 + _t6 + _t7
     _R3_10_q2 = _t6 + _t7
-    _pc3_1_q2 = _p3_1_q2 - 0.5*_R3_10_q2
     _t8 = _R2_11*c3 - _R2_10*s3
     _p3_1_q3 = _t8
     _R3_10_q3 = _t8
-    _pc3_1_q3 = _p3_1_q3 - 0.5*_R3_10_q3
     out = numpy.zeros(shape + (3,))
-    out[..., 0] = 4.905*c1 + 9.81*_pc2_1_q1 + 9.81*_pc3_1_q1
-    out[..., 1] = 9.81*_pc2_1_q2 + 9.81*_pc3_1_q2
-    out[..., 2] = 9.81*_pc3_1_q3
+    out[..., 0] = 4.905*c1 + 9.81*_p2_1_q1 + 9.81*_p3_1_q1 - 4.905*_R2_10_q1 - 4.905*_R3_10_q1
+    out[..., 1] = 9.81*_p2_1_q2 + 9.81*_p3_1_q2 - 4.905*_R2_10_q2 - 4.905*_R3_10_q2
+    out[..., 2] = 9.81*_p3_1_q3 - 4.905*_R3_10_q3
     return out
 
 
@@ -399,7 +408,7 @@ def coriolis(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 78 ops (24 add, 50 mul, 0 div, 4 function).
+    Cost: 102 ops (32 add, 66 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'coriolis', 'q')
     qd = _argument(qd, 3, 'coriolis', 'qd')
@@ -415,33 +424,43 @@ def coriolis(q, qd):
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
     _hc2_0 = -0.5 + 0.5*c3
+    _t0 = -0.5*s2*s3
+    _t1 = _hc2_0*c2 + _t0
+    _Rhc2_0 = _t1
+    _Rhc2_1 = _hc2_0*s2 + 0.5*c2*s3
     _Sf2_2_1 = 2 + _hc2_0
-    _t0 = -0.5*c2*s3
-    _hc1_0_q2 = -2*s2 - _hc2_0*s2 + _t0
-    _Sf2_1_1_q2 = -_Sf2_2_1*s2 + _t0
-    _t1 = _t0 - 0.5*c3*s2
-    _Sf3_1_1_q2 = _t1
-    _hc1_0_q3 = _t1
-    _Ic1_22_q3 = -1.0*s3*c2*c2 - 1.0*s3*s2*s2
-    _Sn1_1_2_q3 = _Ic1_22_q3 + _hc1_0_q3
-    _M1_1_q3 = _Sn1_1_2_q3 + _hc1_0_q3
-    _Sf2_1_1_q3 = _t1
+    _t2 = -0.5*c2*s3
+    _Rhc2_0_q2 = -_hc2_0*s2 + _t2
+    _hc1_0_q2 = _Rhc2_0_q2 - 2*s2
+    _Rhc2_1_q2 = _t1
+    _Ic1_22_q2 = -2*_Rhc2_0*s2 + 2*_Rhc2_0_q2*c2 + 2*_Rhc2_1*c2 + 2*_Rhc2_1_q2*s2
+    _Sn1_1_2_q2 = _Ic1_22_q2 + _hc1_0_q2
+    _M1_1_q2 = _Sn1_1_2_q2 + _hc1_0_q2
+    _Sf2_1_1_q2 = -_Sf2_2_1*s2 + _t2
+    _t3 = _t2 - 0.5*c3*s2
+    _Sf3_1_1_q2 = _t3
+    _Rhc2_0_q3 = _t3
+    _Rhc2_1_q3 = 0.5*c2*c3 + _t0
+    _Ic1_22_q3 = 2*_Rhc2_0_q3*c2 + 2*_Rhc2_1_q3*s2
+    _Sn1_1_2_q3 = _Ic1_22_q3 + _Rhc2_0_q3
+    _M1_1_q3 = _Rhc2_0_q3 + _Sn1_1_2_q3
+    _Sf2_1_1_q3 = _t3
     _M1_2_q3 = _Sf2_1_1_q3 - 1.0*s3
-    _Sf3_1_1_q3 = _t1
+    _Sf3_1_1_q3 = _t3
     _M1_3_q3 = _Sf3_1_1_q3 - 0.5*s3
-    _t2 = _M1_2_q3 + _Sf3_1_1_q2
-    _t3 = _M1_2_q3 - _Sf3_1_1_q2
-    _t4 = -0.5*qd3*s3
-    _t5 = _Sf3_1_1_q2 - _M1_2_q3
+    _t4 = _M1_2_q3 + _Sf3_1_1_q2
+    _t5 = _M1_2_q3 - _Sf3_1_1_q2
+    _t6 = -0.5*qd3*s3
+    _t7 = _Sf3_1_1_q2 - _M1_2_q3
     out = numpy.zeros(shape + (3, 3))
-    out[..., 0, 0] = _hc1_0_q2*qd2 + (1/2)*_M1_1_q3*qd3
-    out[..., 0, 1] = _Sf2_1_1_q2*qd2 + _hc1_0_q2*qd1 + (1/2)*qd3*_t2
-    out[..., 0, 2] = _M1_3_q3*qd3 + (1/2)*_M1_1_q3*qd1 + (1/2)*qd2*_t2
-    out[..., 1, 0] = (1/2)*qd3*_t3 - _hc1_0_q2*qd1
-    out[..., 1, 1] = _t4
-    out[..., 1, 2] = (1/2)*qd1*_t3 - 0.5*qd2*s3 + _t4
-    out[..., 2, 0] = (1/2)*qd2*_t5 - 1/2*_M1_1_q3*qd1
-    out[..., 2, 1] = (1/2)*qd1*_t5 + 0.5*qd2*s3
+    out[..., 0, 0] = (1/2)*_M1_1_q2*qd2 + (1/2)*_M1_1_q3*qd3
+    out[..., 0, 1] = _Sf2_1_1_q2*qd2 + (1/2)*_M1_1_q2*qd1 + (1/2)*qd3*_t4
+    out[..., 0, 2] = _M1_3_q3*qd3 + (1/2)*_M1_1_q3*qd1 + (1/2)*qd2*_t4
+    out[..., 1, 0] = (1/2)*qd3*_t5 - 1/2*_M1_1_q2*qd1
+    out[..., 1, 1] = _t6
+    out[..., 1, 2] = (1/2)*qd1*_t5 - 0.5*qd2*s3 + _t6
+    out[..., 2, 0] = (1/2)*qd2*_t7 - 1/2*_M1_1_q3*qd1
+    out[..., 2, 1] = (1/2)*qd1*_t7 + 0.5*qd2*s3
     return out
 
 
@@ -469,7 +488,7 @@ def kinetic_energy(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 63 ops (27 add, 32 mul, 0 div, 4 function).
+    Cost: 67 ops (28 add, 35 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'kinetic_energy', 'q')
     qd = _argument(qd, 3, 'kinetic_energy', 'qd')
@@ -486,25 +505,25 @@ def kinetic_energy(q, qd):
     c3 = numpy.cos(q3)
     _hc2_0 = -0.5 + 0.5*c3
     _t0 = -0.5*s2*s3
-    _hc1_0 = -0.5 + 2*c2 + _hc2_0*c2 + _t0
-    _t1 = c2*c2
-    _t2 = s2*s2
-    _Ic1_22 = 1.0 + 2*_t1 + 2*_t2 + 2*_hc2_0*_t1 + 2*_hc2_0*_t2
+    _Rhc2_0 = _hc2_0*c2 + _t0
+    _Rhc2_1 = _hc2_0*s2 + 0.5*c2*s3
+    _hc1_0 = -0.5 + _Rhc2_0 + 2*c2
+    _Ic1_22 = 1.0 + 2*(c2*c2) + 2*(s2*s2) + 2*_Rhc2_0*c2 + 2*_Rhc2_1*s2
     _Sn1_1_2 = _Ic1_22 + _hc1_0
     _Sf1_1_1 = 3 + _hc1_0
     _Sn2_2_2 = 0.6666666666666666 + _hc2_0
     _Sf2_2_1 = 2 + _hc2_0
     _Sf2_1_1 = _Sf2_2_1*c2 + _t0
-    _t3 = _Sf2_2_1 + _Sn2_2_2
-    _Sn2_1_2 = _t3
+    _t1 = _Sf2_2_1 + _Sn2_2_2
+    _Sn2_1_2 = _t1
     _Sf3_1_1 = 0.5*c2*c3 + _t0
-    _t4 = 0.3333333333333333 + 0.5*c3
-    _Sn3_1_2 = _t4
+    _t2 = 0.3333333333333333 + 0.5*c3
+    _Sn3_1_2 = _t2
     _M1_1 = _Sf1_1_1 + _Sn1_1_2
     _M1_2 = _Sf2_1_1 + _Sn2_1_2
     _M1_3 = _Sf3_1_1 + _Sn3_1_2
-    _M2_2 = _t3
-    _M2_3 = _t4
+    _M2_2 = _t1
+    _M2_3 = _t2
     out = numpy.zeros(shape + ())
     out[...] = (1/2)*qd1*(_M1_1*qd1 + _M1_2*qd2 + _M1_3*qd3) + (1/2)*qd2*(_M1_2*qd1 + _M2_2*qd2 + _M2_3*qd3) + (1/2)*qd3*(0.3333333333333333*qd3 + _M1_3*qd1 + _M2_3*qd2)
     return out
@@ -538,10 +557,8 @@ def potential_energy(q):
     _t3 = _R2_11*s3
     _R3_10 = _t2 + _t3
     _p3_1 = _p2_1 + _t2 + _t3
-    _pc2_1 = _p2_1 - 0.5*_R2_10
-    _pc3_1 = _p3_1 - 0.5*_R3_10
     out = numpy.zeros(shape + ())
-    out[...] = 4.905*s1 + 9.81*_pc2_1 + 9.81*_pc3_1
+    out[...] = 4.905*s1 + 9.81*_p2_1 + 9.81*_p3_1 - 4.905*_R2_10 - 4.905*_R3_10
     return out
 
 
@@ -602,7 +619,7 @@ def inverse_dynamics(q, qd, qdd):
     qd: array (..., 3): joint velocities
     qdd: array (..., 3): joint accelerations
 
-    Cost: 79 ops (37 add, 36 mul, 0 div, 6 function).
+    Cost: 77 ops (35 add, 36 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'inverse_dynamics', 'q')
     qd = _argument(qd, 3, 'inverse_dynamics', 'qd')
@@ -628,28 +645,30 @@ def inverse_dynamics(q, qd, qdd):
     _id_vd1_0 = -qd1*qd1 + 9.81*s1
     _id_vd1_1 = qdd1 + 9.81*c1
     _id_F1_1 = _id_vd1_1 - 0.5*qdd1
+    _id_N1_2 = 0.08333333333333333*qdd1 - 0.5*_id_F1_1
     _id_wd2_2 = qdd1 + qdd2
     _t0 = _w2_2*_w2_2
     _id_vd2_0 = -_t0 + _id_vd1_0*c2 + _id_vd1_1*s2
-    _id_vd2_1 = qdd1 + qdd2 + _id_vd1_1*c2 - _id_vd1_0*s2
+    _id_vd2_1 = _id_wd2_2 + _id_vd1_1*c2 - _id_vd1_0*s2
     _id_F2_0 = _id_vd2_0 + 0.5*_t0
     _id_F2_1 = _id_vd2_1 - 0.5*_id_wd2_2
+    _id_N2_2 = 0.08333333333333333*_id_wd2_2 - 0.5*_id_F2_1
     _id_wd3_2 = _id_wd2_2 + qdd3
     _t1 = _w3_2*_w3_2
     _id_vd3_0 = -_t1 + _id_vd2_0*c3 + _id_vd2_1*s3
-    _id_vd3_1 = _id_wd2_2 + qdd3 + _id_vd2_1*c3 - _id_vd2_0*s3
+    _id_vd3_1 = _id_wd3_2 + _id_vd2_1*c3 - _id_vd2_0*s3
     _id_F3_0 = _id_vd3_0 + 0.5*_t1
     _id_F3_1 = _id_vd3_1 - 0.5*_id_wd3_2
-    _id_n3_2 = 0.08333333333333333*_id_wd3_2 - 0.5*_id_F3_1
+    _id_N3_2 = 0.08333333333333333*_id_wd3_2 - 0.5*_id_F3_1
     _id_f2_0 = _id_F2_0 + _id_F3_0*c3 - _id_F3_1*s3
     _id_f2_1 = _id_F2_1 + _id_F3_0*s3 + _id_F3_1*c3
-    _id_n2_2 = _id_F3_1 + _id_n3_2 + 0.08333333333333333*_id_wd2_2 - 0.5*_id_F2_1
+    _id_n2_2 = _id_F3_1 + _id_N2_2 + _id_N3_2
     _id_f1_1 = _id_F1_1 + _id_f2_0*s2 + _id_f2_1*c2
-    _id_n1_2 = _id_f2_1 + _id_n2_2 + 0.08333333333333333*qdd1 - 0.5*_id_F1_1
+    _id_n1_2 = _id_N1_2 + _id_f2_1 + _id_n2_2
     out = numpy.zeros(shape + (3,))
     out[..., 0] = _id_f1_1 + _id_n1_2
     out[..., 1] = _id_f2_1 + _id_n2_2
-    out[..., 2] = _id_F3_1 + _id_n3_2
+    out[..., 2] = _id_F3_1 + _id_N3_2
     return out
 
 

@@ -73,7 +73,7 @@ void puma560_jacobian_dot_batch(size_t count, const double *q, const double *qd,
  * Generalized inertia matrix M(q), n x n, motor inertia included.
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 363 ops (130 add, 223 mul, 0 div, 10 function).
+ * Cost: 354 ops (126 add, 218 mul, 0 div, 10 function).
  */
 void puma560_M(const double *q, double *out);
 
@@ -88,7 +88,7 @@ void puma560_M_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 1013 ops (290 add, 713 mul, 0 div, 10 function).
+ * Cost: 982 ops (289 add, 683 mul, 0 div, 10 function).
  */
 void puma560_Mdot(const double *q, const double *qd, double *out);
 
@@ -103,7 +103,7 @@ void puma560_Mdot_batch(size_t count, const double *q, const double *qd, double 
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 1150 ops (379 add, 761 mul, 0 div, 10 function).
+ * Cost: 1157 ops (390 add, 757 mul, 0 div, 10 function).
  */
 void puma560_dTdq(const double *q, const double *qd, double *out);
 
@@ -117,7 +117,7 @@ void puma560_dTdq_batch(size_t count, const double *q, const double *qd, double 
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
  * q: 6 doubles (joint positions (rad or m))
  * out: 6 doubles, 6, row-major
- * Cost: 89 ops (27 add, 54 mul, 0 div, 8 function).
+ * Cost: 76 ops (21 add, 47 mul, 0 div, 8 function).
  */
 void puma560_gravity(const double *q, double *out);
 
@@ -133,7 +133,7 @@ void puma560_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 1356 ops (443 add, 903 mul, 0 div, 10 function).
+ * Cost: 1364 ops (454 add, 900 mul, 0 div, 10 function).
  */
 void puma560_coriolis(const double *q, const double *qd, double *out);
 
@@ -162,7 +162,7 @@ void puma560_friction_batch(size_t count, const double *qd, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 436 ops (161 add, 265 mul, 0 div, 10 function).
+ * Cost: 427 ops (157 add, 260 mul, 0 div, 10 function).
  */
 void puma560_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -176,7 +176,7 @@ void puma560_kinetic_energy_batch(size_t count, const double *q, const double *q
  * Potential energy V, scalar (J), zero with every centre of mass at the base origin.
  * q: 6 doubles (joint positions (rad or m))
  * out: 1 doubles, scalar, row-major
- * Cost: 50 ops (17 add, 26 mul, 0 div, 7 function).
+ * Cost: 44 ops (14 add, 23 mul, 0 div, 7 function).
  */
 void puma560_potential_energy(const double *q, double *out);
 
@@ -192,7 +192,7 @@ void puma560_potential_energy_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 631 ops (205 add, 410 mul, 0 div, 16 function).
+ * Cost: 542 ops (190 add, 336 mul, 0 div, 16 function).
  */
 void puma560_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -209,7 +209,7 @@ void puma560_nonlinear_effects_batch(size_t count, const double *q, const double
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 687 ops (232 add, 439 mul, 0 div, 16 function).
+ * Cost: 587 ops (213 add, 358 mul, 0 div, 16 function).
  */
 void puma560_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

@@ -73,7 +73,7 @@ void stanford_jacobian_dot_batch(size_t count, const double *q, const double *qd
  * Generalized inertia matrix M(q), n x n, motor inertia included.
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 228 ops (72 add, 148 mul, 0 div, 8 function).
+ * Cost: 232 ops (75 add, 149 mul, 0 div, 8 function).
  */
 void stanford_M(const double *q, double *out);
 
@@ -88,7 +88,7 @@ void stanford_M_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 540 ops (144 add, 388 mul, 0 div, 8 function).
+ * Cost: 563 ops (161 add, 394 mul, 0 div, 8 function).
  */
 void stanford_Mdot(const double *q, const double *qd, double *out);
 
@@ -103,7 +103,7 @@ void stanford_Mdot_batch(size_t count, const double *q, const double *qd, double
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 657 ops (194 add, 455 mul, 0 div, 8 function).
+ * Cost: 672 ops (209 add, 455 mul, 0 div, 8 function).
  */
 void stanford_dTdq(const double *q, const double *qd, double *out);
 
@@ -117,7 +117,7 @@ void stanford_dTdq_batch(size_t count, const double *q, const double *qd, double
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
  * q: 6 doubles (joint positions (rad or m))
  * out: 6 doubles, 6, row-major
- * Cost: 55 ops (14 add, 35 mul, 0 div, 6 function).
+ * Cost: 38 ops (6 add, 26 mul, 0 div, 6 function).
  */
 void stanford_gravity(const double *q, double *out);
 
@@ -133,7 +133,7 @@ void stanford_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 807 ops (243 add, 556 mul, 0 div, 8 function).
+ * Cost: 822 ops (258 add, 556 mul, 0 div, 8 function).
  */
 void stanford_coriolis(const double *q, const double *qd, double *out);
 
@@ -162,7 +162,7 @@ void stanford_friction_batch(size_t count, const double *qd, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 299 ops (101 add, 190 mul, 0 div, 8 function).
+ * Cost: 303 ops (104 add, 191 mul, 0 div, 8 function).
  */
 void stanford_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -176,7 +176,7 @@ void stanford_kinetic_energy_batch(size_t count, const double *q, const double *
  * Potential energy V, scalar (J), zero with every centre of mass at the base origin.
  * q: 6 doubles (joint positions (rad or m))
  * out: 1 doubles, scalar, row-major
- * Cost: 35 ops (12 add, 17 mul, 0 div, 6 function).
+ * Cost: 23 ops (6 add, 11 mul, 0 div, 6 function).
  */
 void stanford_potential_energy(const double *q, double *out);
 
@@ -192,7 +192,7 @@ void stanford_potential_energy_batch(size_t count, const double *q, double *out)
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 449 ops (151 add, 290 mul, 0 div, 8 function).
+ * Cost: 422 ops (147 add, 267 mul, 0 div, 8 function).
  */
 void stanford_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -209,7 +209,7 @@ void stanford_nonlinear_effects_batch(size_t count, const double *q, const doubl
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 493 ops (172 add, 313 mul, 0 div, 8 function).
+ * Cost: 460 ops (166 add, 286 mul, 0 div, 8 function).
  */
 void stanford_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

@@ -74,7 +74,7 @@ void ur5_jacobian_dot_batch(size_t count, const double *q, const double *qd, dou
  * Generalized inertia matrix M(q), n x n, motor inertia included.
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 335 ops (117 add, 208 mul, 0 div, 10 function).
+ * Cost: 317 ops (115 add, 192 mul, 0 div, 10 function).
  */
 void ur5_M(const double *q, double *out);
 
@@ -89,7 +89,7 @@ void ur5_M_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 978 ops (275 add, 693 mul, 0 div, 10 function).
+ * Cost: 924 ops (285 add, 629 mul, 0 div, 10 function).
  */
 void ur5_Mdot(const double *q, const double *qd, double *out);
 
@@ -104,7 +104,7 @@ void ur5_Mdot_batch(size_t count, const double *q, const double *qd, double *out
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 1099 ops (354 add, 735 mul, 0 div, 10 function).
+ * Cost: 1063 ops (367 add, 686 mul, 0 div, 10 function).
  */
 void ur5_dTdq(const double *q, const double *qd, double *out);
 
@@ -118,7 +118,7 @@ void ur5_dTdq_batch(size_t count, const double *q, const double *qd, double *out
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
  * q: 6 doubles (joint positions (rad or m))
  * out: 6 doubles, 6, row-major
- * Cost: 115 ops (38 add, 69 mul, 0 div, 8 function).
+ * Cost: 98 ops (30 add, 60 mul, 0 div, 8 function).
  */
 void ur5_gravity(const double *q, double *out);
 
@@ -134,7 +134,7 @@ void ur5_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 1283 ops (409 add, 864 mul, 0 div, 10 function).
+ * Cost: 1248 ops (422 add, 816 mul, 0 div, 10 function).
  */
 void ur5_coriolis(const double *q, const double *qd, double *out);
 
@@ -163,7 +163,7 @@ void ur5_friction_batch(size_t count, const double *qd, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 410 ops (150 add, 250 mul, 0 div, 10 function).
+ * Cost: 392 ops (148 add, 234 mul, 0 div, 10 function).
  */
 void ur5_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -177,7 +177,7 @@ void ur5_kinetic_energy_batch(size_t count, const double *q, const double *qd, d
  * Potential energy V, scalar (J), zero with every centre of mass at the base origin.
  * q: 6 doubles (joint positions (rad or m))
  * out: 1 doubles, scalar, row-major
- * Cost: 57 ops (20 add, 30 mul, 0 div, 7 function).
+ * Cost: 51 ops (17 add, 27 mul, 0 div, 7 function).
  */
 void ur5_potential_energy(const double *q, double *out);
 
@@ -193,7 +193,7 @@ void ur5_potential_energy_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 658 ops (216 add, 432 mul, 0 div, 10 function).
+ * Cost: 548 ops (194 add, 344 mul, 0 div, 10 function).
  */
 void ur5_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -210,7 +210,7 @@ void ur5_nonlinear_effects_batch(size_t count, const double *q, const double *qd
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 701 ops (238 add, 453 mul, 0 div, 10 function).
+ * Cost: 578 ops (211 add, 357 mul, 0 div, 10 function).
  */
 void ur5_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

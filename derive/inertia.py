@@ -1,0 +1,91 @@
+"""Inertial parameters of the links in barycentric form, numeric or symbolic.
+
+The dynamics is linear in ten parameters per link i, all in frame-{i} axes and about the
+frame's origin o_i (not about the centre of mass):
+
+    m_i,   h_i = m_i c_i = (mx_i, my_i, mz_i),
+    I_i = I_c,i - m_i [c_i x]^2   (parallel-axis theorem: about o_i)
+        = [[Ixx_i, Ixy_i, Ixz_i], [Ixy_i, Iyy_i, Iyz_i], [Ixz_i, Iyz_i, Izz_i]],
+
+where the table's `com` is c_i and its `inertia` is I_c,i, about the centre of mass.
+Ixy etc. are tensor entries (the products of inertia with a minus sign), as in the
+table. With `symbolic(robot)` these become the symbols m1, mx1, ..., Izz1, m2, ...
+(PARAMETER_NAMES order per link), so that M and tau come out linear in them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from . import symbols
+from .errors import TableError
+from .robot import Link, Robot
+
+PARAMETER_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Ixz", "Iyy", "Iyz", "Izz")
+
+
+@dataclass(frozen=True)
+class Body:
+    """One link's mass m, first moment h = m c (3x1) and inertia I about o_i (3x3),
+    frame-{i} axes; for a numeric table also its centre of mass c and inertia Ic about
+    it, which give Newton-Euler a shorter form (fewer nonzero entries than I)."""
+
+    m: sp.Expr
+    h: sp.Matrix
+    I: sp.Matrix
+    c: sp.Matrix | None = None
+    Ic: sp.Matrix | None = None
+
+
+def skew(v: sp.Matrix) -> sp.Matrix:
+    """The cross-product matrix [v x], 3x3."""
+    return sp.Matrix([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+
+
+def from_link(link: Link) -> Body:
+    """The table's CoM-based values in barycentric form (parallel-axis theorem)."""
+    c = sp.Matrix(link.com)
+    Ic = link.inertia_matrix()
+    return Body(link.mass, link.mass * c, Ic - link.mass * skew(c) * skew(c), c, Ic)
+
+
+def numeric(robot: Robot) -> tuple[Body, ...]:
+    return tuple(from_link(link) for link in robot.links)
+
+
+def parameter_names(robot: Robot) -> tuple[str, ...]:
+    """m1, mx1, ..., Izz1, m2, ...: 10 per link."""
+    return tuple(f"{p}{i + 1}" for i in range(robot.n) for p in PARAMETER_NAMES)
+
+
+def symbolic(robot: Robot) -> tuple[tuple[Body, ...], tuple[sp.Symbol, ...]]:
+    """Bodies whose parameters are the symbols of `parameter_names`, and those symbols.
+
+    Raises TableError if one of those names is already a symbol of the table."""
+    names = parameter_names(robot)
+    clash = sorted(set(names) & set(robot.params))
+    if clash:
+        raise TableError(f"{robot.file}: symbol {clash[0]!r} is also the name of an inertial "
+                         "parameter of --symbolic-inertia; rename it in the table")
+    syms = tuple(symbols.param(p) for p in names)
+    bodies = []
+    for i in range(robot.n):
+        m, hx, hy, hz, xx, xy, xz, yy, yz, zz = syms[10 * i: 10 * i + 10]
+        bodies.append(Body(m, sp.Matrix([hx, hy, hz]),
+                           sp.Matrix([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])))
+    return tuple(bodies), syms
+
+
+def values(robot: Robot, params: dict[str, float] | None = None) -> dict[str, float]:
+    """The table's inertial parameters as numbers, name -> value (`parameter_names`);
+    `params` gives values to the table's own symbols."""
+    subs = {symbols.param(k): v for k, v in (params or {}).items()}
+    out = {}
+    for i, body in enumerate(numeric(robot)):
+        entries = (body.m, *body.h, body.I[0, 0], body.I[0, 1], body.I[0, 2], body.I[1, 1],
+                   body.I[1, 2], body.I[2, 2])
+        for p, e in zip(PARAMETER_NAMES, entries):
+            out[f"{p}{i + 1}"] = float(sp.sympify(e).xreplace(subs))
+    return out

@@ -18,7 +18,7 @@ import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
 from .ir import Call, FunctionSpec, ModuleSpec, SolveSpec
-from .lower import LoweredFunction
+from .lower import LoweredFunction, ops_table
 from .templating import render
 
 
@@ -189,7 +189,8 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
                                     *_batch(prefix, f, size)))
     guard = f"EOMGEN_{prefix.upper()}_H"
     consts = [(k, v) for k, v in spec.constants if isinstance(v, int) and not isinstance(v, bool)]
-    header = render("c/module.h.jinja", header=spec.header, doc=spec.doc, guard=guard,
+    header = render("c/module.h.jinja", header=spec.header,
+                    doc=spec.doc + ("",) + tuple(ops_table(lowered)), guard=guard,
                     prefix=prefix.upper(), constants=consts, functions=functions)
     source = render("c/module.c.jinja", header=spec.header, name=prefix, functions=functions)
     return {f"{prefix}.h": header, f"{prefix}.c": source}

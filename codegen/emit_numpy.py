@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from sympy.printing.numpy import NumPyPrinter
 
 from .ir import Call, FunctionSpec, ModuleSpec, SolveSpec
-from .lower import LoweredFunction, lower
+from .lower import LoweredFunction, lower, ops_table
 from .templating import render
 
 
@@ -109,7 +109,8 @@ def emit_numpy(spec: ModuleSpec, lowered: dict[str, LoweredFunction] | None = No
         else:
             functions.append(_Function(f.name, sig, _doc(f), tuple(_solve_lines(f))))
     constants = [f"{k} = {v!r}" for k, v in spec.constants]
-    module = render("numpy/module.py.jinja", header=spec.header, doc=spec.doc,
+    module = render("numpy/module.py.jinja", header=spec.header,
+                    doc=spec.doc + ("",) + tuple(ops_table(lowered)),
                     constants=constants, functions=functions,
                     names=[k for k, _ in spec.constants] + [f.name for f in spec.functions])
     init = render("numpy/__init__.py.jinja", header=spec.header, name=spec.name,

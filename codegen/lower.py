@@ -40,6 +40,16 @@ class LoweredFunction:
     ops: OpCount
 
 
+def ops_table(lowered: dict[str, LoweredFunction]) -> list[str]:
+    """Text lines tabulating each lowered function's operation count, for file headers."""
+    lines = ["Operations after common-subexpression elimination:",
+             f"  {'function':<18} {'adds':>6} {'muls':>6} {'divs':>5} {'funcs':>5} {'total':>6}"]
+    for name, f in lowered.items():
+        o = f.ops
+        lines.append(f"  {name:<18} {o.adds:>6} {o.muls:>6} {o.divs:>5} {o.functions:>5} {o.total:>6}")
+    return lines
+
+
 def count_ops(exprs) -> OpCount:
     """Arithmetic operations in the (already CSE'd) trees `exprs`: an n-ary sum is n-1
     adds (subtractions included), an n-ary product n-1 muls (negations included), a

@@ -130,3 +130,24 @@ def test_check_detects_a_wrong_module(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(derive.check, "compare", lambda *a, **k: list(rows.values()))
     assert main(["check", "planar2r", "-q"]) == 1
     assert "FAIL" in capsys.readouterr().out
+
+
+def test_show_ops_matches_the_manifest(capsys):
+    """`eomgen show --ops` prints the counts that generation writes into the manifest."""
+    import json
+    assert main(["show", "planar3r", "--ops", "-q"]) == 0
+    out = capsys.readouterr().out
+    ops = json.loads((REPO / "generated" / "planar3r" / "manifest.json").read_text())["operations"]
+    rows = {line.split()[0]: line.split()[1:] for line in out.splitlines()[2:]}
+    assert set(rows) == set(ops)
+    for name, counts in ops.items():
+        assert rows[name] == [str(counts[k]) for k in ("adds", "muls", "divs", "functions", "total")]
+
+
+def test_generate_symbolic_inertia(tmp_path):
+    r = run("generate", "planar2r", "--symbolic-inertia", "-o", str(tmp_path), "-q")
+    assert r.returncode == 0, r.stderr
+    gen = codegen.load(tmp_path / "planar2r", backend="numpy")
+    assert gen.param_names[:3] == ("m1", "mx1", "my1") and len(gen.param_names) == 20
+    r = run("check", "planar2r", "--symbolic-inertia", "--states", "3", "-q", "--backend", "numpy")
+    assert r.returncode == 0 and "0 failed" in r.stdout, r.stdout + r.stderr

@@ -14,6 +14,22 @@
  * roboticstoolbox/models/DH/Panda.py, which gives no centres of mass (taken as the frame
  * origins here) and adds a tool offset of 0.103 m about z7, not modelled in this table (d7
  * = 0.107 m is the flange). Units SI.
+ * 
+ * Operations after common-subexpression elimination:
+ *   function             adds   muls  divs funcs  total
+ *   fk                     44    112     0    14    170
+ *   jacobian               61    152     0    12    225
+ *   jacobian_dot          185    456     0    12    653
+ *   M                     167    313     0    12    492
+ *   Mdot                  465   1079     0    12   1556
+ *   dTdq                  733   1512     0    12   2257
+ *   gravity                37     91     0    10    138
+ *   coriolis              887   1862     0    12   2761
+ *   friction                0      0     0     0      0
+ *   kinetic_energy        215    376     0    12    603
+ *   potential_energy       15     25     0    10     50
+ *   nonlinear_effects     287    560     0    12    859
+ *   inverse_dynamics      302    576     0    12    890
  *
  * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
  * caller-owned double arrays, row-major.

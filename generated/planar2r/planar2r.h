@@ -12,6 +12,22 @@
  * Data: Textbook example (the lecture's planar 2R manipulator): links are uniform thin
  * rods of length a = 1 m and mass 1 kg, centre of mass at mid-length, inertia m a^2/12
  * about axes through it normal to the rod. Gravity acts along -y0. Units SI.
+ * 
+ * Operations after common-subexpression elimination:
+ *   function             adds   muls  divs funcs  total
+ *   fk                      7      9     0     4     20
+ *   jacobian                6      8     0     4     18
+ *   jacobian_dot           10     28     0     4     42
+ *   M                       5      2     0     1      8
+ *   Mdot                    0      3     0     1      4
+ *   dTdq                    2      9     0     1     12
+ *   gravity                 6      8     0     4     18
+ *   coriolis                1      6     0     1      8
+ *   friction                0      0     0     0      0
+ *   kinetic_energy          8     10     0     1     19
+ *   potential_energy        5      5     0     4     14
+ *   nonlinear_effects      10     19     0     4     33
+ *   inverse_dynamics       19     20     0     4     43
  *
  * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
  * caller-owned double arrays, row-major.

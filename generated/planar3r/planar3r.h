@@ -12,6 +12,22 @@
  * Data: Textbook example (the lecture's planar 3R manipulator): links are uniform thin
  * rods of length a = 1 m and mass 1 kg, centre of mass at mid-length, inertia m a^2/12
  * about axes through it normal to the rod. Gravity acts along -y0. Units SI.
+ * 
+ * Operations after common-subexpression elimination:
+ *   function             adds   muls  divs funcs  total
+ *   fk                     15     19     0     6     40
+ *   jacobian               15     18     0     6     39
+ *   jacobian_dot           32     63     0     6    101
+ *   M                      20     20     0     4     44
+ *   Mdot                   24     51     0     4     79
+ *   dTdq                   30     60     0     4     94
+ *   gravity                20     27     0     6     53
+ *   coriolis               32     66     0     4    102
+ *   friction                0      0     0     0      0
+ *   kinetic_energy         28     35     0     4     67
+ *   potential_energy       11     12     0     6     29
+ *   nonlinear_effects      22     33     0     6     61
+ *   inverse_dynamics       35     36     0     6     77
  *
  * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
  * caller-owned double arrays, row-major.

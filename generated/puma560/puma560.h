@@ -14,6 +14,22 @@
  * consensus among model parameters reported for the PUMA 560 robot", ICRA 1994, pp.
  * 1608-1613; joint limits from Wang & Chen, IEEE Trans. RA 7(4), 1991. Link 1 mass is 0
  * (unknown; its inertia about z0 is given instead). Units SI.
+ * 
+ * Operations after common-subexpression elimination:
+ *   function             adds   muls  divs funcs  total
+ *   fk                     34     91     0    12    137
+ *   jacobian               37     94     0    10    141
+ *   jacobian_dot          116    311     0    10    437
+ *   M                     126    218     0    10    354
+ *   Mdot                  289    683     0    10    982
+ *   dTdq                  390    757     0    10   1157
+ *   gravity                21     47     0     8     76
+ *   coriolis              454    900     0    10   1364
+ *   friction                6     12     0     6     24
+ *   kinetic_energy        157    260     0    10    427
+ *   potential_energy       14     23     0     7     44
+ *   nonlinear_effects     190    336     0    16    542
+ *   inverse_dynamics      213    358     0    16    587
  *
  * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
  * caller-owned double arrays, row-major.

@@ -14,6 +14,22 @@
  * manipulators: mathematics, programming and control", 1981, tables 6.5 and 6.6. Gear
  * ratios are unknown and set to 1; motor_inertia holds the reflected armature inertia.
  * Units SI.
+ * 
+ * Operations after common-subexpression elimination:
+ *   function             adds   muls  divs funcs  total
+ *   fk                     19     53     0    10     82
+ *   jacobian               12     37     0     8     57
+ *   jacobian_dot           43    139     0     8    190
+ *   M                      75    149     0     8    232
+ *   Mdot                  161    394     0     8    563
+ *   dTdq                  209    455     0     8    672
+ *   gravity                 6     26     0     6     38
+ *   coriolis              258    556     0     8    822
+ *   friction                0      0     0     0      0
+ *   kinetic_energy        104    191     0     8    303
+ *   potential_energy        6     11     0     6     23
+ *   nonlinear_effects     147    267     0     8    422
+ *   inverse_dynamics      166    286     0     8    460
  *
  * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
  * caller-owned double arrays, row-major.

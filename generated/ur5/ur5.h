@@ -15,6 +15,22 @@
  * are uniform solid cylinders (radius 0.06 m along the upper arm and forearm,
  * 0.06/0.045/0.0375 m for the base, wrist and flange links) about the centre of mass: an
  * approximation, not data. Units SI.
+ * 
+ * Operations after common-subexpression elimination:
+ *   function             adds   muls  divs funcs  total
+ *   fk                     37     97     0    12    146
+ *   jacobian               50    121     0    10    181
+ *   jacobian_dot          154    377     0    10    541
+ *   M                     115    192     0    10    317
+ *   Mdot                  285    629     0    10    924
+ *   dTdq                  367    686     0    10   1063
+ *   gravity                30     60     0     8     98
+ *   coriolis              422    816     0    10   1248
+ *   friction                0      0     0     0      0
+ *   kinetic_energy        148    234     0    10    392
+ *   potential_energy       17     27     0     7     51
+ *   nonlinear_effects     194    344     0    10    548
+ *   inverse_dynamics      211    357     0    10    578
  *
  * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
  * caller-owned double arrays, row-major.

@@ -56,6 +56,9 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--symbolic-inertia", action="store_true",
                    help="make every link's 10 inertial parameters (m, m*c, inertia about the "
                         "frame origin) symbols, appended to params (see README)")
+    g.add_argument("--method", default="newton-euler", choices=["newton-euler", "lagrange", "noc"],
+                   help="formulation of M, nonlinear_effects and inverse_dynamics (default "
+                        "newton-euler: the fewest operations); all agree")
 
     c = sub.add_parser("check", help="compare generated code with independent references",
                        description="Derive SOURCE, generate it into a temporary folder and "
@@ -75,6 +78,9 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--symbolic-inertia", action="store_true",
                    help="make every link's 10 inertial parameters (m, m*c, inertia about the "
                         "frame origin) symbols, appended to params (see README)")
+    c.add_argument("--method", default="newton-euler", choices=["newton-euler", "lagrange", "noc"],
+                   help="formulation of M, nonlinear_effects and inverse_dynamics (default "
+                        "newton-euler: the fewest operations); all agree")
 
     s = sub.add_parser("show", help="print what a robot's generated functions cost",
                        description="Derive SOURCE and print, per generated function, its "
@@ -86,6 +92,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--symbolic-inertia", action="store_true",
                    help="make every link's 10 inertial parameters (m, m*c, inertia about the "
                         "frame origin) symbols, appended to params (see README)")
+    s.add_argument("--method", default="newton-euler", choices=["newton-euler", "lagrange", "noc"],
+                   help="formulation of M, nonlinear_effects and inverse_dynamics (default "
+                        "newton-euler: the fewest operations); all agree")
 
     sub.add_parser("list", help="list the bundled robots (the zoo)")
     return p
@@ -111,15 +120,23 @@ def _params(robot, pairs: list[str], seed: int) -> dict[str, float]:
     return values
 
 
+def _model(args, robot, progress=None):
+    """The derivation the options ask for."""
+    from .lagrange import euler_lagrange
+    if args.symbolic_inertia and args.method != "newton-euler":
+        raise UsageError(f"--symbolic-inertia needs --method newton-euler, not {args.method}")
+    stage = (lambda name: progress(f"derived {name}")) if progress else None
+    return euler_lagrange(robot, symbolic_inertia=args.symbolic_inertia, method=args.method,
+                          progress=stage)
+
+
 def _generate(args) -> int:
     from .export import generate
-    from .lagrange import euler_lagrange
     progress = _Progress(args.quiet)
     robot = load_robot(args.source)
     progress(f"read {robot.file}: {robot.name}, {robot.n} joints ({robot.joint_types}), "
              f"{robot.convention} DH")
-    model = euler_lagrange(robot, symbolic_inertia=args.symbolic_inertia,
-                           progress=lambda stage: progress(f"derived {stage}"))
+    model = _model(args, robot, progress)
     progress(f"derived the equations of motion ({len(model.program.definitions)} intermediates)")
     folder, lowered = generate(robot, args.outdir, force=args.force, model=model,
                                backend=args.backend)
@@ -132,13 +149,12 @@ def _generate(args) -> int:
 def _check(args) -> int:
     from .check import compare, format_table
     from .export import BuildError, generate, load
-    from .lagrange import euler_lagrange
     if args.states < 1:
         raise UsageError("--states: expected a positive number")
     progress = _Progress(args.quiet)
     robot = load_robot(args.source)
     params = _params(robot, args.param, args.seed)
-    model = euler_lagrange(robot, symbolic_inertia=args.symbolic_inertia)
+    model = _model(args, robot)
     if args.symbolic_inertia:
         from .inertia import values
         params.update(values(robot, params))   # the table's own inertial parameters
@@ -169,15 +185,14 @@ def _check(args) -> int:
 
 def _show(args) -> int:
     from .export import lower_model
-    from .lagrange import euler_lagrange
     progress = _Progress(args.quiet)
     robot = load_robot(args.source)
-    model = euler_lagrange(robot, symbolic_inertia=args.symbolic_inertia)
+    model = _model(args, robot)
     progress(f"derived {robot.name}")
     lowered = lower_model(model)
     progress("lowered")
     kind = "symbolic" if args.symbolic_inertia else "numeric"
-    print(f"{robot.name}: operations after CSE ({kind} inertial parameters)")
+    print(f"{robot.name}: operations after CSE ({kind} inertial parameters, method {model.method})")
     print(f"{'function':<18} {'adds':>7} {'muls':>7} {'divs':>5} {'funcs':>6} {'total':>7}")
     for name, f in lowered.items():
         o = f.ops

@@ -17,10 +17,10 @@ import sympy as sp
 from .kinematics import Chain, com_position, point_jacobian
 
 
-def mass_matrix(ch: Chain) -> sp.Matrix:
+def mass_matrix(ch: Chain, name: str = "_M") -> sp.Matrix:
     """Generalized inertia matrix M(q), shape (n, n), joint space, motor inertia included.
 
-    Entries of the upper triangle are named _M{j}_{k} in the chain's program."""
+    Entries of the upper triangle are named {name}{j}_{k} in the chain's program."""
     n, links = ch.n, ch.robot.links
     M = sp.zeros(n, n)
     for i in range(1, n + 1):
@@ -39,7 +39,7 @@ def mass_matrix(ch: Chain) -> sp.Matrix:
         M[j, j] += link.motor_inertia * link.gear_ratio ** 2
     for j in range(n):
         for k in range(j, n):
-            M[j, k] = ch.program.bind(f"_M{j + 1}_{k + 1}", M[j, k])
+            M[j, k] = ch.program.bind(f"{name}{j + 1}_{k + 1}", M[j, k])
         for k in range(j):
             M[j, k] = M[k, j]
     return M
@@ -62,3 +62,17 @@ def potential_energy(ch: Chain, bodies=None) -> sp.Expr:
                          for i in range(1, ch.n + 1)])
     return -sp.Add(*[g.dot(b.m * ch.frames[i].p + ch.frames[i].R * b.h)
                      for i, b in enumerate(bodies, start=1)])
+
+
+def power(tau, qd) -> sp.Expr:
+    """Power supplied to the system by the joint torques, Pi = tau^T qd, a scalar."""
+    return (sp.Matrix(tau).T * sp.Matrix(qd))[0, 0]
+
+
+def rayleigh(robot, qd) -> sp.Expr:
+    """Rayleigh's dissipation function of the viscous friction,
+    Delta = 1/2 sum_i G_i^2 B_i qd_i^2, a scalar: its gradient by qd is the viscous
+    friction torque, and 2 Delta the power it dissipates (Coulomb friction, not
+    derivable from such a function, enters the equations as a generalized force)."""
+    return sp.Add(*[link.gear_ratio ** 2 * link.viscous * v ** 2
+                    for link, v in zip(robot.links, qd)]) / 2

@@ -39,6 +39,16 @@ def _arguments(robot: Robot, params: tuple[sp.Symbol, ...] | None = None):
     return args
 
 
+# How each method computes M and tau, for the docstrings of the generated functions.
+HOW = {
+    "newton-euler": {"M": "composite rigid bodies", "tau": "computed by recursive Newton-Euler"},
+    "lagrange": {"M": "from the link Jacobians",
+                 "tau": "computed in the Lagrange form"},
+    "noc": {"M": "natural orthogonal complement, T^T MM T",
+            "tau": "computed by the natural orthogonal complement"},
+}
+
+
 def _trig_locals(robot: Robot):
     q, _, _ = symbols.joint_symbols(robot.n)
     s, c = symbols.trig_atoms(robot.n)
@@ -56,6 +66,7 @@ def module_spec(model: Model) -> ModuleSpec:
     args = _arguments(robot, model.param_symbols)
     extra = ("params",) if model.param_symbols else ()
     trig = _trig_locals(robot)
+    how = HOW[model.method]
     program = tuple(model.program.items())
 
     def fn(name, arg_names, value, shape, doc):
@@ -71,8 +82,8 @@ def module_spec(model: Model) -> ModuleSpec:
            "base-frame axes."),
         fn("jacobian_dot", ("q", "qd"), model.jacobian_dot, (6, n),
            "Time derivative of `jacobian`, 6 x n, rows [omega; v], base-frame axes."),
-        fn("M", ("q",), model.M, (n, n),
-           "Generalized inertia matrix M(q), n x n, motor inertia included."),
+        fn("M", ("q",), model.eom_M, (n, n),
+           f"Generalized inertia matrix M(q), n x n, motor inertia included ({how['M']})."),
         fn("Mdot", ("q", "qd"), model.Mdot, (n, n), "Time derivative of M, n x n."),
         fn("dTdq", ("q", "qd"), model.dTdq, (n,),
            "Partial derivative of the kinetic energy by q, (n,)."),
@@ -86,12 +97,12 @@ def module_spec(model: Model) -> ModuleSpec:
         fn("kinetic_energy", ("q", "qd"), model.T, (), "Kinetic energy T, scalar (J)."),
         fn("potential_energy", ("q",), model.V, (),
            "Potential energy V, scalar (J), zero with every centre of mass at the base origin."),
-        fn("nonlinear_effects", ("q", "qd"), model.rnea_nonlinear, (n,),
+        fn("nonlinear_effects", ("q", "qd"), model.eom_nonlinear, (n,),
            "Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction "
-           "(computed by recursive Newton-Euler)."),
-        fn("inverse_dynamics", ("q", "qd", "qdd"), model.rnea_tau, (n,),
+           f"({how['tau']})."),
+        fn("inverse_dynamics", ("q", "qd", "qdd"), model.eom_tau, (n,),
            "Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) "
-           "(computed by recursive Newton-Euler)."),
+           f"({how['tau']})."),
         SolveSpec("forward_dynamics",
                   "Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear "
                   "solve; a singular M raises numpy.linalg.LinAlgError.",
@@ -140,7 +151,8 @@ def manifest_meta(model: Model) -> dict:
             "table_sha256": robot.digest, "joints": robot.n,
             "joint_types": robot.joint_types, "convention": robot.convention,
             "param_names": list(model.param_names),
-            "symbolic_inertia": len(model.param_symbols) > len(robot.params)}
+            "symbolic_inertia": len(model.param_symbols) > len(robot.params),
+            "method": model.method}
 
 
 def generate(robot: Robot, outdir: str | os.PathLike = "generated", *, force: bool = False,

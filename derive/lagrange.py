@@ -34,6 +34,8 @@ class Model:
     base axes; M, Mdot, C (n, n) joint space; dTdq, dVdq, friction, tau (n, 1); T, V scalars.
     rnea_tau, rnea_nonlinear (n, 1): the same tau and tau(qdd = 0) by recursive
     Newton-Euler (derive.newton_euler), motors and friction included: fewer operations.
+    eom_M, eom_nonlinear, eom_tau: M, tau(qdd = 0) and tau as written by `method`
+    (METHODS), which the generated M, nonlinear_effects and inverse_dynamics compute.
     """
 
     robot: Robot
@@ -53,6 +55,11 @@ class Model:
     rnea_tau: sp.Matrix
     rnea_nonlinear: sp.Matrix
     param_symbols: tuple[sp.Symbol, ...] = ()
+    method: str = "newton-euler"
+    eom_M: sp.Matrix | None = None
+    eom_nonlinear: sp.Matrix | None = None
+    eom_tau: sp.Matrix | None = None
+    noc: object = None   # derive.noc.NOC with method "noc": T, Tdot, the dyads, C
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -113,8 +120,11 @@ def friction(robot: Robot) -> sp.Matrix:
     return sp.Matrix(out)
 
 
+METHODS = ("newton-euler", "lagrange", "noc")
+
+
 def euler_lagrange(robot: Robot, mass: str = "crba", symbolic_inertia: bool = False,
-                   progress=None) -> Model:
+                   progress=None, method: str = "newton-euler") -> Model:
     """Derive every quantity of `Model` for `robot`.
 
     mass: "crba" builds M by composite rigid bodies in link frames (fewest operations),
@@ -122,7 +132,17 @@ def euler_lagrange(robot: Robot, mass: str = "crba", symbolic_inertia: bool = Fa
     symbolic_inertia: the ten inertial parameters of each link become symbols
     (derive.inertia), appended to the table's in `Model.param_symbols`; needs "crba".
     progress: called with a short stage name as each stage ends.
+    method: how the generated M, nonlinear_effects and inverse_dynamics are written:
+      "newton-euler" (the default, fewest operations): CRBA M, recursive Newton-Euler;
+      "lagrange": M from the link Jacobians, tau = M qdd + Mdot qd - dT/dq + dV/dq + f;
+      "noc": the natural orthogonal complement (derive.noc), M = T^T MM T,
+             tau = M qdd + T^T (MM Tdot + WW MM T) qd - gamma + f.
+    All three give the same numbers (tested); the other terms do not depend on it.
     """
+    if method not in METHODS:
+        raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+    if symbolic_inertia and method != "newton-euler":
+        raise ValueError(f"method {method!r}: symbolic inertia needs method 'newton-euler'")
     progress = progress or (lambda stage: None)
     n = robot.n
     _, qd, qdd = symbols.joint_symbols(n)
@@ -166,7 +186,36 @@ def euler_lagrange(robot: Robot, mass: str = "crba", symbolic_inertia: bool = Fa
     rnea_tau = newton_euler.rnea(robot, program, w, qdd, "id", bodies) + motors + fr
     rnea_nonlinear = newton_euler.rnea(robot, program, w, [0] * n, "h", bodies) + fr
     progress("Newton-Euler")
+    if method == "newton-euler":
+        eom = (M, rnea_nonlinear, rnea_tau, None)
+    elif method == "lagrange":
+        eom = (*_lagrange_terms(robot, ch, dq, ddt, dVdq, fr), None)
+    else:
+        eom = _noc_terms(robot, ch, ddt, fr)
+    progress(method)
     return Model(robot=robot, chain=ch, program=program, fk=fk(ch), jacobian=J, jacobian_dot=Jdot, M=M,
                  Mdot=Mdot, dTdq=dTdq, dVdq=dVdq, C=C, friction=fr,
                  T=kinetic_energy(M, qd), V=V, rnea_tau=rnea_tau, rnea_nonlinear=rnea_nonlinear,
-                 param_symbols=params)
+                 param_symbols=params, method=method, eom_M=eom[0], eom_nonlinear=eom[1],
+                 eom_tau=eom[2], noc=eom[3])
+
+
+def _lagrange_terms(robot: Robot, ch: Chain, dq: list[Derivative], ddt: Derivative,
+                    dVdq: sp.Matrix, fr: sp.Matrix):
+    """(M, tau(qdd = 0), tau) in the Lagrange form with M from the link Jacobians."""
+    n = robot.n
+    _, qd, qdd = symbols.joint_symbols(n)
+    v = sp.Matrix(qd)
+    ML = mass_matrix(ch, name="_ML")
+    dTdq = sp.Matrix([(v.T * d.matrix(ML) * v)[0, 0] / 2 for d in dq])
+    nonlinear = ddt.matrix(ML) * v - dTdq + dVdq + fr
+    return ML, nonlinear, ML * sp.Matrix(qdd) + nonlinear
+
+
+def _noc_terms(robot: Robot, ch: Chain, ddt: Derivative, fr: sp.Matrix):
+    """(M, tau(qdd = 0), tau, the NOC) by the natural orthogonal complement (derive.noc)."""
+    from .noc import natural_orthogonal_complement
+    _, _, qdd = symbols.joint_symbols(robot.n)
+    noc = natural_orthogonal_complement(ch, ddt)
+    nonlinear = noc.Cqd - noc.gamma + fr      # delta = -friction
+    return noc.M, nonlinear, noc.M * sp.Matrix(qdd) + nonlinear, noc

@@ -86,7 +86,8 @@ void panda_jacobian_dot(const double *q, const double *qd, double *out);
 void panda_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
- * Generalized inertia matrix M(q), n x n, motor inertia included.
+ * Generalized inertia matrix M(q), n x n, motor inertia included (composite rigid
+ * bodies).
  * q: 7 doubles (joint positions (rad or m))
  * out: 49 doubles, 7 x 7, row-major
  * Cost: 492 ops (167 add, 313 mul, 0 div, 12 function).

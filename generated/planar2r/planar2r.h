@@ -84,7 +84,8 @@ void planar2r_jacobian_dot(const double *q, const double *qd, double *out);
 void planar2r_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
- * Generalized inertia matrix M(q), n x n, motor inertia included.
+ * Generalized inertia matrix M(q), n x n, motor inertia included (composite rigid
+ * bodies).
  * q: 2 doubles (joint positions (rad or m))
  * out: 4 doubles, 2 x 2, row-major
  * Cost: 8 ops (5 add, 2 mul, 0 div, 1 function).

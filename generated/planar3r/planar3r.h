@@ -84,7 +84,8 @@ void planar3r_jacobian_dot(const double *q, const double *qd, double *out);
 void planar3r_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
- * Generalized inertia matrix M(q), n x n, motor inertia included.
+ * Generalized inertia matrix M(q), n x n, motor inertia included (composite rigid
+ * bodies).
  * q: 3 doubles (joint positions (rad or m))
  * out: 9 doubles, 3 x 3, row-major
  * Cost: 44 ops (20 add, 20 mul, 0 div, 4 function).

@@ -209,7 +209,8 @@ def jacobian_dot(q, qd):
 
 
 def M(q):
-    """Generalized inertia matrix M(q), n x n, motor inertia included.
+    """Generalized inertia matrix M(q), n x n, motor inertia included (composite rigid
+    bodies).
 
     Arguments:
     q: array (..., 3): joint positions (rad or m)

@@ -86,7 +86,8 @@ void puma560_jacobian_dot(const double *q, const double *qd, double *out);
 void puma560_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
- * Generalized inertia matrix M(q), n x n, motor inertia included.
+ * Generalized inertia matrix M(q), n x n, motor inertia included (composite rigid
+ * bodies).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
  * Cost: 354 ops (126 add, 218 mul, 0 div, 10 function).

@@ -87,7 +87,8 @@ void ur5_jacobian_dot(const double *q, const double *qd, double *out);
 void ur5_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
- * Generalized inertia matrix M(q), n x n, motor inertia included.
+ * Generalized inertia matrix M(q), n x n, motor inertia included (composite rigid
+ * bodies).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
  * Cost: 317 ops (115 add, 192 mul, 0 div, 10 function).

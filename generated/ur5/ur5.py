@@ -396,7 +396,8 @@ def jacobian_dot(q, qd):
 
 
 def M(q):
-    """Generalized inertia matrix M(q), n x n, motor inertia included.
+    """Generalized inertia matrix M(q), n x n, motor inertia included (composite rigid
+    bodies).
 
     Arguments:
     q: array (..., 6): joint positions (rad or m)

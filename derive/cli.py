@@ -82,12 +82,20 @@ def _parser() -> argparse.ArgumentParser:
                    help="formulation of M, nonlinear_effects and inverse_dynamics (default "
                         "newton-euler: the fewest operations); all agree")
 
-    s = sub.add_parser("show", help="print what a robot's generated functions cost",
+    s = sub.add_parser("show", help="print a robot's symbolic terms or operation counts",
                        description="Derive SOURCE and print, per generated function, its "
                                    "operation count after common-subexpression elimination "
-                                   "(adds, muls, divisions, function calls).")
+                                   "(adds, muls, divisions, function calls; the default), or "
+                                   "for robots of up to 3 joints a symbolic term in sin/cos "
+                                   "of the joint angles, or the lecture's steps.")
     s.add_argument("source", metavar="SOURCE", help="table file or zoo robot name")
     s.add_argument("--ops", action="store_true", help="operation counts (the default)")
+    s.add_argument("--term", choices=["M", "Mdot", "dTdq", "dVdq", "C", "tau"],
+                   help="print this term as a formula")
+    s.add_argument("--steps", action="store_true",
+                   help="print the lecture's Euler-Lagrange steps in order (velocities, T, M, "
+                        "V, power, Mdot, dT/dq, dV/dq, equations of motion)")
+    s.add_argument("--latex", action="store_true", help="print --term or --steps as LaTeX")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     s.add_argument("--symbolic-inertia", action="store_true",
                    help="make every link's 10 inertial parameters (m, m*c, inertia about the "
@@ -185,10 +193,21 @@ def _check(args) -> int:
 
 def _show(args) -> int:
     from .export import lower_model
+    from .steps import TooLarge, render, steps, term
     progress = _Progress(args.quiet)
     robot = load_robot(args.source)
     model = _model(args, robot)
     progress(f"derived {robot.name}")
+    try:
+        if args.steps:
+            for title, value in steps(model):
+                print(f"{title}:\n{render(value, args.latex)}\n")
+            return EXIT_OK
+        if args.term:
+            print(f"{args.term} of {robot.name}:\n{render(term(model, args.term), args.latex)}")
+            return EXIT_OK
+    except TooLarge as exc:
+        raise UsageError(str(exc)) from None
     lowered = lower_model(model)
     progress("lowered")
     kind = "symbolic" if args.symbolic_inertia else "numeric"

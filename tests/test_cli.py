@@ -151,3 +151,15 @@ def test_generate_symbolic_inertia(tmp_path):
     assert gen.param_names[:3] == ("m1", "mx1", "my1") and len(gen.param_names) == 20
     r = run("check", "planar2r", "--symbolic-inertia", "--states", "3", "-q", "--backend", "numpy")
     assert r.returncode == 0 and "0 failed" in r.stdout, r.stdout + r.stderr
+
+
+def test_show_terms_and_steps():
+    r = run("show", "planar2r", "--term", "M", "--latex", "-q")
+    assert r.returncode == 0 and r.stdout.startswith("M of planar2r:") and r"\cos{\left(q_{2} \right)}" in r.stdout
+    r = run("show", "planar3r", "--steps", "-q")
+    assert r.returncode == 0
+    titles = [line for line in r.stdout.splitlines() if line.endswith(":") and ")" in line]
+    assert titles[0].startswith("1) angular velocity of link 1") and titles[-1].startswith("11) equations of motion")
+    r = run("show", "puma560", "--term", "M", "-q")
+    assert r.returncode == 2 and "at most 3 joints, this one has 6 (use --ops)" in r.stderr
+    assert "Traceback" not in r.stderr

@@ -79,3 +79,40 @@ def test_symbolic_table_generates_params_api(tmp_path):
                                rtol=1e-12)
     # params broadcast against a batch of states
     assert gen.M(np.zeros((4, 2)), p).shape == (4, 2, 2)
+
+
+def test_lecture_steps_for_the_planar_2r_arm():
+    """`eomgen show --steps`: each step of the lecture's example against the closed form
+    written out by hand (angles relative, gravity along -y0)."""
+    from derive.steps import steps
+    robot = load_robot(TABLE)
+    model = euler_lagrange(robot)
+    g, l1, m1, lc1, I1, l2, m2, lc2, I2 = sp.symbols("g l1 m1 lc1 I1 l2 m2 lc2 I2", real=True)
+    (q1, q2), (qd1, qd2), (qdd1, qdd2) = S.joint_symbols(2)
+    s1, c1, s12, c12 = sp.sin(q1), sp.cos(q1), sp.sin(q1 + q2), sp.cos(q1 + q2)
+    w12 = qd1 + qd2
+    cdot1 = sp.Matrix([-lc1 * s1 * qd1, lc1 * c1 * qd1, 0])
+    cdot2 = sp.Matrix([-l1 * s1 * qd1 - lc2 * s12 * w12, l1 * c1 * qd1 + lc2 * c12 * w12, 0])
+    T = (m1 * lc1**2 * qd1**2 + I1 * qd1**2 + I2 * w12**2
+         + m2 * (l1**2 * qd1**2 + lc2**2 * w12**2 + 2 * l1 * lc2 * sp.cos(q2) * qd1 * w12)) / 2
+    V = g * (m1 * lc1 * s1 + m2 * (l1 * s1 + lc2 * s12))
+    dTdq = sp.Matrix([0, -m2 * l1 * lc2 * sp.sin(q2) * qd1 * w12])
+    M = sp.Matrix([[sp.diff(T, a, b) for b in (qd1, qd2)] for a in (qd1, qd2)])
+    Mdot = M.diff(q2) * qd2
+    dVdq = sp.Matrix([sp.diff(V, q1), sp.diff(V, q2)])
+    eom = M * sp.Matrix([qdd1, qdd2]) + Mdot * sp.Matrix([qd1, qd2]) - dTdq + dVdq
+    want = [sp.Matrix([0, 0, qd1]), sp.Matrix([0, 0, w12]), cdot1, cdot2,
+            cdot1.dot(cdot1), cdot2.dot(cdot2), T, M, V, None, Mdot, dTdq,
+            Mdot * sp.Matrix([qd1, qd2]) - dTdq, dVdq, eom]
+    got = steps(model)
+    assert [t.split(")")[0] for t, _ in got] == [
+        "1", "1", "2", "2", "3", "3", "4", "   generalized inertia matrix M (its components", "5",
+        "6", "7", "8", "9", "10", "11"]
+    for (title, value), expected in zip(got, want):
+        if expected is None:        # the power tau^T qd
+            tau1, tau2 = sp.symbols("tau1 tau2", real=True)
+            assert sp.expand(value - tau1 * qd1 - tau2 * qd2) == 0
+            continue
+        diff = sp.Matrix(value) - sp.Matrix(expected) if isinstance(expected, sp.MatrixBase) \
+            else sp.Matrix([value - expected])
+        assert all(_zero(e) for e in diff), title

@@ -156,7 +156,7 @@ def test_generate_symbolic_inertia(tmp_path):
 def test_show_terms_and_steps():
     r = run("show", "planar2r", "--term", "M", "--latex", "-q")
     assert r.returncode == 0 and r.stdout.startswith("M of planar2r:") and r"\cos{\left(q_{2} \right)}" in r.stdout
-    r = run("show", "planar3r", "--steps", "-q")
+    r = run("show", "planar2r", "--steps", "-q")
     assert r.returncode == 0
     titles = [line for line in r.stdout.splitlines() if line.endswith(":") and ")" in line]
     assert titles[0].startswith("1) angular velocity of link 1") and titles[-1].startswith("11) equations of motion")

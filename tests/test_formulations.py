@@ -157,3 +157,16 @@ def test_alternative_form_power_and_dissipation():
         return gen.kinetic_energy(y, yd) + gen.potential_energy(y)
     dE = (energy(h) - energy(-h)) / (2 * h)
     assert abs(dE - (Pi - v @ gen.friction(v))) < 1e-6 * abs(Pi)
+
+
+@pytest.mark.parametrize("name", ["planar2r", "planar3r", "stanford"])
+def test_default_method_has_the_fewest_operations(name):
+    """The generated M, nonlinear_effects and inverse_dynamics default to Newton-Euler
+    because it is the cheapest formulation of each (bench/methods.py: every zoo robot)."""
+    from derive.export import lower_model
+    robot = load_robot(name)
+    assert euler_lagrange(robot).method == "newton-euler"
+    ops = {m: lower_model(euler_lagrange(robot, method=m)) for m in METHODS}
+    for f in ("M", "nonlinear_effects", "inverse_dynamics"):
+        counts = {m: ops[m][f].ops.total for m in METHODS}
+        assert counts["newton-euler"] == min(counts.values()), (f, counts)

@@ -25,7 +25,7 @@ def _values(robot, x, v, a):
             **dict(zip(s, np.sin(x))), **dict(zip(c, np.cos(x)))}
 
 
-ROBOTS = ["planar2r", "planar3r", "stanford", "puma560", pytest.param("panda", marks=pytest.mark.slow),
+ROBOTS = ["planar2r", "planar3r", "stanford", "puma560", "ur5", pytest.param("panda", marks=pytest.mark.slow),
           *[f"random-{conv}-{seed}" for seed in (4, 5) for conv in ("standard", "modified")]]
 
 

@@ -104,6 +104,27 @@ def _parser() -> argparse.ArgumentParser:
                    help="formulation of M, nonlinear_effects and inverse_dynamics (default "
                         "newton-euler: the fewest operations); all agree")
 
+    a = sub.add_parser("analyze", help="Jacobian, singular values, conditioning at a pose",
+                       description="Print the geometric Jacobian of SOURCE at joint values Q "
+                                   "(origin of frame n, rows [omega; v], base axes), its rank, "
+                                   "singular values, condition number and manipulability, and "
+                                   "for decoupled arms the wrist centre and the blocks J11, J12, "
+                                   "J21 with their determinants and conditioning.")
+    a.add_argument("source", metavar="SOURCE", help="table file or zoo robot name")
+    a.add_argument("--q", type=float, nargs="+", required=True, metavar="Q",
+                   help="joint values (rad or m), one per joint")
+    a.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="value of a table symbol (default: seeded random values in [0.5, 1.5])")
+
+    pl = sub.add_parser("plot", help="draw both inverse-kinematics branches of a planar 3R arm",
+                        description="Solve the inverse kinematics of the planar 3R arm SOURCE at "
+                                    "the pose X Y PHI and draw every solution into a PNG (needs "
+                                    "matplotlib: pip install 'eomgen[plot]').")
+    pl.add_argument("source", metavar="SOURCE", help="table file or zoo robot name (planar 3R)")
+    pl.add_argument("--pose", type=float, nargs=3, required=True, metavar=("X", "Y", "PHI"),
+                    help="end-effector position (m) and orientation (rad)")
+    pl.add_argument("-o", "--output", default=None, help="PNG file (default: <name>-ik.png)")
+
     sub.add_parser("list", help="list the bundled robots (the zoo)")
     return p
 
@@ -219,6 +240,85 @@ def _show(args) -> int:
     return EXIT_OK
 
 
+def _analyze(args) -> int:
+    import numpy as np
+
+    from . import analysis
+    from .decoupled import DecoupledArm, NotDecoupledError
+    from .numeric import NumericRobot
+    robot = load_robot(args.source)
+    if len(args.q) != robot.n:
+        raise UsageError(f"--q: expected {robot.n} joint values for {robot.name}, got {len(args.q)}")
+    params = _params(robot, args.param, 0)
+    q = np.array(args.q)
+    J = NumericRobot(robot, params).jacobian(q)
+    info = analysis.summary(J)
+    np.set_printoptions(precision=6, suppress=True, linewidth=120)
+    print(f"{robot.name} at q = {q.tolist()}")
+    print("Jacobian (origin of frame n, rows [omega; v], base axes):")
+    print(J)
+    print(f"rank {info['rank']} of {min(J.shape)}; singular values {info['singular_values']}")
+    print(f"condition number {info['condition']:.6g}; manipulability {info['manipulability']:.6g}")
+    try:
+        arm = DecoupledArm(robot, params)
+    except NotDecoupledError as exc:
+        print(f"not decoupled: {exc}")
+        return EXIT_OK
+    J11, J12, J21 = arm.blocks(q)
+    s = arm.singularity(q)
+    print(f"decoupled: wrist centre {arm.wrist_center(q)}")
+    for label, B in (("J11", J11), ("J12", J12), ("J21", J21)):
+        print(f"{label}:\n{B}")
+    print(f"det J12 = {s['det_J12']:.6g} (cond {s['cond_J12']:.6g}), det J21 = "
+          f"{s['det_J21']:.6g} (cond {s['cond_J21']:.6g}); singularity: {s['kind']}")
+    return EXIT_OK
+
+
+def _plot(args) -> int:
+    import math
+
+    from .planar import Planar3R
+    robot = load_robot(args.source)
+    try:
+        arm = Planar3R.from_robot(robot)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    x, y, phi = args.pose
+    solutions = arm.ik(x, y, phi)
+    if not solutions:
+        raise UsageError(f"--pose {x:g} {y:g} {phi:g}: out of reach of {robot.name} (no solution)")
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise UsageError("eomgen plot needs matplotlib: pip install 'eomgen[plot]'") from None
+    out = args.output or f"{robot.name}-ik.png"
+    fig, ax = plt.subplots(figsize=(5, 5))
+    reach = sum(arm.a)
+    for k, theta in enumerate(solutions):
+        pts = arm.points(theta)
+        label = ", ".join(f"{math.degrees(t):.1f}°" for t in theta)
+        ax.plot(pts[:, 0], pts[:, 1], "o-", lw=3, label=f"branch {k + 1}: θ = ({label})")
+    ax.plot([x], [y], "k*", ms=12, label="target")
+    ax.arrow(x, y, 0.15 * reach * math.cos(phi), 0.15 * reach * math.sin(phi), width=0.004 * reach,
+             color="k")
+    ax.add_patch(plt.Circle((0, 0), reach, fill=False, ls=":", color="grey"))
+    ax.set_aspect("equal")
+    ax.set_xlim(-1.1 * reach, 1.1 * reach)
+    ax.set_ylim(-1.1 * reach, 1.1 * reach)
+    ax.set_title(f"{robot.name}: inverse kinematics of (x, y, φ) = ({x:g}, {y:g}, {phi:g})")
+    ax.legend(loc="lower left", fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    from pathlib import Path
+    tmp = Path(out).with_name(Path(out).name + ".tmp.png")
+    fig.savefig(tmp, dpi=100)
+    tmp.replace(out)          # never a half-written PNG
+    print(out)
+    return EXIT_OK
+
+
 def _list(args) -> int:
     for name in zoo_names():
         robot = load_robot(name)
@@ -230,7 +330,8 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     from .export import OutputError
     try:
-        return {"generate": _generate, "check": _check, "show": _show, "list": _list}[args.command](args)
+        return {"generate": _generate, "check": _check, "show": _show, "analyze": _analyze,
+                "plot": _plot, "list": _list}[args.command](args)
     except (TableError, UsageError, OutputError) as exc:
         if args.debug:
             traceback.print_exc()

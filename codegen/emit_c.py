@@ -11,6 +11,7 @@ Every function also has a batch entry point `<module>_<function>_batch(size_t co
 
 from __future__ import annotations
 
+import json
 import textwrap
 from dataclasses import dataclass
 
@@ -169,6 +170,25 @@ def _doc(f, out_size: int, shape) -> tuple[str, ...]:
     return tuple(lines)
 
 
+def _constants(prefix: str, constants) -> list[str]:
+    """Integer constants as #defines; tuples of numbers or strings as `static const`
+    arrays (read-only, one copy per translation unit: no mutable globals)."""
+    lines = []
+    for k, v in constants:
+        name = f"{prefix}_{k.upper()}"
+        if isinstance(v, int) and not isinstance(v, bool):
+            lines.append(f"#define {name} {v}")
+        elif isinstance(v, tuple) and v and all(isinstance(x, float) for x in v):
+            lines.append(f"static const double {name}[{len(v)}] = {{")
+            lines += [f"    {x!r}," for x in v]
+            lines.append("};")
+        elif isinstance(v, tuple) and v and all(isinstance(x, str) for x in v):
+            lines.append(f"static const char *const {name}[{len(v)}] = {{")
+            lines += [f"    {json.dumps(x)}," for x in v]
+            lines.append("};")
+    return lines
+
+
 def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, str]:
     """Render `spec` as {relative path: text}: `<name>.h` and `<name>.c`."""
     printer = _Printer()
@@ -188,7 +208,7 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
         functions.append(_CFunction(f.name, _signature(prefix, f, size), doc, body, status,
                                     *_batch(prefix, f, size)))
     guard = f"EOMGEN_{prefix.upper()}_H"
-    consts = [(k, v) for k, v in spec.constants if isinstance(v, int) and not isinstance(v, bool)]
+    consts = _constants(prefix.upper(), spec.constants)
     header = render("c/module.h.jinja", header=spec.header,
                     doc=spec.doc + ("",) + tuple(ops_table(lowered)), guard=guard,
                     prefix=prefix.upper(), constants=consts, functions=functions)

@@ -104,6 +104,11 @@ def compare(model: Model, gen: ModuleType, *, states: int = 10, seed: int = 0,
                num.rnea(x, v, a))
         record("forward_dynamics", "CRBA + RNEA (numpy)", gen.forward_dynamics(x, v, t, *extra),
                np.linalg.solve(num.M(x), t - ne))
+        if hasattr(gen, "regressor"):
+            record("regressor", "RNEA (numpy): Y pi", gen.regressor(x, v, a, *extra)
+                   @ np.array(gen.inertial_parameters), num.rnea(x, v, a))
+            record("base_regressor", "RNEA (numpy): Y_b pi_b", gen.base_regressor(x, v, a, *extra)
+                   @ np.array(gen.base_parameters), num.rnea(x, v, a))
     if use_pinocchio:
         _pinocchio_rows(model, gen, num, q, qd, qdd, tau, extra, params, record)
     for k in range(min(symbolic_states, states)):

@@ -59,6 +59,8 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--method", default="newton-euler", choices=["newton-euler", "lagrange", "noc"],
                    help="formulation of M, nonlinear_effects and inverse_dynamics (default "
                         "newton-euler: the fewest operations); all agree")
+    g.add_argument("--regressor", action="store_true",
+                   help="also generate regressor and base_regressor (identification; see README)")
 
     c = sub.add_parser("check", help="compare generated code with independent references",
                        description="Derive SOURCE, generate it into a temporary folder and "
@@ -81,6 +83,8 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--method", default="newton-euler", choices=["newton-euler", "lagrange", "noc"],
                    help="formulation of M, nonlinear_effects and inverse_dynamics (default "
                         "newton-euler: the fewest operations); all agree")
+    c.add_argument("--regressor", action="store_true",
+                   help="also generate regressor and base_regressor (identification; see README)")
 
     s = sub.add_parser("show", help="print a robot's symbolic terms or operation counts",
                        description="Derive SOURCE and print, per generated function, its "
@@ -103,6 +107,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--method", default="newton-euler", choices=["newton-euler", "lagrange", "noc"],
                    help="formulation of M, nonlinear_effects and inverse_dynamics (default "
                         "newton-euler: the fewest operations); all agree")
+    s.add_argument("--regressor", action="store_true",
+                   help="also generate regressor and base_regressor (identification; see README)")
 
     a = sub.add_parser("analyze", help="Jacobian, singular values, conditioning at a pose",
                        description="Print the geometric Jacobian of SOURCE at joint values Q "
@@ -156,7 +162,7 @@ def _model(args, robot, progress=None):
         raise UsageError(f"--symbolic-inertia needs --method newton-euler, not {args.method}")
     stage = (lambda name: progress(f"derived {name}")) if progress else None
     return euler_lagrange(robot, symbolic_inertia=args.symbolic_inertia, method=args.method,
-                          progress=stage)
+                          progress=stage, regressor=args.regressor)
 
 
 def _generate(args) -> int:

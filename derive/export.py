@@ -111,6 +111,17 @@ def module_spec(model: Model) -> ModuleSpec:
                   ((1, "tau"), (-1, Call("nonlinear_effects", ("q", "qd") + extra))),
                   (n,)),
     )
+    reg = model.regressor
+    if reg is not None:
+        p, b = len(reg.names), len(reg.base_index)
+        functions += (
+            fn("regressor", ("q", "qd", "qdd"), reg.Y, (n, p),
+               f"Inertial-parameter regressor Y, n x {p}: inverse_dynamics = Y "
+               "inertial_parameters; columns in the order of parameter_names."),
+            fn("base_regressor", ("q", "qd", "qdd"), reg.Yb, (n, b),
+               f"Base regressor Y_b, n x {b} (independent columns of Y): inverse_dynamics = "
+               "Y_b base_parameters; columns in the order of base_parameter_names."),
+        )
     header = (
         f"Equations of motion of {robot.name}: {n} joints ({robot.joint_types}), "
         f"{robot.convention} DH.",
@@ -137,6 +148,15 @@ def module_spec(model: Model) -> ModuleSpec:
         doc += textwrap.wrap("Data: " + robot.source, 88)
     constants = (("name", robot.name), ("n", n), ("joint_types", robot.joint_types),
                  ("convention", robot.convention), ("param_names", model.param_names))
+    if reg is not None:
+        constants += (("parameter_names", reg.names), ("inertial_parameters", reg.values),
+                      ("base_parameter_names", reg.base_names),
+                      ("base_parameters", reg.base_values))
+        doc += [""] + textwrap.wrap(
+            "Regressor: per link i, m_i, (mx, my, mz)_i = m_i c_i and the inertia tensor "
+            "(Ixx, Ixy, Ixz, Iyy, Iyz, Izz)_i about the origin of frame {i} in its axes "
+            "(I_c - m_i [c_i x]^2), then motor inertia Jm_i and friction B_i, Tcp_i, Tcn_i "
+            "where the table has them; base parameters by QR of Y at random states.", 88)
     return ModuleSpec(robot.name, header, constants, functions, tuple(doc))
 
 
@@ -152,7 +172,7 @@ def manifest_meta(model: Model) -> dict:
             "joint_types": robot.joint_types, "convention": robot.convention,
             "param_names": list(model.param_names),
             "symbolic_inertia": len(model.param_symbols) > len(robot.params),
-            "method": model.method}
+            "method": model.method, "regressor": model.regressor is not None}
 
 
 def generate(robot: Robot, outdir: str | os.PathLike = "generated", *, force: bool = False,

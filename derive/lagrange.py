@@ -60,6 +60,7 @@ class Model:
     eom_nonlinear: sp.Matrix | None = None
     eom_tau: sp.Matrix | None = None
     noc: object = None   # derive.noc.NOC with method "noc": T, Tdot, the dyads, C
+    regressor: object = None   # derive.regressor.Regressor when asked for
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -124,7 +125,7 @@ METHODS = ("newton-euler", "lagrange", "noc")
 
 
 def euler_lagrange(robot: Robot, mass: str = "crba", symbolic_inertia: bool = False,
-                   progress=None, method: str = "newton-euler") -> Model:
+                   progress=None, method: str = "newton-euler", regressor: bool = False) -> Model:
     """Derive every quantity of `Model` for `robot`.
 
     mass: "crba" builds M by composite rigid bodies in link frames (fewest operations),
@@ -138,6 +139,8 @@ def euler_lagrange(robot: Robot, mass: str = "crba", symbolic_inertia: bool = Fa
       "noc": the natural orthogonal complement (derive.noc), M = T^T MM T,
              tau = M qdd + T^T (MM Tdot + WW MM T) qd - gamma + f.
     All three give the same numbers (tested); the other terms do not depend on it.
+    regressor: also derive the inertial-parameter regressor and the base parameters
+    (derive.regressor), for a numeric table.
     """
     if method not in METHODS:
         raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
@@ -193,11 +196,16 @@ def euler_lagrange(robot: Robot, mass: str = "crba", symbolic_inertia: bool = Fa
     else:
         eom = _noc_terms(robot, ch, ddt, fr)
     progress(method)
+    reg = None
+    if regressor:
+        from .regressor import regressor as derive_regressor
+        reg = derive_regressor(robot, program, w)
+        progress("regressor and base parameters")
     return Model(robot=robot, chain=ch, program=program, fk=fk(ch), jacobian=J, jacobian_dot=Jdot, M=M,
                  Mdot=Mdot, dTdq=dTdq, dVdq=dVdq, C=C, friction=fr,
                  T=kinetic_energy(M, qd), V=V, rnea_tau=rnea_tau, rnea_nonlinear=rnea_nonlinear,
                  param_symbols=params, method=method, eom_M=eom[0], eom_nonlinear=eom[1],
-                 eom_tau=eom[2], noc=eom[3])
+                 eom_tau=eom[2], noc=eom[3], regressor=reg)
 
 
 def _lagrange_terms(robot: Robot, ch: Chain, dq: list[Derivative], ddt: Derivative,

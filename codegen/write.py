@@ -1,15 +1,19 @@
 """Writing a generated folder: all or nothing.
 
 The files go to a temporary sibling folder first, which then replaces `outdir/name`
-by renames, so a failure (or a killed process) leaves either the previous folder or the
-new one, never a mix. A folder that eomgen did not generate (no manifest) is replaced
+by an atomic exchange (or renames), so a failure (or a killed process) leaves either the
+previous folder or the new one, never a mix; temporary folders a killed writer left are
+removed by the next write. A folder that eomgen did not generate (no manifest) is replaced
 only with `force=True`. Nothing outside `outdir/name` is touched, bar the temporaries.
 """
 
 from __future__ import annotations
 
+import ctypes
+import errno
 import os
 import shutil
+import sys
 import tempfile
 from pathlib import Path
 
@@ -31,7 +35,8 @@ def write_folder(files: dict[str, str], outdir: str | os.PathLike, name: str,
     if target.exists() and not target.is_dir():
         raise OutputError(f"{target}: exists and is not a folder")
     root.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{name}.tmp-", dir=root))
+    _remove_stale(root, name)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{name}.tmp-{os.getpid()}-", dir=root))
     try:
         for rel, text in sorted(files.items()):
             path = tmp / rel
@@ -40,14 +45,81 @@ def write_folder(files: dict[str, str], outdir: str | os.PathLike, name: str,
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(text, encoding="utf-8", newline="\n")
         os.chmod(tmp, 0o755)
-        if target.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{name}.old-", dir=root))
-            os.rename(target, old / name)
-            os.rename(tmp, target)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.rename(tmp, target)
+        _swap_into_place(tmp, target, root, name)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return target
+
+
+def _swap_into_place(tmp: Path, target: Path, root: Path, name: str) -> None:
+    """Make `tmp` the folder at `target`. Where the system has an atomic exchange
+    (Linux renameat2), the previous folder is at `target` until the very instant the new
+    one is; elsewhere it is moved aside first. Concurrent writers retry, so each ends
+    with some writer's complete folder in place."""
+    for _ in range(50):
+        try:
+            if not target.exists():
+                os.rename(tmp, target)
+                return
+            if _exchange(tmp, target):
+                shutil.rmtree(tmp, ignore_errors=True)     # tmp now holds the old folder
+                return
+            old = Path(tempfile.mkdtemp(prefix=f".{name}.old-{os.getpid()}-", dir=root))
+            os.rename(target, old / name)
+            try:
+                os.rename(tmp, target)
+            finally:
+                shutil.rmtree(old, ignore_errors=True)
+            return
+        except FileNotFoundError:
+            continue            # another writer moved `target` meanwhile: try again
+        except OSError as exc:
+            if exc.errno not in (errno.EEXIST, errno.ENOTEMPTY):
+                raise
+            continue            # another writer put its folder in place meanwhile
+    raise OutputError(f"{target}: could not be replaced (other writers kept changing it)")
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Atomically exchange two paths (Linux renameat2 RENAME_EXCHANGE); False where the
+    system cannot."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    renameat2.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
+                          ctypes.c_uint]
+    AT_FDCWD, RENAME_EXCHANGE = -100, 2
+    if renameat2(AT_FDCWD, os.fsencode(a), AT_FDCWD, os.fsencode(b), RENAME_EXCHANGE) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+def _remove_stale(root: Path, name: str) -> None:
+    """Remove temporary folders that a killed writer of `name` left behind (the process
+    in their name no longer exists)."""
+    for kind in ("tmp", "old"):
+        for path in root.glob(f".{name}.{kind}-*-*"):
+            try:
+                pid = int(path.name.split("-")[1])
+            except (IndexError, ValueError):
+                continue
+            if pid != os.getpid() and not _alive(pid):
+                shutil.rmtree(path, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

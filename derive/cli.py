@@ -220,9 +220,14 @@ def _check(args) -> int:
 
 def _show(args) -> int:
     from .export import lower_model
-    from .steps import TooLarge, render, steps, term
+    from .steps import TooLarge, check_size, render, steps, term
     progress = _Progress(args.quiet)
     robot = load_robot(args.source)
+    if args.steps or args.term:
+        try:
+            check_size(robot)            # before deriving: fail fast
+        except TooLarge as exc:
+            raise UsageError(str(exc)) from None
     model = _model(args, robot)
     progress(f"derived {robot.name}")
     try:

@@ -28,10 +28,11 @@ class TooLarge(ValueError):
     pass
 
 
-def _check_size(model: Model) -> None:
-    if model.robot.n > MAX_JOINTS:
-        raise TooLarge(f"{model.robot.file}: symbolic terms are printed for robots of at most "
-                       f"{MAX_JOINTS} joints, this one has {model.robot.n} (use --ops)")
+def check_size(robot) -> None:
+    """TooLarge unless `robot` is small enough for printed formulas."""
+    if robot.n > MAX_JOINTS:
+        raise TooLarge(f"{robot.file}: symbolic terms are printed for robots of at most "
+                       f"{MAX_JOINTS} joints, this one has {robot.n} (use --ops)")
 
 
 def readable(model: Model, expr) -> sp.Expr | sp.Matrix:
@@ -52,7 +53,7 @@ def readable(model: Model, expr) -> sp.Expr | sp.Matrix:
 
 def term(model: Model, name: str) -> sp.Matrix:
     """One of TERMS, readable (n x n or n x 1)."""
-    _check_size(model)
+    check_size(model.robot)
     value = {"M": model.M, "Mdot": model.Mdot, "dTdq": model.dTdq, "dVdq": model.dVdq,
              "C": model.C, "tau": model.tau}[name]
     return readable(model, value)
@@ -60,7 +61,7 @@ def term(model: Model, name: str) -> sp.Matrix:
 
 def steps(model: Model) -> list[tuple[str, object]]:
     """The lecture's steps, in order, as (title, readable value) pairs."""
-    _check_size(model)
+    check_size(model.robot)
     robot, ch = model.robot, model.chain
     n = robot.n
     _, qd, _ = symbols.joint_symbols(n)

@@ -337,8 +337,15 @@ def _list(args) -> int:
     return EXIT_OK
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"eomgen: warning: {message}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    if not args.debug:
+        import warnings
+        warnings.showwarning = _one_line_warning
     from .export import OutputError
     try:
         return {"generate": _generate, "check": _check, "show": _show, "analyze": _analyze,
@@ -351,6 +358,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("eomgen: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:          # output piped into `head` and the like
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
     except Exception as exc:  # noqa: BLE001 -- one line for users, traceback with --debug
         if args.debug:
             traceback.print_exc()

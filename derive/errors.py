@@ -7,6 +7,23 @@ field, and what was expected; the CLI prints it and exits with status 2.
 from __future__ import annotations
 
 
+def location(file: str | None, link: int | None, field: str | None) -> str:
+    """"file: link 2, field 'mass'": where in a table something is."""
+    parts = [file] if file else []
+    where = []
+    if link is not None:
+        where.append(f"link {link}")
+    if field:
+        where.append(f"field '{field}'")
+    if where:
+        parts.append(", ".join(where))
+    return ": ".join(parts)
+
+
+class TableWarning(UserWarning):
+    """A table value that is suspicious but kept; rendered like a TableError."""
+
+
 class TableError(ValueError):
     """A robot table (or an expression inside it) is not valid."""
 
@@ -20,15 +37,8 @@ class TableError(ValueError):
 
     def _render(self) -> str:
         # "file: link 2, field 'mass': expected ..."
-        parts = [self.file] if self.file else []
-        where = []
-        if self.link is not None:
-            where.append(f"link {self.link}")
-        if self.field:
-            where.append(f"field '{self.field}'")
-        if where:
-            parts.append(", ".join(where))
-        return ": ".join(parts + [self.message])
+        where = location(self.file, self.link, self.field)
+        return f"{where}: {self.message}" if where else self.message
 
     def located(self, *, file: str | None = None, link: int | None = None,
                 field: str | None = None) -> "TableError":

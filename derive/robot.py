@@ -22,7 +22,7 @@ from typing import Any
 import sympy as sp
 
 from . import symbols
-from .errors import TableError
+from .errors import TableError, TableWarning, location
 from .expr import NAME_PATTERN, parse_expression
 
 ROBOT_NAME = re.compile(r"[a-z_][a-z0-9_]*\Z")
@@ -181,6 +181,13 @@ def _unknown(key: str, allowed: tuple[str, ...]) -> str:
     return f"unknown field{hint}; expected one of: {', '.join(allowed)}"
 
 
+def scale_estimate(n: int) -> tuple[float, float]:
+    """(seconds, operations) that `eomgen generate` of an n-joint chain takes and emits,
+    extrapolated from bench/derive.py on a 2-core machine: 17.9 s and 70 180 operations
+    at 12 joints, growing as n^1.78 and n^2.40."""
+    return 17.9 * (n / 12) ** 1.78, 70180 * (n / 12) ** 2.40
+
+
 class _Builder:
     """Turns decoded table data into a Robot, keeping track of where it is."""
 
@@ -191,6 +198,23 @@ class _Builder:
 
     def error(self, field: str | None, message: str) -> TableError:
         return TableError(message, file=self.file, link=self.link, field=field)
+
+    def check_inertia(self, v: list[float]) -> None:
+        """A physical inertia tensor is positive semidefinite (an error otherwise) and its
+        principal moments satisfy the triangle inequality I1 + I2 >= I3 (a warning
+        only: the Robotics Toolbox's own Stanford arm, link 5, violates it)."""
+        import numpy as np
+        xx, yy, zz, xy, yz, xz = v
+        eig = np.linalg.eigvalsh(np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]))
+        scale = max(abs(x) for x in v) or 1.0
+        if eig[0] < -1e-9 * scale:
+            raise self.error("inertia", "expected a positive semidefinite inertia tensor; its "
+                                        f"principal moments are {', '.join(f'{e:.6g}' for e in eig)}")
+        if eig[0] + eig[1] < eig[2] - 1e-9 * scale:
+            import warnings
+            warnings.warn(f"{location(self.file, self.link, 'inertia')}: principal moments {eig[0]:.6g} + "
+                          f"{eig[1]:.6g} < {eig[2]:.6g} violate the triangle inequality "
+                          "(no rigid body has them); kept as given", TableWarning, stacklevel=2)
 
     def robot(self, data: dict[str, Any], filename: str, digest: str) -> Robot:
         for key in data:
@@ -222,7 +246,11 @@ class _Builder:
         if not links:
             raise self.error("links", "empty; expected at least one link")
         if len(links) > MAX_JOINTS:
-            raise self.error("links", f"{len(links)} links; at most {MAX_JOINTS} are supported")
+            seconds, ops = scale_estimate(len(links))
+            raise self.error("links", f"{len(links)} links; at most {MAX_JOINTS} are supported "
+                                      f"(deriving {len(links)} joints would take about "
+                                      f"{seconds / 60:.0f} min here and generate about "
+                                      f"{ops / 1e6:.1f} million operations)")
         parsed = []
         for i, row in enumerate(links, start=1):
             self.link = i
@@ -255,6 +283,8 @@ class _Builder:
         for label, value in zip(("Ixx", "Iyy", "Izz"), inertia[:3]):
             if value.is_number and value < 0:
                 raise self.error("inertia", f"expected a moment {label} >= 0, got {float(value)}")
+        if all(v.is_number for v in inertia):
+            self.check_inertia([float(v) for v in inertia])
         motor_inertia = self.scalar(row.get("motor_inertia", 0.0), "motor_inertia")
         gear_ratio = self.scalar(row.get("gear_ratio", 1.0), "gear_ratio")
         viscous = self.scalar(row.get("viscous", 0.0), "viscous")
@@ -316,7 +346,8 @@ class _Builder:
 
     def vector(self, value: Any, field: str, length: int) -> tuple[sp.Expr, ...]:
         if not isinstance(value, list) or len(value) != length:
-            got = f"{len(value)} entries" if isinstance(value, list) else type(value).__name__
+            got = (f"{len(value)} {'entry' if len(value) == 1 else 'entries'}"
+                   if isinstance(value, list) else type(value).__name__)
             raise self.error(field, f"expected a list of {length} numbers, got {got}")
         return tuple(self.scalar(v, field) for v in value)
 

@@ -24,6 +24,7 @@ pi sqrt sin cos numpy np math params q qd qdd tau out shape name n param_names
 auto break case char const continue default do double else enum extern float for
 goto if inline int long register restrict return short signed sizeof static struct
 switch typedef union unsigned void volatile while bool true false NULL size_t
+fabs NAN INFINITY nan inf infinity
 """.split()) | frozenset(keyword.kwlist) | frozenset(keyword.softkwlist)
 
 

@@ -45,7 +45,7 @@ def chain_table(n: int, seed: int = 0) -> dict:
             "links": links}
 
 
-def timed_generate(table: Path, outdir: Path, *extra: str) -> tuple[float, float, dict]:
+def timed_generate(table: Path | str, outdir: Path, *extra: str) -> tuple[float, float, dict]:
     """(seconds, peak MB, manifest) of one `eomgen generate` in a fresh process."""
     cmd = [sys.executable, "-m", "derive", "generate", str(table), "-o", str(outdir), "-q", *extra]
     start = time.perf_counter()
@@ -54,7 +54,10 @@ def timed_generate(table: Path, outdir: Path, *extra: str) -> tuple[float, float
     seconds = time.perf_counter() - start
     if status != 0:
         raise SystemExit(f"{' '.join(cmd)} failed")
-    name = json.loads(table.read_text())["name"] if table.suffix == ".json" else table.stem
+    if isinstance(table, str):                  # a zoo name
+        name = table
+    else:
+        name = json.loads(table.read_text())["name"] if table.suffix == ".json" else table.stem
     manifest = json.loads((outdir / name / "manifest.json").read_text())
     return seconds, usage.ru_maxrss / 1024, manifest
 
@@ -125,9 +128,8 @@ def main() -> None:
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
     from derive import zoo_names
     for name in zoo_names():
-        table = REPO / "derive" / "robots" / f"{name}.toml"
-        t, mb, man = timed_generate(table, tmp / "zoo")
-        ts, _, mans = timed_generate(table, tmp / "zoo-si", "--symbolic-inertia")
+        t, mb, man = timed_generate(name, tmp / "zoo")
+        ts, _, mans = timed_generate(name, tmp / "zoo-si", "--symbolic-inertia")
         o, os_ = man["operations"], mans["operations"]
         print(f"| {name} | {t:.1f} s | {ts:.1f} s | {mb:.0f} | {o['M']['total']} | "
               f"{o['inverse_dynamics']['total']} | {os_['M']['total']} | "

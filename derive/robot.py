@@ -124,9 +124,10 @@ def load_robot(source: str | Path) -> Robot:
     Raises TableError with a one-line message naming file, link and field.
     """
     path = Path(source)
+    bundled = False
     if not path.exists():
         if isinstance(source, str) and source in zoo_names():
-            path = zoo_path(source)
+            path, bundled = zoo_path(source), True
         else:
             raise TableError(f"no such table file or zoo robot {str(source)!r} "
                              f"(zoo: {', '.join(zoo_names())})")
@@ -136,14 +137,17 @@ def load_robot(source: str | Path) -> Robot:
         raw = path.read_bytes()
     except OSError as exc:
         raise TableError(f"cannot read: {exc.strerror}", file=str(source)) from None
-    return parse_table(raw, path.name, suffix=path.suffix.lower(), display=str(source))
+    return parse_table(raw, path.name, suffix=path.suffix.lower(), display=str(source),
+                       bundled=bundled)
 
 
-def parse_table(raw: bytes, filename: str, *, suffix: str, display: str | None = None) -> Robot:
-    """Parse the bytes of a table; `suffix` (".toml" or ".json") picks the format."""
+def parse_table(raw: bytes, filename: str, *, suffix: str, display: str | None = None,
+                bundled: bool = False) -> Robot:
+    """Parse the bytes of a table; `suffix` (".toml" or ".json") picks the format.
+    `bundled`: a zoo table, whose known deviations (README) draw no warnings."""
     display = display or filename
     data = _decode(raw, suffix, display)
-    return _Builder(display).robot(data, filename, hashlib.sha256(raw).hexdigest())
+    return _Builder(display, bundled).robot(data, filename, hashlib.sha256(raw).hexdigest())
 
 
 def _decode(raw: bytes, suffix: str, display: str) -> dict[str, Any]:
@@ -191,8 +195,9 @@ def scale_estimate(n: int) -> tuple[float, float]:
 class _Builder:
     """Turns decoded table data into a Robot, keeping track of where it is."""
 
-    def __init__(self, display: str):
+    def __init__(self, display: str, bundled: bool = False):
         self.file = display
+        self.bundled = bundled
         self.link: int | None = None
         self.params: list[str] = []
 
@@ -202,7 +207,8 @@ class _Builder:
     def check_inertia(self, v: list[float]) -> None:
         """A physical inertia tensor is positive semidefinite (an error otherwise) and its
         principal moments satisfy the triangle inequality I1 + I2 >= I3 (a warning
-        only: the Robotics Toolbox's own Stanford arm, link 5, violates it)."""
+        only: the Robotics Toolbox's own Puma 560, links 1 and 3, and Stanford arm, link
+        5, violate it; the zoo keeps their values without the warning)."""
         import numpy as np
         xx, yy, zz, xy, yz, xz = v
         eig = np.linalg.eigvalsh(np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]))
@@ -210,7 +216,7 @@ class _Builder:
         if eig[0] < -1e-9 * scale:
             raise self.error("inertia", "expected a positive semidefinite inertia tensor; its "
                                         f"principal moments are {', '.join(f'{e:.6g}' for e in eig)}")
-        if eig[0] + eig[1] < eig[2] - 1e-9 * scale:
+        if eig[0] + eig[1] < eig[2] - 1e-9 * scale and not self.bundled:
             import warnings
             warnings.warn(f"{location(self.file, self.link, 'inertia')}: principal moments {eig[0]:.6g} + "
                           f"{eig[1]:.6g} < {eig[2]:.6g} violate the triangle inequality "

@@ -53,6 +53,8 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--force", action="store_true",
                    help="replace an output folder that eomgen did not generate")
     g.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    g.add_argument("-v", "--verbose", action="store_true",
+                   help="more progress: every derivation stage and each function's operations")
     g.add_argument("--symbolic-inertia", action="store_true",
                    help="make every link's 10 inertial parameters (m, m*c, inertia about the "
                         "frame origin) symbols, appended to params (see README)")
@@ -131,6 +133,17 @@ def _parser() -> argparse.ArgumentParser:
                     help="end-effector position (m) and orientation (rad)")
     pl.add_argument("-o", "--output", default=None, help="PNG file (default: <name>-ik.png)")
 
+    r = sub.add_parser("report", help="write a self-contained HTML page about a robot's model",
+                       description="Derive SOURCE and write one HTML page: the DH table, "
+                                   "drawings of the arm, the symbolic M, g and C (up to 3 "
+                                   "joints, as MathML), operation counts, the check table and "
+                                   "timings. Needs matplotlib (pip install 'eomgen[plot]').")
+    r.add_argument("source", metavar="SOURCE", help="table file or zoo robot name")
+    r.add_argument("-o", "--output", default=None, help="HTML file (default: <name>-report.html)")
+    r.add_argument("--states", type=int, default=5, help="random states for the check (default 5)")
+    r.add_argument("--no-pinocchio", action="store_true", help="skip Pinocchio even if installed")
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+
     sub.add_parser("list", help="list the bundled robots (the zoo)")
     return p
 
@@ -171,10 +184,13 @@ def _generate(args) -> int:
     robot = load_robot(args.source)
     progress(f"read {robot.file}: {robot.name}, {robot.n} joints ({robot.joint_types}), "
              f"{robot.convention} DH")
-    model = _model(args, robot, progress)
+    model = _model(args, robot, progress if args.verbose else None)
     progress(f"derived the equations of motion ({len(model.program.definitions)} intermediates)")
     folder, lowered = generate(robot, args.outdir, force=args.force, model=model,
                                backend=args.backend)
+    if args.verbose:
+        for name, f in lowered.items():
+            progress(f"  {name}: {f.ops}")
     total = sum(f.ops.total for f in lowered.values())
     progress(f"wrote {folder} ({total} operations in {len(lowered)} functions)")
     print(folder)
@@ -330,6 +346,25 @@ def _plot(args) -> int:
     return EXIT_OK
 
 
+def _report(args) -> int:
+    from .lagrange import euler_lagrange
+    from .report import write
+    import importlib.util
+    if importlib.util.find_spec("matplotlib") is None:
+        raise UsageError("eomgen report needs matplotlib: pip install 'eomgen[plot]'")
+    progress = _Progress(args.quiet)
+    robot = load_robot(args.source)
+    if robot.params:
+        raise UsageError(f"{robot.file}: the report needs a numeric table; it has symbols "
+                         f"({', '.join(robot.params)})")
+    model = euler_lagrange(robot, progress=lambda stage: progress(f"derived {stage}"))
+    out = write(model, args.output or f"{robot.name}-report.html", states=args.states,
+                use_pinocchio=not args.no_pinocchio)
+    progress("wrote the report")
+    print(out)
+    return EXIT_OK
+
+
 def _list(args) -> int:
     for name in zoo_names():
         robot = load_robot(name)
@@ -349,7 +384,7 @@ def main(argv: list[str] | None = None) -> int:
     from .export import OutputError
     try:
         return {"generate": _generate, "check": _check, "show": _show, "analyze": _analyze,
-                "plot": _plot, "list": _list}[args.command](args)
+                "plot": _plot, "report": _report, "list": _list}[args.command](args)
     except (TableError, UsageError, OutputError) as exc:
         if args.debug:
             traceback.print_exc()

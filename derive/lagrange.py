@@ -195,7 +195,7 @@ def euler_lagrange(robot: Robot, mass: str = "crba", symbolic_inertia: bool = Fa
         eom = (*_lagrange_terms(robot, ch, dq, ddt, dVdq, fr), None)
     else:
         eom = _noc_terms(robot, ch, ddt, fr)
-    progress(method)
+    progress(f"M and tau by {method}")
     reg = None
     if regressor:
         from .regressor import regressor as derive_regressor

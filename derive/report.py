@@ -1,0 +1,170 @@
+"""`eomgen report`: one self-contained HTML page describing a robot's model.
+
+The page holds the DH table, drawings of the arm at its zero and at a seeded random
+configuration (matplotlib, embedded PNG), for robots of up to 3 joints the symbolic M,
+gravity and C as MathML (rendered by the browser; no script, no network), the operation
+count of every generated function, the `check` table against the independent references
+(Pinocchio when installed), and per-call timings of the generated functions. Nothing is
+loaded from elsewhere: images are data: URIs and the style is inline.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import sympy as sp
+
+from . import __version__
+from .lagrange import Model
+from .numeric import NumericRobot
+
+STYLE = """
+body { font-family: system-ui, sans-serif; max-width: 60rem; margin: 2rem auto; padding: 0 1rem;
+       color: #222; }
+h1 { font-size: 1.6rem; } h2 { font-size: 1.25rem; margin-top: 2rem; border-bottom: 1px solid #ddd; }
+table { border-collapse: collapse; margin: 0.5rem 0; font-size: 0.9rem; }
+th, td { border: 1px solid #ccc; padding: 0.2rem 0.5rem; text-align: right; }
+th { background: #f3f3f3; } td.l, th.l { text-align: left; }
+.ok { color: #176f2c; } .bad { color: #b00020; font-weight: bold; }
+figure { display: inline-block; margin: 0.5rem; } figcaption { font-size: 0.85rem; color: #555; }
+math { font-size: 1.05rem; } .math { overflow-x: auto; margin: 0.5rem 0; }
+"""
+
+
+def _table(header: list[str], rows: list[list[str]], left: int = 1) -> str:
+    def cell(tag, k, text):
+        cls = ' class="l"' if k < left else ""
+        return f"<{tag}{cls}>{text}</{tag}>"
+    head = "".join(cell("th", k, html.escape(h)) for k, h in enumerate(header))
+    body = "".join("<tr>" + "".join(cell("td", k, c) for k, c in enumerate(r)) + "</tr>" for r in rows)
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def _figure(num: NumericRobot, q: np.ndarray, title: str) -> str:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    frames = num.frames(q)
+    pts = np.array([F[:3, 3] for F in frames])
+    fig = plt.figure(figsize=(4, 4))
+    ax = fig.add_subplot(projection="3d")
+    ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "o-", lw=3, color="#3366aa")
+    reach = max(float(np.abs(pts).max()), 0.1)
+    for F in frames:                                  # each frame's z axis, short
+        o, z = F[:3, 3], F[:3, 2] * 0.15 * reach
+        ax.plot([o[0], o[0] + z[0]], [o[1], o[1] + z[1]], [o[2], o[2] + z[2]], color="#cc5500")
+    ax.set_xlim(-reach, reach)
+    ax.set_ylim(-reach, reach)
+    ax.set_zlim(-reach, reach)
+    ax.set_xlabel("x0 (m)")
+    ax.set_ylabel("y0 (m)")
+    ax.set_zlabel("z0 (m)")
+    ax.set_title(title, fontsize=9)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    plt.close(fig)
+    data = base64.b64encode(buf.getvalue()).decode()
+    caption = html.escape(f"{title}; orange: the z axes of the frames")
+    return (f'<figure><img alt="{html.escape(title)}" src="data:image/png;base64,{data}">'
+            f"<figcaption>{caption}</figcaption></figure>")
+
+
+def _mathml(label: str, value) -> str:
+    body = sp.mathml(value, printer="presentation")
+    return (f'<div class="math"><math display="block"><mrow><mi>{html.escape(label)}</mi>'
+            f"<mo>=</mo>{body}</mrow></math></div>")
+
+
+def _timing(f, *args, number: int = 200) -> float:
+    f(*args)
+    best = float("inf")
+    for _ in range(5):
+        start = time.perf_counter()
+        for _ in range(number):
+            f(*args)
+        best = min(best, (time.perf_counter() - start) / number)
+    return best
+
+
+def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool = True) -> str:
+    """The report page of `model` (numeric table), as HTML text."""
+    from .check import compare
+    from .export import generate, load, lower_model
+    from .steps import MAX_JOINTS, readable
+    robot = model.robot
+    if robot.params:
+        raise ValueError(f"{robot.file}: the report needs a numeric table; it has symbols")
+    num = NumericRobot(robot)
+    parts = [f"<h1>{html.escape(robot.name)}: equations of motion</h1>",
+             f"<p>{robot.n} joints ({robot.joint_types}), {robot.convention} DH, from "
+             f"<code>{html.escape(robot.file)}</code> (sha256 <code>{robot.digest[:16]}…</code>), "
+             f"eomgen {__version__}, SymPy {sp.__version__}.</p>"]
+    if robot.source:
+        parts.append(f"<p>Data: {html.escape(robot.source)}</p>")
+    rows = []
+    for i, link in enumerate(robot.links, start=1):
+        rows.append([str(i), "revolute" if link.revolute else "prismatic"]
+                    + [f"{float(v):.6g}" for v in (link.a, link.alpha, link.d, link.theta, link.mass)]
+                    + [", ".join(f"{float(v):.4g}" for v in link.com),
+                       ", ".join(f"{float(v):.4g}" for v in link.inertia)])
+    parts += ["<h2>DH table</h2>",
+              _table(["link", "joint", "a (m)", "α (rad)", "d (m)", "θ (rad)", "mass (kg)",
+                      "com (m)", "inertia Ixx Iyy Izz Ixy Iyz Ixz"], rows, left=2)]
+    rng = np.random.default_rng(seed)
+    q_random = rng.uniform(-1, 1, robot.n)
+    parts += ["<h2>The arm</h2>", _figure(num, np.zeros(robot.n), "q = 0"),
+              _figure(num, q_random, "q = " + ", ".join(f"{x:.2f}" for x in q_random))]
+    if robot.n <= MAX_JOINTS:
+        parts += ["<h2>Symbolic terms</h2>",
+                  "<p>In sin and cos of the joint angles q (rad), SI units.</p>",
+                  _mathml("M(q)", readable(model, model.M)),
+                  _mathml("g(q)", readable(model, model.dVdq)),
+                  _mathml("C(q, q̇)", readable(model, model.C))]
+    lowered = lower_model(model)
+    parts += ["<h2>Operations per generated function</h2>",
+              "<p>After common-subexpression elimination.</p>",
+              _table(["function", "adds", "muls", "divs", "functions", "total"],
+                     [[name, str(f.ops.adds), str(f.ops.muls), str(f.ops.divs),
+                       str(f.ops.functions), str(f.ops.total)] for name, f in lowered.items()])]
+    with tempfile.TemporaryDirectory(prefix="eomgen-report-") as tmp:
+        folder, _ = generate(robot, tmp, model=model, backend="all")
+        gen = load(folder, backend="numpy")
+        check = compare(model, gen, states=states, seed=seed, use_pinocchio=use_pinocchio)
+        parts += ["<h2>Check against independent references</h2>",
+                  f"<p>{states} seeded random states; relative errors.</p>",
+                  _table(["quantity", "reference", "max error", "tolerance", "result"],
+                         [[r.quantity, r.reference, f"{r.error:.1e}", f"{r.tolerance:.0e}",
+                           f'<span class="{"ok" if r.ok else "bad"}">{"ok" if r.ok else "FAILED"}</span>']
+                          for r in check], left=2)]
+        backends = {"numpy": gen}
+        try:
+            backends["C"] = load(folder, backend="c")
+        except Exception as exc:   # noqa: BLE001 -- no compiler: the report says so
+            parts.append(f"<p>C backend not timed: {html.escape(str(exc))}</p>")
+        x, v, a = rng.uniform(-1, 1, (3, robot.n))
+        rows = []
+        for fn, args in (("M", (x,)), ("inverse_dynamics", (x, v, a)),
+                         ("forward_dynamics", (x, v, a))):
+            rows.append([fn] + [f"{_timing(getattr(m, fn), *args) * 1e6:.2f}" for m in backends.values()])
+        parts += ["<h2>Timing</h2>",
+                  "<p>Microseconds per call from Python on this machine (best of 5), one state.</p>",
+                  _table(["function"] + [f"{k} backend (µs)" for k in backends], rows)]
+    return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+            f"<title>eomgen report: {html.escape(robot.name)}</title><style>{STYLE}</style></head>"
+            "<body>" + "\n".join(parts) + "</body></html>\n")
+
+
+def write(model: Model, output: str | Path, **kw) -> Path:
+    """Render and write the page atomically; returns its path."""
+    text = render(model, **kw)
+    out = Path(output)
+    tmp = out.with_name(f".{out.name}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(out)
+    return out

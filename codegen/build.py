@@ -38,6 +38,7 @@ class BuildError(RuntimeError):
 
 
 def cache_dir() -> Path:
+    """The build cache: $EOMGEN_CACHE, else $XDG_CACHE_HOME/eomgen, else ~/.cache/eomgen."""
     if os.environ.get("EOMGEN_CACHE"):
         return Path(os.environ["EOMGEN_CACHE"])
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")

@@ -119,4 +119,5 @@ def emit_numpy(spec: ModuleSpec, lowered: dict[str, LoweredFunction] | None = No
 
 
 def lower_module(spec: ModuleSpec) -> dict[str, LoweredFunction]:
+    """{function name: LoweredFunction} of every FunctionSpec of `spec`."""
     return {f.name: lower(f) for f in spec.functions if isinstance(f, FunctionSpec)}

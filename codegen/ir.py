@@ -100,7 +100,7 @@ class ModuleSpec:
 
 
 class SpecError(ValueError):
-    pass
+    """A ModuleSpec that the emitters cannot emit."""
 
 
 def validate(spec: ModuleSpec) -> None:

@@ -17,6 +17,7 @@ from .ir import FunctionSpec, needed_locals
 
 @dataclass(frozen=True)
 class OpCount:
+    """Arithmetic operations of lowered code: adds, muls, divisions, function calls."""
     adds: int = 0
     muls: int = 0
     divs: int = 0
@@ -33,6 +34,7 @@ class OpCount:
 
 @dataclass(frozen=True)
 class LoweredFunction:
+    """A function after CSE: its locals, temporaries, output entries and OpCount."""
     spec: FunctionSpec
     locals: tuple[tuple[sp.Symbol, sp.Expr], ...]
     temporaries: tuple[tuple[sp.Symbol, sp.Expr], ...]

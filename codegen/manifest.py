@@ -46,6 +46,7 @@ def emit_manifest(name: str, meta: dict, files: dict[str, str], ops: dict[str, d
 
 
 def read_manifest(text: str) -> dict:
+    """The parsed manifest; ValueError unless eomgen wrote it."""
     data = json.loads(text)
     if not isinstance(data, dict) or data.get("generator") != "eomgen":
         raise ValueError("not an eomgen manifest")

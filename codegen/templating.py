@@ -20,4 +20,5 @@ def environment() -> jinja2.Environment:
 
 
 def render(template: str, **context) -> str:
+    """Render template `name` (under codegen/templates) with `context`."""
     return environment().get_template(template).render(**context)

@@ -21,7 +21,7 @@ from .manifest import MANIFEST
 
 
 class OutputError(RuntimeError):
-    pass
+    """The output folder cannot be written (or may not be replaced)."""
 
 
 def write_folder(files: dict[str, str], outdir: str | os.PathLike, name: str,

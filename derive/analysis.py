@@ -20,7 +20,7 @@ WARN_COND = 1e8
 
 
 class SingularityWarning(RuntimeWarning):
-    pass
+    """An inverse problem was solved near a singular Jacobian."""
 
 
 def _solve(A: np.ndarray, b: np.ndarray, what: str) -> np.ndarray:

@@ -58,6 +58,7 @@ class Derivative:
         return hit
 
     def matrix(self, m: sp.Matrix) -> sp.Matrix:
+        """The derivative of every entry of `m`."""
         return m.applyfunc(self)
 
     def _derive(self, e: sp.Basic) -> sp.Expr:

@@ -27,6 +27,7 @@ FD_STEP = 1e-6
 
 @dataclass(frozen=True)
 class Row:
+    """One line of the check table: the largest error of a quantity against a reference."""
     quantity: str
     reference: str
     error: float
@@ -38,6 +39,7 @@ class Row:
 
 
 def relative_error(a, b) -> float:
+    """Largest |a - b| over the largest |b| (absolute when b is about 0)."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     scale = np.max(np.abs(b)) if b.size else 0.0
     diff = np.max(np.abs(a - b)) if b.size else 0.0
@@ -168,6 +170,7 @@ def _pinocchio_rows(model, gen, num, q, qd, qdd, tau, extra, params, record):
 
 
 def format_table(name: str, rows: list[Row]) -> str:
+    """The rows as an aligned text table, ending "name: N passed, M failed"."""
     width = max(len(r.quantity) for r in rows)
     rwidth = max(len(r.reference) for r in rows)
     lines = [f"{'quantity':<{width}}  {'reference':<{rwidth}}  {'max error':>9}  {'tolerance':>9}  result"]

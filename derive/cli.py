@@ -377,6 +377,7 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The eomgen command line; returns the exit status (0, 1, 2 or 3)."""
     args = _parser().parse_args(argv)
     if not args.debug:
         import warnings

@@ -33,7 +33,7 @@ SINGULAR_TOL = 1e-9
 
 
 class NotDecoupledError(ValueError):
-    pass
+    """The arm is not decoupled (its last three axes do not meet)."""
 
 
 def _line_distance(e1, o1, e2, o2) -> float:

@@ -65,5 +65,6 @@ class Evaluator:
         raise NotImplementedError(f"cannot evaluate {type(e).__name__}")
 
     def matrix(self, m: sp.MatrixBase):
+        """Every entry of `m` evaluated, as a float array of its shape."""
         import numpy as np
         return np.array([[self(x) for x in row] for row in m.tolist()], dtype=float)

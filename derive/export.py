@@ -166,6 +166,7 @@ def lower_model(model: Model) -> dict:
 
 
 def manifest_meta(model: Model) -> dict:
+    """What the manifest records of the model: tool versions, table, joints, options."""
     robot = model.robot
     return {"eomgen": __version__, "sympy": sp.__version__, "table": robot.file,
             "table_sha256": robot.digest, "joints": robot.n,

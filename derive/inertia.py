@@ -52,6 +52,7 @@ def from_link(link: Link) -> Body:
 
 
 def numeric(robot: Robot) -> tuple[Body, ...]:
+    """Every link's Body from the table's numbers (parallel-axis theorem)."""
     return tuple(from_link(link) for link in robot.links)
 
 

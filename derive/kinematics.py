@@ -109,6 +109,7 @@ def chain(robot: Robot, program: Program | None = None) -> Chain:
 
 
 def cross(u: sp.Matrix, v: sp.Matrix) -> sp.Matrix:
+    """u x v for 3x1 SymPy matrices."""
     return sp.Matrix([u[1] * v[2] - u[2] * v[1],
                       u[2] * v[0] - u[0] * v[2],
                       u[0] * v[1] - u[1] * v[0]])

@@ -67,6 +67,7 @@ class Joint:
 
 
 def joints(robot: Robot) -> tuple[Joint, ...]:
+    """Each joint's local Joint data (frames, axis, offsets), base to tip."""
     q, _, _ = symbols.joint_symbols(robot.n)
     s, c = symbols.trig_atoms(robot.n)
     out = []

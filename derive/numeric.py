@@ -83,6 +83,7 @@ class NumericRobot:
         return [(frames[j + k][:3, 2], frames[j + k][:3, 3]) for j in range(self.n)]
 
     def fk(self, q) -> np.ndarray:
+        """Pose of frame {n} in the base frame, 4x4."""
         return self.frames(q)[-1]
 
     def jacobian(self, q) -> np.ndarray:
@@ -123,6 +124,7 @@ class NumericRobot:
         return M + np.diag(self.armature)
 
     def friction(self, qd) -> np.ndarray:
+        """Joint friction torque (n,): G^2 B qd + |G| Tc(sign qd)."""
         qd = np.asarray(qd, dtype=float)
         coul = np.where(qd > 0, self.coulomb[:, 0], np.where(qd < 0, self.coulomb[:, 1], 0.0))
         return self.viscous * qd + coul
@@ -174,6 +176,7 @@ class NumericRobot:
         return tau + self.friction(qd) if friction else tau
 
     def gravity(self, q) -> np.ndarray:
+        """Gravity torque dV/dq (n,), by RNEA at zero velocity and acceleration."""
         z = np.zeros(self.n)
         return self.rnea(q, z, z, friction=False)
 
@@ -194,5 +197,6 @@ class NumericRobot:
         return float(T)
 
     def potential_energy(self, q) -> float:
+        """V = -sum_i m_i g . c_i (J), zero with every mass at the base origin."""
         c, _ = self._bodies(self.frames(q))
         return float(-sum(m * self.g @ ci for m, ci in zip(self.mass, c)))

@@ -115,6 +115,7 @@ def zoo_names() -> list[str]:
 
 
 def zoo_path(name: str) -> Path:
+    """The bundled table file of zoo robot `name`."""
     return Path(str(resources.files("derive") / "robots" / f"{name}.toml"))
 
 

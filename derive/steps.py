@@ -25,7 +25,7 @@ TERMS = ("M", "Mdot", "dTdq", "dVdq", "C", "tau")
 
 
 class TooLarge(ValueError):
-    pass
+    """The robot has too many joints for printed formulas."""
 
 
 def check_size(robot) -> None:
@@ -91,6 +91,7 @@ def steps(model: Model) -> list[tuple[str, object]]:
 
 
 def render(value, latex: bool = False) -> str:
+    """A value as Unicode pretty-print text, or as LaTeX."""
     if latex:
         return sp.latex(value)
     return sp.pretty(value, use_unicode=True, wrap_line=False)

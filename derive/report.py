@@ -95,7 +95,7 @@ def _timing(f, *args, number: int = 200) -> float:
 def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool = True) -> str:
     """The report page of `model` (numeric table), as HTML text."""
     from .check import compare
-    from .export import generate, load, lower_model
+    from .export import BuildError, generate, load, lower_model
     from .steps import MAX_JOINTS, readable
     robot = model.robot
     if robot.params:
@@ -145,7 +145,7 @@ def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool 
         backends = {"numpy": gen}
         try:
             backends["C"] = load(folder, backend="c")
-        except Exception as exc:   # noqa: BLE001 -- no compiler: the report says so
+        except BuildError as exc:          # no compiler: the report says so
             parts.append(f"<p>C backend not timed: {html.escape(str(exc))}</p>")
         x, v, a = rng.uniform(-1, 1, (3, robot.n))
         rows = []

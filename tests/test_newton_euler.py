@@ -23,8 +23,11 @@ def random_table(seed: int, convention: str, n: int) -> str:
     for i in range(n):
         joint = "prismatic" if rng.random() < 0.35 else "revolute"
         alpha = rng.choice(["0.0", '"pi/2"', '"-pi/2"', repr(float(rng.uniform(-3, 3)))])
-        A = rng.normal(size=(3, 3))
-        I = A @ A.T * 0.05 + np.eye(3) * 0.01
+        # a solid ellipsoid of random semi-axes, turned at random: a physical inertia
+        # (positive definite, principal moments within the triangle inequality)
+        m_axes = rng.uniform(0.05, 0.3, 3) ** 2
+        Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        I = Q @ np.diag([m_axes[1] + m_axes[2], m_axes[0] + m_axes[2], m_axes[0] + m_axes[1]]) @ Q.T
         com = rng.normal(size=3) * 0.2
         lines += ["", "[[links]]", f'joint = "{joint}"',
                   f"a = {rng.uniform(-0.5, 0.5)!r}", f"alpha = {alpha}",

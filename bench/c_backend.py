@@ -30,7 +30,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 import codegen  # noqa: E402
-from codegen.build import FLAGS, compiler  # noqa: E402
+from codegen.build import compile_flags, compiler  # noqa: E402
 from derive import load_robot  # noqa: E402
 from derive.pinocchio_model import build  # noqa: E402
 
@@ -72,7 +72,7 @@ def c_alone(folder: Path, name: str, n: int) -> tuple[tuple[float, float], tuple
         main = Path(tmp) / "timer.c"
         main.write_text(TIMER.format(name=name, n=n))
         exe = Path(tmp) / "timer"
-        subprocess.run([*cc, FLAGS[0], f"-I{folder}", str(main), str(folder / f"{name}.c"),
+        subprocess.run([*cc, *compile_flags(), f"-I{folder}", str(main), str(folder / f"{name}.c"),
                         "-o", str(exe), "-lm"], check=True)
         rows = [tuple(map(float, line.split()))
                 for line in subprocess.run([str(exe)], check=True, capture_output=True,
@@ -102,6 +102,10 @@ def rigid_variant(name: str, tmp: Path) -> Path:
     import tomllib
 
     from derive.export import generate
+    import warnings
+
+    from derive.errors import TableWarning
+    warnings.filterwarnings("ignore", category=TableWarning)   # the zoo's documented values
     data = tomllib.loads((REPO / "derive" / "robots" / f"{name}.toml").read_text())
     data["name"] = f"{name}_rigid"
     for link in data["links"]:
@@ -123,7 +127,7 @@ def cffi_M(folder: Path, name: str, n: int, tmp: Path):
     ffi.cdef(f"void {name}_M(const double *q, double *out);")
     module = f"_bench_cffi_{name}"
     ffi.set_source(module, f'#include "{name}.h"', sources=[str(folder / f"{name}.c")],
-                   include_dirs=[str(folder)], extra_compile_args=[FLAGS[0]], libraries=["m"])
+                   include_dirs=[str(folder)], extra_compile_args=list(compile_flags()), libraries=["m"])
     ffi.compile(tmpdir=str(tmp), verbose=False)
     sys.path.insert(0, str(tmp))
     lib = __import__(module).lib

@@ -3,9 +3,9 @@
 The binding (templates/c/binding.c.jinja) is rendered from the manifest's `interface`
 and compiled together with `<name>.c` by the system C compiler into
 `<cache>/<key>/_eomgen_<name>_<key>.<ext>`, where the key hashes everything the shared
-object depends on: both sources, the header, the compiler and its flags, the Python ABI
-and numpy's C API version. A later load with the same key imports the cached object
-without compiling. The cache is `$EOMGEN_CACHE`, else `$XDG_CACHE_HOME/eomgen`, else
+object depends on: both sources, the header, the binding, the flags (and, with
+-march=native, the CPU), the Python ABI and numpy's version. A later load with the same
+key imports the cached object without compiling. The cache is `$EOMGEN_CACHE`, else `$XDG_CACHE_HOME/eomgen`, else
 `~/.cache/eomgen`: never the user's source tree unless asked (`cache=`).
 
 Builds go to a temporary folder inside the cache and are renamed into place, so two
@@ -17,6 +17,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import platform
 import shlex
 import shutil
 import subprocess
@@ -30,6 +31,32 @@ import numpy
 from .templating import render
 
 FLAGS = ("-O2", "-fPIC", "-shared")
+# Tuned for the CPU that builds (on the Puma 560's inverse dynamics, 240 -> 202 ns per
+# state here: FMA and wider registers); the cache key then names that CPU, so a cache
+# shared between machines never hands one a build for another. EOMGEN_NATIVE=0 turns it
+# off; a compiler that refuses the flag is retried without it.
+NATIVE = ("-march=native",)
+
+
+def native() -> bool:
+    """Whether builds add NATIVE: on Linux unless EOMGEN_NATIVE=0."""
+    return sys.platform.startswith("linux") and os.environ.get("EOMGEN_NATIVE", "1") != "0"
+
+
+def compile_flags() -> tuple[str, ...]:
+    """Optimisation flags of a build (without -fPIC -shared): what bench/ uses too."""
+    return ("-O2",) + (NATIVE if native() else ())
+
+
+def cpu_id() -> str:
+    """The machine and its CPU feature flags, which -march=native depends on."""
+    flags = ""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
+            flags = next((ln for ln in f if ln.startswith(("flags", "Features"))), "")
+    except OSError:
+        pass
+    return platform.machine() + ":" + hashlib.sha256(flags.encode()).hexdigest()[:16]
 BUILD_TIMEOUT = 1800   # seconds; the largest zoo robot takes under two minutes at -O2
 
 
@@ -94,7 +121,7 @@ def build_key(folder: Path, manifest: dict) -> str:
         (folder / f"{name}.c").read_bytes(),
         (folder / f"{name}.h").read_bytes(),
         render_binding(manifest, "_eomgen_binding").encode(),
-        " ".join(FLAGS).encode(),
+        " ".join(FLAGS + (NATIVE + (cpu_id(),) if native() else ())).encode(),
         sysconfig.get_config_var("EXT_SUFFIX").encode(),
         sys.version.encode(),
         numpy.__version__.encode(),
@@ -139,7 +166,12 @@ def build(folder: Path, manifest: dict, *, cache: str | os.PathLike | None = Non
         if sys.platform == "darwin":
             cmd[len(cc):len(cc)] = ["-undefined", "dynamic_lookup"]
         try:
-            run = subprocess.run(cmd, capture_output=True, text=True, timeout=BUILD_TIMEOUT)
+            run = None
+            if native():
+                run = subprocess.run(cmd[:len(cc)] + list(NATIVE) + cmd[len(cc):],
+                                     capture_output=True, text=True, timeout=BUILD_TIMEOUT)
+            if run is None or run.returncode != 0:
+                run = subprocess.run(cmd, capture_output=True, text=True, timeout=BUILD_TIMEOUT)
         except (OSError, subprocess.TimeoutExpired) as exc:
             raise BuildError(f"{name}: compiling the C backend failed: {exc}") from None
         if run.returncode != 0:

@@ -15,8 +15,7 @@ from types import ModuleType
 import numpy as np
 import sympy as sp
 
-from . import symbols
-from .evaluate import Evaluator
+from .evaluate import Evaluator, state_values
 from .lagrange import Model
 from .numeric import NumericRobot
 
@@ -119,11 +118,7 @@ def compare(model: Model, gen: ModuleType, *, states: int = 10, seed: int = 0,
 
 
 def _symbolic_rows(model, gen, x, v, a, extra, params, record):
-    n = model.robot.n
-    qs, qds, qdds = symbols.joint_symbols(n)
-    s, c = symbols.trig_atoms(n)
-    values = {**dict(zip(qs, x)), **dict(zip(qds, v)), **dict(zip(qdds, a)),
-              **dict(zip(s, np.sin(x))), **dict(zip(c, np.cos(x)))}
+    values = state_values(model.robot.n, x, v, a)
     values.update({sp.Symbol(k, real=True): val for k, val in (params or {}).items()})
     ev = Evaluator(values, model.program.definitions)
     ref = "symbolic, evaluated"

@@ -15,6 +15,19 @@ import sympy as sp
 _FUNCS = {sp.sin: math.sin, sp.cos: math.cos, sp.Abs: abs}
 
 
+def state_values(n: int, q, qd, qdd) -> dict[sp.Symbol, float]:
+    """Values of the joint symbols and trigonometric atoms of an n-joint model at the
+    state (q, qd, qdd), each (n,); revolute or not, s_i = sin q_i and c_i = cos q_i."""
+    from . import symbols
+    qs, qds, qdds = symbols.joint_symbols(n)
+    s, c = symbols.trig_atoms(n)
+    out: dict[sp.Symbol, float] = {}
+    for syms, vals in ((qs, q), (qds, qd), (qdds, qdd), (s, map(math.sin, q)),
+                       (c, map(math.cos, q))):
+        out.update(zip(syms, (float(v) for v in vals)))
+    return out
+
+
 class Evaluator:
     """Evaluates expressions in the given symbol values and program definitions."""
 

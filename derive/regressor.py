@@ -30,7 +30,7 @@ import sympy as sp
 from . import inertia, newton_euler, symbols
 from .calculus import Derivative
 from .errors import TableError
-from .evaluate import Evaluator
+from .evaluate import Evaluator, state_values
 from .program import Program
 from .robot import Robot
 
@@ -117,13 +117,9 @@ def _states(robot: Robot, count: int, seed: int = 0):
 
 def stacked(robot: Robot, program: Program, Y: sp.Matrix, count: int = STATES, seed: int = 0):
     """Y evaluated at `count` seeded random states, stacked: (count n) x p."""
-    n = robot.n
-    qs, qds, qdds = symbols.joint_symbols(n)
-    s, c = symbols.trig_atoms(n)
     rows = []
     for q, qd, qdd in _states(robot, count, seed):
-        values = {**dict(zip(qs, q)), **dict(zip(qds, qd)), **dict(zip(qdds, qdd)),
-                  **dict(zip(s, np.sin(q))), **dict(zip(c, np.cos(q)))}
+        values = state_values(robot.n, q, qd, qdd)
         rows.append(np.array(Evaluator(values, program.definitions).matrix(Y), float))
     return np.vstack(rows)
 

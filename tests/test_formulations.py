@@ -10,7 +10,7 @@ import sympy as sp
 
 from derive import load_robot, symbols
 from derive.energy import power, rayleigh
-from derive.evaluate import Evaluator
+from derive.evaluate import Evaluator, state_values
 from derive.lagrange import METHODS, euler_lagrange, friction
 from derive.numeric import NumericRobot
 from derive.robot import parse_table
@@ -19,10 +19,7 @@ from tests.test_newton_euler import random_table
 
 
 def _values(robot, x, v, a):
-    qs, qds, qdds = symbols.joint_symbols(robot.n)
-    s, c = symbols.trig_atoms(robot.n)
-    return {**dict(zip(qs, x)), **dict(zip(qds, v)), **dict(zip(qdds, a)),
-            **dict(zip(s, np.sin(x))), **dict(zip(c, np.cos(x)))}
+    return state_values(robot.n, x, v, a)
 
 
 ROBOTS = ["planar2r", "planar3r", "stanford", "puma560", "ur5", pytest.param("panda", marks=pytest.mark.slow),

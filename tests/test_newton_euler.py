@@ -6,8 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from derive import symbols
-from derive.evaluate import Evaluator
+from derive.evaluate import Evaluator, state_values
 from derive.lagrange import euler_lagrange
 from derive.numeric import NumericRobot
 from derive.robot import parse_table
@@ -54,12 +53,7 @@ def case(request):
 
 
 def _evaluator(model, x, v, a):
-    n = model.robot.n
-    qs, qds, qdds = symbols.joint_symbols(n)
-    s, c = symbols.trig_atoms(n)
-    values = {**dict(zip(qs, x)), **dict(zip(qds, v)), **dict(zip(qdds, a)),
-              **dict(zip(s, np.sin(x))), **dict(zip(c, np.cos(x)))}
-    return Evaluator(values, model.program.definitions)
+    return Evaluator(state_values(model.robot.n, x, v, a), model.program.definitions)
 
 
 def test_three_formulations_agree(case):

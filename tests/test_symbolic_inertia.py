@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from derive import TableError, inertia, load_robot, symbols
-from derive.evaluate import Evaluator
+from derive import TableError, inertia, load_robot
+from derive.evaluate import Evaluator, state_values
 from derive.export import generate, load
 from derive.lagrange import euler_lagrange
 from derive.robot import parse_table
@@ -99,11 +99,8 @@ def test_faster_path_gives_the_previous_numbers(name):
     robot = load_robot(name)
     new, old = euler_lagrange(robot), euler_lagrange(robot, mass="jacobian")
     q, qd, qdd = states(robot, count=2, seed=34)
-    qs, qds, qdds = symbols.joint_symbols(robot.n)
-    s, c = symbols.trig_atoms(robot.n)
     for x, v, a in zip(q, qd, qdd):
-        values = {**dict(zip(qs, x)), **dict(zip(qds, v)), **dict(zip(qdds, a)),
-                  **dict(zip(s, np.sin(x))), **dict(zip(c, np.cos(x)))}
+        values = state_values(robot.n, x, v, a)
         e_new = Evaluator(values, new.program.definitions)
         e_old = Evaluator(values, old.program.definitions)
         for quantity in ("M", "Mdot", "C", "dTdq", "dVdq"):

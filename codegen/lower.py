@@ -53,25 +53,52 @@ def ops_table(lowered: dict[str, LoweredFunction]) -> list[str]:
 
 
 def count_ops(exprs) -> OpCount:
-    """Arithmetic operations in the (already CSE'd) trees `exprs`: an n-ary sum is n-1
-    adds (subtractions included), an n-ary product n-1 muls (negations included), a
-    reciprocal one division; sin, cos, sqrt, other powers and branches are functions."""
+    """Arithmetic operations in the (already CSE'd) trees `exprs`, as the emitted code
+    performs them (and as SymPy's `count_ops` counts): an n-ary sum is n-1 adds or
+    subtractions; an n-ary product n-1 muls, its reciprocal factors making one division
+    (a b / (c d): 2 muls, 1 division); a factor -1 is no multiplication: a sum absorbs
+    it as a subtraction, elsewhere (or when every term of a sum is negative) it is one
+    negation, counted with the adds; sin, cos, sqrt, other powers and branches are
+    functions."""
     adds = muls = divs = funcs = 0
-    stack = list(exprs)
+    stack = [(e, False) for e in exprs]
     while stack:
-        e = stack.pop()
+        e, term = stack.pop()
         if e.is_Atom:
             continue
         if e.is_Add:
-            adds += len(e.args) - 1
-        elif e.is_Mul:
-            muls += len(e.args) - 1
-        elif e.is_Pow and e.args[1] == -1:
+            adds += len(e.args) - 1 + all(_negative(a) for a in e.args)
+            stack.extend((a, True) for a in e.args)
+            continue
+        if e.is_Mul:
+            args = e.args
+            if args[0] == -1:
+                args = args[1:]
+                adds += not term
+            # reciprocal factors print as one denominator: a*b/(c*d) is 2 muls, 1 div
+            rf = sum(1 for a in args if a.is_Pow and a.args[1] == -1)
+            nf = len(args) - rf
+            if rf:
+                divs += 1
+                muls += max(nf - 1, 0) + rf - 1
+            else:
+                muls += nf - 1
+            stack.extend((a.args[0] if a.is_Pow and a.args[1] == -1 else a, False)
+                         for a in args)
+            continue
+        if e.is_Pow and e.args[1] == -1:
             divs += 1
         elif isinstance(e, sp.Expr):
             funcs += 1
-        stack.extend(e.args)
+        stack.extend((a, False) for a in e.args)
     return OpCount(adds, muls, divs, funcs)
+
+
+def _negative(e: sp.Basic) -> bool:
+    """A term printed with a leading minus: a negative number or coefficient."""
+    if e.is_Number:
+        return bool(e < 0)
+    return e.is_Mul and e.args[0].is_Number and bool(e.args[0] < 0)
 
 
 def _is_cheap(e: sp.Basic) -> bool:
@@ -130,9 +157,39 @@ class _Rebuilder:
     def _node(e: sp.Basic, args: list) -> sp.Basic:
         if e.is_Pow and args[1].is_Integer and 2 <= args[1] <= 4:
             return sp.Mul(*([args[0]] * int(args[1])), evaluate=False)
-        if e.is_Add or e.is_Mul or e.is_Pow:
+        if e.is_Add:
+            return _factor_coefficients(args)
+        if e.is_Mul or e.is_Pow:
             return e.func(*args, evaluate=False)
         return e.func(*args) if any(a is not b for a, b in zip(args, e.args)) else e
+
+
+def _factor_coefficients(terms: list) -> sp.Expr:
+    """A sum with the terms that share a numeric coefficient (up to sign, other than 1)
+    grouped: 0.43*a - 0.43*b + c becomes 0.43*(a - b) + c, one multiplication fewer."""
+    groups: dict[sp.Number, list] = {}
+    for t in terms:
+        if t.is_Mul and t.args[0].is_Number and abs(t.args[0]) != 1:
+            groups.setdefault(abs(t.args[0]), []).append(t)
+    if all(len(g) < 2 for g in groups.values()):
+        return sp.Add(*terms, evaluate=False)
+    out, done = [], set()
+    for t in terms:
+        g = groups.get(abs(t.args[0])) if t.is_Mul and t.args[0].is_Number else None
+        if g is None or len(g) < 2:
+            out.append(t)
+            continue
+        if id(g) in done:
+            continue
+        done.add(id(g))
+        c = abs(t.args[0])
+        inner = []
+        for u in g:
+            rest = u.args[1:]
+            core = rest[0] if len(rest) == 1 else sp.Mul(*rest, evaluate=False)
+            inner.append(core if u.args[0] > 0 else sp.Mul(-1, core, evaluate=False))
+        out.append(sp.Mul(c, sp.Add(*inner, evaluate=False), evaluate=False))
+    return out[0] if len(out) == 1 else sp.Add(*out, evaluate=False)
 
 
 def lower(spec: FunctionSpec) -> LoweredFunction:

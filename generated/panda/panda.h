@@ -17,19 +17,19 @@
  * 
  * Operations after common-subexpression elimination:
  *   function             adds   muls  divs funcs  total
- *   fk                     44    112     0    14    170
- *   jacobian               61    152     0    12    225
- *   jacobian_dot          185    456     0    12    653
- *   M                     167    313     0    12    492
- *   Mdot                  465   1079     0    12   1556
- *   dTdq                  733   1512     0    12   2257
- *   gravity                37     91     0    10    138
- *   coriolis              887   1862     0    12   2761
+ *   fk                     56     80     0    14    150
+ *   jacobian               82     98     0    12    192
+ *   jacobian_dot          210    318     0    12    540
+ *   M                     187    237     0    12    436
+ *   Mdot                  507    812     0    12   1331
+ *   dTdq                  845   1139     0    12   1996
+ *   gravity                44     73     0    10    127
+ *   coriolis              999   1230     0    12   2241
  *   friction                0      0     0     0      0
- *   kinetic_energy        215    376     0    12    603
- *   potential_energy       15     25     0    10     50
- *   nonlinear_effects     287    560     0    12    859
- *   inverse_dynamics      302    576     0    12    890
+ *   kinetic_energy        235    294     0    12    541
+ *   potential_energy       16     22     0    10     48
+ *   nonlinear_effects     316    399     0    12    727
+ *   inverse_dynamics      330    407     0    12    749
  *
  * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
  * caller-owned double arrays, row-major.
@@ -45,7 +45,7 @@
  * Pose of the last frame {n} in the base frame {0}: 4x4 homogeneous transform.
  * q: 7 doubles (joint positions (rad or m))
  * out: 16 doubles, 4 x 4, row-major
- * Cost: 170 ops (44 add, 112 mul, 0 div, 14 function).
+ * Cost: 150 ops (56 add, 80 mul, 0 div, 14 function).
  */
 void panda_fk(const double *q, double *out);
 
@@ -60,7 +60,7 @@ void panda_fk_batch(size_t count, const double *q, double *out);
  * axes.
  * q: 7 doubles (joint positions (rad or m))
  * out: 42 doubles, 6 x 7, row-major
- * Cost: 225 ops (61 add, 152 mul, 0 div, 12 function).
+ * Cost: 192 ops (82 add, 98 mul, 0 div, 12 function).
  */
 void panda_jacobian(const double *q, double *out);
 
@@ -75,7 +75,7 @@ void panda_jacobian_batch(size_t count, const double *q, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 42 doubles, 6 x 7, row-major
- * Cost: 653 ops (185 add, 456 mul, 0 div, 12 function).
+ * Cost: 540 ops (210 add, 318 mul, 0 div, 12 function).
  */
 void panda_jacobian_dot(const double *q, const double *qd, double *out);
 
@@ -90,7 +90,7 @@ void panda_jacobian_dot_batch(size_t count, const double *q, const double *qd, d
  * bodies).
  * q: 7 doubles (joint positions (rad or m))
  * out: 49 doubles, 7 x 7, row-major
- * Cost: 492 ops (167 add, 313 mul, 0 div, 12 function).
+ * Cost: 436 ops (187 add, 237 mul, 0 div, 12 function).
  */
 void panda_M(const double *q, double *out);
 
@@ -105,7 +105,7 @@ void panda_M_batch(size_t count, const double *q, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 49 doubles, 7 x 7, row-major
- * Cost: 1556 ops (465 add, 1079 mul, 0 div, 12 function).
+ * Cost: 1331 ops (507 add, 812 mul, 0 div, 12 function).
  */
 void panda_Mdot(const double *q, const double *qd, double *out);
 
@@ -120,7 +120,7 @@ void panda_Mdot_batch(size_t count, const double *q, const double *qd, double *o
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 7 doubles, 7, row-major
- * Cost: 2257 ops (733 add, 1512 mul, 0 div, 12 function).
+ * Cost: 1996 ops (845 add, 1139 mul, 0 div, 12 function).
  */
 void panda_dTdq(const double *q, const double *qd, double *out);
 
@@ -134,7 +134,7 @@ void panda_dTdq_batch(size_t count, const double *q, const double *qd, double *o
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
  * q: 7 doubles (joint positions (rad or m))
  * out: 7 doubles, 7, row-major
- * Cost: 138 ops (37 add, 91 mul, 0 div, 10 function).
+ * Cost: 127 ops (44 add, 73 mul, 0 div, 10 function).
  */
 void panda_gravity(const double *q, double *out);
 
@@ -150,7 +150,7 @@ void panda_gravity_batch(size_t count, const double *q, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 49 doubles, 7 x 7, row-major
- * Cost: 2761 ops (887 add, 1862 mul, 0 div, 12 function).
+ * Cost: 2241 ops (999 add, 1230 mul, 0 div, 12 function).
  */
 void panda_coriolis(const double *q, const double *qd, double *out);
 
@@ -179,7 +179,7 @@ void panda_friction_batch(size_t count, const double *qd, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 603 ops (215 add, 376 mul, 0 div, 12 function).
+ * Cost: 541 ops (235 add, 294 mul, 0 div, 12 function).
  */
 void panda_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -193,7 +193,7 @@ void panda_kinetic_energy_batch(size_t count, const double *q, const double *qd,
  * Potential energy V, scalar (J), zero with every centre of mass at the base origin.
  * q: 7 doubles (joint positions (rad or m))
  * out: 1 doubles, scalar, row-major
- * Cost: 50 ops (15 add, 25 mul, 0 div, 10 function).
+ * Cost: 48 ops (16 add, 22 mul, 0 div, 10 function).
  */
 void panda_potential_energy(const double *q, double *out);
 
@@ -209,7 +209,7 @@ void panda_potential_energy_batch(size_t count, const double *q, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 7 doubles, 7, row-major
- * Cost: 859 ops (287 add, 560 mul, 0 div, 12 function).
+ * Cost: 727 ops (316 add, 399 mul, 0 div, 12 function).
  */
 void panda_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -226,7 +226,7 @@ void panda_nonlinear_effects_batch(size_t count, const double *q, const double *
  * qd: 7 doubles (joint velocities)
  * qdd: 7 doubles (joint accelerations)
  * out: 7 doubles, 7, row-major
- * Cost: 890 ops (302 add, 576 mul, 0 div, 12 function).
+ * Cost: 749 ops (330 add, 407 mul, 0 div, 12 function).
  */
 void panda_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

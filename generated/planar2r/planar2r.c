@@ -197,7 +197,7 @@ void planar2r_gravity(const double *q, double *out)
     const double R2_10_q1_ = t2_;
     const double p2_1_q2_ = t2_;
     const double R2_10_q2_ = t2_;
-    out[0] = 4.905*c1 + 9.81*p2_1_q1_ - 4.905*R2_10_q1_;
+    out[0] = 4.905*(c1 - R2_10_q1_) + 9.81*p2_1_q1_;
     out[1] = 9.81*p2_1_q2_ - 4.905*R2_10_q2_;
 }
 
@@ -254,7 +254,7 @@ void planar2r_kinetic_energy(const double *q, const double *qd, double *out)
     const double Sf1_1_1_ = 2 + hc1_0_;
     const double M1_1_ = Sf1_1_1_ + Sn1_1_2_;
     const double M1_2_ = 0.3333333333333333 + 0.5*c2;
-    out[0] = (1.0/2.0)*qd1*(M1_1_*qd1 + M1_2_*qd2) + (1.0/2.0)*qd2*(0.3333333333333333*qd2 + M1_2_*qd1);
+    out[0] = (1.0/2.0)*(qd1*(M1_1_*qd1 + M1_2_*qd2) + qd2*(0.3333333333333333*qd2 + M1_2_*qd1));
 }
 
 void planar2r_kinetic_energy_batch(size_t count, const double *q, const double *qd, double *out)
@@ -276,7 +276,7 @@ void planar2r_potential_energy(const double *q, double *out)
     const double t1_ = c2*s1;
     const double R2_10_ = t0_ + t1_;
     const double p2_1_ = s1 + t0_ + t1_;
-    out[0] = 4.905*s1 + 9.81*p2_1_ - 4.905*R2_10_;
+    out[0] = 4.905*(s1 - R2_10_) + 9.81*p2_1_;
 }
 
 void planar2r_potential_energy_batch(size_t count, const double *q, double *out)

@@ -15,19 +15,19 @@
  * 
  * Operations after common-subexpression elimination:
  *   function             adds   muls  divs funcs  total
- *   fk                      7      9     0     4     20
- *   jacobian                6      8     0     4     18
- *   jacobian_dot           10     28     0     4     42
+ *   fk                      9      6     0     4     19
+ *   jacobian                7      4     0     4     15
+ *   jacobian_dot           12     19     0     4     35
  *   M                       5      2     0     1      8
  *   Mdot                    0      3     0     1      4
- *   dTdq                    2      9     0     1     12
- *   gravity                 6      8     0     4     18
+ *   dTdq                    3      9     0     1     13
+ *   gravity                 7      6     0     4     17
  *   coriolis                1      6     0     1      8
  *   friction                0      0     0     0      0
- *   kinetic_energy          8     10     0     1     19
- *   potential_energy        5      5     0     4     14
- *   nonlinear_effects      10     19     0     4     33
- *   inverse_dynamics       19     20     0     4     43
+ *   kinetic_energy          8      9     0     1     18
+ *   potential_energy        5      4     0     4     13
+ *   nonlinear_effects      10     16     0     4     30
+ *   inverse_dynamics       19     17     0     4     40
  *
  * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
  * caller-owned double arrays, row-major.
@@ -43,7 +43,7 @@
  * Pose of the last frame {n} in the base frame {0}: 4x4 homogeneous transform.
  * q: 2 doubles (joint positions (rad or m))
  * out: 16 doubles, 4 x 4, row-major
- * Cost: 20 ops (7 add, 9 mul, 0 div, 4 function).
+ * Cost: 19 ops (9 add, 6 mul, 0 div, 4 function).
  */
 void planar2r_fk(const double *q, double *out);
 
@@ -58,7 +58,7 @@ void planar2r_fk_batch(size_t count, const double *q, double *out);
  * axes.
  * q: 2 doubles (joint positions (rad or m))
  * out: 12 doubles, 6 x 2, row-major
- * Cost: 18 ops (6 add, 8 mul, 0 div, 4 function).
+ * Cost: 15 ops (7 add, 4 mul, 0 div, 4 function).
  */
 void planar2r_jacobian(const double *q, double *out);
 
@@ -73,7 +73,7 @@ void planar2r_jacobian_batch(size_t count, const double *q, double *out);
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 12 doubles, 6 x 2, row-major
- * Cost: 42 ops (10 add, 28 mul, 0 div, 4 function).
+ * Cost: 35 ops (12 add, 19 mul, 0 div, 4 function).
  */
 void planar2r_jacobian_dot(const double *q, const double *qd, double *out);
 
@@ -118,7 +118,7 @@ void planar2r_Mdot_batch(size_t count, const double *q, const double *qd, double
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 2 doubles, 2, row-major
- * Cost: 12 ops (2 add, 9 mul, 0 div, 1 function).
+ * Cost: 13 ops (3 add, 9 mul, 0 div, 1 function).
  */
 void planar2r_dTdq(const double *q, const double *qd, double *out);
 
@@ -132,7 +132,7 @@ void planar2r_dTdq_batch(size_t count, const double *q, const double *qd, double
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
  * q: 2 doubles (joint positions (rad or m))
  * out: 2 doubles, 2, row-major
- * Cost: 18 ops (6 add, 8 mul, 0 div, 4 function).
+ * Cost: 17 ops (7 add, 6 mul, 0 div, 4 function).
  */
 void planar2r_gravity(const double *q, double *out);
 
@@ -177,7 +177,7 @@ void planar2r_friction_batch(size_t count, const double *qd, double *out);
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 19 ops (8 add, 10 mul, 0 div, 1 function).
+ * Cost: 18 ops (8 add, 9 mul, 0 div, 1 function).
  */
 void planar2r_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -191,7 +191,7 @@ void planar2r_kinetic_energy_batch(size_t count, const double *q, const double *
  * Potential energy V, scalar (J), zero with every centre of mass at the base origin.
  * q: 2 doubles (joint positions (rad or m))
  * out: 1 doubles, scalar, row-major
- * Cost: 14 ops (5 add, 5 mul, 0 div, 4 function).
+ * Cost: 13 ops (5 add, 4 mul, 0 div, 4 function).
  */
 void planar2r_potential_energy(const double *q, double *out);
 
@@ -207,7 +207,7 @@ void planar2r_potential_energy_batch(size_t count, const double *q, double *out)
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 2 doubles, 2, row-major
- * Cost: 33 ops (10 add, 19 mul, 0 div, 4 function).
+ * Cost: 30 ops (10 add, 16 mul, 0 div, 4 function).
  */
 void planar2r_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -224,7 +224,7 @@ void planar2r_nonlinear_effects_batch(size_t count, const double *q, const doubl
  * qd: 2 doubles (joint velocities)
  * qdd: 2 doubles (joint accelerations)
  * out: 2 doubles, 2, row-major
- * Cost: 43 ops (19 add, 20 mul, 0 div, 4 function).
+ * Cost: 40 ops (19 add, 17 mul, 0 div, 4 function).
  */
 void planar2r_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

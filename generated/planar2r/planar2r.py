@@ -14,19 +14,19 @@ about axes through it normal to the rod. Gravity acts along -y0. Units SI.
 
 Operations after common-subexpression elimination:
   function             adds   muls  divs funcs  total
-  fk                      7      9     0     4     20
-  jacobian                6      8     0     4     18
-  jacobian_dot           10     28     0     4     42
+  fk                      9      6     0     4     19
+  jacobian                7      4     0     4     15
+  jacobian_dot           12     19     0     4     35
   M                       5      2     0     1      8
   Mdot                    0      3     0     1      4
-  dTdq                    2      9     0     1     12
-  gravity                 6      8     0     4     18
+  dTdq                    3      9     0     1     13
+  gravity                 7      6     0     4     17
   coriolis                1      6     0     1      8
   friction                0      0     0     0      0
-  kinetic_energy          8     10     0     1     19
-  potential_energy        5      5     0     4     14
-  nonlinear_effects      10     19     0     4     33
-  inverse_dynamics       19     20     0     4     43
+  kinetic_energy          8      9     0     1     18
+  potential_energy        5      4     0     4     13
+  nonlinear_effects      10     16     0     4     30
+  inverse_dynamics       19     17     0     4     40
 """
 
 import numpy
@@ -59,7 +59,7 @@ def fk(q):
     Arguments:
     q: array (..., 2): joint positions (rad or m)
 
-    Cost: 20 ops (7 add, 9 mul, 0 div, 4 function).
+    Cost: 19 ops (9 add, 6 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'fk', 'q')
     shape = numpy.broadcast_shapes(q.shape[:-1])
@@ -99,7 +99,7 @@ def jacobian(q):
     Arguments:
     q: array (..., 2): joint positions (rad or m)
 
-    Cost: 18 ops (6 add, 8 mul, 0 div, 4 function).
+    Cost: 15 ops (7 add, 4 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'jacobian', 'q')
     shape = numpy.broadcast_shapes(q.shape[:-1])
@@ -128,7 +128,7 @@ def jacobian_dot(q, qd):
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
 
-    Cost: 42 ops (10 add, 28 mul, 0 div, 4 function).
+    Cost: 35 ops (12 add, 19 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'jacobian_dot', 'q')
     qd = _argument(qd, 2, 'jacobian_dot', 'qd')
@@ -213,7 +213,7 @@ def dTdq(q, qd):
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
 
-    Cost: 12 ops (2 add, 9 mul, 0 div, 1 function).
+    Cost: 13 ops (3 add, 9 mul, 0 div, 1 function).
     """
     q = _argument(q, 2, 'dTdq', 'q')
     qd = _argument(qd, 2, 'dTdq', 'qd')
@@ -234,7 +234,7 @@ def gravity(q):
     Arguments:
     q: array (..., 2): joint positions (rad or m)
 
-    Cost: 18 ops (6 add, 8 mul, 0 div, 4 function).
+    Cost: 17 ops (7 add, 6 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'gravity', 'q')
     shape = numpy.broadcast_shapes(q.shape[:-1])
@@ -252,7 +252,7 @@ def gravity(q):
     _p2_1_q2 = _t2
     _R2_10_q2 = _t2
     out = numpy.zeros(shape + (2,))
-    out[..., 0] = 4.905*c1 + 9.81*_p2_1_q1 - 4.905*_R2_10_q1
+    out[..., 0] = 4.905*(c1 - _R2_10_q1) + 9.81*_p2_1_q1
     out[..., 1] = 9.81*_p2_1_q2 - 4.905*_R2_10_q2
     return out
 
@@ -306,7 +306,7 @@ def kinetic_energy(q, qd):
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
 
-    Cost: 19 ops (8 add, 10 mul, 0 div, 1 function).
+    Cost: 18 ops (8 add, 9 mul, 0 div, 1 function).
     """
     q = _argument(q, 2, 'kinetic_energy', 'q')
     qd = _argument(qd, 2, 'kinetic_energy', 'qd')
@@ -322,7 +322,7 @@ def kinetic_energy(q, qd):
     _M1_1 = _Sf1_1_1 + _Sn1_1_2
     _M1_2 = 0.3333333333333333 + 0.5*c2
     out = numpy.zeros(shape + ())
-    out[...] = (1/2)*qd1*(_M1_1*qd1 + _M1_2*qd2) + (1/2)*qd2*(0.3333333333333333*qd2 + _M1_2*qd1)
+    out[...] = (1/2)*(qd1*(_M1_1*qd1 + _M1_2*qd2) + qd2*(0.3333333333333333*qd2 + _M1_2*qd1))
     return out
 
 
@@ -332,7 +332,7 @@ def potential_energy(q):
     Arguments:
     q: array (..., 2): joint positions (rad or m)
 
-    Cost: 14 ops (5 add, 5 mul, 0 div, 4 function).
+    Cost: 13 ops (5 add, 4 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'potential_energy', 'q')
     shape = numpy.broadcast_shapes(q.shape[:-1])
@@ -347,7 +347,7 @@ def potential_energy(q):
     _R2_10 = _t0 + _t1
     _p2_1 = s1 + _t0 + _t1
     out = numpy.zeros(shape + ())
-    out[...] = 4.905*s1 + 9.81*_p2_1 - 4.905*_R2_10
+    out[...] = 4.905*(s1 - _R2_10) + 9.81*_p2_1
     return out
 
 
@@ -359,7 +359,7 @@ def nonlinear_effects(q, qd):
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
 
-    Cost: 33 ops (10 add, 19 mul, 0 div, 4 function).
+    Cost: 30 ops (10 add, 16 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'nonlinear_effects', 'q')
     qd = _argument(qd, 2, 'nonlinear_effects', 'qd')
@@ -395,7 +395,7 @@ def inverse_dynamics(q, qd, qdd):
     qd: array (..., 2): joint velocities
     qdd: array (..., 2): joint accelerations
 
-    Cost: 43 ops (19 add, 20 mul, 0 div, 4 function).
+    Cost: 40 ops (19 add, 17 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'inverse_dynamics', 'q')
     qd = _argument(qd, 2, 'inverse_dynamics', 'qd')

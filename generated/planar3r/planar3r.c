@@ -196,7 +196,7 @@ void planar3r_M(const double *q, double *out)
     const double Rhc2_0_ = hc2_0_*c2 + t0_;
     const double Rhc2_1_ = hc2_0_*s2 + 0.5*c2*s3;
     const double hc1_0_ = -0.5 + Rhc2_0_ + 2*c2;
-    const double Ic1_22_ = 1.0 + 2*(c2*c2) + 2*(s2*s2) + 2*Rhc2_0_*c2 + 2*Rhc2_1_*s2;
+    const double Ic1_22_ = 1.0 + 2*(c2*c2 + s2*s2 + Rhc2_0_*c2 + Rhc2_1_*s2);
     const double Sn1_1_2_ = Ic1_22_ + hc1_0_;
     const double Sf1_1_1_ = 3 + hc1_0_;
     const double Sn2_2_2_ = 0.6666666666666666 + hc2_0_;
@@ -252,13 +252,13 @@ void planar3r_Mdot(const double *q, const double *qd, double *out)
     const double t3_ = -0.5*c3*qd3*s2;
     const double Rhc2_0_t_ = t1_ - hc2_0_*qd2*s2 + t2_ + t3_;
     const double hc1_0_t_ = Rhc2_0_t_ - 2*qd2*s2;
-    const double Rhc2_1_t_ = hc2_0_t_*s2 + hc2_0_*c2*qd2 + 0.5*c2*c3*qd3 - 0.5*qd2*s2*s3;
-    const double Ic1_22_t_ = 2*Rhc2_0_t_*c2 + 2*Rhc2_1_t_*s2 - 2*Rhc2_0_*qd2*s2 + 2*Rhc2_1_*c2*qd2;
+    const double Rhc2_1_t_ = hc2_0_t_*s2 + hc2_0_*c2*qd2 + 0.5*(c2*c3*qd3 - qd2*s2*s3);
+    const double Ic1_22_t_ = 2*(Rhc2_0_t_*c2 + Rhc2_1_t_*s2 - Rhc2_0_*qd2*s2 + Rhc2_1_*c2*qd2);
     const double Sn1_1_2_t_ = Ic1_22_t_ + hc1_0_t_;
     const double M1_1_t_ = Sn1_1_2_t_ + hc1_0_t_;
     const double Sf2_1_1_t_ = t1_ - Sf2_2_1_*qd2*s2 + t2_ + t3_;
     const double M1_2_t_ = Sf2_1_1_t_ + 2*hc2_0_t_;
-    const double Sf3_1_1_t_ = t2_ - 0.5*c2*qd3*s3 - 0.5*c3*qd2*s2 + t3_;
+    const double Sf3_1_1_t_ = t2_ + 0.5*(-c2*qd3*s3 - c3*qd2*s2) + t3_;
     const double Sn3_1_2_t_ = t0_;
     const double M1_3_t_ = Sf3_1_1_t_ + Sn3_1_2_t_;
     const double M2_3_t_ = t0_;
@@ -302,7 +302,7 @@ void planar3r_dTdq(const double *q, const double *qd, double *out)
     const double Rhc2_0_q2_ = -hc2_0_*s2 + t2_;
     const double hc1_0_q2_ = Rhc2_0_q2_ - 2*s2;
     const double Rhc2_1_q2_ = t1_;
-    const double Ic1_22_q2_ = -2*Rhc2_0_*s2 + 2*Rhc2_0_q2_*c2 + 2*Rhc2_1_*c2 + 2*Rhc2_1_q2_*s2;
+    const double Ic1_22_q2_ = 2*(-Rhc2_0_*s2 + Rhc2_0_q2_*c2 + Rhc2_1_*c2 + Rhc2_1_q2_*s2);
     const double Sn1_1_2_q2_ = Ic1_22_q2_ + hc1_0_q2_;
     const double M1_1_q2_ = Sn1_1_2_q2_ + hc1_0_q2_;
     const double Sf2_1_1_q2_ = -Sf2_2_1_*s2 + t2_;
@@ -310,7 +310,7 @@ void planar3r_dTdq(const double *q, const double *qd, double *out)
     const double Sf3_1_1_q2_ = t3_;
     const double Rhc2_0_q3_ = t3_;
     const double Rhc2_1_q3_ = 0.5*c2*c3 + t0_;
-    const double Ic1_22_q3_ = 2*Rhc2_0_q3_*c2 + 2*Rhc2_1_q3_*s2;
+    const double Ic1_22_q3_ = 2*(Rhc2_0_q3_*c2 + Rhc2_1_q3_*s2);
     const double Sn1_1_2_q3_ = Ic1_22_q3_ + Rhc2_0_q3_;
     const double M1_1_q3_ = Rhc2_0_q3_ + Sn1_1_2_q3_;
     const double Sf2_1_1_q3_ = t3_;
@@ -318,8 +318,8 @@ void planar3r_dTdq(const double *q, const double *qd, double *out)
     const double Sf3_1_1_q3_ = t3_;
     const double M1_3_q3_ = Sf3_1_1_q3_ - 0.5*s3;
     out[0] = 0;
-    out[1] = (1.0/2.0)*qd1*(M1_1_q2_*qd1 + Sf2_1_1_q2_*qd2 + Sf3_1_1_q2_*qd3) + (1.0/2.0)*Sf2_1_1_q2_*qd1*qd2 + (1.0/2.0)*Sf3_1_1_q2_*qd1*qd3;
-    out[2] = (1.0/2.0)*qd1*(M1_1_q3_*qd1 + M1_2_q3_*qd2 + M1_3_q3_*qd3) + (1.0/2.0)*qd2*(M1_2_q3_*qd1 - 0.5*qd3*s3 - 1.0*qd2*s3) + (1.0/2.0)*qd3*(M1_3_q3_*qd1 - 0.5*qd2*s3);
+    out[1] = (1.0/2.0)*(qd1*(M1_1_q2_*qd1 + Sf2_1_1_q2_*qd2 + Sf3_1_1_q2_*qd3) + Sf2_1_1_q2_*qd1*qd2 + Sf3_1_1_q2_*qd1*qd3);
+    out[2] = (1.0/2.0)*(qd1*(M1_1_q3_*qd1 + M1_2_q3_*qd2 + M1_3_q3_*qd3) + qd2*(M1_2_q3_*qd1 - 0.5*qd3*s3 - 1.0*qd2*s3) + qd3*(M1_3_q3_*qd1 - 0.5*qd2*s3));
 }
 
 void planar3r_dTdq_batch(size_t count, const double *q, const double *qd, double *out)
@@ -363,8 +363,8 @@ void planar3r_gravity(const double *q, double *out)
     const double t8_ = R2_11_*c3 - R2_10_*s3;
     const double p3_1_q3_ = t8_;
     const double R3_10_q3_ = t8_;
-    out[0] = 4.905*c1 + 9.81*p2_1_q1_ + 9.81*p3_1_q1_ - 4.905*R2_10_q1_ - 4.905*R3_10_q1_;
-    out[1] = 9.81*p2_1_q2_ + 9.81*p3_1_q2_ - 4.905*R2_10_q2_ - 4.905*R3_10_q2_;
+    out[0] = 4.905*(c1 - R2_10_q1_ - R3_10_q1_) + 9.81*(p2_1_q1_ + p3_1_q1_);
+    out[1] = 9.81*(p2_1_q2_ + p3_1_q2_) + 4.905*(-R2_10_q2_ - R3_10_q2_);
     out[2] = 9.81*p3_1_q3_ - 4.905*R3_10_q3_;
 }
 
@@ -397,7 +397,7 @@ void planar3r_coriolis(const double *q, const double *qd, double *out)
     const double Rhc2_0_q2_ = -hc2_0_*s2 + t2_;
     const double hc1_0_q2_ = Rhc2_0_q2_ - 2*s2;
     const double Rhc2_1_q2_ = t1_;
-    const double Ic1_22_q2_ = -2*Rhc2_0_*s2 + 2*Rhc2_0_q2_*c2 + 2*Rhc2_1_*c2 + 2*Rhc2_1_q2_*s2;
+    const double Ic1_22_q2_ = 2*(-Rhc2_0_*s2 + Rhc2_0_q2_*c2 + Rhc2_1_*c2 + Rhc2_1_q2_*s2);
     const double Sn1_1_2_q2_ = Ic1_22_q2_ + hc1_0_q2_;
     const double M1_1_q2_ = Sn1_1_2_q2_ + hc1_0_q2_;
     const double Sf2_1_1_q2_ = -Sf2_2_1_*s2 + t2_;
@@ -405,7 +405,7 @@ void planar3r_coriolis(const double *q, const double *qd, double *out)
     const double Sf3_1_1_q2_ = t3_;
     const double Rhc2_0_q3_ = t3_;
     const double Rhc2_1_q3_ = 0.5*c2*c3 + t0_;
-    const double Ic1_22_q3_ = 2*Rhc2_0_q3_*c2 + 2*Rhc2_1_q3_*s2;
+    const double Ic1_22_q3_ = 2*(Rhc2_0_q3_*c2 + Rhc2_1_q3_*s2);
     const double Sn1_1_2_q3_ = Ic1_22_q3_ + Rhc2_0_q3_;
     const double M1_1_q3_ = Rhc2_0_q3_ + Sn1_1_2_q3_;
     const double Sf2_1_1_q3_ = t3_;
@@ -416,13 +416,13 @@ void planar3r_coriolis(const double *q, const double *qd, double *out)
     const double t5_ = M1_2_q3_ - Sf3_1_1_q2_;
     const double t6_ = -0.5*qd3*s3;
     const double t7_ = Sf3_1_1_q2_ - M1_2_q3_;
-    out[0] = (1.0/2.0)*M1_1_q2_*qd2 + (1.0/2.0)*M1_1_q3_*qd3;
-    out[1] = Sf2_1_1_q2_*qd2 + (1.0/2.0)*M1_1_q2_*qd1 + (1.0/2.0)*qd3*t4_;
-    out[2] = M1_3_q3_*qd3 + (1.0/2.0)*M1_1_q3_*qd1 + (1.0/2.0)*qd2*t4_;
-    out[3] = (1.0/2.0)*qd3*t5_ - 1.0/2.0*M1_1_q2_*qd1;
+    out[0] = (1.0/2.0)*(M1_1_q2_*qd2 + M1_1_q3_*qd3);
+    out[1] = Sf2_1_1_q2_*qd2 + (1.0/2.0)*(M1_1_q2_*qd1 + qd3*t4_);
+    out[2] = M1_3_q3_*qd3 + (1.0/2.0)*(M1_1_q3_*qd1 + qd2*t4_);
+    out[3] = (1.0/2.0)*(qd3*t5_ - M1_1_q2_*qd1);
     out[4] = t6_;
     out[5] = (1.0/2.0)*qd1*t5_ - 0.5*qd2*s3 + t6_;
-    out[6] = (1.0/2.0)*qd2*t7_ - 1.0/2.0*M1_1_q3_*qd1;
+    out[6] = (1.0/2.0)*(qd2*t7_ - M1_1_q3_*qd1);
     out[7] = (1.0/2.0)*qd1*t7_ + 0.5*qd2*s3;
     out[8] = 0;
 }
@@ -465,7 +465,7 @@ void planar3r_kinetic_energy(const double *q, const double *qd, double *out)
     const double Rhc2_0_ = hc2_0_*c2 + t0_;
     const double Rhc2_1_ = hc2_0_*s2 + 0.5*c2*s3;
     const double hc1_0_ = -0.5 + Rhc2_0_ + 2*c2;
-    const double Ic1_22_ = 1.0 + 2*(c2*c2) + 2*(s2*s2) + 2*Rhc2_0_*c2 + 2*Rhc2_1_*s2;
+    const double Ic1_22_ = 1.0 + 2*(c2*c2 + s2*s2 + Rhc2_0_*c2 + Rhc2_1_*s2);
     const double Sn1_1_2_ = Ic1_22_ + hc1_0_;
     const double Sf1_1_1_ = 3 + hc1_0_;
     const double Sn2_2_2_ = 0.6666666666666666 + hc2_0_;
@@ -481,7 +481,7 @@ void planar3r_kinetic_energy(const double *q, const double *qd, double *out)
     const double M1_3_ = Sf3_1_1_ + Sn3_1_2_;
     const double M2_2_ = t1_;
     const double M2_3_ = t2_;
-    out[0] = (1.0/2.0)*qd1*(M1_1_*qd1 + M1_2_*qd2 + M1_3_*qd3) + (1.0/2.0)*qd2*(M1_2_*qd1 + M2_2_*qd2 + M2_3_*qd3) + (1.0/2.0)*qd3*(0.3333333333333333*qd3 + M1_3_*qd1 + M2_3_*qd2);
+    out[0] = (1.0/2.0)*(qd1*(M1_1_*qd1 + M1_2_*qd2 + M1_3_*qd3) + qd2*(M1_2_*qd1 + M2_2_*qd2 + M2_3_*qd3) + qd3*(0.3333333333333333*qd3 + M1_3_*qd1 + M2_3_*qd2));
 }
 
 void planar3r_kinetic_energy_batch(size_t count, const double *q, const double *qd, double *out)
@@ -511,7 +511,7 @@ void planar3r_potential_energy(const double *q, double *out)
     const double t3_ = R2_11_*s3;
     const double R3_10_ = t2_ + t3_;
     const double p3_1_ = p2_1_ + t2_ + t3_;
-    out[0] = 4.905*s1 + 9.81*p2_1_ + 9.81*p3_1_ - 4.905*R2_10_ - 4.905*R3_10_;
+    out[0] = 4.905*(s1 - R2_10_ - R3_10_) + 9.81*(p2_1_ + p3_1_);
 }
 
 void planar3r_potential_energy_batch(size_t count, const double *q, double *out)
@@ -549,7 +549,7 @@ void planar3r_nonlinear_effects(const double *q, const double *qd, double *out)
     const double h_F3_0_ = h_vd3_0_ + 0.5*t1_;
     const double h_f2_0_ = h_F2_0_ + h_F3_0_*c3 - h_vd3_1_*s3;
     const double h_f2_1_ = h_vd2_1_ + h_F3_0_*s3 + h_vd3_1_*c3;
-    const double h_n2_2_ = 0.5*h_vd3_1_ - 0.5*h_vd2_1_;
+    const double h_n2_2_ = 0.5*(h_vd3_1_ - h_vd2_1_);
     const double h_f1_1_ = 9.81*c1 + h_f2_0_*s2 + h_f2_1_*c2;
     const double h_n1_2_ = h_f2_1_ + h_n2_2_ - 4.905*c1;
     out[0] = h_f1_1_ + h_n1_2_;

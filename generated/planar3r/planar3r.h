@@ -15,19 +15,19 @@
  * 
  * Operations after common-subexpression elimination:
  *   function             adds   muls  divs funcs  total
- *   fk                     15     19     0     6     40
- *   jacobian               15     18     0     6     39
- *   jacobian_dot           32     63     0     6    101
- *   M                      20     20     0     4     44
- *   Mdot                   24     51     0     4     79
- *   dTdq                   30     60     0     4     94
- *   gravity                20     27     0     6     53
- *   coriolis               32     66     0     4    102
+ *   fk                     17     14     0     6     37
+ *   jacobian               18     10     0     6     34
+ *   jacobian_dot           40     45     0     6     91
+ *   M                      20     17     0     4     41
+ *   Mdot                   25     44     0     4     73
+ *   dTdq                   30     50     0     4     84
+ *   gravity                23     18     0     6     47
+ *   coriolis               32     53     0     4     89
  *   friction                0      0     0     0      0
- *   kinetic_energy         28     35     0     4     67
- *   potential_energy       11     12     0     6     29
- *   nonlinear_effects      22     33     0     6     61
- *   inverse_dynamics       35     36     0     6     77
+ *   kinetic_energy         28     30     0     4     62
+ *   potential_energy       11      8     0     6     25
+ *   nonlinear_effects      22     26     0     6     54
+ *   inverse_dynamics       35     30     0     6     71
  *
  * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
  * caller-owned double arrays, row-major.
@@ -43,7 +43,7 @@
  * Pose of the last frame {n} in the base frame {0}: 4x4 homogeneous transform.
  * q: 3 doubles (joint positions (rad or m))
  * out: 16 doubles, 4 x 4, row-major
- * Cost: 40 ops (15 add, 19 mul, 0 div, 6 function).
+ * Cost: 37 ops (17 add, 14 mul, 0 div, 6 function).
  */
 void planar3r_fk(const double *q, double *out);
 
@@ -58,7 +58,7 @@ void planar3r_fk_batch(size_t count, const double *q, double *out);
  * axes.
  * q: 3 doubles (joint positions (rad or m))
  * out: 18 doubles, 6 x 3, row-major
- * Cost: 39 ops (15 add, 18 mul, 0 div, 6 function).
+ * Cost: 34 ops (18 add, 10 mul, 0 div, 6 function).
  */
 void planar3r_jacobian(const double *q, double *out);
 
@@ -73,7 +73,7 @@ void planar3r_jacobian_batch(size_t count, const double *q, double *out);
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 18 doubles, 6 x 3, row-major
- * Cost: 101 ops (32 add, 63 mul, 0 div, 6 function).
+ * Cost: 91 ops (40 add, 45 mul, 0 div, 6 function).
  */
 void planar3r_jacobian_dot(const double *q, const double *qd, double *out);
 
@@ -88,7 +88,7 @@ void planar3r_jacobian_dot_batch(size_t count, const double *q, const double *qd
  * bodies).
  * q: 3 doubles (joint positions (rad or m))
  * out: 9 doubles, 3 x 3, row-major
- * Cost: 44 ops (20 add, 20 mul, 0 div, 4 function).
+ * Cost: 41 ops (20 add, 17 mul, 0 div, 4 function).
  */
 void planar3r_M(const double *q, double *out);
 
@@ -103,7 +103,7 @@ void planar3r_M_batch(size_t count, const double *q, double *out);
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 9 doubles, 3 x 3, row-major
- * Cost: 79 ops (24 add, 51 mul, 0 div, 4 function).
+ * Cost: 73 ops (25 add, 44 mul, 0 div, 4 function).
  */
 void planar3r_Mdot(const double *q, const double *qd, double *out);
 
@@ -118,7 +118,7 @@ void planar3r_Mdot_batch(size_t count, const double *q, const double *qd, double
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 3 doubles, 3, row-major
- * Cost: 94 ops (30 add, 60 mul, 0 div, 4 function).
+ * Cost: 84 ops (30 add, 50 mul, 0 div, 4 function).
  */
 void planar3r_dTdq(const double *q, const double *qd, double *out);
 
@@ -132,7 +132,7 @@ void planar3r_dTdq_batch(size_t count, const double *q, const double *qd, double
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
  * q: 3 doubles (joint positions (rad or m))
  * out: 3 doubles, 3, row-major
- * Cost: 53 ops (20 add, 27 mul, 0 div, 6 function).
+ * Cost: 47 ops (23 add, 18 mul, 0 div, 6 function).
  */
 void planar3r_gravity(const double *q, double *out);
 
@@ -148,7 +148,7 @@ void planar3r_gravity_batch(size_t count, const double *q, double *out);
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 9 doubles, 3 x 3, row-major
- * Cost: 102 ops (32 add, 66 mul, 0 div, 4 function).
+ * Cost: 89 ops (32 add, 53 mul, 0 div, 4 function).
  */
 void planar3r_coriolis(const double *q, const double *qd, double *out);
 
@@ -177,7 +177,7 @@ void planar3r_friction_batch(size_t count, const double *qd, double *out);
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 67 ops (28 add, 35 mul, 0 div, 4 function).
+ * Cost: 62 ops (28 add, 30 mul, 0 div, 4 function).
  */
 void planar3r_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -191,7 +191,7 @@ void planar3r_kinetic_energy_batch(size_t count, const double *q, const double *
  * Potential energy V, scalar (J), zero with every centre of mass at the base origin.
  * q: 3 doubles (joint positions (rad or m))
  * out: 1 doubles, scalar, row-major
- * Cost: 29 ops (11 add, 12 mul, 0 div, 6 function).
+ * Cost: 25 ops (11 add, 8 mul, 0 div, 6 function).
  */
 void planar3r_potential_energy(const double *q, double *out);
 
@@ -207,7 +207,7 @@ void planar3r_potential_energy_batch(size_t count, const double *q, double *out)
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 3 doubles, 3, row-major
- * Cost: 61 ops (22 add, 33 mul, 0 div, 6 function).
+ * Cost: 54 ops (22 add, 26 mul, 0 div, 6 function).
  */
 void planar3r_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -224,7 +224,7 @@ void planar3r_nonlinear_effects_batch(size_t count, const double *q, const doubl
  * qd: 3 doubles (joint velocities)
  * qdd: 3 doubles (joint accelerations)
  * out: 3 doubles, 3, row-major
- * Cost: 77 ops (35 add, 36 mul, 0 div, 6 function).
+ * Cost: 71 ops (35 add, 30 mul, 0 div, 6 function).
  */
 void planar3r_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

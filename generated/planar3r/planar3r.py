@@ -14,19 +14,19 @@ about axes through it normal to the rod. Gravity acts along -y0. Units SI.
 
 Operations after common-subexpression elimination:
   function             adds   muls  divs funcs  total
-  fk                     15     19     0     6     40
-  jacobian               15     18     0     6     39
-  jacobian_dot           32     63     0     6    101
-  M                      20     20     0     4     44
-  Mdot                   24     51     0     4     79
-  dTdq                   30     60     0     4     94
-  gravity                20     27     0     6     53
-  coriolis               32     66     0     4    102
+  fk                     17     14     0     6     37
+  jacobian               18     10     0     6     34
+  jacobian_dot           40     45     0     6     91
+  M                      20     17     0     4     41
+  Mdot                   25     44     0     4     73
+  dTdq                   30     50     0     4     84
+  gravity                23     18     0     6     47
+  coriolis               32     53     0     4     89
   friction                0      0     0     0      0
-  kinetic_energy         28     35     0     4     67
-  potential_energy       11     12     0     6     29
-  nonlinear_effects      22     33     0     6     61
-  inverse_dynamics       35     36     0     6     77
+  kinetic_energy         28     30     0     4     62
+  potential_energy       11      8     0     6     25
+  nonlinear_effects      22     26     0     6     54
+  inverse_dynamics       35     30     0     6     71
 """
 
 import numpy
@@ -59,7 +59,7 @@ def fk(q):
     Arguments:
     q: array (..., 3): joint positions (rad or m)
 
-    Cost: 40 ops (15 add, 19 mul, 0 div, 6 function).
+    Cost: 37 ops (17 add, 14 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'fk', 'q')
     shape = numpy.broadcast_shapes(q.shape[:-1])
@@ -112,7 +112,7 @@ def jacobian(q):
     Arguments:
     q: array (..., 3): joint positions (rad or m)
 
-    Cost: 39 ops (15 add, 18 mul, 0 div, 6 function).
+    Cost: 34 ops (18 add, 10 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'jacobian', 'q')
     shape = numpy.broadcast_shapes(q.shape[:-1])
@@ -158,7 +158,7 @@ def jacobian_dot(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 101 ops (32 add, 63 mul, 0 div, 6 function).
+    Cost: 91 ops (40 add, 45 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'jacobian_dot', 'q')
     qd = _argument(qd, 3, 'jacobian_dot', 'qd')
@@ -215,7 +215,7 @@ def M(q):
     Arguments:
     q: array (..., 3): joint positions (rad or m)
 
-    Cost: 44 ops (20 add, 20 mul, 0 div, 4 function).
+    Cost: 41 ops (20 add, 17 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'M', 'q')
     shape = numpy.broadcast_shapes(q.shape[:-1])
@@ -231,7 +231,7 @@ def M(q):
     _Rhc2_0 = _hc2_0*c2 + _t0
     _Rhc2_1 = _hc2_0*s2 + 0.5*c2*s3
     _hc1_0 = -0.5 + _Rhc2_0 + 2*c2
-    _Ic1_22 = 1.0 + 2*(c2*c2) + 2*(s2*s2) + 2*_Rhc2_0*c2 + 2*_Rhc2_1*s2
+    _Ic1_22 = 1.0 + 2*(c2*c2 + s2*s2 + _Rhc2_0*c2 + _Rhc2_1*s2)
     _Sn1_1_2 = _Ic1_22 + _hc1_0
     _Sf1_1_1 = 3 + _hc1_0
     _Sn2_2_2 = 0.6666666666666666 + _hc2_0
@@ -267,7 +267,7 @@ def Mdot(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 79 ops (24 add, 51 mul, 0 div, 4 function).
+    Cost: 73 ops (25 add, 44 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'Mdot', 'q')
     qd = _argument(qd, 3, 'Mdot', 'qd')
@@ -293,13 +293,13 @@ def Mdot(q, qd):
     _t3 = -0.5*c3*qd3*s2
     _Rhc2_0_t = _t1 - _hc2_0*qd2*s2 + _t2 + _t3
     _hc1_0_t = _Rhc2_0_t - 2*qd2*s2
-    _Rhc2_1_t = _hc2_0_t*s2 + _hc2_0*c2*qd2 + 0.5*c2*c3*qd3 - 0.5*qd2*s2*s3
-    _Ic1_22_t = 2*_Rhc2_0_t*c2 + 2*_Rhc2_1_t*s2 - 2*_Rhc2_0*qd2*s2 + 2*_Rhc2_1*c2*qd2
+    _Rhc2_1_t = _hc2_0_t*s2 + _hc2_0*c2*qd2 + 0.5*(c2*c3*qd3 - qd2*s2*s3)
+    _Ic1_22_t = 2*(_Rhc2_0_t*c2 + _Rhc2_1_t*s2 - _Rhc2_0*qd2*s2 + _Rhc2_1*c2*qd2)
     _Sn1_1_2_t = _Ic1_22_t + _hc1_0_t
     _M1_1_t = _Sn1_1_2_t + _hc1_0_t
     _Sf2_1_1_t = _t1 - _Sf2_2_1*qd2*s2 + _t2 + _t3
     _M1_2_t = _Sf2_1_1_t + 2*_hc2_0_t
-    _Sf3_1_1_t = _t2 - 0.5*c2*qd3*s3 - 0.5*c3*qd2*s2 + _t3
+    _Sf3_1_1_t = _t2 + 0.5*(-c2*qd3*s3 - c3*qd2*s2) + _t3
     _Sn3_1_2_t = _t0
     _M1_3_t = _Sf3_1_1_t + _Sn3_1_2_t
     _M2_3_t = _t0
@@ -322,7 +322,7 @@ def dTdq(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 94 ops (30 add, 60 mul, 0 div, 4 function).
+    Cost: 84 ops (30 add, 50 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'dTdq', 'q')
     qd = _argument(qd, 3, 'dTdq', 'qd')
@@ -347,7 +347,7 @@ def dTdq(q, qd):
     _Rhc2_0_q2 = -_hc2_0*s2 + _t2
     _hc1_0_q2 = _Rhc2_0_q2 - 2*s2
     _Rhc2_1_q2 = _t1
-    _Ic1_22_q2 = -2*_Rhc2_0*s2 + 2*_Rhc2_0_q2*c2 + 2*_Rhc2_1*c2 + 2*_Rhc2_1_q2*s2
+    _Ic1_22_q2 = 2*(-_Rhc2_0*s2 + _Rhc2_0_q2*c2 + _Rhc2_1*c2 + _Rhc2_1_q2*s2)
     _Sn1_1_2_q2 = _Ic1_22_q2 + _hc1_0_q2
     _M1_1_q2 = _Sn1_1_2_q2 + _hc1_0_q2
     _Sf2_1_1_q2 = -_Sf2_2_1*s2 + _t2
@@ -355,7 +355,7 @@ def dTdq(q, qd):
     _Sf3_1_1_q2 = _t3
     _Rhc2_0_q3 = _t3
     _Rhc2_1_q3 = 0.5*c2*c3 + _t0
-    _Ic1_22_q3 = 2*_Rhc2_0_q3*c2 + 2*_Rhc2_1_q3*s2
+    _Ic1_22_q3 = 2*(_Rhc2_0_q3*c2 + _Rhc2_1_q3*s2)
     _Sn1_1_2_q3 = _Ic1_22_q3 + _Rhc2_0_q3
     _M1_1_q3 = _Rhc2_0_q3 + _Sn1_1_2_q3
     _Sf2_1_1_q3 = _t3
@@ -363,8 +363,8 @@ def dTdq(q, qd):
     _Sf3_1_1_q3 = _t3
     _M1_3_q3 = _Sf3_1_1_q3 - 0.5*s3
     out = numpy.zeros(shape + (3,))
-    out[..., 1] = (1/2)*qd1*(_M1_1_q2*qd1 + _Sf2_1_1_q2*qd2 + _Sf3_1_1_q2*qd3) + (1/2)*_Sf2_1_1_q2*qd1*qd2 + (1/2)*_Sf3_1_1_q2*qd1*qd3
-    out[..., 2] = (1/2)*qd1*(_M1_1_q3*qd1 + _M1_2_q3*qd2 + _M1_3_q3*qd3) + (1/2)*qd2*(_M1_2_q3*qd1 - 0.5*qd3*s3 - 1.0*qd2*s3) + (1/2)*qd3*(_M1_3_q3*qd1 - 0.5*qd2*s3)
+    out[..., 1] = (1/2)*(qd1*(_M1_1_q2*qd1 + _Sf2_1_1_q2*qd2 + _Sf3_1_1_q2*qd3) + _Sf2_1_1_q2*qd1*qd2 + _Sf3_1_1_q2*qd1*qd3)
+    out[..., 2] = (1/2)*(qd1*(_M1_1_q3*qd1 + _M1_2_q3*qd2 + _M1_3_q3*qd3) + qd2*(_M1_2_q3*qd1 - 0.5*qd3*s3 - 1.0*qd2*s3) + qd3*(_M1_3_q3*qd1 - 0.5*qd2*s3))
     return out
 
 
@@ -374,7 +374,7 @@ def gravity(q):
     Arguments:
     q: array (..., 3): joint positions (rad or m)
 
-    Cost: 53 ops (20 add, 27 mul, 0 div, 6 function).
+    Cost: 47 ops (23 add, 18 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'gravity', 'q')
     shape = numpy.broadcast_shapes(q.shape[:-1])
@@ -411,8 +411,8 @@ def gravity(q):
     _p3_1_q3 = _t8
     _R3_10_q3 = _t8
     out = numpy.zeros(shape + (3,))
-    out[..., 0] = 4.905*c1 + 9.81*_p2_1_q1 + 9.81*_p3_1_q1 - 4.905*_R2_10_q1 - 4.905*_R3_10_q1
-    out[..., 1] = 9.81*_p2_1_q2 + 9.81*_p3_1_q2 - 4.905*_R2_10_q2 - 4.905*_R3_10_q2
+    out[..., 0] = 4.905*(c1 - _R2_10_q1 - _R3_10_q1) + 9.81*(_p2_1_q1 + _p3_1_q1)
+    out[..., 1] = 9.81*(_p2_1_q2 + _p3_1_q2) + 4.905*(-_R2_10_q2 - _R3_10_q2)
     out[..., 2] = 9.81*_p3_1_q3 - 4.905*_R3_10_q3
     return out
 
@@ -425,7 +425,7 @@ def coriolis(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 102 ops (32 add, 66 mul, 0 div, 4 function).
+    Cost: 89 ops (32 add, 53 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'coriolis', 'q')
     qd = _argument(qd, 3, 'coriolis', 'qd')
@@ -450,7 +450,7 @@ def coriolis(q, qd):
     _Rhc2_0_q2 = -_hc2_0*s2 + _t2
     _hc1_0_q2 = _Rhc2_0_q2 - 2*s2
     _Rhc2_1_q2 = _t1
-    _Ic1_22_q2 = -2*_Rhc2_0*s2 + 2*_Rhc2_0_q2*c2 + 2*_Rhc2_1*c2 + 2*_Rhc2_1_q2*s2
+    _Ic1_22_q2 = 2*(-_Rhc2_0*s2 + _Rhc2_0_q2*c2 + _Rhc2_1*c2 + _Rhc2_1_q2*s2)
     _Sn1_1_2_q2 = _Ic1_22_q2 + _hc1_0_q2
     _M1_1_q2 = _Sn1_1_2_q2 + _hc1_0_q2
     _Sf2_1_1_q2 = -_Sf2_2_1*s2 + _t2
@@ -458,7 +458,7 @@ def coriolis(q, qd):
     _Sf3_1_1_q2 = _t3
     _Rhc2_0_q3 = _t3
     _Rhc2_1_q3 = 0.5*c2*c3 + _t0
-    _Ic1_22_q3 = 2*_Rhc2_0_q3*c2 + 2*_Rhc2_1_q3*s2
+    _Ic1_22_q3 = 2*(_Rhc2_0_q3*c2 + _Rhc2_1_q3*s2)
     _Sn1_1_2_q3 = _Ic1_22_q3 + _Rhc2_0_q3
     _M1_1_q3 = _Rhc2_0_q3 + _Sn1_1_2_q3
     _Sf2_1_1_q3 = _t3
@@ -470,13 +470,13 @@ def coriolis(q, qd):
     _t6 = -0.5*qd3*s3
     _t7 = _Sf3_1_1_q2 - _M1_2_q3
     out = numpy.zeros(shape + (3, 3))
-    out[..., 0, 0] = (1/2)*_M1_1_q2*qd2 + (1/2)*_M1_1_q3*qd3
-    out[..., 0, 1] = _Sf2_1_1_q2*qd2 + (1/2)*_M1_1_q2*qd1 + (1/2)*qd3*_t4
-    out[..., 0, 2] = _M1_3_q3*qd3 + (1/2)*_M1_1_q3*qd1 + (1/2)*qd2*_t4
-    out[..., 1, 0] = (1/2)*qd3*_t5 - 1/2*_M1_1_q2*qd1
+    out[..., 0, 0] = (1/2)*(_M1_1_q2*qd2 + _M1_1_q3*qd3)
+    out[..., 0, 1] = _Sf2_1_1_q2*qd2 + (1/2)*(_M1_1_q2*qd1 + qd3*_t4)
+    out[..., 0, 2] = _M1_3_q3*qd3 + (1/2)*(_M1_1_q3*qd1 + qd2*_t4)
+    out[..., 1, 0] = (1/2)*(qd3*_t5 - _M1_1_q2*qd1)
     out[..., 1, 1] = _t6
     out[..., 1, 2] = (1/2)*qd1*_t5 - 0.5*qd2*s3 + _t6
-    out[..., 2, 0] = (1/2)*qd2*_t7 - 1/2*_M1_1_q3*qd1
+    out[..., 2, 0] = (1/2)*(qd2*_t7 - _M1_1_q3*qd1)
     out[..., 2, 1] = (1/2)*qd1*_t7 + 0.5*qd2*s3
     return out
 
@@ -505,7 +505,7 @@ def kinetic_energy(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 67 ops (28 add, 35 mul, 0 div, 4 function).
+    Cost: 62 ops (28 add, 30 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'kinetic_energy', 'q')
     qd = _argument(qd, 3, 'kinetic_energy', 'qd')
@@ -525,7 +525,7 @@ def kinetic_energy(q, qd):
     _Rhc2_0 = _hc2_0*c2 + _t0
     _Rhc2_1 = _hc2_0*s2 + 0.5*c2*s3
     _hc1_0 = -0.5 + _Rhc2_0 + 2*c2
-    _Ic1_22 = 1.0 + 2*(c2*c2) + 2*(s2*s2) + 2*_Rhc2_0*c2 + 2*_Rhc2_1*s2
+    _Ic1_22 = 1.0 + 2*(c2*c2 + s2*s2 + _Rhc2_0*c2 + _Rhc2_1*s2)
     _Sn1_1_2 = _Ic1_22 + _hc1_0
     _Sf1_1_1 = 3 + _hc1_0
     _Sn2_2_2 = 0.6666666666666666 + _hc2_0
@@ -542,7 +542,7 @@ def kinetic_energy(q, qd):
     _M2_2 = _t1
     _M2_3 = _t2
     out = numpy.zeros(shape + ())
-    out[...] = (1/2)*qd1*(_M1_1*qd1 + _M1_2*qd2 + _M1_3*qd3) + (1/2)*qd2*(_M1_2*qd1 + _M2_2*qd2 + _M2_3*qd3) + (1/2)*qd3*(0.3333333333333333*qd3 + _M1_3*qd1 + _M2_3*qd2)
+    out[...] = (1/2)*(qd1*(_M1_1*qd1 + _M1_2*qd2 + _M1_3*qd3) + qd2*(_M1_2*qd1 + _M2_2*qd2 + _M2_3*qd3) + qd3*(0.3333333333333333*qd3 + _M1_3*qd1 + _M2_3*qd2))
     return out
 
 
@@ -552,7 +552,7 @@ def potential_energy(q):
     Arguments:
     q: array (..., 3): joint positions (rad or m)
 
-    Cost: 29 ops (11 add, 12 mul, 0 div, 6 function).
+    Cost: 25 ops (11 add, 8 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'potential_energy', 'q')
     shape = numpy.broadcast_shapes(q.shape[:-1])
@@ -575,7 +575,7 @@ def potential_energy(q):
     _R3_10 = _t2 + _t3
     _p3_1 = _p2_1 + _t2 + _t3
     out = numpy.zeros(shape + ())
-    out[...] = 4.905*s1 + 9.81*_p2_1 + 9.81*_p3_1 - 4.905*_R2_10 - 4.905*_R3_10
+    out[...] = 4.905*(s1 - _R2_10 - _R3_10) + 9.81*(_p2_1 + _p3_1)
     return out
 
 
@@ -587,7 +587,7 @@ def nonlinear_effects(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 61 ops (22 add, 33 mul, 0 div, 6 function).
+    Cost: 54 ops (22 add, 26 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'nonlinear_effects', 'q')
     qd = _argument(qd, 3, 'nonlinear_effects', 'qd')
@@ -617,7 +617,7 @@ def nonlinear_effects(q, qd):
     _h_F3_0 = _h_vd3_0 + 0.5*_t1
     _h_f2_0 = _h_F2_0 + _h_F3_0*c3 - _h_vd3_1*s3
     _h_f2_1 = _h_vd2_1 + _h_F3_0*s3 + _h_vd3_1*c3
-    _h_n2_2 = 0.5*_h_vd3_1 - 0.5*_h_vd2_1
+    _h_n2_2 = 0.5*(_h_vd3_1 - _h_vd2_1)
     _h_f1_1 = 9.81*c1 + _h_f2_0*s2 + _h_f2_1*c2
     _h_n1_2 = _h_f2_1 + _h_n2_2 - 4.905*c1
     out = numpy.zeros(shape + (3,))
@@ -636,7 +636,7 @@ def inverse_dynamics(q, qd, qdd):
     qd: array (..., 3): joint velocities
     qdd: array (..., 3): joint accelerations
 
-    Cost: 77 ops (35 add, 36 mul, 0 div, 6 function).
+    Cost: 71 ops (35 add, 30 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'inverse_dynamics', 'q')
     qd = _argument(qd, 3, 'inverse_dynamics', 'qd')

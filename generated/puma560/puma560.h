@@ -17,19 +17,19 @@
  * 
  * Operations after common-subexpression elimination:
  *   function             adds   muls  divs funcs  total
- *   fk                     34     91     0    12    137
- *   jacobian               37     94     0    10    141
- *   jacobian_dot          116    311     0    10    437
- *   M                     126    218     0    10    354
- *   Mdot                  289    683     0    10    982
- *   dTdq                  390    757     0    10   1157
- *   gravity                21     47     0     8     76
- *   coriolis              454    900     0    10   1364
+ *   fk                     39     69     0    12    120
+ *   jacobian               46     65     0    10    121
+ *   jacobian_dot          125    228     0    10    363
+ *   M                     139    188     0    10    337
+ *   Mdot                  313    567     0    10    890
+ *   dTdq                  412    638     0    10   1060
+ *   gravity                25     38     0     8     71
+ *   coriolis              475    709     0    10   1194
  *   friction                6     12     0     6     24
- *   kinetic_energy        157    260     0    10    427
- *   potential_energy       14     23     0     7     44
- *   nonlinear_effects     190    336     0    16    542
- *   inverse_dynamics      213    358     0    16    587
+ *   kinetic_energy        165    226     0    10    401
+ *   potential_energy       14     20     0     7     41
+ *   nonlinear_effects     207    264     0    16    487
+ *   inverse_dynamics      231    277     0    16    524
  *
  * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
  * caller-owned double arrays, row-major.
@@ -45,7 +45,7 @@
  * Pose of the last frame {n} in the base frame {0}: 4x4 homogeneous transform.
  * q: 6 doubles (joint positions (rad or m))
  * out: 16 doubles, 4 x 4, row-major
- * Cost: 137 ops (34 add, 91 mul, 0 div, 12 function).
+ * Cost: 120 ops (39 add, 69 mul, 0 div, 12 function).
  */
 void puma560_fk(const double *q, double *out);
 
@@ -60,7 +60,7 @@ void puma560_fk_batch(size_t count, const double *q, double *out);
  * axes.
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 141 ops (37 add, 94 mul, 0 div, 10 function).
+ * Cost: 121 ops (46 add, 65 mul, 0 div, 10 function).
  */
 void puma560_jacobian(const double *q, double *out);
 
@@ -75,7 +75,7 @@ void puma560_jacobian_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 437 ops (116 add, 311 mul, 0 div, 10 function).
+ * Cost: 363 ops (125 add, 228 mul, 0 div, 10 function).
  */
 void puma560_jacobian_dot(const double *q, const double *qd, double *out);
 
@@ -90,7 +90,7 @@ void puma560_jacobian_dot_batch(size_t count, const double *q, const double *qd,
  * bodies).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 354 ops (126 add, 218 mul, 0 div, 10 function).
+ * Cost: 337 ops (139 add, 188 mul, 0 div, 10 function).
  */
 void puma560_M(const double *q, double *out);
 
@@ -105,7 +105,7 @@ void puma560_M_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 982 ops (289 add, 683 mul, 0 div, 10 function).
+ * Cost: 890 ops (313 add, 567 mul, 0 div, 10 function).
  */
 void puma560_Mdot(const double *q, const double *qd, double *out);
 
@@ -120,7 +120,7 @@ void puma560_Mdot_batch(size_t count, const double *q, const double *qd, double 
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 1157 ops (390 add, 757 mul, 0 div, 10 function).
+ * Cost: 1060 ops (412 add, 638 mul, 0 div, 10 function).
  */
 void puma560_dTdq(const double *q, const double *qd, double *out);
 
@@ -134,7 +134,7 @@ void puma560_dTdq_batch(size_t count, const double *q, const double *qd, double 
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
  * q: 6 doubles (joint positions (rad or m))
  * out: 6 doubles, 6, row-major
- * Cost: 76 ops (21 add, 47 mul, 0 div, 8 function).
+ * Cost: 71 ops (25 add, 38 mul, 0 div, 8 function).
  */
 void puma560_gravity(const double *q, double *out);
 
@@ -150,7 +150,7 @@ void puma560_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 1364 ops (454 add, 900 mul, 0 div, 10 function).
+ * Cost: 1194 ops (475 add, 709 mul, 0 div, 10 function).
  */
 void puma560_coriolis(const double *q, const double *qd, double *out);
 
@@ -179,7 +179,7 @@ void puma560_friction_batch(size_t count, const double *qd, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 427 ops (157 add, 260 mul, 0 div, 10 function).
+ * Cost: 401 ops (165 add, 226 mul, 0 div, 10 function).
  */
 void puma560_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -193,7 +193,7 @@ void puma560_kinetic_energy_batch(size_t count, const double *q, const double *q
  * Potential energy V, scalar (J), zero with every centre of mass at the base origin.
  * q: 6 doubles (joint positions (rad or m))
  * out: 1 doubles, scalar, row-major
- * Cost: 44 ops (14 add, 23 mul, 0 div, 7 function).
+ * Cost: 41 ops (14 add, 20 mul, 0 div, 7 function).
  */
 void puma560_potential_energy(const double *q, double *out);
 
@@ -209,7 +209,7 @@ void puma560_potential_energy_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 542 ops (190 add, 336 mul, 0 div, 16 function).
+ * Cost: 487 ops (207 add, 264 mul, 0 div, 16 function).
  */
 void puma560_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -226,7 +226,7 @@ void puma560_nonlinear_effects_batch(size_t count, const double *q, const double
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 587 ops (213 add, 358 mul, 0 div, 16 function).
+ * Cost: 524 ops (231 add, 277 mul, 0 div, 16 function).
  */
 void puma560_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

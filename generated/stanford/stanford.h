@@ -17,19 +17,19 @@
  * 
  * Operations after common-subexpression elimination:
  *   function             adds   muls  divs funcs  total
- *   fk                     19     53     0    10     82
- *   jacobian               12     37     0     8     57
- *   jacobian_dot           43    139     0     8    190
- *   M                      75    149     0     8    232
- *   Mdot                  161    394     0     8    563
- *   dTdq                  209    455     0     8    672
- *   gravity                 6     26     0     6     38
- *   coriolis              258    556     0     8    822
+ *   fk                     21     43     0    10     74
+ *   jacobian               17     29     0     8     54
+ *   jacobian_dot           50    111     0     8    169
+ *   M                      95    113     0     8    216
+ *   Mdot                  185    319     0     8    512
+ *   dTdq                  224    346     0     8    578
+ *   gravity                11     19     0     6     36
+ *   coriolis              280    398     0     8    686
  *   friction                0      0     0     0      0
- *   kinetic_energy        104    191     0     8    303
- *   potential_energy        6     11     0     6     23
- *   nonlinear_effects     147    267     0     8    422
- *   inverse_dynamics      166    286     0     8    460
+ *   kinetic_energy        110    150     0     8    268
+ *   potential_energy        8      9     0     6     23
+ *   nonlinear_effects     161    206     0     8    375
+ *   inverse_dynamics      181    220     0     8    409
  *
  * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
  * caller-owned double arrays, row-major.
@@ -45,7 +45,7 @@
  * Pose of the last frame {n} in the base frame {0}: 4x4 homogeneous transform.
  * q: 6 doubles (joint positions (rad or m))
  * out: 16 doubles, 4 x 4, row-major
- * Cost: 82 ops (19 add, 53 mul, 0 div, 10 function).
+ * Cost: 74 ops (21 add, 43 mul, 0 div, 10 function).
  */
 void stanford_fk(const double *q, double *out);
 
@@ -60,7 +60,7 @@ void stanford_fk_batch(size_t count, const double *q, double *out);
  * axes.
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 57 ops (12 add, 37 mul, 0 div, 8 function).
+ * Cost: 54 ops (17 add, 29 mul, 0 div, 8 function).
  */
 void stanford_jacobian(const double *q, double *out);
 
@@ -75,7 +75,7 @@ void stanford_jacobian_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 190 ops (43 add, 139 mul, 0 div, 8 function).
+ * Cost: 169 ops (50 add, 111 mul, 0 div, 8 function).
  */
 void stanford_jacobian_dot(const double *q, const double *qd, double *out);
 
@@ -90,7 +90,7 @@ void stanford_jacobian_dot_batch(size_t count, const double *q, const double *qd
  * bodies).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 232 ops (75 add, 149 mul, 0 div, 8 function).
+ * Cost: 216 ops (95 add, 113 mul, 0 div, 8 function).
  */
 void stanford_M(const double *q, double *out);
 
@@ -105,7 +105,7 @@ void stanford_M_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 563 ops (161 add, 394 mul, 0 div, 8 function).
+ * Cost: 512 ops (185 add, 319 mul, 0 div, 8 function).
  */
 void stanford_Mdot(const double *q, const double *qd, double *out);
 
@@ -120,7 +120,7 @@ void stanford_Mdot_batch(size_t count, const double *q, const double *qd, double
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 672 ops (209 add, 455 mul, 0 div, 8 function).
+ * Cost: 578 ops (224 add, 346 mul, 0 div, 8 function).
  */
 void stanford_dTdq(const double *q, const double *qd, double *out);
 
@@ -134,7 +134,7 @@ void stanford_dTdq_batch(size_t count, const double *q, const double *qd, double
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
  * q: 6 doubles (joint positions (rad or m))
  * out: 6 doubles, 6, row-major
- * Cost: 38 ops (6 add, 26 mul, 0 div, 6 function).
+ * Cost: 36 ops (11 add, 19 mul, 0 div, 6 function).
  */
 void stanford_gravity(const double *q, double *out);
 
@@ -150,7 +150,7 @@ void stanford_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 822 ops (258 add, 556 mul, 0 div, 8 function).
+ * Cost: 686 ops (280 add, 398 mul, 0 div, 8 function).
  */
 void stanford_coriolis(const double *q, const double *qd, double *out);
 
@@ -179,7 +179,7 @@ void stanford_friction_batch(size_t count, const double *qd, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 303 ops (104 add, 191 mul, 0 div, 8 function).
+ * Cost: 268 ops (110 add, 150 mul, 0 div, 8 function).
  */
 void stanford_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -193,7 +193,7 @@ void stanford_kinetic_energy_batch(size_t count, const double *q, const double *
  * Potential energy V, scalar (J), zero with every centre of mass at the base origin.
  * q: 6 doubles (joint positions (rad or m))
  * out: 1 doubles, scalar, row-major
- * Cost: 23 ops (6 add, 11 mul, 0 div, 6 function).
+ * Cost: 23 ops (8 add, 9 mul, 0 div, 6 function).
  */
 void stanford_potential_energy(const double *q, double *out);
 
@@ -209,7 +209,7 @@ void stanford_potential_energy_batch(size_t count, const double *q, double *out)
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 422 ops (147 add, 267 mul, 0 div, 8 function).
+ * Cost: 375 ops (161 add, 206 mul, 0 div, 8 function).
  */
 void stanford_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -226,7 +226,7 @@ void stanford_nonlinear_effects_batch(size_t count, const double *q, const doubl
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 460 ops (166 add, 286 mul, 0 div, 8 function).
+ * Cost: 409 ops (181 add, 220 mul, 0 div, 8 function).
  */
 void stanford_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

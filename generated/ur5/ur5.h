@@ -18,19 +18,19 @@
  * 
  * Operations after common-subexpression elimination:
  *   function             adds   muls  divs funcs  total
- *   fk                     37     97     0    12    146
- *   jacobian               50    121     0    10    181
- *   jacobian_dot          154    377     0    10    541
- *   M                     115    192     0    10    317
- *   Mdot                  285    629     0    10    924
- *   dTdq                  367    686     0    10   1063
- *   gravity                30     60     0     8     98
- *   coriolis              422    816     0    10   1248
+ *   fk                     47     72     0    12    131
+ *   jacobian               67     79     0    10    156
+ *   jacobian_dot          169    271     0    10    450
+ *   M                     120    177     0    10    307
+ *   Mdot                  299    536     0    10    845
+ *   dTdq                  387    581     0    10    978
+ *   gravity                35     50     0     8     93
+ *   coriolis              444    640     0    10   1094
  *   friction                0      0     0     0      0
- *   kinetic_energy        148    234     0    10    392
- *   potential_energy       17     27     0     7     51
- *   nonlinear_effects     194    344     0    10    548
- *   inverse_dynamics      211    357     0    10    578
+ *   kinetic_energy        153    211     0    10    374
+ *   potential_energy       19     23     0     7     49
+ *   nonlinear_effects     213    269     0    10    492
+ *   inverse_dynamics      230    277     0    10    517
  *
  * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
  * caller-owned double arrays, row-major.
@@ -46,7 +46,7 @@
  * Pose of the last frame {n} in the base frame {0}: 4x4 homogeneous transform.
  * q: 6 doubles (joint positions (rad or m))
  * out: 16 doubles, 4 x 4, row-major
- * Cost: 146 ops (37 add, 97 mul, 0 div, 12 function).
+ * Cost: 131 ops (47 add, 72 mul, 0 div, 12 function).
  */
 void ur5_fk(const double *q, double *out);
 
@@ -61,7 +61,7 @@ void ur5_fk_batch(size_t count, const double *q, double *out);
  * axes.
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 181 ops (50 add, 121 mul, 0 div, 10 function).
+ * Cost: 156 ops (67 add, 79 mul, 0 div, 10 function).
  */
 void ur5_jacobian(const double *q, double *out);
 
@@ -76,7 +76,7 @@ void ur5_jacobian_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 541 ops (154 add, 377 mul, 0 div, 10 function).
+ * Cost: 450 ops (169 add, 271 mul, 0 div, 10 function).
  */
 void ur5_jacobian_dot(const double *q, const double *qd, double *out);
 
@@ -91,7 +91,7 @@ void ur5_jacobian_dot_batch(size_t count, const double *q, const double *qd, dou
  * bodies).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 317 ops (115 add, 192 mul, 0 div, 10 function).
+ * Cost: 307 ops (120 add, 177 mul, 0 div, 10 function).
  */
 void ur5_M(const double *q, double *out);
 
@@ -106,7 +106,7 @@ void ur5_M_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 924 ops (285 add, 629 mul, 0 div, 10 function).
+ * Cost: 845 ops (299 add, 536 mul, 0 div, 10 function).
  */
 void ur5_Mdot(const double *q, const double *qd, double *out);
 
@@ -121,7 +121,7 @@ void ur5_Mdot_batch(size_t count, const double *q, const double *qd, double *out
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 1063 ops (367 add, 686 mul, 0 div, 10 function).
+ * Cost: 978 ops (387 add, 581 mul, 0 div, 10 function).
  */
 void ur5_dTdq(const double *q, const double *qd, double *out);
 
@@ -135,7 +135,7 @@ void ur5_dTdq_batch(size_t count, const double *q, const double *qd, double *out
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
  * q: 6 doubles (joint positions (rad or m))
  * out: 6 doubles, 6, row-major
- * Cost: 98 ops (30 add, 60 mul, 0 div, 8 function).
+ * Cost: 93 ops (35 add, 50 mul, 0 div, 8 function).
  */
 void ur5_gravity(const double *q, double *out);
 
@@ -151,7 +151,7 @@ void ur5_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 1248 ops (422 add, 816 mul, 0 div, 10 function).
+ * Cost: 1094 ops (444 add, 640 mul, 0 div, 10 function).
  */
 void ur5_coriolis(const double *q, const double *qd, double *out);
 
@@ -180,7 +180,7 @@ void ur5_friction_batch(size_t count, const double *qd, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 392 ops (148 add, 234 mul, 0 div, 10 function).
+ * Cost: 374 ops (153 add, 211 mul, 0 div, 10 function).
  */
 void ur5_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -194,7 +194,7 @@ void ur5_kinetic_energy_batch(size_t count, const double *q, const double *qd, d
  * Potential energy V, scalar (J), zero with every centre of mass at the base origin.
  * q: 6 doubles (joint positions (rad or m))
  * out: 1 doubles, scalar, row-major
- * Cost: 51 ops (17 add, 27 mul, 0 div, 7 function).
+ * Cost: 49 ops (19 add, 23 mul, 0 div, 7 function).
  */
 void ur5_potential_energy(const double *q, double *out);
 
@@ -210,7 +210,7 @@ void ur5_potential_energy_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 548 ops (194 add, 344 mul, 0 div, 10 function).
+ * Cost: 492 ops (213 add, 269 mul, 0 div, 10 function).
  */
 void ur5_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -227,7 +227,7 @@ void ur5_nonlinear_effects_batch(size_t count, const double *q, const double *qd
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 578 ops (211 add, 357 mul, 0 div, 10 function).
+ * Cost: 517 ops (230 add, 277 mul, 0 div, 10 function).
  */
 void ur5_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

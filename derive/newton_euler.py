@@ -10,20 +10,22 @@ Joint i, in frame-{i} axes: unit axis u_i through the point A_i, with r_i = o_i 
                r = (a, d sin alpha, d cos alpha);
   modified DH: the axis is z_i through o_i: u = (0, 0, 1), r = 0.
 
-Outward (gravity enters as the base acceleration vd_0 = -g):
+Outward (gravity enters as the base acceleration vd_0 = -g), with Khalil's
+U = [wd x] + [w x]^2, so that wd x p + w x (w x p) = U p for any vector p fixed in the
+link (its six products w_j w_k are shared by every such p and by the force):
   w_i  = R^T w_{i-1} + qd u                                  (prismatic: no qd u)
   wd_i = R^T wd_{i-1} + qdd u + (R^T w_{i-1}) x qd u          (prismatic: R^T wd_{i-1})
        = R^T wd_{i-1} + qdd u + w_i x qd u
-  revolute:  vd_i = R^T (vd_{i-1} + wd_{i-1} x pA + w_{i-1} x (w_{i-1} x pA))
-                    + wd_i x r + w_i x (w_i x r),   pA = p - R r (A_i in frame {i-1})
-  prismatic: vd_i = R^T (vd_{i-1} + wd_{i-1} x p + w_{i-1} x (w_{i-1} x p))
-                    + 2 w_i x qd u + qdd u
+  a_i  = vd_{i-1} + U_{i-1} pA   the acceleration of A_i, frame-{i-1} axes, named
+                                 (pA = p - R r; prismatic: the point o_i, pA = p)
+  revolute:  vd_i = R^T a_i + U_i r
+  prismatic: vd_i = R^T a_i + 2 w_i x qd u + qdd u
   the link's momentum rate, with h = m c and I about o_i (derive.inertia, linear in them):
-  F_i = m vd_i + wd_i x h + w_i x (w_i x h),  N_i = I wd_i + w_i x (I w_i) + h x vd_i
-  (numeric tables: F_i = m ac_i, N_i = Ic wd_i + w_i x (Ic w_i) + c x F_i with the
-  centre-of-mass acceleration ac_i and Ic about it: the same wrench, fewer operations)
+  F_i = m vd_i + U_i h,  N_i = I wd_i + w_i x (I w_i) + h x vd_i
+  (numeric tables: F_i = m (vd_i + U_i c), N_i = Ic wd_i + w_i x (Ic w_i) + c x F_i with
+  Ic about the centre of mass: the same wrench, fewer operations)
 Inward (the wrench that links i..n need, about o_i, frame {i}):
-  f_i = F_i + R_{i+1} f_{i+1}
+  f_i = F_i + R_{i+1} f_{i+1}          (modified DH: R_{i+1} f_{i+1} named, used twice)
   n_i = N_i + R_{i+1} n_{i+1} + p_{i+1} x (R_{i+1} f_{i+1})
   tau_i = u . (n_i + r x f_i)   (revolute),   u . f_i   (prismatic)
 plus motor inertia Jm G^2 qdd and friction.
@@ -85,23 +87,27 @@ def joints(robot: Robot) -> tuple[Joint, ...]:
     return tuple(out)
 
 
-def transport(jt: Joint, n: sp.Matrix, f: sp.Matrix) -> tuple[sp.Matrix, sp.Matrix]:
+def transport(jt: Joint, n: sp.Matrix, f: sp.Matrix, program: Program | None = None,
+              name: str = "") -> tuple[sp.Matrix, sp.Matrix]:
     """A wrench (n about o_i, f; frame {i} axes) as the same wrench about o_{i-1} in
-    frame-{i-1} axes; jt is joint i."""
+    frame-{i-1} axes; jt is joint i. With a `program`, the rotated force of modified DH
+    is named `name` there: the moment's p x (R f) reuses it instead of expanding."""
     if jt.r_parent is not None:       # standard DH: cross in frame {i}, then rotate
         return jt.R * (n + cross(jt.r_parent, f)), jt.R * f
     f_par = jt.R * f
+    if program is not None:
+        f_par = program.bind_matrix(name, sp.expand(f_par))
     return jt.R * n + cross(jt.p, f_par), f_par
 
 
-def velocities(robot: Robot, program: Program) -> tuple[sp.Matrix, ...]:
-    """Angular velocity w_i of each link in frame {i} (3x1), named _w{i}_{r}."""
+def velocities(robot: Robot, program: Program, name: str = "_w") -> tuple[sp.Matrix, ...]:
+    """Angular velocity w_i of each link in frame {i} (3x1), named {name}{i}_{r}."""
     _, qd, _ = symbols.joint_symbols(robot.n)
     w = sp.zeros(3, 1)
     out = []
     for i, jt in enumerate(joints(robot)):
         w = jt.R.T * w + (qd[i] * jt.u if jt.revolute else sp.zeros(3, 1))
-        w = program.bind_matrix(f"_w{i + 1}", w)
+        w = program.bind_matrix(f"{name}{i + 1}", w)
         out.append(w)
     return tuple(out)
 
@@ -112,49 +118,58 @@ def rnea(robot: Robot, program: Program, w: tuple[sp.Matrix, ...], qdd, tag: str
     accelerations `qdd` (symbols or zeros), for the links' `bodies` (derive.inertia),
     rigid bodies only (no motors, no friction).
 
-    Intermediates are named _{tag}_wd{i}_{r}, _{tag}_vd{i}_{r}, _{tag}_f{i}_{r}, ..."""
+    Intermediates are named _{tag}_wd{i}_{r}, _{tag}_U{i}_{rc}, _{tag}_aA{i}_{r},
+    _{tag}_vd{i}_{r}, _{tag}_f{i}_{r}, ..."""
     n = robot.n
     _, qd, _ = symbols.joint_symbols(n)
     js = joints(robot)
     zero = sp.zeros(3, 1)
-    w_prev, wd_prev = zero, zero
+    wd_prev = zero
+    U_prev = sp.zeros(3, 3)
     vd_prev = -sp.Matrix(robot.gravity) if gravity else zero
     F, N = [], []
     for i, jt in enumerate(js):
         Rt = jt.R.T
+        # the acceleration of the point A_i of the joint axis, frame-{i-1} axes, is
+        # vd_{i-1} + U_{i-1} (A_i - o_{i-1}), with U = [wd x] + [w x]^2 (Khalil's
+        # customized Newton-Euler): U is shared with the link's force
+        pA = jt.pA if jt.revolute else jt.p
+        aA = vd_prev + U_prev * pA
+        if any(e != 0 for e in pA):
+            aA = program.bind_matrix(f"_{tag}_aA{i + 1}", sp.expand(aA))
         if jt.revolute:
             # (R^T w_{i-1}) x qd u = w_i x qd u, since u x u = 0: reuses w_i
             wd = Rt * wd_prev + qdd[i] * jt.u + cross(w[i], qd[i] * jt.u)
-            wd = program.bind_matrix(f"_{tag}_wd{i + 1}", sp.expand(wd))
-            pA = jt.pA
-            vd = Rt * (vd_prev + cross(wd_prev, pA) + cross(w_prev, cross(w_prev, pA)))
-            vd += cross(wd, jt.r) + cross(w[i], cross(w[i], jt.r))
         else:
-            wd = program.bind_matrix(f"_{tag}_wd{i + 1}", sp.expand(Rt * wd_prev))
-            vd = Rt * (vd_prev + cross(wd_prev, jt.p) + cross(w_prev, cross(w_prev, jt.p)))
-            vd += 2 * cross(w[i], qd[i] * jt.u) + qdd[i] * jt.u
+            wd = Rt * wd_prev
+        wd = program.bind_matrix(f"_{tag}_wd{i + 1}", sp.expand(wd))
+        W = _skew(w[i])
+        U = program.bind_matrix(f"_{tag}_U{i + 1}", sp.expand(_skew(wd) + W * W))
+        if jt.revolute:
+            vd = Rt * aA + U * jt.r
+        else:
+            vd = Rt * aA + 2 * cross(w[i], qd[i] * jt.u) + qdd[i] * jt.u
         vd = program.bind_matrix(f"_{tag}_vd{i + 1}", sp.expand(vd))
         b = bodies[i]
         # the link's momentum rate about o_i: force and moment
         if b.c is None:
-            # symbolic parameters: name w x h and I w, whose expansion would cost more
-            wh = program.bind_matrix(f"_{tag}_wh{i + 1}", cross(w[i], b.h))
+            # symbolic parameters: I w is named, whose expansion would cost more
             Iw = program.bind_matrix(f"_{tag}_Iw{i + 1}", b.I * w[i])
-            F_i = b.m * vd + cross(wd, b.h) + cross(w[i], wh)
+            F_i = b.m * vd + U * b.h
             F_i = program.bind_matrix(f"_{tag}_F{i + 1}", sp.expand(F_i))
             N_i = b.I * wd + cross(w[i], Iw) + cross(b.h, vd)
         else:   # numeric: about the centre of mass, then moved to o_i (fewer operations)
-            F_i = b.m * (vd + cross(wd, b.c) + cross(w[i], cross(w[i], b.c)))
+            F_i = b.m * (vd + U * b.c)
             F_i = program.bind_matrix(f"_{tag}_F{i + 1}", sp.expand(F_i))
             N_i = b.Ic * wd + cross(w[i], b.Ic * w[i]) + cross(b.c, F_i)
         F.append(F_i)
         N.append(program.bind_matrix(f"_{tag}_N{i + 1}", sp.expand(N_i)))
-        w_prev, wd_prev, vd_prev = w[i], wd, vd
+        wd_prev, vd_prev, U_prev = wd, vd, U
     tau = [sp.S.Zero] * n
     f_next, n_next = zero, zero
     for i in reversed(range(n)):
         if i + 1 < n:
-            n_par, f_par = transport(js[i + 1], n_next, f_next)
+            n_par, f_par = transport(js[i + 1], n_next, f_next, program, f"_{tag}_fp{i + 1}")
             f, m = F[i] + f_par, N[i] + n_par
         else:
             f, m = F[i], N[i]

@@ -28,8 +28,8 @@
  *   friction                0      0     0     0      0
  *   kinetic_energy        235    294     0    12    541
  *   potential_energy       16     22     0    10     48
- *   nonlinear_effects     316    399     0    12    727
- *   inverse_dynamics      330    407     0    12    749
+ *   nonlinear_effects     285    331     0    12    628
+ *   inverse_dynamics      298    337     0    12    647
  *
  * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
  * caller-owned double arrays, row-major.
@@ -209,7 +209,7 @@ void panda_potential_energy_batch(size_t count, const double *q, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 7 doubles, 7, row-major
- * Cost: 727 ops (316 add, 399 mul, 0 div, 12 function).
+ * Cost: 628 ops (285 add, 331 mul, 0 div, 12 function).
  */
 void panda_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -226,7 +226,7 @@ void panda_nonlinear_effects_batch(size_t count, const double *q, const double *
  * qd: 7 doubles (joint velocities)
  * qdd: 7 doubles (joint accelerations)
  * out: 7 doubles, 7, row-major
- * Cost: 749 ops (330 add, 407 mul, 0 div, 12 function).
+ * Cost: 647 ops (298 add, 337 mul, 0 div, 12 function).
  */
 void panda_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from . import inertia, newton_euler, symbols
+from . import inertia, newton_euler, regroup, symbols
 from .calculus import Derivative
 from .energy import kinetic_energy, mass_matrix, potential_energy
 from .kinematics import Chain, chain, fk, jacobian
@@ -33,7 +33,9 @@ class Model:
     fk (4, 4) pose of frame {n} in {0}; jacobian, jacobian_dot (6, n), rows [omega; v],
     base axes; M, Mdot, C (n, n) joint space; dTdq, dVdq, friction, tau (n, 1); T, V scalars.
     rnea_tau, rnea_nonlinear (n, 1): the same tau and tau(qdd = 0) by recursive
-    Newton-Euler (derive.newton_euler), motors and friction included: fewer operations.
+    Newton-Euler (derive.newton_euler) in the joint frames, on the regrouped parameters
+    with symbolic inertia (derive.regroup), motors and friction included: fewer
+    operations.
     eom_M, eom_nonlinear, eom_tau: M, tau(qdd = 0) and tau as written by `method`
     (METHODS), which the generated M, nonlinear_effects and inverse_dynamics compute.
     """
@@ -186,8 +188,16 @@ def euler_lagrange(robot: Robot, mass: str = "crba", symbolic_inertia: bool = Fa
     w = newton_euler.velocities(robot, program)
     motors = sp.Matrix([link.motor_inertia * link.gear_ratio ** 2 * a
                         for link, a in zip(robot.links, qdd)])
-    rnea_tau = newton_euler.rnea(robot, program, w, qdd, "id", bodies) + motors + fr
-    rnea_nonlinear = newton_euler.rnea(robot, program, w, [0] * n, "h", bodies) + fr
+    # Newton-Euler in the joint frames (derive.regroup), with symbolic inertia on the
+    # regrouped parameters: the same torques in fewer operations
+    jrobot = regroup.joint_frame_robot(robot)
+    wj = w if jrobot is robot else newton_euler.velocities(jrobot, program, "_wJ")
+    if symbolic_inertia:
+        ne_bodies = regroup.regroup(robot, bodies, program)
+    else:
+        ne_bodies = regroup.numeric_in_joint_frames(robot, bodies)
+    rnea_tau = newton_euler.rnea(jrobot, program, wj, qdd, "id", ne_bodies) + motors + fr
+    rnea_nonlinear = newton_euler.rnea(jrobot, program, wj, [0] * n, "h", ne_bodies) + fr
     progress("Newton-Euler")
     if method == "newton-euler":
         eom = (M, rnea_nonlinear, rnea_tau, None)

@@ -297,16 +297,16 @@ void planar2r_nonlinear_effects(const double *q, const double *qd, double *out)
     const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
-    const double w2_2_ = qd1 + qd2;
+    const double wJ2_2_ = qd1 + qd2;
     const double h_U1_00_ = -qd1*qd1;
-    const double h_vd1_0_ = h_U1_00_ + 9.81*s1;
-    const double h_U2_00_ = -w2_2_*w2_2_;
-    const double h_vd2_0_ = h_U2_00_ + h_vd1_0_*c2 + 9.81*c1*s2;
-    const double h_vd2_1_ = -h_vd1_0_*s2 + 9.81*c1*c2;
-    const double h_F2_0_ = h_vd2_0_ - 0.5*h_U2_00_;
-    const double h_f1_1_ = 9.81*c1 + h_F2_0_*s2 + h_vd2_1_*c2;
-    const double h_n1_2_ = 0.5*h_vd2_1_ - 4.905*c1;
-    out[0] = h_f1_1_ + h_n1_2_;
+    const double h_aA2_0_ = h_U1_00_ + 9.81*s1;
+    const double h_U2_00_ = -wJ2_2_*wJ2_2_;
+    const double h_vd2_0_ = h_aA2_0_*c2 + 9.81*c1*s2;
+    const double h_vd2_1_ = -h_aA2_0_*s2 + 9.81*c1*c2;
+    const double h_F2_0_ = h_vd2_0_ + 0.5*h_U2_00_;
+    const double h_fp1_1_ = h_F2_0_*s2 + h_vd2_1_*c2;
+    const double h_n1_2_ = h_fp1_1_ + 0.5*h_vd2_1_ + 4.905*c1;
+    out[0] = h_n1_2_;
     out[1] = 0.5*h_vd2_1_;
 }
 
@@ -331,23 +331,23 @@ void planar2r_inverse_dynamics(const double *q, const double *qd, const double *
     const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
-    const double w2_2_ = qd1 + qd2;
+    const double wJ2_2_ = qd1 + qd2;
     const double id_U1_00_ = -qd1*qd1;
-    const double id_vd1_0_ = id_U1_00_ + 9.81*s1;
-    const double id_vd1_1_ = qdd1 + 9.81*c1;
-    const double id_F1_1_ = id_vd1_1_ - 0.5*qdd1;
-    const double id_N1_2_ = 0.08333333333333333*qdd1 - 0.5*id_F1_1_;
+    const double id_F1_1_ = 0.5*qdd1 + 9.81*c1;
+    const double id_N1_2_ = 0.5*id_F1_1_ + 0.08333333333333333*qdd1;
+    const double id_aA2_0_ = id_U1_00_ + 9.81*s1;
+    const double id_aA2_1_ = qdd1 + 9.81*c1;
     const double id_wd2_2_ = qdd1 + qdd2;
-    const double id_U2_00_ = -w2_2_*w2_2_;
-    const double id_vd2_0_ = id_U2_00_ + id_vd1_0_*c2 + id_vd1_1_*s2;
-    const double id_vd2_1_ = id_wd2_2_ + id_vd1_1_*c2 - id_vd1_0_*s2;
-    const double id_F2_0_ = id_vd2_0_ - 0.5*id_U2_00_;
-    const double id_F2_1_ = id_vd2_1_ - 0.5*id_wd2_2_;
-    const double id_N2_2_ = 0.08333333333333333*id_wd2_2_ - 0.5*id_F2_1_;
-    const double id_f1_1_ = id_F1_1_ + id_F2_0_*s2 + id_F2_1_*c2;
-    const double id_n1_2_ = id_F2_1_ + id_N1_2_ + id_N2_2_;
-    out[0] = id_f1_1_ + id_n1_2_;
-    out[1] = id_F2_1_ + id_N2_2_;
+    const double id_U2_00_ = -wJ2_2_*wJ2_2_;
+    const double id_vd2_0_ = id_aA2_0_*c2 + id_aA2_1_*s2;
+    const double id_vd2_1_ = id_aA2_1_*c2 - id_aA2_0_*s2;
+    const double id_F2_0_ = id_vd2_0_ + 0.5*id_U2_00_;
+    const double id_F2_1_ = id_vd2_1_ + 0.5*id_wd2_2_;
+    const double id_N2_2_ = 0.5*id_F2_1_ + 0.08333333333333333*id_wd2_2_;
+    const double id_fp1_1_ = id_F2_0_*s2 + id_F2_1_*c2;
+    const double id_n1_2_ = id_N1_2_ + id_N2_2_ + id_fp1_1_;
+    out[0] = id_n1_2_;
+    out[1] = id_N2_2_;
 }
 
 void planar2r_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out)

@@ -26,8 +26,8 @@
  *   friction                0      0     0     0      0
  *   kinetic_energy          8      9     0     1     18
  *   potential_energy        5      4     0     4     13
- *   nonlinear_effects      12     16     0     4     32
- *   inverse_dynamics       21     17     0     4     42
+ *   nonlinear_effects      10     15     0     4     29
+ *   inverse_dynamics       16     18     0     4     38
  *
  * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
  * caller-owned double arrays, row-major.
@@ -207,7 +207,7 @@ void planar2r_potential_energy_batch(size_t count, const double *q, double *out)
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 2 doubles, 2, row-major
- * Cost: 32 ops (12 add, 16 mul, 0 div, 4 function).
+ * Cost: 29 ops (10 add, 15 mul, 0 div, 4 function).
  */
 void planar2r_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -224,7 +224,7 @@ void planar2r_nonlinear_effects_batch(size_t count, const double *q, const doubl
  * qd: 2 doubles (joint velocities)
  * qdd: 2 doubles (joint accelerations)
  * out: 2 doubles, 2, row-major
- * Cost: 42 ops (21 add, 17 mul, 0 div, 4 function).
+ * Cost: 38 ops (16 add, 18 mul, 0 div, 4 function).
  */
 void planar2r_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

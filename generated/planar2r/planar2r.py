@@ -25,8 +25,8 @@ Operations after common-subexpression elimination:
   friction                0      0     0     0      0
   kinetic_energy          8      9     0     1     18
   potential_energy        5      4     0     4     13
-  nonlinear_effects      12     16     0     4     32
-  inverse_dynamics       21     17     0     4     42
+  nonlinear_effects      10     15     0     4     29
+  inverse_dynamics       16     18     0     4     38
 """
 
 import numpy
@@ -359,7 +359,7 @@ def nonlinear_effects(q, qd):
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
 
-    Cost: 32 ops (12 add, 16 mul, 0 div, 4 function).
+    Cost: 29 ops (10 add, 15 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'nonlinear_effects', 'q')
     qd = _argument(qd, 2, 'nonlinear_effects', 'qd')
@@ -372,17 +372,17 @@ def nonlinear_effects(q, qd):
     c1 = numpy.cos(q1)
     s2 = numpy.sin(q2)
     c2 = numpy.cos(q2)
-    _w2_2 = qd1 + qd2
+    _wJ2_2 = qd1 + qd2
     _h_U1_00 = -qd1*qd1
-    _h_vd1_0 = _h_U1_00 + 9.81*s1
-    _h_U2_00 = -_w2_2*_w2_2
-    _h_vd2_0 = _h_U2_00 + _h_vd1_0*c2 + 9.81*c1*s2
-    _h_vd2_1 = -_h_vd1_0*s2 + 9.81*c1*c2
-    _h_F2_0 = _h_vd2_0 - 0.5*_h_U2_00
-    _h_f1_1 = 9.81*c1 + _h_F2_0*s2 + _h_vd2_1*c2
-    _h_n1_2 = 0.5*_h_vd2_1 - 4.905*c1
+    _h_aA2_0 = _h_U1_00 + 9.81*s1
+    _h_U2_00 = -_wJ2_2*_wJ2_2
+    _h_vd2_0 = _h_aA2_0*c2 + 9.81*c1*s2
+    _h_vd2_1 = -_h_aA2_0*s2 + 9.81*c1*c2
+    _h_F2_0 = _h_vd2_0 + 0.5*_h_U2_00
+    _h_fp1_1 = _h_F2_0*s2 + _h_vd2_1*c2
+    _h_n1_2 = _h_fp1_1 + 0.5*_h_vd2_1 + 4.905*c1
     out = numpy.zeros(shape + (2,))
-    out[..., 0] = _h_f1_1 + _h_n1_2
+    out[..., 0] = _h_n1_2
     out[..., 1] = 0.5*_h_vd2_1
     return out
 
@@ -396,7 +396,7 @@ def inverse_dynamics(q, qd, qdd):
     qd: array (..., 2): joint velocities
     qdd: array (..., 2): joint accelerations
 
-    Cost: 42 ops (21 add, 17 mul, 0 div, 4 function).
+    Cost: 38 ops (16 add, 18 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'inverse_dynamics', 'q')
     qd = _argument(qd, 2, 'inverse_dynamics', 'qd')
@@ -412,24 +412,24 @@ def inverse_dynamics(q, qd, qdd):
     c1 = numpy.cos(q1)
     s2 = numpy.sin(q2)
     c2 = numpy.cos(q2)
-    _w2_2 = qd1 + qd2
+    _wJ2_2 = qd1 + qd2
     _id_U1_00 = -qd1*qd1
-    _id_vd1_0 = _id_U1_00 + 9.81*s1
-    _id_vd1_1 = qdd1 + 9.81*c1
-    _id_F1_1 = _id_vd1_1 - 0.5*qdd1
-    _id_N1_2 = 0.08333333333333333*qdd1 - 0.5*_id_F1_1
+    _id_F1_1 = 0.5*qdd1 + 9.81*c1
+    _id_N1_2 = 0.5*_id_F1_1 + 0.08333333333333333*qdd1
+    _id_aA2_0 = _id_U1_00 + 9.81*s1
+    _id_aA2_1 = qdd1 + 9.81*c1
     _id_wd2_2 = qdd1 + qdd2
-    _id_U2_00 = -_w2_2*_w2_2
-    _id_vd2_0 = _id_U2_00 + _id_vd1_0*c2 + _id_vd1_1*s2
-    _id_vd2_1 = _id_wd2_2 + _id_vd1_1*c2 - _id_vd1_0*s2
-    _id_F2_0 = _id_vd2_0 - 0.5*_id_U2_00
-    _id_F2_1 = _id_vd2_1 - 0.5*_id_wd2_2
-    _id_N2_2 = 0.08333333333333333*_id_wd2_2 - 0.5*_id_F2_1
-    _id_f1_1 = _id_F1_1 + _id_F2_0*s2 + _id_F2_1*c2
-    _id_n1_2 = _id_F2_1 + _id_N1_2 + _id_N2_2
+    _id_U2_00 = -_wJ2_2*_wJ2_2
+    _id_vd2_0 = _id_aA2_0*c2 + _id_aA2_1*s2
+    _id_vd2_1 = _id_aA2_1*c2 - _id_aA2_0*s2
+    _id_F2_0 = _id_vd2_0 + 0.5*_id_U2_00
+    _id_F2_1 = _id_vd2_1 + 0.5*_id_wd2_2
+    _id_N2_2 = 0.5*_id_F2_1 + 0.08333333333333333*_id_wd2_2
+    _id_fp1_1 = _id_F2_0*s2 + _id_F2_1*c2
+    _id_n1_2 = _id_N1_2 + _id_N2_2 + _id_fp1_1
     out = numpy.zeros(shape + (2,))
-    out[..., 0] = _id_f1_1 + _id_n1_2
-    out[..., 1] = _id_F2_1 + _id_N2_2
+    out[..., 0] = _id_n1_2
+    out[..., 1] = _id_N2_2
     return out
 
 

@@ -26,8 +26,8 @@
  *   friction                0      0     0     0      0
  *   kinetic_energy         28     30     0     4     62
  *   potential_energy       11      8     0     6     25
- *   nonlinear_effects      25     26     0     6     57
- *   inverse_dynamics       38     30     0     6     74
+ *   nonlinear_effects      22     25     0     6     53
+ *   inverse_dynamics       32     31     0     6     69
  *
  * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
  * caller-owned double arrays, row-major.
@@ -207,7 +207,7 @@ void planar3r_potential_energy_batch(size_t count, const double *q, double *out)
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 3 doubles, 3, row-major
- * Cost: 57 ops (25 add, 26 mul, 0 div, 6 function).
+ * Cost: 53 ops (22 add, 25 mul, 0 div, 6 function).
  */
 void planar3r_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -224,7 +224,7 @@ void planar3r_nonlinear_effects_batch(size_t count, const double *q, const doubl
  * qd: 3 doubles (joint velocities)
  * qdd: 3 doubles (joint accelerations)
  * out: 3 doubles, 3, row-major
- * Cost: 74 ops (38 add, 30 mul, 0 div, 6 function).
+ * Cost: 69 ops (32 add, 31 mul, 0 div, 6 function).
  */
 void planar3r_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

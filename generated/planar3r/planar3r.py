@@ -25,8 +25,8 @@ Operations after common-subexpression elimination:
   friction                0      0     0     0      0
   kinetic_energy         28     30     0     4     62
   potential_energy       11      8     0     6     25
-  nonlinear_effects      25     26     0     6     57
-  inverse_dynamics       38     30     0     6     74
+  nonlinear_effects      22     25     0     6     53
+  inverse_dynamics       32     31     0     6     69
 """
 
 import numpy
@@ -587,7 +587,7 @@ def nonlinear_effects(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 57 ops (25 add, 26 mul, 0 div, 6 function).
+    Cost: 53 ops (22 add, 25 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'nonlinear_effects', 'q')
     qd = _argument(qd, 3, 'nonlinear_effects', 'qd')
@@ -604,26 +604,29 @@ def nonlinear_effects(q, qd):
     c2 = numpy.cos(q2)
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
-    _w2_2 = qd1 + qd2
-    _w3_2 = _w2_2 + qd3
+    _wJ2_2 = qd1 + qd2
+    _wJ3_2 = _wJ2_2 + qd3
     _h_U1_00 = -qd1*qd1
-    _h_vd1_0 = _h_U1_00 + 9.81*s1
-    _h_U2_00 = -_w2_2*_w2_2
-    _h_vd2_0 = _h_U2_00 + _h_vd1_0*c2 + 9.81*c1*s2
-    _h_vd2_1 = -_h_vd1_0*s2 + 9.81*c1*c2
-    _h_F2_0 = _h_vd2_0 - 0.5*_h_U2_00
-    _h_U3_00 = -_w3_2*_w3_2
-    _h_vd3_0 = _h_U3_00 + _h_vd2_0*c3 + _h_vd2_1*s3
-    _h_vd3_1 = _h_vd2_1*c3 - _h_vd2_0*s3
-    _h_F3_0 = _h_vd3_0 - 0.5*_h_U3_00
-    _h_f2_0 = _h_F2_0 + _h_F3_0*c3 - _h_vd3_1*s3
-    _h_f2_1 = _h_vd2_1 + _h_F3_0*s3 + _h_vd3_1*c3
-    _h_n2_2 = 0.5*(_h_vd3_1 - _h_vd2_1)
-    _h_f1_1 = 9.81*c1 + _h_f2_0*s2 + _h_f2_1*c2
-    _h_n1_2 = _h_f2_1 + _h_n2_2 - 4.905*c1
+    _h_aA2_0 = _h_U1_00 + 9.81*s1
+    _h_U2_00 = -_wJ2_2*_wJ2_2
+    _h_vd2_0 = _h_aA2_0*c2 + 9.81*c1*s2
+    _h_vd2_1 = -_h_aA2_0*s2 + 9.81*c1*c2
+    _h_F2_0 = _h_vd2_0 + 0.5*_h_U2_00
+    _h_aA3_0 = _h_U2_00 + _h_vd2_0
+    _h_U3_00 = -_wJ3_2*_wJ3_2
+    _h_vd3_0 = _h_aA3_0*c3 + _h_vd2_1*s3
+    _h_vd3_1 = _h_vd2_1*c3 - _h_aA3_0*s3
+    _h_F3_0 = _h_vd3_0 + 0.5*_h_U3_00
+    _h_fp2_0 = _h_F3_0*c3 - _h_vd3_1*s3
+    _h_fp2_1 = _h_F3_0*s3 + _h_vd3_1*c3
+    _h_f2_0 = _h_F2_0 + _h_fp2_0
+    _h_f2_1 = _h_fp2_1 + _h_vd2_1
+    _h_n2_2 = _h_fp2_1 + 0.5*(_h_vd2_1 + _h_vd3_1)
+    _h_fp1_1 = _h_f2_0*s2 + _h_f2_1*c2
+    _h_n1_2 = _h_fp1_1 + _h_n2_2 + 4.905*c1
     out = numpy.zeros(shape + (3,))
-    out[..., 0] = _h_f1_1 + _h_n1_2
-    out[..., 1] = _h_f2_1 + _h_n2_2
+    out[..., 0] = _h_n1_2
+    out[..., 1] = _h_n2_2
     out[..., 2] = 0.5*_h_vd3_1
     return out
 
@@ -637,7 +640,7 @@ def inverse_dynamics(q, qd, qdd):
     qd: array (..., 3): joint velocities
     qdd: array (..., 3): joint accelerations
 
-    Cost: 74 ops (38 add, 30 mul, 0 div, 6 function).
+    Cost: 69 ops (32 add, 31 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'inverse_dynamics', 'q')
     qd = _argument(qd, 3, 'inverse_dynamics', 'qd')
@@ -658,36 +661,40 @@ def inverse_dynamics(q, qd, qdd):
     c2 = numpy.cos(q2)
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
-    _w2_2 = qd1 + qd2
-    _w3_2 = _w2_2 + qd3
+    _wJ2_2 = qd1 + qd2
+    _wJ3_2 = _wJ2_2 + qd3
     _id_U1_00 = -qd1*qd1
-    _id_vd1_0 = _id_U1_00 + 9.81*s1
-    _id_vd1_1 = qdd1 + 9.81*c1
-    _id_F1_1 = _id_vd1_1 - 0.5*qdd1
-    _id_N1_2 = 0.08333333333333333*qdd1 - 0.5*_id_F1_1
+    _id_F1_1 = 0.5*qdd1 + 9.81*c1
+    _id_N1_2 = 0.5*_id_F1_1 + 0.08333333333333333*qdd1
+    _id_aA2_0 = _id_U1_00 + 9.81*s1
+    _id_aA2_1 = qdd1 + 9.81*c1
     _id_wd2_2 = qdd1 + qdd2
-    _id_U2_00 = -_w2_2*_w2_2
-    _id_vd2_0 = _id_U2_00 + _id_vd1_0*c2 + _id_vd1_1*s2
-    _id_vd2_1 = _id_wd2_2 + _id_vd1_1*c2 - _id_vd1_0*s2
-    _id_F2_0 = _id_vd2_0 - 0.5*_id_U2_00
-    _id_F2_1 = _id_vd2_1 - 0.5*_id_wd2_2
-    _id_N2_2 = 0.08333333333333333*_id_wd2_2 - 0.5*_id_F2_1
+    _id_U2_00 = -_wJ2_2*_wJ2_2
+    _id_vd2_0 = _id_aA2_0*c2 + _id_aA2_1*s2
+    _id_vd2_1 = _id_aA2_1*c2 - _id_aA2_0*s2
+    _id_F2_0 = _id_vd2_0 + 0.5*_id_U2_00
+    _id_F2_1 = _id_vd2_1 + 0.5*_id_wd2_2
+    _id_N2_2 = 0.5*_id_F2_1 + 0.08333333333333333*_id_wd2_2
+    _id_aA3_0 = _id_U2_00 + _id_vd2_0
+    _id_aA3_1 = _id_vd2_1 + _id_wd2_2
     _id_wd3_2 = _id_wd2_2 + qdd3
-    _id_U3_00 = -_w3_2*_w3_2
-    _id_vd3_0 = _id_U3_00 + _id_vd2_0*c3 + _id_vd2_1*s3
-    _id_vd3_1 = _id_wd3_2 + _id_vd2_1*c3 - _id_vd2_0*s3
-    _id_F3_0 = _id_vd3_0 - 0.5*_id_U3_00
-    _id_F3_1 = _id_vd3_1 - 0.5*_id_wd3_2
-    _id_N3_2 = 0.08333333333333333*_id_wd3_2 - 0.5*_id_F3_1
-    _id_f2_0 = _id_F2_0 + _id_F3_0*c3 - _id_F3_1*s3
-    _id_f2_1 = _id_F2_1 + _id_F3_0*s3 + _id_F3_1*c3
-    _id_n2_2 = _id_F3_1 + _id_N2_2 + _id_N3_2
-    _id_f1_1 = _id_F1_1 + _id_f2_0*s2 + _id_f2_1*c2
-    _id_n1_2 = _id_N1_2 + _id_f2_1 + _id_n2_2
+    _id_U3_00 = -_wJ3_2*_wJ3_2
+    _id_vd3_0 = _id_aA3_0*c3 + _id_aA3_1*s3
+    _id_vd3_1 = _id_aA3_1*c3 - _id_aA3_0*s3
+    _id_F3_0 = _id_vd3_0 + 0.5*_id_U3_00
+    _id_F3_1 = _id_vd3_1 + 0.5*_id_wd3_2
+    _id_N3_2 = 0.5*_id_F3_1 + 0.08333333333333333*_id_wd3_2
+    _id_fp2_0 = _id_F3_0*c3 - _id_F3_1*s3
+    _id_fp2_1 = _id_F3_0*s3 + _id_F3_1*c3
+    _id_f2_0 = _id_F2_0 + _id_fp2_0
+    _id_f2_1 = _id_F2_1 + _id_fp2_1
+    _id_n2_2 = _id_N2_2 + _id_N3_2 + _id_fp2_1
+    _id_fp1_1 = _id_f2_0*s2 + _id_f2_1*c2
+    _id_n1_2 = _id_N1_2 + _id_fp1_1 + _id_n2_2
     out = numpy.zeros(shape + (3,))
-    out[..., 0] = _id_f1_1 + _id_n1_2
-    out[..., 1] = _id_f2_1 + _id_n2_2
-    out[..., 2] = _id_F3_1 + _id_N3_2
+    out[..., 0] = _id_n1_2
+    out[..., 1] = _id_n2_2
+    out[..., 2] = _id_N3_2
     return out
 
 

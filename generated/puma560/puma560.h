@@ -28,8 +28,8 @@
  *   friction                6     12     0     6     24
  *   kinetic_energy        165    226     0    10    401
  *   potential_energy       14     20     0     7     41
- *   nonlinear_effects     193    248     0    16    457
- *   inverse_dynamics      214    261     0    16    491
+ *   nonlinear_effects     184    232     0    16    432
+ *   inverse_dynamics      203    245     0    16    464
  *
  * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
  * caller-owned double arrays, row-major.
@@ -209,7 +209,7 @@ void puma560_potential_energy_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 457 ops (193 add, 248 mul, 0 div, 16 function).
+ * Cost: 432 ops (184 add, 232 mul, 0 div, 16 function).
  */
 void puma560_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -226,7 +226,7 @@ void puma560_nonlinear_effects_batch(size_t count, const double *q, const double
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 491 ops (214 add, 261 mul, 0 div, 16 function).
+ * Cost: 464 ops (203 add, 245 mul, 0 div, 16 function).
  */
 void puma560_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

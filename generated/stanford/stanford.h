@@ -28,8 +28,8 @@
  *   friction                0      0     0     0      0
  *   kinetic_energy        110    150     0     8    268
  *   potential_energy        8      9     0     6     23
- *   nonlinear_effects     150    193     0     8    351
- *   inverse_dynamics      167    206     0     8    381
+ *   nonlinear_effects     162    199     0     8    369
+ *   inverse_dynamics      178    216     0     8    402
  *
  * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
  * caller-owned double arrays, row-major.
@@ -209,7 +209,7 @@ void stanford_potential_energy_batch(size_t count, const double *q, double *out)
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 351 ops (150 add, 193 mul, 0 div, 8 function).
+ * Cost: 369 ops (162 add, 199 mul, 0 div, 8 function).
  */
 void stanford_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -226,7 +226,7 @@ void stanford_nonlinear_effects_batch(size_t count, const double *q, const doubl
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 381 ops (167 add, 206 mul, 0 div, 8 function).
+ * Cost: 402 ops (178 add, 216 mul, 0 div, 8 function).
  */
 void stanford_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

@@ -29,8 +29,8 @@
  *   friction                0      0     0     0      0
  *   kinetic_energy        153    211     0    10    374
  *   potential_energy       19     23     0     7     49
- *   nonlinear_effects     194    253     0    10    457
- *   inverse_dynamics      207    261     0    10    478
+ *   nonlinear_effects     181    236     0    10    427
+ *   inverse_dynamics      194    244     0    10    448
  *
  * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
  * caller-owned double arrays, row-major.
@@ -210,7 +210,7 @@ void ur5_potential_energy_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 457 ops (194 add, 253 mul, 0 div, 10 function).
+ * Cost: 427 ops (181 add, 236 mul, 0 div, 10 function).
  */
 void ur5_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -227,7 +227,7 @@ void ur5_nonlinear_effects_batch(size_t count, const double *q, const double *qd
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 478 ops (207 add, 261 mul, 0 div, 10 function).
+ * Cost: 448 ops (194 add, 244 mul, 0 div, 10 function).
  */
 void ur5_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

@@ -1,0 +1,178 @@
+"""Joint frames and regrouped inertial parameters: the same dynamics, fewer operations.
+
+Two exact rewritings that Newton-Euler (derive.newton_euler) runs on (Khalil and
+Kleinfinger's customized Newton-Euler, with Gautier and Khalil's regrouping):
+
+1. Joint frames. Link j is rigidly attached to its joint frame {J_j}, whose z axis is
+   joint j's axis and whose origin lies on it. For modified DH that is frame {j}
+   itself. For standard DH, ^{j-1}T_j = Rz(theta_j) Tz(d_j) Tx(a_j) Rx(alpha_j), and
+   {J_j} = {j-1} Rz(theta_j) Tz(d_j): then ^{J_j}T_j = Tx(a_j) Rx(alpha_j) is constant
+   and ^{J_{j-1}}T_{J_j} = Tx(a_{j-1}) Rx(alpha_{j-1}) Rz(theta_j) Tz(d_j) is the
+   modified-DH transform of the row (a_{j-1}, alpha_{j-1}, d_j, theta_j). So a
+   standard-DH robot is the modified-DH robot of those rows (`joint_frame_robot`), each
+   link's inertia carried from {j} into {J_j} (`carry`, `numeric_in_joint_frames`).
+   There every joint turns about z through the origin (r = 0, u = z): rigid-body tau
+   of the Puma 560 with numeric inertia costs 422 operations there, 450 in the link
+   frames (UR5 448 and 478; only the Stanford arm, prismatic, is shorter in its link
+   frames: 371 against 390).
+
+2. Regrouping (`regroup`), tip to base, for symbolic parameters. For a revolute joint
+   j, the part of link j that a turn about z_{J_j} leaves unchanged and that has no
+   inertia about that axis, S_j = (mass m_j, first moment (0, 0, mz_j), inertia
+   diag(Iyy_j, Iyy_j, 0) in {J_j}), moves with link j-1 just as well: its spatial
+   inertia times the joint's unit twist is zero, so the kinetic energy, the potential
+   energy (up to a constant) and all equations of motion are unchanged when S_j is
+   taken from link j and added, carried by ^{J_{j-1}}T_{J_j}, to link j-1; the base,
+   link 0, simply drops S_1. Link j keeps m = mz = Iyy = 0 and Ixx - Iyy. For a
+   prismatic joint the inertia tensor about the origin (a pure rotational inertia:
+   zero mass and first moment) moves to link j-1 the same way, since the joint does
+   not turn the link. These are Khalil's grouping rules for the general case; the
+   special ones (parallel axes near the base) are left to the QR of derive.regressor.
+
+The regrouped parameters are linear combinations of the ten per link, with
+coefficients from the geometry, named in the program as they become final:
+_mT{j}: the mass of link j plus what link j+1 moved to it; _mzS{j}, _IyyS{j}: the
+moved part; _J{j}_t{k}, _S{j}_t{k}: shared diagonal terms of the carries; _mxR{j},
+_IxxR{j}, ...: what link j keeps, in {J_j} axes, about its origin. Zeros drop out of
+Newton-Euler with the terms they multiply. tau and M are exactly those of the
+original parameters (tests: against the link-frame derivation and Pinocchio).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import sympy as sp
+
+from .inertia import PARAMETER_NAMES, Body, skew
+from .program import Program
+from .robot import Robot
+
+_ZERO3 = sp.zeros(3, 1)
+
+
+def _rot_x(alpha) -> sp.Matrix:
+    ca, sa = sp.cos(alpha), sp.sin(alpha)
+    return sp.Matrix([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
+
+
+def carry(body: Body, R: sp.Matrix, p: sp.Matrix, program: Program | None = None,
+          name: str = "") -> Body:
+    """`body` (about o_b, frame-{b} axes) about o_a in frame-{a} axes, where
+    ^{a}T_b = (R, p), by the parallel-axis theorem with first moments:
+        h' = R h + m p,
+        I' = R I R^T + m (|p|^2 E - p p^T) + 2 (p . Rh) E - (p Rh^T + Rh p^T),
+    whose diagonal is (R I R^T)_kk + sum over l != k of t_l, t_l = p_l (m p_l + 2 Rh_l).
+    With a `program`, each t_l is named there ({name}_t{l}) so the diagonal shares it."""
+    m = body.m
+    Rh = sp.expand(R * body.h)
+    t = [sp.expand(p[k] * (m * p[k] + 2 * Rh[k])) for k in range(3)]
+    if program is not None:
+        t = [program.bind(f"{name}_t{k}", e) for k, e in enumerate(t)]
+    I = sp.Matrix(sp.expand(R * body.I * R.T))
+    for k in range(3):
+        for c in range(3):
+            if k == c:
+                I[k, k] += sum(t[l] for l in range(3) if l != k)
+            else:
+                I[k, c] -= sp.expand(p[k] * Rh[c] + p[c] * Rh[k] + m * p[k] * p[c])
+    return Body(m, sp.expand(Rh + m * p), I)
+
+
+def _add(a: Body, b: Body) -> Body:
+    return Body(a.m + b.m, sp.expand(a.h + b.h), sp.expand(a.I + b.I))
+
+
+def joint_frame_robot(robot: Robot) -> Robot:
+    """The same robot in modified DH whose frames are the joint frames {J_j}; for a
+    modified-DH table, `robot` itself. Only for dynamics: its last frame is {J_n}, not
+    {n}."""
+    if robot.convention == "modified":
+        return robot
+    links, prev = [], None
+    for link in robot.links:
+        a, alpha = (prev.a, prev.alpha) if prev is not None else (sp.S.Zero, sp.S.Zero)
+        links.append(dataclasses.replace(link, a=a, alpha=alpha))
+        prev = link
+    return dataclasses.replace(robot, convention="modified", links=tuple(links))
+
+
+def numeric_in_joint_frames(robot: Robot, bodies: tuple[Body, ...]) -> tuple[Body, ...]:
+    """Numeric `bodies` (with centre of mass c and inertia Ic about it) carried from
+    each link frame {j} into its joint frame {J_j}: c' = R c + p, Ic' = R Ic R^T with
+    ^{J_j}T_j = (R, p) = Tx(a_j) Rx(alpha_j) (standard DH; modified: unchanged)."""
+    if robot.convention == "modified":
+        return bodies
+    out = []
+    for b, link in zip(bodies, robot.links):
+        R = _rot_x(link.alpha)
+        c = sp.expand(R * b.c + sp.Matrix([link.a, 0, 0]))
+        Ic = sp.expand(R * b.Ic * R.T)
+        out.append(Body(b.m, b.m * c, sp.expand(Ic - b.m * skew(c) * skew(c)), c, Ic))
+    return tuple(out)
+
+
+def _rot_z(theta) -> sp.Matrix:
+    ct, st = sp.cos(theta), sp.sin(theta)
+    return sp.Matrix([[ct, -st, 0], [st, ct, 0], [0, 0, 1]])
+
+
+def regroup(robot: Robot, bodies: tuple[Body, ...], program: Program) -> tuple[Body, ...]:
+    """The regrouped parameters of `robot`'s links (`bodies`: link frames, about o_j),
+    each in its joint frame {J_j} (axes of `joint_frame_robot(robot)`), named in
+    `program` (`bind`).
+
+    Tip to base, as Khalil's recursive formulas: link j's body plus what link j+1 moved
+    to it (both in frame {j}, named _mT{j}, ...), carried into {J_j}, is split into the
+    part that stays (named _mR{j}, ...) and the part S_j that moves to link j-1, carried
+    into frame {j-1}."""
+    out: list[Body] = [None] * robot.n
+    received = None
+    for j in reversed(range(robot.n)):
+        link = robot.links[j]
+        b = bodies[j] if received is None else _add(bodies[j], received)
+        b = Body(program.bind(f"_mT{j + 1}", b.m), b.h, b.I)
+        if robot.convention == "standard":      # ^{J_j}T_j = Tx(a_j) Rx(alpha_j)
+            b = carry(b, _rot_x(link.alpha), sp.Matrix([link.a, 0, 0]), program, f"_J{j + 1}")
+        if link.revolute:
+            yy = b.I[1, 1]
+            kept = Body(sp.S.Zero, sp.Matrix([b.h[0], b.h[1], 0]),
+                        sp.expand(b.I - sp.diag(yy, yy, 0)))
+            yy = program.bind(f"_IyyS{j + 1}", yy)
+            moved = Body(b.m, sp.Matrix([0, 0, program.bind(f"_mzS{j + 1}", b.h[2])]),
+                         sp.diag(yy, yy, 0))
+        else:
+            kept = Body(b.m, b.h, sp.zeros(3, 3))
+            moved = Body(sp.S.Zero, _ZERO3, b.I)
+        out[j] = bind(program, (kept,), "R", first=j + 1)[0]
+        if j == 0:
+            break                     # the base does not move: S_1 has no effect
+        # ^{j-1}T_{J_j}: S_j is symmetric about z_{J_j} (revolute), so Rz(theta_j)
+        # leaves it as it is; a pure rotational inertia (prismatic) ignores translation
+        if robot.convention == "standard":
+            R, p = sp.eye(3), sp.Matrix([0, 0, link.d])
+        else:
+            R, p = _rot_x(link.alpha), sp.Matrix([link.a, 0, 0])
+            if link.revolute:
+                p = p + R * sp.Matrix([0, 0, link.d])
+        if not link.revolute:
+            R, p = R * _rot_z(link.theta), _ZERO3
+        received = carry(moved, R, p, program, f"_S{j + 1}")
+    return tuple(out)
+
+
+def bind(program: Program, bodies: tuple[Body, ...], tag: str = "R",
+         first: int = 1) -> tuple[Body, ...]:
+    """Bodies whose nonzero parameters are program symbols named _m{tag}{j},
+    _mx{tag}{j}, ..., _Izz{tag}{j} (PARAMETER_NAMES), standing for their combinations."""
+    out = []
+    for j, b in enumerate(bodies, first):
+        def name(p):
+            return f"_{p}{tag}{j}"
+        entries = (b.m, *b.h, b.I[0, 0], b.I[0, 1], b.I[0, 2], b.I[1, 1], b.I[1, 2], b.I[2, 2])
+        v = {p: program.bind(name(p), e) for p, e in zip(PARAMETER_NAMES, entries)}
+        out.append(Body(v["m"], sp.Matrix([v["mx"], v["my"], v["mz"]]),
+                        sp.Matrix([[v["Ixx"], v["Ixy"], v["Ixz"]],
+                                   [v["Ixy"], v["Iyy"], v["Iyz"]],
+                                   [v["Ixz"], v["Iyz"], v["Izz"]]])))
+    return tuple(out)

@@ -117,8 +117,9 @@ def friction(robot: Robot) -> sp.Matrix:
         G = link.gear_ratio
         tp, tn = link.coulomb
         f = G ** 2 * link.viscous * v
-        if tp != 0 or tn != 0:
-            f += sp.Abs(G) * sp.Piecewise((tp, v > 0), (tn, v < 0), (0, True))
+        if tp != 0 or tn != 0:    # |G| inside the branches: no multiplication at run time
+            g = sp.Abs(G)
+            f += sp.Piecewise((g * tp, v > 0), (g * tn, v < 0), (0, True))
         out.append(f)
     return sp.Matrix(out)
 

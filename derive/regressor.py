@@ -76,9 +76,9 @@ def _drive_columns(robot: Robot):
         for i, link in enumerate(links):
             g = sp.Abs(link.gear_ratio)
             out.append((f"Tcp{i + 1}", link.coulomb[0],
-                        col(i, g * sp.Piecewise((1, qd[i] > 0), (0, True)))))
+                        col(i, sp.Piecewise((g, qd[i] > 0), (0, True)))))
             out.append((f"Tcn{i + 1}", link.coulomb[1],
-                        col(i, g * sp.Piecewise((1, qd[i] < 0), (0, True)))))
+                        col(i, sp.Piecewise((g, qd[i] < 0), (0, True)))))
     return out
 
 

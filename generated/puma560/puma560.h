@@ -25,11 +25,11 @@
  *   dTdq                  412    638     0    10   1060
  *   gravity                25     38     0     8     71
  *   coriolis              475    709     0    10   1194
- *   friction                6     12     0     6     24
+ *   friction                6      6     0     6     18
  *   kinetic_energy        165    226     0    10    401
  *   potential_energy       14     20     0     7     41
- *   nonlinear_effects     184    232     0    16    432
- *   inverse_dynamics      203    245     0    16    464
+ *   nonlinear_effects     184    226     0    16    426
+ *   inverse_dynamics      203    239     0    16    458
  *
  * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
  * caller-owned double arrays, row-major.
@@ -164,7 +164,7 @@ void puma560_coriolis_batch(size_t count, const double *q, const double *qd, dou
  * Joint friction torque, (n,): G^2 B qd + |G| Tc(sign qd); zero at qd = 0.
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 24 ops (6 add, 12 mul, 0 div, 6 function).
+ * Cost: 18 ops (6 add, 6 mul, 0 div, 6 function).
  */
 void puma560_friction(const double *qd, double *out);
 
@@ -209,7 +209,7 @@ void puma560_potential_energy_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 432 ops (184 add, 232 mul, 0 div, 16 function).
+ * Cost: 426 ops (184 add, 226 mul, 0 div, 16 function).
  */
 void puma560_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -226,7 +226,7 @@ void puma560_nonlinear_effects_batch(size_t count, const double *q, const double
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 464 ops (203 add, 245 mul, 0 div, 16 function).
+ * Cost: 458 ops (203 add, 239 mul, 0 div, 16 function).
  */
 void puma560_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

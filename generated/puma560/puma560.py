@@ -24,11 +24,11 @@ Operations after common-subexpression elimination:
   dTdq                  412    638     0    10   1060
   gravity                25     38     0     8     71
   coriolis              475    709     0    10   1194
-  friction                6     12     0     6     24
+  friction                6      6     0     6     18
   kinetic_energy        165    226     0    10    401
   potential_energy       14     20     0     7     41
-  nonlinear_effects     184    232     0    16    432
-  inverse_dynamics      203    245     0    16    464
+  nonlinear_effects     184    226     0    16    426
+  inverse_dynamics      203    239     0    16    458
 """
 
 import numpy
@@ -1592,7 +1592,7 @@ def friction(qd):
     Arguments:
     qd: array (..., 6): joint velocities
 
-    Cost: 24 ops (6 add, 12 mul, 0 div, 6 function).
+    Cost: 18 ops (6 add, 6 mul, 0 div, 6 function).
     """
     qd = _argument(qd, 6, 'friction', 'qd')
     shape = numpy.broadcast_shapes(qd.shape[:-1])
@@ -1603,12 +1603,12 @@ def friction(qd):
     qd5 = qd[..., 4]
     qd6 = qd[..., 5]
     out = numpy.zeros(shape + (6,))
-    out[..., 0] = 5.8018217679508*qd1 + 62.6111*numpy.select([numpy.greater(qd1, 0),numpy.less(qd1, 0),True], [0.395,-0.435,0], default=numpy.nan)
-    out[..., 1] = 107.815*numpy.select([numpy.greater(qd2, 0),numpy.less(qd2, 0),True], [0.126,-0.071,0], default=numpy.nan) + 9.496868641825001*qd2
-    out[..., 2] = 53.7063*numpy.select([numpy.greater(qd3, 0),numpy.less(qd3, 0),True], [0.132,-0.105,0], default=numpy.nan) + 3.9804259903721997*qd3
-    out[..., 3] = 76.0364*numpy.select([numpy.greater(qd4, 0),numpy.less(qd4, 0),True], [0.0112,-0.0169,0], default=numpy.nan) + 0.41164522969715195*qd4
-    out[..., 4] = 71.923*numpy.select([numpy.greater(qd5, 0),numpy.less(qd5, 0),True], [0.00926,-0.0145,0], default=numpy.nan) + 0.42728302093540005*qd5
-    out[..., 5] = 76.686*numpy.select([numpy.greater(qd6, 0),numpy.less(qd6, 0),True], [0.00396,-0.0105,0], default=numpy.nan) + 0.2158232532732*qd6
+    out[..., 0] = 5.8018217679508*qd1 + numpy.select([numpy.greater(qd1, 0),numpy.less(qd1, 0),True], [24.7313845,-27.2358285,0], default=numpy.nan)
+    out[..., 1] = 9.496868641825001*qd2 + numpy.select([numpy.greater(qd2, 0),numpy.less(qd2, 0),True], [13.58469,-7.654864999999999,0], default=numpy.nan)
+    out[..., 2] = 3.9804259903721997*qd3 + numpy.select([numpy.greater(qd3, 0),numpy.less(qd3, 0),True], [7.0892316,-5.639161499999999,0], default=numpy.nan)
+    out[..., 3] = 0.41164522969715195*qd4 + numpy.select([numpy.greater(qd4, 0),numpy.less(qd4, 0),True], [0.85160768,-1.28501516,0], default=numpy.nan)
+    out[..., 4] = 0.42728302093540005*qd5 + numpy.select([numpy.greater(qd5, 0),numpy.less(qd5, 0),True], [0.6660069799999999,-1.0428835,0], default=numpy.nan)
+    out[..., 5] = 0.2158232532732*qd6 + numpy.select([numpy.greater(qd6, 0),numpy.less(qd6, 0),True], [0.30367656000000004,-0.8052030000000001,0], default=numpy.nan)
     return out
 
 
@@ -1797,7 +1797,7 @@ def nonlinear_effects(q, qd):
     q: array (..., 6): joint positions (rad or m)
     qd: array (..., 6): joint velocities
 
-    Cost: 432 ops (184 add, 232 mul, 0 div, 16 function).
+    Cost: 426 ops (184 add, 226 mul, 0 div, 16 function).
     """
     q = _argument(q, 6, 'nonlinear_effects', 'q')
     qd = _argument(qd, 6, 'nonlinear_effects', 'qd')
@@ -1953,12 +1953,12 @@ def nonlinear_effects(q, qd):
     _h_n2_2 = _h_N2_2 + _h_n3_2 + 0.4318*_h_fp2_1
     _h_n1_2 = _h_n2_0*s2 + _h_n2_1*c2
     out = numpy.zeros(shape + (6,))
-    out[..., 0] = _h_n1_2 + 5.8018217679508*qd1 + 62.6111*numpy.select([numpy.greater(qd1, 0),numpy.less(qd1, 0),True], [0.395,-0.435,0], default=numpy.nan)
-    out[..., 1] = _h_n2_2 + 107.815*numpy.select([numpy.greater(qd2, 0),numpy.less(qd2, 0),True], [0.126,-0.071,0], default=numpy.nan) + 9.496868641825001*qd2
-    out[..., 2] = _h_n3_2 + 53.7063*numpy.select([numpy.greater(qd3, 0),numpy.less(qd3, 0),True], [0.132,-0.105,0], default=numpy.nan) + 3.9804259903721997*qd3
-    out[..., 3] = _h_n4_2 + 76.0364*numpy.select([numpy.greater(qd4, 0),numpy.less(qd4, 0),True], [0.0112,-0.0169,0], default=numpy.nan) + 0.41164522969715195*qd4
-    out[..., 4] = _h_n5_2 + 71.923*numpy.select([numpy.greater(qd5, 0),numpy.less(qd5, 0),True], [0.00926,-0.0145,0], default=numpy.nan) + 0.42728302093540005*qd5
-    out[..., 5] = 76.686*numpy.select([numpy.greater(qd6, 0),numpy.less(qd6, 0),True], [0.00396,-0.0105,0], default=numpy.nan) + 0.2158232532732*qd6 + 4e-05*_h_wd5_1
+    out[..., 0] = _h_n1_2 + 5.8018217679508*qd1 + numpy.select([numpy.greater(qd1, 0),numpy.less(qd1, 0),True], [24.7313845,-27.2358285,0], default=numpy.nan)
+    out[..., 1] = _h_n2_2 + 9.496868641825001*qd2 + numpy.select([numpy.greater(qd2, 0),numpy.less(qd2, 0),True], [13.58469,-7.654864999999999,0], default=numpy.nan)
+    out[..., 2] = _h_n3_2 + 3.9804259903721997*qd3 + numpy.select([numpy.greater(qd3, 0),numpy.less(qd3, 0),True], [7.0892316,-5.639161499999999,0], default=numpy.nan)
+    out[..., 3] = _h_n4_2 + 0.41164522969715195*qd4 + numpy.select([numpy.greater(qd4, 0),numpy.less(qd4, 0),True], [0.85160768,-1.28501516,0], default=numpy.nan)
+    out[..., 4] = _h_n5_2 + 0.42728302093540005*qd5 + numpy.select([numpy.greater(qd5, 0),numpy.less(qd5, 0),True], [0.6660069799999999,-1.0428835,0], default=numpy.nan)
+    out[..., 5] = 0.2158232532732*qd6 + 4e-05*_h_wd5_1 + numpy.select([numpy.greater(qd6, 0),numpy.less(qd6, 0),True], [0.30367656000000004,-0.8052030000000001,0], default=numpy.nan)
     return out
 
 
@@ -1971,7 +1971,7 @@ def inverse_dynamics(q, qd, qdd):
     qd: array (..., 6): joint velocities
     qdd: array (..., 6): joint accelerations
 
-    Cost: 464 ops (203 add, 245 mul, 0 div, 16 function).
+    Cost: 458 ops (203 add, 239 mul, 0 div, 16 function).
     """
     q = _argument(q, 6, 'inverse_dynamics', 'q')
     qd = _argument(qd, 6, 'inverse_dynamics', 'qd')
@@ -2138,12 +2138,12 @@ def inverse_dynamics(q, qd, qdd):
     _id_n2_2 = _id_N2_2 + _id_n3_2 + 0.4318*_id_fp2_1
     _id_n1_2 = 0.35*qdd1 + _id_n2_0*s2 + _id_n2_1*c2
     out = numpy.zeros(shape + (6,))
-    out[..., 0] = _id_n1_2 + 5.8018217679508*qd1 + 0.784029968642*qdd1 + 62.6111*numpy.select([numpy.greater(qd1, 0),numpy.less(qd1, 0),True], [0.395,-0.435,0], default=numpy.nan)
-    out[..., 1] = _id_n2_2 + 107.815*numpy.select([numpy.greater(qd2, 0),numpy.less(qd2, 0),True], [0.126,-0.071,0], default=numpy.nan) + 2.324814845*qdd2 + 9.496868641825001*qd2
-    out[..., 2] = _id_n3_2 + 53.7063*numpy.select([numpy.greater(qd3, 0),numpy.less(qd3, 0),True], [0.132,-0.105,0], default=numpy.nan) + 0.576873331938*qdd3 + 3.9804259903721997*qd3
-    out[..., 3] = _id_n4_2 + 76.0364*numpy.select([numpy.greater(qd4, 0),numpy.less(qd4, 0),True], [0.0112,-0.0169,0], default=numpy.nan) + 0.19079062612368*qdd4 + 0.41164522969715195*qd4
-    out[..., 4] = _id_n5_2 + 71.923*numpy.select([numpy.greater(qd5, 0),numpy.less(qd5, 0),True], [0.00926,-0.0145,0], default=numpy.nan) + 0.17070629165700002*qdd5 + 0.42728302093540005*qd5
-    out[..., 5] = 0.19406450566800004*qdd6 + 76.686*numpy.select([numpy.greater(qd6, 0),numpy.less(qd6, 0),True], [0.00396,-0.0105,0], default=numpy.nan) + 0.2158232532732*qd6 + 4e-05*_id_wd6_2
+    out[..., 0] = _id_n1_2 + 5.8018217679508*qd1 + 0.784029968642*qdd1 + numpy.select([numpy.greater(qd1, 0),numpy.less(qd1, 0),True], [24.7313845,-27.2358285,0], default=numpy.nan)
+    out[..., 1] = _id_n2_2 + 2.324814845*qdd2 + 9.496868641825001*qd2 + numpy.select([numpy.greater(qd2, 0),numpy.less(qd2, 0),True], [13.58469,-7.654864999999999,0], default=numpy.nan)
+    out[..., 2] = _id_n3_2 + 0.576873331938*qdd3 + 3.9804259903721997*qd3 + numpy.select([numpy.greater(qd3, 0),numpy.less(qd3, 0),True], [7.0892316,-5.639161499999999,0], default=numpy.nan)
+    out[..., 3] = _id_n4_2 + 0.19079062612368*qdd4 + 0.41164522969715195*qd4 + numpy.select([numpy.greater(qd4, 0),numpy.less(qd4, 0),True], [0.85160768,-1.28501516,0], default=numpy.nan)
+    out[..., 4] = _id_n5_2 + 0.17070629165700002*qdd5 + 0.42728302093540005*qd5 + numpy.select([numpy.greater(qd5, 0),numpy.less(qd5, 0),True], [0.6660069799999999,-1.0428835,0], default=numpy.nan)
+    out[..., 5] = 0.19406450566800004*qdd6 + 0.2158232532732*qd6 + 4e-05*_id_wd6_2 + numpy.select([numpy.greater(qd6, 0),numpy.less(qd6, 0),True], [0.30367656000000004,-0.8052030000000001,0], default=numpy.nan)
     return out
 
 

@@ -108,4 +108,4 @@ def test_newton_euler_is_shorter_than_lagrange():
                          Output.from_matrix(expr, (robot.n,)), _trig_locals(robot),
                          tuple(model.program.items()))
         return lower(f).ops.total
-    assert 3 * ops(model.rnea_tau) < ops(model.tau)   # 687 against 2235 when written
+    assert 3 * ops(model.rnea_tau) < ops(model.tau)   # 458 against 2004 when written

@@ -107,3 +107,17 @@ def test_faster_path_gives_the_previous_numbers(name):
             assert rel(e_new.matrix(getattr(new, quantity)), e_old.matrix(getattr(old, quantity))) < 1e-12, quantity
         assert rel(e_new.matrix(new.rnea_tau), e_old.matrix(old.tau)) < 1e-12
         assert rel(e_new(new.V), e_old(old.V)) < 1e-12
+
+
+def test_operation_goals_of_the_puma560():
+    """Issue 4's goals for the Puma 560 with all 60 inertial parameters symbolic:
+    inverse_dynamics <= 700 and M <= 600 operations after CSE (SymPyBotics: 966 and 778),
+    motors and friction included; with numeric parameters, fewer still."""
+    from derive.export import lower_model
+    robot = load_robot("puma560")
+    symbolic = lower_model(euler_lagrange(robot, symbolic_inertia=True))
+    numeric = lower_model(euler_lagrange(robot))
+    assert symbolic["inverse_dynamics"].ops.total <= 700      # 662 when written
+    assert symbolic["M"].ops.total <= 600                     # 505
+    for f in ("M", "inverse_dynamics"):
+        assert numeric[f].ops.total < symbolic[f].ops.total

@@ -131,7 +131,8 @@ def euler_lagrange(robot: Robot, mass: str = "crba", symbolic_inertia: bool = Fa
                    progress=None, method: str = "newton-euler", regressor: bool = False) -> Model:
     """Derive every quantity of `Model` for `robot`.
 
-    mass: "crba" builds M by composite rigid bodies in link frames (fewest operations),
+    mass: "crba" builds M by composite rigid bodies in the joint frames (derive.regroup;
+    fewest operations),
     "jacobian" from the base-frame link Jacobians (derive.energy); both are tested equal.
     symbolic_inertia: the ten inertial parameters of each link become symbols
     (derive.inertia), appended to the table's in `Model.param_symbols`; needs "crba".
@@ -161,8 +162,15 @@ def euler_lagrange(robot: Robot, mass: str = "crba", symbolic_inertia: bool = Fa
     else:
         bodies = inertia.numeric(robot)
     progress("frames")
+    # CRBA and Newton-Euler run in the joint frames (derive.regroup), with symbolic
+    # inertia on the regrouped parameters: the same M and tau in fewer operations
+    jrobot = regroup.joint_frame_robot(robot)
+    if symbolic_inertia:
+        jbodies = regroup.regroup(robot, bodies, program)
+    else:
+        jbodies = regroup.numeric_in_joint_frames(robot, bodies)
     if mass == "crba":
-        M = newton_euler.crba(robot, program, bodies)
+        M = newton_euler.crba(jrobot, program, jbodies)
     elif mass == "jacobian" and not symbolic_inertia:
         M = mass_matrix(ch)
     else:
@@ -189,16 +197,9 @@ def euler_lagrange(robot: Robot, mass: str = "crba", symbolic_inertia: bool = Fa
     w = newton_euler.velocities(robot, program)
     motors = sp.Matrix([link.motor_inertia * link.gear_ratio ** 2 * a
                         for link, a in zip(robot.links, qdd)])
-    # Newton-Euler in the joint frames (derive.regroup), with symbolic inertia on the
-    # regrouped parameters: the same torques in fewer operations
-    jrobot = regroup.joint_frame_robot(robot)
     wj = w if jrobot is robot else newton_euler.velocities(jrobot, program, "_wJ")
-    if symbolic_inertia:
-        ne_bodies = regroup.regroup(robot, bodies, program)
-    else:
-        ne_bodies = regroup.numeric_in_joint_frames(robot, bodies)
-    rnea_tau = newton_euler.rnea(jrobot, program, wj, qdd, "id", ne_bodies) + motors + fr
-    rnea_nonlinear = newton_euler.rnea(jrobot, program, wj, [0] * n, "h", ne_bodies) + fr
+    rnea_tau = newton_euler.rnea(jrobot, program, wj, qdd, "id", jbodies) + motors + fr
+    rnea_nonlinear = newton_euler.rnea(jrobot, program, wj, [0] * n, "h", jbodies) + fr
     progress("Newton-Euler")
     if method == "newton-euler":
         eom = (M, rnea_nonlinear, rnea_tau, None)

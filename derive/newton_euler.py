@@ -4,6 +4,8 @@ Everything of link i is expressed in its own frame {i}, about its origin o_i, so
 step uses only the link's local transform ^{i-1}T_i = (R_i, p_i), whose entries are
 short in s_i, c_i and mostly zero for DH geometry: that is what makes these the
 cheapest forms of tau and M (the base-frame Jacobians of derive.energy are longer).
+derive.lagrange runs both on the joint-frame robot of derive.regroup, where every
+joint turns about z through its frame's origin.
 
 Joint i, in frame-{i} axes: unit axis u_i through the point A_i, with r_i = o_i - A_i.
   standard DH: the axis is z_{i-1} through o_{i-1}: u = (0, sin alpha, cos alpha),

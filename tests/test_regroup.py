@@ -1,5 +1,5 @@
-"""Newton-Euler in the joint frames on the regrouped parameters (derive.regroup): the
-same torques as the link-frame recursion on the original ones and as Pinocchio, for
+"""Newton-Euler and CRBA in the joint frames on the regrouped parameters (derive.regroup):
+the same torques and M as the link-frame recursions on the original ones and as Pinocchio, for
 random parameters that need not be physical, and the regrouped values by hand."""
 
 from __future__ import annotations
@@ -25,37 +25,36 @@ def _robot(name):
     return load_robot(name)
 
 
-def _both(robot):
-    """(program, symbols, link-frame tau, joint-frame regrouped tau), rigid bodies."""
-    program = Program()
+@pytest.mark.parametrize("name", CASES)
+def test_regrouped_tau_and_M_are_the_link_frame_ones(name):
+    """Link frames and original parameters against joint frames and regrouped ones, by
+    the same recursions (rigid bodies: the motor term is added to both M alike)."""
+    robot = _robot(name)
     _, _, qdd = symbols.joint_symbols(robot.n)
     bodies, syms = inertia.symbolic(robot)
-    w = newton_euler.velocities(robot, program)
-    link_frames = newton_euler.rnea(robot, program, w, qdd, "lf", bodies)
+    link, joint = Program(), Program()
+    w = newton_euler.velocities(robot, link)
+    tau_link = newton_euler.rnea(robot, link, w, qdd, "lf", bodies)
+    M_link = newton_euler.crba(robot, link, bodies)
     jrobot = regroup.joint_frame_robot(robot)
-    wj = newton_euler.velocities(jrobot, program, "_wJ")
-    regrouped = newton_euler.rnea(jrobot, program, wj, qdd, "rg",
-                                  regroup.regroup(robot, bodies, program))
-    return program, syms, link_frames, regrouped
-
-
-@pytest.mark.parametrize("name", CASES)
-def test_regrouped_tau_is_the_link_frame_tau(name):
-    robot = _robot(name)
-    program, syms, link_frames, regrouped = _both(robot)
+    wj = newton_euler.velocities(jrobot, joint, "_wJ")
+    grouped = regroup.regroup(robot, bodies, joint)
+    tau_joint = newton_euler.rnea(jrobot, joint, wj, qdd, "rg", grouped)
+    M_joint = newton_euler.crba(jrobot, joint, grouped)
     rng = np.random.default_rng(71)
     for x, v, a in zip(*states(robot, count=3, seed=72)):
         values = state_values(robot.n, x, v, a)
         values.update({s: rng.normal() for s in syms})      # not physical: any numbers
-        ev = Evaluator(values, program.definitions)
-        assert rel(ev.matrix(regrouped), ev.matrix(link_frames)) < 1e-12
+        ev_link, ev_joint = Evaluator(values, link.definitions), Evaluator(values, joint.definitions)
+        assert rel(ev_joint.matrix(tau_joint), ev_link.matrix(tau_link)) < 1e-12
+        assert rel(ev_joint.matrix(M_joint), ev_link.matrix(M_link)) < 1e-12
 
 
 @pytest.mark.pinocchio
 @pytest.mark.parametrize("name", CASES)
-def test_generated_symbolic_tau_against_pinocchio(name, tmp_path):
-    """The generated --symbolic-inertia inverse_dynamics at random parameters against
-    Pinocchio's torque regressor times the same bodies in its joint frames."""
+def test_generated_symbolic_tau_and_M_against_pinocchio(name, tmp_path):
+    """The generated --symbolic-inertia inverse_dynamics and M at random parameters
+    against Pinocchio's torque regressor times the same bodies in its joint frames."""
     pin = pytest.importorskip("pinocchio")
     from derive.export import generate, load
     from derive.lagrange import euler_lagrange
@@ -79,6 +78,15 @@ def test_generated_symbolic_tau_against_pinocchio(name, tmp_path):
         rigid = gen.inverse_dynamics(x, v, a, pi) - gen.inverse_dynamics(x, v, a, zero)
         want = pin.computeJointTorqueRegressor(pm, data, x, v, a) @ pi_pin
         assert rel(rigid, want) < 1e-10
+    # M(pi) - M(0) (the motor inertia): column k is the regressor's torque at qd = 0,
+    # qdd = e_k without gravity
+    pm.gravity = pin.Motion.Zero()
+    data = pm.createData()
+    zeros, eye = np.zeros(robot.n), np.eye(robot.n)
+    for x in states(robot, count=3, seed=75)[0]:
+        M = np.column_stack([pin.computeJointTorqueRegressor(pm, data, x, zeros, eye[k]) @ pi_pin
+                             for k in range(robot.n)])
+        assert rel(gen.M(x, pi) - gen.M(x, zero), M) < 1e-10
 
 
 def test_regrouped_parameters_by_hand():

@@ -124,14 +124,11 @@ void planar2r_M(const double *q, double *out)
     (void)q;
     const double q2 = q[1];
     const double c2 = cos(q2);
-    const double hc1_0_ = -0.5 + 0.5*c2;
-    const double Sn1_1_2_ = 0.6666666666666666 + hc1_0_;
-    const double Sf1_1_1_ = 2 + hc1_0_;
-    const double M1_1_ = Sf1_1_1_ + Sn1_1_2_;
-    const double M1_2_ = 0.3333333333333333 + 0.5*c2;
-    out[0] = M1_1_;
-    out[1] = M1_2_;
-    out[2] = M1_2_;
+    const double Ic1_22_ = 1.6666666666666665 + 1.0*c2;
+    const double Sn2_1_2_ = 0.3333333333333333 + 0.5*c2;
+    out[0] = Ic1_22_;
+    out[1] = Sn2_1_2_;
+    out[2] = Sn2_1_2_;
     out[3] = 0.3333333333333333;
 }
 
@@ -148,12 +145,11 @@ void planar2r_Mdot(const double *q, const double *qd, double *out)
     const double q2 = q[1];
     const double qd2 = qd[1];
     const double s2 = sin(q2);
-    const double t0_ = -0.5*qd2*s2;
-    const double hc1_0_t_ = t0_;
-    const double M1_2_t_ = t0_;
-    out[0] = 2*hc1_0_t_;
-    out[1] = M1_2_t_;
-    out[2] = M1_2_t_;
+    const double Ic1_22_t_ = -1.0*qd2*s2;
+    const double Sn2_1_2_t_ = -0.5*qd2*s2;
+    out[0] = Ic1_22_t_;
+    out[1] = Sn2_1_2_t_;
+    out[2] = Sn2_1_2_t_;
     out[3] = 0;
 }
 
@@ -249,12 +245,9 @@ void planar2r_kinetic_energy(const double *q, const double *qd, double *out)
     const double qd1 = qd[0];
     const double qd2 = qd[1];
     const double c2 = cos(q2);
-    const double hc1_0_ = -0.5 + 0.5*c2;
-    const double Sn1_1_2_ = 0.6666666666666666 + hc1_0_;
-    const double Sf1_1_1_ = 2 + hc1_0_;
-    const double M1_1_ = Sf1_1_1_ + Sn1_1_2_;
-    const double M1_2_ = 0.3333333333333333 + 0.5*c2;
-    out[0] = (1.0/2.0)*(qd1*(M1_1_*qd1 + M1_2_*qd2) + qd2*(0.3333333333333333*qd2 + M1_2_*qd1));
+    const double Ic1_22_ = 1.6666666666666665 + 1.0*c2;
+    const double Sn2_1_2_ = 0.3333333333333333 + 0.5*c2;
+    out[0] = (1.0/2.0)*(qd1*(Ic1_22_*qd1 + Sn2_1_2_*qd2) + qd2*(0.3333333333333333*qd2 + Sn2_1_2_*qd1));
 }
 
 void planar2r_kinetic_energy_batch(size_t count, const double *q, const double *qd, double *out)

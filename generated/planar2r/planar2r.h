@@ -18,13 +18,13 @@
  *   fk                      9      6     0     4     19
  *   jacobian                7      4     0     4     15
  *   jacobian_dot           12     19     0     4     35
- *   M                       5      2     0     1      8
- *   Mdot                    0      3     0     1      4
+ *   M                       2      2     0     1      5
+ *   Mdot                    0      4     0     1      5
  *   dTdq                    3      9     0     1     13
  *   gravity                 7      6     0     4     17
  *   coriolis                1      6     0     1      8
  *   friction                0      0     0     0      0
- *   kinetic_energy          8      9     0     1     18
+ *   kinetic_energy          5      9     0     1     15
  *   potential_energy        5      4     0     4     13
  *   nonlinear_effects      10     15     0     4     29
  *   inverse_dynamics       16     18     0     4     38
@@ -88,7 +88,7 @@ void planar2r_jacobian_dot_batch(size_t count, const double *q, const double *qd
  * bodies).
  * q: 2 doubles (joint positions (rad or m))
  * out: 4 doubles, 2 x 2, row-major
- * Cost: 8 ops (5 add, 2 mul, 0 div, 1 function).
+ * Cost: 5 ops (2 add, 2 mul, 0 div, 1 function).
  */
 void planar2r_M(const double *q, double *out);
 
@@ -103,7 +103,7 @@ void planar2r_M_batch(size_t count, const double *q, double *out);
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 4 doubles, 2 x 2, row-major
- * Cost: 4 ops (0 add, 3 mul, 0 div, 1 function).
+ * Cost: 5 ops (0 add, 4 mul, 0 div, 1 function).
  */
 void planar2r_Mdot(const double *q, const double *qd, double *out);
 
@@ -177,7 +177,7 @@ void planar2r_friction_batch(size_t count, const double *qd, double *out);
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 18 ops (8 add, 9 mul, 0 div, 1 function).
+ * Cost: 15 ops (5 add, 9 mul, 0 div, 1 function).
  */
 void planar2r_kinetic_energy(const double *q, const double *qd, double *out);
 

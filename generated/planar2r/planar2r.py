@@ -17,13 +17,13 @@ Operations after common-subexpression elimination:
   fk                      9      6     0     4     19
   jacobian                7      4     0     4     15
   jacobian_dot           12     19     0     4     35
-  M                       5      2     0     1      8
-  Mdot                    0      3     0     1      4
+  M                       2      2     0     1      5
+  Mdot                    0      4     0     1      5
   dTdq                    3      9     0     1     13
   gravity                 7      6     0     4     17
   coriolis                1      6     0     1      8
   friction                0      0     0     0      0
-  kinetic_energy          8      9     0     1     18
+  kinetic_energy          5      9     0     1     15
   potential_energy        5      4     0     4     13
   nonlinear_effects      10     15     0     4     29
   inverse_dynamics       16     18     0     4     38
@@ -159,22 +159,19 @@ def M(q):
     Arguments:
     q: array (..., 2): joint positions (rad or m)
 
-    Cost: 8 ops (5 add, 2 mul, 0 div, 1 function).
+    Cost: 5 ops (2 add, 2 mul, 0 div, 1 function).
     """
     q = _argument(q, 2, 'M', 'q')
     shape = numpy.broadcast_shapes(q.shape[:-1])
     q1 = q[..., 0]
     q2 = q[..., 1]
     c2 = numpy.cos(q2)
-    _hc1_0 = -0.5 + 0.5*c2
-    _Sn1_1_2 = 0.6666666666666666 + _hc1_0
-    _Sf1_1_1 = 2 + _hc1_0
-    _M1_1 = _Sf1_1_1 + _Sn1_1_2
-    _M1_2 = 0.3333333333333333 + 0.5*c2
+    _Ic1_22 = 1.6666666666666665 + 1.0*c2
+    _Sn2_1_2 = 0.3333333333333333 + 0.5*c2
     out = numpy.zeros(shape + (2, 2))
-    out[..., 0, 0] = _M1_1
-    out[..., 0, 1] = _M1_2
-    out[..., 1, 0] = _M1_2
+    out[..., 0, 0] = _Ic1_22
+    out[..., 0, 1] = _Sn2_1_2
+    out[..., 1, 0] = _Sn2_1_2
     out[..., 1, 1] = 0.3333333333333333
     return out
 
@@ -186,7 +183,7 @@ def Mdot(q, qd):
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
 
-    Cost: 4 ops (0 add, 3 mul, 0 div, 1 function).
+    Cost: 5 ops (0 add, 4 mul, 0 div, 1 function).
     """
     q = _argument(q, 2, 'Mdot', 'q')
     qd = _argument(qd, 2, 'Mdot', 'qd')
@@ -196,13 +193,12 @@ def Mdot(q, qd):
     qd1 = qd[..., 0]
     qd2 = qd[..., 1]
     s2 = numpy.sin(q2)
-    _t0 = -0.5*qd2*s2
-    _hc1_0_t = _t0
-    _M1_2_t = _t0
+    _Ic1_22_t = -1.0*qd2*s2
+    _Sn2_1_2_t = -0.5*qd2*s2
     out = numpy.zeros(shape + (2, 2))
-    out[..., 0, 0] = 2*_hc1_0_t
-    out[..., 0, 1] = _M1_2_t
-    out[..., 1, 0] = _M1_2_t
+    out[..., 0, 0] = _Ic1_22_t
+    out[..., 0, 1] = _Sn2_1_2_t
+    out[..., 1, 0] = _Sn2_1_2_t
     return out
 
 
@@ -306,7 +302,7 @@ def kinetic_energy(q, qd):
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
 
-    Cost: 18 ops (8 add, 9 mul, 0 div, 1 function).
+    Cost: 15 ops (5 add, 9 mul, 0 div, 1 function).
     """
     q = _argument(q, 2, 'kinetic_energy', 'q')
     qd = _argument(qd, 2, 'kinetic_energy', 'qd')
@@ -316,13 +312,10 @@ def kinetic_energy(q, qd):
     qd1 = qd[..., 0]
     qd2 = qd[..., 1]
     c2 = numpy.cos(q2)
-    _hc1_0 = -0.5 + 0.5*c2
-    _Sn1_1_2 = 0.6666666666666666 + _hc1_0
-    _Sf1_1_1 = 2 + _hc1_0
-    _M1_1 = _Sf1_1_1 + _Sn1_1_2
-    _M1_2 = 0.3333333333333333 + 0.5*c2
+    _Ic1_22 = 1.6666666666666665 + 1.0*c2
+    _Sn2_1_2 = 0.3333333333333333 + 0.5*c2
     out = numpy.zeros(shape + ())
-    out[...] = (1/2)*(qd1*(_M1_1*qd1 + _M1_2*qd2) + qd2*(0.3333333333333333*qd2 + _M1_2*qd1))
+    out[...] = (1/2)*(qd1*(_Ic1_22*qd1 + _Sn2_1_2*qd2) + qd2*(0.3333333333333333*qd2 + _Sn2_1_2*qd1))
     return out
 
 

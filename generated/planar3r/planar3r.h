@@ -18,13 +18,13 @@
  *   fk                     17     14     0     6     37
  *   jacobian               18     10     0     6     34
  *   jacobian_dot           40     45     0     6     91
- *   M                      20     17     0     4     41
- *   Mdot                   25     44     0     4     73
- *   dTdq                   30     50     0     4     84
+ *   M                      10      9     0     4     23
+ *   Mdot                   15     20     0     4     39
+ *   dTdq                   19     35     0     4     58
  *   gravity                23     18     0     6     47
- *   coriolis               32     53     0     4     89
+ *   coriolis               21     37     0     4     62
  *   friction                0      0     0     0      0
- *   kinetic_energy         28     30     0     4     62
+ *   kinetic_energy         18     22     0     4     44
  *   potential_energy       11      8     0     6     25
  *   nonlinear_effects      22     25     0     6     53
  *   inverse_dynamics       32     31     0     6     69
@@ -88,7 +88,7 @@ void planar3r_jacobian_dot_batch(size_t count, const double *q, const double *qd
  * bodies).
  * q: 3 doubles (joint positions (rad or m))
  * out: 9 doubles, 3 x 3, row-major
- * Cost: 41 ops (20 add, 17 mul, 0 div, 4 function).
+ * Cost: 23 ops (10 add, 9 mul, 0 div, 4 function).
  */
 void planar3r_M(const double *q, double *out);
 
@@ -103,7 +103,7 @@ void planar3r_M_batch(size_t count, const double *q, double *out);
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 9 doubles, 3 x 3, row-major
- * Cost: 73 ops (25 add, 44 mul, 0 div, 4 function).
+ * Cost: 39 ops (15 add, 20 mul, 0 div, 4 function).
  */
 void planar3r_Mdot(const double *q, const double *qd, double *out);
 
@@ -118,7 +118,7 @@ void planar3r_Mdot_batch(size_t count, const double *q, const double *qd, double
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 3 doubles, 3, row-major
- * Cost: 84 ops (30 add, 50 mul, 0 div, 4 function).
+ * Cost: 58 ops (19 add, 35 mul, 0 div, 4 function).
  */
 void planar3r_dTdq(const double *q, const double *qd, double *out);
 
@@ -148,7 +148,7 @@ void planar3r_gravity_batch(size_t count, const double *q, double *out);
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 9 doubles, 3 x 3, row-major
- * Cost: 89 ops (32 add, 53 mul, 0 div, 4 function).
+ * Cost: 62 ops (21 add, 37 mul, 0 div, 4 function).
  */
 void planar3r_coriolis(const double *q, const double *qd, double *out);
 
@@ -177,7 +177,7 @@ void planar3r_friction_batch(size_t count, const double *qd, double *out);
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 62 ops (28 add, 30 mul, 0 div, 4 function).
+ * Cost: 44 ops (18 add, 22 mul, 0 div, 4 function).
  */
 void planar3r_kinetic_energy(const double *q, const double *qd, double *out);
 

@@ -17,13 +17,13 @@ Operations after common-subexpression elimination:
   fk                     17     14     0     6     37
   jacobian               18     10     0     6     34
   jacobian_dot           40     45     0     6     91
-  M                      20     17     0     4     41
-  Mdot                   25     44     0     4     73
-  dTdq                   30     50     0     4     84
+  M                      10      9     0     4     23
+  Mdot                   15     20     0     4     39
+  dTdq                   19     35     0     4     58
   gravity                23     18     0     6     47
-  coriolis               32     53     0     4     89
+  coriolis               21     37     0     4     62
   friction                0      0     0     0      0
-  kinetic_energy         28     30     0     4     62
+  kinetic_energy         18     22     0     4     44
   potential_energy       11      8     0     6     25
   nonlinear_effects      22     25     0     6     53
   inverse_dynamics       32     31     0     6     69
@@ -215,7 +215,7 @@ def M(q):
     Arguments:
     q: array (..., 3): joint positions (rad or m)
 
-    Cost: 41 ops (20 add, 17 mul, 0 div, 4 function).
+    Cost: 23 ops (10 add, 9 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'M', 'q')
     shape = numpy.broadcast_shapes(q.shape[:-1])
@@ -226,36 +226,24 @@ def M(q):
     c2 = numpy.cos(q2)
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
-    _hc2_0 = -0.5 + 0.5*c3
-    _t0 = -0.5*s2*s3
-    _Rhc2_0 = _hc2_0*c2 + _t0
-    _Rhc2_1 = _hc2_0*s2 + 0.5*c2*s3
-    _hc1_0 = -0.5 + _Rhc2_0 + 2*c2
-    _Ic1_22 = 1.0 + 2*(c2*c2 + s2*s2 + _Rhc2_0*c2 + _Rhc2_1*s2)
-    _Sn1_1_2 = _Ic1_22 + _hc1_0
-    _Sf1_1_1 = 3 + _hc1_0
-    _Sn2_2_2 = 0.6666666666666666 + _hc2_0
-    _Sf2_2_1 = 2 + _hc2_0
-    _Sf2_1_1 = _Sf2_2_1*c2 + _t0
-    _t1 = _Sf2_2_1 + _Sn2_2_2
-    _Sn2_1_2 = _t1
-    _Sf3_1_1 = 0.5*c2*c3 + _t0
-    _t2 = 0.3333333333333333 + 0.5*c3
-    _Sn3_1_2 = _t2
-    _M1_1 = _Sf1_1_1 + _Sn1_1_2
-    _M1_2 = _Sf2_1_1 + _Sn2_1_2
-    _M1_3 = _Sf3_1_1 + _Sn3_1_2
-    _M2_2 = _t1
-    _M2_3 = _t2
+    _hc2_0 = 1.5 + 0.5*c3
+    _Ic2_22 = 1.6666666666666665 + 1.0*c3
+    _t0 = _hc2_0*c2
+    _t1 = -0.5*s2*s3
+    _Rhc2_0 = _t0 + _t1
+    _Ic1_22 = 2.3333333333333335 + _Ic2_22 + 2*_Rhc2_0
+    _Sn2_1_2 = _Ic2_22 + _t0 + _t1
+    _Sn3_2_2 = 0.3333333333333333 + 0.5*c3
+    _Sn3_1_2 = _Sn3_2_2 + 0.5*c2*c3 + _t1
     out = numpy.zeros(shape + (3, 3))
-    out[..., 0, 0] = _M1_1
-    out[..., 0, 1] = _M1_2
-    out[..., 0, 2] = _M1_3
-    out[..., 1, 0] = _M1_2
-    out[..., 1, 1] = _M2_2
-    out[..., 1, 2] = _M2_3
-    out[..., 2, 0] = _M1_3
-    out[..., 2, 1] = _M2_3
+    out[..., 0, 0] = _Ic1_22
+    out[..., 0, 1] = _Sn2_1_2
+    out[..., 0, 2] = _Sn3_1_2
+    out[..., 1, 0] = _Sn2_1_2
+    out[..., 1, 1] = _Ic2_22
+    out[..., 1, 2] = _Sn3_2_2
+    out[..., 2, 0] = _Sn3_1_2
+    out[..., 2, 1] = _Sn3_2_2
     out[..., 2, 2] = 0.3333333333333333
     return out
 
@@ -267,7 +255,7 @@ def Mdot(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 73 ops (25 add, 44 mul, 0 div, 4 function).
+    Cost: 39 ops (15 add, 20 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'Mdot', 'q')
     qd = _argument(qd, 3, 'Mdot', 'qd')
@@ -282,36 +270,28 @@ def Mdot(q, qd):
     c2 = numpy.cos(q2)
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
-    _hc2_0 = -0.5 + 0.5*c3
-    _Rhc2_0 = _hc2_0*c2 - 0.5*s2*s3
-    _Rhc2_1 = _hc2_0*s2 + 0.5*c2*s3
-    _Sf2_2_1 = 2 + _hc2_0
+    _hc2_0 = 1.5 + 0.5*c3
+    _Ic2_22_t = -1.0*qd3*s3
     _t0 = -0.5*qd3*s3
     _hc2_0_t = _t0
     _t1 = _hc2_0_t*c2
-    _t2 = -0.5*c2*qd2*s3
-    _t3 = -0.5*c3*qd3*s2
-    _Rhc2_0_t = _t1 - _hc2_0*qd2*s2 + _t2 + _t3
-    _hc1_0_t = _Rhc2_0_t - 2*qd2*s2
-    _Rhc2_1_t = _hc2_0_t*s2 + _hc2_0*c2*qd2 + 0.5*(c2*c3*qd3 - qd2*s2*s3)
-    _Ic1_22_t = 2*(_Rhc2_0_t*c2 + _Rhc2_1_t*s2 - _Rhc2_0*qd2*s2 + _Rhc2_1*c2*qd2)
-    _Sn1_1_2_t = _Ic1_22_t + _hc1_0_t
-    _M1_1_t = _Sn1_1_2_t + _hc1_0_t
-    _Sf2_1_1_t = _t1 - _Sf2_2_1*qd2*s2 + _t2 + _t3
-    _M1_2_t = _Sf2_1_1_t + 2*_hc2_0_t
-    _Sf3_1_1_t = _t2 + 0.5*(-c2*qd3*s3 - c3*qd2*s2) + _t3
-    _Sn3_1_2_t = _t0
-    _M1_3_t = _Sf3_1_1_t + _Sn3_1_2_t
-    _M2_3_t = _t0
+    _t2 = -_hc2_0*qd2*s2
+    _t3 = -0.5*c2*qd2*s3
+    _t4 = -0.5*c3*qd3*s2
+    _Rhc2_0_t = _t1 + _t2 + _t3 + _t4
+    _Ic1_22_t = _Ic2_22_t + 2*_Rhc2_0_t
+    _Sn2_1_2_t = _Ic2_22_t + _t1 + _t2 + _t3 + _t4
+    _Sn3_2_2_t = _t0
+    _Sn3_1_2_t = _Sn3_2_2_t + _t3 + 0.5*(-c2*qd3*s3 - c3*qd2*s2) + _t4
     out = numpy.zeros(shape + (3, 3))
-    out[..., 0, 0] = _M1_1_t
-    out[..., 0, 1] = _M1_2_t
-    out[..., 0, 2] = _M1_3_t
-    out[..., 1, 0] = _M1_2_t
-    out[..., 1, 1] = 2*_hc2_0_t
-    out[..., 1, 2] = _M2_3_t
-    out[..., 2, 0] = _M1_3_t
-    out[..., 2, 1] = _M2_3_t
+    out[..., 0, 0] = _Ic1_22_t
+    out[..., 0, 1] = _Sn2_1_2_t
+    out[..., 0, 2] = _Sn3_1_2_t
+    out[..., 1, 0] = _Sn2_1_2_t
+    out[..., 1, 1] = _Ic2_22_t
+    out[..., 1, 2] = _Sn3_2_2_t
+    out[..., 2, 0] = _Sn3_1_2_t
+    out[..., 2, 1] = _Sn3_2_2_t
     return out
 
 
@@ -322,7 +302,7 @@ def dTdq(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 84 ops (30 add, 50 mul, 0 div, 4 function).
+    Cost: 58 ops (19 add, 35 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'dTdq', 'q')
     qd = _argument(qd, 3, 'dTdq', 'qd')
@@ -337,34 +317,21 @@ def dTdq(q, qd):
     c2 = numpy.cos(q2)
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
-    _hc2_0 = -0.5 + 0.5*c3
-    _t0 = -0.5*s2*s3
-    _t1 = _hc2_0*c2 + _t0
-    _Rhc2_0 = _t1
-    _Rhc2_1 = _hc2_0*s2 + 0.5*c2*s3
-    _Sf2_2_1 = 2 + _hc2_0
-    _t2 = -0.5*c2*s3
-    _Rhc2_0_q2 = -_hc2_0*s2 + _t2
-    _hc1_0_q2 = _Rhc2_0_q2 - 2*s2
-    _Rhc2_1_q2 = _t1
-    _Ic1_22_q2 = 2*(-_Rhc2_0*s2 + _Rhc2_0_q2*c2 + _Rhc2_1*c2 + _Rhc2_1_q2*s2)
-    _Sn1_1_2_q2 = _Ic1_22_q2 + _hc1_0_q2
-    _M1_1_q2 = _Sn1_1_2_q2 + _hc1_0_q2
-    _Sf2_1_1_q2 = -_Sf2_2_1*s2 + _t2
-    _t3 = _t2 - 0.5*c3*s2
-    _Sf3_1_1_q2 = _t3
+    _hc2_0 = 1.5 + 0.5*c3
+    _t0 = -0.5*c2*s3
+    _t1 = -_hc2_0*s2 + _t0
+    _Rhc2_0_q2 = _t1
+    _Sn2_1_2_q2 = _t1
+    _t2 = -0.5*c3*s2
+    _t3 = _t0 + _t2
+    _Sn3_1_2_q2 = _t3
     _Rhc2_0_q3 = _t3
-    _Rhc2_1_q3 = 0.5*c2*c3 + _t0
-    _Ic1_22_q3 = 2*(_Rhc2_0_q3*c2 + _Rhc2_1_q3*s2)
-    _Sn1_1_2_q3 = _Ic1_22_q3 + _Rhc2_0_q3
-    _M1_1_q3 = _Rhc2_0_q3 + _Sn1_1_2_q3
-    _Sf2_1_1_q3 = _t3
-    _M1_2_q3 = _Sf2_1_1_q3 - 1.0*s3
-    _Sf3_1_1_q3 = _t3
-    _M1_3_q3 = _Sf3_1_1_q3 - 0.5*s3
+    _Ic1_22_q3 = 2*_Rhc2_0_q3 - 1.0*s3
+    _Sn2_1_2_q3 = -1.0*s3 + _t0 + _t2
+    _Sn3_1_2_q3 = -0.5*s3 + _t0 + _t2
     out = numpy.zeros(shape + (3,))
-    out[..., 1] = (1/2)*(qd1*(_M1_1_q2*qd1 + _Sf2_1_1_q2*qd2 + _Sf3_1_1_q2*qd3) + _Sf2_1_1_q2*qd1*qd2 + _Sf3_1_1_q2*qd1*qd3)
-    out[..., 2] = (1/2)*(qd1*(_M1_1_q3*qd1 + _M1_2_q3*qd2 + _M1_3_q3*qd3) + qd2*(_M1_2_q3*qd1 - 0.5*qd3*s3 - 1.0*qd2*s3) + qd3*(_M1_3_q3*qd1 - 0.5*qd2*s3))
+    out[..., 1] = (1/2)*(qd1*(_Sn2_1_2_q2*qd2 + _Sn3_1_2_q2*qd3 + 2*_Rhc2_0_q2*qd1) + _Sn2_1_2_q2*qd1*qd2 + _Sn3_1_2_q2*qd1*qd3)
+    out[..., 2] = (1/2)*(qd1*(_Ic1_22_q3*qd1 + _Sn2_1_2_q3*qd2 + _Sn3_1_2_q3*qd3) + qd2*(_Sn2_1_2_q3*qd1 - 0.5*qd3*s3 - 1.0*qd2*s3) + qd3*(_Sn3_1_2_q3*qd1 - 0.5*qd2*s3))
     return out
 
 
@@ -425,7 +392,7 @@ def coriolis(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 89 ops (32 add, 53 mul, 0 div, 4 function).
+    Cost: 62 ops (21 add, 37 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'coriolis', 'q')
     qd = _argument(qd, 3, 'coriolis', 'qd')
@@ -440,43 +407,30 @@ def coriolis(q, qd):
     c2 = numpy.cos(q2)
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
-    _hc2_0 = -0.5 + 0.5*c3
-    _t0 = -0.5*s2*s3
-    _t1 = _hc2_0*c2 + _t0
-    _Rhc2_0 = _t1
-    _Rhc2_1 = _hc2_0*s2 + 0.5*c2*s3
-    _Sf2_2_1 = 2 + _hc2_0
-    _t2 = -0.5*c2*s3
-    _Rhc2_0_q2 = -_hc2_0*s2 + _t2
-    _hc1_0_q2 = _Rhc2_0_q2 - 2*s2
-    _Rhc2_1_q2 = _t1
-    _Ic1_22_q2 = 2*(-_Rhc2_0*s2 + _Rhc2_0_q2*c2 + _Rhc2_1*c2 + _Rhc2_1_q2*s2)
-    _Sn1_1_2_q2 = _Ic1_22_q2 + _hc1_0_q2
-    _M1_1_q2 = _Sn1_1_2_q2 + _hc1_0_q2
-    _Sf2_1_1_q2 = -_Sf2_2_1*s2 + _t2
-    _t3 = _t2 - 0.5*c3*s2
-    _Sf3_1_1_q2 = _t3
+    _hc2_0 = 1.5 + 0.5*c3
+    _t0 = -0.5*c2*s3
+    _t1 = -_hc2_0*s2 + _t0
+    _Rhc2_0_q2 = _t1
+    _Sn2_1_2_q2 = _t1
+    _t2 = -0.5*c3*s2
+    _t3 = _t0 + _t2
+    _Sn3_1_2_q2 = _t3
     _Rhc2_0_q3 = _t3
-    _Rhc2_1_q3 = 0.5*c2*c3 + _t0
-    _Ic1_22_q3 = 2*(_Rhc2_0_q3*c2 + _Rhc2_1_q3*s2)
-    _Sn1_1_2_q3 = _Ic1_22_q3 + _Rhc2_0_q3
-    _M1_1_q3 = _Rhc2_0_q3 + _Sn1_1_2_q3
-    _Sf2_1_1_q3 = _t3
-    _M1_2_q3 = _Sf2_1_1_q3 - 1.0*s3
-    _Sf3_1_1_q3 = _t3
-    _M1_3_q3 = _Sf3_1_1_q3 - 0.5*s3
-    _t4 = _M1_2_q3 + _Sf3_1_1_q2
-    _t5 = _M1_2_q3 - _Sf3_1_1_q2
+    _Ic1_22_q3 = 2*_Rhc2_0_q3 - 1.0*s3
+    _Sn2_1_2_q3 = -1.0*s3 + _t0 + _t2
+    _Sn3_1_2_q3 = -0.5*s3 + _t0 + _t2
+    _t4 = _Sn2_1_2_q3 + _Sn3_1_2_q2
+    _t5 = _Sn2_1_2_q3 - _Sn3_1_2_q2
     _t6 = -0.5*qd3*s3
-    _t7 = _Sf3_1_1_q2 - _M1_2_q3
+    _t7 = _Sn3_1_2_q2 - _Sn2_1_2_q3
     out = numpy.zeros(shape + (3, 3))
-    out[..., 0, 0] = (1/2)*(_M1_1_q2*qd2 + _M1_1_q3*qd3)
-    out[..., 0, 1] = _Sf2_1_1_q2*qd2 + (1/2)*(_M1_1_q2*qd1 + qd3*_t4)
-    out[..., 0, 2] = _M1_3_q3*qd3 + (1/2)*(_M1_1_q3*qd1 + qd2*_t4)
-    out[..., 1, 0] = (1/2)*(qd3*_t5 - _M1_1_q2*qd1)
+    out[..., 0, 0] = _Rhc2_0_q2*qd2 + (1/2)*_Ic1_22_q3*qd3
+    out[..., 0, 1] = _Rhc2_0_q2*qd1 + _Sn2_1_2_q2*qd2 + (1/2)*qd3*_t4
+    out[..., 0, 2] = _Sn3_1_2_q3*qd3 + (1/2)*(_Ic1_22_q3*qd1 + qd2*_t4)
+    out[..., 1, 0] = (1/2)*qd3*_t5 - _Rhc2_0_q2*qd1
     out[..., 1, 1] = _t6
     out[..., 1, 2] = (1/2)*qd1*_t5 - 0.5*qd2*s3 + _t6
-    out[..., 2, 0] = (1/2)*(qd2*_t7 - _M1_1_q3*qd1)
+    out[..., 2, 0] = (1/2)*(qd2*_t7 - _Ic1_22_q3*qd1)
     out[..., 2, 1] = (1/2)*qd1*_t7 + 0.5*qd2*s3
     return out
 
@@ -505,7 +459,7 @@ def kinetic_energy(q, qd):
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
 
-    Cost: 62 ops (28 add, 30 mul, 0 div, 4 function).
+    Cost: 44 ops (18 add, 22 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'kinetic_energy', 'q')
     qd = _argument(qd, 3, 'kinetic_energy', 'qd')
@@ -520,29 +474,17 @@ def kinetic_energy(q, qd):
     c2 = numpy.cos(q2)
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
-    _hc2_0 = -0.5 + 0.5*c3
-    _t0 = -0.5*s2*s3
-    _Rhc2_0 = _hc2_0*c2 + _t0
-    _Rhc2_1 = _hc2_0*s2 + 0.5*c2*s3
-    _hc1_0 = -0.5 + _Rhc2_0 + 2*c2
-    _Ic1_22 = 1.0 + 2*(c2*c2 + s2*s2 + _Rhc2_0*c2 + _Rhc2_1*s2)
-    _Sn1_1_2 = _Ic1_22 + _hc1_0
-    _Sf1_1_1 = 3 + _hc1_0
-    _Sn2_2_2 = 0.6666666666666666 + _hc2_0
-    _Sf2_2_1 = 2 + _hc2_0
-    _Sf2_1_1 = _Sf2_2_1*c2 + _t0
-    _t1 = _Sf2_2_1 + _Sn2_2_2
-    _Sn2_1_2 = _t1
-    _Sf3_1_1 = 0.5*c2*c3 + _t0
-    _t2 = 0.3333333333333333 + 0.5*c3
-    _Sn3_1_2 = _t2
-    _M1_1 = _Sf1_1_1 + _Sn1_1_2
-    _M1_2 = _Sf2_1_1 + _Sn2_1_2
-    _M1_3 = _Sf3_1_1 + _Sn3_1_2
-    _M2_2 = _t1
-    _M2_3 = _t2
+    _hc2_0 = 1.5 + 0.5*c3
+    _Ic2_22 = 1.6666666666666665 + 1.0*c3
+    _t0 = _hc2_0*c2
+    _t1 = -0.5*s2*s3
+    _Rhc2_0 = _t0 + _t1
+    _Ic1_22 = 2.3333333333333335 + _Ic2_22 + 2*_Rhc2_0
+    _Sn2_1_2 = _Ic2_22 + _t0 + _t1
+    _Sn3_2_2 = 0.3333333333333333 + 0.5*c3
+    _Sn3_1_2 = _Sn3_2_2 + 0.5*c2*c3 + _t1
     out = numpy.zeros(shape + ())
-    out[...] = (1/2)*(qd1*(_M1_1*qd1 + _M1_2*qd2 + _M1_3*qd3) + qd2*(_M1_2*qd1 + _M2_2*qd2 + _M2_3*qd3) + qd3*(0.3333333333333333*qd3 + _M1_3*qd1 + _M2_3*qd2))
+    out[...] = (1/2)*(qd1*(_Ic1_22*qd1 + _Sn2_1_2*qd2 + _Sn3_1_2*qd3) + qd2*(_Ic2_22*qd2 + _Sn2_1_2*qd1 + _Sn3_2_2*qd3) + qd3*(0.3333333333333333*qd3 + _Sn3_1_2*qd1 + _Sn3_2_2*qd2))
     return out
 
 

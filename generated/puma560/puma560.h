@@ -20,13 +20,13 @@
  *   fk                     39     69     0    12    120
  *   jacobian               46     65     0    10    121
  *   jacobian_dot          125    228     0    10    363
- *   M                     139    188     0    10    337
- *   Mdot                  313    567     0    10    890
- *   dTdq                  412    638     0    10   1060
+ *   M                     107    155     0    10    272
+ *   Mdot                  267    479     0    10    756
+ *   dTdq                  357    545     0    10    912
  *   gravity                25     38     0     8     71
- *   coriolis              475    709     0    10   1194
+ *   coriolis              423    615     0    10   1048
  *   friction                6      6     0     6     18
- *   kinetic_energy        165    226     0    10    401
+ *   kinetic_energy        138    193     0    10    341
  *   potential_energy       14     20     0     7     41
  *   nonlinear_effects     184    226     0    16    426
  *   inverse_dynamics      203    239     0    16    458
@@ -90,7 +90,7 @@ void puma560_jacobian_dot_batch(size_t count, const double *q, const double *qd,
  * bodies).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 337 ops (139 add, 188 mul, 0 div, 10 function).
+ * Cost: 272 ops (107 add, 155 mul, 0 div, 10 function).
  */
 void puma560_M(const double *q, double *out);
 
@@ -105,7 +105,7 @@ void puma560_M_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 890 ops (313 add, 567 mul, 0 div, 10 function).
+ * Cost: 756 ops (267 add, 479 mul, 0 div, 10 function).
  */
 void puma560_Mdot(const double *q, const double *qd, double *out);
 
@@ -120,7 +120,7 @@ void puma560_Mdot_batch(size_t count, const double *q, const double *qd, double 
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 1060 ops (412 add, 638 mul, 0 div, 10 function).
+ * Cost: 912 ops (357 add, 545 mul, 0 div, 10 function).
  */
 void puma560_dTdq(const double *q, const double *qd, double *out);
 
@@ -150,7 +150,7 @@ void puma560_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 1194 ops (475 add, 709 mul, 0 div, 10 function).
+ * Cost: 1048 ops (423 add, 615 mul, 0 div, 10 function).
  */
 void puma560_coriolis(const double *q, const double *qd, double *out);
 
@@ -179,7 +179,7 @@ void puma560_friction_batch(size_t count, const double *qd, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 401 ops (165 add, 226 mul, 0 div, 10 function).
+ * Cost: 341 ops (138 add, 193 mul, 0 div, 10 function).
  */
 void puma560_kinetic_energy(const double *q, const double *qd, double *out);
 

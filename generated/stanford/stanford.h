@@ -20,13 +20,13 @@
  *   fk                     21     43     0    10     74
  *   jacobian               17     29     0     8     54
  *   jacobian_dot           50    111     0     8    169
- *   M                      95    113     0     8    216
- *   Mdot                  185    319     0     8    512
- *   dTdq                  224    346     0     8    578
+ *   M                      85    111     0     8    204
+ *   Mdot                  174    314     0     8    496
+ *   dTdq                  231    347     0     8    586
  *   gravity                11     19     0     6     36
- *   coriolis              280    398     0     8    686
+ *   coriolis              282    399     0     8    689
  *   friction                0      0     0     0      0
- *   kinetic_energy        110    150     0     8    268
+ *   kinetic_energy        110    148     0     8    266
  *   potential_energy        8      9     0     6     23
  *   nonlinear_effects     162    199     0     8    369
  *   inverse_dynamics      178    216     0     8    402
@@ -90,7 +90,7 @@ void stanford_jacobian_dot_batch(size_t count, const double *q, const double *qd
  * bodies).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 216 ops (95 add, 113 mul, 0 div, 8 function).
+ * Cost: 204 ops (85 add, 111 mul, 0 div, 8 function).
  */
 void stanford_M(const double *q, double *out);
 
@@ -105,7 +105,7 @@ void stanford_M_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 512 ops (185 add, 319 mul, 0 div, 8 function).
+ * Cost: 496 ops (174 add, 314 mul, 0 div, 8 function).
  */
 void stanford_Mdot(const double *q, const double *qd, double *out);
 
@@ -120,7 +120,7 @@ void stanford_Mdot_batch(size_t count, const double *q, const double *qd, double
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 578 ops (224 add, 346 mul, 0 div, 8 function).
+ * Cost: 586 ops (231 add, 347 mul, 0 div, 8 function).
  */
 void stanford_dTdq(const double *q, const double *qd, double *out);
 
@@ -150,7 +150,7 @@ void stanford_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 686 ops (280 add, 398 mul, 0 div, 8 function).
+ * Cost: 689 ops (282 add, 399 mul, 0 div, 8 function).
  */
 void stanford_coriolis(const double *q, const double *qd, double *out);
 
@@ -179,7 +179,7 @@ void stanford_friction_batch(size_t count, const double *qd, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 268 ops (110 add, 150 mul, 0 div, 8 function).
+ * Cost: 266 ops (110 add, 148 mul, 0 div, 8 function).
  */
 void stanford_kinetic_energy(const double *q, const double *qd, double *out);
 

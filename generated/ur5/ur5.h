@@ -21,13 +21,13 @@
  *   fk                     47     72     0    12    131
  *   jacobian               67     79     0    10    156
  *   jacobian_dot          169    271     0    10    450
- *   M                     120    177     0    10    307
- *   Mdot                  299    536     0    10    845
- *   dTdq                  387    581     0    10    978
+ *   M                      97    154     0    10    261
+ *   Mdot                  250    472     0    10    732
+ *   dTdq                  334    503     0    10    847
  *   gravity                35     50     0     8     93
- *   coriolis              444    640     0    10   1094
+ *   coriolis              389    561     0    10    960
  *   friction                0      0     0     0      0
- *   kinetic_energy        153    211     0    10    374
+ *   kinetic_energy        130    188     0    10    328
  *   potential_energy       19     23     0     7     49
  *   nonlinear_effects     181    236     0    10    427
  *   inverse_dynamics      194    244     0    10    448
@@ -91,7 +91,7 @@ void ur5_jacobian_dot_batch(size_t count, const double *q, const double *qd, dou
  * bodies).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 307 ops (120 add, 177 mul, 0 div, 10 function).
+ * Cost: 261 ops (97 add, 154 mul, 0 div, 10 function).
  */
 void ur5_M(const double *q, double *out);
 
@@ -106,7 +106,7 @@ void ur5_M_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 845 ops (299 add, 536 mul, 0 div, 10 function).
+ * Cost: 732 ops (250 add, 472 mul, 0 div, 10 function).
  */
 void ur5_Mdot(const double *q, const double *qd, double *out);
 
@@ -121,7 +121,7 @@ void ur5_Mdot_batch(size_t count, const double *q, const double *qd, double *out
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 978 ops (387 add, 581 mul, 0 div, 10 function).
+ * Cost: 847 ops (334 add, 503 mul, 0 div, 10 function).
  */
 void ur5_dTdq(const double *q, const double *qd, double *out);
 
@@ -151,7 +151,7 @@ void ur5_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 1094 ops (444 add, 640 mul, 0 div, 10 function).
+ * Cost: 960 ops (389 add, 561 mul, 0 div, 10 function).
  */
 void ur5_coriolis(const double *q, const double *qd, double *out);
 
@@ -180,7 +180,7 @@ void ur5_friction_batch(size_t count, const double *qd, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 374 ops (153 add, 211 mul, 0 div, 10 function).
+ * Cost: 328 ops (130 add, 188 mul, 0 div, 10 function).
  */
 void ur5_kinetic_energy(const double *q, const double *qd, double *out);
 

@@ -6,8 +6,9 @@ and against SymPy's own LagrangesMethod on the first 3 and 4 joints of the Puma 
 Each `eomgen generate` (derivation and emission of numpy and C source; no compiling)
 runs in its own process, whose wall time and peak memory (ru_maxrss) are reported. The
 chains for 2..12 joints are seeded synthetic tables (standard DH, alternating twists,
-every geometric and inertial parameter nonzero). The growth exponent is the slope of
-log(time) and log(ops) against log(n) by least squares over n >= 4. The plot needs
+every geometric parameter, mass, centre of mass and principal moment nonzero: solid
+boxes). The growth exponent is the slope of log(time) and log(ops) against log(n) by
+least squares over n >= 4. The plot needs
 matplotlib (the `bench` extra).
 """
 
@@ -32,15 +33,17 @@ def chain_table(n: int, seed: int = 0) -> dict:
     rng = np.random.default_rng(seed)
     links = []
     for i in range(n):
-        links.append({
-            "joint": "revolute",
-            "a": round(float(rng.uniform(0.1, 0.5)), 3),
-            "alpha": ["pi/2", "-pi/2", "0"][i % 3],
-            "d": round(float(rng.uniform(0.05, 0.3)), 3),
-            "mass": round(float(rng.uniform(1, 5)), 2),
-            "com": [round(float(x), 3) for x in rng.uniform(-0.1, 0.1, 3)],
-            "inertia": [round(float(x), 4) for x in rng.uniform(0.01, 0.1, 3)] + [0.0, 0.0, 0.0],
-        })
+        a = round(float(rng.uniform(0.1, 0.5)), 3)
+        alpha = ["pi/2", "-pi/2", "0"][i % 3]
+        d = round(float(rng.uniform(0.05, 0.3)), 3)
+        mass = round(float(rng.uniform(1, 5)), 2)
+        com = [round(float(x), 3) for x in rng.uniform(-0.1, 0.1, 3)]
+        # a solid box of random sides: physical principal moments (triangle inequality)
+        x, y, z = rng.uniform(0.1, 0.4, 3) ** 2
+        inertia = [round(mass * (y + z) / 12, 4), round(mass * (x + z) / 12, 4),
+                   round(mass * (x + y) / 12, 4), 0.0, 0.0, 0.0]
+        links.append({"joint": "revolute", "a": a, "alpha": alpha, "d": d, "mass": mass,
+                      "com": com, "inertia": inertia})
     return {"name": f"chain{n}", "convention": "standard", "gravity": [0, 0, -9.81],
             "links": links}
 

@@ -133,7 +133,8 @@ def regroup(robot: Robot, bodies: tuple[Body, ...], program: Program) -> tuple[B
         b = bodies[j] if received is None else _add(bodies[j], received)
         b = Body(program.bind(f"_mT{j + 1}", b.m), b.h, b.I)
         if robot.convention == "standard":      # ^{J_j}T_j = Tx(a_j) Rx(alpha_j)
-            b = carry(b, _rot_x(link.alpha), sp.Matrix([link.a, 0, 0]), program, f"_J{j + 1}")
+            b = carry(b, _rot_x(link.alpha), sp.Matrix([link.a, 0, 0]), program,
+                      f"_J{j + 1}")
         if link.revolute:
             yy = b.I[1, 1]
             kept = Body(sp.S.Zero, sp.Matrix([b.h[0], b.h[1], 0]),

@@ -188,9 +188,9 @@ def _unknown(key: str, allowed: tuple[str, ...]) -> str:
 
 def scale_estimate(n: int) -> tuple[float, float]:
     """(seconds, operations) that `eomgen generate` of an n-joint chain takes and emits,
-    extrapolated from bench/derive.py on a 2-core machine: 17.9 s and 70 180 operations
-    at 12 joints, growing as n^1.78 and n^2.40."""
-    return 17.9 * (n / 12) ** 1.78, 70180 * (n / 12) ** 2.40
+    extrapolated from bench/derive.py on a 2-core machine: 16.9 s and 55 898 operations
+    at 12 joints, growing as n^1.84 and n^2.47."""
+    return 16.9 * (n / 12) ** 1.84, 55898 * (n / 12) ** 2.47
 
 
 class _Builder:

@@ -44,6 +44,36 @@ def skew(v: sp.Matrix) -> sp.Matrix:
     return sp.Matrix([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
 
 
+def carry(body: Body, R: sp.Matrix, p: sp.Matrix, program=None, tag: str = "",
+          products: bool = True, diagonal: bool = True) -> Body:
+    """`body` (about o_b, frame-{b} axes) about o_a in frame-{a} axes, where
+    ^{a}T_b = (R, p), by the parallel-axis theorem with first moments:
+        h' = R h + m p,
+        I' = R I R^T + m (|p|^2 E - p p^T) + 2 (p . Rh) E - (p Rh^T + Rh p^T),
+    whose diagonal is (R I R^T)_kk + sum over l != k of t_l, t_l = p_l (m p_l + 2 Rh_l).
+
+    With a `program` (derive.program), `products` names R I and R h there (_RI{tag}_rc,
+    _Rh{tag}_r: expanding R I R^T at once would repeat the products of R I, which pays
+    when R holds sines and cosines) and `diagonal` the t_l (_dI{tag}_l, which the three
+    diagonal entries share: pays for parameter combinations)."""
+    m = body.m
+    RI, Rh = sp.expand(R * body.I), sp.expand(R * body.h)
+    if program is not None and products:
+        RI = program.bind_matrix(f"_RI{tag}", RI)
+        Rh = program.bind_matrix(f"_Rh{tag}", Rh)
+    t = [sp.expand(p[k] * (m * p[k] + 2 * Rh[k])) for k in range(3)]
+    if program is not None and diagonal:
+        t = [program.bind(f"_dI{tag}_{k}", e) for k, e in enumerate(t)]
+    I = sp.Matrix(sp.expand(RI * R.T))
+    for k in range(3):
+        for c in range(3):
+            if k == c:
+                I[k, k] += sum(t[l] for l in range(3) if l != k)
+            else:
+                I[k, c] -= sp.expand(p[k] * Rh[c] + p[c] * Rh[k] + m * p[k] * p[c])
+    return Body(m, sp.expand(Rh + m * p), I)
+
+
 def from_link(link: Link) -> Body:
     """The table's CoM-based values in barycentric form (parallel-axis theorem)."""
     c = sp.Matrix(link.com)

@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from . import symbols
-from .inertia import Body, skew as _skew
+from .inertia import Body, carry, skew as _skew
 from .kinematics import cross, link_transform
 from .program import Program
 from .robot import Robot
@@ -195,17 +195,11 @@ def crba(robot: Robot, program: Program, bodies: tuple[Body, ...]) -> sp.Matrix:
     for i in reversed(range(n - 1)):
         m, h, I = comp[i + 1]
         jt = js[i + 1]
-        R = jt.R
-        # rotate into frame {i}, then move the origin from o_{i+1} to o_i; R I is named
-        # first, since expanding R I R^T at once would repeat its products
-        RI = program.bind_matrix(f"_RIc{i + 2}", sp.expand(R * I))
-        Rh = program.bind_matrix(f"_Rhc{i + 2}", sp.expand(R * h))
-        P, H = _skew(jt.p), _skew(Rh)
-        h_par = Rh + m * jt.p
-        I_par = RI * R.T - H * P - P * H - m * P * P
+        # links i+1..n rotated into frame {i} and about o_i (parallel-axis theorem)
+        moved = carry(Body(m, h, I), jt.R, jt.p, program, f"c{i + 2}", diagonal=False)
         comp[i][0] = program.bind(f"_mc{i + 1}", comp[i][0] + m)
-        comp[i][1] = program.bind_matrix(f"_hc{i + 1}", sp.expand(comp[i][1] + h_par))
-        I_new = sp.expand(comp[i][2] + I_par)
+        comp[i][1] = program.bind_matrix(f"_hc{i + 1}", sp.expand(comp[i][1] + moved.h))
+        I_new = sp.expand(comp[i][2] + moved.I)
         comp[i][2] = _bind_symmetric(program, f"_Ic{i + 1}", I_new)
 
     def unit_twist(jt):

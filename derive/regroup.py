@@ -10,7 +10,8 @@ Kleinfinger's customized Newton-Euler, with Gautier and Khalil's regrouping):
    and ^{J_{j-1}}T_{J_j} = Tx(a_{j-1}) Rx(alpha_{j-1}) Rz(theta_j) Tz(d_j) is the
    modified-DH transform of the row (a_{j-1}, alpha_{j-1}, d_j, theta_j). So a
    standard-DH robot is the modified-DH robot of those rows (`joint_frame_robot`), each
-   link's inertia carried from {j} into {J_j} (`carry`, `numeric_in_joint_frames`).
+   link's inertia carried from {j} into {J_j} (derive.inertia.carry,
+   `numeric_in_joint_frames`).
    There every joint turns about z through the origin (r = 0, u = z): rigid-body tau
    of the Puma 560 with numeric inertia costs 422 operations there, 450 in the link
    frames (UR5 448 and 478; only the Stanford arm, prismatic, is shorter in its link
@@ -32,7 +33,7 @@ Kleinfinger's customized Newton-Euler, with Gautier and Khalil's regrouping):
 The regrouped parameters are linear combinations of the ten per link, with
 coefficients from the geometry, named in the program as they become final:
 _mT{j}: the mass of link j plus what link j+1 moved to it; _mzS{j}, _IyyS{j}: the
-moved part; _J{j}_t{k}, _S{j}_t{k}: shared diagonal terms of the carries; _mxR{j},
+moved part; _dIJ{j}_k, _dIS{j}_k: shared diagonal terms of the carries; _mxR{j},
 _IxxR{j}, ...: what link j keeps, in {J_j} axes, about its origin. Zeros drop out of
 Newton-Euler with the terms they multiply. tau and M are exactly those of the
 original parameters (tests: against the link-frame derivation and Pinocchio).
@@ -44,7 +45,7 @@ import dataclasses
 
 import sympy as sp
 
-from .inertia import PARAMETER_NAMES, Body, skew
+from .inertia import PARAMETER_NAMES, Body, carry, skew
 from .program import Program
 from .robot import Robot
 
@@ -54,29 +55,6 @@ _ZERO3 = sp.zeros(3, 1)
 def _rot_x(alpha) -> sp.Matrix:
     ca, sa = sp.cos(alpha), sp.sin(alpha)
     return sp.Matrix([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
-
-
-def carry(body: Body, R: sp.Matrix, p: sp.Matrix, program: Program | None = None,
-          name: str = "") -> Body:
-    """`body` (about o_b, frame-{b} axes) about o_a in frame-{a} axes, where
-    ^{a}T_b = (R, p), by the parallel-axis theorem with first moments:
-        h' = R h + m p,
-        I' = R I R^T + m (|p|^2 E - p p^T) + 2 (p . Rh) E - (p Rh^T + Rh p^T),
-    whose diagonal is (R I R^T)_kk + sum over l != k of t_l, t_l = p_l (m p_l + 2 Rh_l).
-    With a `program`, each t_l is named there ({name}_t{l}) so the diagonal shares it."""
-    m = body.m
-    Rh = sp.expand(R * body.h)
-    t = [sp.expand(p[k] * (m * p[k] + 2 * Rh[k])) for k in range(3)]
-    if program is not None:
-        t = [program.bind(f"{name}_t{k}", e) for k, e in enumerate(t)]
-    I = sp.Matrix(sp.expand(R * body.I * R.T))
-    for k in range(3):
-        for c in range(3):
-            if k == c:
-                I[k, k] += sum(t[l] for l in range(3) if l != k)
-            else:
-                I[k, c] -= sp.expand(p[k] * Rh[c] + p[c] * Rh[k] + m * p[k] * p[c])
-    return Body(m, sp.expand(Rh + m * p), I)
 
 
 def _add(a: Body, b: Body) -> Body:
@@ -134,7 +112,7 @@ def regroup(robot: Robot, bodies: tuple[Body, ...], program: Program) -> tuple[B
         b = Body(program.bind(f"_mT{j + 1}", b.m), b.h, b.I)
         if robot.convention == "standard":      # ^{J_j}T_j = Tx(a_j) Rx(alpha_j)
             b = carry(b, _rot_x(link.alpha), sp.Matrix([link.a, 0, 0]), program,
-                      f"_J{j + 1}")
+                      f"J{j + 1}", products=False)
         if link.revolute:
             yy = b.I[1, 1]
             kept = Body(sp.S.Zero, sp.Matrix([b.h[0], b.h[1], 0]),
@@ -158,7 +136,7 @@ def regroup(robot: Robot, bodies: tuple[Body, ...], program: Program) -> tuple[B
                 p = p + R * sp.Matrix([0, 0, link.d])
         if not link.revolute:
             R, p = R * _rot_z(link.theta), _ZERO3
-        received = carry(moved, R, p, program, f"_S{j + 1}")
+        received = carry(moved, R, p, program, f"S{j + 1}", products=False)
     return tuple(out)
 
 

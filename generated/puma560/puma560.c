@@ -357,7 +357,7 @@ void puma560_M(const double *q, double *out)
     const double hc3_1_ = 0.87575 + hc4_2_;
     const double hc3_2_ = 0.06767999999999999 + Rhc4_2_;
     const double Ic3_00_ = 0.3235383380000001 + 0.8636*hc4_2_ + RIc4_00_*c4 - RIc4_01_*s4;
-    const double Ic3_01_ = -0.010956925000000001 + RIc4_02_ - 0.0203*hc4_2_ - 0.4318*Rhc4_0_;
+    const double Ic3_01_ = -0.010956925 + RIc4_02_ - 0.0203*hc4_2_ - 0.4318*Rhc4_0_;
     const double Ic3_02_ = -0.0203*Rhc4_2_ - RIc4_00_*s4 - RIc4_01_*c4;
     const double Ic3_11_ = 0.0139694005 + Ic4_22_ + 0.0406*Rhc4_0_;
     const double t4_ = -Ic4_02_*s4;
@@ -511,7 +511,7 @@ void puma560_Mdot(const double *q, const double *qd, double *out)
     const double hc3_1_ = 0.87575 + hc4_2_;
     const double hc3_2_ = 0.06767999999999999 + Rhc4_2_;
     const double Ic3_00_ = 0.3235383380000001 + 0.8636*hc4_2_ + RIc4_00_*c4 - RIc4_01_*s4;
-    const double Ic3_01_ = -0.010956925000000001 + RIc4_02_ - 0.0203*hc4_2_ - 0.4318*Rhc4_0_;
+    const double Ic3_01_ = -0.010956925 + RIc4_02_ - 0.0203*hc4_2_ - 0.4318*Rhc4_0_;
     const double Ic3_02_ = -0.0203*Rhc4_2_ - RIc4_00_*s4 - RIc4_01_*c4;
     const double Ic3_11_ = 0.0139694005 + Ic4_22_ + 0.0406*Rhc4_0_;
     const double Ic3_12_ = -0.0047376 - 0.4318*Rhc4_2_ - Ic4_02_*s4;
@@ -731,7 +731,7 @@ void puma560_dTdq(const double *q, const double *qd, double *out)
     const double hc3_1_ = 0.87575 + hc4_2_;
     const double hc3_2_ = 0.06767999999999999 + Rhc4_2_;
     const double Ic3_00_ = 0.3235383380000001 + 0.8636*hc4_2_ + RIc4_00_*c4 - RIc4_01_*s4;
-    const double Ic3_01_ = -0.010956925000000001 + RIc4_02_ - 0.0203*hc4_2_ - 0.4318*Rhc4_0_;
+    const double Ic3_01_ = -0.010956925 + RIc4_02_ - 0.0203*hc4_2_ - 0.4318*Rhc4_0_;
     const double t10_ = -RIc4_00_*s4;
     const double t11_ = -RIc4_01_*c4;
     const double Ic3_02_ = -0.0203*Rhc4_2_ + t10_ + t11_;
@@ -1096,7 +1096,7 @@ void puma560_coriolis(const double *q, const double *qd, double *out)
     const double hc3_1_ = 0.87575 + hc4_2_;
     const double hc3_2_ = 0.06767999999999999 + Rhc4_2_;
     const double Ic3_00_ = 0.3235383380000001 + 0.8636*hc4_2_ + RIc4_00_*c4 - RIc4_01_*s4;
-    const double Ic3_01_ = -0.010956925000000001 + RIc4_02_ - 0.0203*hc4_2_ - 0.4318*Rhc4_0_;
+    const double Ic3_01_ = -0.010956925 + RIc4_02_ - 0.0203*hc4_2_ - 0.4318*Rhc4_0_;
     const double t10_ = -RIc4_00_*s4;
     const double t11_ = -RIc4_01_*c4;
     const double Ic3_02_ = -0.0203*Rhc4_2_ + t10_ + t11_;
@@ -1493,7 +1493,7 @@ void puma560_kinetic_energy(const double *q, const double *qd, double *out)
     const double hc3_1_ = 0.87575 + hc4_2_;
     const double hc3_2_ = 0.06767999999999999 + Rhc4_2_;
     const double Ic3_00_ = 0.3235383380000001 + 0.8636*hc4_2_ + RIc4_00_*c4 - RIc4_01_*s4;
-    const double Ic3_01_ = -0.010956925000000001 + RIc4_02_ - 0.0203*hc4_2_ - 0.4318*Rhc4_0_;
+    const double Ic3_01_ = -0.010956925 + RIc4_02_ - 0.0203*hc4_2_ - 0.4318*Rhc4_0_;
     const double Ic3_02_ = -0.0203*Rhc4_2_ - RIc4_00_*s4 - RIc4_01_*c4;
     const double Ic3_11_ = 0.0139694005 + Ic4_22_ + 0.0406*Rhc4_0_;
     const double t4_ = -Ic4_02_*s4;

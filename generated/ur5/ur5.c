@@ -375,11 +375,11 @@ void ur5_M(const double *q, double *out)
     const double RIc5_00_ = Ic5_00_*c5;
     const double RIc5_20_ = Ic5_00_*s5;
     const double hc4_2_ = -0.0021942 + 0.035310907700000005*c5;
-    const double Ic4_00_ = 0.015444710772149999 + 0.0013715725599999999*(s5*s5) + RIc5_00_*c5;
+    const double Ic4_00_ = 0.015444710772149997 + 0.0013715725599999999*(s5*s5) + RIc5_00_*c5;
     const double Ic4_02_ = RIc5_00_*s5 - 0.0013715725599999999*c5*s5;
     const double Ic4_11_ = 0.00123818956 + Ic5_22_;
     const double Ic4_12_ = -3.5853228e-05 + 0.0033780306418050004*c5;
-    const double Ic4_22_ = 0.01544076121215 + 0.0013715725599999999*(c5*c5) + RIc5_20_*s5;
+    const double Ic4_22_ = 0.015440761212149996 + 0.0013715725599999999*(c5*c5) + RIc5_20_*s5;
     const double t2_ = 0.0033780306418050004*s4*s5;
     const double RIc4_00_ = Ic4_00_*c4 + t2_;
     const double t3_ = -0.0033780306418050004*c4*s5;
@@ -525,7 +525,7 @@ void ur5_Mdot(const double *q, const double *qd, double *out)
     const double RIc5_20_ = Ic5_00_*s5;
     const double hc4_2_ = -0.0021942 + 0.035310907700000005*c5;
     const double t2_ = s5*s5;
-    const double Ic4_00_ = 0.015444710772149999 + 0.0013715725599999999*t2_ + RIc5_00_*c5;
+    const double Ic4_00_ = 0.015444710772149997 + 0.0013715725599999999*t2_ + RIc5_00_*c5;
     const double Ic4_02_ = RIc5_00_*s5 - 0.0013715725599999999*c5*s5;
     const double Ic4_11_ = 0.00123818956 + Ic5_22_;
     const double Ic4_12_ = -3.5853228e-05 + 0.0033780306418050004*c5;
@@ -749,7 +749,7 @@ void ur5_dTdq(const double *q, const double *qd, double *out)
     const double hc4_2_ = -0.0021942 + 0.035310907700000005*c5;
     const double t3_ = 0.0013715725599999999*(s5*s5);
     const double t4_ = RIc5_00_*c5;
-    const double Ic4_00_ = 0.015444710772149999 + t3_ + t4_;
+    const double Ic4_00_ = 0.015444710772149997 + t3_ + t4_;
     const double Ic4_02_ = RIc5_00_*s5 - 0.0013715725599999999*c5*s5;
     const double Ic4_11_ = 0.00123818956 + Ic5_22_;
     const double Ic4_12_ = -3.5853228e-05 + 0.0033780306418050004*c5;
@@ -1120,7 +1120,7 @@ void ur5_coriolis(const double *q, const double *qd, double *out)
     const double hc4_2_ = -0.0021942 + 0.035310907700000005*c5;
     const double t3_ = 0.0013715725599999999*(s5*s5);
     const double t4_ = RIc5_00_*c5;
-    const double Ic4_00_ = 0.015444710772149999 + t3_ + t4_;
+    const double Ic4_00_ = 0.015444710772149997 + t3_ + t4_;
     const double Ic4_02_ = RIc5_00_*s5 - 0.0013715725599999999*c5*s5;
     const double Ic4_11_ = 0.00123818956 + Ic5_22_;
     const double Ic4_12_ = -3.5853228e-05 + 0.0033780306418050004*c5;
@@ -1510,11 +1510,11 @@ void ur5_kinetic_energy(const double *q, const double *qd, double *out)
     const double RIc5_00_ = Ic5_00_*c5;
     const double RIc5_20_ = Ic5_00_*s5;
     const double hc4_2_ = -0.0021942 + 0.035310907700000005*c5;
-    const double Ic4_00_ = 0.015444710772149999 + 0.0013715725599999999*(s5*s5) + RIc5_00_*c5;
+    const double Ic4_00_ = 0.015444710772149997 + 0.0013715725599999999*(s5*s5) + RIc5_00_*c5;
     const double Ic4_02_ = RIc5_00_*s5 - 0.0013715725599999999*c5*s5;
     const double Ic4_11_ = 0.00123818956 + Ic5_22_;
     const double Ic4_12_ = -3.5853228e-05 + 0.0033780306418050004*c5;
-    const double Ic4_22_ = 0.01544076121215 + 0.0013715725599999999*(c5*c5) + RIc5_20_*s5;
+    const double Ic4_22_ = 0.015440761212149996 + 0.0013715725599999999*(c5*c5) + RIc5_20_*s5;
     const double t2_ = 0.0033780306418050004*s4*s5;
     const double RIc4_00_ = Ic4_00_*c4 + t2_;
     const double t3_ = -0.0033780306418050004*c4*s5;

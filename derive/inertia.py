@@ -74,11 +74,15 @@ def carry(body: Body, R: sp.Matrix, p: sp.Matrix, program=None, tag: str = "",
     return Body(m, sp.expand(Rh + m * p), I)
 
 
+def from_com(m: sp.Expr, c: sp.Matrix, Ic: sp.Matrix) -> Body:
+    """The Body of mass m, centre of mass c and inertia Ic about it (parallel-axis
+    theorem: I = Ic - m [c x]^2 about the origin)."""
+    return Body(m, m * c, sp.expand(Ic - m * skew(c) * skew(c)), c, Ic)
+
+
 def from_link(link: Link) -> Body:
     """The table's CoM-based values in barycentric form (parallel-axis theorem)."""
-    c = sp.Matrix(link.com)
-    Ic = link.inertia_matrix()
-    return Body(link.mass, link.mass * c, Ic - link.mass * skew(c) * skew(c), c, Ic)
+    return from_com(link.mass, sp.Matrix(link.com), link.inertia_matrix())
 
 
 def numeric(robot: Robot) -> tuple[Body, ...]:

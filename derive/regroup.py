@@ -45,7 +45,7 @@ import dataclasses
 
 import sympy as sp
 
-from .inertia import PARAMETER_NAMES, Body, carry, skew
+from .inertia import PARAMETER_NAMES, Body, carry, from_com
 from .program import Program
 from .robot import Robot
 
@@ -86,7 +86,7 @@ def numeric_in_joint_frames(robot: Robot, bodies: tuple[Body, ...]) -> tuple[Bod
         R = _rot_x(link.alpha)
         c = sp.expand(R * b.c + sp.Matrix([link.a, 0, 0]))
         Ic = sp.expand(R * b.Ic * R.T)
-        out.append(Body(b.m, b.m * c, sp.expand(Ic - b.m * skew(c) * skew(c)), c, Ic))
+        out.append(from_com(b.m, c, Ic))
     return tuple(out)
 
 

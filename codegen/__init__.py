@@ -3,6 +3,7 @@
 It knows nothing of robots, only the intermediate representation.
 """
 
+from . import text
 from .emit_c import emit_c
 from .emit_numpy import emit_numpy, lower_module
 from .ir import Argument, Call, FunctionSpec, ModuleSpec, Output, SolveSpec, validate
@@ -13,7 +14,7 @@ from .write import OutputError, write_folder
 
 __all__ = ["Argument", "Call", "FunctionSpec", "ModuleSpec", "Output", "SolveSpec",
            "validate", "emit_numpy", "emit_c", "BACKENDS", "lower_module", "emit_manifest", "write_folder",
-           "OutputError", "load", "build_extension", "BuildError", "MANIFEST", "generate"]
+           "OutputError", "load", "build_extension", "BuildError", "MANIFEST", "generate", "text"]
 
 
 BACKENDS = ("numpy", "c", "all")

@@ -14,6 +14,14 @@ from sympy.printing.numpy import NumPyPrinter
 from .ir import Call, FunctionSpec, ModuleSpec, SolveSpec
 from .lower import LoweredFunction, lower, ops_table
 from .templating import render
+from .text import python_doc
+
+# The calling convention of this backend, for the module docstring.
+CONVENTION = (
+    "Every function takes arrays whose last axis is the argument vector; leading (batch)",
+    "axes broadcast, and the result has the batch shape followed by its own shape.",
+    "Arrays are row-major numpy arrays of float64. Units are SI.",
+)
 
 
 class _Printer(NumPyPrinter):
@@ -89,10 +97,12 @@ def _solve_lines(f: SolveSpec) -> list[str]:
 
 
 def _doc(f: FunctionSpec | SolveSpec, extra: str = "") -> str:
-    args = "\n".join(f"    {a.name}: array (..., {a.size}){': ' + a.doc if a.doc else ''}"
+    args = "\n".join("    " + python_doc(f"{a.name}: array (..., {a.size})"
+                                          f"{': ' + a.doc if a.doc else ''}")
                      for a in f.arguments)
-    text = "\n    ".join(textwrap.wrap(f.doc, 84)) + f"\n\n    Arguments:\n{args}"
-    return text + (f"\n\n    {extra}" if extra else "")
+    text = "\n    ".join(map(python_doc, textwrap.wrap(f.doc, 84)))
+    text += f"\n\n    Arguments:\n{args}"
+    return text + (f"\n\n    {python_doc(extra)}" if extra else "")
 
 
 def emit_numpy(spec: ModuleSpec, lowered: dict[str, LoweredFunction] | None = None) -> dict[str, str]:
@@ -109,11 +119,13 @@ def emit_numpy(spec: ModuleSpec, lowered: dict[str, LoweredFunction] | None = No
         else:
             functions.append(_Function(f.name, sig, _doc(f), tuple(_solve_lines(f))))
     constants = [f"{k} = {v!r}" for k, v in spec.constants]
-    module = render("numpy/module.py.jinja", header=spec.header,
-                    doc=spec.doc + ("",) + tuple(ops_table(lowered)),
+    header = [python_doc(line) for line in spec.header]
+    doc = CONVENTION + (("",) + spec.doc if spec.doc else ()) + ("",) + tuple(ops_table(lowered))
+    module = render("numpy/module.py.jinja", header=header,
+                    doc=[python_doc(line) for line in doc],
                     constants=constants, functions=functions,
                     names=[k for k, _ in spec.constants] + [f.name for f in spec.functions])
-    init = render("numpy/__init__.py.jinja", header=spec.header, name=spec.name,
+    init = render("numpy/__init__.py.jinja", header=header, name=spec.name,
                   names=[k for k, _ in spec.constants] + [f.name for f in spec.functions])
     return {f"{spec.name}.py": module, "__init__.py": init}
 

@@ -148,6 +148,21 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+MAX_STATES = 10_000
+
+
+def _check_states(states: int) -> None:
+    if not 1 <= states <= MAX_STATES:
+        raise UsageError(f"--states: expected a number from 1 to {MAX_STATES}, got {states}")
+
+
+def _finite(option: str, values) -> None:
+    import math
+    for v in values:
+        if not math.isfinite(v):
+            raise UsageError(f"{option}: expected finite numbers, got {v}")
+
+
 def _params(robot, pairs: list[str], seed: int) -> dict[str, float]:
     import numpy as np
     values = {}
@@ -162,6 +177,7 @@ def _params(robot, pairs: list[str], seed: int) -> dict[str, float]:
             values[name] = float(value)
         except ValueError:
             raise UsageError(f"--param {name}: expected a number, got {value!r}") from None
+        _finite(f"--param {name}", [values[name]])
     rng = np.random.default_rng(seed)
     for name in robot.params:
         values.setdefault(name, float(rng.uniform(0.5, 1.5)))
@@ -200,8 +216,9 @@ def _generate(args) -> int:
 def _check(args) -> int:
     from .check import compare, format_table
     from .export import BuildError, generate, load
-    if args.states < 1:
-        raise UsageError("--states: expected a positive number")
+    _check_states(args.states)
+    if args.seed < 0:
+        raise UsageError(f"--seed: expected a number >= 0, got {args.seed}")
     progress = _Progress(args.quiet)
     robot = load_robot(args.source)
     params = _params(robot, args.param, args.seed)
@@ -276,6 +293,7 @@ def _analyze(args) -> int:
     robot = load_robot(args.source)
     if len(args.q) != robot.n:
         raise UsageError(f"--q: expected {robot.n} joint values for {robot.name}, got {len(args.q)}")
+    _finite("--q", args.q)
     params = _params(robot, args.param, 0)
     q = np.array(args.q)
     J = NumericRobot(robot, params).jacobian(q)
@@ -310,6 +328,7 @@ def _plot(args) -> int:
         arm = Planar3R.from_robot(robot)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+    _finite("--pose", args.pose)
     x, y, phi = args.pose
     solutions = arm.ik(x, y, phi)
     if not solutions:
@@ -352,6 +371,7 @@ def _report(args) -> int:
     import importlib.util
     if importlib.util.find_spec("matplotlib") is None:
         raise UsageError("eomgen report needs matplotlib: pip install 'eomgen[plot]'")
+    _check_states(args.states)
     progress = _Progress(args.quiet)
     robot = load_robot(args.source)
     if robot.params:
@@ -370,6 +390,13 @@ def _list(args) -> int:
         robot = load_robot(name)
         print(f"{name:<10} {robot.n} joints  {robot.joint_types:<8} {robot.convention}")
     return EXIT_OK
+
+
+def _os_error(exc: OSError) -> str:
+    """"path: No space left on device": the path and what the system said, one line."""
+    where = exc.filename if exc.filename is not None else None
+    what = exc.strerror or str(exc)
+    return f"{where}: {what}" if where is not None else what
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None):
@@ -398,6 +425,11 @@ def main(argv: list[str] | None = None) -> int:
         import os
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
+    except OSError as exc:           # the environment: paths, permissions, a full disk
+        if args.debug:
+            traceback.print_exc()
+        print(f"eomgen: error: {_os_error(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except Exception as exc:  # noqa: BLE001 -- one line for users, traceback with --debug
         if args.debug:
             traceback.print_exc()

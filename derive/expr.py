@@ -10,14 +10,20 @@ Strings in a table may come from strangers, so they are never handed to `eval`,
     atom   := NUMBER | NAME | FUNC '(' expr ')' | '(' expr ')'
     FUNC   := sqrt | sin | cos          NAME := pi | a symbol name
 
-Limits keep hostile input cheap: at most 200 characters, nesting depth 16, and an
-exponent must be a plain number of magnitude at most 16. Decimal literals are read
-exactly (``0.5*pi`` is ``pi/2``, so ``cos`` of it is exactly 0).
+Limits keep hostile input cheap, and each is checked before the value it bounds is
+built: at most 200 characters, nesting depth 16, an exponent a plain number of magnitude
+at most 16 (also after SymPy combines powers: ``(x**16)**16`` is refused), every number
+and every intermediate result finite and within float64's normal range (no overflow to
+inf, no underflow to 0 or a subnormal: ``1e400``, ``1e308*10`` and ``1e-320`` are
+refused), and at most MAX_OPS operations in the result. Decimal literals are read exactly
+(``0.5*pi`` is ``pi/2``, so ``cos`` of it is exactly 0).
 """
 
 from __future__ import annotations
 
+import math
 import re
+import sys
 from typing import Callable
 
 import sympy as sp
@@ -27,6 +33,10 @@ from .errors import TableError
 MAX_LENGTH = 200
 MAX_DEPTH = 16
 MAX_EXPONENT = 16
+MAX_OPS = 100
+# float64's range: the largest finite value, and the smallest normal one.
+LARGEST, SMALLEST = sys.float_info.max, sys.float_info.min
+_LITERAL = re.compile(r"(\d*)(?:\.(\d*))?(?:[eE]([+-]?\d+))?\Z")
 
 _FUNCS: dict[str, Callable[[sp.Expr], sp.Expr]] = {
     "sqrt": sp.sqrt, "sin": sp.sin, "cos": sp.cos,
@@ -85,12 +95,47 @@ class _Parser:
             raise self.fail(f"unexpected {self.peek()!r}")
         return e
 
+    def bounded(self, e: sp.Expr) -> sp.Expr:
+        """`e`, after checking that every number in it is finite and within float64's
+        normal range, that no power's exponent exceeds MAX_EXPONENT, and that it has at
+        most MAX_OPS operations."""
+        stack = [e]
+        while stack:
+            node = stack.pop()
+            if node.is_number:
+                self.finite(node)
+                continue
+            if node.is_Pow and node.exp.is_Number and abs(node.exp) > MAX_EXPONENT:
+                raise self.fail(f"a power of exponent {node.exp} (more than {MAX_EXPONENT})")
+            stack.extend(node.args)
+        if sp.count_ops(e) > MAX_OPS:
+            raise self.fail(f"more than {MAX_OPS} operations")
+        return e
+
+    def finite(self, e: sp.Expr) -> None:
+        """Refuse a number that float64 cannot hold: too large, too small or not real."""
+        if e == 0:
+            return
+        if e.is_Rational:
+            bits = abs(e.p).bit_length() - e.q.bit_length()
+            value = math.inf if bits > 1030 else 0.0 if bits < -1030 else abs(float(e))
+        else:
+            z = e.evalf(20)
+            if not z.is_real:
+                raise self.fail("a value that is not a real number")
+            value = abs(float(z))
+        if value > LARGEST:
+            raise self.fail(f"a value beyond float64's range (at most {LARGEST:.6g} in magnitude)")
+        if value < SMALLEST:
+            raise self.fail("a value too small for float64 (nonzero, below "
+                            f"{SMALLEST:.6g} in magnitude)")
+
     def expr(self) -> sp.Expr:
         e = self.term()
         while self.peek() in ("+", "-"):
             op = self.take()[1]
             r = self.term()
-            e = e + r if op == "+" else e - r
+            e = self.bounded(e + r if op == "+" else e - r)
         return e
 
     def term(self) -> sp.Expr:
@@ -101,9 +146,9 @@ class _Parser:
             if op == "/":
                 if r == 0:
                     raise self.fail("division by zero")
-                e = e / r
+                e = self.bounded(e / r)
             else:
-                e = e * r
+                e = self.bounded(e * r)
         return e
 
     def nest(self) -> None:
@@ -132,14 +177,35 @@ class _Parser:
             raise self.fail(f"an exponent must be a number of magnitude at most {MAX_EXPONENT}")
         if base == 0 and exp < 0:
             raise self.fail("division by zero")
-        return base ** exp
+        if base.is_number and base != 0:
+            # |base|**exp from logarithms first: build it only when it fits float64
+            size = float(exp) * math.log(abs(float(base.evalf(20))))
+            if not math.log(SMALLEST) <= size <= math.log(LARGEST):
+                raise self.fail("a power beyond float64's range")
+        return self.bounded(base ** exp)
+
+    def number(self, literal: str) -> sp.Expr:
+        """A decimal literal, exactly; its power of ten is bounded before it is built."""
+        if len(literal) > 40:
+            raise self.fail("number literal too long")
+        whole, frac, exp10 = _LITERAL.match(literal).groups()
+        digits, frac = (whole or "") + (frac or ""), frac or ""
+        mantissa = int(digits or "0")
+        if mantissa == 0:
+            return sp.Integer(0)
+        power = int(exp10 or "0") - len(frac)
+        # mantissa * 10**power lies in [10**(lead - 1), 10**lead)
+        lead = len(str(mantissa)) + power
+        if lead > 310 or lead < -310:
+            raise self.fail(f"the number {literal} is beyond float64's range")
+        value = sp.Integer(mantissa) * sp.Rational(10) ** power
+        self.finite(value)
+        return value
 
     def atom(self) -> sp.Expr:
         kind, val = self.take()
         if kind == "num":
-            if len(val) > 40:
-                raise self.fail("number literal too long")
-            return sp.Rational(val)
+            return self.number(val)
         if kind == "name":
             if val in _FUNCS:
                 self.expect("(")
@@ -149,7 +215,7 @@ class _Parser:
                 self.expect(")")
                 if val == "sqrt" and arg.is_negative:
                     raise self.fail("square root of a negative number")
-                return _FUNCS[val](arg)
+                return self.bounded(_FUNCS[val](arg))
             if val == "pi":
                 return sp.pi
             return self.symbol(val)

@@ -200,3 +200,30 @@ class NumericRobot:
         """V = -sum_i m_i g . c_i (J), zero with every mass at the base origin."""
         c, _ = self._bodies(self.frames(q))
         return float(-sum(m * self.g @ ci for m, ci in zip(self.mass, c)))
+
+
+# A pivot of M (Gaussian elimination without pivoting, i.e. LDL^T) at most this fraction
+# of M's largest diagonal entry makes M singular: the generated forward_dynamics uses the
+# same rule in numpy and C.
+RCOND = 1e-12
+
+
+def singular(M: np.ndarray) -> bool:
+    """Whether the symmetric matrix M (n, n) is singular by the RCOND rule."""
+    A = np.array(M, dtype=float)
+    limit = RCOND * np.max(np.abs(np.diag(A)))
+    for k in range(A.shape[0]):
+        if abs(A[k, k]) <= limit:
+            return True
+        A[k + 1:, k + 1:] -= np.outer(A[k + 1:, k], A[k, k + 1:]) / A[k, k]
+    return False
+
+
+def singular_everywhere(robot: Robot, states: int = 3, seed: int = 0) -> bool:
+    """Whether M(q) of a numeric `robot` is singular at `states` seeded random q
+    (uniform in [-pi, pi] rad and [0, 1] m): a table that no forward_dynamics can use."""
+    num = NumericRobot(robot)
+    rng = np.random.default_rng(seed)
+    return all(singular(num.M(rng.uniform(-np.pi, np.pi, robot.n)
+                                  * np.where(num.revolute, 1.0, 1 / np.pi)))
+               for _ in range(states))

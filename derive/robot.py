@@ -12,7 +12,10 @@ import difflib
 import hashlib
 import json
 import math
+import os
 import re
+import stat
+import sys
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -27,6 +30,9 @@ from .expr import NAME_PATTERN, parse_expression
 
 ROBOT_NAME = re.compile(r"[a-z_][a-z0-9_]*\Z")
 MAX_JOINTS = 32
+MAX_TABLE_BYTES = 1 << 20         # 1 MiB: a 32-joint table with comments is under 20 kB
+MAX_NESTING = 64                  # brackets; a table needs 3 (links, inertia tensor rows)
+MAX_TEXT = 2000                   # characters of `source`, `description`, a link's `name`
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
 # A float angle this close to a multiple of pi/2 is taken as exact, so that
 # `alpha = 1.5707963267948966` (math.pi/2 pasted from Python) gives cos(alpha) = 0.
@@ -122,24 +128,58 @@ def zoo_path(name: str) -> Path:
 def load_robot(source: str | Path) -> Robot:
     """Read a table file (.toml or .json) or a zoo robot by name; validate it.
 
-    Raises TableError with a one-line message naming file, link and field.
+    A bare zoo name (`"puma560"`, a str without a folder or suffix) always means the zoo
+    robot, whatever the working folder holds; write `./puma560` for a local file of that
+    name. A table file must be a regular file (a symlink to one is fine) of at most
+    MAX_TABLE_BYTES. Raises TableError with a one-line message naming file, link and field.
     """
+    if isinstance(source, str) and source in zoo_names():
+        return parse_table(zoo_path(source).read_bytes(), f"{source}.toml", suffix=".toml",
+                           display=source, bundled=True)
     path = Path(source)
-    bundled = False
-    if not path.exists():
-        if isinstance(source, str) and source in zoo_names():
-            path, bundled = zoo_path(source), True
-        else:
-            raise TableError(f"no such table file or zoo robot {str(source)!r} "
-                             f"(zoo: {', '.join(zoo_names())})")
-    if path.is_dir():
-        raise TableError("expected a table file, found a folder", file=str(source))
+    raw = read_table_file(path, str(source))
+    return parse_table(raw, path.name, suffix=path.suffix.lower(), display=str(source))
+
+
+def read_table_file(path: Path, display: str) -> bytes:
+    """The bytes of a regular file of at most MAX_TABLE_BYTES, or a TableError.
+
+    Opened without blocking (a FIFO is not waited on) and checked with fstat on the open
+    descriptor, so what is read is what was checked; devices, FIFOs, sockets and folders
+    are refused, and at most MAX_TABLE_BYTES + 1 bytes are ever read."""
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
     try:
-        raw = path.read_bytes()
+        fd = os.open(path, flags)
+    except FileNotFoundError:
+        raise TableError(f"no such table file or zoo robot {display!r} "
+                         f"(zoo: {', '.join(zoo_names())})") from None
     except OSError as exc:
-        raise TableError(f"cannot read: {exc.strerror}", file=str(source)) from None
-    return parse_table(raw, path.name, suffix=path.suffix.lower(), display=str(source),
-                       bundled=bundled)
+        raise TableError(f"cannot open: {exc.strerror}", file=display) from None
+    try:
+        info = os.fstat(fd)
+        if stat.S_ISDIR(info.st_mode):
+            raise TableError("expected a table file, found a folder", file=display)
+        if not stat.S_ISREG(info.st_mode):
+            raise TableError("expected a regular table file, found a device, FIFO or socket",
+                             file=display)
+        if info.st_size > MAX_TABLE_BYTES:
+            raise TableError(f"{info.st_size} bytes; a table may have at most "
+                             f"{MAX_TABLE_BYTES} bytes", file=display)
+        chunks, size = [], 0
+        while size <= MAX_TABLE_BYTES:
+            chunk = os.read(fd, MAX_TABLE_BYTES + 1 - size)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    except OSError as exc:
+        raise TableError(f"cannot read: {exc.strerror}", file=display) from None
+    finally:
+        os.close(fd)
+    if size > MAX_TABLE_BYTES:          # the file grew while it was read
+        raise TableError(f"more than {MAX_TABLE_BYTES} bytes; a table may have at most "
+                         f"{MAX_TABLE_BYTES} bytes", file=display)
+    return b"".join(chunks)
 
 
 def parse_table(raw: bytes, filename: str, *, suffix: str, display: str | None = None,
@@ -152,32 +192,65 @@ def parse_table(raw: bytes, filename: str, *, suffix: str, display: str | None =
 
 
 def _decode(raw: bytes, suffix: str, display: str) -> dict[str, Any]:
+    if suffix not in (".toml", ".json"):
+        raise TableError(f"unknown table format {suffix or '(no extension)'!r}: "
+                         "expected .toml or .json", file=display)
     try:
-        text = raw.decode("utf-8")
+        text = raw.decode("utf-8-sig")          # a byte-order mark is allowed, not needed
     except UnicodeDecodeError:
         raise TableError("not UTF-8 text", file=display) from None
+    depth = _nesting(text)
+    if depth > MAX_NESTING:
+        raise TableError(f"arrays or tables nested {depth} deep; at most {MAX_NESTING} "
+                         "levels are expected", file=display)
     if suffix == ".toml":
         try:
             return tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise TableError(f"invalid TOML: {exc}", file=display) from None
-    if suffix == ".json":
-        try:
-            data = json.loads(text, parse_constant=_reject_constant)
-        except json.JSONDecodeError as exc:
-            raise TableError(f"invalid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})",
-                             file=display) from None
-        except ValueError as exc:
-            raise TableError(f"invalid JSON: {exc}", file=display) from None
-        if not isinstance(data, dict):
-            raise TableError("expected a JSON object at the top level", file=display)
-        return data
-    raise TableError(f"unknown table format {suffix or '(no extension)'!r}: "
-                     "expected .toml or .json", file=display)
+        except (ValueError, RecursionError) as exc:    # e.g. an integer of 5000 digits
+            raise TableError(f"invalid TOML: {_first_line(exc)}", file=display) from None
+    try:
+        data = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_unique_keys)
+    except json.JSONDecodeError as exc:
+        raise TableError(f"invalid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})",
+                         file=display) from None
+    except (ValueError, RecursionError) as exc:
+        raise TableError(f"invalid JSON: {_first_line(exc)}", file=display) from None
+    if not isinstance(data, dict):
+        raise TableError("expected a JSON object at the top level", file=display)
+    return data
 
 
 def _reject_constant(name: str) -> float:
     raise ValueError(f"{name} is not a number a table may hold")
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object; a key given twice is an error (as in TOML), not the last value."""
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise ValueError(f"key {key!r} given twice")
+        out[key] = value
+    return out
+
+
+def _nesting(text: str) -> int:
+    """An upper bound of how deep brackets nest (strings are not skipped, so a bracket
+    in a string counts too: harmless, as the cap is far above any real table's 3)."""
+    depth = deepest = 0
+    for ch in text:
+        if ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth = max(depth - 1, 0)
+    return deepest
+
+
+def _first_line(exc: BaseException) -> str:
+    return (str(exc).splitlines() or [type(exc).__name__])[0]
 
 
 def _unknown(key: str, allowed: tuple[str, ...]) -> str:
@@ -238,12 +311,8 @@ class _Builder:
         convention = data.get("convention", "standard")
         if convention not in _CONVENTIONS:
             raise self.error("convention", f"expected 'standard' or 'modified', got {convention!r}")
-        source = data.get("source", "")
-        if not isinstance(source, str):
-            raise self.error("source", "expected a string")
-        description = data.get("description", "")
-        if not isinstance(description, str):
-            raise self.error("description", "expected a string")
+        source = self.text(data.get("source", ""), "source")
+        self.text(data.get("description", ""), "description")
         gravity = self.vector(data.get("gravity", list(DEFAULT_GRAVITY)), "gravity", 3)
         links = data.get("links")
         if links is None:
@@ -303,12 +372,21 @@ class _Builder:
             tc = (c, -c)
         limits = self.limits(row.get("limits"))
         name = row.get("name")
-        if name is not None and not isinstance(name, str):
-            raise self.error("name", "expected a string")
+        if name is not None:
+            self.text(name, "name")
         return Link(joint=_JOINTS[joint.lower()], a=a, alpha=alpha, d=d, theta=theta,
                     mass=mass, com=com, inertia=inertia, motor_inertia=motor_inertia,
                     gear_ratio=gear_ratio, viscous=viscous, coulomb=tc, limits=limits,
                     name=name)
+
+    def text(self, value: Any, field: str) -> str:
+        """Free text (where the numbers come from, a label): a string of at most MAX_TEXT
+        characters. It reaches generated files only through codegen.text."""
+        if not isinstance(value, str):
+            raise self.error(field, f"expected a string, got {type(value).__name__}")
+        if len(value) > MAX_TEXT:
+            raise self.error(field, f"{len(value)} characters; expected at most {MAX_TEXT}")
+        return value
 
     def symbol(self, field: str):
         def make(name: str) -> sp.Symbol:
@@ -339,6 +417,9 @@ class _Builder:
             return e
         if not math.isfinite(value):
             raise self.error(field, f"expected a finite number, got {value}")
+        if value != 0 and abs(value) < sys.float_info.min:
+            raise self.error(field, f"expected 0 or a number of magnitude at least "
+                                    f"{sys.float_info.min:.6g} (float64's normal range), got {value}")
         if isinstance(value, int):
             if abs(value) > 10**12:
                 raise self.error(field, f"expected a number of sensible size, got {value}")

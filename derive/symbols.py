@@ -18,19 +18,33 @@ import sympy as sp
 # Names starting or ending with "_" are reserved: intermediates are _R1_00 in Python and
 # R1_00_ in C (leading underscores before a capital are reserved in C).
 _RESERVED_PATTERN = re.compile(r"(q|qd|qdd|s|c|tau|_t)\d+\Z|_.*|.*_\Z")
-# Names the generated numpy and C code uses itself, plus C keywords.
+# Macros of <math.h> (M_PI, FP_NAN, HUGE_VALF, MATH_ERRNO, ...).
+_C_MACRO_PATTERN = re.compile(r"(M|FP|HUGE|MATH)_\w*\Z")
+# Names the generated numpy and C code uses itself; the keywords of C (C99 to C23, and
+# GNU's asm and typeof) and Python; the functions and macros of C99's <math.h> and
+# <stddef.h>, which a variable of the generated C would shadow or a macro would replace.
 _RESERVED_NAMES = frozenset("""
 pi sqrt sin cos numpy np math params q qd qdd tau out shape name n param_names
 auto break case char const continue default do double else enum extern float for
 goto if inline int long register restrict return short signed sizeof static struct
 switch typedef union unsigned void volatile while bool true false NULL size_t
+alignas alignof constexpr nullptr static_assert thread_local typeof typeof_unqual
+asm typeof complex imaginary noreturn
 fabs NAN INFINITY nan inf infinity
+acos asin atan atan2 cos sin tan acosh asinh atanh cosh sinh tanh exp exp2 expm1 frexp
+ilogb ldexp log log10 log1p log2 logb modf scalbn scalbln cbrt hypot pow erf erfc
+lgamma tgamma ceil floor nearbyint rint lrint llrint round lround llround trunc fmod
+remainder remquo copysign nextafter nexttoward fdim fmax fmin fma fpclassify isfinite
+isinf isnan isnormal signbit isgreater isgreaterequal isless islessequal islessgreater
+isunordered float_t double_t math_errhandling errno ptrdiff_t wchar_t offsetof
+max_align_t DECIMAL_DIG j0 j1 jn y0 y1 yn gamma signgam drem finite significand
 """.split()) | frozenset(keyword.kwlist) | frozenset(keyword.softkwlist)
 
 
 def is_reserved(name: str) -> bool:
     """True when `name` may not be used as a table parameter symbol."""
-    return name in _RESERVED_NAMES or bool(_RESERVED_PATTERN.match(name))
+    return (name in _RESERVED_NAMES or bool(_RESERVED_PATTERN.match(name))
+            or bool(_C_MACRO_PATTERN.match(name)))
 
 
 @lru_cache(maxsize=None)

@@ -72,7 +72,7 @@ def test_check_symbolic_table_with_params(capsys):
 
 @pytest.mark.parametrize("args, message", [
     (["generate", "nonexistent"], "no such table file or zoo robot 'nonexistent'"),
-    (["check", "planar2r", "--states", "0"], "--states: expected a positive number"),
+    (["check", "planar2r", "--states", "0"], "--states: expected a number from 1 to 10000"),
     (["check", "planar2r", "--param", "x=1"], "the table has no symbol of that name"),
 ])
 def test_bad_input_exit_2_without_traceback(args, message):

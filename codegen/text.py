@@ -51,7 +51,7 @@ def clean(text: str) -> str:
 def paragraph(text: str, width: int = 88, limit: int = MAX_TEXT) -> list[str]:
     """`text` cleaned, cut to `limit` characters (marked by an ellipsis) and wrapped
     to `width`."""
-    line = clean(text)
+    line = clean(str(text)[:4 * limit])          # a prefix suffices: the result is cut
     if len(line) > limit:
         line = line[:limit - 1] + "…"
     return textwrap.wrap(line, width) or [""]

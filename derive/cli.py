@@ -195,7 +195,8 @@ def _model(args, robot, progress=None):
 
 
 def _generate(args) -> int:
-    from .export import generate
+    from .export import check_outdir, generate
+    check_outdir(args.outdir)            # before the derivation: fail fast
     progress = _Progress(args.quiet)
     robot = load_robot(args.source)
     progress(f"read {robot.file}: {robot.name}, {robot.n} joints ({robot.joint_types}), "

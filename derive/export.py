@@ -23,6 +23,7 @@ from .robot import Robot
 
 load = codegen.load
 OutputError = codegen.OutputError
+check_outdir = codegen.check_outdir
 BuildError = codegen.BuildError
 
 

@@ -17,10 +17,12 @@ text can end a comment or a string early, splice lines, or hide characters:
 - `c_string`: a C string literal: printable ASCII as is, `"`, `\\` and `?` escaped
   (no trigraphs), every other byte of the UTF-8 text as a three-digit octal escape.
 - `python_string`: a Python string literal (`repr`, which escapes everything needed).
+- `html`: text of an HTML element or attribute value (`visible`, then `&<>"'` escaped).
 """
 
 from __future__ import annotations
 
+import html as _html
 import re
 import textwrap
 import unicodedata
@@ -89,3 +91,8 @@ def c_string(text: str) -> str:
 def python_string(text: str) -> str:
     """A Python string literal whose value is `text`."""
     return repr(str(text))
+
+
+def html(text: str) -> str:
+    """HTML text or a quoted attribute value that reads as `visible(text)`."""
+    return _html.escape(visible(text), quote=True)

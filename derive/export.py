@@ -24,6 +24,7 @@ from .robot import Robot
 load = codegen.load
 OutputError = codegen.OutputError
 check_outdir = codegen.check_outdir
+escape_html = codegen.text.html          # the one escaping point, for the HTML report
 BuildError = codegen.BuildError
 
 

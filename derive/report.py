@@ -11,7 +11,6 @@ loaded from elsewhere: images are data: URIs and the style is inline.
 from __future__ import annotations
 
 import base64
-import html
 import io
 import tempfile
 import time
@@ -21,6 +20,7 @@ import numpy as np
 import sympy as sp
 
 from . import __version__
+from .export import escape_html
 from .lagrange import Model
 from .numeric import NumericRobot
 
@@ -41,7 +41,7 @@ def _table(header: list[str], rows: list[list[str]], left: int = 1) -> str:
     def cell(tag, k, text):
         cls = ' class="l"' if k < left else ""
         return f"<{tag}{cls}>{text}</{tag}>"
-    head = "".join(cell("th", k, html.escape(h)) for k, h in enumerate(header))
+    head = "".join(cell("th", k, escape_html(h)) for k, h in enumerate(header))
     body = "".join("<tr>" + "".join(cell("td", k, c) for k, c in enumerate(r)) + "</tr>" for r in rows)
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
@@ -70,14 +70,14 @@ def _figure(num: NumericRobot, q: np.ndarray, title: str) -> str:
     fig.savefig(buf, format="png", dpi=90)
     plt.close(fig)
     data = base64.b64encode(buf.getvalue()).decode()
-    caption = html.escape(f"{title}; orange: the z axes of the frames")
-    return (f'<figure><img alt="{html.escape(title)}" src="data:image/png;base64,{data}">'
+    caption = escape_html(f"{title}; orange: the z axes of the frames")
+    return (f'<figure><img alt="{escape_html(title)}" src="data:image/png;base64,{data}">'
             f"<figcaption>{caption}</figcaption></figure>")
 
 
 def _mathml(label: str, value) -> str:
     body = sp.mathml(value, printer="presentation")
-    return (f'<div class="math"><math display="block"><mrow><mi>{html.escape(label)}</mi>'
+    return (f'<div class="math"><math display="block"><mrow><mi>{escape_html(label)}</mi>'
             f"<mo>=</mo>{body}</mrow></math></div>")
 
 
@@ -101,12 +101,12 @@ def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool 
     if robot.params:
         raise ValueError(f"{robot.file}: the report needs a numeric table; it has symbols")
     num = NumericRobot(robot)
-    parts = [f"<h1>{html.escape(robot.name)}: equations of motion</h1>",
+    parts = [f"<h1>{escape_html(robot.name)}: equations of motion</h1>",
              f"<p>{robot.n} joints ({robot.joint_types}), {robot.convention} DH, from "
-             f"<code>{html.escape(robot.file)}</code> (sha256 <code>{robot.digest[:16]}…</code>), "
+             f"<code>{escape_html(robot.file)}</code> (sha256 <code>{robot.digest[:16]}…</code>), "
              f"eomgen {__version__}, SymPy {sp.__version__}.</p>"]
     if robot.source:
-        parts.append(f"<p>Data: {html.escape(robot.source)}</p>")
+        parts.append(f"<p>Data: {escape_html(robot.source)}</p>")
     rows = []
     for i, link in enumerate(robot.links, start=1):
         rows.append([str(i), "revolute" if link.revolute else "prismatic"]
@@ -146,7 +146,7 @@ def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool 
         try:
             backends["C"] = load(folder, backend="c")
         except BuildError as exc:          # no compiler: the report says so
-            parts.append(f"<p>C backend not timed: {html.escape(str(exc))}</p>")
+            parts.append(f"<p>C backend not timed: {escape_html(str(exc))}</p>")
         x, v, a = rng.uniform(-1, 1, (3, robot.n))
         rows = []
         for fn, args in (("M", (x,)), ("inverse_dynamics", (x, v, a)),
@@ -156,7 +156,7 @@ def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool 
                   "<p>Microseconds per call from Python on this machine (best of 5), one state.</p>",
                   _table(["function"] + [f"{k} backend (µs)" for k in backends], rows)]
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
-            f"<title>eomgen report: {html.escape(robot.name)}</title><style>{STYLE}</style></head>"
+            f"<title>eomgen report: {escape_html(robot.name)}</title><style>{STYLE}</style></head>"
             "<body>" + "\n".join(parts) + "</body></html>\n")
 
 

@@ -348,3 +348,19 @@ def test_full_disk_leaves_nothing_half_written(tmp_path, monkeypatch, capsys):
     assert "No space left on device" in err and err.count("\n") == 1
     assert sorted(p.name for p in out.iterdir()) == ["planar2r"]        # no temporaries
     assert {p.name: p.read_bytes() for p in (out / "planar2r").iterdir()} == before
+
+
+def test_payload_in_the_html_report_stays_text(tmp_path):
+    pytest.importorskip("matplotlib")
+    from derive.lagrange import euler_lagrange
+    from derive.report import write
+    marker = tmp_path / "PWNED"
+    payload = '<script>alert(1)</script><img src=x onerror="alert(2)"> \u202e "quoted"'
+    path = tmp_path / "<b>x.toml"
+    path.write_text(table(payload), encoding="utf-8")
+    robot = load_robot(path)
+    page = write(euler_lagrange(robot), tmp_path / "r.html", states=1,
+                 use_pinocchio=False).read_text(encoding="utf-8")
+    assert "<script" not in page and "<img src=x" not in page and "<b>x" not in page
+    assert "&lt;script&gt;" in page and "\u202e" not in page
+    assert not marker.exists()

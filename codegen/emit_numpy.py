@@ -16,6 +16,10 @@ from .lower import LoweredFunction, lower, ops_table
 from .templating import render
 from .text import python_doc
 
+# What a SolveSpec's function does at a singular matrix (the template's _solve).
+SINGULAR = ("Raises numpy.linalg.LinAlgError when the matrix is singular: a pivot of its "
+            "elimination (LDL^T, no pivoting) at most 1e-12 of its largest diagonal entry.")
+
 # The calling convention of this backend, for the module docstring.
 CONVENTION = (
     "Every function takes arrays whose last axis is the argument vector; leading (batch)",
@@ -102,7 +106,8 @@ def _doc(f: FunctionSpec | SolveSpec, extra: str = "") -> str:
                      for a in f.arguments)
     text = "\n    ".join(map(python_doc, textwrap.wrap(f.doc, 84)))
     text += f"\n\n    Arguments:\n{args}"
-    return text + (f"\n\n    {python_doc(extra)}" if extra else "")
+    more = "\n    ".join(map(python_doc, textwrap.wrap(extra, 84)))
+    return text + (f"\n\n    {more}" if extra else "")
 
 
 def emit_numpy(spec: ModuleSpec, lowered: dict[str, LoweredFunction] | None = None) -> dict[str, str]:
@@ -117,7 +122,7 @@ def emit_numpy(spec: ModuleSpec, lowered: dict[str, LoweredFunction] | None = No
             functions.append(_Function(f.name, sig, _doc(f, f"Cost: {lf.ops}."),
                                        tuple(_function_lines(lf, printer))))
         else:
-            functions.append(_Function(f.name, sig, _doc(f), tuple(_solve_lines(f))))
+            functions.append(_Function(f.name, sig, _doc(f, SINGULAR), tuple(_solve_lines(f))))
     constants = [f"{k} = {v!r}" for k, v in spec.constants]
     header = [python_doc(line) for line in spec.header]
     doc = CONVENTION + (("",) + spec.doc if spec.doc else ()) + ("",) + tuple(ops_table(lowered))

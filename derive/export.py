@@ -110,7 +110,7 @@ def module_spec(model: Model) -> ModuleSpec:
            f"({how['tau']})."),
         SolveSpec("forward_dynamics",
                   "Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear "
-                  "solve; a singular M raises numpy.linalg.LinAlgError.",
+                  "solve of M.",
                   tuple(args[a] for a in ("q", "qd", "tau") + extra),
                   Call("M", ("q",) + extra),
                   ((1, "tau"), (-1, Call("nonlinear_effects", ("q", "qd") + extra))),

@@ -364,3 +364,43 @@ def test_payload_in_the_html_report_stays_text(tmp_path):
     assert "<script" not in page and "<img src=x" not in page and "<b>x" not in page
     assert "&lt;script&gt;" in page and "\u202e" not in page
     assert not marker.exists()
+
+
+# -- singular M --------------------------------------------------------------------------
+
+TIPLESS = b"""
+name = "tipless"
+[[links]]
+joint = "R"
+a = 1.0
+alpha = 0.0
+d = 0.0
+mass = 1.0
+[[links]]
+joint = "R"
+a = 1.0
+alpha = 0.0
+d = 0.0
+"""
+
+
+def test_generate_warns_when_m_is_singular_everywhere(tmp_path):
+    import warnings
+
+    from derive.errors import TableWarning
+    with pytest.warns(TableWarning, match="singular at every sampled state"):
+        generate(parse_table(TIPLESS, "tipless.toml", suffix=".toml"), tmp_path, backend="numpy")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        generate(load_robot("planar2r"), tmp_path, backend="numpy")
+
+
+def test_the_singular_rule_is_a_pivot_below_1e_12_of_the_diagonal():
+    import numpy as np
+
+    from derive.numeric import singular
+    # pivots of diag(2, d) are 2 and d; of [[1, 1], [1, 1 + e]] they are 1 and e
+    assert singular(np.diag([2.0, 1.9e-12])) and not singular(np.diag([2.0, 2.1e-12]))
+    assert singular(np.array([[1.0, 1.0], [1.0, 1.0 + 1e-13]]))
+    assert not singular(np.array([[1.0, 1.0], [1.0, 1.0 + 1e-9]]))
+    assert not singular(np.array([[1e-3, 1.0], [1.0, 1e-3]]))     # indefinite, regular

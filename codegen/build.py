@@ -8,29 +8,51 @@ object depends on: both sources, the header, the binding, the flags (and, with
 key imports the cached object without compiling. The cache is `$EOMGEN_CACHE`, else `$XDG_CACHE_HOME/eomgen`, else
 `~/.cache/eomgen`: never the user's source tree unless asked (`cache=`).
 
-Builds go to a temporary folder inside the cache and are renamed into place, so two
-processes building the same key at once both end with a complete object.
+Builds go to a temporary folder inside the cache and `<key>/` is renamed into place, so
+two processes building the same key at once both end with a complete entry.
+
+The cache holds code that is loaded into the process, so nobody else may write it:
+
+- Directories we create (the cache, its missing parents, each `<key>/`) are 0700.
+- A cache root must be a directory owned by us and not group/other-writable; else (a
+  shared `$EOMGEN_CACHE=/tmp/x`) its `eomgen-<uid>/` is used, made 0700; if that is not
+  ours and private either, a fresh private temporary directory, with one warning.
+- Each `<key>/` holds the object and `<module>.sha256`, its SHA-256, and is renamed into
+  place whole. Before an object is loaded (found cached, or just built), the directory
+  and both files must be ours, not group/other-writable, regular files (no symlinks),
+  and the object's SHA-256 must match the record.
+- An entry of ours that fails this (truncated, modified, record missing) is rebuilt in
+  place; one owned by another user or group/other-writable is refused with one warning
+  and never touched, and the build goes to a private temporary directory.
 """
 
 from __future__ import annotations
 
+import atexit
+import errno
 import hashlib
-import json
 import os
 import platform
+import re
 import shlex
 import shutil
+import stat
 import subprocess
 import sys
 import sysconfig
 import tempfile
+import warnings
 from pathlib import Path
 
 import numpy
 
+from .emit_numpy import SINGULAR
 from .templating import render
+from .text import c_comment, c_string
 
-FLAGS = ("-O2", "-fPIC", "-shared")
+# -std=c99: the generated C and the binding are C99; Python's and numpy's headers build
+# under it too (gcc 12: only -Wpedantic notes from numpy's headers, no errors).
+FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
 # Tuned for the CPU that builds (on the Puma 560's inverse dynamics, 240 -> 202 ns per
 # state here: FMA and wider registers); the cache key then names that CPU, so a cache
 # shared between machines never hands one a build for another. EOMGEN_NATIVE=0 turns it
@@ -72,6 +94,206 @@ def cache_dir() -> Path:
     return Path(base) / "eomgen"
 
 
+# What check_entry finds in `<root>/<key>/`.
+OK, MISSING, DAMAGED, FOREIGN = "ok", "missing", "damaged", "foreign"
+_TEMP_ROOT: Path | None = None   # this process's private fallback cache, see _temp_root
+
+
+def _refusal(st: os.stat_result) -> str | None:
+    """Why a cache directory or file with status `st` may hold another user's writes
+    (None if it cannot): not owned by us, or writable by group or others."""
+    if not hasattr(os, "getuid"):
+        return None                                   # no POSIX owners (Windows)
+    if st.st_uid != os.getuid():
+        return f"owned by uid {st.st_uid}, not {os.getuid()}"
+    if st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        return f"writable by group or others (mode {stat.S_IMODE(st.st_mode):04o})"
+    return None
+
+
+def _root_refusal(path: Path, follow: bool = True) -> str | None:
+    """Why `path` cannot be a cache root (None if it can): it must be a directory of ours
+    that only we can write (a symlink to one, if `follow`: ~/.cache may be one)."""
+    try:
+        st = os.stat(path, follow_symlinks=follow)
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    if not stat.S_ISDIR(st.st_mode):
+        return "not a directory"
+    return _refusal(st)
+
+
+def _mkdir_private(path: Path) -> bool:
+    """Create directory `path` 0700 (chmod after mkdir: the umask may mask the owner's
+    bits); False if it exists already."""
+    try:
+        os.mkdir(path, 0o700)
+    except FileExistsError:
+        return False
+    os.chmod(path, 0o700)
+    return True
+
+
+def _makedirs(path: Path) -> None:
+    """Create `path` and its missing parents, each 0700 (Path.mkdir gives the parents
+    the umask's mode)."""
+    missing = []
+    while not os.path.lexists(path) and path.parent != path:
+        missing.append(path)
+        path = path.parent
+    for p in reversed(missing):
+        _mkdir_private(p)
+
+
+def _cache_root(cache: str | os.PathLike | None, notes: list[str]) -> Path:
+    """The private directory builds go to: `cache` (else cache_dir()), created 0700 if
+    missing, if it is ours and only we can write it; else its `eomgen-<uid>/` (a shared
+    cache such as /tmp/x), if that is; else a private temporary directory, with a line
+    appended to `notes` saying which directories were refused and why.
+
+    Raises BuildError if `cache` does not exist and cannot be created.
+    """
+    root = Path(cache) if cache is not None else cache_dir()
+    try:
+        _makedirs(root)
+    except OSError as exc:
+        raise BuildError(f"the build cache {root} cannot be created: "
+                         f"{exc.strerror or exc}: {exc.filename or root}") from None
+    why = _root_refusal(root)
+    if why is None:
+        return root
+    own = root / f"eomgen-{os.getuid()}"
+    try:
+        _mkdir_private(own)
+        own_why = _root_refusal(own, follow=False)   # in a shared folder: no symlinks
+    except OSError as exc:
+        own_why = f"cannot be created: {exc.strerror or exc}"
+    if own_why is None:
+        return own
+    temp = _temp_root()
+    notes.append(f"refused the build cache {root} ({why}) and {own} ({own_why}); "
+                 f"building in {temp}")
+    return temp
+
+
+def _temp_root() -> Path:
+    """This process's private temporary cache (mkdtemp: 0700), made once and removed at
+    exit: where builds go when the cache cannot be trusted."""
+    global _TEMP_ROOT
+    if _TEMP_ROOT is None or _root_refusal(_TEMP_ROOT) is not None:
+        try:
+            _TEMP_ROOT = Path(tempfile.mkdtemp(prefix="eomgen-"))
+        except OSError as exc:
+            raise BuildError(f"no private temporary directory for the build: {exc}") from None
+        atexit.register(_remove_temp_root, _TEMP_ROOT, os.getpid())
+    return _TEMP_ROOT
+
+
+def _remove_temp_root(path: Path, pid: int) -> None:
+    if os.getpid() == pid:                            # not in a forked child
+        shutil.rmtree(path, ignore_errors=True)
+
+
+def _record(so_name: str) -> str:
+    """The name of the file recording the SHA-256 of the shared object `so_name`."""
+    return so_name.split(".")[0] + ".sha256"
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _write_record(entry: Path, so_name: str) -> None:
+    """Write `<module>.sha256` (sha256sum's format) for the object in `entry`, 0600."""
+    line = f"{_sha256(entry / so_name)}  {so_name}\n"
+    fd = os.open(entry / _record(so_name), os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "w", encoding="ascii") as f:
+        f.write(line)
+    os.chmod(entry / _record(so_name), 0o600)
+
+
+def check_entry(entry: Path, so_name: str) -> tuple[str, str]:
+    """(state, why) of the cache entry `entry` for the object `so_name`: OK if it may be
+    loaded; MISSING; FOREIGN if the directory or a file is another user's or group/other-
+    writable (refused, never touched); DAMAGED if it is ours but not a verified build
+    (not a directory or not regular files, record missing or malformed, SHA-256 mismatch).
+
+    Symlinks are not followed: lstat throughout.
+    """
+    try:
+        st = os.lstat(entry)
+    except FileNotFoundError:
+        return MISSING, ""
+    except OSError as exc:
+        return FOREIGN, f"{entry}: cannot be inspected: {exc.strerror or exc}"
+    why = _refusal(st)
+    if why:
+        return FOREIGN, f"{entry}: {why}"
+    if not stat.S_ISDIR(st.st_mode):
+        return DAMAGED, f"{entry}: not a directory"
+    files = {}
+    for file in (entry / so_name, entry / _record(so_name)):
+        try:
+            files[file] = os.lstat(file)
+        except FileNotFoundError:
+            continue
+        except OSError as exc:
+            return FOREIGN, f"{file}: cannot be inspected: {exc.strerror or exc}"
+        why = _refusal(files[file])
+        if why:
+            return FOREIGN, f"{file}: {why}"
+    for file in (entry / so_name, entry / _record(so_name)):
+        if file not in files:
+            return DAMAGED, f"{file}: missing"
+        if not stat.S_ISREG(files[file].st_mode):
+            return DAMAGED, f"{file}: not a regular file"
+    try:
+        with open(entry / _record(so_name), encoding="ascii") as f:
+            recorded = f.read(200).split()
+        actual = _sha256(entry / so_name)
+    except (OSError, ValueError) as exc:
+        return DAMAGED, f"{entry}: unreadable: {exc}"
+    if not recorded or recorded[0] != actual:
+        return DAMAGED, f"{entry / so_name}: SHA-256 {actual[:16]}... does not match its record"
+    return OK, ""
+
+
+def _discard(path: Path) -> None:
+    """Remove a damaged entry of ours: renamed aside first, so the name frees at once."""
+    trash = tempfile.mkdtemp(dir=path.parent, prefix=".old-")
+    try:
+        os.rename(path, os.path.join(trash, "entry"))
+    except FileNotFoundError:
+        pass                                          # a concurrent rebuild moved it first
+    finally:
+        shutil.rmtree(trash, ignore_errors=True)
+
+
+def _publish(stage: Path, entry: Path, so_name: str) -> None:
+    """Rename the finished `stage` directory to `entry`, so readers see a whole entry or
+    none. An entry there already is kept if it verifies (a concurrent build of the same
+    key won) and replaced if damaged (rebuilt in place)."""
+    for _ in range(5):
+        try:
+            os.rename(stage, entry)
+            return
+        except OSError as exc:
+            if exc.errno not in (errno.EEXIST, errno.ENOTEMPTY, errno.ENOTDIR):
+                raise
+        state, why = check_entry(entry, so_name)
+        if state == OK:
+            return
+        if state == FOREIGN:
+            raise BuildError(f"refused the cached build {why}")
+        if state == DAMAGED:
+            _discard(entry)
+    raise BuildError(f"{entry}: replaced by other processes while publishing the build")
+
+
 def compiler() -> list[str] | None:
     """The C compiler command: `$CC` if set, else the first of cc, gcc, clang on PATH."""
     if os.environ.get("CC"):
@@ -84,13 +306,23 @@ def compiler() -> list[str] | None:
     return None
 
 
-def _c_string(text: str) -> str:
-    return json.dumps(text)   # a JSON string of ASCII text is a valid C string literal
+_IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
+
+
+def _identifiers(api: dict, name: str) -> None:
+    """The names the binding pastes into C as identifiers must be identifiers (a
+    manifest is a file, and a file can be edited)."""
+    names = [name] + [f["name"] for f in api["functions"]] + [
+        a["name"] for f in api["functions"] for a in f["arguments"]]
+    for n in names:
+        if not isinstance(n, str) or not _IDENTIFIER.match(n):
+            raise BuildError(f"manifest: {n!r} is not an identifier; regenerate the folder")
 
 
 def render_binding(manifest: dict, module: str) -> str:
     """The binding's C source for `manifest`, as an extension module named `module`."""
     api = manifest["interface"]
+    _identifiers(api, manifest["name"])
     functions = []
     for f in api["functions"]:
         if len(f["shape"]) > 2:
@@ -102,9 +334,11 @@ def render_binding(manifest: dict, module: str) -> str:
         lines = [f"    {a['name']}: array (..., {a['size']}){': ' + a['doc'] if a['doc'] else ''}"
                  for a in f["arguments"]]
         doc = f"{f['name']}({args})\n--\n\n{f['doc']}\n\nArguments:\n" + "\n".join(lines)
-        functions.append({**f, "size": size, "docstring": _c_string(doc)})
+        if f["solve"]:
+            doc += "\n\n" + SINGULAR
+        functions.append({**f, "size": size, "docstring": c_string(doc)})
     return render("c/binding.c.jinja", name=manifest["name"], module=module,
-                  version=manifest.get("eomgen", "?"), functions=functions,
+                  version=c_comment(str(manifest.get("eomgen", "?"))), functions=functions,
                   max_args=max(len(f["arguments"]) for f in functions))
 
 
@@ -130,11 +364,28 @@ def build_key(folder: Path, manifest: dict) -> str:
     return h.hexdigest()[:20]
 
 
-def build(folder: Path, manifest: dict, *, cache: str | os.PathLike | None = None) -> Path:
-    """The path of the compiled extension for `folder`, compiling it if not cached.
+def build(folder: Path, manifest: dict, *, cache: str | os.PathLike | None = None,
+          notes: list[str] | None = None) -> Path:
+    """The path of the compiled extension for `folder`, compiling it if not cached (or if
+    the cached entry is damaged), verified as the module docstring says.
 
-    Raises BuildError with one line saying what is missing or what failed.
+    A cache directory or entry refused as unsafe is reported as a line appended to
+    `notes`, or (when None) as one RuntimeWarning. Raises BuildError with one line
+    saying what is missing or what failed, also for OS errors on the cache.
     """
+    collected = [] if notes is None else notes
+    try:
+        return _build(folder, manifest, cache, collected)
+    except OSError as exc:
+        raise BuildError(f"{manifest['name']}: building the C backend failed: {exc}") from None
+    finally:
+        if notes is None:
+            for note in collected:
+                warnings.warn(f"eomgen: {note}", RuntimeWarning, stacklevel=3)
+
+
+def _build(folder: Path, manifest: dict, cache, notes: list[str]) -> Path:
+    """build(): find a verified entry, or compile, publish and verify one."""
     name = manifest["name"]
     for suffix in (".c", ".h"):
         if not (folder / f"{name}{suffix}").is_file():
@@ -143,10 +394,17 @@ def build(folder: Path, manifest: dict, *, cache: str | os.PathLike | None = Non
         raise BuildError(f"{folder}: manifest has no interface; regenerate with this eomgen")
     key = build_key(folder, manifest)
     module = f"_eomgen_{name}_{key}"
-    root = Path(cache) if cache is not None else cache_dir()
-    target = root / key / (module + sysconfig.get_config_var("EXT_SUFFIX"))
-    if target.is_file():
-        return target
+    so_name = module + sysconfig.get_config_var("EXT_SUFFIX")
+    root = _cache_root(cache, notes)
+    state, why = check_entry(root / key, so_name)
+    if state == FOREIGN:
+        root = _temp_root()
+        notes.append(f"refused the cached build {why}; building {name} in {root}")
+        state, why = check_entry(root / key, so_name)
+    if state == OK:
+        return root / key / so_name
+    if state == FOREIGN:
+        raise BuildError(f"{name}: refused the cached build {why}")
     cc = compiler()
     if cc is None:
         raise BuildError("backend 'c' needs a C compiler: none found ($CC unset or not found, and "
@@ -156,27 +414,48 @@ def build(folder: Path, manifest: dict, *, cache: str | os.PathLike | None = Non
     if not include.is_file():
         raise BuildError(f"backend 'c' needs the Python headers: {include} is missing "
                          "(e.g. apt install python3-dev)")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=target.parent, prefix=".build-") as tmp:
-        src = Path(tmp) / f"{module}.c"
-        src.write_text(render_binding(manifest, module), encoding="utf-8")
-        out = Path(tmp) / target.name
-        cmd = [*cc, *FLAGS, *(f"-I{p}" for p in (*_includes(), folder)), str(src),
-               str(folder / f"{name}.c"), "-o", str(out), "-lm"]
-        if sys.platform == "darwin":
-            cmd[len(cc):len(cc)] = ["-undefined", "dynamic_lookup"]
-        try:
-            run = None
-            if native():
-                run = subprocess.run(cmd[:len(cc)] + list(NATIVE) + cmd[len(cc):],
-                                     capture_output=True, text=True, timeout=BUILD_TIMEOUT)
-            if run is None or run.returncode != 0:
-                run = subprocess.run(cmd, capture_output=True, text=True, timeout=BUILD_TIMEOUT)
-        except (OSError, subprocess.TimeoutExpired) as exc:
-            raise BuildError(f"{name}: compiling the C backend failed: {exc}") from None
-        if run.returncode != 0:
-            first = next((ln for ln in run.stderr.splitlines() if "error" in ln),
-                         run.stderr.strip().splitlines()[-1] if run.stderr.strip() else "")
-            raise BuildError(f"{name}: {cc[0]} failed (exit {run.returncode}): {first}")
-        os.replace(out, target)
-    return target
+    entry = root / key
+    with tempfile.TemporaryDirectory(dir=root, prefix=".build-") as tmp:
+        out = _compile(cc, folder, manifest, module, Path(tmp) / so_name)
+        stage = Path(tmp) / "entry"
+        _mkdir_private(stage)
+        os.rename(out, stage / so_name)
+        _write_record(stage, so_name)
+        _publish(stage, entry, so_name)
+    state, why = check_entry(entry, so_name)      # what is imported is what was verified
+    if state != OK:
+        raise BuildError(f"{name}: the build in {entry} fails verification: {why}")
+    return entry / so_name
+
+
+def _compile(cc: list[str], folder: Path, manifest: dict, module: str, out: Path) -> Path:
+    """Compile the binding and `<name>.c` into `out` (made 0700: a umask of 002 must not
+    leave it group-writable); -march=native first when on, retried without it.
+
+    Runs in out's (temporary) folder with the binding named relatively, so that folder's
+    random name is not written into the object: a rebuild gives the same bytes.
+    """
+    name = manifest["name"]
+    folder = Path(os.path.abspath(folder))
+    src = out.parent / f"{module}.c"
+    src.write_text(render_binding(manifest, module), encoding="utf-8")
+    cmd = [*cc, *FLAGS, *(f"-I{p}" for p in (*_includes(), folder)), src.name,
+           str(folder / f"{name}.c"), "-o", out.name, "-lm"]
+    if sys.platform == "darwin":
+        cmd[len(cc):len(cc)] = ["-undefined", "dynamic_lookup"]
+    try:
+        run = None
+        if native():
+            run = subprocess.run(cmd[:len(cc)] + list(NATIVE) + cmd[len(cc):], cwd=out.parent,
+                                 capture_output=True, text=True, timeout=BUILD_TIMEOUT)
+        if run is None or run.returncode != 0:
+            run = subprocess.run(cmd, cwd=out.parent, capture_output=True, text=True,
+                                 timeout=BUILD_TIMEOUT)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise BuildError(f"{name}: compiling the C backend failed: {exc}") from None
+    if run.returncode != 0:
+        first = next((ln for ln in run.stderr.splitlines() if "error" in ln),
+                     run.stderr.strip().splitlines()[-1] if run.stderr.strip() else "")
+        raise BuildError(f"{name}: {cc[0]} failed (exit {run.returncode}): {first}")
+    os.chmod(out, 0o700)
+    return out

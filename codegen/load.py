@@ -35,25 +35,36 @@ def load(path: str | os.PathLike, backend: str = "auto", *,
 
     backend "numpy" imports `<name>.py`; "c" builds (once, into the build cache, see
     codegen.build) and imports the C extension, with the same functions, argument names,
-    shapes and batch broadcasting; "auto" takes C when the folder has it and it builds,
-    else numpy with one warning saying why. The module has `name`, `n`, `joint_types`,
-    `convention`, `param_names`, `backend` and the generated functions.
+    shapes and batch broadcasting; "auto" takes C when the folder has it and it builds
+    and imports, else (on any failure: compiler, cache, import) numpy with one warning
+    saying why. The module has `name`, `n`, `joint_types`, `convention`, `param_names`,
+    `backend` and the generated functions. A refused (unsafe) cache directory or entry
+    is one RuntimeWarning; the build then goes to a private temporary directory.
     Raises FileNotFoundError or ValueError with a one-line message, and BuildError
-    (backend "c") when the C cannot be built.
+    (backend "c") when the C cannot be built or imported, never an OSError.
     """
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")
     folder, manifest = _manifest(path)
     if backend == "numpy":
         return _load_numpy(folder, manifest)
-    if backend == "c":
-        return _load_c(folder, manifest, cache)
+    notes: list[str] = []              # refused cache directories, see codegen.build
     try:
-        return _load_c(folder, manifest, cache)
+        module = _load_c(folder, manifest, cache, notes)
     except BuildError as exc:
-        warnings.warn(f"eomgen: using the numpy backend for {manifest['name']}: {exc}",
-                      RuntimeWarning, stacklevel=2)
+        if backend == "c":
+            _warn(notes)
+            raise
+        _warn([f"using the numpy backend for {manifest['name']}: {exc}", *notes])
         return _load_numpy(folder, manifest)
+    _warn(notes)
+    return module
+
+
+def _warn(lines: list[str]) -> None:
+    """One RuntimeWarning (attributed to load's caller) for all of `lines`, if any."""
+    if lines:
+        warnings.warn("eomgen: " + "; ".join(lines), RuntimeWarning, stacklevel=3)
 
 
 def build_extension(path: str | os.PathLike, *, cache: str | os.PathLike | None = None) -> Path:
@@ -80,15 +91,32 @@ def _load_numpy(folder: Path, manifest: dict) -> ModuleType:
     return module
 
 
-def _load_c(folder: Path, manifest: dict, cache) -> ModuleType:
-    path = build(folder, manifest, cache=cache)
+def _one_line(exc: BaseException) -> str:
+    """`exc` as one line, for a BuildError: its type and its message's words."""
+    return f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+
+
+def _load_c(folder: Path, manifest: dict, cache, notes: list[str]) -> ModuleType:
+    """Build (or find verified in the cache) and import the C extension. Any failure,
+    also an unexpected one or a failing module init, is a one-line BuildError, so that
+    "auto" can always fall back to numpy."""
+    name = manifest["name"]
+    try:
+        path = build(folder, manifest, cache=cache, notes=notes)
+    except BuildError:
+        raise
+    except Exception as exc:
+        raise BuildError(f"{name}: building the C backend failed: {_one_line(exc)}") from None
     module_name = path.name.split(".")[0]
     if module_name in sys.modules:
         return sys.modules[module_name]
-    loader = importlib.machinery.ExtensionFileLoader(module_name, str(path))
-    spec = importlib.util.spec_from_file_location(module_name, path, loader=loader)
-    module = importlib.util.module_from_spec(spec)
-    loader.exec_module(module)
+    try:
+        loader = importlib.machinery.ExtensionFileLoader(module_name, str(path))
+        spec = importlib.util.spec_from_file_location(module_name, path, loader=loader)
+        module = importlib.util.module_from_spec(spec)
+        loader.exec_module(module)
+    except Exception as exc:
+        raise BuildError(f"{name}: importing {path} failed: {_one_line(exc)}") from None
     for key, value in manifest["interface"]["constants"].items():
         setattr(module, key, tuple(value) if isinstance(value, list) else value)
     module.backend = "c"

@@ -2,8 +2,11 @@
 
 C99, no allocation, no globals, reentrant: `const double *` inputs, caller-owned
 row-major outputs, one function per quantity named `<module>_<function>`. A SolveSpec
-becomes a function that solves its system by Gaussian elimination with partial pivoting
-on stack arrays and returns 0, or -1 when the matrix is singular.
+becomes a function that solves its system on stack arrays by Gaussian elimination without
+pivoting (the matrix is the symmetric M: this is LDL^T, stable for positive definite M)
+and returns 0, or -1 when the matrix is singular: a pivot |d_k| <= RCOND max_j |M_jj|,
+RCOND = 1e-12. A NaN pivot is not singular: NaN propagates to out. The numpy backend's
+_solve runs the same algorithm with the same threshold (and raises LinAlgError).
 
 Every function also has a batch entry point `<module>_<function>_batch(size_t count,
 ...)`: the same arguments, each holding `count` consecutive states, looped in C.
@@ -11,7 +14,6 @@ Every function also has a batch entry point `<module>_<function>_batch(size_t co
 
 from __future__ import annotations
 
-import json
 import textwrap
 from dataclasses import dataclass
 
@@ -21,6 +23,7 @@ from sympy.printing.c import C99CodePrinter
 from .ir import Call, FunctionSpec, ModuleSpec, SolveSpec
 from .lower import LoweredFunction, ops_table
 from .templating import render
+from .text import c_comment, c_string
 
 
 def c_name(sym: sp.Symbol) -> str:
@@ -29,14 +32,25 @@ def c_name(sym: sp.Symbol) -> str:
 
 
 class _Printer(C99CodePrinter):
+    """C99 as the standard defines it: constants such as pi and sqrt(2) are printed as
+    float literals, never as <math.h>'s M_PI or M_SQRT2 (POSIX, not C99)."""
+
     def __init__(self):
-        super().__init__({"order": "none"})
+        super().__init__({"order": "none", "math_macros": {}})
 
     def _print_Symbol(self, expr):
         return c_name(expr)
 
     def _print_Float(self, expr):
         return repr(float(expr))
+
+    def _print_NumberSymbol(self, expr):
+        return repr(float(expr))
+
+    def _print_Pow(self, expr):
+        if expr.is_number and not expr.is_Rational:        # sqrt(2), 2**(1/3), pi**2
+            return repr(float(expr))
+        return super()._print_Pow(expr)
 
     def _print_Piecewise(self, expr):
         out = self._print(expr.args[-1].expr) if expr.args[-1].cond == sp.true else "NAN"
@@ -106,7 +120,7 @@ def _function_body(lf: LoweredFunction, printer: _Printer) -> list[str]:
 def _solve_body(prefix: str, f: SolveSpec) -> list[str]:
     n = f.shape[0]
     call_args = {}
-    lines = [f"double A[{n * n}], b[{n}], t[{n}];", "int i, j, k;"]
+    lines = [f"double A[{n * n}], b[{n}], t[{n}], tol = 0.0;", "int i, j, k;"]
     lines.append(f"{prefix}_{f.matrix.function}({', '.join(f.matrix.arguments)}, A);")
     first = True
     for sign, term in f.rhs:
@@ -120,23 +134,22 @@ def _solve_body(prefix: str, f: SolveSpec) -> list[str]:
         lines.append(f"for (i = 0; i < {n}; ++i) b[i] {op} {val};")
         first = False
     del call_args
+    rcond = 1e-12     # the numpy template's _solve uses the same threshold
     lines += [
-        "/* Gaussian elimination with partial pivoting */",
+        "/* Gaussian elimination without pivoting (LDL^T of the symmetric M, stable for",
+        f"   positive definite M): M is singular when a pivot |d_k| <= {rcond:g} max_j |M_jj|.",
+        "   NaN is not singular: the comparisons are false and NaN propagates to out. */",
+        f"for (i = 0; i < {n}; ++i) {{   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */",
+        f"    const double d = fabs(A[i * {n} + i]);",
+        "    if (d > tol || isnan(d)) tol = d;",
+        "}",
+        f"tol *= {rcond!r};",
         f"for (k = 0; k < {n}; ++k) {{",
-        "    int p = k;",
-        "    double big = fabs(A[k * %d + k]);" % n,
+        f"    const double d = A[k * {n} + k];",
+        "    if (fabs(d) <= tol) return -1;",
         f"    for (i = k + 1; i < {n}; ++i) {{",
-        f"        if (fabs(A[i * {n} + k]) > big) {{ big = fabs(A[i * {n} + k]); p = i; }}",
-        "    }",
-        "    if (!(big > 0.0)) return -1;",
-        "    if (p != k) {",
-        f"        for (j = 0; j < {n}; ++j) {{ double s = A[k * {n} + j]; "
-        f"A[k * {n} + j] = A[p * {n} + j]; A[p * {n} + j] = s; }}",
-        "        { double s = b[k]; b[k] = b[p]; b[p] = s; }",
-        "    }",
-        f"    for (i = k + 1; i < {n}; ++i) {{",
-        f"        double m = A[i * {n} + k] / A[k * {n} + k];",
-        f"        for (j = k; j < {n}; ++j) A[i * {n} + j] -= m * A[k * {n} + j];",
+        f"        const double m = A[i * {n} + k] / d;",
+        f"        for (j = k + 1; j < {n}; ++j) A[i * {n} + j] -= m * A[k * {n} + j];",
         "        b[i] -= m * b[k];",
         "    }",
         "}",
@@ -154,8 +167,9 @@ def _batch_doc(f, out_size: int) -> tuple[str, ...]:
     lines = [f"{f.name} at `count` states: each argument holds count consecutive vectors "
              f"(count x size), out holds count x {out_size} doubles."]
     if isinstance(f, SolveSpec):
-        lines.append("Returns 0, or -1 when the matrix is singular at some state (its out is "
-                     "undefined; the others are solved).")
+        lines.append("Returns 0, or -1 when the matrix is singular at some state (a pivot of "
+                     "the elimination without pivoting |d_k| <= 1e-12 max_j |M_jj|; its out is "
+                     "undefined, the others are solved).")
     return tuple(line for text in lines for line in textwrap.wrap(text, 84))
 
 
@@ -166,7 +180,9 @@ def _doc(f, out_size: int, shape) -> tuple[str, ...]:
     dims = " x ".join(str(s) for s in shape) if shape else "scalar"
     lines.append(f"out: {out_size} doubles, {dims}, row-major")
     if isinstance(f, SolveSpec):
-        lines.append("Returns 0, or -1 (out undefined) when the matrix is singular.")
+        lines.append("Returns 0, or -1 (out undefined) when the matrix is singular: a pivot "
+                     "of the elimination without pivoting |d_k| <= 1e-12 max_j |M_jj| (a NaN "
+                     "pivot is not singular: NaN propagates to out).")
     return tuple(lines)
 
 
@@ -184,7 +200,7 @@ def _constants(prefix: str, constants) -> list[str]:
             lines.append("};")
         elif isinstance(v, tuple) and v and all(isinstance(x, str) for x in v):
             lines.append(f"static const char *const {name}[{len(v)}] = {{")
-            lines += [f"    {json.dumps(x)}," for x in v]
+            lines += [f"    {c_string(x)}," for x in v]
             lines.append("};")
     return lines
 
@@ -205,12 +221,15 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
             shape = f.shape
             size = _size(shape)
             doc, body, status = _doc(f, size, shape), tuple(_solve_body(prefix, f)), True
-        functions.append(_CFunction(f.name, _signature(prefix, f, size), doc, body, status,
-                                    *_batch(prefix, f, size)))
+        sig, batch_doc, batch_body = _batch(prefix, f, size)
+        functions.append(_CFunction(f.name, _signature(prefix, f, size),
+                                    tuple(map(c_comment, doc)), body, status, sig,
+                                    tuple(map(c_comment, batch_doc)), batch_body))
     guard = f"EOMGEN_{prefix.upper()}_H"
     consts = _constants(prefix.upper(), spec.constants)
-    header = render("c/module.h.jinja", header=spec.header,
-                    doc=spec.doc + ("",) + tuple(ops_table(lowered)), guard=guard,
-                    prefix=prefix.upper(), constants=consts, functions=functions)
-    source = render("c/module.c.jinja", header=spec.header, name=prefix, functions=functions)
+    lines = tuple(map(c_comment, spec.header))
+    doc = (spec.doc + ("",) if spec.doc else ()) + tuple(ops_table(lowered))
+    header = render("c/module.h.jinja", header=lines, doc=tuple(map(c_comment, doc)),
+                    guard=guard, prefix=prefix.upper(), constants=consts, functions=functions)
+    source = render("c/module.c.jinja", header=lines, name=prefix, functions=functions)
     return {f"{prefix}.h": header, f"{prefix}.c": source}

@@ -3,12 +3,54 @@
 At seeded random states inside the joint limits, each generated function is compared
 with (a) the symbolic expressions it came from, evaluated directly, (b) the plain numpy
 reference of derive.numeric (CRBA, RNEA, numeric frames) or central finite differences
-of it, and (c) Pinocchio when it is installed. The error is the largest absolute
-difference divided by the largest magnitude of the reference (absolute below 1e-12).
+of it, and (c) Pinocchio when it is installed. Each row of the table is the largest
+error of a quantity against a reference over all the states.
+
+The error rule, mixed absolute/relative, at each state:
+
+    error = max|a - b| / max(max|b|, s, TINY)
+
+a the generated value, b the reference (reshaped to a's shape when the sizes agree; a
+ValueError when they do not), TINY = 1e-300, and s the natural scale of the quantity at
+that state, computed from the numpy reference alone (never from the code under test):
+with M_ = max|M|, J_ = max|J|, v = max|qd|, a_ = max|qdd|, t_ = max|tau|,
+G_ = max_j |g| sum_{i >= j} m_i r_ij (r_ij the lever |c_i - o_j| of link i's centre of
+mass about joint j's axis point, 1 for a prismatic joint), V_ = |g| sum_i m_i |c_i|,
+F_ = max(viscous |qd|) + max|coulomb|:
+
+    fk, jacobian             1 (the unit rotation entries and joint axes)
+    jacobian_dot             J_ v      (what is differentiated, J, times the step qd)
+    M                        M_
+    Mdot, coriolis C         M_ v      (M times the step qd)
+    dTdq, C qd, T            M_ v^2    (T ~ M qd^2, differentiated along unit steps)
+    gravity                  G_
+    potential_energy         V_
+    friction                 F_
+    nonlinear_effects        M_ v^2 + G_ + F_
+    inverse_dynamics, Y pi   M_ (a_ + v^2) + G_ + F_
+    forward_dynamics         (t_ + M_ v^2 + G_ + F_) / M_
+
+The same s serves a quantity's exact and finite-difference references. So a quantity
+that is exactly zero (Mdot of a one-joint pendulum) passes against the round-off of
+central differences (about 1e-16 M_ / FD_STEP = 1e-10 M_, against s = M_ v), while
+wherever the reference is at least its natural scale the error is plainly relative to
+the reference's own magnitude, and a wrong entry shows. A row passes when its error
+is at most TOLERANCE (1e-10, exact references) or FD_TOLERANCE (1e-6, central finite
+differences with step FD_STEP along qd or a unit vector); a NaN error fails.
+
+Singular M: the generated forward_dynamics raises numpy.linalg.LinAlgError when a pivot
+of Gaussian elimination without pivoting on M is |d_k| <= RCOND max_j |M_jj| (RCOND =
+1e-12, numpy and C alike). The reference applies the same test to the numpy CRBA M; the
+row "forward_dynamics / M singular (...) at k of N states" (k by the reference; present
+when either side finds a singular state) has as its error the number of states where the
+module and the reference disagree, tolerance 0 (states whose reference pivot is within a
+factor BORDERLINE of the threshold may go either way); forward_dynamics values are
+compared at the states where both find M regular.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from types import ModuleType
 
@@ -17,11 +59,14 @@ import sympy as sp
 
 from .evaluate import Evaluator, state_values
 from .lagrange import Model
-from .numeric import NumericRobot
+from .numeric import RCOND, NumericRobot, pivot_ratio   # RCOND: the generated code's rule
 
 TOLERANCE = 1e-10        # against exact references
 FD_TOLERANCE = 1e-6      # against central finite differences
 FD_STEP = 1e-6
+TINY = 1e-300            # the floor of the error's denominator
+BORDERLINE = 10.0        # reference pivots within this factor of RCOND may go either way
+SINGULAR_REFERENCE = f"M singular (pivot below {RCOND:g} of its diagonal)"
 
 
 @dataclass(frozen=True)
@@ -37,12 +82,28 @@ class Row:
         return bool(self.error <= self.tolerance)
 
 
-def relative_error(a, b) -> float:
-    """Largest |a - b| over the largest |b| (absolute when b is about 0)."""
+def same_shape(a, b, what: str = "values"):
+    """a and b as float arrays, b reshaped to a's shape when only the shapes differ
+    (Pinocchio's one-joint Jacobian (6,) against the generated (6, 1)); a ValueError
+    when the sizes differ."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    scale = np.max(np.abs(b)) if b.size else 0.0
-    diff = np.max(np.abs(a - b)) if b.size else 0.0
-    return float(diff / scale) if scale > 1e-12 else float(diff)
+    if a.shape != b.shape:
+        if a.size != b.size:
+            raise ValueError(f"{what}: cannot compare shape {a.shape} with shape {b.shape} "
+                             f"({a.size} and {b.size} values)")
+        b = b.reshape(a.shape)
+    return a, b
+
+
+def relative_error(a, b, scale: float = 0.0) -> float:
+    """max|a - b| / max(max|b|, scale, TINY): see the module docstring; inf for NaN."""
+    a, b = same_shape(a, b)
+    if b.size == 0:
+        return 0.0
+    diff = float(np.max(np.abs(a - b)))
+    if math.isnan(diff):
+        return math.inf
+    return diff / max(float(np.max(np.abs(b))), float(scale), TINY)
 
 
 def sample_states(model: Model, count: int, seed: int):
@@ -65,10 +126,38 @@ def _fd(f, x, direction, h=FD_STEP):
     return (f(x + h * direction) - f(x - h * direction)) / (2 * h)
 
 
+class _Scales:
+    """The natural scales of the quantities at one state (see the module docstring),
+    from the numpy reference."""
+
+    def __init__(self, num: NumericRobot, M, J, x, v, a, t):
+        F = num.frames(x)
+        c, _ = num._bodies(F)
+        g = float(np.linalg.norm(num.g))
+        lever = [[float(np.linalg.norm(c[i] - o)) if num.revolute[j] else 1.0
+                  for i in range(num.n)] for j, (_, o) in enumerate(num.axes(F))]
+        self.M = float(np.max(np.abs(M)))
+        self.J = float(np.max(np.abs(J)))
+        self.v = float(np.max(np.abs(v)))
+        self.a = float(np.max(np.abs(a)))
+        self.t = float(np.max(np.abs(t)))
+        self.gravity = max(g * sum(num.mass[i] * lever[j][i] for i in range(j, num.n))
+                           for j in range(num.n))
+        self.potential = g * sum(num.mass[i] * float(np.linalg.norm(c[i])) for i in range(num.n))
+        self.friction = float(np.max(np.abs(num.viscous * v)) + np.max(np.abs(num.coulomb)))
+        self.Mv = self.M * self.v                     # Mdot, C
+        self.Mvv = self.M * self.v ** 2               # dT/dq, C qd, T
+        self.Jv = self.J * self.v                     # Jdot
+        self.nonlinear = self.Mvv + self.gravity + self.friction
+        self.tau = self.M * (self.a + self.v ** 2) + self.gravity + self.friction
+        self.qdd = (self.t + self.nonlinear) / self.M if self.M > 0 else 0.0
+
+
 def compare(model: Model, gen: ModuleType, *, states: int = 10, seed: int = 0,
             params: dict[str, float] | None = None, symbolic_states: int = 2,
             use_pinocchio: bool = True) -> list[Row]:
-    """Largest error per (quantity, reference) over the sampled states."""
+    """Largest error per (quantity, reference) over the sampled states (module docstring:
+    the error rule, and the row on a singular M)."""
     robot = model.robot
     num = NumericRobot(robot, params)
     names = model.param_names
@@ -77,63 +166,99 @@ def compare(model: Model, gen: ModuleType, *, states: int = 10, seed: int = 0,
     q, qd, qdd, tau = sample_states(model, states, seed)
     worst: dict[tuple[str, str], Row] = {}
 
-    def record(quantity, reference, got, want, tol=TOLERANCE):
-        err = relative_error(got, want)
+    def record(quantity, reference, got, want, scale, tol=TOLERANCE):
+        got, want = same_shape(got, want, f"{quantity} against {reference}")
+        err = relative_error(got, want, scale)
         key = (quantity, reference)
-        if key not in worst or err > worst[key].error:
+        if key not in worst or not err <= worst[key].error:
             worst[key] = Row(quantity, reference, err, tol)
 
+    scales, fd_gen, fd_ref = [], [], []     # per state; None where M is singular
+    gen_singular, ref_singular, borderline = [], [], []
     for k in range(states):
         x, v, a, t = q[k], qd[k], qdd[k], tau[k]
+        Mx, Jx = num.M(x), num.jacobian(x)
+        sc = _Scales(num, Mx, Jx, x, v, a, t)
+        scales.append(sc)
         ne = num.rnea(x, v, np.zeros(robot.n))
-        record("fk", "numeric frames", gen.fk(x, *extra), num.fk(x))
-        record("jacobian", "numeric frames", gen.jacobian(x, *extra), num.jacobian(x))
+        record("fk", "numeric frames", gen.fk(x, *extra), num.fk(x), 1.0)
+        record("jacobian", "numeric frames", gen.jacobian(x, *extra), Jx, 1.0)
         record("jacobian_dot", "finite differences", gen.jacobian_dot(x, v, *extra),
-               _fd(num.jacobian, x, v), FD_TOLERANCE)
-        record("M", "CRBA (numpy)", gen.M(x, *extra), num.M(x))
-        record("Mdot", "finite differences", gen.Mdot(x, v, *extra), _fd(num.M, x, v), FD_TOLERANCE)
+               _fd(num.jacobian, x, v), sc.Jv, FD_TOLERANCE)
+        record("M", "CRBA (numpy)", gen.M(x, *extra), Mx, sc.M)
+        record("Mdot", "finite differences", gen.Mdot(x, v, *extra), _fd(num.M, x, v), sc.Mv,
+               FD_TOLERANCE)
         dT = [_fd(lambda y: num.kinetic_energy(y, v), x, e) for e in np.eye(robot.n)]
-        record("dTdq", "finite differences", gen.dTdq(x, v, *extra), dT, FD_TOLERANCE)
-        record("gravity", "RNEA (numpy)", gen.gravity(x, *extra), num.gravity(x))
+        record("dTdq", "finite differences", gen.dTdq(x, v, *extra), dT, sc.Mvv, FD_TOLERANCE)
+        record("gravity", "RNEA (numpy)", gen.gravity(x, *extra), num.gravity(x), sc.gravity)
         record("coriolis", "RNEA (numpy), C qd", gen.coriolis(x, v, *extra) @ v,
-               num.rnea(x, v, np.zeros(robot.n), gravity=False, friction=False))
-        record("friction", "numpy", gen.friction(v, *extra), num.friction(v))
-        record("kinetic_energy", "numpy", gen.kinetic_energy(x, v, *extra), num.kinetic_energy(x, v))
-        record("potential_energy", "numpy", gen.potential_energy(x, *extra), num.potential_energy(x))
-        record("nonlinear_effects", "RNEA (numpy)", gen.nonlinear_effects(x, v, *extra), ne)
+               num.rnea(x, v, np.zeros(robot.n), gravity=False, friction=False), sc.Mvv)
+        record("friction", "numpy", gen.friction(v, *extra), num.friction(v), sc.friction)
+        record("kinetic_energy", "numpy", gen.kinetic_energy(x, v, *extra),
+               num.kinetic_energy(x, v), sc.Mvv)
+        record("potential_energy", "numpy", gen.potential_energy(x, *extra),
+               num.potential_energy(x), sc.potential)
+        record("nonlinear_effects", "RNEA (numpy)", gen.nonlinear_effects(x, v, *extra), ne,
+               sc.nonlinear)
         record("inverse_dynamics", "RNEA (numpy)", gen.inverse_dynamics(x, v, a, *extra),
-               num.rnea(x, v, a))
-        record("forward_dynamics", "CRBA + RNEA (numpy)", gen.forward_dynamics(x, v, t, *extra),
-               np.linalg.solve(num.M(x), t - ne))
+               num.rnea(x, v, a), sc.tau)
+        try:
+            fd_gen.append(gen.forward_dynamics(x, v, t, *extra))
+        except np.linalg.LinAlgError:
+            fd_gen.append(None)
+        ratio = pivot_ratio(Mx)
+        ref = None
+        if not ratio <= RCOND:
+            try:
+                ref = np.linalg.solve(Mx, t - ne)
+            except np.linalg.LinAlgError:
+                ref = None
+        fd_ref.append(ref)
+        gen_singular.append(fd_gen[-1] is None)
+        ref_singular.append(ref is None)
+        borderline.append(RCOND / BORDERLINE < ratio < RCOND * BORDERLINE)
+        if fd_gen[-1] is not None and ref is not None:
+            record("forward_dynamics", "CRBA + RNEA (numpy)", fd_gen[-1], ref, sc.qdd)
         if hasattr(gen, "regressor"):
             record("regressor", "RNEA (numpy): Y pi", gen.regressor(x, v, a, *extra)
-                   @ np.array(gen.inertial_parameters), num.rnea(x, v, a))
+                   @ np.array(gen.inertial_parameters), num.rnea(x, v, a), sc.tau)
             record("base_regressor", "RNEA (numpy): Y_b pi_b", gen.base_regressor(x, v, a, *extra)
-                   @ np.array(gen.base_parameters), num.rnea(x, v, a))
+                   @ np.array(gen.base_parameters), num.rnea(x, v, a), sc.tau)
+    if any(gen_singular) or any(ref_singular):
+        disagree = sum(g != r and not b for g, r, b in zip(gen_singular, ref_singular, borderline))
+        reference = f"{SINGULAR_REFERENCE} at {sum(ref_singular)} of {states} states"
+        if disagree:
+            reference += f"; the module says {sum(gen_singular)}"
+        worst[("forward_dynamics", reference)] = Row("forward_dynamics", reference,
+                                                     float(disagree), 0.0)
     if use_pinocchio:
-        _pinocchio_rows(model, gen, num, q, qd, qdd, tau, extra, params, record)
+        _pinocchio_rows(model, gen, num, q, qd, qdd, tau, extra, params, record, scales, fd_gen,
+                        fd_ref)
     for k in range(min(symbolic_states, states)):
-        _symbolic_rows(model, gen, q[k], qd[k], qdd[k], extra, params, record)
+        _symbolic_rows(model, gen, q[k], qd[k], qdd[k], extra, params, record, scales[k])
     return list(worst.values())
 
 
-def _symbolic_rows(model, gen, x, v, a, extra, params, record):
+def _symbolic_rows(model, gen, x, v, a, extra, params, record, sc):
     values = state_values(model.robot.n, x, v, a)
     values.update({sp.Symbol(k, real=True): val for k, val in (params or {}).items()})
     ev = Evaluator(values, model.program.definitions)
     ref = "symbolic, evaluated"
-    record("M", ref, gen.M(x, *extra), ev.matrix(model.M))
-    record("Mdot", ref, gen.Mdot(x, v, *extra), ev.matrix(model.Mdot))
-    record("coriolis", ref, gen.coriolis(x, v, *extra), ev.matrix(model.C))
-    record("jacobian_dot", ref, gen.jacobian_dot(x, v, *extra), ev.matrix(model.jacobian_dot))
+    record("M", ref, gen.M(x, *extra), ev.matrix(model.M), sc.M)
+    record("Mdot", ref, gen.Mdot(x, v, *extra), ev.matrix(model.Mdot), sc.Mv)
+    record("dTdq", ref, gen.dTdq(x, v, *extra), ev.matrix(model.dTdq), sc.Mvv)
+    record("coriolis", ref, gen.coriolis(x, v, *extra), ev.matrix(model.C), sc.Mv)
+    record("jacobian_dot", ref, gen.jacobian_dot(x, v, *extra), ev.matrix(model.jacobian_dot),
+           sc.Jv)
     # The generated tau comes from Newton-Euler; these are the Lagrange forms.
     record("inverse_dynamics", "Lagrange form, evaluated", gen.inverse_dynamics(x, v, a, *extra),
-           ev.matrix(model.tau)[:, 0])
+           ev.matrix(model.tau)[:, 0], sc.tau)
     record("nonlinear_effects", "Lagrange form, evaluated", gen.nonlinear_effects(x, v, *extra),
-           ev.matrix(model.nonlinear_effects)[:, 0])
+           ev.matrix(model.nonlinear_effects)[:, 0], sc.nonlinear)
 
 
-def _pinocchio_rows(model, gen, num, q, qd, qdd, tau, extra, params, record):
+def _pinocchio_rows(model, gen, num, q, qd, qdd, tau, extra, params, record, scales, fd_gen,
+                    fd_ref):
     try:
         import pinocchio as pin
     except ImportError:
@@ -141,27 +266,34 @@ def _pinocchio_rows(model, gen, num, q, qd, qdd, tau, extra, params, record):
     from .pinocchio_model import build
     pm, data, tool = build(model.robot, params)
     ref = "Pinocchio"
-    for x, v, a, t in zip(q, qd, qdd, tau):
+    for k, (x, v, a, t) in enumerate(zip(q, qd, qdd, tau)):
+        sc = scales[k]
         pin.forwardKinematics(pm, data, x, v)
         pin.updateFramePlacements(pm, data)
-        record("fk", ref, gen.fk(x, *extra), data.oMf[tool].homogeneous)
+        record("fk", ref, gen.fk(x, *extra), data.oMf[tool].homogeneous, 1.0)
+        # one joint: Pinocchio's (6,) against the generated (6, 1), reshaped by record
         J = pin.computeFrameJacobian(pm, data, x, tool, pin.LOCAL_WORLD_ALIGNED)
-        record("jacobian", ref, gen.jacobian(x, *extra), np.r_[J[3:], J[:3]])
+        record("jacobian", ref, gen.jacobian(x, *extra), np.r_[J[3:], J[:3]], 1.0)
         pin.computeJointJacobiansTimeVariation(pm, data, x, v)
         Jd = pin.getFrameJacobianTimeVariation(pm, data, tool, pin.LOCAL_WORLD_ALIGNED)
-        record("jacobian_dot", ref, gen.jacobian_dot(x, v, *extra), np.r_[Jd[3:], Jd[:3]])
+        record("jacobian_dot", ref, gen.jacobian_dot(x, v, *extra), np.r_[Jd[3:], Jd[:3]], sc.Jv)
         M = pin.crba(pm, data, x)
         M = np.triu(M) + np.triu(M, 1).T + np.diag(num.armature)
-        record("M", ref, gen.M(x, *extra), M)
-        record("gravity", ref, gen.gravity(x, *extra), pin.computeGeneralizedGravity(pm, data, x))
+        record("M", ref, gen.M(x, *extra), M, sc.M)
+        record("gravity", ref, gen.gravity(x, *extra), pin.computeGeneralizedGravity(pm, data, x),
+               sc.gravity)
         cq = pin.rnea(pm, data, x, v, np.zeros(num.n)) - pin.computeGeneralizedGravity(pm, data, x)
-        record("coriolis", "Pinocchio, C qd", gen.coriolis(x, v, *extra) @ v, cq)
-        record("coriolis", ref, gen.coriolis(x, v, *extra), pin.computeCoriolisMatrix(pm, data, x, v))
+        record("coriolis", "Pinocchio, C qd", gen.coriolis(x, v, *extra) @ v, cq, sc.Mvv)
+        C = np.array(pin.computeCoriolisMatrix(pm, data, x, v))
+        record("coriolis", ref, gen.coriolis(x, v, *extra), C, sc.Mv)
+        # Christoffel C: Mdot = C + C^T and dT/dq = Mdot qd - C qd = C^T qd (rotors constant)
+        record("Mdot", "Pinocchio, C + C^T", gen.Mdot(x, v, *extra), C + C.T, sc.Mv)
+        record("dTdq", "Pinocchio, C^T qd", gen.dTdq(x, v, *extra), C.T @ v, sc.Mvv)
         tau_pin = pin.rnea(pm, data, x, v, a) + num.armature * a + num.friction(v)
-        record("inverse_dynamics", ref, gen.inverse_dynamics(x, v, a, *extra), tau_pin)
-        h = pin.rnea(pm, data, x, v, np.zeros(num.n)) + num.friction(v)
-        record("forward_dynamics", ref, gen.forward_dynamics(x, v, t, *extra),
-               np.linalg.solve(M, t - h))
+        record("inverse_dynamics", ref, gen.inverse_dynamics(x, v, a, *extra), tau_pin, sc.tau)
+        if fd_gen[k] is not None and fd_ref[k] is not None:      # M regular on both sides
+            h = pin.rnea(pm, data, x, v, np.zeros(num.n)) + num.friction(v)
+            record("forward_dynamics", ref, fd_gen[k], np.linalg.solve(M, t - h), sc.qdd)
 
 
 def format_table(name: str, rows: list[Row]) -> str:

@@ -11,6 +11,8 @@ Shapes: q, qd, qdd (n,); frames 4x4 in the base frame; Jacobians 6 x n, rows [om
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import sympy as sp
 
@@ -208,15 +210,29 @@ class NumericRobot:
 RCOND = 1e-12
 
 
+def pivot_ratio(M) -> float:
+    """min_k |d_k| / max_j |M_jj| over the pivots d_k of Gaussian elimination without
+    pivoting on M, stopping at the first pivot at or below RCOND (0 when the diagonal
+    is all zero; NaN when its diagonal holds NaN). M is singular when this is <= RCOND."""
+    A = np.array(M, dtype=float)
+    big = float(np.max(np.abs(np.diag(A))))
+    if math.isnan(big):
+        return math.nan
+    if not big > 0:
+        return 0.0
+    worst = math.inf
+    for k in range(A.shape[0]):
+        d = A[k, k]
+        worst = min(worst, abs(float(d)) / big)
+        if worst <= RCOND:
+            break
+        A[k + 1:, k + 1:] -= np.outer(A[k + 1:, k] / d, A[k, k + 1:])
+    return worst
+
+
 def singular(M: np.ndarray) -> bool:
     """Whether the symmetric matrix M (n, n) is singular by the RCOND rule."""
-    A = np.array(M, dtype=float)
-    limit = RCOND * np.max(np.abs(np.diag(A)))
-    for k in range(A.shape[0]):
-        if abs(A[k, k]) <= limit:
-            return True
-        A[k + 1:, k + 1:] -= np.outer(A[k + 1:, k], A[k, k + 1:]) / A[k, k]
-    return False
+    return pivot_ratio(M) <= RCOND
 
 
 def singular_everywhere(robot: Robot, states: int = 3, seed: int = 0) -> bool:

@@ -163,3 +163,30 @@ def test_show_terms_and_steps():
     r = run("show", "puma560", "--term", "M", "-q")
     assert r.returncode == 2 and "at most 3 joints, this one has 6 (use --ops)" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_check_readme_pendulum_passes(tmp_path):
+    """The README tutorial's one-joint pendulum: Mdot and dT/dq are exactly zero against
+    finite-difference noise, and Pinocchio's one-column Jacobian has shape (6,)."""
+    from tests.test_check import PENDULUM
+    table = tmp_path / "pendulum.toml"
+    table.write_text(PENDULUM)
+    r = run("check", str(table), "--states", "6", "-q")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "pendulum (numpy): " in r.stdout and "FAIL" not in r.stdout
+
+
+@pytest.mark.parametrize("name", ["massless_tip", "point_wrist"])
+def test_check_singular_mass_matrix_is_a_row(tmp_path, name):
+    """A singular M is a row of the table (both backends agree), not an internal error."""
+    from derive.check import SINGULAR_REFERENCE
+    from derive.cli import EXIT_CHECK_FAILED, EXIT_OK
+    from tests.test_check import SINGULAR
+    table = tmp_path / f"{name}.toml"
+    table.write_text(SINGULAR[name])
+    r = run("check", str(table), "--states", "3", "-q")
+    assert r.returncode in (EXIT_OK, EXIT_CHECK_FAILED), r.stdout + r.stderr
+    assert "internal error" not in r.stderr
+    rows = [line for line in r.stdout.splitlines() if SINGULAR_REFERENCE in line]
+    assert rows and all(f"{SINGULAR_REFERENCE} at 3 of 3 states" in line and line.endswith(" ok")
+                        for line in rows), r.stdout

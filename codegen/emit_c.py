@@ -180,9 +180,10 @@ def _doc(f, out_size: int, shape) -> tuple[str, ...]:
     dims = " x ".join(str(s) for s in shape) if shape else "scalar"
     lines.append(f"out: {out_size} doubles, {dims}, row-major")
     if isinstance(f, SolveSpec):
-        lines.append("Returns 0, or -1 (out undefined) when the matrix is singular: a pivot "
-                     "of the elimination without pivoting |d_k| <= 1e-12 max_j |M_jj| (a NaN "
-                     "pivot is not singular: NaN propagates to out).")
+        lines += textwrap.wrap("Returns 0, or -1 (out undefined) when the matrix is singular: "
+                               "a pivot of the elimination without pivoting |d_k| <= 1e-12 "
+                               "max_j |M_jj| (a NaN pivot is not singular: NaN propagates to "
+                               "out).", 84)
     return tuple(lines)
 
 

@@ -10,8 +10,9 @@ text can end a comment or a string early, splice lines, or hide characters:
   paragraph separators, tabs and newlines become spaces.
 - `clean`: `visible`, with runs of spaces made one and the ends stripped.
 - `paragraph`: `clean`, capped and wrapped into lines (textwrap on short text only).
-- `python_doc`: a line inside a triple-quoted Python docstring: backslashes and double
-  quotes escaped, so the literal cannot close and reads back as the cleaned text.
+- `python_doc`: a line inside a triple-quoted Python docstring: backslashes escaped, and
+  double quotes wherever they could form a closing triple quote, so the literal cannot
+  close and reads back as the visible text.
 - `c_comment`: a line inside a C block comment: backslashes become slashes (no line
   splice), and `*/`, `/*` and the trigraph lead `??` are broken by a space.
 - `c_string`: a C string literal: printable ASCII as is, `"`, `\\` and `?` escaped
@@ -31,6 +32,7 @@ import unicodedata
 MAX_TEXT = 2000
 
 _SPACES = re.compile(r"\s+")
+_QUOTES = re.compile(r'"(?=")|(?<=")"|^"|"$')
 
 
 def _visible(ch: str) -> str:
@@ -60,8 +62,10 @@ def paragraph(text: str, width: int = 88, limit: int = MAX_TEXT) -> list[str]:
 
 
 def python_doc(line: str) -> str:
-    """A line of a triple-quoted Python docstring: reads back as `visible(line)`."""
-    return visible(line).replace("\\", "\\\\").replace('"', '\\"')
+    """A line of a triple-quoted Python docstring: reads back as `visible(line)`.
+    Every backslash is escaped, and every double quote that could be part of a closing
+    triple quote (next to another one, or at either end of the line)."""
+    return _QUOTES.sub(r'\\"', visible(line).replace("\\", "\\\\"))
 
 
 def c_comment(line: str) -> str:

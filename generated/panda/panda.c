@@ -3012,27 +3012,26 @@ void panda_inverse_dynamics_batch(size_t count, const double *q, const double *q
 
 int panda_forward_dynamics(const double *q, const double *qd, const double *tau, double *out)
 {
-    double A[49], b[7], t[7];
+    double A[49], b[7], t[7], tol = 0.0;
     int i, j, k;
     panda_M(q, A);
     for (i = 0; i < 7; ++i) b[i] = tau[i];
     panda_nonlinear_effects(q, qd, t);
     for (i = 0; i < 7; ++i) b[i] -= t[i];
-    /* Gaussian elimination with partial pivoting */
+    /* Gaussian elimination without pivoting (LDL^T of the symmetric M, stable for
+       positive definite M): M is singular when a pivot |d_k| <= 1e-12 max_j |M_jj|.
+       NaN is not singular: the comparisons are false and NaN propagates to out. */
+    for (i = 0; i < 7; ++i) {   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */
+        const double d = fabs(A[i * 7 + i]);
+        if (d > tol || isnan(d)) tol = d;
+    }
+    tol *= 1e-12;
     for (k = 0; k < 7; ++k) {
-        int p = k;
-        double big = fabs(A[k * 7 + k]);
+        const double d = A[k * 7 + k];
+        if (fabs(d) <= tol) return -1;
         for (i = k + 1; i < 7; ++i) {
-            if (fabs(A[i * 7 + k]) > big) { big = fabs(A[i * 7 + k]); p = i; }
-        }
-        if (!(big > 0.0)) return -1;
-        if (p != k) {
-            for (j = 0; j < 7; ++j) { double s = A[k * 7 + j]; A[k * 7 + j] = A[p * 7 + j]; A[p * 7 + j] = s; }
-            { double s = b[k]; b[k] = b[p]; b[p] = s; }
-        }
-        for (i = k + 1; i < 7; ++i) {
-            double m = A[i * 7 + k] / A[k * 7 + k];
-            for (j = k; j < 7; ++j) A[i * 7 + j] -= m * A[k * 7 + j];
+            const double m = A[i * 7 + k] / d;
+            for (j = k + 1; j < 7; ++j) A[i * 7 + j] -= m * A[k * 7 + j];
             b[i] -= m * b[k];
         }
     }

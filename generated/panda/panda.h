@@ -5,10 +5,6 @@
  * (sha256 14bb80dfb81a7d2226bb16424024375b3d1e3810fae0b52fdab247b2ce28dff9).
  * Do not edit: regenerate with `eomgen generate` from that table.
  *
- * Every function takes arrays whose last axis is the argument vector; leading (batch)
- * axes broadcast, and the result has the batch shape followed by its own shape.
- * Arrays are row-major numpy arrays of float64. Units are SI.
- * 
  * Data: Kinematics: Franka Emika, "Robot and interface specifications" (control
  * parameters); masses and inertia tensors as in the Robotics Toolbox for Python,
  * roboticstoolbox/models/DH/Panda.py, which gives no centres of mass (taken as the frame
@@ -31,13 +27,18 @@
  *   nonlinear_effects     285    331     0    12    628
  *   inverse_dynamics      298    337     0    12    647
  *
- * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
- * caller-owned double arrays, row-major.
+ * C99; no allocation, no globals, reentrant. Each function takes one state: its
+ * arguments as `const double *` arrays, and a caller-owned `double *out` for the result,
+ * row-major. Each `_batch` variant loops over `count` consecutive states. Units are SI.
  */
 #ifndef EOMGEN_PANDA_H
 #define EOMGEN_PANDA_H
 
 #include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 #define PANDA_N 7
 
@@ -237,22 +238,29 @@ void panda_inverse_dynamics(const double *q, const double *qd, const double *qdd
 void panda_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out);
 
 /*
- * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve; a
- * singular M raises numpy.linalg.LinAlgError.
+ * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve of
+ * M.
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * tau: 7 doubles (joint torques or forces)
  * out: 7 doubles, 7, row-major
- * Returns 0, or -1 (out undefined) when the matrix is singular.
+ * Returns 0, or -1 (out undefined) when the matrix is singular: a pivot of the
+ * elimination without pivoting |d_k| <= 1e-12 max_j |M_jj| (a NaN pivot is not
+ * singular: NaN propagates to out).
  */
 int panda_forward_dynamics(const double *q, const double *qd, const double *tau, double *out);
 
 /*
  * forward_dynamics at `count` states: each argument holds count consecutive vectors
  * (count x size), out holds count x 7 doubles.
- * Returns 0, or -1 when the matrix is singular at some state (its out is undefined;
- * the others are solved).
+ * Returns 0, or -1 when the matrix is singular at some state (a pivot of the
+ * elimination without pivoting |d_k| <= 1e-12 max_j |M_jj|; its out is undefined, the
+ * others are solved).
  */
 int panda_forward_dynamics_batch(size_t count, const double *q, const double *qd, const double *tau, double *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

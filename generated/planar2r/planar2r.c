@@ -351,27 +351,26 @@ void planar2r_inverse_dynamics_batch(size_t count, const double *q, const double
 
 int planar2r_forward_dynamics(const double *q, const double *qd, const double *tau, double *out)
 {
-    double A[4], b[2], t[2];
+    double A[4], b[2], t[2], tol = 0.0;
     int i, j, k;
     planar2r_M(q, A);
     for (i = 0; i < 2; ++i) b[i] = tau[i];
     planar2r_nonlinear_effects(q, qd, t);
     for (i = 0; i < 2; ++i) b[i] -= t[i];
-    /* Gaussian elimination with partial pivoting */
+    /* Gaussian elimination without pivoting (LDL^T of the symmetric M, stable for
+       positive definite M): M is singular when a pivot |d_k| <= 1e-12 max_j |M_jj|.
+       NaN is not singular: the comparisons are false and NaN propagates to out. */
+    for (i = 0; i < 2; ++i) {   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */
+        const double d = fabs(A[i * 2 + i]);
+        if (d > tol || isnan(d)) tol = d;
+    }
+    tol *= 1e-12;
     for (k = 0; k < 2; ++k) {
-        int p = k;
-        double big = fabs(A[k * 2 + k]);
+        const double d = A[k * 2 + k];
+        if (fabs(d) <= tol) return -1;
         for (i = k + 1; i < 2; ++i) {
-            if (fabs(A[i * 2 + k]) > big) { big = fabs(A[i * 2 + k]); p = i; }
-        }
-        if (!(big > 0.0)) return -1;
-        if (p != k) {
-            for (j = 0; j < 2; ++j) { double s = A[k * 2 + j]; A[k * 2 + j] = A[p * 2 + j]; A[p * 2 + j] = s; }
-            { double s = b[k]; b[k] = b[p]; b[p] = s; }
-        }
-        for (i = k + 1; i < 2; ++i) {
-            double m = A[i * 2 + k] / A[k * 2 + k];
-            for (j = k; j < 2; ++j) A[i * 2 + j] -= m * A[k * 2 + j];
+            const double m = A[i * 2 + k] / d;
+            for (j = k + 1; j < 2; ++j) A[i * 2 + j] -= m * A[k * 2 + j];
             b[i] -= m * b[k];
         }
     }

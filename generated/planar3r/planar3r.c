@@ -572,27 +572,26 @@ void planar3r_inverse_dynamics_batch(size_t count, const double *q, const double
 
 int planar3r_forward_dynamics(const double *q, const double *qd, const double *tau, double *out)
 {
-    double A[9], b[3], t[3];
+    double A[9], b[3], t[3], tol = 0.0;
     int i, j, k;
     planar3r_M(q, A);
     for (i = 0; i < 3; ++i) b[i] = tau[i];
     planar3r_nonlinear_effects(q, qd, t);
     for (i = 0; i < 3; ++i) b[i] -= t[i];
-    /* Gaussian elimination with partial pivoting */
+    /* Gaussian elimination without pivoting (LDL^T of the symmetric M, stable for
+       positive definite M): M is singular when a pivot |d_k| <= 1e-12 max_j |M_jj|.
+       NaN is not singular: the comparisons are false and NaN propagates to out. */
+    for (i = 0; i < 3; ++i) {   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */
+        const double d = fabs(A[i * 3 + i]);
+        if (d > tol || isnan(d)) tol = d;
+    }
+    tol *= 1e-12;
     for (k = 0; k < 3; ++k) {
-        int p = k;
-        double big = fabs(A[k * 3 + k]);
+        const double d = A[k * 3 + k];
+        if (fabs(d) <= tol) return -1;
         for (i = k + 1; i < 3; ++i) {
-            if (fabs(A[i * 3 + k]) > big) { big = fabs(A[i * 3 + k]); p = i; }
-        }
-        if (!(big > 0.0)) return -1;
-        if (p != k) {
-            for (j = 0; j < 3; ++j) { double s = A[k * 3 + j]; A[k * 3 + j] = A[p * 3 + j]; A[p * 3 + j] = s; }
-            { double s = b[k]; b[k] = b[p]; b[p] = s; }
-        }
-        for (i = k + 1; i < 3; ++i) {
-            double m = A[i * 3 + k] / A[k * 3 + k];
-            for (j = k; j < 3; ++j) A[i * 3 + j] -= m * A[k * 3 + j];
+            const double m = A[i * 3 + k] / d;
+            for (j = k + 1; j < 3; ++j) A[i * 3 + j] -= m * A[k * 3 + j];
             b[i] -= m * b[k];
         }
     }

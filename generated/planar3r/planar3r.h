@@ -5,10 +5,6 @@
  * (sha256 b0717b92e6b6c0fec106e58ca5880006a31967e67b735b9ae9da99d619e96f6c).
  * Do not edit: regenerate with `eomgen generate` from that table.
  *
- * Every function takes arrays whose last axis is the argument vector; leading (batch)
- * axes broadcast, and the result has the batch shape followed by its own shape.
- * Arrays are row-major numpy arrays of float64. Units are SI.
- * 
  * Data: Textbook example (the lecture's planar 3R manipulator): links are uniform thin
  * rods of length a = 1 m and mass 1 kg, centre of mass at mid-length, inertia m a^2/12
  * about axes through it normal to the rod. Gravity acts along -y0. Units SI.
@@ -29,13 +25,18 @@
  *   nonlinear_effects      22     25     0     6     53
  *   inverse_dynamics       32     31     0     6     69
  *
- * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
- * caller-owned double arrays, row-major.
+ * C99; no allocation, no globals, reentrant. Each function takes one state: its
+ * arguments as `const double *` arrays, and a caller-owned `double *out` for the result,
+ * row-major. Each `_batch` variant loops over `count` consecutive states. Units are SI.
  */
 #ifndef EOMGEN_PLANAR3R_H
 #define EOMGEN_PLANAR3R_H
 
 #include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 #define PLANAR3R_N 3
 
@@ -235,22 +236,29 @@ void planar3r_inverse_dynamics(const double *q, const double *qd, const double *
 void planar3r_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out);
 
 /*
- * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve; a
- * singular M raises numpy.linalg.LinAlgError.
+ * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve of
+ * M.
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * tau: 3 doubles (joint torques or forces)
  * out: 3 doubles, 3, row-major
- * Returns 0, or -1 (out undefined) when the matrix is singular.
+ * Returns 0, or -1 (out undefined) when the matrix is singular: a pivot of the
+ * elimination without pivoting |d_k| <= 1e-12 max_j |M_jj| (a NaN pivot is not
+ * singular: NaN propagates to out).
  */
 int planar3r_forward_dynamics(const double *q, const double *qd, const double *tau, double *out);
 
 /*
  * forward_dynamics at `count` states: each argument holds count consecutive vectors
  * (count x size), out holds count x 3 doubles.
- * Returns 0, or -1 when the matrix is singular at some state (its out is undefined;
- * the others are solved).
+ * Returns 0, or -1 when the matrix is singular at some state (a pivot of the
+ * elimination without pivoting |d_k| <= 1e-12 max_j |M_jj|; its out is undefined, the
+ * others are solved).
  */
 int planar3r_forward_dynamics_batch(size_t count, const double *q, const double *qd, const double *tau, double *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

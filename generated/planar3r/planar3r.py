@@ -49,8 +49,34 @@ def _argument(x, size, function, label):
 
 
 def _solve(A, b):
-    """Solve A x = b over the batch axes; a singular A raises numpy.linalg.LinAlgError."""
-    return numpy.linalg.solve(A, b[..., None])[..., 0]
+    """Solve A x = b over the batch axes, A (..., n, n) symmetric (M), b (..., n).
+
+    Gaussian elimination without pivoting (LDL^T, stable for positive definite A), the
+    algorithm of the C backend: A is singular when a pivot |d_k| <= 1e-12 max_j |A_jj|
+    at some state, which raises numpy.linalg.LinAlgError. A NaN pivot is not singular:
+    NaN propagates to x, without a warning.
+    """
+    A = numpy.array(A, dtype=float)
+    x = numpy.array(b, dtype=float)
+    n = A.shape[-1]
+    tol = 1e-12 * numpy.max(numpy.abs(numpy.diagonal(A, axis1=-2, axis2=-1)), axis=-1)
+    with numpy.errstate(divide="ignore", invalid="ignore"):    # 0/0 only after a NaN
+        for k in range(n):
+            d = A[..., k, k]
+            small = numpy.abs(d) <= tol
+            if numpy.any(small):
+                raise numpy.linalg.LinAlgError(
+                    f"singular matrix at {numpy.count_nonzero(small)} of {small.size} states: "
+                    "a pivot of the elimination is at most 1e-12 of the largest diagonal entry")
+            m = A[..., k + 1:, k] / d[..., None]
+            A[..., k + 1:, k + 1:] -= m[..., :, None] * A[..., None, k, k + 1:]
+            x[..., k + 1:] -= m * x[..., k, None]
+        for k in range(n - 1, -1, -1):
+            s = x[..., k]
+            for j in range(k + 1, n):
+                s = s - A[..., k, j] * x[..., j]
+            x[..., k] = s / A[..., k, k]
+    return x
 
 
 def fk(q):
@@ -641,13 +667,16 @@ def inverse_dynamics(q, qd, qdd):
 
 
 def forward_dynamics(q, qd, tau):
-    """Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve; a
-    singular M raises numpy.linalg.LinAlgError.
+    """Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve of
+    M.
 
     Arguments:
     q: array (..., 3): joint positions (rad or m)
     qd: array (..., 3): joint velocities
     tau: array (..., 3): joint torques or forces
+
+    Raises numpy.linalg.LinAlgError when the matrix is singular: a pivot of its
+    elimination (LDL^T, no pivoting) at most 1e-12 of its largest diagonal entry.
     """
     q = _argument(q, 3, 'forward_dynamics', 'q')
     qd = _argument(qd, 3, 'forward_dynamics', 'qd')

@@ -5,10 +5,6 @@
  * (sha256 d3ab048870d514ae177e2dc53ecab93496a486b5c16e83d923d837ddfc766db9).
  * Do not edit: regenerate with `eomgen generate` from that table.
  *
- * Every function takes arrays whose last axis is the argument vector; leading (batch)
- * axes broadcast, and the result has the batch shape followed by its own shape.
- * Arrays are row-major numpy arrays of float64. Units are SI.
- * 
  * Data: Robotics Toolbox for Python, roboticstoolbox/models/DH/Puma560.py (P. Corke):
  * kinematic and dynamic parameters from P. Corke and B. Armstrong-Helouvry, "A search for
  * consensus among model parameters reported for the PUMA 560 robot", ICRA 1994, pp.
@@ -31,13 +27,18 @@
  *   nonlinear_effects     184    226     0    16    426
  *   inverse_dynamics      203    239     0    16    458
  *
- * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
- * caller-owned double arrays, row-major.
+ * C99; no allocation, no globals, reentrant. Each function takes one state: its
+ * arguments as `const double *` arrays, and a caller-owned `double *out` for the result,
+ * row-major. Each `_batch` variant loops over `count` consecutive states. Units are SI.
  */
 #ifndef EOMGEN_PUMA560_H
 #define EOMGEN_PUMA560_H
 
 #include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 #define PUMA560_N 6
 
@@ -237,22 +238,29 @@ void puma560_inverse_dynamics(const double *q, const double *qd, const double *q
 void puma560_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out);
 
 /*
- * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve; a
- * singular M raises numpy.linalg.LinAlgError.
+ * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve of
+ * M.
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * tau: 6 doubles (joint torques or forces)
  * out: 6 doubles, 6, row-major
- * Returns 0, or -1 (out undefined) when the matrix is singular.
+ * Returns 0, or -1 (out undefined) when the matrix is singular: a pivot of the
+ * elimination without pivoting |d_k| <= 1e-12 max_j |M_jj| (a NaN pivot is not
+ * singular: NaN propagates to out).
  */
 int puma560_forward_dynamics(const double *q, const double *qd, const double *tau, double *out);
 
 /*
  * forward_dynamics at `count` states: each argument holds count consecutive vectors
  * (count x size), out holds count x 6 doubles.
- * Returns 0, or -1 when the matrix is singular at some state (its out is undefined;
- * the others are solved).
+ * Returns 0, or -1 when the matrix is singular at some state (a pivot of the
+ * elimination without pivoting |d_k| <= 1e-12 max_j |M_jj|; its out is undefined, the
+ * others are solved).
  */
 int puma560_forward_dynamics_batch(size_t count, const double *q, const double *qd, const double *tau, double *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

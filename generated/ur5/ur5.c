@@ -1992,27 +1992,26 @@ void ur5_inverse_dynamics_batch(size_t count, const double *q, const double *qd,
 
 int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, double *out)
 {
-    double A[36], b[6], t[6];
+    double A[36], b[6], t[6], tol = 0.0;
     int i, j, k;
     ur5_M(q, A);
     for (i = 0; i < 6; ++i) b[i] = tau[i];
     ur5_nonlinear_effects(q, qd, t);
     for (i = 0; i < 6; ++i) b[i] -= t[i];
-    /* Gaussian elimination with partial pivoting */
+    /* Gaussian elimination without pivoting (LDL^T of the symmetric M, stable for
+       positive definite M): M is singular when a pivot |d_k| <= 1e-12 max_j |M_jj|.
+       NaN is not singular: the comparisons are false and NaN propagates to out. */
+    for (i = 0; i < 6; ++i) {   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */
+        const double d = fabs(A[i * 6 + i]);
+        if (d > tol || isnan(d)) tol = d;
+    }
+    tol *= 1e-12;
     for (k = 0; k < 6; ++k) {
-        int p = k;
-        double big = fabs(A[k * 6 + k]);
+        const double d = A[k * 6 + k];
+        if (fabs(d) <= tol) return -1;
         for (i = k + 1; i < 6; ++i) {
-            if (fabs(A[i * 6 + k]) > big) { big = fabs(A[i * 6 + k]); p = i; }
-        }
-        if (!(big > 0.0)) return -1;
-        if (p != k) {
-            for (j = 0; j < 6; ++j) { double s = A[k * 6 + j]; A[k * 6 + j] = A[p * 6 + j]; A[p * 6 + j] = s; }
-            { double s = b[k]; b[k] = b[p]; b[p] = s; }
-        }
-        for (i = k + 1; i < 6; ++i) {
-            double m = A[i * 6 + k] / A[k * 6 + k];
-            for (j = k; j < 6; ++j) A[i * 6 + j] -= m * A[k * 6 + j];
+            const double m = A[i * 6 + k] / d;
+            for (j = k + 1; j < 6; ++j) A[i * 6 + j] -= m * A[k * 6 + j];
             b[i] -= m * b[k];
         }
     }

@@ -5,10 +5,6 @@
  * (sha256 bb03b99d3155e6456726e308ddd8688b76d42b5e9d6074b1c8492328ea5b08c6).
  * Do not edit: regenerate with `eomgen generate` from that table.
  *
- * Every function takes arrays whose last axis is the argument vector; leading (batch)
- * axes broadcast, and the result has the batch shape followed by its own shape.
- * Arrays are row-major numpy arrays of float64. Units are SI.
- * 
  * Data: Kinematics, masses and centres of mass: Universal Robots, "Parameters for
  * calculations of kinematics and dynamics" (as in the Robotics Toolbox for Python,
  * roboticstoolbox/models/DH/UR5.py). The manufacturer gives no inertia tensors; those here
@@ -32,13 +28,18 @@
  *   nonlinear_effects     181    236     0    10    427
  *   inverse_dynamics      194    244     0    10    448
  *
- * C99; no allocation, no globals, reentrant. Inputs are const double arrays, outputs
- * caller-owned double arrays, row-major.
+ * C99; no allocation, no globals, reentrant. Each function takes one state: its
+ * arguments as `const double *` arrays, and a caller-owned `double *out` for the result,
+ * row-major. Each `_batch` variant loops over `count` consecutive states. Units are SI.
  */
 #ifndef EOMGEN_UR5_H
 #define EOMGEN_UR5_H
 
 #include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 #define UR5_N 6
 
@@ -238,22 +239,29 @@ void ur5_inverse_dynamics(const double *q, const double *qd, const double *qdd, 
 void ur5_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out);
 
 /*
- * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve; a
- * singular M raises numpy.linalg.LinAlgError.
+ * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve of
+ * M.
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * tau: 6 doubles (joint torques or forces)
  * out: 6 doubles, 6, row-major
- * Returns 0, or -1 (out undefined) when the matrix is singular.
+ * Returns 0, or -1 (out undefined) when the matrix is singular: a pivot of the
+ * elimination without pivoting |d_k| <= 1e-12 max_j |M_jj| (a NaN pivot is not
+ * singular: NaN propagates to out).
  */
 int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, double *out);
 
 /*
  * forward_dynamics at `count` states: each argument holds count consecutive vectors
  * (count x size), out holds count x 6 doubles.
- * Returns 0, or -1 when the matrix is singular at some state (its out is undefined;
- * the others are solved).
+ * Returns 0, or -1 when the matrix is singular at some state (a pivot of the
+ * elimination without pivoting |d_k| <= 1e-12 max_j |M_jj|; its out is undefined, the
+ * others are solved).
  */
 int ur5_forward_dynamics_batch(size_t count, const double *q, const double *qd, const double *tau, double *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -15,7 +15,7 @@ from derive.check import (FD_TOLERANCE, SINGULAR_REFERENCE, TOLERANCE, compare,
                           relative_error, same_shape, sample_states)
 from derive.export import generate
 from derive.lagrange import euler_lagrange
-from derive.robot import parse_table
+from derive.robot import load_robot, parse_table
 
 no_cc = pytest.mark.skipif(compiler() is None, reason="no C compiler (cc, gcc or clang)")
 
@@ -537,3 +537,24 @@ def test_solve_agrees_with_numpy_linalg(tmp_path):
         solve(near, np.ones(2))
     assert np.isfinite(solve(np.array([[1.0, 1.0], [1.0, 1.0 + 1e-11]]), np.ones(2))).all()
     assert solve(np.zeros((0, 3, 3)), np.zeros((0, 3))).shape == (0, 3)
+
+
+# -- singular M at generate time ---------------------------------------------------------
+
+def test_generate_warns_when_m_is_singular_everywhere(tmp_path):
+    from derive.errors import TableWarning
+    with pytest.warns(TableWarning, match="singular at every sampled state"):
+        generate(parse_table(MASSLESS_TIP.encode(), "tip.toml", suffix=".toml"), tmp_path,
+                 backend="numpy")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        generate(load_robot("planar2r"), tmp_path, backend="numpy")
+
+
+def test_the_singular_rule_is_a_pivot_below_1e_12_of_the_diagonal():
+    from derive.numeric import singular
+    # pivots of diag(2, d) are 2 and d; of [[1, 1], [1, 1 + e]] they are 1 and e
+    assert singular(np.diag([2.0, 1.9e-12])) and not singular(np.diag([2.0, 2.1e-12]))
+    assert singular(np.array([[1.0, 1.0], [1.0, 1.0 + 1e-13]]))
+    assert not singular(np.array([[1.0, 1.0], [1.0, 1.0 + 1e-9]]))
+    assert not singular(np.array([[1e-3, 1.0], [1.0, 1e-3]]))     # indefinite, regular

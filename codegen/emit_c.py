@@ -44,6 +44,10 @@ class _Printer(C99CodePrinter):
     def _print_Float(self, expr):
         return repr(float(expr))
 
+    def _print_Integer(self, expr):
+        # beyond int's range a C integer literal changes type (or does not fit): a double
+        return str(expr.p) if abs(expr.p) < 2 ** 31 else repr(float(expr))
+
     def _print_NumberSymbol(self, expr):
         return repr(float(expr))
 
@@ -78,7 +82,7 @@ def _size(shape: tuple[int, ...]) -> int:
     return out
 
 
-def _signature(prefix: str, f, out_size: int) -> str:
+def _signature(prefix: str, f) -> str:
     args = ", ".join(f"const double *{a.name}" for a in f.arguments)
     ret = "int" if isinstance(f, SolveSpec) else "void"
     return f"{ret} {prefix}_{f.name}({args}, double *out)"
@@ -119,7 +123,6 @@ def _function_body(lf: LoweredFunction, printer: _Printer) -> list[str]:
 
 def _solve_body(prefix: str, f: SolveSpec) -> list[str]:
     n = f.shape[0]
-    call_args = {}
     lines = [f"double A[{n * n}], b[{n}], t[{n}], tol = 0.0;", "int i, j, k;"]
     lines.append(f"{prefix}_{f.matrix.function}({', '.join(f.matrix.arguments)}, A);")
     first = True
@@ -133,7 +136,6 @@ def _solve_body(prefix: str, f: SolveSpec) -> list[str]:
         val = src if (sign > 0 or not first) else f"-{src}"
         lines.append(f"for (i = 0; i < {n}; ++i) b[i] {op} {val};")
         first = False
-    del call_args
     rcond = 1e-12     # the numpy template's _solve uses the same threshold
     lines += [
         "/* Gaussian elimination without pivoting (LDL^T of the symmetric M, stable for",
@@ -223,7 +225,7 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
             size = _size(shape)
             doc, body, status = _doc(f, size, shape), tuple(_solve_body(prefix, f)), True
         sig, batch_doc, batch_body = _batch(prefix, f, size)
-        functions.append(_CFunction(f.name, _signature(prefix, f, size),
+        functions.append(_CFunction(f.name, _signature(prefix, f),
                                     tuple(map(c_comment, doc)), body, status, sig,
                                     tuple(map(c_comment, batch_doc)), batch_body))
     guard = f"EOMGEN_{prefix.upper()}_H"

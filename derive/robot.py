@@ -15,7 +15,6 @@ import math
 import os
 import re
 import stat
-import sys
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -33,6 +32,13 @@ MAX_JOINTS = 32
 MAX_TABLE_BYTES = 1 << 20         # 1 MiB: a 32-joint table with comments is under 20 kB
 MAX_NESTING = 64                  # brackets; a table needs 3 (links, inertia tensor rows)
 MAX_TEXT = 2000                   # characters of `source`, `description`, a link's `name`
+# Every number of a table is 0 or of a magnitude in this range: SI values of real arms
+# lie far inside it, and the derivation's products of a few of them stay finite.
+MIN_MAGNITUDE, MAX_MAGNITUDE = 1e-30, 1e30
+# Operations in all of a table's expressions with symbols together: each multiplies the
+# derivation's work (16 fields of 3-term sums, 32 operations, take 9 s; of 6-term sums,
+# 80 operations, 70 s); a single symbol counts as none.
+MAX_SYMBOLIC_OPS = 24
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
 # A float angle this close to a multiple of pi/2 is taken as exact, so that
 # `alpha = 1.5707963267948966` (math.pi/2 pasted from Python) gives cos(alpha) = 0.
@@ -205,13 +211,14 @@ def _decode(raw: bytes, suffix: str, display: str) -> dict[str, Any]:
                          "levels are expected", file=display)
     if suffix == ".toml":
         try:
-            return tomllib.loads(text)
+            return tomllib.loads(text, parse_float=_Float.parse)
         except tomllib.TOMLDecodeError as exc:
             raise TableError(f"invalid TOML: {exc}", file=display) from None
         except (ValueError, RecursionError) as exc:    # e.g. an integer of 5000 digits
             raise TableError(f"invalid TOML: {_first_line(exc)}", file=display) from None
     try:
-        data = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_unique_keys)
+        data = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_unique_keys,
+                          parse_float=_Float.parse)
     except json.JSONDecodeError as exc:
         raise TableError(f"invalid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})",
                          file=display) from None
@@ -220,6 +227,25 @@ def _decode(raw: bytes, suffix: str, display: str) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise TableError("expected a JSON object at the top level", file=display)
     return data
+
+
+class _Float(float):
+    """A float read from a table, with the text it was written as (to tell 1e-400, which
+    underflows to 0, from 0.0)."""
+
+    text: str
+
+    @classmethod
+    def parse(cls, text: str) -> "_Float":
+        out = cls(text)
+        out.text = text
+        return out
+
+
+def _nonzero_digits(text: str) -> bool:
+    """Whether a float literal's mantissa has a nonzero digit."""
+    mantissa = re.split(r"[eE]", text)[0]
+    return any(ch in "123456789" for ch in mantissa)
 
 
 def _reject_constant(name: str) -> float:
@@ -274,6 +300,7 @@ class _Builder:
         self.bundled = bundled
         self.link: int | None = None
         self.params: list[str] = []
+        self.symbolic_ops = 0
 
     def error(self, field: str | None, message: str) -> TableError:
         return TableError(message, file=self.file, link=self.link, field=field)
@@ -412,25 +439,42 @@ class _Builder:
             if not e.free_symbols:
                 if e.has(sp.zoo, sp.nan, sp.oo, -sp.oo) or not e.is_real:
                     raise self.error(field, f"expression {value!r} is not a finite real number")
+                self.magnitude(float(e), field)
                 if e.is_Rational:
                     e = sp.Float(float(e))
+            else:
+                for number in e.atoms(sp.Number):
+                    self.magnitude(float(number), field)
+                self.symbolic_ops += int(sp.count_ops(e))
+                if self.symbolic_ops > MAX_SYMBOLIC_OPS:
+                    raise self.error(field, f"the table's expressions with symbols have more than "
+                                            f"{MAX_SYMBOLIC_OPS} operations together (each "
+                                            "multiplies the derivation's work); make a "
+                                            "combination one symbol instead")
             return e
+        if isinstance(value, int):      # before isfinite: a 400-digit int has no float
+            if abs(value) > 10**12:
+                raise self.error(field, f"expected an integer of magnitude at most 1e12, "
+                                        f"got one of {len(str(abs(value)))} digits")
+            return sp.Integer(value)
         if not math.isfinite(value):
             raise self.error(field, f"expected a finite number, got {value}")
-        if value != 0 and abs(value) < sys.float_info.min:
-            raise self.error(field, f"expected 0 or a number of magnitude at least "
-                                    f"{sys.float_info.min:.6g} (float64's normal range), got {value}")
-        if isinstance(value, int):
-            if abs(value) > 10**12:
-                raise self.error(field, f"expected a number of sensible size, got {value}")
-            return sp.Integer(value)
-        if value.is_integer():
+        if value == 0 and _nonzero_digits(getattr(value, "text", "")):
+            raise self.error(field, f"the number {value.text} underflows to 0 in float64")
+        self.magnitude(value, field)
+        if value.is_integer() and abs(value) <= 2 ** 53:     # an exact integer of float64
             return sp.Integer(int(value))
         if angle:
             k = round(value / (math.pi / 2))
             if abs(value - k * math.pi / 2) <= ANGLE_SNAP:
                 return k * sp.pi / 2
         return sp.Float(value)
+
+    def magnitude(self, value: float, field: str) -> None:
+        """A table's number is 0 or of a magnitude in [MIN_MAGNITUDE, MAX_MAGNITUDE]."""
+        if value != 0 and not MIN_MAGNITUDE <= abs(value) <= MAX_MAGNITUDE:
+            raise self.error(field, f"expected 0 or a number of magnitude from "
+                                    f"{MIN_MAGNITUDE:g} to {MAX_MAGNITUDE:g}, got {value:.6g}")
 
     def vector(self, value: Any, field: str, length: int) -> tuple[sp.Expr, ...]:
         if not isinstance(value, list) or len(value) != length:

@@ -21,8 +21,9 @@ _RESERVED_PATTERN = re.compile(r"(q|qd|qdd|s|c|tau|_t)\d+\Z|_.*|.*_\Z")
 # Macros of <math.h> (M_PI, FP_NAN, HUGE_VALF, MATH_ERRNO, ...).
 _C_MACRO_PATTERN = re.compile(r"(M|FP|HUGE|MATH)_\w*\Z")
 # Names the generated numpy and C code uses itself; the keywords of C (C99 to C23, and
-# GNU's asm and typeof) and Python; the functions and macros of C99's <math.h> and
-# <stddef.h>, which a variable of the generated C would shadow or a macro would replace.
+# GNU's asm and typeof) and Python; the functions and macros of <math.h> (C99, C23 and
+# glibc's GNU and POSIX extensions) and <stddef.h>, which a variable of the generated C
+# would shadow or a macro would replace.
 _RESERVED_NAMES = frozenset("""
 pi sqrt sin cos numpy np math params q qd qdd tau out shape name n param_names
 auto break case char const continue default do double else enum extern float for
@@ -38,6 +39,10 @@ remainder remquo copysign nextafter nexttoward fdim fmax fmin fma fpclassify isf
 isinf isnan isnormal signbit isgreater isgreaterequal isless islessequal islessgreater
 isunordered float_t double_t math_errhandling errno ptrdiff_t wchar_t offsetof
 max_align_t DECIMAL_DIG j0 j1 jn y0 y1 yn gamma signgam drem finite significand
+MAXFLOAT iszero issubnormal issignaling iscanonical SNAN SNANF SNANL NANF NANL INFINITYF
+exp10 pow10 sincos lgamma_r gamma_r scalb isinff isnanf finitef roundeven fromfp ufromfp
+fmaximum fminimum fmaxmag fminmag nextup nextdown totalorder totalordermag canonicalize
+getpayload setpayload setpayloadsig llogb fadd fsub fmul fdiv ffma fsqrt daddl dsubl
 """.split()) | frozenset(keyword.kwlist) | frozenset(keyword.softkwlist)
 
 

@@ -40,7 +40,7 @@ def test_values(text, value):
     ("sin 1", "expected '('"),
     ("x" * 201, "longer than 200 characters"),
     ("1 2", "unexpected '2'"),
-    ("exp(1)", "unexpected '('"),
+    ("exp(1)", "unknown function 'exp'"),
 ])
 def test_refusals(text, message):
     start = time.perf_counter()

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ast
 import errno
+import math
 import os
 import shutil
 import subprocess
@@ -21,6 +22,7 @@ import tracemalloc
 from pathlib import Path
 
 import pytest
+import sympy as sp
 from hypothesis import given, settings, strategies as st
 
 import codegen
@@ -152,7 +154,8 @@ def test_long_free_text_is_capped_and_wraps_fast():
 
 # -- expression bombs and special files: refused within 2 s and 200 MB ---------------
 
-BOMBS = ["1e400", "1e308*10", "-1e400", "1e99999999", "1e-99999999", "1e-320",
+BOMBS = ["sin(1e300*sin(1e300*sin(1e300*sin(1e300*sin(1e300*sin(1e300*sin(1e300*sin(1e300*"
+         "x))))))))**17", "(pi**16)**16", "(2**(1/16))**16**16", "1e400", "1e308*10", "-1e400", "1e99999999", "1e-99999999", "1e-320",
          "((((2**16)**16)**16)**16)", "(((x+1)**16)**16)**16", "(x+1)*(x+1)*(x+1)*(x+1)*(x+1)"
          "*(x+1)*(x+1)*(x+1)*(x+1)*(x+1)*(x+1)*(x+1)*(x+1)*(x+1)*(x+1)*(x+1)*(x+1)",
          "2**16**16", "10**16*10**16*10**16*10**16*10**16*10**16*10**16*10**16*10**16*10**16"
@@ -189,13 +192,41 @@ def test_expression_bombs_are_refused_quickly(bomb):
 
 
 @pytest.mark.parametrize("field, value, expected", [
-    ("viscous", "1e-310", "float64's normal range"),            # a subnormal literal
+    ("viscous", "1e-310", "magnitude from 1e-30 to 1e+30"),   # a subnormal literal
+    ("viscous", "1e-400", "underflows to 0"),                  # TOML reads it as 0.0
+    ("viscous", "1e31", "magnitude from 1e-30 to 1e+30"),
+    ("viscous", '"1e20*1e20"', "magnitude from 1e-30 to 1e+30"),
+    ("viscous", '"1e-40*x"', "magnitude from 1e-30 to 1e+30"),
+    ("viscous", "1" + "0" * 400, "integer of magnitude at most 1e12"),  # no float holds it
     ("limits", '["-1e400", 1]', "beyond float64's range"),
     ("com", '[1e400, 0, 0]', "finite"),                       # TOML's own inf
     ("com", "[" + "9" * 5000 + ", 0, 0]", "invalid TOML"),    # past Python's 4300 digits
 ])
 def test_numbers_outside_float64_are_refused(field, value, expected):
     assert expected in bounded(lambda: parse_table(arm(field, value), "t.toml", suffix=".toml"))
+
+
+def test_constants_are_folded_in_float64_not_evaluated_by_sympy():
+    # each level of sin(1e300 * ...) once doubled the precision SymPy needed (minutes)
+    deep = "sin(1e300*" * 8 + "1" + ")" * 8
+    start = time.perf_counter()
+    robot = parse_table(arm("theta", f'"{deep}"'), "t.toml", suffix=".toml")
+    assert time.perf_counter() - start < 1
+    value = 1.0
+    for _ in range(8):
+        value = math.sin(1e300 * value)
+    assert float(robot.links[0].theta) == value
+    exact = parse_table(arm("theta", '"cos(pi/4) + sin(pi/3)"'), "t.toml", suffix=".toml")
+    assert exact.links[0].theta == (sp.sqrt(2) + sp.sqrt(3)) / 2   # multiples of pi: exact
+
+
+def test_symbolic_expressions_have_a_budget():
+    sums = "+".join(f"p{k}" for k in range(10))                 # 9 operations each
+    table = arm("viscous", f'"{sums}"').replace(b"mass = 1.0", f'mass = "{sums}"'.encode())
+    parse_table(table, "t.toml", suffix=".toml")                # 18 operations: fine
+    table = table.replace(b"a = 1.0", f'a = "{sums.replace("p", "r")}"'.encode())
+    assert "more than 24 operations together" in bounded(
+        lambda: parse_table(table, "t.toml", suffix=".toml"))
 
 
 def test_deep_nesting_is_refused():
@@ -364,3 +395,21 @@ def test_payload_in_the_html_report_stays_text(tmp_path):
     assert "<script" not in page and "<img src=x" not in page and "<b>x" not in page
     assert "&lt;script&gt;" in page and "\u202e" not in page
     assert not marker.exists()
+
+
+@pytest.mark.cc
+@pytest.mark.skipif(CC is None, reason="no C compiler")
+def test_large_integer_valued_numbers_keep_their_value_in_c(tmp_path):
+    # 3e9 is an exact integer beyond C's int, 1e20 one beyond float64's exact integers:
+    # as C integer literals they changed type or did not fit (C once gave 7.4e18 for 9.5e19)
+    raw = (b'name = "big"\n[[links]]\njoint = "R"\na = 1e20\nalpha = 0.0\nd = 3e9\n'
+           b'mass = 1e7\n')
+    folder, _ = generate(parse_table(raw, "big.toml", suffix=".toml"), tmp_path)
+    subprocess.run([CC, *STRICT, "-c", str(folder / "big.c"), "-o", str(tmp_path / "b.o")],
+                   check=True)
+    c = codegen.load(folder, backend="c", cache=tmp_path / "cache")
+    py = codegen.load(folder, backend="numpy")
+    q = [0.3]
+    assert abs(c.fk(q)[0, 3] - 1e20 * math.cos(0.3)) <= 1e-15 * 1e20
+    assert (c.fk(q) == py.fk(q)).all() and (c.M(q) == py.M(q)).all()
+    assert c.fk(q)[2, 3] == 3e9

@@ -134,7 +134,7 @@ CASES = [
     ("toml", sub('d = 0.0', 'd = "1/0"'),
      "t.toml: link 1, field 'd': division by zero in expression '1/0'"),
     ("toml", sub('d = 0.0', 'd = "exp(1)"'),
-     "t.toml: link 1, field 'd': symbol name 'exp' is reserved (joint variables, sin/cos atoms and code names)"),
+     "t.toml: link 1, field 'd': unknown function 'exp' (the functions are sqrt, sin, cos) in expression 'exp(1)'"),
     ("toml", sub('d = 0.0', 'd = "' + '1+' * 150 + '1"'),
      "t.toml: link 1, field 'd': expression longer than 200 characters"),
     ("toml", sub('d = 0.0', 'd = "a b"'),

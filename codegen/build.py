@@ -8,8 +8,17 @@ object depends on: both sources, the header, the binding, the flags (and, with
 key imports the cached object without compiling. The cache is `$EOMGEN_CACHE`, else `$XDG_CACHE_HOME/eomgen`, else
 `~/.cache/eomgen`: never the user's source tree unless asked (`cache=`).
 
-Builds go to a temporary folder inside the cache and `<key>/` is renamed into place, so
-two processes building the same key at once both end with a complete entry.
+What is compiled is what is hashed: `<name>.c` and `<name>.h` are read from the folder
+once, the key is computed from those bytes, and the compiler gets copies of them written
+next to the rendered binding in a fresh private directory (tempfile.mkdtemp: 0700, in
+the system temp dir), with no -I of the folder. So a later edit of the folder cannot
+slip into a build under an older key, a `math.h` or `stddef.h` in the folder cannot
+shadow the system's, and `#include "<name>.h"` finds the robot's header (next to the
+including source) even when Python's include dir has one of that name (`datetime.h`).
+The object is read back into memory there and staged into the cache from those bytes.
+
+Builds are staged in a temporary folder inside the cache and `<key>/` is renamed into
+place, so two processes building the same key at once both end with a complete entry.
 
 The cache holds code that is loaded into the process, so nobody else may write it:
 
@@ -24,6 +33,20 @@ The cache holds code that is loaded into the process, so nobody else may write i
 - An entry of ours that fails this (truncated, modified, record missing) is rebuilt in
   place; one owned by another user or group/other-writable is refused with one warning
   and never touched, and the build goes to a private temporary directory.
+
+What is loaded is what was verified, by construction, not by path: each file is read
+once through one descriptor (opened without following a symlink or blocking on a FIFO),
+its owner, mode and type are checked with fstat on that descriptor, and the object's
+SHA-256 is computed from the very bytes read. build_verified() returns those bytes, and
+codegen.load writes them into a fresh private directory (tempfile.mkdtemp), loads
+(dlopen) that copy and removes it at once. Whatever happens to the cache afterwards (a
+user who may rename entries of a shared root moving our `eomgen-<uid>/` away and putting
+a library of theirs in its place between the check and the load) cannot change what is
+loaded. That is also why the ancestors of the cache (the shared `/tmp/x` above
+`eomgen-<uid>/`, the parents of `~/.cache/eomgen`) need not be vetted: a path swapped
+anywhere above an entry can only make the entry fail verification (refused, or rebuilt),
+never get unverified bytes loaded. The checks on the root and the entry directory decide
+only where we write.
 """
 
 from __future__ import annotations
@@ -199,21 +222,52 @@ def _record(so_name: str) -> str:
     return so_name.split(".")[0] + ".sha256"
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+# One descriptor per file read: never follow a symlink, never block on a FIFO.
+_READ = (os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0)
+         | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_BINARY", 0))
+_WRITE = (os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0)
+          | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_BINARY", 0))
 
 
-def _write_record(entry: Path, so_name: str) -> None:
+def _write_private(path: Path, data: bytes, mode: int) -> None:
+    """Create `path` (which must not exist) holding `data`, with `mode` (fchmod after
+    the open: the umask may mask the owner's bits)."""
+    fd = os.open(path, _WRITE, mode)
+    with os.fdopen(fd, "wb") as f:
+        if hasattr(os, "fchmod"):
+            os.fchmod(f.fileno(), mode)
+        f.write(data)
+
+
+def _write_record(entry: Path, so_name: str, digest: str) -> None:
     """Write `<module>.sha256` (sha256sum's format) for the object in `entry`, 0600."""
-    line = f"{_sha256(entry / so_name)}  {so_name}\n"
-    fd = os.open(entry / _record(so_name), os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-    with os.fdopen(fd, "w", encoding="ascii") as f:
-        f.write(line)
-    os.chmod(entry / _record(so_name), 0o600)
+    _write_private(entry / _record(so_name), f"{digest}  {so_name}\n".encode("ascii"), 0o600)
+
+
+def _read_checked(path: Path, limit: int = -1) -> tuple[str, str, bytes]:
+    """(state, why, bytes) of the cache file `path`, read once through one descriptor
+    whose fstat is checked: the bytes returned are those of the file that was checked.
+    FOREIGN if that file is another user's or group/other-writable; DAMAGED if it is
+    gone, not a regular file (a symlink or FIFO swapped in) or unreadable."""
+    try:
+        fd = os.open(path, _READ)
+    except FileNotFoundError:
+        return DAMAGED, f"{path}: missing", b""
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            return DAMAGED, f"{path}: not a regular file", b""
+        return DAMAGED, f"{path}: unreadable: {exc.strerror or exc}", b""
+    with os.fdopen(fd, "rb") as f:
+        st = os.fstat(f.fileno())
+        why = _refusal(st)
+        if why:
+            return FOREIGN, f"{path}: {why}", b""
+        if not stat.S_ISREG(st.st_mode):
+            return DAMAGED, f"{path}: not a regular file", b""
+        try:
+            return OK, "", f.read(limit)
+        except OSError as exc:
+            return DAMAGED, f"{path}: unreadable: {exc.strerror or exc}", b""
 
 
 def check_entry(entry: Path, so_name: str) -> tuple[str, str]:
@@ -222,19 +276,27 @@ def check_entry(entry: Path, so_name: str) -> tuple[str, str]:
     writable (refused, never touched); DAMAGED if it is ours but not a verified build
     (not a directory or not regular files, record missing or malformed, SHA-256 mismatch).
 
-    Symlinks are not followed: lstat throughout.
+    Symlinks are not followed: lstat throughout. What may be loaded is the bytes
+    _inspect returns with OK, not whatever the path holds later.
     """
+    return _inspect(entry, so_name)[:2]
+
+
+def _inspect(entry: Path, so_name: str) -> tuple[str, str, bytes | None]:
+    """check_entry's (state, why), and with OK the object's bytes: read once, checked
+    (owner, mode, type, with fstat on the descriptor they were read through) and hashed;
+    the only bytes of the entry that may be loaded."""
     try:
         st = os.lstat(entry)
     except FileNotFoundError:
-        return MISSING, ""
+        return MISSING, "", None
     except OSError as exc:
-        return FOREIGN, f"{entry}: cannot be inspected: {exc.strerror or exc}"
+        return FOREIGN, f"{entry}: cannot be inspected: {exc.strerror or exc}", None
     why = _refusal(st)
     if why:
-        return FOREIGN, f"{entry}: {why}"
+        return FOREIGN, f"{entry}: {why}", None
     if not stat.S_ISDIR(st.st_mode):
-        return DAMAGED, f"{entry}: not a directory"
+        return DAMAGED, f"{entry}: not a directory", None
     files = {}
     for file in (entry / so_name, entry / _record(so_name)):
         try:
@@ -242,24 +304,27 @@ def check_entry(entry: Path, so_name: str) -> tuple[str, str]:
         except FileNotFoundError:
             continue
         except OSError as exc:
-            return FOREIGN, f"{file}: cannot be inspected: {exc.strerror or exc}"
+            return FOREIGN, f"{file}: cannot be inspected: {exc.strerror or exc}", None
         why = _refusal(files[file])
         if why:
-            return FOREIGN, f"{file}: {why}"
+            return FOREIGN, f"{file}: {why}", None
     for file in (entry / so_name, entry / _record(so_name)):
         if file not in files:
-            return DAMAGED, f"{file}: missing"
+            return DAMAGED, f"{file}: missing", None
         if not stat.S_ISREG(files[file].st_mode):
-            return DAMAGED, f"{file}: not a regular file"
-    try:
-        with open(entry / _record(so_name), encoding="ascii") as f:
-            recorded = f.read(200).split()
-        actual = _sha256(entry / so_name)
-    except (OSError, ValueError) as exc:
-        return DAMAGED, f"{entry}: unreadable: {exc}"
+            return DAMAGED, f"{file}: not a regular file", None
+    state, why, text = _read_checked(entry / _record(so_name), 200)
+    if state != OK:
+        return state, why, None
+    recorded = text.decode("ascii", errors="replace").split()
+    state, why, data = _read_checked(entry / so_name)
+    if state != OK:
+        return state, why, None
+    actual = hashlib.sha256(data).hexdigest()
     if not recorded or recorded[0] != actual:
-        return DAMAGED, f"{entry / so_name}: SHA-256 {actual[:16]}... does not match its record"
-    return OK, ""
+        return (DAMAGED, f"{entry / so_name}: SHA-256 {actual[:16]}... does not match its "
+                "record", None)
+    return OK, "", data
 
 
 def _discard(path: Path) -> None:
@@ -346,14 +411,34 @@ def _includes() -> list[str]:
     return [sysconfig.get_paths()["include"], numpy.get_include()]
 
 
-def build_key(folder: Path, manifest: dict) -> str:
-    """What the shared object depends on, hashed; the compiler is left out so that a
-    cached build is used on a machine without one."""
-    name = manifest["name"]
+def read_sources(folder: Path, name: str) -> tuple[bytes, bytes]:
+    """The bytes of `<name>.c` and `<name>.h` in `folder`, each read once: what the key
+    is computed from and what is compiled. BuildError if one is missing or not a
+    regular file (a FIFO is not waited on)."""
+    out = []
+    for suffix in (".c", ".h"):
+        path = Path(folder) / f"{name}{suffix}"
+        try:
+            fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0)
+                         | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_BINARY", 0))
+        except FileNotFoundError:
+            raise BuildError(f"{folder}: no {name}{suffix}; generate with --backend c "
+                             "or all") from None
+        with os.fdopen(fd, "rb") as f:
+            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+                raise BuildError(f"{path}: not a regular file")
+            out.append(f.read())
+    return out[0], out[1]
+
+
+def build_key(manifest: dict, source: bytes, header: bytes) -> str:
+    """What the shared object depends on, hashed: `source` and `header` are the bytes
+    of `<name>.c` and `<name>.h` that are compiled (see read_sources). The compiler is
+    left out so that a cached build is used on a machine without one."""
     h = hashlib.sha256()
     for part in (
-        (folder / f"{name}.c").read_bytes(),
-        (folder / f"{name}.h").read_bytes(),
+        source,
+        header,
         render_binding(manifest, "_eomgen_binding").encode(),
         " ".join(FLAGS + (NATIVE + (cpu_id(),) if native() else ())).encode(),
         sysconfig.get_config_var("EXT_SUFFIX").encode(),
@@ -375,34 +460,41 @@ def build(folder: Path, manifest: dict, *, cache: str | os.PathLike | None = Non
     """
     collected = [] if notes is None else notes
     try:
-        return _build(folder, manifest, cache, collected)
-    except OSError as exc:
-        raise BuildError(f"{manifest['name']}: building the C backend failed: {exc}") from None
+        return build_verified(folder, manifest, cache=cache, notes=collected)[0]
     finally:
         if notes is None:
             for note in collected:
                 warnings.warn(f"eomgen: {note}", RuntimeWarning, stacklevel=3)
 
 
-def _build(folder: Path, manifest: dict, cache, notes: list[str]) -> Path:
-    """build(): find a verified entry, or compile, publish and verify one."""
+def build_verified(folder: Path, manifest: dict, *, cache: str | os.PathLike | None,
+                   notes: list[str]) -> tuple[Path, bytes]:
+    """build()'s path and the object's bytes as verified: read once, and owner, mode and
+    SHA-256 checked on those bytes. Load these, never the path (see the module
+    docstring): the path may hold something else by then. Refusals go to `notes`."""
+    try:
+        return _build(folder, manifest, cache, notes)
+    except OSError as exc:
+        raise BuildError(f"{manifest['name']}: building the C backend failed: {exc}") from None
+
+
+def _build(folder: Path, manifest: dict, cache, notes: list[str]) -> tuple[Path, bytes]:
+    """build_verified(): find a verified entry, or compile, publish and verify one."""
     name = manifest["name"]
-    for suffix in (".c", ".h"):
-        if not (folder / f"{name}{suffix}").is_file():
-            raise BuildError(f"{folder}: no {name}{suffix}; generate with --backend c or all")
+    source, header = read_sources(folder, name)
     if "interface" not in manifest:
         raise BuildError(f"{folder}: manifest has no interface; regenerate with this eomgen")
-    key = build_key(folder, manifest)
+    key = build_key(manifest, source, header)
     module = f"_eomgen_{name}_{key}"
     so_name = module + sysconfig.get_config_var("EXT_SUFFIX")
     root = _cache_root(cache, notes)
-    state, why = check_entry(root / key, so_name)
+    state, why, data = _inspect(root / key, so_name)
     if state == FOREIGN:
         root = _temp_root()
         notes.append(f"refused the cached build {why}; building {name} in {root}")
-        state, why = check_entry(root / key, so_name)
+        state, why, data = _inspect(root / key, so_name)
     if state == OK:
-        return root / key / so_name
+        return root / key / so_name, data
     if state == FOREIGN:
         raise BuildError(f"{name}: refused the cached build {why}")
     cc = compiler()
@@ -414,48 +506,59 @@ def _build(folder: Path, manifest: dict, cache, notes: list[str]) -> Path:
     if not include.is_file():
         raise BuildError(f"backend 'c' needs the Python headers: {include} is missing "
                          "(e.g. apt install python3-dev)")
+    built = _compile(cc, manifest, module, source, header, so_name)
     entry = root / key
     with tempfile.TemporaryDirectory(dir=root, prefix=".build-") as tmp:
-        out = _compile(cc, folder, manifest, module, Path(tmp) / so_name)
         stage = Path(tmp) / "entry"
         _mkdir_private(stage)
-        os.rename(out, stage / so_name)
-        _write_record(stage, so_name)
+        _write_private(stage / so_name, built, 0o700)
+        _write_record(stage, so_name, hashlib.sha256(built).hexdigest())
         _publish(stage, entry, so_name)
-    state, why = check_entry(entry, so_name)      # what is imported is what was verified
+    state, why, data = _inspect(entry, so_name)   # what is imported is what was verified
     if state != OK:
         raise BuildError(f"{name}: the build in {entry} fails verification: {why}")
-    return entry / so_name
+    return entry / so_name, data
 
 
-def _compile(cc: list[str], folder: Path, manifest: dict, module: str, out: Path) -> Path:
-    """Compile the binding and `<name>.c` into `out` (made 0700: a umask of 002 must not
-    leave it group-writable); -march=native first when on, retried without it.
+def _compile(cc: list[str], manifest: dict, module: str, source: bytes, header: bytes,
+             so_name: str) -> bytes:
+    """The bytes of the extension compiled from the binding and `source` (with `header`
+    beside it); -march=native first when on, retried without it.
 
-    Runs in out's (temporary) folder with the binding named relatively, so that folder's
-    random name is not written into the object: a rebuild gives the same bytes.
+    All three are written into a fresh private directory (mkdtemp: 0700, in the system
+    temp dir, not in the cache, whose path another user may be able to swap) and
+    compiled there with no -I of the generated folder: `"<name>.h"` is found next to
+    the including source, `<math.h>` only among the system's headers. The compiler runs
+    in that folder with the sources named relatively, so its random name is not written
+    into the object: a rebuild gives the same bytes.
     """
     name = manifest["name"]
-    folder = Path(os.path.abspath(folder))
-    src = out.parent / f"{module}.c"
-    src.write_text(render_binding(manifest, module), encoding="utf-8")
-    cmd = [*cc, *FLAGS, *(f"-I{p}" for p in (*_includes(), folder)), src.name,
-           str(folder / f"{name}.c"), "-o", out.name, "-lm"]
-    if sys.platform == "darwin":
-        cmd[len(cc):len(cc)] = ["-undefined", "dynamic_lookup"]
-    try:
-        run = None
-        if native():
-            run = subprocess.run(cmd[:len(cc)] + list(NATIVE) + cmd[len(cc):], cwd=out.parent,
-                                 capture_output=True, text=True, timeout=BUILD_TIMEOUT)
-        if run is None or run.returncode != 0:
-            run = subprocess.run(cmd, cwd=out.parent, capture_output=True, text=True,
-                                 timeout=BUILD_TIMEOUT)
-    except (OSError, subprocess.TimeoutExpired) as exc:
-        raise BuildError(f"{name}: compiling the C backend failed: {exc}") from None
-    if run.returncode != 0:
-        first = next((ln for ln in run.stderr.splitlines() if "error" in ln),
-                     run.stderr.strip().splitlines()[-1] if run.stderr.strip() else "")
-        raise BuildError(f"{name}: {cc[0]} failed (exit {run.returncode}): {first}")
-    os.chmod(out, 0o700)
-    return out
+    binding = render_binding(manifest, module).encode("utf-8")
+    with tempfile.TemporaryDirectory(prefix="eomgen-build-") as tmp:
+        work = Path(tmp)
+        for file, data in ((f"{module}.c", binding), (f"{name}.c", source),
+                           (f"{name}.h", header)):
+            _write_private(work / file, data, 0o600)
+        cmd = [*cc, *FLAGS, *(f"-I{p}" for p in _includes()), f"{module}.c", f"{name}.c",
+               "-o", so_name, "-lm"]
+        if sys.platform == "darwin":
+            cmd[len(cc):len(cc)] = ["-undefined", "dynamic_lookup"]
+        try:
+            run = None
+            if native():
+                run = subprocess.run(cmd[:len(cc)] + list(NATIVE) + cmd[len(cc):], cwd=work,
+                                     capture_output=True, text=True, timeout=BUILD_TIMEOUT)
+            if run is None or run.returncode != 0:
+                run = subprocess.run(cmd, cwd=work, capture_output=True, text=True,
+                                     timeout=BUILD_TIMEOUT)
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            raise BuildError(f"{name}: compiling the C backend failed: {exc}") from None
+        if run.returncode != 0:
+            first = next((ln for ln in run.stderr.splitlines() if "error" in ln),
+                         run.stderr.strip().splitlines()[-1] if run.stderr.strip() else "")
+            raise BuildError(f"{name}: {cc[0]} failed (exit {run.returncode}): {first}")
+        os.chmod(work / so_name, 0o700)             # a umask of 002 leaves it group-writable
+        state, why, data = _read_checked(work / so_name)
+        if state != OK:
+            raise BuildError(f"{name}: the compiler's output {why}")
+        return data

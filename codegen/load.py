@@ -5,18 +5,24 @@ from __future__ import annotations
 import importlib.machinery
 import importlib.util
 import os
+import re
+import shutil
 import sys
+import tempfile
 import warnings
 from pathlib import Path
 from types import ModuleType
 
-from .build import BuildError, build
+from .build import BuildError, build, build_verified
 from .manifest import MANIFEST, read_manifest
 
 BACKENDS = ("auto", "c", "numpy")
 
 
 def _manifest(path) -> tuple[Path, dict]:
+    """(folder, manifest) of `path`; FileNotFoundError if it has no manifest, ValueError
+    (one line, naming the manifest file) if the manifest is not one eomgen wrote or is
+    malformed (see _check_manifest): under every backend, never a KeyError later."""
     folder = Path(path)
     if folder.name == MANIFEST:
         folder = folder.parent
@@ -24,9 +30,79 @@ def _manifest(path) -> tuple[Path, dict]:
     if not manifest_path.is_file():
         raise FileNotFoundError(f"{folder}: no {MANIFEST}; not a folder written by eomgen generate")
     try:
-        return folder, read_manifest(manifest_path.read_text(encoding="utf-8"))
+        manifest = read_manifest(manifest_path.read_text(encoding="utf-8"))
+        _check_manifest(manifest)
     except ValueError as exc:
-        raise ValueError(f"{manifest_path}: {exc}") from None
+        raise ValueError(f"{manifest_path}: {' '.join(str(exc).split())}") from None
+    return folder, manifest
+
+
+# The names pasted into paths (`<name>.py`), C or module attributes must be identifiers.
+_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+_ATTRIBUTE = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")     # no dunders: setattr on a module
+_MISSING = object()
+
+
+def _check_manifest(manifest: dict) -> None:
+    """ValueError (one line) unless `manifest` has what the loaders read, of the right
+    types: `name` an identifier, `files` an object of strings and, if present (an older
+    eomgen wrote none: the C backend then is a BuildError), `interface` with its
+    `constants` and `functions`."""
+    def fail(where: str, expected: str, got) -> None:
+        found = "missing" if got is _MISSING else f"got {type(got).__name__}"
+        raise ValueError(f"malformed manifest: {where} must be {expected} ({found})")
+
+    def get(obj: dict, key: str, where: str, kind, expected: str):
+        value = obj.get(key, _MISSING)
+        if not isinstance(value, kind) or isinstance(value, bool) and kind is not bool:
+            fail(where, expected, value)
+        return value
+
+    def name(obj: dict, where: str, pattern=_IDENTIFIER) -> None:
+        value = get(obj, "name", where, str, "an identifier")
+        if not pattern.match(value):
+            raise ValueError(f"malformed manifest: {where} must be an identifier "
+                             f"(got {value[:40]!r})")
+
+    name(manifest, "'name'")
+    files = get(manifest, "files", "'files'", dict, "an object of strings")
+    if not all(isinstance(v, str) for v in files.values()):
+        fail("'files'", "an object of strings", next(v for v in files.values()
+                                                   if not isinstance(v, str)))
+    if "interface" not in manifest:
+        return
+    api = get(manifest, "interface", "'interface'", dict, "an object")
+    constants = get(api, "constants", "'interface.constants'", dict, "an object")
+    for key in constants:
+        if not _ATTRIBUTE.match(key):
+            raise ValueError(f"malformed manifest: interface.constants: {key[:40]!r} is not "
+                             "an identifier")
+    functions = get(api, "functions", "'interface.functions'", list, "a non-empty list")
+    if not functions:
+        raise ValueError("malformed manifest: 'interface.functions' must be a non-empty list "
+                         "(got an empty list)")
+    for i, f in enumerate(functions):
+        where = f"interface.functions[{i}]"
+        if not isinstance(f, dict):
+            fail(where, "an object", f)
+        name(f, f"{where}.name", _ATTRIBUTE)
+        get(f, "doc", f"{where}.doc", str, "a string")
+        solve = f.get("solve", _MISSING)
+        if solve is not None and not isinstance(solve, str):
+            fail(f"{where}.solve", "a string or null", solve)
+        for k, s in enumerate(get(f, "shape", f"{where}.shape", list, "a list of sizes")):
+            if not isinstance(s, int) or isinstance(s, bool) or s < 0:
+                fail(f"{where}.shape[{k}]", "a size (an integer >= 0)", s)
+        for k, a in enumerate(get(f, "arguments", f"{where}.arguments", list, "a list")):
+            there = f"{where}.arguments[{k}]"
+            if not isinstance(a, dict):
+                fail(there, "an object", a)
+            name(a, f"{there}.name", _ATTRIBUTE)
+            get(a, "doc", f"{there}.doc", str, "a string")
+            size = get(a, "size", f"{there}.size", int, "a size (an integer >= 0)")
+            if size < 0:
+                fail(f"{there}.size", "a size (an integer >= 0)", size)
+
 
 
 def load(path: str | os.PathLike, backend: str = "auto", *,
@@ -40,8 +116,18 @@ def load(path: str | os.PathLike, backend: str = "auto", *,
     saying why. The module has `name`, `n`, `joint_types`, `convention`, `param_names`,
     `backend` and the generated functions. A refused (unsafe) cache directory or entry
     is one RuntimeWarning; the build then goes to a private temporary directory.
-    Raises FileNotFoundError or ValueError with a one-line message, and BuildError
-    (backend "c") when the C cannot be built or imported, never an OSError.
+
+    The C extension imported is the object's bytes as verified (owner, mode, SHA-256),
+    copied into a fresh private directory (tempfile.mkdtemp, in the system temp dir),
+    loaded from there and removed at once: never the cache's path, which may hold
+    something else by then. Its `__file__` names the verified cache entry. (A temp dir
+    mounted noexec makes that import fail: a BuildError, and numpy under "auto"; point
+    TMPDIR elsewhere.)
+
+    Raises FileNotFoundError, or ValueError with a one-line message naming the manifest
+    when it is not one eomgen wrote or is malformed (under every backend: not a build
+    problem, no fallback), and BuildError (backend "c") when the C cannot be built or
+    imported, never an OSError.
     """
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")
@@ -102,7 +188,7 @@ def _load_c(folder: Path, manifest: dict, cache, notes: list[str]) -> ModuleType
     "auto" can always fall back to numpy."""
     name = manifest["name"]
     try:
-        path = build(folder, manifest, cache=cache, notes=notes)
+        path, data = build_verified(folder, manifest, cache=cache, notes=notes)
     except BuildError:
         raise
     except Exception as exc:
@@ -110,17 +196,39 @@ def _load_c(folder: Path, manifest: dict, cache, notes: list[str]) -> ModuleType
     module_name = path.name.split(".")[0]
     if module_name in sys.modules:
         return sys.modules[module_name]
+    module = _import_verified(name, module_name, path, data)
+    api = manifest["interface"]
+    for key, value in api["constants"].items():
+        setattr(module, key, tuple(value) if isinstance(value, list) else value)
+    module.backend = "c"
+    module.__all__ = [*api["constants"], *(f["name"] for f in api["functions"])]
+    sys.modules[module_name] = module
+    return module
+
+
+def _import_verified(name: str, module_name: str, path: Path, data: bytes) -> ModuleType:
+    """Import the extension `module_name` from `data`, the verified bytes of the cached
+    `path`: written into a fresh private directory (mkdtemp: 0700, in the system temp
+    dir), loaded (dlopen) from there, and the directory removed right after, loaded or
+    not (the mapping stays). BuildError (one line) on any failure."""
     try:
-        loader = importlib.machinery.ExtensionFileLoader(module_name, str(path))
-        spec = importlib.util.spec_from_file_location(module_name, path, loader=loader)
+        tmp = tempfile.mkdtemp(prefix="eomgen-load-")
+    except OSError as exc:
+        raise BuildError(f"{name}: no private temporary directory to load {path.name} from: "
+                         f"{_one_line(exc)}") from None
+    try:
+        copy = os.path.join(tmp, path.name)
+        fd = os.open(copy, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0)
+                     | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_BINARY", 0), 0o700)
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        loader = importlib.machinery.ExtensionFileLoader(module_name, copy)
+        spec = importlib.util.spec_from_file_location(module_name, copy, loader=loader)
         module = importlib.util.module_from_spec(spec)
         loader.exec_module(module)
     except Exception as exc:
         raise BuildError(f"{name}: importing {path} failed: {_one_line(exc)}") from None
-    for key, value in manifest["interface"]["constants"].items():
-        setattr(module, key, tuple(value) if isinstance(value, list) else value)
-    module.backend = "c"
-    module.__all__ = [*manifest["interface"]["constants"],
-                      *(f["name"] for f in manifest["interface"]["functions"])]
-    sys.modules[module_name] = module
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    module.__file__ = str(path)
     return module

@@ -10,11 +10,12 @@ from .ir import Argument, Call, FunctionSpec, ModuleSpec, Output, SolveSpec, val
 from .build import BuildError
 from .load import build_extension, load
 from .manifest import MANIFEST, emit_manifest, interface
-from .write import OutputError, check_outdir, write_folder
+from .write import OutputError, check_file_target, check_outdir, write_file, write_folder
 
 __all__ = ["Argument", "Call", "FunctionSpec", "ModuleSpec", "Output", "SolveSpec",
            "validate", "emit_numpy", "emit_c", "BACKENDS", "lower_module", "emit_manifest", "write_folder",
-           "OutputError", "check_outdir", "load", "build_extension", "BuildError", "MANIFEST", "generate", "text"]
+           "OutputError", "check_outdir", "check_file_target", "write_file", "load",
+           "build_extension", "BuildError", "MANIFEST", "generate", "text"]
 
 
 BACKENDS = ("numpy", "c", "all")

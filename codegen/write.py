@@ -5,6 +5,9 @@ by an atomic exchange (or renames), so a failure (or a killed process) leaves ei
 previous folder or the new one, never a mix; temporary folders a killed writer left are
 removed by the next write. A folder that eomgen did not generate (no manifest) is replaced
 only with `force=True`. Nothing outside `outdir/name` is touched, bar the temporaries.
+
+A single file (a report, a plot) is written the same way by `write_file`: a hidden
+temporary file beside it, renamed onto it.
 """
 
 from __future__ import annotations
@@ -66,6 +69,122 @@ def check_outdir(root: str | os.PathLike) -> None:
             if not parent.is_dir():
                 raise OutputError(f"{root}: {parent} is not a folder")
             break
+
+
+def check_file_target(path: str | os.PathLike) -> Path:
+    """Raise OutputError (one line naming `path` as given) unless a file can be written
+    at `path`: not an existing folder (nor a link to one), nor a symbolic link to nothing,
+    nor another existing thing that is not a regular file (a device, a pipe), and its
+    folder exists. Cheap: a caller checks before the work that makes the file's content.
+    Returns `path` as a Path."""
+    given = os.fspath(path)
+    target = Path(path)
+    if target.is_symlink() and not target.exists():
+        raise OutputError(f"{given}: a symbolic link to something that does not exist")
+    if target.is_dir():
+        raise OutputError(f"{given}: is a folder; give a file name")
+    if given.endswith(("/", os.sep)) or target.name in ("", ".", ".."):
+        raise OutputError(f"{given}: names a folder; give a file name")
+    if target.exists() and not target.is_file():
+        raise OutputError(f"{given}: exists and is not a regular file")
+    parent = target.parent
+    if not parent.exists():
+        raise OutputError(f"{given}: the folder {parent} does not exist")
+    if not parent.is_dir():
+        raise OutputError(f"{given}: {parent} is not a folder")
+    return target
+
+
+def write_file(path: str | os.PathLike, data: bytes) -> Path:
+    """Write `data` to the file `path`, all or nothing; returns `path` as a Path.
+
+    The bytes go to a hidden temporary file in the same folder, which is flushed to disk
+    and then renamed onto `path` (os.replace, atomic): a failure or a killed process leaves
+    the previous file or the new one, never a part. The temporary is removed on any
+    failure, and one that a killed writer left is removed by the next write. Refusals
+    (see check_file_target) and system errors raise OutputError naming `path` as given,
+    e.g. "x.png: No space left on device".
+    """
+    given = os.fspath(path)
+    target = check_file_target(path)
+    parent = target.parent
+    _remove_stale_files(parent, target.name)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.tmp-{os.getpid()}-", dir=parent)
+    except OSError as exc:
+        raise OutputError(f"{given}: {exc.strerror or exc}") from exc
+    try:
+        try:
+            os.chmod(tmp, 0o666 & ~_umask())       # the mode a plain open() would give
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view):]
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.replace(tmp, target)
+    except BaseException as exc:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        if isinstance(exc, OSError):
+            raise OutputError(f"{given}: {exc.strerror or exc}") from exc
+        raise
+    _fsync_folder(parent)
+    return target
+
+
+def _umask() -> int:
+    """The process's umask, read without changing it where the system allows."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _fsync_folder(folder: Path) -> None:
+    """Make a rename in `folder` durable, where the system can (best effort: the file is
+    in place already)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _remove_stale_files(folder: Path, name: str) -> None:
+    """Remove temporary files that a killed writer of `name` left in `folder` (the
+    process in their name no longer exists)."""
+    prefix = f".{name}.tmp-"
+    try:
+        entries = os.listdir(folder)
+    except OSError:
+        return
+    for entry in entries:
+        if not entry.startswith(prefix):
+            continue
+        try:
+            pid = int(entry[len(prefix):].split("-")[0])
+        except ValueError:
+            continue
+        path = folder / entry
+        if pid != os.getpid() and not _alive(pid) and path.is_file() and not path.is_symlink():
+            try:
+                path.unlink()
+            except OSError:
+                pass
 
 
 def _swap_into_place(tmp: Path, target: Path, root: Path, name: str) -> None:

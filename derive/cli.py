@@ -14,7 +14,7 @@ import traceback
 
 from . import __version__
 from .errors import TableError
-from .robot import load_robot, zoo_names
+from .robot import MAX_MAGNITUDE, MIN_MAGNITUDE, load_robot, zoo_names
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
@@ -177,7 +177,10 @@ def _params(robot, pairs: list[str], seed: int) -> dict[str, float]:
             values[name] = float(value)
         except ValueError:
             raise UsageError(f"--param {name}: expected a number, got {value!r}") from None
-        _finite(f"--param {name}", [values[name]])
+        v = values[name]
+        if not (v == 0 or MIN_MAGNITUDE <= abs(v) <= MAX_MAGNITUDE):
+            raise UsageError(f"--param {name}: expected 0 or a number of magnitude from "
+                             f"{MIN_MAGNITUDE:g} to {MAX_MAGNITUDE:g} (as in a table), got {value}")
     rng = np.random.default_rng(seed)
     for name in robot.params:
         values.setdefault(name, float(rng.uniform(0.5, 1.5)))
@@ -323,6 +326,7 @@ def _analyze(args) -> int:
 def _plot(args) -> int:
     import math
 
+    from .export import check_file_target, write_file
     from .planar import Planar3R
     robot = load_robot(args.source)
     try:
@@ -334,13 +338,14 @@ def _plot(args) -> int:
     solutions = arm.ik(x, y, phi)
     if not solutions:
         raise UsageError(f"--pose {x:g} {y:g} {phi:g}: out of reach of {robot.name} (no solution)")
+    out = args.output or f"{robot.name}-ik.png"
+    check_file_target(out)               # before the drawing: fail fast
     try:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
         raise UsageError("eomgen plot needs matplotlib: pip install 'eomgen[plot]'") from None
-    out = args.output or f"{robot.name}-ik.png"
     fig, ax = plt.subplots(figsize=(5, 5))
     reach = sum(arm.a)
     for k, theta in enumerate(solutions):
@@ -358,15 +363,17 @@ def _plot(args) -> int:
     ax.legend(loc="lower left", fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    from pathlib import Path
-    tmp = Path(out).with_name(Path(out).name + ".tmp.png")
-    fig.savefig(tmp, dpi=100)
-    tmp.replace(out)          # never a half-written PNG
+    import io
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    plt.close(fig)
+    write_file(out, buf.getvalue())      # all or nothing: never a half-written PNG
     print(out)
     return EXIT_OK
 
 
 def _report(args) -> int:
+    from .export import check_file_target
     from .lagrange import euler_lagrange
     from .report import write
     import importlib.util
@@ -378,9 +385,10 @@ def _report(args) -> int:
     if robot.params:
         raise UsageError(f"{robot.file}: the report needs a numeric table; it has symbols "
                          f"({', '.join(robot.params)})")
+    out = args.output or f"{robot.name}-report.html"
+    check_file_target(out)               # before the derivation: fail fast
     model = euler_lagrange(robot, progress=lambda stage: progress(f"derived {stage}"))
-    out = write(model, args.output or f"{robot.name}-report.html", states=args.states,
-                use_pinocchio=not args.no_pinocchio)
+    out = write(model, out, states=args.states, use_pinocchio=not args.no_pinocchio)
     progress("wrote the report")
     print(out)
     return EXIT_OK

@@ -24,6 +24,8 @@ from .robot import Robot
 load = codegen.load
 OutputError = codegen.OutputError
 check_outdir = codegen.check_outdir
+check_file_target = codegen.check_file_target
+write_file = codegen.write_file
 escape_html = codegen.text.html          # the one escaping point, for the HTML report
 BuildError = codegen.BuildError
 

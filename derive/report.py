@@ -20,7 +20,7 @@ import numpy as np
 import sympy as sp
 
 from . import __version__
-from .export import escape_html
+from .export import check_file_target, escape_html, write_file
 from .lagrange import Model
 from .numeric import NumericRobot
 
@@ -161,10 +161,9 @@ def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool 
 
 
 def write(model: Model, output: str | Path, **kw) -> Path:
-    """Render and write the page atomically; returns its path."""
-    text = render(model, **kw)
-    out = Path(output)
-    tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(out)
-    return out
+    """Render and write the page atomically (all or nothing); returns its path.
+
+    A bad `output` (a folder, a missing folder, a dangling link) raises OutputError
+    before the page is rendered."""
+    check_file_target(output)
+    return write_file(output, render(model, **kw).encode("utf-8"))

@@ -178,15 +178,162 @@ def test_check_readme_pendulum_passes(tmp_path):
 
 @pytest.mark.parametrize("name", ["massless_tip", "point_wrist"])
 def test_check_singular_mass_matrix_is_a_row(tmp_path, name):
-    """A singular M is a row of the table (both backends agree), not an internal error."""
+    """A singular M is a row of the table (both backends agree), not an internal error:
+    the module and the reference agree that M is singular, every other row passes, so
+    check succeeds."""
     from derive.check import SINGULAR_REFERENCE
-    from derive.cli import EXIT_CHECK_FAILED, EXIT_OK
+    from derive.cli import EXIT_INTERNAL, EXIT_OK
     from tests.test_check import SINGULAR
     table = tmp_path / f"{name}.toml"
     table.write_text(SINGULAR[name])
     r = run("check", str(table), "--states", "3", "-q")
-    assert r.returncode in (EXIT_OK, EXIT_CHECK_FAILED), r.stdout + r.stderr
-    assert "internal error" not in r.stderr
+    assert r.returncode != EXIT_INTERNAL and "internal error" not in r.stderr, r.stderr
+    assert r.returncode == EXIT_OK, r.stdout + r.stderr
+    assert "FAIL" not in r.stdout and f"{name} (numpy): " in r.stdout
+    assert all(line.endswith(" 0 failed") for line in r.stdout.splitlines()
+               if line.startswith(f"{name} (")), r.stdout
     rows = [line for line in r.stdout.splitlines() if SINGULAR_REFERENCE in line]
     assert rows and all(f"{SINGULAR_REFERENCE} at 3 of 3 states" in line and line.endswith(" ok")
                         for line in rows), r.stdout
+
+
+# -- report and plot: one output file, all or nothing ---------------------------------
+
+ONE_JOINT = 'name = "one"\n[[links]]\njoint = "R"\na = 0.5\nalpha = 0\nd = 0\nmass = 2.0\n'
+
+
+def _file_command(kind, tmp_path):
+    """The command line of a fast `report` (a one-joint table) or `plot`, without -o."""
+    pytest.importorskip("matplotlib")
+    if kind == "report":
+        table = tmp_path / "one.toml"
+        table.write_text(ONE_JOINT)
+        return ["report", str(table), "--states", "1", "--no-pinocchio", "-q"]
+    return ["plot", "planar3r", "--pose", "1", "1", "0"]
+
+
+def _listing(*folders):
+    """{folder: sorted (name, kind)}: a link replaced by a file of its name shows."""
+    def kind(p):
+        return "link" if p.is_symlink() else "folder" if p.is_dir() else "file"
+    return {str(f): sorted((p.name, kind(p)) for p in f.iterdir()) for f in folders}
+
+
+def _bad_target(how, work):
+    """(the -o value, relative to `work`, the folders it involves, the reason given)."""
+    if how == "dot":
+        return ".", [work], "is a folder"
+    if how == "folder":
+        (work / "out").mkdir()
+        (work / "out" / "keep.txt").write_text("keep")
+        return "out", [work, work / "out"], "is a folder"
+    if how == "missing-folder":
+        return "missing/x", [work], "the folder missing does not exist"
+    (work / "link").symlink_to("nowhere")
+    return "link", [work], "a symbolic link to something that does not exist"
+
+
+@pytest.mark.parametrize("kind", ["report", "plot"])
+@pytest.mark.parametrize("how", ["dot", "folder", "missing-folder", "dangling-symlink"])
+def test_report_plot_refuse_a_bad_output_path(tmp_path, kind, how):
+    """`-o .`, a folder, a file in a missing folder, a dangling link: exit 2, one line that
+    names the path as given, nothing written or left anywhere."""
+    args = _file_command(kind, tmp_path)
+    work = tmp_path / "work"
+    work.mkdir()
+    given, folders, reason = _bad_target(how, work)
+    before = _listing(tmp_path, *folders)
+    r = run(*args, "-o", given, cwd=work)
+    assert r.returncode == 2, r.stdout + r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"eomgen: error: {given}: {reason}"), r.stderr
+    assert "Traceback" not in r.stderr and ".tmp" not in r.stderr and r.stdout == ""
+    assert _listing(tmp_path, *folders) == before
+    assert not (work / "missing").exists() and not (work / "nowhere").exists()
+
+
+@pytest.mark.parametrize("kind", ["report", "plot"])
+@pytest.mark.parametrize("how", ["dot", "folder", "missing-folder", "dangling-symlink"])
+def test_report_plot_check_the_output_before_the_work(tmp_path, monkeypatch, capsys, kind, how):
+    """A bad output path is refused before the derivation (report) or the drawing (plot)."""
+    import derive.lagrange
+    args = _file_command(kind, tmp_path)
+    given, _, reason = _bad_target(how, tmp_path)
+
+    def never(*a, **k):
+        raise AssertionError("the work started before the output path was checked")
+    monkeypatch.setattr(derive.lagrange, "euler_lagrange", never)
+    import matplotlib.pyplot
+    monkeypatch.setattr(matplotlib.pyplot, "subplots", never)
+    monkeypatch.chdir(tmp_path)
+    assert main([*args, "-o", given]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"eomgen: error: {given}: {reason}") and err.count("\n") == 1, err
+
+
+@pytest.mark.parametrize("kind", ["report", "plot"])
+@pytest.mark.parametrize("fails", ["replace", "fsync"])
+def test_report_plot_full_disk_leaves_no_temporary(tmp_path, monkeypatch, capsys, kind, fails):
+    """The disk fills up while the file is written: exit 2 with the path as given and the
+    system's reason, no temporary left, and the previous file untouched."""
+    import errno
+    import os
+    args = _file_command(kind, tmp_path)
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / "x.out").write_bytes(b"previous")
+    real = getattr(os, fails)
+
+    def full(*a, **k):
+        if fails == "fsync" or os.path.basename(a[1]) == "x.out":
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return real(*a, **k)
+    monkeypatch.chdir(work)
+    monkeypatch.setattr(os, fails, full)
+    code = main([*args, "-o", "x.out"])
+    monkeypatch.setattr(os, fails, real)
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err == "eomgen: error: x.out: No space left on device\n"
+    assert sorted(os.listdir(work)) == ["x.out"]
+    assert (work / "x.out").read_bytes() == b"previous"
+
+
+@pytest.mark.parametrize("kind", ["report", "plot"])
+def test_report_plot_write_the_file(tmp_path, kind):
+    """A normal run writes the file (the mode a plain open gives), replacing a previous
+    one, prints its path and leaves nothing else."""
+    import os
+    args = _file_command(kind, tmp_path)
+    work = tmp_path / "work"
+    work.mkdir()
+    name = "page.html" if kind == "report" else "ik.png"
+    (work / name).write_bytes(b"previous")
+    os.chmod(work / name, 0o600)
+    r = run(*args, "-o", name, cwd=work)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == f"{name}\n"
+    assert sorted(os.listdir(work)) == [name]
+    data = (work / name).read_bytes()
+    if kind == "report":
+        assert data.startswith(b"<!DOCTYPE html>") and b"</html>" in data
+    else:
+        assert data.startswith(b"\x89PNG\r\n\x1a\n")
+    umask = os.umask(0o022)
+    os.umask(umask)
+    assert (work / name).stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+def test_write_file_removes_the_temporary_a_killed_writer_left(tmp_path):
+    """A temporary whose process is gone is removed by the next write of that file; one of
+    a live process, and other files, are kept."""
+    proc = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True)
+    dead = int(proc.stdout)
+    (tmp_path / f".x.png.tmp-{dead}-abc").write_bytes(b"half")
+    (tmp_path / f".x.png.tmp-{1}-abc").write_bytes(b"init's")
+    (tmp_path / ".y.png.tmp-1-abc").write_bytes(b"other")
+    assert codegen.write_file(tmp_path / "x.png", b"png") == tmp_path / "x.png"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".x.png.tmp-1-abc",
+                                                          ".y.png.tmp-1-abc", "x.png"]
+    assert (tmp_path / "x.png").read_bytes() == b"png"

@@ -32,7 +32,7 @@ sys.path.insert(0, str(REPO))
 import codegen  # noqa: E402
 from codegen.build import compile_flags, compiler  # noqa: E402
 from derive import load_robot  # noqa: E402
-from derive.pinocchio_model import build  # noqa: E402
+from derive.verify.pinocchio_model import build  # noqa: E402
 
 BATCH = 20000
 

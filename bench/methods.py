@@ -18,7 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from derive import load_robot, zoo_names  # noqa: E402
 from derive.export import lower_model  # noqa: E402
-from derive.lagrange import METHODS, euler_lagrange  # noqa: E402
+from derive.model import METHODS, derive_model  # noqa: E402
 
 
 def main() -> None:
@@ -28,7 +28,7 @@ def main() -> None:
         robot = load_robot(name)
         for method in METHODS:
             start = time.perf_counter()
-            lowered = lower_model(euler_lagrange(robot, method=method))
+            lowered = lower_model(derive_model(robot, method=method))
             seconds = time.perf_counter() - start
             ops = [lowered[f].ops.total for f in ("M", "nonlinear_effects", "inverse_dynamics")]
             print(f"| {name} | {method} | {ops[0]} | {ops[1]} | {ops[2]} | {seconds:.1f} s |")

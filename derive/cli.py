@@ -14,7 +14,7 @@ import traceback
 
 from . import __version__
 from .errors import TableError
-from .robot import MAX_MAGNITUDE, MIN_MAGNITUDE, load_robot, zoo_names
+from .tables.robot import MAX_MAGNITUDE, MIN_MAGNITUDE, load_robot, zoo_names
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
@@ -189,11 +189,11 @@ def _params(robot, pairs: list[str], seed: int) -> dict[str, float]:
 
 def _model(args, robot, progress=None):
     """The derivation the options ask for."""
-    from .lagrange import euler_lagrange
+    from .model import derive_model
     if args.symbolic_inertia and args.method != "newton-euler":
         raise UsageError(f"--symbolic-inertia needs --method newton-euler, not {args.method}")
     stage = (lambda name: progress(f"derived {name}")) if progress else None
-    return euler_lagrange(robot, symbolic_inertia=args.symbolic_inertia, method=args.method,
+    return derive_model(robot, symbolic_inertia=args.symbolic_inertia, method=args.method,
                           progress=stage, regressor=args.regressor)
 
 
@@ -218,7 +218,7 @@ def _generate(args) -> int:
 
 
 def _check(args) -> int:
-    from .check import compare, format_table
+    from .verify.check import compare, format_table
     from .export import BuildError, generate, load
     _check_states(args.states)
     if args.seed < 0:
@@ -228,7 +228,7 @@ def _check(args) -> int:
     params = _params(robot, args.param, args.seed)
     model = _model(args, robot)
     if args.symbolic_inertia:
-        from .inertia import values
+        from .core.inertia import values
         params.update(values(robot, params))   # the table's own inertial parameters
     progress(f"derived {robot.name}")
     tables = []
@@ -257,7 +257,7 @@ def _check(args) -> int:
 
 def _show(args) -> int:
     from .export import lower_model
-    from .steps import TooLarge, check_size, render, steps, term
+    from .present.steps import TooLarge, check_size, render, steps, term
     progress = _Progress(args.quiet)
     robot = load_robot(args.source)
     if args.steps or args.term:
@@ -292,15 +292,15 @@ def _analyze(args) -> int:
     import numpy as np
 
     from . import analysis
-    from .decoupled import DecoupledArm, NotDecoupledError
-    from .numeric import NumericRobot
+    from .analysis.decoupled import DecoupledArm, NotDecoupledError
+    from .analysis.frames import Kinematics
     robot = load_robot(args.source)
     if len(args.q) != robot.n:
         raise UsageError(f"--q: expected {robot.n} joint values for {robot.name}, got {len(args.q)}")
     _finite("--q", args.q)
     params = _params(robot, args.param, 0)
     q = np.array(args.q)
-    J = NumericRobot(robot, params).jacobian(q)
+    J = Kinematics(robot, params).jacobian(q)
     info = analysis.summary(J)
     np.set_printoptions(precision=6, suppress=True, linewidth=120)
     print(f"{robot.name} at q = {q.tolist()}")
@@ -326,8 +326,8 @@ def _analyze(args) -> int:
 def _plot(args) -> int:
     import math
 
+    from .analysis.planar import Planar3R
     from .export import check_file_target, write_file
-    from .planar import Planar3R
     robot = load_robot(args.source)
     try:
         arm = Planar3R.from_robot(robot)
@@ -374,8 +374,8 @@ def _plot(args) -> int:
 
 def _report(args) -> int:
     from .export import check_file_target
-    from .lagrange import euler_lagrange
-    from .report import write
+    from .model import derive_model
+    from .present.report import write
     import importlib.util
     if importlib.util.find_spec("matplotlib") is None:
         raise UsageError("eomgen report needs matplotlib: pip install 'eomgen[plot]'")
@@ -387,7 +387,7 @@ def _report(args) -> int:
                          f"({', '.join(robot.params)})")
     out = args.output or f"{robot.name}-report.html"
     check_file_target(out)               # before the derivation: fail fast
-    model = euler_lagrange(robot, progress=lambda stage: progress(f"derived {stage}"))
+    model = derive_model(robot, progress=lambda stage: progress(f"derived {stage}"))
     out = write(model, out, states=args.states, use_pinocchio=not args.no_pinocchio)
     progress("wrote the report")
     print(out)

@@ -16,10 +16,10 @@ import codegen
 from codegen import Argument, Call, FunctionSpec, ModuleSpec, Output, SolveSpec
 
 from . import __version__, symbols
+from .core.pivots import RCOND
 from .errors import TableWarning
-from .lagrange import Model, euler_lagrange
-from .numeric import RCOND, singular_everywhere
-from .robot import Robot
+from .model import Model, derive_model, singular_everywhere
+from .tables.robot import Robot
 
 load = codegen.load
 OutputError = codegen.OutputError
@@ -147,7 +147,7 @@ def module_spec(model: Model) -> ModuleSpec:
             "Symbolic inertia: per link i, in frame-{i} axes, m_i, the first moment "
             "(mx, my, mz)_i = m_i c_i and the inertia tensor about the frame origin o_i "
             "(Ixx, Ixy, Ixz, Iyy, Iyz, Izz)_i = I_c - m_i [c_i x]^2 (parallel-axis theorem); "
-            "see derive.inertia.", 88)
+            "see derive.core.inertia.", 88)
     if robot.source:                    # a stranger's text: codegen.text cleans and caps it
         paragraphs.append(codegen.text.paragraph("Data: " + robot.source, 88))
     constants = (("name", robot.name), ("n", n), ("joint_types", robot.joint_types),
@@ -188,8 +188,8 @@ def generate(robot: Robot, outdir: str | os.PathLike = "generated", *, force: bo
 
     Returns (folder, {function name: LoweredFunction}).
     """
-    model = model or euler_lagrange(robot)
-    if not robot.params and singular_everywhere(robot):
+    model = model or derive_model(robot)
+    if singular_everywhere(model):
         warnings.warn(f"{robot.file}: M is singular at every sampled state (a pivot below "
                       f"{RCOND:g} of its diagonal; e.g. a last link without mass, inertia "
                       "or motor inertia): forward_dynamics will raise LinAlgError",

@@ -19,7 +19,7 @@ import numpy as np
 import codegen
 from derive import load_robot
 from derive.export import generate
-from derive.lagrange import euler_lagrange
+from derive.model import derive_model
 
 
 def trajectory(rng, samples=1000, duration=10.0):
@@ -35,7 +35,7 @@ def trajectory(rng, samples=1000, duration=10.0):
 def identify(noise: float, seed: int = 0):
     robot = load_robot("puma560")
     with tempfile.TemporaryDirectory() as tmp:
-        folder, _ = generate(robot, tmp, model=euler_lagrange(robot, regressor=True),
+        folder, _ = generate(robot, tmp, model=derive_model(robot, regressor=True),
                              backend="numpy")
         puma = codegen.load(folder, backend="numpy")
         rng = np.random.default_rng(seed)

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from derive import analysis, load_robot
-from derive.decoupled import DecoupledArm, NotDecoupledError
-from derive.numeric import NumericRobot
-from derive.planar import BOUNDARY_TOL, Planar3R, SingularPoseError
+from derive.analysis.decoupled import DecoupledArm, NotDecoupledError
+from derive.verify.numeric import NumericRobot
+from derive.analysis.planar import BOUNDARY_TOL, Planar3R, SingularPoseError
 from tests.conftest import GENERATED, REPO, rel
 
 ARM = Planar3R((1.0, 1.0, 1.0))
@@ -137,7 +137,7 @@ def test_decoupled_blocks_rates_and_statics(name):
 @pytest.mark.pinocchio
 def test_decoupled_jacobian_against_pinocchio():
     pin = pytest.importorskip("pinocchio")
-    from derive.pinocchio_model import build
+    from derive.verify.pinocchio_model import build
     robot = load_robot("puma560")
     arm = DecoupledArm(robot)
     pm, data, tool = build(robot, {})

@@ -70,8 +70,8 @@ def test_c_matches_numpy(name, c_module, zoo_module):
 @pytest.mark.parametrize("name", ZOO)
 def test_c_matches_pinocchio(name, c_module):
     pin = pytest.importorskip("pinocchio")
-    from derive.numeric import NumericRobot
-    from derive.pinocchio_model import build
+    from derive.verify.numeric import NumericRobot
+    from derive.verify.pinocchio_model import build
     robot = load_robot(name)
     c = c_module(name)
     num = NumericRobot(robot)

@@ -543,7 +543,7 @@ mass = 1.0
 def test_robot_named_like_a_python_header(tmp_path, monkeypatch):
     """`#include "datetime.h"` in the binding is the robot's header, not Python's."""
     from derive.export import generate
-    from derive.robot import parse_table
+    from derive.tables.robot import parse_table
     folder, _ = generate(parse_table(DATETIME, "datetime.toml", suffix=".toml"), tmp_path / "out")
     monkeypatch.setenv("CC", shlex.join([*compiler(), "-Werror=implicit-function-declaration"]))
     with warnings.catch_warnings():

@@ -1,4 +1,4 @@
-"""`eomgen check` judges correctly (derive.check), and a singular or NaN M is handled
+"""`eomgen check` judges correctly (derive.verify.check), and a singular or NaN M is handled
 the same way by the numpy and the C forward_dynamics."""
 
 from __future__ import annotations
@@ -11,11 +11,11 @@ import pytest
 
 import codegen
 from codegen.build import compiler
-from derive.check import (FD_TOLERANCE, SINGULAR_REFERENCE, TOLERANCE, compare,
+from derive.verify.check import (FD_TOLERANCE, SINGULAR_REFERENCE, TOLERANCE, compare,
                           relative_error, same_shape, sample_states)
 from derive.export import generate
-from derive.lagrange import euler_lagrange
-from derive.robot import load_robot, parse_table
+from derive.model import derive_model
+from derive.tables.robot import load_robot, parse_table
 
 no_cc = pytest.mark.skipif(compiler() is None, reason="no C compiler (cc, gcc or clang)")
 
@@ -243,7 +243,7 @@ SMALL["pendulum_modified"] = _modified(PENDULUM.replace("a = 0.5", "a = 0.0")
 def build(tmp_path, table, backend="numpy"):
     """(model, loaded module) of a table text, generated into tmp_path."""
     robot = parse_table(table.encode(), "table.toml", suffix=".toml")
-    model = euler_lagrange(robot)
+    model = derive_model(robot)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")             # the singular-M warning of generate
         folder, _ = generate(robot, tmp_path / "out", model=model,
@@ -552,7 +552,7 @@ def test_generate_warns_when_m_is_singular_everywhere(tmp_path):
 
 
 def test_the_singular_rule_is_a_pivot_below_1e_12_of_the_diagonal():
-    from derive.numeric import singular
+    from derive.core.pivots import singular
     # pivots of diag(2, d) are 2 and d; of [[1, 1], [1, 1 + e]] they are 1 and e
     assert singular(np.diag([2.0, 1.9e-12])) and not singular(np.diag([2.0, 2.1e-12]))
     assert singular(np.array([[1.0, 1.0], [1.0, 1.0 + 1e-13]]))

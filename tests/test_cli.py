@@ -116,18 +116,18 @@ def test_check_detects_a_wrong_module(tmp_path, monkeypatch, capsys):
     """The comparison can fail: a module whose M is off by 1e-6 fails, and check exits 1."""
     import types
     from derive import load_robot
-    from derive.check import compare
+    from derive.verify.check import compare
     from derive.export import generate, load
-    from derive.lagrange import euler_lagrange
-    model = euler_lagrange(load_robot("planar2r"))
+    from derive.model import derive_model
+    model = derive_model(load_robot("planar2r"))
     good = load(generate(model.robot, tmp_path, model=model)[0])
     bad = types.SimpleNamespace(**{k: getattr(good, k) for k in good.__all__})
     bad.M = lambda q: good.M(q) + 1e-6
     rows = {(r.quantity, r.reference): r for r in compare(model, bad, states=2, use_pinocchio=False)}
     assert not rows[("M", "CRBA (numpy)")].ok and not rows[("M", "symbolic, evaluated")].ok
     assert rows[("fk", "numeric frames")].ok
-    import derive.check
-    monkeypatch.setattr(derive.check, "compare", lambda *a, **k: list(rows.values()))
+    import derive.verify.check
+    monkeypatch.setattr(derive.verify.check, "compare", lambda *a, **k: list(rows.values()))
     assert main(["check", "planar2r", "-q"]) == 1
     assert "FAIL" in capsys.readouterr().out
 
@@ -181,7 +181,7 @@ def test_check_singular_mass_matrix_is_a_row(tmp_path, name):
     """A singular M is a row of the table (both backends agree), not an internal error:
     the module and the reference agree that M is singular, every other row passes, so
     check succeeds."""
-    from derive.check import SINGULAR_REFERENCE
+    from derive.verify.check import SINGULAR_REFERENCE
     from derive.cli import EXIT_INTERNAL, EXIT_OK
     from tests.test_check import SINGULAR
     table = tmp_path / f"{name}.toml"
@@ -256,13 +256,13 @@ def test_report_plot_refuse_a_bad_output_path(tmp_path, kind, how):
 @pytest.mark.parametrize("how", ["dot", "folder", "missing-folder", "dangling-symlink"])
 def test_report_plot_check_the_output_before_the_work(tmp_path, monkeypatch, capsys, kind, how):
     """A bad output path is refused before the derivation (report) or the drawing (plot)."""
-    import derive.lagrange
+    import derive.model
     args = _file_command(kind, tmp_path)
     given, _, reason = _bad_target(how, tmp_path)
 
     def never(*a, **k):
         raise AssertionError("the work started before the output path was checked")
-    monkeypatch.setattr(derive.lagrange, "euler_lagrange", never)
+    monkeypatch.setattr(derive.model, "derive_model", never)
     import matplotlib.pyplot
     monkeypatch.setattr(matplotlib.pyplot, "subplots", never)
     monkeypatch.chdir(tmp_path)

@@ -9,7 +9,7 @@ import sympy as sp
 from hypothesis import given, settings, strategies as st
 
 from derive.errors import TableError
-from derive.expr import parse_expression
+from derive.tables.expr import parse_expression
 
 
 def sym(name):

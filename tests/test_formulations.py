@@ -9,11 +9,12 @@ import pytest
 import sympy as sp
 
 from derive import load_robot, symbols
-from derive.energy import power, rayleigh
-from derive.evaluate import Evaluator, state_values
-from derive.lagrange import METHODS, euler_lagrange, friction
-from derive.numeric import NumericRobot
-from derive.robot import parse_table
+from derive.dynamics.energy import power, rayleigh
+from derive.core.evaluate import Evaluator, state_values
+from derive.dynamics.lagrange import friction
+from derive.model import METHODS, derive_model
+from derive.verify.numeric import NumericRobot
+from derive.tables.robot import parse_table
 from tests.conftest import rel, states
 from tests.test_newton_euler import random_table
 
@@ -37,11 +38,11 @@ def _robot(name):
 @pytest.mark.parametrize("name", ROBOTS)
 def test_three_methods_agree_and_match_pinocchio(name):
     robot = _robot(name)
-    models = {m: euler_lagrange(robot, method=m) for m in METHODS}
+    models = {m: derive_model(robot, method=m) for m in METHODS}
     num = NumericRobot(robot)
     try:
         import pinocchio as pin
-        from derive.pinocchio_model import build
+        from derive.verify.pinocchio_model import build
         pm, data, _ = build(robot, {})
     except ImportError:
         pin = None
@@ -64,7 +65,7 @@ def test_three_methods_agree_and_match_pinocchio(name):
 
 
 def _noc(robot):
-    model = euler_lagrange(robot, method="noc")
+    model = derive_model(robot, method="noc")
     return model, model.noc
 
 
@@ -162,8 +163,8 @@ def test_default_method_has_the_fewest_operations(name):
     because it is the cheapest formulation of each (bench/methods.py: every zoo robot)."""
     from derive.export import lower_model
     robot = load_robot(name)
-    assert euler_lagrange(robot).method == "newton-euler"
-    ops = {m: lower_model(euler_lagrange(robot, method=m)) for m in METHODS}
+    assert derive_model(robot).method == "newton-euler"
+    ops = {m: lower_model(derive_model(robot, method=m)) for m in METHODS}
     for f in ("M", "nonlinear_effects", "inverse_dynamics"):
         counts = {m: ops[m][f].ops.total for m in METHODS}
         assert counts["newton-euler"] == min(counts.values()), (f, counts)

@@ -30,7 +30,7 @@ from codegen import text
 from derive import cli
 from derive.errors import TableError
 from derive.export import generate
-from derive.robot import MAX_TABLE_BYTES, load_robot, parse_table
+from derive.tables.robot import MAX_TABLE_BYTES, load_robot, parse_table
 
 CC = shutil.which("gcc") or shutil.which("clang")
 CXX = shutil.which("g++") or shutil.which("clang++")
@@ -383,14 +383,14 @@ def test_full_disk_leaves_nothing_half_written(tmp_path, monkeypatch, capsys):
 
 def test_payload_in_the_html_report_stays_text(tmp_path):
     pytest.importorskip("matplotlib")
-    from derive.lagrange import euler_lagrange
-    from derive.report import write
+    from derive.model import derive_model
+    from derive.present.report import write
     marker = tmp_path / "PWNED"
     payload = '<script>alert(1)</script><img src=x onerror="alert(2)"> \u202e "quoted"'
     path = tmp_path / "<b>x.toml"
     path.write_text(table(payload), encoding="utf-8")
     robot = load_robot(path)
-    page = write(euler_lagrange(robot), tmp_path / "r.html", states=1,
+    page = write(derive_model(robot), tmp_path / "r.html", states=1,
                  use_pinocchio=False).read_text(encoding="utf-8")
     assert "<script" not in page and "<img src=x" not in page and "<b>x" not in page
     assert "&lt;script&gt;" in page and "\u202e" not in page

@@ -10,7 +10,7 @@ import pytest
 
 from derive import TableError
 from derive.errors import TableWarning
-from derive.robot import MAX_JOINTS, parse_table
+from derive.tables.robot import MAX_JOINTS, parse_table
 
 GOOD = '''name = "arm"
 [[links]]

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from derive.evaluate import Evaluator, state_values
-from derive.lagrange import euler_lagrange
-from derive.numeric import NumericRobot
-from derive.robot import parse_table
+from derive.core.evaluate import Evaluator, state_values
+from derive.model import derive_model
+from derive.verify.numeric import NumericRobot
+from derive.tables.robot import parse_table
 from tests.conftest import rel
 
 
@@ -49,7 +49,7 @@ CASES = [(seed, conv, n) for seed, n in ((1, 3), (2, 5), (3, 6)) for conv in ("s
 def case(request):
     seed, conv, n = request.param
     robot = parse_table(random_table(seed, conv, n).encode(), f"random{seed}.toml", suffix=".toml")
-    return robot, euler_lagrange(robot), euler_lagrange(robot, mass="jacobian")
+    return robot, derive_model(robot), derive_model(robot, mass="jacobian")
 
 
 def _evaluator(model, x, v, a):
@@ -77,7 +77,7 @@ def test_three_formulations_agree(case):
 @pytest.mark.pinocchio
 def test_newton_euler_against_pinocchio(case):
     pin = pytest.importorskip("pinocchio")
-    from derive.pinocchio_model import build
+    from derive.verify.pinocchio_model import build
     robot, ne, _ = case
     num = NumericRobot(robot)
     pm, data, _ = build(robot, {})
@@ -100,7 +100,7 @@ def test_newton_euler_is_shorter_than_lagrange():
     from derive import load_robot
     from derive.export import _arguments, _trig_locals
     robot = load_robot("puma560")
-    model = euler_lagrange(robot)
+    model = derive_model(robot)
     args = _arguments(robot)
 
     def ops(expr):

@@ -9,9 +9,9 @@ import pytest
 
 from derive import load_robot
 from derive.export import generate, load
-from derive.lagrange import euler_lagrange
-from derive.numeric import NumericRobot
-from derive.robot import parse_table
+from derive.model import derive_model
+from derive.verify.numeric import NumericRobot
+from derive.tables.robot import parse_table
 from tests.conftest import rel, states
 from tests.test_newton_euler import random_table
 
@@ -32,7 +32,7 @@ def generated(tmp_path_factory):
     def get(name):
         if name not in cache:
             robot = _robot(name)
-            model = euler_lagrange(robot, regressor=True)
+            model = derive_model(robot, regressor=True)
             folder, _ = generate(robot, tmp_path_factory.mktemp(name), model=model, backend="numpy")
             cache[name] = robot, load(folder, backend="numpy")
         return cache[name]
@@ -68,7 +68,7 @@ def test_regressor_against_pinocchio(name, generated):
     pi_pin the same bodies' parameters in Pinocchio's joint frames and order
     [m, mc_x, mc_y, mc_z, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]."""
     pin = pytest.importorskip("pinocchio")
-    from derive.pinocchio_model import build
+    from derive.verify.pinocchio_model import build
     robot, gen = generated(name)
     pm, data, _ = build(robot, {})
     n = robot.n
@@ -89,7 +89,7 @@ def test_regressor_against_pinocchio(name, generated):
 
 
 def _body_placement(robot, i, pin):
-    from derive.pinocchio_model import _dh
+    from derive.verify.pinocchio_model import _dh
     num = NumericRobot(robot)
     a, alpha, d, theta = num.geometry[i]
     if not num.standard:

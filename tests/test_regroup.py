@@ -1,4 +1,4 @@
-"""Newton-Euler and CRBA in the joint frames on the regrouped parameters (derive.regroup):
+"""Newton-Euler and CRBA in the joint frames on the regrouped parameters (derive.dynamics.regroup):
 the same torques and M as the link-frame recursions on the original ones and as Pinocchio, for
 random parameters that need not be physical, and the regrouped values by hand."""
 
@@ -7,10 +7,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from derive import inertia, load_robot, newton_euler, regroup, symbols
-from derive.evaluate import Evaluator, state_values
-from derive.program import Program
-from derive.robot import parse_table
+from derive import load_robot, symbols
+from derive.core import inertia
+from derive.dynamics import newton_euler
+from derive.dynamics import regroup
+from derive.core.evaluate import Evaluator, state_values
+from derive.core.program import Program
+from derive.tables.robot import parse_table
 from tests.conftest import rel, states
 from tests.test_newton_euler import random_table
 
@@ -57,11 +60,11 @@ def test_generated_symbolic_tau_and_M_against_pinocchio(name, tmp_path):
     against Pinocchio's torque regressor times the same bodies in its joint frames."""
     pin = pytest.importorskip("pinocchio")
     from derive.export import generate, load
-    from derive.lagrange import euler_lagrange
-    from derive.pinocchio_model import build
+    from derive.model import derive_model
+    from derive.verify.pinocchio_model import build
     from tests.test_regressor import _body_placement
     robot = _robot(name)
-    folder, _ = generate(robot, tmp_path, model=euler_lagrange(robot, symbolic_inertia=True),
+    folder, _ = generate(robot, tmp_path, model=derive_model(robot, symbolic_inertia=True),
                          backend="numpy")
     gen = load(folder, backend="numpy")
     pm, data, _ = build(robot, {})

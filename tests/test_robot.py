@@ -8,7 +8,7 @@ import pytest
 import sympy as sp
 
 from derive import TableError, load_robot
-from derive.robot import parse_table, zoo_names
+from derive.tables.robot import parse_table, zoo_names
 
 GOOD = b"""
 name = "arm"

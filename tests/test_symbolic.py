@@ -8,8 +8,8 @@ import sympy as sp
 
 from derive import load_robot
 from derive import symbols as S
-from derive.calculus import Derivative
-from derive.lagrange import euler_lagrange
+from derive.core.calculus import Derivative
+from derive.model import derive_model
 from tests.conftest import REPO
 
 TABLE = REPO / "tests" / "data" / "planar2r_symbolic.toml"
@@ -31,7 +31,7 @@ def _zero(e):
 def test_planar2r_closed_form():
     robot = load_robot(TABLE)
     assert robot.params == ("g", "l1", "m1", "lc1", "I1", "l2", "m2", "lc2", "I2")
-    model = euler_lagrange(robot)
+    model = derive_model(robot)
     g, l1, m1, lc1, I1, l2, m2, lc2, I2 = sp.symbols("g l1 m1 lc1 I1 l2 m2 lc2 I2", real=True)
     (q1, q2), (qd1, qd2), _ = S.joint_symbols(2)
     M = sp.Matrix([
@@ -65,7 +65,7 @@ def test_chain_rule_derivative_matches_sympy_diff():
 def test_symbolic_table_generates_params_api(tmp_path):
     """A table with symbols gives functions taking `params`, matching the numpy reference."""
     from derive.export import generate, load
-    from derive.numeric import NumericRobot
+    from derive.verify.numeric import NumericRobot
     robot = load_robot(TABLE)
     folder, _ = generate(robot, tmp_path)
     gen = load(folder)
@@ -84,9 +84,9 @@ def test_symbolic_table_generates_params_api(tmp_path):
 def test_lecture_steps_for_the_planar_2r_arm():
     """`eomgen show --steps`: each step of the lecture's example against the closed form
     written out by hand (angles relative, gravity along -y0)."""
-    from derive.steps import steps
+    from derive.present.steps import steps
     robot = load_robot(TABLE)
-    model = euler_lagrange(robot)
+    model = derive_model(robot)
     g, l1, m1, lc1, I1, l2, m2, lc2, I2 = sp.symbols("g l1 m1 lc1 I1 l2 m2 lc2 I2", real=True)
     (q1, q2), (qd1, qd2), (qdd1, qdd2) = S.joint_symbols(2)
     s1, c1, s12, c12 = sp.sin(q1), sp.cos(q1), sp.sin(q1 + q2), sp.cos(q1 + q2)

@@ -7,17 +7,17 @@ import numpy as np
 import pytest
 
 from derive import TableError, inertia, load_robot
-from derive.evaluate import Evaluator, state_values
+from derive.core.evaluate import Evaluator, state_values
 from derive.export import generate, load
-from derive.lagrange import euler_lagrange
-from derive.robot import parse_table
+from derive.model import derive_model
+from derive.tables.robot import parse_table
 from tests.conftest import ZOO, rel, states
 
 
 @pytest.fixture(scope="module")
 def puma_symbolic(tmp_path_factory):
     robot = load_robot("puma560")
-    model = euler_lagrange(robot, symbolic_inertia=True)
+    model = derive_model(robot, symbolic_inertia=True)
     folder, _ = generate(robot, tmp_path_factory.mktemp("si"), model=model, backend="numpy")
     return robot, load(folder, backend="numpy")
 
@@ -84,7 +84,7 @@ mass = 1.0
 """
     robot = parse_table(table, "clash.toml", suffix=".toml")
     with pytest.raises(TableError, match="'m1' is also the name of an inertial parameter"):
-        euler_lagrange(robot, symbolic_inertia=True)
+        derive_model(robot, symbolic_inertia=True)
 
 
 def _slow(name):
@@ -97,7 +97,7 @@ def test_faster_path_gives_the_previous_numbers(name):
     (M from the link Jacobians, Mdot = sum_k qd_k dM/dq_k, tau in the Lagrange form),
     both evaluated from their symbolic programs."""
     robot = load_robot(name)
-    new, old = euler_lagrange(robot), euler_lagrange(robot, mass="jacobian")
+    new, old = derive_model(robot), derive_model(robot, mass="jacobian")
     q, qd, qdd = states(robot, count=2, seed=34)
     for x, v, a in zip(q, qd, qdd):
         values = state_values(robot.n, x, v, a)
@@ -115,8 +115,8 @@ def test_operation_goals_of_the_puma560():
     motors and friction included; with numeric parameters, fewer still."""
     from derive.export import lower_model
     robot = load_robot("puma560")
-    symbolic = lower_model(euler_lagrange(robot, symbolic_inertia=True))
-    numeric = lower_model(euler_lagrange(robot))
+    symbolic = lower_model(derive_model(robot, symbolic_inertia=True))
+    numeric = lower_model(derive_model(robot))
     assert symbolic["inverse_dynamics"].ops.total <= 700      # 662 when written
     assert symbolic["M"].ops.total <= 600                     # 505
     for f in ("M", "inverse_dynamics"):

@@ -50,13 +50,16 @@ class Planar3R:
     @classmethod
     def from_robot(cls, robot) -> "Planar3R":
         """The planar 3R arm of a DH table (3 revolute joints, alpha = d = 0)."""
-        from .numeric import NumericRobot
-        num = NumericRobot(robot)
-        a, alpha, d, _ = num.geometry.T
-        if robot.n != 3 or not num.revolute.all() or np.any(alpha != 0) or np.any(d != 0):
+        if robot.params:
+            raise ValueError(f"{robot.file}: a planar 3R arm needs a numeric table")
+        geometry = np.array([[float(x) for x in (link.a, link.alpha, link.d, link.theta)]
+                             for link in robot.links])
+        a, alpha, d, _ = geometry.T
+        if robot.n != 3 or not all(link.revolute for link in robot.links) \
+                or np.any(alpha != 0) or np.any(d != 0):
             raise ValueError(f"{robot.file}: not a planar 3R arm (expected 3 revolute joints "
                              "with alpha = 0 and d = 0)")
-        if np.any(num.geometry[:, 3] != 0):
+        if np.any(geometry[:, 3] != 0):
             raise ValueError(f"{robot.file}: planar 3R with theta offsets is not supported")
         return cls(a)
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .inertia import skew as cross_matrix
+from ..core.inertia import skew as cross_matrix
 
 __all__ = ["cross_matrix", "twist", "wrench", "inertia_dyad", "angular_velocity_dyad",
            "momentum", "newton_euler_residual", "power"]

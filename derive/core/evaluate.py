@@ -18,7 +18,7 @@ _FUNCS = {sp.sin: math.sin, sp.cos: math.cos, sp.Abs: abs}
 def state_values(n: int, q, qd, qdd) -> dict[sp.Symbol, float]:
     """Values of the joint symbols and trigonometric atoms of an n-joint model at the
     state (q, qd, qdd), each (n,); revolute or not, s_i = sin q_i and c_i = cos q_i."""
-    from . import symbols
+    from .. import symbols
     qs, qds, qdds = symbols.joint_symbols(n)
     s, c = symbols.trig_atoms(n)
     out: dict[sp.Symbol, float] = {}

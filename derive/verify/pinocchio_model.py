@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..tables.robot import Robot
 from .numeric import NumericRobot
-from .robot import Robot
 
 
 def _dh(a, alpha, d, theta):

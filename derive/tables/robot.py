@@ -2,7 +2,7 @@
 
 A table is TOML (primary) or JSON with the same keys; see README, "The table schema".
 Every value that may be numeric may instead be a string: an expression in the safe
-grammar of `derive.expr` (``"pi/2"``) or a symbol name (``"m2"``) that stays symbolic.
+grammar of `derive.tables.expr` (``"pi/2"``) or a symbol name (``"m2"``) that stays symbolic.
 Units are SI throughout: m, rad, kg, kg m^2, N m s/rad, N m.
 """
 
@@ -23,8 +23,8 @@ from typing import Any
 
 import sympy as sp
 
-from . import symbols
-from .errors import TableError, TableWarning, location
+from .. import symbols
+from ..errors import TableError, TableWarning, location
 from .expr import NAME_PATTERN, parse_expression
 
 ROBOT_NAME = re.compile(r"[a-z_][a-z0-9_]*\Z")
@@ -122,13 +122,13 @@ class Robot:
 
 def zoo_names() -> list[str]:
     """Names of the bundled robots."""
-    root = resources.files("derive") / "robots"
+    root = resources.files("derive.tables") / "robots"
     return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
 
 
 def zoo_path(name: str) -> Path:
     """The bundled table file of zoo robot `name`."""
-    return Path(str(resources.files("derive") / "robots" / f"{name}.toml"))
+    return Path(str(resources.files("derive.tables") / "robots" / f"{name}.toml"))
 
 
 def load_robot(source: str | Path) -> Robot:

@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import sympy as sp
 
-from . import symbols
-from .energy import power
-from .kinematics import com_position, point_jacobian
-from .lagrange import Model
+from .. import symbols
+from ..core.kinematics import com_position, point_jacobian
+from ..dynamics.energy import power
+from ..model import Model
 
 MAX_JOINTS = 3
 TERMS = ("M", "Mdot", "dTdq", "dVdq", "C", "tau")

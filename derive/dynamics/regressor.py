@@ -1,7 +1,7 @@
 """The inertial-parameter regressor and the base parameters, for identification.
 
 The joint torques are linear in the parameters: tau = Y(q, qd, qdd) pi. Per link i, pi
-holds the ten barycentric parameters of derive.inertia about the origin of frame {i},
+holds the ten barycentric parameters of derive.core.inertia about the origin of frame {i},
 in frame-{i} axes, in the order
 
     m_i, mx_i, my_i, mz_i, Ixx_i, Ixy_i, Ixz_i, Iyy_i, Iyz_i, Izz_i
@@ -27,12 +27,14 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from . import inertia, newton_euler, symbols
-from .calculus import Derivative
-from .errors import TableError
-from .evaluate import Evaluator, state_values
-from .program import Program
-from .robot import Robot
+from .. import symbols
+from ..core import inertia
+from ..core.calculus import Derivative
+from ..core.evaluate import Evaluator, state_values
+from ..core.program import Program
+from ..errors import TableError
+from ..tables.robot import Robot
+from . import newton_euler
 
 RANK_TOL = 1e-8          # |R_kk| / max |R_jj| below this: a dependent column
 STATES = 24              # random states stacked for the rank

@@ -11,12 +11,10 @@ Shapes: q, qd, qdd (n,); frames 4x4 in the base frame; Jacobians 6 x n, rows [om
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import sympy as sp
 
-from .robot import Robot
+from ..tables.robot import Robot
 
 
 def _number(e: sp.Expr, values: dict[sp.Symbol, float]) -> float:
@@ -202,44 +200,3 @@ class NumericRobot:
         """V = -sum_i m_i g . c_i (J), zero with every mass at the base origin."""
         c, _ = self._bodies(self.frames(q))
         return float(-sum(m * self.g @ ci for m, ci in zip(self.mass, c)))
-
-
-# A pivot of M (Gaussian elimination without pivoting, i.e. LDL^T) at most this fraction
-# of M's largest diagonal entry makes M singular: the generated forward_dynamics uses the
-# same rule in numpy and C.
-RCOND = 1e-12
-
-
-def pivot_ratio(M) -> float:
-    """min_k |d_k| / max_j |M_jj| over the pivots d_k of Gaussian elimination without
-    pivoting on M, stopping at the first pivot at or below RCOND (0 when the diagonal
-    is all zero; NaN when its diagonal holds NaN). M is singular when this is <= RCOND."""
-    A = np.array(M, dtype=float)
-    big = float(np.max(np.abs(np.diag(A))))
-    if math.isnan(big):
-        return math.nan
-    if not big > 0:
-        return 0.0
-    worst = math.inf
-    for k in range(A.shape[0]):
-        d = A[k, k]
-        worst = min(worst, abs(float(d)) / big)
-        if worst <= RCOND:
-            break
-        A[k + 1:, k + 1:] -= np.outer(A[k + 1:, k] / d, A[k, k + 1:])
-    return worst
-
-
-def singular(M: np.ndarray) -> bool:
-    """Whether the symmetric matrix M (n, n) is singular by the RCOND rule."""
-    return pivot_ratio(M) <= RCOND
-
-
-def singular_everywhere(robot: Robot, states: int = 3, seed: int = 0) -> bool:
-    """Whether M(q) of a numeric `robot` is singular at `states` seeded random q
-    (uniform in [-pi, pi] rad and [0, 1] m): a table that no forward_dynamics can use."""
-    num = NumericRobot(robot)
-    rng = np.random.default_rng(seed)
-    return all(singular(num.M(rng.uniform(-np.pi, np.pi, robot.n)
-                                  * np.where(num.revolute, 1.0, 1 / np.pi)))
-               for _ in range(states))

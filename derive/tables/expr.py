@@ -31,7 +31,7 @@ from typing import Callable
 
 import sympy as sp
 
-from .errors import TableError
+from ..errors import TableError
 
 MAX_LENGTH = 200
 MAX_DEPTH = 16

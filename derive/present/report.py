@@ -19,10 +19,10 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 
-from . import __version__
-from .export import check_file_target, escape_html, write_file
-from .lagrange import Model
-from .numeric import NumericRobot
+from .. import __version__
+from ..analysis.frames import Kinematics
+from ..export import check_file_target, escape_html, write_file
+from ..model import Model
 
 STYLE = """
 body { font-family: system-ui, sans-serif; max-width: 60rem; margin: 2rem auto; padding: 0 1rem;
@@ -46,11 +46,11 @@ def _table(header: list[str], rows: list[list[str]], left: int = 1) -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
-def _figure(num: NumericRobot, q: np.ndarray, title: str) -> str:
+def _figure(kin: Kinematics, q: np.ndarray, title: str) -> str:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    frames = num.frames(q)
+    frames = kin.frames(q)
     pts = np.array([F[:3, 3] for F in frames])
     fig = plt.figure(figsize=(4, 4))
     ax = fig.add_subplot(projection="3d")
@@ -94,13 +94,13 @@ def _timing(f, *args, number: int = 200) -> float:
 
 def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool = True) -> str:
     """The report page of `model` (numeric table), as HTML text."""
-    from .check import compare
-    from .export import BuildError, generate, load, lower_model
+    from ..verify.check import compare
+    from ..export import BuildError, generate, load, lower_model
     from .steps import MAX_JOINTS, readable
     robot = model.robot
     if robot.params:
         raise ValueError(f"{robot.file}: the report needs a numeric table; it has symbols")
-    num = NumericRobot(robot)
+    kin = Kinematics(robot)
     parts = [f"<h1>{escape_html(robot.name)}: equations of motion</h1>",
              f"<p>{robot.n} joints ({robot.joint_types}), {robot.convention} DH, from "
              f"<code>{escape_html(robot.file)}</code> (sha256 <code>{robot.digest[:16]}…</code>), "
@@ -118,8 +118,8 @@ def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool 
                       "com (m)", "inertia Ixx Iyy Izz Ixy Iyz Ixz"], rows, left=2)]
     rng = np.random.default_rng(seed)
     q_random = rng.uniform(-1, 1, robot.n)
-    parts += ["<h2>The arm</h2>", _figure(num, np.zeros(robot.n), "q = 0"),
-              _figure(num, q_random, "q = " + ", ".join(f"{x:.2f}" for x in q_random))]
+    parts += ["<h2>The arm</h2>", _figure(kin, np.zeros(robot.n), "q = 0"),
+              _figure(kin, q_random, "q = " + ", ".join(f"{x:.2f}" for x in q_random))]
     if robot.n <= MAX_JOINTS:
         parts += ["<h2>Symbolic terms</h2>",
                   "<p>In sin and cos of the joint angles q (rad), SI units.</p>",

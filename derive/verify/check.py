@@ -2,7 +2,7 @@
 
 At seeded random states inside the joint limits, each generated function is compared
 with (a) the symbolic expressions it came from, evaluated directly, (b) the plain numpy
-reference of derive.numeric (CRBA, RNEA, numeric frames) or central finite differences
+reference of derive.verify.numeric (CRBA, RNEA, numeric frames) or central finite differences
 of it, and (c) Pinocchio when it is installed. Each row of the table is the largest
 error of a quantity against a reference over all the states.
 
@@ -57,9 +57,10 @@ from types import ModuleType
 import numpy as np
 import sympy as sp
 
-from .evaluate import Evaluator, state_values
-from .lagrange import Model
-from .numeric import RCOND, NumericRobot, pivot_ratio   # RCOND: the generated code's rule
+from ..core.evaluate import Evaluator, state_values
+from ..core.pivots import RCOND, pivot_ratio   # the generated forward_dynamics' rule
+from ..model import Model
+from .numeric import NumericRobot
 
 TOLERANCE = 1e-10        # against exact references
 FD_TOLERANCE = 1e-6      # against central finite differences

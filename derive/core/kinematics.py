@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from . import symbols
+from .. import symbols
+from ..tables.robot import Link, Robot
 from .program import Program
-from .robot import Link, Robot
 
 
 @dataclass(frozen=True)

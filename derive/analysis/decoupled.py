@@ -14,7 +14,7 @@ with the wrench [n; f] acting at C (n its moment about C). Twists and wrenches g
 another point P of the last link (`point`, e.g. the tool/flange origin with d6 != 0) are
 carried to C: cdot = pdot + omega x (c - p), and back n_P = n_C + (c - p) x f.
 
-Numbers come from derive.numeric (numpy frames), not from the symbolic derivation.
+Numbers come from derive.analysis.frames (the symbolic chain, evaluated).
 """
 
 from __future__ import annotations
@@ -23,8 +23,8 @@ import itertools
 
 import numpy as np
 
-from .numeric import NumericRobot
-from .robot import Robot
+from .frames import Kinematics
+from ..tables.robot import Robot
 
 # Lines closer than this (relative to the arm's size) intersect.
 INTERSECT_TOL = 1e-9
@@ -51,16 +51,16 @@ class DecoupledArm:
         if robot.n != 6:
             raise NotDecoupledError(f"{robot.file}: a decoupled arm has 6 joints, this one {robot.n}")
         self.robot = robot
-        self.num = NumericRobot(robot, params)
-        wrist = [j for j in (3, 4, 5) if not self.num.revolute[j]]
+        self.kin = Kinematics(robot, params)
+        wrist = [j for j in (3, 4, 5) if not self.kin.revolute[j]]
         if wrist:
             raise NotDecoupledError(f"{robot.file}: joint {wrist[0] + 1} is prismatic; the wrist "
                                     "joints 4-6 of a decoupled arm are revolute")
-        scale = max(1.0, float(np.abs(self.num.geometry[:, [0, 2]]).sum()))
+        scale = max(1.0, float(np.abs(self.kin.geometry[:, [0, 2]]).sum()))
         self.scale = scale
         rng = np.random.default_rng(0)
         for q in (np.zeros(6), *rng.uniform(-np.pi, np.pi, (3, 6))):
-            axes = self.num.axes(self.num.frames(q))
+            axes = self.kin.axes(q)
             for j, k in itertools.combinations((3, 4, 5), 2):
                 dist = _line_distance(*axes[j], *axes[k])
                 if dist > INTERSECT_TOL * scale:
@@ -72,7 +72,7 @@ class DecoupledArm:
     def wrist_center(self, q) -> np.ndarray:
         """The point C where the axes of joints 4, 5, 6 meet (3,), base frame: the least-
         squares point of the three lines."""
-        axes = self.num.axes(self.num.frames(np.asarray(q, float)))[3:]
+        axes = self.kin.axes(np.asarray(q, float))[3:]
         A = sum(np.eye(3) - np.outer(e, e) for e, _ in axes)
         b = sum((np.eye(3) - np.outer(e, e)) @ o for e, o in axes)
         return np.linalg.solve(A, b)
@@ -80,11 +80,10 @@ class DecoupledArm:
     def jacobian(self, q) -> np.ndarray:
         """The 6x6 Jacobian for the twist [omega; cdot] of the wrist centre."""
         q = np.asarray(q, float)
-        F = self.num.frames(q)
         c = self.wrist_center(q)
         J = np.zeros((6, 6))
-        for j, (e, o) in enumerate(self.num.axes(F)):
-            if self.num.revolute[j]:
+        for j, (e, o) in enumerate(self.kin.axes(q)):
+            if self.kin.revolute[j]:
                 J[:3, j], J[3:, j] = e, np.cross(e, c - o)
             else:
                 J[3:, j] = e
@@ -101,7 +100,7 @@ class DecoupledArm:
         if isinstance(point, str):
             if point != "tool":
                 raise ValueError(f"point: expected 'tool', None or a 3-vector, got {point!r}")
-            point = self.num.fk(np.asarray(q, float))[:3, 3]
+            point = self.kin.fk(np.asarray(q, float))[:3, 3]
         return self.wrist_center(q) - np.asarray(point, float)
 
     def joint_rates(self, q, twist, point=None) -> np.ndarray:

@@ -1,0 +1,114 @@
+"""The Euler-Lagrange terms of a serial manipulator.
+
+    tau = M(q) qdd + Mdot qd - dT/dq + dV/dq + tau_friction
+        = M(q) qdd + C(q, qd) qd + g(q) + tau_friction
+
+Derivatives are taken with the memoized chain-rule operator of derive.core.calculus on
+the shared graph of M, never on expanded expressions and never with `simplify`:
+  dM/dq_k  once per joint; Mdot = d/dt M in forward mode along the motion (the same
+  value as sum_k qd_k dM/dq_k, in fewer operations); (dT/dq)_k = 1/2 qd^T dM/dq_k qd;
+  C_kj = sum_i Gamma_ijk qd_i with the Christoffel symbols
+  Gamma_ijk = 1/2 (dM_kj/dq_i + dM_ki/dq_j - dM_ij/dq_k),
+so that Mdot - 2C is skew-symmetric and C qd = Mdot qd - dT/dq.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from .. import symbols
+from ..core.calculus import Derivative
+from ..core.kinematics import Chain
+from ..core.program import Program
+from ..tables.robot import Robot
+from .energy import mass_matrix, potential_energy
+
+
+def partials(robot: Robot, program: Program) -> list[Derivative]:
+    """d/dq_k for each joint, acting on expressions in the trigonometric atoms and the
+    intermediates of `program` (derivatives named <symbol>_q<k>)."""
+    q, _, _ = symbols.joint_symbols(robot.n)
+    s, c = symbols.trig_atoms(robot.n)
+    return [Derivative({s[k]: c[k], c[k]: -s[k]} if link.revolute else {q[k]: sp.S.One},
+                       program, f"q{k + 1}")
+            for k, link in enumerate(robot.links)]
+
+
+def time_derivative(robot: Robot, program: Program) -> Derivative:
+    """d/dt along the motion, acting on expressions in q (prismatic), s, c and the
+    intermediates of `program` (derivatives named <symbol>_t)."""
+    q, qd, _ = symbols.joint_symbols(robot.n)
+    s, c = symbols.trig_atoms(robot.n)
+    rules = {}
+    for k, link in enumerate(robot.links):
+        if link.revolute:
+            rules[s[k]] = c[k] * qd[k]
+            rules[c[k]] = -s[k] * qd[k]
+        else:
+            rules[q[k]] = qd[k]
+    return Derivative(rules, program, "t")
+
+
+def friction(robot: Robot) -> sp.Matrix:
+    """Joint friction torque, (n, 1): G^2 B qd + |G| Tc(sign qd), Tc = Tc+ for qd > 0,
+    Tc- for qd < 0, 0 at rest (the Robotics Toolbox's model, referred to the joint)."""
+    _, qd, _ = symbols.joint_symbols(robot.n)
+    out = []
+    for v, link in zip(qd, robot.links):
+        G = link.gear_ratio
+        tp, tn = link.coulomb
+        f = G ** 2 * link.viscous * v
+        if tp != 0 or tn != 0:    # |G| inside the branches: no multiplication at run time
+            g = sp.Abs(G)
+            f += sp.Piecewise((g * tp, v > 0), (g * tn, v < 0), (0, True))
+        out.append(f)
+    return sp.Matrix(out)
+
+
+@dataclass(frozen=True)
+class Terms:
+    """The Euler-Lagrange terms of a given M: the operators d/dq_k (`dq`) and d/dt
+    (`ddt`), Mdot, C (n, n), dTdq, dVdq (n, 1) and V."""
+
+    dq: list[Derivative]
+    ddt: Derivative
+    Mdot: sp.Matrix
+    dTdq: sp.Matrix
+    V: sp.Expr
+    dVdq: sp.Matrix
+    C: sp.Matrix
+
+
+def terms(robot: Robot, ch: Chain, program: Program, M: sp.Matrix, bodies) -> Terms:
+    """Mdot, dT/dq, V, dV/dq and the Christoffel C of M (n, n), by the rules above;
+    `bodies` are the links' inertias (derive.core.inertia) for V."""
+    n = robot.n
+    _, qd, _ = symbols.joint_symbols(n)
+    dq = partials(robot, program)
+    dM = [d.matrix(M) for d in dq]
+    ddt = time_derivative(robot, program)
+    Mdot = ddt.matrix(M)   # forward mode along the motion: cheaper than sum_k qd_k dM/dq_k
+    v = sp.Matrix(qd)
+    dTdq = sp.Matrix([(v.T * dM[k] * v)[0, 0] / 2 for k in range(n)])
+    V = potential_energy(ch, bodies)
+    dVdq = sp.Matrix([d(V) for d in dq])
+    C = sp.zeros(n, n)
+    for k in range(n):
+        for j in range(n):
+            C[k, j] = sp.Add(*[(dM[i][k, j] + dM[j][k, i] - dM[k][i, j]) * qd[i]
+                               for i in range(n)]) / 2
+    return Terms(dq, ddt, Mdot, dTdq, V, dVdq, C)
+
+
+def lagrange_form(robot: Robot, ch: Chain, dq: list[Derivative], ddt: Derivative,
+                  dVdq: sp.Matrix, fr: sp.Matrix):
+    """(M, tau(qdd = 0), tau) in the Lagrange form with M from the link Jacobians."""
+    n = robot.n
+    _, qd, qdd = symbols.joint_symbols(n)
+    v = sp.Matrix(qd)
+    ML = mass_matrix(ch, name="_ML")
+    dTdq = sp.Matrix([(v.T * d.matrix(ML) * v)[0, 0] / 2 for d in dq])
+    nonlinear = ddt.matrix(ML) * v - dTdq + dVdq + fr
+    return ML, nonlinear, ML * sp.Matrix(qdd) + nonlinear

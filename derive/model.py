@@ -1,0 +1,196 @@
+"""The one entry to every formulation: a Robot becomes a Model of symbolic quantities.
+
+`derive_model(robot, method=...)` builds the frames and Jacobians (derive.core), the
+mass matrix by composite rigid bodies, the Euler-Lagrange terms (derive.dynamics.lagrange),
+recursive Newton-Euler (derive.dynamics.newton_euler) and, as `method` asks, M and tau
+by Euler-Lagrange or the natural orthogonal complement (derive.dynamics.noc); the
+regressor (derive.dynamics.regressor) when asked. Every later stage (export, verify,
+analysis, present) reads a Model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from . import symbols
+from .core import inertia
+from .core.calculus import Derivative
+from .core.evaluate import Evaluator, state_values
+from .core.kinematics import Chain, chain, fk, jacobian
+from .core.pivots import singular
+from .core.program import Program
+from .dynamics import lagrange, newton_euler, regroup
+from .dynamics.energy import kinetic_energy, mass_matrix
+from .tables.robot import Robot
+
+
+@dataclass(frozen=True)
+class Model:
+    """Every symbolic quantity of a robot, in the atoms q, qd, qdd, s, c and params.
+
+    fk (4, 4) pose of frame {n} in {0}; jacobian, jacobian_dot (6, n), rows [omega; v],
+    base axes; M, Mdot, C (n, n) joint space; dTdq, dVdq, friction, tau (n, 1); T, V scalars.
+    rnea_tau, rnea_nonlinear (n, 1): the same tau and tau(qdd = 0) by recursive
+    Newton-Euler (derive.dynamics.newton_euler) in the joint frames, on the regrouped
+    parameters with symbolic inertia (derive.dynamics.regroup), motors and friction included: fewer
+    operations.
+    eom_M, eom_nonlinear, eom_tau: M, tau(qdd = 0) and tau as written by `method`
+    (METHODS), which the generated M, nonlinear_effects and inverse_dynamics compute.
+    """
+
+    robot: Robot
+    chain: Chain
+    program: Program
+    fk: sp.Matrix
+    jacobian: sp.Matrix
+    jacobian_dot: sp.Matrix
+    M: sp.Matrix
+    Mdot: sp.Matrix
+    dTdq: sp.Matrix
+    dVdq: sp.Matrix
+    C: sp.Matrix
+    friction: sp.Matrix
+    T: sp.Expr
+    V: sp.Expr
+    rnea_tau: sp.Matrix
+    rnea_nonlinear: sp.Matrix
+    param_symbols: tuple[sp.Symbol, ...] = ()
+    method: str = "newton-euler"
+    eom_M: sp.Matrix | None = None
+    eom_nonlinear: sp.Matrix | None = None
+    eom_tau: sp.Matrix | None = None
+    noc: object = None   # derive.dynamics.noc.NOC with method "noc": T, Tdot, the dyads, C
+    regressor: object = None   # derive.dynamics.regressor.Regressor when asked for
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        """The names of the generated functions' `params`, in order: the table's
+        symbols, then (with symbolic inertia) m1, mx1, ..., Izz1, m2, ..."""
+        return tuple(s.name for s in self.param_symbols)
+
+    @property
+    def nonlinear_effects(self) -> sp.Matrix:
+        """tau at qdd = 0: Mdot qd - dT/dq + dV/dq + friction, (n, 1)."""
+        qd = sp.Matrix(symbols.joint_symbols(self.robot.n)[1])
+        return self.Mdot * qd - self.dTdq + self.dVdq + self.friction
+
+    @property
+    def tau(self) -> sp.Matrix:
+        """Inverse dynamics, (n, 1)."""
+        qdd = sp.Matrix(symbols.joint_symbols(self.robot.n)[2])
+        return self.M * qdd + self.nonlinear_effects
+
+
+
+METHODS = ("newton-euler", "lagrange", "noc")
+
+
+def derive_model(robot: Robot, method: str = "newton-euler", *, symbolic_inertia: bool = False,
+                 regressor: bool = False, mass: str = "crba", progress=None) -> Model:
+    """Derive every quantity of `Model` for `robot`.
+
+    method: how the generated M, nonlinear_effects and inverse_dynamics are written:
+      "newton-euler" (the default, fewest operations): CRBA M, recursive Newton-Euler;
+      "lagrange": M from the link Jacobians, tau = M qdd + Mdot qd - dT/dq + dV/dq + f;
+      "noc": the natural orthogonal complement (derive.dynamics.noc), M = T^T MM T,
+             tau = M qdd + T^T (MM Tdot + WW MM T) qd - gamma + f.
+    All three give the same numbers (tested); the other terms do not depend on it.
+    mass: "crba" builds M by composite rigid bodies in the joint frames
+    (derive.dynamics.regroup; fewest operations), "jacobian" from the base-frame link
+    Jacobians (derive.dynamics.energy); both are tested equal.
+    symbolic_inertia: the ten inertial parameters of each link become symbols
+    (derive.core.inertia), appended to the table's in `Model.param_symbols`; needs "crba".
+    progress: called with a short stage name as each stage ends.
+    regressor: also derive the inertial-parameter regressor and the base parameters
+    (derive.dynamics.regressor), for a numeric table.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+    if symbolic_inertia and method != "newton-euler":
+        raise ValueError(f"method {method!r}: symbolic inertia needs method 'newton-euler'")
+    progress = progress or (lambda stage: None)
+    n = robot.n
+    _, qd, qdd = symbols.joint_symbols(n)
+    program = Program()
+    ch = chain(robot, program)
+    params = robot.param_symbols
+    if symbolic_inertia:
+        bodies, extra = inertia.symbolic(robot)
+        params = params + extra
+    else:
+        bodies = inertia.numeric(robot)
+    progress("frames")
+    # CRBA and Newton-Euler run in the joint frames (derive.dynamics.regroup), with symbolic
+    # inertia on the regrouped parameters: the same M and tau in fewer operations
+    jrobot = regroup.joint_frame_robot(robot)
+    if symbolic_inertia:
+        jbodies = regroup.regroup(robot, bodies, program)
+    else:
+        jbodies = regroup.numeric_in_joint_frames(robot, bodies)
+    if mass == "crba":
+        M = newton_euler.crba(jrobot, program, jbodies)
+    elif mass == "jacobian" and not symbolic_inertia:
+        M = mass_matrix(ch)
+    else:
+        raise ValueError(f"mass: expected 'crba' or 'jacobian' (numeric inertia only), got {mass!r}")
+    progress("M")
+    el = lagrange.terms(robot, ch, program, M, bodies)
+    progress("Mdot, dT/dq, dV/dq, C")
+    J = jacobian(ch)
+    Jdot = el.ddt.matrix(J)
+    fr = lagrange.friction(robot)
+    w = newton_euler.velocities(robot, program)
+    motors = sp.Matrix([link.motor_inertia * link.gear_ratio ** 2 * a
+                        for link, a in zip(robot.links, qdd)])
+    wj = w if jrobot is robot else newton_euler.velocities(jrobot, program, "_wJ")
+    rnea_tau = newton_euler.rnea(jrobot, program, wj, qdd, "id", jbodies) + motors + fr
+    rnea_nonlinear = newton_euler.rnea(jrobot, program, wj, [0] * n, "h", jbodies) + fr
+    progress("Newton-Euler")
+    if method == "newton-euler":
+        eom = (M, rnea_nonlinear, rnea_tau, None)
+    elif method == "lagrange":
+        eom = (*lagrange.lagrange_form(robot, ch, el.dq, el.ddt, el.dVdq, fr), None)
+    else:
+        eom = _noc_terms(robot, ch, el.ddt, fr)
+    progress(f"M and tau by {method}")
+    reg = None
+    if regressor:
+        from .dynamics.regressor import regressor as derive_regressor
+        reg = derive_regressor(robot, program, w)
+        progress("regressor and base parameters")
+    return Model(robot=robot, chain=ch, program=program, fk=fk(ch), jacobian=J, jacobian_dot=Jdot, M=M,
+                 Mdot=el.Mdot, dTdq=el.dTdq, dVdq=el.dVdq, C=el.C, friction=fr,
+                 T=kinetic_energy(M, qd), V=el.V, rnea_tau=rnea_tau, rnea_nonlinear=rnea_nonlinear,
+                 param_symbols=params, method=method, eom_M=eom[0], eom_nonlinear=eom[1],
+                 eom_tau=eom[2], noc=eom[3], regressor=reg)
+
+
+def _noc_terms(robot: Robot, ch: Chain, ddt: Derivative, fr: sp.Matrix):
+    """(M, tau(qdd = 0), tau, the NOC) by the natural orthogonal complement
+    (derive.dynamics.noc)."""
+    from .dynamics.noc import natural_orthogonal_complement
+    _, _, qdd = symbols.joint_symbols(robot.n)
+    noc = natural_orthogonal_complement(ch, ddt)
+    nonlinear = noc.Cqd - noc.gamma + fr      # delta = -friction
+    return noc.M, nonlinear, noc.M * sp.Matrix(qdd) + nonlinear, noc
+
+
+def singular_everywhere(model: Model, states: int = 3, seed: int = 0) -> bool:
+    """Whether the numeric model's M(q) is singular (derive.core.pivots) at `states`
+    seeded random q (uniform in [-pi, pi] rad and [0, 1] m): a table whose
+    forward_dynamics cannot be used. False for a model with parameters."""
+    import numpy as np
+    if model.param_symbols:
+        return False
+    robot = model.robot
+    rng = np.random.default_rng(seed)
+    zeros = np.zeros(robot.n)
+    for _ in range(states):
+        q = [rng.uniform(-np.pi, np.pi) if link.revolute else rng.uniform(0.0, 1.0)
+             for link in robot.links]
+        ev = Evaluator(state_values(robot.n, q, zeros, zeros), model.program.definitions)
+        if not singular(ev.matrix(model.eom_M)):
+            return False
+    return True

@@ -181,6 +181,21 @@ def manifest_meta(model: Model) -> dict:
             "method": model.method, "regressor": model.regressor is not None}
 
 
+def compile_model(model: Model, backend: str = "auto", *, outdir=None, cache=None):
+    """The generated functions of `model` as a module, in one call (no folder to manage):
+    emitted into `outdir`/<name> when given (kept), else into a temporary folder that is
+    removed once the module is loaded, then loaded with `backend` ("auto", "c" or
+    "numpy", as codegen.load; C builds go to the build cache)."""
+    import tempfile
+    kind = "numpy" if backend == "numpy" else "all"
+    if outdir is not None:
+        folder, _ = generate(model.robot, outdir, model=model, backend=kind)
+        return codegen.load(folder, backend=backend, cache=cache)
+    with tempfile.TemporaryDirectory(prefix="eomgen-compile-") as tmp:
+        folder, _ = generate(model.robot, tmp, model=model, backend=kind)
+        return codegen.load(folder, backend=backend, cache=cache)
+
+
 def generate(robot: Robot, outdir: str | os.PathLike = "generated", *, force: bool = False,
              model: Model | None = None, backend: str = "all"):
     """Derive (unless `model` is given), emit and write robot's module to outdir/<name>:

@@ -147,6 +147,21 @@ def load_robot(source: str | Path) -> Robot:
     return parse_table(raw, path.name, suffix=path.suffix.lower(), display=str(source))
 
 
+def robot_from_dict(data: dict[str, Any] | None = None, /, **fields: Any) -> Robot:
+    """A Robot from a table given as a dict (the keys of a TOML table) or as keyword
+    arguments, e.g. ``robot_from_dict(name="arm", links=[{"joint": "R", "a": 1, ...}])``.
+
+    The table goes through the same validation as a file: it is written as JSON (its
+    sha256 is the robot's digest, its file name "<dict>") and parsed as one."""
+    table = {**(data or {}), **fields}
+    try:
+        raw = json.dumps(table, sort_keys=True, allow_nan=True).encode()
+    except (TypeError, ValueError) as exc:
+        raise TableError(f"not a table of numbers, strings, lists and dicts: {exc}",
+                         file="<dict>") from None
+    return parse_table(raw, "<dict>", suffix=".json")
+
+
 def read_table_file(path: Path, display: str) -> bytes:
     """The bytes of a regular file of at most MAX_TABLE_BYTES, or a TableError.
 

@@ -1,0 +1,71 @@
+"""The Python API for notebooks, without the CLI (README, "Python API"): a robot from a
+dict or keywords, derive_model, terms as SymPy matrices, compile_model."""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import derive
+from derive import TableError, compile_model, derive_model, load_robot, robot_from_dict
+
+PENDULUM = dict(name="pendulum", gravity=[0.0, -9.81, 0.0],
+                links=[dict(joint="revolute", a=0.5, alpha=0.0, d=0.0, mass=2.0)])
+
+
+def test_a_dict_and_keywords_give_the_table_a_file_gives(tmp_path):
+    path = tmp_path / "pendulum.toml"
+    path.write_text('name = "pendulum"\ngravity = [0.0, -9.81, 0.0]\n[[links]]\n'
+                    'joint = "revolute"\na = 0.5\nalpha = 0.0\nd = 0.0\nmass = 2.0\n')
+    from_file = load_robot(path)
+    for robot in (robot_from_dict(PENDULUM), robot_from_dict(**PENDULUM),
+                  robot_from_dict({"name": "other"}, **{k: v for k, v in PENDULUM.items()
+                                                        if k != "name"}, name="pendulum")):
+        assert (robot.links, robot.gravity, robot.name) == (from_file.links, from_file.gravity,
+                                                            from_file.name)
+        assert robot.file == "<dict>"
+
+
+def test_a_bad_dict_is_a_located_table_error():
+    bad = dict(PENDULUM, links=[dict(PENDULUM["links"][0], mass=-1.0)])
+    with pytest.raises(TableError, match=r"^<dict>: link 1, field 'mass': expected a mass"):
+        robot_from_dict(bad)
+    with pytest.raises(TableError, match="^<dict>: not a table"):
+        robot_from_dict(dict(PENDULUM, source=object()))
+
+
+def test_terms_are_sympy_matrices_with_the_closed_form():
+    model = derive_model(robot_from_dict(PENDULUM))
+    c1 = sp.Symbol("c1", real=True)
+    assert sp.simplify(model.M[0, 0] - 0.5) == 0                  # m l^2
+    assert sp.simplify(model.dVdq[0, 0] - 9.81 * c1) == 0         # m g l cos q
+    assert isinstance(model.tau, sp.MatrixBase) and model.tau.shape == (1, 1)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "auto"])
+def test_compile_model_returns_the_functions_and_leaves_no_folder(backend):
+    before = set(Path(tempfile.gettempdir()).glob("eomgen-compile-*"))
+    pend = compile_model(derive_model(robot_from_dict(PENDULUM)), backend=backend)
+    q = np.array([0.3])
+    assert np.allclose(pend.M(q), [[0.5]], rtol=1e-15, atol=0)
+    assert np.allclose(pend.gravity(q), [9.81 * np.cos(0.3)], rtol=1e-15, atol=0)
+    assert set(Path(tempfile.gettempdir()).glob("eomgen-compile-*")) == before
+
+
+def test_compile_model_into_a_folder_matches_the_committed_module(tmp_path, zoo_module):
+    robot = load_robot("planar2r")
+    mod = compile_model(derive_model(robot), backend="numpy", outdir=tmp_path)
+    assert (tmp_path / "planar2r" / "manifest.json").is_file()
+    q, qd, qdd = np.array([0.3, -0.7]), np.array([0.2, 0.5]), np.array([1.0, -2.0])
+    ref = zoo_module("planar2r")
+    assert np.array_equal(mod.inverse_dynamics(q, qd, qdd), ref.inverse_dynamics(q, qd, qdd))
+
+
+def test_the_package_exports_what_a_user_needs():
+    for name in ("load_robot", "robot_from_dict", "derive_model", "compile_model", "Model",
+                 "Robot", "TableError"):
+        assert getattr(derive, name).__doc__, name

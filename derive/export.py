@@ -185,8 +185,13 @@ def compile_model(model: Model, backend: str = "auto", *, outdir=None, cache=Non
     """The generated functions of `model` as a module, in one call (no folder to manage):
     emitted into `outdir`/<name> when given (kept), else into a temporary folder that is
     removed once the module is loaded, then loaded with `backend` ("auto", "c" or
-    "numpy", as codegen.load; C builds go to the build cache)."""
+    "numpy", as codegen.load; C builds go to the build cache). From a temporary folder
+    the numpy module's source is gone once loaded (tracebacks show no lines): give
+    `outdir` to keep it."""
     import tempfile
+    if backend not in codegen.LOAD_BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}: expected one of "
+                         f"{', '.join(codegen.LOAD_BACKENDS)}")
     kind = "numpy" if backend == "numpy" else "all"
     if outdir is not None:
         folder, _ = generate(model.robot, outdir, model=model, backend=kind)

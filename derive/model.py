@@ -137,6 +137,7 @@ def derive_model(robot: Robot, method: str = "newton-euler", *, symbolic_inertia
         raise ValueError(f"mass: expected 'crba' or 'jacobian' (numeric inertia only), got {mass!r}")
     progress("M")
     el = lagrange.terms(robot, ch, program, M, bodies)
+    progress("dM/dq")
     progress("Mdot, dT/dq, dV/dq, C")
     J = jacobian(ch)
     Jdot = el.ddt.matrix(J)

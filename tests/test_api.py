@@ -69,3 +69,17 @@ def test_the_package_exports_what_a_user_needs():
     for name in ("load_robot", "robot_from_dict", "derive_model", "compile_model", "Model",
                  "Robot", "TableError"):
         assert getattr(derive, name).__doc__, name
+
+
+def test_robot_from_dict_takes_numpy_numbers_and_refuses_other_things():
+    links = [dict(PENDULUM["links"][0], a=np.float64(0.5), mass=np.int64(2))]
+    robot = robot_from_dict(dict(PENDULUM, links=links, gravity=np.array([0.0, -9.81, 0.0])))
+    assert robot.links == robot_from_dict(PENDULUM).links
+    with pytest.raises(TableError, match="^<dict>: expected a dict of table fields, got str"):
+        robot_from_dict("puma560")
+
+
+def test_compile_model_refuses_an_unknown_backend_before_any_work(tmp_path):
+    with pytest.raises(ValueError, match="unknown backend 'fortran'"):
+        compile_model(derive_model(robot_from_dict(PENDULUM)), backend="fortran", outdir=tmp_path)
+    assert list(tmp_path.iterdir()) == []

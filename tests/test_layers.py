@@ -19,6 +19,7 @@ ROOT = Path(__file__).resolve().parent.parent
 STAGES = {
     "errors": 0, "symbols": 0, "tables": 1, "core": 2, "dynamics": 3, "model": 4,
     "export": 5, "verify": 5, "analysis": 5, "present": 6, "cli": 7, "__main__": 8,
+    "__init__": 8,       # derive itself, which re-exports from export and model
 }
 SIDEWAYS_FORBIDDEN = {"export", "verify", "analysis"}
 
@@ -32,7 +33,7 @@ def imports(path: Path, text: str) -> list[tuple[str, ...]]:
     """Every derive module that `text` (the source of `path`) imports, as absolute
     names split at the dots, including imports inside functions."""
     module = ("derive",) + path.relative_to(ROOT / "derive").with_suffix("").parts
-    package = module if path.name == "__init__.py" else module[:-1]
+    package = module[:-1]                 # a package's __init__ is named <package>.__init__
     out = []
     for node in ast.walk(ast.parse(text)):
         if isinstance(node, ast.ImportFrom):
@@ -57,8 +58,10 @@ def violations(path: Path, text: str | None = None) -> list[str]:
     out = []
     for target in imports(path, text if text is not None else path.read_text(encoding="utf-8")):
         there = stage_of(target)
-        if there in ("__init__", "__version__"):
+        if there == "__version__":
             continue
+        if there not in STAGES:               # a name the package re-exports (derive_model):
+            there = "__init__"                # derive/__init__ imports the later stages
         if STAGES[there] > STAGES[here] or (
                 here != there and here in SIDEWAYS_FORBIDDEN and there in SIDEWAYS_FORBIDDEN):
             out.append(f"{path.relative_to(ROOT)} ({here}) imports {'.'.join(target)} ({there})")
@@ -93,6 +96,8 @@ def test_codegen_knows_nothing_of_derive():
     ("core/kinematics.py", "    from ..dynamics import energy"),  # upward, in a function
     ("export.py", "from .verify.numeric import NumericRobot"),   # sideways
     ("tables/robot.py", "import derive.core.inertia"),            # absolute, upward
+    ("core/__init__.py", "from ..model import Model"),           # from a package's __init__
+    ("dynamics/noc.py", "from .. import derive_model"),          # through the package
 ])
 def test_the_checker_catches_a_wrong_arrow(where, line):
     path = ROOT / "derive" / where

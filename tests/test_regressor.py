@@ -79,7 +79,7 @@ def test_regressor_against_pinocchio(name, generated):
     for i in range(n):
         m, mx, my, mz, xx, xy, xz, yy, yz, zz = pi[10 * i: 10 * i + 10]
         body = pin.Inertia.FromDynamicParameters(np.array([m, mx, my, mz, xx, xy, yy, xz, yz, zz]))
-        # the DH frame {i} within Pinocchio's joint i (see derive/pinocchio_model.py)
+        # the DH frame {i} within Pinocchio's joint i (see derive/verify/pinocchio_model.py)
         placement = _body_placement(robot, i, pin)
         pi_pin.append(body.se3Action(placement).toDynamicParameters())
     pi_pin = np.concatenate(pi_pin)

@@ -153,13 +153,23 @@ def robot_from_dict(data: dict[str, Any] | None = None, /, **fields: Any) -> Rob
 
     The table goes through the same validation as a file: it is written as JSON (its
     sha256 is the robot's digest, its file name "<dict>") and parsed as one."""
+    if data is not None and not isinstance(data, dict):
+        raise TableError(f"expected a dict of table fields, got {type(data).__name__}",
+                         file="<dict>")
     table = {**(data or {}), **fields}
     try:
-        raw = json.dumps(table, sort_keys=True, allow_nan=True).encode()
+        raw = json.dumps(table, sort_keys=True, allow_nan=True, default=_plain).encode()
     except (TypeError, ValueError) as exc:
         raise TableError(f"not a table of numbers, strings, lists and dicts: {exc}",
                          file="<dict>") from None
     return parse_table(raw, "<dict>", suffix=".json")
+
+
+def _plain(value: Any) -> Any:
+    """numpy's scalars and arrays as the numbers and lists of a table."""
+    if hasattr(value, "tolist") and type(value).__module__ == "numpy":
+        return value.tolist()
+    raise TypeError(f"{type(value).__name__} {value!r}")
 
 
 def read_table_file(path: Path, display: str) -> bytes:

@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from derive import TableError, inertia, load_robot
+from derive import TableError, load_robot
+from derive.core import inertia
 from derive.core.evaluate import Evaluator, state_values
 from derive.export import generate, load
 from derive.model import derive_model

@@ -235,6 +235,14 @@ def test_deep_nesting_is_refused():
         assert "nested" in bounded(lambda: parse_table(raw, "t" + suffix, suffix=suffix))
 
 
+def test_brackets_in_strings_and_comments_do_not_count_as_nesting():
+    text = 'source = "' + "[" * 100 + '" # ' + "{" * 100 + "\n"
+    good = arm("viscous", "0.5").replace(b'name = "arm"\n', b'name = "arm"\n' + text.encode())
+    assert parse_table(good, "t.toml", suffix=".toml").source == "[" * 100
+    raw = b'{"source": "' + b"[" * 100 + b'", "name": "a", "links": []}'
+    assert "empty" in bounded(lambda: parse_table(raw, "t.json", suffix=".json"))
+
+
 def test_duplicate_json_key_and_byte_order_mark():
     raw = b'{"name": "a", "name": "b", "links": []}'
     assert "given twice" in bounded(lambda: parse_table(raw, "t.json", suffix=".json"))

@@ -288,15 +288,30 @@ def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
 
 
 def _nesting(text: str) -> int:
-    """An upper bound of how deep brackets nest (strings are not skipped, so a bracket
-    in a string counts too: harmless, as the cap is far above any real table's 3)."""
+    """How deep brackets nest outside strings and comments. TOML's multi-line strings
+    are read as runs of ordinary ones; where that miscounts, the parsers' own recursion
+    limit still refuses deep nesting (a TableError too)."""
     depth = deepest = 0
-    for ch in text:
-        if ch in "[{":
+    quote = None                     # the quote character of the string we are in
+    i, n = 0, len(text)
+    while i < n:
+        ch = text[i]
+        if quote:
+            if ch == "\\" and quote == '"':
+                i += 1               # an escaped character
+            elif ch == quote:
+                quote = None
+        elif ch in "\"'":
+            quote = ch
+        elif ch == "#":              # a TOML comment, to the end of the line
+            end = text.find("\n", i)
+            i = n if end < 0 else end
+        elif ch in "[{":
             depth += 1
             deepest = max(deepest, depth)
         elif ch in "]}":
             depth = max(depth - 1, 0)
+        i += 1
     return deepest
 
 

@@ -70,6 +70,7 @@ from pathlib import Path
 import numpy
 
 from .emit_numpy import SINGULAR
+from .ir import RCOND
 from .templating import render
 from .text import c_comment, c_string
 
@@ -402,7 +403,7 @@ def render_binding(manifest: dict, module: str) -> str:
         if f["solve"]:
             doc += "\n\n" + SINGULAR
         functions.append({**f, "size": size, "docstring": c_string(doc)})
-    return render("c/binding.c.jinja", name=manifest["name"], module=module,
+    return render("c/binding.c.jinja", name=manifest["name"], module=module, rcond=f"{RCOND:g}",
                   version=c_comment(str(manifest.get("eomgen", "?"))), functions=functions,
                   max_args=max(len(f["arguments"]) for f in functions))
 

@@ -5,7 +5,7 @@ row-major outputs, one function per quantity named `<module>_<function>`. A Solv
 becomes a function that solves its system on stack arrays by Gaussian elimination without
 pivoting (the matrix is the symmetric M: this is LDL^T, stable for positive definite M)
 and returns 0, or -1 when the matrix is singular: a pivot |d_k| <= RCOND max_j |M_jj|,
-RCOND = 1e-12. A NaN pivot is not singular: NaN propagates to out. The numpy backend's
+RCOND (codegen.ir, 1e-12). A NaN pivot is not singular: NaN propagates to out. The numpy backend's
 _solve runs the same algorithm with the same threshold (and raises LinAlgError).
 
 Every function also has a batch entry point `<module>_<function>_batch(size_t count,
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
-from .ir import Call, FunctionSpec, ModuleSpec, SolveSpec
+from .ir import RCOND, Call, FunctionSpec, ModuleSpec, SolveSpec
 from .lower import LoweredFunction, ops_table
 from .templating import render
 from .text import c_comment, c_string
@@ -136,16 +136,15 @@ def _solve_body(prefix: str, f: SolveSpec) -> list[str]:
         val = src if (sign > 0 or not first) else f"-{src}"
         lines.append(f"for (i = 0; i < {n}; ++i) b[i] {op} {val};")
         first = False
-    rcond = 1e-12     # the numpy template's _solve uses the same threshold
     lines += [
         "/* Gaussian elimination without pivoting (LDL^T of the symmetric M, stable for",
-        f"   positive definite M): M is singular when a pivot |d_k| <= {rcond:g} max_j |M_jj|.",
+        f"   positive definite M): M is singular when a pivot |d_k| <= {RCOND:g} max_j |M_jj|.",
         "   NaN is not singular: the comparisons are false and NaN propagates to out. */",
         f"for (i = 0; i < {n}; ++i) {{   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */",
         f"    const double d = fabs(A[i * {n} + i]);",
         "    if (d > tol || isnan(d)) tol = d;",
         "}",
-        f"tol *= {rcond!r};",
+        f"tol *= {RCOND!r};",
         f"for (k = 0; k < {n}; ++k) {{",
         f"    const double d = A[k * {n} + k];",
         "    if (fabs(d) <= tol) return -1;",
@@ -170,7 +169,7 @@ def _batch_doc(f, out_size: int) -> tuple[str, ...]:
              f"(count x size), out holds count x {out_size} doubles."]
     if isinstance(f, SolveSpec):
         lines.append("Returns 0, or -1 when the matrix is singular at some state (a pivot of "
-                     "the elimination without pivoting |d_k| <= 1e-12 max_j |M_jj|; its out is "
+                     f"the elimination without pivoting |d_k| <= {RCOND:g} max_j |M_jj|; its out is "
                      "undefined, the others are solved).")
     return tuple(line for text in lines for line in textwrap.wrap(text, 84))
 
@@ -183,7 +182,7 @@ def _doc(f, out_size: int, shape) -> tuple[str, ...]:
     lines.append(f"out: {out_size} doubles, {dims}, row-major")
     if isinstance(f, SolveSpec):
         lines += textwrap.wrap("Returns 0, or -1 (out undefined) when the matrix is singular: "
-                               "a pivot of the elimination without pivoting |d_k| <= 1e-12 "
+                               f"a pivot of the elimination without pivoting |d_k| <= {RCOND:g} "
                                "max_j |M_jj| (a NaN pivot is not singular: NaN propagates to "
                                "out).", 84)
     return tuple(lines)

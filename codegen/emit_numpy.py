@@ -11,14 +11,14 @@ from dataclasses import dataclass
 
 from sympy.printing.numpy import NumPyPrinter
 
-from .ir import Call, FunctionSpec, ModuleSpec, SolveSpec
+from .ir import RCOND, Call, FunctionSpec, ModuleSpec, SolveSpec
 from .lower import LoweredFunction, lower, ops_table
 from .templating import render
 from .text import python_doc
 
 # What a SolveSpec's function does at a singular matrix (the template's _solve).
 SINGULAR = ("Raises numpy.linalg.LinAlgError when the matrix is singular: a pivot of its "
-            "elimination (LDL^T, no pivoting) at most 1e-12 of its largest diagonal entry.")
+            f"elimination (LDL^T, no pivoting) at most {RCOND:g} of its largest diagonal entry.")
 
 # The calling convention of this backend, for the module docstring.
 CONVENTION = (
@@ -126,7 +126,7 @@ def emit_numpy(spec: ModuleSpec, lowered: dict[str, LoweredFunction] | None = No
     constants = [f"{k} = {v!r}" for k, v in spec.constants]
     header = [python_doc(line) for line in spec.header]
     doc = CONVENTION + (("",) + spec.doc if spec.doc else ()) + ("",) + tuple(ops_table(lowered))
-    module = render("numpy/module.py.jinja", header=header,
+    module = render("numpy/module.py.jinja", header=header, rcond=f"{RCOND:g}",
                     doc=[python_doc(line) for line in doc],
                     constants=constants, functions=functions,
                     names=[k for k, _ in spec.constants] + [f.name for f in spec.functions])

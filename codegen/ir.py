@@ -76,9 +76,16 @@ class Call:
     arguments: tuple[str, ...]
 
 
+# A SolveSpec's matrix is singular when a pivot of Gaussian elimination without pivoting
+# (LDL^T of the symmetric matrix) is at most RCOND times its largest diagonal entry;
+# every emitter implements this rule.
+RCOND = 1e-12
+
+
 @dataclass(frozen=True)
 class SolveSpec:
-    """x = solve(matrix, sum(sign * term)); each term an argument name or a Call."""
+    """x = solve(matrix, sum(sign * term)); each term an argument name or a Call. The
+    matrix is singular by the RCOND rule."""
 
     name: str
     doc: str

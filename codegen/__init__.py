@@ -6,13 +6,15 @@ It knows nothing of robots, only the intermediate representation.
 from . import text
 from .emit_c import emit_c
 from .emit_numpy import emit_numpy, lower_module
-from .ir import Argument, Call, FunctionSpec, ModuleSpec, Output, SolveSpec, validate
+from .ir import (IDENTITY, ZERO, Argument, Call, CompositeSpec, Factor, FunctionSpec, Let,
+                 ModuleSpec, Output, Result, Solve, SolveSpec, validate)
 from .build import BuildError
 from .load import BACKENDS as LOAD_BACKENDS, build_extension, load
 from .manifest import MANIFEST, emit_manifest, interface
 from .write import OutputError, check_file_target, check_outdir, write_file, write_folder
 
 __all__ = ["Argument", "Call", "FunctionSpec", "ModuleSpec", "Output", "SolveSpec",
+           "CompositeSpec", "Let", "Factor", "Solve", "Result", "IDENTITY", "ZERO",
            "validate", "emit_numpy", "emit_c", "BACKENDS", "LOAD_BACKENDS", "lower_module", "emit_manifest", "write_folder",
            "OutputError", "check_outdir", "check_file_target", "write_file", "load",
            "build_extension", "BuildError", "MANIFEST", "generate", "text"]

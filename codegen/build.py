@@ -71,6 +71,7 @@ import numpy
 
 from .emit_numpy import SINGULAR
 from .ir import RCOND
+from .manifest import outputs
 from .templating import render
 from .text import c_comment, c_string
 
@@ -379,10 +380,14 @@ def _identifiers(api: dict, name: str) -> None:
     """The names the binding pastes into C as identifiers must be identifiers (a
     manifest is a file, and a file can be edited)."""
     names = [name] + [f["name"] for f in api["functions"]] + [
-        a["name"] for f in api["functions"] for a in f["arguments"]]
+        a["name"] for f in api["functions"] for a in f["arguments"]] + [
+        f["solve"] for f in api["functions"] if f["solve"] is not None]
     for n in names:
         if not isinstance(n, str) or not _IDENTIFIER.match(n):
             raise BuildError(f"manifest: {n!r} is not an identifier; regenerate the folder")
+
+
+MAX_OUTPUTS = 4       # results of one function (the binding's fixed arrays)
 
 
 def render_binding(manifest: dict, module: str) -> str:
@@ -391,21 +396,30 @@ def render_binding(manifest: dict, module: str) -> str:
     _identifiers(api, manifest["name"])
     functions = []
     for f in api["functions"]:
-        if len(f["shape"]) > 2:
-            raise BuildError(f"{f['name']}: outputs of more than 2 axes are not supported")
-        size = 1
-        for s in f["shape"]:
-            size *= s
+        outs = []
+        for o in outputs(f):
+            if len(o["shape"]) > 2:
+                raise BuildError(f"{f['name']}: outputs of more than 2 axes are not supported")
+            size = 1
+            for s in o["shape"]:
+                size *= s
+            outs.append({**o, "size": size})
+        if len(outs) > MAX_OUTPUTS:
+            raise BuildError(f"{f['name']}: more than {MAX_OUTPUTS} outputs")
         args = ", ".join(a["name"] for a in f["arguments"])
         lines = [f"    {a['name']}: array (..., {a['size']}){': ' + a['doc'] if a['doc'] else ''}"
                  for a in f["arguments"]]
         doc = f"{f['name']}({args})\n--\n\n{f['doc']}\n\nArguments:\n" + "\n".join(lines)
+        if len(outs) > 1:
+            doc += ("\n\nReturns the tuple (" + ", ".join(
+                f"{o['name']} (..., {', '.join(map(str, o['shape']))})" for o in outs) + ").")
         if f["solve"]:
             doc += "\n\n" + SINGULAR
-        functions.append({**f, "size": size, "docstring": c_string(doc)})
+        functions.append({**f, "outputs": outs, "docstring": c_string(doc)})
     return render("c/binding.c.jinja", name=manifest["name"], module=module, rcond=f"{RCOND:g}",
                   version=c_comment(str(manifest.get("eomgen", "?"))), functions=functions,
-                  max_args=max(len(f["arguments"]) for f in functions))
+                  max_args=max(len(f["arguments"]) for f in functions),
+                  max_outputs=MAX_OUTPUTS)
 
 
 def _includes() -> list[str]:

@@ -20,7 +20,9 @@ from dataclasses import dataclass
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
-from .ir import RCOND, Call, FunctionSpec, ModuleSpec, SolveSpec
+from .ir import (IDENTITY, RCOND, ZERO, Call, CompositeSpec, Factor, FunctionSpec, Let,
+                 ModuleSpec, SolveSpec, SpecError, block_layout, can_fail, output_shapes,
+                 size_of, value_shapes)
 from .lower import LoweredFunction, ops_table
 from .templating import render
 from .text import c_comment, c_string
@@ -75,29 +77,33 @@ class _CFunction:
     batch_body: tuple[str, ...]
 
 
-def _size(shape: tuple[int, ...]) -> int:
-    out = 1
-    for s in shape:
-        out *= s
-    return out
+def out_names(f) -> tuple[str, ...]:
+    """The output pointers of `f`: `out` for one result; <name>_ for several (a trailing
+    underscore, which no table symbol or intermediate has in C)."""
+    shapes = output_shapes(f)
+    return ("out",) if len(shapes) == 1 else tuple(name + "_" for name, _ in shapes)
 
 
 def _signature(prefix: str, f) -> str:
     args = ", ".join(f"const double *{a.name}" for a in f.arguments)
-    ret = "int" if isinstance(f, SolveSpec) else "void"
-    return f"{ret} {prefix}_{f.name}({args}, double *out)"
+    outs = ", ".join(f"double *{o}" for o in out_names(f))
+    return f"{'int' if can_fail(f) else 'void'} {prefix}_{f.name}({args}, {outs})"
 
 
-def _batch(prefix: str, f, out_size: int) -> tuple[str, tuple[str, ...], tuple[str, ...]]:
+def _batch(prefix: str, f) -> tuple[str, tuple[str, ...], tuple[str, ...]]:
     """The batch entry point: signature, doc and body looping the single-state function."""
     args = ", ".join(f"const double *{a.name}" for a in f.arguments)
-    status = isinstance(f, SolveSpec)
-    sig = f"{'int' if status else 'void'} {prefix}_{f.name}_batch(size_t count, {args}, double *out)"
-    call = ", ".join(f"{a.name} + i * {a.size}" for a in f.arguments)
-    call = f"{prefix}_{f.name}({call}, out + i * {out_size})"
+    outs = out_names(f)
+    sizes = [size_of(shape) for _, shape in output_shapes(f)]
+    status = can_fail(f)
+    sig = (f"{'int' if status else 'void'} {prefix}_{f.name}_batch(size_t count, {args}, "
+           + ", ".join(f"double *{o}" for o in outs) + ")")
+    call = ", ".join([f"{a.name} + i * {a.size}" for a in f.arguments]
+                     + [f"{o} + i * {size}" for o, size in zip(outs, sizes)])
+    call = f"{prefix}_{f.name}({call})"
     if not status:
-        return sig, _batch_doc(f, out_size), ("size_t i;", "for (i = 0; i < count; ++i) " + call + ";")
-    return sig, _batch_doc(f, out_size), ("size_t i;", "int status = 0;",
+        return sig, _batch_doc(f), ("size_t i;", "for (i = 0; i < count; ++i) " + call + ";")
+    return sig, _batch_doc(f), ("size_t i;", "int status = 0;",
                  "for (i = 0; i < count; ++i) if (" + call + " != 0) status = -1;",
                  "return status;")
 
@@ -109,6 +115,10 @@ def _function_body(lf: LoweredFunction, printer: _Printer) -> list[str]:
         used |= e.free_symbols
     for e in lf.entries:
         used |= e.free_symbols
+    outs = out_names(f)
+    clash = set(outs) & {c_name(s) for s in used}
+    if clash:
+        raise SpecError(f"{f.name}: output pointer {sorted(clash)[0]} has a symbol's name")
     lines = [f"(void){a.name};" for a in f.arguments]
     for a in f.arguments:
         for k, s in enumerate(a.symbols):
@@ -116,14 +126,119 @@ def _function_body(lf: LoweredFunction, printer: _Printer) -> list[str]:
                 lines.append(f"const double {c_name(s)} = {a.name}[{k}];")
     for s, e in lf.locals + lf.temporaries:
         lines.append(f"const double {c_name(s)} = {printer.doprint(e)};")
-    for k, e in enumerate(lf.entries):
-        lines.append(f"out[{k}] = {printer.doprint(e)};")
+    for out, (_, entries) in zip(outs, lf.outputs()):
+        for k, e in enumerate(entries):
+            lines.append(f"{out}[{k}] = {printer.doprint(e)};")
+    return lines
+
+
+def _factor_lines(A: str, n: int) -> list[str]:
+    """Factor the n x n array A in place, unrolled (constant indices keep it in
+    registers): numpy's _factor in the same order. Each pivot d_k is checked, then
+    replaced by 1/d_k (multiplications instead of divisions later), and the multipliers
+    are kept below the diagonal."""
+    lines = [f"/* {A} = LDL^T by Gaussian elimination without pivoting (stable for positive",
+             f"   definite M): singular when a pivot |d_k| <= {RCOND:g} max_j |M_jj|; NaN is not",
+             "   singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers",
+             "   below. */",
+             "tol = 0.0;",
+             f"for (i = 0; i < {n}; ++i) {{   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */",
+             f"    const double d = fabs({A}[i * {n} + i]);",
+             "    if (d > tol || isnan(d)) tol = d;",
+             "}",
+             f"tol *= {RCOND!r};"]
+    for k in range(n):
+        d = f"{A}[{k * n + k}]"
+        lines.append(f"if (fabs({d}) <= tol) return -1;")
+        lines.append(f"{d} = 1.0 / {d};")
+        for i in range(k + 1, n):
+            row = [f"m = {A}[{i * n + k}] * {d};"]
+            row += [f"{A}[{i * n + j}] -= m * {A}[{k * n + j}];" for j in range(k + 1, n)]
+            lines.append(" ".join(row + [f"{A}[{i * n + k}] = m;"]))
+    return lines
+
+
+def _substitute_lines(F: str, X: str, n: int, cols: int) -> list[str]:
+    """X (n x cols, row-major) := A^-1 X for F the factored A: forward and back
+    substitution a column at a time, unrolled, in the order of numpy's _substitute."""
+    x = [f"x{i}" for i in range(n)]
+    lines = [f"for (c = 0; c < {cols}; ++c) {{",
+             "    double " + ", ".join(f"{x[i]} = {X}[{i * cols} + c]" for i in range(n)) + ";"]
+    for i in range(1, n):
+        lines.append(f"    {x[i]} = {x[i]}" + "".join(f" - {F}[{i * n + j}] * {x[j]}"
+                                                       for j in range(i)) + ";")
+    for i in range(n - 1, -1, -1):
+        rest = "".join(f" - {F}[{i * n + j}] * {x[j]}" for j in range(i + 1, n))
+        value = f"({x[i]}{rest})" if rest else x[i]
+        lines.append(f"    {x[i]} = {value} * {F}[{i * n + i}];")
+    lines.append("    " + " ".join(f"{X}[{i * cols} + c] = {x[i]};" for i in range(n)))
+    lines.append("}")
+    return lines
+
+
+def _composite_body(prefix: str, f: CompositeSpec, functions: dict) -> list[str]:
+    """Numeric glue in C on stack arrays: values are <name>_ (a value that is an output
+    by itself is computed in its output pointer), see codegen.ir.CompositeSpec."""
+    shapes = value_shapes(f, functions)
+    args = {a.name for a in f.arguments}
+    outs = dict(zip((o.name for o in f.outputs), out_names(f)))
+    storage = {a: a for a in args}
+    direct = {}
+    for out in f.outputs:
+        layout = block_layout(f, out, shapes)
+        block = layout[0][4]
+        if len(layout) == 1 and block not in args and block not in direct.values() \
+                and block not in (ZERO, IDENTITY):
+            direct[out.name] = block
+            storage[block] = outs[out.name]
+    local = [v for v in shapes if v not in storage]
+    lines = ["double m, tol;", "int i, j, c;", "(void)i;", "(void)j;", "(void)c;",
+             "(void)m;", "(void)tol;"]
+    if local:
+        lines.insert(0, "double " + ", ".join(f"{v}_[{size_of(shapes[v])}]" for v in local) + ";")
+    for v in local:
+        storage[v] = v + "_"
+    for step in f.steps:
+        if isinstance(step, Let):
+            callee = functions[step.call.function]
+            call = (f"{prefix}_{callee.name}("
+                    + ", ".join([storage[a] for a in step.call.arguments]
+                                + [storage[n] for n in step.names]) + ")")
+            lines.append(f"if ({call} != 0) return -1;" if can_fail(callee) else call + ";")
+        elif isinstance(step, Factor):
+            lines += _factor_lines(storage[step.matrix], shapes[step.matrix][0])
+        else:
+            shape = shapes[step.name]
+            n, cols = shape[0], (shape[1] if len(shape) == 2 else 1)
+            terms = []
+            for sign, t in step.rhs:
+                value = f"(i % {n + 1} == 0 ? 1.0 : 0.0)" if t == IDENTITY else f"{storage[t]}[i]"
+                terms.append(("- " if sign < 0 else "+ ") + value)
+            rhs = " ".join(terms)
+            rhs = rhs[2:] if rhs.startswith("+ ") else "-" + rhs[2:]
+            lines.append(f"for (i = 0; i < {size_of(shape)}; ++i) {storage[step.name]}[i] = {rhs};")
+            lines += _substitute_lines(storage[step.matrix], storage[step.name], n, cols)
+    for out in f.outputs:
+        if out.name in direct:
+            continue
+        o, layout = outs[out.name], block_layout(f, out, shapes)
+        cols = out.shape[1] if len(out.shape) == 2 else 1
+        lines.append(f"for (i = 0; i < {size_of(out.shape)}; ++i) {o}[i] = 0.0;")
+        for r0, c0, h, w, block in layout:
+            if block == ZERO:
+                continue
+            if block == IDENTITY:
+                lines.append(f"for (i = 0; i < {h}; ++i) {o}[({r0} + i) * {cols} + {c0} + i] = 1.0;")
+            else:
+                lines.append(f"for (i = 0; i < {h}; ++i) for (j = 0; j < {w}; ++j) "
+                             f"{o}[({r0} + i) * {cols} + {c0} + j] = {storage[block]}[i * {w} + j];")
+    lines.append("return 0;")
     return lines
 
 
 def _solve_body(prefix: str, f: SolveSpec) -> list[str]:
     n = f.shape[0]
-    lines = [f"double A[{n * n}], b[{n}], t[{n}], tol = 0.0;", "int i, j, k;"]
+    lines = [f"double A[{n * n}], t[{n}], m, tol;", "int i, c;", "(void)t;", "(void)m;"]
     lines.append(f"{prefix}_{f.matrix.function}({', '.join(f.matrix.arguments)}, A);")
     first = True
     for sign, term in f.rhs:
@@ -134,53 +249,34 @@ def _solve_body(prefix: str, f: SolveSpec) -> list[str]:
             src = f"{term}[i]"
         op = "=" if first else ("+=" if sign > 0 else "-=")
         val = src if (sign > 0 or not first) else f"-{src}"
-        lines.append(f"for (i = 0; i < {n}; ++i) b[i] {op} {val};")
+        lines.append(f"for (i = 0; i < {n}; ++i) out[i] {op} {val};")
         first = False
-    lines += [
-        "/* Gaussian elimination without pivoting (LDL^T of the symmetric M, stable for",
-        f"   positive definite M): M is singular when a pivot |d_k| <= {RCOND:g} max_j |M_jj|.",
-        "   NaN is not singular: the comparisons are false and NaN propagates to out. */",
-        f"for (i = 0; i < {n}; ++i) {{   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */",
-        f"    const double d = fabs(A[i * {n} + i]);",
-        "    if (d > tol || isnan(d)) tol = d;",
-        "}",
-        f"tol *= {RCOND!r};",
-        f"for (k = 0; k < {n}; ++k) {{",
-        f"    const double d = A[k * {n} + k];",
-        "    if (fabs(d) <= tol) return -1;",
-        f"    for (i = k + 1; i < {n}; ++i) {{",
-        f"        const double m = A[i * {n} + k] / d;",
-        f"        for (j = k + 1; j < {n}; ++j) A[i * {n} + j] -= m * A[k * {n} + j];",
-        "        b[i] -= m * b[k];",
-        "    }",
-        "}",
-        f"for (i = {n} - 1; i >= 0; --i) {{",
-        "    double s = b[i];",
-        f"    for (j = i + 1; j < {n}; ++j) s -= A[i * {n} + j] * out[j];",
-        f"    out[i] = s / A[i * {n} + i];",
-        "}",
-        "return 0;",
-    ]
+    lines += _factor_lines("A", n)
+    lines += _substitute_lines("A", "out", n, 1)
+    lines.append("return 0;")
     return lines
 
 
-def _batch_doc(f, out_size: int) -> tuple[str, ...]:
+def _batch_doc(f) -> tuple[str, ...]:
+    outs = ", ".join(f"{o} count x {size_of(shape)}" for o, (_, shape)
+                     in zip(out_names(f), output_shapes(f)))
     lines = [f"{f.name} at `count` states: each argument holds count consecutive vectors "
-             f"(count x size), out holds count x {out_size} doubles."]
-    if isinstance(f, SolveSpec):
+             f"(count x size), and each output count consecutive results ({outs} doubles)."]
+    if can_fail(f):
         lines.append("Returns 0, or -1 when the matrix is singular at some state (a pivot of "
                      f"the elimination without pivoting |d_k| <= {RCOND:g} max_j |M_jj|; its out is "
                      "undefined, the others are solved).")
     return tuple(line for text in lines for line in textwrap.wrap(text, 84))
 
 
-def _doc(f, out_size: int, shape) -> tuple[str, ...]:
+def _doc(f) -> tuple[str, ...]:
     lines = textwrap.wrap(f.doc, 84)
     for a in f.arguments:
         lines.append(f"{a.name}: {a.size} doubles{' (' + a.doc + ')' if a.doc else ''}")
-    dims = " x ".join(str(s) for s in shape) if shape else "scalar"
-    lines.append(f"out: {out_size} doubles, {dims}, row-major")
-    if isinstance(f, SolveSpec):
+    for o, (_, shape) in zip(out_names(f), output_shapes(f)):
+        dims = " x ".join(str(s) for s in shape) if shape else "scalar"
+        lines.append(f"{o}: {size_of(shape)} doubles, {dims}, row-major")
+    if can_fail(f):
         lines += textwrap.wrap("Returns 0, or -1 (out undefined) when the matrix is singular: "
                                f"a pivot of the elimination without pivoting |d_k| <= {RCOND:g} "
                                "max_j |M_jj| (a NaN pivot is not singular: NaN propagates to "
@@ -212,20 +308,19 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
     printer = _Printer()
     prefix = spec.name
     functions = []
+    by_name = {f.name: f for f in spec.functions}
     for f in spec.functions:
         if isinstance(f, FunctionSpec):
-            shape = f.output.shape
-            size = _size(shape)
             lf = lowered[f.name]
-            doc = _doc(f, size, shape) + (f"Cost: {lf.ops}.",)
-            body, status = tuple(_function_body(lf, printer)), False
+            doc = _doc(f) + (f"Cost: {lf.ops}.",)
+            body = tuple(_function_body(lf, printer))
+        elif isinstance(f, CompositeSpec):
+            doc, body = _doc(f), tuple(_composite_body(prefix, f, by_name))
         else:
-            shape = f.shape
-            size = _size(shape)
-            doc, body, status = _doc(f, size, shape), tuple(_solve_body(prefix, f)), True
-        sig, batch_doc, batch_body = _batch(prefix, f, size)
+            doc, body = _doc(f), tuple(_solve_body(prefix, f))
+        sig, batch_doc, batch_body = _batch(prefix, f)
         functions.append(_CFunction(f.name, _signature(prefix, f),
-                                    tuple(map(c_comment, doc)), body, status, sig,
+                                    tuple(map(c_comment, doc)), body, can_fail(f), sig,
                                     tuple(map(c_comment, batch_doc)), batch_body))
     guard = f"EOMGEN_{prefix.upper()}_H"
     consts = _constants(prefix.upper(), spec.constants)

@@ -11,7 +11,8 @@ from dataclasses import dataclass
 
 from sympy.printing.numpy import NumPyPrinter
 
-from .ir import RCOND, Call, FunctionSpec, ModuleSpec, SolveSpec
+from .ir import (IDENTITY, RCOND, ZERO, Call, CompositeSpec, Factor, FunctionSpec, Let,
+                 ModuleSpec, SolveSpec, block_layout, value_shapes)
 from .lower import LoweredFunction, lower, ops_table
 from .templating import render
 from .text import python_doc
@@ -75,15 +76,78 @@ def _function_lines(lf: LoweredFunction, printer: _Printer) -> list[str]:
             lines.append(f"{printer.doprint(s)} = {a.name}[..., {k}]")
     for s, e in lf.locals + lf.temporaries:
         lines.append(f"{printer.doprint(s)} = {printer.doprint(e)}")
-    shape = f.output.shape
-    lines.append(f"out = numpy.zeros(shape + {shape!r})")
-    for k, e in enumerate(lf.entries):
-        if e == 0:
-            continue
-        where = "..." if shape == () else f"..., {_index(shape, k)}"
-        lines.append(f"out[{where}] = {printer.doprint(e)}")
-    lines.append("return out")
+    # one output is `out`; several are <name>_ (a trailing underscore, which no table
+    # symbol and no intermediate has), returned as a tuple
+    single = len(f.outputs) == 1
+    names = []
+    for output, entries in lf.outputs():
+        name = "out" if single else output.name + "_"
+        names.append(name)
+        shape = output.shape
+        lines.append(f"{name} = numpy.zeros(shape + {shape!r})")
+        for k, e in enumerate(entries):
+            if e == 0:
+                continue
+            where = "..." if shape == () else f"..., {_index(shape, k)}"
+            lines.append(f"{name}[{where}] = {printer.doprint(e)}")
+    lines.append(f"return {', '.join(names)}")
     return lines
+
+
+def _composite_lines(f: CompositeSpec, functions: dict) -> list[str]:
+    """Numeric glue: the steps in order on batch arrays (values are <name>_), then the
+    outputs; see codegen.ir.CompositeSpec."""
+    shapes = value_shapes(f, functions)
+    args = {a.name for a in f.arguments}
+    solved: set[str] = set()
+
+    def ref(name: str) -> str:
+        return name if name in args else name + "_"
+
+    lines = _prelude(f)
+    for step in f.steps:
+        if isinstance(step, Let):
+            call = f"{step.call.function}({', '.join(map(ref, step.call.arguments))})"
+            lines.append(f"{', '.join(ref(n) for n in step.names)} = {call}")
+        elif isinstance(step, Factor):
+            m = ref(step.matrix)
+            lines.append(f"{m} = _factor(numpy.broadcast_to({m}, shape + {shapes[step.matrix]!r}))")
+        else:
+            n = shapes[step.matrix][0]
+            terms = [(sign, f"numpy.eye({n})" if t == IDENTITY else ref(t)) for sign, t in step.rhs]
+            rhs = " ".join(("- " if sign < 0 else "+ ") + t for sign, t in terms)
+            rhs = rhs[2:] if rhs.startswith("+ ") else "-" + rhs[2:]
+            lines.append(f"{ref(step.name)} = _substitute({ref(step.matrix)}, "
+                         f"numpy.broadcast_to({rhs}, shape + {shapes[step.name]!r}))")
+            solved.add(step.name)
+    names = []
+    for out in f.outputs:
+        layout = block_layout(f, out, shapes)
+        if len(layout) == 1 and layout[0][4] in solved:
+            names.append(ref(layout[0][4]))       # already an array of the full batch shape
+            continue
+        if len(layout) == 1 and layout[0][4] not in (ZERO, IDENTITY):
+            lines.append(f"{out.name}_ = numpy.array(numpy.broadcast_to({ref(layout[0][4])}, "
+                         f"shape + {out.shape!r}))")
+        else:
+            lines.append(f"{out.name}_ = numpy.zeros(shape + {out.shape!r})")
+            for r0, c0, h, w, block in layout:
+                if block == ZERO:
+                    continue
+                value = f"numpy.eye({h})" if block == IDENTITY else ref(block)
+                lines.append(f"{out.name}_[..., {r0}:{r0 + h}, {c0}:{c0 + w}] = {value}")
+        names.append(out.name + "_")
+    lines.append(f"return {', '.join(names)}")
+    return lines
+
+
+def _returns(f) -> str:
+    """The docstring's sentence on what a function with several outputs returns."""
+    outs = f.outputs
+    if len(outs) < 2:
+        return ""
+    parts = [f"{o.name} (..., {', '.join(map(str, o.shape))})" for o in outs]
+    return "Returns the tuple (" + ", ".join(parts) + ")."
 
 
 def _term(t: str | Call) -> str:
@@ -100,7 +164,7 @@ def _solve_lines(f: SolveSpec) -> list[str]:
     return lines
 
 
-def _doc(f: FunctionSpec | SolveSpec, extra: str = "") -> str:
+def _doc(f, extra: str = "") -> str:
     args = "\n".join("    " + python_doc(f"{a.name}: array (..., {a.size})"
                                           f"{': ' + a.doc if a.doc else ''}")
                      for a in f.arguments)
@@ -115,12 +179,17 @@ def emit_numpy(spec: ModuleSpec, lowered: dict[str, LoweredFunction] | None = No
     printer = _Printer()
     lowered = lowered if lowered is not None else lower_module(spec)
     functions = []
+    by_name = {f.name: f for f in spec.functions}
     for f in spec.functions:
         sig = ", ".join(a.name for a in f.arguments)
         if isinstance(f, FunctionSpec):
             lf = lowered[f.name]
-            functions.append(_Function(f.name, sig, _doc(f, f"Cost: {lf.ops}."),
+            extra = " ".join(filter(None, (_returns(f), f"Cost: {lf.ops}.")))
+            functions.append(_Function(f.name, sig, _doc(f, extra),
                                        tuple(_function_lines(lf, printer))))
+        elif isinstance(f, CompositeSpec):
+            functions.append(_Function(f.name, sig, _doc(f, f"{_returns(f)} {SINGULAR}".strip()),
+                                       tuple(_composite_lines(f, by_name))))
         else:
             functions.append(_Function(f.name, sig, _doc(f, SINGULAR), tuple(_solve_lines(f))))
     constants = [f"{k} = {v!r}" for k, v in spec.constants]

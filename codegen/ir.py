@@ -2,9 +2,12 @@
 
 A ModuleSpec is a named, ordered list of functions. Each FunctionSpec declares its
 arguments in order (never taken from `free_symbols`, whose order changes with the hash
-seed), optional local definitions, and one output array of SymPy expressions. A
-SolveSpec is a function whose value is the solution x of A x = b, with A and b built
-from calls to other functions of the module and from arguments.
+seed), optional local definitions, and one or several named output arrays of SymPy
+expressions, lowered by one common-subexpression pass. A SolveSpec is a function whose
+value is the solution x of A x = b, with A and b built from calls to other functions of
+the module and from arguments. A CompositeSpec is numeric glue over other functions:
+calls, one factorisation of a symmetric matrix, solves with it, and outputs assembled
+from blocks (forward-dynamics derivatives, linearisation).
 
 Nothing here knows what the functions mean; `validate` checks that every output uses
 only symbols that an argument or a local declares.
@@ -30,28 +33,40 @@ class Argument:
         return len(self.symbols)
 
 
+def size_of(shape: tuple[int, ...]) -> int:
+    """The number of entries of an array of `shape` (1 for a scalar)."""
+    size = 1
+    for s in shape:
+        size *= s
+    return size
+
+
 @dataclass(frozen=True)
 class Output:
-    """The returned array: `shape` (() for a scalar) and its entries, row-major."""
+    """A returned array: `shape` (() for a scalar), its entries row-major, and its name
+    (that of the result in a function with several; "out" for a single one)."""
 
     shape: tuple[int, ...]
     entries: tuple[sp.Expr, ...]
     doc: str = ""
+    name: str = "out"
 
     @staticmethod
-    def from_matrix(m: sp.MatrixBase | sp.Expr, shape: tuple[int, ...], doc: str = "") -> "Output":
+    def from_matrix(m: sp.MatrixBase | sp.Expr, shape: tuple[int, ...], doc: str = "",
+                    name: str = "out") -> "Output":
         entries = (sp.sympify(m),) if shape == () else tuple(m)   # Matrix iterates row-major
-        size = 1
-        for s in shape:
-            size *= s
-        if len(entries) != size:
-            raise ValueError(f"output has {len(entries)} entries, shape {shape} needs {size}")
-        return Output(shape, entries, doc)
+        if len(entries) != size_of(shape):
+            raise ValueError(f"output has {len(entries)} entries, shape {shape} needs "
+                             f"{size_of(shape)}")
+        return Output(shape, entries, doc, name)
 
 
 @dataclass(frozen=True)
 class FunctionSpec:
-    """A function: ordered arguments, one output array, and two kinds of named values.
+    """A function: ordered arguments, its output arrays, and two kinds of named values.
+
+    outputs: one Output (returned as an array), or a tuple of named Outputs (returned
+    as a tuple of arrays, in this order), lowered together by one CSE pass.
 
     locals: emitted first, as named assignments, when the output needs them.
     definitions: named intermediates (a straight-line program); the lowering keeps
@@ -63,9 +78,25 @@ class FunctionSpec:
     name: str
     doc: str
     arguments: tuple[Argument, ...]
-    output: Output
+    outputs: tuple[Output, ...]
     locals: tuple[tuple[sp.Symbol, sp.Expr], ...] = ()
     definitions: tuple[tuple[sp.Symbol, sp.Expr], ...] = ()
+
+    def __post_init__(self):
+        if isinstance(self.outputs, Output):
+            object.__setattr__(self, "outputs", (self.outputs,))
+
+    @property
+    def output(self) -> Output:
+        """The one output of a single-output function."""
+        if len(self.outputs) != 1:
+            raise AttributeError(f"{self.name} has {len(self.outputs)} outputs")
+        return self.outputs[0]
+
+    @property
+    def entries(self) -> tuple[sp.Expr, ...]:
+        """Every output's entries, concatenated in order."""
+        return tuple(e for o in self.outputs for e in o.entries)
 
 
 @dataclass(frozen=True)
@@ -95,6 +126,196 @@ class SolveSpec:
     shape: tuple[int, ...]
 
 
+# The steps of a CompositeSpec. Values are named arrays: the arguments, the results of
+# calls (the callee's outputs, in order), factored matrices and solutions.
+IDENTITY = "I"        # in a Solve's right-hand side: the identity of the matrix's size
+ZERO = "0"            # in an assembled output: a block of zeros
+
+
+@dataclass(frozen=True)
+class Let:
+    """names := call(...): bind the callee's outputs, in order; the call's arguments are
+    names of arguments or of earlier values. A callee that can fail (a SolveSpec or a
+    CompositeSpec) makes this function fail too."""
+
+    names: tuple[str, ...]
+    call: Call
+
+
+@dataclass(frozen=True)
+class Factor:
+    """Factor the symmetric (n, n) value `matrix` in place (LDL^T, Gaussian elimination
+    without pivoting); singular by the RCOND rule, which makes the function fail. After
+    this the value serves only as a Solve's matrix."""
+
+    matrix: str
+
+
+@dataclass(frozen=True)
+class Solve:
+    """name := matrix^-1 sum(sign * term): `matrix` a Factor'ed value, each term the
+    name of a value of shape (n,) or (n, k) (all the same), or IDENTITY."""
+
+    name: str
+    matrix: str
+    rhs: tuple[tuple[int, str], ...]
+
+
+@dataclass(frozen=True)
+class Result:
+    """An output assembled from blocks: `blocks` a grid (rows of block names) of values,
+    ZERO or IDENTITY; block sizes must fit together into `shape` (two axes, or one for a
+    single value of shape (n,))."""
+
+    name: str
+    shape: tuple[int, ...]
+    blocks: tuple[tuple[str, ...], ...]
+    doc: str = ""
+
+
+@dataclass(frozen=True)
+class CompositeSpec:
+    """A function computed from other functions of the module by `steps` (Let, Factor,
+    Solve), returning `outputs` (one array, or a tuple for several). It fails (LinAlgError,
+    C status -1) when a Factor finds its matrix singular."""
+
+    name: str
+    doc: str
+    arguments: tuple[Argument, ...]
+    steps: tuple[Let | Factor | Solve, ...]
+    outputs: tuple[Result, ...]
+    matrix: str = "M"      # the function whose matrix is factored, for error messages
+
+
+def can_fail(f) -> bool:
+    """Whether calling `f` can report a singular matrix."""
+    return isinstance(f, (SolveSpec, CompositeSpec))
+
+
+def output_shapes(f) -> tuple[tuple[str, tuple[int, ...]], ...]:
+    """(name, shape) of each result of `f`, in order."""
+    if isinstance(f, SolveSpec):
+        return (("out", f.shape),)
+    return tuple((o.name, o.shape) for o in f.outputs)
+
+
+def value_shapes(f: CompositeSpec, functions: dict) -> dict[str, tuple[int, ...]]:
+    """{value name: shape} of every argument and step result of the composite `f`, given
+    the module's {name: function}; SpecError when a step does not fit."""
+    shapes = {a.name: (a.size,) for a in f.arguments}
+    factored: set[str] = set()
+
+    def known(name: str, where: str) -> tuple[int, ...]:
+        if name not in shapes:
+            raise SpecError(f"{f.name}: {where} uses unknown value {name!r}")
+        return shapes[name]
+
+    def new(name: str, shape: tuple[int, ...]) -> None:
+        if not name.isidentifier() or name.startswith("_") or name.endswith("_"):
+            raise SpecError(f"{f.name}: value name {name!r} is not a plain identifier")
+        if name in shapes or name in functions:
+            raise SpecError(f"{f.name}: value {name!r} is defined twice or is a function")
+        shapes[name] = shape
+
+    for step in f.steps:
+        if isinstance(step, Let):
+            callee = functions.get(step.call.function)
+            if callee is None or callee is f:
+                raise SpecError(f"{f.name}: calls unknown function {step.call.function!r}")
+            got = [known(a, "a call") for a in step.call.arguments]
+            want = [(a.size,) for a in callee.arguments]
+            if got != want:
+                raise SpecError(f"{f.name}: {callee.name} takes shapes {want}, given {got}")
+            results = output_shapes(callee)
+            if len(results) != len(step.names):
+                raise SpecError(f"{f.name}: {callee.name} has {len(results)} results, "
+                                f"{len(step.names)} names given")
+            for name, (_, shape) in zip(step.names, results):
+                new(name, shape)
+        elif isinstance(step, Factor):
+            shape = known(step.matrix, "a Factor")
+            if len(shape) != 2 or shape[0] != shape[1] or step.matrix in factored:
+                raise SpecError(f"{f.name}: cannot factor {step.matrix!r} of shape {shape}")
+            factored.add(step.matrix)
+        elif isinstance(step, Solve):
+            if step.matrix not in factored:
+                raise SpecError(f"{f.name}: {step.matrix!r} is not factored")
+            n = shapes[step.matrix][0]
+            terms = {(n, n) if t == IDENTITY else known(t, "a Solve") for _, t in step.rhs}
+            if len(terms) != 1 or next(iter(terms))[0] != n or not step.rhs:
+                raise SpecError(f"{f.name}: the right-hand side of {step.name} has shapes "
+                                f"{sorted(terms)}, needs one shape ({n},) or ({n}, k)")
+            if any(t in factored for _, t in step.rhs):
+                raise SpecError(f"{f.name}: {step.name} adds a factored matrix")
+            new(step.name, next(iter(terms)))
+        else:
+            raise SpecError(f"{f.name}: unknown step {step!r}")
+    for out in f.outputs:
+        block_layout(f, out, shapes, factored)
+    return shapes
+
+
+def block_layout(f: CompositeSpec, out: Result, shapes: dict, factored=()) -> list:
+    """[(row offset, column offset, rows, columns, block)] of an assembled output, after
+    checking that the blocks fit its shape; a one-axis output is one (n,) value."""
+    if len(out.shape) == 1:
+        if len(out.blocks) != 1 or len(out.blocks[0]) != 1 \
+                or shapes.get(out.blocks[0][0]) != out.shape:
+            raise SpecError(f"{f.name}: {out.name} must be one value of shape {out.shape}")
+        return [(0, 0, out.shape[0], 1, out.blocks[0][0])]
+    if len(out.shape) != 2:
+        raise SpecError(f"{f.name}: {out.name} must have one or two axes")
+    grid = out.blocks
+    if not grid or any(len(r) != len(grid[0]) for r in grid) or not grid[0]:
+        raise SpecError(f"{f.name}: the blocks of {out.name} are not a grid")
+    if any(b in factored for r in grid for b in r):
+        raise SpecError(f"{f.name}: {out.name} uses a factored matrix")
+    for r in grid:
+        for b in r:
+            if b not in (ZERO, IDENTITY) and len(shapes.get(b, ())) != 2:
+                raise SpecError(f"{f.name}: block {b!r} of {out.name} is not a known matrix")
+    # sizes from the named blocks, then identities (square), then the one remainder
+    rows = [None] * len(grid)
+    widths = [None] * len(grid[0])
+
+    def settle(sizes, axis):
+        for i in range(len(sizes)):
+            line = grid[i] if axis == 0 else [r[i] for r in grid]
+            seen = {shapes[b][axis] for b in line if b not in (ZERO, IDENTITY)}
+            if len(seen) > 1:
+                raise SpecError(f"{f.name}: the blocks of {out.name} do not line up")
+            if seen:
+                sizes[i] = seen.pop()
+
+    settle(rows, 0)
+    settle(widths, 1)
+    for i, r in enumerate(grid):
+        for j, b in enumerate(r):
+            if b == IDENTITY:
+                size = rows[i] if rows[i] is not None else widths[j]
+                rows[i] = widths[j] = size
+    for sizes, total in ((rows, out.shape[0]), (widths, out.shape[1])):
+        if sizes.count(None) == 1:
+            sizes[sizes.index(None)] = total - sum(s for s in sizes if s is not None)
+    if None in rows or None in widths or (sum(rows), sum(widths)) != out.shape \
+            or min(rows + widths) <= 0:
+        raise SpecError(f"{f.name}: the blocks of {out.name} do not make shape {out.shape}")
+    blocks_ok = all(b in (ZERO, IDENTITY) or shapes[b] == (rows[i], widths[j])
+                    for i, r in enumerate(grid) for j, b in enumerate(r))
+    if not blocks_ok:
+        raise SpecError(f"{f.name}: a block of {out.name} does not fit its row and column")
+    layout, r0 = [], 0
+    for height, row in zip(rows, grid):
+        c0 = 0
+        for width, block in zip(widths, row):
+            if block == IDENTITY and height != width:
+                raise SpecError(f"{f.name}: an identity block of {out.name} is not square")
+            layout.append((r0, c0, height, width, block))
+            c0 += width
+        r0 += height
+    return layout
+
+
 @dataclass(frozen=True)
 class ModuleSpec:
     """A module: its name, header lines, constants (name, value) and functions."""
@@ -102,7 +323,7 @@ class ModuleSpec:
     name: str
     header: tuple[str, ...]
     constants: tuple[tuple[str, object], ...]
-    functions: tuple[FunctionSpec | SolveSpec, ...]
+    functions: tuple[FunctionSpec | SolveSpec | CompositeSpec, ...]
     doc: tuple[str, ...] = field(default=())
 
 
@@ -128,11 +349,22 @@ def validate(spec: ModuleSpec) -> None:
                 if missing:
                     raise SpecError(f"{f.name}: local {sym} uses undeclared {sorted(map(str, missing))}")
                 declared.add(sym)
-            used = set().union(*(e.free_symbols for e in f.output.entries))
+            used = set().union(*(e.free_symbols for e in f.entries))
             missing = used - declared
             if missing:
                 raise SpecError(f"{f.name}: output uses undeclared symbols {sorted(map(str, missing))}")
+            out_names = [o.name for o in f.outputs]
+            if len(set(out_names)) != len(out_names) or not out_names:
+                raise SpecError(f"{f.name}: outputs need distinct names")
+    functions = {f.name: f for f in spec.functions}
     for f in spec.functions:
+        if isinstance(f, CompositeSpec):
+            values = value_shapes(f, functions)
+            out_names = [o.name for o in f.outputs]
+            if len(set(out_names)) != len(out_names) or not out_names:
+                raise SpecError(f"{f.name}: outputs need distinct names")
+            if set(out_names) & set(values):
+                raise SpecError(f"{f.name}: an output has the name of a value")
         if isinstance(f, SolveSpec):
             calls = [f.matrix] + [t for _, t in f.rhs if isinstance(t, Call)]
             for c in calls:
@@ -146,7 +378,7 @@ def validate(spec: ModuleSpec) -> None:
 def needed_locals(f: FunctionSpec, exprs=None, pairs=None) -> tuple[tuple[sp.Symbol, sp.Expr], ...]:
     """The `pairs` (default: locals) of `f` that `exprs` (default: its output) reach,
     in definition order."""
-    exprs = f.output.entries if exprs is None else exprs
+    exprs = f.entries if exprs is None else exprs
     pairs = f.locals if pairs is None else pairs
     used = set().union(*(e.free_symbols for e in exprs)) if exprs else set()
     keep = []

@@ -90,9 +90,24 @@ def _check_manifest(manifest: dict) -> None:
         solve = f.get("solve", _MISSING)
         if solve is not None and not isinstance(solve, str):
             fail(f"{where}.solve", "a string or null", solve)
-        for k, s in enumerate(get(f, "shape", f"{where}.shape", list, "a list of sizes")):
-            if not isinstance(s, int) or isinstance(s, bool) or s < 0:
-                fail(f"{where}.shape[{k}]", "a size (an integer >= 0)", s)
+        if isinstance(solve, str) and not _ATTRIBUTE.match(solve):   # pasted into C text
+            raise ValueError(f"malformed manifest: {where}.solve: {solve[:40]!r} is not an "
+                             "identifier")
+        if "shape" in f or "outputs" not in f:      # format 2 has only `shape`
+            _sizes(get(f, "shape", f"{where}.shape", list, "a list of sizes"), f"{where}.shape",
+                   fail)
+        if "outputs" in f:
+            outputs = get(f, "outputs", f"{where}.outputs", list, "a non-empty list")
+            if not outputs:
+                fail(f"{where}.outputs", "a non-empty list", outputs)
+            for j, o in enumerate(outputs):
+                if not isinstance(o, dict):
+                    fail(f"{where}.outputs[{j}]", "an object", o)
+                name(o, f"{where}.outputs[{j}].name", _ATTRIBUTE)
+                _sizes(get(o, "shape", f"{where}.outputs[{j}].shape", list, "a list of sizes"),
+                       f"{where}.outputs[{j}].shape", fail)
+            if "shape" in f and (len(outputs) != 1 or outputs[0]["shape"] != f["shape"]):
+                raise ValueError(f"malformed manifest: {where}.shape does not match its outputs")
         for k, a in enumerate(get(f, "arguments", f"{where}.arguments", list, "a list")):
             there = f"{where}.arguments[{k}]"
             if not isinstance(a, dict):
@@ -103,6 +118,12 @@ def _check_manifest(manifest: dict) -> None:
             if size < 0:
                 fail(f"{there}.size", "a size (an integer >= 0)", size)
 
+
+
+def _sizes(shape: list, where: str, fail) -> None:
+    for k, s in enumerate(shape):
+        if not isinstance(s, int) or isinstance(s, bool) or s < 0:
+            fail(f"{where}[{k}]", "a size (an integer >= 0)", s)
 
 
 def load(path: str | os.PathLike, backend: str = "auto", *,

@@ -34,12 +34,21 @@ class OpCount:
 
 @dataclass(frozen=True)
 class LoweredFunction:
-    """A function after CSE: its locals, temporaries, output entries and OpCount."""
+    """A function after CSE: its locals, temporaries, output entries (every output's,
+    concatenated) and OpCount."""
     spec: FunctionSpec
     locals: tuple[tuple[sp.Symbol, sp.Expr], ...]
     temporaries: tuple[tuple[sp.Symbol, sp.Expr], ...]
     entries: tuple[sp.Expr, ...]
     ops: OpCount
+
+    def outputs(self):
+        """[(Output, its lowered entries)] in order."""
+        out, k = [], 0
+        for o in self.spec.outputs:
+            out.append((o, self.entries[k:k + len(o.entries)]))
+            k += len(o.entries)
+        return out
 
 
 def ops_table(lowered: dict[str, LoweredFunction]) -> list[str]:
@@ -198,7 +207,7 @@ def lower(spec: FunctionSpec) -> LoweredFunction:
     Definitions come in dependency order and stay named assignments; a node used more
     than once anywhere becomes a temporary _t<k>, emitted just before its first use.
     """
-    entries = list(spec.output.entries)
+    entries = list(spec.entries)
     defs = needed_locals(spec, entries, spec.definitions)
     rebuild = _Rebuilder(_count_uses([e for _, e in defs] + entries))
     body: list[tuple[sp.Symbol, sp.Expr]] = []

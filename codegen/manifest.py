@@ -6,26 +6,36 @@ import hashlib
 import json
 
 MANIFEST = "manifest.json"
-FORMAT = 2
+FORMAT = 3      # 3: functions list their outputs (several for some)
 
 
 def interface(spec) -> dict:
     """The module's API as data: its constants and, per function, its arguments (name,
-    size, doc), output shape and docstring; what the C binding is rendered from."""
-    from .ir import SolveSpec
+    size, doc), outputs (name, shape; `shape` too when there is one), docstring and, for
+    a function that solves with a matrix, that matrix's function (`solve`); what the C
+    binding is rendered from."""
+    from .ir import CompositeSpec, SolveSpec, output_shapes
 
     functions = []
     for f in spec.functions:
-        solve = isinstance(f, SolveSpec)
+        outputs = [{"name": name, "shape": list(shape)} for name, shape in output_shapes(f)]
+        solve = (f.matrix.function if isinstance(f, SolveSpec)
+                 else f.matrix if isinstance(f, CompositeSpec) else None)
         functions.append({
             "name": f.name,
             "doc": f.doc,
             "arguments": [{"name": a.name, "size": a.size, "doc": a.doc} for a in f.arguments],
-            "shape": list(f.shape if solve else f.output.shape),
-            "solve": f.matrix.function if solve else None,
+            **({"shape": outputs[0]["shape"]} if len(outputs) == 1 else {}),
+            "outputs": outputs,
+            "solve": solve,
         })
     constants = {k: list(v) if isinstance(v, tuple) else v for k, v in spec.constants}
     return {"constants": constants, "functions": functions}
+
+
+def outputs(f: dict) -> list[dict]:
+    """A manifest function's outputs [{name, shape}]; format 2 had one, `shape`."""
+    return f["outputs"] if "outputs" in f else [{"name": "out", "shape": f["shape"]}]
 
 
 def emit_manifest(name: str, meta: dict, files: dict[str, str], ops: dict[str, dict],

@@ -13,7 +13,8 @@ import warnings
 import sympy as sp
 
 import codegen
-from codegen import Argument, Call, FunctionSpec, ModuleSpec, Output, SolveSpec
+from codegen import (IDENTITY, ZERO, Argument, Call, CompositeSpec, Factor, FunctionSpec, Let,
+                     ModuleSpec, Output, Result, Solve, SolveSpec)
 
 from . import __version__, symbols
 from .core.pivots import RCOND
@@ -76,9 +77,9 @@ def module_spec(model: Model) -> ModuleSpec:
     how = HOW[model.method]
     program = tuple(model.program.items())
 
-    def fn(name, arg_names, value, shape, doc):
+    def fn(name, arg_names, value, shape, doc, outputs=None):
         return FunctionSpec(name, doc, tuple(args[a] for a in arg_names + extra),
-                            Output.from_matrix(value, shape),
+                            outputs or Output.from_matrix(value, shape),
                             trig if "q" in arg_names else (), program)
 
     functions = (
@@ -118,6 +119,8 @@ def module_spec(model: Model) -> ModuleSpec:
                   ((1, "tau"), (-1, Call("nonlinear_effects", ("q", "qd") + extra))),
                   (n,)),
     )
+    if model.derivatives:
+        functions += _derivative_functions(model, fn, args, extra)
     reg = model.regressor
     if reg is not None:
         p, b = len(reg.names), len(reg.base_index)
@@ -163,6 +166,65 @@ def module_spec(model: Model) -> ModuleSpec:
             "where the table has them; base parameters by QR of Y at random states.", 88))
     doc = [line for k, p in enumerate(paragraphs) for line in ([""] if k else []) + p]
     return ModuleSpec(robot.name, header, constants, functions, tuple(doc))
+
+
+# What the derivatives do with Coulomb friction, for their docstrings.
+COULOMB = ("Coulomb friction is constant in qd away from qd = 0 and contributes 0 (also at "
+           "qd = 0, where it jumps).")
+
+
+def _derivative_functions(model: Model, fn, args, extra) -> tuple:
+    """The partial derivatives of the dynamics (derive.dynamics.derivatives): the
+    symbolic ones as one multi-output function, the forward dynamics' by solving with the
+    factored M (d qdd/d x = -M^-1 d tau/d x at qdd = forward_dynamics)."""
+    n = model.robot.n
+    q, qd, tau = (args[a] for a in ("q", "qd", "tau"))
+    p = tuple(args[a] for a in extra)
+    pn = extra
+    derivs = fn("inverse_dynamics_derivatives", ("q", "qd", "qdd"), None, None,
+                "Partial derivatives of inverse_dynamics: dtau_dq = d tau/d q and dtau_dqd = "
+                "d tau/d qd, each n x n (row i: tau_i, column k: q_k or qd_k); "
+                "d tau/d qdd is M(q). Motor inertia and viscous friction included. " + COULOMB,
+                outputs=(Output.from_matrix(model.dtau_dq, (n, n), name="dtau_dq"),
+                         Output.from_matrix(model.dtau_dqd, (n, n), name="dtau_dqd")))
+    gravity = fn("gravity_derivatives", ("q",), model.dg_dq, (n, n),
+                 "Partial derivative of gravity by q, n x n (row i: g_i, column k: q_k); "
+                 "symmetric, the Hessian of the potential energy.")
+    minv = CompositeSpec(
+        "Minv", "Inverse of the generalized inertia matrix, M(q)^-1, n x n, by factoring M "
+        "(LDL^T) and solving for the identity.",
+        (q,) + p, (Let(("Mq",), Call("M", ("q",) + pn)), Factor("Mq"),
+                   Solve("Mi", "Mq", ((1, IDENTITY),))),
+        (Result("Minv", (n, n), (("Mi",),)),))
+    steps = (Let(("Mq",), Call("M", ("q",) + pn)),
+             Let(("h",), Call("nonlinear_effects", ("q", "qd") + pn)),
+             Factor("Mq"),
+             Solve("qdd", "Mq", ((1, "tau"), (-1, "h"))),
+             Let(("dtau_dq", "dtau_dqd"),
+                 Call("inverse_dynamics_derivatives", ("q", "qd", "qdd") + pn)),
+             Solve("ddq_dq", "Mq", ((-1, "dtau_dq"),)),
+             Solve("ddq_dqd", "Mq", ((-1, "dtau_dqd"),)),
+             Solve("Mi", "Mq", ((1, IDENTITY),)))
+    fdd = CompositeSpec(
+        "forward_dynamics_derivatives",
+        "Partial derivatives of forward_dynamics at qdd = forward_dynamics(q, qd, tau): "
+        "dqdd_dq = -M^-1 dtau_dq, dqdd_dqd = -M^-1 dtau_dqd (inverse_dynamics_derivatives at "
+        "that qdd) and dqdd_dtau = M^-1 (Minv), each n x n, with one factorisation of M. "
+        + COULOMB,
+        (q, qd, tau) + p, steps,
+        (Result("dqdd_dq", (n, n), (("ddq_dq",),)), Result("dqdd_dqd", (n, n), (("ddq_dqd",),)),
+         Result("Minv", (n, n), (("Mi",),))))
+    linearize = CompositeSpec(
+        "linearize",
+        "The dynamics linearised about (q, qd, tau) for the state x = [q; qd]: "
+        "d(delta x)/dt = A delta x + B delta tau with A = [[0, I], [dqdd_dq, dqdd_dqd]] "
+        "(2n x 2n) and B = [[0], [M^-1]] (2n x n), from forward_dynamics_derivatives.",
+        (q, qd, tau) + p,
+        (Let(("ddq_dq", "ddq_dqd", "Mi"),
+              Call("forward_dynamics_derivatives", ("q", "qd", "tau") + pn)),),
+        (Result("A", (2 * n, 2 * n), ((ZERO, IDENTITY), ("ddq_dq", "ddq_dqd"))),
+         Result("B", (2 * n, n), ((ZERO,), ("Mi",)))))
+    return (derivs, gravity, minv, fdd, linearize)
 
 
 def lower_model(model: Model) -> dict:

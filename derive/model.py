@@ -63,6 +63,14 @@ class Model:
     eom_tau: sp.Matrix | None = None
     noc: object = None   # derive.dynamics.noc.NOC with method "noc": T, Tdot, the dyads, C
     regressor: object = None   # derive.dynamics.regressor.Regressor when asked for
+    dtau_dq: sp.Matrix | None = None    # (n, n) d eom_tau / d q, when derivatives are asked for
+    dtau_dqd: sp.Matrix | None = None   # (n, n) d eom_tau / d qd
+    dg_dq: sp.Matrix | None = None      # (n, n) d dVdq / d q (derive.dynamics.derivatives)
+
+    @property
+    def derivatives(self) -> bool:
+        """Whether the model has the partial derivatives of the dynamics."""
+        return self.dtau_dq is not None
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -88,7 +96,8 @@ METHODS = ("newton-euler", "lagrange", "noc")
 
 
 def derive_model(robot: Robot, method: str = "newton-euler", *, symbolic_inertia: bool = False,
-                 regressor: bool = False, mass: str = "crba", progress=None) -> Model:
+                 regressor: bool = False, derivatives: bool = False, mass: str = "crba",
+                 progress=None) -> Model:
     """Derive every quantity of `Model` for `robot`.
 
     method: how the generated M, nonlinear_effects and inverse_dynamics are written:
@@ -105,6 +114,8 @@ def derive_model(robot: Robot, method: str = "newton-euler", *, symbolic_inertia
     progress: called with a short stage name as each stage ends.
     regressor: also derive the inertial-parameter regressor and the base parameters
     (derive.dynamics.regressor), for a numeric table.
+    derivatives: also derive d tau/d q, d tau/d qd of eom_tau and d g/d q
+    (derive.dynamics.derivatives), for the generated *_derivatives, Minv and linearize.
     """
     if method not in METHODS:
         raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
@@ -156,6 +167,11 @@ def derive_model(robot: Robot, method: str = "newton-euler", *, symbolic_inertia
     else:
         eom = _noc_terms(robot, ch, el.ddt, fr)
     progress(f"M and tau by {method}")
+    d = None
+    if derivatives:
+        from .dynamics.derivatives import derivatives as derive_derivatives
+        d = derive_derivatives(robot, program, el.dq, eom[2], el.dVdq)
+        progress("derivatives of tau and g")
     reg = None
     if regressor:
         from .dynamics.regressor import regressor as derive_regressor
@@ -165,7 +181,8 @@ def derive_model(robot: Robot, method: str = "newton-euler", *, symbolic_inertia
                  Mdot=el.Mdot, dTdq=el.dTdq, dVdq=el.dVdq, C=el.C, friction=fr,
                  T=kinetic_energy(M, qd), V=el.V, rnea_tau=rnea_tau, rnea_nonlinear=rnea_nonlinear,
                  param_symbols=params, method=method, eom_M=eom[0], eom_nonlinear=eom[1],
-                 eom_tau=eom[2], noc=eom[3], regressor=reg)
+                 eom_tau=eom[2], noc=eom[3], regressor=reg,
+                 dtau_dq=d and d.dtau_dq, dtau_dqd=d and d.dtau_dqd, dg_dq=d and d.dg_dq)
 
 
 def _noc_terms(robot: Robot, ch: Chain, ddt: Derivative, fr: sp.Matrix):

@@ -82,4 +82,11 @@ class Derivative:
             if self.depends(exp):
                 raise NotImplementedError(f"exponent depends on a joint variable: {e}")
             return exp * base ** (exp - 1) * self(base)
+        if isinstance(e, sp.Piecewise):
+            # away from the switching points a branch's derivative is its value's: a
+            # constant branch (Coulomb friction) has none
+            pieces = [(self(value), cond) for value, cond in e.args]
+            if all(d == 0 for d, _ in pieces):
+                return sp.S.Zero
+            return sp.Piecewise(*pieces)
         raise NotImplementedError(f"cannot differentiate {type(e).__name__}: {e}")

@@ -3012,33 +3012,74 @@ void panda_inverse_dynamics_batch(size_t count, const double *q, const double *q
 
 int panda_forward_dynamics(const double *q, const double *qd, const double *tau, double *out)
 {
-    double A[49], b[7], t[7], tol = 0.0;
-    int i, j, k;
+    double A[49], t[7], m, tol;
+    int i, c;
+    (void)t;
     panda_M(q, A);
-    for (i = 0; i < 7; ++i) b[i] = tau[i];
+    for (i = 0; i < 7; ++i) out[i] = tau[i];
     panda_nonlinear_effects(q, qd, t);
-    for (i = 0; i < 7; ++i) b[i] -= t[i];
-    /* Gaussian elimination without pivoting (LDL^T of the symmetric M, stable for
-       positive definite M): M is singular when a pivot |d_k| <= 1e-12 max_j |M_jj|.
-       NaN is not singular: the comparisons are false and NaN propagates to out. */
+    for (i = 0; i < 7; ++i) out[i] -= t[i];
+    /* A = LDL^T by Gaussian elimination without pivoting (stable for positive
+       definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|; NaN is not
+       singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers
+       below. */
+    tol = 0.0;
     for (i = 0; i < 7; ++i) {   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */
         const double d = fabs(A[i * 7 + i]);
         if (d > tol || isnan(d)) tol = d;
     }
     tol *= 1e-12;
-    for (k = 0; k < 7; ++k) {
-        const double d = A[k * 7 + k];
-        if (fabs(d) <= tol) return -1;
-        for (i = k + 1; i < 7; ++i) {
-            const double m = A[i * 7 + k] / d;
-            for (j = k + 1; j < 7; ++j) A[i * 7 + j] -= m * A[k * 7 + j];
-            b[i] -= m * b[k];
-        }
-    }
-    for (i = 7 - 1; i >= 0; --i) {
-        double s = b[i];
-        for (j = i + 1; j < 7; ++j) s -= A[i * 7 + j] * out[j];
-        out[i] = s / A[i * 7 + i];
+    if (fabs(A[0]) <= tol) return -1;
+    A[0] = 1.0 / A[0];
+    m = A[7] * A[0]; A[8] -= m * A[1]; A[9] -= m * A[2]; A[10] -= m * A[3]; A[11] -= m * A[4]; A[12] -= m * A[5]; A[13] -= m * A[6]; A[7] = m;
+    m = A[14] * A[0]; A[15] -= m * A[1]; A[16] -= m * A[2]; A[17] -= m * A[3]; A[18] -= m * A[4]; A[19] -= m * A[5]; A[20] -= m * A[6]; A[14] = m;
+    m = A[21] * A[0]; A[22] -= m * A[1]; A[23] -= m * A[2]; A[24] -= m * A[3]; A[25] -= m * A[4]; A[26] -= m * A[5]; A[27] -= m * A[6]; A[21] = m;
+    m = A[28] * A[0]; A[29] -= m * A[1]; A[30] -= m * A[2]; A[31] -= m * A[3]; A[32] -= m * A[4]; A[33] -= m * A[5]; A[34] -= m * A[6]; A[28] = m;
+    m = A[35] * A[0]; A[36] -= m * A[1]; A[37] -= m * A[2]; A[38] -= m * A[3]; A[39] -= m * A[4]; A[40] -= m * A[5]; A[41] -= m * A[6]; A[35] = m;
+    m = A[42] * A[0]; A[43] -= m * A[1]; A[44] -= m * A[2]; A[45] -= m * A[3]; A[46] -= m * A[4]; A[47] -= m * A[5]; A[48] -= m * A[6]; A[42] = m;
+    if (fabs(A[8]) <= tol) return -1;
+    A[8] = 1.0 / A[8];
+    m = A[15] * A[8]; A[16] -= m * A[9]; A[17] -= m * A[10]; A[18] -= m * A[11]; A[19] -= m * A[12]; A[20] -= m * A[13]; A[15] = m;
+    m = A[22] * A[8]; A[23] -= m * A[9]; A[24] -= m * A[10]; A[25] -= m * A[11]; A[26] -= m * A[12]; A[27] -= m * A[13]; A[22] = m;
+    m = A[29] * A[8]; A[30] -= m * A[9]; A[31] -= m * A[10]; A[32] -= m * A[11]; A[33] -= m * A[12]; A[34] -= m * A[13]; A[29] = m;
+    m = A[36] * A[8]; A[37] -= m * A[9]; A[38] -= m * A[10]; A[39] -= m * A[11]; A[40] -= m * A[12]; A[41] -= m * A[13]; A[36] = m;
+    m = A[43] * A[8]; A[44] -= m * A[9]; A[45] -= m * A[10]; A[46] -= m * A[11]; A[47] -= m * A[12]; A[48] -= m * A[13]; A[43] = m;
+    if (fabs(A[16]) <= tol) return -1;
+    A[16] = 1.0 / A[16];
+    m = A[23] * A[16]; A[24] -= m * A[17]; A[25] -= m * A[18]; A[26] -= m * A[19]; A[27] -= m * A[20]; A[23] = m;
+    m = A[30] * A[16]; A[31] -= m * A[17]; A[32] -= m * A[18]; A[33] -= m * A[19]; A[34] -= m * A[20]; A[30] = m;
+    m = A[37] * A[16]; A[38] -= m * A[17]; A[39] -= m * A[18]; A[40] -= m * A[19]; A[41] -= m * A[20]; A[37] = m;
+    m = A[44] * A[16]; A[45] -= m * A[17]; A[46] -= m * A[18]; A[47] -= m * A[19]; A[48] -= m * A[20]; A[44] = m;
+    if (fabs(A[24]) <= tol) return -1;
+    A[24] = 1.0 / A[24];
+    m = A[31] * A[24]; A[32] -= m * A[25]; A[33] -= m * A[26]; A[34] -= m * A[27]; A[31] = m;
+    m = A[38] * A[24]; A[39] -= m * A[25]; A[40] -= m * A[26]; A[41] -= m * A[27]; A[38] = m;
+    m = A[45] * A[24]; A[46] -= m * A[25]; A[47] -= m * A[26]; A[48] -= m * A[27]; A[45] = m;
+    if (fabs(A[32]) <= tol) return -1;
+    A[32] = 1.0 / A[32];
+    m = A[39] * A[32]; A[40] -= m * A[33]; A[41] -= m * A[34]; A[39] = m;
+    m = A[46] * A[32]; A[47] -= m * A[33]; A[48] -= m * A[34]; A[46] = m;
+    if (fabs(A[40]) <= tol) return -1;
+    A[40] = 1.0 / A[40];
+    m = A[47] * A[40]; A[48] -= m * A[41]; A[47] = m;
+    if (fabs(A[48]) <= tol) return -1;
+    A[48] = 1.0 / A[48];
+    for (c = 0; c < 1; ++c) {
+        double x0 = out[0 + c], x1 = out[1 + c], x2 = out[2 + c], x3 = out[3 + c], x4 = out[4 + c], x5 = out[5 + c], x6 = out[6 + c];
+        x1 = x1 - A[7] * x0;
+        x2 = x2 - A[14] * x0 - A[15] * x1;
+        x3 = x3 - A[21] * x0 - A[22] * x1 - A[23] * x2;
+        x4 = x4 - A[28] * x0 - A[29] * x1 - A[30] * x2 - A[31] * x3;
+        x5 = x5 - A[35] * x0 - A[36] * x1 - A[37] * x2 - A[38] * x3 - A[39] * x4;
+        x6 = x6 - A[42] * x0 - A[43] * x1 - A[44] * x2 - A[45] * x3 - A[46] * x4 - A[47] * x5;
+        x6 = x6 * A[48];
+        x5 = (x5 - A[41] * x6) * A[40];
+        x4 = (x4 - A[33] * x5 - A[34] * x6) * A[32];
+        x3 = (x3 - A[25] * x4 - A[26] * x5 - A[27] * x6) * A[24];
+        x2 = (x2 - A[17] * x3 - A[18] * x4 - A[19] * x5 - A[20] * x6) * A[16];
+        x1 = (x1 - A[9] * x2 - A[10] * x3 - A[11] * x4 - A[12] * x5 - A[13] * x6) * A[8];
+        x0 = (x0 - A[1] * x1 - A[2] * x2 - A[3] * x3 - A[4] * x4 - A[5] * x5 - A[6] * x6) * A[0];
+        out[0 + c] = x0; out[1 + c] = x1; out[2 + c] = x2; out[3 + c] = x3; out[4 + c] = x4; out[5 + c] = x5; out[6 + c] = x6;
     }
     return 0;
 }

@@ -51,15 +51,18 @@ def _argument(x, size, function, label):
 
 
 def _solve(A, b):
-    """Solve A x = b over the batch axes, A (..., n, n) symmetric (M), b (..., n).
+    """Solve A x = b over the batch axes, A (..., n, n) symmetric (M), b (..., n)."""
+    return _substitute(_factor(A), b)
 
-    Gaussian elimination without pivoting (LDL^T, stable for positive definite A), the
-    algorithm of the C backend: A is singular when a pivot |d_k| <= 1e-12 max_j |A_jj|
-    at some state, which raises numpy.linalg.LinAlgError. A NaN pivot is not singular:
-    NaN propagates to x, without a warning.
+
+def _factor(A):
+    """A (..., n, n) symmetric (M) factored by Gaussian elimination without pivoting
+    (LDL^T, stable for positive definite A), the algorithm of the C backend: 1/d_k on the
+    diagonal, U above it, the multipliers below. A is singular when a pivot |d_k| <= 1e-12
+    max_j |A_jj| at some state, which raises numpy.linalg.LinAlgError. A NaN pivot is not
+    singular: NaN propagates to the solution, without a warning.
     """
     A = numpy.array(A, dtype=float)
-    x = numpy.array(b, dtype=float)
     n = A.shape[-1]
     tol = 1e-12 * numpy.max(numpy.abs(numpy.diagonal(A, axis1=-2, axis2=-1)), axis=-1)
     with numpy.errstate(divide="ignore", invalid="ignore"):    # 0/0 only after a NaN
@@ -70,15 +73,28 @@ def _solve(A, b):
                 raise numpy.linalg.LinAlgError(
                     f"singular matrix at {numpy.count_nonzero(small)} of {small.size} states: "
                     "a pivot of the elimination is at most 1e-12 of the largest diagonal entry")
-            m = A[..., k + 1:, k] / d[..., None]
+            r = 1.0 / d
+            A[..., k, k] = r
+            m = A[..., k + 1:, k] * r[..., None]
             A[..., k + 1:, k + 1:] -= m[..., :, None] * A[..., None, k, k + 1:]
-            x[..., k + 1:] -= m * x[..., k, None]
+            A[..., k + 1:, k] = m
+    return A
+
+
+def _substitute(F, b):
+    """x with A x = b for F = _factor(A) (..., n, n), b (..., n) or (..., n, k)."""
+    vector = b.ndim == F.ndim - 1
+    x = numpy.array(b[..., None] if vector else b, dtype=float)
+    n = F.shape[-1]
+    with numpy.errstate(divide="ignore", invalid="ignore"):
+        for k in range(n):
+            x[..., k + 1:, :] -= F[..., k + 1:, k, None] * x[..., k, None, :]
         for k in range(n - 1, -1, -1):
-            s = x[..., k]
+            s = x[..., k, :]
             for j in range(k + 1, n):
-                s = s - A[..., k, j] * x[..., j]
-            x[..., k] = s / A[..., k, k]
-    return x
+                s = s - F[..., k, j, None] * x[..., j, :]
+            x[..., k, :] = s * F[..., k, k, None]
+    return x[..., 0] if vector else x
 
 
 def fk(q):

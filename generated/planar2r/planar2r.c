@@ -351,33 +351,34 @@ void planar2r_inverse_dynamics_batch(size_t count, const double *q, const double
 
 int planar2r_forward_dynamics(const double *q, const double *qd, const double *tau, double *out)
 {
-    double A[4], b[2], t[2], tol = 0.0;
-    int i, j, k;
+    double A[4], t[2], m, tol;
+    int i, c;
+    (void)t;
     planar2r_M(q, A);
-    for (i = 0; i < 2; ++i) b[i] = tau[i];
+    for (i = 0; i < 2; ++i) out[i] = tau[i];
     planar2r_nonlinear_effects(q, qd, t);
-    for (i = 0; i < 2; ++i) b[i] -= t[i];
-    /* Gaussian elimination without pivoting (LDL^T of the symmetric M, stable for
-       positive definite M): M is singular when a pivot |d_k| <= 1e-12 max_j |M_jj|.
-       NaN is not singular: the comparisons are false and NaN propagates to out. */
+    for (i = 0; i < 2; ++i) out[i] -= t[i];
+    /* A = LDL^T by Gaussian elimination without pivoting (stable for positive
+       definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|; NaN is not
+       singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers
+       below. */
+    tol = 0.0;
     for (i = 0; i < 2; ++i) {   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */
         const double d = fabs(A[i * 2 + i]);
         if (d > tol || isnan(d)) tol = d;
     }
     tol *= 1e-12;
-    for (k = 0; k < 2; ++k) {
-        const double d = A[k * 2 + k];
-        if (fabs(d) <= tol) return -1;
-        for (i = k + 1; i < 2; ++i) {
-            const double m = A[i * 2 + k] / d;
-            for (j = k + 1; j < 2; ++j) A[i * 2 + j] -= m * A[k * 2 + j];
-            b[i] -= m * b[k];
-        }
-    }
-    for (i = 2 - 1; i >= 0; --i) {
-        double s = b[i];
-        for (j = i + 1; j < 2; ++j) s -= A[i * 2 + j] * out[j];
-        out[i] = s / A[i * 2 + i];
+    if (fabs(A[0]) <= tol) return -1;
+    A[0] = 1.0 / A[0];
+    m = A[2] * A[0]; A[3] -= m * A[1]; A[2] = m;
+    if (fabs(A[3]) <= tol) return -1;
+    A[3] = 1.0 / A[3];
+    for (c = 0; c < 1; ++c) {
+        double x0 = out[0 + c], x1 = out[1 + c];
+        x1 = x1 - A[2] * x0;
+        x1 = x1 * A[3];
+        x0 = (x0 - A[1] * x1) * A[0];
+        out[0 + c] = x0; out[1 + c] = x1;
     }
     return 0;
 }

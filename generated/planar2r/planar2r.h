@@ -50,7 +50,7 @@ void planar2r_fk(const double *q, double *out);
 
 /*
  * fk at `count` states: each argument holds count consecutive vectors (count x size),
- * out holds count x 16 doubles.
+ * and each output count consecutive results (out count x 16 doubles).
  */
 void planar2r_fk_batch(size_t count, const double *q, double *out);
 
@@ -65,7 +65,7 @@ void planar2r_jacobian(const double *q, double *out);
 
 /*
  * jacobian at `count` states: each argument holds count consecutive vectors (count x
- * size), out holds count x 12 doubles.
+ * size), and each output count consecutive results (out count x 12 doubles).
  */
 void planar2r_jacobian_batch(size_t count, const double *q, double *out);
 
@@ -80,7 +80,7 @@ void planar2r_jacobian_dot(const double *q, const double *qd, double *out);
 
 /*
  * jacobian_dot at `count` states: each argument holds count consecutive vectors (count
- * x size), out holds count x 12 doubles.
+ * x size), and each output count consecutive results (out count x 12 doubles).
  */
 void planar2r_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out);
 
@@ -95,7 +95,7 @@ void planar2r_M(const double *q, double *out);
 
 /*
  * M at `count` states: each argument holds count consecutive vectors (count x size),
- * out holds count x 4 doubles.
+ * and each output count consecutive results (out count x 4 doubles).
  */
 void planar2r_M_batch(size_t count, const double *q, double *out);
 
@@ -110,7 +110,7 @@ void planar2r_Mdot(const double *q, const double *qd, double *out);
 
 /*
  * Mdot at `count` states: each argument holds count consecutive vectors (count x
- * size), out holds count x 4 doubles.
+ * size), and each output count consecutive results (out count x 4 doubles).
  */
 void planar2r_Mdot_batch(size_t count, const double *q, const double *qd, double *out);
 
@@ -125,7 +125,7 @@ void planar2r_dTdq(const double *q, const double *qd, double *out);
 
 /*
  * dTdq at `count` states: each argument holds count consecutive vectors (count x
- * size), out holds count x 2 doubles.
+ * size), and each output count consecutive results (out count x 2 doubles).
  */
 void planar2r_dTdq_batch(size_t count, const double *q, const double *qd, double *out);
 
@@ -139,7 +139,7 @@ void planar2r_gravity(const double *q, double *out);
 
 /*
  * gravity at `count` states: each argument holds count consecutive vectors (count x
- * size), out holds count x 2 doubles.
+ * size), and each output count consecutive results (out count x 2 doubles).
  */
 void planar2r_gravity_batch(size_t count, const double *q, double *out);
 
@@ -155,7 +155,7 @@ void planar2r_coriolis(const double *q, const double *qd, double *out);
 
 /*
  * coriolis at `count` states: each argument holds count consecutive vectors (count x
- * size), out holds count x 4 doubles.
+ * size), and each output count consecutive results (out count x 4 doubles).
  */
 void planar2r_coriolis_batch(size_t count, const double *q, const double *qd, double *out);
 
@@ -169,7 +169,7 @@ void planar2r_friction(const double *qd, double *out);
 
 /*
  * friction at `count` states: each argument holds count consecutive vectors (count x
- * size), out holds count x 2 doubles.
+ * size), and each output count consecutive results (out count x 2 doubles).
  */
 void planar2r_friction_batch(size_t count, const double *qd, double *out);
 
@@ -184,7 +184,7 @@ void planar2r_kinetic_energy(const double *q, const double *qd, double *out);
 
 /*
  * kinetic_energy at `count` states: each argument holds count consecutive vectors
- * (count x size), out holds count x 1 doubles.
+ * (count x size), and each output count consecutive results (out count x 1 doubles).
  */
 void planar2r_kinetic_energy_batch(size_t count, const double *q, const double *qd, double *out);
 
@@ -198,7 +198,7 @@ void planar2r_potential_energy(const double *q, double *out);
 
 /*
  * potential_energy at `count` states: each argument holds count consecutive vectors
- * (count x size), out holds count x 1 doubles.
+ * (count x size), and each output count consecutive results (out count x 1 doubles).
  */
 void planar2r_potential_energy_batch(size_t count, const double *q, double *out);
 
@@ -214,7 +214,7 @@ void planar2r_nonlinear_effects(const double *q, const double *qd, double *out);
 
 /*
  * nonlinear_effects at `count` states: each argument holds count consecutive vectors
- * (count x size), out holds count x 2 doubles.
+ * (count x size), and each output count consecutive results (out count x 2 doubles).
  */
 void planar2r_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out);
 
@@ -231,7 +231,7 @@ void planar2r_inverse_dynamics(const double *q, const double *qd, const double *
 
 /*
  * inverse_dynamics at `count` states: each argument holds count consecutive vectors
- * (count x size), out holds count x 2 doubles.
+ * (count x size), and each output count consecutive results (out count x 2 doubles).
  */
 void planar2r_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out);
 
@@ -250,7 +250,7 @@ int planar2r_forward_dynamics(const double *q, const double *qd, const double *t
 
 /*
  * forward_dynamics at `count` states: each argument holds count consecutive vectors
- * (count x size), out holds count x 2 doubles.
+ * (count x size), and each output count consecutive results (out count x 2 doubles).
  * Returns 0, or -1 when the matrix is singular at some state (a pivot of the
  * elimination without pivoting |d_k| <= 1e-12 max_j |M_jj|; its out is undefined, the
  * others are solved).

@@ -572,33 +572,40 @@ void planar3r_inverse_dynamics_batch(size_t count, const double *q, const double
 
 int planar3r_forward_dynamics(const double *q, const double *qd, const double *tau, double *out)
 {
-    double A[9], b[3], t[3], tol = 0.0;
-    int i, j, k;
+    double A[9], t[3], m, tol;
+    int i, c;
+    (void)t;
     planar3r_M(q, A);
-    for (i = 0; i < 3; ++i) b[i] = tau[i];
+    for (i = 0; i < 3; ++i) out[i] = tau[i];
     planar3r_nonlinear_effects(q, qd, t);
-    for (i = 0; i < 3; ++i) b[i] -= t[i];
-    /* Gaussian elimination without pivoting (LDL^T of the symmetric M, stable for
-       positive definite M): M is singular when a pivot |d_k| <= 1e-12 max_j |M_jj|.
-       NaN is not singular: the comparisons are false and NaN propagates to out. */
+    for (i = 0; i < 3; ++i) out[i] -= t[i];
+    /* A = LDL^T by Gaussian elimination without pivoting (stable for positive
+       definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|; NaN is not
+       singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers
+       below. */
+    tol = 0.0;
     for (i = 0; i < 3; ++i) {   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */
         const double d = fabs(A[i * 3 + i]);
         if (d > tol || isnan(d)) tol = d;
     }
     tol *= 1e-12;
-    for (k = 0; k < 3; ++k) {
-        const double d = A[k * 3 + k];
-        if (fabs(d) <= tol) return -1;
-        for (i = k + 1; i < 3; ++i) {
-            const double m = A[i * 3 + k] / d;
-            for (j = k + 1; j < 3; ++j) A[i * 3 + j] -= m * A[k * 3 + j];
-            b[i] -= m * b[k];
-        }
-    }
-    for (i = 3 - 1; i >= 0; --i) {
-        double s = b[i];
-        for (j = i + 1; j < 3; ++j) s -= A[i * 3 + j] * out[j];
-        out[i] = s / A[i * 3 + i];
+    if (fabs(A[0]) <= tol) return -1;
+    A[0] = 1.0 / A[0];
+    m = A[3] * A[0]; A[4] -= m * A[1]; A[5] -= m * A[2]; A[3] = m;
+    m = A[6] * A[0]; A[7] -= m * A[1]; A[8] -= m * A[2]; A[6] = m;
+    if (fabs(A[4]) <= tol) return -1;
+    A[4] = 1.0 / A[4];
+    m = A[7] * A[4]; A[8] -= m * A[5]; A[7] = m;
+    if (fabs(A[8]) <= tol) return -1;
+    A[8] = 1.0 / A[8];
+    for (c = 0; c < 1; ++c) {
+        double x0 = out[0 + c], x1 = out[1 + c], x2 = out[2 + c];
+        x1 = x1 - A[3] * x0;
+        x2 = x2 - A[6] * x0 - A[7] * x1;
+        x2 = x2 * A[8];
+        x1 = (x1 - A[5] * x2) * A[4];
+        x0 = (x0 - A[1] * x1 - A[2] * x2) * A[0];
+        out[0 + c] = x0; out[1 + c] = x1; out[2 + c] = x2;
     }
     return 0;
 }

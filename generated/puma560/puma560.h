@@ -52,7 +52,7 @@ void puma560_fk(const double *q, double *out);
 
 /*
  * fk at `count` states: each argument holds count consecutive vectors (count x size),
- * out holds count x 16 doubles.
+ * and each output count consecutive results (out count x 16 doubles).
  */
 void puma560_fk_batch(size_t count, const double *q, double *out);
 
@@ -67,7 +67,7 @@ void puma560_jacobian(const double *q, double *out);
 
 /*
  * jacobian at `count` states: each argument holds count consecutive vectors (count x
- * size), out holds count x 36 doubles.
+ * size), and each output count consecutive results (out count x 36 doubles).
  */
 void puma560_jacobian_batch(size_t count, const double *q, double *out);
 
@@ -82,7 +82,7 @@ void puma560_jacobian_dot(const double *q, const double *qd, double *out);
 
 /*
  * jacobian_dot at `count` states: each argument holds count consecutive vectors (count
- * x size), out holds count x 36 doubles.
+ * x size), and each output count consecutive results (out count x 36 doubles).
  */
 void puma560_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out);
 
@@ -97,7 +97,7 @@ void puma560_M(const double *q, double *out);
 
 /*
  * M at `count` states: each argument holds count consecutive vectors (count x size),
- * out holds count x 36 doubles.
+ * and each output count consecutive results (out count x 36 doubles).
  */
 void puma560_M_batch(size_t count, const double *q, double *out);
 
@@ -112,7 +112,7 @@ void puma560_Mdot(const double *q, const double *qd, double *out);
 
 /*
  * Mdot at `count` states: each argument holds count consecutive vectors (count x
- * size), out holds count x 36 doubles.
+ * size), and each output count consecutive results (out count x 36 doubles).
  */
 void puma560_Mdot_batch(size_t count, const double *q, const double *qd, double *out);
 
@@ -127,7 +127,7 @@ void puma560_dTdq(const double *q, const double *qd, double *out);
 
 /*
  * dTdq at `count` states: each argument holds count consecutive vectors (count x
- * size), out holds count x 6 doubles.
+ * size), and each output count consecutive results (out count x 6 doubles).
  */
 void puma560_dTdq_batch(size_t count, const double *q, const double *qd, double *out);
 
@@ -141,7 +141,7 @@ void puma560_gravity(const double *q, double *out);
 
 /*
  * gravity at `count` states: each argument holds count consecutive vectors (count x
- * size), out holds count x 6 doubles.
+ * size), and each output count consecutive results (out count x 6 doubles).
  */
 void puma560_gravity_batch(size_t count, const double *q, double *out);
 
@@ -157,7 +157,7 @@ void puma560_coriolis(const double *q, const double *qd, double *out);
 
 /*
  * coriolis at `count` states: each argument holds count consecutive vectors (count x
- * size), out holds count x 36 doubles.
+ * size), and each output count consecutive results (out count x 36 doubles).
  */
 void puma560_coriolis_batch(size_t count, const double *q, const double *qd, double *out);
 
@@ -171,7 +171,7 @@ void puma560_friction(const double *qd, double *out);
 
 /*
  * friction at `count` states: each argument holds count consecutive vectors (count x
- * size), out holds count x 6 doubles.
+ * size), and each output count consecutive results (out count x 6 doubles).
  */
 void puma560_friction_batch(size_t count, const double *qd, double *out);
 
@@ -186,7 +186,7 @@ void puma560_kinetic_energy(const double *q, const double *qd, double *out);
 
 /*
  * kinetic_energy at `count` states: each argument holds count consecutive vectors
- * (count x size), out holds count x 1 doubles.
+ * (count x size), and each output count consecutive results (out count x 1 doubles).
  */
 void puma560_kinetic_energy_batch(size_t count, const double *q, const double *qd, double *out);
 
@@ -200,7 +200,7 @@ void puma560_potential_energy(const double *q, double *out);
 
 /*
  * potential_energy at `count` states: each argument holds count consecutive vectors
- * (count x size), out holds count x 1 doubles.
+ * (count x size), and each output count consecutive results (out count x 1 doubles).
  */
 void puma560_potential_energy_batch(size_t count, const double *q, double *out);
 
@@ -216,7 +216,7 @@ void puma560_nonlinear_effects(const double *q, const double *qd, double *out);
 
 /*
  * nonlinear_effects at `count` states: each argument holds count consecutive vectors
- * (count x size), out holds count x 6 doubles.
+ * (count x size), and each output count consecutive results (out count x 6 doubles).
  */
 void puma560_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out);
 
@@ -233,7 +233,7 @@ void puma560_inverse_dynamics(const double *q, const double *qd, const double *q
 
 /*
  * inverse_dynamics at `count` states: each argument holds count consecutive vectors
- * (count x size), out holds count x 6 doubles.
+ * (count x size), and each output count consecutive results (out count x 6 doubles).
  */
 void puma560_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out);
 
@@ -252,7 +252,7 @@ int puma560_forward_dynamics(const double *q, const double *qd, const double *ta
 
 /*
  * forward_dynamics at `count` states: each argument holds count consecutive vectors
- * (count x size), out holds count x 6 doubles.
+ * (count x size), and each output count consecutive results (out count x 6 doubles).
  * Returns 0, or -1 when the matrix is singular at some state (a pivot of the
  * elimination without pivoting |d_k| <= 1e-12 max_j |M_jj|; its out is undefined, the
  * others are solved).

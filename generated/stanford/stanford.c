@@ -1564,33 +1564,64 @@ void stanford_inverse_dynamics_batch(size_t count, const double *q, const double
 
 int stanford_forward_dynamics(const double *q, const double *qd, const double *tau, double *out)
 {
-    double A[36], b[6], t[6], tol = 0.0;
-    int i, j, k;
+    double A[36], t[6], m, tol;
+    int i, c;
+    (void)t;
     stanford_M(q, A);
-    for (i = 0; i < 6; ++i) b[i] = tau[i];
+    for (i = 0; i < 6; ++i) out[i] = tau[i];
     stanford_nonlinear_effects(q, qd, t);
-    for (i = 0; i < 6; ++i) b[i] -= t[i];
-    /* Gaussian elimination without pivoting (LDL^T of the symmetric M, stable for
-       positive definite M): M is singular when a pivot |d_k| <= 1e-12 max_j |M_jj|.
-       NaN is not singular: the comparisons are false and NaN propagates to out. */
+    for (i = 0; i < 6; ++i) out[i] -= t[i];
+    /* A = LDL^T by Gaussian elimination without pivoting (stable for positive
+       definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|; NaN is not
+       singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers
+       below. */
+    tol = 0.0;
     for (i = 0; i < 6; ++i) {   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */
         const double d = fabs(A[i * 6 + i]);
         if (d > tol || isnan(d)) tol = d;
     }
     tol *= 1e-12;
-    for (k = 0; k < 6; ++k) {
-        const double d = A[k * 6 + k];
-        if (fabs(d) <= tol) return -1;
-        for (i = k + 1; i < 6; ++i) {
-            const double m = A[i * 6 + k] / d;
-            for (j = k + 1; j < 6; ++j) A[i * 6 + j] -= m * A[k * 6 + j];
-            b[i] -= m * b[k];
-        }
-    }
-    for (i = 6 - 1; i >= 0; --i) {
-        double s = b[i];
-        for (j = i + 1; j < 6; ++j) s -= A[i * 6 + j] * out[j];
-        out[i] = s / A[i * 6 + i];
+    if (fabs(A[0]) <= tol) return -1;
+    A[0] = 1.0 / A[0];
+    m = A[6] * A[0]; A[7] -= m * A[1]; A[8] -= m * A[2]; A[9] -= m * A[3]; A[10] -= m * A[4]; A[11] -= m * A[5]; A[6] = m;
+    m = A[12] * A[0]; A[13] -= m * A[1]; A[14] -= m * A[2]; A[15] -= m * A[3]; A[16] -= m * A[4]; A[17] -= m * A[5]; A[12] = m;
+    m = A[18] * A[0]; A[19] -= m * A[1]; A[20] -= m * A[2]; A[21] -= m * A[3]; A[22] -= m * A[4]; A[23] -= m * A[5]; A[18] = m;
+    m = A[24] * A[0]; A[25] -= m * A[1]; A[26] -= m * A[2]; A[27] -= m * A[3]; A[28] -= m * A[4]; A[29] -= m * A[5]; A[24] = m;
+    m = A[30] * A[0]; A[31] -= m * A[1]; A[32] -= m * A[2]; A[33] -= m * A[3]; A[34] -= m * A[4]; A[35] -= m * A[5]; A[30] = m;
+    if (fabs(A[7]) <= tol) return -1;
+    A[7] = 1.0 / A[7];
+    m = A[13] * A[7]; A[14] -= m * A[8]; A[15] -= m * A[9]; A[16] -= m * A[10]; A[17] -= m * A[11]; A[13] = m;
+    m = A[19] * A[7]; A[20] -= m * A[8]; A[21] -= m * A[9]; A[22] -= m * A[10]; A[23] -= m * A[11]; A[19] = m;
+    m = A[25] * A[7]; A[26] -= m * A[8]; A[27] -= m * A[9]; A[28] -= m * A[10]; A[29] -= m * A[11]; A[25] = m;
+    m = A[31] * A[7]; A[32] -= m * A[8]; A[33] -= m * A[9]; A[34] -= m * A[10]; A[35] -= m * A[11]; A[31] = m;
+    if (fabs(A[14]) <= tol) return -1;
+    A[14] = 1.0 / A[14];
+    m = A[20] * A[14]; A[21] -= m * A[15]; A[22] -= m * A[16]; A[23] -= m * A[17]; A[20] = m;
+    m = A[26] * A[14]; A[27] -= m * A[15]; A[28] -= m * A[16]; A[29] -= m * A[17]; A[26] = m;
+    m = A[32] * A[14]; A[33] -= m * A[15]; A[34] -= m * A[16]; A[35] -= m * A[17]; A[32] = m;
+    if (fabs(A[21]) <= tol) return -1;
+    A[21] = 1.0 / A[21];
+    m = A[27] * A[21]; A[28] -= m * A[22]; A[29] -= m * A[23]; A[27] = m;
+    m = A[33] * A[21]; A[34] -= m * A[22]; A[35] -= m * A[23]; A[33] = m;
+    if (fabs(A[28]) <= tol) return -1;
+    A[28] = 1.0 / A[28];
+    m = A[34] * A[28]; A[35] -= m * A[29]; A[34] = m;
+    if (fabs(A[35]) <= tol) return -1;
+    A[35] = 1.0 / A[35];
+    for (c = 0; c < 1; ++c) {
+        double x0 = out[0 + c], x1 = out[1 + c], x2 = out[2 + c], x3 = out[3 + c], x4 = out[4 + c], x5 = out[5 + c];
+        x1 = x1 - A[6] * x0;
+        x2 = x2 - A[12] * x0 - A[13] * x1;
+        x3 = x3 - A[18] * x0 - A[19] * x1 - A[20] * x2;
+        x4 = x4 - A[24] * x0 - A[25] * x1 - A[26] * x2 - A[27] * x3;
+        x5 = x5 - A[30] * x0 - A[31] * x1 - A[32] * x2 - A[33] * x3 - A[34] * x4;
+        x5 = x5 * A[35];
+        x4 = (x4 - A[29] * x5) * A[28];
+        x3 = (x3 - A[22] * x4 - A[23] * x5) * A[21];
+        x2 = (x2 - A[15] * x3 - A[16] * x4 - A[17] * x5) * A[14];
+        x1 = (x1 - A[8] * x2 - A[9] * x3 - A[10] * x4 - A[11] * x5) * A[7];
+        x0 = (x0 - A[1] * x1 - A[2] * x2 - A[3] * x3 - A[4] * x4 - A[5] * x5) * A[0];
+        out[0 + c] = x0; out[1 + c] = x1; out[2 + c] = x2; out[3 + c] = x3; out[4 + c] = x4; out[5 + c] = x5;
     }
     return 0;
 }

@@ -53,7 +53,7 @@ void ur5_fk(const double *q, double *out);
 
 /*
  * fk at `count` states: each argument holds count consecutive vectors (count x size),
- * out holds count x 16 doubles.
+ * and each output count consecutive results (out count x 16 doubles).
  */
 void ur5_fk_batch(size_t count, const double *q, double *out);
 
@@ -68,7 +68,7 @@ void ur5_jacobian(const double *q, double *out);
 
 /*
  * jacobian at `count` states: each argument holds count consecutive vectors (count x
- * size), out holds count x 36 doubles.
+ * size), and each output count consecutive results (out count x 36 doubles).
  */
 void ur5_jacobian_batch(size_t count, const double *q, double *out);
 
@@ -83,7 +83,7 @@ void ur5_jacobian_dot(const double *q, const double *qd, double *out);
 
 /*
  * jacobian_dot at `count` states: each argument holds count consecutive vectors (count
- * x size), out holds count x 36 doubles.
+ * x size), and each output count consecutive results (out count x 36 doubles).
  */
 void ur5_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out);
 
@@ -98,7 +98,7 @@ void ur5_M(const double *q, double *out);
 
 /*
  * M at `count` states: each argument holds count consecutive vectors (count x size),
- * out holds count x 36 doubles.
+ * and each output count consecutive results (out count x 36 doubles).
  */
 void ur5_M_batch(size_t count, const double *q, double *out);
 
@@ -113,7 +113,7 @@ void ur5_Mdot(const double *q, const double *qd, double *out);
 
 /*
  * Mdot at `count` states: each argument holds count consecutive vectors (count x
- * size), out holds count x 36 doubles.
+ * size), and each output count consecutive results (out count x 36 doubles).
  */
 void ur5_Mdot_batch(size_t count, const double *q, const double *qd, double *out);
 
@@ -128,7 +128,7 @@ void ur5_dTdq(const double *q, const double *qd, double *out);
 
 /*
  * dTdq at `count` states: each argument holds count consecutive vectors (count x
- * size), out holds count x 6 doubles.
+ * size), and each output count consecutive results (out count x 6 doubles).
  */
 void ur5_dTdq_batch(size_t count, const double *q, const double *qd, double *out);
 
@@ -142,7 +142,7 @@ void ur5_gravity(const double *q, double *out);
 
 /*
  * gravity at `count` states: each argument holds count consecutive vectors (count x
- * size), out holds count x 6 doubles.
+ * size), and each output count consecutive results (out count x 6 doubles).
  */
 void ur5_gravity_batch(size_t count, const double *q, double *out);
 
@@ -158,7 +158,7 @@ void ur5_coriolis(const double *q, const double *qd, double *out);
 
 /*
  * coriolis at `count` states: each argument holds count consecutive vectors (count x
- * size), out holds count x 36 doubles.
+ * size), and each output count consecutive results (out count x 36 doubles).
  */
 void ur5_coriolis_batch(size_t count, const double *q, const double *qd, double *out);
 
@@ -172,7 +172,7 @@ void ur5_friction(const double *qd, double *out);
 
 /*
  * friction at `count` states: each argument holds count consecutive vectors (count x
- * size), out holds count x 6 doubles.
+ * size), and each output count consecutive results (out count x 6 doubles).
  */
 void ur5_friction_batch(size_t count, const double *qd, double *out);
 
@@ -187,7 +187,7 @@ void ur5_kinetic_energy(const double *q, const double *qd, double *out);
 
 /*
  * kinetic_energy at `count` states: each argument holds count consecutive vectors
- * (count x size), out holds count x 1 doubles.
+ * (count x size), and each output count consecutive results (out count x 1 doubles).
  */
 void ur5_kinetic_energy_batch(size_t count, const double *q, const double *qd, double *out);
 
@@ -201,7 +201,7 @@ void ur5_potential_energy(const double *q, double *out);
 
 /*
  * potential_energy at `count` states: each argument holds count consecutive vectors
- * (count x size), out holds count x 1 doubles.
+ * (count x size), and each output count consecutive results (out count x 1 doubles).
  */
 void ur5_potential_energy_batch(size_t count, const double *q, double *out);
 
@@ -217,7 +217,7 @@ void ur5_nonlinear_effects(const double *q, const double *qd, double *out);
 
 /*
  * nonlinear_effects at `count` states: each argument holds count consecutive vectors
- * (count x size), out holds count x 6 doubles.
+ * (count x size), and each output count consecutive results (out count x 6 doubles).
  */
 void ur5_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out);
 
@@ -234,7 +234,7 @@ void ur5_inverse_dynamics(const double *q, const double *qd, const double *qdd, 
 
 /*
  * inverse_dynamics at `count` states: each argument holds count consecutive vectors
- * (count x size), out holds count x 6 doubles.
+ * (count x size), and each output count consecutive results (out count x 6 doubles).
  */
 void ur5_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out);
 
@@ -253,7 +253,7 @@ int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, d
 
 /*
  * forward_dynamics at `count` states: each argument holds count consecutive vectors
- * (count x size), out holds count x 6 doubles.
+ * (count x size), and each output count consecutive results (out count x 6 doubles).
  * Returns 0, or -1 when the matrix is singular at some state (a pivot of the
  * elimination without pivoting |d_k| <= 1e-12 max_j |M_jj|; its out is undefined, the
  * others are solved).

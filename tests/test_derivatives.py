@@ -1,0 +1,355 @@
+"""The generated derivatives of the dynamics (issue 16): against Pinocchio's analytical
+derivatives, central finite differences of the generated tau and qdd, and each other.
+
+inverse_dynamics_derivatives, forward_dynamics_derivatives, Minv, gravity_derivatives
+and linearize, from freshly generated modules (numpy and C)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import codegen
+from derive import load_robot
+from derive.export import generate
+from derive.model import derive_model
+from derive.tables.robot import parse_table
+from derive.verify.numeric import NumericRobot
+from tests.conftest import ZOO, rel, states
+from tests.test_newton_euler import random_table
+
+TOL = 1e-10
+RANDOM = [f"random-{conv}-{seed}" for seed in (7, 12) for conv in ("standard", "modified")]
+
+
+def _robot(name: str, bare: bool = False):
+    """A zoo robot or a seeded random table (both conventions, mixed joints); `bare`:
+    without motors and friction, which the Pinocchio model does not have."""
+    if name.startswith("random-"):
+        _, conv, seed = name.split("-")
+        robot = parse_table(random_table(int(seed), conv, 5 + int(seed) % 2).encode(),
+                            f"{name}.toml", suffix=".toml")
+    else:
+        robot = load_robot(name)
+    if bare:
+        zero = sp.S.Zero
+        links = tuple(dataclasses.replace(link, motor_inertia=zero, viscous=zero,
+                                          coulomb=(zero, zero))
+                      for link in robot.links)
+        robot = dataclasses.replace(robot, links=links)
+    return robot
+
+
+@pytest.fixture(scope="module")
+def derived(tmp_path_factory):
+    """(name, bare, backend) -> (robot, loaded module with the derivatives), generated
+    fresh into a temporary folder."""
+    cache = {}
+
+    def get(name, bare=False, backend="numpy"):
+        key = (name, bare)
+        if key not in cache:
+            robot = _robot(name, bare)
+            out = tmp_path_factory.mktemp(f"{name}-derivatives")
+            folder, _ = generate(robot, out, model=derive_model(robot, derivatives=True))
+            cache[key] = robot, folder
+        robot, folder = cache[key]
+        return robot, codegen.load(folder, backend=backend)
+    return get
+
+
+def _pinocchio(robot):
+    pin = pytest.importorskip("pinocchio")
+    from derive.verify.pinocchio_model import build
+    model, data, _ = build(robot)
+    num = NumericRobot(robot)
+    model.armature = num.armature          # motor inertia, as Pinocchio models it
+    return pin, model, model.createData(), num
+
+
+def _check_against_pinocchio(robot, gen, count=6, seed=3):
+    pin, model, data, num = _pinocchio(robot)
+    n = robot.n
+    for q, qd, qdd in zip(*states(robot, count=count, seed=seed)):
+        dq, dv, da = pin.computeRNEADerivatives(model, data, q, qd, qdd)
+        # viscous friction is ours, not Pinocchio's: its derivative is the diagonal G^2 B
+        dv = dv + np.diag(num.viscous)
+        a, b = gen.inverse_dynamics_derivatives(q, qd, qdd)
+        assert a.shape == b.shape == (n, n)
+        assert rel(a, dq) < TOL and rel(b, dv) < TOL
+        da = np.triu(da) + np.triu(da, 1).T
+        assert rel(gen.M(q), da) < TOL
+        tau = gen.inverse_dynamics(q, qd, qdd)
+        X, Y, Mi = gen.forward_dynamics_derivatives(q, qd, tau)
+        # Pinocchio's ABA at the torque left after friction gives the same qdd
+        ddq_dq, ddq_dv, ddq_dtau = pin.computeABADerivatives(model, data, q, qd,
+                                                             tau - num.friction(qd))
+        ddq_dv = ddq_dv - ddq_dtau @ np.diag(num.viscous)
+        assert rel(X, ddq_dq) < TOL and rel(Y, ddq_dv) < TOL and rel(Mi, ddq_dtau) < TOL
+        assert rel(gen.Minv(q), pin.computeMinverse(model, data, q)) < TOL
+        assert rel(gen.gravity_derivatives(q),
+                   pin.computeGeneralizedGravityDerivatives(model, data, q)) < TOL
+        A, B = gen.linearize(q, qd, tau)
+        assert A.shape == (2 * n, 2 * n) and B.shape == (2 * n, n)
+        assert np.array_equal(A[:n], np.hstack([np.zeros((n, n)), np.eye(n)]))
+        assert np.array_equal(B[:n], np.zeros((n, n)))
+        assert rel(A[n:, :n], ddq_dq) < TOL and rel(A[n:, n:], ddq_dv) < TOL
+        assert rel(B[n:], ddq_dtau) < TOL
+
+
+@pytest.mark.pinocchio
+@pytest.mark.parametrize("name", [z for z in ZOO if z != "panda"]
+                         + [pytest.param("panda", marks=pytest.mark.slow)])
+def test_zoo_without_motors_against_pinocchio(derived, name):
+    robot, gen = derived(name, bare=True)
+    _check_against_pinocchio(robot, gen)
+
+
+@pytest.mark.pinocchio
+@pytest.mark.parametrize("name", RANDOM)
+def test_random_robots_with_motors_against_pinocchio(derived, name):
+    """Mixed joints, both conventions, random twists, motor inertia (Pinocchio's
+    armature) and viscous friction."""
+    robot, gen = derived(name)
+    assert set(robot.joint_types) == {"R", "P"}
+    _check_against_pinocchio(robot, gen)
+
+
+def _central(f, x, h=1e-6):
+    """(len(f(x)), len(x)): central differences of f at x, column k along x_k."""
+    return np.stack([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(len(x))], axis=-1)
+
+
+@pytest.mark.parametrize("name", ["planar2r", "stanford", "puma560", "random-modified-12"])
+@pytest.mark.parametrize("backend", ["numpy", "c"])
+def test_against_finite_differences_with_motors_and_friction(derived, name, backend):
+    """The zoo as published (motors, viscous and Coulomb friction); qd away from 0, where
+    Coulomb friction is smooth."""
+    robot, gen = derived(name, backend=backend)
+    assert gen.backend == backend
+    for q, qd, qdd in zip(*states(robot, count=4, seed=5)):
+        qd = np.where(np.abs(qd) < 0.1, 0.5, qd)
+        a, b = gen.inverse_dynamics_derivatives(q, qd, qdd)
+        scale = np.abs(gen.M(q)).max() * (1 + np.abs(qd).max()) ** 2 + 1
+        assert np.abs(a - _central(lambda x: gen.inverse_dynamics(x, qd, qdd), q)).max() < 1e-6 * scale
+        assert np.abs(b - _central(lambda v: gen.inverse_dynamics(q, v, qdd), qd)).max() < 1e-6 * scale
+        tau = gen.inverse_dynamics(q, qd, qdd)
+        X, Y, Mi = gen.forward_dynamics_derivatives(q, qd, tau)
+        fd = lambda x, v, t: gen.forward_dynamics(x, v, t)   # noqa: E731
+        s2 = np.abs(X).max() + np.abs(Y).max() + 1
+        assert np.abs(X - _central(lambda x: fd(x, qd, tau), q)).max() < 1e-6 * s2
+        assert np.abs(Y - _central(lambda v: fd(q, v, tau), qd)).max() < 1e-6 * s2
+        assert np.abs(Mi - _central(lambda t: fd(q, qd, t), tau)).max() < 1e-6 * s2
+        # the inverse by numpy, and M^-1 M = I
+        assert rel(gen.Minv(q), np.linalg.inv(gen.M(q))) < 1e-9
+        assert rel(Mi @ gen.M(q), np.eye(robot.n)) < 1e-9
+        G = gen.gravity_derivatives(q)
+        assert np.abs(G - _central(gen.gravity, q)).max() < 1e-6 * (np.abs(G).max() + 1)
+        assert rel(G, G.T) < 1e-12                   # the Hessian of V
+
+
+def test_coulomb_friction_contributes_nothing(derived, tmp_path):
+    """Coulomb friction is piecewise constant in qd: the derivative of the full tau by qd
+    equals that of the robot without Coulomb friction (zero away from qd = 0)."""
+    robot, gen = derived("puma560")
+    assert any(link.coulomb != (0, 0) for link in robot.links)
+    q, qd, qdd = states(robot, count=3, seed=9)
+    links = tuple(dataclasses.replace(link, coulomb=(sp.S.Zero, sp.S.Zero)) for link in robot.links)
+    smooth = dataclasses.replace(robot, links=links)
+    folder, _ = generate(smooth, tmp_path, model=derive_model(smooth, derivatives=True))
+    ref = codegen.load(folder, backend="numpy")
+    a, b = gen.inverse_dynamics_derivatives(q, qd, qdd)
+    ra, rb = ref.inverse_dynamics_derivatives(q, qd, qdd)
+    assert np.array_equal(a, ra) and np.array_equal(b, rb)
+    # at rest too (where the Coulomb torque jumps)
+    z = np.zeros(robot.n)
+    assert np.array_equal(gen.inverse_dynamics_derivatives(q[0], z, qdd[0])[1],
+                          ref.inverse_dynamics_derivatives(q[0], z, qdd[0])[1])
+
+
+@pytest.mark.parametrize("name", ["stanford", "random-standard-7"])
+def test_c_equals_numpy_and_batches_broadcast(derived, name):
+    """C and numpy give the same numbers (the same elimination, in the same order), a
+    batch gives the single-call numbers, and batch axes broadcast."""
+    robot, c = derived(name, backend="c")
+    _, py = derived(name)
+    n = robot.n
+    q, qd, qdd = states(robot, count=7, seed=4)
+    tau = py.inverse_dynamics(q, qd, qdd)
+    calls = {
+        "inverse_dynamics_derivatives": (q, qd, qdd),
+        "forward_dynamics_derivatives": (q, qd, tau),
+        "linearize": (q, qd, tau),
+        "Minv": (q,),
+        "gravity_derivatives": (q,),
+    }
+    for fname, args in calls.items():
+        got_c, got_py = getattr(c, fname)(*args), getattr(py, fname)(*args)
+        for x, y in zip(*(r if isinstance(r, tuple) else (r,) for r in (got_c, got_py))):
+            assert x.shape[0] == 7 and rel(x, y) < 1e-13, fname
+        single = getattr(c, fname)(*(a[3] for a in args))
+        for x, y in zip(*(r if isinstance(r, tuple) else (r,) for r in (got_c, single))):
+            assert np.array_equal(x[3], y), fname
+    # one q against three velocities: (3, n, n)
+    a, b = c.inverse_dynamics_derivatives(q[0], qd[:3], qdd[0])
+    assert a.shape == b.shape == (3, n, n)
+    assert np.array_equal(a[2], c.inverse_dynamics_derivatives(q[0], qd[2], qdd[0])[0])
+    A, B = py.linearize(q[0], qd[:3].reshape(3, 1, n), tau[0])
+    assert A.shape == (3, 1, 2 * n, 2 * n) and B.shape == (3, 1, 2 * n, n)
+    assert rel(A[1, 0], py.linearize(q[0], qd[1], tau[0])[0]) == 0.0
+
+
+SINGULAR = """
+name = "tipless"
+convention = "standard"
+[[links]]
+joint = "revolute"
+a = 1.0
+alpha = 0.0
+d = 0.0
+mass = 1.0
+com = [-0.5, 0, 0]
+[[links]]
+joint = "revolute"
+a = 1.0
+alpha = 0.0
+d = 0.0
+mass = 0.0
+"""
+
+
+@pytest.mark.parametrize("backend", ["numpy", "c"])
+def test_singular_M_raises_like_forward_dynamics(tmp_path, backend):
+    """A massless last link: M is singular, and every function that solves with it says
+    so the way forward_dynamics does."""
+    robot = parse_table(SINGULAR.encode(), "tipless.toml", suffix=".toml")
+    with pytest.warns(UserWarning, match="singular"):
+        folder, _ = generate(robot, tmp_path, model=derive_model(robot, derivatives=True))
+    gen = codegen.load(folder, backend=backend)
+    q, z = np.array([0.3, 0.2]), np.zeros(2)
+    with pytest.raises(np.linalg.LinAlgError, match="singular") as fd:
+        gen.forward_dynamics(q, z, z)
+    for f in ("forward_dynamics_derivatives", "linearize"):
+        with pytest.raises(np.linalg.LinAlgError, match="singular") as err:
+            getattr(gen, f)(q, z, z)
+        assert type(err.value) is type(fd.value)
+    with pytest.raises(np.linalg.LinAlgError, match="singular"):
+        gen.Minv(np.stack([q, q]))
+    # the derivatives of tau need no solve
+    assert gen.inverse_dynamics_derivatives(q, z, z)[0].shape == (2, 2)
+
+
+def test_methods_give_the_same_derivatives(tmp_path):
+    """tau written by Newton-Euler, Lagrange or the NOC: the same derivatives."""
+    robot = _robot("random-modified-12")
+    q, qd, qdd = states(robot, count=3, seed=8)
+    got = []
+    for method in ("newton-euler", "lagrange", "noc"):
+        model = derive_model(robot, method=method, derivatives=True)
+        folder, _ = generate(robot, tmp_path / method, model=model)
+        gen = codegen.load(folder, backend="numpy")
+        got.append(gen.inverse_dynamics_derivatives(q, qd, qdd))
+    for other in got[1:]:
+        assert rel(other[0], got[0][0]) < 1e-11 and rel(other[1], got[0][1]) < 1e-11
+
+
+def test_symbolic_inertia_takes_params(tmp_path):
+    """With --symbolic-inertia the derivatives take params, and equal the numeric table's."""
+    from derive.core.inertia import values
+    robot = load_robot("puma560")
+    model = derive_model(robot, symbolic_inertia=True, derivatives=True)
+    folder, _ = generate(robot, tmp_path / "sym", model=model)
+    sym = codegen.load(folder, backend="numpy")
+    folder, _ = generate(robot, tmp_path / "num", model=derive_model(robot, derivatives=True))
+    num = codegen.load(folder, backend="numpy")
+    p = np.array([values(robot, {})[name] for name in sym.param_names])
+    q, qd, qdd = states(robot, count=3, seed=2)
+    for x, y in zip(sym.inverse_dynamics_derivatives(q, qd, qdd, p),
+                    num.inverse_dynamics_derivatives(q, qd, qdd)):
+        assert rel(x, y) < 1e-12
+    tau = num.inverse_dynamics(q, qd, qdd)
+    for x, y in zip(sym.linearize(q, qd, tau, p), num.linearize(q, qd, tau)):
+        assert rel(x, y) < 1e-11
+    assert rel(sym.gravity_derivatives(q, p), num.gravity_derivatives(q)) < 1e-12
+
+
+def test_model_matrices_are_the_generated_ones():
+    """model.dtau_dq, dtau_dqd, dg_dq evaluated symbolically: what the generated code computes."""
+    from derive.core.evaluate import Evaluator, state_values
+    robot = load_robot("planar3r")
+    model = derive_model(robot, derivatives=True)
+    assert model.derivatives and not derive_model(robot).derivatives
+    assert model.dtau_dq.shape == model.dtau_dqd.shape == model.dg_dq.shape == (3, 3)
+    from derive.export import compile_model
+    gen = compile_model(model, "numpy")
+    for q, qd, qdd in zip(*states(robot, count=2, seed=6)):
+        ev = Evaluator(state_values(3, q, qd, qdd), model.program.definitions)
+        a, b = gen.inverse_dynamics_derivatives(q, qd, qdd)
+        assert rel(a, ev.matrix(model.dtau_dq)) < 1e-13
+        assert rel(b, ev.matrix(model.dtau_dqd)) < 1e-13
+        assert rel(gen.gravity_derivatives(q), ev.matrix(model.dg_dq)) < 1e-13
+
+
+def test_planar2r_closed_form():
+    """The 2R arm of point masses at the link ends, by hand: g = [(m1 + m2) g l1 c1 +
+    m2 g l2 c12, m2 g l2 c12], so dg/dq = -[[(m1 + m2) g l1 s1 + m2 g l2 s12, m2 g l2 s12],
+    [m2 g l2 s12, m2 g l2 s12]]; and d tau/d qd of the Coriolis terms
+    h = m2 l1 l2 s2 [-(2 qd1 qd2 + qd2^2), qd1^2]."""
+    table = """
+name = "pointmass2r"
+convention = "standard"
+gravity = [0, -9.81, 0]
+[[links]]
+joint = "revolute"
+a = 0.7
+alpha = 0.0
+d = 0.0
+mass = 1.3
+[[links]]
+joint = "revolute"
+a = 0.4
+alpha = 0.0
+d = 0.0
+mass = 0.6
+"""
+    robot = parse_table(table.encode(), "pointmass2r.toml", suffix=".toml")
+    from derive.export import compile_model
+    gen = compile_model(derive_model(robot, derivatives=True), "numpy")
+    m1, m2, l1, l2, g = 1.3, 0.6, 0.7, 0.4, 9.81
+    rng = np.random.default_rng(12)
+    for _ in range(3):
+        q1, q2, v1, v2 = rng.uniform(-2, 2, 4)
+        s1, s2, s12 = np.sin(q1), np.sin(q2), np.sin(q1 + q2)
+        G = -np.array([[(m1 + m2) * g * l1 * s1 + m2 * g * l2 * s12, m2 * g * l2 * s12],
+                       [m2 * g * l2 * s12, m2 * g * l2 * s12]])
+        assert rel(gen.gravity_derivatives([q1, q2]), G) < 1e-13
+        k = m2 * l1 * l2 * s2
+        D = np.array([[-2 * k * v2, -2 * k * (v1 + v2)], [2 * k * v1, 0.0]])
+        assert rel(gen.inverse_dynamics_derivatives([q1, q2], [v1, v2], [0, 0])[1], D) < 1e-13
+
+
+@pytest.mark.parametrize("name", ["planar2r", "random-standard-12"])
+def test_c_compiles_strictly_as_c99_and_cpp(derived, name, tmp_path):
+    """The C of every new function (several outputs, factor and solves) builds with
+    -std=c99 -Wall -Wextra -Wpedantic -Werror, and as C++ through its header."""
+    import shutil
+    import subprocess
+    cc, cxx = shutil.which("gcc") or shutil.which("clang"), shutil.which("g++")
+    if cc is None:
+        pytest.skip("no C compiler")
+    robot = _robot(name)
+    folder, _ = generate(robot, tmp_path, model=derive_model(robot, derivatives=True))
+    source = folder / f"{robot.name}.c"
+    subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-c",
+                    str(source), "-o", str(tmp_path / "m.o")], check=True)
+    header = (folder / f"{robot.name}.h").read_text()
+    assert "double *dtau_dq_, double *dtau_dqd_" in header
+    assert f"int {robot.name}_forward_dynamics_derivatives(" in header
+    if cxx:
+        main = tmp_path / "use.cpp"
+        main.write_text(f'#include "{robot.name}.h"\nint main() {{ return 0; }}\n')
+        subprocess.run([cxx, "-Wall", "-Werror", "-I", str(folder), "-c", str(main), "-o",
+                        str(tmp_path / "use.o")], check=True)

@@ -6,6 +6,7 @@ It knows nothing of robots, only the intermediate representation.
 from . import text
 from .emit_c import emit_c
 from .emit_numpy import emit_numpy, lower_module
+from .lower import module_ops
 from .ir import (IDENTITY, ZERO, Argument, Call, CompositeSpec, Factor, FunctionSpec, Let,
                  ModuleSpec, Output, Result, Solve, SolveSpec, validate)
 from .build import BuildError
@@ -15,7 +16,7 @@ from .write import OutputError, check_file_target, check_outdir, write_file, wri
 
 __all__ = ["Argument", "Call", "FunctionSpec", "ModuleSpec", "Output", "SolveSpec",
            "CompositeSpec", "Let", "Factor", "Solve", "Result", "IDENTITY", "ZERO",
-           "validate", "emit_numpy", "emit_c", "BACKENDS", "LOAD_BACKENDS", "lower_module", "emit_manifest", "write_folder",
+           "validate", "emit_numpy", "emit_c", "BACKENDS", "LOAD_BACKENDS", "lower_module", "module_ops", "emit_manifest", "write_folder",
            "OutputError", "check_outdir", "check_file_target", "write_file", "load",
            "build_extension", "BuildError", "MANIFEST", "generate", "text"]
 
@@ -36,8 +37,8 @@ def generate(spec: ModuleSpec, outdir, *, meta: dict, force: bool = False,
     files = emit_numpy(spec, lowered)
     if backend in ("c", "all"):
         files.update(emit_c(spec, lowered))
-    ops = {k: {"adds": v.ops.adds, "muls": v.ops.muls, "divs": v.ops.divs,
-               "functions": v.ops.functions, "total": v.ops.total}
-           for k, v in lowered.items()}
+    ops = {k: {"adds": v.adds, "muls": v.muls, "divs": v.divs, "functions": v.functions,
+               "total": v.total}
+           for k, v in module_ops(spec, lowered).items()}
     files[MANIFEST] = emit_manifest(spec.name, meta, files, ops, interface(spec))
     return write_folder(files, outdir, spec.name, force=force), lowered

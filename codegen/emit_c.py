@@ -325,7 +325,7 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
     guard = f"EOMGEN_{prefix.upper()}_H"
     consts = _constants(prefix.upper(), spec.constants)
     lines = tuple(map(c_comment, spec.header))
-    doc = (spec.doc + ("",) if spec.doc else ()) + tuple(ops_table(lowered))
+    doc = (spec.doc + ("",) if spec.doc else ()) + tuple(ops_table(spec, lowered))
     header = render("c/module.h.jinja", header=lines, doc=tuple(map(c_comment, doc)),
                     guard=guard, prefix=prefix.upper(), constants=consts, functions=functions)
     source = render("c/module.c.jinja", header=lines, name=prefix, functions=functions)

@@ -194,7 +194,7 @@ def emit_numpy(spec: ModuleSpec, lowered: dict[str, LoweredFunction] | None = No
             functions.append(_Function(f.name, sig, _doc(f, SINGULAR), tuple(_solve_lines(f))))
     constants = [f"{k} = {v!r}" for k, v in spec.constants]
     header = [python_doc(line) for line in spec.header]
-    doc = CONVENTION + (("",) + spec.doc if spec.doc else ()) + ("",) + tuple(ops_table(lowered))
+    doc = CONVENTION + (("",) + spec.doc if spec.doc else ()) + ("",) + tuple(ops_table(spec, lowered))
     module = render("numpy/module.py.jinja", header=header, rcond=f"{RCOND:g}",
                     doc=[python_doc(line) for line in doc],
                     constants=constants, functions=functions,

@@ -12,7 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import sympy as sp
-from .ir import FunctionSpec, needed_locals
+from .ir import (Call, Factor, FunctionSpec, Let, ModuleSpec, Solve, SolveSpec, needed_locals,
+                 value_shapes)
 
 
 @dataclass(frozen=True)
@@ -51,14 +52,80 @@ class LoweredFunction:
         return out
 
 
-def ops_table(lowered: dict[str, LoweredFunction]) -> list[str]:
-    """Text lines tabulating each lowered function's operation count, for file headers."""
+def ops_table(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> list[str]:
+    """Text lines tabulating each function's operation count (`module_ops`), for file
+    headers."""
+    counts = module_ops(spec, lowered)
+    width = max([18] + [len(name) for name in counts])
     lines = ["Operations after common-subexpression elimination:",
-             f"  {'function':<18} {'adds':>6} {'muls':>6} {'divs':>5} {'funcs':>5} {'total':>6}"]
-    for name, f in lowered.items():
-        o = f.ops
-        lines.append(f"  {name:<18} {o.adds:>6} {o.muls:>6} {o.divs:>5} {o.functions:>5} {o.total:>6}")
+             f"  {'function':<{width}} {'adds':>6} {'muls':>6} {'divs':>5} {'funcs':>5} {'total':>6}"]
+    for name, o in counts.items():
+        lines.append(f"  {name:<{width}} {o.adds:>6} {o.muls:>6} {o.divs:>5} {o.functions:>5} "
+                     f"{o.total:>6}")
+    solved = [f.name for f in spec.functions if not isinstance(f, FunctionSpec)]
+    if solved:
+        lines.append(f"  ({', '.join(solved)}: the functions called, then the LDL^T")
+        lines.append("   factorisation and the substitutions)")
     return lines
+
+
+def module_ops(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, OpCount]:
+    """{function name: OpCount} in module order: a FunctionSpec's from its lowering; a
+    SolveSpec's or CompositeSpec's is the functions it calls plus its own arithmetic
+    (factorisation, substitutions, right-hand sides, as the emitted code performs it)."""
+    functions = {f.name: f for f in spec.functions}
+    memo: dict[str, OpCount] = {}
+
+    def count(name: str) -> OpCount:
+        if name in memo:
+            return memo[name]
+        f = functions[name]
+        if isinstance(f, FunctionSpec):
+            memo[name] = lowered[name].ops
+            return memo[name]
+        total = OpCount()
+        if isinstance(f, SolveSpec):
+            n = f.shape[0]
+            calls = [f.matrix] + [t for _, t in f.rhs if isinstance(t, Call)]
+            own = _plus(_factor_ops(n), _solve_ops(n, 1), OpCount(adds=n * (len(f.rhs) - 1)))
+        else:
+            shapes = value_shapes(f, functions)
+            calls = [step.call for step in f.steps if isinstance(step, Let)]
+            own = OpCount()
+            for step in f.steps:
+                if isinstance(step, Factor):
+                    own = _plus(own, _factor_ops(shapes[step.matrix][0]))
+                elif isinstance(step, Solve):
+                    shape = shapes[step.name]
+                    cols = shape[1] if len(shape) == 2 else 1
+                    size = shape[0] * cols
+                    extra = size * (len(step.rhs) - 1) + size * (step.rhs[0][0] < 0)
+                    own = _plus(own, _solve_ops(shape[0], cols), OpCount(adds=extra))
+        for c in calls:
+            total = _plus(total, count(c.function))
+        memo[name] = _plus(total, own)
+        return memo[name]
+
+    return {f.name: count(f.name) for f in spec.functions}
+
+
+def _plus(*counts: OpCount) -> OpCount:
+    return OpCount(sum(c.adds for c in counts), sum(c.muls for c in counts),
+                   sum(c.divs for c in counts), sum(c.functions for c in counts))
+
+
+def _factor_ops(n: int) -> OpCount:
+    """LDL^T without pivoting, reciprocal pivots: n divisions; per pivot k and row i > k
+    one multiplier and n - k - 1 multiply-subtracts."""
+    rows = sum(n - k - 1 for k in range(n))
+    updates = sum((n - k - 1) ** 2 for k in range(n))
+    return OpCount(adds=updates, muls=rows + updates, divs=n)
+
+
+def _solve_ops(n: int, cols: int) -> OpCount:
+    """Forward and back substitution of `cols` right-hand sides: n(n - 1) multiply-
+    subtracts and n multiplications by the reciprocal pivots per column."""
+    return OpCount(adds=cols * n * (n - 1), muls=cols * (n * (n - 1) + n))
 
 
 def count_ops(exprs) -> OpCount:

@@ -14,6 +14,7 @@ import traceback
 
 from . import __version__
 from .errors import TableError
+from .present.steps import DERIVATIVE_TERMS, TERMS
 from .tables.robot import MAX_MAGNITUDE, MIN_MAGNITUDE, load_robot, zoo_names
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
@@ -31,6 +32,21 @@ class _Progress:
     def __call__(self, message: str) -> None:
         if not self.quiet:
             print(f"[{time.perf_counter() - self.start:6.1f} s] {message}", file=sys.stderr)
+
+
+def _derivation_options(p: argparse.ArgumentParser) -> None:
+    """The options of what is derived, shared by generate, check and show."""
+    p.add_argument("--symbolic-inertia", action="store_true",
+                   help="make every link's 10 inertial parameters (m, m*c, inertia about the "
+                        "frame origin) symbols, appended to params (see README)")
+    p.add_argument("--method", default="newton-euler", choices=["newton-euler", "lagrange", "noc"],
+                   help="formulation of M, nonlinear_effects and inverse_dynamics (default "
+                        "newton-euler: the fewest operations); all agree")
+    p.add_argument("--regressor", action="store_true",
+                   help="also generate regressor and base_regressor (identification; see README)")
+    p.add_argument("--derivatives", action="store_true",
+                   help="also generate inverse_dynamics_derivatives, forward_dynamics_derivatives, "
+                        "Minv, gravity_derivatives and linearize (optimal control; see README)")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -55,14 +71,7 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     g.add_argument("-v", "--verbose", action="store_true",
                    help="more progress: every derivation stage and each function's operations")
-    g.add_argument("--symbolic-inertia", action="store_true",
-                   help="make every link's 10 inertial parameters (m, m*c, inertia about the "
-                        "frame origin) symbols, appended to params (see README)")
-    g.add_argument("--method", default="newton-euler", choices=["newton-euler", "lagrange", "noc"],
-                   help="formulation of M, nonlinear_effects and inverse_dynamics (default "
-                        "newton-euler: the fewest operations); all agree")
-    g.add_argument("--regressor", action="store_true",
-                   help="also generate regressor and base_regressor (identification; see README)")
+    _derivation_options(g)
 
     c = sub.add_parser("check", help="compare generated code with independent references",
                        description="Derive SOURCE, generate it into a temporary folder and "
@@ -79,14 +88,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="which generated backend to check; all (default): numpy, and C "
                         "when a compiler is available")
     c.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
-    c.add_argument("--symbolic-inertia", action="store_true",
-                   help="make every link's 10 inertial parameters (m, m*c, inertia about the "
-                        "frame origin) symbols, appended to params (see README)")
-    c.add_argument("--method", default="newton-euler", choices=["newton-euler", "lagrange", "noc"],
-                   help="formulation of M, nonlinear_effects and inverse_dynamics (default "
-                        "newton-euler: the fewest operations); all agree")
-    c.add_argument("--regressor", action="store_true",
-                   help="also generate regressor and base_regressor (identification; see README)")
+    _derivation_options(c)
 
     s = sub.add_parser("show", help="print a robot's symbolic terms or operation counts",
                        description="Derive SOURCE and print, per generated function, its "
@@ -96,21 +98,15 @@ def _parser() -> argparse.ArgumentParser:
                                    "of the joint angles, or the lecture's steps.")
     s.add_argument("source", metavar="SOURCE", help="table file or zoo robot name")
     s.add_argument("--ops", action="store_true", help="operation counts (the default)")
-    s.add_argument("--term", choices=["M", "Mdot", "dTdq", "dVdq", "C", "tau"],
-                   help="print this term as a formula")
+    s.add_argument("--term", choices=list(TERMS),
+                   help="print this term as a formula (dtau_dq, dtau_dqd, dg_dq: the "
+                        "derivatives, derived for it)")
     s.add_argument("--steps", action="store_true",
                    help="print the lecture's Euler-Lagrange steps in order (velocities, T, M, "
                         "V, power, Mdot, dT/dq, dV/dq, equations of motion)")
     s.add_argument("--latex", action="store_true", help="print --term or --steps as LaTeX")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
-    s.add_argument("--symbolic-inertia", action="store_true",
-                   help="make every link's 10 inertial parameters (m, m*c, inertia about the "
-                        "frame origin) symbols, appended to params (see README)")
-    s.add_argument("--method", default="newton-euler", choices=["newton-euler", "lagrange", "noc"],
-                   help="formulation of M, nonlinear_effects and inverse_dynamics (default "
-                        "newton-euler: the fewest operations); all agree")
-    s.add_argument("--regressor", action="store_true",
-                   help="also generate regressor and base_regressor (identification; see README)")
+    _derivation_options(s)
 
     a = sub.add_parser("analyze", help="Jacobian, singular values, conditioning at a pose",
                        description="Print the geometric Jacobian of SOURCE at joint values Q "
@@ -193,8 +189,9 @@ def _model(args, robot, progress=None):
     if args.symbolic_inertia and args.method != "newton-euler":
         raise UsageError(f"--symbolic-inertia needs --method newton-euler, not {args.method}")
     stage = (lambda name: progress(f"derived {name}")) if progress else None
+    derivatives = args.derivatives or getattr(args, "term", None) in DERIVATIVE_TERMS
     return derive_model(robot, symbolic_inertia=args.symbolic_inertia, method=args.method,
-                          progress=stage, regressor=args.regressor)
+                        progress=stage, regressor=args.regressor, derivatives=derivatives)
 
 
 def _generate(args) -> int:
@@ -256,7 +253,7 @@ def _check(args) -> int:
 
 
 def _show(args) -> int:
-    from .export import lower_model
+    from .export import model_ops
     from .present.steps import TooLarge, check_size, render, steps, term
     progress = _Progress(args.quiet)
     robot = load_robot(args.source)
@@ -277,14 +274,16 @@ def _show(args) -> int:
             return EXIT_OK
     except TooLarge as exc:
         raise UsageError(str(exc)) from None
-    lowered = lower_model(model)
+    counts, solved = model_ops(model)
     progress("lowered")
     kind = "symbolic" if args.symbolic_inertia else "numeric"
+    width = max(len(name) for name in counts)
     print(f"{robot.name}: operations after CSE ({kind} inertial parameters, method {model.method})")
-    print(f"{'function':<18} {'adds':>7} {'muls':>7} {'divs':>5} {'funcs':>6} {'total':>7}")
-    for name, f in lowered.items():
-        o = f.ops
-        print(f"{name:<18} {o.adds:>7} {o.muls:>7} {o.divs:>5} {o.functions:>6} {o.total:>7}")
+    print(f"{'function':<{width}} {'adds':>7} {'muls':>7} {'divs':>5} {'funcs':>6} {'total':>7}")
+    for name, o in counts.items():
+        print(f"{name:<{width}} {o.adds:>7} {o.muls:>7} {o.divs:>5} {o.functions:>6} {o.total:>7}")
+    print(f"\n{', '.join(solved)}: the functions they call, then the LDL^T factorisation of M "
+          "and the substitutions.")
     return EXIT_OK
 
 

@@ -108,6 +108,12 @@ def module_spec(model: Model) -> ModuleSpec:
         fn("nonlinear_effects", ("q", "qd"), model.eom_nonlinear, (n,),
            "Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction "
            f"({how['tau']})."),
+        fn("dynamics", ("q", "qd"), None, None,
+           "M(q) and nonlinear_effects(q, qd) together, as Pinocchio's computeAllTerms: "
+           "(M, h), one n x n and one (n,), sharing one evaluation "
+           f"({how['M']}; {how['tau']}).",
+           outputs=(Output.from_matrix(model.eom_M, (n, n), name="M"),
+                    Output.from_matrix(model.eom_nonlinear, (n,), name="h"))),
         fn("inverse_dynamics", ("q", "qd", "qdd"), model.eom_tau, (n,),
            "Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) "
            f"({how['tau']})."),
@@ -196,8 +202,7 @@ def _derivative_functions(model: Model, fn, args, extra) -> tuple:
         (q,) + p, (Let(("Mq",), Call("M", ("q",) + pn)), Factor("Mq"),
                    Solve("Mi", "Mq", ((1, IDENTITY),))),
         (Result("Minv", (n, n), (("Mi",),)),))
-    steps = (Let(("Mq",), Call("M", ("q",) + pn)),
-             Let(("h",), Call("nonlinear_effects", ("q", "qd") + pn)),
+    steps = (Let(("Mq", "h"), Call("dynamics", ("q", "qd") + pn)),
              Factor("Mq"),
              Solve("qdd", "Mq", ((1, "tau"), (-1, "h"))),
              Let(("dtau_dq", "dtau_dqd"),
@@ -209,7 +214,8 @@ def _derivative_functions(model: Model, fn, args, extra) -> tuple:
         "forward_dynamics_derivatives",
         "Partial derivatives of forward_dynamics at qdd = forward_dynamics(q, qd, tau): "
         "dqdd_dq = -M^-1 dtau_dq, dqdd_dqd = -M^-1 dtau_dqd (inverse_dynamics_derivatives at "
-        "that qdd) and dqdd_dtau = M^-1 (Minv), each n x n, with one factorisation of M. "
+        "that qdd) and dqdd_dtau = M^-1 (Minv), each n x n, with one factorisation of M "
+        "(from dynamics). "
         + COULOMB,
         (q, qd, tau) + p, steps,
         (Result("dqdd_dq", (n, n), (("ddq_dq",),)), Result("dqdd_dqd", (n, n), (("ddq_dqd",),)),
@@ -230,6 +236,15 @@ def _derivative_functions(model: Model, fn, args, extra) -> tuple:
 def lower_model(model: Model) -> dict:
     """{function name: LoweredFunction} of the generated API, without writing anything."""
     return codegen.lower_module(module_spec(model))
+
+
+def model_ops(model: Model) -> tuple[dict, tuple[str, ...]]:
+    """({function name: OpCount} of every generated function, in module order, as the
+    manifest records them; the names of those that solve with M, whose counts include
+    the functions they call)."""
+    spec = module_spec(model)
+    solved = tuple(f.name for f in spec.functions if not isinstance(f, FunctionSpec))
+    return codegen.module_ops(spec, codegen.lower_module(spec)), solved
 
 
 def manifest_meta(model: Model) -> dict:

@@ -138,7 +138,8 @@ def test_show_ops_matches_the_manifest(capsys):
     assert main(["show", "planar3r", "--ops", "-q"]) == 0
     out = capsys.readouterr().out
     ops = json.loads((REPO / "generated" / "planar3r" / "manifest.json").read_text())["operations"]
-    rows = {line.split()[0]: line.split()[1:] for line in out.splitlines()[2:]}
+    table = out.split("\n\n")[0]
+    rows = {line.split()[0]: line.split()[1:] for line in table.splitlines()[2:]}
     assert set(rows) == set(ops)
     for name, counts in ops.items():
         assert rows[name] == [str(counts[k]) for k in ("adds", "muls", "divs", "functions", "total")]
@@ -337,3 +338,23 @@ def test_write_file_removes_the_temporary_a_killed_writer_left(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == [".x.png.tmp-1-abc",
                                                           ".y.png.tmp-1-abc", "x.png"]
     assert (tmp_path / "x.png").read_bytes() == b"png"
+
+
+def test_generate_check_and_show_derivatives(tmp_path):
+    """--derivatives adds the five functions to generate, their rows to check, and the
+    symbolic matrices to show --term."""
+    r = run("generate", "planar2r", "--derivatives", "-o", str(tmp_path), "-q")
+    assert r.returncode == 0, r.stderr
+    gen = codegen.load(tmp_path / "planar2r", backend="numpy")
+    for name in ("inverse_dynamics_derivatives", "forward_dynamics_derivatives", "Minv",
+                 "gravity_derivatives", "linearize"):
+        assert name in gen.__all__
+    header = (tmp_path / "planar2r" / "planar2r.py").read_text()
+    assert "inverse_dynamics_derivatives" in header.split('"""')[1]       # ops in the header
+    r = run("check", "planar2r", "--derivatives", "--states", "3", "-q")
+    assert r.returncode == 0 and "0 failed" in r.stdout, r.stdout + r.stderr
+    assert "forward_dynamics_derivatives" in r.stdout and "Pinocchio, dqdd/dq" in r.stdout
+    r = run("show", "planar2r", "--term", "dg_dq", "-q")
+    assert r.returncode == 0 and "dg_dq of planar2r" in r.stdout and "sin" in r.stdout
+    r = run("show", "planar2r", "--derivatives", "-q")
+    assert "linearize" in r.stdout and "LDL^T" in r.stdout

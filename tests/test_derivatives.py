@@ -353,3 +353,20 @@ def test_c_compiles_strictly_as_c99_and_cpp(derived, name, tmp_path):
         main.write_text(f'#include "{robot.name}.h"\nint main() {{ return 0; }}\n')
         subprocess.run([cxx, "-Wall", "-Werror", "-I", str(folder), "-c", str(main), "-o",
                         str(tmp_path / "use.o")], check=True)
+
+
+def test_byte_identical_under_hash_seeds(tmp_path):
+    """The derivative functions are as deterministic as the rest: the same bytes under
+    two hash seeds."""
+    import os
+    import subprocess
+    import sys
+    from tests.conftest import REPO
+    texts = []
+    for seed in ("0", "12345"):
+        out = tmp_path / seed
+        subprocess.run([sys.executable, "-m", "derive", "generate", "stanford", "--derivatives",
+                        "-o", str(out), "-q"], check=True, cwd=REPO, capture_output=True,
+                       env={**os.environ, "PYTHONHASHSEED": seed})
+        texts.append({p.name: p.read_bytes() for p in (out / "stanford").iterdir()})
+    assert texts[0] == texts[1] and len(texts[0]) == 5

@@ -48,3 +48,18 @@ def test_identification_beats_the_noise(tmp_path):
     out = tmp_path / "id.png"
     rms, sigma = _example("identification").main(["--output", str(out)])
     assert rms < 0.5 * sigma and _png(out)
+
+
+@pytest.mark.cc
+@pytest.mark.skipif(not any(shutil.which(c) for c in ("cc", "gcc", "clang")), reason="no C compiler")
+def test_lqr_regulates_the_puma(tmp_path):
+    out = tmp_path / "lqr.png"
+    errors, torques, eigenvalues = _example("lqr_balance").main(
+        ["--duration", "2", "--output", str(out)])
+    slowest = eigenvalues.real.max()
+    start, end = np.abs(errors[0]).max(), np.abs(errors[-1]).max()
+    assert slowest < 0 and start == pytest.approx(0.1) and _png(out)
+    # the slowest mode (-3.7 1/s) predicts a decay of exp(-3.7 * 2) = 6e-4 over the run;
+    # the nonlinear plant and the mix of modes give 8.6e-4: allow 10x the prediction
+    assert end < min(start / 100, 10 * start * np.exp(slowest * 2.0))
+    assert np.isfinite(torques).all()

@@ -95,7 +95,7 @@ def _timing(f, *args, number: int = 200) -> float:
 def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool = True) -> str:
     """The report page of `model` (numeric table), as HTML text."""
     from ..verify.check import compare
-    from ..export import BuildError, generate, load, lower_model
+    from ..export import BuildError, generate, load, model_ops
     from .steps import MAX_JOINTS, readable
     robot = model.robot
     if robot.params:
@@ -126,12 +126,12 @@ def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool 
                   _mathml("M(q)", readable(model, model.M)),
                   _mathml("g(q)", readable(model, model.dVdq)),
                   _mathml("C(q, q̇)", readable(model, model.C))]
-    lowered = lower_model(model)
+    counts, _ = model_ops(model)
     parts += ["<h2>Operations per generated function</h2>",
               "<p>After common-subexpression elimination.</p>",
               _table(["function", "adds", "muls", "divs", "functions", "total"],
-                     [[name, str(f.ops.adds), str(f.ops.muls), str(f.ops.divs),
-                       str(f.ops.functions), str(f.ops.total)] for name, f in lowered.items()])]
+                     [[name, str(o.adds), str(o.muls), str(o.divs), str(o.functions),
+                       str(o.total)] for name, o in counts.items()])]
     with tempfile.TemporaryDirectory(prefix="eomgen-report-") as tmp:
         folder, _ = generate(robot, tmp, model=model, backend="all")
         gen = load(folder, backend="numpy")

@@ -21,7 +21,8 @@ from ..dynamics.energy import power
 from ..model import Model
 
 MAX_JOINTS = 3
-TERMS = ("M", "Mdot", "dTdq", "dVdq", "C", "tau")
+TERMS = ("M", "Mdot", "dTdq", "dVdq", "C", "tau", "dtau_dq", "dtau_dqd", "dg_dq")
+DERIVATIVE_TERMS = ("dtau_dq", "dtau_dqd", "dg_dq")    # need derive_model(derivatives=True)
 
 
 class TooLarge(ValueError):
@@ -52,10 +53,14 @@ def readable(model: Model, expr) -> sp.Expr | sp.Matrix:
 
 
 def term(model: Model, name: str) -> sp.Matrix:
-    """One of TERMS, readable (n x n or n x 1)."""
+    """One of TERMS, readable (n x n or n x 1); a derivative term needs a model derived
+    with derivatives (ValueError otherwise)."""
     check_size(model.robot)
+    if name in DERIVATIVE_TERMS and not model.derivatives:
+        raise ValueError(f"{name}: derive the model with derivatives=True")
     value = {"M": model.M, "Mdot": model.Mdot, "dTdq": model.dTdq, "dVdq": model.dVdq,
-             "C": model.C, "tau": model.tau}[name]
+             "C": model.C, "tau": model.tau, "dtau_dq": model.dtau_dq,
+             "dtau_dqd": model.dtau_dqd, "dg_dq": model.dg_dq}[name]
     return readable(model, value)
 
 

@@ -29,6 +29,18 @@ F_ = max(viscous |qd|) + max|coulomb|:
     nonlinear_effects        M_ v^2 + G_ + F_
     inverse_dynamics, Y pi   M_ (a_ + v^2) + G_ + F_
     forward_dynamics         (t_ + M_ v^2 + G_ + F_) / M_
+    inverse_dynamics_derivatives   as inverse_dynamics (tau per rad, m or unit qd)
+    gravity_derivatives      G_
+    forward_dynamics_derivatives, linearize A   forward_dynamics' / max(v, 1)
+    Minv, linearize B        none (relative to the reference)
+
+The derivatives (with --derivatives) are compared with central differences of the numpy
+reference (tau, g, and qdd = M^-1 (tau - h) by numpy's solve), with numpy's inverse of
+the reference M, with their symbolic matrices evaluated and with Pinocchio's
+computeRNEADerivatives, computeABADerivatives, computeMinverse and
+computeGeneralizedGravityDerivatives (motors as Pinocchio's armature; the viscous
+friction's derivative added). Coulomb friction jumps at qd = 0: a velocity within
+10 FD_STEP of 0 is not differenced.
 
 The same s serves a quantity's exact and finite-difference references. So a quantity
 that is exactly zero (Mdot of a one-joint pendulum) passes against the round-off of
@@ -220,6 +232,9 @@ def compare(model: Model, gen: ModuleType, *, states: int = 10, seed: int = 0,
         borderline.append(RCOND / BORDERLINE < ratio < RCOND * BORDERLINE)
         if fd_gen[-1] is not None and ref is not None:
             record("forward_dynamics", "CRBA + RNEA (numpy)", fd_gen[-1], ref, sc.qdd)
+        if hasattr(gen, "inverse_dynamics_derivatives"):
+            _derivative_rows(num, gen, x, v, a, t, extra, record, sc, fd_gen[-1] is not None
+                             and ref is not None)
         if hasattr(gen, "regressor"):
             record("regressor", "RNEA (numpy): Y pi", gen.regressor(x, v, a, *extra)
                    @ np.array(gen.inertial_parameters), num.rnea(x, v, a), sc.tau)
@@ -240,6 +255,51 @@ def compare(model: Model, gen: ModuleType, *, states: int = 10, seed: int = 0,
     return list(worst.values())
 
 
+def _jacobian_fd(f, x, skip=()):
+    """(len(f(x)), len(x)) central differences of f at x, column k along x_k; columns in
+    `skip` are NaN-free zeros (not compared: Coulomb friction jumps there)."""
+    cols = [np.zeros_like(f(x)) if k in skip else _fd(f, x, e) for k, e in enumerate(np.eye(len(x)))]
+    return np.stack(cols, axis=-1)
+
+
+def _derivative_rows(num, gen, x, v, a, t, extra, record, sc, regular):
+    """The derivatives of the dynamics against central differences of the numpy
+    reference (derive.verify.numeric): tau by q and qd, g by q; where M is regular, qdd
+    by q, qd and tau and M^-1 by numpy's inverse of the reference M."""
+    near_zero = {k for k, vk in enumerate(v) if abs(vk) < 10 * FD_STEP}   # Coulomb jumps
+    dq, dqd = gen.inverse_dynamics_derivatives(x, v, a, *extra)
+    fd = "finite differences"
+    record("inverse_dynamics_derivatives", f"{fd}, dtau/dq", dq,
+           _jacobian_fd(lambda y: num.rnea(y, v, a), x), sc.tau, FD_TOLERANCE)
+    ref = _jacobian_fd(lambda w: num.rnea(x, w, a), v, near_zero)
+    for k in near_zero:
+        ref[:, k] = dqd[:, k]
+    record("inverse_dynamics_derivatives", f"{fd}, dtau/dqd", dqd, ref, sc.tau, FD_TOLERANCE)
+    record("gravity_derivatives", fd, gen.gravity_derivatives(x, *extra),
+           _jacobian_fd(num.gravity, x), sc.gravity, FD_TOLERANCE)
+    if not regular:
+        return
+
+    def qdd(y, w, u):
+        return np.linalg.solve(num.M(y), u - num.rnea(y, w, np.zeros(num.n)))
+    X, Y, Mi = gen.forward_dynamics_derivatives(x, v, t, *extra)
+    refs = (_jacobian_fd(lambda y: qdd(y, v, t), x), _jacobian_fd(lambda w: qdd(x, w, t), v),
+            np.linalg.inv(num.M(x)))
+    for k in near_zero:
+        refs[1][:, k] = Y[:, k]
+    scale = sc.qdd / max(sc.v, 1.0)
+    record("forward_dynamics_derivatives", f"{fd}, dqdd/dq", X, refs[0], scale, FD_TOLERANCE)
+    record("forward_dynamics_derivatives", f"{fd}, dqdd/dqd", Y, refs[1], scale, FD_TOLERANCE)
+    record("forward_dynamics_derivatives", "numpy inverse of M (CRBA), Minv", Mi, refs[2], 0.0)
+    record("Minv", "numpy inverse of M (CRBA)", gen.Minv(x, *extra), refs[2], 0.0)
+    A, B = gen.linearize(x, v, t, *extra)
+    n = num.n
+    A_ref = np.block([[np.zeros((n, n)), np.eye(n)], [refs[0], refs[1]]])
+    B_ref = np.vstack([np.zeros((n, n)), refs[2]])
+    record("linearize", f"{fd}, A", A, A_ref, max(scale, 1.0), FD_TOLERANCE)
+    record("linearize", "numpy inverse of M (CRBA), B", B, B_ref, 0.0)
+
+
 def _symbolic_rows(model, gen, x, v, a, extra, params, record, sc):
     values = state_values(model.robot.n, x, v, a)
     values.update({sp.Symbol(k, real=True): val for k, val in (params or {}).items()})
@@ -256,6 +316,14 @@ def _symbolic_rows(model, gen, x, v, a, extra, params, record, sc):
            ev.matrix(model.tau)[:, 0], sc.tau)
     record("nonlinear_effects", "Lagrange form, evaluated", gen.nonlinear_effects(x, v, *extra),
            ev.matrix(model.nonlinear_effects)[:, 0], sc.nonlinear)
+    if model.derivatives and hasattr(gen, "inverse_dynamics_derivatives"):
+        dq, dqd = gen.inverse_dynamics_derivatives(x, v, a, *extra)
+        record("inverse_dynamics_derivatives", f"{ref}, dtau/dq", dq, ev.matrix(model.dtau_dq),
+               sc.tau)
+        record("inverse_dynamics_derivatives", f"{ref}, dtau/dqd", dqd,
+               ev.matrix(model.dtau_dqd), sc.tau)
+        record("gravity_derivatives", ref, gen.gravity_derivatives(x, *extra),
+               ev.matrix(model.dg_dq), sc.gravity)
 
 
 def _pinocchio_rows(model, gen, num, q, qd, qdd, tau, extra, params, record, scales, fd_gen,
@@ -267,6 +335,11 @@ def _pinocchio_rows(model, gen, num, q, qd, qdd, tau, extra, params, record, sca
     from .pinocchio_model import build
     pm, data, tool = build(model.robot, params)
     ref = "Pinocchio"
+    derivatives = hasattr(gen, "inverse_dynamics_derivatives")
+    if derivatives:        # a second model with the motors, as Pinocchio's armature
+        pmd, _, _ = build(model.robot, params)
+        pmd.armature = num.armature
+        datad = pmd.createData()
     for k, (x, v, a, t) in enumerate(zip(q, qd, qdd, tau)):
         sc = scales[k]
         pin.forwardKinematics(pm, data, x, v)
@@ -292,9 +365,39 @@ def _pinocchio_rows(model, gen, num, q, qd, qdd, tau, extra, params, record, sca
         record("dTdq", "Pinocchio, C^T qd", gen.dTdq(x, v, *extra), C.T @ v, sc.Mvv)
         tau_pin = pin.rnea(pm, data, x, v, a) + num.armature * a + num.friction(v)
         record("inverse_dynamics", ref, gen.inverse_dynamics(x, v, a, *extra), tau_pin, sc.tau)
-        if fd_gen[k] is not None and fd_ref[k] is not None:      # M regular on both sides
+        regular = fd_gen[k] is not None and fd_ref[k] is not None     # on both sides
+        if regular:
             h = pin.rnea(pm, data, x, v, np.zeros(num.n)) + num.friction(v)
             record("forward_dynamics", ref, fd_gen[k], np.linalg.solve(M, t - h), sc.qdd)
+        if derivatives:
+            _pinocchio_derivative_rows(pin, pmd, datad, num, gen, x, v, a, t, extra, record, sc,
+                                       regular)
+
+
+def _pinocchio_derivative_rows(pin, pm, data, num, gen, x, v, a, t, extra, record, sc, regular):
+    """computeRNEADerivatives, computeABADerivatives, computeMinverse and
+    computeGeneralizedGravityDerivatives (motors as armature; the viscous friction's
+    derivative G^2 B added on the diagonal, the Coulomb friction's is 0)."""
+    ref = "Pinocchio"
+    D = np.diag(num.viscous)
+    dq, dv, _ = pin.computeRNEADerivatives(pm, data, x, v, a)
+    got_dq, got_dqd = gen.inverse_dynamics_derivatives(x, v, a, *extra)
+    record("inverse_dynamics_derivatives", f"{ref}, dtau/dq", got_dq, dq, sc.tau)
+    record("inverse_dynamics_derivatives", f"{ref}, dtau/dqd", got_dqd, dv + D, sc.tau)
+    record("gravity_derivatives", ref, gen.gravity_derivatives(x, *extra),
+           pin.computeGeneralizedGravityDerivatives(pm, data, x), sc.gravity)
+    if not regular:
+        return
+    ddq_dq, ddq_dv, Minv = pin.computeABADerivatives(pm, data, x, v, t - num.friction(v))
+    ddq_dv = ddq_dv - Minv @ D
+    X, Y, Mi = gen.forward_dynamics_derivatives(x, v, t, *extra)
+    scale = sc.qdd / max(sc.v, 1.0)
+    record("forward_dynamics_derivatives", f"{ref}, dqdd/dq", X, ddq_dq, scale)
+    record("forward_dynamics_derivatives", f"{ref}, dqdd/dqd", Y, ddq_dv, scale)
+    record("forward_dynamics_derivatives", f"{ref}, Minv", Mi, Minv, 0.0)
+    Minv = np.array(pin.computeMinverse(pm, data, x))
+    Minv = np.triu(Minv) + np.triu(Minv, 1).T        # Pinocchio may fill the upper triangle only
+    record("Minv", ref, gen.Minv(x, *extra), Minv, 0.0)
 
 
 def format_table(name: str, rows: list[Row]) -> str:

@@ -25,7 +25,11 @@
  *   kinetic_energy        235    294     0    12    541
  *   potential_energy       16     22     0    10     48
  *   nonlinear_effects     285    331     0    12    628
+ *   dynamics              472    568     0    12   1052
  *   inverse_dynamics      298    337     0    12    647
+ *   forward_dynamics      612    729     7    24   1372
+ *   (forward_dynamics: the functions called, then the LDL^T
+ *    factorisation and the substitutions)
  *
  * C99; no allocation, no globals, reentrant. Each function takes one state: its
  * arguments as `const double *` arrays, and a caller-owned `double *out` for the result,
@@ -219,6 +223,25 @@ void panda_nonlinear_effects(const double *q, const double *qd, double *out);
  * (count x size), and each output count consecutive results (out count x 7 doubles).
  */
 void panda_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out);
+
+/*
+ * M(q) and nonlinear_effects(q, qd) together, as Pinocchio's computeAllTerms: (M, h),
+ * one n x n and one (n,), sharing one evaluation (composite rigid bodies; computed by
+ * recursive Newton-Euler).
+ * q: 7 doubles (joint positions (rad or m))
+ * qd: 7 doubles (joint velocities)
+ * M_: 49 doubles, 7 x 7, row-major
+ * h_: 7 doubles, 7, row-major
+ * Cost: 1052 ops (472 add, 568 mul, 0 div, 12 function).
+ */
+void panda_dynamics(const double *q, const double *qd, double *M_, double *h_);
+
+/*
+ * dynamics at `count` states: each argument holds count consecutive vectors (count x
+ * size), and each output count consecutive results (M_ count x 49, h_ count x 7
+ * doubles).
+ */
+void panda_dynamics_batch(size_t count, const double *q, const double *qd, double *M_, double *h_);
 
 /*
  * Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) (computed by

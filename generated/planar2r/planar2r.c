@@ -309,6 +309,43 @@ void planar2r_nonlinear_effects_batch(size_t count, const double *q, const doubl
     for (i = 0; i < count; ++i) planar2r_nonlinear_effects(q + i * 2, qd + i * 2, out + i * 2);
 }
 
+void planar2r_dynamics(const double *q, const double *qd, double *M_, double *h_)
+{
+    (void)q;
+    (void)qd;
+    const double q1 = q[0];
+    const double q2 = q[1];
+    const double qd1 = qd[0];
+    const double qd2 = qd[1];
+    const double s1 = sin(q1);
+    const double c1 = cos(q1);
+    const double s2 = sin(q2);
+    const double c2 = cos(q2);
+    const double Ic1_22_ = 1.6666666666666665 + 1.0*c2;
+    const double Sn2_1_2_ = 0.3333333333333333 + 0.5*c2;
+    const double wJ2_2_ = qd1 + qd2;
+    const double h_U1_00_ = -qd1*qd1;
+    const double h_aA2_0_ = h_U1_00_ + 9.81*s1;
+    const double h_U2_00_ = -wJ2_2_*wJ2_2_;
+    const double h_vd2_0_ = h_aA2_0_*c2 + 9.81*c1*s2;
+    const double h_vd2_1_ = -h_aA2_0_*s2 + 9.81*c1*c2;
+    const double h_F2_0_ = h_vd2_0_ + 0.5*h_U2_00_;
+    const double h_fp1_1_ = h_F2_0_*s2 + h_vd2_1_*c2;
+    const double h_n1_2_ = h_fp1_1_ + 0.5*h_vd2_1_ + 4.905*c1;
+    M_[0] = Ic1_22_;
+    M_[1] = Sn2_1_2_;
+    M_[2] = Sn2_1_2_;
+    M_[3] = 0.3333333333333333;
+    h_[0] = h_n1_2_;
+    h_[1] = 0.5*h_vd2_1_;
+}
+
+void planar2r_dynamics_batch(size_t count, const double *q, const double *qd, double *M_, double *h_)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar2r_dynamics(q + i * 2, qd + i * 2, M_ + i * 4, h_ + i * 2);
+}
+
 void planar2r_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out)
 {
     (void)q;
@@ -354,6 +391,7 @@ int planar2r_forward_dynamics(const double *q, const double *qd, const double *t
     double A[4], t[2], m, tol;
     int i, c;
     (void)t;
+    (void)m;
     planar2r_M(q, A);
     for (i = 0; i < 2; ++i) out[i] = tau[i];
     planar2r_nonlinear_effects(q, qd, t);

@@ -23,7 +23,11 @@
  *   kinetic_energy          5      9     0     1     15
  *   potential_energy        5      4     0     4     13
  *   nonlinear_effects      10     15     0     4     29
+ *   dynamics               12     17     0     4     33
  *   inverse_dynamics       16     18     0     4     38
+ *   forward_dynamics       17     23     2     5     47
+ *   (forward_dynamics: the functions called, then the LDL^T
+ *    factorisation and the substitutions)
  *
  * C99; no allocation, no globals, reentrant. Each function takes one state: its
  * arguments as `const double *` arrays, and a caller-owned `double *out` for the result,
@@ -217,6 +221,25 @@ void planar2r_nonlinear_effects(const double *q, const double *qd, double *out);
  * (count x size), and each output count consecutive results (out count x 2 doubles).
  */
 void planar2r_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out);
+
+/*
+ * M(q) and nonlinear_effects(q, qd) together, as Pinocchio's computeAllTerms: (M, h),
+ * one n x n and one (n,), sharing one evaluation (composite rigid bodies; computed by
+ * recursive Newton-Euler).
+ * q: 2 doubles (joint positions (rad or m))
+ * qd: 2 doubles (joint velocities)
+ * M_: 4 doubles, 2 x 2, row-major
+ * h_: 2 doubles, 2, row-major
+ * Cost: 33 ops (12 add, 17 mul, 0 div, 4 function).
+ */
+void planar2r_dynamics(const double *q, const double *qd, double *M_, double *h_);
+
+/*
+ * dynamics at `count` states: each argument holds count consecutive vectors (count x
+ * size), and each output count consecutive results (M_ count x 4, h_ count x 2
+ * doubles).
+ */
+void planar2r_dynamics_batch(size_t count, const double *q, const double *qd, double *M_, double *h_);
 
 /*
  * Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) (computed by

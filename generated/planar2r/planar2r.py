@@ -26,12 +26,16 @@ Operations after common-subexpression elimination:
   kinetic_energy          5      9     0     1     15
   potential_energy        5      4     0     4     13
   nonlinear_effects      10     15     0     4     29
+  dynamics               12     17     0     4     33
   inverse_dynamics       16     18     0     4     38
+  forward_dynamics       17     23     2     5     47
+  (forward_dynamics: the functions called, then the LDL^T
+   factorisation and the substitutions)
 """
 
 import numpy
 
-__all__ = ["name", "n", "joint_types", "convention", "param_names", "fk", "jacobian", "jacobian_dot", "M", "Mdot", "dTdq", "gravity", "coriolis", "friction", "kinetic_energy", "potential_energy", "nonlinear_effects", "inverse_dynamics", "forward_dynamics"]
+__all__ = ["name", "n", "joint_types", "convention", "param_names", "fk", "jacobian", "jacobian_dot", "M", "Mdot", "dTdq", "gravity", "coriolis", "friction", "kinetic_energy", "potential_energy", "nonlinear_effects", "dynamics", "inverse_dynamics", "forward_dynamics"]
 
 name = 'planar2r'
 n = 2
@@ -420,6 +424,51 @@ def nonlinear_effects(q, qd):
     out[..., 0] = _h_n1_2
     out[..., 1] = 0.5*_h_vd2_1
     return out
+
+
+def dynamics(q, qd):
+    """M(q) and nonlinear_effects(q, qd) together, as Pinocchio's computeAllTerms: (M, h),
+    one n x n and one (n,), sharing one evaluation (composite rigid bodies; computed by
+    recursive Newton-Euler).
+
+    Arguments:
+    q: array (..., 2): joint positions (rad or m)
+    qd: array (..., 2): joint velocities
+
+    Returns the tuple (M (..., 2, 2), h (..., 2)). Cost: 33 ops (12 add, 17 mul, 0 div,
+    4 function).
+    """
+    q = _argument(q, 2, 'dynamics', 'q')
+    qd = _argument(qd, 2, 'dynamics', 'qd')
+    shape = numpy.broadcast_shapes(q.shape[:-1], qd.shape[:-1])
+    q1 = q[..., 0]
+    q2 = q[..., 1]
+    qd1 = qd[..., 0]
+    qd2 = qd[..., 1]
+    s1 = numpy.sin(q1)
+    c1 = numpy.cos(q1)
+    s2 = numpy.sin(q2)
+    c2 = numpy.cos(q2)
+    _Ic1_22 = 1.6666666666666665 + 1.0*c2
+    _Sn2_1_2 = 0.3333333333333333 + 0.5*c2
+    _wJ2_2 = qd1 + qd2
+    _h_U1_00 = -qd1*qd1
+    _h_aA2_0 = _h_U1_00 + 9.81*s1
+    _h_U2_00 = -_wJ2_2*_wJ2_2
+    _h_vd2_0 = _h_aA2_0*c2 + 9.81*c1*s2
+    _h_vd2_1 = -_h_aA2_0*s2 + 9.81*c1*c2
+    _h_F2_0 = _h_vd2_0 + 0.5*_h_U2_00
+    _h_fp1_1 = _h_F2_0*s2 + _h_vd2_1*c2
+    _h_n1_2 = _h_fp1_1 + 0.5*_h_vd2_1 + 4.905*c1
+    M_ = numpy.zeros(shape + (2, 2))
+    M_[..., 0, 0] = _Ic1_22
+    M_[..., 0, 1] = _Sn2_1_2
+    M_[..., 1, 0] = _Sn2_1_2
+    M_[..., 1, 1] = 0.3333333333333333
+    h_ = numpy.zeros(shape + (2,))
+    h_[..., 0] = _h_n1_2
+    h_[..., 1] = 0.5*_h_vd2_1
+    return M_, h_
 
 
 def inverse_dynamics(q, qd, qdd):

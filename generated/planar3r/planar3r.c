@@ -509,6 +509,71 @@ void planar3r_nonlinear_effects_batch(size_t count, const double *q, const doubl
     for (i = 0; i < count; ++i) planar3r_nonlinear_effects(q + i * 3, qd + i * 3, out + i * 3);
 }
 
+void planar3r_dynamics(const double *q, const double *qd, double *M_, double *h_)
+{
+    (void)q;
+    (void)qd;
+    const double q1 = q[0];
+    const double q2 = q[1];
+    const double q3 = q[2];
+    const double qd1 = qd[0];
+    const double qd2 = qd[1];
+    const double qd3 = qd[2];
+    const double s1 = sin(q1);
+    const double c1 = cos(q1);
+    const double s2 = sin(q2);
+    const double c2 = cos(q2);
+    const double s3 = sin(q3);
+    const double c3 = cos(q3);
+    const double hc2_0_ = 1.5 + 0.5*c3;
+    const double Ic2_22_ = 1.6666666666666665 + 1.0*c3;
+    const double t0_ = hc2_0_*c2;
+    const double t1_ = -0.5*s2*s3;
+    const double Rhc2_0_ = t0_ + t1_;
+    const double Ic1_22_ = 2.3333333333333335 + Ic2_22_ + 2*Rhc2_0_;
+    const double Sn2_1_2_ = Ic2_22_ + t0_ + t1_;
+    const double Sn3_2_2_ = 0.3333333333333333 + 0.5*c3;
+    const double Sn3_1_2_ = Sn3_2_2_ + 0.5*c2*c3 + t1_;
+    const double wJ2_2_ = qd1 + qd2;
+    const double wJ3_2_ = wJ2_2_ + qd3;
+    const double h_U1_00_ = -qd1*qd1;
+    const double h_aA2_0_ = h_U1_00_ + 9.81*s1;
+    const double h_U2_00_ = -wJ2_2_*wJ2_2_;
+    const double h_vd2_0_ = h_aA2_0_*c2 + 9.81*c1*s2;
+    const double h_vd2_1_ = -h_aA2_0_*s2 + 9.81*c1*c2;
+    const double h_F2_0_ = h_vd2_0_ + 0.5*h_U2_00_;
+    const double h_aA3_0_ = h_U2_00_ + h_vd2_0_;
+    const double h_U3_00_ = -wJ3_2_*wJ3_2_;
+    const double h_vd3_0_ = h_aA3_0_*c3 + h_vd2_1_*s3;
+    const double h_vd3_1_ = h_vd2_1_*c3 - h_aA3_0_*s3;
+    const double h_F3_0_ = h_vd3_0_ + 0.5*h_U3_00_;
+    const double h_fp2_0_ = h_F3_0_*c3 - h_vd3_1_*s3;
+    const double h_fp2_1_ = h_F3_0_*s3 + h_vd3_1_*c3;
+    const double h_f2_0_ = h_F2_0_ + h_fp2_0_;
+    const double h_f2_1_ = h_fp2_1_ + h_vd2_1_;
+    const double h_n2_2_ = h_fp2_1_ + 0.5*(h_vd2_1_ + h_vd3_1_);
+    const double h_fp1_1_ = h_f2_0_*s2 + h_f2_1_*c2;
+    const double h_n1_2_ = h_fp1_1_ + h_n2_2_ + 4.905*c1;
+    M_[0] = Ic1_22_;
+    M_[1] = Sn2_1_2_;
+    M_[2] = Sn3_1_2_;
+    M_[3] = Sn2_1_2_;
+    M_[4] = Ic2_22_;
+    M_[5] = Sn3_2_2_;
+    M_[6] = Sn3_1_2_;
+    M_[7] = Sn3_2_2_;
+    M_[8] = 0.3333333333333333;
+    h_[0] = h_n1_2_;
+    h_[1] = h_n2_2_;
+    h_[2] = 0.5*h_vd3_1_;
+}
+
+void planar3r_dynamics_batch(size_t count, const double *q, const double *qd, double *M_, double *h_)
+{
+    size_t i;
+    for (i = 0; i < count; ++i) planar3r_dynamics(q + i * 3, qd + i * 3, M_ + i * 9, h_ + i * 3);
+}
+
 void planar3r_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out)
 {
     (void)q;
@@ -575,6 +640,7 @@ int planar3r_forward_dynamics(const double *q, const double *qd, const double *t
     double A[9], t[3], m, tol;
     int i, c;
     (void)t;
+    (void)m;
     planar3r_M(q, A);
     for (i = 0; i < 3; ++i) out[i] = tau[i];
     planar3r_nonlinear_effects(q, qd, t);

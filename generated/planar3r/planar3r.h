@@ -23,7 +23,11 @@
  *   kinetic_energy         18     22     0     4     44
  *   potential_energy       11      8     0     6     25
  *   nonlinear_effects      22     25     0     6     53
+ *   dynamics               32     34     0     6     72
  *   inverse_dynamics       32     31     0     6     69
+ *   forward_dynamics       46     51     3    10    110
+ *   (forward_dynamics: the functions called, then the LDL^T
+ *    factorisation and the substitutions)
  *
  * C99; no allocation, no globals, reentrant. Each function takes one state: its
  * arguments as `const double *` arrays, and a caller-owned `double *out` for the result,
@@ -217,6 +221,25 @@ void planar3r_nonlinear_effects(const double *q, const double *qd, double *out);
  * (count x size), and each output count consecutive results (out count x 3 doubles).
  */
 void planar3r_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out);
+
+/*
+ * M(q) and nonlinear_effects(q, qd) together, as Pinocchio's computeAllTerms: (M, h),
+ * one n x n and one (n,), sharing one evaluation (composite rigid bodies; computed by
+ * recursive Newton-Euler).
+ * q: 3 doubles (joint positions (rad or m))
+ * qd: 3 doubles (joint velocities)
+ * M_: 9 doubles, 3 x 3, row-major
+ * h_: 3 doubles, 3, row-major
+ * Cost: 72 ops (32 add, 34 mul, 0 div, 6 function).
+ */
+void planar3r_dynamics(const double *q, const double *qd, double *M_, double *h_);
+
+/*
+ * dynamics at `count` states: each argument holds count consecutive vectors (count x
+ * size), and each output count consecutive results (M_ count x 9, h_ count x 3
+ * doubles).
+ */
+void planar3r_dynamics_batch(size_t count, const double *q, const double *qd, double *M_, double *h_);
 
 /*
  * Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) (computed by

@@ -26,12 +26,16 @@ Operations after common-subexpression elimination:
   kinetic_energy         18     22     0     4     44
   potential_energy       11      8     0     6     25
   nonlinear_effects      22     25     0     6     53
+  dynamics               32     34     0     6     72
   inverse_dynamics       32     31     0     6     69
+  forward_dynamics       46     51     3    10    110
+  (forward_dynamics: the functions called, then the LDL^T
+   factorisation and the substitutions)
 """
 
 import numpy
 
-__all__ = ["name", "n", "joint_types", "convention", "param_names", "fk", "jacobian", "jacobian_dot", "M", "Mdot", "dTdq", "gravity", "coriolis", "friction", "kinetic_energy", "potential_energy", "nonlinear_effects", "inverse_dynamics", "forward_dynamics"]
+__all__ = ["name", "n", "joint_types", "convention", "param_names", "fk", "jacobian", "jacobian_dot", "M", "Mdot", "dTdq", "gravity", "coriolis", "friction", "kinetic_energy", "potential_energy", "nonlinear_effects", "dynamics", "inverse_dynamics", "forward_dynamics"]
 
 name = 'planar3r'
 n = 3
@@ -613,6 +617,79 @@ def nonlinear_effects(q, qd):
     out[..., 1] = _h_n2_2
     out[..., 2] = 0.5*_h_vd3_1
     return out
+
+
+def dynamics(q, qd):
+    """M(q) and nonlinear_effects(q, qd) together, as Pinocchio's computeAllTerms: (M, h),
+    one n x n and one (n,), sharing one evaluation (composite rigid bodies; computed by
+    recursive Newton-Euler).
+
+    Arguments:
+    q: array (..., 3): joint positions (rad or m)
+    qd: array (..., 3): joint velocities
+
+    Returns the tuple (M (..., 3, 3), h (..., 3)). Cost: 72 ops (32 add, 34 mul, 0 div,
+    6 function).
+    """
+    q = _argument(q, 3, 'dynamics', 'q')
+    qd = _argument(qd, 3, 'dynamics', 'qd')
+    shape = numpy.broadcast_shapes(q.shape[:-1], qd.shape[:-1])
+    q1 = q[..., 0]
+    q2 = q[..., 1]
+    q3 = q[..., 2]
+    qd1 = qd[..., 0]
+    qd2 = qd[..., 1]
+    qd3 = qd[..., 2]
+    s1 = numpy.sin(q1)
+    c1 = numpy.cos(q1)
+    s2 = numpy.sin(q2)
+    c2 = numpy.cos(q2)
+    s3 = numpy.sin(q3)
+    c3 = numpy.cos(q3)
+    _hc2_0 = 1.5 + 0.5*c3
+    _Ic2_22 = 1.6666666666666665 + 1.0*c3
+    _t0 = _hc2_0*c2
+    _t1 = -0.5*s2*s3
+    _Rhc2_0 = _t0 + _t1
+    _Ic1_22 = 2.3333333333333335 + _Ic2_22 + 2*_Rhc2_0
+    _Sn2_1_2 = _Ic2_22 + _t0 + _t1
+    _Sn3_2_2 = 0.3333333333333333 + 0.5*c3
+    _Sn3_1_2 = _Sn3_2_2 + 0.5*c2*c3 + _t1
+    _wJ2_2 = qd1 + qd2
+    _wJ3_2 = _wJ2_2 + qd3
+    _h_U1_00 = -qd1*qd1
+    _h_aA2_0 = _h_U1_00 + 9.81*s1
+    _h_U2_00 = -_wJ2_2*_wJ2_2
+    _h_vd2_0 = _h_aA2_0*c2 + 9.81*c1*s2
+    _h_vd2_1 = -_h_aA2_0*s2 + 9.81*c1*c2
+    _h_F2_0 = _h_vd2_0 + 0.5*_h_U2_00
+    _h_aA3_0 = _h_U2_00 + _h_vd2_0
+    _h_U3_00 = -_wJ3_2*_wJ3_2
+    _h_vd3_0 = _h_aA3_0*c3 + _h_vd2_1*s3
+    _h_vd3_1 = _h_vd2_1*c3 - _h_aA3_0*s3
+    _h_F3_0 = _h_vd3_0 + 0.5*_h_U3_00
+    _h_fp2_0 = _h_F3_0*c3 - _h_vd3_1*s3
+    _h_fp2_1 = _h_F3_0*s3 + _h_vd3_1*c3
+    _h_f2_0 = _h_F2_0 + _h_fp2_0
+    _h_f2_1 = _h_fp2_1 + _h_vd2_1
+    _h_n2_2 = _h_fp2_1 + 0.5*(_h_vd2_1 + _h_vd3_1)
+    _h_fp1_1 = _h_f2_0*s2 + _h_f2_1*c2
+    _h_n1_2 = _h_fp1_1 + _h_n2_2 + 4.905*c1
+    M_ = numpy.zeros(shape + (3, 3))
+    M_[..., 0, 0] = _Ic1_22
+    M_[..., 0, 1] = _Sn2_1_2
+    M_[..., 0, 2] = _Sn3_1_2
+    M_[..., 1, 0] = _Sn2_1_2
+    M_[..., 1, 1] = _Ic2_22
+    M_[..., 1, 2] = _Sn3_2_2
+    M_[..., 2, 0] = _Sn3_1_2
+    M_[..., 2, 1] = _Sn3_2_2
+    M_[..., 2, 2] = 0.3333333333333333
+    h_ = numpy.zeros(shape + (3,))
+    h_[..., 0] = _h_n1_2
+    h_[..., 1] = _h_n2_2
+    h_[..., 2] = 0.5*_h_vd3_1
+    return M_, h_
 
 
 def inverse_dynamics(q, qd, qdd):

@@ -25,7 +25,11 @@
  *   kinetic_energy        138    193     0    10    341
  *   potential_energy       14     20     0     7     41
  *   nonlinear_effects     184    226     0    16    426
+ *   dynamics              291    381     0    16    688
  *   inverse_dynamics      203    239     0    16    458
+ *   forward_dynamics      382    487     6    26    901
+ *   (forward_dynamics: the functions called, then the LDL^T
+ *    factorisation and the substitutions)
  *
  * C99; no allocation, no globals, reentrant. Each function takes one state: its
  * arguments as `const double *` arrays, and a caller-owned `double *out` for the result,
@@ -219,6 +223,25 @@ void puma560_nonlinear_effects(const double *q, const double *qd, double *out);
  * (count x size), and each output count consecutive results (out count x 6 doubles).
  */
 void puma560_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out);
+
+/*
+ * M(q) and nonlinear_effects(q, qd) together, as Pinocchio's computeAllTerms: (M, h),
+ * one n x n and one (n,), sharing one evaluation (composite rigid bodies; computed by
+ * recursive Newton-Euler).
+ * q: 6 doubles (joint positions (rad or m))
+ * qd: 6 doubles (joint velocities)
+ * M_: 36 doubles, 6 x 6, row-major
+ * h_: 6 doubles, 6, row-major
+ * Cost: 688 ops (291 add, 381 mul, 0 div, 16 function).
+ */
+void puma560_dynamics(const double *q, const double *qd, double *M_, double *h_);
+
+/*
+ * dynamics at `count` states: each argument holds count consecutive vectors (count x
+ * size), and each output count consecutive results (M_ count x 36, h_ count x 6
+ * doubles).
+ */
+void puma560_dynamics_batch(size_t count, const double *q, const double *qd, double *M_, double *h_);
 
 /*
  * Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) (computed by

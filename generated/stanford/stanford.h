@@ -25,7 +25,11 @@
  *   kinetic_energy        110    148     0     8    266
  *   potential_energy        8      9     0     6     23
  *   nonlinear_effects     162    199     0     8    369
+ *   dynamics              247    310     0     8    565
  *   inverse_dynamics      178    216     0     8    402
+ *   forward_dynamics      338    416     6    16    776
+ *   (forward_dynamics: the functions called, then the LDL^T
+ *    factorisation and the substitutions)
  *
  * C99; no allocation, no globals, reentrant. Each function takes one state: its
  * arguments as `const double *` arrays, and a caller-owned `double *out` for the result,
@@ -219,6 +223,25 @@ void stanford_nonlinear_effects(const double *q, const double *qd, double *out);
  * (count x size), and each output count consecutive results (out count x 6 doubles).
  */
 void stanford_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out);
+
+/*
+ * M(q) and nonlinear_effects(q, qd) together, as Pinocchio's computeAllTerms: (M, h),
+ * one n x n and one (n,), sharing one evaluation (composite rigid bodies; computed by
+ * recursive Newton-Euler).
+ * q: 6 doubles (joint positions (rad or m))
+ * qd: 6 doubles (joint velocities)
+ * M_: 36 doubles, 6 x 6, row-major
+ * h_: 6 doubles, 6, row-major
+ * Cost: 565 ops (247 add, 310 mul, 0 div, 8 function).
+ */
+void stanford_dynamics(const double *q, const double *qd, double *M_, double *h_);
+
+/*
+ * dynamics at `count` states: each argument holds count consecutive vectors (count x
+ * size), and each output count consecutive results (M_ count x 36, h_ count x 6
+ * doubles).
+ */
+void stanford_dynamics_batch(size_t count, const double *q, const double *qd, double *M_, double *h_);
 
 /*
  * Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) (computed by

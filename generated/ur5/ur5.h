@@ -26,7 +26,11 @@
  *   kinetic_energy        130    188     0    10    328
  *   potential_energy       19     23     0     7     49
  *   nonlinear_effects     181    236     0    10    427
+ *   dynamics              278    390     0    10    678
  *   inverse_dynamics      194    244     0    10    448
+ *   forward_dynamics      369    496     6    20    891
+ *   (forward_dynamics: the functions called, then the LDL^T
+ *    factorisation and the substitutions)
  *
  * C99; no allocation, no globals, reentrant. Each function takes one state: its
  * arguments as `const double *` arrays, and a caller-owned `double *out` for the result,
@@ -220,6 +224,25 @@ void ur5_nonlinear_effects(const double *q, const double *qd, double *out);
  * (count x size), and each output count consecutive results (out count x 6 doubles).
  */
 void ur5_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out);
+
+/*
+ * M(q) and nonlinear_effects(q, qd) together, as Pinocchio's computeAllTerms: (M, h),
+ * one n x n and one (n,), sharing one evaluation (composite rigid bodies; computed by
+ * recursive Newton-Euler).
+ * q: 6 doubles (joint positions (rad or m))
+ * qd: 6 doubles (joint velocities)
+ * M_: 36 doubles, 6 x 6, row-major
+ * h_: 6 doubles, 6, row-major
+ * Cost: 678 ops (278 add, 390 mul, 0 div, 10 function).
+ */
+void ur5_dynamics(const double *q, const double *qd, double *M_, double *h_);
+
+/*
+ * dynamics at `count` states: each argument holds count consecutive vectors (count x
+ * size), and each output count consecutive results (M_ count x 36, h_ count x 6
+ * doubles).
+ */
+void ur5_dynamics_batch(size_t count, const double *q, const double *qd, double *M_, double *h_);
 
 /*
  * Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) (computed by

@@ -109,9 +109,9 @@ def module_spec(model: Model) -> ModuleSpec:
            "Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction "
            f"({how['tau']})."),
         fn("dynamics", ("q", "qd"), None, None,
-           "M(q) and nonlinear_effects(q, qd) together, as Pinocchio's computeAllTerms: "
-           "(M, h), one n x n and one (n,), sharing one evaluation "
-           f"({how['M']}; {how['tau']}).",
+           "M(q), n x n, and nonlinear_effects(q, qd), (n,), in one call that evaluates their "
+           "common terms once, like Pinocchio's computeAllTerms "
+           f"(M: {how['M']}; the nonlinear effects {how['tau']}).",
            outputs=(Output.from_matrix(model.eom_M, (n, n), name="M"),
                     Output.from_matrix(model.eom_nonlinear, (n,), name="h"))),
         fn("inverse_dynamics", ("q", "qd", "qdd"), model.eom_tau, (n,),

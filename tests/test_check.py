@@ -240,10 +240,10 @@ SMALL["pendulum_modified"] = _modified(PENDULUM.replace("a = 0.5", "a = 0.0")
                                        + "com = [0.5, 0.0, 0.0]\n")
 
 
-def build(tmp_path, table, backend="numpy"):
+def build(tmp_path, table, backend="numpy", derivatives=False):
     """(model, loaded module) of a table text, generated into tmp_path."""
     robot = parse_table(table.encode(), "table.toml", suffix=".toml")
-    model = derive_model(robot)
+    model = derive_model(robot, derivatives=derivatives)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")             # the singular-M warning of generate
         folder, _ = generate(robot, tmp_path / "out", model=model,
@@ -308,23 +308,28 @@ class Perturbed:
             return f
 
         def wrong(*args):
-            out = np.array(f(*args), dtype=float)
+            result = f(*args)
+            outs = [np.array(r, dtype=float) for r in
+                    (result if isinstance(result, tuple) else (result,))]
             if np.array_equal(np.asarray(args[0], dtype=float), self._at):
                 self.hits += 1
-                flat = out.reshape(-1)
-                flat[np.argmax(np.abs(flat))] *= 1 + 1e-6
-            return out
+                for out in outs:         # every result of the function, wrong in one entry
+                    flat = out.reshape(-1)
+                    flat[np.argmax(np.abs(flat))] *= 1 + 1e-6
+            return tuple(outs) if isinstance(result, tuple) else outs[0]
         return wrong
 
 
 PERTURBED = ["fk", "jacobian", "jacobian_dot", "M", "Mdot", "dTdq", "gravity", "coriolis",
              "friction", "kinetic_energy", "potential_energy", "nonlinear_effects",
-             "inverse_dynamics", "forward_dynamics"]
+             "inverse_dynamics", "forward_dynamics", "dynamics",
+             "inverse_dynamics_derivatives", "gravity_derivatives", "Minv",
+             "forward_dynamics_derivatives", "linearize"]
 
 
 @pytest.fixture(scope="module")
 def two_r(tmp_path_factory):
-    return build(tmp_path_factory.mktemp("two_r"), TABLES["2r"])
+    return build(tmp_path_factory.mktemp("two_r"), TABLES["2r"], derivatives=True)
 
 
 @pytest.mark.parametrize("pinocchio", [False, True])

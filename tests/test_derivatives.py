@@ -18,7 +18,7 @@ from derive.export import generate
 from derive.model import derive_model
 from derive.tables.robot import parse_table
 from derive.verify.numeric import NumericRobot
-from tests.conftest import ZOO, rel, states
+from tests.conftest import GENERATED, ZOO, rel, states
 from tests.test_newton_euler import random_table
 
 TOL = 1e-10
@@ -370,3 +370,19 @@ def test_byte_identical_under_hash_seeds(tmp_path):
                        env={**os.environ, "PYTHONHASHSEED": seed})
         texts.append({p.name: p.read_bytes() for p in (out / "stanford").iterdir()})
     assert texts[0] == texts[1] and len(texts[0]) == 5
+
+
+@pytest.mark.parametrize("backend", ["numpy", "c"])
+def test_dynamics_returns_M_and_h_together(backend):
+    """dynamics(q, qd): the pair of M and nonlinear_effects, as a tuple, in one CSE pass,
+    for every robot (also without --derivatives), batched and by keyword."""
+    gen = codegen.load(GENERATED / "puma560", backend=backend)
+    robot = load_robot("puma560")
+    q, qd, _ = states(robot, count=5, seed=10)
+    M, h = gen.dynamics(q, qd)
+    assert M.shape == (5, 6, 6) and h.shape == (5, 6)
+    assert rel(M, gen.M(q)) < 1e-14 and rel(h, gen.nonlinear_effects(q, qd)) < 1e-14
+    M1, h1 = gen.dynamics(qd=qd[2], q=q[2])
+    assert np.array_equal(M1, M[2]) and np.array_equal(h1, h[2])
+    with pytest.raises(ValueError, match="dynamics: qd must have shape"):
+        gen.dynamics(q, qd[:, :5])

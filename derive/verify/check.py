@@ -215,6 +215,10 @@ def compare(model: Model, gen: ModuleType, *, states: int = 10, seed: int = 0,
                sc.nonlinear)
         record("inverse_dynamics", "RNEA (numpy)", gen.inverse_dynamics(x, v, a, *extra),
                num.rnea(x, v, a), sc.tau)
+        if hasattr(gen, "dynamics"):         # folders of earlier releases have none
+            M_h, h_h = gen.dynamics(x, v, *extra)
+            record("dynamics", "CRBA (numpy), M", M_h, Mx, sc.M)
+            record("dynamics", "RNEA (numpy), nonlinear effects", h_h, ne, sc.nonlinear)
         try:
             fd_gen.append(gen.forward_dynamics(x, v, t, *extra))
         except np.linalg.LinAlgError:

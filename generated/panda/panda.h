@@ -225,9 +225,9 @@ void panda_nonlinear_effects(const double *q, const double *qd, double *out);
 void panda_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out);
 
 /*
- * M(q) and nonlinear_effects(q, qd) together, as Pinocchio's computeAllTerms: (M, h),
- * one n x n and one (n,), sharing one evaluation (composite rigid bodies; computed by
- * recursive Newton-Euler).
+ * M(q), n x n, and nonlinear_effects(q, qd), (n,), in one call that evaluates their
+ * common terms once, like Pinocchio's computeAllTerms (M: composite rigid bodies; the
+ * nonlinear effects computed by recursive Newton-Euler).
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * M_: 49 doubles, 7 x 7, row-major

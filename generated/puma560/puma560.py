@@ -1873,9 +1873,9 @@ def nonlinear_effects(q, qd):
 
 
 def dynamics(q, qd):
-    """M(q) and nonlinear_effects(q, qd) together, as Pinocchio's computeAllTerms: (M, h),
-    one n x n and one (n,), sharing one evaluation (composite rigid bodies; computed by
-    recursive Newton-Euler).
+    """M(q), n x n, and nonlinear_effects(q, qd), (n,), in one call that evaluates their
+    common terms once, like Pinocchio's computeAllTerms (M: composite rigid bodies; the
+    nonlinear effects computed by recursive Newton-Euler).
 
     Arguments:
     q: array (..., 6): joint positions (rad or m)

@@ -70,7 +70,7 @@ from pathlib import Path
 import numpy
 
 from .emit_numpy import SINGULAR
-from .ir import RCOND
+from .ir import MAX_OUTPUTS, RCOND
 from .manifest import outputs
 from .templating import render
 from .text import c_comment, c_string
@@ -385,9 +385,6 @@ def _identifiers(api: dict, name: str) -> None:
     for n in names:
         if not isinstance(n, str) or not _IDENTIFIER.match(n):
             raise BuildError(f"manifest: {n!r} is not an identifier; regenerate the folder")
-
-
-MAX_OUTPUTS = 4       # results of one function (the binding's fixed arrays)
 
 
 def render_binding(manifest: dict, module: str) -> str:

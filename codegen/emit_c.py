@@ -21,7 +21,7 @@ import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
 from .ir import (IDENTITY, RCOND, ZERO, Call, CompositeSpec, Factor, FunctionSpec, Let,
-                 ModuleSpec, SolveSpec, SpecError, block_layout, can_fail, output_shapes,
+                 ModuleSpec, Solve, SolveSpec, SpecError, block_layout, can_fail, output_shapes,
                  size_of, value_shapes)
 from .lower import LoweredFunction, ops_table
 from .templating import render
@@ -79,7 +79,8 @@ class _CFunction:
 
 def out_names(f) -> tuple[str, ...]:
     """The output pointers of `f`: `out` for one result; <name>_ for several (a trailing
-    underscore, which no table symbol or intermediate has in C)."""
+    underscore, which no table symbol has; an intermediate of the same C name, such as
+    R1_00_ for _R1_00, is refused by _function_body)."""
     shapes = output_shapes(f)
     return ("out",) if len(shapes) == 1 else tuple(name + "_" for name, _ in shapes)
 
@@ -183,12 +184,20 @@ def _composite_body(prefix: str, f: CompositeSpec, functions: dict) -> list[str]
     args = {a.name for a in f.arguments}
     outs = dict(zip((o.name for o in f.outputs), out_names(f)))
     storage = {a: a for a in args}
+    # a value may be computed in its output pointer only once no later step reads an
+    # argument: the caller's out may be an argument's memory
+    reads = [k for k, step in enumerate(f.steps)
+             if isinstance(step, Let) and set(step.call.arguments) & args]
+    last_read = max(reads, default=-1)
+    defined = {name: k for k, step in enumerate(f.steps)
+               for name in (step.names if isinstance(step, Let) else
+                            (step.name,) if isinstance(step, Solve) else ())}
     direct = {}
     for out in f.outputs:
         layout = block_layout(f, out, shapes)
         block = layout[0][4]
         if len(layout) == 1 and block not in args and block not in direct.values() \
-                and block not in (ZERO, IDENTITY):
+                and block not in (ZERO, IDENTITY) and defined[block] > last_read:
             direct[out.name] = block
             storage[block] = outs[out.name]
     local = [v for v in shapes if v not in storage]
@@ -237,8 +246,10 @@ def _composite_body(prefix: str, f: CompositeSpec, functions: dict) -> list[str]
 
 
 def _solve_body(prefix: str, f: SolveSpec) -> list[str]:
+    """Every call first, into local arrays (`out` may be an argument's memory), then the
+    right-hand side, the factorisation and the substitution, and out last."""
     n = f.shape[0]
-    lines = [f"double A[{n * n}], t[{n}], m, tol;", "int i, c;", "(void)t;", "(void)m;"]
+    lines = [f"double A[{n * n}], b[{n}], t[{n}], m, tol;", "int i, c;", "(void)t;", "(void)m;"]
     lines.append(f"{prefix}_{f.matrix.function}({', '.join(f.matrix.arguments)}, A);")
     first = True
     for sign, term in f.rhs:
@@ -249,10 +260,11 @@ def _solve_body(prefix: str, f: SolveSpec) -> list[str]:
             src = f"{term}[i]"
         op = "=" if first else ("+=" if sign > 0 else "-=")
         val = src if (sign > 0 or not first) else f"-{src}"
-        lines.append(f"for (i = 0; i < {n}; ++i) out[i] {op} {val};")
+        lines.append(f"for (i = 0; i < {n}; ++i) b[i] {op} {val};")
         first = False
     lines += _factor_lines("A", n)
-    lines += _substitute_lines("A", "out", n, 1)
+    lines += _substitute_lines("A", "b", n, 1)
+    lines.append(f"for (i = 0; i < {n}; ++i) out[i] = b[i];")
     lines.append("return 0;")
     return lines
 

@@ -77,7 +77,8 @@ def _function_lines(lf: LoweredFunction, printer: _Printer) -> list[str]:
     for s, e in lf.locals + lf.temporaries:
         lines.append(f"{printer.doprint(s)} = {printer.doprint(e)}")
     # one output is `out`; several are <name>_ (a trailing underscore, which no table
-    # symbol and no intermediate has), returned as a tuple
+    # symbol has, and no Python name of an intermediate: those begin with one), returned
+    # as a tuple
     single = len(f.outputs) == 1
     names = []
     for output, entries in lf.outputs():
@@ -123,7 +124,7 @@ def _composite_lines(f: CompositeSpec, functions: dict) -> list[str]:
     names = []
     for out in f.outputs:
         layout = block_layout(f, out, shapes)
-        if len(layout) == 1 and layout[0][4] in solved:
+        if len(layout) == 1 and layout[0][4] in solved and ref(layout[0][4]) not in names:
             names.append(ref(layout[0][4]))       # already an array of the full batch shape
             continue
         if len(layout) == 1 and layout[0][4] not in (ZERO, IDENTITY):

@@ -107,6 +107,9 @@ class Call:
     arguments: tuple[str, ...]
 
 
+# The most results a function may return (the C binding's fixed arrays).
+MAX_OUTPUTS = 4
+
 # A SolveSpec's matrix is singular when a pivot of Gaussian elimination without pivoting
 # (LDL^T of the symmetric matrix) is at most RCOND times its largest diagonal entry;
 # every emitter implements this rule.
@@ -222,6 +225,8 @@ def value_shapes(f: CompositeSpec, functions: dict) -> dict[str, tuple[int, ...]
             callee = functions.get(step.call.function)
             if callee is None or callee is f:
                 raise SpecError(f"{f.name}: calls unknown function {step.call.function!r}")
+            if set(step.call.arguments) & factored:
+                raise SpecError(f"{f.name}: passes a factored matrix to {callee.name}")
             got = [known(a, "a call") for a in step.call.arguments]
             want = [(a.size,) for a in callee.arguments]
             if got != want:
@@ -242,7 +247,8 @@ def value_shapes(f: CompositeSpec, functions: dict) -> dict[str, tuple[int, ...]
                 raise SpecError(f"{f.name}: {step.matrix!r} is not factored")
             n = shapes[step.matrix][0]
             terms = {(n, n) if t == IDENTITY else known(t, "a Solve") for _, t in step.rhs}
-            if len(terms) != 1 or next(iter(terms))[0] != n or not step.rhs:
+            if len(terms) != 1 or len(next(iter(terms))) not in (1, 2) \
+                    or next(iter(terms))[0] != n or not step.rhs:
                 raise SpecError(f"{f.name}: the right-hand side of {step.name} has shapes "
                                 f"{sorted(terms)}, needs one shape ({n},) or ({n}, k)")
             if any(t in factored for _, t in step.rhs):
@@ -358,6 +364,14 @@ def validate(spec: ModuleSpec) -> None:
                 raise SpecError(f"{f.name}: outputs need distinct names")
     functions = {f.name: f for f in spec.functions}
     for f in spec.functions:
+        results = [name for name, _ in output_shapes(f)]
+        if len(results) > MAX_OUTPUTS:
+            raise SpecError(f"{f.name}: {len(results)} outputs, at most {MAX_OUTPUTS}")
+        for name in results:
+            if not name.isidentifier() or name.startswith("_") or name.endswith("_"):
+                raise SpecError(f"{f.name}: output name {name!r} is not a plain identifier")
+    _check_acyclic(functions)
+    for f in spec.functions:
         if isinstance(f, CompositeSpec):
             values = value_shapes(f, functions)
             out_names = [o.name for o in f.outputs]
@@ -373,6 +387,29 @@ def validate(spec: ModuleSpec) -> None:
                 for a in c.arguments:
                     if a not in [x.name for x in f.arguments]:
                         raise SpecError(f"{f.name}: passes undeclared argument {a!r}")
+
+
+def _check_acyclic(functions: dict) -> None:
+    """SpecError when functions call each other in a cycle (A calls B calls A)."""
+    def callees(f):
+        if isinstance(f, SolveSpec):
+            return [f.matrix.function] + [t.function for _, t in f.rhs if isinstance(t, Call)]
+        if isinstance(f, CompositeSpec):
+            return [s.call.function for s in f.steps if isinstance(s, Let)]
+        return []
+    state: dict[str, int] = {}            # 1: on the current path, 2: done
+
+    def visit(name: str, path: tuple[str, ...]) -> None:
+        if state.get(name) == 2 or name not in functions:
+            return
+        if state.get(name) == 1:
+            raise SpecError(f"functions call each other in a cycle: {' -> '.join(path + (name,))}")
+        state[name] = 1
+        for c in callees(functions[name]):
+            visit(c, path + (name,))
+        state[name] = 2
+    for name in functions:
+        visit(name, ())
 
 
 def needed_locals(f: FunctionSpec, exprs=None, pairs=None) -> tuple[tuple[sp.Symbol, sp.Expr], ...]:

@@ -255,7 +255,8 @@ def manifest_meta(model: Model) -> dict:
             "joint_types": robot.joint_types, "convention": robot.convention,
             "param_names": list(model.param_names),
             "symbolic_inertia": len(model.param_symbols) > len(robot.params),
-            "method": model.method, "regressor": model.regressor is not None}
+            "method": model.method, "regressor": model.regressor is not None,
+            "derivatives": model.derivatives}
 
 
 def compile_model(model: Model, backend: str = "auto", *, outdir=None, cache=None):

@@ -353,7 +353,10 @@ def test_generate_check_and_show_derivatives(tmp_path):
     assert "inverse_dynamics_derivatives" in header.split('"""')[1]       # ops in the header
     r = run("check", "planar2r", "--derivatives", "--states", "3", "-q")
     assert r.returncode == 0 and "0 failed" in r.stdout, r.stdout + r.stderr
-    assert "forward_dynamics_derivatives" in r.stdout and "Pinocchio, dqdd/dq" in r.stdout
+    assert "forward_dynamics_derivatives" in r.stdout and "finite differences, dqdd/dq" in r.stdout
+    import importlib.util
+    if importlib.util.find_spec("pinocchio") is not None:
+        assert "Pinocchio, dqdd/dq" in r.stdout
     r = run("show", "planar2r", "--term", "dg_dq", "-q")
     assert r.returncode == 0 and "dg_dq of planar2r" in r.stdout and "sin" in r.stdout
     r = run("show", "planar2r", "--derivatives", "-q")

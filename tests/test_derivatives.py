@@ -87,9 +87,11 @@ def _check_against_pinocchio(robot, gen, count=6, seed=3):
         # Pinocchio's ABA at the torque left after friction gives the same qdd
         ddq_dq, ddq_dv, ddq_dtau = pin.computeABADerivatives(model, data, q, qd,
                                                              tau - num.friction(qd))
+        ddq_dtau = np.triu(ddq_dtau) + np.triu(ddq_dtau, 1).T    # C++ fills the upper half
         ddq_dv = ddq_dv - ddq_dtau @ np.diag(num.viscous)
         assert rel(X, ddq_dq) < TOL and rel(Y, ddq_dv) < TOL and rel(Mi, ddq_dtau) < TOL
-        assert rel(gen.Minv(q), pin.computeMinverse(model, data, q)) < TOL
+        Minv = pin.computeMinverse(model, data, q)
+        assert rel(gen.Minv(q), np.triu(Minv) + np.triu(Minv, 1).T) < TOL
         assert rel(gen.gravity_derivatives(q),
                    pin.computeGeneralizedGravityDerivatives(model, data, q)) < TOL
         A, B = gen.linearize(q, qd, tau)
@@ -170,10 +172,12 @@ def test_coulomb_friction_contributes_nothing(derived, tmp_path):
                           ref.inverse_dynamics_derivatives(q[0], z, qdd[0])[1])
 
 
-@pytest.mark.parametrize("name", ["stanford", "random-standard-7"])
+@pytest.mark.parametrize("name", ["stanford", "random-standard-7", "random-standard-8"])
 def test_c_equals_numpy_and_batches_broadcast(derived, name):
-    """C and numpy give the same numbers (the same elimination, in the same order), a
-    batch gives the single-call numbers, and batch axes broadcast."""
+    """C and numpy give the same numbers, a batch gives the single-call numbers, and
+    batch axes broadcast. random-standard-8 has only prismatic joints: no sin or cos,
+    whose numpy and libm versions may differ in the last bit, so there numpy and C must
+    agree exactly (the same operations in the same order, elimination included)."""
     robot, c = derived(name, backend="c")
     _, py = derived(name)
     n = robot.n
@@ -190,6 +194,8 @@ def test_c_equals_numpy_and_batches_broadcast(derived, name):
         got_c, got_py = getattr(c, fname)(*args), getattr(py, fname)(*args)
         for x, y in zip(*(r if isinstance(r, tuple) else (r,) for r in (got_c, got_py))):
             assert x.shape[0] == 7 and rel(x, y) < 1e-13, fname
+            if robot.joint_types == "P" * n:
+                assert np.array_equal(x, y), fname
         single = getattr(c, fname)(*(a[3] for a in args))
         for x, y in zip(*(r if isinstance(r, tuple) else (r,) for r in (got_c, single))):
             assert np.array_equal(x[3], y), fname
@@ -277,7 +283,9 @@ def test_symbolic_inertia_takes_params(tmp_path):
 
 
 def test_model_matrices_are_the_generated_ones():
-    """model.dtau_dq, dtau_dqd, dg_dq evaluated symbolically: what the generated code computes."""
+    """model.dtau_dq, dtau_dqd, dg_dq evaluated symbolically: what the generated code
+    computes (a test of lowering and emission; their values are checked against
+    Pinocchio, finite differences and a closed form above)."""
     from derive.core.evaluate import Evaluator, state_values
     robot = load_robot("planar3r")
     model = derive_model(robot, derivatives=True)

@@ -40,7 +40,7 @@ the reference M, with their symbolic matrices evaluated and with Pinocchio's
 computeRNEADerivatives, computeABADerivatives, computeMinverse and
 computeGeneralizedGravityDerivatives (motors as Pinocchio's armature; the viscous
 friction's derivative added). Coulomb friction jumps at qd = 0: a velocity within
-10 FD_STEP of 0 is not differenced.
+10 FD_STEP of 0 leaves out entry (k, k) of d tau/d qd and column k of d qdd/d qd.
 
 The same s serves a quantity's exact and finite-difference references. So a quantity
 that is exactly zero (Mdot of a one-joint pendulum) passes against the round-off of
@@ -275,9 +275,9 @@ def _derivative_rows(num, gen, x, v, a, t, extra, record, sc, regular):
     fd = "finite differences"
     record("inverse_dynamics_derivatives", f"{fd}, dtau/dq", dq,
            _jacobian_fd(lambda y: num.rnea(y, v, a), x), sc.tau, FD_TOLERANCE)
-    ref = _jacobian_fd(lambda w: num.rnea(x, w, a), v, near_zero)
-    for k in near_zero:
-        ref[:, k] = dqd[:, k]
+    ref = _jacobian_fd(lambda w: num.rnea(x, w, a), v)
+    for k in near_zero:     # Coulomb friction jumps in tau_k only: entry (k, k) not compared
+        ref[k, k] = dqd[k, k]
     record("inverse_dynamics_derivatives", f"{fd}, dtau/dqd", dqd, ref, sc.tau, FD_TOLERANCE)
     record("gravity_derivatives", fd, gen.gravity_derivatives(x, *extra),
            _jacobian_fd(num.gravity, x), sc.gravity, FD_TOLERANCE)
@@ -393,15 +393,21 @@ def _pinocchio_derivative_rows(pin, pm, data, num, gen, x, v, a, t, extra, recor
     if not regular:
         return
     ddq_dq, ddq_dv, Minv = pin.computeABADerivatives(pm, data, x, v, t - num.friction(v))
+    Minv = _symmetric(Minv)
     ddq_dv = ddq_dv - Minv @ D
     X, Y, Mi = gen.forward_dynamics_derivatives(x, v, t, *extra)
     scale = sc.qdd / max(sc.v, 1.0)
     record("forward_dynamics_derivatives", f"{ref}, dqdd/dq", X, ddq_dq, scale)
     record("forward_dynamics_derivatives", f"{ref}, dqdd/dqd", Y, ddq_dv, scale)
     record("forward_dynamics_derivatives", f"{ref}, Minv", Mi, Minv, 0.0)
-    Minv = np.array(pin.computeMinverse(pm, data, x))
-    Minv = np.triu(Minv) + np.triu(Minv, 1).T        # Pinocchio may fill the upper triangle only
-    record("Minv", ref, gen.Minv(x, *extra), Minv, 0.0)
+    record("Minv", ref, gen.Minv(x, *extra), _symmetric(pin.computeMinverse(pm, data, x)), 0.0)
+
+
+def _symmetric(A):
+    """A symmetric matrix from its upper triangle: Pinocchio's C++ fills only that of Minv
+    (its Python binding completes it in recent releases)."""
+    A = np.array(A, dtype=float)
+    return np.triu(A) + np.triu(A, 1).T
 
 
 def format_table(name: str, rows: list[Row]) -> str:

@@ -3384,14 +3384,14 @@ void panda_inverse_dynamics_batch(size_t count, const double *q, const double *q
 
 int panda_forward_dynamics(const double *q, const double *qd, const double *tau, double *out)
 {
-    double A[49], t[7], m, tol;
+    double A[49], b[7], t[7], m, tol;
     int i, c;
     (void)t;
     (void)m;
     panda_M(q, A);
-    for (i = 0; i < 7; ++i) out[i] = tau[i];
+    for (i = 0; i < 7; ++i) b[i] = tau[i];
     panda_nonlinear_effects(q, qd, t);
-    for (i = 0; i < 7; ++i) out[i] -= t[i];
+    for (i = 0; i < 7; ++i) b[i] -= t[i];
     /* A = LDL^T by Gaussian elimination without pivoting (stable for positive
        definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|; NaN is not
        singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers
@@ -3438,7 +3438,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     if (fabs(A[48]) <= tol) return -1;
     A[48] = 1.0 / A[48];
     for (c = 0; c < 1; ++c) {
-        double x0 = out[0 + c], x1 = out[1 + c], x2 = out[2 + c], x3 = out[3 + c], x4 = out[4 + c], x5 = out[5 + c], x6 = out[6 + c];
+        double x0 = b[0 + c], x1 = b[1 + c], x2 = b[2 + c], x3 = b[3 + c], x4 = b[4 + c], x5 = b[5 + c], x6 = b[6 + c];
         x1 = x1 - A[7] * x0;
         x2 = x2 - A[14] * x0 - A[15] * x1;
         x3 = x3 - A[21] * x0 - A[22] * x1 - A[23] * x2;
@@ -3452,8 +3452,9 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
         x2 = (x2 - A[17] * x3 - A[18] * x4 - A[19] * x5 - A[20] * x6) * A[16];
         x1 = (x1 - A[9] * x2 - A[10] * x3 - A[11] * x4 - A[12] * x5 - A[13] * x6) * A[8];
         x0 = (x0 - A[1] * x1 - A[2] * x2 - A[3] * x3 - A[4] * x4 - A[5] * x5 - A[6] * x6) * A[0];
-        out[0 + c] = x0; out[1 + c] = x1; out[2 + c] = x2; out[3 + c] = x3; out[4 + c] = x4; out[5 + c] = x5; out[6 + c] = x6;
+        b[0 + c] = x0; b[1 + c] = x1; b[2 + c] = x2; b[3 + c] = x3; b[4 + c] = x4; b[5 + c] = x5; b[6 + c] = x6;
     }
+    for (i = 0; i < 7; ++i) out[i] = b[i];
     return 0;
 }
 

@@ -388,14 +388,14 @@ void planar2r_inverse_dynamics_batch(size_t count, const double *q, const double
 
 int planar2r_forward_dynamics(const double *q, const double *qd, const double *tau, double *out)
 {
-    double A[4], t[2], m, tol;
+    double A[4], b[2], t[2], m, tol;
     int i, c;
     (void)t;
     (void)m;
     planar2r_M(q, A);
-    for (i = 0; i < 2; ++i) out[i] = tau[i];
+    for (i = 0; i < 2; ++i) b[i] = tau[i];
     planar2r_nonlinear_effects(q, qd, t);
-    for (i = 0; i < 2; ++i) out[i] -= t[i];
+    for (i = 0; i < 2; ++i) b[i] -= t[i];
     /* A = LDL^T by Gaussian elimination without pivoting (stable for positive
        definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|; NaN is not
        singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers
@@ -412,12 +412,13 @@ int planar2r_forward_dynamics(const double *q, const double *qd, const double *t
     if (fabs(A[3]) <= tol) return -1;
     A[3] = 1.0 / A[3];
     for (c = 0; c < 1; ++c) {
-        double x0 = out[0 + c], x1 = out[1 + c];
+        double x0 = b[0 + c], x1 = b[1 + c];
         x1 = x1 - A[2] * x0;
         x1 = x1 * A[3];
         x0 = (x0 - A[1] * x1) * A[0];
-        out[0 + c] = x0; out[1 + c] = x1;
+        b[0 + c] = x0; b[1 + c] = x1;
     }
+    for (i = 0; i < 2; ++i) out[i] = b[i];
     return 0;
 }
 

@@ -637,14 +637,14 @@ void planar3r_inverse_dynamics_batch(size_t count, const double *q, const double
 
 int planar3r_forward_dynamics(const double *q, const double *qd, const double *tau, double *out)
 {
-    double A[9], t[3], m, tol;
+    double A[9], b[3], t[3], m, tol;
     int i, c;
     (void)t;
     (void)m;
     planar3r_M(q, A);
-    for (i = 0; i < 3; ++i) out[i] = tau[i];
+    for (i = 0; i < 3; ++i) b[i] = tau[i];
     planar3r_nonlinear_effects(q, qd, t);
-    for (i = 0; i < 3; ++i) out[i] -= t[i];
+    for (i = 0; i < 3; ++i) b[i] -= t[i];
     /* A = LDL^T by Gaussian elimination without pivoting (stable for positive
        definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|; NaN is not
        singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers
@@ -665,14 +665,15 @@ int planar3r_forward_dynamics(const double *q, const double *qd, const double *t
     if (fabs(A[8]) <= tol) return -1;
     A[8] = 1.0 / A[8];
     for (c = 0; c < 1; ++c) {
-        double x0 = out[0 + c], x1 = out[1 + c], x2 = out[2 + c];
+        double x0 = b[0 + c], x1 = b[1 + c], x2 = b[2 + c];
         x1 = x1 - A[3] * x0;
         x2 = x2 - A[6] * x0 - A[7] * x1;
         x2 = x2 * A[8];
         x1 = (x1 - A[5] * x2) * A[4];
         x0 = (x0 - A[1] * x1 - A[2] * x2) * A[0];
-        out[0 + c] = x0; out[1 + c] = x1; out[2 + c] = x2;
+        b[0 + c] = x0; b[1 + c] = x1; b[2 + c] = x2;
     }
+    for (i = 0; i < 3; ++i) out[i] = b[i];
     return 0;
 }
 

@@ -2229,14 +2229,14 @@ void puma560_inverse_dynamics_batch(size_t count, const double *q, const double 
 
 int puma560_forward_dynamics(const double *q, const double *qd, const double *tau, double *out)
 {
-    double A[36], t[6], m, tol;
+    double A[36], b[6], t[6], m, tol;
     int i, c;
     (void)t;
     (void)m;
     puma560_M(q, A);
-    for (i = 0; i < 6; ++i) out[i] = tau[i];
+    for (i = 0; i < 6; ++i) b[i] = tau[i];
     puma560_nonlinear_effects(q, qd, t);
-    for (i = 0; i < 6; ++i) out[i] -= t[i];
+    for (i = 0; i < 6; ++i) b[i] -= t[i];
     /* A = LDL^T by Gaussian elimination without pivoting (stable for positive
        definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|; NaN is not
        singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers
@@ -2275,7 +2275,7 @@ int puma560_forward_dynamics(const double *q, const double *qd, const double *ta
     if (fabs(A[35]) <= tol) return -1;
     A[35] = 1.0 / A[35];
     for (c = 0; c < 1; ++c) {
-        double x0 = out[0 + c], x1 = out[1 + c], x2 = out[2 + c], x3 = out[3 + c], x4 = out[4 + c], x5 = out[5 + c];
+        double x0 = b[0 + c], x1 = b[1 + c], x2 = b[2 + c], x3 = b[3 + c], x4 = b[4 + c], x5 = b[5 + c];
         x1 = x1 - A[6] * x0;
         x2 = x2 - A[12] * x0 - A[13] * x1;
         x3 = x3 - A[18] * x0 - A[19] * x1 - A[20] * x2;
@@ -2287,8 +2287,9 @@ int puma560_forward_dynamics(const double *q, const double *qd, const double *ta
         x2 = (x2 - A[15] * x3 - A[16] * x4 - A[17] * x5) * A[14];
         x1 = (x1 - A[8] * x2 - A[9] * x3 - A[10] * x4 - A[11] * x5) * A[7];
         x0 = (x0 - A[1] * x1 - A[2] * x2 - A[3] * x3 - A[4] * x4 - A[5] * x5) * A[0];
-        out[0 + c] = x0; out[1 + c] = x1; out[2 + c] = x2; out[3 + c] = x3; out[4 + c] = x4; out[5 + c] = x5;
+        b[0 + c] = x0; b[1 + c] = x1; b[2 + c] = x2; b[3 + c] = x3; b[4 + c] = x4; b[5 + c] = x5;
     }
+    for (i = 0; i < 6; ++i) out[i] = b[i];
     return 0;
 }
 

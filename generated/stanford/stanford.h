@@ -33,7 +33,10 @@
  *
  * C99; no allocation, no globals, reentrant. Each function takes one state: its
  * arguments as `const double *` arrays, and a caller-owned `double *out` for the result,
- * row-major. Each `_batch` variant loops over `count` consecutive states. Units are SI.
+ * row-major (one pointer per result, named <result>_, for several). Outputs may share
+ * memory with the arguments (every argument is read before an output is written), not
+ * with each other. Each `_batch` variant loops over `count` consecutive states. Units
+ * are SI.
  */
 #ifndef EOMGEN_STANFORD_H
 #define EOMGEN_STANFORD_H

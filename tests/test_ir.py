@@ -1,0 +1,122 @@
+"""The intermediate representation's functions with several outputs and composites:
+what `validate` refuses, and the C's promise that outputs may overlap inputs."""
+
+from __future__ import annotations
+
+import ctypes
+import subprocess
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import codegen
+from codegen import (IDENTITY, ZERO, Argument, Call, CompositeSpec, Factor, FunctionSpec, Let,
+                     ModuleSpec, Output, Result, Solve)
+from codegen.build import compiler
+from codegen.ir import SpecError, validate
+
+x1, x2 = sp.symbols("x1 x2", real=True)
+X = Argument("x", (x1, x2))
+MATRIX = FunctionSpec("A", "", (X,), Output.from_matrix(sp.Matrix([[2 + x1 ** 2, x2],
+                                                                    [x2, 3.0]]), (2, 2)))
+PAIR = FunctionSpec("pair", "", (X,), (Output.from_matrix(sp.Matrix([x1 + x2, x1 * x2]), (2,),
+                                                         name="s"),
+                                       Output.from_matrix(x1 - x2, (), name="d")))
+
+
+def _module(*functions):
+    return ModuleSpec("m", ("test",), (("n", 2),), (MATRIX, PAIR) + functions)
+
+
+def _composite(steps, outputs, name="solved"):
+    return CompositeSpec(name, "", (X,), steps, outputs)
+
+
+GOOD_STEPS = (Let(("a",), Call("A", ("x",))), Factor("a"), Solve("ai", "a", ((1, IDENTITY),)),
+              Solve("y", "a", ((1, "x"),)))
+
+
+def test_a_valid_module_validates():
+    validate(_module(_composite(GOOD_STEPS, (Result("inv", (2, 2), (("ai",),)),
+                                            Result("big", (4, 4), ((ZERO, IDENTITY),
+                                                                   ("ai", ZERO))),
+                                            Result("yy", (2,), (("y",),))))))
+
+
+@pytest.mark.parametrize("steps, outputs, message", [
+    ((Let(("a",), Call("A", ("x",))), Factor("a"), Let(("b",), Call("A", ("a",)))),
+     (Result("o", (2, 2), (("b",),)),), "factored matrix"),
+    ((Let(("a",), Call("A", ("x",))), Solve("y", "a", ((1, "x"),))),
+     (Result("o", (2,), (("y",),)),), "not factored"),
+    ((Let(("s", "d"), Call("pair", ("x",))), Let(("a",), Call("A", ("x",))), Factor("a"),
+      Solve("y", "a", ((1, "d"),))), (Result("o", (2,), (("y",),)),), "right-hand side"),
+    ((Let(("a",), Call("A", ("x",))),), (Result("o", (3, 3), (("a",), (ZERO,))),), "blocks"),
+    ((Let(("a",), Call("A", ("x",))),), (Result("a", (2, 2), (("a",),)),), "name of a value"),
+    ((Let(("s",), Call("pair", ("x",))),), (Result("o", (2,), (("s",),)),), "2 results"),
+    ((Let(("a",), Call("nowhere", ("x",))),), (Result("o", (2, 2), (("a",),)),), "unknown"),
+])
+def test_validate_refuses(steps, outputs, message):
+    with pytest.raises(SpecError, match=message):
+        validate(_module(_composite(steps, outputs)))
+
+
+def test_validate_refuses_cycles_and_bad_output_names():
+    a = _composite((Let(("b",), Call("b", ("x",))),), (Result("o", (2, 2), (("b",),)),), "a")
+    b = _composite((Let(("a",), Call("a", ("x",))),), (Result("o", (2, 2), (("a",),)),), "b")
+    with pytest.raises(SpecError, match="cycle"):
+        validate(_module(a, b))
+    bad = FunctionSpec("f", "", (X,), (Output.from_matrix(x1, (), name="t3_"),
+                                       Output.from_matrix(x2, (), name="u")))
+    with pytest.raises(SpecError, match="plain identifier"):
+        validate(_module(bad))
+    many = FunctionSpec("f", "", (X,), tuple(Output.from_matrix(x1, (), name=f"o{k}")
+                                             for k in range(5)))
+    with pytest.raises(SpecError, match="at most 4"):
+        validate(_module(many))
+
+
+def test_numpy_returns_a_tuple_and_copies_a_value_returned_twice(tmp_path):
+    spec = _module(_composite(GOOD_STEPS, (Result("p", (2, 2), (("ai",),)),
+                                           Result("q", (2, 2), (("ai",),)))))
+    folder, _ = codegen.generate(spec, tmp_path, meta={}, backend="numpy")
+    m = codegen.load(folder, backend="numpy")
+    s, d = m.pair([1.0, 2.0])
+    assert np.array_equal(s, [3.0, 2.0]) and d == -1.0
+    p, q = m.solved([1.0, 2.0])
+    A = m.A([1.0, 2.0])
+    assert np.allclose(p @ A, np.eye(2)) and p is not q and np.array_equal(p, q)
+
+
+@pytest.mark.skipif(compiler() is None, reason="no C compiler")
+def test_c_outputs_may_overlap_the_inputs(tmp_path):
+    """forward_dynamics and a composite called with out = the memory of an argument give
+    the numbers of separate buffers (every input is read before an output is written)."""
+    from derive import robot_from_dict
+    from derive.export import generate
+    from derive.model import derive_model
+    arm = robot_from_dict(name="arm", gravity=[0, -9.81, 0], links=[
+        dict(joint="R", a=0.5, alpha=0, d=0, mass=2.0),
+        dict(joint="R", a=0.4, alpha=0, d=0, mass=1.0)])
+    folder, _ = generate(arm, tmp_path / "gen", model=derive_model(arm, derivatives=True))
+    lib = tmp_path / "arm.so"
+    subprocess.run([compiler()[0], "-std=c99", "-O1", "-shared", "-fPIC", str(folder / "arm.c"),
+                    "-o", str(lib), "-lm"], check=True)
+    c = ctypes.CDLL(str(lib))
+    P = ctypes.POINTER(ctypes.c_double)
+
+    def buf(values):
+        return (ctypes.c_double * len(values))(*values)
+    q, qd, tau = [0.3, -0.7], [0.5, 1.1], [1.0, -2.0]
+    ref = buf([0.0, 0.0])
+    assert c.arm_forward_dynamics(buf(q), buf(qd), buf(tau), ref) == 0
+    for which in range(3):                       # out over q, qd, then tau
+        args = [buf(q), buf(qd), buf(tau)]
+        assert c.arm_forward_dynamics(*args, ctypes.cast(args[which], P)) == 0
+        assert list(args[which]) == list(ref)
+    outs = [buf([0.0] * 4) for _ in range(3)]
+    assert c.arm_forward_dynamics_derivatives(buf(q), buf(qd), buf(tau), *outs) == 0
+    big = buf(q + [0.0, 0.0])                    # q, then room for dqdd_dq (4 doubles)
+    others = [buf([0.0] * 4) for _ in range(2)]
+    assert c.arm_forward_dynamics_derivatives(big, buf(qd), buf(tau), big, *others) == 0
+    assert list(big) == list(outs[0]) and list(others[1]) == list(outs[2])

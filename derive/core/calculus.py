@@ -8,6 +8,8 @@ graph is differentiated once, and the result keeps the sharing for CSE.
 A `Derivative` is defined by a chain rule: how each atom changes,
 ``D = sum_k (d/d atom_k) * rules[atom_k]``. With ``rules = {s_k: c_k, c_k: -s_k}`` it is
 the partial derivative by a revolute q_k; with ``{s_k: c_k*qd_k, ...}`` the time derivative.
+A Piecewise (Coulomb friction) is differentiated branch by branch, valid away from its
+switching points: constant branches give 0.
 """
 
 from __future__ import annotations

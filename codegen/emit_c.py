@@ -9,11 +9,15 @@ RCOND (codegen.ir, 1e-12). A NaN pivot is not singular: NaN propagates to out. T
 _solve runs the same algorithm with the same threshold (and raises LinAlgError).
 
 Every function also has a batch entry point `<module>_<function>_batch(size_t count,
-...)`: the same arguments, each holding `count` consecutive states, looped in C.
+...)`: the same arguments, each holding `count` consecutive states. Straight-line
+functions of at most LANE_MAX_OPS operations run them LANES at a time in SIMD lanes
+(_lane_batch), solves run their matrix and terms that way and the elimination in lanes
+too (_solve_batch); the others loop the single-state function.
 """
 
 from __future__ import annotations
 
+import re
 import textwrap
 from dataclasses import dataclass
 
@@ -109,13 +113,18 @@ def _batch(prefix: str, f) -> tuple[str, tuple[str, ...], tuple[str, ...]]:
                  "return status;")
 
 
-def _function_body(lf: LoweredFunction, printer: _Printer) -> list[str]:
-    f = lf.spec
+def _used_symbols(lf: LoweredFunction) -> set:
     used = set()
     for _, e in lf.locals + lf.temporaries:
         used |= e.free_symbols
     for e in lf.entries:
         used |= e.free_symbols
+    return used
+
+
+def _function_body(lf: LoweredFunction, printer: _Printer) -> list[str]:
+    f = lf.spec
+    used = _used_symbols(lf)
     outs = out_names(f)
     clash = set(outs) & {c_name(s) for s in used}
     if clash:
@@ -131,6 +140,118 @@ def _function_body(lf: LoweredFunction, printer: _Printer) -> list[str]:
         for k, e in enumerate(entries):
             lines.append(f"{out}[{k}] = {printer.doprint(e)};")
     return lines
+
+
+# The batch entry point of a straight-line function runs LANES states at a time through
+# one loop that the compiler turns into SIMD code (8 doubles: one AVX-512 register, two of
+# AVX2): the states' arguments transposed into [entry][lane] blocks, the body once per
+# lane, sin and cos from the module's eomgen_sin/eomgen_cos (which vectorise: libm's do
+# not). Those are accurate to 2 ulp for |x| <= TRIG_LIMIT; a lane with a larger, infinite
+# or NaN argument is recomputed by the single-state function, so every state's result
+# depends on that state alone (not on its lane, its block or the thread count).
+LANES = 8
+TRIG_LIMIT = 1024.0
+# Functions of more operations keep the plain loop: a lane copy compiles two to three
+# times as slowly as the single-state body, per operation, and the large functions of
+# long chains are where build time is already the limit (the Puma 560 with --derivatives,
+# gcc 12 here: 2.3 s without lanes, 4.7 s with this limit, about 6 s with lanes
+# everywhere), while the gain is in the functions batches are made of (M, tau, h, fk, J:
+# 100-1 000 operations on the zoo's arms).
+LANE_MAX_OPS = 1100
+# Calls a lane loop may contain: anything else (libm's pow, sqrt, exp, ...) would stop
+# the compiler vectorising it, and the batch loops the single-state function instead.
+_LANE_CALLS = {"eomgen_sin", "eomgen_cos", "fabs"}
+_CALL = re.compile(r"\b([A-Za-z_]\w*)\s*\(")
+_IDENT = re.compile(r"\b[A-Za-z_]\w*\b")
+
+
+class _LanePrinter(_Printer):
+    """_Printer with sin and cos as eomgen_sin/eomgen_cos; records their arguments."""
+
+    def __init__(self):
+        super().__init__()
+        self.trig_arguments: list[str] = []
+
+    def _trig(self, name, expr):
+        arg = self._print(expr.args[0])
+        if arg not in self.trig_arguments:
+            self.trig_arguments.append(arg)
+        return f"{name}({arg})"
+
+    def _print_sin(self, expr):
+        return self._trig("eomgen_sin", expr)
+
+    def _print_cos(self, expr):
+        return self._trig("eomgen_cos", expr)
+
+
+def _fresh(base: str, taken: set) -> str:
+    """`base`, with underscores appended until it is not in `taken` (which it joins)."""
+    while base in taken:
+        base += "_"
+    taken.add(base)
+    return base
+
+
+def _lane_batch(prefix: str, lf: LoweredFunction) -> tuple[str, ...] | None:
+    """The body of `lf`'s batch entry point as a lane loop, or None when its body calls
+    something that does not vectorise or reads no argument."""
+    f = lf.spec
+    printer = _LanePrinter()
+    used = _used_symbols(lf)
+    statements = [(c_name(s), printer.doprint(e)) for s, e in lf.locals + lf.temporaries]
+    outs = out_names(f)
+    results = [(o, [printer.doprint(e) for e in entries])
+               for o, (_, entries) in zip(outs, lf.outputs())]
+    text = " ".join(e for _, e in statements) + " ".join(e for _, es in results for e in es)
+    loaded = [a for a in f.arguments if any(x in used for x in a.symbols)]
+    if set(_CALL.findall(text)) - _LANE_CALLS or not loaded:   # (constants: nothing to gain)
+        return None
+    if lf.ops.total > LANE_MAX_OPS:
+        return None
+    taken = set(_IDENT.findall(text)) | {c_name(s) for s in used} | {c_name(s) for s, _ in
+                                                                      lf.locals + lf.temporaries}
+    taken |= {a.name for a in f.arguments} | set(outs) | {"count"}
+    i, k, j, m, s = (_fresh(x, taken) for x in ("i", "k", "j", "m", "s"))
+    block = {a.name: _fresh(a.name + "_lanes", taken) for a in f.arguments}
+    result = {o: _fresh(o + "_lanes", taken) for o in outs}
+    far = _fresh("far_lanes", taken) if printer.trig_arguments else None
+    sizes = {o: size_of(shape) for o, (_, shape) in zip(outs, output_shapes(f))}
+    arrays = [f"{block[a.name]}[{a.size}][{LANES}]" for a in loaded]
+    arrays += [f"{result[o]}[{sizes[o]}][{LANES}]" for o in outs]
+    lines = ["/* LANES states at a time, [entry][lane] blocks: see the header */",
+             "double " + ", ".join(arrays + ([f"{far}[{LANES}]"] if far else [])) + ";",
+             f"size_t {i}, {s};", f"int {k}, {j}, {m};",
+             f"for ({i} = 0; {i} < count; {i} += {LANES}) {{",
+             f"    {m} = count - {i} < {LANES} ? (int)(count - {i}) : {LANES};",
+             f"    for ({k} = 0; {k} < {LANES}; ++{k}) {{   /* lanes past the end repeat the first state */",
+             f"        {s} = {i} + ({k} < {m} ? (size_t){k} : 0);"]
+    for a in loaded:
+        lines.append(f"        for ({j} = 0; {j} < {a.size}; ++{j}) "
+                     f"{block[a.name]}[{j}][{k}] = {a.name}[{s} * {a.size} + {j}];")
+    lines += ["    }", "    EOMGEN_LANE_LOOP", f"    for ({k} = 0; {k} < {LANES}; ++{k}) {{"]
+    for a in loaded:
+        for n, x in enumerate(a.symbols):
+            if x in used:
+                lines.append(f"        const double {c_name(x)} = {block[a.name]}[{n}][{k}];")
+    lines += [f"        const double {name} = {e};" for name, e in statements]
+    for o, entries in results:
+        lines += [f"        {result[o]}[{n}][{k}] = {e};" for n, e in enumerate(entries)]
+    if far:
+        near = " && ".join(f"fabs({x}) <= {TRIG_LIMIT!r}" for x in printer.trig_arguments)
+        lines.append(f"        {far}[{k}] = ({near}) ? 0.0 : 1.0;")
+    lines += ["    }", f"    for ({k} = 0; {k} < {m}; ++{k}) {{"]
+    if far:
+        call = ", ".join([f"{a.name} + ({i} + {k}) * {a.size}" for a in f.arguments]
+                         + [f"{o} + ({i} + {k}) * {sizes[o]}" for o in outs])
+        lines += [f"        if ({far}[{k}] != 0.0) {{   /* beyond eomgen_sin's range, or not finite */",
+                  f"            {prefix}_{f.name}({call});", "            continue;", "        }"]
+    for o in outs:
+        lines.append(f"        for ({j} = 0; {j} < {sizes[o]}; ++{j}) "
+                     f"{o}[({i} + {k}) * {sizes[o]} + {j}] = {result[o]}[{j}][{k}];")
+    lines += ["    }", "}"]
+    unread = [a.name for a in f.arguments if a not in loaded and not far]
+    return tuple([f"(void){a};" for a in unread] + lines)
 
 
 def _factor_lines(A: str, n: int) -> list[str]:
@@ -245,28 +366,113 @@ def _composite_body(prefix: str, f: CompositeSpec, functions: dict) -> list[str]
     return lines
 
 
+def _ldl_name(prefix: str, f: SolveSpec) -> str:
+    return f"{prefix}_{f.name}_ldl_"
+
+
+def _ldl_helper(prefix: str, f: SolveSpec) -> tuple[str, tuple[str, ...]]:
+    """A static function factoring A (n x n) in place and solving A x = b into b: 0, or
+    -1 when A is singular. Shared by the single-state and the batch entry points."""
+    n = f.shape[0]
+    lines = ["double m, tol;", "int i, c;", "(void)m;"]
+    lines += _factor_lines("A", n)
+    lines += _substitute_lines("A", "b", n, 1)
+    lines.append("return 0;")
+    return f"static int {_ldl_name(prefix, f)}(double *A, double *b)", tuple(lines)
+
+
+def _rhs_lines(f: SolveSpec, index: str, value) -> list[str]:
+    """b[index] := sum(sign * term): `value(k, term)` is the C of term k's entry."""
+    expr = ""
+    for k, (sign, term) in enumerate(f.rhs):
+        v = value(k, term)
+        expr = (v if sign > 0 else f"-{v}") if not expr else f"{expr} {'+' if sign > 0 else '-'} {v}"
+    return [f"b[{index}] = {expr};"]
+
+
 def _solve_body(prefix: str, f: SolveSpec) -> list[str]:
     """Every call first, into local arrays (`out` may be an argument's memory), then the
     right-hand side, the factorisation and the substitution, and out last."""
     n = f.shape[0]
-    lines = [f"double A[{n * n}], b[{n}], t[{n}], m, tol;", "int i, c;", "(void)t;", "(void)m;"]
+    calls = [k for k, (_, term) in enumerate(f.rhs) if isinstance(term, Call)]
+    lines = ["double A[" + str(n * n) + "], b[" + str(n) + "]"
+             + "".join(f", t{k}[{n}]" for k in calls) + ";", "int i;"]
     lines.append(f"{prefix}_{f.matrix.function}({', '.join(f.matrix.arguments)}, A);")
-    first = True
-    for sign, term in f.rhs:
-        if isinstance(term, Call):
-            lines.append(f"{prefix}_{term.function}({', '.join(term.arguments)}, t);")
-            src = "t[i]"
-        else:
-            src = f"{term}[i]"
-        op = "=" if first else ("+=" if sign > 0 else "-=")
-        val = src if (sign > 0 or not first) else f"-{src}"
-        lines.append(f"for (i = 0; i < {n}; ++i) b[i] {op} {val};")
-        first = False
-    lines += _factor_lines("A", n)
-    lines += _substitute_lines("A", "b", n, 1)
+    for k in calls:
+        term = f.rhs[k][1]
+        lines.append(f"{prefix}_{term.function}({', '.join(term.arguments)}, t{k});")
+    lines.append(f"for (i = 0; i < {n}; ++i) "
+                 + _rhs_lines(f, "i", lambda k, t: f"t{k}[i]" if k in calls else f"{t}[i]")[0])
+    lines.append(f"if ({_ldl_name(prefix, f)}(A, b) != 0) return -1;")
     lines.append(f"for (i = 0; i < {n}; ++i) out[i] = b[i];")
     lines.append("return 0;")
     return lines
+
+
+def _lane_ldl_lines(n: int) -> list[str]:
+    """_factor_lines and _substitute_lines for one lane k of A_l[n * n][LANES] and
+    b_l[n][LANES], unrolled with the same operations in the same order (so a lane's
+    solution is bit-identical to the single-state function's), but a singular pivot sets
+    `bad` instead of returning."""
+    def a(e):
+        return f"A_l[{e}][k]"
+    lines = ["double tol = 0.0, bad = 0.0, mul, d;", "(void)mul;"]
+    for i in range(n):          # tol = max_j |M_jj|; NaN wins, as in numpy.max
+        lines.append(f"d = fabs({a(i * n + i)}); tol = (d > tol || d != d) ? d : tol;")
+    lines.append(f"tol *= {RCOND!r};")
+    for k in range(n):
+        d = a(k * n + k)
+        lines.append(f"bad = (fabs({d}) <= tol) ? 1.0 : bad;")
+        lines.append(f"{d} = 1.0 / {d};")
+        for i in range(k + 1, n):
+            row = [f"mul = {a(i * n + k)} * {d};"]
+            row += [f"{a(i * n + j)} -= mul * {a(k * n + j)};" for j in range(k + 1, n)]
+            lines.append(" ".join(row + [f"{a(i * n + k)} = mul;"]))
+    x = [f"x{i}" for i in range(n)]
+    lines.append("double " + ", ".join(f"{x[i]} = b_l[{i}][k]" for i in range(n)) + ";")
+    for i in range(1, n):
+        lines.append(f"{x[i]} = {x[i]}" + "".join(f" - {a(i * n + j)} * {x[j]}" for j in range(i)) + ";")
+    for i in range(n - 1, -1, -1):
+        rest = "".join(f" - {a(i * n + j)} * {x[j]}" for j in range(i + 1, n))
+        value = f"({x[i]}{rest})" if rest else x[i]
+        lines.append(f"{x[i]} = {value} * {a(i * n + i)};")
+    lines.append(" ".join(f"b_l[{i}][k] = {x[i]};" for i in range(n)) + " bad_l[k] = bad;")
+    return lines
+
+
+def _solve_batch(prefix: str, f: SolveSpec) -> tuple[str, ...]:
+    """LANES states at a time: the matrix and the called terms by their batch entry
+    points (lane loops) into local blocks, transposed into [entry][lane] blocks, and the
+    elimination in a lane loop too."""
+    n = f.shape[0]
+    sizes = {a.name: a.size for a in f.arguments}
+    calls = [k for k, (_, term) in enumerate(f.rhs) if isinstance(term, Call)]
+
+    def batch_call(call: Call, into: str) -> str:
+        args = ", ".join(f"{a} + i * {sizes[a]}" for a in call.arguments)
+        return f"{prefix}_{call.function}_batch((size_t)m, {args}, {into});"
+
+    lines = [f"double A[{LANES * n * n}]" + "".join(f", t{k}[{LANES * n}]" for k in calls)
+             + f", A_l[{n * n}][{LANES}], b_l[{n}][{LANES}], bad_l[{LANES}];",
+             "size_t i;", "int j, k, m, s, status = 0;",
+             f"for (i = 0; i < count; i += {LANES}) {{",
+             f"    m = count - i < {LANES} ? (int)(count - i) : {LANES};",
+             "    " + batch_call(f.matrix, "A")]
+    lines += ["    " + batch_call(f.rhs[k][1], f"t{k}") for k in calls]
+    lines += [f"    for (k = 0; k < {LANES}; ++k) {{   /* lanes past the end repeat the first state */",
+              "        s = k < m ? k : 0;",
+              f"        for (j = 0; j < {n * n}; ++j) A_l[j][k] = A[s * {n * n} + j];",
+              f"        for (j = 0; j < {n}; ++j) " + _rhs_lines(
+                  f, "j", lambda k, t: f"t{k}[s * {n} + j]" if k in calls
+                  else f"{t}[(i + (size_t)s) * {n} + j]")[0].replace("b[j]", "b_l[j][k]"),
+              "    }", "    EOMGEN_LANE_LOOP", f"    for (k = 0; k < {LANES}; ++k) {{"]
+    lines += ["        " + line for line in _lane_ldl_lines(n)]
+    lines += ["    }", "    for (k = 0; k < m; ++k) {",
+              "        if (bad_l[k] != 0.0) {", "            status = -1;", "            continue;",
+              "        }",
+              f"        for (j = 0; j < {n}; ++j) out[(i + (size_t)k) * {n} + j] = b_l[j][k];",
+              "    }", "}", "return status;"]
+    return tuple(lines)
 
 
 def _batch_doc(f) -> tuple[str, ...]:
@@ -319,18 +525,25 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
     """Render `spec` as {relative path: text}: `<name>.h` and `<name>.c`."""
     printer = _Printer()
     prefix = spec.name
-    functions = []
+    functions, helpers = [], []
+    lanes = trig = False
     by_name = {f.name: f for f in spec.functions}
     for f in spec.functions:
+        sig, batch_doc, batch_body = _batch(prefix, f)
         if isinstance(f, FunctionSpec):
             lf = lowered[f.name]
             doc = _doc(f) + (f"Cost: {lf.ops}.",)
             body = tuple(_function_body(lf, printer))
+            lane = _lane_batch(prefix, lf)
+            if lane is not None:
+                batch_body, lanes = lane, True
+                trig = trig or any("eomgen_sin(" in x or "eomgen_cos(" in x for x in lane)
         elif isinstance(f, CompositeSpec):
             doc, body = _doc(f), tuple(_composite_body(prefix, f, by_name))
         else:
             doc, body = _doc(f), tuple(_solve_body(prefix, f))
-        sig, batch_doc, batch_body = _batch(prefix, f)
+            helpers.append(_ldl_helper(prefix, f))
+            batch_body, lanes = _solve_batch(prefix, f), True
         functions.append(_CFunction(f.name, _signature(prefix, f),
                                     tuple(map(c_comment, doc)), body, can_fail(f), sig,
                                     tuple(map(c_comment, batch_doc)), batch_body))
@@ -340,5 +553,6 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
     doc = (spec.doc + ("",) if spec.doc else ()) + tuple(ops_table(spec, lowered))
     header = render("c/module.h.jinja", header=lines, doc=tuple(map(c_comment, doc)),
                     guard=guard, prefix=prefix.upper(), constants=consts, functions=functions)
-    source = render("c/module.c.jinja", header=lines, name=prefix, functions=functions)
+    source = render("c/module.c.jinja", header=lines, name=prefix, functions=functions,
+                    helpers=helpers, lanes=lanes, trig=trig, limit=f"{TRIG_LIMIT:g}")
     return {f"{prefix}.h": header, f"{prefix}.c": source}

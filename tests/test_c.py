@@ -57,7 +57,9 @@ def test_standalone_c_matches_numpy(tmp_path, zoo_module, name, cc):
                                                      text=True).stdout.split()])
     M, tau, qdd2 = out[: n * n].reshape(n, n), out[n * n: n * n + n], out[n * n + n: n * n + 2 * n]
     Mb, taub = out[n * n + 2 * n: 3 * n * n + 2 * n], out[3 * n * n + 2 * n:]
-    assert (Mb == np.tile(M.ravel(), 2)).all() and (taub == np.tile(tau, 2)).all()  # batch entry points
+    # the batch entry points (SIMD lanes, their own sine and cosine): the single-state
+    # functions' numbers to rounding
+    assert rel(Mb, np.tile(M.ravel(), 2)) < 1e-14 and rel(taub, np.tile(tau, 2)) < 1e-14
     assert rel(M, gen.M(q)) < 1e-12
     assert rel(tau, gen.inverse_dynamics(q, qd, qdd)) < 1e-12
     assert rel(qdd2, qdd) < 1e-9

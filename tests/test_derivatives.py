@@ -174,10 +174,11 @@ def test_coulomb_friction_contributes_nothing(derived, tmp_path):
 
 @pytest.mark.parametrize("name", ["stanford", "random-standard-7", "random-standard-8"])
 def test_c_equals_numpy_and_batches_broadcast(derived, name):
-    """C and numpy give the same numbers, a batch gives the single-call numbers, and
-    batch axes broadcast. random-standard-8 has only prismatic joints: no sin or cos,
-    whose numpy and libm versions may differ in the last bit, so there numpy and C must
-    agree exactly (the same operations in the same order, elimination included)."""
+    """C and numpy give the same numbers, a batch gives the single-call numbers to
+    rounding (it runs in SIMD lanes), and batch axes broadcast. random-standard-8 has only
+    prismatic joints: no sin or cos, whose numpy, libm and lane versions may differ in the
+    last bit, so there numpy and C agree to the rounding of the FMAs the C compiler may
+    fuse (the same operations in the same order, elimination included)."""
     robot, c = derived(name, backend="c")
     _, py = derived(name)
     n = robot.n
@@ -195,14 +196,14 @@ def test_c_equals_numpy_and_batches_broadcast(derived, name):
         for x, y in zip(*(r if isinstance(r, tuple) else (r,) for r in (got_c, got_py))):
             assert x.shape[0] == 7 and rel(x, y) < 1e-13, fname
             if robot.joint_types == "P" * n:
-                assert np.array_equal(x, y), fname
+                assert rel(x, y) < 4e-16, fname
         single = getattr(c, fname)(*(a[3] for a in args))
         for x, y in zip(*(r if isinstance(r, tuple) else (r,) for r in (got_c, single))):
-            assert np.array_equal(x[3], y), fname
+            assert rel(x[3], y) < 1e-14, fname
     # one q against three velocities: (3, n, n)
     a, b = c.inverse_dynamics_derivatives(q[0], qd[:3], qdd[0])
     assert a.shape == b.shape == (3, n, n)
-    assert np.array_equal(a[2], c.inverse_dynamics_derivatives(q[0], qd[2], qdd[0])[0])
+    assert rel(a[2], c.inverse_dynamics_derivatives(q[0], qd[2], qdd[0])[0]) < 1e-14
     A, B = py.linearize(q[0], qd[:3].reshape(3, 1, n), tau[0])
     assert A.shape == (3, 1, 2 * n, 2 * n) and B.shape == (3, 1, 2 * n, n)
     assert rel(A[1, 0], py.linearize(q[0], qd[1], tau[0])[0]) == 0.0
@@ -391,6 +392,6 @@ def test_dynamics_returns_M_and_h_together(backend):
     assert M.shape == (5, 6, 6) and h.shape == (5, 6)
     assert rel(M, gen.M(q)) < 1e-14 and rel(h, gen.nonlinear_effects(q, qd)) < 1e-14
     M1, h1 = gen.dynamics(qd=qd[2], q=q[2])
-    assert np.array_equal(M1, M[2]) and np.array_equal(h1, h[2])
+    assert rel(M1, M[2]) < 1e-14 and rel(h1, h[2]) < 1e-14     # C: batches run in SIMD lanes
     with pytest.raises(ValueError, match="dynamics: qd must have shape"):
         gen.dynamics(q, qd[:, :5])

@@ -79,12 +79,13 @@ def test_threads_bit_identical(puma, fn):
     for threads in THREADS + (None,):
         assert _equal(_fresh(f, args, threads, want), want), (fn, threads)
     assert _equal(f(*args), want), fn
-    # the unthreaded batch is the single-state function, also at every chunk boundary
+    # each state is the single-state function's to rounding (the batch runs in SIMD
+    # lanes, tests/test_lanes.py), also at every chunk boundary
     cuts = {t * (COUNT // n) + min(t, COUNT % n) for n in THREADS for t in range(n)}
     for i in sorted(cuts | {i - 1 for i in cuts if i} | {COUNT - 1}):
         one = f(*(a[i] for a in args))
-        assert all(np.array_equal(w[i], o) for w, o in zip(_results(want), _results(one))), \
-            (fn, i)
+        assert all(np.abs(w[i] - o).max() <= 1e-14 * np.abs(o).max()
+                   for w, o in zip(_results(want), _results(one))), (fn, i)
 
 
 @pytest.mark.parametrize("shapes", [
@@ -172,7 +173,7 @@ def test_threads_accepted(puma):
 @pytest.mark.parametrize("count", [0, 1, 10, 65, 2 * MIN_CHUNK - 1])
 def test_threads_small_batches_unchanged(puma, count):
     """Batches too small to split: every threads= value is the single-thread loop, which
-    is the single-state function state by state."""
+    is the single-state function's to rounding (in SIMD lanes from MIN_LANES states)."""
     robot, gen = puma
     for fn, args in _arguments(robot, gen, count, seed=36).items():
         f = getattr(gen, fn)
@@ -181,7 +182,8 @@ def test_threads_small_batches_unchanged(puma, count):
             assert _equal(_fresh(f, args, threads, want), want), (fn, count, threads)
         for i in sorted({0, count // 2, count - 1}) if count else ():
             one = f(*(a[i] for a in args))
-            assert all(np.array_equal(w[i], o) for w, o in zip(_results(want), _results(one)))
+            assert all(np.abs(w[i] - o).max() <= 1e-14 * np.abs(o).max()
+                       for w, o in zip(_results(want), _results(one)))
     q = states(robot, count=1, seed=37)[0][0]
     assert gen.M(q, threads=3).shape == (6, 6)
 

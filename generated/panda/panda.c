@@ -9,6 +9,149 @@
 
 #include "panda.h"
 
+/* The batch entry points' lane loops: the compiler's vectoriser is asked to run the
+   iterations side by side (they are independent); a compiler without the pragma just
+   loops. */
+#if defined(__clang__)
+#define EOMGEN_LANE_LOOP _Pragma("clang loop vectorize(enable)")
+#elif defined(__GNUC__)
+#define EOMGEN_LANE_LOOP _Pragma("GCC ivdep")
+#else
+#define EOMGEN_LANE_LOOP
+#endif
+
+/* sin and cos in straight-line arithmetic, so that lane loops vectorise (a call to libm's
+   would not): x = k pi/2 + r with k the nearest integer to 2x/pi and r = x - k pi/2 in
+   three parts (Cody and Waite: the first two have 33 significant bits, so k times each is
+   exact for |k| < 2^20), then the Taylor series of sin and cos on |r| <= pi/4 (their
+   coefficients 1/n! rounded; truncation below 1e-19) and the quadrant k mod 4. At most
+   2 ulp from the exact value for |x| <= 1024 (tests/test_lanes.py measures it);
+   the lane loops hand larger arguments, infinities and NaN to the single-state function
+   and libm. The constants' additions and subtractions are written so that C's evaluation
+   order (no reassociation without -ffast-math) gives exactly these roundings. */
+#define EOMGEN_ROUND 6755399441055744.0   /* 1.5 * 2^52: (y + it) - it rounds y to an integer */
+#if defined(__GNUC__)
+/* inlined whatever the size of the caller: a call left in a lane loop stops it vectorising */
+#define EOMGEN_TRIG static inline __attribute__((always_inline)) double
+#else
+#define EOMGEN_TRIG static inline double
+#endif
+
+EOMGEN_TRIG eomgen_reduce(double x, double k)
+{
+    return ((x - k * 1.5707963267341256) - k * 6.077100506303966e-11) - k * 2.0222662487959506e-21;
+}
+
+EOMGEN_TRIG eomgen_sin_series(double r)
+{
+    const double z = r * r;
+    return r + r * z * (-0.16666666666666666 + z * (0.008333333333333333
+        + z * (-0.0001984126984126984 + z * (2.7557319223985893e-06
+        + z * (-2.505210838544172e-08 + z * (1.6059043836821613e-10
+        + z * (-7.647163731819816e-13 + z * 2.8114572543455206e-15)))))));
+}
+
+EOMGEN_TRIG eomgen_cos_series(double r)
+{
+    const double z = r * r;
+    return 1.0 - 0.5 * z + z * z * (0.041666666666666664 + z * (-0.001388888888888889
+        + z * (2.48015873015873e-05 + z * (-2.755731922398589e-07
+        + z * (2.08767569878681e-09 + z * (-1.1470745597729725e-11
+        + z * 4.779477332387385e-14))))));
+}
+
+/* k mod 4 as -2..2 (a double: float comparisons vectorise where int conversions may not) */
+EOMGEN_TRIG eomgen_quadrant(double k)
+{
+    return k - 4.0 * ((k * 0.25 + EOMGEN_ROUND) - EOMGEN_ROUND);
+}
+
+EOMGEN_TRIG eomgen_sin(double x)
+{
+    const double k = (x * 0.6366197723675814 + EOMGEN_ROUND) - EOMGEN_ROUND;
+    const double r = eomgen_reduce(x, k), q = eomgen_quadrant(k);
+    const double v = (q == 1.0 || q == -1.0) ? eomgen_cos_series(r) : eomgen_sin_series(r);
+    return (q == 2.0 || q == -2.0 || q == -1.0) ? -v : v;
+}
+
+EOMGEN_TRIG eomgen_cos(double x)
+{
+    const double k = (x * 0.6366197723675814 + EOMGEN_ROUND) - EOMGEN_ROUND;
+    const double r = eomgen_reduce(x, k), q = eomgen_quadrant(k);
+    const double v = (q == 1.0 || q == -1.0) ? eomgen_sin_series(r) : eomgen_cos_series(r);
+    return (q == 1.0 || q == 2.0 || q == -2.0) ? -v : v;
+}
+
+static int panda_forward_dynamics_ldl_(double *A, double *b)
+{
+    double m, tol;
+    int i, c;
+    (void)m;
+    /* A = LDL^T by Gaussian elimination without pivoting (stable for positive
+       definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|; NaN is not
+       singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers
+       below. */
+    tol = 0.0;
+    for (i = 0; i < 7; ++i) {   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */
+        const double d = fabs(A[i * 7 + i]);
+        if (d > tol || isnan(d)) tol = d;
+    }
+    tol *= 1e-12;
+    if (fabs(A[0]) <= tol) return -1;
+    A[0] = 1.0 / A[0];
+    m = A[7] * A[0]; A[8] -= m * A[1]; A[9] -= m * A[2]; A[10] -= m * A[3]; A[11] -= m * A[4]; A[12] -= m * A[5]; A[13] -= m * A[6]; A[7] = m;
+    m = A[14] * A[0]; A[15] -= m * A[1]; A[16] -= m * A[2]; A[17] -= m * A[3]; A[18] -= m * A[4]; A[19] -= m * A[5]; A[20] -= m * A[6]; A[14] = m;
+    m = A[21] * A[0]; A[22] -= m * A[1]; A[23] -= m * A[2]; A[24] -= m * A[3]; A[25] -= m * A[4]; A[26] -= m * A[5]; A[27] -= m * A[6]; A[21] = m;
+    m = A[28] * A[0]; A[29] -= m * A[1]; A[30] -= m * A[2]; A[31] -= m * A[3]; A[32] -= m * A[4]; A[33] -= m * A[5]; A[34] -= m * A[6]; A[28] = m;
+    m = A[35] * A[0]; A[36] -= m * A[1]; A[37] -= m * A[2]; A[38] -= m * A[3]; A[39] -= m * A[4]; A[40] -= m * A[5]; A[41] -= m * A[6]; A[35] = m;
+    m = A[42] * A[0]; A[43] -= m * A[1]; A[44] -= m * A[2]; A[45] -= m * A[3]; A[46] -= m * A[4]; A[47] -= m * A[5]; A[48] -= m * A[6]; A[42] = m;
+    if (fabs(A[8]) <= tol) return -1;
+    A[8] = 1.0 / A[8];
+    m = A[15] * A[8]; A[16] -= m * A[9]; A[17] -= m * A[10]; A[18] -= m * A[11]; A[19] -= m * A[12]; A[20] -= m * A[13]; A[15] = m;
+    m = A[22] * A[8]; A[23] -= m * A[9]; A[24] -= m * A[10]; A[25] -= m * A[11]; A[26] -= m * A[12]; A[27] -= m * A[13]; A[22] = m;
+    m = A[29] * A[8]; A[30] -= m * A[9]; A[31] -= m * A[10]; A[32] -= m * A[11]; A[33] -= m * A[12]; A[34] -= m * A[13]; A[29] = m;
+    m = A[36] * A[8]; A[37] -= m * A[9]; A[38] -= m * A[10]; A[39] -= m * A[11]; A[40] -= m * A[12]; A[41] -= m * A[13]; A[36] = m;
+    m = A[43] * A[8]; A[44] -= m * A[9]; A[45] -= m * A[10]; A[46] -= m * A[11]; A[47] -= m * A[12]; A[48] -= m * A[13]; A[43] = m;
+    if (fabs(A[16]) <= tol) return -1;
+    A[16] = 1.0 / A[16];
+    m = A[23] * A[16]; A[24] -= m * A[17]; A[25] -= m * A[18]; A[26] -= m * A[19]; A[27] -= m * A[20]; A[23] = m;
+    m = A[30] * A[16]; A[31] -= m * A[17]; A[32] -= m * A[18]; A[33] -= m * A[19]; A[34] -= m * A[20]; A[30] = m;
+    m = A[37] * A[16]; A[38] -= m * A[17]; A[39] -= m * A[18]; A[40] -= m * A[19]; A[41] -= m * A[20]; A[37] = m;
+    m = A[44] * A[16]; A[45] -= m * A[17]; A[46] -= m * A[18]; A[47] -= m * A[19]; A[48] -= m * A[20]; A[44] = m;
+    if (fabs(A[24]) <= tol) return -1;
+    A[24] = 1.0 / A[24];
+    m = A[31] * A[24]; A[32] -= m * A[25]; A[33] -= m * A[26]; A[34] -= m * A[27]; A[31] = m;
+    m = A[38] * A[24]; A[39] -= m * A[25]; A[40] -= m * A[26]; A[41] -= m * A[27]; A[38] = m;
+    m = A[45] * A[24]; A[46] -= m * A[25]; A[47] -= m * A[26]; A[48] -= m * A[27]; A[45] = m;
+    if (fabs(A[32]) <= tol) return -1;
+    A[32] = 1.0 / A[32];
+    m = A[39] * A[32]; A[40] -= m * A[33]; A[41] -= m * A[34]; A[39] = m;
+    m = A[46] * A[32]; A[47] -= m * A[33]; A[48] -= m * A[34]; A[46] = m;
+    if (fabs(A[40]) <= tol) return -1;
+    A[40] = 1.0 / A[40];
+    m = A[47] * A[40]; A[48] -= m * A[41]; A[47] = m;
+    if (fabs(A[48]) <= tol) return -1;
+    A[48] = 1.0 / A[48];
+    for (c = 0; c < 1; ++c) {
+        double x0 = b[0 + c], x1 = b[1 + c], x2 = b[2 + c], x3 = b[3 + c], x4 = b[4 + c], x5 = b[5 + c], x6 = b[6 + c];
+        x1 = x1 - A[7] * x0;
+        x2 = x2 - A[14] * x0 - A[15] * x1;
+        x3 = x3 - A[21] * x0 - A[22] * x1 - A[23] * x2;
+        x4 = x4 - A[28] * x0 - A[29] * x1 - A[30] * x2 - A[31] * x3;
+        x5 = x5 - A[35] * x0 - A[36] * x1 - A[37] * x2 - A[38] * x3 - A[39] * x4;
+        x6 = x6 - A[42] * x0 - A[43] * x1 - A[44] * x2 - A[45] * x3 - A[46] * x4 - A[47] * x5;
+        x6 = x6 * A[48];
+        x5 = (x5 - A[41] * x6) * A[40];
+        x4 = (x4 - A[33] * x5 - A[34] * x6) * A[32];
+        x3 = (x3 - A[25] * x4 - A[26] * x5 - A[27] * x6) * A[24];
+        x2 = (x2 - A[17] * x3 - A[18] * x4 - A[19] * x5 - A[20] * x6) * A[16];
+        x1 = (x1 - A[9] * x2 - A[10] * x3 - A[11] * x4 - A[12] * x5 - A[13] * x6) * A[8];
+        x0 = (x0 - A[1] * x1 - A[2] * x2 - A[3] * x3 - A[4] * x4 - A[5] * x5 - A[6] * x6) * A[0];
+        b[0 + c] = x0; b[1 + c] = x1; b[2 + c] = x2; b[3 + c] = x3; b[4 + c] = x4; b[5 + c] = x5; b[6 + c] = x6;
+    }
+    return 0;
+}
+
 void panda_fk(const double *q, double *out)
 {
     (void)q;
@@ -97,8 +240,109 @@ void panda_fk(const double *q, double *out)
 
 void panda_fk_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) panda_fk(q + i * 7, out + i * 16);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[7][8], out_lanes[16][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 7; ++j) q_lanes[j][k] = q[s * 7 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q1 = q_lanes[0][k];
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double q7 = q_lanes[6][k];
+            const double s1 = eomgen_sin(q1);
+            const double c1 = eomgen_cos(q1);
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double s7 = eomgen_sin(q7);
+            const double c7 = eomgen_cos(q7);
+            const double R2_00_ = c1*c2;
+            const double R2_01_ = -c1*s2;
+            const double R2_10_ = c2*s1;
+            const double R2_11_ = -s1*s2;
+            const double R3_00_ = R2_00_*c3 - s1*s3;
+            const double R3_01_ = -R2_00_*s3 - c3*s1;
+            const double R3_10_ = R2_10_*c3 + c1*s3;
+            const double R3_11_ = c1*c3 - R2_10_*s3;
+            const double R3_20_ = -c3*s2;
+            const double R3_21_ = s2*s3;
+            const double p3_2_ = 0.333 + 0.316*c2;
+            const double R4_00_ = R3_00_*c4 - R2_01_*s4;
+            const double R4_01_ = -R2_01_*c4 - R3_00_*s4;
+            const double R4_10_ = R3_10_*c4 - R2_11_*s4;
+            const double R4_11_ = -R2_11_*c4 - R3_10_*s4;
+            const double R4_20_ = R3_20_*c4 + c2*s4;
+            const double R4_21_ = c2*c4 - R3_20_*s4;
+            const double p4_0_ = 0.0825*R3_00_ - 0.316*R2_01_;
+            const double p4_1_ = 0.0825*R3_10_ - 0.316*R2_11_;
+            const double p4_2_ = p3_2_ + 0.0825*R3_20_;
+            const double R5_00_ = R3_01_*s5 + R4_00_*c5;
+            const double R5_01_ = R3_01_*c5 - R4_00_*s5;
+            const double R5_10_ = R3_11_*s5 + R4_10_*c5;
+            const double R5_11_ = R3_11_*c5 - R4_10_*s5;
+            const double R5_20_ = R3_21_*s5 + R4_20_*c5;
+            const double R5_21_ = R3_21_*c5 - R4_20_*s5;
+            const double p5_0_ = p4_0_ + 0.384*R4_01_ - 0.0825*R4_00_;
+            const double p5_1_ = p4_1_ + 0.384*R4_11_ - 0.0825*R4_10_;
+            const double p5_2_ = p4_2_ + 0.384*R4_21_ - 0.0825*R4_20_;
+            const double R6_00_ = R4_01_*s6 + R5_00_*c6;
+            const double R6_01_ = R4_01_*c6 - R5_00_*s6;
+            const double R6_10_ = R4_11_*s6 + R5_10_*c6;
+            const double R6_11_ = R4_11_*c6 - R5_10_*s6;
+            const double R6_20_ = R4_21_*s6 + R5_20_*c6;
+            const double R6_21_ = R4_21_*c6 - R5_20_*s6;
+            const double R7_00_ = R6_00_*c7 - R5_01_*s7;
+            const double R7_01_ = -R5_01_*c7 - R6_00_*s7;
+            const double R7_10_ = R6_10_*c7 - R5_11_*s7;
+            const double R7_11_ = -R5_11_*c7 - R6_10_*s7;
+            const double R7_20_ = R6_20_*c7 - R5_21_*s7;
+            const double R7_21_ = -R5_21_*c7 - R6_20_*s7;
+            const double p7_0_ = p5_0_ + 0.088*R6_00_ - 0.107*R6_01_;
+            const double p7_1_ = p5_1_ + 0.088*R6_10_ - 0.107*R6_11_;
+            const double p7_2_ = p5_2_ + 0.088*R6_20_ - 0.107*R6_21_;
+            out_lanes[0][k] = R7_00_;
+            out_lanes[1][k] = R7_01_;
+            out_lanes[2][k] = -R6_01_;
+            out_lanes[3][k] = p7_0_;
+            out_lanes[4][k] = R7_10_;
+            out_lanes[5][k] = R7_11_;
+            out_lanes[6][k] = -R6_11_;
+            out_lanes[7][k] = p7_1_;
+            out_lanes[8][k] = R7_20_;
+            out_lanes[9][k] = R7_21_;
+            out_lanes[10][k] = -R6_21_;
+            out_lanes[11][k] = p7_2_;
+            out_lanes[12][k] = 0;
+            out_lanes[13][k] = 0;
+            out_lanes[14][k] = 0;
+            out_lanes[15][k] = 1;
+            far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0 && fabs(q7) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                panda_fk(q + (i + k) * 7, out + (i + k) * 16);
+                continue;
+            }
+            for (j = 0; j < 16; ++j) out[(i + k) * 16 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void panda_jacobian(const double *q, double *out)
@@ -216,8 +460,136 @@ void panda_jacobian(const double *q, double *out)
 
 void panda_jacobian_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) panda_jacobian(q + i * 7, out + i * 42);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[7][8], out_lanes[42][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 7; ++j) q_lanes[j][k] = q[s * 7 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q1 = q_lanes[0][k];
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double s1 = eomgen_sin(q1);
+            const double c1 = eomgen_cos(q1);
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double R2_00_ = c1*c2;
+            const double R2_01_ = -c1*s2;
+            const double R2_10_ = c2*s1;
+            const double R2_11_ = -s1*s2;
+            const double R3_00_ = R2_00_*c3 - s1*s3;
+            const double R3_01_ = -R2_00_*s3 - c3*s1;
+            const double R3_10_ = R2_10_*c3 + c1*s3;
+            const double R3_11_ = c1*c3 - R2_10_*s3;
+            const double R3_20_ = -c3*s2;
+            const double R3_21_ = s2*s3;
+            const double p3_2_ = 0.333 + 0.316*c2;
+            const double R4_00_ = R3_00_*c4 - R2_01_*s4;
+            const double R4_01_ = -R2_01_*c4 - R3_00_*s4;
+            const double R4_10_ = R3_10_*c4 - R2_11_*s4;
+            const double R4_11_ = -R2_11_*c4 - R3_10_*s4;
+            const double R4_20_ = R3_20_*c4 + c2*s4;
+            const double R4_21_ = c2*c4 - R3_20_*s4;
+            const double p4_0_ = 0.0825*R3_00_ - 0.316*R2_01_;
+            const double p4_1_ = 0.0825*R3_10_ - 0.316*R2_11_;
+            const double p4_2_ = p3_2_ + 0.0825*R3_20_;
+            const double R5_00_ = R3_01_*s5 + R4_00_*c5;
+            const double R5_01_ = R3_01_*c5 - R4_00_*s5;
+            const double R5_10_ = R3_11_*s5 + R4_10_*c5;
+            const double R5_11_ = R3_11_*c5 - R4_10_*s5;
+            const double R5_20_ = R3_21_*s5 + R4_20_*c5;
+            const double R5_21_ = R3_21_*c5 - R4_20_*s5;
+            const double p5_0_ = p4_0_ + 0.384*R4_01_ - 0.0825*R4_00_;
+            const double p5_1_ = p4_1_ + 0.384*R4_11_ - 0.0825*R4_10_;
+            const double p5_2_ = p4_2_ + 0.384*R4_21_ - 0.0825*R4_20_;
+            const double R6_00_ = R4_01_*s6 + R5_00_*c6;
+            const double R6_01_ = R4_01_*c6 - R5_00_*s6;
+            const double R6_10_ = R4_11_*s6 + R5_10_*c6;
+            const double R6_11_ = R4_11_*c6 - R5_10_*s6;
+            const double R6_20_ = R4_21_*s6 + R5_20_*c6;
+            const double R6_21_ = R4_21_*c6 - R5_20_*s6;
+            const double p7_0_ = p5_0_ + 0.088*R6_00_ - 0.107*R6_01_;
+            const double p7_1_ = p5_1_ + 0.088*R6_10_ - 0.107*R6_11_;
+            const double p7_2_ = p5_2_ + 0.088*R6_20_ - 0.107*R6_21_;
+            const double t0_ = -0.333 + p7_2_;
+            const double t1_ = p7_2_ - p3_2_;
+            const double t2_ = p7_1_ + 0.316*R2_11_;
+            const double t3_ = p7_1_ - p4_1_;
+            const double t4_ = p7_2_ - p4_2_;
+            const double t5_ = p7_2_ - p5_2_;
+            const double t6_ = p7_1_ - p5_1_;
+            const double t7_ = p7_0_ + 0.316*R2_01_;
+            const double t8_ = p7_0_ - p4_0_;
+            const double t9_ = p7_0_ - p5_0_;
+            out_lanes[0][k] = 0;
+            out_lanes[1][k] = -s1;
+            out_lanes[2][k] = -R2_01_;
+            out_lanes[3][k] = -R3_01_;
+            out_lanes[4][k] = R4_01_;
+            out_lanes[5][k] = -R5_01_;
+            out_lanes[6][k] = -R6_01_;
+            out_lanes[7][k] = 0;
+            out_lanes[8][k] = c1;
+            out_lanes[9][k] = -R2_11_;
+            out_lanes[10][k] = -R3_11_;
+            out_lanes[11][k] = R4_11_;
+            out_lanes[12][k] = -R5_11_;
+            out_lanes[13][k] = -R6_11_;
+            out_lanes[14][k] = 1;
+            out_lanes[15][k] = 0;
+            out_lanes[16][k] = c2;
+            out_lanes[17][k] = -R3_21_;
+            out_lanes[18][k] = R4_21_;
+            out_lanes[19][k] = -R5_21_;
+            out_lanes[20][k] = -R6_21_;
+            out_lanes[21][k] = -p7_1_;
+            out_lanes[22][k] = c1*t0_;
+            out_lanes[23][k] = -R2_11_*t1_ - c2*t2_;
+            out_lanes[24][k] = R3_21_*t3_ - R3_11_*t4_;
+            out_lanes[25][k] = R4_11_*t5_ - R4_21_*t6_;
+            out_lanes[26][k] = R5_21_*t6_ - R5_11_*t5_;
+            out_lanes[27][k] = 0;
+            out_lanes[28][k] = p7_0_;
+            out_lanes[29][k] = s1*t0_;
+            out_lanes[30][k] = R2_01_*t1_ + c2*t7_;
+            out_lanes[31][k] = R3_01_*t4_ - R3_21_*t8_;
+            out_lanes[32][k] = R4_21_*t9_ - R4_01_*t5_;
+            out_lanes[33][k] = R5_01_*t5_ - R5_21_*t9_;
+            out_lanes[34][k] = 0;
+            out_lanes[35][k] = 0;
+            out_lanes[36][k] = -p7_0_*c1 - p7_1_*s1;
+            out_lanes[37][k] = R2_11_*t7_ - R2_01_*t2_;
+            out_lanes[38][k] = R3_11_*t8_ - R3_01_*t3_;
+            out_lanes[39][k] = R4_01_*t6_ - R4_11_*t9_;
+            out_lanes[40][k] = R5_11_*t9_ - R5_01_*t6_;
+            out_lanes[41][k] = 0;
+            far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                panda_jacobian(q + (i + k) * 7, out + (i + k) * 42);
+                continue;
+            }
+            for (j = 0; j < 42; ++j) out[(i + k) * 42 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void panda_jacobian_dot(const double *q, const double *qd, double *out)
@@ -389,8 +761,190 @@ void panda_jacobian_dot(const double *q, const double *qd, double *out)
 
 void panda_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) panda_jacobian_dot(q + i * 7, qd + i * 7, out + i * 42);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[7][8], qd_lanes[7][8], out_lanes[42][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 7; ++j) q_lanes[j][k] = q[s * 7 + j];
+            for (j = 0; j < 7; ++j) qd_lanes[j][k] = qd[s * 7 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q1 = q_lanes[0][k];
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double qd4 = qd_lanes[3][k];
+            const double qd5 = qd_lanes[4][k];
+            const double qd6 = qd_lanes[5][k];
+            const double s1 = eomgen_sin(q1);
+            const double c1 = eomgen_cos(q1);
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double R2_00_ = c1*c2;
+            const double R2_01_ = -c1*s2;
+            const double R2_10_ = c2*s1;
+            const double R2_11_ = -s1*s2;
+            const double R3_00_ = R2_00_*c3 - s1*s3;
+            const double R3_01_ = -R2_00_*s3 - c3*s1;
+            const double R3_10_ = R2_10_*c3 + c1*s3;
+            const double R3_11_ = c1*c3 - R2_10_*s3;
+            const double R3_20_ = -c3*s2;
+            const double R3_21_ = s2*s3;
+            const double p3_2_ = 0.333 + 0.316*c2;
+            const double R4_00_ = R3_00_*c4 - R2_01_*s4;
+            const double R4_01_ = -R2_01_*c4 - R3_00_*s4;
+            const double R4_10_ = R3_10_*c4 - R2_11_*s4;
+            const double R4_11_ = -R2_11_*c4 - R3_10_*s4;
+            const double R4_20_ = R3_20_*c4 + c2*s4;
+            const double R4_21_ = c2*c4 - R3_20_*s4;
+            const double p4_0_ = 0.0825*R3_00_ - 0.316*R2_01_;
+            const double p4_1_ = 0.0825*R3_10_ - 0.316*R2_11_;
+            const double p4_2_ = p3_2_ + 0.0825*R3_20_;
+            const double R5_00_ = R3_01_*s5 + R4_00_*c5;
+            const double R5_01_ = R3_01_*c5 - R4_00_*s5;
+            const double R5_10_ = R3_11_*s5 + R4_10_*c5;
+            const double R5_11_ = R3_11_*c5 - R4_10_*s5;
+            const double R5_20_ = R3_21_*s5 + R4_20_*c5;
+            const double R5_21_ = R3_21_*c5 - R4_20_*s5;
+            const double p5_0_ = p4_0_ + 0.384*R4_01_ - 0.0825*R4_00_;
+            const double p5_1_ = p4_1_ + 0.384*R4_11_ - 0.0825*R4_10_;
+            const double p5_2_ = p4_2_ + 0.384*R4_21_ - 0.0825*R4_20_;
+            const double R6_00_ = R4_01_*s6 + R5_00_*c6;
+            const double R6_01_ = R4_01_*c6 - R5_00_*s6;
+            const double R6_10_ = R4_11_*s6 + R5_10_*c6;
+            const double R6_11_ = R4_11_*c6 - R5_10_*s6;
+            const double R6_20_ = R4_21_*s6 + R5_20_*c6;
+            const double R6_21_ = R4_21_*c6 - R5_20_*s6;
+            const double p7_0_ = p5_0_ + 0.088*R6_00_ - 0.107*R6_01_;
+            const double p7_1_ = p5_1_ + 0.088*R6_10_ - 0.107*R6_11_;
+            const double p7_2_ = p5_2_ + 0.088*R6_20_ - 0.107*R6_21_;
+            const double R3_21_t_ = c2*qd2*s3 + c3*qd3*s2;
+            const double R3_20_t_ = qd3*s2*s3 - c2*c3*qd2;
+            const double R4_21_t_ = -R3_20_t_*s4 - R3_20_*c4*qd4 - c2*qd4*s4 - c4*qd2*s2;
+            const double R4_20_t_ = R3_20_t_*c4 + c2*c4*qd4 - R3_20_*qd4*s4 - qd2*s2*s4;
+            const double R5_21_t_ = R3_21_t_*c5 - R4_20_t_*s5 - R3_21_*qd5*s5 - R4_20_*c5*qd5;
+            const double R5_20_t_ = R3_21_t_*s5 + R4_20_t_*c5 + R3_21_*c5*qd5 - R4_20_*qd5*s5;
+            const double R6_21_t_ = R4_21_t_*c6 - R5_20_t_*s6 - R4_21_*qd6*s6 - R5_20_*c6*qd6;
+            const double R2_10_t_ = c1*c2*qd1 - qd2*s1*s2;
+            const double R3_10_t_ = R2_10_t_*c3 + c1*c3*qd3 - R2_10_*qd3*s3 - qd1*s1*s3;
+            const double R2_11_t_ = -c1*qd1*s2 - c2*qd2*s1;
+            const double p4_1_t_ = 0.0825*R3_10_t_ - 0.316*R2_11_t_;
+            const double R4_11_t_ = -R2_11_t_*c4 - R3_10_t_*s4 + R2_11_*qd4*s4 - R3_10_*c4*qd4;
+            const double R4_10_t_ = R3_10_t_*c4 - R2_11_t_*s4 - R2_11_*c4*qd4 - R3_10_*qd4*s4;
+            const double p5_1_t_ = p4_1_t_ + 0.384*R4_11_t_ - 0.0825*R4_10_t_;
+            const double R3_11_t_ = -R2_10_t_*s3 - R2_10_*c3*qd3 - c1*qd3*s3 - c3*qd1*s1;
+            const double R5_10_t_ = R3_11_t_*s5 + R4_10_t_*c5 + R3_11_*c5*qd5 - R4_10_*qd5*s5;
+            const double R6_10_t_ = R4_11_t_*s6 + R5_10_t_*c6 + R4_11_*c6*qd6 - R5_10_*qd6*s6;
+            const double R6_11_t_ = R4_11_t_*c6 - R5_10_t_*s6 - R4_11_*qd6*s6 - R5_10_*c6*qd6;
+            const double p7_1_t_ = p5_1_t_ + 0.088*R6_10_t_ - 0.107*R6_11_t_;
+            const double p3_2_t_ = -0.316*qd2*s2;
+            const double p4_2_t_ = p3_2_t_ + 0.0825*R3_20_t_;
+            const double p5_2_t_ = p4_2_t_ + 0.384*R4_21_t_ - 0.0825*R4_20_t_;
+            const double R6_20_t_ = R4_21_t_*s6 + R5_20_t_*c6 + R4_21_*c6*qd6 - R5_20_*qd6*s6;
+            const double p7_2_t_ = p5_2_t_ + 0.088*R6_20_t_ - 0.107*R6_21_t_;
+            const double R5_11_t_ = R3_11_t_*c5 - R4_10_t_*s5 - R3_11_*qd5*s5 - R4_10_*c5*qd5;
+            const double R2_00_t_ = -c1*qd2*s2 - c2*qd1*s1;
+            const double R3_00_t_ = R2_00_t_*c3 - R2_00_*qd3*s3 - c1*qd1*s3 - c3*qd3*s1;
+            const double R2_01_t_ = qd1*s1*s2 - c1*c2*qd2;
+            const double p4_0_t_ = 0.0825*R3_00_t_ - 0.316*R2_01_t_;
+            const double R4_01_t_ = -R2_01_t_*c4 - R3_00_t_*s4 + R2_01_*qd4*s4 - R3_00_*c4*qd4;
+            const double R4_00_t_ = R3_00_t_*c4 - R2_01_t_*s4 - R2_01_*c4*qd4 - R3_00_*qd4*s4;
+            const double p5_0_t_ = p4_0_t_ + 0.384*R4_01_t_ - 0.0825*R4_00_t_;
+            const double R3_01_t_ = -R2_00_t_*s3 + qd3*s1*s3 - R2_00_*c3*qd3 - c1*c3*qd1;
+            const double R5_00_t_ = R3_01_t_*s5 + R4_00_t_*c5 + R3_01_*c5*qd5 - R4_00_*qd5*s5;
+            const double R6_00_t_ = R4_01_t_*s6 + R5_00_t_*c6 + R4_01_*c6*qd6 - R5_00_*qd6*s6;
+            const double R6_01_t_ = R4_01_t_*c6 - R5_00_t_*s6 - R4_01_*qd6*s6 - R5_00_*c6*qd6;
+            const double p7_0_t_ = p5_0_t_ + 0.088*R6_00_t_ - 0.107*R6_01_t_;
+            const double R5_01_t_ = R3_01_t_*c5 - R4_00_t_*s5 - R3_01_*qd5*s5 - R4_00_*c5*qd5;
+            const double t0_ = -0.333 + p7_2_;
+            const double t1_ = p7_2_t_ - p3_2_t_;
+            const double t2_ = p7_2_ - p3_2_;
+            const double t3_ = p7_1_t_ + 0.316*R2_11_t_;
+            const double t4_ = p7_1_ + 0.316*R2_11_;
+            const double t5_ = p7_1_t_ - p4_1_t_;
+            const double t6_ = p7_1_ - p4_1_;
+            const double t7_ = p7_2_t_ - p4_2_t_;
+            const double t8_ = p7_2_ - p4_2_;
+            const double t9_ = p7_2_t_ - p5_2_t_;
+            const double t10_ = p7_2_ - p5_2_;
+            const double t11_ = p7_1_t_ - p5_1_t_;
+            const double t12_ = p7_1_ - p5_1_;
+            const double t13_ = p7_0_t_ + 0.316*R2_01_t_;
+            const double t14_ = p7_0_ + 0.316*R2_01_;
+            const double t15_ = p7_0_t_ - p4_0_t_;
+            const double t16_ = p7_0_ - p4_0_;
+            const double t17_ = p7_0_t_ - p5_0_t_;
+            const double t18_ = p7_0_ - p5_0_;
+            out_lanes[0][k] = 0;
+            out_lanes[1][k] = -c1*qd1;
+            out_lanes[2][k] = -R2_01_t_;
+            out_lanes[3][k] = -R3_01_t_;
+            out_lanes[4][k] = R4_01_t_;
+            out_lanes[5][k] = -R5_01_t_;
+            out_lanes[6][k] = -R6_01_t_;
+            out_lanes[7][k] = 0;
+            out_lanes[8][k] = -qd1*s1;
+            out_lanes[9][k] = -R2_11_t_;
+            out_lanes[10][k] = -R3_11_t_;
+            out_lanes[11][k] = R4_11_t_;
+            out_lanes[12][k] = -R5_11_t_;
+            out_lanes[13][k] = -R6_11_t_;
+            out_lanes[14][k] = 0;
+            out_lanes[15][k] = 0;
+            out_lanes[16][k] = -qd2*s2;
+            out_lanes[17][k] = -R3_21_t_;
+            out_lanes[18][k] = R4_21_t_;
+            out_lanes[19][k] = -R5_21_t_;
+            out_lanes[20][k] = -R6_21_t_;
+            out_lanes[21][k] = -p7_1_t_;
+            out_lanes[22][k] = p7_2_t_*c1 - qd1*s1*t0_;
+            out_lanes[23][k] = -R2_11_*t1_ - R2_11_t_*t2_ - c2*t3_ + qd2*s2*t4_;
+            out_lanes[24][k] = R3_21_*t5_ + R3_21_t_*t6_ - R3_11_*t7_ - R3_11_t_*t8_;
+            out_lanes[25][k] = R4_11_*t9_ + R4_11_t_*t10_ - R4_21_*t11_ - R4_21_t_*t12_;
+            out_lanes[26][k] = R5_21_*t11_ + R5_21_t_*t12_ - R5_11_*t9_ - R5_11_t_*t10_;
+            out_lanes[27][k] = 0;
+            out_lanes[28][k] = p7_0_t_;
+            out_lanes[29][k] = p7_2_t_*s1 + c1*qd1*t0_;
+            out_lanes[30][k] = R2_01_*t1_ + R2_01_t_*t2_ + c2*t13_ - qd2*s2*t14_;
+            out_lanes[31][k] = R3_01_*t7_ + R3_01_t_*t8_ - R3_21_*t15_ - R3_21_t_*t16_;
+            out_lanes[32][k] = R4_21_*t17_ + R4_21_t_*t18_ - R4_01_*t9_ - R4_01_t_*t10_;
+            out_lanes[33][k] = R5_01_*t9_ + R5_01_t_*t10_ - R5_21_*t17_ - R5_21_t_*t18_;
+            out_lanes[34][k] = 0;
+            out_lanes[35][k] = 0;
+            out_lanes[36][k] = -p7_0_t_*c1 - p7_1_t_*s1 + p7_0_*qd1*s1 - p7_1_*c1*qd1;
+            out_lanes[37][k] = R2_11_*t13_ + R2_11_t_*t14_ - R2_01_*t3_ - R2_01_t_*t4_;
+            out_lanes[38][k] = R3_11_*t15_ + R3_11_t_*t16_ - R3_01_*t5_ - R3_01_t_*t6_;
+            out_lanes[39][k] = R4_01_*t11_ + R4_01_t_*t12_ - R4_11_*t17_ - R4_11_t_*t18_;
+            out_lanes[40][k] = R5_11_*t17_ + R5_11_t_*t18_ - R5_01_*t11_ - R5_01_t_*t12_;
+            out_lanes[41][k] = 0;
+            far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                panda_jacobian_dot(q + (i + k) * 7, qd + (i + k) * 7, out + (i + k) * 42);
+                continue;
+            }
+            for (j = 0; j < 42; ++j) out[(i + k) * 42 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void panda_M(const double *q, double *out)
@@ -600,8 +1154,228 @@ void panda_M(const double *q, double *out)
 
 void panda_M_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) panda_M(q + i * 7, out + i * 49);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[7][8], out_lanes[49][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 7; ++j) q_lanes[j][k] = q[s * 7 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double q7 = q_lanes[6][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double s7 = eomgen_sin(q7);
+            const double c7 = eomgen_cos(q7);
+            const double RIc7_00_ = 0.012516*c7 + 0.000428*s7;
+            const double RIc7_01_ = -0.000428*c7 - 0.010027*s7;
+            const double t0_ = 0.000741*s7 - 0.001196*c7;
+            const double RIc7_02_ = t0_;
+            const double RIc7_20_ = 0.012516*s7 - 0.000428*c7;
+            const double RIc7_21_ = 0.010027*c7 - 0.000428*s7;
+            const double Ic6_00_ = 0.010384991378 + RIc7_00_*c7 - RIc7_01_*s7;
+            const double Ic6_01_ = 0.007034675151999999 - RIc7_02_;
+            const double Ic6_02_ = -0.001158 + RIc7_00_*s7 + RIc7_01_*c7;
+            const double Ic6_12_ = 0.000341 + 0.001196*s7 + 0.000741*c7;
+            const double Ic6_22_ = 0.019549873746 + RIc7_20_*s7 + RIc7_21_*c7;
+            const double RIc6_00_ = Ic6_00_*c6 - Ic6_01_*s6;
+            const double t1_ = Ic6_01_*c6;
+            const double RIc6_01_ = -0.014864882368*s6 + t1_;
+            const double t2_ = Ic6_02_*c6 - Ic6_12_*s6;
+            const double RIc6_02_ = t2_;
+            const double RIc6_20_ = Ic6_00_*s6 + t1_;
+            const double RIc6_21_ = 0.014864882368*c6 + Ic6_01_*s6;
+            const double t3_ = 0.064725936*c6 + 0.078700854*s6;
+            const double Rhc6_0_ = t3_;
+            const double Rhc6_2_ = 0.064725936*s6 - 0.078700854*c6;
+            const double Ic5_00_ = 0.035549 + RIc6_00_*c6 - RIc6_01_*s6;
+            const double Ic5_01_ = -0.002117 - RIc6_02_;
+            const double Ic5_02_ = -0.004037 + RIc6_00_*s6 + RIc6_01_*c6;
+            const double Ic5_11_ = 0.029474 + Ic6_22_;
+            const double Ic5_12_ = 0.000229 - Ic6_02_*s6 - Ic6_12_*c6;
+            const double Ic5_22_ = 0.008627 + RIc6_20_*s6 + RIc6_21_*c6;
+            const double t4_ = -Ic5_01_*s5;
+            const double RIc5_00_ = Ic5_00_*c5 + t4_;
+            const double RIc5_01_ = Ic5_01_*c5 - Ic5_11_*s5;
+            const double t5_ = Ic5_02_*c5;
+            const double t6_ = -Ic5_12_*s5;
+            const double RIc5_02_ = t5_ + t6_;
+            const double RIc5_20_ = -Ic5_00_*s5 - Ic5_01_*c5;
+            const double RIc5_21_ = t4_ - Ic5_11_*c5;
+            const double Rhc5_0_ = Rhc6_0_*c5;
+            const double t7_ = -Rhc6_0_*s5;
+            const double Rhc5_2_ = t7_;
+            const double hc4_0_ = -0.29931189750000003 + Rhc5_0_;
+            const double hc4_1_ = 1.3931608320000002 + Rhc6_2_;
+            const double Ic4_00_ = 0.5608267594880001 + 0.768*Rhc6_2_ + RIc5_00_*c5 - RIc5_01_*s5;
+            const double Ic4_01_ = 0.12273176864000002 + RIc5_02_ + 0.0825*Rhc6_2_ - 0.384*Rhc5_0_;
+            const double Ic4_02_ = -0.001332 + 0.0825*Rhc5_2_ - RIc5_00_*s5 - RIc5_01_*c5;
+            const double Ic4_11_ = 0.04424523154375 + Ic5_22_ - 0.165*Rhc5_0_;
+            const double t8_ = -Ic5_02_*s5;
+            const double t9_ = -Ic5_12_*c5;
+            const double Ic4_12_ = 0.008641 - 0.384*Rhc5_2_ + t8_ + t9_;
+            const double Ic4_22_ = 0.5879899910317501 + 0.768*Rhc6_2_ - 0.165*Rhc5_0_ - RIc5_20_*s5 - RIc5_21_*c5;
+            const double RIc4_00_ = Ic4_00_*c4 - Ic4_01_*s4;
+            const double t10_ = Ic4_01_*c4;
+            const double RIc4_01_ = t10_ - Ic4_11_*s4;
+            const double t11_ = Ic4_02_*c4 - Ic4_12_*s4;
+            const double RIc4_02_ = t11_;
+            const double RIc4_20_ = Ic4_00_*s4 + t10_;
+            const double RIc4_21_ = Ic4_01_*s4 + Ic4_11_*c4;
+            const double Rhc4_0_ = hc4_0_*c4 - hc4_1_*s4;
+            const double Rhc4_2_ = hc4_0_*s4 + hc4_1_*c4;
+            const double hc3_0_ = 0.595313235 + Rhc4_0_;
+            const double Ic3_00_ = 0.037242 + RIc4_00_*c4 - RIc4_01_*s4;
+            const double Ic3_01_ = -0.004761 - RIc4_02_ + 0.0825*Rhc5_2_;
+            const double Ic3_02_ = -0.011396 - 0.0825*Rhc4_2_ + RIc4_00_*s4 + RIc4_01_*c4;
+            const double Ic3_11_ = 0.0852683418875 + Ic4_22_ + 0.165*Rhc4_0_;
+            const double Ic3_12_ = -0.012805 - Ic4_02_*s4 - Ic4_12_*c4;
+            const double Ic3_22_ = 0.0599433418875 + 0.165*Rhc4_0_ + RIc4_20_*s4 + RIc4_21_*c4;
+            const double RIc3_00_ = Ic3_00_*c3 - Ic3_01_*s3;
+            const double t12_ = Ic3_01_*c3;
+            const double RIc3_01_ = t12_ - Ic3_11_*s3;
+            const double t13_ = Ic3_02_*c3;
+            const double t14_ = -Ic3_12_*s3;
+            const double RIc3_02_ = t13_ + t14_;
+            const double RIc3_20_ = Ic3_00_*s3 + t12_;
+            const double RIc3_21_ = Ic3_01_*s3 + Ic3_11_*c3;
+            const double Rhc3_0_ = Rhc5_2_*s3 + hc3_0_*c3;
+            const double Rhc3_2_ = hc3_0_*s3 - Rhc5_2_*c3;
+            const double Ic2_00_ = 1.0509101888319998 + 0.632*Rhc4_2_ + RIc3_00_*c3 - RIc3_01_*s3;
+            const double Ic2_01_ = -0.003925 - RIc3_02_ + 0.316*Rhc3_0_;
+            const double Ic2_02_ = 0.010254 + RIc3_00_*s3 + RIc3_01_*c3;
+            const double Ic2_11_ = 0.02811 + Ic3_22_;
+            const double Ic2_12_ = 0.000704 + 0.316*Rhc3_2_ - Ic3_02_*s3 - Ic3_12_*c3;
+            const double Ic2_22_ = 1.0689431888319998 + 0.632*Rhc4_2_ + RIc3_20_*s3 + RIc3_21_*c3;
+            const double RIc2_20_ = -Ic2_00_*s2 - Ic2_01_*c2;
+            const double RIc2_21_ = -Ic2_01_*s2 - Ic2_11_*c2;
+            const double Ic1_22_ = 0.009117 - RIc2_20_*s2 - RIc2_21_*c2;
+            const double Sn2_1_2_ = -Ic2_02_*s2 - Ic2_12_*c2;
+            const double Sn3_2_0_ = t13_ + t14_ + 0.316*(-Rhc5_2_*s3 - hc3_0_*c3);
+            const double Sn3_2_2_ = Ic3_02_*s3 + Ic3_12_*c3 + 0.316*(Rhc5_2_*c3 - hc3_0_*s3);
+            const double Sn3_1_2_ = Ic3_22_*c2 - Sn3_2_0_*s2;
+            const double Sf4_3_0_ = -hc4_0_*s4 - hc4_1_*c4;
+            const double Sn4_3_0_ = t11_;
+            const double Sn4_3_1_ = -Ic4_22_ + 0.0825*(hc4_1_*s4 - hc4_0_*c4);
+            const double Sn4_3_2_ = Ic4_02_*s4 + Ic4_12_*c4;
+            const double Sn4_2_0_ = Sn4_3_0_*c3 - Sn4_3_1_*s3 - 0.316*Sf4_3_0_*s3;
+            const double Sn4_2_2_ = Sn4_3_0_*s3 + Sn4_3_1_*c3 + 0.316*Sf4_3_0_*c3;
+            const double Sn4_1_2_ = Sn4_3_2_*c2 - Sn4_2_0_*s2;
+            const double Sf5_4_0_ = t7_;
+            const double Sf5_4_2_ = -Rhc6_0_*c5;
+            const double Sn5_4_0_ = t5_ + t6_ - 0.384*Rhc6_0_*c5;
+            const double Sn5_4_1_ = Ic5_22_ - 0.0825*Rhc6_0_*c5;
+            const double Sn5_4_2_ = t8_ + t9_ + 0.384*Rhc6_0_*s5;
+            const double Sf5_3_0_ = Sf5_4_0_*c4;
+            const double Sn5_3_0_ = Sn5_4_0_*c4 - Sn5_4_1_*s4;
+            const double Sn5_3_1_ = -Sn5_4_2_ - 0.0825*Sf5_4_0_*s4;
+            const double Sn5_3_2_ = -0.0825*Sf5_4_2_ + Sn5_4_0_*s4 + Sn5_4_1_*c4;
+            const double Sn5_2_0_ = Sn5_3_0_*c3 - Sn5_3_1_*s3 + 0.316*(Sf5_4_2_*c3 - Sf5_3_0_*s3);
+            const double Sn5_2_2_ = Sn5_3_0_*s3 + Sn5_3_1_*c3 + 0.316*(Sf5_3_0_*c3 + Sf5_4_2_*s3);
+            const double Sn5_1_2_ = Sn5_3_2_*c2 - Sn5_2_0_*s2;
+            const double Sf6_5_0_ = 0.078700854*c6 - 0.064725936*s6;
+            const double Sf6_5_2_ = t3_;
+            const double Sn6_5_0_ = t2_;
+            const double Sn6_5_2_ = Ic6_02_*s6 + Ic6_12_*c6;
+            const double Sf6_4_0_ = Sf6_5_0_*c5;
+            const double Sf6_4_2_ = -Sf6_5_0_*s5;
+            const double Sn6_4_0_ = Ic6_22_*s5 + Sn6_5_0_*c5 - 0.384*Sf6_5_0_*s5;
+            const double Sn6_4_1_ = Sn6_5_2_ - 0.0825*Sf6_5_0_*s5;
+            const double Sn6_4_2_ = -0.0825*Sf6_5_2_ + Ic6_22_*c5 - Sn6_5_0_*s5 - 0.384*Sf6_5_0_*c5;
+            const double Sf6_3_0_ = Sf6_4_0_*c4 - Sf6_5_2_*s4;
+            const double Sn6_3_0_ = Sn6_4_0_*c4 - Sn6_4_1_*s4;
+            const double Sn6_3_1_ = -Sn6_4_2_ + 0.0825*(-Sf6_4_0_*s4 - Sf6_5_2_*c4);
+            const double Sn6_3_2_ = -0.0825*Sf6_4_2_ + Sn6_4_0_*s4 + Sn6_4_1_*c4;
+            const double Sn6_2_0_ = Sn6_3_0_*c3 - Sn6_3_1_*s3 + 0.316*(Sf6_4_2_*c3 - Sf6_3_0_*s3);
+            const double Sn6_2_2_ = Sn6_3_0_*s3 + Sn6_3_1_*c3 + 0.316*(Sf6_3_0_*c3 + Sf6_4_2_*s3);
+            const double Sn6_1_2_ = Sn6_3_2_*c2 - Sn6_2_0_*s2;
+            const double Sn7_6_0_ = t0_;
+            const double Sn7_6_2_ = -0.001196*s7 - 0.000741*c7;
+            const double Sn7_5_0_ = 0.004815*s6 + Sn7_6_0_*c6;
+            const double Sn7_5_2_ = -0.004815*c6 + Sn7_6_0_*s6;
+            const double Sn7_4_0_ = Sn7_5_0_*c5 + Sn7_6_2_*s5;
+            const double Sn7_4_2_ = Sn7_6_2_*c5 - Sn7_5_0_*s5;
+            const double Sn7_3_0_ = Sn7_4_0_*c4 - Sn7_5_2_*s4;
+            const double Sn7_3_2_ = Sn7_4_0_*s4 + Sn7_5_2_*c4;
+            const double Sn7_2_0_ = Sn7_3_0_*c3 + Sn7_4_2_*s3;
+            const double Sn7_2_2_ = Sn7_3_0_*s3 - Sn7_4_2_*c3;
+            const double Sn7_1_2_ = Sn7_3_2_*c2 - Sn7_2_0_*s2;
+            out_lanes[0][k] = Ic1_22_;
+            out_lanes[1][k] = Sn2_1_2_;
+            out_lanes[2][k] = Sn3_1_2_;
+            out_lanes[3][k] = Sn4_1_2_;
+            out_lanes[4][k] = Sn5_1_2_;
+            out_lanes[5][k] = Sn6_1_2_;
+            out_lanes[6][k] = Sn7_1_2_;
+            out_lanes[7][k] = Sn2_1_2_;
+            out_lanes[8][k] = Ic2_22_;
+            out_lanes[9][k] = Sn3_2_2_;
+            out_lanes[10][k] = Sn4_2_2_;
+            out_lanes[11][k] = Sn5_2_2_;
+            out_lanes[12][k] = Sn6_2_2_;
+            out_lanes[13][k] = Sn7_2_2_;
+            out_lanes[14][k] = Sn3_1_2_;
+            out_lanes[15][k] = Sn3_2_2_;
+            out_lanes[16][k] = Ic3_22_;
+            out_lanes[17][k] = Sn4_3_2_;
+            out_lanes[18][k] = Sn5_3_2_;
+            out_lanes[19][k] = Sn6_3_2_;
+            out_lanes[20][k] = Sn7_3_2_;
+            out_lanes[21][k] = Sn4_1_2_;
+            out_lanes[22][k] = Sn4_2_2_;
+            out_lanes[23][k] = Sn4_3_2_;
+            out_lanes[24][k] = Ic4_22_;
+            out_lanes[25][k] = Sn5_4_2_;
+            out_lanes[26][k] = Sn6_4_2_;
+            out_lanes[27][k] = Sn7_4_2_;
+            out_lanes[28][k] = Sn5_1_2_;
+            out_lanes[29][k] = Sn5_2_2_;
+            out_lanes[30][k] = Sn5_3_2_;
+            out_lanes[31][k] = Sn5_4_2_;
+            out_lanes[32][k] = Ic5_22_;
+            out_lanes[33][k] = Sn6_5_2_;
+            out_lanes[34][k] = Sn7_5_2_;
+            out_lanes[35][k] = Sn6_1_2_;
+            out_lanes[36][k] = Sn6_2_2_;
+            out_lanes[37][k] = Sn6_3_2_;
+            out_lanes[38][k] = Sn6_4_2_;
+            out_lanes[39][k] = Sn6_5_2_;
+            out_lanes[40][k] = Ic6_22_;
+            out_lanes[41][k] = Sn7_6_2_;
+            out_lanes[42][k] = Sn7_1_2_;
+            out_lanes[43][k] = Sn7_2_2_;
+            out_lanes[44][k] = Sn7_3_2_;
+            out_lanes[45][k] = Sn7_4_2_;
+            out_lanes[46][k] = Sn7_5_2_;
+            out_lanes[47][k] = Sn7_6_2_;
+            out_lanes[48][k] = 0.004815;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0 && fabs(q7) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                panda_M(q + (i + k) * 7, out + (i + k) * 49);
+                continue;
+            }
+            for (j = 0; j < 49; ++j) out[(i + k) * 49 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void panda_Mdot(const double *q, const double *qd, double *out)
@@ -1627,8 +2401,90 @@ void panda_gravity(const double *q, double *out)
 
 void panda_gravity_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) panda_gravity(q + i * 7, out + i * 7);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[7][8], out_lanes[7][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 7; ++j) q_lanes[j][k] = q[s * 7 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double R3_20_ = -c3*s2;
+            const double t0_ = s2*s3;
+            const double R3_21_ = t0_;
+            const double R4_20_ = R3_20_*c4 + c2*s4;
+            const double t1_ = c2*c4 - R3_20_*s4;
+            const double R4_21_ = t1_;
+            const double R5_20_ = R3_21_*s5 + R4_20_*c5;
+            const double R3_20_q2_ = -c2*c3;
+            const double p4_2_q2_ = 0.0825*R3_20_q2_ - 0.316*s2;
+            const double R4_21_q2_ = -R3_20_q2_*s4 - c4*s2;
+            const double R4_20_q2_ = R3_20_q2_*c4 - s2*s4;
+            const double p5_2_q2_ = p4_2_q2_ + 0.384*R4_21_q2_ - 0.0825*R4_20_q2_;
+            const double R3_21_q2_ = c2*s3;
+            const double R5_20_q2_ = R3_21_q2_*s5 + R4_20_q2_*c5;
+            const double R6_20_q2_ = R4_21_q2_*s6 + R5_20_q2_*c6;
+            const double R6_21_q2_ = R4_21_q2_*c6 - R5_20_q2_*s6;
+            const double p7_2_q2_ = p5_2_q2_ + 0.088*R6_20_q2_ - 0.107*R6_21_q2_;
+            const double R3_20_q3_ = t0_;
+            const double R4_21_q3_ = -R3_20_q3_*s4;
+            const double R4_20_q3_ = R3_20_q3_*c4;
+            const double p5_2_q3_ = 0.384*R4_21_q3_ + 0.0825*(R3_20_q3_ - R4_20_q3_);
+            const double R3_21_q3_ = c3*s2;
+            const double R5_20_q3_ = R3_21_q3_*s5 + R4_20_q3_*c5;
+            const double R6_20_q3_ = R4_21_q3_*s6 + R5_20_q3_*c6;
+            const double R6_21_q3_ = R4_21_q3_*c6 - R5_20_q3_*s6;
+            const double p7_2_q3_ = p5_2_q3_ + 0.088*R6_20_q3_ - 0.107*R6_21_q3_;
+            const double R4_21_q4_ = -R3_20_*c4 - c2*s4;
+            const double R4_20_q4_ = t1_;
+            const double p5_2_q4_ = 0.384*R4_21_q4_ - 0.0825*R4_20_q4_;
+            const double R5_20_q4_ = R4_20_q4_*c5;
+            const double R6_20_q4_ = R4_21_q4_*s6 + R5_20_q4_*c6;
+            const double R6_21_q4_ = R4_21_q4_*c6 - R5_20_q4_*s6;
+            const double p7_2_q4_ = p5_2_q4_ + 0.088*R6_20_q4_ - 0.107*R6_21_q4_;
+            const double R5_20_q5_ = R3_21_*c5 - R4_20_*s5;
+            const double R6_20_q5_ = R5_20_q5_*c6;
+            const double R6_21_q5_ = -R5_20_q5_*s6;
+            const double p7_2_q5_ = 0.088*R6_20_q5_ - 0.107*R6_21_q5_;
+            const double R6_20_q6_ = R4_21_*c6 - R5_20_*s6;
+            const double R6_21_q6_ = -R4_21_*s6 - R5_20_*c6;
+            const double p7_2_q6_ = 0.088*R6_20_q6_ - 0.107*R6_21_q6_;
+            out_lanes[0][k] = 0;
+            out_lanes[1][k] = 28.37543481*p5_2_q2_ + 7.21547082*p7_2_q2_ + 35.19724995*p4_2_q2_ - 10.00854325584*s2;
+            out_lanes[2][k] = 28.37543481*p5_2_q3_ + 7.21547082*p7_2_q3_ + 2.903773120875*R3_20_q3_;
+            out_lanes[3][k] = 28.37543481*p5_2_q4_ + 7.21547082*p7_2_q4_;
+            out_lanes[4][k] = 7.21547082*p7_2_q5_;
+            out_lanes[5][k] = 7.21547082*p7_2_q6_;
+            out_lanes[6][k] = 0;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                panda_gravity(q + (i + k) * 7, out + (i + k) * 7);
+                continue;
+            }
+            for (j = 0; j < 7; ++j) out[(i + k) * 7 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void panda_coriolis(const double *q, const double *qd, double *out)
@@ -2613,8 +3469,55 @@ void panda_potential_energy(const double *q, double *out)
 
 void panda_potential_energy_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) panda_potential_energy(q + i * 7, out + i * 1);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[7][8], out_lanes[1][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 7; ++j) q_lanes[j][k] = q[s * 7 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double R3_20_ = -c3*s2;
+            const double R3_21_ = s2*s3;
+            const double p3_2_ = 0.333 + 0.316*c2;
+            const double R4_20_ = R3_20_*c4 + c2*s4;
+            const double R4_21_ = c2*c4 - R3_20_*s4;
+            const double p4_2_ = p3_2_ + 0.0825*R3_20_;
+            const double R5_20_ = R3_21_*s5 + R4_20_*c5;
+            const double p5_2_ = p4_2_ + 0.384*R4_21_ - 0.0825*R4_20_;
+            const double R6_20_ = R4_21_*s6 + R5_20_*c6;
+            const double R6_21_ = R4_21_*c6 - R5_20_*s6;
+            const double p7_2_ = p5_2_ + 0.088*R6_20_ - 0.107*R6_21_;
+            out_lanes[0][k] = 18.3512151153 + 28.37543481*p5_2_ + 7.21547082*p7_2_ + 35.19724995*p4_2_ + 31.67260524*p3_2_;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                panda_potential_energy(q + (i + k) * 7, out + (i + k) * 1);
+                continue;
+            }
+            for (j = 0; j < 1; ++j) out[(i + k) * 1 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void panda_nonlinear_effects(const double *q, const double *qd, double *out)
@@ -2803,8 +3706,207 @@ void panda_nonlinear_effects(const double *q, const double *qd, double *out)
 
 void panda_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) panda_nonlinear_effects(q + i * 7, qd + i * 7, out + i * 7);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[7][8], qd_lanes[7][8], out_lanes[7][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 7; ++j) q_lanes[j][k] = q[s * 7 + j];
+            for (j = 0; j < 7; ++j) qd_lanes[j][k] = qd[s * 7 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double q7 = q_lanes[6][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double qd4 = qd_lanes[3][k];
+            const double qd5 = qd_lanes[4][k];
+            const double qd6 = qd_lanes[5][k];
+            const double qd7 = qd_lanes[6][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double s7 = eomgen_sin(q7);
+            const double c7 = eomgen_cos(q7);
+            const double w2_0_ = -qd1*s2;
+            const double w2_1_ = -c2*qd1;
+            const double w3_0_ = w2_0_*c3 + qd2*s3;
+            const double w3_1_ = c3*qd2 - w2_0_*s3;
+            const double w3_2_ = qd3 - w2_1_;
+            const double w4_0_ = w3_0_*c4 + w3_2_*s4;
+            const double w4_1_ = w3_2_*c4 - w3_0_*s4;
+            const double w4_2_ = qd4 - w3_1_;
+            const double w5_0_ = w4_0_*c5 - w4_2_*s5;
+            const double w5_1_ = -w4_0_*s5 - w4_2_*c5;
+            const double w5_2_ = w4_1_ + qd5;
+            const double w6_0_ = w5_0_*c6 + w5_2_*s6;
+            const double w6_1_ = w5_2_*c6 - w5_0_*s6;
+            const double w6_2_ = qd6 - w5_1_;
+            const double w7_0_ = w6_0_*c7 + w6_2_*s7;
+            const double w7_1_ = w6_2_*c7 - w6_0_*s7;
+            const double w7_2_ = qd7 - w6_1_;
+            const double t0_ = w2_1_*qd2;
+            const double h_wd2_0_ = t0_;
+            const double h_wd2_1_ = -w2_0_*qd2;
+            const double h_U2_01_ = w2_0_*w2_1_;
+            const double t1_ = w2_0_*w2_0_;
+            const double t2_ = qd2*qd2;
+            const double h_U2_11_ = -t1_ - t2_;
+            const double h_U2_21_ = h_wd2_0_ + t0_;
+            const double t3_ = w2_1_*w2_1_;
+            const double h_N2_0_ = 0.007962*h_wd2_0_ + 0.000704*(t3_ - t2_) + 0.003925*(-h_wd2_1_ + w2_0_*qd2) + 0.010254*w2_0_*w2_1_ - 0.002114999999999999*w2_1_*qd2;
+            const double h_N2_1_ = 0.010254*(t2_ - t1_) + 0.02811*h_wd2_1_ + 0.003925*(-h_wd2_0_ - w2_1_*qd2) - 0.018033*w2_0_*qd2 - 0.000704*w2_0_*w2_1_;
+            const double h_N2_2_ = 0.010254*(h_wd2_0_ - w2_1_*qd2) + 0.003925*(t3_ - t1_) + 0.000704*(h_wd2_1_ + w2_0_*qd2) + 0.020148*w2_0_*w2_1_;
+            const double h_aA3_0_ = -9.81*s2 - 0.316*h_U2_01_;
+            const double h_aA3_1_ = -9.81*c2 - 0.316*h_U2_11_;
+            const double h_wd3_0_ = h_wd2_0_*c3 + w3_1_*qd3;
+            const double h_wd3_1_ = -h_wd2_0_*s3 - w3_0_*qd3;
+            const double t4_ = w3_1_*w3_1_;
+            const double t5_ = w3_2_*w3_2_;
+            const double h_U3_00_ = -t4_ - t5_;
+            const double h_U3_10_ = -h_wd2_1_ + w3_0_*w3_1_;
+            const double h_U3_20_ = -h_wd3_1_ + w3_0_*w3_2_;
+            const double h_vd3_0_ = h_aA3_0_*c3 - 0.316*h_U2_21_*s3;
+            const double h_vd3_1_ = -h_aA3_0_*s3 - 0.316*h_U2_21_*c3;
+            const double h_N3_0_ = 0.037242*h_wd3_0_ + 0.011396*(h_wd2_1_ - w3_0_*w3_1_) + 0.012805*(t5_ - t4_) + 0.004761*(-h_wd3_1_ + w3_0_*w3_2_) - 0.025325*w3_1_*w3_2_;
+            const double t6_ = w3_0_*w3_0_;
+            const double h_N3_1_ = 0.011396*(t6_ - t5_) + 0.012805*(h_wd2_1_ + w3_0_*w3_1_) + 0.036155*h_wd3_1_ + 0.004761*(-h_wd3_0_ - w3_1_*w3_2_) + 0.026411999999999998*w3_0_*w3_2_;
+            const double h_N3_2_ = 0.004761*(t4_ - t6_) - 0.01083*h_wd2_1_ + 0.011396*(-h_wd3_0_ + w3_1_*w3_2_) + 0.012805*(-h_wd3_1_ - w3_0_*w3_2_) - 0.0010869999999999977*w3_0_*w3_1_;
+            const double h_aA4_0_ = h_vd3_0_ + 0.0825*h_U3_00_;
+            const double h_aA4_1_ = h_vd3_1_ + 0.0825*h_U3_10_;
+            const double h_aA4_2_ = -h_aA3_1_ + 0.0825*h_U3_20_;
+            const double h_wd4_0_ = h_wd3_0_*c4 + w4_1_*qd4 - h_wd2_1_*s4;
+            const double h_wd4_1_ = -h_wd2_1_*c4 - h_wd3_0_*s4 - w4_0_*qd4;
+            const double t7_ = w4_1_*w4_1_;
+            const double t8_ = w4_2_*w4_2_;
+            const double t9_ = -t8_;
+            const double h_U4_00_ = -t7_ + t9_;
+            const double t10_ = w4_0_*w4_1_;
+            const double h_U4_01_ = h_wd3_1_ + t10_;
+            const double h_U4_10_ = -h_wd3_1_ + t10_;
+            const double t11_ = w4_0_*w4_0_;
+            const double h_U4_11_ = -t11_ + t9_;
+            const double h_U4_20_ = -h_wd4_1_ + w4_0_*w4_2_;
+            const double h_U4_21_ = h_wd4_0_ + w4_1_*w4_2_;
+            const double h_vd4_0_ = h_aA4_0_*c4 + h_aA4_2_*s4;
+            const double h_vd4_1_ = h_aA4_2_*c4 - h_aA4_0_*s4;
+            const double h_N4_0_ = 0.025853*h_wd4_0_ + 0.008641*(t7_ - t8_) + 0.001332*(h_wd3_1_ - w4_0_*w4_1_) + 0.007796*(h_wd4_1_ - w4_0_*w4_2_) + 0.008771000000000001*w4_1_*w4_2_;
+            const double h_N4_1_ = 0.019552*h_wd4_1_ + 0.001332*(t11_ - t8_) + 0.007796*(h_wd4_0_ + w4_1_*w4_2_) + 0.008641*(-h_wd3_1_ - w4_0_*w4_1_) - 0.00247*w4_0_*w4_2_;
+            const double h_N4_2_ = 0.008641*(h_wd4_1_ + w4_0_*w4_2_) + 0.007796*(t11_ - t7_) - 0.028323*h_wd3_1_ + 0.001332*(-h_wd4_0_ + w4_1_*w4_2_) - 0.006301000000000001*w4_0_*w4_1_;
+            const double h_aA5_0_ = h_vd4_0_ + 0.384*h_U4_01_ - 0.0825*h_U4_00_;
+            const double h_aA5_1_ = h_vd4_1_ + 0.384*h_U4_11_ - 0.0825*h_U4_10_;
+            const double h_aA5_2_ = -h_aA4_1_ + 0.384*h_U4_21_ - 0.0825*h_U4_20_;
+            const double h_wd5_0_ = h_wd3_1_*s5 + h_wd4_0_*c5 + w5_1_*qd5;
+            const double h_wd5_1_ = h_wd3_1_*c5 - h_wd4_0_*s5 - w5_0_*qd5;
+            const double h_vd5_0_ = h_aA5_0_*c5 - h_aA5_2_*s5;
+            const double h_vd5_1_ = -h_aA5_0_*s5 - h_aA5_2_*c5;
+            const double t12_ = w5_1_*w5_1_;
+            const double t13_ = w5_2_*w5_2_;
+            const double h_N5_0_ = 0.035549*h_wd5_0_ + 0.000229*(t12_ - t13_) + 0.002117*(-h_wd5_1_ + w5_0_*w5_2_) + 0.004037*(-h_wd4_1_ - w5_0_*w5_1_) - 0.020847*w5_1_*w5_2_;
+            const double t14_ = w5_0_*w5_0_;
+            const double h_N5_1_ = 0.029474*h_wd5_1_ + 0.004037*(t14_ - t13_) + 0.000229*(h_wd4_1_ - w5_0_*w5_1_) + 0.002117*(-h_wd5_0_ - w5_1_*w5_2_) + 0.026921999999999998*w5_0_*w5_2_;
+            const double h_N5_2_ = 0.002117*(t12_ - t14_) + 0.008627*h_wd4_1_ + 0.000229*(h_wd5_1_ + w5_0_*w5_2_) + 0.004037*(-h_wd5_0_ + w5_1_*w5_2_) - 0.006074999999999997*w5_0_*w5_1_;
+            const double h_wd6_0_ = h_wd4_1_*s6 + h_wd5_0_*c6 + w6_1_*qd6;
+            const double h_wd6_1_ = h_wd4_1_*c6 - h_wd5_0_*s6 - w6_0_*qd6;
+            const double t15_ = w6_1_*w6_1_;
+            const double t16_ = w6_2_*w6_2_;
+            const double t17_ = -t16_;
+            const double h_U6_00_ = -t15_ + t17_;
+            const double t18_ = w6_0_*w6_1_;
+            const double h_U6_01_ = h_wd5_1_ + t18_;
+            const double h_U6_10_ = -h_wd5_1_ + t18_;
+            const double t19_ = w6_0_*w6_0_;
+            const double h_U6_11_ = -t19_ + t17_;
+            const double h_U6_20_ = -h_wd6_1_ + w6_0_*w6_2_;
+            const double h_U6_21_ = h_wd6_0_ + w6_1_*w6_2_;
+            const double h_vd6_0_ = h_aA5_1_*s6 + h_vd5_0_*c6;
+            const double h_vd6_1_ = h_aA5_1_*c6 - h_vd5_0_*s6;
+            const double h_N6_0_ = 0.001964*h_wd6_0_ + 0.001158*(h_wd5_1_ - w6_0_*w6_1_) + 0.000341*(t15_ - t16_) + 0.000109*(h_wd6_1_ - w6_0_*w6_2_) + 0.001079*w6_1_*w6_2_;
+            const double h_N6_1_ = 0.004354*h_wd6_1_ + 0.001158*(t19_ - t16_) + 0.000109*(h_wd6_0_ + w6_1_*w6_2_) + 0.000341*(-h_wd5_1_ - w6_0_*w6_1_) - 0.0034690000000000003*w6_0_*w6_2_;
+            const double h_N6_2_ = 0.000341*(h_wd6_1_ + w6_0_*w6_2_) + 0.000109*(t19_ - t15_) - 0.005433*h_wd5_1_ + 0.001158*(-h_wd6_0_ + w6_1_*w6_2_) + 0.00239*w6_0_*w6_1_;
+            const double h_aA7_0_ = h_vd6_0_ + 0.088*h_U6_00_ - 0.107*h_U6_01_;
+            const double h_aA7_1_ = h_vd6_1_ + 0.088*h_U6_10_ - 0.107*h_U6_11_;
+            const double h_aA7_2_ = -h_vd5_1_ + 0.088*h_U6_20_ - 0.107*h_U6_21_;
+            const double h_wd7_0_ = h_wd6_0_*c7 + w7_1_*qd7 - h_wd5_1_*s7;
+            const double h_wd7_1_ = -h_wd5_1_*c7 - h_wd6_0_*s7 - w7_0_*qd7;
+            const double h_vd7_0_ = h_aA7_0_*c7 + h_aA7_2_*s7;
+            const double h_vd7_1_ = h_aA7_2_*c7 - h_aA7_0_*s7;
+            const double t20_ = w7_2_*w7_2_;
+            const double t21_ = w7_1_*w7_1_;
+            const double h_N7_0_ = 0.012516*h_wd7_0_ + 0.001196*(h_wd6_1_ - w7_0_*w7_1_) + 0.000741*(t20_ - t21_) + 0.000428*(-h_wd7_1_ + w7_0_*w7_2_) - 0.005212*w7_1_*w7_2_;
+            const double t22_ = w7_0_*w7_0_;
+            const double h_N7_1_ = 0.001196*(t22_ - t20_) + 0.010027*h_wd7_1_ + 0.000741*(h_wd6_1_ + w7_0_*w7_1_) + 0.000428*(-h_wd7_0_ - w7_1_*w7_2_) + 0.0077009999999999995*w7_0_*w7_2_;
+            const double h_N7_2_ = 0.000428*(t21_ - t22_) - 0.004815*h_wd6_1_ + 0.001196*(-h_wd7_0_ + w7_1_*w7_2_) + 0.000741*(-h_wd7_1_ - w7_0_*w7_2_) - 0.002489*w7_0_*w7_1_;
+            const double h_fp6_0_ = 0.735522*(h_vd7_0_*c7 - h_vd7_1_*s7);
+            const double h_fp6_2_ = 0.735522*(h_vd7_0_*s7 + h_vd7_1_*c7);
+            const double h_f6_0_ = h_fp6_0_ + 1.666555*h_vd6_0_;
+            const double h_f6_1_ = 0.735522*h_aA7_1_ + 1.666555*h_vd6_1_;
+            const double h_f6_2_ = h_fp6_2_ - 1.666555*h_vd5_1_;
+            const double h_n6_0_ = h_N6_0_ - 0.107*h_fp6_2_ + h_N7_0_*c7 - h_N7_1_*s7;
+            const double h_n6_1_ = h_N6_1_ - h_N7_2_ - 0.088*h_fp6_2_;
+            const double h_n6_2_ = h_N6_2_ + 0.064725936*h_aA7_1_ + 0.107*h_fp6_0_ + h_N7_0_*s7 + h_N7_1_*c7;
+            const double h_fp5_0_ = h_f6_0_*c6 - h_f6_1_*s6;
+            const double h_fp5_2_ = h_f6_0_*s6 + h_f6_1_*c6;
+            const double h_f5_0_ = h_fp5_0_ + 1.225946*h_vd5_0_;
+            const double h_f5_1_ = -h_f6_2_ + 1.225946*h_vd5_1_;
+            const double h_f5_2_ = h_fp5_2_ + 1.225946*h_aA5_1_;
+            const double h_n5_0_ = h_N5_0_ + h_n6_0_*c6 - h_n6_1_*s6;
+            const double h_n5_1_ = h_N5_1_ - h_n6_2_;
+            const double h_n5_2_ = h_N5_2_ + h_n6_0_*s6 + h_n6_1_*c6;
+            const double h_fp4_0_ = h_f5_0_*c5 - h_f5_1_*s5;
+            const double h_fp4_2_ = -h_f5_0_*s5 - h_f5_1_*c5;
+            const double h_f4_0_ = h_fp4_0_ + 3.587895*h_vd4_0_;
+            const double h_f4_1_ = h_f5_2_ + 3.587895*h_vd4_1_;
+            const double h_f4_2_ = h_fp4_2_ - 3.587895*h_aA4_1_;
+            const double h_n4_0_ = h_N4_0_ + 0.384*h_fp4_2_ + h_n5_0_*c5 - h_n5_1_*s5;
+            const double h_n4_1_ = h_N4_1_ + h_n5_2_ + 0.0825*h_fp4_2_;
+            const double h_n4_2_ = h_N4_2_ - 0.384*h_fp4_0_ - 0.0825*h_f5_2_ - h_n5_0_*s5 - h_n5_1_*c5;
+            const double h_fp3_0_ = h_f4_0_*c4 - h_f4_1_*s4;
+            const double h_fp3_2_ = h_f4_0_*s4 + h_f4_1_*c4;
+            const double h_f3_0_ = h_fp3_0_ + 3.228604*h_vd3_0_;
+            const double h_f3_1_ = -h_f4_2_ + 3.228604*h_vd3_1_;
+            const double h_n3_0_ = h_N3_0_ + h_n4_0_*c4 - h_n4_1_*s4;
+            const double h_n3_1_ = h_N3_1_ - h_n4_2_ - 0.0825*h_fp3_2_;
+            const double h_n3_2_ = h_N3_2_ - 0.0825*h_f4_2_ + h_n4_0_*s4 + h_n4_1_*c4;
+            const double h_fp2_0_ = h_f3_0_*c3 - h_f3_1_*s3;
+            const double h_fp2_2_ = h_f3_0_*s3 + h_f3_1_*c3;
+            const double h_n2_0_ = h_N2_0_ - 0.316*h_fp2_2_ + h_n3_0_*c3 - h_n3_1_*s3;
+            const double h_n2_1_ = h_N2_1_ - h_n3_2_;
+            const double h_n2_2_ = h_N2_2_ + 0.316*h_fp2_0_ + h_n3_0_*s3 + h_n3_1_*c3;
+            const double h_n1_2_ = -h_n2_0_*s2 - h_n2_1_*c2;
+            out_lanes[0][k] = h_n1_2_;
+            out_lanes[1][k] = h_n2_2_;
+            out_lanes[2][k] = h_n3_2_;
+            out_lanes[3][k] = h_n4_2_;
+            out_lanes[4][k] = h_n5_2_;
+            out_lanes[5][k] = h_n6_2_;
+            out_lanes[6][k] = h_N7_2_;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0 && fabs(q7) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                panda_nonlinear_effects(q + (i + k) * 7, qd + (i + k) * 7, out + (i + k) * 7);
+                continue;
+            }
+            for (j = 0; j < 7; ++j) out[(i + k) * 7 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void panda_dynamics(const double *q, const double *qd, double *M_, double *h_)
@@ -3175,8 +4277,390 @@ void panda_dynamics(const double *q, const double *qd, double *M_, double *h_)
 
 void panda_dynamics_batch(size_t count, const double *q, const double *qd, double *M_, double *h_)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) panda_dynamics(q + i * 7, qd + i * 7, M_ + i * 49, h_ + i * 7);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[7][8], qd_lanes[7][8], M__lanes[49][8], h__lanes[7][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 7; ++j) q_lanes[j][k] = q[s * 7 + j];
+            for (j = 0; j < 7; ++j) qd_lanes[j][k] = qd[s * 7 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double q7 = q_lanes[6][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double qd4 = qd_lanes[3][k];
+            const double qd5 = qd_lanes[4][k];
+            const double qd6 = qd_lanes[5][k];
+            const double qd7 = qd_lanes[6][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double s7 = eomgen_sin(q7);
+            const double c7 = eomgen_cos(q7);
+            const double RIc7_00_ = 0.012516*c7 + 0.000428*s7;
+            const double RIc7_01_ = -0.000428*c7 - 0.010027*s7;
+            const double t0_ = 0.000741*s7 - 0.001196*c7;
+            const double RIc7_02_ = t0_;
+            const double RIc7_20_ = 0.012516*s7 - 0.000428*c7;
+            const double RIc7_21_ = 0.010027*c7 - 0.000428*s7;
+            const double Ic6_00_ = 0.010384991378 + RIc7_00_*c7 - RIc7_01_*s7;
+            const double Ic6_01_ = 0.007034675151999999 - RIc7_02_;
+            const double Ic6_02_ = -0.001158 + RIc7_00_*s7 + RIc7_01_*c7;
+            const double Ic6_12_ = 0.000341 + 0.001196*s7 + 0.000741*c7;
+            const double Ic6_22_ = 0.019549873746 + RIc7_20_*s7 + RIc7_21_*c7;
+            const double RIc6_00_ = Ic6_00_*c6 - Ic6_01_*s6;
+            const double t1_ = Ic6_01_*c6;
+            const double RIc6_01_ = -0.014864882368*s6 + t1_;
+            const double t2_ = Ic6_02_*c6 - Ic6_12_*s6;
+            const double RIc6_02_ = t2_;
+            const double RIc6_20_ = Ic6_00_*s6 + t1_;
+            const double RIc6_21_ = 0.014864882368*c6 + Ic6_01_*s6;
+            const double t3_ = 0.064725936*c6 + 0.078700854*s6;
+            const double Rhc6_0_ = t3_;
+            const double Rhc6_2_ = 0.064725936*s6 - 0.078700854*c6;
+            const double Ic5_00_ = 0.035549 + RIc6_00_*c6 - RIc6_01_*s6;
+            const double Ic5_01_ = -0.002117 - RIc6_02_;
+            const double Ic5_02_ = -0.004037 + RIc6_00_*s6 + RIc6_01_*c6;
+            const double Ic5_11_ = 0.029474 + Ic6_22_;
+            const double Ic5_12_ = 0.000229 - Ic6_02_*s6 - Ic6_12_*c6;
+            const double Ic5_22_ = 0.008627 + RIc6_20_*s6 + RIc6_21_*c6;
+            const double t4_ = -Ic5_01_*s5;
+            const double RIc5_00_ = Ic5_00_*c5 + t4_;
+            const double RIc5_01_ = Ic5_01_*c5 - Ic5_11_*s5;
+            const double t5_ = Ic5_02_*c5;
+            const double t6_ = -Ic5_12_*s5;
+            const double RIc5_02_ = t5_ + t6_;
+            const double RIc5_20_ = -Ic5_00_*s5 - Ic5_01_*c5;
+            const double RIc5_21_ = t4_ - Ic5_11_*c5;
+            const double Rhc5_0_ = Rhc6_0_*c5;
+            const double t7_ = -Rhc6_0_*s5;
+            const double Rhc5_2_ = t7_;
+            const double hc4_0_ = -0.29931189750000003 + Rhc5_0_;
+            const double hc4_1_ = 1.3931608320000002 + Rhc6_2_;
+            const double Ic4_00_ = 0.5608267594880001 + 0.768*Rhc6_2_ + RIc5_00_*c5 - RIc5_01_*s5;
+            const double Ic4_01_ = 0.12273176864000002 + RIc5_02_ + 0.0825*Rhc6_2_ - 0.384*Rhc5_0_;
+            const double Ic4_02_ = -0.001332 + 0.0825*Rhc5_2_ - RIc5_00_*s5 - RIc5_01_*c5;
+            const double Ic4_11_ = 0.04424523154375 + Ic5_22_ - 0.165*Rhc5_0_;
+            const double t8_ = -Ic5_02_*s5;
+            const double t9_ = -Ic5_12_*c5;
+            const double Ic4_12_ = 0.008641 - 0.384*Rhc5_2_ + t8_ + t9_;
+            const double Ic4_22_ = 0.5879899910317501 + 0.768*Rhc6_2_ - 0.165*Rhc5_0_ - RIc5_20_*s5 - RIc5_21_*c5;
+            const double RIc4_00_ = Ic4_00_*c4 - Ic4_01_*s4;
+            const double t10_ = Ic4_01_*c4;
+            const double RIc4_01_ = t10_ - Ic4_11_*s4;
+            const double t11_ = Ic4_02_*c4 - Ic4_12_*s4;
+            const double RIc4_02_ = t11_;
+            const double RIc4_20_ = Ic4_00_*s4 + t10_;
+            const double RIc4_21_ = Ic4_01_*s4 + Ic4_11_*c4;
+            const double Rhc4_0_ = hc4_0_*c4 - hc4_1_*s4;
+            const double Rhc4_2_ = hc4_0_*s4 + hc4_1_*c4;
+            const double hc3_0_ = 0.595313235 + Rhc4_0_;
+            const double Ic3_00_ = 0.037242 + RIc4_00_*c4 - RIc4_01_*s4;
+            const double Ic3_01_ = -0.004761 - RIc4_02_ + 0.0825*Rhc5_2_;
+            const double Ic3_02_ = -0.011396 - 0.0825*Rhc4_2_ + RIc4_00_*s4 + RIc4_01_*c4;
+            const double Ic3_11_ = 0.0852683418875 + Ic4_22_ + 0.165*Rhc4_0_;
+            const double Ic3_12_ = -0.012805 - Ic4_02_*s4 - Ic4_12_*c4;
+            const double Ic3_22_ = 0.0599433418875 + 0.165*Rhc4_0_ + RIc4_20_*s4 + RIc4_21_*c4;
+            const double RIc3_00_ = Ic3_00_*c3 - Ic3_01_*s3;
+            const double t12_ = Ic3_01_*c3;
+            const double RIc3_01_ = t12_ - Ic3_11_*s3;
+            const double t13_ = Ic3_02_*c3;
+            const double t14_ = -Ic3_12_*s3;
+            const double RIc3_02_ = t13_ + t14_;
+            const double RIc3_20_ = Ic3_00_*s3 + t12_;
+            const double RIc3_21_ = Ic3_01_*s3 + Ic3_11_*c3;
+            const double Rhc3_0_ = Rhc5_2_*s3 + hc3_0_*c3;
+            const double Rhc3_2_ = hc3_0_*s3 - Rhc5_2_*c3;
+            const double Ic2_00_ = 1.0509101888319998 + 0.632*Rhc4_2_ + RIc3_00_*c3 - RIc3_01_*s3;
+            const double Ic2_01_ = -0.003925 - RIc3_02_ + 0.316*Rhc3_0_;
+            const double Ic2_02_ = 0.010254 + RIc3_00_*s3 + RIc3_01_*c3;
+            const double Ic2_11_ = 0.02811 + Ic3_22_;
+            const double Ic2_12_ = 0.000704 + 0.316*Rhc3_2_ - Ic3_02_*s3 - Ic3_12_*c3;
+            const double Ic2_22_ = 1.0689431888319998 + 0.632*Rhc4_2_ + RIc3_20_*s3 + RIc3_21_*c3;
+            const double RIc2_20_ = -Ic2_00_*s2 - Ic2_01_*c2;
+            const double RIc2_21_ = -Ic2_01_*s2 - Ic2_11_*c2;
+            const double Ic1_22_ = 0.009117 - RIc2_20_*s2 - RIc2_21_*c2;
+            const double Sn2_1_2_ = -Ic2_02_*s2 - Ic2_12_*c2;
+            const double Sn3_2_0_ = t13_ + t14_ + 0.316*(-Rhc5_2_*s3 - hc3_0_*c3);
+            const double Sn3_2_2_ = Ic3_02_*s3 + Ic3_12_*c3 + 0.316*(Rhc5_2_*c3 - hc3_0_*s3);
+            const double Sn3_1_2_ = Ic3_22_*c2 - Sn3_2_0_*s2;
+            const double Sf4_3_0_ = -hc4_0_*s4 - hc4_1_*c4;
+            const double Sn4_3_0_ = t11_;
+            const double Sn4_3_1_ = -Ic4_22_ + 0.0825*(hc4_1_*s4 - hc4_0_*c4);
+            const double Sn4_3_2_ = Ic4_02_*s4 + Ic4_12_*c4;
+            const double Sn4_2_0_ = Sn4_3_0_*c3 - Sn4_3_1_*s3 - 0.316*Sf4_3_0_*s3;
+            const double Sn4_2_2_ = Sn4_3_0_*s3 + Sn4_3_1_*c3 + 0.316*Sf4_3_0_*c3;
+            const double Sn4_1_2_ = Sn4_3_2_*c2 - Sn4_2_0_*s2;
+            const double Sf5_4_0_ = t7_;
+            const double Sf5_4_2_ = -Rhc6_0_*c5;
+            const double Sn5_4_0_ = t5_ + t6_ - 0.384*Rhc6_0_*c5;
+            const double Sn5_4_1_ = Ic5_22_ - 0.0825*Rhc6_0_*c5;
+            const double Sn5_4_2_ = t8_ + t9_ + 0.384*Rhc6_0_*s5;
+            const double Sf5_3_0_ = Sf5_4_0_*c4;
+            const double Sn5_3_0_ = Sn5_4_0_*c4 - Sn5_4_1_*s4;
+            const double Sn5_3_1_ = -Sn5_4_2_ - 0.0825*Sf5_4_0_*s4;
+            const double Sn5_3_2_ = -0.0825*Sf5_4_2_ + Sn5_4_0_*s4 + Sn5_4_1_*c4;
+            const double Sn5_2_0_ = Sn5_3_0_*c3 - Sn5_3_1_*s3 + 0.316*(Sf5_4_2_*c3 - Sf5_3_0_*s3);
+            const double Sn5_2_2_ = Sn5_3_0_*s3 + Sn5_3_1_*c3 + 0.316*(Sf5_3_0_*c3 + Sf5_4_2_*s3);
+            const double Sn5_1_2_ = Sn5_3_2_*c2 - Sn5_2_0_*s2;
+            const double Sf6_5_0_ = 0.078700854*c6 - 0.064725936*s6;
+            const double Sf6_5_2_ = t3_;
+            const double Sn6_5_0_ = t2_;
+            const double Sn6_5_2_ = Ic6_02_*s6 + Ic6_12_*c6;
+            const double Sf6_4_0_ = Sf6_5_0_*c5;
+            const double Sf6_4_2_ = -Sf6_5_0_*s5;
+            const double Sn6_4_0_ = Ic6_22_*s5 + Sn6_5_0_*c5 - 0.384*Sf6_5_0_*s5;
+            const double Sn6_4_1_ = Sn6_5_2_ - 0.0825*Sf6_5_0_*s5;
+            const double Sn6_4_2_ = -0.0825*Sf6_5_2_ + Ic6_22_*c5 - Sn6_5_0_*s5 - 0.384*Sf6_5_0_*c5;
+            const double Sf6_3_0_ = Sf6_4_0_*c4 - Sf6_5_2_*s4;
+            const double Sn6_3_0_ = Sn6_4_0_*c4 - Sn6_4_1_*s4;
+            const double Sn6_3_1_ = -Sn6_4_2_ + 0.0825*(-Sf6_4_0_*s4 - Sf6_5_2_*c4);
+            const double Sn6_3_2_ = -0.0825*Sf6_4_2_ + Sn6_4_0_*s4 + Sn6_4_1_*c4;
+            const double Sn6_2_0_ = Sn6_3_0_*c3 - Sn6_3_1_*s3 + 0.316*(Sf6_4_2_*c3 - Sf6_3_0_*s3);
+            const double Sn6_2_2_ = Sn6_3_0_*s3 + Sn6_3_1_*c3 + 0.316*(Sf6_3_0_*c3 + Sf6_4_2_*s3);
+            const double Sn6_1_2_ = Sn6_3_2_*c2 - Sn6_2_0_*s2;
+            const double Sn7_6_0_ = t0_;
+            const double Sn7_6_2_ = -0.001196*s7 - 0.000741*c7;
+            const double Sn7_5_0_ = 0.004815*s6 + Sn7_6_0_*c6;
+            const double Sn7_5_2_ = -0.004815*c6 + Sn7_6_0_*s6;
+            const double Sn7_4_0_ = Sn7_5_0_*c5 + Sn7_6_2_*s5;
+            const double Sn7_4_2_ = Sn7_6_2_*c5 - Sn7_5_0_*s5;
+            const double Sn7_3_0_ = Sn7_4_0_*c4 - Sn7_5_2_*s4;
+            const double Sn7_3_2_ = Sn7_4_0_*s4 + Sn7_5_2_*c4;
+            const double Sn7_2_0_ = Sn7_3_0_*c3 + Sn7_4_2_*s3;
+            const double Sn7_2_2_ = Sn7_3_0_*s3 - Sn7_4_2_*c3;
+            const double Sn7_1_2_ = Sn7_3_2_*c2 - Sn7_2_0_*s2;
+            const double w2_0_ = -qd1*s2;
+            const double w2_1_ = -c2*qd1;
+            const double w3_0_ = w2_0_*c3 + qd2*s3;
+            const double w3_1_ = c3*qd2 - w2_0_*s3;
+            const double w3_2_ = qd3 - w2_1_;
+            const double w4_0_ = w3_0_*c4 + w3_2_*s4;
+            const double w4_1_ = w3_2_*c4 - w3_0_*s4;
+            const double w4_2_ = qd4 - w3_1_;
+            const double w5_0_ = w4_0_*c5 - w4_2_*s5;
+            const double w5_1_ = -w4_0_*s5 - w4_2_*c5;
+            const double w5_2_ = w4_1_ + qd5;
+            const double w6_0_ = w5_0_*c6 + w5_2_*s6;
+            const double w6_1_ = w5_2_*c6 - w5_0_*s6;
+            const double w6_2_ = qd6 - w5_1_;
+            const double w7_0_ = w6_0_*c7 + w6_2_*s7;
+            const double w7_1_ = w6_2_*c7 - w6_0_*s7;
+            const double w7_2_ = qd7 - w6_1_;
+            const double t15_ = w2_1_*qd2;
+            const double h_wd2_0_ = t15_;
+            const double h_wd2_1_ = -w2_0_*qd2;
+            const double h_U2_01_ = w2_0_*w2_1_;
+            const double t16_ = w2_0_*w2_0_;
+            const double t17_ = qd2*qd2;
+            const double h_U2_11_ = -t16_ - t17_;
+            const double h_U2_21_ = h_wd2_0_ + t15_;
+            const double t18_ = w2_1_*w2_1_;
+            const double h_N2_0_ = 0.007962*h_wd2_0_ + 0.000704*(t18_ - t17_) + 0.003925*(-h_wd2_1_ + w2_0_*qd2) + 0.010254*w2_0_*w2_1_ - 0.002114999999999999*w2_1_*qd2;
+            const double h_N2_1_ = 0.010254*(t17_ - t16_) + 0.02811*h_wd2_1_ + 0.003925*(-h_wd2_0_ - w2_1_*qd2) - 0.018033*w2_0_*qd2 - 0.000704*w2_0_*w2_1_;
+            const double h_N2_2_ = 0.010254*(h_wd2_0_ - w2_1_*qd2) + 0.003925*(t18_ - t16_) + 0.000704*(h_wd2_1_ + w2_0_*qd2) + 0.020148*w2_0_*w2_1_;
+            const double h_aA3_0_ = -9.81*s2 - 0.316*h_U2_01_;
+            const double h_aA3_1_ = -9.81*c2 - 0.316*h_U2_11_;
+            const double h_wd3_0_ = h_wd2_0_*c3 + w3_1_*qd3;
+            const double h_wd3_1_ = -h_wd2_0_*s3 - w3_0_*qd3;
+            const double t19_ = w3_1_*w3_1_;
+            const double t20_ = w3_2_*w3_2_;
+            const double h_U3_00_ = -t19_ - t20_;
+            const double h_U3_10_ = -h_wd2_1_ + w3_0_*w3_1_;
+            const double h_U3_20_ = -h_wd3_1_ + w3_0_*w3_2_;
+            const double h_vd3_0_ = h_aA3_0_*c3 - 0.316*h_U2_21_*s3;
+            const double h_vd3_1_ = -h_aA3_0_*s3 - 0.316*h_U2_21_*c3;
+            const double h_N3_0_ = 0.037242*h_wd3_0_ + 0.011396*(h_wd2_1_ - w3_0_*w3_1_) + 0.012805*(t20_ - t19_) + 0.004761*(-h_wd3_1_ + w3_0_*w3_2_) - 0.025325*w3_1_*w3_2_;
+            const double t21_ = w3_0_*w3_0_;
+            const double h_N3_1_ = 0.011396*(t21_ - t20_) + 0.012805*(h_wd2_1_ + w3_0_*w3_1_) + 0.036155*h_wd3_1_ + 0.004761*(-h_wd3_0_ - w3_1_*w3_2_) + 0.026411999999999998*w3_0_*w3_2_;
+            const double h_N3_2_ = 0.004761*(t19_ - t21_) - 0.01083*h_wd2_1_ + 0.011396*(-h_wd3_0_ + w3_1_*w3_2_) + 0.012805*(-h_wd3_1_ - w3_0_*w3_2_) - 0.0010869999999999977*w3_0_*w3_1_;
+            const double h_aA4_0_ = h_vd3_0_ + 0.0825*h_U3_00_;
+            const double h_aA4_1_ = h_vd3_1_ + 0.0825*h_U3_10_;
+            const double h_aA4_2_ = -h_aA3_1_ + 0.0825*h_U3_20_;
+            const double h_wd4_0_ = h_wd3_0_*c4 + w4_1_*qd4 - h_wd2_1_*s4;
+            const double h_wd4_1_ = -h_wd2_1_*c4 - h_wd3_0_*s4 - w4_0_*qd4;
+            const double t22_ = w4_1_*w4_1_;
+            const double t23_ = w4_2_*w4_2_;
+            const double t24_ = -t23_;
+            const double h_U4_00_ = -t22_ + t24_;
+            const double t25_ = w4_0_*w4_1_;
+            const double h_U4_01_ = h_wd3_1_ + t25_;
+            const double h_U4_10_ = -h_wd3_1_ + t25_;
+            const double t26_ = w4_0_*w4_0_;
+            const double h_U4_11_ = -t26_ + t24_;
+            const double h_U4_20_ = -h_wd4_1_ + w4_0_*w4_2_;
+            const double h_U4_21_ = h_wd4_0_ + w4_1_*w4_2_;
+            const double h_vd4_0_ = h_aA4_0_*c4 + h_aA4_2_*s4;
+            const double h_vd4_1_ = h_aA4_2_*c4 - h_aA4_0_*s4;
+            const double h_N4_0_ = 0.025853*h_wd4_0_ + 0.008641*(t22_ - t23_) + 0.001332*(h_wd3_1_ - w4_0_*w4_1_) + 0.007796*(h_wd4_1_ - w4_0_*w4_2_) + 0.008771000000000001*w4_1_*w4_2_;
+            const double h_N4_1_ = 0.019552*h_wd4_1_ + 0.001332*(t26_ - t23_) + 0.007796*(h_wd4_0_ + w4_1_*w4_2_) + 0.008641*(-h_wd3_1_ - w4_0_*w4_1_) - 0.00247*w4_0_*w4_2_;
+            const double h_N4_2_ = 0.008641*(h_wd4_1_ + w4_0_*w4_2_) + 0.007796*(t26_ - t22_) - 0.028323*h_wd3_1_ + 0.001332*(-h_wd4_0_ + w4_1_*w4_2_) - 0.006301000000000001*w4_0_*w4_1_;
+            const double h_aA5_0_ = h_vd4_0_ + 0.384*h_U4_01_ - 0.0825*h_U4_00_;
+            const double h_aA5_1_ = h_vd4_1_ + 0.384*h_U4_11_ - 0.0825*h_U4_10_;
+            const double h_aA5_2_ = -h_aA4_1_ + 0.384*h_U4_21_ - 0.0825*h_U4_20_;
+            const double h_wd5_0_ = h_wd3_1_*s5 + h_wd4_0_*c5 + w5_1_*qd5;
+            const double h_wd5_1_ = h_wd3_1_*c5 - h_wd4_0_*s5 - w5_0_*qd5;
+            const double h_vd5_0_ = h_aA5_0_*c5 - h_aA5_2_*s5;
+            const double h_vd5_1_ = -h_aA5_0_*s5 - h_aA5_2_*c5;
+            const double t27_ = w5_1_*w5_1_;
+            const double t28_ = w5_2_*w5_2_;
+            const double h_N5_0_ = 0.035549*h_wd5_0_ + 0.000229*(t27_ - t28_) + 0.002117*(-h_wd5_1_ + w5_0_*w5_2_) + 0.004037*(-h_wd4_1_ - w5_0_*w5_1_) - 0.020847*w5_1_*w5_2_;
+            const double t29_ = w5_0_*w5_0_;
+            const double h_N5_1_ = 0.029474*h_wd5_1_ + 0.004037*(t29_ - t28_) + 0.000229*(h_wd4_1_ - w5_0_*w5_1_) + 0.002117*(-h_wd5_0_ - w5_1_*w5_2_) + 0.026921999999999998*w5_0_*w5_2_;
+            const double h_N5_2_ = 0.002117*(t27_ - t29_) + 0.008627*h_wd4_1_ + 0.000229*(h_wd5_1_ + w5_0_*w5_2_) + 0.004037*(-h_wd5_0_ + w5_1_*w5_2_) - 0.006074999999999997*w5_0_*w5_1_;
+            const double h_wd6_0_ = h_wd4_1_*s6 + h_wd5_0_*c6 + w6_1_*qd6;
+            const double h_wd6_1_ = h_wd4_1_*c6 - h_wd5_0_*s6 - w6_0_*qd6;
+            const double t30_ = w6_1_*w6_1_;
+            const double t31_ = w6_2_*w6_2_;
+            const double t32_ = -t31_;
+            const double h_U6_00_ = -t30_ + t32_;
+            const double t33_ = w6_0_*w6_1_;
+            const double h_U6_01_ = h_wd5_1_ + t33_;
+            const double h_U6_10_ = -h_wd5_1_ + t33_;
+            const double t34_ = w6_0_*w6_0_;
+            const double h_U6_11_ = -t34_ + t32_;
+            const double h_U6_20_ = -h_wd6_1_ + w6_0_*w6_2_;
+            const double h_U6_21_ = h_wd6_0_ + w6_1_*w6_2_;
+            const double h_vd6_0_ = h_aA5_1_*s6 + h_vd5_0_*c6;
+            const double h_vd6_1_ = h_aA5_1_*c6 - h_vd5_0_*s6;
+            const double h_N6_0_ = 0.001964*h_wd6_0_ + 0.001158*(h_wd5_1_ - w6_0_*w6_1_) + 0.000341*(t30_ - t31_) + 0.000109*(h_wd6_1_ - w6_0_*w6_2_) + 0.001079*w6_1_*w6_2_;
+            const double h_N6_1_ = 0.004354*h_wd6_1_ + 0.001158*(t34_ - t31_) + 0.000109*(h_wd6_0_ + w6_1_*w6_2_) + 0.000341*(-h_wd5_1_ - w6_0_*w6_1_) - 0.0034690000000000003*w6_0_*w6_2_;
+            const double h_N6_2_ = 0.000341*(h_wd6_1_ + w6_0_*w6_2_) + 0.000109*(t34_ - t30_) - 0.005433*h_wd5_1_ + 0.001158*(-h_wd6_0_ + w6_1_*w6_2_) + 0.00239*w6_0_*w6_1_;
+            const double h_aA7_0_ = h_vd6_0_ + 0.088*h_U6_00_ - 0.107*h_U6_01_;
+            const double h_aA7_1_ = h_vd6_1_ + 0.088*h_U6_10_ - 0.107*h_U6_11_;
+            const double h_aA7_2_ = -h_vd5_1_ + 0.088*h_U6_20_ - 0.107*h_U6_21_;
+            const double h_wd7_0_ = h_wd6_0_*c7 + w7_1_*qd7 - h_wd5_1_*s7;
+            const double h_wd7_1_ = -h_wd5_1_*c7 - h_wd6_0_*s7 - w7_0_*qd7;
+            const double h_vd7_0_ = h_aA7_0_*c7 + h_aA7_2_*s7;
+            const double h_vd7_1_ = h_aA7_2_*c7 - h_aA7_0_*s7;
+            const double t35_ = w7_2_*w7_2_;
+            const double t36_ = w7_1_*w7_1_;
+            const double h_N7_0_ = 0.012516*h_wd7_0_ + 0.001196*(h_wd6_1_ - w7_0_*w7_1_) + 0.000741*(t35_ - t36_) + 0.000428*(-h_wd7_1_ + w7_0_*w7_2_) - 0.005212*w7_1_*w7_2_;
+            const double t37_ = w7_0_*w7_0_;
+            const double h_N7_1_ = 0.001196*(t37_ - t35_) + 0.010027*h_wd7_1_ + 0.000741*(h_wd6_1_ + w7_0_*w7_1_) + 0.000428*(-h_wd7_0_ - w7_1_*w7_2_) + 0.0077009999999999995*w7_0_*w7_2_;
+            const double h_N7_2_ = 0.000428*(t36_ - t37_) - 0.004815*h_wd6_1_ + 0.001196*(-h_wd7_0_ + w7_1_*w7_2_) + 0.000741*(-h_wd7_1_ - w7_0_*w7_2_) - 0.002489*w7_0_*w7_1_;
+            const double h_fp6_0_ = 0.735522*(h_vd7_0_*c7 - h_vd7_1_*s7);
+            const double h_fp6_2_ = 0.735522*(h_vd7_0_*s7 + h_vd7_1_*c7);
+            const double h_f6_0_ = h_fp6_0_ + 1.666555*h_vd6_0_;
+            const double h_f6_1_ = 0.735522*h_aA7_1_ + 1.666555*h_vd6_1_;
+            const double h_f6_2_ = h_fp6_2_ - 1.666555*h_vd5_1_;
+            const double h_n6_0_ = h_N6_0_ - 0.107*h_fp6_2_ + h_N7_0_*c7 - h_N7_1_*s7;
+            const double h_n6_1_ = h_N6_1_ - h_N7_2_ - 0.088*h_fp6_2_;
+            const double h_n6_2_ = h_N6_2_ + 0.064725936*h_aA7_1_ + 0.107*h_fp6_0_ + h_N7_0_*s7 + h_N7_1_*c7;
+            const double h_fp5_0_ = h_f6_0_*c6 - h_f6_1_*s6;
+            const double h_fp5_2_ = h_f6_0_*s6 + h_f6_1_*c6;
+            const double h_f5_0_ = h_fp5_0_ + 1.225946*h_vd5_0_;
+            const double h_f5_1_ = -h_f6_2_ + 1.225946*h_vd5_1_;
+            const double h_f5_2_ = h_fp5_2_ + 1.225946*h_aA5_1_;
+            const double h_n5_0_ = h_N5_0_ + h_n6_0_*c6 - h_n6_1_*s6;
+            const double h_n5_1_ = h_N5_1_ - h_n6_2_;
+            const double h_n5_2_ = h_N5_2_ + h_n6_0_*s6 + h_n6_1_*c6;
+            const double h_fp4_0_ = h_f5_0_*c5 - h_f5_1_*s5;
+            const double h_fp4_2_ = -h_f5_0_*s5 - h_f5_1_*c5;
+            const double h_f4_0_ = h_fp4_0_ + 3.587895*h_vd4_0_;
+            const double h_f4_1_ = h_f5_2_ + 3.587895*h_vd4_1_;
+            const double h_f4_2_ = h_fp4_2_ - 3.587895*h_aA4_1_;
+            const double h_n4_0_ = h_N4_0_ + 0.384*h_fp4_2_ + h_n5_0_*c5 - h_n5_1_*s5;
+            const double h_n4_1_ = h_N4_1_ + h_n5_2_ + 0.0825*h_fp4_2_;
+            const double h_n4_2_ = h_N4_2_ - 0.384*h_fp4_0_ - 0.0825*h_f5_2_ - h_n5_0_*s5 - h_n5_1_*c5;
+            const double h_fp3_0_ = h_f4_0_*c4 - h_f4_1_*s4;
+            const double h_fp3_2_ = h_f4_0_*s4 + h_f4_1_*c4;
+            const double h_f3_0_ = h_fp3_0_ + 3.228604*h_vd3_0_;
+            const double h_f3_1_ = -h_f4_2_ + 3.228604*h_vd3_1_;
+            const double h_n3_0_ = h_N3_0_ + h_n4_0_*c4 - h_n4_1_*s4;
+            const double h_n3_1_ = h_N3_1_ - h_n4_2_ - 0.0825*h_fp3_2_;
+            const double h_n3_2_ = h_N3_2_ - 0.0825*h_f4_2_ + h_n4_0_*s4 + h_n4_1_*c4;
+            const double h_fp2_0_ = h_f3_0_*c3 - h_f3_1_*s3;
+            const double h_fp2_2_ = h_f3_0_*s3 + h_f3_1_*c3;
+            const double h_n2_0_ = h_N2_0_ - 0.316*h_fp2_2_ + h_n3_0_*c3 - h_n3_1_*s3;
+            const double h_n2_1_ = h_N2_1_ - h_n3_2_;
+            const double h_n2_2_ = h_N2_2_ + 0.316*h_fp2_0_ + h_n3_0_*s3 + h_n3_1_*c3;
+            const double h_n1_2_ = -h_n2_0_*s2 - h_n2_1_*c2;
+            M__lanes[0][k] = Ic1_22_;
+            M__lanes[1][k] = Sn2_1_2_;
+            M__lanes[2][k] = Sn3_1_2_;
+            M__lanes[3][k] = Sn4_1_2_;
+            M__lanes[4][k] = Sn5_1_2_;
+            M__lanes[5][k] = Sn6_1_2_;
+            M__lanes[6][k] = Sn7_1_2_;
+            M__lanes[7][k] = Sn2_1_2_;
+            M__lanes[8][k] = Ic2_22_;
+            M__lanes[9][k] = Sn3_2_2_;
+            M__lanes[10][k] = Sn4_2_2_;
+            M__lanes[11][k] = Sn5_2_2_;
+            M__lanes[12][k] = Sn6_2_2_;
+            M__lanes[13][k] = Sn7_2_2_;
+            M__lanes[14][k] = Sn3_1_2_;
+            M__lanes[15][k] = Sn3_2_2_;
+            M__lanes[16][k] = Ic3_22_;
+            M__lanes[17][k] = Sn4_3_2_;
+            M__lanes[18][k] = Sn5_3_2_;
+            M__lanes[19][k] = Sn6_3_2_;
+            M__lanes[20][k] = Sn7_3_2_;
+            M__lanes[21][k] = Sn4_1_2_;
+            M__lanes[22][k] = Sn4_2_2_;
+            M__lanes[23][k] = Sn4_3_2_;
+            M__lanes[24][k] = Ic4_22_;
+            M__lanes[25][k] = Sn5_4_2_;
+            M__lanes[26][k] = Sn6_4_2_;
+            M__lanes[27][k] = Sn7_4_2_;
+            M__lanes[28][k] = Sn5_1_2_;
+            M__lanes[29][k] = Sn5_2_2_;
+            M__lanes[30][k] = Sn5_3_2_;
+            M__lanes[31][k] = Sn5_4_2_;
+            M__lanes[32][k] = Ic5_22_;
+            M__lanes[33][k] = Sn6_5_2_;
+            M__lanes[34][k] = Sn7_5_2_;
+            M__lanes[35][k] = Sn6_1_2_;
+            M__lanes[36][k] = Sn6_2_2_;
+            M__lanes[37][k] = Sn6_3_2_;
+            M__lanes[38][k] = Sn6_4_2_;
+            M__lanes[39][k] = Sn6_5_2_;
+            M__lanes[40][k] = Ic6_22_;
+            M__lanes[41][k] = Sn7_6_2_;
+            M__lanes[42][k] = Sn7_1_2_;
+            M__lanes[43][k] = Sn7_2_2_;
+            M__lanes[44][k] = Sn7_3_2_;
+            M__lanes[45][k] = Sn7_4_2_;
+            M__lanes[46][k] = Sn7_5_2_;
+            M__lanes[47][k] = Sn7_6_2_;
+            M__lanes[48][k] = 0.004815;
+            h__lanes[0][k] = h_n1_2_;
+            h__lanes[1][k] = h_n2_2_;
+            h__lanes[2][k] = h_n3_2_;
+            h__lanes[3][k] = h_n4_2_;
+            h__lanes[4][k] = h_n5_2_;
+            h__lanes[5][k] = h_n6_2_;
+            h__lanes[6][k] = h_N7_2_;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0 && fabs(q7) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                panda_dynamics(q + (i + k) * 7, qd + (i + k) * 7, M_ + (i + k) * 49, h_ + (i + k) * 7);
+                continue;
+            }
+            for (j = 0; j < 49; ++j) M_[(i + k) * 49 + j] = M__lanes[j][k];
+            for (j = 0; j < 7; ++j) h_[(i + k) * 7 + j] = h__lanes[j][k];
+        }
+    }
 }
 
 void panda_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out)
@@ -3378,90 +4862,318 @@ void panda_inverse_dynamics(const double *q, const double *qd, const double *qdd
 
 void panda_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) panda_inverse_dynamics(q + i * 7, qd + i * 7, qdd + i * 7, out + i * 7);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[7][8], qd_lanes[7][8], qdd_lanes[7][8], out_lanes[7][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 7; ++j) q_lanes[j][k] = q[s * 7 + j];
+            for (j = 0; j < 7; ++j) qd_lanes[j][k] = qd[s * 7 + j];
+            for (j = 0; j < 7; ++j) qdd_lanes[j][k] = qdd[s * 7 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double q7 = q_lanes[6][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double qd4 = qd_lanes[3][k];
+            const double qd5 = qd_lanes[4][k];
+            const double qd6 = qd_lanes[5][k];
+            const double qd7 = qd_lanes[6][k];
+            const double qdd1 = qdd_lanes[0][k];
+            const double qdd2 = qdd_lanes[1][k];
+            const double qdd3 = qdd_lanes[2][k];
+            const double qdd4 = qdd_lanes[3][k];
+            const double qdd5 = qdd_lanes[4][k];
+            const double qdd6 = qdd_lanes[5][k];
+            const double qdd7 = qdd_lanes[6][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double s7 = eomgen_sin(q7);
+            const double c7 = eomgen_cos(q7);
+            const double w2_0_ = -qd1*s2;
+            const double w2_1_ = -c2*qd1;
+            const double w3_0_ = w2_0_*c3 + qd2*s3;
+            const double w3_1_ = c3*qd2 - w2_0_*s3;
+            const double w3_2_ = qd3 - w2_1_;
+            const double w4_0_ = w3_0_*c4 + w3_2_*s4;
+            const double w4_1_ = w3_2_*c4 - w3_0_*s4;
+            const double w4_2_ = qd4 - w3_1_;
+            const double w5_0_ = w4_0_*c5 - w4_2_*s5;
+            const double w5_1_ = -w4_0_*s5 - w4_2_*c5;
+            const double w5_2_ = w4_1_ + qd5;
+            const double w6_0_ = w5_0_*c6 + w5_2_*s6;
+            const double w6_1_ = w5_2_*c6 - w5_0_*s6;
+            const double w6_2_ = qd6 - w5_1_;
+            const double w7_0_ = w6_0_*c7 + w6_2_*s7;
+            const double w7_1_ = w6_2_*c7 - w6_0_*s7;
+            const double w7_2_ = qd7 - w6_1_;
+            const double t0_ = w2_1_*qd2;
+            const double id_wd2_0_ = t0_ - qdd1*s2;
+            const double id_wd2_1_ = -w2_0_*qd2 - c2*qdd1;
+            const double id_U2_01_ = -qdd2 + w2_0_*w2_1_;
+            const double t1_ = w2_0_*w2_0_;
+            const double t2_ = qd2*qd2;
+            const double id_U2_11_ = -t1_ - t2_;
+            const double id_U2_21_ = id_wd2_0_ + t0_;
+            const double t3_ = w2_1_*w2_1_;
+            const double id_N2_0_ = 0.010254*(qdd2 + w2_0_*w2_1_) + 0.007962*id_wd2_0_ + 0.000704*(t3_ - t2_) + 0.003925*(-id_wd2_1_ + w2_0_*qd2) - 0.002114999999999999*w2_1_*qd2;
+            const double id_N2_1_ = 0.010254*(t2_ - t1_) + 0.000704*(qdd2 - w2_0_*w2_1_) + 0.02811*id_wd2_1_ + 0.003925*(-id_wd2_0_ - w2_1_*qd2) - 0.018033*w2_0_*qd2;
+            const double id_N2_2_ = 0.010254*(id_wd2_0_ - w2_1_*qd2) + 0.003925*(t3_ - t1_) + 0.000704*(id_wd2_1_ + w2_0_*qd2) + 0.025995*qdd2 + 0.020148*w2_0_*w2_1_;
+            const double id_aA3_0_ = -9.81*s2 - 0.316*id_U2_01_;
+            const double id_aA3_1_ = -9.81*c2 - 0.316*id_U2_11_;
+            const double id_wd3_0_ = id_wd2_0_*c3 + w3_1_*qd3 + qdd2*s3;
+            const double id_wd3_1_ = c3*qdd2 - id_wd2_0_*s3 - w3_0_*qd3;
+            const double id_wd3_2_ = qdd3 - id_wd2_1_;
+            const double t4_ = w3_1_*w3_1_;
+            const double t5_ = w3_2_*w3_2_;
+            const double id_U3_00_ = -t4_ - t5_;
+            const double id_U3_10_ = id_wd3_2_ + w3_0_*w3_1_;
+            const double id_U3_20_ = -id_wd3_1_ + w3_0_*w3_2_;
+            const double id_vd3_0_ = id_aA3_0_*c3 - 0.316*id_U2_21_*s3;
+            const double id_vd3_1_ = -id_aA3_0_*s3 - 0.316*id_U2_21_*c3;
+            const double id_N3_0_ = 0.037242*id_wd3_0_ + 0.012805*(t5_ - t4_) + 0.004761*(-id_wd3_1_ + w3_0_*w3_2_) + 0.011396*(-id_wd3_2_ - w3_0_*w3_1_) - 0.025325*w3_1_*w3_2_;
+            const double t6_ = w3_0_*w3_0_;
+            const double id_N3_1_ = 0.011396*(t6_ - t5_) + 0.036155*id_wd3_1_ + 0.004761*(-id_wd3_0_ - w3_1_*w3_2_) + 0.012805*(-id_wd3_2_ + w3_0_*w3_1_) + 0.026411999999999998*w3_0_*w3_2_;
+            const double id_N3_2_ = 0.01083*id_wd3_2_ + 0.004761*(t4_ - t6_) + 0.011396*(-id_wd3_0_ + w3_1_*w3_2_) + 0.012805*(-id_wd3_1_ - w3_0_*w3_2_) - 0.0010869999999999977*w3_0_*w3_1_;
+            const double id_aA4_0_ = id_vd3_0_ + 0.0825*id_U3_00_;
+            const double id_aA4_1_ = id_vd3_1_ + 0.0825*id_U3_10_;
+            const double id_aA4_2_ = -id_aA3_1_ + 0.0825*id_U3_20_;
+            const double id_wd4_0_ = id_wd3_0_*c4 + id_wd3_2_*s4 + w4_1_*qd4;
+            const double id_wd4_1_ = id_wd3_2_*c4 - id_wd3_0_*s4 - w4_0_*qd4;
+            const double id_wd4_2_ = qdd4 - id_wd3_1_;
+            const double t7_ = w4_1_*w4_1_;
+            const double t8_ = w4_2_*w4_2_;
+            const double t9_ = -t8_;
+            const double id_U4_00_ = -t7_ + t9_;
+            const double t10_ = w4_0_*w4_1_;
+            const double id_U4_01_ = -id_wd4_2_ + t10_;
+            const double id_U4_10_ = id_wd4_2_ + t10_;
+            const double t11_ = w4_0_*w4_0_;
+            const double id_U4_11_ = -t11_ + t9_;
+            const double id_U4_20_ = -id_wd4_1_ + w4_0_*w4_2_;
+            const double id_U4_21_ = id_wd4_0_ + w4_1_*w4_2_;
+            const double id_vd4_0_ = id_aA4_0_*c4 + id_aA4_2_*s4;
+            const double id_vd4_1_ = id_aA4_2_*c4 - id_aA4_0_*s4;
+            const double id_N4_0_ = 0.025853*id_wd4_0_ + 0.008641*(t7_ - t8_) + 0.007796*(id_wd4_1_ - w4_0_*w4_2_) + 0.001332*(-id_wd4_2_ - w4_0_*w4_1_) + 0.008771000000000001*w4_1_*w4_2_;
+            const double id_N4_1_ = 0.019552*id_wd4_1_ + 0.008641*(id_wd4_2_ - w4_0_*w4_1_) + 0.001332*(t11_ - t8_) + 0.007796*(id_wd4_0_ + w4_1_*w4_2_) - 0.00247*w4_0_*w4_2_;
+            const double id_N4_2_ = 0.028323*id_wd4_2_ + 0.008641*(id_wd4_1_ + w4_0_*w4_2_) + 0.007796*(t11_ - t7_) + 0.001332*(-id_wd4_0_ + w4_1_*w4_2_) - 0.006301000000000001*w4_0_*w4_1_;
+            const double id_aA5_0_ = id_vd4_0_ + 0.384*id_U4_01_ - 0.0825*id_U4_00_;
+            const double id_aA5_1_ = id_vd4_1_ + 0.384*id_U4_11_ - 0.0825*id_U4_10_;
+            const double id_aA5_2_ = -id_aA4_1_ + 0.384*id_U4_21_ - 0.0825*id_U4_20_;
+            const double id_wd5_0_ = id_wd4_0_*c5 + w5_1_*qd5 - id_wd4_2_*s5;
+            const double id_wd5_1_ = -id_wd4_0_*s5 - id_wd4_2_*c5 - w5_0_*qd5;
+            const double id_wd5_2_ = id_wd4_1_ + qdd5;
+            const double id_vd5_0_ = id_aA5_0_*c5 - id_aA5_2_*s5;
+            const double id_vd5_1_ = -id_aA5_0_*s5 - id_aA5_2_*c5;
+            const double t12_ = w5_1_*w5_1_;
+            const double t13_ = w5_2_*w5_2_;
+            const double id_N5_0_ = 0.035549*id_wd5_0_ + 0.000229*(t12_ - t13_) + 0.002117*(-id_wd5_1_ + w5_0_*w5_2_) + 0.004037*(-id_wd5_2_ - w5_0_*w5_1_) - 0.020847*w5_1_*w5_2_;
+            const double t14_ = w5_0_*w5_0_;
+            const double id_N5_1_ = 0.029474*id_wd5_1_ + 0.004037*(t14_ - t13_) + 0.000229*(id_wd5_2_ - w5_0_*w5_1_) + 0.002117*(-id_wd5_0_ - w5_1_*w5_2_) + 0.026921999999999998*w5_0_*w5_2_;
+            const double id_N5_2_ = 0.002117*(t12_ - t14_) + 0.008627*id_wd5_2_ + 0.000229*(id_wd5_1_ + w5_0_*w5_2_) + 0.004037*(-id_wd5_0_ + w5_1_*w5_2_) - 0.006074999999999997*w5_0_*w5_1_;
+            const double id_wd6_0_ = id_wd5_0_*c6 + id_wd5_2_*s6 + w6_1_*qd6;
+            const double id_wd6_1_ = id_wd5_2_*c6 - id_wd5_0_*s6 - w6_0_*qd6;
+            const double id_wd6_2_ = qdd6 - id_wd5_1_;
+            const double t15_ = w6_1_*w6_1_;
+            const double t16_ = w6_2_*w6_2_;
+            const double t17_ = -t16_;
+            const double id_U6_00_ = -t15_ + t17_;
+            const double t18_ = w6_0_*w6_1_;
+            const double id_U6_01_ = -id_wd6_2_ + t18_;
+            const double id_U6_10_ = id_wd6_2_ + t18_;
+            const double t19_ = w6_0_*w6_0_;
+            const double id_U6_11_ = -t19_ + t17_;
+            const double id_U6_20_ = -id_wd6_1_ + w6_0_*w6_2_;
+            const double id_U6_21_ = id_wd6_0_ + w6_1_*w6_2_;
+            const double id_vd6_0_ = id_aA5_1_*s6 + id_vd5_0_*c6;
+            const double id_vd6_1_ = id_aA5_1_*c6 - id_vd5_0_*s6;
+            const double id_N6_0_ = 0.001964*id_wd6_0_ + 0.000341*(t15_ - t16_) + 0.000109*(id_wd6_1_ - w6_0_*w6_2_) + 0.001158*(-id_wd6_2_ - w6_0_*w6_1_) + 0.001079*w6_1_*w6_2_;
+            const double id_N6_1_ = 0.004354*id_wd6_1_ + 0.001158*(t19_ - t16_) + 0.000341*(id_wd6_2_ - w6_0_*w6_1_) + 0.000109*(id_wd6_0_ + w6_1_*w6_2_) - 0.0034690000000000003*w6_0_*w6_2_;
+            const double id_N6_2_ = 0.005433*id_wd6_2_ + 0.000341*(id_wd6_1_ + w6_0_*w6_2_) + 0.000109*(t19_ - t15_) + 0.001158*(-id_wd6_0_ + w6_1_*w6_2_) + 0.00239*w6_0_*w6_1_;
+            const double id_aA7_0_ = id_vd6_0_ + 0.088*id_U6_00_ - 0.107*id_U6_01_;
+            const double id_aA7_1_ = id_vd6_1_ + 0.088*id_U6_10_ - 0.107*id_U6_11_;
+            const double id_aA7_2_ = -id_vd5_1_ + 0.088*id_U6_20_ - 0.107*id_U6_21_;
+            const double id_wd7_0_ = id_wd6_0_*c7 + id_wd6_2_*s7 + w7_1_*qd7;
+            const double id_wd7_1_ = id_wd6_2_*c7 - id_wd6_0_*s7 - w7_0_*qd7;
+            const double id_wd7_2_ = qdd7 - id_wd6_1_;
+            const double id_vd7_0_ = id_aA7_0_*c7 + id_aA7_2_*s7;
+            const double id_vd7_1_ = id_aA7_2_*c7 - id_aA7_0_*s7;
+            const double t20_ = w7_2_*w7_2_;
+            const double t21_ = w7_1_*w7_1_;
+            const double id_N7_0_ = 0.012516*id_wd7_0_ + 0.000741*(t20_ - t21_) + 0.000428*(-id_wd7_1_ + w7_0_*w7_2_) + 0.001196*(-id_wd7_2_ - w7_0_*w7_1_) - 0.005212*w7_1_*w7_2_;
+            const double t22_ = w7_0_*w7_0_;
+            const double id_N7_1_ = 0.001196*(t22_ - t20_) + 0.010027*id_wd7_1_ + 0.000428*(-id_wd7_0_ - w7_1_*w7_2_) + 0.000741*(-id_wd7_2_ + w7_0_*w7_1_) + 0.0077009999999999995*w7_0_*w7_2_;
+            const double id_N7_2_ = 0.004815*id_wd7_2_ + 0.000428*(t21_ - t22_) + 0.001196*(-id_wd7_0_ + w7_1_*w7_2_) + 0.000741*(-id_wd7_1_ - w7_0_*w7_2_) - 0.002489*w7_0_*w7_1_;
+            const double id_fp6_0_ = 0.735522*(id_vd7_0_*c7 - id_vd7_1_*s7);
+            const double id_fp6_2_ = 0.735522*(id_vd7_0_*s7 + id_vd7_1_*c7);
+            const double id_f6_0_ = id_fp6_0_ + 1.666555*id_vd6_0_;
+            const double id_f6_1_ = 0.735522*id_aA7_1_ + 1.666555*id_vd6_1_;
+            const double id_f6_2_ = id_fp6_2_ - 1.666555*id_vd5_1_;
+            const double id_n6_0_ = id_N6_0_ - 0.107*id_fp6_2_ + id_N7_0_*c7 - id_N7_1_*s7;
+            const double id_n6_1_ = id_N6_1_ - id_N7_2_ - 0.088*id_fp6_2_;
+            const double id_n6_2_ = id_N6_2_ + 0.064725936*id_aA7_1_ + 0.107*id_fp6_0_ + id_N7_0_*s7 + id_N7_1_*c7;
+            const double id_fp5_0_ = id_f6_0_*c6 - id_f6_1_*s6;
+            const double id_fp5_2_ = id_f6_0_*s6 + id_f6_1_*c6;
+            const double id_f5_0_ = id_fp5_0_ + 1.225946*id_vd5_0_;
+            const double id_f5_1_ = -id_f6_2_ + 1.225946*id_vd5_1_;
+            const double id_f5_2_ = id_fp5_2_ + 1.225946*id_aA5_1_;
+            const double id_n5_0_ = id_N5_0_ + id_n6_0_*c6 - id_n6_1_*s6;
+            const double id_n5_1_ = id_N5_1_ - id_n6_2_;
+            const double id_n5_2_ = id_N5_2_ + id_n6_0_*s6 + id_n6_1_*c6;
+            const double id_fp4_0_ = id_f5_0_*c5 - id_f5_1_*s5;
+            const double id_fp4_2_ = -id_f5_0_*s5 - id_f5_1_*c5;
+            const double id_f4_0_ = id_fp4_0_ + 3.587895*id_vd4_0_;
+            const double id_f4_1_ = id_f5_2_ + 3.587895*id_vd4_1_;
+            const double id_f4_2_ = id_fp4_2_ - 3.587895*id_aA4_1_;
+            const double id_n4_0_ = id_N4_0_ + 0.384*id_fp4_2_ + id_n5_0_*c5 - id_n5_1_*s5;
+            const double id_n4_1_ = id_N4_1_ + id_n5_2_ + 0.0825*id_fp4_2_;
+            const double id_n4_2_ = id_N4_2_ - 0.384*id_fp4_0_ - 0.0825*id_f5_2_ - id_n5_0_*s5 - id_n5_1_*c5;
+            const double id_fp3_0_ = id_f4_0_*c4 - id_f4_1_*s4;
+            const double id_fp3_2_ = id_f4_0_*s4 + id_f4_1_*c4;
+            const double id_f3_0_ = id_fp3_0_ + 3.228604*id_vd3_0_;
+            const double id_f3_1_ = -id_f4_2_ + 3.228604*id_vd3_1_;
+            const double id_n3_0_ = id_N3_0_ + id_n4_0_*c4 - id_n4_1_*s4;
+            const double id_n3_1_ = id_N3_1_ - id_n4_2_ - 0.0825*id_fp3_2_;
+            const double id_n3_2_ = id_N3_2_ - 0.0825*id_f4_2_ + id_n4_0_*s4 + id_n4_1_*c4;
+            const double id_fp2_0_ = id_f3_0_*c3 - id_f3_1_*s3;
+            const double id_fp2_2_ = id_f3_0_*s3 + id_f3_1_*c3;
+            const double id_n2_0_ = id_N2_0_ - 0.316*id_fp2_2_ + id_n3_0_*c3 - id_n3_1_*s3;
+            const double id_n2_1_ = id_N2_1_ - id_n3_2_;
+            const double id_n2_2_ = id_N2_2_ + 0.316*id_fp2_0_ + id_n3_0_*s3 + id_n3_1_*c3;
+            const double id_n1_2_ = 0.009117*qdd1 - id_n2_0_*s2 - id_n2_1_*c2;
+            out_lanes[0][k] = id_n1_2_;
+            out_lanes[1][k] = id_n2_2_;
+            out_lanes[2][k] = id_n3_2_;
+            out_lanes[3][k] = id_n4_2_;
+            out_lanes[4][k] = id_n5_2_;
+            out_lanes[5][k] = id_n6_2_;
+            out_lanes[6][k] = id_N7_2_;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0 && fabs(q7) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                panda_inverse_dynamics(q + (i + k) * 7, qd + (i + k) * 7, qdd + (i + k) * 7, out + (i + k) * 7);
+                continue;
+            }
+            for (j = 0; j < 7; ++j) out[(i + k) * 7 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 int panda_forward_dynamics(const double *q, const double *qd, const double *tau, double *out)
 {
-    double A[49], b[7], t[7], m, tol;
-    int i, c;
-    (void)t;
-    (void)m;
+    double A[49], b[7], t1[7];
+    int i;
     panda_M(q, A);
-    for (i = 0; i < 7; ++i) b[i] = tau[i];
-    panda_nonlinear_effects(q, qd, t);
-    for (i = 0; i < 7; ++i) b[i] -= t[i];
-    /* A = LDL^T by Gaussian elimination without pivoting (stable for positive
-       definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|; NaN is not
-       singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers
-       below. */
-    tol = 0.0;
-    for (i = 0; i < 7; ++i) {   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */
-        const double d = fabs(A[i * 7 + i]);
-        if (d > tol || isnan(d)) tol = d;
-    }
-    tol *= 1e-12;
-    if (fabs(A[0]) <= tol) return -1;
-    A[0] = 1.0 / A[0];
-    m = A[7] * A[0]; A[8] -= m * A[1]; A[9] -= m * A[2]; A[10] -= m * A[3]; A[11] -= m * A[4]; A[12] -= m * A[5]; A[13] -= m * A[6]; A[7] = m;
-    m = A[14] * A[0]; A[15] -= m * A[1]; A[16] -= m * A[2]; A[17] -= m * A[3]; A[18] -= m * A[4]; A[19] -= m * A[5]; A[20] -= m * A[6]; A[14] = m;
-    m = A[21] * A[0]; A[22] -= m * A[1]; A[23] -= m * A[2]; A[24] -= m * A[3]; A[25] -= m * A[4]; A[26] -= m * A[5]; A[27] -= m * A[6]; A[21] = m;
-    m = A[28] * A[0]; A[29] -= m * A[1]; A[30] -= m * A[2]; A[31] -= m * A[3]; A[32] -= m * A[4]; A[33] -= m * A[5]; A[34] -= m * A[6]; A[28] = m;
-    m = A[35] * A[0]; A[36] -= m * A[1]; A[37] -= m * A[2]; A[38] -= m * A[3]; A[39] -= m * A[4]; A[40] -= m * A[5]; A[41] -= m * A[6]; A[35] = m;
-    m = A[42] * A[0]; A[43] -= m * A[1]; A[44] -= m * A[2]; A[45] -= m * A[3]; A[46] -= m * A[4]; A[47] -= m * A[5]; A[48] -= m * A[6]; A[42] = m;
-    if (fabs(A[8]) <= tol) return -1;
-    A[8] = 1.0 / A[8];
-    m = A[15] * A[8]; A[16] -= m * A[9]; A[17] -= m * A[10]; A[18] -= m * A[11]; A[19] -= m * A[12]; A[20] -= m * A[13]; A[15] = m;
-    m = A[22] * A[8]; A[23] -= m * A[9]; A[24] -= m * A[10]; A[25] -= m * A[11]; A[26] -= m * A[12]; A[27] -= m * A[13]; A[22] = m;
-    m = A[29] * A[8]; A[30] -= m * A[9]; A[31] -= m * A[10]; A[32] -= m * A[11]; A[33] -= m * A[12]; A[34] -= m * A[13]; A[29] = m;
-    m = A[36] * A[8]; A[37] -= m * A[9]; A[38] -= m * A[10]; A[39] -= m * A[11]; A[40] -= m * A[12]; A[41] -= m * A[13]; A[36] = m;
-    m = A[43] * A[8]; A[44] -= m * A[9]; A[45] -= m * A[10]; A[46] -= m * A[11]; A[47] -= m * A[12]; A[48] -= m * A[13]; A[43] = m;
-    if (fabs(A[16]) <= tol) return -1;
-    A[16] = 1.0 / A[16];
-    m = A[23] * A[16]; A[24] -= m * A[17]; A[25] -= m * A[18]; A[26] -= m * A[19]; A[27] -= m * A[20]; A[23] = m;
-    m = A[30] * A[16]; A[31] -= m * A[17]; A[32] -= m * A[18]; A[33] -= m * A[19]; A[34] -= m * A[20]; A[30] = m;
-    m = A[37] * A[16]; A[38] -= m * A[17]; A[39] -= m * A[18]; A[40] -= m * A[19]; A[41] -= m * A[20]; A[37] = m;
-    m = A[44] * A[16]; A[45] -= m * A[17]; A[46] -= m * A[18]; A[47] -= m * A[19]; A[48] -= m * A[20]; A[44] = m;
-    if (fabs(A[24]) <= tol) return -1;
-    A[24] = 1.0 / A[24];
-    m = A[31] * A[24]; A[32] -= m * A[25]; A[33] -= m * A[26]; A[34] -= m * A[27]; A[31] = m;
-    m = A[38] * A[24]; A[39] -= m * A[25]; A[40] -= m * A[26]; A[41] -= m * A[27]; A[38] = m;
-    m = A[45] * A[24]; A[46] -= m * A[25]; A[47] -= m * A[26]; A[48] -= m * A[27]; A[45] = m;
-    if (fabs(A[32]) <= tol) return -1;
-    A[32] = 1.0 / A[32];
-    m = A[39] * A[32]; A[40] -= m * A[33]; A[41] -= m * A[34]; A[39] = m;
-    m = A[46] * A[32]; A[47] -= m * A[33]; A[48] -= m * A[34]; A[46] = m;
-    if (fabs(A[40]) <= tol) return -1;
-    A[40] = 1.0 / A[40];
-    m = A[47] * A[40]; A[48] -= m * A[41]; A[47] = m;
-    if (fabs(A[48]) <= tol) return -1;
-    A[48] = 1.0 / A[48];
-    for (c = 0; c < 1; ++c) {
-        double x0 = b[0 + c], x1 = b[1 + c], x2 = b[2 + c], x3 = b[3 + c], x4 = b[4 + c], x5 = b[5 + c], x6 = b[6 + c];
-        x1 = x1 - A[7] * x0;
-        x2 = x2 - A[14] * x0 - A[15] * x1;
-        x3 = x3 - A[21] * x0 - A[22] * x1 - A[23] * x2;
-        x4 = x4 - A[28] * x0 - A[29] * x1 - A[30] * x2 - A[31] * x3;
-        x5 = x5 - A[35] * x0 - A[36] * x1 - A[37] * x2 - A[38] * x3 - A[39] * x4;
-        x6 = x6 - A[42] * x0 - A[43] * x1 - A[44] * x2 - A[45] * x3 - A[46] * x4 - A[47] * x5;
-        x6 = x6 * A[48];
-        x5 = (x5 - A[41] * x6) * A[40];
-        x4 = (x4 - A[33] * x5 - A[34] * x6) * A[32];
-        x3 = (x3 - A[25] * x4 - A[26] * x5 - A[27] * x6) * A[24];
-        x2 = (x2 - A[17] * x3 - A[18] * x4 - A[19] * x5 - A[20] * x6) * A[16];
-        x1 = (x1 - A[9] * x2 - A[10] * x3 - A[11] * x4 - A[12] * x5 - A[13] * x6) * A[8];
-        x0 = (x0 - A[1] * x1 - A[2] * x2 - A[3] * x3 - A[4] * x4 - A[5] * x5 - A[6] * x6) * A[0];
-        b[0 + c] = x0; b[1 + c] = x1; b[2 + c] = x2; b[3 + c] = x3; b[4 + c] = x4; b[5 + c] = x5; b[6 + c] = x6;
-    }
+    panda_nonlinear_effects(q, qd, t1);
+    for (i = 0; i < 7; ++i) b[i] = tau[i] - t1[i];
+    if (panda_forward_dynamics_ldl_(A, b) != 0) return -1;
     for (i = 0; i < 7; ++i) out[i] = b[i];
     return 0;
 }
 
 int panda_forward_dynamics_batch(size_t count, const double *q, const double *qd, const double *tau, double *out)
 {
+    double A[392], t1[56], A_l[49][8], b_l[7][8], bad_l[8];
     size_t i;
-    int status = 0;
-    for (i = 0; i < count; ++i) if (panda_forward_dynamics(q + i * 7, qd + i * 7, tau + i * 7, out + i * 7) != 0) status = -1;
+    int j, k, m, s, status = 0;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        panda_M_batch((size_t)m, q + i * 7, A);
+        panda_nonlinear_effects_batch((size_t)m, q + i * 7, qd + i * 7, t1);
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = k < m ? k : 0;
+            for (j = 0; j < 49; ++j) A_l[j][k] = A[s * 49 + j];
+            for (j = 0; j < 7; ++j) b_l[j][k] = tau[(i + (size_t)s) * 7 + j] - t1[s * 7 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            double tol = 0.0, bad = 0.0, mul, d;
+            (void)mul;
+            d = fabs(A_l[0][k]); tol = (d > tol || d != d) ? d : tol;
+            d = fabs(A_l[8][k]); tol = (d > tol || d != d) ? d : tol;
+            d = fabs(A_l[16][k]); tol = (d > tol || d != d) ? d : tol;
+            d = fabs(A_l[24][k]); tol = (d > tol || d != d) ? d : tol;
+            d = fabs(A_l[32][k]); tol = (d > tol || d != d) ? d : tol;
+            d = fabs(A_l[40][k]); tol = (d > tol || d != d) ? d : tol;
+            d = fabs(A_l[48][k]); tol = (d > tol || d != d) ? d : tol;
+            tol *= 1e-12;
+            bad = (fabs(A_l[0][k]) <= tol) ? 1.0 : bad;
+            A_l[0][k] = 1.0 / A_l[0][k];
+            mul = A_l[7][k] * A_l[0][k]; A_l[8][k] -= mul * A_l[1][k]; A_l[9][k] -= mul * A_l[2][k]; A_l[10][k] -= mul * A_l[3][k]; A_l[11][k] -= mul * A_l[4][k]; A_l[12][k] -= mul * A_l[5][k]; A_l[13][k] -= mul * A_l[6][k]; A_l[7][k] = mul;
+            mul = A_l[14][k] * A_l[0][k]; A_l[15][k] -= mul * A_l[1][k]; A_l[16][k] -= mul * A_l[2][k]; A_l[17][k] -= mul * A_l[3][k]; A_l[18][k] -= mul * A_l[4][k]; A_l[19][k] -= mul * A_l[5][k]; A_l[20][k] -= mul * A_l[6][k]; A_l[14][k] = mul;
+            mul = A_l[21][k] * A_l[0][k]; A_l[22][k] -= mul * A_l[1][k]; A_l[23][k] -= mul * A_l[2][k]; A_l[24][k] -= mul * A_l[3][k]; A_l[25][k] -= mul * A_l[4][k]; A_l[26][k] -= mul * A_l[5][k]; A_l[27][k] -= mul * A_l[6][k]; A_l[21][k] = mul;
+            mul = A_l[28][k] * A_l[0][k]; A_l[29][k] -= mul * A_l[1][k]; A_l[30][k] -= mul * A_l[2][k]; A_l[31][k] -= mul * A_l[3][k]; A_l[32][k] -= mul * A_l[4][k]; A_l[33][k] -= mul * A_l[5][k]; A_l[34][k] -= mul * A_l[6][k]; A_l[28][k] = mul;
+            mul = A_l[35][k] * A_l[0][k]; A_l[36][k] -= mul * A_l[1][k]; A_l[37][k] -= mul * A_l[2][k]; A_l[38][k] -= mul * A_l[3][k]; A_l[39][k] -= mul * A_l[4][k]; A_l[40][k] -= mul * A_l[5][k]; A_l[41][k] -= mul * A_l[6][k]; A_l[35][k] = mul;
+            mul = A_l[42][k] * A_l[0][k]; A_l[43][k] -= mul * A_l[1][k]; A_l[44][k] -= mul * A_l[2][k]; A_l[45][k] -= mul * A_l[3][k]; A_l[46][k] -= mul * A_l[4][k]; A_l[47][k] -= mul * A_l[5][k]; A_l[48][k] -= mul * A_l[6][k]; A_l[42][k] = mul;
+            bad = (fabs(A_l[8][k]) <= tol) ? 1.0 : bad;
+            A_l[8][k] = 1.0 / A_l[8][k];
+            mul = A_l[15][k] * A_l[8][k]; A_l[16][k] -= mul * A_l[9][k]; A_l[17][k] -= mul * A_l[10][k]; A_l[18][k] -= mul * A_l[11][k]; A_l[19][k] -= mul * A_l[12][k]; A_l[20][k] -= mul * A_l[13][k]; A_l[15][k] = mul;
+            mul = A_l[22][k] * A_l[8][k]; A_l[23][k] -= mul * A_l[9][k]; A_l[24][k] -= mul * A_l[10][k]; A_l[25][k] -= mul * A_l[11][k]; A_l[26][k] -= mul * A_l[12][k]; A_l[27][k] -= mul * A_l[13][k]; A_l[22][k] = mul;
+            mul = A_l[29][k] * A_l[8][k]; A_l[30][k] -= mul * A_l[9][k]; A_l[31][k] -= mul * A_l[10][k]; A_l[32][k] -= mul * A_l[11][k]; A_l[33][k] -= mul * A_l[12][k]; A_l[34][k] -= mul * A_l[13][k]; A_l[29][k] = mul;
+            mul = A_l[36][k] * A_l[8][k]; A_l[37][k] -= mul * A_l[9][k]; A_l[38][k] -= mul * A_l[10][k]; A_l[39][k] -= mul * A_l[11][k]; A_l[40][k] -= mul * A_l[12][k]; A_l[41][k] -= mul * A_l[13][k]; A_l[36][k] = mul;
+            mul = A_l[43][k] * A_l[8][k]; A_l[44][k] -= mul * A_l[9][k]; A_l[45][k] -= mul * A_l[10][k]; A_l[46][k] -= mul * A_l[11][k]; A_l[47][k] -= mul * A_l[12][k]; A_l[48][k] -= mul * A_l[13][k]; A_l[43][k] = mul;
+            bad = (fabs(A_l[16][k]) <= tol) ? 1.0 : bad;
+            A_l[16][k] = 1.0 / A_l[16][k];
+            mul = A_l[23][k] * A_l[16][k]; A_l[24][k] -= mul * A_l[17][k]; A_l[25][k] -= mul * A_l[18][k]; A_l[26][k] -= mul * A_l[19][k]; A_l[27][k] -= mul * A_l[20][k]; A_l[23][k] = mul;
+            mul = A_l[30][k] * A_l[16][k]; A_l[31][k] -= mul * A_l[17][k]; A_l[32][k] -= mul * A_l[18][k]; A_l[33][k] -= mul * A_l[19][k]; A_l[34][k] -= mul * A_l[20][k]; A_l[30][k] = mul;
+            mul = A_l[37][k] * A_l[16][k]; A_l[38][k] -= mul * A_l[17][k]; A_l[39][k] -= mul * A_l[18][k]; A_l[40][k] -= mul * A_l[19][k]; A_l[41][k] -= mul * A_l[20][k]; A_l[37][k] = mul;
+            mul = A_l[44][k] * A_l[16][k]; A_l[45][k] -= mul * A_l[17][k]; A_l[46][k] -= mul * A_l[18][k]; A_l[47][k] -= mul * A_l[19][k]; A_l[48][k] -= mul * A_l[20][k]; A_l[44][k] = mul;
+            bad = (fabs(A_l[24][k]) <= tol) ? 1.0 : bad;
+            A_l[24][k] = 1.0 / A_l[24][k];
+            mul = A_l[31][k] * A_l[24][k]; A_l[32][k] -= mul * A_l[25][k]; A_l[33][k] -= mul * A_l[26][k]; A_l[34][k] -= mul * A_l[27][k]; A_l[31][k] = mul;
+            mul = A_l[38][k] * A_l[24][k]; A_l[39][k] -= mul * A_l[25][k]; A_l[40][k] -= mul * A_l[26][k]; A_l[41][k] -= mul * A_l[27][k]; A_l[38][k] = mul;
+            mul = A_l[45][k] * A_l[24][k]; A_l[46][k] -= mul * A_l[25][k]; A_l[47][k] -= mul * A_l[26][k]; A_l[48][k] -= mul * A_l[27][k]; A_l[45][k] = mul;
+            bad = (fabs(A_l[32][k]) <= tol) ? 1.0 : bad;
+            A_l[32][k] = 1.0 / A_l[32][k];
+            mul = A_l[39][k] * A_l[32][k]; A_l[40][k] -= mul * A_l[33][k]; A_l[41][k] -= mul * A_l[34][k]; A_l[39][k] = mul;
+            mul = A_l[46][k] * A_l[32][k]; A_l[47][k] -= mul * A_l[33][k]; A_l[48][k] -= mul * A_l[34][k]; A_l[46][k] = mul;
+            bad = (fabs(A_l[40][k]) <= tol) ? 1.0 : bad;
+            A_l[40][k] = 1.0 / A_l[40][k];
+            mul = A_l[47][k] * A_l[40][k]; A_l[48][k] -= mul * A_l[41][k]; A_l[47][k] = mul;
+            bad = (fabs(A_l[48][k]) <= tol) ? 1.0 : bad;
+            A_l[48][k] = 1.0 / A_l[48][k];
+            double x0 = b_l[0][k], x1 = b_l[1][k], x2 = b_l[2][k], x3 = b_l[3][k], x4 = b_l[4][k], x5 = b_l[5][k], x6 = b_l[6][k];
+            x1 = x1 - A_l[7][k] * x0;
+            x2 = x2 - A_l[14][k] * x0 - A_l[15][k] * x1;
+            x3 = x3 - A_l[21][k] * x0 - A_l[22][k] * x1 - A_l[23][k] * x2;
+            x4 = x4 - A_l[28][k] * x0 - A_l[29][k] * x1 - A_l[30][k] * x2 - A_l[31][k] * x3;
+            x5 = x5 - A_l[35][k] * x0 - A_l[36][k] * x1 - A_l[37][k] * x2 - A_l[38][k] * x3 - A_l[39][k] * x4;
+            x6 = x6 - A_l[42][k] * x0 - A_l[43][k] * x1 - A_l[44][k] * x2 - A_l[45][k] * x3 - A_l[46][k] * x4 - A_l[47][k] * x5;
+            x6 = x6 * A_l[48][k];
+            x5 = (x5 - A_l[41][k] * x6) * A_l[40][k];
+            x4 = (x4 - A_l[33][k] * x5 - A_l[34][k] * x6) * A_l[32][k];
+            x3 = (x3 - A_l[25][k] * x4 - A_l[26][k] * x5 - A_l[27][k] * x6) * A_l[24][k];
+            x2 = (x2 - A_l[17][k] * x3 - A_l[18][k] * x4 - A_l[19][k] * x5 - A_l[20][k] * x6) * A_l[16][k];
+            x1 = (x1 - A_l[9][k] * x2 - A_l[10][k] * x3 - A_l[11][k] * x4 - A_l[12][k] * x5 - A_l[13][k] * x6) * A_l[8][k];
+            x0 = (x0 - A_l[1][k] * x1 - A_l[2][k] * x2 - A_l[3][k] * x3 - A_l[4][k] * x4 - A_l[5][k] * x5 - A_l[6][k] * x6) * A_l[0][k];
+            b_l[0][k] = x0; b_l[1][k] = x1; b_l[2][k] = x2; b_l[3][k] = x3; b_l[4][k] = x4; b_l[5][k] = x5; b_l[6][k] = x6; bad_l[k] = bad;
+        }
+        for (k = 0; k < m; ++k) {
+            if (bad_l[k] != 0.0) {
+                status = -1;
+                continue;
+            }
+            for (j = 0; j < 7; ++j) out[(i + (size_t)k) * 7 + j] = b_l[j][k];
+        }
+    }
     return status;
 }

@@ -33,8 +33,12 @@
  * arguments as `const double *` arrays, and a caller-owned `double *out` for the result,
  * row-major (one pointer per result, named <result>_, for several). Outputs may share
  * memory with the arguments (every argument is read before an output is written), not
- * with each other. Each `_batch` variant loops over `count` consecutive states. Units
- * are SI.
+ * with each other. Each `_batch` variant takes `count` consecutive states (the same
+ * memory rules, state for state); most run them 8 at a time in SIMD lanes, with this
+ * file's own sine and cosine (at most 2 ulp from the exact value for |x| <= 1024; a
+ * state with a larger or non-finite angle is computed by the single-state function):
+ * the single-state functions' numbers to rounding, whatever a state's position in the
+ * batch. For one state, call the single-state function. Units are SI.
  */
 #ifndef EOMGEN_PLANAR2R_H
 #define EOMGEN_PLANAR2R_H

@@ -9,6 +9,115 @@
 
 #include "planar3r.h"
 
+/* The batch entry points' lane loops: the compiler's vectoriser is asked to run the
+   iterations side by side (they are independent); a compiler without the pragma just
+   loops. */
+#if defined(__clang__)
+#define EOMGEN_LANE_LOOP _Pragma("clang loop vectorize(enable)")
+#elif defined(__GNUC__)
+#define EOMGEN_LANE_LOOP _Pragma("GCC ivdep")
+#else
+#define EOMGEN_LANE_LOOP
+#endif
+
+/* sin and cos in straight-line arithmetic, so that lane loops vectorise (a call to libm's
+   would not): x = k pi/2 + r with k the nearest integer to 2x/pi and r = x - k pi/2 in
+   three parts (Cody and Waite: the first two have 33 significant bits, so k times each is
+   exact for |k| < 2^20), then the Taylor series of sin and cos on |r| <= pi/4 (their
+   coefficients 1/n! rounded; truncation below 1e-19) and the quadrant k mod 4. At most
+   2 ulp from the exact value for |x| <= 1024 (tests/test_lanes.py measures it);
+   the lane loops hand larger arguments, infinities and NaN to the single-state function
+   and libm. The constants' additions and subtractions are written so that C's evaluation
+   order (no reassociation without -ffast-math) gives exactly these roundings. */
+#define EOMGEN_ROUND 6755399441055744.0   /* 1.5 * 2^52: (y + it) - it rounds y to an integer */
+#if defined(__GNUC__)
+/* inlined whatever the size of the caller: a call left in a lane loop stops it vectorising */
+#define EOMGEN_TRIG static inline __attribute__((always_inline)) double
+#else
+#define EOMGEN_TRIG static inline double
+#endif
+
+EOMGEN_TRIG eomgen_reduce(double x, double k)
+{
+    return ((x - k * 1.5707963267341256) - k * 6.077100506303966e-11) - k * 2.0222662487959506e-21;
+}
+
+EOMGEN_TRIG eomgen_sin_series(double r)
+{
+    const double z = r * r;
+    return r + r * z * (-0.16666666666666666 + z * (0.008333333333333333
+        + z * (-0.0001984126984126984 + z * (2.7557319223985893e-06
+        + z * (-2.505210838544172e-08 + z * (1.6059043836821613e-10
+        + z * (-7.647163731819816e-13 + z * 2.8114572543455206e-15)))))));
+}
+
+EOMGEN_TRIG eomgen_cos_series(double r)
+{
+    const double z = r * r;
+    return 1.0 - 0.5 * z + z * z * (0.041666666666666664 + z * (-0.001388888888888889
+        + z * (2.48015873015873e-05 + z * (-2.755731922398589e-07
+        + z * (2.08767569878681e-09 + z * (-1.1470745597729725e-11
+        + z * 4.779477332387385e-14))))));
+}
+
+/* k mod 4 as -2..2 (a double: float comparisons vectorise where int conversions may not) */
+EOMGEN_TRIG eomgen_quadrant(double k)
+{
+    return k - 4.0 * ((k * 0.25 + EOMGEN_ROUND) - EOMGEN_ROUND);
+}
+
+EOMGEN_TRIG eomgen_sin(double x)
+{
+    const double k = (x * 0.6366197723675814 + EOMGEN_ROUND) - EOMGEN_ROUND;
+    const double r = eomgen_reduce(x, k), q = eomgen_quadrant(k);
+    const double v = (q == 1.0 || q == -1.0) ? eomgen_cos_series(r) : eomgen_sin_series(r);
+    return (q == 2.0 || q == -2.0 || q == -1.0) ? -v : v;
+}
+
+EOMGEN_TRIG eomgen_cos(double x)
+{
+    const double k = (x * 0.6366197723675814 + EOMGEN_ROUND) - EOMGEN_ROUND;
+    const double r = eomgen_reduce(x, k), q = eomgen_quadrant(k);
+    const double v = (q == 1.0 || q == -1.0) ? eomgen_sin_series(r) : eomgen_cos_series(r);
+    return (q == 1.0 || q == 2.0 || q == -2.0) ? -v : v;
+}
+
+static int planar3r_forward_dynamics_ldl_(double *A, double *b)
+{
+    double m, tol;
+    int i, c;
+    (void)m;
+    /* A = LDL^T by Gaussian elimination without pivoting (stable for positive
+       definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|; NaN is not
+       singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers
+       below. */
+    tol = 0.0;
+    for (i = 0; i < 3; ++i) {   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */
+        const double d = fabs(A[i * 3 + i]);
+        if (d > tol || isnan(d)) tol = d;
+    }
+    tol *= 1e-12;
+    if (fabs(A[0]) <= tol) return -1;
+    A[0] = 1.0 / A[0];
+    m = A[3] * A[0]; A[4] -= m * A[1]; A[5] -= m * A[2]; A[3] = m;
+    m = A[6] * A[0]; A[7] -= m * A[1]; A[8] -= m * A[2]; A[6] = m;
+    if (fabs(A[4]) <= tol) return -1;
+    A[4] = 1.0 / A[4];
+    m = A[7] * A[4]; A[8] -= m * A[5]; A[7] = m;
+    if (fabs(A[8]) <= tol) return -1;
+    A[8] = 1.0 / A[8];
+    for (c = 0; c < 1; ++c) {
+        double x0 = b[0 + c], x1 = b[1 + c], x2 = b[2 + c];
+        x1 = x1 - A[3] * x0;
+        x2 = x2 - A[6] * x0 - A[7] * x1;
+        x2 = x2 * A[8];
+        x1 = (x1 - A[5] * x2) * A[4];
+        x0 = (x0 - A[1] * x1 - A[2] * x2) * A[0];
+        b[0 + c] = x0; b[1 + c] = x1; b[2 + c] = x2;
+    }
+    return 0;
+}
+
 void planar3r_fk(const double *q, double *out)
 {
     (void)q;
@@ -62,8 +171,74 @@ void planar3r_fk(const double *q, double *out)
 
 void planar3r_fk_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) planar3r_fk(q + i * 3, out + i * 16);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[3][8], out_lanes[16][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 3; ++j) q_lanes[j][k] = q[s * 3 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q1 = q_lanes[0][k];
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double s1 = eomgen_sin(q1);
+            const double c1 = eomgen_cos(q1);
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double t0_ = c1*c2;
+            const double t1_ = -s1*s2;
+            const double t2_ = t0_ + t1_;
+            const double R2_00_ = t2_;
+            const double R2_01_ = -c1*s2 - c2*s1;
+            const double t3_ = c1*s2;
+            const double t4_ = c2*s1;
+            const double R2_10_ = t3_ + t4_;
+            const double R2_11_ = t2_;
+            const double p2_0_ = c1 + t0_ + t1_;
+            const double p2_1_ = s1 + t3_ + t4_;
+            const double t5_ = R2_00_*c3;
+            const double t6_ = R2_01_*s3;
+            const double R3_00_ = t5_ + t6_;
+            const double R3_01_ = R2_01_*c3 - R2_00_*s3;
+            const double t7_ = R2_10_*c3;
+            const double t8_ = R2_11_*s3;
+            const double R3_10_ = t7_ + t8_;
+            const double R3_11_ = R2_11_*c3 - R2_10_*s3;
+            const double p3_0_ = p2_0_ + t5_ + t6_;
+            const double p3_1_ = p2_1_ + t7_ + t8_;
+            out_lanes[0][k] = R3_00_;
+            out_lanes[1][k] = R3_01_;
+            out_lanes[2][k] = 0;
+            out_lanes[3][k] = p3_0_;
+            out_lanes[4][k] = R3_10_;
+            out_lanes[5][k] = R3_11_;
+            out_lanes[6][k] = 0;
+            out_lanes[7][k] = p3_1_;
+            out_lanes[8][k] = 0;
+            out_lanes[9][k] = 0;
+            out_lanes[10][k] = 1;
+            out_lanes[11][k] = 0;
+            out_lanes[12][k] = 0;
+            out_lanes[13][k] = 0;
+            out_lanes[14][k] = 0;
+            out_lanes[15][k] = 1;
+            far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                planar3r_fk(q + (i + k) * 3, out + (i + k) * 16);
+                continue;
+            }
+            for (j = 0; j < 16; ++j) out[(i + k) * 16 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void planar3r_jacobian(const double *q, double *out)
@@ -113,8 +288,68 @@ void planar3r_jacobian(const double *q, double *out)
 
 void planar3r_jacobian_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) planar3r_jacobian(q + i * 3, out + i * 18);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[3][8], out_lanes[18][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 3; ++j) q_lanes[j][k] = q[s * 3 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q1 = q_lanes[0][k];
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double s1 = eomgen_sin(q1);
+            const double c1 = eomgen_cos(q1);
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double t0_ = c1*c2;
+            const double t1_ = -s1*s2;
+            const double t2_ = t0_ + t1_;
+            const double R2_00_ = t2_;
+            const double R2_01_ = -c1*s2 - c2*s1;
+            const double t3_ = c1*s2;
+            const double t4_ = c2*s1;
+            const double R2_10_ = t3_ + t4_;
+            const double R2_11_ = t2_;
+            const double p2_0_ = c1 + t0_ + t1_;
+            const double p2_1_ = s1 + t3_ + t4_;
+            const double p3_0_ = p2_0_ + R2_00_*c3 + R2_01_*s3;
+            const double p3_1_ = p2_1_ + R2_10_*c3 + R2_11_*s3;
+            out_lanes[0][k] = 0;
+            out_lanes[1][k] = 0;
+            out_lanes[2][k] = 0;
+            out_lanes[3][k] = 0;
+            out_lanes[4][k] = 0;
+            out_lanes[5][k] = 0;
+            out_lanes[6][k] = 1;
+            out_lanes[7][k] = 1;
+            out_lanes[8][k] = 1;
+            out_lanes[9][k] = -p3_1_;
+            out_lanes[10][k] = s1 - p3_1_;
+            out_lanes[11][k] = p2_1_ - p3_1_;
+            out_lanes[12][k] = p3_0_;
+            out_lanes[13][k] = p3_0_ - c1;
+            out_lanes[14][k] = p3_0_ - p2_0_;
+            out_lanes[15][k] = 0;
+            out_lanes[16][k] = 0;
+            out_lanes[17][k] = 0;
+            far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                planar3r_jacobian(q + (i + k) * 3, out + (i + k) * 18);
+                continue;
+            }
+            for (j = 0; j < 18; ++j) out[(i + k) * 18 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void planar3r_jacobian_dot(const double *q, const double *qd, double *out)
@@ -178,8 +413,82 @@ void planar3r_jacobian_dot(const double *q, const double *qd, double *out)
 
 void planar3r_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) planar3r_jacobian_dot(q + i * 3, qd + i * 3, out + i * 18);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[3][8], qd_lanes[3][8], out_lanes[18][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 3; ++j) q_lanes[j][k] = q[s * 3 + j];
+            for (j = 0; j < 3; ++j) qd_lanes[j][k] = qd[s * 3 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q1 = q_lanes[0][k];
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double s1 = eomgen_sin(q1);
+            const double c1 = eomgen_cos(q1);
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double t0_ = c1*c2 - s1*s2;
+            const double R2_00_ = t0_;
+            const double R2_01_ = -c1*s2 - c2*s1;
+            const double R2_10_ = c1*s2 + c2*s1;
+            const double R2_11_ = t0_;
+            const double t1_ = c1*qd1;
+            const double t2_ = c1*c2*qd1;
+            const double t3_ = c1*c2*qd2;
+            const double t4_ = -qd1*s1*s2;
+            const double t5_ = -qd2*s1*s2;
+            const double p2_1_t_ = t1_ + t2_ + t3_ + t4_ + t5_;
+            const double R2_10_t_ = t2_ + t3_ + t4_ + t5_;
+            const double t6_ = -c1*qd1*s2;
+            const double t7_ = -c1*qd2*s2;
+            const double t8_ = -c2*qd1*s1;
+            const double t9_ = -c2*qd2*s1;
+            const double t10_ = t6_ + t7_ + t8_ + t9_;
+            const double R2_11_t_ = t10_;
+            const double p3_1_t_ = p2_1_t_ + R2_10_t_*c3 + R2_11_t_*s3 + R2_11_*c3*qd3 - R2_10_*qd3*s3;
+            const double p2_0_t_ = -qd1*s1 + t6_ + t7_ + t8_ + t9_;
+            const double R2_00_t_ = t10_;
+            const double R2_01_t_ = qd1*s1*s2 + qd2*s1*s2 - c1*c2*qd1 - c1*c2*qd2;
+            const double p3_0_t_ = p2_0_t_ + R2_00_t_*c3 + R2_01_t_*s3 + R2_01_*c3*qd3 - R2_00_*qd3*s3;
+            out_lanes[0][k] = 0;
+            out_lanes[1][k] = 0;
+            out_lanes[2][k] = 0;
+            out_lanes[3][k] = 0;
+            out_lanes[4][k] = 0;
+            out_lanes[5][k] = 0;
+            out_lanes[6][k] = 0;
+            out_lanes[7][k] = 0;
+            out_lanes[8][k] = 0;
+            out_lanes[9][k] = -p3_1_t_;
+            out_lanes[10][k] = -p3_1_t_ + t1_;
+            out_lanes[11][k] = p2_1_t_ - p3_1_t_;
+            out_lanes[12][k] = p3_0_t_;
+            out_lanes[13][k] = p3_0_t_ + qd1*s1;
+            out_lanes[14][k] = p3_0_t_ - p2_0_t_;
+            out_lanes[15][k] = 0;
+            out_lanes[16][k] = 0;
+            out_lanes[17][k] = 0;
+            far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                planar3r_jacobian_dot(q + (i + k) * 3, qd + (i + k) * 3, out + (i + k) * 18);
+                continue;
+            }
+            for (j = 0; j < 18; ++j) out[(i + k) * 18 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void planar3r_M(const double *q, double *out)
@@ -213,8 +522,52 @@ void planar3r_M(const double *q, double *out)
 
 void planar3r_M_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) planar3r_M(q + i * 3, out + i * 9);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[3][8], out_lanes[9][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 3; ++j) q_lanes[j][k] = q[s * 3 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double hc2_0_ = 1.5 + 0.5*c3;
+            const double Ic2_22_ = 1.6666666666666665 + 1.0*c3;
+            const double t0_ = hc2_0_*c2;
+            const double t1_ = -0.5*s2*s3;
+            const double Rhc2_0_ = t0_ + t1_;
+            const double Ic1_22_ = 2.3333333333333335 + Ic2_22_ + 2*Rhc2_0_;
+            const double Sn2_1_2_ = Ic2_22_ + t0_ + t1_;
+            const double Sn3_2_2_ = 0.3333333333333333 + 0.5*c3;
+            const double Sn3_1_2_ = Sn3_2_2_ + 0.5*c2*c3 + t1_;
+            out_lanes[0][k] = Ic1_22_;
+            out_lanes[1][k] = Sn2_1_2_;
+            out_lanes[2][k] = Sn3_1_2_;
+            out_lanes[3][k] = Sn2_1_2_;
+            out_lanes[4][k] = Ic2_22_;
+            out_lanes[5][k] = Sn3_2_2_;
+            out_lanes[6][k] = Sn3_1_2_;
+            out_lanes[7][k] = Sn3_2_2_;
+            out_lanes[8][k] = 0.3333333333333333;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                planar3r_M(q + (i + k) * 3, out + (i + k) * 9);
+                continue;
+            }
+            for (j = 0; j < 9; ++j) out[(i + k) * 9 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void planar3r_Mdot(const double *q, const double *qd, double *out)
@@ -255,8 +608,59 @@ void planar3r_Mdot(const double *q, const double *qd, double *out)
 
 void planar3r_Mdot_batch(size_t count, const double *q, const double *qd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) planar3r_Mdot(q + i * 3, qd + i * 3, out + i * 9);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[3][8], qd_lanes[3][8], out_lanes[9][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 3; ++j) q_lanes[j][k] = q[s * 3 + j];
+            for (j = 0; j < 3; ++j) qd_lanes[j][k] = qd[s * 3 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double hc2_0_ = 1.5 + 0.5*c3;
+            const double Ic2_22_t_ = -1.0*qd3*s3;
+            const double t0_ = -0.5*qd3*s3;
+            const double hc2_0_t_ = t0_;
+            const double t1_ = hc2_0_t_*c2;
+            const double t2_ = -hc2_0_*qd2*s2;
+            const double t3_ = -0.5*c2*qd2*s3;
+            const double t4_ = -0.5*c3*qd3*s2;
+            const double Rhc2_0_t_ = t1_ + t2_ + t3_ + t4_;
+            const double Ic1_22_t_ = Ic2_22_t_ + 2*Rhc2_0_t_;
+            const double Sn2_1_2_t_ = Ic2_22_t_ + t1_ + t2_ + t3_ + t4_;
+            const double Sn3_2_2_t_ = t0_;
+            const double Sn3_1_2_t_ = Sn3_2_2_t_ + t3_ + 0.5*(-c2*qd3*s3 - c3*qd2*s2) + t4_;
+            out_lanes[0][k] = Ic1_22_t_;
+            out_lanes[1][k] = Sn2_1_2_t_;
+            out_lanes[2][k] = Sn3_1_2_t_;
+            out_lanes[3][k] = Sn2_1_2_t_;
+            out_lanes[4][k] = Ic2_22_t_;
+            out_lanes[5][k] = Sn3_2_2_t_;
+            out_lanes[6][k] = Sn3_1_2_t_;
+            out_lanes[7][k] = Sn3_2_2_t_;
+            out_lanes[8][k] = 0;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                planar3r_Mdot(q + (i + k) * 3, qd + (i + k) * 3, out + (i + k) * 9);
+                continue;
+            }
+            for (j = 0; j < 9; ++j) out[(i + k) * 9 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void planar3r_dTdq(const double *q, const double *qd, double *out)
@@ -337,8 +741,63 @@ void planar3r_gravity(const double *q, double *out)
 
 void planar3r_gravity_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) planar3r_gravity(q + i * 3, out + i * 3);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[3][8], out_lanes[3][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 3; ++j) q_lanes[j][k] = q[s * 3 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q1 = q_lanes[0][k];
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double s1 = eomgen_sin(q1);
+            const double c1 = eomgen_cos(q1);
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double R2_10_ = c1*s2 + c2*s1;
+            const double t0_ = c1*c2;
+            const double t1_ = -s1*s2;
+            const double t2_ = t0_ + t1_;
+            const double R2_11_ = t2_;
+            const double p2_1_q1_ = c1 + t0_ + t1_;
+            const double R2_10_q1_ = t2_;
+            const double t3_ = -c1*s2 - c2*s1;
+            const double R2_11_q1_ = t3_;
+            const double t4_ = R2_10_q1_*c3;
+            const double t5_ = R2_11_q1_*s3;
+            const double p3_1_q1_ = p2_1_q1_ + t4_ + t5_;
+            const double R3_10_q1_ = t4_ + t5_;
+            const double p2_1_q2_ = t2_;
+            const double R2_10_q2_ = t2_;
+            const double R2_11_q2_ = t3_;
+            const double t6_ = R2_10_q2_*c3;
+            const double t7_ = R2_11_q2_*s3;
+            const double p3_1_q2_ = p2_1_q2_ + t6_ + t7_;
+            const double R3_10_q2_ = t6_ + t7_;
+            const double t8_ = R2_11_*c3 - R2_10_*s3;
+            const double p3_1_q3_ = t8_;
+            const double R3_10_q3_ = t8_;
+            out_lanes[0][k] = 4.905*(c1 - R2_10_q1_ - R3_10_q1_) + 9.81*(p2_1_q1_ + p3_1_q1_);
+            out_lanes[1][k] = 9.81*(p2_1_q2_ + p3_1_q2_) + 4.905*(-R2_10_q2_ - R3_10_q2_);
+            out_lanes[2][k] = 9.81*p3_1_q3_ - 4.905*R3_10_q3_;
+            far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                planar3r_gravity(q + (i + k) * 3, out + (i + k) * 3);
+                continue;
+            }
+            for (j = 0; j < 3; ++j) out[(i + k) * 3 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void planar3r_coriolis(const double *q, const double *qd, double *out)
@@ -458,8 +917,47 @@ void planar3r_potential_energy(const double *q, double *out)
 
 void planar3r_potential_energy_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) planar3r_potential_energy(q + i * 3, out + i * 1);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[3][8], out_lanes[1][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 3; ++j) q_lanes[j][k] = q[s * 3 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q1 = q_lanes[0][k];
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double s1 = eomgen_sin(q1);
+            const double c1 = eomgen_cos(q1);
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double t0_ = c1*s2;
+            const double t1_ = c2*s1;
+            const double R2_10_ = t0_ + t1_;
+            const double R2_11_ = c1*c2 - s1*s2;
+            const double p2_1_ = s1 + t0_ + t1_;
+            const double t2_ = R2_10_*c3;
+            const double t3_ = R2_11_*s3;
+            const double R3_10_ = t2_ + t3_;
+            const double p3_1_ = p2_1_ + t2_ + t3_;
+            out_lanes[0][k] = 4.905*(s1 - R2_10_ - R3_10_) + 9.81*(p2_1_ + p3_1_);
+            far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                planar3r_potential_energy(q + (i + k) * 3, out + (i + k) * 1);
+                continue;
+            }
+            for (j = 0; j < 1; ++j) out[(i + k) * 1 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void planar3r_nonlinear_effects(const double *q, const double *qd, double *out)
@@ -505,8 +1003,64 @@ void planar3r_nonlinear_effects(const double *q, const double *qd, double *out)
 
 void planar3r_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) planar3r_nonlinear_effects(q + i * 3, qd + i * 3, out + i * 3);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[3][8], qd_lanes[3][8], out_lanes[3][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 3; ++j) q_lanes[j][k] = q[s * 3 + j];
+            for (j = 0; j < 3; ++j) qd_lanes[j][k] = qd[s * 3 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q1 = q_lanes[0][k];
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double s1 = eomgen_sin(q1);
+            const double c1 = eomgen_cos(q1);
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double wJ2_2_ = qd1 + qd2;
+            const double wJ3_2_ = wJ2_2_ + qd3;
+            const double h_U1_00_ = -qd1*qd1;
+            const double h_aA2_0_ = h_U1_00_ + 9.81*s1;
+            const double h_U2_00_ = -wJ2_2_*wJ2_2_;
+            const double h_vd2_0_ = h_aA2_0_*c2 + 9.81*c1*s2;
+            const double h_vd2_1_ = -h_aA2_0_*s2 + 9.81*c1*c2;
+            const double h_F2_0_ = h_vd2_0_ + 0.5*h_U2_00_;
+            const double h_aA3_0_ = h_U2_00_ + h_vd2_0_;
+            const double h_U3_00_ = -wJ3_2_*wJ3_2_;
+            const double h_vd3_0_ = h_aA3_0_*c3 + h_vd2_1_*s3;
+            const double h_vd3_1_ = h_vd2_1_*c3 - h_aA3_0_*s3;
+            const double h_F3_0_ = h_vd3_0_ + 0.5*h_U3_00_;
+            const double h_fp2_0_ = h_F3_0_*c3 - h_vd3_1_*s3;
+            const double h_fp2_1_ = h_F3_0_*s3 + h_vd3_1_*c3;
+            const double h_f2_0_ = h_F2_0_ + h_fp2_0_;
+            const double h_f2_1_ = h_fp2_1_ + h_vd2_1_;
+            const double h_n2_2_ = h_fp2_1_ + 0.5*(h_vd2_1_ + h_vd3_1_);
+            const double h_fp1_1_ = h_f2_0_*s2 + h_f2_1_*c2;
+            const double h_n1_2_ = h_fp1_1_ + h_n2_2_ + 4.905*c1;
+            out_lanes[0][k] = h_n1_2_;
+            out_lanes[1][k] = h_n2_2_;
+            out_lanes[2][k] = 0.5*h_vd3_1_;
+            far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                planar3r_nonlinear_effects(q + (i + k) * 3, qd + (i + k) * 3, out + (i + k) * 3);
+                continue;
+            }
+            for (j = 0; j < 3; ++j) out[(i + k) * 3 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void planar3r_dynamics(const double *q, const double *qd, double *M_, double *h_)
@@ -570,8 +1124,83 @@ void planar3r_dynamics(const double *q, const double *qd, double *M_, double *h_
 
 void planar3r_dynamics_batch(size_t count, const double *q, const double *qd, double *M_, double *h_)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) planar3r_dynamics(q + i * 3, qd + i * 3, M_ + i * 9, h_ + i * 3);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[3][8], qd_lanes[3][8], M__lanes[9][8], h__lanes[3][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 3; ++j) q_lanes[j][k] = q[s * 3 + j];
+            for (j = 0; j < 3; ++j) qd_lanes[j][k] = qd[s * 3 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q1 = q_lanes[0][k];
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double s1 = eomgen_sin(q1);
+            const double c1 = eomgen_cos(q1);
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double hc2_0_ = 1.5 + 0.5*c3;
+            const double Ic2_22_ = 1.6666666666666665 + 1.0*c3;
+            const double t0_ = hc2_0_*c2;
+            const double t1_ = -0.5*s2*s3;
+            const double Rhc2_0_ = t0_ + t1_;
+            const double Ic1_22_ = 2.3333333333333335 + Ic2_22_ + 2*Rhc2_0_;
+            const double Sn2_1_2_ = Ic2_22_ + t0_ + t1_;
+            const double Sn3_2_2_ = 0.3333333333333333 + 0.5*c3;
+            const double Sn3_1_2_ = Sn3_2_2_ + 0.5*c2*c3 + t1_;
+            const double wJ2_2_ = qd1 + qd2;
+            const double wJ3_2_ = wJ2_2_ + qd3;
+            const double h_U1_00_ = -qd1*qd1;
+            const double h_aA2_0_ = h_U1_00_ + 9.81*s1;
+            const double h_U2_00_ = -wJ2_2_*wJ2_2_;
+            const double h_vd2_0_ = h_aA2_0_*c2 + 9.81*c1*s2;
+            const double h_vd2_1_ = -h_aA2_0_*s2 + 9.81*c1*c2;
+            const double h_F2_0_ = h_vd2_0_ + 0.5*h_U2_00_;
+            const double h_aA3_0_ = h_U2_00_ + h_vd2_0_;
+            const double h_U3_00_ = -wJ3_2_*wJ3_2_;
+            const double h_vd3_0_ = h_aA3_0_*c3 + h_vd2_1_*s3;
+            const double h_vd3_1_ = h_vd2_1_*c3 - h_aA3_0_*s3;
+            const double h_F3_0_ = h_vd3_0_ + 0.5*h_U3_00_;
+            const double h_fp2_0_ = h_F3_0_*c3 - h_vd3_1_*s3;
+            const double h_fp2_1_ = h_F3_0_*s3 + h_vd3_1_*c3;
+            const double h_f2_0_ = h_F2_0_ + h_fp2_0_;
+            const double h_f2_1_ = h_fp2_1_ + h_vd2_1_;
+            const double h_n2_2_ = h_fp2_1_ + 0.5*(h_vd2_1_ + h_vd3_1_);
+            const double h_fp1_1_ = h_f2_0_*s2 + h_f2_1_*c2;
+            const double h_n1_2_ = h_fp1_1_ + h_n2_2_ + 4.905*c1;
+            M__lanes[0][k] = Ic1_22_;
+            M__lanes[1][k] = Sn2_1_2_;
+            M__lanes[2][k] = Sn3_1_2_;
+            M__lanes[3][k] = Sn2_1_2_;
+            M__lanes[4][k] = Ic2_22_;
+            M__lanes[5][k] = Sn3_2_2_;
+            M__lanes[6][k] = Sn3_1_2_;
+            M__lanes[7][k] = Sn3_2_2_;
+            M__lanes[8][k] = 0.3333333333333333;
+            h__lanes[0][k] = h_n1_2_;
+            h__lanes[1][k] = h_n2_2_;
+            h__lanes[2][k] = 0.5*h_vd3_1_;
+            far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                planar3r_dynamics(q + (i + k) * 3, qd + (i + k) * 3, M_ + (i + k) * 9, h_ + (i + k) * 3);
+                continue;
+            }
+            for (j = 0; j < 9; ++j) M_[(i + k) * 9 + j] = M__lanes[j][k];
+            for (j = 0; j < 3; ++j) h_[(i + k) * 3 + j] = h__lanes[j][k];
+        }
+    }
 }
 
 void planar3r_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out)
@@ -631,56 +1260,138 @@ void planar3r_inverse_dynamics(const double *q, const double *qd, const double *
 
 void planar3r_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) planar3r_inverse_dynamics(q + i * 3, qd + i * 3, qdd + i * 3, out + i * 3);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[3][8], qd_lanes[3][8], qdd_lanes[3][8], out_lanes[3][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 3; ++j) q_lanes[j][k] = q[s * 3 + j];
+            for (j = 0; j < 3; ++j) qd_lanes[j][k] = qd[s * 3 + j];
+            for (j = 0; j < 3; ++j) qdd_lanes[j][k] = qdd[s * 3 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q1 = q_lanes[0][k];
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double qdd1 = qdd_lanes[0][k];
+            const double qdd2 = qdd_lanes[1][k];
+            const double qdd3 = qdd_lanes[2][k];
+            const double s1 = eomgen_sin(q1);
+            const double c1 = eomgen_cos(q1);
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double wJ2_2_ = qd1 + qd2;
+            const double wJ3_2_ = wJ2_2_ + qd3;
+            const double id_U1_00_ = -qd1*qd1;
+            const double id_F1_1_ = 0.5*qdd1 + 9.81*c1;
+            const double id_N1_2_ = 0.5*id_F1_1_ + 0.08333333333333333*qdd1;
+            const double id_aA2_0_ = id_U1_00_ + 9.81*s1;
+            const double id_aA2_1_ = qdd1 + 9.81*c1;
+            const double id_wd2_2_ = qdd1 + qdd2;
+            const double id_U2_00_ = -wJ2_2_*wJ2_2_;
+            const double id_vd2_0_ = id_aA2_0_*c2 + id_aA2_1_*s2;
+            const double id_vd2_1_ = id_aA2_1_*c2 - id_aA2_0_*s2;
+            const double id_F2_0_ = id_vd2_0_ + 0.5*id_U2_00_;
+            const double id_F2_1_ = id_vd2_1_ + 0.5*id_wd2_2_;
+            const double id_N2_2_ = 0.5*id_F2_1_ + 0.08333333333333333*id_wd2_2_;
+            const double id_aA3_0_ = id_U2_00_ + id_vd2_0_;
+            const double id_aA3_1_ = id_vd2_1_ + id_wd2_2_;
+            const double id_wd3_2_ = id_wd2_2_ + qdd3;
+            const double id_U3_00_ = -wJ3_2_*wJ3_2_;
+            const double id_vd3_0_ = id_aA3_0_*c3 + id_aA3_1_*s3;
+            const double id_vd3_1_ = id_aA3_1_*c3 - id_aA3_0_*s3;
+            const double id_F3_0_ = id_vd3_0_ + 0.5*id_U3_00_;
+            const double id_F3_1_ = id_vd3_1_ + 0.5*id_wd3_2_;
+            const double id_N3_2_ = 0.5*id_F3_1_ + 0.08333333333333333*id_wd3_2_;
+            const double id_fp2_0_ = id_F3_0_*c3 - id_F3_1_*s3;
+            const double id_fp2_1_ = id_F3_0_*s3 + id_F3_1_*c3;
+            const double id_f2_0_ = id_F2_0_ + id_fp2_0_;
+            const double id_f2_1_ = id_F2_1_ + id_fp2_1_;
+            const double id_n2_2_ = id_N2_2_ + id_N3_2_ + id_fp2_1_;
+            const double id_fp1_1_ = id_f2_0_*s2 + id_f2_1_*c2;
+            const double id_n1_2_ = id_N1_2_ + id_fp1_1_ + id_n2_2_;
+            out_lanes[0][k] = id_n1_2_;
+            out_lanes[1][k] = id_n2_2_;
+            out_lanes[2][k] = id_N3_2_;
+            far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                planar3r_inverse_dynamics(q + (i + k) * 3, qd + (i + k) * 3, qdd + (i + k) * 3, out + (i + k) * 3);
+                continue;
+            }
+            for (j = 0; j < 3; ++j) out[(i + k) * 3 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 int planar3r_forward_dynamics(const double *q, const double *qd, const double *tau, double *out)
 {
-    double A[9], b[3], t[3], m, tol;
-    int i, c;
-    (void)t;
-    (void)m;
+    double A[9], b[3], t1[3];
+    int i;
     planar3r_M(q, A);
-    for (i = 0; i < 3; ++i) b[i] = tau[i];
-    planar3r_nonlinear_effects(q, qd, t);
-    for (i = 0; i < 3; ++i) b[i] -= t[i];
-    /* A = LDL^T by Gaussian elimination without pivoting (stable for positive
-       definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|; NaN is not
-       singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers
-       below. */
-    tol = 0.0;
-    for (i = 0; i < 3; ++i) {   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */
-        const double d = fabs(A[i * 3 + i]);
-        if (d > tol || isnan(d)) tol = d;
-    }
-    tol *= 1e-12;
-    if (fabs(A[0]) <= tol) return -1;
-    A[0] = 1.0 / A[0];
-    m = A[3] * A[0]; A[4] -= m * A[1]; A[5] -= m * A[2]; A[3] = m;
-    m = A[6] * A[0]; A[7] -= m * A[1]; A[8] -= m * A[2]; A[6] = m;
-    if (fabs(A[4]) <= tol) return -1;
-    A[4] = 1.0 / A[4];
-    m = A[7] * A[4]; A[8] -= m * A[5]; A[7] = m;
-    if (fabs(A[8]) <= tol) return -1;
-    A[8] = 1.0 / A[8];
-    for (c = 0; c < 1; ++c) {
-        double x0 = b[0 + c], x1 = b[1 + c], x2 = b[2 + c];
-        x1 = x1 - A[3] * x0;
-        x2 = x2 - A[6] * x0 - A[7] * x1;
-        x2 = x2 * A[8];
-        x1 = (x1 - A[5] * x2) * A[4];
-        x0 = (x0 - A[1] * x1 - A[2] * x2) * A[0];
-        b[0 + c] = x0; b[1 + c] = x1; b[2 + c] = x2;
-    }
+    planar3r_nonlinear_effects(q, qd, t1);
+    for (i = 0; i < 3; ++i) b[i] = tau[i] - t1[i];
+    if (planar3r_forward_dynamics_ldl_(A, b) != 0) return -1;
     for (i = 0; i < 3; ++i) out[i] = b[i];
     return 0;
 }
 
 int planar3r_forward_dynamics_batch(size_t count, const double *q, const double *qd, const double *tau, double *out)
 {
+    double A[72], t1[24], A_l[9][8], b_l[3][8], bad_l[8];
     size_t i;
-    int status = 0;
-    for (i = 0; i < count; ++i) if (planar3r_forward_dynamics(q + i * 3, qd + i * 3, tau + i * 3, out + i * 3) != 0) status = -1;
+    int j, k, m, s, status = 0;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        planar3r_M_batch((size_t)m, q + i * 3, A);
+        planar3r_nonlinear_effects_batch((size_t)m, q + i * 3, qd + i * 3, t1);
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = k < m ? k : 0;
+            for (j = 0; j < 9; ++j) A_l[j][k] = A[s * 9 + j];
+            for (j = 0; j < 3; ++j) b_l[j][k] = tau[(i + (size_t)s) * 3 + j] - t1[s * 3 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            double tol = 0.0, bad = 0.0, mul, d;
+            (void)mul;
+            d = fabs(A_l[0][k]); tol = (d > tol || d != d) ? d : tol;
+            d = fabs(A_l[4][k]); tol = (d > tol || d != d) ? d : tol;
+            d = fabs(A_l[8][k]); tol = (d > tol || d != d) ? d : tol;
+            tol *= 1e-12;
+            bad = (fabs(A_l[0][k]) <= tol) ? 1.0 : bad;
+            A_l[0][k] = 1.0 / A_l[0][k];
+            mul = A_l[3][k] * A_l[0][k]; A_l[4][k] -= mul * A_l[1][k]; A_l[5][k] -= mul * A_l[2][k]; A_l[3][k] = mul;
+            mul = A_l[6][k] * A_l[0][k]; A_l[7][k] -= mul * A_l[1][k]; A_l[8][k] -= mul * A_l[2][k]; A_l[6][k] = mul;
+            bad = (fabs(A_l[4][k]) <= tol) ? 1.0 : bad;
+            A_l[4][k] = 1.0 / A_l[4][k];
+            mul = A_l[7][k] * A_l[4][k]; A_l[8][k] -= mul * A_l[5][k]; A_l[7][k] = mul;
+            bad = (fabs(A_l[8][k]) <= tol) ? 1.0 : bad;
+            A_l[8][k] = 1.0 / A_l[8][k];
+            double x0 = b_l[0][k], x1 = b_l[1][k], x2 = b_l[2][k];
+            x1 = x1 - A_l[3][k] * x0;
+            x2 = x2 - A_l[6][k] * x0 - A_l[7][k] * x1;
+            x2 = x2 * A_l[8][k];
+            x1 = (x1 - A_l[5][k] * x2) * A_l[4][k];
+            x0 = (x0 - A_l[1][k] * x1 - A_l[2][k] * x2) * A_l[0][k];
+            b_l[0][k] = x0; b_l[1][k] = x1; b_l[2][k] = x2; bad_l[k] = bad;
+        }
+        for (k = 0; k < m; ++k) {
+            if (bad_l[k] != 0.0) {
+                status = -1;
+                continue;
+            }
+            for (j = 0; j < 3; ++j) out[(i + (size_t)k) * 3 + j] = b_l[j][k];
+        }
+    }
     return status;
 }

@@ -9,6 +9,139 @@
 
 #include "puma560.h"
 
+/* The batch entry points' lane loops: the compiler's vectoriser is asked to run the
+   iterations side by side (they are independent); a compiler without the pragma just
+   loops. */
+#if defined(__clang__)
+#define EOMGEN_LANE_LOOP _Pragma("clang loop vectorize(enable)")
+#elif defined(__GNUC__)
+#define EOMGEN_LANE_LOOP _Pragma("GCC ivdep")
+#else
+#define EOMGEN_LANE_LOOP
+#endif
+
+/* sin and cos in straight-line arithmetic, so that lane loops vectorise (a call to libm's
+   would not): x = k pi/2 + r with k the nearest integer to 2x/pi and r = x - k pi/2 in
+   three parts (Cody and Waite: the first two have 33 significant bits, so k times each is
+   exact for |k| < 2^20), then the Taylor series of sin and cos on |r| <= pi/4 (their
+   coefficients 1/n! rounded; truncation below 1e-19) and the quadrant k mod 4. At most
+   2 ulp from the exact value for |x| <= 1024 (tests/test_lanes.py measures it);
+   the lane loops hand larger arguments, infinities and NaN to the single-state function
+   and libm. The constants' additions and subtractions are written so that C's evaluation
+   order (no reassociation without -ffast-math) gives exactly these roundings. */
+#define EOMGEN_ROUND 6755399441055744.0   /* 1.5 * 2^52: (y + it) - it rounds y to an integer */
+#if defined(__GNUC__)
+/* inlined whatever the size of the caller: a call left in a lane loop stops it vectorising */
+#define EOMGEN_TRIG static inline __attribute__((always_inline)) double
+#else
+#define EOMGEN_TRIG static inline double
+#endif
+
+EOMGEN_TRIG eomgen_reduce(double x, double k)
+{
+    return ((x - k * 1.5707963267341256) - k * 6.077100506303966e-11) - k * 2.0222662487959506e-21;
+}
+
+EOMGEN_TRIG eomgen_sin_series(double r)
+{
+    const double z = r * r;
+    return r + r * z * (-0.16666666666666666 + z * (0.008333333333333333
+        + z * (-0.0001984126984126984 + z * (2.7557319223985893e-06
+        + z * (-2.505210838544172e-08 + z * (1.6059043836821613e-10
+        + z * (-7.647163731819816e-13 + z * 2.8114572543455206e-15)))))));
+}
+
+EOMGEN_TRIG eomgen_cos_series(double r)
+{
+    const double z = r * r;
+    return 1.0 - 0.5 * z + z * z * (0.041666666666666664 + z * (-0.001388888888888889
+        + z * (2.48015873015873e-05 + z * (-2.755731922398589e-07
+        + z * (2.08767569878681e-09 + z * (-1.1470745597729725e-11
+        + z * 4.779477332387385e-14))))));
+}
+
+/* k mod 4 as -2..2 (a double: float comparisons vectorise where int conversions may not) */
+EOMGEN_TRIG eomgen_quadrant(double k)
+{
+    return k - 4.0 * ((k * 0.25 + EOMGEN_ROUND) - EOMGEN_ROUND);
+}
+
+EOMGEN_TRIG eomgen_sin(double x)
+{
+    const double k = (x * 0.6366197723675814 + EOMGEN_ROUND) - EOMGEN_ROUND;
+    const double r = eomgen_reduce(x, k), q = eomgen_quadrant(k);
+    const double v = (q == 1.0 || q == -1.0) ? eomgen_cos_series(r) : eomgen_sin_series(r);
+    return (q == 2.0 || q == -2.0 || q == -1.0) ? -v : v;
+}
+
+EOMGEN_TRIG eomgen_cos(double x)
+{
+    const double k = (x * 0.6366197723675814 + EOMGEN_ROUND) - EOMGEN_ROUND;
+    const double r = eomgen_reduce(x, k), q = eomgen_quadrant(k);
+    const double v = (q == 1.0 || q == -1.0) ? eomgen_sin_series(r) : eomgen_cos_series(r);
+    return (q == 1.0 || q == 2.0 || q == -2.0) ? -v : v;
+}
+
+static int puma560_forward_dynamics_ldl_(double *A, double *b)
+{
+    double m, tol;
+    int i, c;
+    (void)m;
+    /* A = LDL^T by Gaussian elimination without pivoting (stable for positive
+       definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|; NaN is not
+       singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers
+       below. */
+    tol = 0.0;
+    for (i = 0; i < 6; ++i) {   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */
+        const double d = fabs(A[i * 6 + i]);
+        if (d > tol || isnan(d)) tol = d;
+    }
+    tol *= 1e-12;
+    if (fabs(A[0]) <= tol) return -1;
+    A[0] = 1.0 / A[0];
+    m = A[6] * A[0]; A[7] -= m * A[1]; A[8] -= m * A[2]; A[9] -= m * A[3]; A[10] -= m * A[4]; A[11] -= m * A[5]; A[6] = m;
+    m = A[12] * A[0]; A[13] -= m * A[1]; A[14] -= m * A[2]; A[15] -= m * A[3]; A[16] -= m * A[4]; A[17] -= m * A[5]; A[12] = m;
+    m = A[18] * A[0]; A[19] -= m * A[1]; A[20] -= m * A[2]; A[21] -= m * A[3]; A[22] -= m * A[4]; A[23] -= m * A[5]; A[18] = m;
+    m = A[24] * A[0]; A[25] -= m * A[1]; A[26] -= m * A[2]; A[27] -= m * A[3]; A[28] -= m * A[4]; A[29] -= m * A[5]; A[24] = m;
+    m = A[30] * A[0]; A[31] -= m * A[1]; A[32] -= m * A[2]; A[33] -= m * A[3]; A[34] -= m * A[4]; A[35] -= m * A[5]; A[30] = m;
+    if (fabs(A[7]) <= tol) return -1;
+    A[7] = 1.0 / A[7];
+    m = A[13] * A[7]; A[14] -= m * A[8]; A[15] -= m * A[9]; A[16] -= m * A[10]; A[17] -= m * A[11]; A[13] = m;
+    m = A[19] * A[7]; A[20] -= m * A[8]; A[21] -= m * A[9]; A[22] -= m * A[10]; A[23] -= m * A[11]; A[19] = m;
+    m = A[25] * A[7]; A[26] -= m * A[8]; A[27] -= m * A[9]; A[28] -= m * A[10]; A[29] -= m * A[11]; A[25] = m;
+    m = A[31] * A[7]; A[32] -= m * A[8]; A[33] -= m * A[9]; A[34] -= m * A[10]; A[35] -= m * A[11]; A[31] = m;
+    if (fabs(A[14]) <= tol) return -1;
+    A[14] = 1.0 / A[14];
+    m = A[20] * A[14]; A[21] -= m * A[15]; A[22] -= m * A[16]; A[23] -= m * A[17]; A[20] = m;
+    m = A[26] * A[14]; A[27] -= m * A[15]; A[28] -= m * A[16]; A[29] -= m * A[17]; A[26] = m;
+    m = A[32] * A[14]; A[33] -= m * A[15]; A[34] -= m * A[16]; A[35] -= m * A[17]; A[32] = m;
+    if (fabs(A[21]) <= tol) return -1;
+    A[21] = 1.0 / A[21];
+    m = A[27] * A[21]; A[28] -= m * A[22]; A[29] -= m * A[23]; A[27] = m;
+    m = A[33] * A[21]; A[34] -= m * A[22]; A[35] -= m * A[23]; A[33] = m;
+    if (fabs(A[28]) <= tol) return -1;
+    A[28] = 1.0 / A[28];
+    m = A[34] * A[28]; A[35] -= m * A[29]; A[34] = m;
+    if (fabs(A[35]) <= tol) return -1;
+    A[35] = 1.0 / A[35];
+    for (c = 0; c < 1; ++c) {
+        double x0 = b[0 + c], x1 = b[1 + c], x2 = b[2 + c], x3 = b[3 + c], x4 = b[4 + c], x5 = b[5 + c];
+        x1 = x1 - A[6] * x0;
+        x2 = x2 - A[12] * x0 - A[13] * x1;
+        x3 = x3 - A[18] * x0 - A[19] * x1 - A[20] * x2;
+        x4 = x4 - A[24] * x0 - A[25] * x1 - A[26] * x2 - A[27] * x3;
+        x5 = x5 - A[30] * x0 - A[31] * x1 - A[32] * x2 - A[33] * x3 - A[34] * x4;
+        x5 = x5 * A[35];
+        x4 = (x4 - A[29] * x5) * A[28];
+        x3 = (x3 - A[22] * x4 - A[23] * x5) * A[21];
+        x2 = (x2 - A[15] * x3 - A[16] * x4 - A[17] * x5) * A[14];
+        x1 = (x1 - A[8] * x2 - A[9] * x3 - A[10] * x4 - A[11] * x5) * A[7];
+        x0 = (x0 - A[1] * x1 - A[2] * x2 - A[3] * x3 - A[4] * x4 - A[5] * x5) * A[0];
+        b[0 + c] = x0; b[1 + c] = x1; b[2 + c] = x2; b[3 + c] = x3; b[4 + c] = x4; b[5 + c] = x5;
+    }
+    return 0;
+}
+
 void puma560_fk(const double *q, double *out)
 {
     (void)q;
@@ -87,8 +220,99 @@ void puma560_fk(const double *q, double *out)
 
 void puma560_fk_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) puma560_fk(q + i * 6, out + i * 16);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], out_lanes[16][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q1 = q_lanes[0][k];
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double s1 = eomgen_sin(q1);
+            const double c1 = eomgen_cos(q1);
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double R2_00_ = c1*c2;
+            const double R2_01_ = -c1*s2;
+            const double R2_10_ = c2*s1;
+            const double R2_11_ = -s1*s2;
+            const double p2_0_ = 0.4318*c1*c2;
+            const double p2_1_ = 0.4318*c2*s1;
+            const double p2_2_ = 0.672 + 0.4318*s2;
+            const double R3_00_ = R2_00_*c3 + R2_01_*s3;
+            const double R3_02_ = R2_01_*c3 - R2_00_*s3;
+            const double R3_10_ = R2_10_*c3 + R2_11_*s3;
+            const double R3_12_ = R2_11_*c3 - R2_10_*s3;
+            const double R3_20_ = c2*s3 + c3*s2;
+            const double R3_22_ = c2*c3 - s2*s3;
+            const double p3_0_ = p2_0_ + 0.15005*s1 + 0.0203*(R2_00_*c3 + R2_01_*s3);
+            const double p3_1_ = p2_1_ - 0.15005*c1 + 0.0203*(R2_10_*c3 + R2_11_*s3);
+            const double p3_2_ = p2_2_ + 0.0203*(c2*s3 + c3*s2);
+            const double R4_00_ = R3_00_*c4 - s1*s4;
+            const double R4_02_ = R3_00_*s4 + c4*s1;
+            const double R4_10_ = R3_10_*c4 + c1*s4;
+            const double R4_12_ = R3_10_*s4 - c1*c4;
+            const double R4_20_ = R3_20_*c4;
+            const double R4_22_ = R3_20_*s4;
+            const double p4_0_ = p3_0_ + 0.4318*R3_02_;
+            const double p4_1_ = p3_1_ + 0.4318*R3_12_;
+            const double p4_2_ = p3_2_ + 0.4318*R3_22_;
+            const double R5_00_ = R3_02_*s5 + R4_00_*c5;
+            const double R5_02_ = R3_02_*c5 - R4_00_*s5;
+            const double R5_10_ = R3_12_*s5 + R4_10_*c5;
+            const double R5_12_ = R3_12_*c5 - R4_10_*s5;
+            const double R5_20_ = R3_22_*s5 + R4_20_*c5;
+            const double R5_22_ = R3_22_*c5 - R4_20_*s5;
+            const double R6_00_ = R5_00_*c6 - R4_02_*s6;
+            const double R6_01_ = -R4_02_*c6 - R5_00_*s6;
+            const double R6_10_ = R5_10_*c6 - R4_12_*s6;
+            const double R6_11_ = -R4_12_*c6 - R5_10_*s6;
+            const double R6_20_ = R5_20_*c6 - R4_22_*s6;
+            const double R6_21_ = -R4_22_*c6 - R5_20_*s6;
+            out_lanes[0][k] = R6_00_;
+            out_lanes[1][k] = R6_01_;
+            out_lanes[2][k] = R5_02_;
+            out_lanes[3][k] = p4_0_;
+            out_lanes[4][k] = R6_10_;
+            out_lanes[5][k] = R6_11_;
+            out_lanes[6][k] = R5_12_;
+            out_lanes[7][k] = p4_1_;
+            out_lanes[8][k] = R6_20_;
+            out_lanes[9][k] = R6_21_;
+            out_lanes[10][k] = R5_22_;
+            out_lanes[11][k] = p4_2_;
+            out_lanes[12][k] = 0;
+            out_lanes[13][k] = 0;
+            out_lanes[14][k] = 0;
+            out_lanes[15][k] = 1;
+            far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                puma560_fk(q + (i + k) * 6, out + (i + k) * 16);
+                continue;
+            }
+            for (j = 0; j < 16; ++j) out[(i + k) * 16 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void puma560_jacobian(const double *q, double *out)
@@ -182,8 +406,112 @@ void puma560_jacobian(const double *q, double *out)
 
 void puma560_jacobian_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) puma560_jacobian(q + i * 6, out + i * 36);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], out_lanes[36][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q1 = q_lanes[0][k];
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double s1 = eomgen_sin(q1);
+            const double c1 = eomgen_cos(q1);
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double R2_00_ = c1*c2;
+            const double R2_01_ = -c1*s2;
+            const double R2_10_ = c2*s1;
+            const double R2_11_ = -s1*s2;
+            const double p2_0_ = 0.4318*c1*c2;
+            const double p2_1_ = 0.4318*c2*s1;
+            const double p2_2_ = 0.672 + 0.4318*s2;
+            const double R3_00_ = R2_00_*c3 + R2_01_*s3;
+            const double R3_02_ = R2_01_*c3 - R2_00_*s3;
+            const double R3_10_ = R2_10_*c3 + R2_11_*s3;
+            const double R3_12_ = R2_11_*c3 - R2_10_*s3;
+            const double R3_20_ = c2*s3 + c3*s2;
+            const double R3_22_ = c2*c3 - s2*s3;
+            const double p3_0_ = p2_0_ + 0.15005*s1 + 0.0203*(R2_00_*c3 + R2_01_*s3);
+            const double p3_1_ = p2_1_ - 0.15005*c1 + 0.0203*(R2_10_*c3 + R2_11_*s3);
+            const double p3_2_ = p2_2_ + 0.0203*(c2*s3 + c3*s2);
+            const double R4_00_ = R3_00_*c4 - s1*s4;
+            const double R4_02_ = R3_00_*s4 + c4*s1;
+            const double R4_10_ = R3_10_*c4 + c1*s4;
+            const double R4_12_ = R3_10_*s4 - c1*c4;
+            const double R4_20_ = R3_20_*c4;
+            const double R4_22_ = R3_20_*s4;
+            const double p4_0_ = p3_0_ + 0.4318*R3_02_;
+            const double p4_1_ = p3_1_ + 0.4318*R3_12_;
+            const double p4_2_ = p3_2_ + 0.4318*R3_22_;
+            const double R5_02_ = R3_02_*c5 - R4_00_*s5;
+            const double R5_12_ = R3_12_*c5 - R4_10_*s5;
+            const double R5_22_ = R3_22_*c5 - R4_20_*s5;
+            const double t0_ = -0.672 + p4_2_;
+            const double t1_ = p4_2_ - p2_2_;
+            const double t2_ = p4_2_ - p3_2_;
+            const double t3_ = p4_1_ - p3_1_;
+            const double t4_ = p4_0_ - p3_0_;
+            out_lanes[0][k] = 0;
+            out_lanes[1][k] = s1;
+            out_lanes[2][k] = s1;
+            out_lanes[3][k] = R3_02_;
+            out_lanes[4][k] = R4_02_;
+            out_lanes[5][k] = R5_02_;
+            out_lanes[6][k] = 0;
+            out_lanes[7][k] = -c1;
+            out_lanes[8][k] = -c1;
+            out_lanes[9][k] = R3_12_;
+            out_lanes[10][k] = R4_12_;
+            out_lanes[11][k] = R5_12_;
+            out_lanes[12][k] = 1;
+            out_lanes[13][k] = 0;
+            out_lanes[14][k] = 0;
+            out_lanes[15][k] = R3_22_;
+            out_lanes[16][k] = R4_22_;
+            out_lanes[17][k] = R5_22_;
+            out_lanes[18][k] = -p4_1_;
+            out_lanes[19][k] = -c1*t0_;
+            out_lanes[20][k] = -c1*t1_;
+            out_lanes[21][k] = R3_12_*t2_ - R3_22_*t3_;
+            out_lanes[22][k] = 0;
+            out_lanes[23][k] = 0;
+            out_lanes[24][k] = p4_0_;
+            out_lanes[25][k] = -s1*t0_;
+            out_lanes[26][k] = -s1*t1_;
+            out_lanes[27][k] = R3_22_*t4_ - R3_02_*t2_;
+            out_lanes[28][k] = 0;
+            out_lanes[29][k] = 0;
+            out_lanes[30][k] = 0;
+            out_lanes[31][k] = p4_0_*c1 + p4_1_*s1;
+            out_lanes[32][k] = c1*(p4_0_ - p2_0_) + s1*(p4_1_ - p2_1_);
+            out_lanes[33][k] = R3_02_*t3_ - R3_12_*t4_;
+            out_lanes[34][k] = 0;
+            out_lanes[35][k] = 0;
+            far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                puma560_jacobian(q + (i + k) * 6, out + (i + k) * 36);
+                continue;
+            }
+            for (j = 0; j < 36; ++j) out[(i + k) * 36 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void puma560_jacobian_dot(const double *q, const double *qd, double *out)
@@ -311,8 +639,146 @@ void puma560_jacobian_dot(const double *q, const double *qd, double *out)
 
 void puma560_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) puma560_jacobian_dot(q + i * 6, qd + i * 6, out + i * 36);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], qd_lanes[6][8], out_lanes[36][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+            for (j = 0; j < 6; ++j) qd_lanes[j][k] = qd[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q1 = q_lanes[0][k];
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double qd4 = qd_lanes[3][k];
+            const double qd5 = qd_lanes[4][k];
+            const double s1 = eomgen_sin(q1);
+            const double c1 = eomgen_cos(q1);
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double R2_00_ = c1*c2;
+            const double R2_01_ = -c1*s2;
+            const double R2_10_ = c2*s1;
+            const double R2_11_ = -s1*s2;
+            const double p2_0_ = 0.4318*c1*c2;
+            const double p2_1_ = 0.4318*c2*s1;
+            const double p2_2_ = 0.672 + 0.4318*s2;
+            const double R3_00_ = R2_00_*c3 + R2_01_*s3;
+            const double R3_02_ = R2_01_*c3 - R2_00_*s3;
+            const double R3_10_ = R2_10_*c3 + R2_11_*s3;
+            const double R3_12_ = R2_11_*c3 - R2_10_*s3;
+            const double R3_20_ = c2*s3 + c3*s2;
+            const double R3_22_ = c2*c3 - s2*s3;
+            const double p3_0_ = p2_0_ + 0.15005*s1 + 0.0203*(R2_00_*c3 + R2_01_*s3);
+            const double p3_1_ = p2_1_ - 0.15005*c1 + 0.0203*(R2_10_*c3 + R2_11_*s3);
+            const double p3_2_ = p2_2_ + 0.0203*(c2*s3 + c3*s2);
+            const double R4_00_ = R3_00_*c4 - s1*s4;
+            const double R4_10_ = R3_10_*c4 + c1*s4;
+            const double R4_20_ = R3_20_*c4;
+            const double p4_0_ = p3_0_ + 0.4318*R3_02_;
+            const double p4_1_ = p3_1_ + 0.4318*R3_12_;
+            const double p4_2_ = p3_2_ + 0.4318*R3_22_;
+            const double R3_22_t_ = -c2*qd2*s3 - c2*qd3*s3 - c3*qd2*s2 - c3*qd3*s2;
+            const double R3_20_t_ = c2*c3*qd2 + c2*c3*qd3 - qd2*s2*s3 - qd3*s2*s3;
+            const double R4_22_t_ = R3_20_t_*s4 + R3_20_*c4*qd4;
+            const double R4_20_t_ = R3_20_t_*c4 - R3_20_*qd4*s4;
+            const double R5_22_t_ = R3_22_t_*c5 - R4_20_t_*s5 - R3_22_*qd5*s5 - R4_20_*c5*qd5;
+            const double p2_1_t_ = 0.4318*(c1*c2*qd1 - qd2*s1*s2);
+            const double R2_10_t_ = c1*c2*qd1 - qd2*s1*s2;
+            const double R2_11_t_ = -c1*qd1*s2 - c2*qd2*s1;
+            const double p3_1_t_ = p2_1_t_ + 0.0203*(R2_10_t_*c3 + R2_11_t_*s3 + R2_11_*c3*qd3 - R2_10_*qd3*s3) + 0.15005*qd1*s1;
+            const double R3_12_t_ = R2_11_t_*c3 - R2_10_t_*s3 - R2_10_*c3*qd3 - R2_11_*qd3*s3;
+            const double p4_1_t_ = p3_1_t_ + 0.4318*R3_12_t_;
+            const double p2_2_t_ = 0.4318*c2*qd2;
+            const double p3_2_t_ = p2_2_t_ + 0.0203*(c2*c3*qd2 + c2*c3*qd3 - qd2*s2*s3 - qd3*s2*s3);
+            const double p4_2_t_ = p3_2_t_ + 0.4318*R3_22_t_;
+            const double p2_0_t_ = 0.4318*(-c1*qd2*s2 - c2*qd1*s1);
+            const double R2_00_t_ = -c1*qd2*s2 - c2*qd1*s1;
+            const double R2_01_t_ = qd1*s1*s2 - c1*c2*qd2;
+            const double p3_0_t_ = p2_0_t_ + 0.0203*(R2_00_t_*c3 + R2_01_t_*s3 + R2_01_*c3*qd3 - R2_00_*qd3*s3) + 0.15005*c1*qd1;
+            const double R3_02_t_ = R2_01_t_*c3 - R2_00_t_*s3 - R2_00_*c3*qd3 - R2_01_*qd3*s3;
+            const double p4_0_t_ = p3_0_t_ + 0.4318*R3_02_t_;
+            const double R3_00_t_ = R2_00_t_*c3 + R2_01_t_*s3 + R2_01_*c3*qd3 - R2_00_*qd3*s3;
+            const double R4_02_t_ = R3_00_t_*s4 + R3_00_*c4*qd4 + c1*c4*qd1 - qd4*s1*s4;
+            const double R4_00_t_ = R3_00_t_*c4 - R3_00_*qd4*s4 - c1*qd1*s4 - c4*qd4*s1;
+            const double R5_02_t_ = R3_02_t_*c5 - R4_00_t_*s5 - R3_02_*qd5*s5 - R4_00_*c5*qd5;
+            const double R3_10_t_ = R2_10_t_*c3 + R2_11_t_*s3 + R2_11_*c3*qd3 - R2_10_*qd3*s3;
+            const double R4_12_t_ = R3_10_t_*s4 + R3_10_*c4*qd4 + c1*qd4*s4 + c4*qd1*s1;
+            const double R4_10_t_ = R3_10_t_*c4 + c1*c4*qd4 - R3_10_*qd4*s4 - qd1*s1*s4;
+            const double R5_12_t_ = R3_12_t_*c5 - R4_10_t_*s5 - R3_12_*qd5*s5 - R4_10_*c5*qd5;
+            const double t0_ = c1*qd1;
+            const double t1_ = qd1*s1;
+            const double t2_ = -0.672 + p4_2_;
+            const double t3_ = p4_2_t_ - p2_2_t_;
+            const double t4_ = p4_2_ - p2_2_;
+            const double t5_ = p4_2_t_ - p3_2_t_;
+            const double t6_ = p4_2_ - p3_2_;
+            const double t7_ = p4_1_t_ - p3_1_t_;
+            const double t8_ = p4_1_ - p3_1_;
+            const double t9_ = p4_0_t_ - p3_0_t_;
+            const double t10_ = p4_0_ - p3_0_;
+            out_lanes[0][k] = 0;
+            out_lanes[1][k] = t0_;
+            out_lanes[2][k] = t0_;
+            out_lanes[3][k] = R3_02_t_;
+            out_lanes[4][k] = R4_02_t_;
+            out_lanes[5][k] = R5_02_t_;
+            out_lanes[6][k] = 0;
+            out_lanes[7][k] = t1_;
+            out_lanes[8][k] = t1_;
+            out_lanes[9][k] = R3_12_t_;
+            out_lanes[10][k] = R4_12_t_;
+            out_lanes[11][k] = R5_12_t_;
+            out_lanes[12][k] = 0;
+            out_lanes[13][k] = 0;
+            out_lanes[14][k] = 0;
+            out_lanes[15][k] = R3_22_t_;
+            out_lanes[16][k] = R4_22_t_;
+            out_lanes[17][k] = R5_22_t_;
+            out_lanes[18][k] = -p4_1_t_;
+            out_lanes[19][k] = -p4_2_t_*c1 + qd1*s1*t2_;
+            out_lanes[20][k] = -c1*t3_ + qd1*s1*t4_;
+            out_lanes[21][k] = R3_12_*t5_ + R3_12_t_*t6_ - R3_22_*t7_ - R3_22_t_*t8_;
+            out_lanes[22][k] = 0;
+            out_lanes[23][k] = 0;
+            out_lanes[24][k] = p4_0_t_;
+            out_lanes[25][k] = -p4_2_t_*s1 - c1*qd1*t2_;
+            out_lanes[26][k] = -s1*t3_ - c1*qd1*t4_;
+            out_lanes[27][k] = R3_22_*t9_ + R3_22_t_*t10_ - R3_02_*t5_ - R3_02_t_*t6_;
+            out_lanes[28][k] = 0;
+            out_lanes[29][k] = 0;
+            out_lanes[30][k] = 0;
+            out_lanes[31][k] = p4_0_t_*c1 + p4_1_t_*s1 + p4_1_*c1*qd1 - p4_0_*qd1*s1;
+            out_lanes[32][k] = c1*(p4_0_t_ - p2_0_t_) + s1*(p4_1_t_ - p2_1_t_) + c1*qd1*(p4_1_ - p2_1_) - qd1*s1*(p4_0_ - p2_0_);
+            out_lanes[33][k] = R3_02_*t7_ + R3_02_t_*t8_ - R3_12_*t9_ - R3_12_t_*t10_;
+            out_lanes[34][k] = 0;
+            out_lanes[35][k] = 0;
+            far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                puma560_jacobian_dot(q + (i + k) * 6, qd + (i + k) * 6, out + (i + k) * 36);
+                continue;
+            }
+            for (j = 0; j < 36; ++j) out[(i + k) * 36 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void puma560_M(const double *q, double *out)
@@ -458,8 +924,164 @@ void puma560_M(const double *q, double *out)
 
 void puma560_M_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) puma560_M(q + i * 6, out + i * 36);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], out_lanes[36][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double t0_ = 0.00024216*(c6*c6);
+            const double t1_ = 0.00024216*(s6*s6);
+            const double Ic5_00_ = 0.0003 + t0_ + t1_;
+            const double Ic5_22_ = 0.0004 + t0_ + t1_;
+            const double RIc5_00_ = Ic5_00_*c5;
+            const double RIc5_20_ = Ic5_00_*s5;
+            const double hc4_2_ = 0.015579999999999998 + 0.0028799999999999997*c5;
+            const double Ic4_00_ = 0.00209602 + 0.00033999999999999997*(s5*s5) + RIc5_00_*c5;
+            const double Ic4_02_ = RIc5_00_*s5 - 0.00033999999999999997*c5*s5;
+            const double Ic4_11_ = 0.00209602 + Ic5_22_;
+            const double Ic4_22_ = 0.0013 + 0.00033999999999999997*(c5*c5) + RIc5_20_*s5;
+            const double RIc4_00_ = Ic4_00_*c4;
+            const double RIc4_01_ = -Ic4_11_*s4;
+            const double t2_ = Ic4_02_*c4;
+            const double RIc4_02_ = t2_;
+            const double RIc4_20_ = -Ic4_00_*s4;
+            const double RIc4_21_ = -Ic4_11_*c4;
+            const double Rhc4_0_ = -0.0028799999999999997*c4*s5;
+            const double t3_ = 0.0028799999999999997*s4*s5;
+            const double Rhc4_2_ = t3_;
+            const double hc3_0_ = 0.025374999999999998 + Rhc4_0_;
+            const double hc3_1_ = 0.87575 + hc4_2_;
+            const double hc3_2_ = 0.06767999999999999 + Rhc4_2_;
+            const double Ic3_00_ = 0.3235383380000001 + 0.8636*hc4_2_ + RIc4_00_*c4 - RIc4_01_*s4;
+            const double Ic3_01_ = -0.010956925 + RIc4_02_ - 0.0203*hc4_2_ - 0.4318*Rhc4_0_;
+            const double Ic3_02_ = -0.0203*Rhc4_2_ - RIc4_00_*s4 - RIc4_01_*c4;
+            const double Ic3_11_ = 0.0139694005 + Ic4_22_ + 0.0406*Rhc4_0_;
+            const double t4_ = -Ic4_02_*s4;
+            const double Ic3_12_ = -0.0047376 - 0.4318*Rhc4_2_ + t4_;
+            const double Ic3_22_ = 0.34309916250000005 + 0.0406*Rhc4_0_ + 0.8636*hc4_2_ - RIc4_20_*s4 - RIc4_21_*c4;
+            const double RIc3_00_ = Ic3_00_*c3 - Ic3_01_*s3;
+            const double t5_ = Ic3_01_*c3;
+            const double RIc3_01_ = t5_ - Ic3_11_*s3;
+            const double t6_ = Ic3_02_*c3;
+            const double t7_ = -Ic3_12_*s3;
+            const double RIc3_02_ = t6_ + t7_;
+            const double RIc3_10_ = Ic3_00_*s3 + t5_;
+            const double RIc3_11_ = Ic3_01_*s3 + Ic3_11_*c3;
+            const double t8_ = Ic3_02_*s3;
+            const double t9_ = Ic3_12_*c3;
+            const double RIc3_12_ = t8_ + t9_;
+            const double Rhc3_0_ = hc3_0_*c3 - hc3_1_*s3;
+            const double Rhc3_1_ = hc3_0_*s3 + hc3_1_*c3;
+            const double Ic2_00_ = 1.167400915125 + 0.3001*hc3_2_ + RIc3_00_*c3 - RIc3_01_*s3;
+            const double Ic2_01_ = -0.0070992 - 0.4318*Rhc3_1_ + RIc3_00_*s3 + RIc3_01_*c3;
+            const double Ic2_02_ = -0.6611671195 + RIc3_02_ - 0.15005*Rhc3_0_ - 0.4318*hc3_2_;
+            const double Ic2_11_ = 2.769262117125 + 0.3001*hc3_2_ + 0.8636*Rhc3_0_ + RIc3_10_*s3 + RIc3_11_*c3;
+            const double Ic2_12_ = -0.023751 + RIc3_12_ - 0.15005*Rhc3_1_;
+            const double Ic2_22_ = 1.7481140020000001 + Ic3_22_ + 0.8636*Rhc3_0_;
+            const double RIc2_20_ = Ic2_00_*s2 + Ic2_01_*c2;
+            const double RIc2_21_ = Ic2_01_*s2 + Ic2_11_*c2;
+            const double Ic1_22_ = 0.35 + RIc2_20_*s2 + RIc2_21_*c2;
+            const double Sn2_1_2_ = Ic2_02_*s2 + Ic2_12_*c2;
+            const double Sn3_2_0_ = t6_ + t7_ + 0.15005*(hc3_1_*s3 - hc3_0_*c3);
+            const double Sn3_2_1_ = t8_ + t9_ + 0.15005*(-hc3_0_*s3 - hc3_1_*c3);
+            const double Sn3_2_2_ = Ic3_22_ + 0.4318*(hc3_0_*c3 - hc3_1_*s3);
+            const double Sn3_1_2_ = Sn3_2_0_*s2 + Sn3_2_1_*c2;
+            const double Sf4_3_0_ = t3_;
+            const double Sf4_3_2_ = 0.0028799999999999997*c4*s5;
+            const double Sn4_3_0_ = t2_ + 0.0012435839999999998*c4*s5;
+            const double Sn4_3_1_ = Ic4_22_ - 5.846399999999999e-05*c4*s5;
+            const double Sn4_3_2_ = t4_ - 0.0012435839999999998*s4*s5;
+            const double Sn4_2_0_ = Sn4_3_0_*c3 - Sn4_3_1_*s3 - 0.15005*Sf4_3_0_*s3;
+            const double Sn4_2_1_ = -0.4318*Sf4_3_2_ + Sn4_3_0_*s3 + Sn4_3_1_*c3 + 0.15005*Sf4_3_0_*c3;
+            const double Sn4_2_2_ = Sn4_3_2_ + 0.4318*Sf4_3_0_*s3;
+            const double Sn4_1_2_ = Sn4_2_0_*s2 + Sn4_2_1_*c2;
+            const double Sf5_3_0_ = -0.0028799999999999997*c4*c5;
+            const double Sf5_3_2_ = 0.0028799999999999997*c5*s4;
+            const double Sn5_3_0_ = Ic5_22_*s4 + 0.0012435839999999998*c5*s4;
+            const double Sn5_3_1_ = -5.846399999999999e-05*c5*s4;
+            const double Sn5_3_2_ = -5.846399999999999e-05*s5 + Ic5_22_*c4 + 0.0012435839999999998*c4*c5;
+            const double Sn5_2_0_ = Sn5_3_0_*c3 - Sn5_3_1_*s3 + 0.0004321439999999999*c3*s5 - 0.15005*Sf5_3_0_*s3;
+            const double Sn5_2_1_ = -0.4318*Sf5_3_2_ + Sn5_3_0_*s3 + Sn5_3_1_*c3 + 0.15005*Sf5_3_0_*c3 + 0.0004321439999999999*s3*s5;
+            const double Sn5_2_2_ = Sn5_3_2_ + 0.4318*Sf5_3_0_*s3 - 0.0012435839999999998*c3*s5;
+            const double Sn5_1_2_ = Sn5_2_0_*s2 + Sn5_2_1_*c2;
+            const double Sn6_3_0_ = -4e-05*c4*s5;
+            const double Sn6_3_2_ = 4e-05*s4*s5;
+            const double Sn6_2_0_ = Sn6_3_0_*c3 - 4e-05*c5*s3;
+            const double Sn6_2_1_ = Sn6_3_0_*s3 + 4e-05*c3*c5;
+            const double Sn6_1_2_ = Sn6_2_0_*s2 + Sn6_2_1_*c2;
+            const double M1_1_ = 0.784029968642 + Ic1_22_;
+            const double M2_2_ = 2.324814845 + Ic2_22_;
+            const double M3_3_ = 0.576873331938 + Ic3_22_;
+            const double M4_4_ = 0.19079062612368 + Ic4_22_;
+            const double M5_5_ = 0.17070629165700002 + Ic5_22_;
+            out_lanes[0][k] = M1_1_;
+            out_lanes[1][k] = Sn2_1_2_;
+            out_lanes[2][k] = Sn3_1_2_;
+            out_lanes[3][k] = Sn4_1_2_;
+            out_lanes[4][k] = Sn5_1_2_;
+            out_lanes[5][k] = Sn6_1_2_;
+            out_lanes[6][k] = Sn2_1_2_;
+            out_lanes[7][k] = M2_2_;
+            out_lanes[8][k] = Sn3_2_2_;
+            out_lanes[9][k] = Sn4_2_2_;
+            out_lanes[10][k] = Sn5_2_2_;
+            out_lanes[11][k] = Sn6_3_2_;
+            out_lanes[12][k] = Sn3_1_2_;
+            out_lanes[13][k] = Sn3_2_2_;
+            out_lanes[14][k] = M3_3_;
+            out_lanes[15][k] = Sn4_3_2_;
+            out_lanes[16][k] = Sn5_3_2_;
+            out_lanes[17][k] = Sn6_3_2_;
+            out_lanes[18][k] = Sn4_1_2_;
+            out_lanes[19][k] = Sn4_2_2_;
+            out_lanes[20][k] = Sn4_3_2_;
+            out_lanes[21][k] = M4_4_;
+            out_lanes[22][k] = 0;
+            out_lanes[23][k] = 4e-05*c5;
+            out_lanes[24][k] = Sn5_1_2_;
+            out_lanes[25][k] = Sn5_2_2_;
+            out_lanes[26][k] = Sn5_3_2_;
+            out_lanes[27][k] = 0;
+            out_lanes[28][k] = M5_5_;
+            out_lanes[29][k] = 0;
+            out_lanes[30][k] = Sn6_1_2_;
+            out_lanes[31][k] = Sn6_3_2_;
+            out_lanes[32][k] = Sn6_3_2_;
+            out_lanes[33][k] = 4e-05*c5;
+            out_lanes[34][k] = 0;
+            out_lanes[35][k] = 0.19410450566800005;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                puma560_M(q + (i + k) * 6, out + (i + k) * 36);
+                continue;
+            }
+            for (j = 0; j < 36; ++j) out[(i + k) * 36 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void puma560_Mdot(const double *q, const double *qd, double *out)
@@ -672,8 +1294,231 @@ void puma560_Mdot(const double *q, const double *qd, double *out)
 
 void puma560_Mdot_batch(size_t count, const double *q, const double *qd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) puma560_Mdot(q + i * 6, qd + i * 6, out + i * 36);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], qd_lanes[6][8], out_lanes[36][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+            for (j = 0; j < 6; ++j) qd_lanes[j][k] = qd[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double qd4 = qd_lanes[3][k];
+            const double qd5 = qd_lanes[4][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double t0_ = 0.00024216*(c6*c6);
+            const double t1_ = 0.00024216*(s6*s6);
+            const double Ic5_00_ = 0.0003 + t0_ + t1_;
+            const double Ic5_22_ = 0.0004 + t0_ + t1_;
+            const double RIc5_00_ = Ic5_00_*c5;
+            const double RIc5_20_ = Ic5_00_*s5;
+            const double hc4_2_ = 0.015579999999999998 + 0.0028799999999999997*c5;
+            const double t2_ = s5*s5;
+            const double Ic4_00_ = 0.00209602 + 0.00033999999999999997*t2_ + RIc5_00_*c5;
+            const double Ic4_02_ = RIc5_00_*s5 - 0.00033999999999999997*c5*s5;
+            const double Ic4_11_ = 0.00209602 + Ic5_22_;
+            const double t3_ = c5*c5;
+            const double Ic4_22_ = 0.0013 + 0.00033999999999999997*t3_ + RIc5_20_*s5;
+            const double RIc4_00_ = Ic4_00_*c4;
+            const double RIc4_01_ = -Ic4_11_*s4;
+            const double t4_ = Ic4_02_*c4;
+            const double RIc4_02_ = t4_;
+            const double RIc4_20_ = -Ic4_00_*s4;
+            const double RIc4_21_ = -Ic4_11_*c4;
+            const double Rhc4_0_ = -0.0028799999999999997*c4*s5;
+            const double t5_ = 0.0028799999999999997*s4*s5;
+            const double Rhc4_2_ = t5_;
+            const double hc3_0_ = 0.025374999999999998 + Rhc4_0_;
+            const double hc3_1_ = 0.87575 + hc4_2_;
+            const double hc3_2_ = 0.06767999999999999 + Rhc4_2_;
+            const double Ic3_00_ = 0.3235383380000001 + 0.8636*hc4_2_ + RIc4_00_*c4 - RIc4_01_*s4;
+            const double Ic3_01_ = -0.010956925 + RIc4_02_ - 0.0203*hc4_2_ - 0.4318*Rhc4_0_;
+            const double Ic3_02_ = -0.0203*Rhc4_2_ - RIc4_00_*s4 - RIc4_01_*c4;
+            const double Ic3_11_ = 0.0139694005 + Ic4_22_ + 0.0406*Rhc4_0_;
+            const double Ic3_12_ = -0.0047376 - 0.4318*Rhc4_2_ - Ic4_02_*s4;
+            const double RIc3_00_ = Ic3_00_*c3 - Ic3_01_*s3;
+            const double t6_ = Ic3_01_*c3;
+            const double RIc3_01_ = t6_ - Ic3_11_*s3;
+            const double t7_ = Ic3_02_*c3;
+            const double t8_ = -Ic3_12_*s3;
+            const double RIc3_02_ = t7_ + t8_;
+            const double RIc3_10_ = Ic3_00_*s3 + t6_;
+            const double RIc3_11_ = Ic3_01_*s3 + Ic3_11_*c3;
+            const double t9_ = Ic3_02_*s3;
+            const double t10_ = Ic3_12_*c3;
+            const double RIc3_12_ = t9_ + t10_;
+            const double Rhc3_0_ = hc3_0_*c3 - hc3_1_*s3;
+            const double Rhc3_1_ = hc3_0_*s3 + hc3_1_*c3;
+            const double Ic2_00_ = 1.167400915125 + 0.3001*hc3_2_ + RIc3_00_*c3 - RIc3_01_*s3;
+            const double Ic2_01_ = -0.0070992 - 0.4318*Rhc3_1_ + RIc3_00_*s3 + RIc3_01_*c3;
+            const double Ic2_02_ = -0.6611671195 + RIc3_02_ - 0.15005*Rhc3_0_ - 0.4318*hc3_2_;
+            const double Ic2_11_ = 2.769262117125 + 0.3001*hc3_2_ + 0.8636*Rhc3_0_ + RIc3_10_*s3 + RIc3_11_*c3;
+            const double Ic2_12_ = -0.023751 + RIc3_12_ - 0.15005*Rhc3_1_;
+            const double RIc2_20_ = Ic2_00_*s2 + Ic2_01_*c2;
+            const double RIc2_21_ = Ic2_01_*s2 + Ic2_11_*c2;
+            const double Sn3_2_0_ = t7_ + t8_ + 0.15005*(hc3_1_*s3 - hc3_0_*c3);
+            const double Sn3_2_1_ = t9_ + t10_ + 0.15005*(-hc3_0_*s3 - hc3_1_*c3);
+            const double Sf4_3_0_ = t5_;
+            const double Sf4_3_2_ = 0.0028799999999999997*c4*s5;
+            const double Sn4_3_0_ = t4_ + 0.0012435839999999998*c4*s5;
+            const double Sn4_3_1_ = Ic4_22_ - 5.846399999999999e-05*c4*s5;
+            const double Sn4_2_0_ = Sn4_3_0_*c3 - Sn4_3_1_*s3 - 0.15005*Sf4_3_0_*s3;
+            const double Sn4_2_1_ = -0.4318*Sf4_3_2_ + Sn4_3_0_*s3 + Sn4_3_1_*c3 + 0.15005*Sf4_3_0_*c3;
+            const double Sf5_3_0_ = -0.0028799999999999997*c4*c5;
+            const double Sf5_3_2_ = 0.0028799999999999997*c5*s4;
+            const double Sn5_3_0_ = Ic5_22_*s4 + 0.0012435839999999998*c5*s4;
+            const double Sn5_3_1_ = -5.846399999999999e-05*c5*s4;
+            const double Sn5_2_0_ = Sn5_3_0_*c3 - Sn5_3_1_*s3 + 0.0004321439999999999*c3*s5 - 0.15005*Sf5_3_0_*s3;
+            const double Sn5_2_1_ = -0.4318*Sf5_3_2_ + Sn5_3_0_*s3 + Sn5_3_1_*c3 + 0.15005*Sf5_3_0_*c3 + 0.0004321439999999999*s3*s5;
+            const double Sn6_3_0_ = -4e-05*c4*s5;
+            const double Sn6_2_0_ = Sn6_3_0_*c3 - 4e-05*c5*s3;
+            const double Sn6_2_1_ = Sn6_3_0_*s3 + 4e-05*c3*c5;
+            const double t11_ = 0.0028799999999999997*(c4*qd4*s5 + c5*qd5*s4);
+            const double Rhc4_2_t_ = t11_;
+            const double hc4_2_t_ = -0.0028799999999999997*qd5*s5;
+            const double RIc5_00_t_ = -Ic5_00_*qd5*s5;
+            const double Ic4_00_t_ = RIc5_00_t_*c5 - RIc5_00_*qd5*s5 + 0.0006799999999999999*c5*qd5*s5;
+            const double RIc4_00_t_ = Ic4_00_t_*c4 - Ic4_00_*qd4*s4;
+            const double RIc4_01_t_ = -Ic4_11_*c4*qd4;
+            const double Ic3_00_t_ = 0.8636*hc4_2_t_ + RIc4_00_t_*c4 - RIc4_01_t_*s4 - RIc4_00_*qd4*s4 - RIc4_01_*c4*qd4;
+            const double Ic4_02_t_ = RIc5_00_t_*s5 + 0.00033999999999999997*(qd5*t2_ - qd5*t3_) + RIc5_00_*c5*qd5;
+            const double t12_ = Ic4_02_t_*c4;
+            const double t13_ = -Ic4_02_*qd4*s4;
+            const double RIc4_02_t_ = t12_ + t13_;
+            const double Rhc4_0_t_ = 0.0028799999999999997*(qd4*s4*s5 - c4*c5*qd5);
+            const double Ic3_01_t_ = RIc4_02_t_ - 0.0203*hc4_2_t_ - 0.4318*Rhc4_0_t_;
+            const double RIc3_00_t_ = Ic3_00_t_*c3 - Ic3_01_t_*s3 - Ic3_00_*qd3*s3 - Ic3_01_*c3*qd3;
+            const double RIc5_20_t_ = Ic5_00_*c5*qd5;
+            const double Ic4_22_t_ = RIc5_20_t_*s5 + RIc5_20_*c5*qd5 - 0.0006799999999999999*c5*qd5*s5;
+            const double Ic3_11_t_ = Ic4_22_t_ + 0.0406*Rhc4_0_t_;
+            const double t14_ = Ic3_01_t_*c3;
+            const double t15_ = -Ic3_01_*qd3*s3;
+            const double RIc3_01_t_ = t14_ - Ic3_11_t_*s3 + t15_ - Ic3_11_*c3*qd3;
+            const double Ic2_00_t_ = 0.3001*Rhc4_2_t_ + RIc3_00_t_*c3 - RIc3_01_t_*s3 - RIc3_00_*qd3*s3 - RIc3_01_*c3*qd3;
+            const double Rhc3_1_t_ = Rhc4_0_t_*s3 + hc4_2_t_*c3 + hc3_0_*c3*qd3 - hc3_1_*qd3*s3;
+            const double Ic2_01_t_ = -0.4318*Rhc3_1_t_ + RIc3_00_t_*s3 + RIc3_01_t_*c3 + RIc3_00_*c3*qd3 - RIc3_01_*qd3*s3;
+            const double RIc2_20_t_ = Ic2_00_t_*s2 + Ic2_01_t_*c2 + Ic2_00_*c2*qd2 - Ic2_01_*qd2*s2;
+            const double Rhc3_0_t_ = Rhc4_0_t_*c3 - hc4_2_t_*s3 - hc3_0_*qd3*s3 - hc3_1_*c3*qd3;
+            const double RIc3_10_t_ = Ic3_00_t_*s3 + t14_ + Ic3_00_*c3*qd3 + t15_;
+            const double RIc3_11_t_ = Ic3_01_t_*s3 + Ic3_11_t_*c3 + Ic3_01_*c3*qd3 - Ic3_11_*qd3*s3;
+            const double Ic2_11_t_ = 0.3001*Rhc4_2_t_ + 0.8636*Rhc3_0_t_ + RIc3_10_t_*s3 + RIc3_11_t_*c3 + RIc3_10_*c3*qd3 - RIc3_11_*qd3*s3;
+            const double RIc2_21_t_ = Ic2_01_t_*s2 + Ic2_11_t_*c2 + Ic2_01_*c2*qd2 - Ic2_11_*qd2*s2;
+            const double Ic1_22_t_ = RIc2_20_t_*s2 + RIc2_21_t_*c2 + RIc2_20_*c2*qd2 - RIc2_21_*qd2*s2;
+            const double Ic3_02_t_ = -0.0203*Rhc4_2_t_ - RIc4_00_t_*s4 - RIc4_01_t_*c4 + RIc4_01_*qd4*s4 - RIc4_00_*c4*qd4;
+            const double t16_ = -Ic4_02_t_*s4;
+            const double t17_ = -Ic4_02_*c4*qd4;
+            const double Ic3_12_t_ = -0.4318*Rhc4_2_t_ + t16_ + t17_;
+            const double t18_ = Ic3_02_t_*c3;
+            const double t19_ = -Ic3_12_t_*s3;
+            const double t20_ = -Ic3_02_*qd3*s3;
+            const double t21_ = -Ic3_12_*c3*qd3;
+            const double RIc3_02_t_ = t18_ + t19_ + t20_ + t21_;
+            const double Ic2_02_t_ = RIc3_02_t_ - 0.15005*Rhc3_0_t_ - 0.4318*Rhc4_2_t_;
+            const double t22_ = Ic3_02_t_*s3;
+            const double t23_ = Ic3_12_t_*c3;
+            const double t24_ = Ic3_02_*c3*qd3;
+            const double t25_ = -Ic3_12_*qd3*s3;
+            const double RIc3_12_t_ = t22_ + t23_ + t24_ + t25_;
+            const double Ic2_12_t_ = RIc3_12_t_ - 0.15005*Rhc3_1_t_;
+            const double Sn2_1_2_t_ = Ic2_02_t_*s2 + Ic2_12_t_*c2 + Ic2_02_*c2*qd2 - Ic2_12_*qd2*s2;
+            const double Sn3_2_0_t_ = t18_ + t19_ + 0.15005*(hc4_2_t_*s3 - Rhc4_0_t_*c3 + hc3_0_*qd3*s3 + hc3_1_*c3*qd3) + t20_ + t21_;
+            const double Sn3_2_1_t_ = t22_ + t23_ + 0.15005*(-Rhc4_0_t_*s3 - hc4_2_t_*c3 + hc3_1_*qd3*s3 - hc3_0_*c3*qd3) + t24_ + t25_;
+            const double Sn3_1_2_t_ = Sn3_2_0_t_*s2 + Sn3_2_1_t_*c2 + Sn3_2_0_*c2*qd2 - Sn3_2_1_*qd2*s2;
+            const double Sn4_3_0_t_ = t12_ + t13_ + 0.0012435839999999998*(c4*c5*qd5 - qd4*s4*s5);
+            const double Sn4_3_1_t_ = Ic4_22_t_ + 5.846399999999999e-05*(qd4*s4*s5 - c4*c5*qd5);
+            const double Sf4_3_0_t_ = t11_;
+            const double Sn4_2_0_t_ = Sn4_3_0_t_*c3 - Sn4_3_1_t_*s3 + 0.15005*(-Sf4_3_0_t_*s3 - Sf4_3_0_*c3*qd3) - Sn4_3_0_*qd3*s3 - Sn4_3_1_*c3*qd3;
+            const double Sf4_3_2_t_ = 0.0028799999999999997*(c4*c5*qd5 - qd4*s4*s5);
+            const double Sn4_2_1_t_ = -0.4318*Sf4_3_2_t_ + Sn4_3_0_t_*s3 + Sn4_3_1_t_*c3 + 0.15005*(Sf4_3_0_t_*c3 - Sf4_3_0_*qd3*s3) + Sn4_3_0_*c3*qd3 - Sn4_3_1_*qd3*s3;
+            const double Sn4_1_2_t_ = Sn4_2_0_t_*s2 + Sn4_2_1_t_*c2 + Sn4_2_0_*c2*qd2 - Sn4_2_1_*qd2*s2;
+            const double Sn5_3_0_t_ = Ic5_22_*c4*qd4 + 0.0012435839999999998*(c4*c5*qd4 - qd5*s4*s5);
+            const double Sn5_3_1_t_ = 5.846399999999999e-05*(qd5*s4*s5 - c4*c5*qd4);
+            const double Sf5_3_0_t_ = 0.0028799999999999997*(c4*qd5*s5 + c5*qd4*s4);
+            const double Sn5_2_0_t_ = Sn5_3_0_t_*c3 - Sn5_3_1_t_*s3 + 0.15005*(-Sf5_3_0_t_*s3 - Sf5_3_0_*c3*qd3) - Sn5_3_0_*qd3*s3 - Sn5_3_1_*c3*qd3 + 0.0004321439999999999*(c3*c5*qd5 - qd3*s3*s5);
+            const double Sf5_3_2_t_ = 0.0028799999999999997*(c4*c5*qd4 - qd5*s4*s5);
+            const double Sn5_2_1_t_ = -0.4318*Sf5_3_2_t_ + Sn5_3_0_t_*s3 + Sn5_3_1_t_*c3 + 0.15005*(Sf5_3_0_t_*c3 - Sf5_3_0_*qd3*s3) + Sn5_3_0_*c3*qd3 - Sn5_3_1_*qd3*s3 + 0.0004321439999999999*(c3*qd3*s5 + c5*qd5*s3);
+            const double Sn5_1_2_t_ = Sn5_2_0_t_*s2 + Sn5_2_1_t_*c2 + Sn5_2_0_*c2*qd2 - Sn5_2_1_*qd2*s2;
+            const double Sn6_3_0_t_ = 4e-05*(qd4*s4*s5 - c4*c5*qd5);
+            const double Sn6_2_0_t_ = Sn6_3_0_t_*c3 - Sn6_3_0_*qd3*s3 + 4e-05*(qd5*s3*s5 - c3*c5*qd3);
+            const double Sn6_2_1_t_ = Sn6_3_0_t_*s3 + Sn6_3_0_*c3*qd3 + 4e-05*(-c3*qd5*s5 - c5*qd3*s3);
+            const double Sn6_1_2_t_ = Sn6_2_0_t_*s2 + Sn6_2_1_t_*c2 + Sn6_2_0_*c2*qd2 - Sn6_2_1_*qd2*s2;
+            const double RIc4_20_t_ = -Ic4_00_t_*s4 - Ic4_00_*c4*qd4;
+            const double RIc4_21_t_ = Ic4_11_*qd4*s4;
+            const double Ic3_22_t_ = 0.0406*Rhc4_0_t_ + 0.8636*hc4_2_t_ - RIc4_20_t_*s4 - RIc4_21_t_*c4 + RIc4_21_*qd4*s4 - RIc4_20_*c4*qd4;
+            const double Ic2_22_t_ = Ic3_22_t_ + 0.8636*Rhc3_0_t_;
+            const double Sn3_2_2_t_ = Ic3_22_t_ + 0.4318*(Rhc4_0_t_*c3 - hc4_2_t_*s3 - hc3_0_*qd3*s3 - hc3_1_*c3*qd3);
+            const double Sn4_3_2_t_ = t16_ + t17_ + 0.0012435839999999998*(-c4*qd4*s5 - c5*qd5*s4);
+            const double Sn4_2_2_t_ = Sn4_3_2_t_ + 0.4318*(Sf4_3_0_t_*s3 + Sf4_3_0_*c3*qd3);
+            const double Sn5_3_2_t_ = -5.846399999999999e-05*c5*qd5 - Ic5_22_*qd4*s4 + 0.0012435839999999998*(-c4*qd5*s5 - c5*qd4*s4);
+            const double Sn5_2_2_t_ = Sn5_3_2_t_ + 0.4318*(Sf5_3_0_t_*s3 + Sf5_3_0_*c3*qd3) + 0.0012435839999999998*(qd3*s3*s5 - c3*c5*qd5);
+            const double Sn6_3_2_t_ = 4e-05*(c4*qd4*s5 + c5*qd5*s4);
+            const double t26_ = -4e-05*qd5*s5;
+            out_lanes[0][k] = Ic1_22_t_;
+            out_lanes[1][k] = Sn2_1_2_t_;
+            out_lanes[2][k] = Sn3_1_2_t_;
+            out_lanes[3][k] = Sn4_1_2_t_;
+            out_lanes[4][k] = Sn5_1_2_t_;
+            out_lanes[5][k] = Sn6_1_2_t_;
+            out_lanes[6][k] = Sn2_1_2_t_;
+            out_lanes[7][k] = Ic2_22_t_;
+            out_lanes[8][k] = Sn3_2_2_t_;
+            out_lanes[9][k] = Sn4_2_2_t_;
+            out_lanes[10][k] = Sn5_2_2_t_;
+            out_lanes[11][k] = Sn6_3_2_t_;
+            out_lanes[12][k] = Sn3_1_2_t_;
+            out_lanes[13][k] = Sn3_2_2_t_;
+            out_lanes[14][k] = Ic3_22_t_;
+            out_lanes[15][k] = Sn4_3_2_t_;
+            out_lanes[16][k] = Sn5_3_2_t_;
+            out_lanes[17][k] = Sn6_3_2_t_;
+            out_lanes[18][k] = Sn4_1_2_t_;
+            out_lanes[19][k] = Sn4_2_2_t_;
+            out_lanes[20][k] = Sn4_3_2_t_;
+            out_lanes[21][k] = Ic4_22_t_;
+            out_lanes[22][k] = 0;
+            out_lanes[23][k] = t26_;
+            out_lanes[24][k] = Sn5_1_2_t_;
+            out_lanes[25][k] = Sn5_2_2_t_;
+            out_lanes[26][k] = Sn5_3_2_t_;
+            out_lanes[27][k] = 0;
+            out_lanes[28][k] = 0;
+            out_lanes[29][k] = 0;
+            out_lanes[30][k] = Sn6_1_2_t_;
+            out_lanes[31][k] = Sn6_3_2_t_;
+            out_lanes[32][k] = Sn6_3_2_t_;
+            out_lanes[33][k] = t26_;
+            out_lanes[34][k] = 0;
+            out_lanes[35][k] = 0;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                puma560_Mdot(q + (i + k) * 6, qd + (i + k) * 6, out + (i + k) * 36);
+                continue;
+            }
+            for (j = 0; j < 36; ++j) out[(i + k) * 36 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void puma560_dTdq(const double *q, const double *qd, double *out)
@@ -1037,8 +1882,68 @@ void puma560_gravity(const double *q, double *out)
 
 void puma560_gravity_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) puma560_gravity(q + i * 6, out + i * 6);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], out_lanes[6][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double R3_20_ = c2*s3 + c3*s2;
+            const double t0_ = c2*c3 - s2*s3;
+            const double R3_22_ = t0_;
+            const double R4_20_ = R3_20_*c4;
+            const double t1_ = 0.0203*c2*c3;
+            const double t2_ = -0.0203*s2*s3;
+            const double p3_2_q2_ = 0.4318*c2 + t1_ + t2_;
+            const double t3_ = -c2*s3 - c3*s2;
+            const double R3_22_q2_ = t3_;
+            const double p4_2_q2_ = p3_2_q2_ + 0.4318*R3_22_q2_;
+            const double R3_20_q2_ = t0_;
+            const double R4_20_q2_ = R3_20_q2_*c4;
+            const double R5_22_q2_ = R3_22_q2_*c5 - R4_20_q2_*s5;
+            const double p3_2_q3_ = t1_ + t2_;
+            const double R3_22_q3_ = t3_;
+            const double p4_2_q3_ = p3_2_q3_ + 0.4318*R3_22_q3_;
+            const double R3_20_q3_ = t0_;
+            const double R4_20_q3_ = R3_20_q3_*c4;
+            const double R5_22_q3_ = R3_22_q3_*c5 - R4_20_q3_*s5;
+            const double R4_20_q4_ = -R3_20_*s4;
+            const double R5_22_q4_ = -R4_20_q4_*s5;
+            const double R5_22_q5_ = -R3_22_*s5 - R4_20_*c5;
+            out_lanes[0][k] = 0;
+            out_lanes[1][k] = 11.607191999999998*c2 + 12.2625*p4_2_q2_ + 47.088*p3_2_q2_ + 3.4489998000000006*R3_22_q2_ + 0.028252799999999998*R5_22_q2_ - 1.024164*s2 - 0.9558863999999999*R3_20_q2_;
+            out_lanes[2][k] = 12.2625*p4_2_q3_ + 47.088*p3_2_q3_ + 3.4489998000000006*R3_22_q3_ + 0.028252799999999998*R5_22_q3_ - 0.9558863999999999*R3_20_q3_;
+            out_lanes[3][k] = 0.028252799999999998*R5_22_q4_;
+            out_lanes[4][k] = 0.028252799999999998*R5_22_q5_;
+            out_lanes[5][k] = 0;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                puma560_gravity(q + (i + k) * 6, out + (i + k) * 6);
+                continue;
+            }
+            for (j = 0; j < 6; ++j) out[(i + k) * 6 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void puma560_coriolis(const double *q, const double *qd, double *out)
@@ -1440,8 +2345,35 @@ void puma560_friction(const double *qd, double *out)
 
 void puma560_friction_batch(size_t count, const double *qd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) puma560_friction(qd + i * 6, out + i * 6);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double qd_lanes[6][8], out_lanes[6][8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) qd_lanes[j][k] = qd[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double qd4 = qd_lanes[3][k];
+            const double qd5 = qd_lanes[4][k];
+            const double qd6 = qd_lanes[5][k];
+            out_lanes[0][k] = 5.8018217679508*qd1 + ((qd1 > 0) ? (24.7313845) : (((qd1 < 0) ? (-27.2358285) : (0))));
+            out_lanes[1][k] = 9.496868641825001*qd2 + ((qd2 > 0) ? (13.58469) : (((qd2 < 0) ? (-7.654864999999999) : (0))));
+            out_lanes[2][k] = 3.9804259903721997*qd3 + ((qd3 > 0) ? (7.0892316) : (((qd3 < 0) ? (-5.639161499999999) : (0))));
+            out_lanes[3][k] = 0.41164522969715195*qd4 + ((qd4 > 0) ? (0.85160768) : (((qd4 < 0) ? (-1.28501516) : (0))));
+            out_lanes[4][k] = 0.42728302093540005*qd5 + ((qd5 > 0) ? (0.6660069799999999) : (((qd5 < 0) ? (-1.0428835) : (0))));
+            out_lanes[5][k] = 0.2158232532732*qd6 + ((qd6 > 0) ? (0.30367656000000004) : (((qd6 < 0) ? (-0.8052030000000001) : (0))));
+        }
+        for (k = 0; k < m; ++k) {
+            for (j = 0; j < 6; ++j) out[(i + k) * 6 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void puma560_kinetic_energy(const double *q, const double *qd, double *out)
@@ -1590,8 +2522,47 @@ void puma560_potential_energy(const double *q, double *out)
 
 void puma560_potential_energy_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) puma560_potential_energy(q + i * 6, out + i * 1);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], out_lanes[1][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double p2_2_ = 0.672 + 0.4318*s2;
+            const double R3_20_ = c2*s3 + c3*s2;
+            const double R3_22_ = c2*c3 - s2*s3;
+            const double p3_2_ = p2_2_ + 0.0203*(c2*s3 + c3*s2);
+            const double R4_20_ = R3_20_*c4;
+            const double p4_2_ = p3_2_ + 0.4318*R3_22_;
+            const double R5_22_ = R3_22_*c5 - R4_20_*s5;
+            out_lanes[0][k] = 12.2625*p4_2_ + 1.024164*c2 + 170.694*p2_2_ + 47.088*p3_2_ + 3.4489998000000006*R3_22_ + 0.028252799999999998*R5_22_ - 62.098477200000005*s2 - 0.9558863999999999*R3_20_;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                puma560_potential_energy(q + (i + k) * 6, out + (i + k) * 1);
+                continue;
+            }
+            for (j = 0; j < 1; ++j) out[(i + k) * 1 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void puma560_nonlinear_effects(const double *q, const double *qd, double *out)
@@ -1757,8 +2728,184 @@ void puma560_nonlinear_effects(const double *q, const double *qd, double *out)
 
 void puma560_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) puma560_nonlinear_effects(q + i * 6, qd + i * 6, out + i * 6);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], qd_lanes[6][8], out_lanes[6][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+            for (j = 0; j < 6; ++j) qd_lanes[j][k] = qd[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double qd4 = qd_lanes[3][k];
+            const double qd5 = qd_lanes[4][k];
+            const double qd6 = qd_lanes[5][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double wJ2_0_ = qd1*s2;
+            const double wJ2_1_ = c2*qd1;
+            const double wJ3_0_ = wJ2_0_*c3 + wJ2_1_*s3;
+            const double wJ3_1_ = wJ2_1_*c3 - wJ2_0_*s3;
+            const double wJ3_2_ = qd2 + qd3;
+            const double wJ4_0_ = wJ3_0_*c4 - wJ3_2_*s4;
+            const double wJ4_1_ = -wJ3_0_*s4 - wJ3_2_*c4;
+            const double wJ4_2_ = wJ3_1_ + qd4;
+            const double wJ5_0_ = wJ4_0_*c5 + wJ4_2_*s5;
+            const double wJ5_1_ = wJ4_2_*c5 - wJ4_0_*s5;
+            const double wJ5_2_ = qd5 - wJ4_1_;
+            const double wJ6_0_ = wJ5_0_*c6 - wJ5_2_*s6;
+            const double wJ6_1_ = -wJ5_0_*s6 - wJ5_2_*c6;
+            const double wJ6_2_ = wJ5_1_ + qd6;
+            const double t0_ = wJ2_1_*qd2;
+            const double h_wd2_0_ = t0_;
+            const double h_wd2_1_ = -wJ2_0_*qd2;
+            const double t1_ = -wJ2_1_*wJ2_1_;
+            const double t2_ = -qd2*qd2;
+            const double h_U2_00_ = t1_ + t2_;
+            const double t3_ = wJ2_0_*wJ2_1_;
+            const double h_U2_01_ = t3_;
+            const double t4_ = wJ2_0_*qd2;
+            const double h_U2_02_ = h_wd2_1_ + t4_;
+            const double h_U2_10_ = t3_;
+            const double t5_ = -wJ2_0_*wJ2_0_;
+            const double h_U2_11_ = t5_ + t2_;
+            const double h_U2_12_ = -h_wd2_0_ + t0_;
+            const double h_U2_20_ = -h_wd2_1_ + t4_;
+            const double h_U2_21_ = h_wd2_0_ + t0_;
+            const double h_U2_22_ = t5_ + t1_;
+            const double h_F2_0_ = 0.10439999999999999*h_U2_01_ + 3.9585*h_U2_02_ + 1.1832*h_U2_00_ + 170.694*s2;
+            const double h_F2_1_ = 0.10439999999999999*h_U2_11_ + 3.9585*h_U2_12_ + 1.1832*h_U2_10_ + 170.694*c2;
+            const double h_F2_2_ = 0.10439999999999999*h_U2_21_ + 3.9585*h_U2_22_ + 1.1832*h_U2_20_;
+            const double h_N2_0_ = 0.13*h_wd2_0_ + 0.006*h_F2_2_ - 0.2275*h_F2_1_ + 0.015000000000000013*wJ2_1_*qd2;
+            const double h_N2_1_ = 0.524*h_wd2_1_ + 0.2275*h_F2_0_ - 0.068*h_F2_2_ - 0.40900000000000003*wJ2_0_*qd2;
+            const double h_N2_2_ = 0.068*h_F2_1_ - 0.006*h_F2_0_ + 0.394*wJ2_0_*wJ2_1_;
+            const double h_aA3_0_ = 0.15005*h_U2_02_ + 9.81*s2 + 0.4318*h_U2_00_;
+            const double h_aA3_1_ = 0.15005*h_U2_12_ + 9.81*c2 + 0.4318*h_U2_10_;
+            const double h_aA3_2_ = 0.15005*h_U2_22_ + 0.4318*h_U2_20_;
+            const double h_wd3_0_ = h_wd2_0_*c3 + h_wd2_1_*s3 + wJ3_1_*qd3;
+            const double h_wd3_1_ = h_wd2_1_*c3 - h_wd2_0_*s3 - wJ3_0_*qd3;
+            const double t6_ = -wJ3_1_*wJ3_1_;
+            const double t7_ = -wJ3_2_*wJ3_2_;
+            const double h_U3_00_ = t6_ + t7_;
+            const double t8_ = wJ3_0_*wJ3_1_;
+            const double h_U3_01_ = t8_;
+            const double t9_ = wJ3_0_*wJ3_2_;
+            const double h_U3_02_ = h_wd3_1_ + t9_;
+            const double h_U3_10_ = t8_;
+            const double t10_ = -wJ3_0_*wJ3_0_;
+            const double h_U3_11_ = t10_ + t7_;
+            const double t11_ = wJ3_1_*wJ3_2_;
+            const double h_U3_12_ = -h_wd3_0_ + t11_;
+            const double h_U3_20_ = -h_wd3_1_ + t9_;
+            const double h_U3_21_ = h_wd3_0_ + t11_;
+            const double h_U3_22_ = t10_ + t6_;
+            const double h_vd3_0_ = h_aA3_0_*c3 + h_aA3_1_*s3;
+            const double h_vd3_1_ = h_aA3_1_*c3 - h_aA3_0_*s3;
+            const double h_F3_0_ = 0.06767999999999999*h_U3_02_ + 4.8*h_vd3_0_ + 0.336*h_U3_01_;
+            const double h_F3_1_ = 0.06767999999999999*h_U3_12_ + 4.8*h_vd3_1_ + 0.336*h_U3_11_;
+            const double h_F3_2_ = 0.06767999999999999*h_U3_22_ + 4.8*h_aA3_2_ + 0.336*h_U3_21_;
+            const double h_N3_0_ = 0.066*h_wd3_0_ + 0.07*h_F3_2_ - 0.0141*h_F3_1_ + 0.0735*wJ3_1_*wJ3_2_;
+            const double h_N3_1_ = 0.0125*h_wd3_1_ + 0.0141*h_F3_0_ - 0.01999999999999999*wJ3_0_*wJ3_2_;
+            const double h_N3_2_ = -0.07*h_F3_0_ - 0.053500000000000006*wJ3_0_*wJ3_1_;
+            const double h_aA4_0_ = h_vd3_0_ + 0.0203*h_U3_00_ + 0.4318*h_U3_01_;
+            const double h_aA4_1_ = h_vd3_1_ + 0.0203*h_U3_10_ + 0.4318*h_U3_11_;
+            const double h_aA4_2_ = h_aA3_2_ + 0.0203*h_U3_20_ + 0.4318*h_U3_21_;
+            const double h_wd4_0_ = h_wd3_0_*c4 + wJ4_1_*qd4;
+            const double h_wd4_1_ = -h_wd3_0_*s4 - wJ4_0_*qd4;
+            const double h_U4_02_ = h_wd4_1_ + wJ4_0_*wJ4_2_;
+            const double h_U4_12_ = -h_wd4_0_ + wJ4_1_*wJ4_2_;
+            const double h_U4_22_ = -wJ4_0_*wJ4_0_ - wJ4_1_*wJ4_1_;
+            const double h_vd4_0_ = h_aA4_0_*c4 - h_aA4_2_*s4;
+            const double h_vd4_1_ = -h_aA4_0_*s4 - h_aA4_2_*c4;
+            const double h_F4_0_ = 0.82*h_vd4_0_ + 0.015579999999999998*h_U4_02_;
+            const double h_F4_1_ = 0.82*h_vd4_1_ + 0.015579999999999998*h_U4_12_;
+            const double h_F4_2_ = 0.82*h_aA4_1_ + 0.015579999999999998*h_U4_22_;
+            const double h_N4_0_ = 0.0018*h_wd4_0_ - 0.019*h_F4_1_ - 0.0005*wJ4_1_*wJ4_2_;
+            const double h_N4_1_ = 0.0018*h_wd4_1_ + 0.019*h_F4_0_ + 0.0005*wJ4_0_*wJ4_2_;
+            const double h_wd5_0_ = h_wd3_1_*s5 + h_wd4_0_*c5 + wJ5_1_*qd5;
+            const double h_wd5_1_ = h_wd3_1_*c5 - h_wd4_0_*s5 - wJ5_0_*qd5;
+            const double h_vd5_0_ = h_aA4_1_*s5 + h_vd4_0_*c5;
+            const double h_vd5_1_ = h_aA4_1_*c5 - h_vd4_0_*s5;
+            const double h_N5_0_ = 0.0003*h_wd5_0_ + 0.00010000000000000005*wJ5_1_*wJ5_2_;
+            const double h_N5_1_ = 0.0003*h_wd5_1_ - 0.00010000000000000005*wJ5_0_*wJ5_2_;
+            const double h_wd6_0_ = h_wd4_1_*s6 + h_wd5_0_*c6 + wJ6_1_*qd6;
+            const double h_wd6_1_ = h_wd4_1_*c6 - h_wd5_0_*s6 - wJ6_0_*qd6;
+            const double h_U6_02_ = h_wd6_1_ + wJ6_0_*wJ6_2_;
+            const double h_U6_12_ = -h_wd6_0_ + wJ6_1_*wJ6_2_;
+            const double h_U6_22_ = -wJ6_0_*wJ6_0_ - wJ6_1_*wJ6_1_;
+            const double h_vd6_0_ = h_vd4_1_*s6 + h_vd5_0_*c6;
+            const double h_vd6_1_ = h_vd4_1_*c6 - h_vd5_0_*s6;
+            const double h_F6_0_ = 0.09*h_vd6_0_ + 0.0028799999999999997*h_U6_02_;
+            const double h_F6_1_ = 0.09*h_vd6_1_ + 0.0028799999999999997*h_U6_12_;
+            const double h_F6_2_ = 0.09*h_vd5_1_ + 0.0028799999999999997*h_U6_22_;
+            const double h_N6_0_ = 0.00015*h_wd6_0_ - 0.032*h_F6_1_ - 0.00010999999999999999*wJ6_1_*wJ6_2_;
+            const double h_N6_1_ = 0.032*h_F6_0_ + 0.00015*h_wd6_1_ + 0.00010999999999999999*wJ6_0_*wJ6_2_;
+            const double h_fp5_0_ = h_F6_0_*c6 - h_F6_1_*s6;
+            const double h_fp5_2_ = -h_F6_0_*s6 - h_F6_1_*c6;
+            const double h_f5_0_ = h_fp5_0_ + 0.34*h_vd5_0_;
+            const double h_f5_1_ = h_F6_2_ + 0.34*h_vd5_1_;
+            const double h_f5_2_ = h_fp5_2_ - 0.34*h_vd4_1_;
+            const double h_n5_0_ = h_N5_0_ + h_N6_0_*c6 - h_N6_1_*s6;
+            const double h_n5_1_ = h_N5_1_ + 4e-05*h_wd5_1_;
+            const double h_n5_2_ = -0.0004*h_wd4_1_ - h_N6_0_*s6 - h_N6_1_*c6;
+            const double h_fp4_0_ = h_f5_0_*c5 - h_f5_1_*s5;
+            const double h_fp4_2_ = h_f5_0_*s5 + h_f5_1_*c5;
+            const double h_f4_0_ = h_F4_0_ + h_fp4_0_;
+            const double h_f4_1_ = h_F4_1_ - h_f5_2_;
+            const double h_f4_2_ = h_F4_2_ + h_fp4_2_;
+            const double h_n4_0_ = h_N4_0_ + h_n5_0_*c5 - h_n5_1_*s5;
+            const double h_n4_1_ = h_N4_1_ - h_n5_2_;
+            const double h_n4_2_ = 0.0013*h_wd3_1_ + h_n5_0_*s5 + h_n5_1_*c5;
+            const double h_fp3_0_ = h_f4_0_*c4 - h_f4_1_*s4;
+            const double h_fp3_2_ = -h_f4_0_*s4 - h_f4_1_*c4;
+            const double h_f3_0_ = h_F3_0_ + h_fp3_0_;
+            const double h_f3_1_ = h_F3_1_ + h_f4_2_;
+            const double h_f3_2_ = h_F3_2_ + h_fp3_2_;
+            const double h_n3_0_ = h_N3_0_ + 0.4318*h_fp3_2_ + h_n4_0_*c4 - h_n4_1_*s4;
+            const double h_n3_1_ = h_N3_1_ + h_n4_2_ - 0.0203*h_fp3_2_;
+            const double h_n3_2_ = h_N3_2_ + 0.0203*h_f4_2_ - 0.4318*h_fp3_0_ - h_n4_0_*s4 - h_n4_1_*c4;
+            const double h_fp2_0_ = h_f3_0_*c3 - h_f3_1_*s3;
+            const double h_fp2_1_ = h_f3_0_*s3 + h_f3_1_*c3;
+            const double h_n2_0_ = h_N2_0_ - 0.15005*h_fp2_1_ + h_n3_0_*c3 - h_n3_1_*s3;
+            const double h_n2_1_ = h_N2_1_ + 0.15005*h_fp2_0_ - 0.4318*h_f3_2_ + h_n3_0_*s3 + h_n3_1_*c3;
+            const double h_n2_2_ = h_N2_2_ + h_n3_2_ + 0.4318*h_fp2_1_;
+            const double h_n1_2_ = h_n2_0_*s2 + h_n2_1_*c2;
+            out_lanes[0][k] = h_n1_2_ + 5.8018217679508*qd1 + ((qd1 > 0) ? (24.7313845) : (((qd1 < 0) ? (-27.2358285) : (0))));
+            out_lanes[1][k] = h_n2_2_ + 9.496868641825001*qd2 + ((qd2 > 0) ? (13.58469) : (((qd2 < 0) ? (-7.654864999999999) : (0))));
+            out_lanes[2][k] = h_n3_2_ + 3.9804259903721997*qd3 + ((qd3 > 0) ? (7.0892316) : (((qd3 < 0) ? (-5.639161499999999) : (0))));
+            out_lanes[3][k] = h_n4_2_ + 0.41164522969715195*qd4 + ((qd4 > 0) ? (0.85160768) : (((qd4 < 0) ? (-1.28501516) : (0))));
+            out_lanes[4][k] = h_n5_2_ + 0.42728302093540005*qd5 + ((qd5 > 0) ? (0.6660069799999999) : (((qd5 < 0) ? (-1.0428835) : (0))));
+            out_lanes[5][k] = 0.2158232532732*qd6 + 4e-05*h_wd5_1_ + ((qd6 > 0) ? (0.30367656000000004) : (((qd6 < 0) ? (-0.8052030000000001) : (0))));
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                puma560_nonlinear_effects(q + (i + k) * 6, qd + (i + k) * 6, out + (i + k) * 6);
+                continue;
+            }
+            for (j = 0; j < 6; ++j) out[(i + k) * 6 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void puma560_dynamics(const double *q, const double *qd, double *M_, double *h_)
@@ -2045,8 +3192,306 @@ void puma560_dynamics(const double *q, const double *qd, double *M_, double *h_)
 
 void puma560_dynamics_batch(size_t count, const double *q, const double *qd, double *M_, double *h_)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) puma560_dynamics(q + i * 6, qd + i * 6, M_ + i * 36, h_ + i * 6);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], qd_lanes[6][8], M__lanes[36][8], h__lanes[6][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+            for (j = 0; j < 6; ++j) qd_lanes[j][k] = qd[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double qd4 = qd_lanes[3][k];
+            const double qd5 = qd_lanes[4][k];
+            const double qd6 = qd_lanes[5][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double t0_ = 0.00024216*(c6*c6);
+            const double t1_ = 0.00024216*(s6*s6);
+            const double Ic5_00_ = 0.0003 + t0_ + t1_;
+            const double Ic5_22_ = 0.0004 + t0_ + t1_;
+            const double RIc5_00_ = Ic5_00_*c5;
+            const double RIc5_20_ = Ic5_00_*s5;
+            const double hc4_2_ = 0.015579999999999998 + 0.0028799999999999997*c5;
+            const double Ic4_00_ = 0.00209602 + 0.00033999999999999997*(s5*s5) + RIc5_00_*c5;
+            const double Ic4_02_ = RIc5_00_*s5 - 0.00033999999999999997*c5*s5;
+            const double Ic4_11_ = 0.00209602 + Ic5_22_;
+            const double Ic4_22_ = 0.0013 + 0.00033999999999999997*(c5*c5) + RIc5_20_*s5;
+            const double RIc4_00_ = Ic4_00_*c4;
+            const double RIc4_01_ = -Ic4_11_*s4;
+            const double t2_ = Ic4_02_*c4;
+            const double RIc4_02_ = t2_;
+            const double RIc4_20_ = -Ic4_00_*s4;
+            const double RIc4_21_ = -Ic4_11_*c4;
+            const double Rhc4_0_ = -0.0028799999999999997*c4*s5;
+            const double t3_ = 0.0028799999999999997*s4*s5;
+            const double Rhc4_2_ = t3_;
+            const double hc3_0_ = 0.025374999999999998 + Rhc4_0_;
+            const double hc3_1_ = 0.87575 + hc4_2_;
+            const double hc3_2_ = 0.06767999999999999 + Rhc4_2_;
+            const double Ic3_00_ = 0.3235383380000001 + 0.8636*hc4_2_ + RIc4_00_*c4 - RIc4_01_*s4;
+            const double Ic3_01_ = -0.010956925 + RIc4_02_ - 0.0203*hc4_2_ - 0.4318*Rhc4_0_;
+            const double Ic3_02_ = -0.0203*Rhc4_2_ - RIc4_00_*s4 - RIc4_01_*c4;
+            const double Ic3_11_ = 0.0139694005 + Ic4_22_ + 0.0406*Rhc4_0_;
+            const double t4_ = -Ic4_02_*s4;
+            const double Ic3_12_ = -0.0047376 - 0.4318*Rhc4_2_ + t4_;
+            const double Ic3_22_ = 0.34309916250000005 + 0.0406*Rhc4_0_ + 0.8636*hc4_2_ - RIc4_20_*s4 - RIc4_21_*c4;
+            const double RIc3_00_ = Ic3_00_*c3 - Ic3_01_*s3;
+            const double t5_ = Ic3_01_*c3;
+            const double RIc3_01_ = t5_ - Ic3_11_*s3;
+            const double t6_ = Ic3_02_*c3;
+            const double t7_ = -Ic3_12_*s3;
+            const double RIc3_02_ = t6_ + t7_;
+            const double RIc3_10_ = Ic3_00_*s3 + t5_;
+            const double RIc3_11_ = Ic3_01_*s3 + Ic3_11_*c3;
+            const double t8_ = Ic3_02_*s3;
+            const double t9_ = Ic3_12_*c3;
+            const double RIc3_12_ = t8_ + t9_;
+            const double Rhc3_0_ = hc3_0_*c3 - hc3_1_*s3;
+            const double Rhc3_1_ = hc3_0_*s3 + hc3_1_*c3;
+            const double Ic2_00_ = 1.167400915125 + 0.3001*hc3_2_ + RIc3_00_*c3 - RIc3_01_*s3;
+            const double Ic2_01_ = -0.0070992 - 0.4318*Rhc3_1_ + RIc3_00_*s3 + RIc3_01_*c3;
+            const double Ic2_02_ = -0.6611671195 + RIc3_02_ - 0.15005*Rhc3_0_ - 0.4318*hc3_2_;
+            const double Ic2_11_ = 2.769262117125 + 0.3001*hc3_2_ + 0.8636*Rhc3_0_ + RIc3_10_*s3 + RIc3_11_*c3;
+            const double Ic2_12_ = -0.023751 + RIc3_12_ - 0.15005*Rhc3_1_;
+            const double Ic2_22_ = 1.7481140020000001 + Ic3_22_ + 0.8636*Rhc3_0_;
+            const double RIc2_20_ = Ic2_00_*s2 + Ic2_01_*c2;
+            const double RIc2_21_ = Ic2_01_*s2 + Ic2_11_*c2;
+            const double Ic1_22_ = 0.35 + RIc2_20_*s2 + RIc2_21_*c2;
+            const double Sn2_1_2_ = Ic2_02_*s2 + Ic2_12_*c2;
+            const double Sn3_2_0_ = t6_ + t7_ + 0.15005*(hc3_1_*s3 - hc3_0_*c3);
+            const double Sn3_2_1_ = t8_ + t9_ + 0.15005*(-hc3_0_*s3 - hc3_1_*c3);
+            const double Sn3_2_2_ = Ic3_22_ + 0.4318*(hc3_0_*c3 - hc3_1_*s3);
+            const double Sn3_1_2_ = Sn3_2_0_*s2 + Sn3_2_1_*c2;
+            const double Sf4_3_0_ = t3_;
+            const double Sf4_3_2_ = 0.0028799999999999997*c4*s5;
+            const double Sn4_3_0_ = t2_ + 0.0012435839999999998*c4*s5;
+            const double Sn4_3_1_ = Ic4_22_ - 5.846399999999999e-05*c4*s5;
+            const double Sn4_3_2_ = t4_ - 0.0012435839999999998*s4*s5;
+            const double Sn4_2_0_ = Sn4_3_0_*c3 - Sn4_3_1_*s3 - 0.15005*Sf4_3_0_*s3;
+            const double Sn4_2_1_ = -0.4318*Sf4_3_2_ + Sn4_3_0_*s3 + Sn4_3_1_*c3 + 0.15005*Sf4_3_0_*c3;
+            const double Sn4_2_2_ = Sn4_3_2_ + 0.4318*Sf4_3_0_*s3;
+            const double Sn4_1_2_ = Sn4_2_0_*s2 + Sn4_2_1_*c2;
+            const double Sf5_3_0_ = -0.0028799999999999997*c4*c5;
+            const double Sf5_3_2_ = 0.0028799999999999997*c5*s4;
+            const double Sn5_3_0_ = Ic5_22_*s4 + 0.0012435839999999998*c5*s4;
+            const double Sn5_3_1_ = -5.846399999999999e-05*c5*s4;
+            const double Sn5_3_2_ = -5.846399999999999e-05*s5 + Ic5_22_*c4 + 0.0012435839999999998*c4*c5;
+            const double Sn5_2_0_ = Sn5_3_0_*c3 - Sn5_3_1_*s3 + 0.0004321439999999999*c3*s5 - 0.15005*Sf5_3_0_*s3;
+            const double Sn5_2_1_ = -0.4318*Sf5_3_2_ + Sn5_3_0_*s3 + Sn5_3_1_*c3 + 0.15005*Sf5_3_0_*c3 + 0.0004321439999999999*s3*s5;
+            const double Sn5_2_2_ = Sn5_3_2_ + 0.4318*Sf5_3_0_*s3 - 0.0012435839999999998*c3*s5;
+            const double Sn5_1_2_ = Sn5_2_0_*s2 + Sn5_2_1_*c2;
+            const double Sn6_3_0_ = -4e-05*c4*s5;
+            const double Sn6_3_2_ = 4e-05*s4*s5;
+            const double Sn6_2_0_ = Sn6_3_0_*c3 - 4e-05*c5*s3;
+            const double Sn6_2_1_ = Sn6_3_0_*s3 + 4e-05*c3*c5;
+            const double Sn6_1_2_ = Sn6_2_0_*s2 + Sn6_2_1_*c2;
+            const double M1_1_ = 0.784029968642 + Ic1_22_;
+            const double M2_2_ = 2.324814845 + Ic2_22_;
+            const double M3_3_ = 0.576873331938 + Ic3_22_;
+            const double M4_4_ = 0.19079062612368 + Ic4_22_;
+            const double M5_5_ = 0.17070629165700002 + Ic5_22_;
+            const double wJ2_0_ = qd1*s2;
+            const double wJ2_1_ = c2*qd1;
+            const double wJ3_0_ = wJ2_0_*c3 + wJ2_1_*s3;
+            const double wJ3_1_ = wJ2_1_*c3 - wJ2_0_*s3;
+            const double wJ3_2_ = qd2 + qd3;
+            const double wJ4_0_ = wJ3_0_*c4 - wJ3_2_*s4;
+            const double wJ4_1_ = -wJ3_0_*s4 - wJ3_2_*c4;
+            const double wJ4_2_ = wJ3_1_ + qd4;
+            const double wJ5_0_ = wJ4_0_*c5 + wJ4_2_*s5;
+            const double wJ5_1_ = wJ4_2_*c5 - wJ4_0_*s5;
+            const double wJ5_2_ = qd5 - wJ4_1_;
+            const double wJ6_0_ = wJ5_0_*c6 - wJ5_2_*s6;
+            const double wJ6_1_ = -wJ5_0_*s6 - wJ5_2_*c6;
+            const double wJ6_2_ = wJ5_1_ + qd6;
+            const double t10_ = wJ2_1_*qd2;
+            const double h_wd2_0_ = t10_;
+            const double h_wd2_1_ = -wJ2_0_*qd2;
+            const double t11_ = -wJ2_1_*wJ2_1_;
+            const double t12_ = -qd2*qd2;
+            const double h_U2_00_ = t11_ + t12_;
+            const double t13_ = wJ2_0_*wJ2_1_;
+            const double h_U2_01_ = t13_;
+            const double t14_ = wJ2_0_*qd2;
+            const double h_U2_02_ = h_wd2_1_ + t14_;
+            const double h_U2_10_ = t13_;
+            const double t15_ = -wJ2_0_*wJ2_0_;
+            const double h_U2_11_ = t15_ + t12_;
+            const double h_U2_12_ = -h_wd2_0_ + t10_;
+            const double h_U2_20_ = -h_wd2_1_ + t14_;
+            const double h_U2_21_ = h_wd2_0_ + t10_;
+            const double h_U2_22_ = t15_ + t11_;
+            const double h_F2_0_ = 0.10439999999999999*h_U2_01_ + 3.9585*h_U2_02_ + 1.1832*h_U2_00_ + 170.694*s2;
+            const double h_F2_1_ = 0.10439999999999999*h_U2_11_ + 3.9585*h_U2_12_ + 1.1832*h_U2_10_ + 170.694*c2;
+            const double h_F2_2_ = 0.10439999999999999*h_U2_21_ + 3.9585*h_U2_22_ + 1.1832*h_U2_20_;
+            const double h_N2_0_ = 0.13*h_wd2_0_ + 0.006*h_F2_2_ - 0.2275*h_F2_1_ + 0.015000000000000013*wJ2_1_*qd2;
+            const double h_N2_1_ = 0.524*h_wd2_1_ + 0.2275*h_F2_0_ - 0.068*h_F2_2_ - 0.40900000000000003*wJ2_0_*qd2;
+            const double h_N2_2_ = 0.068*h_F2_1_ - 0.006*h_F2_0_ + 0.394*wJ2_0_*wJ2_1_;
+            const double h_aA3_0_ = 0.15005*h_U2_02_ + 9.81*s2 + 0.4318*h_U2_00_;
+            const double h_aA3_1_ = 0.15005*h_U2_12_ + 9.81*c2 + 0.4318*h_U2_10_;
+            const double h_aA3_2_ = 0.15005*h_U2_22_ + 0.4318*h_U2_20_;
+            const double h_wd3_0_ = h_wd2_0_*c3 + h_wd2_1_*s3 + wJ3_1_*qd3;
+            const double h_wd3_1_ = h_wd2_1_*c3 - h_wd2_0_*s3 - wJ3_0_*qd3;
+            const double t16_ = -wJ3_1_*wJ3_1_;
+            const double t17_ = -wJ3_2_*wJ3_2_;
+            const double h_U3_00_ = t16_ + t17_;
+            const double t18_ = wJ3_0_*wJ3_1_;
+            const double h_U3_01_ = t18_;
+            const double t19_ = wJ3_0_*wJ3_2_;
+            const double h_U3_02_ = h_wd3_1_ + t19_;
+            const double h_U3_10_ = t18_;
+            const double t20_ = -wJ3_0_*wJ3_0_;
+            const double h_U3_11_ = t20_ + t17_;
+            const double t21_ = wJ3_1_*wJ3_2_;
+            const double h_U3_12_ = -h_wd3_0_ + t21_;
+            const double h_U3_20_ = -h_wd3_1_ + t19_;
+            const double h_U3_21_ = h_wd3_0_ + t21_;
+            const double h_U3_22_ = t20_ + t16_;
+            const double h_vd3_0_ = h_aA3_0_*c3 + h_aA3_1_*s3;
+            const double h_vd3_1_ = h_aA3_1_*c3 - h_aA3_0_*s3;
+            const double h_F3_0_ = 0.06767999999999999*h_U3_02_ + 4.8*h_vd3_0_ + 0.336*h_U3_01_;
+            const double h_F3_1_ = 0.06767999999999999*h_U3_12_ + 4.8*h_vd3_1_ + 0.336*h_U3_11_;
+            const double h_F3_2_ = 0.06767999999999999*h_U3_22_ + 4.8*h_aA3_2_ + 0.336*h_U3_21_;
+            const double h_N3_0_ = 0.066*h_wd3_0_ + 0.07*h_F3_2_ - 0.0141*h_F3_1_ + 0.0735*wJ3_1_*wJ3_2_;
+            const double h_N3_1_ = 0.0125*h_wd3_1_ + 0.0141*h_F3_0_ - 0.01999999999999999*wJ3_0_*wJ3_2_;
+            const double h_N3_2_ = -0.07*h_F3_0_ - 0.053500000000000006*wJ3_0_*wJ3_1_;
+            const double h_aA4_0_ = h_vd3_0_ + 0.0203*h_U3_00_ + 0.4318*h_U3_01_;
+            const double h_aA4_1_ = h_vd3_1_ + 0.0203*h_U3_10_ + 0.4318*h_U3_11_;
+            const double h_aA4_2_ = h_aA3_2_ + 0.0203*h_U3_20_ + 0.4318*h_U3_21_;
+            const double h_wd4_0_ = h_wd3_0_*c4 + wJ4_1_*qd4;
+            const double h_wd4_1_ = -h_wd3_0_*s4 - wJ4_0_*qd4;
+            const double h_U4_02_ = h_wd4_1_ + wJ4_0_*wJ4_2_;
+            const double h_U4_12_ = -h_wd4_0_ + wJ4_1_*wJ4_2_;
+            const double h_U4_22_ = -wJ4_0_*wJ4_0_ - wJ4_1_*wJ4_1_;
+            const double h_vd4_0_ = h_aA4_0_*c4 - h_aA4_2_*s4;
+            const double h_vd4_1_ = -h_aA4_0_*s4 - h_aA4_2_*c4;
+            const double h_F4_0_ = 0.82*h_vd4_0_ + 0.015579999999999998*h_U4_02_;
+            const double h_F4_1_ = 0.82*h_vd4_1_ + 0.015579999999999998*h_U4_12_;
+            const double h_F4_2_ = 0.82*h_aA4_1_ + 0.015579999999999998*h_U4_22_;
+            const double h_N4_0_ = 0.0018*h_wd4_0_ - 0.019*h_F4_1_ - 0.0005*wJ4_1_*wJ4_2_;
+            const double h_N4_1_ = 0.0018*h_wd4_1_ + 0.019*h_F4_0_ + 0.0005*wJ4_0_*wJ4_2_;
+            const double h_wd5_0_ = h_wd3_1_*s5 + h_wd4_0_*c5 + wJ5_1_*qd5;
+            const double h_wd5_1_ = h_wd3_1_*c5 - h_wd4_0_*s5 - wJ5_0_*qd5;
+            const double h_vd5_0_ = h_aA4_1_*s5 + h_vd4_0_*c5;
+            const double h_vd5_1_ = h_aA4_1_*c5 - h_vd4_0_*s5;
+            const double h_N5_0_ = 0.0003*h_wd5_0_ + 0.00010000000000000005*wJ5_1_*wJ5_2_;
+            const double h_N5_1_ = 0.0003*h_wd5_1_ - 0.00010000000000000005*wJ5_0_*wJ5_2_;
+            const double h_wd6_0_ = h_wd4_1_*s6 + h_wd5_0_*c6 + wJ6_1_*qd6;
+            const double h_wd6_1_ = h_wd4_1_*c6 - h_wd5_0_*s6 - wJ6_0_*qd6;
+            const double h_U6_02_ = h_wd6_1_ + wJ6_0_*wJ6_2_;
+            const double h_U6_12_ = -h_wd6_0_ + wJ6_1_*wJ6_2_;
+            const double h_U6_22_ = -wJ6_0_*wJ6_0_ - wJ6_1_*wJ6_1_;
+            const double h_vd6_0_ = h_vd4_1_*s6 + h_vd5_0_*c6;
+            const double h_vd6_1_ = h_vd4_1_*c6 - h_vd5_0_*s6;
+            const double h_F6_0_ = 0.09*h_vd6_0_ + 0.0028799999999999997*h_U6_02_;
+            const double h_F6_1_ = 0.09*h_vd6_1_ + 0.0028799999999999997*h_U6_12_;
+            const double h_F6_2_ = 0.09*h_vd5_1_ + 0.0028799999999999997*h_U6_22_;
+            const double h_N6_0_ = 0.00015*h_wd6_0_ - 0.032*h_F6_1_ - 0.00010999999999999999*wJ6_1_*wJ6_2_;
+            const double h_N6_1_ = 0.032*h_F6_0_ + 0.00015*h_wd6_1_ + 0.00010999999999999999*wJ6_0_*wJ6_2_;
+            const double h_fp5_0_ = h_F6_0_*c6 - h_F6_1_*s6;
+            const double h_fp5_2_ = -h_F6_0_*s6 - h_F6_1_*c6;
+            const double h_f5_0_ = h_fp5_0_ + 0.34*h_vd5_0_;
+            const double h_f5_1_ = h_F6_2_ + 0.34*h_vd5_1_;
+            const double h_f5_2_ = h_fp5_2_ - 0.34*h_vd4_1_;
+            const double h_n5_0_ = h_N5_0_ + h_N6_0_*c6 - h_N6_1_*s6;
+            const double h_n5_1_ = h_N5_1_ + 4e-05*h_wd5_1_;
+            const double h_n5_2_ = -0.0004*h_wd4_1_ - h_N6_0_*s6 - h_N6_1_*c6;
+            const double h_fp4_0_ = h_f5_0_*c5 - h_f5_1_*s5;
+            const double h_fp4_2_ = h_f5_0_*s5 + h_f5_1_*c5;
+            const double h_f4_0_ = h_F4_0_ + h_fp4_0_;
+            const double h_f4_1_ = h_F4_1_ - h_f5_2_;
+            const double h_f4_2_ = h_F4_2_ + h_fp4_2_;
+            const double h_n4_0_ = h_N4_0_ + h_n5_0_*c5 - h_n5_1_*s5;
+            const double h_n4_1_ = h_N4_1_ - h_n5_2_;
+            const double h_n4_2_ = 0.0013*h_wd3_1_ + h_n5_0_*s5 + h_n5_1_*c5;
+            const double h_fp3_0_ = h_f4_0_*c4 - h_f4_1_*s4;
+            const double h_fp3_2_ = -h_f4_0_*s4 - h_f4_1_*c4;
+            const double h_f3_0_ = h_F3_0_ + h_fp3_0_;
+            const double h_f3_1_ = h_F3_1_ + h_f4_2_;
+            const double h_f3_2_ = h_F3_2_ + h_fp3_2_;
+            const double h_n3_0_ = h_N3_0_ + 0.4318*h_fp3_2_ + h_n4_0_*c4 - h_n4_1_*s4;
+            const double h_n3_1_ = h_N3_1_ + h_n4_2_ - 0.0203*h_fp3_2_;
+            const double h_n3_2_ = h_N3_2_ + 0.0203*h_f4_2_ - 0.4318*h_fp3_0_ - h_n4_0_*s4 - h_n4_1_*c4;
+            const double h_fp2_0_ = h_f3_0_*c3 - h_f3_1_*s3;
+            const double h_fp2_1_ = h_f3_0_*s3 + h_f3_1_*c3;
+            const double h_n2_0_ = h_N2_0_ - 0.15005*h_fp2_1_ + h_n3_0_*c3 - h_n3_1_*s3;
+            const double h_n2_1_ = h_N2_1_ + 0.15005*h_fp2_0_ - 0.4318*h_f3_2_ + h_n3_0_*s3 + h_n3_1_*c3;
+            const double h_n2_2_ = h_N2_2_ + h_n3_2_ + 0.4318*h_fp2_1_;
+            const double h_n1_2_ = h_n2_0_*s2 + h_n2_1_*c2;
+            M__lanes[0][k] = M1_1_;
+            M__lanes[1][k] = Sn2_1_2_;
+            M__lanes[2][k] = Sn3_1_2_;
+            M__lanes[3][k] = Sn4_1_2_;
+            M__lanes[4][k] = Sn5_1_2_;
+            M__lanes[5][k] = Sn6_1_2_;
+            M__lanes[6][k] = Sn2_1_2_;
+            M__lanes[7][k] = M2_2_;
+            M__lanes[8][k] = Sn3_2_2_;
+            M__lanes[9][k] = Sn4_2_2_;
+            M__lanes[10][k] = Sn5_2_2_;
+            M__lanes[11][k] = Sn6_3_2_;
+            M__lanes[12][k] = Sn3_1_2_;
+            M__lanes[13][k] = Sn3_2_2_;
+            M__lanes[14][k] = M3_3_;
+            M__lanes[15][k] = Sn4_3_2_;
+            M__lanes[16][k] = Sn5_3_2_;
+            M__lanes[17][k] = Sn6_3_2_;
+            M__lanes[18][k] = Sn4_1_2_;
+            M__lanes[19][k] = Sn4_2_2_;
+            M__lanes[20][k] = Sn4_3_2_;
+            M__lanes[21][k] = M4_4_;
+            M__lanes[22][k] = 0;
+            M__lanes[23][k] = 4e-05*c5;
+            M__lanes[24][k] = Sn5_1_2_;
+            M__lanes[25][k] = Sn5_2_2_;
+            M__lanes[26][k] = Sn5_3_2_;
+            M__lanes[27][k] = 0;
+            M__lanes[28][k] = M5_5_;
+            M__lanes[29][k] = 0;
+            M__lanes[30][k] = Sn6_1_2_;
+            M__lanes[31][k] = Sn6_3_2_;
+            M__lanes[32][k] = Sn6_3_2_;
+            M__lanes[33][k] = 4e-05*c5;
+            M__lanes[34][k] = 0;
+            M__lanes[35][k] = 0.19410450566800005;
+            h__lanes[0][k] = h_n1_2_ + 5.8018217679508*qd1 + ((qd1 > 0) ? (24.7313845) : (((qd1 < 0) ? (-27.2358285) : (0))));
+            h__lanes[1][k] = h_n2_2_ + 9.496868641825001*qd2 + ((qd2 > 0) ? (13.58469) : (((qd2 < 0) ? (-7.654864999999999) : (0))));
+            h__lanes[2][k] = h_n3_2_ + 3.9804259903721997*qd3 + ((qd3 > 0) ? (7.0892316) : (((qd3 < 0) ? (-5.639161499999999) : (0))));
+            h__lanes[3][k] = h_n4_2_ + 0.41164522969715195*qd4 + ((qd4 > 0) ? (0.85160768) : (((qd4 < 0) ? (-1.28501516) : (0))));
+            h__lanes[4][k] = h_n5_2_ + 0.42728302093540005*qd5 + ((qd5 > 0) ? (0.6660069799999999) : (((qd5 < 0) ? (-1.0428835) : (0))));
+            h__lanes[5][k] = 0.2158232532732*qd6 + 4e-05*h_wd5_1_ + ((qd6 > 0) ? (0.30367656000000004) : (((qd6 < 0) ? (-0.8052030000000001) : (0))));
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                puma560_dynamics(q + (i + k) * 6, qd + (i + k) * 6, M_ + (i + k) * 36, h_ + (i + k) * 6);
+                continue;
+            }
+            for (j = 0; j < 36; ++j) M_[(i + k) * 36 + j] = M__lanes[j][k];
+            for (j = 0; j < 6; ++j) h_[(i + k) * 6 + j] = h__lanes[j][k];
+        }
+    }
 }
 
 void puma560_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out)
@@ -2223,80 +3668,282 @@ void puma560_inverse_dynamics(const double *q, const double *qd, const double *q
 
 void puma560_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) puma560_inverse_dynamics(q + i * 6, qd + i * 6, qdd + i * 6, out + i * 6);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], qd_lanes[6][8], qdd_lanes[6][8], out_lanes[6][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+            for (j = 0; j < 6; ++j) qd_lanes[j][k] = qd[s * 6 + j];
+            for (j = 0; j < 6; ++j) qdd_lanes[j][k] = qdd[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double qd4 = qd_lanes[3][k];
+            const double qd5 = qd_lanes[4][k];
+            const double qd6 = qd_lanes[5][k];
+            const double qdd1 = qdd_lanes[0][k];
+            const double qdd2 = qdd_lanes[1][k];
+            const double qdd3 = qdd_lanes[2][k];
+            const double qdd4 = qdd_lanes[3][k];
+            const double qdd5 = qdd_lanes[4][k];
+            const double qdd6 = qdd_lanes[5][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double wJ2_0_ = qd1*s2;
+            const double wJ2_1_ = c2*qd1;
+            const double wJ3_0_ = wJ2_0_*c3 + wJ2_1_*s3;
+            const double wJ3_1_ = wJ2_1_*c3 - wJ2_0_*s3;
+            const double wJ3_2_ = qd2 + qd3;
+            const double wJ4_0_ = wJ3_0_*c4 - wJ3_2_*s4;
+            const double wJ4_1_ = -wJ3_0_*s4 - wJ3_2_*c4;
+            const double wJ4_2_ = wJ3_1_ + qd4;
+            const double wJ5_0_ = wJ4_0_*c5 + wJ4_2_*s5;
+            const double wJ5_1_ = wJ4_2_*c5 - wJ4_0_*s5;
+            const double wJ5_2_ = qd5 - wJ4_1_;
+            const double wJ6_0_ = wJ5_0_*c6 - wJ5_2_*s6;
+            const double wJ6_1_ = -wJ5_0_*s6 - wJ5_2_*c6;
+            const double wJ6_2_ = wJ5_1_ + qd6;
+            const double t0_ = wJ2_1_*qd2;
+            const double id_wd2_0_ = t0_ + qdd1*s2;
+            const double id_wd2_1_ = c2*qdd1 - wJ2_0_*qd2;
+            const double t1_ = -wJ2_1_*wJ2_1_;
+            const double t2_ = -qd2*qd2;
+            const double id_U2_00_ = t1_ + t2_;
+            const double t3_ = wJ2_0_*wJ2_1_;
+            const double id_U2_01_ = -qdd2 + t3_;
+            const double t4_ = wJ2_0_*qd2;
+            const double id_U2_02_ = id_wd2_1_ + t4_;
+            const double id_U2_10_ = qdd2 + t3_;
+            const double t5_ = -wJ2_0_*wJ2_0_;
+            const double id_U2_11_ = t5_ + t2_;
+            const double id_U2_12_ = -id_wd2_0_ + t0_;
+            const double id_U2_20_ = -id_wd2_1_ + t4_;
+            const double id_U2_21_ = id_wd2_0_ + t0_;
+            const double id_U2_22_ = t5_ + t1_;
+            const double id_F2_0_ = 0.10439999999999999*id_U2_01_ + 3.9585*id_U2_02_ + 1.1832*id_U2_00_ + 170.694*s2;
+            const double id_F2_1_ = 0.10439999999999999*id_U2_11_ + 3.9585*id_U2_12_ + 1.1832*id_U2_10_ + 170.694*c2;
+            const double id_F2_2_ = 0.10439999999999999*id_U2_21_ + 3.9585*id_U2_22_ + 1.1832*id_U2_20_;
+            const double id_N2_0_ = 0.13*id_wd2_0_ + 0.006*id_F2_2_ - 0.2275*id_F2_1_ + 0.015000000000000013*wJ2_1_*qd2;
+            const double id_N2_1_ = 0.524*id_wd2_1_ + 0.2275*id_F2_0_ - 0.068*id_F2_2_ - 0.40900000000000003*wJ2_0_*qd2;
+            const double id_N2_2_ = 0.068*id_F2_1_ + 0.539*qdd2 - 0.006*id_F2_0_ + 0.394*wJ2_0_*wJ2_1_;
+            const double id_aA3_0_ = 0.15005*id_U2_02_ + 9.81*s2 + 0.4318*id_U2_00_;
+            const double id_aA3_1_ = 0.15005*id_U2_12_ + 9.81*c2 + 0.4318*id_U2_10_;
+            const double id_aA3_2_ = 0.15005*id_U2_22_ + 0.4318*id_U2_20_;
+            const double id_wd3_0_ = id_wd2_0_*c3 + id_wd2_1_*s3 + wJ3_1_*qd3;
+            const double id_wd3_1_ = id_wd2_1_*c3 - id_wd2_0_*s3 - wJ3_0_*qd3;
+            const double id_wd3_2_ = qdd2 + qdd3;
+            const double t6_ = -wJ3_1_*wJ3_1_;
+            const double t7_ = -wJ3_2_*wJ3_2_;
+            const double id_U3_00_ = t6_ + t7_;
+            const double t8_ = wJ3_0_*wJ3_1_;
+            const double id_U3_01_ = -id_wd3_2_ + t8_;
+            const double t9_ = wJ3_0_*wJ3_2_;
+            const double id_U3_02_ = id_wd3_1_ + t9_;
+            const double id_U3_10_ = id_wd3_2_ + t8_;
+            const double t10_ = -wJ3_0_*wJ3_0_;
+            const double id_U3_11_ = t10_ + t7_;
+            const double t11_ = wJ3_1_*wJ3_2_;
+            const double id_U3_12_ = -id_wd3_0_ + t11_;
+            const double id_U3_20_ = -id_wd3_1_ + t9_;
+            const double id_U3_21_ = id_wd3_0_ + t11_;
+            const double id_U3_22_ = t10_ + t6_;
+            const double id_vd3_0_ = id_aA3_0_*c3 + id_aA3_1_*s3;
+            const double id_vd3_1_ = id_aA3_1_*c3 - id_aA3_0_*s3;
+            const double id_F3_0_ = 0.06767999999999999*id_U3_02_ + 4.8*id_vd3_0_ + 0.336*id_U3_01_;
+            const double id_F3_1_ = 0.06767999999999999*id_U3_12_ + 4.8*id_vd3_1_ + 0.336*id_U3_11_;
+            const double id_F3_2_ = 0.06767999999999999*id_U3_22_ + 4.8*id_aA3_2_ + 0.336*id_U3_21_;
+            const double id_N3_0_ = 0.066*id_wd3_0_ + 0.07*id_F3_2_ - 0.0141*id_F3_1_ + 0.0735*wJ3_1_*wJ3_2_;
+            const double id_N3_1_ = 0.0125*id_wd3_1_ + 0.0141*id_F3_0_ - 0.01999999999999999*wJ3_0_*wJ3_2_;
+            const double id_N3_2_ = 0.086*id_wd3_2_ - 0.07*id_F3_0_ - 0.053500000000000006*wJ3_0_*wJ3_1_;
+            const double id_aA4_0_ = id_vd3_0_ + 0.0203*id_U3_00_ + 0.4318*id_U3_01_;
+            const double id_aA4_1_ = id_vd3_1_ + 0.0203*id_U3_10_ + 0.4318*id_U3_11_;
+            const double id_aA4_2_ = id_aA3_2_ + 0.0203*id_U3_20_ + 0.4318*id_U3_21_;
+            const double id_wd4_0_ = id_wd3_0_*c4 + wJ4_1_*qd4 - id_wd3_2_*s4;
+            const double id_wd4_1_ = -id_wd3_0_*s4 - id_wd3_2_*c4 - wJ4_0_*qd4;
+            const double id_wd4_2_ = id_wd3_1_ + qdd4;
+            const double id_U4_02_ = id_wd4_1_ + wJ4_0_*wJ4_2_;
+            const double id_U4_12_ = -id_wd4_0_ + wJ4_1_*wJ4_2_;
+            const double id_U4_22_ = -wJ4_0_*wJ4_0_ - wJ4_1_*wJ4_1_;
+            const double id_vd4_0_ = id_aA4_0_*c4 - id_aA4_2_*s4;
+            const double id_vd4_1_ = -id_aA4_0_*s4 - id_aA4_2_*c4;
+            const double id_F4_0_ = 0.82*id_vd4_0_ + 0.015579999999999998*id_U4_02_;
+            const double id_F4_1_ = 0.82*id_vd4_1_ + 0.015579999999999998*id_U4_12_;
+            const double id_F4_2_ = 0.82*id_aA4_1_ + 0.015579999999999998*id_U4_22_;
+            const double id_N4_0_ = 0.0018*id_wd4_0_ - 0.019*id_F4_1_ - 0.0005*wJ4_1_*wJ4_2_;
+            const double id_N4_1_ = 0.0018*id_wd4_1_ + 0.019*id_F4_0_ + 0.0005*wJ4_0_*wJ4_2_;
+            const double id_wd5_0_ = id_wd4_0_*c5 + id_wd4_2_*s5 + wJ5_1_*qd5;
+            const double id_wd5_1_ = id_wd4_2_*c5 - id_wd4_0_*s5 - wJ5_0_*qd5;
+            const double id_wd5_2_ = qdd5 - id_wd4_1_;
+            const double id_vd5_0_ = id_aA4_1_*s5 + id_vd4_0_*c5;
+            const double id_vd5_1_ = id_aA4_1_*c5 - id_vd4_0_*s5;
+            const double id_N5_0_ = 0.0003*id_wd5_0_ + 0.00010000000000000005*wJ5_1_*wJ5_2_;
+            const double id_N5_1_ = 0.0003*id_wd5_1_ - 0.00010000000000000005*wJ5_0_*wJ5_2_;
+            const double id_wd6_0_ = id_wd5_0_*c6 + wJ6_1_*qd6 - id_wd5_2_*s6;
+            const double id_wd6_1_ = -id_wd5_0_*s6 - id_wd5_2_*c6 - wJ6_0_*qd6;
+            const double id_wd6_2_ = id_wd5_1_ + qdd6;
+            const double id_U6_02_ = id_wd6_1_ + wJ6_0_*wJ6_2_;
+            const double id_U6_12_ = -id_wd6_0_ + wJ6_1_*wJ6_2_;
+            const double id_U6_22_ = -wJ6_0_*wJ6_0_ - wJ6_1_*wJ6_1_;
+            const double id_vd6_0_ = id_vd4_1_*s6 + id_vd5_0_*c6;
+            const double id_vd6_1_ = id_vd4_1_*c6 - id_vd5_0_*s6;
+            const double id_F6_0_ = 0.09*id_vd6_0_ + 0.0028799999999999997*id_U6_02_;
+            const double id_F6_1_ = 0.09*id_vd6_1_ + 0.0028799999999999997*id_U6_12_;
+            const double id_F6_2_ = 0.09*id_vd5_1_ + 0.0028799999999999997*id_U6_22_;
+            const double id_N6_0_ = 0.00015*id_wd6_0_ - 0.032*id_F6_1_ - 0.00010999999999999999*wJ6_1_*wJ6_2_;
+            const double id_N6_1_ = 0.032*id_F6_0_ + 0.00015*id_wd6_1_ + 0.00010999999999999999*wJ6_0_*wJ6_2_;
+            const double id_fp5_0_ = id_F6_0_*c6 - id_F6_1_*s6;
+            const double id_fp5_2_ = -id_F6_0_*s6 - id_F6_1_*c6;
+            const double id_f5_0_ = id_fp5_0_ + 0.34*id_vd5_0_;
+            const double id_f5_1_ = id_F6_2_ + 0.34*id_vd5_1_;
+            const double id_f5_2_ = id_fp5_2_ - 0.34*id_vd4_1_;
+            const double id_n5_0_ = id_N5_0_ + id_N6_0_*c6 - id_N6_1_*s6;
+            const double id_n5_1_ = id_N5_1_ + 4e-05*id_wd6_2_;
+            const double id_n5_2_ = 0.0004*id_wd5_2_ - id_N6_0_*s6 - id_N6_1_*c6;
+            const double id_fp4_0_ = id_f5_0_*c5 - id_f5_1_*s5;
+            const double id_fp4_2_ = id_f5_0_*s5 + id_f5_1_*c5;
+            const double id_f4_0_ = id_F4_0_ + id_fp4_0_;
+            const double id_f4_1_ = id_F4_1_ - id_f5_2_;
+            const double id_f4_2_ = id_F4_2_ + id_fp4_2_;
+            const double id_n4_0_ = id_N4_0_ + id_n5_0_*c5 - id_n5_1_*s5;
+            const double id_n4_1_ = id_N4_1_ - id_n5_2_;
+            const double id_n4_2_ = 0.0013*id_wd4_2_ + id_n5_0_*s5 + id_n5_1_*c5;
+            const double id_fp3_0_ = id_f4_0_*c4 - id_f4_1_*s4;
+            const double id_fp3_2_ = -id_f4_0_*s4 - id_f4_1_*c4;
+            const double id_f3_0_ = id_F3_0_ + id_fp3_0_;
+            const double id_f3_1_ = id_F3_1_ + id_f4_2_;
+            const double id_f3_2_ = id_F3_2_ + id_fp3_2_;
+            const double id_n3_0_ = id_N3_0_ + 0.4318*id_fp3_2_ + id_n4_0_*c4 - id_n4_1_*s4;
+            const double id_n3_1_ = id_N3_1_ + id_n4_2_ - 0.0203*id_fp3_2_;
+            const double id_n3_2_ = id_N3_2_ + 0.0203*id_f4_2_ - 0.4318*id_fp3_0_ - id_n4_0_*s4 - id_n4_1_*c4;
+            const double id_fp2_0_ = id_f3_0_*c3 - id_f3_1_*s3;
+            const double id_fp2_1_ = id_f3_0_*s3 + id_f3_1_*c3;
+            const double id_n2_0_ = id_N2_0_ - 0.15005*id_fp2_1_ + id_n3_0_*c3 - id_n3_1_*s3;
+            const double id_n2_1_ = id_N2_1_ + 0.15005*id_fp2_0_ - 0.4318*id_f3_2_ + id_n3_0_*s3 + id_n3_1_*c3;
+            const double id_n2_2_ = id_N2_2_ + id_n3_2_ + 0.4318*id_fp2_1_;
+            const double id_n1_2_ = 0.35*qdd1 + id_n2_0_*s2 + id_n2_1_*c2;
+            out_lanes[0][k] = id_n1_2_ + 5.8018217679508*qd1 + 0.784029968642*qdd1 + ((qd1 > 0) ? (24.7313845) : (((qd1 < 0) ? (-27.2358285) : (0))));
+            out_lanes[1][k] = id_n2_2_ + 2.324814845*qdd2 + 9.496868641825001*qd2 + ((qd2 > 0) ? (13.58469) : (((qd2 < 0) ? (-7.654864999999999) : (0))));
+            out_lanes[2][k] = id_n3_2_ + 0.576873331938*qdd3 + 3.9804259903721997*qd3 + ((qd3 > 0) ? (7.0892316) : (((qd3 < 0) ? (-5.639161499999999) : (0))));
+            out_lanes[3][k] = id_n4_2_ + 0.19079062612368*qdd4 + 0.41164522969715195*qd4 + ((qd4 > 0) ? (0.85160768) : (((qd4 < 0) ? (-1.28501516) : (0))));
+            out_lanes[4][k] = id_n5_2_ + 0.17070629165700002*qdd5 + 0.42728302093540005*qd5 + ((qd5 > 0) ? (0.6660069799999999) : (((qd5 < 0) ? (-1.0428835) : (0))));
+            out_lanes[5][k] = 0.19406450566800004*qdd6 + 0.2158232532732*qd6 + 4e-05*id_wd6_2_ + ((qd6 > 0) ? (0.30367656000000004) : (((qd6 < 0) ? (-0.8052030000000001) : (0))));
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                puma560_inverse_dynamics(q + (i + k) * 6, qd + (i + k) * 6, qdd + (i + k) * 6, out + (i + k) * 6);
+                continue;
+            }
+            for (j = 0; j < 6; ++j) out[(i + k) * 6 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 int puma560_forward_dynamics(const double *q, const double *qd, const double *tau, double *out)
 {
-    double A[36], b[6], t[6], m, tol;
-    int i, c;
-    (void)t;
-    (void)m;
+    double A[36], b[6], t1[6];
+    int i;
     puma560_M(q, A);
-    for (i = 0; i < 6; ++i) b[i] = tau[i];
-    puma560_nonlinear_effects(q, qd, t);
-    for (i = 0; i < 6; ++i) b[i] -= t[i];
-    /* A = LDL^T by Gaussian elimination without pivoting (stable for positive
-       definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|; NaN is not
-       singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers
-       below. */
-    tol = 0.0;
-    for (i = 0; i < 6; ++i) {   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */
-        const double d = fabs(A[i * 6 + i]);
-        if (d > tol || isnan(d)) tol = d;
-    }
-    tol *= 1e-12;
-    if (fabs(A[0]) <= tol) return -1;
-    A[0] = 1.0 / A[0];
-    m = A[6] * A[0]; A[7] -= m * A[1]; A[8] -= m * A[2]; A[9] -= m * A[3]; A[10] -= m * A[4]; A[11] -= m * A[5]; A[6] = m;
-    m = A[12] * A[0]; A[13] -= m * A[1]; A[14] -= m * A[2]; A[15] -= m * A[3]; A[16] -= m * A[4]; A[17] -= m * A[5]; A[12] = m;
-    m = A[18] * A[0]; A[19] -= m * A[1]; A[20] -= m * A[2]; A[21] -= m * A[3]; A[22] -= m * A[4]; A[23] -= m * A[5]; A[18] = m;
-    m = A[24] * A[0]; A[25] -= m * A[1]; A[26] -= m * A[2]; A[27] -= m * A[3]; A[28] -= m * A[4]; A[29] -= m * A[5]; A[24] = m;
-    m = A[30] * A[0]; A[31] -= m * A[1]; A[32] -= m * A[2]; A[33] -= m * A[3]; A[34] -= m * A[4]; A[35] -= m * A[5]; A[30] = m;
-    if (fabs(A[7]) <= tol) return -1;
-    A[7] = 1.0 / A[7];
-    m = A[13] * A[7]; A[14] -= m * A[8]; A[15] -= m * A[9]; A[16] -= m * A[10]; A[17] -= m * A[11]; A[13] = m;
-    m = A[19] * A[7]; A[20] -= m * A[8]; A[21] -= m * A[9]; A[22] -= m * A[10]; A[23] -= m * A[11]; A[19] = m;
-    m = A[25] * A[7]; A[26] -= m * A[8]; A[27] -= m * A[9]; A[28] -= m * A[10]; A[29] -= m * A[11]; A[25] = m;
-    m = A[31] * A[7]; A[32] -= m * A[8]; A[33] -= m * A[9]; A[34] -= m * A[10]; A[35] -= m * A[11]; A[31] = m;
-    if (fabs(A[14]) <= tol) return -1;
-    A[14] = 1.0 / A[14];
-    m = A[20] * A[14]; A[21] -= m * A[15]; A[22] -= m * A[16]; A[23] -= m * A[17]; A[20] = m;
-    m = A[26] * A[14]; A[27] -= m * A[15]; A[28] -= m * A[16]; A[29] -= m * A[17]; A[26] = m;
-    m = A[32] * A[14]; A[33] -= m * A[15]; A[34] -= m * A[16]; A[35] -= m * A[17]; A[32] = m;
-    if (fabs(A[21]) <= tol) return -1;
-    A[21] = 1.0 / A[21];
-    m = A[27] * A[21]; A[28] -= m * A[22]; A[29] -= m * A[23]; A[27] = m;
-    m = A[33] * A[21]; A[34] -= m * A[22]; A[35] -= m * A[23]; A[33] = m;
-    if (fabs(A[28]) <= tol) return -1;
-    A[28] = 1.0 / A[28];
-    m = A[34] * A[28]; A[35] -= m * A[29]; A[34] = m;
-    if (fabs(A[35]) <= tol) return -1;
-    A[35] = 1.0 / A[35];
-    for (c = 0; c < 1; ++c) {
-        double x0 = b[0 + c], x1 = b[1 + c], x2 = b[2 + c], x3 = b[3 + c], x4 = b[4 + c], x5 = b[5 + c];
-        x1 = x1 - A[6] * x0;
-        x2 = x2 - A[12] * x0 - A[13] * x1;
-        x3 = x3 - A[18] * x0 - A[19] * x1 - A[20] * x2;
-        x4 = x4 - A[24] * x0 - A[25] * x1 - A[26] * x2 - A[27] * x3;
-        x5 = x5 - A[30] * x0 - A[31] * x1 - A[32] * x2 - A[33] * x3 - A[34] * x4;
-        x5 = x5 * A[35];
-        x4 = (x4 - A[29] * x5) * A[28];
-        x3 = (x3 - A[22] * x4 - A[23] * x5) * A[21];
-        x2 = (x2 - A[15] * x3 - A[16] * x4 - A[17] * x5) * A[14];
-        x1 = (x1 - A[8] * x2 - A[9] * x3 - A[10] * x4 - A[11] * x5) * A[7];
-        x0 = (x0 - A[1] * x1 - A[2] * x2 - A[3] * x3 - A[4] * x4 - A[5] * x5) * A[0];
-        b[0 + c] = x0; b[1 + c] = x1; b[2 + c] = x2; b[3 + c] = x3; b[4 + c] = x4; b[5 + c] = x5;
-    }
+    puma560_nonlinear_effects(q, qd, t1);
+    for (i = 0; i < 6; ++i) b[i] = tau[i] - t1[i];
+    if (puma560_forward_dynamics_ldl_(A, b) != 0) return -1;
     for (i = 0; i < 6; ++i) out[i] = b[i];
     return 0;
 }
 
 int puma560_forward_dynamics_batch(size_t count, const double *q, const double *qd, const double *tau, double *out)
 {
+    double A[288], t1[48], A_l[36][8], b_l[6][8], bad_l[8];
     size_t i;
-    int status = 0;
-    for (i = 0; i < count; ++i) if (puma560_forward_dynamics(q + i * 6, qd + i * 6, tau + i * 6, out + i * 6) != 0) status = -1;
+    int j, k, m, s, status = 0;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        puma560_M_batch((size_t)m, q + i * 6, A);
+        puma560_nonlinear_effects_batch((size_t)m, q + i * 6, qd + i * 6, t1);
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = k < m ? k : 0;
+            for (j = 0; j < 36; ++j) A_l[j][k] = A[s * 36 + j];
+            for (j = 0; j < 6; ++j) b_l[j][k] = tau[(i + (size_t)s) * 6 + j] - t1[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            double tol = 0.0, bad = 0.0, mul, d;
+            (void)mul;
+            d = fabs(A_l[0][k]); tol = (d > tol || d != d) ? d : tol;
+            d = fabs(A_l[7][k]); tol = (d > tol || d != d) ? d : tol;
+            d = fabs(A_l[14][k]); tol = (d > tol || d != d) ? d : tol;
+            d = fabs(A_l[21][k]); tol = (d > tol || d != d) ? d : tol;
+            d = fabs(A_l[28][k]); tol = (d > tol || d != d) ? d : tol;
+            d = fabs(A_l[35][k]); tol = (d > tol || d != d) ? d : tol;
+            tol *= 1e-12;
+            bad = (fabs(A_l[0][k]) <= tol) ? 1.0 : bad;
+            A_l[0][k] = 1.0 / A_l[0][k];
+            mul = A_l[6][k] * A_l[0][k]; A_l[7][k] -= mul * A_l[1][k]; A_l[8][k] -= mul * A_l[2][k]; A_l[9][k] -= mul * A_l[3][k]; A_l[10][k] -= mul * A_l[4][k]; A_l[11][k] -= mul * A_l[5][k]; A_l[6][k] = mul;
+            mul = A_l[12][k] * A_l[0][k]; A_l[13][k] -= mul * A_l[1][k]; A_l[14][k] -= mul * A_l[2][k]; A_l[15][k] -= mul * A_l[3][k]; A_l[16][k] -= mul * A_l[4][k]; A_l[17][k] -= mul * A_l[5][k]; A_l[12][k] = mul;
+            mul = A_l[18][k] * A_l[0][k]; A_l[19][k] -= mul * A_l[1][k]; A_l[20][k] -= mul * A_l[2][k]; A_l[21][k] -= mul * A_l[3][k]; A_l[22][k] -= mul * A_l[4][k]; A_l[23][k] -= mul * A_l[5][k]; A_l[18][k] = mul;
+            mul = A_l[24][k] * A_l[0][k]; A_l[25][k] -= mul * A_l[1][k]; A_l[26][k] -= mul * A_l[2][k]; A_l[27][k] -= mul * A_l[3][k]; A_l[28][k] -= mul * A_l[4][k]; A_l[29][k] -= mul * A_l[5][k]; A_l[24][k] = mul;
+            mul = A_l[30][k] * A_l[0][k]; A_l[31][k] -= mul * A_l[1][k]; A_l[32][k] -= mul * A_l[2][k]; A_l[33][k] -= mul * A_l[3][k]; A_l[34][k] -= mul * A_l[4][k]; A_l[35][k] -= mul * A_l[5][k]; A_l[30][k] = mul;
+            bad = (fabs(A_l[7][k]) <= tol) ? 1.0 : bad;
+            A_l[7][k] = 1.0 / A_l[7][k];
+            mul = A_l[13][k] * A_l[7][k]; A_l[14][k] -= mul * A_l[8][k]; A_l[15][k] -= mul * A_l[9][k]; A_l[16][k] -= mul * A_l[10][k]; A_l[17][k] -= mul * A_l[11][k]; A_l[13][k] = mul;
+            mul = A_l[19][k] * A_l[7][k]; A_l[20][k] -= mul * A_l[8][k]; A_l[21][k] -= mul * A_l[9][k]; A_l[22][k] -= mul * A_l[10][k]; A_l[23][k] -= mul * A_l[11][k]; A_l[19][k] = mul;
+            mul = A_l[25][k] * A_l[7][k]; A_l[26][k] -= mul * A_l[8][k]; A_l[27][k] -= mul * A_l[9][k]; A_l[28][k] -= mul * A_l[10][k]; A_l[29][k] -= mul * A_l[11][k]; A_l[25][k] = mul;
+            mul = A_l[31][k] * A_l[7][k]; A_l[32][k] -= mul * A_l[8][k]; A_l[33][k] -= mul * A_l[9][k]; A_l[34][k] -= mul * A_l[10][k]; A_l[35][k] -= mul * A_l[11][k]; A_l[31][k] = mul;
+            bad = (fabs(A_l[14][k]) <= tol) ? 1.0 : bad;
+            A_l[14][k] = 1.0 / A_l[14][k];
+            mul = A_l[20][k] * A_l[14][k]; A_l[21][k] -= mul * A_l[15][k]; A_l[22][k] -= mul * A_l[16][k]; A_l[23][k] -= mul * A_l[17][k]; A_l[20][k] = mul;
+            mul = A_l[26][k] * A_l[14][k]; A_l[27][k] -= mul * A_l[15][k]; A_l[28][k] -= mul * A_l[16][k]; A_l[29][k] -= mul * A_l[17][k]; A_l[26][k] = mul;
+            mul = A_l[32][k] * A_l[14][k]; A_l[33][k] -= mul * A_l[15][k]; A_l[34][k] -= mul * A_l[16][k]; A_l[35][k] -= mul * A_l[17][k]; A_l[32][k] = mul;
+            bad = (fabs(A_l[21][k]) <= tol) ? 1.0 : bad;
+            A_l[21][k] = 1.0 / A_l[21][k];
+            mul = A_l[27][k] * A_l[21][k]; A_l[28][k] -= mul * A_l[22][k]; A_l[29][k] -= mul * A_l[23][k]; A_l[27][k] = mul;
+            mul = A_l[33][k] * A_l[21][k]; A_l[34][k] -= mul * A_l[22][k]; A_l[35][k] -= mul * A_l[23][k]; A_l[33][k] = mul;
+            bad = (fabs(A_l[28][k]) <= tol) ? 1.0 : bad;
+            A_l[28][k] = 1.0 / A_l[28][k];
+            mul = A_l[34][k] * A_l[28][k]; A_l[35][k] -= mul * A_l[29][k]; A_l[34][k] = mul;
+            bad = (fabs(A_l[35][k]) <= tol) ? 1.0 : bad;
+            A_l[35][k] = 1.0 / A_l[35][k];
+            double x0 = b_l[0][k], x1 = b_l[1][k], x2 = b_l[2][k], x3 = b_l[3][k], x4 = b_l[4][k], x5 = b_l[5][k];
+            x1 = x1 - A_l[6][k] * x0;
+            x2 = x2 - A_l[12][k] * x0 - A_l[13][k] * x1;
+            x3 = x3 - A_l[18][k] * x0 - A_l[19][k] * x1 - A_l[20][k] * x2;
+            x4 = x4 - A_l[24][k] * x0 - A_l[25][k] * x1 - A_l[26][k] * x2 - A_l[27][k] * x3;
+            x5 = x5 - A_l[30][k] * x0 - A_l[31][k] * x1 - A_l[32][k] * x2 - A_l[33][k] * x3 - A_l[34][k] * x4;
+            x5 = x5 * A_l[35][k];
+            x4 = (x4 - A_l[29][k] * x5) * A_l[28][k];
+            x3 = (x3 - A_l[22][k] * x4 - A_l[23][k] * x5) * A_l[21][k];
+            x2 = (x2 - A_l[15][k] * x3 - A_l[16][k] * x4 - A_l[17][k] * x5) * A_l[14][k];
+            x1 = (x1 - A_l[8][k] * x2 - A_l[9][k] * x3 - A_l[10][k] * x4 - A_l[11][k] * x5) * A_l[7][k];
+            x0 = (x0 - A_l[1][k] * x1 - A_l[2][k] * x2 - A_l[3][k] * x3 - A_l[4][k] * x4 - A_l[5][k] * x5) * A_l[0][k];
+            b_l[0][k] = x0; b_l[1][k] = x1; b_l[2][k] = x2; b_l[3][k] = x3; b_l[4][k] = x4; b_l[5][k] = x5; bad_l[k] = bad;
+        }
+        for (k = 0; k < m; ++k) {
+            if (bad_l[k] != 0.0) {
+                status = -1;
+                continue;
+            }
+            for (j = 0; j < 6; ++j) out[(i + (size_t)k) * 6 + j] = b_l[j][k];
+        }
+    }
     return status;
 }

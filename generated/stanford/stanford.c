@@ -9,6 +9,139 @@
 
 #include "stanford.h"
 
+/* The batch entry points' lane loops: the compiler's vectoriser is asked to run the
+   iterations side by side (they are independent); a compiler without the pragma just
+   loops. */
+#if defined(__clang__)
+#define EOMGEN_LANE_LOOP _Pragma("clang loop vectorize(enable)")
+#elif defined(__GNUC__)
+#define EOMGEN_LANE_LOOP _Pragma("GCC ivdep")
+#else
+#define EOMGEN_LANE_LOOP
+#endif
+
+/* sin and cos in straight-line arithmetic, so that lane loops vectorise (a call to libm's
+   would not): x = k pi/2 + r with k the nearest integer to 2x/pi and r = x - k pi/2 in
+   three parts (Cody and Waite: the first two have 33 significant bits, so k times each is
+   exact for |k| < 2^20), then the Taylor series of sin and cos on |r| <= pi/4 (their
+   coefficients 1/n! rounded; truncation below 1e-19) and the quadrant k mod 4. At most
+   2 ulp from the exact value for |x| <= 1024 (tests/test_lanes.py measures it);
+   the lane loops hand larger arguments, infinities and NaN to the single-state function
+   and libm. The constants' additions and subtractions are written so that C's evaluation
+   order (no reassociation without -ffast-math) gives exactly these roundings. */
+#define EOMGEN_ROUND 6755399441055744.0   /* 1.5 * 2^52: (y + it) - it rounds y to an integer */
+#if defined(__GNUC__)
+/* inlined whatever the size of the caller: a call left in a lane loop stops it vectorising */
+#define EOMGEN_TRIG static inline __attribute__((always_inline)) double
+#else
+#define EOMGEN_TRIG static inline double
+#endif
+
+EOMGEN_TRIG eomgen_reduce(double x, double k)
+{
+    return ((x - k * 1.5707963267341256) - k * 6.077100506303966e-11) - k * 2.0222662487959506e-21;
+}
+
+EOMGEN_TRIG eomgen_sin_series(double r)
+{
+    const double z = r * r;
+    return r + r * z * (-0.16666666666666666 + z * (0.008333333333333333
+        + z * (-0.0001984126984126984 + z * (2.7557319223985893e-06
+        + z * (-2.505210838544172e-08 + z * (1.6059043836821613e-10
+        + z * (-7.647163731819816e-13 + z * 2.8114572543455206e-15)))))));
+}
+
+EOMGEN_TRIG eomgen_cos_series(double r)
+{
+    const double z = r * r;
+    return 1.0 - 0.5 * z + z * z * (0.041666666666666664 + z * (-0.001388888888888889
+        + z * (2.48015873015873e-05 + z * (-2.755731922398589e-07
+        + z * (2.08767569878681e-09 + z * (-1.1470745597729725e-11
+        + z * 4.779477332387385e-14))))));
+}
+
+/* k mod 4 as -2..2 (a double: float comparisons vectorise where int conversions may not) */
+EOMGEN_TRIG eomgen_quadrant(double k)
+{
+    return k - 4.0 * ((k * 0.25 + EOMGEN_ROUND) - EOMGEN_ROUND);
+}
+
+EOMGEN_TRIG eomgen_sin(double x)
+{
+    const double k = (x * 0.6366197723675814 + EOMGEN_ROUND) - EOMGEN_ROUND;
+    const double r = eomgen_reduce(x, k), q = eomgen_quadrant(k);
+    const double v = (q == 1.0 || q == -1.0) ? eomgen_cos_series(r) : eomgen_sin_series(r);
+    return (q == 2.0 || q == -2.0 || q == -1.0) ? -v : v;
+}
+
+EOMGEN_TRIG eomgen_cos(double x)
+{
+    const double k = (x * 0.6366197723675814 + EOMGEN_ROUND) - EOMGEN_ROUND;
+    const double r = eomgen_reduce(x, k), q = eomgen_quadrant(k);
+    const double v = (q == 1.0 || q == -1.0) ? eomgen_sin_series(r) : eomgen_cos_series(r);
+    return (q == 1.0 || q == 2.0 || q == -2.0) ? -v : v;
+}
+
+static int stanford_forward_dynamics_ldl_(double *A, double *b)
+{
+    double m, tol;
+    int i, c;
+    (void)m;
+    /* A = LDL^T by Gaussian elimination without pivoting (stable for positive
+       definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|; NaN is not
+       singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers
+       below. */
+    tol = 0.0;
+    for (i = 0; i < 6; ++i) {   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */
+        const double d = fabs(A[i * 6 + i]);
+        if (d > tol || isnan(d)) tol = d;
+    }
+    tol *= 1e-12;
+    if (fabs(A[0]) <= tol) return -1;
+    A[0] = 1.0 / A[0];
+    m = A[6] * A[0]; A[7] -= m * A[1]; A[8] -= m * A[2]; A[9] -= m * A[3]; A[10] -= m * A[4]; A[11] -= m * A[5]; A[6] = m;
+    m = A[12] * A[0]; A[13] -= m * A[1]; A[14] -= m * A[2]; A[15] -= m * A[3]; A[16] -= m * A[4]; A[17] -= m * A[5]; A[12] = m;
+    m = A[18] * A[0]; A[19] -= m * A[1]; A[20] -= m * A[2]; A[21] -= m * A[3]; A[22] -= m * A[4]; A[23] -= m * A[5]; A[18] = m;
+    m = A[24] * A[0]; A[25] -= m * A[1]; A[26] -= m * A[2]; A[27] -= m * A[3]; A[28] -= m * A[4]; A[29] -= m * A[5]; A[24] = m;
+    m = A[30] * A[0]; A[31] -= m * A[1]; A[32] -= m * A[2]; A[33] -= m * A[3]; A[34] -= m * A[4]; A[35] -= m * A[5]; A[30] = m;
+    if (fabs(A[7]) <= tol) return -1;
+    A[7] = 1.0 / A[7];
+    m = A[13] * A[7]; A[14] -= m * A[8]; A[15] -= m * A[9]; A[16] -= m * A[10]; A[17] -= m * A[11]; A[13] = m;
+    m = A[19] * A[7]; A[20] -= m * A[8]; A[21] -= m * A[9]; A[22] -= m * A[10]; A[23] -= m * A[11]; A[19] = m;
+    m = A[25] * A[7]; A[26] -= m * A[8]; A[27] -= m * A[9]; A[28] -= m * A[10]; A[29] -= m * A[11]; A[25] = m;
+    m = A[31] * A[7]; A[32] -= m * A[8]; A[33] -= m * A[9]; A[34] -= m * A[10]; A[35] -= m * A[11]; A[31] = m;
+    if (fabs(A[14]) <= tol) return -1;
+    A[14] = 1.0 / A[14];
+    m = A[20] * A[14]; A[21] -= m * A[15]; A[22] -= m * A[16]; A[23] -= m * A[17]; A[20] = m;
+    m = A[26] * A[14]; A[27] -= m * A[15]; A[28] -= m * A[16]; A[29] -= m * A[17]; A[26] = m;
+    m = A[32] * A[14]; A[33] -= m * A[15]; A[34] -= m * A[16]; A[35] -= m * A[17]; A[32] = m;
+    if (fabs(A[21]) <= tol) return -1;
+    A[21] = 1.0 / A[21];
+    m = A[27] * A[21]; A[28] -= m * A[22]; A[29] -= m * A[23]; A[27] = m;
+    m = A[33] * A[21]; A[34] -= m * A[22]; A[35] -= m * A[23]; A[33] = m;
+    if (fabs(A[28]) <= tol) return -1;
+    A[28] = 1.0 / A[28];
+    m = A[34] * A[28]; A[35] -= m * A[29]; A[34] = m;
+    if (fabs(A[35]) <= tol) return -1;
+    A[35] = 1.0 / A[35];
+    for (c = 0; c < 1; ++c) {
+        double x0 = b[0 + c], x1 = b[1 + c], x2 = b[2 + c], x3 = b[3 + c], x4 = b[4 + c], x5 = b[5 + c];
+        x1 = x1 - A[6] * x0;
+        x2 = x2 - A[12] * x0 - A[13] * x1;
+        x3 = x3 - A[18] * x0 - A[19] * x1 - A[20] * x2;
+        x4 = x4 - A[24] * x0 - A[25] * x1 - A[26] * x2 - A[27] * x3;
+        x5 = x5 - A[30] * x0 - A[31] * x1 - A[32] * x2 - A[33] * x3 - A[34] * x4;
+        x5 = x5 * A[35];
+        x4 = (x4 - A[29] * x5) * A[28];
+        x3 = (x3 - A[22] * x4 - A[23] * x5) * A[21];
+        x2 = (x2 - A[15] * x3 - A[16] * x4 - A[17] * x5) * A[14];
+        x1 = (x1 - A[8] * x2 - A[9] * x3 - A[10] * x4 - A[11] * x5) * A[7];
+        x0 = (x0 - A[1] * x1 - A[2] * x2 - A[3] * x3 - A[4] * x4 - A[5] * x5) * A[0];
+        b[0 + c] = x0; b[1 + c] = x1; b[2 + c] = x2; b[3 + c] = x3; b[4 + c] = x4; b[5 + c] = x5;
+    }
+    return 0;
+}
+
 void stanford_fk(const double *q, double *out)
 {
     (void)q;
@@ -73,8 +206,85 @@ void stanford_fk(const double *q, double *out)
 
 void stanford_fk_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) stanford_fk(q + i * 6, out + i * 16);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], out_lanes[16][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q1 = q_lanes[0][k];
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double s1 = eomgen_sin(q1);
+            const double c1 = eomgen_cos(q1);
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double R2_00_ = c1*c2;
+            const double R2_02_ = c1*s2;
+            const double R2_10_ = c2*s1;
+            const double R2_12_ = s1*s2;
+            const double p3_0_ = -0.13369999999999999*s1 + R2_02_*q3;
+            const double p3_1_ = 0.13369999999999999*c1 + R2_12_*q3;
+            const double p3_2_ = 0.412 + c2*q3;
+            const double R4_00_ = R2_00_*s4 + c4*s1;
+            const double R4_02_ = R2_00_*c4 - s1*s4;
+            const double R4_10_ = R2_10_*s4 - c1*c4;
+            const double R4_12_ = R2_10_*c4 + c1*s4;
+            const double R4_20_ = -s2*s4;
+            const double R4_22_ = -c4*s2;
+            const double R5_00_ = R4_00_*c5 - R2_02_*s5;
+            const double R5_02_ = R2_02_*c5 + R4_00_*s5;
+            const double R5_10_ = R4_10_*c5 - R2_12_*s5;
+            const double R5_12_ = R2_12_*c5 + R4_10_*s5;
+            const double R5_20_ = R4_20_*c5 - c2*s5;
+            const double R5_22_ = R4_20_*s5 + c2*c5;
+            const double R6_00_ = R4_02_*s6 + R5_00_*c6;
+            const double R6_01_ = R4_02_*c6 - R5_00_*s6;
+            const double R6_10_ = R4_12_*s6 + R5_10_*c6;
+            const double R6_11_ = R4_12_*c6 - R5_10_*s6;
+            const double R6_20_ = R4_22_*s6 + R5_20_*c6;
+            const double R6_21_ = R4_22_*c6 - R5_20_*s6;
+            out_lanes[0][k] = R6_00_;
+            out_lanes[1][k] = R6_01_;
+            out_lanes[2][k] = R5_02_;
+            out_lanes[3][k] = p3_0_;
+            out_lanes[4][k] = R6_10_;
+            out_lanes[5][k] = R6_11_;
+            out_lanes[6][k] = R5_12_;
+            out_lanes[7][k] = p3_1_;
+            out_lanes[8][k] = R6_20_;
+            out_lanes[9][k] = R6_21_;
+            out_lanes[10][k] = R5_22_;
+            out_lanes[11][k] = p3_2_;
+            out_lanes[12][k] = 0;
+            out_lanes[13][k] = 0;
+            out_lanes[14][k] = 0;
+            out_lanes[15][k] = 1;
+            far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                stanford_fk(q + (i + k) * 6, out + (i + k) * 16);
+                continue;
+            }
+            for (j = 0; j < 16; ++j) out[(i + k) * 16 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void stanford_jacobian(const double *q, double *out)
@@ -150,8 +360,94 @@ void stanford_jacobian(const double *q, double *out)
 
 void stanford_jacobian_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) stanford_jacobian(q + i * 6, out + i * 36);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], out_lanes[36][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q1 = q_lanes[0][k];
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double s1 = eomgen_sin(q1);
+            const double c1 = eomgen_cos(q1);
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double R2_00_ = c1*c2;
+            const double R2_02_ = c1*s2;
+            const double R2_10_ = c2*s1;
+            const double R2_12_ = s1*s2;
+            const double p3_0_ = -0.13369999999999999*s1 + R2_02_*q3;
+            const double p3_1_ = 0.13369999999999999*c1 + R2_12_*q3;
+            const double p3_2_ = 0.412 + c2*q3;
+            const double R4_00_ = R2_00_*s4 + c4*s1;
+            const double R4_02_ = R2_00_*c4 - s1*s4;
+            const double R4_10_ = R2_10_*s4 - c1*c4;
+            const double R4_12_ = R2_10_*c4 + c1*s4;
+            const double R4_20_ = -s2*s4;
+            const double R4_22_ = -c4*s2;
+            const double R5_02_ = R2_02_*c5 + R4_00_*s5;
+            const double R5_12_ = R2_12_*c5 + R4_10_*s5;
+            const double R5_22_ = R4_20_*s5 + c2*c5;
+            const double t0_ = -0.412 + p3_2_;
+            out_lanes[0][k] = 0;
+            out_lanes[1][k] = -s1;
+            out_lanes[2][k] = 0;
+            out_lanes[3][k] = R2_02_;
+            out_lanes[4][k] = R4_02_;
+            out_lanes[5][k] = R5_02_;
+            out_lanes[6][k] = 0;
+            out_lanes[7][k] = c1;
+            out_lanes[8][k] = 0;
+            out_lanes[9][k] = R2_12_;
+            out_lanes[10][k] = R4_12_;
+            out_lanes[11][k] = R5_12_;
+            out_lanes[12][k] = 1;
+            out_lanes[13][k] = 0;
+            out_lanes[14][k] = 0;
+            out_lanes[15][k] = c2;
+            out_lanes[16][k] = R4_22_;
+            out_lanes[17][k] = R5_22_;
+            out_lanes[18][k] = -p3_1_;
+            out_lanes[19][k] = c1*t0_;
+            out_lanes[20][k] = R2_02_;
+            out_lanes[21][k] = 0;
+            out_lanes[22][k] = 0;
+            out_lanes[23][k] = 0;
+            out_lanes[24][k] = p3_0_;
+            out_lanes[25][k] = s1*t0_;
+            out_lanes[26][k] = R2_12_;
+            out_lanes[27][k] = 0;
+            out_lanes[28][k] = 0;
+            out_lanes[29][k] = 0;
+            out_lanes[30][k] = 0;
+            out_lanes[31][k] = -p3_0_*c1 - p3_1_*s1;
+            out_lanes[32][k] = c2;
+            out_lanes[33][k] = 0;
+            out_lanes[34][k] = 0;
+            out_lanes[35][k] = 0;
+            far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                stanford_jacobian(q + (i + k) * 6, out + (i + k) * 36);
+                continue;
+            }
+            for (j = 0; j < 36; ++j) out[(i + k) * 36 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void stanford_jacobian_dot(const double *q, const double *qd, double *out)
@@ -244,8 +540,111 @@ void stanford_jacobian_dot(const double *q, const double *qd, double *out)
 
 void stanford_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) stanford_jacobian_dot(q + i * 6, qd + i * 6, out + i * 36);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], qd_lanes[6][8], out_lanes[36][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+            for (j = 0; j < 6; ++j) qd_lanes[j][k] = qd[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q1 = q_lanes[0][k];
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double qd4 = qd_lanes[3][k];
+            const double qd5 = qd_lanes[4][k];
+            const double s1 = eomgen_sin(q1);
+            const double c1 = eomgen_cos(q1);
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double R2_00_ = c1*c2;
+            const double R2_02_ = c1*s2;
+            const double R2_10_ = c2*s1;
+            const double R2_12_ = s1*s2;
+            const double p3_0_ = -0.13369999999999999*s1 + R2_02_*q3;
+            const double p3_1_ = 0.13369999999999999*c1 + R2_12_*q3;
+            const double p3_2_ = 0.412 + c2*q3;
+            const double R4_00_ = R2_00_*s4 + c4*s1;
+            const double R4_10_ = R2_10_*s4 - c1*c4;
+            const double R4_20_ = -s2*s4;
+            const double R4_22_t_ = qd4*s2*s4 - c2*c4*qd2;
+            const double R4_20_t_ = -c2*qd2*s4 - c4*qd4*s2;
+            const double R5_22_t_ = R4_20_t_*s5 + R4_20_*c5*qd5 - c2*qd5*s5 - c5*qd2*s2;
+            const double R2_12_t_ = c1*qd1*s2 + c2*qd2*s1;
+            const double p3_1_t_ = R2_12_*qd3 + R2_12_t_*q3 - 0.13369999999999999*qd1*s1;
+            const double p3_2_t_ = c2*qd3 - q3*qd2*s2;
+            const double R2_02_t_ = c1*c2*qd2 - qd1*s1*s2;
+            const double p3_0_t_ = R2_02_*qd3 + R2_02_t_*q3 - 0.13369999999999999*c1*qd1;
+            const double R2_00_t_ = -c1*qd2*s2 - c2*qd1*s1;
+            const double R4_02_t_ = R2_00_t_*c4 - R2_00_*qd4*s4 - c1*qd1*s4 - c4*qd4*s1;
+            const double R4_00_t_ = R2_00_t_*s4 + R2_00_*c4*qd4 + c1*c4*qd1 - qd4*s1*s4;
+            const double R5_02_t_ = R2_02_t_*c5 + R4_00_t_*s5 + R4_00_*c5*qd5 - R2_02_*qd5*s5;
+            const double R2_10_t_ = c1*c2*qd1 - qd2*s1*s2;
+            const double R4_12_t_ = R2_10_t_*c4 + c1*c4*qd4 - R2_10_*qd4*s4 - qd1*s1*s4;
+            const double R4_10_t_ = R2_10_t_*s4 + R2_10_*c4*qd4 + c1*qd4*s4 + c4*qd1*s1;
+            const double R5_12_t_ = R2_12_t_*c5 + R4_10_t_*s5 + R4_10_*c5*qd5 - R2_12_*qd5*s5;
+            const double t0_ = -qd2*s2;
+            const double t1_ = -0.412 + p3_2_;
+            out_lanes[0][k] = 0;
+            out_lanes[1][k] = -c1*qd1;
+            out_lanes[2][k] = 0;
+            out_lanes[3][k] = R2_02_t_;
+            out_lanes[4][k] = R4_02_t_;
+            out_lanes[5][k] = R5_02_t_;
+            out_lanes[6][k] = 0;
+            out_lanes[7][k] = -qd1*s1;
+            out_lanes[8][k] = 0;
+            out_lanes[9][k] = R2_12_t_;
+            out_lanes[10][k] = R4_12_t_;
+            out_lanes[11][k] = R5_12_t_;
+            out_lanes[12][k] = 0;
+            out_lanes[13][k] = 0;
+            out_lanes[14][k] = 0;
+            out_lanes[15][k] = t0_;
+            out_lanes[16][k] = R4_22_t_;
+            out_lanes[17][k] = R5_22_t_;
+            out_lanes[18][k] = -p3_1_t_;
+            out_lanes[19][k] = p3_2_t_*c1 - qd1*s1*t1_;
+            out_lanes[20][k] = R2_02_t_;
+            out_lanes[21][k] = 0;
+            out_lanes[22][k] = 0;
+            out_lanes[23][k] = 0;
+            out_lanes[24][k] = p3_0_t_;
+            out_lanes[25][k] = p3_2_t_*s1 + c1*qd1*t1_;
+            out_lanes[26][k] = R2_12_t_;
+            out_lanes[27][k] = 0;
+            out_lanes[28][k] = 0;
+            out_lanes[29][k] = 0;
+            out_lanes[30][k] = 0;
+            out_lanes[31][k] = -p3_0_t_*c1 - p3_1_t_*s1 + p3_0_*qd1*s1 - p3_1_*c1*qd1;
+            out_lanes[32][k] = t0_;
+            out_lanes[33][k] = 0;
+            out_lanes[34][k] = 0;
+            out_lanes[35][k] = 0;
+            far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                stanford_jacobian_dot(q + (i + k) * 6, qd + (i + k) * 6, out + (i + k) * 36);
+                continue;
+            }
+            for (j = 0; j < 36; ++j) out[(i + k) * 36 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void stanford_M(const double *q, double *out)
@@ -373,8 +772,146 @@ void stanford_M(const double *q, double *out)
 
 void stanford_M_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) stanford_M(q + i * 6, out + i * 36);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], out_lanes[36][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double t0_ = 1.24460716*(c6*c6);
+            const double t1_ = 1.24460716*(s6*s6);
+            const double Ic5_00_ = 0.20482994999999998 + t0_ + t1_;
+            const double Ic5_22_ = 0.00040567 + t0_ + t1_;
+            const double RIc5_00_ = Ic5_00_*c5;
+            const double RIc5_20_ = -Ic5_00_*s5;
+            const double hc4_2_ = -0.09936 + 0.79443*c5;
+            const double Ic4_00_ = 0.0142904 + 0.20212427999999996*(s5*s5) + RIc5_00_*c5;
+            const double Ic4_02_ = -RIc5_00_*s5 + 0.20212427999999996*c5*s5;
+            const double Ic4_11_ = 0.01014112 + Ic5_22_;
+            const double Ic4_12_ = -0.00536544 - 0.0010697399999999998*c5;
+            const double Ic4_22_ = 0.00414928 + 0.20212427999999996*(c5*c5) - RIc5_20_*s5;
+            const double RIc4_00_ = Ic4_00_*c4 + 0.0010697399999999998*s4*s5;
+            const double t2_ = -0.0010697399999999998*c4*s5;
+            const double RIc4_01_ = -Ic4_11_*s4 + t2_;
+            const double t3_ = Ic4_02_*c4 - Ic4_12_*s4;
+            const double RIc4_02_ = t3_;
+            const double RIc4_10_ = Ic4_00_*s4 + t2_;
+            const double t4_ = -0.0010697399999999998*s4*s5;
+            const double RIc4_11_ = Ic4_11_*c4 + t4_;
+            const double t5_ = Ic4_02_*s4 + Ic4_12_*c4;
+            const double RIc4_12_ = t5_;
+            const double t6_ = -0.29825999999999997*s4 + 0.79443*c4*s5;
+            const double Rhc4_0_ = t6_;
+            const double Rhc4_1_ = 0.29825999999999997*c4 + 0.79443*s4*s5;
+            const double hc3_0_ = 0.13134099999999999 + Rhc4_0_;
+            const double hc3_2_ = -27.39975 + hc4_2_;
+            const double Ic3_00_ = 179.15618824999999 + RIc4_00_*c4 - RIc4_01_*s4;
+            const double Ic3_01_ = -0.0203*Rhc4_1_ + RIc4_00_*s4 + RIc4_01_*c4;
+            const double Ic3_02_ = 0.556214925 + RIc4_02_ - 0.0203*hc4_2_;
+            const double Ic3_11_ = 179.1588544723 + 0.0406*Rhc4_0_ + RIc4_10_*s4 + RIc4_11_*c4;
+            const double Ic3_22_ = 0.0086662223 + Ic4_22_ + 0.0406*Rhc4_0_;
+            const double hc2_1_ = -hc3_2_ - 6.470000000000001*q3;
+            const double hc2_2_ = -5.28054 - hc3_0_;
+            const double t7_ = 6.470000000000001*(q3*q3);
+            const double t8_ = 2*hc3_2_*q3;
+            const double Ic2_00_ = 5.67368916 + Ic3_11_ + t7_ + t8_;
+            const double Ic2_01_ = -RIc4_12_ + Rhc4_1_*q3;
+            const double Ic2_11_ = 5.66568916 + Ic3_22_;
+            const double Ic2_12_ = Ic3_02_ - hc3_0_*q3;
+            const double Ic2_22_ = 0.018 + Ic3_00_ + t7_ + t8_;
+            const double RIc2_20_ = -Ic2_00_*s2 - Ic2_01_*c2;
+            const double RIc2_21_ = -Ic2_01_*s2 - Ic2_11_*c2;
+            const double Ic1_22_ = 0.6406929025 + 0.308*hc2_2_ - RIc2_20_*s2 - RIc2_21_*c2;
+            const double Sn2_1_2_ = Ic3_01_*s2 - Ic2_12_*c2 + 0.154*(Rhc4_1_*s2 + hc2_1_*c2);
+            const double Sn3_1_2_ = -0.99638*s2 + hc3_0_*s2;
+            const double Sf4_3_0_ = -0.29825999999999997*c4 - 0.79443*s4*s5;
+            const double Sf4_3_1_ = t6_;
+            const double Sn4_3_0_ = t3_;
+            const double Sn4_3_1_ = t5_;
+            const double Sn4_3_2_ = Ic4_22_ - 0.006054677999999999*s4 + 0.016126928999999998*c4*s5;
+            const double Sn4_2_0_ = Sn4_3_1_ + Sf4_3_0_*q3;
+            const double Sn4_2_2_ = -Sn4_3_0_ + Sf4_3_1_*q3;
+            const double Sn4_1_2_ = Sn4_3_2_*c2 - Sn4_2_0_*s2 - 0.154*Sf4_3_1_*c2;
+            const double Sf5_3_0_ = 0.79443*c4*c5;
+            const double Sf5_3_1_ = 0.79443*c5*s4;
+            const double Sn5_3_0_ = -Ic5_22_*s4 + t2_;
+            const double Sn5_3_1_ = 0.016126928999999998*s5 + Ic5_22_*c4 + t4_;
+            const double Sn5_3_2_ = -0.0010697399999999998*c5 + 0.016126928999999998*c5*s4;
+            const double Sn5_2_0_ = Sn5_3_1_ + Sf5_3_0_*q3;
+            const double Sn5_2_2_ = -Sn5_3_0_ + Sf5_3_1_*q3;
+            const double Sn5_1_2_ = Sn5_3_2_*c2 - Sn5_2_0_*s2 + 0.12234221999999999*s2*s5 - 0.154*Sf5_3_1_*c2;
+            const double Sn6_3_0_ = 0.0003*c4*s5;
+            const double Sn6_3_1_ = 0.0003*s4*s5;
+            const double Sn6_1_2_ = -Sn6_3_1_*s2 + 0.0003*c2*c5;
+            const double M1_1_ = 0.953 + Ic1_22_;
+            const double M2_2_ = 2.193 + Ic2_22_;
+            const double M4_4_ = 0.106 + Ic4_22_;
+            const double M5_5_ = 0.097 + Ic5_22_;
+            out_lanes[0][k] = M1_1_;
+            out_lanes[1][k] = Sn2_1_2_;
+            out_lanes[2][k] = Sn3_1_2_;
+            out_lanes[3][k] = Sn4_1_2_;
+            out_lanes[4][k] = Sn5_1_2_;
+            out_lanes[5][k] = Sn6_1_2_;
+            out_lanes[6][k] = Sn2_1_2_;
+            out_lanes[7][k] = M2_2_;
+            out_lanes[8][k] = -Rhc4_1_;
+            out_lanes[9][k] = Sn4_2_2_;
+            out_lanes[10][k] = Sn5_2_2_;
+            out_lanes[11][k] = -Sn6_3_0_;
+            out_lanes[12][k] = Sn3_1_2_;
+            out_lanes[13][k] = -Rhc4_1_;
+            out_lanes[14][k] = 7.252000000000001;
+            out_lanes[15][k] = 0;
+            out_lanes[16][k] = -0.79443*s5;
+            out_lanes[17][k] = 0;
+            out_lanes[18][k] = Sn4_1_2_;
+            out_lanes[19][k] = Sn4_2_2_;
+            out_lanes[20][k] = 0;
+            out_lanes[21][k] = M4_4_;
+            out_lanes[22][k] = -0.0010697399999999998*c5;
+            out_lanes[23][k] = 0.0003*c5;
+            out_lanes[24][k] = Sn5_1_2_;
+            out_lanes[25][k] = Sn5_2_2_;
+            out_lanes[26][k] = -0.79443*s5;
+            out_lanes[27][k] = -0.0010697399999999998*c5;
+            out_lanes[28][k] = M5_5_;
+            out_lanes[29][k] = 0;
+            out_lanes[30][k] = Sn6_1_2_;
+            out_lanes[31][k] = -Sn6_3_0_;
+            out_lanes[32][k] = 0;
+            out_lanes[33][k] = 0.0003*c5;
+            out_lanes[34][k] = 0;
+            out_lanes[35][k] = 0.020300000000000002;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                stanford_M(q + (i + k) * 6, out + (i + k) * 36);
+                continue;
+            }
+            for (j = 0; j < 36; ++j) out[(i + k) * 36 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void stanford_Mdot(const double *q, const double *qd, double *out)
@@ -550,8 +1087,194 @@ void stanford_Mdot(const double *q, const double *qd, double *out)
 
 void stanford_Mdot_batch(size_t count, const double *q, const double *qd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) stanford_Mdot(q + i * 6, qd + i * 6, out + i * 36);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], qd_lanes[6][8], out_lanes[36][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+            for (j = 0; j < 6; ++j) qd_lanes[j][k] = qd[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double qd4 = qd_lanes[3][k];
+            const double qd5 = qd_lanes[4][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double t0_ = 1.24460716*(c6*c6);
+            const double t1_ = 1.24460716*(s6*s6);
+            const double Ic5_00_ = 0.20482994999999998 + t0_ + t1_;
+            const double Ic5_22_ = 0.00040567 + t0_ + t1_;
+            const double RIc5_00_ = Ic5_00_*c5;
+            const double RIc5_20_ = -Ic5_00_*s5;
+            const double hc4_2_ = -0.09936 + 0.79443*c5;
+            const double t2_ = s5*s5;
+            const double Ic4_00_ = 0.0142904 + 0.20212427999999996*t2_ + RIc5_00_*c5;
+            const double Ic4_02_ = -RIc5_00_*s5 + 0.20212427999999996*c5*s5;
+            const double Ic4_11_ = 0.01014112 + Ic5_22_;
+            const double Ic4_12_ = -0.00536544 - 0.0010697399999999998*c5;
+            const double t3_ = c5*c5;
+            const double Ic4_22_ = 0.00414928 + 0.20212427999999996*t3_ - RIc5_20_*s5;
+            const double RIc4_00_ = Ic4_00_*c4 + 0.0010697399999999998*s4*s5;
+            const double t4_ = -0.0010697399999999998*c4*s5;
+            const double RIc4_01_ = -Ic4_11_*s4 + t4_;
+            const double RIc4_02_ = Ic4_02_*c4 - Ic4_12_*s4;
+            const double RIc4_10_ = Ic4_00_*s4 + t4_;
+            const double t5_ = -0.0010697399999999998*s4*s5;
+            const double RIc4_11_ = Ic4_11_*c4 + t5_;
+            const double t6_ = Ic4_02_*s4 + Ic4_12_*c4;
+            const double RIc4_12_ = t6_;
+            const double t7_ = -0.29825999999999997*s4 + 0.79443*c4*s5;
+            const double Rhc4_0_ = t7_;
+            const double Rhc4_1_ = 0.29825999999999997*c4 + 0.79443*s4*s5;
+            const double hc3_0_ = 0.13134099999999999 + Rhc4_0_;
+            const double hc3_2_ = -27.39975 + hc4_2_;
+            const double Ic3_01_ = -0.0203*Rhc4_1_ + RIc4_00_*s4 + RIc4_01_*c4;
+            const double Ic3_02_ = 0.556214925 + RIc4_02_ - 0.0203*hc4_2_;
+            const double Ic3_11_ = 179.1588544723 + 0.0406*Rhc4_0_ + RIc4_10_*s4 + RIc4_11_*c4;
+            const double Ic3_22_ = 0.0086662223 + Ic4_22_ + 0.0406*Rhc4_0_;
+            const double hc2_1_ = -hc3_2_ - 6.470000000000001*q3;
+            const double Ic2_00_ = 5.67368916 + Ic3_11_ + 6.470000000000001*(q3*q3) + 2*hc3_2_*q3;
+            const double Ic2_01_ = -RIc4_12_ + Rhc4_1_*q3;
+            const double Ic2_11_ = 5.66568916 + Ic3_22_;
+            const double Ic2_12_ = Ic3_02_ - hc3_0_*q3;
+            const double RIc2_20_ = -Ic2_00_*s2 - Ic2_01_*c2;
+            const double RIc2_21_ = -Ic2_01_*s2 - Ic2_11_*c2;
+            const double Sf4_3_0_ = -0.29825999999999997*c4 - 0.79443*s4*s5;
+            const double Sf4_3_1_ = t7_;
+            const double Sn4_3_1_ = t6_;
+            const double Sn4_3_2_ = Ic4_22_ - 0.006054677999999999*s4 + 0.016126928999999998*c4*s5;
+            const double Sn4_2_0_ = Sn4_3_1_ + Sf4_3_0_*q3;
+            const double Sf5_3_0_ = 0.79443*c4*c5;
+            const double Sf5_3_1_ = 0.79443*c5*s4;
+            const double Sn5_3_1_ = 0.016126928999999998*s5 + Ic5_22_*c4 + t5_;
+            const double Sn5_3_2_ = -0.0010697399999999998*c5 + 0.016126928999999998*c5*s4;
+            const double Sn5_2_0_ = Sn5_3_1_ + Sf5_3_0_*q3;
+            const double Sn6_3_1_ = 0.0003*s4*s5;
+            const double t8_ = -0.29825999999999997*c4*qd4 + 0.79443*(c4*c5*qd5 - qd4*s4*s5);
+            const double Rhc4_0_t_ = t8_;
+            const double RIc5_00_t_ = -Ic5_00_*qd5*s5;
+            const double Ic4_00_t_ = RIc5_00_t_*c5 - RIc5_00_*qd5*s5 + 0.4042485599999999*c5*qd5*s5;
+            const double t9_ = 0.0010697399999999998*qd4*s4*s5;
+            const double t10_ = -0.0010697399999999998*c4*c5*qd5;
+            const double RIc4_10_t_ = Ic4_00_t_*s4 + Ic4_00_*c4*qd4 + t9_ + t10_;
+            const double t11_ = -0.0010697399999999998*c4*qd4*s5;
+            const double t12_ = -0.0010697399999999998*c5*qd5*s4;
+            const double RIc4_11_t_ = -Ic4_11_*qd4*s4 + t11_ + t12_;
+            const double Ic3_11_t_ = 0.0406*Rhc4_0_t_ + RIc4_10_t_*s4 + RIc4_11_t_*c4 + RIc4_10_*c4*qd4 - RIc4_11_*qd4*s4;
+            const double hc4_2_t_ = -0.79443*qd5*s5;
+            const double t13_ = 2*hc3_2_*qd3;
+            const double t14_ = 2*hc4_2_t_*q3;
+            const double t15_ = 12.940000000000001*q3*qd3;
+            const double Ic2_00_t_ = Ic3_11_t_ + t13_ + t14_ + t15_;
+            const double Ic4_02_t_ = -RIc5_00_t_*s5 + 0.20212427999999996*(qd5*t3_ - qd5*t2_) - RIc5_00_*c5*qd5;
+            const double t16_ = 0.0010697399999999998*qd5*s5;
+            const double Ic4_12_t_ = t16_;
+            const double t17_ = Ic4_02_t_*s4 + Ic4_12_t_*c4 + Ic4_02_*c4*qd4 - Ic4_12_*qd4*s4;
+            const double RIc4_12_t_ = t17_;
+            const double Rhc4_1_t_ = -0.29825999999999997*qd4*s4 + 0.79443*(c4*qd4*s5 + c5*qd5*s4);
+            const double Ic2_01_t_ = -RIc4_12_t_ + Rhc4_1_*qd3 + Rhc4_1_t_*q3;
+            const double RIc2_20_t_ = -Ic2_00_t_*s2 - Ic2_01_t_*c2 + Ic2_01_*qd2*s2 - Ic2_00_*c2*qd2;
+            const double RIc5_20_t_ = -Ic5_00_*c5*qd5;
+            const double Ic4_22_t_ = -RIc5_20_t_*s5 - RIc5_20_*c5*qd5 - 0.4042485599999999*c5*qd5*s5;
+            const double Ic3_22_t_ = Ic4_22_t_ + 0.0406*Rhc4_0_t_;
+            const double RIc2_21_t_ = -Ic2_01_t_*s2 - Ic3_22_t_*c2 + Ic2_11_*qd2*s2 - Ic2_01_*c2*qd2;
+            const double Ic1_22_t_ = -0.308*Rhc4_0_t_ - RIc2_20_t_*s2 - RIc2_21_t_*c2 + RIc2_21_*qd2*s2 - RIc2_20_*c2*qd2;
+            const double RIc4_00_t_ = Ic4_00_t_*c4 - Ic4_00_*qd4*s4 + 0.0010697399999999998*(c4*qd4*s5 + c5*qd5*s4);
+            const double RIc4_01_t_ = -Ic4_11_*c4*qd4 + t9_ + t10_;
+            const double Ic3_01_t_ = -0.0203*Rhc4_1_t_ + RIc4_00_t_*s4 + RIc4_01_t_*c4 + RIc4_00_*c4*qd4 - RIc4_01_*qd4*s4;
+            const double t18_ = Ic4_02_t_*c4 - Ic4_12_t_*s4 - Ic4_02_*qd4*s4 - Ic4_12_*c4*qd4;
+            const double RIc4_02_t_ = t18_;
+            const double Ic3_02_t_ = RIc4_02_t_ - 0.0203*hc4_2_t_;
+            const double Ic2_12_t_ = Ic3_02_t_ - Rhc4_0_t_*q3 - hc3_0_*qd3;
+            const double hc2_1_t_ = -hc4_2_t_ - 6.470000000000001*qd3;
+            const double Sn2_1_2_t_ = Ic3_01_t_*s2 - Ic2_12_t_*c2 + 0.154*(Rhc4_1_t_*s2 + hc2_1_t_*c2 + Rhc4_1_*c2*qd2 - hc2_1_*qd2*s2) + Ic2_12_*qd2*s2 + Ic3_01_*c2*qd2;
+            const double Sn3_1_2_t_ = Rhc4_0_t_*s2 - 0.99638*c2*qd2 + hc3_0_*c2*qd2;
+            const double Sn4_3_2_t_ = Ic4_22_t_ - 0.006054677999999999*c4*qd4 + 0.016126928999999998*(c4*c5*qd5 - qd4*s4*s5);
+            const double Sn4_3_1_t_ = t17_;
+            const double Sf4_3_0_t_ = 0.29825999999999997*qd4*s4 + 0.79443*(-c4*qd4*s5 - c5*qd5*s4);
+            const double Sn4_2_0_t_ = Sn4_3_1_t_ + Sf4_3_0_*qd3 + Sf4_3_0_t_*q3;
+            const double Sf4_3_1_t_ = t8_;
+            const double Sn4_1_2_t_ = Sn4_3_2_t_*c2 - Sn4_2_0_t_*s2 + 0.154*(-Sf4_3_1_t_*c2 + Sf4_3_1_*qd2*s2) - Sn4_2_0_*c2*qd2 - Sn4_3_2_*qd2*s2;
+            const double Sn5_3_2_t_ = t16_ + 0.016126928999999998*(c4*c5*qd4 - qd5*s4*s5);
+            const double Sn5_3_1_t_ = 0.016126928999999998*c5*qd5 - Ic5_22_*qd4*s4 + t11_ + t12_;
+            const double Sf5_3_0_t_ = 0.79443*(-c4*qd5*s5 - c5*qd4*s4);
+            const double Sn5_2_0_t_ = Sn5_3_1_t_ + Sf5_3_0_*qd3 + Sf5_3_0_t_*q3;
+            const double Sf5_3_1_t_ = 0.79443*(c4*c5*qd4 - qd5*s4*s5);
+            const double Sn5_1_2_t_ = Sn5_3_2_t_*c2 - Sn5_2_0_t_*s2 + 0.154*(-Sf5_3_1_t_*c2 + Sf5_3_1_*qd2*s2) - Sn5_2_0_*c2*qd2 - Sn5_3_2_*qd2*s2 + 0.12234221999999999*(c2*qd2*s5 + c5*qd5*s2);
+            const double Sn6_3_1_t_ = 0.0003*(c4*qd4*s5 + c5*qd5*s4);
+            const double Sn6_1_2_t_ = -Sn6_3_1_t_*s2 - Sn6_3_1_*c2*qd2 + 0.0003*(-c2*qd5*s5 - c5*qd2*s2);
+            const double Ic3_00_t_ = RIc4_00_t_*c4 - RIc4_01_t_*s4 - RIc4_00_*qd4*s4 - RIc4_01_*c4*qd4;
+            const double Ic2_22_t_ = Ic3_00_t_ + t13_ + t14_ + t15_;
+            const double Sn4_3_0_t_ = t18_;
+            const double Sn4_2_2_t_ = -Sn4_3_0_t_ + Sf4_3_1_*qd3 + Sf4_3_1_t_*q3;
+            const double Sn5_3_0_t_ = -Ic5_22_*c4*qd4 + t9_ + t10_;
+            const double Sn5_2_2_t_ = -Sn5_3_0_t_ + Sf5_3_1_*qd3 + Sf5_3_1_t_*q3;
+            const double Sn6_3_0_t_ = 0.0003*(c4*c5*qd5 - qd4*s4*s5);
+            const double t19_ = -0.79443*c5*qd5;
+            const double t20_ = -0.0003*qd5*s5;
+            out_lanes[0][k] = Ic1_22_t_;
+            out_lanes[1][k] = Sn2_1_2_t_;
+            out_lanes[2][k] = Sn3_1_2_t_;
+            out_lanes[3][k] = Sn4_1_2_t_;
+            out_lanes[4][k] = Sn5_1_2_t_;
+            out_lanes[5][k] = Sn6_1_2_t_;
+            out_lanes[6][k] = Sn2_1_2_t_;
+            out_lanes[7][k] = Ic2_22_t_;
+            out_lanes[8][k] = -Rhc4_1_t_;
+            out_lanes[9][k] = Sn4_2_2_t_;
+            out_lanes[10][k] = Sn5_2_2_t_;
+            out_lanes[11][k] = -Sn6_3_0_t_;
+            out_lanes[12][k] = Sn3_1_2_t_;
+            out_lanes[13][k] = -Rhc4_1_t_;
+            out_lanes[14][k] = 0;
+            out_lanes[15][k] = 0;
+            out_lanes[16][k] = t19_;
+            out_lanes[17][k] = 0;
+            out_lanes[18][k] = Sn4_1_2_t_;
+            out_lanes[19][k] = Sn4_2_2_t_;
+            out_lanes[20][k] = 0;
+            out_lanes[21][k] = Ic4_22_t_;
+            out_lanes[22][k] = t16_;
+            out_lanes[23][k] = t20_;
+            out_lanes[24][k] = Sn5_1_2_t_;
+            out_lanes[25][k] = Sn5_2_2_t_;
+            out_lanes[26][k] = t19_;
+            out_lanes[27][k] = t16_;
+            out_lanes[28][k] = 0;
+            out_lanes[29][k] = 0;
+            out_lanes[30][k] = Sn6_1_2_t_;
+            out_lanes[31][k] = -Sn6_3_0_t_;
+            out_lanes[32][k] = 0;
+            out_lanes[33][k] = t20_;
+            out_lanes[34][k] = 0;
+            out_lanes[35][k] = 0;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                stanford_Mdot(q + (i + k) * 6, qd + (i + k) * 6, out + (i + k) * 36);
+                continue;
+            }
+            for (j = 0; j < 36; ++j) out[(i + k) * 36 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void stanford_dTdq(const double *q, const double *qd, double *out)
@@ -797,8 +1520,53 @@ void stanford_gravity(const double *q, double *out)
 
 void stanford_gravity_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) stanford_gravity(q + i * 6, out + i * 6);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], out_lanes[6][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double R4_20_ = -s2*s4;
+            const double p3_2_q2_ = -q3*s2;
+            const double R4_22_q2_ = -c2*c4;
+            const double R4_20_q2_ = -c2*s4;
+            const double R5_22_q2_ = R4_20_q2_*s5 - c5*s2;
+            const double R4_22_q4_ = s2*s4;
+            const double R4_20_q4_ = -c4*s2;
+            const double R5_22_q4_ = R4_20_q4_*s5;
+            const double R5_22_q5_ = R4_20_*c5 - c2*s5;
+            out_lanes[0][k] = 0;
+            out_lanes[1][k] = 269.76626910000005*s2 + 63.47070000000001*p3_2_q2_ + 2.9259305999999996*R4_22_q2_ + 7.7933583*R5_22_q2_;
+            out_lanes[2][k] = 63.47070000000001*c2;
+            out_lanes[3][k] = 2.9259305999999996*R4_22_q4_ + 7.7933583*R5_22_q4_;
+            out_lanes[4][k] = 7.7933583*R5_22_q5_;
+            out_lanes[5][k] = 0;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                stanford_gravity(q + (i + k) * 6, out + (i + k) * 6);
+                continue;
+            }
+            for (j = 0; j < 6; ++j) out[(i + k) * 6 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void stanford_coriolis(const double *q, const double *qd, double *out)
@@ -1213,8 +1981,43 @@ void stanford_potential_energy(const double *q, double *out)
 
 void stanford_potential_energy_batch(size_t count, const double *q, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) stanford_potential_energy(q + i * 6, out + i * 1);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], out_lanes[1][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double p3_2_ = 0.412 + c2*q3;
+            const double R4_20_ = -s2*s4;
+            const double R4_22_ = -c4*s2;
+            const double R5_22_ = R4_20_*s5 + c2*c5;
+            out_lanes[0][k] = 56.20173525 + 63.47070000000001*p3_2_ + 2.9259305999999996*R4_22_ + 7.7933583*R5_22_ - 269.76626910000005*c2;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                stanford_potential_energy(q + (i + k) * 6, out + (i + k) * 1);
+                continue;
+            }
+            for (j = 0; j < 1; ++j) out[(i + k) * 1 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void stanford_nonlinear_effects(const double *q, const double *qd, double *out)
@@ -1379,8 +2182,183 @@ void stanford_nonlinear_effects(const double *q, const double *qd, double *out)
 
 void stanford_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) stanford_nonlinear_effects(q + i * 6, qd + i * 6, out + i * 6);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], qd_lanes[6][8], out_lanes[6][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+            for (j = 0; j < 6; ++j) qd_lanes[j][k] = qd[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double qd4 = qd_lanes[3][k];
+            const double qd5 = qd_lanes[4][k];
+            const double qd6 = qd_lanes[5][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double wJ2_0_ = -qd1*s2;
+            const double wJ2_1_ = -c2*qd1;
+            const double wJ4_0_ = wJ2_0_*s4 - c4*qd2;
+            const double wJ4_1_ = wJ2_0_*c4 + qd2*s4;
+            const double wJ4_2_ = qd4 - wJ2_1_;
+            const double wJ5_0_ = wJ4_0_*c5 - wJ4_2_*s5;
+            const double wJ5_1_ = -wJ4_0_*s5 - wJ4_2_*c5;
+            const double wJ5_2_ = wJ4_1_ + qd5;
+            const double wJ6_0_ = wJ5_0_*c6 + wJ5_2_*s6;
+            const double wJ6_1_ = wJ5_2_*c6 - wJ5_0_*s6;
+            const double wJ6_2_ = qd6 - wJ5_1_;
+            const double h_U1_11_ = -qd1*qd1;
+            const double t0_ = wJ2_1_*qd2;
+            const double h_wd2_0_ = t0_;
+            const double t1_ = -wJ2_0_*qd2;
+            const double h_wd2_1_ = t1_;
+            const double h_U2_01_ = wJ2_0_*wJ2_1_;
+            const double h_U2_02_ = h_wd2_1_ + wJ2_0_*qd2;
+            const double t2_ = -wJ2_0_*wJ2_0_;
+            const double t3_ = t2_ - qd2*qd2;
+            const double h_U2_11_ = t3_;
+            const double t4_ = -h_wd2_0_ + t0_;
+            const double h_U2_12_ = t4_;
+            const double t5_ = h_wd2_0_ + t0_;
+            const double h_U2_21_ = t5_;
+            const double h_F2_0_ = -49.1481*s2 - 5.28054*h_U2_02_;
+            const double h_F2_1_ = -49.1481*c2 - 5.28054*h_U2_12_;
+            const double h_N2_0_ = 1.054*h_F2_1_ + 0.108*h_wd2_0_ - 0.082*wJ2_1_*qd2;
+            const double h_N2_1_ = 0.1*h_wd2_1_ - 1.054*h_F2_0_ + 0.09*wJ2_0_*qd2;
+            const double h_N2_2_ = -0.007999999999999993*wJ2_0_*wJ2_1_;
+            const double h_aA3_0_ = -9.81*s2 - h_U2_01_*q3;
+            const double h_aA3_1_ = -9.81*c2 - h_U2_11_*q3;
+            const double h_aA3_2_ = 0.154*h_U1_11_ - h_U2_21_*q3;
+            const double h_U3_00_ = t2_ - wJ2_1_*wJ2_1_;
+            const double h_U3_02_ = t5_;
+            const double h_U3_10_ = -h_wd2_1_ + t1_;
+            const double h_U3_12_ = -wJ2_0_*wJ2_1_;
+            const double h_U3_20_ = t4_;
+            const double h_U3_22_ = t3_;
+            const double h_vd3_0_ = -h_aA3_2_ + 2*wJ2_0_*qd3;
+            const double h_vd3_1_ = h_aA3_0_ + 2*qd2*qd3;
+            const double h_F3_0_ = 4.25*h_vd3_0_ + 0.08627499999999999*h_U3_00_ - 27.39975*h_U3_02_;
+            const double h_F3_1_ = 4.25*h_vd3_1_ + 0.08627499999999999*h_U3_10_ - 27.39975*h_U3_12_;
+            const double h_F3_2_ = 0.08627499999999999*h_U3_20_ - 4.25*h_aA3_1_ - 27.39975*h_U3_22_;
+            const double h_N3_0_ = 6.447*h_F3_1_ + 2.504*wJ2_0_*wJ2_1_;
+            const double h_N3_1_ = 2.51*h_wd2_0_ - 0.0203*h_F3_2_ - 6.447*h_F3_0_ + 2.504*wJ2_1_*qd2;
+            const double h_N3_2_ = 0.0203*h_F3_1_ - 0.006*h_wd2_1_;
+            const double h_aA4_0_ = h_vd3_0_ + 0.0203*h_U3_00_;
+            const double h_aA4_1_ = h_vd3_1_ + 0.0203*h_U3_10_;
+            const double h_aA4_2_ = -h_aA3_1_ + 0.0203*h_U3_20_;
+            const double h_wd4_0_ = h_wd2_0_*s4 + wJ4_1_*qd4;
+            const double h_wd4_1_ = h_wd2_0_*c4 - wJ4_0_*qd4;
+            const double h_U4_01_ = h_wd2_1_ + wJ4_0_*wJ4_1_;
+            const double h_U4_02_ = h_wd4_1_ + wJ4_0_*wJ4_2_;
+            const double t6_ = -wJ4_0_*wJ4_0_;
+            const double h_U4_11_ = t6_ - wJ4_2_*wJ4_2_;
+            const double t7_ = wJ4_1_*wJ4_2_;
+            const double h_U4_12_ = -h_wd4_0_ + t7_;
+            const double h_U4_21_ = h_wd4_0_ + t7_;
+            const double h_U4_22_ = t6_ - wJ4_1_*wJ4_1_;
+            const double h_vd4_0_ = h_aA4_0_*c4 + h_aA4_1_*s4;
+            const double h_vd4_1_ = h_aA4_1_*c4 - h_aA4_0_*s4;
+            const double h_F4_0_ = 1.08*h_vd4_0_ - 0.09936*h_U4_02_ - 0.058320000000000004*h_U4_01_;
+            const double h_F4_1_ = 1.08*h_vd4_1_ - 0.09936*h_U4_12_ - 0.058320000000000004*h_U4_11_;
+            const double h_F4_2_ = 1.08*h_aA4_2_ - 0.09936*h_U4_22_ - 0.058320000000000004*h_U4_21_;
+            const double h_N4_0_ = 0.002*h_wd4_0_ + 0.092*h_F4_1_ - 0.054*h_F4_2_;
+            const double h_N4_1_ = 0.001*(h_wd4_1_ + wJ4_0_*wJ4_2_) - 0.092*h_F4_0_;
+            const double h_N4_2_ = 0.054*h_F4_0_ + 0.001*(-h_wd2_1_ - wJ4_0_*wJ4_1_);
+            const double h_wd5_0_ = h_wd2_1_*s5 + h_wd4_0_*c5 + wJ5_1_*qd5;
+            const double h_wd5_1_ = h_wd2_1_*c5 - h_wd4_0_*s5 - wJ5_0_*qd5;
+            const double h_U5_01_ = -h_wd4_1_ + wJ5_0_*wJ5_1_;
+            const double h_U5_02_ = h_wd5_1_ + wJ5_0_*wJ5_2_;
+            const double t8_ = -wJ5_0_*wJ5_0_;
+            const double h_U5_11_ = t8_ - wJ5_2_*wJ5_2_;
+            const double t9_ = wJ5_1_*wJ5_2_;
+            const double h_U5_12_ = -h_wd5_0_ + t9_;
+            const double h_U5_21_ = h_wd5_0_ + t9_;
+            const double h_U5_22_ = t8_ - wJ5_1_*wJ5_1_;
+            const double h_vd5_0_ = h_vd4_0_*c5 - h_aA4_2_*s5;
+            const double h_vd5_1_ = -h_aA4_2_*c5 - h_vd4_0_*s5;
+            const double h_F5_0_ = 0.63*h_vd5_0_ + 0.35657999999999995*h_U5_02_ - 0.00189*h_U5_01_;
+            const double h_F5_1_ = 0.63*h_vd5_1_ + 0.35657999999999995*h_U5_12_ - 0.00189*h_U5_11_;
+            const double h_F5_2_ = 0.63*h_vd4_1_ + 0.35657999999999995*h_U5_22_ - 0.00189*h_U5_21_;
+            const double h_N5_0_ = 0.003*(h_wd5_0_ - h_F5_2_) - 0.566*h_F5_1_ + 0.0004*wJ5_1_*wJ5_2_;
+            const double h_N5_1_ = 0.566*h_F5_0_ + 0.0026*wJ5_0_*wJ5_2_;
+            const double h_N5_2_ = 0.003*(h_F5_0_ - wJ5_0_*wJ5_1_) + 0.0004*h_wd4_1_;
+            const double h_wd6_0_ = h_wd4_1_*s6 + h_wd5_0_*c6 + wJ6_1_*qd6;
+            const double h_wd6_1_ = h_wd4_1_*c6 - h_wd5_0_*s6 - wJ6_0_*qd6;
+            const double h_U6_02_ = h_wd6_1_ + wJ6_0_*wJ6_2_;
+            const double h_U6_12_ = -h_wd6_0_ + wJ6_1_*wJ6_2_;
+            const double h_U6_22_ = -wJ6_0_*wJ6_0_ - wJ6_1_*wJ6_1_;
+            const double h_vd6_0_ = h_vd4_1_*s6 + h_vd5_0_*c6;
+            const double h_vd6_1_ = h_vd4_1_*c6 - h_vd5_0_*s6;
+            const double h_F6_0_ = 0.51*h_vd6_0_ + 0.79254*h_U6_02_;
+            const double h_F6_1_ = 0.51*h_vd6_1_ + 0.79254*h_U6_12_;
+            const double h_F6_2_ = 0.79254*h_U6_22_ - 0.51*h_vd5_1_;
+            const double h_N6_0_ = 0.013*h_wd6_0_ - 1.554*h_F6_1_ - 0.0127*wJ6_1_*wJ6_2_;
+            const double h_N6_1_ = 1.554*h_F6_0_ + 0.013*h_wd6_1_ + 0.0127*wJ6_0_*wJ6_2_;
+            const double h_fp5_0_ = h_F6_0_*c6 - h_F6_1_*s6;
+            const double h_fp5_2_ = h_F6_0_*s6 + h_F6_1_*c6;
+            const double h_f5_0_ = h_F5_0_ + h_fp5_0_;
+            const double h_f5_1_ = h_F5_1_ - h_F6_2_;
+            const double h_f5_2_ = h_F5_2_ + h_fp5_2_;
+            const double h_n5_0_ = h_N5_0_ + h_N6_0_*c6 - h_N6_1_*s6;
+            const double h_n5_1_ = h_N5_1_ + 0.0003*h_wd5_1_;
+            const double h_n5_2_ = h_N5_2_ + h_N6_0_*s6 + h_N6_1_*c6;
+            const double h_fp4_0_ = h_f5_0_*c5 - h_f5_1_*s5;
+            const double h_fp4_2_ = -h_f5_0_*s5 - h_f5_1_*c5;
+            const double h_f4_0_ = h_F4_0_ + h_fp4_0_;
+            const double h_f4_1_ = h_F4_1_ + h_f5_2_;
+            const double h_f4_2_ = h_F4_2_ + h_fp4_2_;
+            const double h_n4_0_ = h_N4_0_ + h_n5_0_*c5 - h_n5_1_*s5;
+            const double h_n4_1_ = h_N4_1_ + h_n5_2_;
+            const double h_n4_2_ = h_N4_2_ - h_n5_0_*s5 - h_n5_1_*c5;
+            const double h_fp3_0_ = h_f4_0_*c4 - h_f4_1_*s4;
+            const double h_fp3_1_ = h_f4_0_*s4 + h_f4_1_*c4;
+            const double h_f3_0_ = h_F3_0_ + h_fp3_0_;
+            const double h_f3_1_ = h_F3_1_ + h_fp3_1_;
+            const double h_f3_2_ = h_F3_2_ + h_f4_2_;
+            const double h_n3_0_ = h_N3_0_ + h_n4_0_*c4 - h_n4_1_*s4;
+            const double h_n3_1_ = h_N3_1_ - 0.0203*h_f4_2_ + h_n4_0_*s4 + h_n4_1_*c4;
+            const double h_n3_2_ = h_N3_2_ + h_n4_2_ + 0.0203*h_fp3_1_;
+            const double h_f2_0_ = h_F2_0_ + h_f3_1_;
+            const double h_f2_1_ = h_F2_1_ - h_f3_2_;
+            const double h_n2_0_ = h_N2_0_ + h_n3_1_ + h_f3_0_*q3;
+            const double h_n2_1_ = h_N2_1_ - h_n3_2_;
+            const double h_n2_2_ = h_N2_2_ - h_n3_0_ + h_f3_1_*q3;
+            const double h_fp1_0_ = h_f2_0_*c2 - h_f2_1_*s2;
+            const double h_n1_2_ = -0.154*h_fp1_0_ - h_n2_0_*s2 - h_n2_1_*c2;
+            out_lanes[0][k] = h_n1_2_;
+            out_lanes[1][k] = h_n2_2_;
+            out_lanes[2][k] = h_f3_2_;
+            out_lanes[3][k] = h_n4_2_;
+            out_lanes[4][k] = h_n5_2_;
+            out_lanes[5][k] = -0.0003*h_wd5_1_;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                stanford_nonlinear_effects(q + (i + k) * 6, qd + (i + k) * 6, out + (i + k) * 6);
+                continue;
+            }
+            for (j = 0; j < 6; ++j) out[(i + k) * 6 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void stanford_dynamics(const double *q, const double *qd, double *M_, double *h_)
@@ -1650,8 +2628,289 @@ void stanford_dynamics(const double *q, const double *qd, double *M_, double *h_
 
 void stanford_dynamics_batch(size_t count, const double *q, const double *qd, double *M_, double *h_)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) stanford_dynamics(q + i * 6, qd + i * 6, M_ + i * 36, h_ + i * 6);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], qd_lanes[6][8], M__lanes[36][8], h__lanes[6][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+            for (j = 0; j < 6; ++j) qd_lanes[j][k] = qd[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double qd4 = qd_lanes[3][k];
+            const double qd5 = qd_lanes[4][k];
+            const double qd6 = qd_lanes[5][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double t0_ = 1.24460716*(c6*c6);
+            const double t1_ = 1.24460716*(s6*s6);
+            const double Ic5_00_ = 0.20482994999999998 + t0_ + t1_;
+            const double Ic5_22_ = 0.00040567 + t0_ + t1_;
+            const double RIc5_00_ = Ic5_00_*c5;
+            const double RIc5_20_ = -Ic5_00_*s5;
+            const double hc4_2_ = -0.09936 + 0.79443*c5;
+            const double Ic4_00_ = 0.0142904 + 0.20212427999999996*(s5*s5) + RIc5_00_*c5;
+            const double Ic4_02_ = -RIc5_00_*s5 + 0.20212427999999996*c5*s5;
+            const double Ic4_11_ = 0.01014112 + Ic5_22_;
+            const double Ic4_12_ = -0.00536544 - 0.0010697399999999998*c5;
+            const double Ic4_22_ = 0.00414928 + 0.20212427999999996*(c5*c5) - RIc5_20_*s5;
+            const double RIc4_00_ = Ic4_00_*c4 + 0.0010697399999999998*s4*s5;
+            const double t2_ = -0.0010697399999999998*c4*s5;
+            const double RIc4_01_ = -Ic4_11_*s4 + t2_;
+            const double t3_ = Ic4_02_*c4 - Ic4_12_*s4;
+            const double RIc4_02_ = t3_;
+            const double RIc4_10_ = Ic4_00_*s4 + t2_;
+            const double t4_ = -0.0010697399999999998*s4*s5;
+            const double RIc4_11_ = Ic4_11_*c4 + t4_;
+            const double t5_ = Ic4_02_*s4 + Ic4_12_*c4;
+            const double RIc4_12_ = t5_;
+            const double t6_ = -0.29825999999999997*s4 + 0.79443*c4*s5;
+            const double Rhc4_0_ = t6_;
+            const double Rhc4_1_ = 0.29825999999999997*c4 + 0.79443*s4*s5;
+            const double hc3_0_ = 0.13134099999999999 + Rhc4_0_;
+            const double hc3_2_ = -27.39975 + hc4_2_;
+            const double Ic3_00_ = 179.15618824999999 + RIc4_00_*c4 - RIc4_01_*s4;
+            const double Ic3_01_ = -0.0203*Rhc4_1_ + RIc4_00_*s4 + RIc4_01_*c4;
+            const double Ic3_02_ = 0.556214925 + RIc4_02_ - 0.0203*hc4_2_;
+            const double Ic3_11_ = 179.1588544723 + 0.0406*Rhc4_0_ + RIc4_10_*s4 + RIc4_11_*c4;
+            const double Ic3_22_ = 0.0086662223 + Ic4_22_ + 0.0406*Rhc4_0_;
+            const double hc2_1_ = -hc3_2_ - 6.470000000000001*q3;
+            const double hc2_2_ = -5.28054 - hc3_0_;
+            const double t7_ = 6.470000000000001*(q3*q3);
+            const double t8_ = 2*hc3_2_*q3;
+            const double Ic2_00_ = 5.67368916 + Ic3_11_ + t7_ + t8_;
+            const double Ic2_01_ = -RIc4_12_ + Rhc4_1_*q3;
+            const double Ic2_11_ = 5.66568916 + Ic3_22_;
+            const double Ic2_12_ = Ic3_02_ - hc3_0_*q3;
+            const double Ic2_22_ = 0.018 + Ic3_00_ + t7_ + t8_;
+            const double RIc2_20_ = -Ic2_00_*s2 - Ic2_01_*c2;
+            const double RIc2_21_ = -Ic2_01_*s2 - Ic2_11_*c2;
+            const double Ic1_22_ = 0.6406929025 + 0.308*hc2_2_ - RIc2_20_*s2 - RIc2_21_*c2;
+            const double Sn2_1_2_ = Ic3_01_*s2 - Ic2_12_*c2 + 0.154*(Rhc4_1_*s2 + hc2_1_*c2);
+            const double Sn3_1_2_ = -0.99638*s2 + hc3_0_*s2;
+            const double Sf4_3_0_ = -0.29825999999999997*c4 - 0.79443*s4*s5;
+            const double Sf4_3_1_ = t6_;
+            const double Sn4_3_0_ = t3_;
+            const double Sn4_3_1_ = t5_;
+            const double Sn4_3_2_ = Ic4_22_ - 0.006054677999999999*s4 + 0.016126928999999998*c4*s5;
+            const double Sn4_2_0_ = Sn4_3_1_ + Sf4_3_0_*q3;
+            const double Sn4_2_2_ = -Sn4_3_0_ + Sf4_3_1_*q3;
+            const double Sn4_1_2_ = Sn4_3_2_*c2 - Sn4_2_0_*s2 - 0.154*Sf4_3_1_*c2;
+            const double Sf5_3_0_ = 0.79443*c4*c5;
+            const double Sf5_3_1_ = 0.79443*c5*s4;
+            const double Sn5_3_0_ = -Ic5_22_*s4 + t2_;
+            const double Sn5_3_1_ = 0.016126928999999998*s5 + Ic5_22_*c4 + t4_;
+            const double Sn5_3_2_ = -0.0010697399999999998*c5 + 0.016126928999999998*c5*s4;
+            const double Sn5_2_0_ = Sn5_3_1_ + Sf5_3_0_*q3;
+            const double Sn5_2_2_ = -Sn5_3_0_ + Sf5_3_1_*q3;
+            const double Sn5_1_2_ = Sn5_3_2_*c2 - Sn5_2_0_*s2 + 0.12234221999999999*s2*s5 - 0.154*Sf5_3_1_*c2;
+            const double Sn6_3_0_ = 0.0003*c4*s5;
+            const double Sn6_3_1_ = 0.0003*s4*s5;
+            const double Sn6_1_2_ = -Sn6_3_1_*s2 + 0.0003*c2*c5;
+            const double M1_1_ = 0.953 + Ic1_22_;
+            const double M2_2_ = 2.193 + Ic2_22_;
+            const double M4_4_ = 0.106 + Ic4_22_;
+            const double M5_5_ = 0.097 + Ic5_22_;
+            const double wJ2_0_ = -qd1*s2;
+            const double wJ2_1_ = -c2*qd1;
+            const double wJ4_0_ = wJ2_0_*s4 - c4*qd2;
+            const double wJ4_1_ = wJ2_0_*c4 + qd2*s4;
+            const double wJ4_2_ = qd4 - wJ2_1_;
+            const double wJ5_0_ = wJ4_0_*c5 - wJ4_2_*s5;
+            const double wJ5_1_ = -wJ4_0_*s5 - wJ4_2_*c5;
+            const double wJ5_2_ = wJ4_1_ + qd5;
+            const double wJ6_0_ = wJ5_0_*c6 + wJ5_2_*s6;
+            const double wJ6_1_ = wJ5_2_*c6 - wJ5_0_*s6;
+            const double wJ6_2_ = qd6 - wJ5_1_;
+            const double h_U1_11_ = -qd1*qd1;
+            const double t9_ = wJ2_1_*qd2;
+            const double h_wd2_0_ = t9_;
+            const double t10_ = -wJ2_0_*qd2;
+            const double h_wd2_1_ = t10_;
+            const double h_U2_01_ = wJ2_0_*wJ2_1_;
+            const double h_U2_02_ = h_wd2_1_ + wJ2_0_*qd2;
+            const double t11_ = -wJ2_0_*wJ2_0_;
+            const double t12_ = t11_ - qd2*qd2;
+            const double h_U2_11_ = t12_;
+            const double t13_ = -h_wd2_0_ + t9_;
+            const double h_U2_12_ = t13_;
+            const double t14_ = h_wd2_0_ + t9_;
+            const double h_U2_21_ = t14_;
+            const double h_F2_0_ = -49.1481*s2 - 5.28054*h_U2_02_;
+            const double h_F2_1_ = -49.1481*c2 - 5.28054*h_U2_12_;
+            const double h_N2_0_ = 1.054*h_F2_1_ + 0.108*h_wd2_0_ - 0.082*wJ2_1_*qd2;
+            const double h_N2_1_ = 0.1*h_wd2_1_ - 1.054*h_F2_0_ + 0.09*wJ2_0_*qd2;
+            const double h_N2_2_ = -0.007999999999999993*wJ2_0_*wJ2_1_;
+            const double h_aA3_0_ = -9.81*s2 - h_U2_01_*q3;
+            const double h_aA3_1_ = -9.81*c2 - h_U2_11_*q3;
+            const double h_aA3_2_ = 0.154*h_U1_11_ - h_U2_21_*q3;
+            const double h_U3_00_ = t11_ - wJ2_1_*wJ2_1_;
+            const double h_U3_02_ = t14_;
+            const double h_U3_10_ = -h_wd2_1_ + t10_;
+            const double h_U3_12_ = -wJ2_0_*wJ2_1_;
+            const double h_U3_20_ = t13_;
+            const double h_U3_22_ = t12_;
+            const double h_vd3_0_ = -h_aA3_2_ + 2*wJ2_0_*qd3;
+            const double h_vd3_1_ = h_aA3_0_ + 2*qd2*qd3;
+            const double h_F3_0_ = 4.25*h_vd3_0_ + 0.08627499999999999*h_U3_00_ - 27.39975*h_U3_02_;
+            const double h_F3_1_ = 4.25*h_vd3_1_ + 0.08627499999999999*h_U3_10_ - 27.39975*h_U3_12_;
+            const double h_F3_2_ = 0.08627499999999999*h_U3_20_ - 4.25*h_aA3_1_ - 27.39975*h_U3_22_;
+            const double h_N3_0_ = 6.447*h_F3_1_ + 2.504*wJ2_0_*wJ2_1_;
+            const double h_N3_1_ = 2.51*h_wd2_0_ - 0.0203*h_F3_2_ - 6.447*h_F3_0_ + 2.504*wJ2_1_*qd2;
+            const double h_N3_2_ = 0.0203*h_F3_1_ - 0.006*h_wd2_1_;
+            const double h_aA4_0_ = h_vd3_0_ + 0.0203*h_U3_00_;
+            const double h_aA4_1_ = h_vd3_1_ + 0.0203*h_U3_10_;
+            const double h_aA4_2_ = -h_aA3_1_ + 0.0203*h_U3_20_;
+            const double h_wd4_0_ = h_wd2_0_*s4 + wJ4_1_*qd4;
+            const double h_wd4_1_ = h_wd2_0_*c4 - wJ4_0_*qd4;
+            const double h_U4_01_ = h_wd2_1_ + wJ4_0_*wJ4_1_;
+            const double h_U4_02_ = h_wd4_1_ + wJ4_0_*wJ4_2_;
+            const double t15_ = -wJ4_0_*wJ4_0_;
+            const double h_U4_11_ = t15_ - wJ4_2_*wJ4_2_;
+            const double t16_ = wJ4_1_*wJ4_2_;
+            const double h_U4_12_ = -h_wd4_0_ + t16_;
+            const double h_U4_21_ = h_wd4_0_ + t16_;
+            const double h_U4_22_ = t15_ - wJ4_1_*wJ4_1_;
+            const double h_vd4_0_ = h_aA4_0_*c4 + h_aA4_1_*s4;
+            const double h_vd4_1_ = h_aA4_1_*c4 - h_aA4_0_*s4;
+            const double h_F4_0_ = 1.08*h_vd4_0_ - 0.09936*h_U4_02_ - 0.058320000000000004*h_U4_01_;
+            const double h_F4_1_ = 1.08*h_vd4_1_ - 0.09936*h_U4_12_ - 0.058320000000000004*h_U4_11_;
+            const double h_F4_2_ = 1.08*h_aA4_2_ - 0.09936*h_U4_22_ - 0.058320000000000004*h_U4_21_;
+            const double h_N4_0_ = 0.002*h_wd4_0_ + 0.092*h_F4_1_ - 0.054*h_F4_2_;
+            const double h_N4_1_ = 0.001*(h_wd4_1_ + wJ4_0_*wJ4_2_) - 0.092*h_F4_0_;
+            const double h_N4_2_ = 0.054*h_F4_0_ + 0.001*(-h_wd2_1_ - wJ4_0_*wJ4_1_);
+            const double h_wd5_0_ = h_wd2_1_*s5 + h_wd4_0_*c5 + wJ5_1_*qd5;
+            const double h_wd5_1_ = h_wd2_1_*c5 - h_wd4_0_*s5 - wJ5_0_*qd5;
+            const double h_U5_01_ = -h_wd4_1_ + wJ5_0_*wJ5_1_;
+            const double h_U5_02_ = h_wd5_1_ + wJ5_0_*wJ5_2_;
+            const double t17_ = -wJ5_0_*wJ5_0_;
+            const double h_U5_11_ = t17_ - wJ5_2_*wJ5_2_;
+            const double t18_ = wJ5_1_*wJ5_2_;
+            const double h_U5_12_ = -h_wd5_0_ + t18_;
+            const double h_U5_21_ = h_wd5_0_ + t18_;
+            const double h_U5_22_ = t17_ - wJ5_1_*wJ5_1_;
+            const double h_vd5_0_ = h_vd4_0_*c5 - h_aA4_2_*s5;
+            const double h_vd5_1_ = -h_aA4_2_*c5 - h_vd4_0_*s5;
+            const double h_F5_0_ = 0.63*h_vd5_0_ + 0.35657999999999995*h_U5_02_ - 0.00189*h_U5_01_;
+            const double h_F5_1_ = 0.63*h_vd5_1_ + 0.35657999999999995*h_U5_12_ - 0.00189*h_U5_11_;
+            const double h_F5_2_ = 0.63*h_vd4_1_ + 0.35657999999999995*h_U5_22_ - 0.00189*h_U5_21_;
+            const double h_N5_0_ = 0.003*(h_wd5_0_ - h_F5_2_) - 0.566*h_F5_1_ + 0.0004*wJ5_1_*wJ5_2_;
+            const double h_N5_1_ = 0.566*h_F5_0_ + 0.0026*wJ5_0_*wJ5_2_;
+            const double h_N5_2_ = 0.003*(h_F5_0_ - wJ5_0_*wJ5_1_) + 0.0004*h_wd4_1_;
+            const double h_wd6_0_ = h_wd4_1_*s6 + h_wd5_0_*c6 + wJ6_1_*qd6;
+            const double h_wd6_1_ = h_wd4_1_*c6 - h_wd5_0_*s6 - wJ6_0_*qd6;
+            const double h_U6_02_ = h_wd6_1_ + wJ6_0_*wJ6_2_;
+            const double h_U6_12_ = -h_wd6_0_ + wJ6_1_*wJ6_2_;
+            const double h_U6_22_ = -wJ6_0_*wJ6_0_ - wJ6_1_*wJ6_1_;
+            const double h_vd6_0_ = h_vd4_1_*s6 + h_vd5_0_*c6;
+            const double h_vd6_1_ = h_vd4_1_*c6 - h_vd5_0_*s6;
+            const double h_F6_0_ = 0.51*h_vd6_0_ + 0.79254*h_U6_02_;
+            const double h_F6_1_ = 0.51*h_vd6_1_ + 0.79254*h_U6_12_;
+            const double h_F6_2_ = 0.79254*h_U6_22_ - 0.51*h_vd5_1_;
+            const double h_N6_0_ = 0.013*h_wd6_0_ - 1.554*h_F6_1_ - 0.0127*wJ6_1_*wJ6_2_;
+            const double h_N6_1_ = 1.554*h_F6_0_ + 0.013*h_wd6_1_ + 0.0127*wJ6_0_*wJ6_2_;
+            const double h_fp5_0_ = h_F6_0_*c6 - h_F6_1_*s6;
+            const double h_fp5_2_ = h_F6_0_*s6 + h_F6_1_*c6;
+            const double h_f5_0_ = h_F5_0_ + h_fp5_0_;
+            const double h_f5_1_ = h_F5_1_ - h_F6_2_;
+            const double h_f5_2_ = h_F5_2_ + h_fp5_2_;
+            const double h_n5_0_ = h_N5_0_ + h_N6_0_*c6 - h_N6_1_*s6;
+            const double h_n5_1_ = h_N5_1_ + 0.0003*h_wd5_1_;
+            const double h_n5_2_ = h_N5_2_ + h_N6_0_*s6 + h_N6_1_*c6;
+            const double h_fp4_0_ = h_f5_0_*c5 - h_f5_1_*s5;
+            const double h_fp4_2_ = -h_f5_0_*s5 - h_f5_1_*c5;
+            const double h_f4_0_ = h_F4_0_ + h_fp4_0_;
+            const double h_f4_1_ = h_F4_1_ + h_f5_2_;
+            const double h_f4_2_ = h_F4_2_ + h_fp4_2_;
+            const double h_n4_0_ = h_N4_0_ + h_n5_0_*c5 - h_n5_1_*s5;
+            const double h_n4_1_ = h_N4_1_ + h_n5_2_;
+            const double h_n4_2_ = h_N4_2_ - h_n5_0_*s5 - h_n5_1_*c5;
+            const double h_fp3_0_ = h_f4_0_*c4 - h_f4_1_*s4;
+            const double h_fp3_1_ = h_f4_0_*s4 + h_f4_1_*c4;
+            const double h_f3_0_ = h_F3_0_ + h_fp3_0_;
+            const double h_f3_1_ = h_F3_1_ + h_fp3_1_;
+            const double h_f3_2_ = h_F3_2_ + h_f4_2_;
+            const double h_n3_0_ = h_N3_0_ + h_n4_0_*c4 - h_n4_1_*s4;
+            const double h_n3_1_ = h_N3_1_ - 0.0203*h_f4_2_ + h_n4_0_*s4 + h_n4_1_*c4;
+            const double h_n3_2_ = h_N3_2_ + h_n4_2_ + 0.0203*h_fp3_1_;
+            const double h_f2_0_ = h_F2_0_ + h_f3_1_;
+            const double h_f2_1_ = h_F2_1_ - h_f3_2_;
+            const double h_n2_0_ = h_N2_0_ + h_n3_1_ + h_f3_0_*q3;
+            const double h_n2_1_ = h_N2_1_ - h_n3_2_;
+            const double h_n2_2_ = h_N2_2_ - h_n3_0_ + h_f3_1_*q3;
+            const double h_fp1_0_ = h_f2_0_*c2 - h_f2_1_*s2;
+            const double h_n1_2_ = -0.154*h_fp1_0_ - h_n2_0_*s2 - h_n2_1_*c2;
+            M__lanes[0][k] = M1_1_;
+            M__lanes[1][k] = Sn2_1_2_;
+            M__lanes[2][k] = Sn3_1_2_;
+            M__lanes[3][k] = Sn4_1_2_;
+            M__lanes[4][k] = Sn5_1_2_;
+            M__lanes[5][k] = Sn6_1_2_;
+            M__lanes[6][k] = Sn2_1_2_;
+            M__lanes[7][k] = M2_2_;
+            M__lanes[8][k] = -Rhc4_1_;
+            M__lanes[9][k] = Sn4_2_2_;
+            M__lanes[10][k] = Sn5_2_2_;
+            M__lanes[11][k] = -Sn6_3_0_;
+            M__lanes[12][k] = Sn3_1_2_;
+            M__lanes[13][k] = -Rhc4_1_;
+            M__lanes[14][k] = 7.252000000000001;
+            M__lanes[15][k] = 0;
+            M__lanes[16][k] = -0.79443*s5;
+            M__lanes[17][k] = 0;
+            M__lanes[18][k] = Sn4_1_2_;
+            M__lanes[19][k] = Sn4_2_2_;
+            M__lanes[20][k] = 0;
+            M__lanes[21][k] = M4_4_;
+            M__lanes[22][k] = -0.0010697399999999998*c5;
+            M__lanes[23][k] = 0.0003*c5;
+            M__lanes[24][k] = Sn5_1_2_;
+            M__lanes[25][k] = Sn5_2_2_;
+            M__lanes[26][k] = -0.79443*s5;
+            M__lanes[27][k] = -0.0010697399999999998*c5;
+            M__lanes[28][k] = M5_5_;
+            M__lanes[29][k] = 0;
+            M__lanes[30][k] = Sn6_1_2_;
+            M__lanes[31][k] = -Sn6_3_0_;
+            M__lanes[32][k] = 0;
+            M__lanes[33][k] = 0.0003*c5;
+            M__lanes[34][k] = 0;
+            M__lanes[35][k] = 0.020300000000000002;
+            h__lanes[0][k] = h_n1_2_;
+            h__lanes[1][k] = h_n2_2_;
+            h__lanes[2][k] = h_f3_2_;
+            h__lanes[3][k] = h_n4_2_;
+            h__lanes[4][k] = h_n5_2_;
+            h__lanes[5][k] = -0.0003*h_wd5_1_;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                stanford_dynamics(q + (i + k) * 6, qd + (i + k) * 6, M_ + (i + k) * 36, h_ + (i + k) * 6);
+                continue;
+            }
+            for (j = 0; j < 36; ++j) M_[(i + k) * 36 + j] = M__lanes[j][k];
+            for (j = 0; j < 6; ++j) h_[(i + k) * 6 + j] = h__lanes[j][k];
+        }
+    }
 }
 
 void stanford_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out)
@@ -1829,80 +3088,283 @@ void stanford_inverse_dynamics(const double *q, const double *qd, const double *
 
 void stanford_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) stanford_inverse_dynamics(q + i * 6, qd + i * 6, qdd + i * 6, out + i * 6);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], qd_lanes[6][8], qdd_lanes[6][8], out_lanes[6][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+            for (j = 0; j < 6; ++j) qd_lanes[j][k] = qd[s * 6 + j];
+            for (j = 0; j < 6; ++j) qdd_lanes[j][k] = qdd[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double qd4 = qd_lanes[3][k];
+            const double qd5 = qd_lanes[4][k];
+            const double qd6 = qd_lanes[5][k];
+            const double qdd1 = qdd_lanes[0][k];
+            const double qdd2 = qdd_lanes[1][k];
+            const double qdd3 = qdd_lanes[2][k];
+            const double qdd4 = qdd_lanes[3][k];
+            const double qdd5 = qdd_lanes[4][k];
+            const double qdd6 = qdd_lanes[5][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double wJ2_0_ = -qd1*s2;
+            const double wJ2_1_ = -c2*qd1;
+            const double wJ4_0_ = wJ2_0_*s4 - c4*qd2;
+            const double wJ4_1_ = wJ2_0_*c4 + qd2*s4;
+            const double wJ4_2_ = qd4 - wJ2_1_;
+            const double wJ5_0_ = wJ4_0_*c5 - wJ4_2_*s5;
+            const double wJ5_1_ = -wJ4_0_*s5 - wJ4_2_*c5;
+            const double wJ5_2_ = wJ4_1_ + qd5;
+            const double wJ6_0_ = wJ5_0_*c6 + wJ5_2_*s6;
+            const double wJ6_1_ = wJ5_2_*c6 - wJ5_0_*s6;
+            const double wJ6_2_ = qd6 - wJ5_1_;
+            const double id_U1_11_ = -qd1*qd1;
+            const double t0_ = wJ2_1_*qd2;
+            const double id_wd2_0_ = t0_ - qdd1*s2;
+            const double t1_ = -wJ2_0_*qd2;
+            const double id_wd2_1_ = t1_ - c2*qdd1;
+            const double id_U2_01_ = -qdd2 + wJ2_0_*wJ2_1_;
+            const double id_U2_02_ = id_wd2_1_ + wJ2_0_*qd2;
+            const double t2_ = -wJ2_0_*wJ2_0_;
+            const double t3_ = t2_ - qd2*qd2;
+            const double id_U2_11_ = t3_;
+            const double t4_ = -id_wd2_0_ + t0_;
+            const double id_U2_12_ = t4_;
+            const double t5_ = id_wd2_0_ + t0_;
+            const double id_U2_21_ = t5_;
+            const double id_vd2_0_ = -9.81*s2 - 0.154*c2*qdd1;
+            const double id_vd2_1_ = -9.81*c2 + 0.154*qdd1*s2;
+            const double id_F2_0_ = 5.01*id_vd2_0_ - 5.28054*id_U2_02_;
+            const double id_F2_1_ = 5.01*id_vd2_1_ - 5.28054*id_U2_12_;
+            const double id_N2_0_ = 1.054*id_F2_1_ + 0.108*id_wd2_0_ - 0.082*wJ2_1_*qd2;
+            const double id_N2_1_ = 0.1*id_wd2_1_ - 1.054*id_F2_0_ + 0.09*wJ2_0_*qd2;
+            const double id_N2_2_ = 0.018*qdd2 - 0.007999999999999993*wJ2_0_*wJ2_1_;
+            const double id_aA3_0_ = id_vd2_0_ - id_U2_01_*q3;
+            const double id_aA3_1_ = id_vd2_1_ - id_U2_11_*q3;
+            const double id_aA3_2_ = 0.154*id_U1_11_ - id_U2_21_*q3;
+            const double id_U3_00_ = t2_ - wJ2_1_*wJ2_1_;
+            const double id_U3_02_ = t5_;
+            const double id_U3_10_ = -id_wd2_1_ + t1_;
+            const double id_U3_12_ = qdd2 - wJ2_0_*wJ2_1_;
+            const double id_U3_20_ = t4_;
+            const double id_U3_22_ = t3_;
+            const double id_vd3_0_ = -id_aA3_2_ + 2*wJ2_0_*qd3;
+            const double id_vd3_1_ = id_aA3_0_ + 2*qd2*qd3;
+            const double id_vd3_2_ = qdd3 - id_aA3_1_;
+            const double id_F3_0_ = 4.25*id_vd3_0_ + 0.08627499999999999*id_U3_00_ - 27.39975*id_U3_02_;
+            const double id_F3_1_ = 4.25*id_vd3_1_ + 0.08627499999999999*id_U3_10_ - 27.39975*id_U3_12_;
+            const double id_F3_2_ = 4.25*id_vd3_2_ + 0.08627499999999999*id_U3_20_ - 27.39975*id_U3_22_;
+            const double id_N3_0_ = 6.447*id_F3_1_ - 2.51*qdd2 + 2.504*wJ2_0_*wJ2_1_;
+            const double id_N3_1_ = 2.51*id_wd2_0_ - 0.0203*id_F3_2_ - 6.447*id_F3_0_ + 2.504*wJ2_1_*qd2;
+            const double id_N3_2_ = 0.0203*id_F3_1_ - 0.006*id_wd2_1_;
+            const double id_aA4_0_ = id_vd3_0_ + 0.0203*id_U3_00_;
+            const double id_aA4_1_ = id_vd3_1_ + 0.0203*id_U3_10_;
+            const double id_aA4_2_ = id_vd3_2_ + 0.0203*id_U3_20_;
+            const double id_wd4_0_ = id_wd2_0_*s4 + wJ4_1_*qd4 - c4*qdd2;
+            const double id_wd4_1_ = id_wd2_0_*c4 + qdd2*s4 - wJ4_0_*qd4;
+            const double id_wd4_2_ = qdd4 - id_wd2_1_;
+            const double id_U4_01_ = -id_wd4_2_ + wJ4_0_*wJ4_1_;
+            const double id_U4_02_ = id_wd4_1_ + wJ4_0_*wJ4_2_;
+            const double t6_ = -wJ4_0_*wJ4_0_;
+            const double id_U4_11_ = t6_ - wJ4_2_*wJ4_2_;
+            const double t7_ = wJ4_1_*wJ4_2_;
+            const double id_U4_12_ = -id_wd4_0_ + t7_;
+            const double id_U4_21_ = id_wd4_0_ + t7_;
+            const double id_U4_22_ = t6_ - wJ4_1_*wJ4_1_;
+            const double id_vd4_0_ = id_aA4_0_*c4 + id_aA4_1_*s4;
+            const double id_vd4_1_ = id_aA4_1_*c4 - id_aA4_0_*s4;
+            const double id_F4_0_ = 1.08*id_vd4_0_ - 0.09936*id_U4_02_ - 0.058320000000000004*id_U4_01_;
+            const double id_F4_1_ = 1.08*id_vd4_1_ - 0.09936*id_U4_12_ - 0.058320000000000004*id_U4_11_;
+            const double id_F4_2_ = 1.08*id_aA4_2_ - 0.09936*id_U4_22_ - 0.058320000000000004*id_U4_21_;
+            const double id_N4_0_ = 0.002*id_wd4_0_ + 0.092*id_F4_1_ - 0.054*id_F4_2_;
+            const double id_N4_1_ = 0.001*(id_wd4_1_ + wJ4_0_*wJ4_2_) - 0.092*id_F4_0_;
+            const double id_N4_2_ = 0.001*(id_wd4_2_ - wJ4_0_*wJ4_1_) + 0.054*id_F4_0_;
+            const double id_wd5_0_ = id_wd4_0_*c5 + wJ5_1_*qd5 - id_wd4_2_*s5;
+            const double id_wd5_1_ = -id_wd4_0_*s5 - id_wd4_2_*c5 - wJ5_0_*qd5;
+            const double id_wd5_2_ = id_wd4_1_ + qdd5;
+            const double id_U5_01_ = -id_wd5_2_ + wJ5_0_*wJ5_1_;
+            const double id_U5_02_ = id_wd5_1_ + wJ5_0_*wJ5_2_;
+            const double t8_ = -wJ5_0_*wJ5_0_;
+            const double id_U5_11_ = t8_ - wJ5_2_*wJ5_2_;
+            const double t9_ = wJ5_1_*wJ5_2_;
+            const double id_U5_12_ = -id_wd5_0_ + t9_;
+            const double id_U5_21_ = id_wd5_0_ + t9_;
+            const double id_U5_22_ = t8_ - wJ5_1_*wJ5_1_;
+            const double id_vd5_0_ = id_vd4_0_*c5 - id_aA4_2_*s5;
+            const double id_vd5_1_ = -id_aA4_2_*c5 - id_vd4_0_*s5;
+            const double id_F5_0_ = 0.63*id_vd5_0_ + 0.35657999999999995*id_U5_02_ - 0.00189*id_U5_01_;
+            const double id_F5_1_ = 0.63*id_vd5_1_ + 0.35657999999999995*id_U5_12_ - 0.00189*id_U5_11_;
+            const double id_F5_2_ = 0.63*id_vd4_1_ + 0.35657999999999995*id_U5_22_ - 0.00189*id_U5_21_;
+            const double id_N5_0_ = 0.003*(id_wd5_0_ - id_F5_2_) - 0.566*id_F5_1_ + 0.0004*wJ5_1_*wJ5_2_;
+            const double id_N5_1_ = 0.566*id_F5_0_ + 0.0026*wJ5_0_*wJ5_2_;
+            const double id_N5_2_ = 0.003*(id_F5_0_ - wJ5_0_*wJ5_1_) + 0.0004*id_wd5_2_;
+            const double id_wd6_0_ = id_wd5_0_*c6 + id_wd5_2_*s6 + wJ6_1_*qd6;
+            const double id_wd6_1_ = id_wd5_2_*c6 - id_wd5_0_*s6 - wJ6_0_*qd6;
+            const double id_wd6_2_ = qdd6 - id_wd5_1_;
+            const double id_U6_02_ = id_wd6_1_ + wJ6_0_*wJ6_2_;
+            const double id_U6_12_ = -id_wd6_0_ + wJ6_1_*wJ6_2_;
+            const double id_U6_22_ = -wJ6_0_*wJ6_0_ - wJ6_1_*wJ6_1_;
+            const double id_vd6_0_ = id_vd4_1_*s6 + id_vd5_0_*c6;
+            const double id_vd6_1_ = id_vd4_1_*c6 - id_vd5_0_*s6;
+            const double id_F6_0_ = 0.51*id_vd6_0_ + 0.79254*id_U6_02_;
+            const double id_F6_1_ = 0.51*id_vd6_1_ + 0.79254*id_U6_12_;
+            const double id_F6_2_ = 0.79254*id_U6_22_ - 0.51*id_vd5_1_;
+            const double id_N6_0_ = 0.013*id_wd6_0_ - 1.554*id_F6_1_ - 0.0127*wJ6_1_*wJ6_2_;
+            const double id_N6_1_ = 1.554*id_F6_0_ + 0.013*id_wd6_1_ + 0.0127*wJ6_0_*wJ6_2_;
+            const double id_fp5_0_ = id_F6_0_*c6 - id_F6_1_*s6;
+            const double id_fp5_2_ = id_F6_0_*s6 + id_F6_1_*c6;
+            const double id_f5_0_ = id_F5_0_ + id_fp5_0_;
+            const double id_f5_1_ = id_F5_1_ - id_F6_2_;
+            const double id_f5_2_ = id_F5_2_ + id_fp5_2_;
+            const double id_n5_0_ = id_N5_0_ + id_N6_0_*c6 - id_N6_1_*s6;
+            const double id_n5_1_ = id_N5_1_ - 0.0003*id_wd6_2_;
+            const double id_n5_2_ = id_N5_2_ + id_N6_0_*s6 + id_N6_1_*c6;
+            const double id_fp4_0_ = id_f5_0_*c5 - id_f5_1_*s5;
+            const double id_fp4_2_ = -id_f5_0_*s5 - id_f5_1_*c5;
+            const double id_f4_0_ = id_F4_0_ + id_fp4_0_;
+            const double id_f4_1_ = id_F4_1_ + id_f5_2_;
+            const double id_f4_2_ = id_F4_2_ + id_fp4_2_;
+            const double id_n4_0_ = id_N4_0_ + id_n5_0_*c5 - id_n5_1_*s5;
+            const double id_n4_1_ = id_N4_1_ + id_n5_2_;
+            const double id_n4_2_ = id_N4_2_ - id_n5_0_*s5 - id_n5_1_*c5;
+            const double id_fp3_0_ = id_f4_0_*c4 - id_f4_1_*s4;
+            const double id_fp3_1_ = id_f4_0_*s4 + id_f4_1_*c4;
+            const double id_f3_0_ = id_F3_0_ + id_fp3_0_;
+            const double id_f3_1_ = id_F3_1_ + id_fp3_1_;
+            const double id_f3_2_ = id_F3_2_ + id_f4_2_;
+            const double id_n3_0_ = id_N3_0_ + id_n4_0_*c4 - id_n4_1_*s4;
+            const double id_n3_1_ = id_N3_1_ - 0.0203*id_f4_2_ + id_n4_0_*s4 + id_n4_1_*c4;
+            const double id_n3_2_ = id_N3_2_ + id_n4_2_ + 0.0203*id_fp3_1_;
+            const double id_f2_0_ = id_F2_0_ + id_f3_1_;
+            const double id_f2_1_ = id_F2_1_ - id_f3_2_;
+            const double id_n2_0_ = id_N2_0_ + id_n3_1_ + id_f3_0_*q3;
+            const double id_n2_1_ = id_N2_1_ - id_n3_2_;
+            const double id_n2_2_ = id_N2_2_ - id_n3_0_ + id_f3_1_*q3;
+            const double id_fp1_0_ = id_f2_0_*c2 - id_f2_1_*s2;
+            const double id_n1_2_ = 0.3684332225*qdd1 - 0.154*id_fp1_0_ - id_n2_0_*s2 - id_n2_1_*c2;
+            out_lanes[0][k] = id_n1_2_ + 0.953*qdd1;
+            out_lanes[1][k] = id_n2_2_ + 2.193*qdd2;
+            out_lanes[2][k] = id_f3_2_ + 0.782*qdd3;
+            out_lanes[3][k] = id_n4_2_ + 0.106*qdd4;
+            out_lanes[4][k] = id_n5_2_ + 0.097*qdd5;
+            out_lanes[5][k] = 0.0003*id_wd6_2_ + 0.02*qdd6;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                stanford_inverse_dynamics(q + (i + k) * 6, qd + (i + k) * 6, qdd + (i + k) * 6, out + (i + k) * 6);
+                continue;
+            }
+            for (j = 0; j < 6; ++j) out[(i + k) * 6 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 int stanford_forward_dynamics(const double *q, const double *qd, const double *tau, double *out)
 {
-    double A[36], b[6], t[6], m, tol;
-    int i, c;
-    (void)t;
-    (void)m;
+    double A[36], b[6], t1[6];
+    int i;
     stanford_M(q, A);
-    for (i = 0; i < 6; ++i) b[i] = tau[i];
-    stanford_nonlinear_effects(q, qd, t);
-    for (i = 0; i < 6; ++i) b[i] -= t[i];
-    /* A = LDL^T by Gaussian elimination without pivoting (stable for positive
-       definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|; NaN is not
-       singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers
-       below. */
-    tol = 0.0;
-    for (i = 0; i < 6; ++i) {   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */
-        const double d = fabs(A[i * 6 + i]);
-        if (d > tol || isnan(d)) tol = d;
-    }
-    tol *= 1e-12;
-    if (fabs(A[0]) <= tol) return -1;
-    A[0] = 1.0 / A[0];
-    m = A[6] * A[0]; A[7] -= m * A[1]; A[8] -= m * A[2]; A[9] -= m * A[3]; A[10] -= m * A[4]; A[11] -= m * A[5]; A[6] = m;
-    m = A[12] * A[0]; A[13] -= m * A[1]; A[14] -= m * A[2]; A[15] -= m * A[3]; A[16] -= m * A[4]; A[17] -= m * A[5]; A[12] = m;
-    m = A[18] * A[0]; A[19] -= m * A[1]; A[20] -= m * A[2]; A[21] -= m * A[3]; A[22] -= m * A[4]; A[23] -= m * A[5]; A[18] = m;
-    m = A[24] * A[0]; A[25] -= m * A[1]; A[26] -= m * A[2]; A[27] -= m * A[3]; A[28] -= m * A[4]; A[29] -= m * A[5]; A[24] = m;
-    m = A[30] * A[0]; A[31] -= m * A[1]; A[32] -= m * A[2]; A[33] -= m * A[3]; A[34] -= m * A[4]; A[35] -= m * A[5]; A[30] = m;
-    if (fabs(A[7]) <= tol) return -1;
-    A[7] = 1.0 / A[7];
-    m = A[13] * A[7]; A[14] -= m * A[8]; A[15] -= m * A[9]; A[16] -= m * A[10]; A[17] -= m * A[11]; A[13] = m;
-    m = A[19] * A[7]; A[20] -= m * A[8]; A[21] -= m * A[9]; A[22] -= m * A[10]; A[23] -= m * A[11]; A[19] = m;
-    m = A[25] * A[7]; A[26] -= m * A[8]; A[27] -= m * A[9]; A[28] -= m * A[10]; A[29] -= m * A[11]; A[25] = m;
-    m = A[31] * A[7]; A[32] -= m * A[8]; A[33] -= m * A[9]; A[34] -= m * A[10]; A[35] -= m * A[11]; A[31] = m;
-    if (fabs(A[14]) <= tol) return -1;
-    A[14] = 1.0 / A[14];
-    m = A[20] * A[14]; A[21] -= m * A[15]; A[22] -= m * A[16]; A[23] -= m * A[17]; A[20] = m;
-    m = A[26] * A[14]; A[27] -= m * A[15]; A[28] -= m * A[16]; A[29] -= m * A[17]; A[26] = m;
-    m = A[32] * A[14]; A[33] -= m * A[15]; A[34] -= m * A[16]; A[35] -= m * A[17]; A[32] = m;
-    if (fabs(A[21]) <= tol) return -1;
-    A[21] = 1.0 / A[21];
-    m = A[27] * A[21]; A[28] -= m * A[22]; A[29] -= m * A[23]; A[27] = m;
-    m = A[33] * A[21]; A[34] -= m * A[22]; A[35] -= m * A[23]; A[33] = m;
-    if (fabs(A[28]) <= tol) return -1;
-    A[28] = 1.0 / A[28];
-    m = A[34] * A[28]; A[35] -= m * A[29]; A[34] = m;
-    if (fabs(A[35]) <= tol) return -1;
-    A[35] = 1.0 / A[35];
-    for (c = 0; c < 1; ++c) {
-        double x0 = b[0 + c], x1 = b[1 + c], x2 = b[2 + c], x3 = b[3 + c], x4 = b[4 + c], x5 = b[5 + c];
-        x1 = x1 - A[6] * x0;
-        x2 = x2 - A[12] * x0 - A[13] * x1;
-        x3 = x3 - A[18] * x0 - A[19] * x1 - A[20] * x2;
-        x4 = x4 - A[24] * x0 - A[25] * x1 - A[26] * x2 - A[27] * x3;
-        x5 = x5 - A[30] * x0 - A[31] * x1 - A[32] * x2 - A[33] * x3 - A[34] * x4;
-        x5 = x5 * A[35];
-        x4 = (x4 - A[29] * x5) * A[28];
-        x3 = (x3 - A[22] * x4 - A[23] * x5) * A[21];
-        x2 = (x2 - A[15] * x3 - A[16] * x4 - A[17] * x5) * A[14];
-        x1 = (x1 - A[8] * x2 - A[9] * x3 - A[10] * x4 - A[11] * x5) * A[7];
-        x0 = (x0 - A[1] * x1 - A[2] * x2 - A[3] * x3 - A[4] * x4 - A[5] * x5) * A[0];
-        b[0 + c] = x0; b[1 + c] = x1; b[2 + c] = x2; b[3 + c] = x3; b[4 + c] = x4; b[5 + c] = x5;
-    }
+    stanford_nonlinear_effects(q, qd, t1);
+    for (i = 0; i < 6; ++i) b[i] = tau[i] - t1[i];
+    if (stanford_forward_dynamics_ldl_(A, b) != 0) return -1;
     for (i = 0; i < 6; ++i) out[i] = b[i];
     return 0;
 }
 
 int stanford_forward_dynamics_batch(size_t count, const double *q, const double *qd, const double *tau, double *out)
 {
+    double A[288], t1[48], A_l[36][8], b_l[6][8], bad_l[8];
     size_t i;
-    int status = 0;
-    for (i = 0; i < count; ++i) if (stanford_forward_dynamics(q + i * 6, qd + i * 6, tau + i * 6, out + i * 6) != 0) status = -1;
+    int j, k, m, s, status = 0;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        stanford_M_batch((size_t)m, q + i * 6, A);
+        stanford_nonlinear_effects_batch((size_t)m, q + i * 6, qd + i * 6, t1);
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = k < m ? k : 0;
+            for (j = 0; j < 36; ++j) A_l[j][k] = A[s * 36 + j];
+            for (j = 0; j < 6; ++j) b_l[j][k] = tau[(i + (size_t)s) * 6 + j] - t1[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            double tol = 0.0, bad = 0.0, mul, d;
+            (void)mul;
+            d = fabs(A_l[0][k]); tol = (d > tol || d != d) ? d : tol;
+            d = fabs(A_l[7][k]); tol = (d > tol || d != d) ? d : tol;
+            d = fabs(A_l[14][k]); tol = (d > tol || d != d) ? d : tol;
+            d = fabs(A_l[21][k]); tol = (d > tol || d != d) ? d : tol;
+            d = fabs(A_l[28][k]); tol = (d > tol || d != d) ? d : tol;
+            d = fabs(A_l[35][k]); tol = (d > tol || d != d) ? d : tol;
+            tol *= 1e-12;
+            bad = (fabs(A_l[0][k]) <= tol) ? 1.0 : bad;
+            A_l[0][k] = 1.0 / A_l[0][k];
+            mul = A_l[6][k] * A_l[0][k]; A_l[7][k] -= mul * A_l[1][k]; A_l[8][k] -= mul * A_l[2][k]; A_l[9][k] -= mul * A_l[3][k]; A_l[10][k] -= mul * A_l[4][k]; A_l[11][k] -= mul * A_l[5][k]; A_l[6][k] = mul;
+            mul = A_l[12][k] * A_l[0][k]; A_l[13][k] -= mul * A_l[1][k]; A_l[14][k] -= mul * A_l[2][k]; A_l[15][k] -= mul * A_l[3][k]; A_l[16][k] -= mul * A_l[4][k]; A_l[17][k] -= mul * A_l[5][k]; A_l[12][k] = mul;
+            mul = A_l[18][k] * A_l[0][k]; A_l[19][k] -= mul * A_l[1][k]; A_l[20][k] -= mul * A_l[2][k]; A_l[21][k] -= mul * A_l[3][k]; A_l[22][k] -= mul * A_l[4][k]; A_l[23][k] -= mul * A_l[5][k]; A_l[18][k] = mul;
+            mul = A_l[24][k] * A_l[0][k]; A_l[25][k] -= mul * A_l[1][k]; A_l[26][k] -= mul * A_l[2][k]; A_l[27][k] -= mul * A_l[3][k]; A_l[28][k] -= mul * A_l[4][k]; A_l[29][k] -= mul * A_l[5][k]; A_l[24][k] = mul;
+            mul = A_l[30][k] * A_l[0][k]; A_l[31][k] -= mul * A_l[1][k]; A_l[32][k] -= mul * A_l[2][k]; A_l[33][k] -= mul * A_l[3][k]; A_l[34][k] -= mul * A_l[4][k]; A_l[35][k] -= mul * A_l[5][k]; A_l[30][k] = mul;
+            bad = (fabs(A_l[7][k]) <= tol) ? 1.0 : bad;
+            A_l[7][k] = 1.0 / A_l[7][k];
+            mul = A_l[13][k] * A_l[7][k]; A_l[14][k] -= mul * A_l[8][k]; A_l[15][k] -= mul * A_l[9][k]; A_l[16][k] -= mul * A_l[10][k]; A_l[17][k] -= mul * A_l[11][k]; A_l[13][k] = mul;
+            mul = A_l[19][k] * A_l[7][k]; A_l[20][k] -= mul * A_l[8][k]; A_l[21][k] -= mul * A_l[9][k]; A_l[22][k] -= mul * A_l[10][k]; A_l[23][k] -= mul * A_l[11][k]; A_l[19][k] = mul;
+            mul = A_l[25][k] * A_l[7][k]; A_l[26][k] -= mul * A_l[8][k]; A_l[27][k] -= mul * A_l[9][k]; A_l[28][k] -= mul * A_l[10][k]; A_l[29][k] -= mul * A_l[11][k]; A_l[25][k] = mul;
+            mul = A_l[31][k] * A_l[7][k]; A_l[32][k] -= mul * A_l[8][k]; A_l[33][k] -= mul * A_l[9][k]; A_l[34][k] -= mul * A_l[10][k]; A_l[35][k] -= mul * A_l[11][k]; A_l[31][k] = mul;
+            bad = (fabs(A_l[14][k]) <= tol) ? 1.0 : bad;
+            A_l[14][k] = 1.0 / A_l[14][k];
+            mul = A_l[20][k] * A_l[14][k]; A_l[21][k] -= mul * A_l[15][k]; A_l[22][k] -= mul * A_l[16][k]; A_l[23][k] -= mul * A_l[17][k]; A_l[20][k] = mul;
+            mul = A_l[26][k] * A_l[14][k]; A_l[27][k] -= mul * A_l[15][k]; A_l[28][k] -= mul * A_l[16][k]; A_l[29][k] -= mul * A_l[17][k]; A_l[26][k] = mul;
+            mul = A_l[32][k] * A_l[14][k]; A_l[33][k] -= mul * A_l[15][k]; A_l[34][k] -= mul * A_l[16][k]; A_l[35][k] -= mul * A_l[17][k]; A_l[32][k] = mul;
+            bad = (fabs(A_l[21][k]) <= tol) ? 1.0 : bad;
+            A_l[21][k] = 1.0 / A_l[21][k];
+            mul = A_l[27][k] * A_l[21][k]; A_l[28][k] -= mul * A_l[22][k]; A_l[29][k] -= mul * A_l[23][k]; A_l[27][k] = mul;
+            mul = A_l[33][k] * A_l[21][k]; A_l[34][k] -= mul * A_l[22][k]; A_l[35][k] -= mul * A_l[23][k]; A_l[33][k] = mul;
+            bad = (fabs(A_l[28][k]) <= tol) ? 1.0 : bad;
+            A_l[28][k] = 1.0 / A_l[28][k];
+            mul = A_l[34][k] * A_l[28][k]; A_l[35][k] -= mul * A_l[29][k]; A_l[34][k] = mul;
+            bad = (fabs(A_l[35][k]) <= tol) ? 1.0 : bad;
+            A_l[35][k] = 1.0 / A_l[35][k];
+            double x0 = b_l[0][k], x1 = b_l[1][k], x2 = b_l[2][k], x3 = b_l[3][k], x4 = b_l[4][k], x5 = b_l[5][k];
+            x1 = x1 - A_l[6][k] * x0;
+            x2 = x2 - A_l[12][k] * x0 - A_l[13][k] * x1;
+            x3 = x3 - A_l[18][k] * x0 - A_l[19][k] * x1 - A_l[20][k] * x2;
+            x4 = x4 - A_l[24][k] * x0 - A_l[25][k] * x1 - A_l[26][k] * x2 - A_l[27][k] * x3;
+            x5 = x5 - A_l[30][k] * x0 - A_l[31][k] * x1 - A_l[32][k] * x2 - A_l[33][k] * x3 - A_l[34][k] * x4;
+            x5 = x5 * A_l[35][k];
+            x4 = (x4 - A_l[29][k] * x5) * A_l[28][k];
+            x3 = (x3 - A_l[22][k] * x4 - A_l[23][k] * x5) * A_l[21][k];
+            x2 = (x2 - A_l[15][k] * x3 - A_l[16][k] * x4 - A_l[17][k] * x5) * A_l[14][k];
+            x1 = (x1 - A_l[8][k] * x2 - A_l[9][k] * x3 - A_l[10][k] * x4 - A_l[11][k] * x5) * A_l[7][k];
+            x0 = (x0 - A_l[1][k] * x1 - A_l[2][k] * x2 - A_l[3][k] * x3 - A_l[4][k] * x4 - A_l[5][k] * x5) * A_l[0][k];
+            b_l[0][k] = x0; b_l[1][k] = x1; b_l[2][k] = x2; b_l[3][k] = x3; b_l[4][k] = x4; b_l[5][k] = x5; bad_l[k] = bad;
+        }
+        for (k = 0; k < m; ++k) {
+            if (bad_l[k] != 0.0) {
+                status = -1;
+                continue;
+            }
+            for (j = 0; j < 6; ++j) out[(i + (size_t)k) * 6 + j] = b_l[j][k];
+        }
+    }
     return status;
 }

@@ -5,7 +5,9 @@
 Prints, per robot, nanoseconds per call (min and median over repeats) of
   - single calls from Python: M vs pinocchio.crba, inverse_dynamics vs pinocchio.rnea;
   - a batch of 20 000 states: inverse_dynamics on (20000, n) arrays vs
-    pinocchio.rneaInParallel on one thread;
+    pinocchio.rneaInParallel on one thread, forward_dynamics vs abaInParallel, M alone,
+    and the throughput of two threads over one;
+  - forward_dynamics, one call, vs pinocchio.aba;
   - the C functions alone, timed in C (clock_gettime around a loop over 256 states);
   - the binding mechanism: the CPython extension vs ctypes calling the same symbol, and
     vs cffi's API mode when cffi is installed;
@@ -175,6 +177,20 @@ def bench(name: str, folder: Path | None = None) -> list[tuple[str, str, str, st
     theirs = [t / BATCH for t in per_call(lambda: pin.rneaInParallel(1, pool, Qf, QDf, QDDf, tau),
                                           1, 9)]
     row(f"inverse_dynamics, batch of {BATCH}, per state, 1 thread", ours, theirs)
+    TAU = gen.inverse_dynamics(Q, QD, QDD) + rng.uniform(-1, 1, (BATCH, n))
+    TAUf = np.asfortranarray(TAU.T)
+    row("forward_dynamics vs aba, one call from Python",
+        per_call(lambda: gen.forward_dynamics(q, qd, TAU[0]), 20000),
+        per_call(lambda: pin.aba(model, data, q, qd, TAU[0]), 20000))
+    ours = [t / BATCH for t in per_call(lambda: gen.forward_dynamics(Q, QD, TAU, threads=1), 1, 9)]
+    theirs = [t / BATCH for t in per_call(lambda: pin.abaInParallel(1, pool, Qf, QDf, TAUf), 1, 9)]
+    row(f"forward_dynamics vs abaInParallel, batch of {BATCH}, per state, 1 thread", ours, theirs)
+    row(f"M, batch of {BATCH}, per state, 1 thread",
+        [t / BATCH for t in per_call(lambda: gen.M(Q, threads=1), 1, 9)], None)
+    two = [t / BATCH for t in per_call(lambda: gen.inverse_dynamics(Q, QD, QDD, threads=2), 1, 9)]
+    one = [t / BATCH for t in per_call(lambda: gen.inverse_dynamics(Q, QD, QDD, threads=1), 1, 9)]
+    rows.append((f"inverse_dynamics, batch of {BATCH}: throughput of 2 threads / 1 thread",
+                 f"{one[0] / two[0]:.2f}x", "", ""))
     cname = gen.name
     m_alone, t_alone = c_alone(folder, cname, n)
     row("M, C alone", m_alone, None)

@@ -114,7 +114,7 @@ def cpu_id() -> str:
     except OSError:
         pass
     return platform.machine() + ":" + hashlib.sha256(flags.encode()).hexdigest()[:16]
-BUILD_TIMEOUT = 1800   # seconds; the largest zoo robot takes under two minutes at -O2
+BUILD_TIMEOUT = 1800   # seconds; a 20-joint chain builds in about a minute here (emit_c.SPLIT_OPS)
 
 
 class BuildError(RuntimeError):

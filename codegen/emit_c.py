@@ -12,7 +12,8 @@ Every function also has a batch entry point `<module>_<function>_batch(size_t co
 ...)`: the same arguments, each holding `count` consecutive states. Straight-line
 functions of at most LANE_MAX_OPS operations run them LANES at a time in SIMD lanes
 (_lane_batch), solves run their matrix and terms that way and the elimination in lanes
-too (_solve_batch); the others loop the single-state function.
+too (_solve_batch); the others loop the single-state function. A straight-line function
+of more than SPLIT_OPS operations is compiled in parts (_split_function).
 """
 
 from __future__ import annotations
@@ -140,6 +141,82 @@ def _function_body(lf: LoweredFunction, printer: _Printer) -> list[str]:
         for k, e in enumerate(entries):
             lines.append(f"{out}[{k}] = {printer.doprint(e)};")
     return lines
+
+
+# A straight-line function of more than SPLIT_OPS operations is compiled in parts of
+# PART_STATEMENTS statements, each a static function the compiler may not inline, so
+# that gcc's time and memory grow with the parts' size, not superlinearly with the
+# function's (a 16-joint chain's coriolis, 47 000 operations in one function, took most
+# of a 270 s build). Values a later part reads pass through one stack array `w`; the
+# arguments are copied first, since outputs (which may be the arguments' memory) are
+# written by several parts.
+SPLIT_OPS = 8000
+PART_STATEMENTS = 1500
+
+
+class _PartPrinter(_Printer):
+    """_Printer with the values that cross parts read from w[index]."""
+
+    def __init__(self, slots: dict, array: str):
+        super().__init__()
+        self.slots, self.array = slots, array
+
+    def _print_Symbol(self, expr):
+        k = self.slots.get(expr)
+        return f"{self.array}[{k}]" if k is not None else c_name(expr)
+
+
+def _split_function(prefix: str, lf: LoweredFunction):
+    """(parts, body) of `lf` compiled in parts: parts as [(signature, lines)], body the
+    single-state function's lines calling them; None for a function of at most
+    SPLIT_OPS operations."""
+    if lf.ops.total <= SPLIT_OPS:
+        return None
+    f = lf.spec
+    outs = out_names(f)
+    steps = [("let", s, e) for s, e in lf.locals + lf.temporaries]
+    steps += [("out", (o, k), e) for o, (_, entries) in zip(outs, lf.outputs())
+              for k, e in enumerate(entries)]
+    chunks = [steps[i:i + PART_STATEMENTS] for i in range(0, len(steps), PART_STATEMENTS)]
+    defined = {step[1]: n for n, chunk in enumerate(chunks) for step in chunk if step[0] == "let"}
+    slots = {}
+    for n, chunk in enumerate(chunks):
+        for _, _, e in chunk:
+            for x in sorted(e.free_symbols, key=lambda x: x.name):
+                if defined.get(x, n) != n and x not in slots:
+                    slots[x] = len(slots)
+    taken = {c_name(x) for x in _used_symbols(lf)} | {c_name(x) for x in defined}
+    taken |= {a.name for a in f.arguments} | set(outs)
+    w, i = _fresh("w", taken), _fresh("i", taken)
+    copies = [_fresh(f"{a.name}_in", taken) for a in f.arguments]
+    printer = _PartPrinter(slots, w)
+    inputs = {x: (a.name, k) for a in f.arguments for k, x in enumerate(a.symbols)}
+    params = ", ".join([f"const double *{a.name}" for a in f.arguments]
+                       + [f"double *{o}" for o in outs] + [f"double *{w}"])
+    parts = []
+    for n, chunk in enumerate(chunks):
+        used = set()
+        for _, _, e in chunk:
+            used |= e.free_symbols
+        lines = [f"(void){a};" for a in [a.name for a in f.arguments] + list(outs) + [w]]
+        lines += [f"const double {c_name(x)} = {inputs[x][0]}[{inputs[x][1]}];"
+                  for x in sorted(used & set(inputs), key=lambda x: (inputs[x][0], inputs[x][1]))]
+        for kind, target, e in chunk:
+            value = printer.doprint(e)
+            if kind == "out":
+                lines.append(f"{target[0]}[{target[1]}] = {value};")
+            elif target in slots:
+                lines.append(f"{w}[{slots[target]}] = {value};")
+            else:
+                lines.append(f"const double {c_name(target)} = {value};")
+        parts.append((f"static EOMGEN_PART void {prefix}_{f.name}_part{n}_({params})", tuple(lines)))
+    body = [f"double {w}[{max(len(slots), 1)}], "
+            + ", ".join(f"{c}[{a.size}]" for c, a in zip(copies, f.arguments)) + ";", f"int {i};"]
+    body += [f"for ({i} = 0; {i} < {a.size}; ++{i}) {c}[{i}] = {a.name}[{i}];"
+             for c, a in zip(copies, f.arguments)]
+    body += [f"{prefix}_{f.name}_part{n}_({', '.join(copies + list(outs))}, {w});"
+             for n in range(len(chunks))]
+    return parts, body
 
 
 # The batch entry point of a straight-line function runs LANES states at a time through
@@ -526,14 +603,19 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
     printer = _Printer()
     prefix = spec.name
     functions, helpers = [], []
-    lanes = trig = False
+    lanes = trig = parted = False
     by_name = {f.name: f for f in spec.functions}
     for f in spec.functions:
         sig, batch_doc, batch_body = _batch(prefix, f)
         if isinstance(f, FunctionSpec):
             lf = lowered[f.name]
             doc = _doc(f) + (f"Cost: {lf.ops}.",)
-            body = tuple(_function_body(lf, printer))
+            split = _split_function(prefix, lf)
+            if split is None:
+                body = tuple(_function_body(lf, printer))
+            else:
+                helpers += split[0]
+                body, parted = tuple(split[1]), True
             lane = _lane_batch(prefix, lf)
             if lane is not None:
                 batch_body, lanes = lane, True
@@ -554,5 +636,6 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
     header = render("c/module.h.jinja", header=lines, doc=tuple(map(c_comment, doc)),
                     guard=guard, prefix=prefix.upper(), constants=consts, functions=functions)
     source = render("c/module.c.jinja", header=lines, name=prefix, functions=functions,
-                    helpers=helpers, lanes=lanes, trig=trig, limit=f"{TRIG_LIMIT:g}")
+                    helpers=helpers, lanes=lanes, trig=trig, parted=parted,
+                    limit=f"{TRIG_LIMIT:g}")
     return {f"{prefix}.h": header, f"{prefix}.c": source}

@@ -170,7 +170,8 @@ def test_too_many_joints_is_refused_with_an_estimate():
     links = "".join('[[links]]\njoint = "R"\na = 1.0\nalpha = 0.0\nd = 0.0\n' for _ in range(MAX_JOINTS + 1))
     with pytest.raises(TableError, match=rf"field 'links': {MAX_JOINTS + 1} links; at most {MAX_JOINTS} "
                        r"are supported \(deriving 33 joints would take about \d+ min here and "
-                       r"generate about [\d.]+ million operations\)"):
+                       r"generate about [\d.]+ million operations, whose C build would take "
+                       r"about \d+ min more\)"):
         parse_table(('name = "big"\n' + links).encode(), "big.toml", suffix=".toml")
 
 

@@ -383,11 +383,13 @@ def _unknown(key: str, allowed: tuple[str, ...]) -> str:
     return f"unknown field{hint}; expected one of: {', '.join(allowed)}"
 
 
-def scale_estimate(n: int) -> tuple[float, float]:
-    """(seconds, operations) that `eomgen generate` of an n-joint chain takes and emits,
-    extrapolated from bench/derive.py on a 2-core machine: 16.9 s and 55 898 operations
-    at 12 joints, growing as n^1.84 and n^2.47."""
-    return 16.9 * (n / 12) ** 1.84, 55898 * (n / 12) ** 2.47
+def scale_estimate(n: int) -> tuple[float, float, float]:
+    """(seconds to derive, seconds to build the C, operations) of an n-joint chain,
+    extrapolated from bench/derive.py's synthetic chains on a 2-core machine: `eomgen
+    generate` 53.7 s at 20 joints (16.9 s at 12: growing as n^2.26 between them), the C
+    build by gcc -O2 63 s at 20 joints (14 s at 12: n^2.94), 55 898 operations at 12
+    joints growing as n^2.47."""
+    return 53.7 * (n / 20) ** 2.26, 63.0 * (n / 20) ** 2.94, 55898 * (n / 12) ** 2.47
 
 
 class _Builder:
@@ -447,11 +449,12 @@ class _Builder:
         if not links:
             raise self.error("links", "empty; expected at least one link")
         if len(links) > MAX_JOINTS:
-            seconds, ops = scale_estimate(len(links))
+            derive, build, ops = scale_estimate(len(links))
             raise self.error("links", f"{len(links)} links; at most {MAX_JOINTS} are supported "
                                       f"(deriving {len(links)} joints would take about "
-                                      f"{seconds / 60:.0f} min here and generate about "
-                                      f"{ops / 1e6:.1f} million operations)")
+                                      f"{derive / 60:.0f} min here and generate about "
+                                      f"{ops / 1e6:.1f} million operations, whose C build "
+                                      f"would take about {build / 60:.0f} min more)")
         parsed = []
         for i, row in enumerate(links, start=1):
             self.link = i

@@ -84,8 +84,9 @@ from .text import c_comment, c_string
 # ISO C mode it would not: the Puma 560's batch inverse dynamics 40 -> 31 ns a state
 # here); -fno-trapping-math lets it compute both sides of a ?: and select, as SIMD lanes
 # must (Coulomb friction's sign, the lane sine's quadrant), where the target has no
-# masked operations. Neither changes what an operation rounds to; FP exception flags are
-# not part of our interface.
+# masked operations. A fused a*b + c rounds once where the two operations rounded twice,
+# so results may differ in the last bit from a build without it (the tests allow for
+# rounding); FP exception flags are not part of our interface.
 OPTIMISE = ("-O2", "-ffp-contract=fast", "-fno-trapping-math")
 FLAGS = ("-std=c99", *OPTIMISE, "-pthread", "-fPIC", "-shared")
 # Tuned for the CPU that builds (on the Puma 560's inverse dynamics, 240 -> 202 ns per

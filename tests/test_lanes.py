@@ -77,6 +77,49 @@ def test_lane_sine_and_cosine_within_two_ulp(one_revolute):
     assert worst <= 2.0, worst
 
 
+def test_the_sign_of_zero(one_revolute):
+    _, gen = one_revolute
+    s, c = _lane_sin_cos(gen, [-0.0, 0.0, -0.0, 0.0])
+    assert list(np.signbit(s)) == [True, False, True, False] and (c == 1.0).all()
+
+
+DRIVER = """#include <math.h>
+#include <stdio.h>
+#include "one_revolute.h"
+int main(void) {
+    double q[8] = {0.3, 1.0, 2.0, -2.5, 3.1, -0.7, 100.0, -1000.0}, T[8 * 16];
+    int k;
+    one_revolute_fk_batch(8, q, T);
+    for (k = 0; k < 8; ++k) printf("%.17g %.17g %.17g %.17g\\n", T[16 * k + 4], sin(q[k]),
+                                   T[16 * k], cos(q[k]));
+    return 0;
+}
+"""
+
+
+@pytest.mark.parametrize("flags", [["-ffast-math"], ["-mfpmath=387"]])
+def test_builds_that_break_the_rounding_trick_use_libm(one_revolute, tmp_path, flags):
+    """-ffast-math folds (y + 1.5 2^52) - 1.5 2^52 to y and x87's excess precision keeps
+    it from rounding: the module then takes libm's sine and cosine (else every quadrant
+    would be wrong: sin ~ 0, cos ~ 1)."""
+    folder, _ = one_revolute
+    if flags == ["-mfpmath=387"] and not (__import__("platform").machine() in ("x86_64", "i686")
+                                          and "free software foundation" in subprocess.run(
+                                              [CC, "--version"], capture_output=True,
+                                              text=True).stdout.lower()):
+        pytest.skip("x87 code needs gcc on x86")
+    (tmp_path / "main.c").write_text(DRIVER)
+    exe = tmp_path / "main"
+    subprocess.run([CC, "-std=c99", "-O2", *flags, f"-I{folder}", str(tmp_path / "main.c"),
+                    str(folder / "one_revolute.c"), "-o", str(exe), "-lm"], check=True,
+                   capture_output=True, text=True)
+    rows = [list(map(float, line.split())) for line in subprocess.run(
+        [str(exe)], check=True, capture_output=True, text=True).stdout.splitlines()]
+    assert len(rows) == 8
+    for s, want_s, c, want_c in rows:
+        assert abs(s - want_s) <= 1e-15 and abs(c - want_c) <= 1e-15, (s, want_s, c, want_c)
+
+
 def test_beyond_the_range_lanes_are_the_single_state_function(one_revolute):
     """|x| > TRIG_LIMIT, inf and NaN: the lane is recomputed by the single-state function
     (libm), exactly; the other lanes of the block are not disturbed."""

@@ -5,6 +5,7 @@
  * (sha256 47916a99419c749ec050569ecc241cec11b7dfd7078f9a6433de85a2357060c8).
  * Do not edit: regenerate with `eomgen generate` from that table.
  */
+#include <float.h>
 #include <math.h>
 
 #include "panda.h"
@@ -22,13 +23,19 @@
 
 /* sin and cos in straight-line arithmetic, so that lane loops vectorise (a call to libm's
    would not): x = k pi/2 + r with k the nearest integer to 2x/pi and r = x - k pi/2 in
-   three parts (Cody and Waite: the first two have 33 significant bits, so k times each is
-   exact for |k| < 2^20), then the Taylor series of sin and cos on |r| <= pi/4 (their
+   three parts (Cody and Waite: the first two have at most 33 significant bits, so k times
+   each is exact for |k| < 2^20), then the Taylor series of sin and cos on |r| <= pi/4 (their
    coefficients 1/n! rounded; truncation below 1e-19) and the quadrant k mod 4. At most
    2 ulp from the exact value for |x| <= 1024 (tests/test_lanes.py measures it);
    the lane loops hand larger arguments, infinities and NaN to the single-state function
    and libm. The constants' additions and subtractions are written so that C's evaluation
    order (no reassociation without -ffast-math) gives exactly these roundings. */
+#if FLT_EVAL_METHOD != 0 || defined(__FAST_MATH__)
+/* Excess precision (x87) or reassociation (-ffast-math) would break the rounding below,
+   and with it every quadrant: libm's, whose calls keep the lane loops scalar. */
+#define eomgen_sin sin
+#define eomgen_cos cos
+#else
 #define EOMGEN_ROUND 6755399441055744.0   /* 1.5 * 2^52: (y + it) - it rounds y to an integer */
 #if defined(__GNUC__)
 /* inlined whatever the size of the caller: a call left in a lane loop stops it vectorising */
@@ -45,7 +52,7 @@ EOMGEN_TRIG eomgen_reduce(double x, double k)
 EOMGEN_TRIG eomgen_sin_series(double r)
 {
     const double z = r * r;
-    return r + r * z * (-0.16666666666666666 + z * (0.008333333333333333
+    return r == 0.0 ? r : r + r * z * (-0.16666666666666666   /* (keeps sin(-0) = -0) */ + z * (0.008333333333333333
         + z * (-0.0001984126984126984 + z * (2.7557319223985893e-06
         + z * (-2.505210838544172e-08 + z * (1.6059043836821613e-10
         + z * (-7.647163731819816e-13 + z * 2.8114572543455206e-15)))))));
@@ -81,6 +88,7 @@ EOMGEN_TRIG eomgen_cos(double x)
     const double v = (q == 1.0 || q == -1.0) ? eomgen_sin_series(r) : eomgen_cos_series(r);
     return (q == 1.0 || q == 2.0 || q == -2.0) ? -v : v;
 }
+#endif
 
 static int panda_forward_dynamics_ldl_(double *A, double *b)
 {

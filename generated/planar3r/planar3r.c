@@ -5,6 +5,7 @@
  * (sha256 b0717b92e6b6c0fec106e58ca5880006a31967e67b735b9ae9da99d619e96f6c).
  * Do not edit: regenerate with `eomgen generate` from that table.
  */
+#include <float.h>
 #include <math.h>
 
 #include "planar3r.h"
@@ -22,13 +23,19 @@
 
 /* sin and cos in straight-line arithmetic, so that lane loops vectorise (a call to libm's
    would not): x = k pi/2 + r with k the nearest integer to 2x/pi and r = x - k pi/2 in
-   three parts (Cody and Waite: the first two have 33 significant bits, so k times each is
-   exact for |k| < 2^20), then the Taylor series of sin and cos on |r| <= pi/4 (their
+   three parts (Cody and Waite: the first two have at most 33 significant bits, so k times
+   each is exact for |k| < 2^20), then the Taylor series of sin and cos on |r| <= pi/4 (their
    coefficients 1/n! rounded; truncation below 1e-19) and the quadrant k mod 4. At most
    2 ulp from the exact value for |x| <= 1024 (tests/test_lanes.py measures it);
    the lane loops hand larger arguments, infinities and NaN to the single-state function
    and libm. The constants' additions and subtractions are written so that C's evaluation
    order (no reassociation without -ffast-math) gives exactly these roundings. */
+#if FLT_EVAL_METHOD != 0 || defined(__FAST_MATH__)
+/* Excess precision (x87) or reassociation (-ffast-math) would break the rounding below,
+   and with it every quadrant: libm's, whose calls keep the lane loops scalar. */
+#define eomgen_sin sin
+#define eomgen_cos cos
+#else
 #define EOMGEN_ROUND 6755399441055744.0   /* 1.5 * 2^52: (y + it) - it rounds y to an integer */
 #if defined(__GNUC__)
 /* inlined whatever the size of the caller: a call left in a lane loop stops it vectorising */
@@ -45,7 +52,7 @@ EOMGEN_TRIG eomgen_reduce(double x, double k)
 EOMGEN_TRIG eomgen_sin_series(double r)
 {
     const double z = r * r;
-    return r + r * z * (-0.16666666666666666 + z * (0.008333333333333333
+    return r == 0.0 ? r : r + r * z * (-0.16666666666666666   /* (keeps sin(-0) = -0) */ + z * (0.008333333333333333
         + z * (-0.0001984126984126984 + z * (2.7557319223985893e-06
         + z * (-2.505210838544172e-08 + z * (1.6059043836821613e-10
         + z * (-7.647163731819816e-13 + z * 2.8114572543455206e-15)))))));
@@ -81,6 +88,7 @@ EOMGEN_TRIG eomgen_cos(double x)
     const double v = (q == 1.0 || q == -1.0) ? eomgen_sin_series(r) : eomgen_cos_series(r);
     return (q == 1.0 || q == 2.0 || q == -2.0) ? -v : v;
 }
+#endif
 
 static int planar3r_forward_dynamics_ldl_(double *A, double *b)
 {
@@ -695,8 +703,53 @@ void planar3r_dTdq(const double *q, const double *qd, double *out)
 
 void planar3r_dTdq_batch(size_t count, const double *q, const double *qd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) planar3r_dTdq(q + i * 3, qd + i * 3, out + i * 3);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[3][8], qd_lanes[3][8], out_lanes[3][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 3; ++j) q_lanes[j][k] = q[s * 3 + j];
+            for (j = 0; j < 3; ++j) qd_lanes[j][k] = qd[s * 3 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double hc2_0_ = 1.5 + 0.5*c3;
+            const double t0_ = -0.5*c2*s3;
+            const double t1_ = -hc2_0_*s2 + t0_;
+            const double Rhc2_0_q2_ = t1_;
+            const double Sn2_1_2_q2_ = t1_;
+            const double t2_ = -0.5*c3*s2;
+            const double t3_ = t0_ + t2_;
+            const double Sn3_1_2_q2_ = t3_;
+            const double Rhc2_0_q3_ = t3_;
+            const double Ic1_22_q3_ = 2*Rhc2_0_q3_ - 1.0*s3;
+            const double Sn2_1_2_q3_ = -1.0*s3 + t0_ + t2_;
+            const double Sn3_1_2_q3_ = -0.5*s3 + t0_ + t2_;
+            out_lanes[0][k] = 0;
+            out_lanes[1][k] = (1.0/2.0)*(qd1*(Sn2_1_2_q2_*qd2 + Sn3_1_2_q2_*qd3 + 2*Rhc2_0_q2_*qd1) + Sn2_1_2_q2_*qd1*qd2 + Sn3_1_2_q2_*qd1*qd3);
+            out_lanes[2][k] = (1.0/2.0)*(qd1*(Ic1_22_q3_*qd1 + Sn2_1_2_q3_*qd2 + Sn3_1_2_q3_*qd3) + qd2*(Sn2_1_2_q3_*qd1 - 0.5*qd3*s3 - 1.0*qd2*s3) + qd3*(Sn3_1_2_q3_*qd1 - 0.5*qd2*s3));
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                planar3r_dTdq(q + (i + k) * 3, qd + (i + k) * 3, out + (i + k) * 3);
+                continue;
+            }
+            for (j = 0; j < 3; ++j) out[(i + k) * 3 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void planar3r_gravity(const double *q, double *out)

@@ -5,6 +5,7 @@
  * (sha256 6d0c9afa1f5226a97748937ff2370fe3e39ec981237f73fc82a6fe93871c9d52).
  * Do not edit: regenerate with `eomgen generate` from that table.
  */
+#include <float.h>
 #include <math.h>
 
 #include "stanford.h"
@@ -22,13 +23,19 @@
 
 /* sin and cos in straight-line arithmetic, so that lane loops vectorise (a call to libm's
    would not): x = k pi/2 + r with k the nearest integer to 2x/pi and r = x - k pi/2 in
-   three parts (Cody and Waite: the first two have 33 significant bits, so k times each is
-   exact for |k| < 2^20), then the Taylor series of sin and cos on |r| <= pi/4 (their
+   three parts (Cody and Waite: the first two have at most 33 significant bits, so k times
+   each is exact for |k| < 2^20), then the Taylor series of sin and cos on |r| <= pi/4 (their
    coefficients 1/n! rounded; truncation below 1e-19) and the quadrant k mod 4. At most
    2 ulp from the exact value for |x| <= 1024 (tests/test_lanes.py measures it);
    the lane loops hand larger arguments, infinities and NaN to the single-state function
    and libm. The constants' additions and subtractions are written so that C's evaluation
    order (no reassociation without -ffast-math) gives exactly these roundings. */
+#if FLT_EVAL_METHOD != 0 || defined(__FAST_MATH__)
+/* Excess precision (x87) or reassociation (-ffast-math) would break the rounding below,
+   and with it every quadrant: libm's, whose calls keep the lane loops scalar. */
+#define eomgen_sin sin
+#define eomgen_cos cos
+#else
 #define EOMGEN_ROUND 6755399441055744.0   /* 1.5 * 2^52: (y + it) - it rounds y to an integer */
 #if defined(__GNUC__)
 /* inlined whatever the size of the caller: a call left in a lane loop stops it vectorising */
@@ -45,7 +52,7 @@ EOMGEN_TRIG eomgen_reduce(double x, double k)
 EOMGEN_TRIG eomgen_sin_series(double r)
 {
     const double z = r * r;
-    return r + r * z * (-0.16666666666666666 + z * (0.008333333333333333
+    return r == 0.0 ? r : r + r * z * (-0.16666666666666666   /* (keeps sin(-0) = -0) */ + z * (0.008333333333333333
         + z * (-0.0001984126984126984 + z * (2.7557319223985893e-06
         + z * (-2.505210838544172e-08 + z * (1.6059043836821613e-10
         + z * (-7.647163731819816e-13 + z * 2.8114572543455206e-15)))))));
@@ -81,6 +88,7 @@ EOMGEN_TRIG eomgen_cos(double x)
     const double v = (q == 1.0 || q == -1.0) ? eomgen_sin_series(r) : eomgen_cos_series(r);
     return (q == 1.0 || q == 2.0 || q == -2.0) ? -v : v;
 }
+#endif
 
 static int stanford_forward_dynamics_ldl_(double *A, double *b)
 {
@@ -1484,8 +1492,228 @@ void stanford_dTdq(const double *q, const double *qd, double *out)
 
 void stanford_dTdq_batch(size_t count, const double *q, const double *qd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) stanford_dTdq(q + i * 6, qd + i * 6, out + i * 6);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], qd_lanes[6][8], out_lanes[6][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+            for (j = 0; j < 6; ++j) qd_lanes[j][k] = qd[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double qd4 = qd_lanes[3][k];
+            const double qd5 = qd_lanes[4][k];
+            const double qd6 = qd_lanes[5][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double t0_ = 1.24460716*(c6*c6);
+            const double t1_ = 1.24460716*(s6*s6);
+            const double Ic5_00_ = 0.20482994999999998 + t0_ + t1_;
+            const double Ic5_22_ = 0.00040567 + t0_ + t1_;
+            const double RIc5_00_ = Ic5_00_*c5;
+            const double t2_ = -Ic5_00_*s5;
+            const double RIc5_20_ = t2_;
+            const double hc4_2_ = -0.09936 + 0.79443*c5;
+            const double t3_ = s5*s5;
+            const double Ic4_00_ = 0.0142904 + 0.20212427999999996*t3_ + RIc5_00_*c5;
+            const double t4_ = -RIc5_00_*s5;
+            const double Ic4_02_ = t4_ + 0.20212427999999996*c5*s5;
+            const double Ic4_11_ = 0.01014112 + Ic5_22_;
+            const double Ic4_12_ = -0.00536544 - 0.0010697399999999998*c5;
+            const double t5_ = 0.20212427999999996*(c5*c5);
+            const double Ic4_22_ = 0.00414928 + t5_ - RIc5_20_*s5;
+            const double t6_ = 0.0010697399999999998*s4*s5;
+            const double t7_ = Ic4_00_*c4 + t6_;
+            const double RIc4_00_ = t7_;
+            const double t8_ = -0.0010697399999999998*c4*s5;
+            const double t9_ = -Ic4_11_*s4 + t8_;
+            const double RIc4_01_ = t9_;
+            const double t10_ = Ic4_02_*c4 - Ic4_12_*s4;
+            const double RIc4_02_ = t10_;
+            const double RIc4_10_ = Ic4_00_*s4 + t8_;
+            const double t11_ = -0.0010697399999999998*s4*s5;
+            const double RIc4_11_ = Ic4_11_*c4 + t11_;
+            const double t12_ = Ic4_02_*s4 + Ic4_12_*c4;
+            const double RIc4_12_ = t12_;
+            const double t13_ = -0.29825999999999997*s4 + 0.79443*c4*s5;
+            const double Rhc4_0_ = t13_;
+            const double Rhc4_1_ = 0.29825999999999997*c4 + 0.79443*s4*s5;
+            const double hc3_0_ = 0.13134099999999999 + Rhc4_0_;
+            const double hc3_2_ = -27.39975 + hc4_2_;
+            const double Ic3_01_ = -0.0203*Rhc4_1_ + RIc4_00_*s4 + RIc4_01_*c4;
+            const double Ic3_02_ = 0.556214925 + RIc4_02_ - 0.0203*hc4_2_;
+            const double Ic3_11_ = 179.1588544723 + 0.0406*Rhc4_0_ + RIc4_10_*s4 + RIc4_11_*c4;
+            const double Ic3_22_ = 0.0086662223 + Ic4_22_ + 0.0406*Rhc4_0_;
+            const double hc2_1_ = -hc3_2_ - 6.470000000000001*q3;
+            const double Ic2_00_ = 5.67368916 + Ic3_11_ + 6.470000000000001*(q3*q3) + 2*hc3_2_*q3;
+            const double Ic2_01_ = -RIc4_12_ + Rhc4_1_*q3;
+            const double Ic2_11_ = 5.66568916 + Ic3_22_;
+            const double Ic2_12_ = Ic3_02_ - hc3_0_*q3;
+            const double t14_ = -Ic2_01_*c2;
+            const double RIc2_20_ = -Ic2_00_*s2 + t14_;
+            const double RIc2_21_ = -Ic2_01_*s2 - Ic2_11_*c2;
+            const double t15_ = -0.79443*s4*s5;
+            const double t16_ = -0.29825999999999997*c4 + t15_;
+            const double Sf4_3_0_ = t16_;
+            const double Sf4_3_1_ = t13_;
+            const double Sn4_3_1_ = t12_;
+            const double Sn4_3_2_ = Ic4_22_ - 0.006054677999999999*s4 + 0.016126928999999998*c4*s5;
+            const double Sn4_2_0_ = Sn4_3_1_ + Sf4_3_0_*q3;
+            const double t17_ = 0.79443*c4*c5;
+            const double Sf5_3_0_ = t17_;
+            const double t18_ = 0.79443*c5*s4;
+            const double Sf5_3_1_ = t18_;
+            const double Sn5_3_1_ = 0.016126928999999998*s5 + Ic5_22_*c4 + t11_;
+            const double Sn5_3_2_ = -0.0010697399999999998*c5 + 0.016126928999999998*c5*s4;
+            const double Sn5_2_0_ = Sn5_3_1_ + Sf5_3_0_*q3;
+            const double Sn6_3_1_ = 0.0003*s4*s5;
+            const double RIc2_20_q2_ = Ic2_01_*s2 - Ic2_00_*c2;
+            const double RIc2_21_q2_ = Ic2_11_*s2 + t14_;
+            const double Ic1_22_q2_ = RIc2_21_*s2 - RIc2_20_*c2 - RIc2_20_q2_*s2 - RIc2_21_q2_*c2;
+            const double Sn2_1_2_q2_ = Ic2_12_*s2 + Ic3_01_*c2 + 0.154*(Rhc4_1_*c2 - hc2_1_*s2);
+            const double t19_ = -0.99638*c2 + hc3_0_*c2;
+            const double Sn3_1_2_q2_ = t19_;
+            const double Sn4_1_2_q2_ = -Sn4_2_0_*c2 - Sn4_3_2_*s2 + 0.154*Sf4_3_1_*s2;
+            const double t20_ = 0.12234221999999999*c2*s5;
+            const double Sn5_1_2_q2_ = -Sn5_2_0_*c2 - Sn5_3_2_*s2 + 0.154*Sf5_3_1_*s2 + t20_;
+            const double Sn6_1_2_q2_ = -Sn6_3_1_*c2 - 0.0003*c5*s2;
+            const double t21_ = 2*hc3_2_ + 12.940000000000001*q3;
+            const double Ic2_00_q3_ = t21_;
+            const double RIc2_20_q3_ = -Ic2_00_q3_*s2 - Rhc4_1_*c2;
+            const double RIc2_21_q3_ = -Rhc4_1_*s2;
+            const double Ic1_22_q3_ = -RIc2_20_q3_*s2 - RIc2_21_q3_*c2;
+            const double Sn2_1_2_q3_ = t19_;
+            const double Sn4_1_2_q3_ = -Sf4_3_0_*s2;
+            const double Sn5_1_2_q3_ = -Sf5_3_0_*s2;
+            const double Ic2_22_q3_ = t21_;
+            const double Rhc4_0_q4_ = t16_;
+            const double RIc4_10_q4_ = t7_;
+            const double RIc4_11_q4_ = t9_;
+            const double Ic3_11_q4_ = 0.0406*Rhc4_0_q4_ + RIc4_10_*c4 + RIc4_10_q4_*s4 + RIc4_11_q4_*c4 - RIc4_11_*s4;
+            const double RIc4_12_q4_ = t10_;
+            const double Rhc4_1_q4_ = t13_;
+            const double Ic2_01_q4_ = -RIc4_12_q4_ + Rhc4_1_q4_*q3;
+            const double RIc2_20_q4_ = -Ic2_01_q4_*c2 - Ic3_11_q4_*s2;
+            const double RIc2_21_q4_ = -Ic2_01_q4_*s2 - 0.0406*Rhc4_0_q4_*c2;
+            const double Ic1_22_q4_ = -0.308*Rhc4_0_q4_ - RIc2_20_q4_*s2 - RIc2_21_q4_*c2;
+            const double t22_ = 0.0010697399999999998*c4*s5;
+            const double RIc4_00_q4_ = -Ic4_00_*s4 + t22_;
+            const double RIc4_01_q4_ = -Ic4_11_*c4 + t6_;
+            const double Ic3_01_q4_ = -0.0203*Rhc4_1_q4_ + RIc4_00_*c4 + RIc4_00_q4_*s4 + RIc4_01_q4_*c4 - RIc4_01_*s4;
+            const double t23_ = -Ic4_02_*s4 - Ic4_12_*c4;
+            const double RIc4_02_q4_ = t23_;
+            const double Ic2_12_q4_ = RIc4_02_q4_ - Rhc4_0_q4_*q3;
+            const double Sn2_1_2_q4_ = Ic3_01_q4_*s2 - Ic2_12_q4_*c2 + 0.154*Rhc4_1_q4_*s2;
+            const double Sn3_1_2_q4_ = Rhc4_0_q4_*s2;
+            const double t24_ = -0.016126928999999998*s4*s5;
+            const double Sn4_3_2_q4_ = -0.006054677999999999*c4 + t24_;
+            const double Sn4_3_1_q4_ = t10_;
+            const double t25_ = -0.79443*c4*s5;
+            const double Sf4_3_0_q4_ = 0.29825999999999997*s4 + t25_;
+            const double Sn4_2_0_q4_ = Sn4_3_1_q4_ + Sf4_3_0_q4_*q3;
+            const double Sf4_3_1_q4_ = t16_;
+            const double Sn4_1_2_q4_ = Sn4_3_2_q4_*c2 - Sn4_2_0_q4_*s2 - 0.154*Sf4_3_1_q4_*c2;
+            const double t26_ = 0.016126928999999998*c4*c5;
+            const double Sn5_3_2_q4_ = t26_;
+            const double Sn5_3_1_q4_ = -Ic5_22_*s4 + t8_;
+            const double t27_ = -0.79443*c5*s4;
+            const double Sf5_3_0_q4_ = t27_;
+            const double Sn5_2_0_q4_ = Sn5_3_1_q4_ + Sf5_3_0_q4_*q3;
+            const double Sf5_3_1_q4_ = t17_;
+            const double Sn5_1_2_q4_ = Sn5_3_2_q4_*c2 - Sn5_2_0_q4_*s2 - 0.154*Sf5_3_1_q4_*c2;
+            const double Sn6_3_1_q4_ = 0.0003*c4*s5;
+            const double Sn6_1_2_q4_ = -Sn6_3_1_q4_*s2;
+            const double Ic3_00_q4_ = RIc4_00_q4_*c4 - RIc4_00_*s4 - RIc4_01_*c4 - RIc4_01_q4_*s4;
+            const double Sn4_3_0_q4_ = t23_;
+            const double Sn4_2_2_q4_ = -Sn4_3_0_q4_ + Sf4_3_1_q4_*q3;
+            const double Sn5_3_0_q4_ = -Ic5_22_*c4 + t6_;
+            const double Sn5_2_2_q4_ = -Sn5_3_0_q4_ + Sf5_3_1_q4_*q3;
+            const double Sn6_3_0_q4_ = -0.0003*s4*s5;
+            const double Rhc4_0_q5_ = t17_;
+            const double RIc5_00_q5_ = t2_;
+            const double Ic4_00_q5_ = RIc5_00_q5_*c5 + t4_ + 0.4042485599999999*c5*s5;
+            const double t28_ = -0.0010697399999999998*c4*c5;
+            const double RIc4_10_q5_ = Ic4_00_q5_*s4 + t28_;
+            const double t29_ = -0.0010697399999999998*c5*s4;
+            const double RIc4_11_q5_ = t29_;
+            const double Ic3_11_q5_ = 0.0406*Rhc4_0_q5_ + RIc4_10_q5_*s4 + RIc4_11_q5_*c4;
+            const double t30_ = -1.58886*q3*s5;
+            const double Ic2_00_q5_ = Ic3_11_q5_ + t30_;
+            const double Ic4_02_q5_ = t5_ - 0.20212427999999996*t3_ - RIc5_00_*c5 - RIc5_00_q5_*s5;
+            const double t31_ = Ic4_02_q5_*s4 + t22_;
+            const double RIc4_12_q5_ = t31_;
+            const double Rhc4_1_q5_ = t18_;
+            const double Ic2_01_q5_ = -RIc4_12_q5_ + Rhc4_1_q5_*q3;
+            const double RIc2_20_q5_ = -Ic2_00_q5_*s2 - Ic2_01_q5_*c2;
+            const double RIc5_20_q5_ = -Ic5_00_*c5;
+            const double Ic4_22_q5_ = -RIc5_20_*c5 - RIc5_20_q5_*s5 - 0.4042485599999999*c5*s5;
+            const double Ic3_22_q5_ = Ic4_22_q5_ + 0.0406*Rhc4_0_q5_;
+            const double RIc2_21_q5_ = -Ic2_01_q5_*s2 - Ic3_22_q5_*c2;
+            const double Ic1_22_q5_ = -0.308*Rhc4_0_q5_ - RIc2_20_q5_*s2 - RIc2_21_q5_*c2;
+            const double RIc4_00_q5_ = Ic4_00_q5_*c4 + 0.0010697399999999998*c5*s4;
+            const double RIc4_01_q5_ = t28_;
+            const double Ic3_01_q5_ = -0.0203*Rhc4_1_q5_ + RIc4_00_q5_*s4 + RIc4_01_q5_*c4;
+            const double t32_ = Ic4_02_q5_*c4 + t11_;
+            const double RIc4_02_q5_ = t32_;
+            const double Ic3_02_q5_ = RIc4_02_q5_ + 0.016126928999999998*s5;
+            const double Ic2_12_q5_ = Ic3_02_q5_ - Rhc4_0_q5_*q3;
+            const double Sn2_1_2_q5_ = Ic3_01_q5_*s2 - Ic2_12_q5_*c2 + 0.154*Rhc4_1_q5_*s2 + t20_;
+            const double Sn3_1_2_q5_ = Rhc4_0_q5_*s2;
+            const double Sn4_3_2_q5_ = Ic4_22_q5_ + t26_;
+            const double Sn4_3_1_q5_ = t31_;
+            const double Sf4_3_0_q5_ = t27_;
+            const double Sn4_2_0_q5_ = Sn4_3_1_q5_ + Sf4_3_0_q5_*q3;
+            const double Sf4_3_1_q5_ = t17_;
+            const double Sn4_1_2_q5_ = Sn4_3_2_q5_*c2 - Sn4_2_0_q5_*s2 - 0.154*Sf4_3_1_q5_*c2;
+            const double Sn5_3_2_q5_ = 0.0010697399999999998*s5 + t24_;
+            const double Sn5_3_1_q5_ = 0.016126928999999998*c5 + t29_;
+            const double Sf5_3_0_q5_ = t25_;
+            const double Sn5_2_0_q5_ = Sn5_3_1_q5_ + Sf5_3_0_q5_*q3;
+            const double Sf5_3_1_q5_ = t15_;
+            const double Sn5_1_2_q5_ = Sn5_3_2_q5_*c2 - Sn5_2_0_q5_*s2 + 0.12234221999999999*c5*s2 - 0.154*Sf5_3_1_q5_*c2;
+            const double Sn6_3_1_q5_ = 0.0003*c5*s4;
+            const double Sn6_1_2_q5_ = -Sn6_3_1_q5_*s2 - 0.0003*c2*s5;
+            const double Ic3_00_q5_ = RIc4_00_q5_*c4 - RIc4_01_q5_*s4;
+            const double Ic2_22_q5_ = Ic3_00_q5_ + t30_;
+            const double Sn4_3_0_q5_ = t32_;
+            const double Sn4_2_2_q5_ = -Sn4_3_0_q5_ + Sf4_3_1_q5_*q3;
+            const double Sn5_3_0_q5_ = t28_;
+            const double Sn5_2_2_q5_ = -Sn5_3_0_q5_ + Sf5_3_1_q5_*q3;
+            const double Sn6_3_0_q5_ = 0.0003*c4*c5;
+            out_lanes[0][k] = 0;
+            out_lanes[1][k] = (1.0/2.0)*(qd1*(Ic1_22_q2_*qd1 + Sn2_1_2_q2_*qd2 + Sn3_1_2_q2_*qd3 + Sn4_1_2_q2_*qd4 + Sn5_1_2_q2_*qd5 + Sn6_1_2_q2_*qd6) + Sn2_1_2_q2_*qd1*qd2 + Sn3_1_2_q2_*qd1*qd3 + Sn4_1_2_q2_*qd1*qd4 + Sn5_1_2_q2_*qd1*qd5 + Sn6_1_2_q2_*qd1*qd6);
+            out_lanes[2][k] = (1.0/2.0)*(qd1*(Ic1_22_q3_*qd1 + Sn2_1_2_q3_*qd2 + Sn4_1_2_q3_*qd4 + Sn5_1_2_q3_*qd5) + qd2*(Ic2_22_q3_*qd2 + Sf4_3_1_*qd4 + Sf5_3_1_*qd5 + Sn2_1_2_q3_*qd1) + qd4*(Sf4_3_1_*qd2 + Sn4_1_2_q3_*qd1) + qd5*(Sf5_3_1_*qd2 + Sn5_1_2_q3_*qd1));
+            out_lanes[3][k] = (1.0/2.0)*(qd1*(Ic1_22_q4_*qd1 + Sn2_1_2_q4_*qd2 + Sn3_1_2_q4_*qd3 + Sn4_1_2_q4_*qd4 + Sn5_1_2_q4_*qd5 + Sn6_1_2_q4_*qd6) + qd2*(Ic3_00_q4_*qd2 + Sn2_1_2_q4_*qd1 + Sn4_2_2_q4_*qd4 + Sn5_2_2_q4_*qd5 - Rhc4_1_q4_*qd3 - Sn6_3_0_q4_*qd6) + qd3*(Sn3_1_2_q4_*qd1 - Rhc4_1_q4_*qd2) + qd4*(Sn4_1_2_q4_*qd1 + Sn4_2_2_q4_*qd2) + qd5*(Sn5_1_2_q4_*qd1 + Sn5_2_2_q4_*qd2) + qd6*(Sn6_1_2_q4_*qd1 - Sn6_3_0_q4_*qd2));
+            out_lanes[4][k] = (1.0/2.0)*(qd1*(Ic1_22_q5_*qd1 + Sn2_1_2_q5_*qd2 + Sn3_1_2_q5_*qd3 + Sn4_1_2_q5_*qd4 + Sn5_1_2_q5_*qd5 + Sn6_1_2_q5_*qd6) + qd2*(Ic2_22_q5_*qd2 + Sn2_1_2_q5_*qd1 + Sn4_2_2_q5_*qd4 + Sn5_2_2_q5_*qd5 - Rhc4_1_q5_*qd3 - Sn6_3_0_q5_*qd6) + qd3*(Sn3_1_2_q5_*qd1 - Rhc4_1_q5_*qd2 - 0.79443*c5*qd5) + qd4*(Ic4_22_q5_*qd4 + Sn4_1_2_q5_*qd1 + Sn4_2_2_q5_*qd2 + 0.0010697399999999998*qd5*s5 - 0.0003*qd6*s5) + qd5*(Sn5_1_2_q5_*qd1 + Sn5_2_2_q5_*qd2 + 0.0010697399999999998*qd4*s5 - 0.79443*c5*qd3) + qd6*(Sn6_1_2_q5_*qd1 - Sn6_3_0_q5_*qd2 - 0.0003*qd4*s5));
+            out_lanes[5][k] = 0;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                stanford_dTdq(q + (i + k) * 6, qd + (i + k) * 6, out + (i + k) * 6);
+                continue;
+            }
+            for (j = 0; j < 6; ++j) out[(i + k) * 6 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void stanford_gravity(const double *q, double *out)

@@ -5,6 +5,7 @@
  * (sha256 38183665f6a5b23e79e4d0d6b6392048d8f90716c2ede8ae6730327131d15827).
  * Do not edit: regenerate with `eomgen generate` from that table.
  */
+#include <float.h>
 #include <math.h>
 
 #include "ur5.h"
@@ -22,13 +23,19 @@
 
 /* sin and cos in straight-line arithmetic, so that lane loops vectorise (a call to libm's
    would not): x = k pi/2 + r with k the nearest integer to 2x/pi and r = x - k pi/2 in
-   three parts (Cody and Waite: the first two have 33 significant bits, so k times each is
-   exact for |k| < 2^20), then the Taylor series of sin and cos on |r| <= pi/4 (their
+   three parts (Cody and Waite: the first two have at most 33 significant bits, so k times
+   each is exact for |k| < 2^20), then the Taylor series of sin and cos on |r| <= pi/4 (their
    coefficients 1/n! rounded; truncation below 1e-19) and the quadrant k mod 4. At most
    2 ulp from the exact value for |x| <= 1024 (tests/test_lanes.py measures it);
    the lane loops hand larger arguments, infinities and NaN to the single-state function
    and libm. The constants' additions and subtractions are written so that C's evaluation
    order (no reassociation without -ffast-math) gives exactly these roundings. */
+#if FLT_EVAL_METHOD != 0 || defined(__FAST_MATH__)
+/* Excess precision (x87) or reassociation (-ffast-math) would break the rounding below,
+   and with it every quadrant: libm's, whose calls keep the lane loops scalar. */
+#define eomgen_sin sin
+#define eomgen_cos cos
+#else
 #define EOMGEN_ROUND 6755399441055744.0   /* 1.5 * 2^52: (y + it) - it rounds y to an integer */
 #if defined(__GNUC__)
 /* inlined whatever the size of the caller: a call left in a lane loop stops it vectorising */
@@ -45,7 +52,7 @@ EOMGEN_TRIG eomgen_reduce(double x, double k)
 EOMGEN_TRIG eomgen_sin_series(double r)
 {
     const double z = r * r;
-    return r + r * z * (-0.16666666666666666 + z * (0.008333333333333333
+    return r == 0.0 ? r : r + r * z * (-0.16666666666666666   /* (keeps sin(-0) = -0) */ + z * (0.008333333333333333
         + z * (-0.0001984126984126984 + z * (2.7557319223985893e-06
         + z * (-2.505210838544172e-08 + z * (1.6059043836821613e-10
         + z * (-7.647163731819816e-13 + z * 2.8114572543455206e-15)))))));
@@ -81,6 +88,7 @@ EOMGEN_TRIG eomgen_cos(double x)
     const double v = (q == 1.0 || q == -1.0) ? eomgen_sin_series(r) : eomgen_cos_series(r);
     return (q == 1.0 || q == 2.0 || q == -2.0) ? -v : v;
 }
+#endif
 
 static int ur5_forward_dynamics_ldl_(double *A, double *b)
 {
@@ -1906,8 +1914,330 @@ void ur5_dTdq(const double *q, const double *qd, double *out)
 
 void ur5_dTdq_batch(size_t count, const double *q, const double *qd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) ur5_dTdq(q + i * 6, qd + i * 6, out + i * 6);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[6][8], qd_lanes[6][8], out_lanes[6][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 6; ++j) q_lanes[j][k] = q[s * 6 + j];
+            for (j = 0; j < 6; ++j) qd_lanes[j][k] = qd[s * 6 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double q4 = q_lanes[3][k];
+            const double q5 = q_lanes[4][k];
+            const double q6 = q_lanes[5][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double qd4 = qd_lanes[3][k];
+            const double qd5 = qd_lanes[4][k];
+            const double qd6 = qd_lanes[5][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double s4 = eomgen_sin(q4);
+            const double c4 = eomgen_cos(q4);
+            const double s5 = eomgen_sin(q5);
+            const double c5 = eomgen_cos(q5);
+            const double s6 = eomgen_sin(q6);
+            const double c6 = eomgen_cos(q6);
+            const double t0_ = 9.22395204057e-05*(c6*c6);
+            const double t1_ = 9.22395204057e-05*(s6*s6);
+            const double Ic5_00_ = 0.0036580409748199995 + t0_ + t1_;
+            const double Ic5_22_ = 0.0036540914148199995 + t0_ + t1_;
+            const double t2_ = Ic5_00_*c5;
+            const double RIc5_00_ = t2_;
+            const double RIc5_20_ = Ic5_00_*s5;
+            const double hc4_2_ = -0.0021942 + 0.035310907700000005*c5;
+            const double t3_ = 0.0013715725599999999*(s5*s5);
+            const double t4_ = RIc5_00_*c5;
+            const double Ic4_00_ = 0.015444710772149997 + t3_ + t4_;
+            const double Ic4_02_ = RIc5_00_*s5 - 0.0013715725599999999*c5*s5;
+            const double Ic4_11_ = 0.00123818956 + Ic5_22_;
+            const double Ic4_12_ = -3.5853228e-05 + 0.0033780306418050004*c5;
+            const double t5_ = 0.0033780306418050004*s4*s5;
+            const double t6_ = Ic4_00_*c4 + t5_;
+            const double RIc4_00_ = t6_;
+            const double t7_ = -0.0033780306418050004*c4*s5;
+            const double t8_ = -Ic4_11_*s4 + t7_;
+            const double RIc4_01_ = t8_;
+            const double t9_ = Ic4_02_*c4;
+            const double t10_ = -Ic4_12_*s4;
+            const double t11_ = t9_ + t10_;
+            const double RIc4_02_ = t11_;
+            const double RIc4_10_ = Ic4_00_*s4 + t7_;
+            const double t12_ = -0.0033780306418050004*s4*s5;
+            const double RIc4_11_ = Ic4_11_*c4 + t12_;
+            const double t13_ = Ic4_02_*s4;
+            const double t14_ = Ic4_12_*c4;
+            const double RIc4_12_ = t13_ + t14_;
+            const double t15_ = 0.155446115*s4 - 0.035310907700000005*c4*s5;
+            const double Rhc4_0_ = t15_;
+            const double Rhc4_1_ = -0.155446115*c4 - 0.035310907700000005*s4*s5;
+            const double hc3_0_ = -1.5951578249999998 + Rhc4_0_;
+            const double hc3_2_ = 0.348558455 + hc4_2_;
+            const double t16_ = RIc4_00_*c4;
+            const double t17_ = -RIc4_01_*s4;
+            const double Ic3_00_ = 0.03713593111325 + 0.2183*hc4_2_ + t16_ + t17_;
+            const double Ic3_01_ = 0.39225*Rhc4_1_ + RIc4_00_*s4 + RIc4_01_*c4;
+            const double Ic3_02_ = 0.12746030397375 + RIc4_02_ + 0.39225*hc4_2_ - 0.10915*Rhc4_0_;
+            const double Ic3_11_ = 0.6059477129694999 + 0.2183*hc4_2_ - 0.7845*Rhc4_0_ + RIc4_10_*s4 + RIc4_11_*c4;
+            const double Ic3_12_ = RIc4_12_ - 0.10915*Rhc4_1_;
+            const double t18_ = -Ic3_01_*s3;
+            const double t19_ = Ic3_00_*c3 + t18_;
+            const double RIc3_00_ = t19_;
+            const double t20_ = Ic3_01_*c3;
+            const double t21_ = t20_ - Ic3_11_*s3;
+            const double RIc3_01_ = t21_;
+            const double t22_ = Ic3_02_*c3 - Ic3_12_*s3;
+            const double RIc3_02_ = t22_;
+            const double RIc3_10_ = Ic3_00_*s3 + t20_;
+            const double RIc3_11_ = Ic3_01_*s3 + Ic3_11_*c3;
+            const double t23_ = Ic3_02_*s3 + Ic3_12_*c3;
+            const double RIc3_12_ = t23_;
+            const double t24_ = hc3_0_*c3 - Rhc4_1_*s3;
+            const double Rhc3_0_ = t24_;
+            const double Rhc3_1_ = Rhc4_1_*c3 + hc3_0_*s3;
+            const double t25_ = RIc3_00_*c3;
+            const double t26_ = -RIc3_01_*s3;
+            const double Ic2_00_ = 0.1229615592128 + t25_ + t26_;
+            const double Ic2_01_ = 0.425*Rhc3_1_ + RIc3_00_*s3 + RIc3_01_*c3;
+            const double Ic2_02_ = 0.202178977 + RIc3_02_ + 0.425*hc3_2_;
+            const double Ic2_11_ = 1.5162211279628 - 0.85*Rhc3_0_ + RIc3_10_*s3 + RIc3_11_*c3;
+            const double t27_ = Ic2_01_*c2;
+            const double RIc2_20_ = Ic2_00_*s2 + t27_;
+            const double RIc2_21_ = Ic2_01_*s2 + Ic2_11_*c2;
+            const double Sn3_2_0_ = t22_;
+            const double Sn3_2_1_ = t23_;
+            const double t28_ = 0.035310907700000005*s4*s5;
+            const double t29_ = 0.155446115*c4 + t28_;
+            const double Sf4_3_0_ = t29_;
+            const double Sf4_3_1_ = t15_;
+            const double t30_ = 0.0038541855754550005*c4*s5;
+            const double t31_ = -0.01696694345225*s4 + t9_ + t10_ + t30_;
+            const double Sn4_3_0_ = t31_;
+            const double Sn4_3_1_ = 0.01696694345225*c4 + t13_ + t14_ + 0.0038541855754550005*s4*s5;
+            const double t32_ = Sn4_3_0_*c3 - Sn4_3_1_*s3;
+            const double Sn4_2_0_ = t32_;
+            const double Sn4_2_1_ = Sn4_3_0_*s3 + Sn4_3_1_*c3;
+            const double t33_ = -0.035310907700000005*c4*c5;
+            const double Sf5_3_0_ = t33_;
+            const double t34_ = -0.035310907700000005*c5*s4;
+            const double Sf5_3_1_ = t34_;
+            const double t35_ = 0.0033780306418050004*c4*s5;
+            const double t36_ = 0.0038541855754550005*c5*s4;
+            const double t37_ = Ic5_22_*s4 + t35_ + t36_;
+            const double Sn5_3_0_ = t37_;
+            const double Sn5_3_1_ = -0.013850703545325001*s5 - Ic5_22_*c4 + t5_ - 0.0038541855754550005*c4*c5;
+            const double t38_ = Sn5_3_0_*c3 - Sn5_3_1_*s3;
+            const double Sn5_2_0_ = t38_;
+            const double Sn5_2_1_ = -0.015007135772500001*s5 + Sn5_3_0_*s3 + Sn5_3_1_*c3;
+            const double t39_ = -0.000133383*c4*s5;
+            const double Sn6_3_0_ = t39_;
+            const double Sn6_3_1_ = -0.000133383*s4*s5;
+            const double t40_ = Sn6_3_0_*c3 - Sn6_3_1_*s3;
+            const double Sn6_2_0_ = t40_;
+            const double Sn6_2_1_ = Sn6_3_0_*s3 + Sn6_3_1_*c3;
+            const double RIc2_20_q2_ = Ic2_00_*c2 - Ic2_01_*s2;
+            const double RIc2_21_q2_ = t27_ - Ic2_11_*s2;
+            const double Ic1_22_q2_ = RIc2_20_*c2 + RIc2_20_q2_*s2 + RIc2_21_q2_*c2 - RIc2_21_*s2;
+            const double Sn2_1_2_q2_ = Ic2_02_*c2 - RIc3_12_*s2;
+            const double Sn3_1_2_q2_ = Sn3_2_0_*c2 - Sn3_2_1_*s2;
+            const double Sn4_1_2_q2_ = Sn4_2_0_*c2 - Sn4_2_1_*s2;
+            const double Sn5_1_2_q2_ = Sn5_2_0_*c2 - Sn5_2_1_*s2;
+            const double Sn6_1_2_q2_ = Sn6_2_0_*c2 - Sn6_2_1_*s2;
+            const double RIc3_00_q3_ = -Ic3_00_*s3 - Ic3_01_*c3;
+            const double RIc3_01_q3_ = t18_ - Ic3_11_*c3;
+            const double Ic2_00_q3_ = RIc3_00_q3_*c3 - RIc3_00_*s3 - RIc3_01_*c3 - RIc3_01_q3_*s3;
+            const double Rhc3_1_q3_ = t24_;
+            const double Ic2_01_q3_ = 0.425*Rhc3_1_q3_ + t25_ + RIc3_00_q3_*s3 + RIc3_01_q3_*c3 + t26_;
+            const double RIc2_20_q3_ = Ic2_00_q3_*s2 + Ic2_01_q3_*c2;
+            const double Rhc3_0_q3_ = -Rhc4_1_*c3 - hc3_0_*s3;
+            const double RIc3_10_q3_ = t19_;
+            const double RIc3_11_q3_ = t21_;
+            const double Ic2_11_q3_ = -0.85*Rhc3_0_q3_ + RIc3_10_*c3 + RIc3_10_q3_*s3 + RIc3_11_q3_*c3 - RIc3_11_*s3;
+            const double RIc2_21_q3_ = Ic2_01_q3_*s2 + Ic2_11_q3_*c2;
+            const double Ic1_22_q3_ = RIc2_20_q3_*s2 + RIc2_21_q3_*c2;
+            const double t41_ = -Ic3_02_*s3 - Ic3_12_*c3;
+            const double RIc3_02_q3_ = t41_;
+            const double RIc3_12_q3_ = t22_;
+            const double Sn2_1_2_q3_ = RIc3_02_q3_*s2 + RIc3_12_q3_*c2;
+            const double Sn3_2_0_q3_ = t41_;
+            const double Sn3_2_1_q3_ = t22_;
+            const double Sn3_1_2_q3_ = Sn3_2_0_q3_*s2 + Sn3_2_1_q3_*c2;
+            const double Sn4_2_0_q3_ = -Sn4_3_0_*s3 - Sn4_3_1_*c3;
+            const double Sn4_2_1_q3_ = t32_;
+            const double Sn4_1_2_q3_ = Sn4_2_0_q3_*s2 + Sn4_2_1_q3_*c2;
+            const double Sn5_2_0_q3_ = -Sn5_3_0_*s3 - Sn5_3_1_*c3;
+            const double Sn5_2_1_q3_ = t38_;
+            const double Sn5_1_2_q3_ = Sn5_2_0_q3_*s2 + Sn5_2_1_q3_*c2;
+            const double Sn6_2_0_q3_ = -Sn6_3_0_*s3 - Sn6_3_1_*c3;
+            const double Sn6_2_1_q3_ = t40_;
+            const double Sn6_1_2_q3_ = Sn6_2_0_q3_*s2 + Sn6_2_1_q3_*c2;
+            const double Sn3_2_2_q3_ = 0.425*(Rhc4_1_*c3 + hc3_0_*s3);
+            const double Sn4_2_2_q3_ = 0.425*(Sf4_3_1_*s3 - Sf4_3_0_*c3);
+            const double Sn5_2_2_q3_ = 0.425*(Sf5_3_1_*s3 - Sf5_3_0_*c3);
+            const double RIc4_00_q4_ = -Ic4_00_*s4 + t35_;
+            const double RIc4_01_q4_ = -Ic4_11_*c4 + t5_;
+            const double Ic3_00_q4_ = RIc4_00_q4_*c4 - RIc4_00_*s4 - RIc4_01_*c4 - RIc4_01_q4_*s4;
+            const double Rhc4_1_q4_ = t15_;
+            const double Ic3_01_q4_ = 0.39225*Rhc4_1_q4_ + t16_ + RIc4_00_q4_*s4 + RIc4_01_q4_*c4 + t17_;
+            const double RIc3_00_q4_ = Ic3_00_q4_*c3 - Ic3_01_q4_*s3;
+            const double Rhc4_0_q4_ = t29_;
+            const double RIc4_10_q4_ = t6_;
+            const double RIc4_11_q4_ = t8_;
+            const double Ic3_11_q4_ = -0.7845*Rhc4_0_q4_ + RIc4_10_*c4 + RIc4_10_q4_*s4 + RIc4_11_q4_*c4 - RIc4_11_*s4;
+            const double t42_ = Ic3_01_q4_*c3;
+            const double RIc3_01_q4_ = t42_ - Ic3_11_q4_*s3;
+            const double Ic2_00_q4_ = RIc3_00_q4_*c3 - RIc3_01_q4_*s3;
+            const double Rhc3_1_q4_ = Rhc4_0_q4_*s3 + Rhc4_1_q4_*c3;
+            const double Ic2_01_q4_ = 0.425*Rhc3_1_q4_ + RIc3_00_q4_*s3 + RIc3_01_q4_*c3;
+            const double RIc2_20_q4_ = Ic2_00_q4_*s2 + Ic2_01_q4_*c2;
+            const double Rhc3_0_q4_ = Rhc4_0_q4_*c3 - Rhc4_1_q4_*s3;
+            const double RIc3_10_q4_ = Ic3_00_q4_*s3 + t42_;
+            const double RIc3_11_q4_ = Ic3_01_q4_*s3 + Ic3_11_q4_*c3;
+            const double Ic2_11_q4_ = -0.85*Rhc3_0_q4_ + RIc3_10_q4_*s3 + RIc3_11_q4_*c3;
+            const double RIc2_21_q4_ = Ic2_01_q4_*s2 + Ic2_11_q4_*c2;
+            const double Ic1_22_q4_ = RIc2_20_q4_*s2 + RIc2_21_q4_*c2;
+            const double t43_ = -Ic4_02_*s4;
+            const double t44_ = -Ic4_12_*c4;
+            const double RIc4_02_q4_ = t43_ + t44_;
+            const double Ic3_02_q4_ = RIc4_02_q4_ - 0.10915*Rhc4_0_q4_;
+            const double RIc4_12_q4_ = t11_;
+            const double Ic3_12_q4_ = RIc4_12_q4_ - 0.10915*Rhc4_1_q4_;
+            const double t45_ = Ic3_02_q4_*c3 - Ic3_12_q4_*s3;
+            const double RIc3_02_q4_ = t45_;
+            const double t46_ = Ic3_02_q4_*s3 + Ic3_12_q4_*c3;
+            const double RIc3_12_q4_ = t46_;
+            const double Sn2_1_2_q4_ = RIc3_02_q4_*s2 + RIc3_12_q4_*c2;
+            const double Sn3_2_0_q4_ = t45_;
+            const double Sn3_2_1_q4_ = t46_;
+            const double Sn3_1_2_q4_ = Sn3_2_0_q4_*s2 + Sn3_2_1_q4_*c2;
+            const double t47_ = -0.0038541855754550005*s4*s5;
+            const double Sn4_3_0_q4_ = -0.01696694345225*c4 + t43_ + t44_ + t47_;
+            const double Sn4_3_1_q4_ = t31_;
+            const double Sn4_2_0_q4_ = Sn4_3_0_q4_*c3 - Sn4_3_1_q4_*s3;
+            const double Sn4_2_1_q4_ = Sn4_3_0_q4_*s3 + Sn4_3_1_q4_*c3;
+            const double Sn4_1_2_q4_ = Sn4_2_0_q4_*s2 + Sn4_2_1_q4_*c2;
+            const double t48_ = 0.0038541855754550005*c4*c5;
+            const double Sn5_3_0_q4_ = Ic5_22_*c4 + t48_ + t12_;
+            const double Sn5_3_1_q4_ = t37_;
+            const double Sn5_2_0_q4_ = Sn5_3_0_q4_*c3 - Sn5_3_1_q4_*s3;
+            const double Sn5_2_1_q4_ = Sn5_3_0_q4_*s3 + Sn5_3_1_q4_*c3;
+            const double Sn5_1_2_q4_ = Sn5_2_0_q4_*s2 + Sn5_2_1_q4_*c2;
+            const double Sn6_3_0_q4_ = 0.000133383*s4*s5;
+            const double Sn6_3_1_q4_ = t39_;
+            const double Sn6_2_0_q4_ = Sn6_3_0_q4_*c3 - Sn6_3_1_q4_*s3;
+            const double Sn6_2_1_q4_ = Sn6_3_0_q4_*s3 + Sn6_3_1_q4_*c3;
+            const double Sn6_1_2_q4_ = Sn6_2_0_q4_*s2 + Sn6_2_1_q4_*c2;
+            const double Ic2_22_q4_ = -0.7845*Rhc4_0_q4_ - 0.85*Rhc3_0_q4_;
+            const double Sn3_2_2_q4_ = -0.7845*Rhc4_0_q4_ + 0.425*(Rhc4_1_q4_*s3 - Rhc4_0_q4_*c3);
+            const double t49_ = -0.013850703545325001*s4*s5;
+            const double Sn4_3_2_q4_ = -0.060973738608749994*c4 + t49_;
+            const double t50_ = 0.035310907700000005*c4*s5;
+            const double Sf4_3_0_q4_ = -0.155446115*s4 + t50_;
+            const double Sf4_3_1_q4_ = t29_;
+            const double Sn4_2_2_q4_ = Sn4_3_2_q4_ + 0.425*(-Sf4_3_0_q4_*s3 - Sf4_3_1_q4_*c3);
+            const double t51_ = 0.013850703545325001*c4*c5;
+            const double Sn5_3_2_q4_ = t51_;
+            const double t52_ = 0.035310907700000005*c5*s4;
+            const double Sf5_3_0_q4_ = t52_;
+            const double Sf5_3_1_q4_ = t33_;
+            const double Sn5_2_2_q4_ = Sn5_3_2_q4_ + 0.425*(-Sf5_3_0_q4_*s3 - Sf5_3_1_q4_*c3);
+            const double RIc5_00_q5_ = -Ic5_00_*s5;
+            const double Ic4_00_q5_ = RIc5_00_q5_*c5 - RIc5_00_*s5 + 0.0027431451199999997*c5*s5;
+            const double t53_ = 0.0033780306418050004*c5*s4;
+            const double RIc4_00_q5_ = Ic4_00_q5_*c4 + t53_;
+            const double t54_ = -0.0033780306418050004*c4*c5;
+            const double RIc4_01_q5_ = t54_;
+            const double Ic3_00_q5_ = -0.007708371150910001*s5 + RIc4_00_q5_*c4 - RIc4_01_q5_*s4;
+            const double Rhc4_1_q5_ = t34_;
+            const double Ic3_01_q5_ = 0.39225*Rhc4_1_q5_ + RIc4_00_q5_*s4 + RIc4_01_q5_*c4;
+            const double RIc3_00_q5_ = Ic3_00_q5_*c3 - Ic3_01_q5_*s3;
+            const double Rhc4_0_q5_ = t33_;
+            const double RIc4_10_q5_ = Ic4_00_q5_*s4 + t54_;
+            const double RIc4_11_q5_ = -0.0033780306418050004*c5*s4;
+            const double Ic3_11_q5_ = -0.7845*Rhc4_0_q5_ - 0.007708371150910001*s5 + RIc4_10_q5_*s4 + RIc4_11_q5_*c4;
+            const double t55_ = Ic3_01_q5_*c3;
+            const double RIc3_01_q5_ = t55_ - Ic3_11_q5_*s3;
+            const double Ic2_00_q5_ = RIc3_00_q5_*c3 - RIc3_01_q5_*s3;
+            const double Rhc3_1_q5_ = Rhc4_0_q5_*s3 + Rhc4_1_q5_*c3;
+            const double Ic2_01_q5_ = 0.425*Rhc3_1_q5_ + RIc3_00_q5_*s3 + RIc3_01_q5_*c3;
+            const double RIc2_20_q5_ = Ic2_00_q5_*s2 + Ic2_01_q5_*c2;
+            const double Rhc3_0_q5_ = Rhc4_0_q5_*c3 - Rhc4_1_q5_*s3;
+            const double RIc3_10_q5_ = Ic3_00_q5_*s3 + t55_;
+            const double RIc3_11_q5_ = Ic3_01_q5_*s3 + Ic3_11_q5_*c3;
+            const double Ic2_11_q5_ = -0.85*Rhc3_0_q5_ + RIc3_10_q5_*s3 + RIc3_11_q5_*c3;
+            const double RIc2_21_q5_ = Ic2_01_q5_*s2 + Ic2_11_q5_*c2;
+            const double Ic1_22_q5_ = RIc2_20_q5_*s2 + RIc2_21_q5_*c2;
+            const double Ic4_02_q5_ = t3_ - 0.0013715725599999999*c5*c5 + t4_ + RIc5_00_q5_*s5;
+            const double t56_ = Ic4_02_q5_*c4;
+            const double RIc4_02_q5_ = t56_ + t5_;
+            const double Ic3_02_q5_ = RIc4_02_q5_ - 0.10915*Rhc4_0_q5_ - 0.013850703545325001*s5;
+            const double t57_ = Ic4_02_q5_*s4;
+            const double RIc4_12_q5_ = t57_ + t7_;
+            const double Ic3_12_q5_ = RIc4_12_q5_ - 0.10915*Rhc4_1_q5_;
+            const double t58_ = Ic3_02_q5_*c3 - Ic3_12_q5_*s3;
+            const double RIc3_02_q5_ = t58_;
+            const double Ic2_02_q5_ = RIc3_02_q5_ - 0.015007135772500001*s5;
+            const double t59_ = Ic3_02_q5_*s3 + Ic3_12_q5_*c3;
+            const double RIc3_12_q5_ = t59_;
+            const double Sn2_1_2_q5_ = Ic2_02_q5_*s2 + RIc3_12_q5_*c2;
+            const double Sn3_2_0_q5_ = t58_;
+            const double Sn3_2_1_q5_ = t59_;
+            const double Sn3_1_2_q5_ = Sn3_2_0_q5_*s2 + Sn3_2_1_q5_*c2;
+            const double Sn4_3_0_q5_ = t56_ + t5_ + t48_;
+            const double Sn4_3_1_q5_ = t57_ + t36_ + t7_;
+            const double Sn4_2_0_q5_ = Sn4_3_0_q5_*c3 - Sn4_3_1_q5_*s3;
+            const double Sn4_2_1_q5_ = Sn4_3_0_q5_*s3 + Sn4_3_1_q5_*c3;
+            const double Sn4_1_2_q5_ = Sn4_2_0_q5_*s2 + Sn4_2_1_q5_*c2;
+            const double Sn5_3_0_q5_ = 0.0033780306418050004*c4*c5 + t47_;
+            const double Sn5_3_1_q5_ = -0.013850703545325001*c5 + t53_ + t30_;
+            const double Sn5_2_0_q5_ = Sn5_3_0_q5_*c3 - Sn5_3_1_q5_*s3;
+            const double Sn5_2_1_q5_ = -0.015007135772500001*c5 + Sn5_3_0_q5_*s3 + Sn5_3_1_q5_*c3;
+            const double Sn5_1_2_q5_ = Sn5_2_0_q5_*s2 + Sn5_2_1_q5_*c2;
+            const double Sn6_3_0_q5_ = -0.000133383*c4*c5;
+            const double Sn6_3_1_q5_ = -0.000133383*c5*s4;
+            const double Sn6_2_0_q5_ = Sn6_3_0_q5_*c3 - Sn6_3_1_q5_*s3;
+            const double Sn6_2_1_q5_ = Sn6_3_0_q5_*s3 + Sn6_3_1_q5_*c3;
+            const double Sn6_1_2_q5_ = Sn6_2_0_q5_*s2 + Sn6_2_1_q5_*c2;
+            const double RIc5_20_q5_ = t2_;
+            const double Ic4_22_q5_ = RIc5_20_*c5 + RIc5_20_q5_*s5 - 0.0027431451199999997*c5*s5;
+            const double Ic3_22_q5_ = Ic4_22_q5_ - 0.7845*Rhc4_0_q5_;
+            const double Ic2_22_q5_ = Ic3_22_q5_ - 0.85*Rhc3_0_q5_;
+            const double Sn3_2_2_q5_ = Ic3_22_q5_ + 0.425*(Rhc4_1_q5_*s3 - Rhc4_0_q5_*c3);
+            const double Sn4_3_2_q5_ = Ic4_22_q5_ + t51_;
+            const double Sf4_3_0_q5_ = t52_;
+            const double Sf4_3_1_q5_ = t33_;
+            const double Sn4_2_2_q5_ = Sn4_3_2_q5_ + 0.425*(-Sf4_3_0_q5_*s3 - Sf4_3_1_q5_*c3);
+            const double Sn5_3_2_q5_ = 0.0033780306418050004*s5 + t49_;
+            const double Sf5_3_0_q5_ = t50_;
+            const double Sf5_3_1_q5_ = t28_;
+            const double Sn5_2_2_q5_ = Sn5_3_2_q5_ + 0.425*(-Sf5_3_0_q5_*s3 - Sf5_3_1_q5_*c3);
+            const double t60_ = -0.000133383*qd6*s5;
+            out_lanes[0][k] = 0;
+            out_lanes[1][k] = (1.0/2.0)*(qd1*(Ic1_22_q2_*qd1 + Sn2_1_2_q2_*qd2 + Sn3_1_2_q2_*qd3 + Sn4_1_2_q2_*qd4 + Sn5_1_2_q2_*qd5 + Sn6_1_2_q2_*qd6) + Sn2_1_2_q2_*qd1*qd2 + Sn3_1_2_q2_*qd1*qd3 + Sn4_1_2_q2_*qd1*qd4 + Sn5_1_2_q2_*qd1*qd5 + Sn6_1_2_q2_*qd1*qd6);
+            out_lanes[2][k] = (1.0/2.0)*(qd1*(Ic1_22_q3_*qd1 + Sn2_1_2_q3_*qd2 + Sn3_1_2_q3_*qd3 + Sn4_1_2_q3_*qd4 + Sn5_1_2_q3_*qd5 + Sn6_1_2_q3_*qd6) + qd2*(Sn2_1_2_q3_*qd1 + Sn3_2_2_q3_*qd3 + Sn4_2_2_q3_*qd4 + Sn5_2_2_q3_*qd5 - 0.85*Rhc3_0_q3_*qd2) + qd3*(Sn3_1_2_q3_*qd1 + Sn3_2_2_q3_*qd2) + qd4*(Sn4_1_2_q3_*qd1 + Sn4_2_2_q3_*qd2) + qd5*(Sn5_1_2_q3_*qd1 + Sn5_2_2_q3_*qd2) + Sn6_1_2_q3_*qd1*qd6);
+            out_lanes[3][k] = (1.0/2.0)*(qd1*(Ic1_22_q4_*qd1 + Sn2_1_2_q4_*qd2 + Sn3_1_2_q4_*qd3 + Sn4_1_2_q4_*qd4 + Sn5_1_2_q4_*qd5 + Sn6_1_2_q4_*qd6) + qd2*(Ic2_22_q4_*qd2 + Sn2_1_2_q4_*qd1 + Sn3_2_2_q4_*qd3 + Sn4_2_2_q4_*qd4 + Sn5_2_2_q4_*qd5) + qd3*(Sn3_1_2_q4_*qd1 + Sn3_2_2_q4_*qd2 + Sn4_3_2_q4_*qd4 + Sn5_3_2_q4_*qd5 - 0.7845*Rhc4_0_q4_*qd3) + qd4*(Sn4_1_2_q4_*qd1 + Sn4_2_2_q4_*qd2 + Sn4_3_2_q4_*qd3) + qd5*(Sn5_1_2_q4_*qd1 + Sn5_2_2_q4_*qd2 + Sn5_3_2_q4_*qd3) + Sn6_1_2_q4_*qd1*qd6);
+            out_lanes[4][k] = (1.0/2.0)*(qd1*(Ic1_22_q5_*qd1 + Sn2_1_2_q5_*qd2 + Sn3_1_2_q5_*qd3 + Sn4_1_2_q5_*qd4 + Sn5_1_2_q5_*qd5 + Sn6_1_2_q5_*qd6) + qd2*(Ic2_22_q5_*qd2 + Sn2_1_2_q5_*qd1 + Sn3_2_2_q5_*qd3 + Sn4_2_2_q5_*qd4 + Sn5_2_2_q5_*qd5 + t60_) + qd3*(Ic3_22_q5_*qd3 + Sn3_1_2_q5_*qd1 + Sn3_2_2_q5_*qd2 + Sn4_3_2_q5_*qd4 + Sn5_3_2_q5_*qd5 + t60_) + qd4*(Ic4_22_q5_*qd4 + Sn4_1_2_q5_*qd1 + Sn4_2_2_q5_*qd2 + Sn4_3_2_q5_*qd3 + 0.0033780306418050004*qd5*s5 + t60_) + qd5*(Sn5_1_2_q5_*qd1 + Sn5_2_2_q5_*qd2 + Sn5_3_2_q5_*qd3 + 0.0033780306418050004*qd4*s5) + qd6*(Sn6_1_2_q5_*qd1 + 0.000133383*(-qd2*s5 - qd3*s5 - qd4*s5)));
+            out_lanes[5][k] = 0;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0 && fabs(q4) <= 1024.0 && fabs(q5) <= 1024.0 && fabs(q6) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                ur5_dTdq(q + (i + k) * 6, qd + (i + k) * 6, out + (i + k) * 6);
+                continue;
+            }
+            for (j = 0; j < 6; ++j) out[(i + k) * 6 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void ur5_gravity(const double *q, double *out)

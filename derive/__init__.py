@@ -20,7 +20,9 @@ from .export import compile_model  # noqa: E402
 from .model import Model, derive_model  # noqa: E402
 from .tables.robot import Link, Robot, load_robot, robot_from_dict, zoo_names  # noqa: E402
 from .tables.toolbox import robot_from_toolbox  # noqa: E402
+from .identify import Identification, identify  # noqa: E402  (Dask on use)
+from .tables.samples import read_samples  # noqa: E402
 
 __all__ = ["TableError", "Link", "Robot", "Model", "load_robot", "robot_from_dict",
-           "robot_from_toolbox",
+           "robot_from_toolbox", "identify", "Identification", "read_samples",
            "derive_model", "compile_model", "zoo_names", "__version__"]

@@ -176,6 +176,35 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     _source_options(r)
 
+    i = sub.add_parser("identify", help="base parameters from logged samples, on Dask",
+                       description="Identify the base parameters of --robot from the samples "
+                                   "in DATA by least squares on the base regressor, chunk by "
+                                   "chunk on Dask (a tall-skinny QR: the regressor is never "
+                                   "held on one machine). DATA: a folder of q.npy, qd.npy, "
+                                   "qdd.npy, tau.npy (N x n each), a .zarr store with arrays "
+                                   "of those names, a .npz file, or Parquet with columns "
+                                   "q1..qn, qd1..qdn, qdd1..qddn, tau1..taun. Needs "
+                                   "pip install 'eomgen[dask]'.")
+    i.add_argument("data", metavar="DATA", help="the samples (see above)")
+    i.add_argument("--robot", required=True, metavar="SOURCE",
+                   help="a folder generated with --regressor, or a table, URDF file or zoo "
+                        "name (derived with --regressor into a temporary folder)")
+    i.add_argument("--scheduler", default="threads", metavar="threads|local|ADDRESS",
+                   help="threads (default: this process), local (a LocalCluster of worker "
+                        "processes on this machine) or a scheduler's address, e.g. "
+                        "tcp://10.0.0.5:8786 (--robot must then be a folder the workers see "
+                        "at the same path)")
+    i.add_argument("--workers", type=int, default=None,
+                   help="worker processes of --scheduler local (default: the cores)")
+    i.add_argument("--chunk", type=int, default=None,
+                   help="samples per chunk (default: the store's, or 100000)")
+    i.add_argument("--weighted", action="store_true",
+                   help="weighted least squares: each joint's rows divided by its residual "
+                        "RMS of a first, unweighted solve")
+    i.add_argument("-o", "--output", metavar="FILE", help="also write the result as JSON")
+    i.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    _source_options(i)
+
     sub.add_parser("list", help="list the bundled robots (the zoo)")
     return p
 
@@ -284,6 +313,92 @@ def _generate(args) -> int:
     total = sum(f.ops.total for f in lowered.values())
     progress(f"wrote {folder} ({total} operations in {len(lowered)} functions)")
     print(folder)
+    return EXIT_OK
+
+
+def _identify(args) -> int:
+    import contextlib
+    import os
+    import shutil
+    from pathlib import Path
+    try:
+        import dask.array  # noqa: F401
+    except ImportError:
+        raise UsageError("eomgen identify needs Dask: pip install 'eomgen[dask]'") from None
+    from .identify import identify
+    from .export import check_file_target, generate, load, write_file
+    from .model import derive_model
+    from .tables.samples import SamplesError, read_samples
+    for name in ("workers", "chunk"):
+        value = getattr(args, name)
+        if value is not None and value < 1:
+            raise UsageError(f"--{name}: expected a number >= 1, got {value}")
+    if args.output:
+        check_file_target(args.output)          # before the work: fail fast
+    progress = _Progress(args.quiet)
+    temp = None
+    try:
+        robot_dir = Path(args.robot)
+        if robot_dir.is_dir() and (robot_dir / "manifest.json").is_file():
+            folder = robot_dir
+        else:
+            args.source = args.robot
+            robot = _load(args)
+            progress(f"deriving {robot.name} with its regressor")
+            temp = tempfile.mkdtemp(prefix="eomgen-identify-")
+            folder, _ = generate(robot, temp, model=derive_model(robot, regressor=True))
+        module = load(folder, backend="numpy")
+        if not hasattr(module, "base_regressor"):
+            raise UsageError(f"--robot {args.robot}: generated without --regressor")
+        try:
+            samples = read_samples(args.data, module.n, args.chunk)
+        except SamplesError as exc:
+            raise UsageError(str(exc)) from None
+        with contextlib.ExitStack() as stack:
+            import warnings                # a .npz is in memory: its graph carries the data
+            stack.enter_context(warnings.catch_warnings())
+            warnings.filterwarnings("ignore", message="Sending large graph")
+            if args.scheduler == "threads":
+                if not args.quiet:
+                    from dask.diagnostics import ProgressBar
+                    stack.enter_context(ProgressBar(out=sys.stderr))
+            else:
+                try:
+                    from distributed import Client, LocalCluster
+                except ImportError:
+                    raise UsageError("--scheduler: needs dask.distributed: "
+                                     "pip install 'eomgen[dask]'") from None
+                if args.scheduler == "local":
+                    cluster = stack.enter_context(LocalCluster(
+                        n_workers=args.workers or os.cpu_count() or 1, threads_per_worker=1,
+                        dashboard_address=None))
+                    client = stack.enter_context(Client(cluster))
+                else:
+                    try:
+                        client = stack.enter_context(Client(args.scheduler, timeout="10s"))
+                    except OSError as exc:
+                        raise UsageError(f"--scheduler {args.scheduler}: cannot connect "
+                                         f"({exc})") from None
+                progress(f"scheduler {client.scheduler.address}: "
+                         f"{len(client.scheduler_info()['workers'])} workers")
+            try:
+                result = identify(folder, *samples, weights="auto" if args.weighted else None,
+                                  progress=progress)
+            except ValueError as exc:
+                raise UsageError(f"{args.data}: {exc}") from None
+    finally:
+        if temp:
+            shutil.rmtree(temp, ignore_errors=True)
+    width = max(len(x) for x in result.names)
+    print(f"{result.samples} samples, condition number {result.cond:.4g}"
+          + (", weighted" if result.weights else ""))
+    print(f"{'base parameter':<{width}}  {'value':>14}  {'std':>10}")
+    for name, value, std in zip(result.names, result.values, result.std):
+        print(f"{name:<{width}}  {value:>14.8g}  {std:>10.3g}")
+    print("residual RMS per joint: " + ", ".join(f"{r:.4g}" for r in result.rms))
+    if args.output:
+        write_file(args.output, (result.to_json() + "\n").encode())
+        progress(f"wrote {args.output}")
     return EXIT_OK
 
 
@@ -498,7 +613,8 @@ def main(argv: list[str] | None = None) -> int:
     from .export import OutputError
     try:
         return {"generate": _generate, "check": _check, "show": _show, "analyze": _analyze,
-                "plot": _plot, "report": _report, "list": _list}[args.command](args)
+                "plot": _plot, "report": _report, "list": _list,
+                "identify": _identify}[args.command](args)
     except (TableError, UsageError, OutputError) as exc:
         if args.debug:
             traceback.print_exc()

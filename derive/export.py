@@ -31,6 +31,13 @@ escape_html = codegen.text.html          # the one escaping point, for the HTML 
 BuildError = codegen.BuildError
 
 
+def map_over_dask(folder, function: str, *arrays, **options):
+    """codegen.dask.apply: a generated function over Dask arrays (imported on use: Dask
+    is an optional dependency)."""
+    from codegen.dask import apply
+    return apply(folder, function, *arrays, **options)
+
+
 def _arguments(robot: Robot, params: tuple[sp.Symbol, ...] | None = None):
     n = robot.n
     q, qd, qdd = symbols.joint_symbols(n)

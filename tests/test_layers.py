@@ -2,7 +2,8 @@
 knows nothing of derive. Data flows one way:
 
     errors, symbols -> tables -> core -> dynamics -> model
-        -> export (the one bridge to codegen) | verify | analysis -> present -> cli
+        -> export (the one bridge to codegen) | verify | analysis -> present | identify
+        -> cli
 """
 
 from __future__ import annotations
@@ -18,7 +19,8 @@ ROOT = Path(__file__).resolve().parent.parent
 # another (checked below): each reads the model on its own.
 STAGES = {
     "errors": 0, "symbols": 0, "tables": 1, "core": 2, "dynamics": 3, "model": 4,
-    "export": 5, "verify": 5, "analysis": 5, "present": 6, "cli": 7, "__main__": 8,
+    "export": 5, "verify": 5, "analysis": 5, "present": 6, "identify": 6, "cli": 7,
+    "__main__": 8,
     "__init__": 8,       # derive itself, which re-exports from export and model
 }
 SIDEWAYS_FORBIDDEN = {"export", "verify", "analysis"}

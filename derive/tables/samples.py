@@ -1,0 +1,111 @@
+"""Reading identification samples (q, qd, qdd, tau) as Dask arrays, lazily: nothing is
+read before a computation asks for a chunk.
+
+Layouts (n the robot's joints, N the samples):
+- a folder of .npy files q.npy, qd.npy, qdd.npy, tau.npy, each (N, n) float64, memory-
+  mapped (write them chunk by chunk with numpy.lib.format.open_memmap);
+- a Zarr store (a folder ending in .zarr) with arrays q, qd, qdd, tau of shape (N, n),
+  chunked along the samples (`pip install zarr`);
+- a .npz file with the same four arrays (read into memory: for small data);
+- Parquet (a .parquet file or a folder of them) with columns q1..qn, qd1..qdn,
+  qdd1..qddn, tau1..taun (`pip install pyarrow`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+NAMES = ("q", "qd", "qdd", "tau")
+
+
+def _npy_rows(path: str, start: int, stop: int) -> np.ndarray:
+    """Rows start:stop of the .npy file `path`, as float64 (run where the chunk is)."""
+    return np.asarray(np.load(path, mmap_mode="r", allow_pickle=False)[start:stop], dtype=float)
+
+
+def _npy(path: Path, shape: tuple, rows: int):
+    """A .npy file as a Dask array whose chunks each read their rows where they run: the
+    graph holds the path, not the data (which a memory map in the graph would ship)."""
+    import dask
+    import dask.array as da
+    parts = [da.from_delayed(dask.delayed(_npy_rows)(str(path), a, min(a + rows, shape[0])),
+                             shape=(min(a + rows, shape[0]) - a,) + shape[1:], dtype=float)
+             for a in range(0, shape[0], rows)]
+    return da.concatenate(parts) if parts else da.zeros((0,) + shape[1:])
+
+
+class SamplesError(ValueError):
+    """Samples that cannot be read: one line naming the file and what was expected."""
+
+
+def read_samples(path: str, n: int, chunk: int | None = None):
+    """(q, qd, qdd, tau) as Dask arrays (N, n) from `path` (see the module's layouts),
+    chunked along the samples by `chunk` (default: the store's chunks, or 100 000)."""
+    import dask.array as da
+    p = Path(path)
+    if not p.exists():
+        raise SamplesError(f"{path}: no such file or folder")
+    rows = chunk or 100_000
+    if p.is_dir() and p.suffix == ".zarr":
+        try:
+            arrays = [da.from_zarr(str(p), component=name) for name in NAMES]
+        except ImportError:
+            raise SamplesError(f"{path}: reading Zarr needs zarr: pip install zarr") from None
+        except Exception as exc:  # noqa: BLE001 -- zarr's errors vary by version
+            raise SamplesError(f"{path}: expected a Zarr store with arrays q, qd, qdd, tau "
+                               f"({type(exc).__name__}: {exc})") from None
+        if chunk:
+            arrays = [a.rechunk((chunk, -1)) for a in arrays]
+    elif p.is_dir() and not any(p.glob("*.parquet")):
+        arrays = []
+        for name in NAMES:
+            f = p / f"{name}.npy"
+            if not f.is_file():
+                raise SamplesError(f"{f}: missing; expected {', '.join(x + '.npy' for x in NAMES)}")
+            try:
+                x = np.load(f, mmap_mode="r", allow_pickle=False)
+            except ValueError as exc:
+                raise SamplesError(f"{f}: not a .npy array ({exc})") from None
+            if x.ndim != 2 or x.dtype.kind not in "fiu":
+                raise SamplesError(f"{f}: expected a (samples, {n}) array of numbers, got "
+                                   f"{x.dtype} {x.shape}")
+            arrays.append(_npy(f, x.shape, rows))
+    elif p.suffix == ".npz":
+        try:
+            with np.load(p, allow_pickle=False) as data:
+                missing = [x for x in NAMES if x not in data]
+                if missing:
+                    raise SamplesError(f"{path}: no array {missing[0]!r}; expected "
+                                       f"{', '.join(NAMES)}")
+                arrays = [da.from_array(np.asarray(data[x]), chunks=(rows, -1)) for x in NAMES]
+        except (OSError, ValueError) as exc:
+            if isinstance(exc, SamplesError):
+                raise
+            raise SamplesError(f"{path}: not a .npz archive ({exc})") from None
+    elif p.suffix == ".parquet" or p.is_dir():
+        try:
+            import dask.dataframe as dd
+            frame = dd.read_parquet(str(p))
+        except ImportError:
+            raise SamplesError(f"{path}: reading Parquet needs pyarrow: pip install pyarrow") from None
+        columns = [f"{x}{j + 1}" for x in NAMES for j in range(n)]
+        missing = [c for c in columns if c not in frame.columns]
+        if missing:
+            raise SamplesError(f"{path}: no column {missing[0]!r}; expected "
+                               f"q1..q{n}, qd1..qd{n}, qdd1..qdd{n}, tau1..tau{n}")
+        arrays = [frame[[f"{x}{j + 1}" for j in range(n)]].to_dask_array(lengths=True)
+                  .astype(float) for x in NAMES]
+        if chunk:
+            arrays = [a.rechunk((chunk, -1)) for a in arrays]
+    else:
+        raise SamplesError(f"{path}: expected a folder of q.npy, qd.npy, qdd.npy, tau.npy, "
+                           "a .zarr store, a .npz file or Parquet")
+    for name, a in zip(NAMES, arrays):
+        if a.ndim != 2 or a.shape[1] != n:
+            raise SamplesError(f"{path}: {name} has shape {a.shape}; expected (samples, {n})")
+    if len({a.shape[0] for a in arrays}) != 1:
+        raise SamplesError(f"{path}: q, qd, qdd, tau have different numbers of samples: "
+                           + ", ".join(str(a.shape[0]) for a in arrays))
+    return tuple(arrays)

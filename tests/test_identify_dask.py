@@ -1,0 +1,171 @@
+"""Identification on Dask (codegen.dask, derive.identify, `eomgen identify`):
+generated functions over chunked arrays equal the direct call; the tall-skinny QR
+solve equals numpy's in-memory least squares on the stacked base regressor; a dataset
+of 10^7 samples, larger than each worker's memory limit, identified on a LocalCluster of
+two worker processes lands within the standard deviations it reports of the parameters
+the samples were made from."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import codegen
+from derive import load_robot
+from derive.export import generate
+from derive.model import derive_model
+from tests.conftest import REPO
+
+da = pytest.importorskip("dask.array")
+pytest.importorskip("distributed")
+from codegen.dask import apply  # noqa: E402
+from derive.identify import identify  # noqa: E402
+
+NOISE = 0.01
+
+
+@pytest.fixture(scope="module")
+def planar(tmp_path_factory):
+    """The planar 2R with its regressor, numpy and C."""
+    robot = load_robot("planar2r")
+    folder, _ = generate(robot, tmp_path_factory.mktemp("identify"),
+                         model=derive_model(robot, regressor=True))
+    return folder, codegen.load(folder, backend="c")
+
+
+def _samples(gen, count, seed):
+    rng = np.random.default_rng(seed)
+    q, qd, qdd = (rng.uniform(-2, 2, (count, gen.n)) for _ in range(3))
+    tau = gen.inverse_dynamics(q, qd, qdd) + rng.normal(0, NOISE, (count, gen.n))
+    return q, qd, qdd, tau
+
+
+def test_apply_equals_the_direct_call(planar):
+    folder, gen = planar
+    q, qd, qdd, _ = _samples(gen, 10_001, seed=90)
+    Q = da.from_array(q, chunks=1_000)
+    tau = apply(folder, "inverse_dynamics", Q, qd, da.from_array(qdd, chunks=3_000))
+    assert tau.chunks[0] == Q.chunks[0]
+    assert np.array_equal(tau.compute(), gen.inverse_dynamics(q, qd, qdd))
+    Y = apply(folder, "base_regressor", Q, qd, qdd)
+    assert Y.shape == (10_001, 2, len(gen.base_parameters))
+    assert np.array_equal(Y.compute(), gen.base_regressor(q, qd, qdd))
+    T = apply(folder, "kinetic_energy", Q, qd[0])             # a scalar; one shared qd
+    assert T.shape == (10_001,) and np.array_equal(T.compute(), gen.kinetic_energy(q, qd[0]))
+    M, h = gen.dynamics(q, qd)
+    assert np.array_equal(apply(folder, "dynamics", Q, qd, output="h").compute(), h)
+    assert np.array_equal(apply(folder, "dynamics", Q, qd, output=0).compute(), M)
+    with pytest.raises(ValueError, match="dynamics has 2 results .*choose one with output="):
+        apply(folder, "dynamics", Q, qd)
+    with pytest.raises(ValueError, match="no function 'nope'"):
+        apply(folder, "nope", Q)
+    with pytest.raises(ValueError, match=r"qd has shape \(3,\)"):
+        apply(folder, "inverse_dynamics", Q, np.zeros(3), qdd)
+
+
+def test_identify_equals_numpys_least_squares(planar):
+    """10^5 samples in 7 uneven chunks: the QR of the chunks' triangles against numpy's
+    lstsq of the whole stacked regressor in memory; the estimate within 5 of its own
+    standard deviations of the parameters the samples were made from."""
+    folder, gen = planar
+    q, qd, qdd, tau = _samples(gen, 100_000, seed=91)
+    result = identify(folder, q, qd, qdd, tau, chunk=15_000)
+    Y = gen.base_regressor(q, qd, qdd).reshape(-1, len(gen.base_parameters))
+    want, residual, _, s = np.linalg.lstsq(Y, tau.ravel(), rcond=None)
+    values, std = np.array(result.values), np.array(result.std)
+    assert np.abs(values - want).max() <= 1e-10 * np.abs(want).max()
+    assert result.cond == pytest.approx(s[0] / s[-1], rel=1e-8)
+    sigma2 = residual[0] / (Y.shape[0] - Y.shape[1])
+    assert std == pytest.approx(np.sqrt(sigma2 * np.diag(np.linalg.inv(Y.T @ Y))), rel=1e-6)
+    assert np.all(np.abs(values - gen.base_parameters) <= 5 * std)
+    assert result.rms == pytest.approx([NOISE, NOISE], rel=0.05)
+    assert result.names == tuple(gen.base_parameter_names) and result.samples == 100_000
+    weighted = identify(folder, q, qd, qdd, tau, chunk=15_000, weights="auto")
+    assert weighted.weights == pytest.approx(result.rms)
+    assert np.all(np.abs(np.array(weighted.values) - gen.base_parameters) <= 5 * std)
+
+
+def test_identify_refuses_what_it_cannot_solve(planar):
+    folder, gen = planar
+    q, qd, qdd, tau = _samples(gen, 1_000, seed=92)
+    still = np.zeros_like(q)                                   # nothing moves
+    with pytest.raises(ValueError, match="do not excite every base parameter"):
+        identify(folder, still, still, still, tau)
+    with pytest.raises(ValueError, match="different numbers of samples"):
+        identify(folder, q, qd, qdd, tau[:-1])
+    tau[5, 1] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        identify(folder, q, qd, qdd, tau)
+
+
+def _write_npy(folder, gen, count, chunk, seed):
+    """q.npy, qd.npy, qdd.npy, tau.npy of `count` samples, written `chunk` at a time."""
+    folder.mkdir()
+    files = {x: np.lib.format.open_memmap(folder / f"{x}.npy", mode="w+", dtype=float,
+                                          shape=(count, gen.n)) for x in ("q", "qd", "qdd", "tau")}
+    for k, start in enumerate(range(0, count, chunk)):
+        rows = _samples(gen, min(chunk, count - start), seed=seed + k)
+        for x, values in zip(files.values(), rows):
+            x[start:start + len(values)] = values
+    for x in files.values():
+        x.flush()
+    del files
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "derive", *map(str, args)], cwd=REPO,
+                          capture_output=True, text=True)
+
+
+def test_cli_reads_every_layout_and_writes_json(planar, tmp_path):
+    folder, gen = planar
+    _write_npy(tmp_path / "log", gen, 20_000, 7_000, seed=93)
+    arrays = {x: np.load(tmp_path / "log" / f"{x}.npy") for x in ("q", "qd", "qdd", "tau")}
+    np.savez(tmp_path / "log.npz", **arrays)
+    zarr = pytest.importorskip("zarr")
+    store = zarr.open_group(str(tmp_path / "log.zarr"), mode="w")
+    for x, v in arrays.items():
+        store.create_array(x, data=v, chunks=(5_000, 2))
+    want = identify(folder, *arrays.values())
+    for data in ("log", "log.npz", "log.zarr"):
+        run = _cli("identify", tmp_path / data, "--robot", folder, "-q", "-o", tmp_path / "r.json")
+        assert run.returncode == 0, run.stderr
+        out = json.loads((tmp_path / "r.json").read_text())
+        assert set(out) >= {"names", "values", "std", "rms", "cond", "samples"}
+        assert out["samples"] == 20_000 and out["names"] == list(want.names)
+        assert np.abs(np.array(out["values"]) - want.values).max() <= 1e-10
+        assert out["names"][0] in run.stdout
+    run = _cli("identify", tmp_path / "log", "--robot", "planar2r", "-q")  # a zoo name
+    assert run.returncode == 0 and want.names[0] in run.stdout, run.stderr
+    for data, robot, message in [(tmp_path / "none", folder, "no such file or folder"),
+                                 (tmp_path / "log", "puma560", r"q has shape \(20000, 2\); "
+                                  r"expected \(samples, 6\)")]:
+        run = _cli("identify", data, "--robot", robot, "-q")
+        assert run.returncode == 2 and len(run.stderr.strip().splitlines()) == 1, run.stderr
+        assert __import__("re").search(message, run.stderr), run.stderr
+    (tmp_path / "log" / "qdd.npy").unlink()
+    run = _cli("identify", tmp_path / "log", "--robot", folder, "-q")
+    assert run.returncode == 2 and "qdd.npy: missing" in run.stderr
+
+
+@pytest.mark.slow
+def test_ten_million_samples_on_a_local_cluster(planar, tmp_path):
+    """10^7 samples (640 MB on disk, written a chunk at a time) on two worker processes
+    limited to 500 MB each (about 200 MB of it Python, numpy, SymPy and Dask): the estimate is within 5 of its standard deviations of the
+    truth, each joint's residual RMS is the noise's."""
+    from distributed import Client, LocalCluster
+    folder, gen = planar
+    count = 10_000_000
+    _write_npy(tmp_path / "log", gen, count, 500_000, seed=94)
+    from derive.tables.samples import read_samples
+    with LocalCluster(n_workers=2, threads_per_worker=1, memory_limit="500MB",
+                      dashboard_address=None) as cluster, Client(cluster):
+        result = identify(folder, *read_samples(str(tmp_path / "log"), gen.n, 100_000))
+    values, std = np.array(result.values), np.array(result.std)
+    assert result.samples == count
+    assert np.all(np.abs(values - gen.base_parameters) <= 5 * std), (values - gen.base_parameters) / std
+    assert result.rms == pytest.approx([NOISE, NOISE], rel=0.01)

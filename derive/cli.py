@@ -201,6 +201,12 @@ def _parser() -> argparse.ArgumentParser:
     i.add_argument("--weighted", action="store_true",
                    help="weighted least squares: each joint's rows divided by its residual "
                         "RMS of a first, unweighted solve")
+    i.add_argument("--differentiate", type=float, metavar="RATE",
+                   help="the log has q and tau only, sampled at RATE Hz: qd and qdd are "
+                        "Savitzky-Golay derivatives of q (zero phase; see --window)")
+    i.add_argument("--window", type=int, default=21,
+                   help="with --differentiate: the filter's window in samples, odd (default "
+                        "21), fitting a cubic")
     i.add_argument("-o", "--output", metavar="FILE", help="also write the result as JSON")
     i.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     _source_options(i)
@@ -351,7 +357,8 @@ def _identify(args) -> int:
         if not hasattr(module, "base_regressor"):
             raise UsageError(f"--robot {args.robot}: generated without --regressor")
         try:
-            samples = read_samples(args.data, module.n, args.chunk)
+            samples = read_samples(args.data, module.n, args.chunk, rate=args.differentiate,
+                                   window=args.window)
         except SamplesError as exc:
             raise UsageError(str(exc)) from None
         with contextlib.ExitStack() as stack:

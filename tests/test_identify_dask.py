@@ -169,3 +169,43 @@ def test_ten_million_samples_on_a_local_cluster(planar, tmp_path):
     assert result.samples == count
     assert np.all(np.abs(values - gen.base_parameters) <= 5 * std), (values - gen.base_parameters) / std
     assert result.rms == pytest.approx([NOISE, NOISE], rel=0.01)
+
+
+def test_differentiate_is_the_whole_series_filter_and_the_derivative(tmp_path):
+    """Chunked with overlap: the same numbers as scipy's filter on the whole series; on
+    q = sin(w t) the derivatives w cos(w t), -w^2 sin(w t) to the filter's accuracy."""
+    from scipy.signal import savgol_filter
+
+    from derive.tables.samples import differentiate
+    rate, w = 1000.0, 3.0
+    t = np.arange(20_000) / rate
+    q = np.stack([np.sin(w * t), np.cos(2 * w * t)], axis=1)
+    qd, qdd = (x.compute() for x in differentiate(da.from_array(q, chunks=(3_001, -1)), rate))
+    for k, x in ((1, qd), (2, qdd)):
+        whole = savgol_filter(q, 21, 3, deriv=k, delta=1 / rate, axis=0, mode="interp")
+        assert np.abs(x - whole).max() <= 1e-9 * np.abs(whole).max()
+    assert np.abs(qd[:, 0] - w * np.cos(w * t)).max() < 1e-5          # the ends: 2e-6
+    assert np.abs(qdd[100:-100, 0] + w * w * np.sin(w * t[100:-100])).max() < 1e-3
+
+
+def test_cli_differentiates_a_log_of_positions_and_torques(planar, tmp_path):
+    """A smooth trajectory logged at 1 kHz as q and tau only: --differentiate recovers
+    qd and qdd well enough for the base parameters to 1e-3."""
+    folder, gen = planar
+    rate = 1000.0
+    t = np.arange(60_000) / rate
+    q = np.stack([np.sin(1.3 * t) + 0.5 * np.sin(3.1 * t), np.cos(0.7 * t) - 0.8 * np.sin(2.3 * t)],
+                 axis=1)
+    qd = np.stack([1.3 * np.cos(1.3 * t) + 1.55 * np.cos(3.1 * t),
+                   -0.7 * np.sin(0.7 * t) - 1.84 * np.cos(2.3 * t)], axis=1)
+    qdd = np.stack([-1.69 * np.sin(1.3 * t) - 4.805 * np.sin(3.1 * t),
+                    -0.49 * np.cos(0.7 * t) + 4.232 * np.sin(2.3 * t)], axis=1)
+    np.savez(tmp_path / "log.npz", q=q, tau=gen.inverse_dynamics(q, qd, qdd))
+    run = _cli("identify", tmp_path / "log.npz", "--robot", folder, "--differentiate", rate,
+               "-q", "-o", tmp_path / "r.json")
+    assert run.returncode == 0, run.stderr
+    values = np.array(json.loads((tmp_path / "r.json").read_text())["values"])
+    assert np.abs(values - gen.base_parameters).max() < 1e-3 * np.abs(gen.base_parameters).max()
+    run = _cli("identify", tmp_path / "log.npz", "--robot", folder, "--differentiate", rate,
+               "--window", 20, "-q")
+    assert run.returncode == 2 and "--window: expected an odd number" in run.stderr

@@ -9,6 +9,9 @@ Layouts (n the robot's joints, N the samples):
 - a .npz file with the same four arrays (read into memory: for small data);
 - Parquet (a .parquet file or a folder of them) with columns q1..qn, qd1..qdn,
   qdd1..qddn, tau1..taun (`pip install pyarrow`).
+
+A log of q and tau only (no qd, qdd) is read with `rate=`: the velocities and
+accelerations are then Savitzky-Golay derivatives of q (`differentiate`).
 """
 
 from __future__ import annotations
@@ -40,9 +43,50 @@ class SamplesError(ValueError):
     """Samples that cannot be read: one line naming the file and what was expected."""
 
 
-def read_samples(path: str, n: int, chunk: int | None = None):
+def differentiate(q, rate: float, window: int = 21, order: int = 3):
+    """(qd, qdd) from joint positions q (N, n), a Dask array sampled at `rate` samples per
+    second, by Savitzky-Golay filters: a polynomial of degree `order` fitted by least
+    squares to `window` consecutive samples (odd), differentiated once and twice. Zero
+    phase (a centred window), so q, qd and qdd stay aligned with tau; at the ends the
+    polynomial of the first and last window (scipy's mode="interp"). Chunks overlap by
+    window // 2 samples, so the result equals the filter applied to the whole series."""
+    from scipy.signal import savgol_filter
+    if not (isinstance(window, int) and window >= 3 and window % 2 == 1):
+        raise SamplesError(f"--window: expected an odd number of samples >= 3, got {window}")
+    if not (isinstance(order, int) and 2 <= order < window):
+        raise SamplesError(f"--order: expected 2 <= order < window ({window}), got {order}")
+    if not (rate > 0 and np.isfinite(rate)):
+        raise SamplesError(f"--differentiate: expected a sampling rate > 0 (Hz), got {rate}")
+    if q.shape[0] < window:
+        raise SamplesError(f"{q.shape[0]} samples: fewer than the window ({window})")
+    half = window // 2
+    if min(q.chunks[0]) < half:
+        q = q.rechunk({0: max(q.chunks[0][0], window)})
+
+    def derivative(block, deriv):
+        return savgol_filter(block, window, order, deriv=deriv, delta=1.0 / rate, axis=0,
+                             mode="interp")
+
+    return tuple(q.map_overlap(derivative, depth={0: half, 1: 0}, boundary="none", dtype=float,
+                               deriv=k) for k in (1, 2))
+
+
+def read_samples(path: str, n: int, chunk: int | None = None, *, rate: float | None = None,
+                 window: int = 21, order: int = 3):
     """(q, qd, qdd, tau) as Dask arrays (N, n) from `path` (see the module's layouts),
-    chunked along the samples by `chunk` (default: the store's chunks, or 100 000)."""
+    chunked along the samples by `chunk` (default: the store's chunks, or 100 000).
+
+    rate: the sampling rate (Hz) of a log without velocities and accelerations: qd and
+    qdd are then `differentiate(q, rate, window, order)` (and the file's own qd, qdd, if
+    it has them, are not read)."""
+    if rate is None:
+        return _read(path, n, chunk, NAMES)
+    q, tau = _read(path, n, chunk, ("q", "tau"))
+    qd, qdd = differentiate(q, rate, window, order)
+    return q, qd, qdd, tau
+
+
+def _read(path: str, n: int, chunk: int | None, names: tuple[str, ...]):
     import dask.array as da
     p = Path(path)
     if not p.exists():
@@ -50,7 +94,7 @@ def read_samples(path: str, n: int, chunk: int | None = None):
     rows = chunk or 100_000
     if p.is_dir() and p.suffix == ".zarr":
         try:
-            arrays = [da.from_zarr(str(p), component=name) for name in NAMES]
+            arrays = [da.from_zarr(str(p), component=name) for name in names]
         except ImportError:
             raise SamplesError(f"{path}: reading Zarr needs zarr: pip install zarr") from None
         except Exception as exc:  # noqa: BLE001 -- zarr's errors vary by version
@@ -60,10 +104,10 @@ def read_samples(path: str, n: int, chunk: int | None = None):
             arrays = [a.rechunk((chunk, -1)) for a in arrays]
     elif p.is_dir() and not any(p.glob("*.parquet")):
         arrays = []
-        for name in NAMES:
+        for name in names:
             f = p / f"{name}.npy"
             if not f.is_file():
-                raise SamplesError(f"{f}: missing; expected {', '.join(x + '.npy' for x in NAMES)}")
+                raise SamplesError(f"{f}: missing; expected {', '.join(x + '.npy' for x in names)}")
             try:
                 x = np.load(f, mmap_mode="r", allow_pickle=False)
             except ValueError as exc:
@@ -75,11 +119,11 @@ def read_samples(path: str, n: int, chunk: int | None = None):
     elif p.suffix == ".npz":
         try:
             with np.load(p, allow_pickle=False) as data:
-                missing = [x for x in NAMES if x not in data]
+                missing = [x for x in names if x not in data]
                 if missing:
                     raise SamplesError(f"{path}: no array {missing[0]!r}; expected "
-                                       f"{', '.join(NAMES)}")
-                arrays = [da.from_array(np.asarray(data[x]), chunks=(rows, -1)) for x in NAMES]
+                                       f"{', '.join(names)}")
+                arrays = [da.from_array(np.asarray(data[x]), chunks=(rows, -1)) for x in names]
         except (OSError, ValueError) as exc:
             if isinstance(exc, SamplesError):
                 raise
@@ -90,22 +134,22 @@ def read_samples(path: str, n: int, chunk: int | None = None):
             frame = dd.read_parquet(str(p))
         except ImportError:
             raise SamplesError(f"{path}: reading Parquet needs pyarrow: pip install pyarrow") from None
-        columns = [f"{x}{j + 1}" for x in NAMES for j in range(n)]
+        columns = [f"{x}{j + 1}" for x in names for j in range(n)]
         missing = [c for c in columns if c not in frame.columns]
         if missing:
             raise SamplesError(f"{path}: no column {missing[0]!r}; expected "
                                f"q1..q{n}, qd1..qd{n}, qdd1..qdd{n}, tau1..tau{n}")
         arrays = [frame[[f"{x}{j + 1}" for j in range(n)]].to_dask_array(lengths=True)
-                  .astype(float) for x in NAMES]
+                  .astype(float) for x in names]
         if chunk:
             arrays = [a.rechunk((chunk, -1)) for a in arrays]
     else:
         raise SamplesError(f"{path}: expected a folder of q.npy, qd.npy, qdd.npy, tau.npy, "
                            "a .zarr store, a .npz file or Parquet")
-    for name, a in zip(NAMES, arrays):
+    for name, a in zip(names, arrays):
         if a.ndim != 2 or a.shape[1] != n:
             raise SamplesError(f"{path}: {name} has shape {a.shape}; expected (samples, {n})")
     if len({a.shape[0] for a in arrays}) != 1:
-        raise SamplesError(f"{path}: q, qd, qdd, tau have different numbers of samples: "
+        raise SamplesError(f"{path}: {', '.join(names)} have different numbers of samples: "
                            + ", ".join(str(a.shape[0]) for a in arrays))
     return tuple(arrays)

@@ -28,29 +28,36 @@ import numpy as np
 from .load import load
 from .manifest import MANIFEST, outputs, read_manifest
 
-_MODULES: dict[tuple[str, str], object] = {}     # per process: (folder, backend) -> module
+# Per process (on a worker: per worker): (folder, backend, the manifest's SHA-256) ->
+# module. The hash is the driver's reading of the manifest, so a folder regenerated in
+# place is loaded afresh, never answered by the module of its previous contents.
+_MODULES: dict[tuple[str, str, str], object] = {}
 
 
-def _module(folder: str, backend: str):
-    """The module of `folder`, loaded once per process (on a worker: once per worker)."""
-    key = (folder, backend)
+def _module(folder: str, backend: str, version: str):
+    key = (folder, backend, version)
     if key not in _MODULES:
+        for old in [k for k in _MODULES if k[:2] == key[:2]]:
+            del _MODULES[old]
         _MODULES[key] = load(folder, backend=backend)
     return _MODULES[key]
 
 
-def _chunk(*blocks, folder: str, backend: str, function: str, index: int, threads: int):
+def _chunk(*blocks, folder: str, backend: str, version: str, function: str, index: int,
+           threads: int):
     """One chunk: the function at the chunk's samples, output `index` of its results."""
-    result = getattr(_module(folder, backend), function)(*blocks, threads=threads)
+    result = getattr(_module(folder, backend, version), function)(*blocks, threads=threads)
     return result[index] if isinstance(result, tuple) else result
 
 
-def _interface(folder: str, function: str) -> dict:
-    """The manifest's description of `function` (arguments and outputs)."""
-    text = (Path(folder) / MANIFEST).read_text(encoding="utf-8")
-    for f in read_manifest(text)["interface"]["functions"]:
+def _interface(folder: str, function: str) -> tuple[dict, str]:
+    """The manifest's description of `function` (arguments and outputs), and the
+    manifest's SHA-256."""
+    import hashlib
+    data = (Path(folder) / MANIFEST).read_bytes()
+    for f in read_manifest(data.decode("utf-8"))["interface"]["functions"]:
         if f["name"] == function:
-            return f
+            return f, hashlib.sha256(data).hexdigest()
     raise ValueError(f"{folder}: no function {function!r} (generated without it?)")
 
 
@@ -67,14 +74,15 @@ def apply(path: str | os.PathLike, function: str, *arrays, output: str | int | N
     import dask.array as da
 
     folder = str(Path(path).resolve())
-    spec = _interface(folder, function)
+    spec, version = _interface(folder, function)
     outs = outputs(spec)
     if output is None:
         if len(outs) != 1:
             raise ValueError(f"{function} has {len(outs)} results ("
                              + ", ".join(o["name"] for o in outs) + "): choose one with output=")
         index = 0
-    elif isinstance(output, int):
+    elif isinstance(output, (int, np.integer)) and not isinstance(output, bool):
+        output = int(output)
         if not 0 <= output < len(outs):
             raise ValueError(f"{function}: output {output} out of range (it has {len(outs)})")
         index = output
@@ -96,9 +104,12 @@ def apply(path: str | os.PathLike, function: str, *arrays, output: str | int | N
     for a, size, spec_arg in zip(arrays, sizes, spec["arguments"]):
         name = spec_arg["name"]
         if getattr(a, "ndim", 1) == 2:
+            if a.shape[0] != first.shape[0] or a.shape[1] != size:
+                raise ValueError(f"{function}: {name} has shape {a.shape}; expected "
+                                 f"({first.shape[0]}, {size})")
             a = da.asarray(a) if isinstance(a, da.Array) else da.from_array(
                 np.asarray(a, dtype=float), chunks=(chunks, -1))
-            if a.shape[0] != first.shape[0] or a.shape[1] != size:
+            if a.shape[1] != size:
                 raise ValueError(f"{function}: {name} has shape {a.shape}; expected "
                                  f"({first.shape[0]}, {size})")
             args.append(a.rechunk((chunks, -1)))
@@ -109,8 +120,8 @@ def apply(path: str | os.PathLike, function: str, *arrays, output: str | int | N
                                  f"or (samples, {size})")
             args.append(a)
     shape = tuple(outs[index]["shape"])
-    kwargs = dict(folder=folder, backend=backend, function=function, index=index,
-                  threads=threads)
+    kwargs = dict(folder=folder, backend=backend, version=version, function=function,
+                  index=index, threads=threads)
     out_chunks = (chunks,) + tuple((s,) for s in shape)
     if len(shape) == 0:
         return da.map_blocks(_chunk, *args, dtype=float, chunks=out_chunks, drop_axis=1,

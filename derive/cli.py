@@ -322,6 +322,29 @@ def _generate(args) -> int:
     return EXIT_OK
 
 
+def _connect(Client, address: str, seconds: float = 10.0):
+    """A distributed.Client of the scheduler at `address`, or UsageError (one line) if
+    it is not one within `seconds`: Client's own timeout covers the TCP connection, not
+    a listener that accepts and never answers, so the attempt runs in a daemon thread."""
+    import threading
+    box: dict = {}
+
+    def attempt():
+        try:
+            box["client"] = Client(address, timeout=f"{seconds:g}s")
+        except BaseException as exc:  # noqa: BLE001 -- reported below, in one line
+            box["error"] = exc
+
+    thread = threading.Thread(target=attempt, daemon=True)
+    thread.start()
+    thread.join(seconds + 5)
+    if "client" in box:
+        return box["client"]
+    why = box.get("error")
+    detail = f"{type(why).__name__}: {why}" if why is not None else f"no answer in {seconds:g} s"
+    raise UsageError(f"--scheduler {address}: not a Dask scheduler ({detail})"[:300])
+
+
 def _identify(args) -> int:
     import contextlib
     import os
@@ -335,10 +358,13 @@ def _identify(args) -> int:
     from .export import check_file_target, generate, load, write_file
     from .model import derive_model
     from .tables.samples import SamplesError, read_samples
-    for name in ("workers", "chunk"):
+    for name, least in (("workers", 1), ("chunk", 1000)):
         value = getattr(args, name)
-        if value is not None and value < 1:
-            raise UsageError(f"--{name}: expected a number >= 1, got {value}")
+        if value is not None and not least <= value <= (1024 if name == "workers" else 10**9):
+            raise UsageError(f"--{name}: expected a number from {least} to "
+                             f"{1024 if name == 'workers' else 10**9}, got {value}")
+    if args.workers is not None and args.scheduler != "local":
+        raise UsageError("--workers applies to --scheduler local only")
     if args.output:
         check_file_target(args.output)          # before the work: fail fast
     progress = _Progress(args.quiet)
@@ -370,6 +396,8 @@ def _identify(args) -> int:
                     from dask.diagnostics import ProgressBar
                     stack.enter_context(ProgressBar(out=sys.stderr))
             else:
+                import logging                # a task failing on a worker: one line, ours
+                logging.getLogger("distributed").setLevel(logging.CRITICAL)
                 try:
                     from distributed import Client, LocalCluster
                 except ImportError:
@@ -381,11 +409,13 @@ def _identify(args) -> int:
                         dashboard_address=None))
                     client = stack.enter_context(Client(cluster))
                 else:
+                    client = stack.enter_context(_connect(Client, args.scheduler))
+                if not client.scheduler_info()["workers"]:
                     try:
-                        client = stack.enter_context(Client(args.scheduler, timeout="10s"))
-                    except OSError as exc:
-                        raise UsageError(f"--scheduler {args.scheduler}: cannot connect "
-                                         f"({exc})") from None
+                        client.wait_for_workers(1, timeout=30)
+                    except Exception:  # noqa: BLE001 -- distributed's TimeoutError varies
+                        raise UsageError(f"--scheduler {args.scheduler}: no workers joined "
+                                         "within 30 s") from None
                 progress(f"scheduler {client.scheduler.address}: "
                          f"{len(client.scheduler_info()['workers'])} workers")
             try:

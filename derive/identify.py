@@ -24,8 +24,10 @@ import numpy as np
 class Identification:
     """Base parameters identified from `samples` samples: `names` and `values` (b,),
     their standard deviations `std` (b,), each joint's residual RMS `rms` (n, N m or N
-    m/s^2 units of tau), the condition number `cond` of the base regressor, and the
-    per-joint `weights` used (None: ordinary least squares)."""
+    m/s^2 units of tau), the condition number `cond` of the base regressor (with weights:
+    of the weighted one, which the solve used), and the per-joint `weights` used (None:
+    ordinary least squares). With weights the standard deviations are scaled by the
+    residual's reduced chi-square, as for unknown noise of known relative size."""
 
     names: tuple[str, ...]
     values: tuple[float, ...]
@@ -40,12 +42,24 @@ class Identification:
                            for k, v in asdict(self).items()}, indent=1)
 
 
-def _as_dask(x, chunk: int | None):
+# The fewest samples of a chunk: dask's tsqr reduces blocks in a tree only when each has
+# at least 2 (b + 1) rows; with tiny chunks every block's R is stacked on one core, as
+# large as the data (chunks of 1 sample: 20 000 samples took 350 s).
+MIN_CHUNK = 1000
+
+
+def _as_dask(name: str, x, chunk: int | None, n: int):
     import dask.array as da
-    if isinstance(x, da.Array):
-        return x if chunk is None else x.rechunk((chunk, -1))
-    x = np.asarray(x, dtype=float) if not hasattr(x, "shape") else x
-    return da.from_array(x, chunks=(chunk or max(1, min(len(x), 100_000)), -1))
+    if not isinstance(x, da.Array):
+        x = np.asarray(x, dtype=float) if not hasattr(x, "shape") else x
+        if x.ndim != 2 or x.shape[1] != n:
+            raise ValueError(f"{name}: expected shape (samples, {n}), got {x.shape}")
+        x = da.from_array(x, chunks=(max(1, min(len(x), chunk or 100_000)), -1))
+    elif chunk is not None:
+        x = x.rechunk((chunk, -1))
+    if x.ndim != 2 or x.shape[1] != n:
+        raise ValueError(f"{name}: expected shape (samples, {n}), got {x.shape}")
+    return x
 
 
 def _solve(Yb, tau, w):
@@ -90,12 +104,10 @@ def identify(folder, q, qd, qdd, tau, *, weights=None, chunk: int | None = None,
     if not hasattr(module, "base_regressor"):
         raise ValueError(f"{folder}: generated without --regressor (no base_regressor)")
     n, b = module.n, len(module.base_parameter_names)
-    arrays = []
-    for name, x in zip(("q", "qd", "qdd", "tau"), (q, qd, qdd, tau)):
-        x = _as_dask(x, chunk)
-        if x.ndim != 2 or x.shape[1] != n:
-            raise ValueError(f"{name}: expected shape (samples, {n}), got {x.shape}")
-        arrays.append(x)
+    if chunk is not None and chunk < MIN_CHUNK:
+        raise ValueError(f"chunk: expected at least {MIN_CHUNK} samples, got {chunk}")
+    arrays = [_as_dask(name, x, chunk, n)
+              for name, x in zip(("q", "qd", "qdd", "tau"), (q, qd, qdd, tau))]
     count = arrays[0].shape[0]
     if any(x.shape[0] != count for x in arrays):
         raise ValueError("q, qd, qdd and tau have different numbers of samples: "
@@ -103,7 +115,10 @@ def identify(folder, q, qd, qdd, tau, *, weights=None, chunk: int | None = None,
     if count * n <= b:
         raise ValueError(f"{count} samples give {count * n} equations for {b} base parameters")
     chunks = arrays[0].chunks[0]
+    if len(chunks) > 1 and min(chunks[:-1]) < MIN_CHUNK:      # a store's own small chunks
+        chunks = max(MIN_CHUNK, max(chunks))
     q, qd, qdd, tau = (x.rechunk((chunks, -1)) for x in arrays)
+    chunks = q.chunks[0]
     Yb = map_over_dask(folder, "base_regressor", q, qd, qdd, backend=backend)
     w = None
     if isinstance(weights, str):

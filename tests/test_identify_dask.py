@@ -209,3 +209,56 @@ def test_cli_differentiates_a_log_of_positions_and_torques(planar, tmp_path):
     run = _cli("identify", tmp_path / "log.npz", "--robot", folder, "--differentiate", rate,
                "--window", 20, "-q")
     assert run.returncode == 2 and "--window: expected an odd number" in run.stderr
+
+
+def test_cli_refuses_bad_samples_and_schedulers_in_one_line(planar, tmp_path):
+    """Malformed files, wrong types, tiny chunks and schedulers that are not one: exit 2,
+    one line, within seconds (a listener that never answers included)."""
+    import socket
+    folder, gen = planar
+    _write_npy(tmp_path / "log", gen, 3_000, 3_000, seed=95)
+    (tmp_path / "empty").mkdir()
+    for x in ("q", "qd", "qdd", "tau"):
+        (tmp_path / "empty" / f"{x}.npy").write_bytes(b"")
+    arrays = {x: np.load(tmp_path / "log" / f"{x}.npy") for x in ("q", "qd", "qdd", "tau")}
+    np.savez(tmp_path / "complex.npz", **{**arrays, "qd": arrays["qd"] + 1j})
+    (tmp_path / "broken.npz").write_bytes(b"PK\x03\x04 not a zip")
+    silent = socket.socket()
+    silent.bind(("127.0.0.1", 0))
+    silent.listen()                                  # accepts, never answers
+    try:
+        cases = [
+            ((tmp_path / "empty",), "empty/q.npy: not a .npy array"),
+            ((tmp_path / "complex.npz",), "qd holds complex128; expected real numbers"),
+            ((tmp_path / "broken.npz",), "broken.npz: not a .npz archive"),
+            ((tmp_path / "log", "--chunk", 10), "--chunk: expected a number from 1000"),
+            ((tmp_path / "log", "--scheduler", "nonsense"), "--scheduler nonsense: not a Dask"),
+            ((tmp_path / "log", "--scheduler", f"tcp://127.0.0.1:{silent.getsockname()[1]}"),
+             "not a Dask scheduler"),
+            ((tmp_path / "log", "--workers", 2), "--workers applies to --scheduler local only"),
+        ]
+        for args, message in cases:
+            run = _cli("identify", *args, "--robot", folder, "-q")
+            assert run.returncode == 2 and message in run.stderr, (args, run.stderr)
+            assert len(run.stderr.strip().splitlines()) == 1, run.stderr
+    finally:
+        silent.close()
+
+
+def test_a_folder_regenerated_in_place_is_loaded_afresh(tmp_path):
+    """The per-process module cache is keyed by the manifest's hash, not the path."""
+    import derive
+    data = derive.load_robot("planar2r")
+    q = np.full((10, 2), 0.3)
+    out = {}
+    for length in (1.0, 2.0):
+        table = tmp_path / "arm.json"
+        table.write_text(json.dumps({"name": "arm", "convention": "standard",
+                                     "gravity": [0, -9.81, 0], "links": [
+                                         {"joint": "R", "a": length, "alpha": 0, "d": 0,
+                                          "mass": 1, "com": [-0.5, 0, 0]}]}))
+        folder, _ = generate(derive.load_robot(str(table)), tmp_path / "gen", force=True,
+                             backend="numpy")
+        out[length] = apply(folder, "fk", da.from_array(q[:, :1], chunks=5),
+                            backend="numpy").compute()[0, 0, 3]
+    assert out[2.0] == pytest.approx(2 * out[1.0]) and data.n == 2

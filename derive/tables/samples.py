@@ -43,6 +43,14 @@ class SamplesError(ValueError):
     """Samples that cannot be read: one line naming the file and what was expected."""
 
 
+def _check(path, name: str, dtype, shape, n: int) -> None:
+    """An array of samples must be (samples, n) real numbers (not bool, complex, text)."""
+    if np.dtype(dtype).kind not in "fiu":
+        raise SamplesError(f"{path}: {name} holds {np.dtype(dtype)}; expected real numbers")
+    if len(shape) != 2 or shape[1] != n:
+        raise SamplesError(f"{path}: {name} has shape {tuple(shape)}; expected (samples, {n})")
+
+
 def differentiate(q, rate: float, window: int = 21, order: int = 3):
     """(qd, qdd) from joint positions q (N, n), a Dask array sampled at `rate` samples per
     second, by Savitzky-Golay filters: a polynomial of degree `order` fitted by least
@@ -110,30 +118,42 @@ def _read(path: str, n: int, chunk: int | None, names: tuple[str, ...]):
                 raise SamplesError(f"{f}: missing; expected {', '.join(x + '.npy' for x in names)}")
             try:
                 x = np.load(f, mmap_mode="r", allow_pickle=False)
-            except ValueError as exc:
-                raise SamplesError(f"{f}: not a .npy array ({exc})") from None
+            except (ValueError, EOFError, OSError) as exc:
+                raise SamplesError(f"{f}: not a .npy array ({exc or type(exc).__name__})") from None
+            if not isinstance(x, np.ndarray):        # a zip (.npz) under a .npy name
+                x.close()
+                raise SamplesError(f"{f}: not a .npy array (a .npz archive)")
             if x.ndim != 2 or x.dtype.kind not in "fiu":
                 raise SamplesError(f"{f}: expected a (samples, {n}) array of numbers, got "
                                    f"{x.dtype} {x.shape}")
             arrays.append(_npy(f, x.shape, rows))
     elif p.suffix == ".npz":
+        import zipfile
         try:
             with np.load(p, allow_pickle=False) as data:
-                missing = [x for x in names if x not in data]
+                if not hasattr(data, "files"):
+                    raise SamplesError(f"{path}: not a .npz archive (a single .npy array)")
+                missing = [x for x in names if x not in data.files]
                 if missing:
                     raise SamplesError(f"{path}: no array {missing[0]!r}; expected "
                                        f"{', '.join(names)}")
-                arrays = [da.from_array(np.asarray(data[x]), chunks=(rows, -1)) for x in names]
-        except (OSError, ValueError) as exc:
-            if isinstance(exc, SamplesError):
-                raise
-            raise SamplesError(f"{path}: not a .npz archive ({exc})") from None
+                loaded = [np.asarray(data[x]) for x in names]
+        except SamplesError:
+            raise
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+            raise SamplesError(f"{path}: not a .npz archive ({exc or type(exc).__name__})") from None
+        for name, x in zip(names, loaded):
+            _check(path, name, x.dtype, x.shape, n)
+        arrays = [da.from_array(x, chunks=(rows, -1)) for x in loaded]
     elif p.suffix == ".parquet" or p.is_dir():
         try:
             import dask.dataframe as dd
             frame = dd.read_parquet(str(p))
-        except ImportError:
-            raise SamplesError(f"{path}: reading Parquet needs pyarrow: pip install pyarrow") from None
+        except ImportError as exc:
+            raise SamplesError(f"{path}: reading Parquet needs pyarrow and pandas: "
+                               f"pip install pyarrow pandas ({exc})") from None
+        except Exception as exc:  # noqa: BLE001 -- pyarrow's errors for a damaged file
+            raise SamplesError(f"{path}: not Parquet ({type(exc).__name__}: {exc})") from None
         columns = [f"{x}{j + 1}" for x in names for j in range(n)]
         missing = [c for c in columns if c not in frame.columns]
         if missing:
@@ -147,8 +167,8 @@ def _read(path: str, n: int, chunk: int | None, names: tuple[str, ...]):
         raise SamplesError(f"{path}: expected a folder of q.npy, qd.npy, qdd.npy, tau.npy, "
                            "a .zarr store, a .npz file or Parquet")
     for name, a in zip(names, arrays):
-        if a.ndim != 2 or a.shape[1] != n:
-            raise SamplesError(f"{path}: {name} has shape {a.shape}; expected (samples, {n})")
+        _check(path, name, a.dtype, a.shape, n)
+    arrays = [a.astype(float) for a in arrays]
     if len({a.shape[0] for a in arrays}) != 1:
         raise SamplesError(f"{path}: {', '.join(names)} have different numbers of samples: "
                            + ", ".join(str(a.shape[0]) for a in arrays))

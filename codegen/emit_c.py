@@ -346,14 +346,23 @@ def _factor_lines(A: str, n: int) -> list[str]:
              "    if (d > tol || isnan(d)) tol = d;",
              "}",
              f"tol *= {RCOND!r};"]
+    return lines + _eliminate(n, lambda e: f"{A}[{e}]", "if (fabs({d}) <= tol) return -1;", "m")
+
+
+def _eliminate(n: int, at, singular: str, m: str) -> list[str]:
+    """The pivot steps of the LDL^T, unrolled, shared by the single-state and the lane
+    code so that both perform the same operations in the same order: `at(e)` is the C
+    of entry e of the row-major matrix, `singular` the statement for a pivot at most
+    tol (with {d} for the pivot), `m` the multiplier's variable."""
+    lines = []
     for k in range(n):
-        d = f"{A}[{k * n + k}]"
-        lines.append(f"if (fabs({d}) <= tol) return -1;")
+        d = at(k * n + k)
+        lines.append(singular.format(d=d))
         lines.append(f"{d} = 1.0 / {d};")
         for i in range(k + 1, n):
-            row = [f"m = {A}[{i * n + k}] * {d};"]
-            row += [f"{A}[{i * n + j}] -= m * {A}[{k * n + j}];" for j in range(k + 1, n)]
-            lines.append(" ".join(row + [f"{A}[{i * n + k}] = m;"]))
+            row = [f"{m} = {at(i * n + k)} * {d};"]
+            row += [f"{at(i * n + j)} -= {m} * {at(k * n + j)};" for j in range(k + 1, n)]
+            lines.append(" ".join(row + [f"{at(i * n + k)} = {m};"]))
     return lines
 
 
@@ -497,14 +506,7 @@ def _lane_ldl_lines(n: int) -> list[str]:
     for i in range(n):          # tol = max_j |M_jj|; NaN wins, as in numpy.max
         lines.append(f"d = fabs({a(i * n + i)}); tol = (d > tol || d != d) ? d : tol;")
     lines.append(f"tol *= {RCOND!r};")
-    for k in range(n):
-        d = a(k * n + k)
-        lines.append(f"bad = (fabs({d}) <= tol) ? 1.0 : bad;")
-        lines.append(f"{d} = 1.0 / {d};")
-        for i in range(k + 1, n):
-            row = [f"mul = {a(i * n + k)} * {d};"]
-            row += [f"{a(i * n + j)} -= mul * {a(k * n + j)};" for j in range(k + 1, n)]
-            lines.append(" ".join(row + [f"{a(i * n + k)} = mul;"]))
+    lines += _eliminate(n, a, "bad = (fabs({d}) <= tol) ? 1.0 : bad;", "mul")
     x = [f"x{i}" for i in range(n)]
     lines.append("double " + ", ".join(f"{x[i]} = b_l[{i}][k]" for i in range(n)) + ";")
     for i in range(1, n):

@@ -107,11 +107,8 @@ def apply(path: str | os.PathLike, function: str, *arrays, output: str | int | N
             if a.shape[0] != first.shape[0] or a.shape[1] != size:
                 raise ValueError(f"{function}: {name} has shape {a.shape}; expected "
                                  f"({first.shape[0]}, {size})")
-            a = da.asarray(a) if isinstance(a, da.Array) else da.from_array(
+            a = a if isinstance(a, da.Array) else da.from_array(
                 np.asarray(a, dtype=float), chunks=(chunks, -1))
-            if a.shape[1] != size:
-                raise ValueError(f"{function}: {name} has shape {a.shape}; expected "
-                                 f"({first.shape[0]}, {size})")
             args.append(a.rechunk((chunks, -1)))
         else:
             a = np.asarray(a, dtype=float)

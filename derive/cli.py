@@ -358,11 +358,10 @@ def _identify(args) -> int:
     from .export import check_file_target, generate, load, write_file
     from .model import derive_model
     from .tables.samples import SamplesError, read_samples
-    for name, least in (("workers", 1), ("chunk", 1000)):
+    for name, least, most in (("workers", 1, 1024), ("chunk", 1000, 10**9)):
         value = getattr(args, name)
-        if value is not None and not least <= value <= (1024 if name == "workers" else 10**9):
-            raise UsageError(f"--{name}: expected a number from {least} to "
-                             f"{1024 if name == 'workers' else 10**9}, got {value}")
+        if value is not None and not least <= value <= most:
+            raise UsageError(f"--{name}: expected a number from {least} to {most}, got {value}")
     if args.workers is not None and args.scheduler != "local":
         raise UsageError("--workers applies to --scheduler local only")
     if args.output:

@@ -50,16 +50,13 @@ MIN_CHUNK = 1000
 
 def _as_dask(name: str, x, chunk: int | None, n: int):
     import dask.array as da
-    if not isinstance(x, da.Array):
-        x = np.asarray(x, dtype=float) if not hasattr(x, "shape") else x
-        if x.ndim != 2 or x.shape[1] != n:
-            raise ValueError(f"{name}: expected shape (samples, {n}), got {x.shape}")
-        x = da.from_array(x, chunks=(max(1, min(len(x), chunk or 100_000)), -1))
-    elif chunk is not None:
-        x = x.rechunk((chunk, -1))
+    if not hasattr(x, "shape"):
+        x = np.asarray(x, dtype=float)
     if x.ndim != 2 or x.shape[1] != n:
         raise ValueError(f"{name}: expected shape (samples, {n}), got {x.shape}")
-    return x
+    if not isinstance(x, da.Array):
+        return da.from_array(x, chunks=(max(1, min(len(x), chunk or 100_000)), -1))
+    return x if chunk is None else x.rechunk((chunk, -1))
 
 
 def _solve(Yb, tau, w):

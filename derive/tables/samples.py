@@ -123,9 +123,7 @@ def _read(path: str, n: int, chunk: int | None, names: tuple[str, ...]):
             if not isinstance(x, np.ndarray):        # a zip (.npz) under a .npy name
                 x.close()
                 raise SamplesError(f"{f}: not a .npy array (a .npz archive)")
-            if x.ndim != 2 or x.dtype.kind not in "fiu":
-                raise SamplesError(f"{f}: expected a (samples, {n}) array of numbers, got "
-                                   f"{x.dtype} {x.shape}")
+            _check(f, name, x.dtype, x.shape, n)
             arrays.append(_npy(f, x.shape, rows))
     elif p.suffix == ".npz":
         import zipfile

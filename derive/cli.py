@@ -131,11 +131,14 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("source", metavar="SOURCE", help="table file, URDF file or zoo robot name")
     s.add_argument("--ops", action="store_true", help="operation counts (the default)")
     s.add_argument("--term", choices=list(TERMS),
-                   help="print this term as a formula (dtau_dq, dtau_dqd, dg_dq: the "
-                        "derivatives, derived for it)")
+                   help="print this term as a formula (C: the Christoffel C, or with --method "
+                        "noc the NOC's; Delta: the dissipation function; dtau_dq, dtau_dqd, "
+                        "dg_dq: the derivatives, derived for it)")
     s.add_argument("--steps", action="store_true",
                    help="print the lecture's Euler-Lagrange steps in order (velocities, T, M, "
-                        "V, power, Mdot, dT/dq, dV/dq, equations of motion)")
+                        "V, L = T - V, p = M qd, Mdot, d/dt(dT/dqd), dT/dq, dV/dq, Delta, "
+                        "dDelta/dqd, Pi, the equations of motion); with --method noc the "
+                        "natural orthogonal complement's (T, Tdot, the dyads MM and WW, M, C)")
     s.add_argument("--latex", action="store_true", help="print --term or --steps as LaTeX")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     _derivation_options(s)
@@ -486,7 +489,7 @@ def _check(args) -> int:
 
 def _show(args) -> int:
     from .export import model_ops
-    from .present.steps import TooLarge, check_size, render, steps, term
+    from .present.steps import TooLarge, check_size, render, steps, term, term_title
     progress = _Progress(args.quiet)
     robot = _load(args)
     if args.steps or args.term:
@@ -502,7 +505,7 @@ def _show(args) -> int:
                 print(f"{title}:\n{render(value, args.latex)}\n")
             return EXIT_OK
         if args.term:
-            print(f"{args.term} of {robot.name}:\n{render(term(model, args.term), args.latex)}")
+            print(f"{term_title(model, args.term)}:\n{render(term(model, args.term), args.latex)}")
             return EXIT_OK
     except TooLarge as exc:
         raise UsageError(str(exc)) from None

@@ -22,7 +22,7 @@ from .core.kinematics import Chain, chain, fk, jacobian
 from .core.pivots import singular
 from .core.program import Program
 from .dynamics import lagrange, newton_euler, regroup
-from .dynamics.energy import kinetic_energy, mass_matrix
+from .dynamics.energy import kinetic_energy, mass_matrix, rayleigh
 from .tables.robot import Robot
 
 
@@ -31,7 +31,10 @@ class Model:
     """Every symbolic quantity of a robot, in the atoms q, qd, qdd, s, c and params.
 
     fk (4, 4) pose of the tool frame in the world (frame {n} in {0} without a base and a
-    tool); jacobian, jacobian_dot (6, n), rows [omega; v], world axes, of its origin; M, Mdot, C (n, n) joint space; dTdq, dVdq, friction, tau (n, 1); T, V scalars.
+    tool); jacobian, jacobian_dot (6, n), rows [omega; v], world axes, of its origin;
+    M, Mdot, C (n, n) joint space; dTdq, dVdq, friction, tau (n, 1); T, V and Delta
+    (Rayleigh's dissipation function, whose gradient by qd is the viscous part of
+    friction) scalars.
     rnea_tau, rnea_nonlinear (n, 1): the same tau and tau(qdd = 0) by recursive
     Newton-Euler (derive.dynamics.newton_euler) in the joint frames, on the regrouped
     parameters with symbolic inertia (derive.dynamics.regroup), motors and friction included: fewer
@@ -66,6 +69,7 @@ class Model:
     dtau_dq: sp.Matrix | None = None    # (n, n) d eom_tau / d q, when derivatives are asked for
     dtau_dqd: sp.Matrix | None = None   # (n, n) d eom_tau / d qd
     dg_dq: sp.Matrix | None = None      # (n, n) d dVdq / d q (derive.dynamics.derivatives)
+    Delta: sp.Expr = sp.S.Zero    # Rayleigh's dissipation function 1/2 qd^T D qd (viscous)
 
     @property
     def derivatives(self) -> bool:
@@ -184,7 +188,8 @@ def derive_model(robot: Robot, method: str = "newton-euler", *, symbolic_inertia
                  T=kinetic_energy(M, qd), V=el.V, rnea_tau=rnea_tau, rnea_nonlinear=rnea_nonlinear,
                  param_symbols=params, method=method, eom_M=eom[0], eom_nonlinear=eom[1],
                  eom_tau=eom[2], noc=eom[3], regressor=reg,
-                 dtau_dq=d and d.dtau_dq, dtau_dqd=d and d.dtau_dqd, dg_dq=d and d.dg_dq)
+                 dtau_dq=d and d.dtau_dq, dtau_dqd=d and d.dtau_dqd, dg_dq=d and d.dg_dq,
+                 Delta=rayleigh(robot, qd))
 
 
 def _noc_terms(robot: Robot, ch: Chain, ddt: Derivative, fr: sp.Matrix):

@@ -160,7 +160,15 @@ def test_show_terms_and_steps():
     r = run("show", "planar2r", "--steps", "-q")
     assert r.returncode == 0
     titles = [line for line in r.stdout.splitlines() if line.endswith(":") and ")" in line]
-    assert titles[0].startswith("1) angular velocity of link 1") and titles[-1].startswith("11) equations of motion")
+    assert titles[0].startswith("1) angular velocity of link 1") and titles[-1].startswith("15) equations of motion")
+    assert any(t.startswith("6) Lagrangian L = T − V") for t in titles)
+    r = run("show", "planar2r", "--steps", "--method", "noc", "-q")
+    assert r.returncode == 0, r.stderr
+    assert "system mass dyad 𝕄" in r.stdout and "Coriolis matrix C = Tᵀ (𝕄 Ṫ + 𝕎 𝕄 T)" in r.stdout
+    r = run("show", "planar2r", "--term", "C", "--method", "noc", "-q")
+    assert r.returncode == 0 and "by the natural orthogonal complement" in r.stdout
+    r = run("show", "planar2r", "--term", "C", "-q")
+    assert r.returncode == 0 and "from the Christoffel symbols of M" in r.stdout
     r = run("show", "puma560", "--term", "M", "-q")
     assert r.returncode == 2 and "at most 3 joints, this one has 6 (use --ops)" in r.stderr
     assert "Traceback" not in r.stderr

@@ -100,14 +100,16 @@ def test_lecture_steps_for_the_planar_2r_arm():
     M = sp.Matrix([[sp.diff(T, a, b) for b in (qd1, qd2)] for a in (qd1, qd2)])
     Mdot = M.diff(q2) * qd2
     dVdq = sp.Matrix([sp.diff(V, q1), sp.diff(V, q2)])
-    eom = M * sp.Matrix([qdd1, qdd2]) + Mdot * sp.Matrix([qd1, qd2]) - dTdq + dVdq
+    v, a = sp.Matrix([qd1, qd2]), sp.Matrix([qdd1, qdd2])
+    eom = M * a + Mdot * v - dTdq + dVdq
+    zero = sp.zeros(2, 1)
     want = [sp.Matrix([0, 0, qd1]), sp.Matrix([0, 0, w12]), cdot1, cdot2,
-            cdot1.dot(cdot1), cdot2.dot(cdot2), T, M, V, None, Mdot, dTdq,
-            Mdot * sp.Matrix([qd1, qd2]) - dTdq, dVdq, eom]
+            cdot1.dot(cdot1), cdot2.dot(cdot2), T, M, V, T - V, M * v, Mdot, M * a + Mdot * v,
+            dTdq, dVdq, sp.S.Zero, zero, None, eom]
     got = steps(model)
     assert [t.split(")")[0] for t, _ in got] == [
-        "1", "1", "2", "2", "3", "3", "4", "   generalized inertia matrix M (its components", "5",
-        "6", "7", "8", "9", "10", "11"]
+        "1", "1", "2", "2", "3", "3", "4", "   generalized inertia matrix M = ∂²T/∂q̇²", "5",
+        "6", "7", "8", "9", "10", "11", "12", "13", "14", "15"]
     for (title, value), expected in zip(got, want):
         if expected is None:        # the power tau^T qd
             tau1, tau2 = sp.symbols("tau1 tau2", real=True)
@@ -116,3 +118,31 @@ def test_lecture_steps_for_the_planar_2r_arm():
         diff = sp.Matrix(value) - sp.Matrix(expected) if isinstance(expected, sp.MatrixBase) \
             else sp.Matrix([value - expected])
         assert all(_zero(e) for e in diff), title
+
+
+def test_noc_steps_for_the_planar_2r_arm():
+    """`eomgen show --steps --method noc`: M = T^T MM T, C qd, gamma and the equations of
+    motion of the natural orthogonal complement against the 2R closed form by hand."""
+    from derive.present.steps import steps
+    model = derive_model(load_robot(TABLE), method="noc")
+    g, l1, m1, lc1, I1, l2, m2, lc2, I2 = sp.symbols("g l1 m1 lc1 I1 l2 m2 lc2 I2", real=True)
+    (q1, q2), (qd1, qd2), (qdd1, qdd2) = S.joint_symbols(2)
+    v, a = sp.Matrix([qd1, qd2]), sp.Matrix([qdd1, qdd2])
+    M = sp.Matrix([
+        [m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * sp.cos(q2)) + I1 + I2,
+         m2 * (lc2**2 + l1 * lc2 * sp.cos(q2)) + I2],
+        [m2 * (lc2**2 + l1 * lc2 * sp.cos(q2)) + I2, m2 * lc2**2 + I2]])
+    h = -m2 * l1 * lc2 * sp.sin(q2)
+    Cqd = sp.Matrix([[h * qd2, h * (qd1 + qd2)], [-h * qd1, 0]]) * v
+    grav = sp.Matrix([(m1 * lc1 + m2 * l1) * g * sp.cos(q1) + m2 * lc2 * g * sp.cos(q1 + q2),
+                      m2 * lc2 * g * sp.cos(q1 + q2)])
+    got = dict(steps(model))
+    pick = lambda prefix: next(value for title, value in got.items() if title.startswith(prefix))  # noqa: E731
+    assert pick("1) twist-shaping matrix T").shape == (12, 2)
+    assert pick("3) system mass dyad").shape == (12, 12)
+    checks = [(pick("6) generalized inertia matrix"), M),
+              (pick("7) Coriolis matrix") * v, Cqd),
+              (pick("8) gravity"), -grav),
+              (pick("10) equations of motion"), M * a + Cqd + grav)]
+    for value, expected in checks:
+        assert all(_zero(e) for e in sp.Matrix(value) - expected)

@@ -1,7 +1,13 @@
-"""The Euler-Lagrange terms of a serial manipulator.
+"""The Euler-Lagrange terms of a serial manipulator, in the lecture's alternative form
 
+    d/dt(dT/dqd) - dT/dq + dV/dq + dDelta/dqd = tau - tau_Coulomb,    i.e.
     tau = M(q) qdd + Mdot qd - dT/dq + dV/dq + tau_friction
         = M(q) qdd + C(q, qd) qd + g(q) + tau_friction
+
+with d/dt(dT/dqd) = d/dt(M qd) = M qdd + Mdot qd, Delta = 1/2 qd^T D qd Rayleigh's
+dissipation function of the viscous friction and tau_friction = dDelta/dqd + tau_Coulomb
+(`friction`). With Pi = tau^T qd the power supplied, the equation gives the power
+balance Pi = d(T + V)/dt + 2 Delta + qd^T tau_Coulomb.
 
 Derivatives are taken with the memoized chain-rule operator of derive.core.calculus on
 the shared graph of M, never on expanded expressions and never with `simplify`:
@@ -23,7 +29,7 @@ from ..core.calculus import Derivative
 from ..core.kinematics import Chain
 from ..core.program import Program
 from ..tables.robot import Robot
-from .energy import mass_matrix, potential_energy
+from .energy import mass_matrix, potential_energy, rayleigh
 
 
 def partials(robot: Robot, program: Program) -> list[Derivative]:
@@ -51,20 +57,31 @@ def time_derivative(robot: Robot, program: Program) -> Derivative:
     return Derivative(rules, program, "t")
 
 
-def friction(robot: Robot) -> sp.Matrix:
-    """Joint friction torque, (n, 1): G^2 B qd + |G| Tc(sign qd), Tc = Tc+ for qd > 0,
-    Tc- for qd < 0, 0 at rest (the Robotics Toolbox's model, referred to the joint)."""
+def coulomb(robot: Robot) -> sp.Matrix:
+    """Coulomb friction as a generalized force, (n, 1): |G| Tc(sign qd), Tc = Tc+ for
+    qd > 0, Tc- for qd < 0, 0 at rest. It has no dissipation function (its power
+    |G| Tc qd is not a quadratic form in qd), so it enters the equations beside dDelta/dqd."""
     _, qd, _ = symbols.joint_symbols(robot.n)
     out = []
     for v, link in zip(qd, robot.links):
-        G = link.gear_ratio
         tp, tn = link.coulomb
-        f = G ** 2 * link.viscous * v
         if tp != 0 or tn != 0:    # |G| inside the branches: no multiplication at run time
-            g = sp.Abs(G)
-            f += sp.Piecewise((g * tp, v > 0), (g * tn, v < 0), (0, True))
-        out.append(f)
+            g = sp.Abs(link.gear_ratio)
+            out.append(sp.Piecewise((g * tp, v > 0), (g * tn, v < 0), (0, True)))
+        else:
+            out.append(sp.S.Zero)
     return sp.Matrix(out)
+
+
+def friction(robot: Robot) -> sp.Matrix:
+    """Joint friction torque, (n, 1): dDelta/dqd + Coulomb, with Delta = 1/2 qd^T D qd
+    Rayleigh's dissipation function of the viscous friction (D = diag(G_i^2 B_i),
+    derive.dynamics.energy.rayleigh), so that the Euler-Lagrange equation reads
+    d/dt(dT/dqd) - dT/dq + dV/dq + dDelta/dqd = tau - Coulomb; this is
+    G^2 B qd + |G| Tc(sign qd), the Robotics Toolbox's model referred to the joint."""
+    _, qd, _ = symbols.joint_symbols(robot.n)
+    Delta = rayleigh(robot, qd)
+    return sp.Matrix([sp.diff(Delta, v) for v in qd]) + coulomb(robot)
 
 
 @dataclass(frozen=True)

@@ -144,16 +144,36 @@ def _parser() -> argparse.ArgumentParser:
     _derivation_options(s)
     _source_options(s)
 
-    a = sub.add_parser("analyze", help="Jacobian, singular values, conditioning at a pose",
+    a = sub.add_parser("analyze", help="rate, acceleration, static and singularity analysis at a pose",
                        description="Print the geometric Jacobian of SOURCE at joint values Q "
-                                   "(origin of frame n, rows [omega; v], base axes), its rank, "
-                                   "singular values, condition number and manipulability, and "
-                                   "for decoupled arms the wrist centre and the blocks J11, J12, "
-                                   "J21 with their determinants and conditioning.")
+                                   "(origin of frame n, rows [omega; v], base axes; for a "
+                                   "planar arm the lecture's 3 x n form in its plane), its "
+                                   "rank, singular values, condition number and "
+                                   "manipulability, for decoupled arms the wrist centre, the "
+                                   "blocks J11, J12, J21 and the singularities named; then "
+                                   "solve the problems asked for. Twists are [omega; v] of the "
+                                   "origin of frame n (planar: omega, v_x, v_y), wrenches [n; "
+                                   "f] the end effector exerts, n about that origin (planar: "
+                                   "n, f_x, f_y).")
     a.add_argument("source", metavar="SOURCE", help="table file, URDF file or zoo robot name")
     a.add_argument("--q", nargs="+", required=True, metavar="Q",
                    help="joint values (rad or m), one per joint, or the name of one of the "
                         "table's configurations (e.g. qn for the Puma 560)")
+    a.add_argument("--deg", action="store_true",
+                   help="revolute joint values, joint rates and angular velocities in degrees "
+                        "(deg, deg/s, deg/s^2), in and out")
+    a.add_argument("--qd", nargs="+", type=float, metavar="QD",
+                   help="joint rates: print the twist t = J qd")
+    a.add_argument("--twist", nargs="+", type=float, metavar="T",
+                   help="a twist (6 values, 3 for a planar arm): print the joint rates")
+    a.add_argument("--qdd", nargs="+", type=float, metavar="QDD",
+                   help="joint accelerations (with --qd): print the twist rate J qdd + Jdot qd")
+    a.add_argument("--twist-rate", nargs="+", type=float, metavar="TD",
+                   help="a twist rate (with --qd): print the joint accelerations")
+    a.add_argument("--tau", nargs="+", type=float, metavar="TAU",
+                   help="joint torques/forces (N m, N): print the wrench they hold statically")
+    a.add_argument("--wrench", nargs="+", type=float, metavar="W",
+                   help="a wrench [n; f] (6 values, 3 for a planar arm): print the joint torques")
     a.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="value of a table symbol (default: seeded random values in [0.5, 1.5])")
     _source_options(a)
@@ -525,32 +545,38 @@ def _show(args) -> int:
 def _analyze(args) -> int:
     import numpy as np
 
-    from . import analysis
-    from .analysis.decoupled import DecoupledArm, NotDecoupledError
-    from .analysis.frames import Kinematics
+    from .present.analyze import ProblemError, Problems
     robot = _load(args)
-    q = np.array(_configuration(robot, args.q))
+    for option in ("qd", "twist", "qdd", "twist_rate", "tau", "wrench"):
+        _finite(f"--{option.replace('_', '-')}", getattr(args, option) or [])
+    if (args.qdd or args.twist_rate) and not args.qd:
+        raise UsageError("--qdd and --twist-rate need the joint rates --qd (Jdot depends on them)")
+    q = _configuration(robot, args.q)
+    if args.deg and len(args.q) == 1 and args.q[0] in dict(robot.configurations):
+        raise UsageError("--deg: a named configuration is in radians; give the angles instead")
     params = _params(robot, args.param, 0)
-    J = Kinematics(robot, params).jacobian(q)
-    info = analysis.summary(J)
-    np.set_printoptions(precision=6, suppress=True, linewidth=120)
-    print(f"{robot.name} at q = {q.tolist()}")
-    print("Jacobian (origin of frame n, rows [omega; v], base axes):")
-    print(J)
-    print(f"rank {info['rank']} of {min(J.shape)}; singular values {info['singular_values']}")
-    print(f"condition number {info['condition']:.6g}; manipulability {info['manipulability']:.6g}")
     try:
-        arm = DecoupledArm(robot, params)
-    except NotDecoupledError as exc:
-        print(f"not decoupled: {exc}")
-        return EXIT_OK
-    J11, J12, J21 = arm.blocks(q)
-    s = arm.singularity(q)
-    print(f"decoupled: wrist centre {arm.wrist_center(q)}")
-    for label, B in (("J11", J11), ("J12", J12), ("J21", J21)):
-        print(f"{label}:\n{B}")
-    print(f"det J12 = {s['det_J12']:.6g} (cond {s['cond_J12']:.6g}), det J21 = "
-          f"{s['det_J21']:.6g} (cond {s['cond_J21']:.6g}); singularity: {s['kind']}")
+        p = Problems(robot, params, q, deg=args.deg)
+        lines = p.jacobian_lines()
+        if p.plane is None or p.arm is not None:
+            lines += p.decoupled_lines()
+        if args.qd:
+            lines.append(p.rates(args.qd))
+        if args.twist:
+            lines.append(p.joint_rates(args.twist))
+        if args.qdd:
+            lines.append(p.twist_rate(args.qd, args.qdd))
+        if args.twist_rate:
+            lines.append(p.joint_accelerations(args.qd, args.twist_rate))
+        if args.tau:
+            lines.append(p.wrench(args.tau))
+        if args.wrench:
+            lines.append(p.torques(args.wrench))
+    except ProblemError as exc:
+        raise UsageError(str(exc)) from None
+    except np.linalg.LinAlgError as exc:     # an inverse problem at a singularity
+        raise UsageError(str(exc)) from None
+    print("\n".join(lines))
     return EXIT_OK
 
 

@@ -17,6 +17,7 @@ import numpy as np
 from .. import symbols
 from ..core.evaluate import Evaluator, state_values
 from ..core.kinematics import chain, point_jacobian
+from ..dynamics.lagrange import time_derivative
 from ..tables.robot import Robot
 
 
@@ -37,6 +38,7 @@ class Kinematics:
         # the arm's own: frame {n} in the base frame (the table's base and tool move the
         # generated fk and jacobian, not the structure analysed here)
         self._jacobian = point_jacobian(self.chain, self.n, self.chain.frames[-1].p)
+        self._jacobian_dot = None
         ev = Evaluator(self.params)
         # (a, alpha, d, theta) per link, as numbers
         # (a, alpha, d, theta) per link; NaN for a link without DH constants (URDF), which
@@ -67,3 +69,13 @@ class Kinematics:
     def jacobian(self, q) -> np.ndarray:
         """Geometric Jacobian of frame {n}'s origin, 6 x n, rows [omega; v], base axes."""
         return self._at(q).matrix(self._jacobian)
+
+    def jacobian_dot(self, q, qd) -> np.ndarray:
+        """Its time derivative along the motion with joint rates qd, 6 x n."""
+        if self._jacobian_dot is None:      # derived on first use: most analyses need none
+            self._jacobian_dot = time_derivative(self.robot, self.chain.program).matrix(
+                self._jacobian)
+        zeros = np.zeros(self.n)
+        values = state_values(self.n, np.asarray(q, float), np.asarray(qd, float), zeros)
+        return Evaluator({**values, **self.params},
+                         self.chain.program.definitions).matrix(self._jacobian_dot)

@@ -14,9 +14,10 @@ import pytest
 
 from derive import analysis, load_robot
 from derive.analysis.decoupled import DecoupledArm, NotDecoupledError
+from derive.errors import TableWarning
 from derive.verify.numeric import NumericRobot
 from derive.analysis.planar import BOUNDARY_TOL, Planar3R, SingularPoseError
-from tests.conftest import GENERATED, REPO, rel
+from tests.conftest import DATA, GENERATED, REPO, rel
 
 ARM = Planar3R((1.0, 1.0, 1.0))
 
@@ -84,11 +85,19 @@ def test_jacobians_against_finite_differences():
 
 
 def test_rates_accelerations_and_singular_pose():
+    """The rate and acceleration problems against the twist and twist rate written out by
+    hand (not through J or Jdot): with phi_k = theta_1 + ... + theta_k, u_k = (cos phi_k,
+    sin phi_k) and n_k = E u_k, the end effector p = sum a_k u_k moves with
+    pdot = sum a_k phidot_k n_k and pddot = sum a_k (phiddot_k n_k - phidot_k^2 u_k)."""
     rng = np.random.default_rng(53)
     theta, rate, acc = rng.uniform(-2, 2, (3, 3))
-    t = ARM.twist(theta, rate)
+    phi, phid, phidd = np.cumsum(theta), np.cumsum(rate), np.cumsum(acc)
+    u, n = np.c_[np.cos(phi), np.sin(phi)], np.c_[-np.sin(phi), np.cos(phi)]
+    a = np.array(ARM.a)[:, None]
+    t = np.r_[phid[-1], (a * phid[:, None] * n).sum(axis=0)]
+    tdot = np.r_[phidd[-1], (a * (phidd[:, None] * n - phid[:, None] ** 2 * u)).sum(axis=0)]
+    assert rel(ARM.twist(theta, rate), t) < 1e-12
     assert rel(ARM.joint_rates(theta, t), rate) < 1e-12
-    tdot = ARM.jacobian(theta) @ acc + ARM.jacobian_dot(theta, rate) @ rate
     assert rel(ARM.joint_accelerations(theta, rate, tdot), acc) < 1e-12
     for stretched in ([0.3, 0.0, 0.2], [0.3, math.pi, 0.2]):
         with pytest.raises(SingularPoseError, match="singular pose, theta2"):
@@ -151,6 +160,41 @@ def test_decoupled_jacobian_against_pinocchio():
     assert rel(arm.jacobian(q), moved) < 1e-12
 
 
+@pytest.mark.pinocchio
+@pytest.mark.parametrize("table", ["puma560", str(DATA / "puma560_flange.toml")], ids=["d6=0", "d6=0.1"])
+def test_decoupled_point_transfer_against_pinocchio(table):
+    """Twists and wrenches at a point P off the wrist centre: J_P qd = t and J_P^T w = tau,
+    J_P Pinocchio's Jacobian of a frame at P (rows [v; omega] reordered to [omega; v]), for
+    P the tool point (0.1 m from the centre along z6 for the flange table, d6 = 0.1 m) and
+    a point of the last link off and across its axis, given in base-frame axes."""
+    pin = pytest.importorskip("pinocchio")
+    from derive.verify.pinocchio_model import build
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TableWarning)      # the Puma's inertias, kept as given
+        robot = load_robot(table)
+    arm = DecoupledArm(robot)
+    pm, _, tool = build(robot, {})
+    local = np.array([0.12, -0.08, 0.15])                  # P in the last frame {6}
+    flange = pm.frames[tool]
+    at_p = pm.addFrame(pin.Frame("P", flange.parentJoint, flange.placement * pin.SE3(np.eye(3), local),
+                                 pin.FrameType.OP_FRAME))
+    data = pm.createData()
+    rng = np.random.default_rng(58)
+    for q in rng.uniform(-1.5, 1.5, (3, 6)):
+        pin.forwardKinematics(pm, data, q)
+        pin.updateFramePlacements(pm, data)
+        T = arm.kin.fk(q)
+        p = T[:3, :3] @ local + T[:3, 3]
+        assert np.linalg.norm(data.oMf[at_p].translation - p) < 1e-12
+        assert np.linalg.norm(T[:3, 3] - arm.wrist_center(q)) == pytest.approx(float(robot.links[5].d))
+        for frame, point in ((tool, "tool"), (at_p, p)):
+            J = pin.computeFrameJacobian(pm, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
+            J_P = np.r_[J[3:], J[:3]]
+            t, tau = rng.normal(size=(2, 6))
+            assert rel(J_P @ arm.joint_rates(q, t, point=point), t) < 1e-10
+            assert rel(J_P.T @ arm.wrench(q, tau, point=point), tau) < 1e-10
+
+
 def test_singularity_classification():
     arm = DecoupledArm(load_robot("puma560"))
     q = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
@@ -180,8 +224,11 @@ def test_not_decoupled():
 
 
 def test_general_analysis_with_the_generated_jacobian_dot(zoo_module):
-    """tdot = J qdd + Jdot qd against finite differences of the twist along the motion,
-    and the inverse problems, for the 7-joint Panda (least squares) and the UR5."""
+    """tdot = J qdd + Jdot qd against finite differences of the twist along the motion, and
+    the inverse problems against solutions that do not go through the code's solver: for
+    the square UR5 the rates and wrench the torques and twists were made from; for the
+    7-joint Panda the minimum-norm rates J^T (J J^T)^-1 t and the least-squares wrench of
+    the normal equations (J J^T) w = J tau, each a 6x6 solve."""
     for name in ("ur5", "panda"):
         robot = load_robot(name)
         gen = zoo_module(name)
@@ -189,14 +236,24 @@ def test_general_analysis_with_the_generated_jacobian_dot(zoo_module):
         q, qd, qdd = rng.uniform(-1, 1, (3, robot.n))
         h = 1e-6
         twist = lambda t: gen.jacobian(q + qd * t + qdd * t * t / 2) @ (qd + qdd * t)  # noqa: E731
-        tdot = analysis.twist_rate(gen.jacobian(q), gen.jacobian_dot(q, qd), qd, qdd)
-        assert rel(tdot, (twist(h) - twist(-h)) / (2 * h)) < 1e-7
         J, Jd = gen.jacobian(q), gen.jacobian_dot(q, qd)
-        back = analysis.joint_accelerations(J, Jd, qd, tdot)
-        assert rel(J @ back + Jd @ qd, tdot) < 1e-10
-        w = rng.normal(size=6)
-        tau = analysis.torques(J, w)
-        assert rel(analysis.wrench(J, tau), np.linalg.lstsq(J.T, tau, rcond=None)[0]) < 1e-10
+        tdot = analysis.twist_rate(J, Jd, qd, qdd)
+        tdot_fd = (twist(h) - twist(-h)) / (2 * h)
+        assert rel(tdot, tdot_fd) < 1e-7
+        w0, tau = rng.normal(size=6), rng.normal(size=robot.n)
+        assert analysis.torques(J, w0) @ qd == pytest.approx(w0 @ (J @ qd), rel=1e-12)  # power
+        assert rel(analysis.wrench(J, J.T @ w0), w0) < 1e-10    # tau in the range of J^T
+        if robot.n == 6:
+            assert rel(analysis.joint_rates(J, J @ qd), qd) < 1e-10
+            assert rel(analysis.joint_accelerations(J, Jd, qd, tdot_fd), qdd) < 1e-7
+            assert rel(J.T @ analysis.wrench(J, tau), tau) < 1e-10
+        else:
+            min_norm = lambda t: J.T @ np.linalg.solve(J @ J.T, t)  # noqa: E731
+            t = rng.normal(size=6)
+            assert rel(analysis.joint_rates(J, t), min_norm(t)) < 1e-10
+            # tdot - Jdot qd = J qdd: the minimum-norm qdd is qdd projected on J's row space
+            assert rel(analysis.joint_accelerations(J, Jd, qd, tdot_fd), min_norm(J @ qdd)) < 1e-7
+            assert rel(analysis.wrench(J, tau), np.linalg.solve(J @ J.T, J @ tau)) < 1e-10
         info = analysis.summary(J)
         sv = np.linalg.svd(J, compute_uv=False)
         assert info["rank"] == 6 and info["manipulability"] == pytest.approx(math.sqrt(np.linalg.det(J @ J.T)))

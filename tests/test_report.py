@@ -30,12 +30,43 @@ def test_sections_and_self_contained(page):
     for heading in ("DH table", "The arm", "Symbolic terms", "Operations per generated function",
                     "Check against independent references", "Timing"):
         assert f"<h2>{heading}</h2>" in text
-    assert text.count('src="data:image/png;base64,') == 2 and text.count("<math") == 3
+    assert text.count('src="data:image/png;base64,') == 2
+    for label in ("M₁₁", "M₁₂", "M₂₂", "g₁", "g₂", "C₁₁", "C₁₂", "C₂₁"):   # C₂₂ = 0
+        assert f"<mi>{label}</mi><mo>=</mo>" in text
+    assert "<mi>M₂₁</mi>" not in text and "<mi>C₂₂</mi>" not in text
     assert not re.search(r"(src|href)=\"(https?:)?//", text) and "<script" not in text
     assert "FAILED" not in text and text.count('class="ok"') >= 20
     ops = json.loads((GENERATED / "planar2r" / "manifest.json").read_text())["operations"]
     for name, o in ops.items():                      # the same counts as generation writes
         assert f"<td class=\"l\">{name}</td><td>{o['adds']}</td><td>{o['muls']}</td>" in text
+
+
+def test_exact_numbers_lines_that_fit_and_the_plane(page):
+    """The table's exact numbers read back (1/12, not 0.0833333; integers without .0),
+    no formula line wider than the page's LINE_CHARS, and the planar arm drawn in its
+    plane."""
+    from derive.present.report import LINE_CHARS
+    text = page.read_text()
+    assert "<td>0, 1/12, 1/12, 0, 0, 0</td>" in text and "<td>-0.5, 0, 0</td>" in text
+    assert "0.0833" not in text and "1.0</td>" not in text
+    # M11 = cos(q2) + 5/3 for 1 m, 1 kg rods: 1/3 + 1/12 + 1 + 1/4 + 1/12, by hand
+    m11 = re.search(r"<mi>M₁₁</mi>(.*?)</math>", text).group(1)
+    assert "<mi>cos</mi>" in m11 and "<mfrac><mn>5</mn><mn>3</mn></mfrac>" in m11
+    assert "1.66666" not in text
+    for row in re.findall(r"<mtr>(.*?)</mtr>", text):
+        visible = re.sub(r"<[^>]+>", "", row)
+        assert len(visible) <= 2 * LINE_CHARS, visible
+    assert text.count("in the x0-y0 plane, the axes normal to it") == 2
+
+
+def test_exact_dh_angles(tmp_path):
+    out = tmp_path / "puma.html"
+    r = subprocess.run([sys.executable, "-m", "derive", "report", "puma560", "-o", str(out), "-q",
+                        "--no-pinocchio", "--states", "1"], cwd=REPO, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    text = out.read_text()
+    assert "<td>π/2</td>" in text and "<td>-π/2</td>" in text and "1.5708" not in text
+    assert "orange: the z axes of the frames" in text      # a spatial arm drawn in 3-D
 
 
 def test_six_joints_skip_the_formulas(tmp_path):

@@ -146,3 +146,18 @@ def test_noc_steps_for_the_planar_2r_arm():
               (pick("10) equations of motion"), M * a + Cqd + grav)]
     for value, expected in checks:
         assert all(_zero(e) for e in sp.Matrix(value) - expected)
+
+
+def test_exact_numbers_read_back():
+    """What a table's exact entries became in float64 reads back exactly; decimals as
+    written; nothing else is rounded into a fraction."""
+    from derive.present.steps import exact_number, plain, readable
+    assert exact_number(1 / 12) == sp.Rational(1, 12) and exact_number(4.0) == 4
+    assert exact_number(3.141592653589793 / 2) == sp.pi / 2
+    assert exact_number(-0.9428090415820634) == sp.Rational("-0.942809041582063")   # not 2√2/3
+    assert [plain(x) for x in (0.672, 4.0, -0.5, 1 / 12, sp.pi / 2, 0.1 + 0.2)] == \
+        ["0.672", "4", "-0.5", "1/12", "π/2", "0.3"]
+    model = derive_model(load_robot("planar2r"))
+    M = readable(model, model.M)
+    q2 = S.joint_symbols(2)[0][1]
+    assert M[0, 0] == sp.cos(q2) + sp.Rational(5, 3) and M[1, 1] == sp.Rational(1, 3)

@@ -21,6 +21,7 @@ import sympy as sp
 
 from .. import __version__
 from ..analysis.frames import Kinematics
+from ..analysis.plane import plane
 from ..export import check_file_target, escape_html, write_file
 from ..model import Model
 
@@ -32,8 +33,9 @@ table { border-collapse: collapse; margin: 0.5rem 0; font-size: 0.9rem; }
 th, td { border: 1px solid #ccc; padding: 0.2rem 0.5rem; text-align: right; }
 th { background: #f3f3f3; } td.l, th.l { text-align: left; }
 .ok { color: #176f2c; } .bad { color: #b00020; font-weight: bold; }
-figure { display: inline-block; margin: 0.5rem; } figcaption { font-size: 0.85rem; color: #555; }
-math { font-size: 1.05rem; } .math { overflow-x: auto; margin: 0.5rem 0; }
+figure { display: inline-block; margin: 0.5rem; max-width: 100%; }
+figure img { max-width: 100%; height: auto; } figcaption { font-size: 0.85rem; color: #555; }
+math { font-size: 1.05rem; } .math { margin: 0.4rem 0; }
 """
 
 
@@ -46,39 +48,100 @@ def _table(header: list[str], rows: list[list[str]], left: int = 1) -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
-def _figure(kin: Kinematics, q: np.ndarray, title: str) -> str:
+def _figure(kin: Kinematics, q: np.ndarray, title: str, plane=None) -> str:
+    """A drawing of the arm at q as an embedded PNG: in its plane (u, w axes of the base)
+    for a planar arm (derive.analysis.plane), in 3-D otherwise."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     frames = kin.frames(q)
     pts = np.array([F[:3, 3] for F in frames])
-    fig = plt.figure(figsize=(4, 4))
-    ax = fig.add_subplot(projection="3d")
-    ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "o-", lw=3, color="#3366aa")
-    reach = max(float(np.abs(pts).max()), 0.1)
-    for F in frames:                                  # each frame's z axis, short
-        o, z = F[:3, 3], F[:3, 2] * 0.15 * reach
-        ax.plot([o[0], o[0] + z[0]], [o[1], o[1] + z[1]], [o[2], o[2] + z[2]], color="#cc5500")
-    ax.set_xlim(-reach, reach)
-    ax.set_ylim(-reach, reach)
-    ax.set_zlim(-reach, reach)
-    ax.set_xlabel("x0 (m)")
-    ax.set_ylabel("y0 (m)")
-    ax.set_zlabel("z0 (m)")
-    ax.set_title(title, fontsize=9)
+    reach = max(float(np.abs(pts).max()), 0.1) * 1.1
+    if plane is not None:
+        u, w = plane.u, plane.w
+        fig, ax = plt.subplots(figsize=(5, 5))
+        ax.plot(pts[:, u], pts[:, w], "o-", lw=3, color="#3366aa", label="links, joint axes")
+        ax.plot(pts[-1:, u], pts[-1:, w], "s", color="#cc5500", label="end effector")
+        ax.set_aspect("equal")
+        ax.set_xlim(-reach, reach)
+        ax.set_ylim(-reach, reach)
+        ax.set_xlabel(f"{'xyz'[u]}0 (m)")
+        ax.set_ylabel(f"{'xyz'[w]}0 (m)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="lower left", fontsize=8)
+        caption = f"{title}; in {plane.name}, the axes normal to it"
+    else:
+        fig = plt.figure(figsize=(5.5, 5))
+        ax = fig.add_subplot(projection="3d")
+        ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "o-", lw=3, color="#3366aa")
+        for F in frames:                                  # each frame's z axis, short
+            o, z = F[:3, 3], F[:3, 2] * 0.15 * reach
+            ax.plot([o[0], o[0] + z[0]], [o[1], o[1] + z[1]], [o[2], o[2] + z[2]], color="#cc5500")
+        ax.set_xlim(-reach, reach)
+        ax.set_ylim(-reach, reach)
+        ax.set_zlim(-reach, reach)
+        ax.set_xlabel("x0 (m)")
+        ax.set_ylabel("y0 (m)")
+        ax.set_zlabel("z0 (m)", labelpad=6)
+        ax.locator_params(nbins=5)
+        caption = f"{title}; orange: the z axes of the frames"
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
+    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight", pad_inches=0.15)
     plt.close(fig)
     data = base64.b64encode(buf.getvalue()).decode()
-    caption = escape_html(f"{title}; orange: the z axes of the frames")
     return (f'<figure><img alt="{escape_html(title)}" src="data:image/png;base64,{data}">'
-            f"<figcaption>{caption}</figcaption></figure>")
+            f"<figcaption>{escape_html(caption)}</figcaption></figure>")
+
+
+# A line of a formula holds terms up to about this many characters of their plain text,
+# so that the page's formulas wrap into lines instead of scrolling sideways.
+LINE_CHARS = 60
+
+
+def _lines(value) -> list:
+    """The terms of `value` grouped into lines of at most LINE_CHARS characters each
+    (a term longer than that is a line of its own)."""
+    terms = sp.Add.make_args(value) if isinstance(value, sp.Add) else (value,)
+    lines, line, width = [], [], 0
+    for t in terms:
+        w = len(sp.sstr(t))
+        if line and width + w > LINE_CHARS:
+            lines.append(line)
+            line, width = [], 0
+        line.append(t)
+        width += w
+    return lines + [line]
 
 
 def _mathml(label: str, value) -> str:
-    body = sp.mathml(value, printer="presentation")
-    return (f'<div class="math"><math display="block"><mrow><mi>{escape_html(label)}</mi>'
-            f"<mo>=</mo>{body}</mrow></math></div>")
+    """`label = value` as display MathML, its sum broken into lines of LINE_CHARS."""
+    rows = []
+    for k, line in enumerate(_lines(value)):
+        body = sp.mathml(sp.Add(*line, evaluate=False), printer="presentation")
+        sign = "" if k == 0 else "<mo>+</mo>"
+        head = f"<mi>{escape_html(label)}</mi><mo>=</mo>" if k == 0 else ""
+        rows.append(f"<mtr><mtd>{head}</mtd><mtd>{sign}{body}</mtd></mtr>")
+    return (f'<div class="math"><math display="block"><mtable columnalign="right left">'
+            f"{''.join(rows)}</mtable></math></div>")
+
+
+def _entries(name: str, matrix: sp.Matrix, symmetric: bool = False) -> str:
+    """Each entry of `matrix` as its own formula name_jk = ... (zeros and, if symmetric,
+    the lower triangle left out), so that no matrix is wider than the page."""
+    out = []
+    for j in range(matrix.rows):
+        for k in range(matrix.cols):
+            if (symmetric and k < j) or matrix[j, k] == 0:
+                continue
+            label = f"{name}{_sub(j + 1)}{_sub(k + 1) if matrix.cols > 1 else ''}"
+            out.append(_mathml(label, matrix[j, k]))
+    return "\n".join(out) or f"<p>{escape_html(name)} = 0</p>"
+
+
+def _sub(k: int) -> str:
+    return "".join("₀₁₂₃₄₅₆₇₈₉"[int(d)] for d in str(k))
 
 
 def _timing(f, *args, number: int = 200) -> float:
@@ -96,7 +159,7 @@ def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool 
     """The report page of `model` (numeric table), as HTML text."""
     from ..verify.check import compare
     from ..export import BuildError, generate, load, model_ops
-    from .steps import MAX_JOINTS, readable
+    from .steps import MAX_JOINTS, plain, readable
     robot = model.robot
     if robot.params:
         raise ValueError(f"{robot.file}: the report needs a numeric table; it has symbols")
@@ -110,22 +173,26 @@ def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool 
     rows = []
     for i, link in enumerate(robot.links, start=1):
         rows.append([str(i), "revolute" if link.revolute else "prismatic"]
-                    + [f"{float(v):.6g}" for v in (link.a, link.alpha, link.d, link.theta, link.mass)]
-                    + [", ".join(f"{float(v):.4g}" for v in link.com),
-                       ", ".join(f"{float(v):.4g}" for v in link.inertia)])
+                    + [escape_html(plain(v)) for v in (link.a, link.alpha, link.d, link.theta,
+                                                       link.mass)]
+                    + [escape_html(", ".join(plain(v) for v in link.com)),
+                       escape_html(", ".join(plain(v) for v in link.inertia))])
     parts += ["<h2>DH table</h2>",
               _table(["link", "joint", "a (m)", "α (rad)", "d (m)", "θ (rad)", "mass (kg)",
                       "com (m)", "inertia Ixx Iyy Izz Ixy Iyz Ixz"], rows, left=2)]
     rng = np.random.default_rng(seed)
     q_random = rng.uniform(-1, 1, robot.n)
-    parts += ["<h2>The arm</h2>", _figure(kin, np.zeros(robot.n), "q = 0"),
-              _figure(kin, q_random, "q = " + ", ".join(f"{x:.2f}" for x in q_random))]
+    flat = plane(kin, np.zeros(robot.n))
+    parts += ["<h2>The arm</h2>", _figure(kin, np.zeros(robot.n), "q = 0", flat),
+              _figure(kin, q_random, "q = " + ", ".join(f"{x:.2f}" for x in q_random) + " rad",
+                      flat)]
     if robot.n <= MAX_JOINTS:
         parts += ["<h2>Symbolic terms</h2>",
-                  "<p>In sin and cos of the joint angles q (rad), SI units.</p>",
-                  _mathml("M(q)", readable(model, model.M)),
-                  _mathml("g(q)", readable(model, model.dVdq)),
-                  _mathml("C(q, q̇)", readable(model, model.C))]
+                  "<p>In sin and cos of the joint angles q (rad), SI units, entry by entry "
+                  "(M is symmetric: its upper triangle).</p>",
+                  _entries("M", readable(model, model.M), symmetric=True),
+                  _entries("g", readable(model, model.dVdq)),
+                  _entries("C", readable(model, model.C))]
     counts, _ = model_ops(model)
     parts += ["<h2>Operations per generated function</h2>",
               "<p>After common-subexpression elimination.</p>",

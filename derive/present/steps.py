@@ -75,15 +75,25 @@ def exact(expr):
     return expr.xreplace({f: exact_number(f) for f in floats}) if floats else expr
 
 
-def decimals(expr):
+def decimals(expr, halves: bool = False):
     """`expr` with each rational whose denominator is 2^a 5^b (a terminating decimal
-    such as 0.672 or 14.715, but not 1/2 or 1/4) printed as that decimal: the table's
-    decimals read back as written, its fractions (1/12) as fractions."""
+    such as 0.672 or 14.715, and with `halves` 0.5 and 0.25, else 1/2 and 1/4 as in a
+    formula) printed as that decimal: the table's decimals read back as written, its
+    fractions (1/12) as fractions."""
     if isinstance(expr, sp.MatrixBase):
-        return expr.applyfunc(decimals)
+        return expr.applyfunc(lambda e: decimals(e, halves))
     swap = {r: sp.Float(f"{float(r):.15g}", 15)     # printed short by render
-            for r in sp.sympify(expr).atoms(sp.Rational) if _terminating(r.q)}
+            for r in sp.sympify(expr).atoms(sp.Rational)
+            if _terminating(r.q) or (halves and r.q in (2, 4))}
     return expr.xreplace(swap) if swap else expr
+
+
+def plain(value) -> str:
+    """A table's number as one line of text, exactly as a reader wrote it: 1/12, π/2,
+    0.672, 4 (not 0.0833333, 1.5708, 4.0)."""
+    e = exact(value)
+    text = sp.sstr(decimals(e, halves=not e.has(sp.pi)), full_prec=False)
+    return text.replace("pi", "π").replace("*", "·")
 
 
 def _terminating(q: int) -> bool:

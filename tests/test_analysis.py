@@ -205,7 +205,7 @@ def test_singularity_classification():
     assert s["kind"] == "wrist" and abs(s["det_J12"]) < 1e-12 and s["cond_J12"] > 1e12
     with pytest.raises(np.linalg.LinAlgError, match="wrist singularity"):
         arm.joint_rates(wrist, np.ones(6))
-    # the arm singularity: the wrist centre on the boundary of the workspace (elbow
+    # the elbow singularity: the wrist centre on the boundary of the workspace (elbow
     # stretched), found by bisection on q3 where det J21 changes sign
     f = lambda t: arm.singularity(np.r_[q[:2], t, q[3:]])["det_J21"]  # noqa: E731
     lo, hi = -np.pi, 0.3
@@ -213,7 +213,7 @@ def test_singularity_classification():
     for _ in range(80):
         mid = (lo + hi) / 2
         lo, hi = (mid, hi) if np.sign(f(mid)) == np.sign(f(lo)) else (lo, mid)
-    assert arm.singularity(np.r_[q[:2], lo, q[3:]])["kind"] in ("arm", "arm and wrist")
+    assert arm.singularity(np.r_[q[:2], lo, q[3:]])["kinds"] == ("elbow",)
 
 
 def test_not_decoupled():

@@ -122,3 +122,22 @@ def test_near_singular_solution_warns_once():
     r = _run("planar3r", "--q", "0.3", "1e-9", "0.2", "--twist", "1", "0", "0")
     assert r.returncode == 0 and "near a singularity" in r.stderr
     assert r.stderr.count("warning") == 1
+
+
+def test_singularities_named():
+    """The Puma 560's three singularities by their closed forms (a2, a3, d4 of its table):
+    wrist q5 = 0; elbow stretched at q3 = -atan2(d4, a3); shoulder (the wrist centre in
+    the plane through axis 1 parallel to axis 2) at q2 = atan2(a2 + a3 c3 - d4 s3,
+    a3 s3 + d4 c3)."""
+    robot = load_robot("puma560")
+    a2, a3, d4 = float(robot.links[1].a), float(robot.links[2].a), float(robot.links[3].d)
+    q3 = 0.3
+    shoulder = math.atan2(a2 + a3 * math.cos(q3) - d4 * math.sin(q3),
+                          a3 * math.sin(q3) + d4 * math.cos(q3))
+    for q, kind in (([0.1, 0.2, 0.3, 0.4, 0.0, 0.6], "wrist"),
+                    ([0.1, 0.2, -math.atan2(d4, a3), 0.4, 0.5, 0.6], "elbow"),
+                    ([0.1, shoulder, q3, 0.4, 0.5, 0.6], "shoulder"),
+                    ([0.1, 0.2, 0.3, 0.4, 0.5, 0.6], "none")):
+        r = _run("puma560", "--q", *[f"{x:.17g}" for x in q])
+        assert r.returncode == 0 and f"singularity: {kind}\n" in r.stdout, (kind, r.stdout)
+        assert "distance to each: shoulder" in r.stdout

@@ -3,7 +3,8 @@ geometric Jacobian J (6 x n, rows [omega; v], base-frame axes, at the origin of 
 
     twist             t = J qd
     twist rate        tdot = J qdd + Jdot qd
-    statics           tau = J^T w           (w = [n; f] the wrench the tool exerts)
+    statics           tau = J^T w           (w = [n; f] the wrench the end effector exerts
+                                             on its environment; -w acts on it)
 
 The inverse problems are solved exactly when J is square and regular, by least squares
 otherwise; within WARN_COND of singular they warn (SingularityWarning).
@@ -15,7 +16,9 @@ import warnings
 
 import numpy as np
 
-# Condition numbers above this draw a SingularityWarning.
+# Condition numbers above this draw a SingularityWarning: the package's one near-
+# singularity threshold, also of decoupled.py (its blocks J12, J21) and planar.py (as
+# the relative distance 1/WARN_COND).
 WARN_COND = 1e8
 
 
@@ -50,12 +53,15 @@ def joint_accelerations(J, Jdot, qd, tdot) -> np.ndarray:
 
 
 def torques(J, wrench) -> np.ndarray:
-    """tau = J^T w, (n,)."""
+    """The joint torques that hold `wrench` [n; f] (6,), exerted by the end effector on
+    its environment, statically: tau = J^T w, (n,)."""
     return np.asarray(J, float).T @ np.asarray(wrench, float)
 
 
 def wrench(J, tau) -> np.ndarray:
-    """w with J^T w = tau (exact, or least squares with a warning), (6,)."""
+    """The wrench the end effector exerts on its environment while the joint torques tau
+    hold the arm statically: w with J^T w = tau, (6,) (exact when J is square and regular,
+    else least squares or minimum norm; a SingularityWarning near a singularity)."""
     return _solve(np.asarray(J, float).T, np.asarray(tau, float), "wrench")
 
 

@@ -19,13 +19,13 @@ import math
 
 import numpy as np
 
+from .general import WARN_COND
+
 E = np.array([[0.0, -1.0], [1.0, 0.0]])
 
 # |cos theta2| may exceed 1 by this much through round-off and still count as the
 # boundary (one, tangent solution); beyond it the pose is out of reach.
 BOUNDARY_TOL = 1e-9
-# |det J| / (a1 a2) below this is a singular pose.
-SINGULAR_TOL = 1e-9
 
 
 class SingularPoseError(ValueError):
@@ -134,11 +134,14 @@ class Planar3R:
 
     # -- statics --------------------------------------------------------------------
     def torques(self, theta, wrench) -> np.ndarray:
-        """tau = J^T w for the wrench w = (n, f_x, f_y) the end effector exerts."""
+        """tau = J^T w for the wrench w = (n, f_x, f_y) the end effector exerts on its
+        environment."""
         return self.jacobian(theta).T @ np.asarray(wrench, float)
 
     def wrench(self, theta, tau) -> np.ndarray:
-        """w = (n, f_x, f_y) with J^T w = tau; SingularPoseError at a singular pose."""
+        """The wrench w = (n, f_x, f_y) the end effector exerts on its environment while
+        the joint torques tau hold the arm: J^T w = tau; SingularPoseError at a singular
+        pose."""
         return np.linalg.solve(self._regular(theta).T, np.asarray(tau, float))
 
     # -- helpers --------------------------------------------------------------------
@@ -152,7 +155,9 @@ class Planar3R:
         theta = self._angles(theta)
         a1, a2, _ = self.a
         det = a1 * a2 * math.sin(theta[1])
-        if abs(det) < SINGULAR_TOL * a1 * a2:
+        # |det J| / (a1 a2) = |sin theta2|, the relative distance to the singular pose,
+        # against the package's one threshold
+        if abs(det) < a1 * a2 / WARN_COND:
             raise SingularPoseError(f"Planar3R: singular pose, theta2 = {theta[1]:.6g} rad (the "
                                     f"arm is stretched or folded), det J = {det:.3g}")
         return self.jacobian(theta)

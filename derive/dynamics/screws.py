@@ -8,7 +8,8 @@ base-frame axes:
     angular-velocity  W_i = diag(Omega_i, O)   Omega_i = [omega_i x] (6x6)
     dyad
     momentum screw    mu_i = M_i t_i                                  (6x1)
-    wrench            w = [n; f]: moment about c_i, force              (6x1)
+    wrench            w = [n; f] acting on the body: moment about c_i,  (6x1)
+                      force
 
 and the body's Newton-Euler equations in compact form
 

@@ -29,6 +29,7 @@ import sympy as sp
 from .. import analysis
 from ..analysis.decoupled import DecoupledArm, NotDecoupledError
 from ..analysis.frames import Kinematics
+from ..analysis.general import WARN_COND
 from ..analysis.plane import plane
 
 
@@ -169,6 +170,10 @@ class Problems:
             lines.append(f"{label}:\n{B}")
         lines.append(f"det J12 = {s['det_J12']:.6g} (cond {s['cond_J12']:.6g}), det J21 = "
                      f"{s['det_J21']:.6g} (cond {s['cond_J21']:.6g}); singularity: {s['kind']}")
+        lines.append(f"distance to each: shoulder {s['shoulder_distance']:.4g} m (wrist centre "
+                     f"from the plane through axis 1 parallel to axis 2), elbow "
+                     f"{s['elbow_distance']:.4g} m (arm stretched or folded), wrist cond J12 "
+                     f"{s['cond_J12']:.4g}; a block is near singular above cond {WARN_COND:g}")
         return lines
 
     def _matrix(self):

@@ -7,6 +7,7 @@ Exit status: 0 success, 1 a check failed, 2 bad input (table, option or output f
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import tempfile
 import time
@@ -85,6 +86,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"eomgen {__version__}")
     p.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    # values such as -2e-3 are numbers, not options (argparse's default misses exponents)
+    negative = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
     g = sub.add_parser("generate", help="derive a robot's model and write its generated module",
                        description="Derive the equations of motion of SOURCE (a .toml/.json "
@@ -235,6 +238,8 @@ def _parser() -> argparse.ArgumentParser:
     _source_options(i)
 
     sub.add_parser("list", help="list the bundled robots (the zoo)")
+    for command in sub.choices.values():
+        command._negative_number_matcher = negative
     return p
 
 
@@ -548,15 +553,25 @@ def _analyze(args) -> int:
     from .present.analyze import ProblemError, Problems
     robot = _load(args)
     for option in ("qd", "twist", "qdd", "twist_rate", "tau", "wrench"):
-        _finite(f"--{option.replace('_', '-')}", getattr(args, option) or [])
+        name = f"--{option.replace('_', '-')}"
+        values = getattr(args, option) or []
+        _finite(name, values)
+        if any(abs(v) > MAX_MAGNITUDE for v in values):
+            raise UsageError(f"{name}: expected numbers of magnitude at most {MAX_MAGNITUDE:g}")
     if (args.qdd or args.twist_rate) and not args.qd:
         raise UsageError("--qdd and --twist-rate need the joint rates --qd (Jdot depends on them)")
     q = _configuration(robot, args.q)
     if args.deg and len(args.q) == 1 and args.q[0] in dict(robot.configurations):
         raise UsageError("--deg: a named configuration is in radians; give the angles instead")
     params = _params(robot, args.param, 0)
+    if params:
+        print("params: " + ", ".join(f"{k}={v:.6g}" for k, v in params.items())
+              + ("" if args.param else " (seeded random; set them with --param NAME=VALUE)"))
     try:
         p = Problems(robot, params, q, deg=args.deg)
+    except ProblemError as exc:
+        raise UsageError(str(exc)) from None
+    try:
         lines = p.jacobian_lines()
         if p.plane is None or p.arm is not None:
             lines += p.decoupled_lines()

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from derive import load_robot
+from derive.analysis.decoupled import DecoupledArm, NotDecoupledError
 from derive.verify.numeric import NumericRobot
 from tests.conftest import REPO, rel
 
@@ -105,7 +106,7 @@ def test_spatial_problems_against_the_numpy_reference(name):
 
 def test_errors_are_one_line_with_exit_2():
     for args, message in [
-            (("planar3r", "--q", "0", "1", "0", "--twist", "1", "2"), "--twist: expected 3 values"),
+            (("planar3r", "--q", "0", "1", "0", "--twist", "1", "2"), "--twist: expected 3 (in the plane) or 6 values"),
             (("puma560", "--q", "qn", "--qdd", *"123456"), "need the joint rates --qd"),
             (("puma560", "--q", "qn", "--deg"), "a named configuration is in radians"),
             (("puma560", "--q", "0", "0", "0", "0", "0", "0", "--tau", "1", "nan", *"1111"),
@@ -141,3 +142,60 @@ def test_singularities_named():
         r = _run("puma560", "--q", *[f"{x:.17g}" for x in q])
         assert r.returncode == 0 and f"singularity: {kind}\n" in r.stdout, (kind, r.stdout)
         assert "distance to each: shoulder" in r.stdout
+
+
+def test_review_cases():
+    """A decoupled arm's twist-rate problem goes through the same singularity check as its
+    twist problem; degrees for statics; planar arms take 3 or 6 components; a planar arm
+    whose later axes point the other way is labelled so; negative exponents are numbers;
+    huge values and coincident wrist axes are one-line errors or plain answers."""
+    r = _run("puma560", "--q", "0", "0.5", "-1", "0", "0", "0", "--qd", *"111111",
+             "--twist-rate", *"100000")
+    assert r.returncode == 2 and "wrist singularity" in r.stderr
+    # --deg changes angles, not torques: the worked example's wrench from 45 deg and pi/4
+    deg = _run("planar3r", "--deg", "--q", "45", "45", "45", "--wrench", "1", "-1", "-1")
+    rad = _run("planar3r", "--q", *[f"{math.pi / 4:.17g}"] * 3, "--wrench", "1", "-1", "-1",
+               "--twist", "1", "0", "0", "0", "0", "0")
+    assert rel(_numbers(deg.stdout, "statics: joint torques"), _numbers(rad.stdout, "statics: joint torques")) < 1e-6
+    s = math.sqrt(2) / 2                      # tau = J^T w by hand, w = (1, -1, -1)
+    J = np.array([[1, 1, 1], [-(1 + 2 * s), -(1 + s), -s], [0, -s, -s]])
+    assert rel(_numbers(deg.stdout, "statics: joint torques"), J.T @ [1, -1, -1]) < 1e-5
+    assert "= 2 + √2" in deg.stdout
+    # a spatial twist of a planar arm: omega_x is off the plane, the rates are zero
+    assert np.abs(_numbers(rad.stdout, "joint rates")).max() == 0
+    r = _run("planar3r", "--q", "0.1", "-2e-3", "0.3", "--qd", "1", "-1E-1", "2")
+    assert r.returncode == 0 and "(0.1 rad, -0.002 rad, 0.3 rad)" in r.stdout, r.stderr
+    r = _run("planar3r", "--q", "0.1", "0.2", "0.3", "--tau", "1e31", "1", "1")
+    assert r.returncode == 2 and "--tau: expected numbers of magnitude at most 1e+30" in r.stderr
+
+
+def test_planar_axes_against_the_normal(tmp_path):
+    """Joint 1 about z0, joints 2 and 3 about -z0 (alpha1 = pi): by hand the columns are
+    [1; E r_1], [-1; -E r_2], [-1; -E r_3]; and three wrist axes on one line are not a
+    wrist centre (not decoupled), not an error."""
+    link = 'joint = "revolute"\na = 1.0\nalpha = {alpha}\nd = 0.0\nmass = 1.0\n' \
+           'inertia = [0.1, 0.1, 0.1, 0.0, 0.0, 0.0]\n'
+    table = tmp_path / "flip.toml"
+    table.write_text('name = "flip"\n' + "".join(
+        "[[links]]\n" + link.format(alpha=a) for a in ('"pi"', 0.0, 0.0)))
+    r = _run(str(table), "--q", "0.3", "0.4", "0.5")
+    assert r.returncode == 0, r.stderr
+    assert "[±1; ±E r_i] (− for axes against it)" in r.stdout
+    rows = re.findall(r"\[\[?([^\[\]]+)\]", r.stdout.split("E = [[0, -1], [1, 0]]):")[1])[:1]
+    assert [float(x) for x in rows[0].split()] == [1, -1, -1]
+    col = tmp_path / "col.toml"
+    col.write_text('name = "col"\n' + "".join(                # joints 4-6 about one line
+        "[[links]]\n" + link.format(alpha=0.0).replace("a = 1.0", f"a = {a}") for a in (1, 1, 1, 0, 0, 0)))
+    r = _run(str(col), "--q", *"123456", "--twist", "1", "0", "0")
+    assert r.returncode == 0 and "planar arm" in r.stdout, r.stderr
+    with pytest.raises(NotDecoupledError, match="the axes of joints 4, 5 and 6 are one line"):
+        DecoupledArm(load_robot(col))
+
+
+def test_closed_forms():
+    from derive.present.analyze import closed_form
+    assert closed_form(1 - math.sqrt(2)) == "1 - √2"
+    assert closed_form(math.sqrt(2) / 2) == "√2/2" and closed_form(-math.sqrt(3) / 2) == "-√3/2"
+    assert closed_form((1 + math.sqrt(3)) / 2) == "(1 + √3)/2"
+    assert closed_form(0.5) is None and closed_form(2.0) is None and closed_form(0.123456789) is None
+    assert closed_form(1 - math.sqrt(2) + 1e-9) is None

@@ -56,9 +56,11 @@ def test_friction_is_the_gradient_of_rayleigh_plus_coulomb():
 def test_power_balance_of_fresh_code(tmp_path, table):
     """Along any motion, tau . qd = dE/dt + 2 Delta + qd . tau_C, with tau from freshly
     generated inverse_dynamics, E = T + V from its energies differentiated by central
-    differences, and Delta and the Coulomb power from the plain numpy reference."""
+    differences, Delta the model's (checked against the plain numpy reference's
+    1/2 qd . G^2 B qd) and the Coulomb power from that reference."""
     robot = load_robot(DATA / table)
-    folder, _ = generate(robot, tmp_path, backend=[])
+    model = derive_model(robot)
+    folder, _ = generate(robot, tmp_path, model=model, backend=[])
     gen = load(folder, backend="numpy")
     num = NumericRobot(robot)
     rng = np.random.default_rng(71)
@@ -74,8 +76,9 @@ def test_power_balance_of_fresh_code(tmp_path, table):
         viscous = num.viscous * v                    # G^2 B qd
         coulomb = num.friction(v) - viscous
         Pi = float(gen.inverse_dynamics(q, v, a) @ v)
-        # 2 Delta = qd^T D qd = qd . (G^2 B qd)
-        assert abs(Pi - (dE + v @ viscous + v @ coulomb)) < 1e-7 * max(1.0, abs(Pi))
+        Delta = _numbers(model, [model.Delta], q, v)[0]        # the model's own Delta
+        assert Delta == pytest.approx(0.5 * v @ viscous, rel=1e-13)
+        assert abs(Pi - (dE + 2 * Delta + v @ coulomb)) < 1e-7 * max(1.0, abs(Pi))
 
 
 def _hand_3r(q, qd, qdd):

@@ -56,7 +56,7 @@ def test_exact_numbers_lines_that_fit_and_the_plane(page):
     for row in re.findall(r"<mtr>(.*?)</mtr>", text):
         visible = re.sub(r"<[^>]+>", "", row)
         assert len(visible) <= 2 * LINE_CHARS, visible
-    assert text.count("in the x0-y0 plane, the axes normal to it") == 2
+    assert text.count("in the x0-y0 plane (revolute axes along z0)") == 2
 
 
 def test_exact_dh_angles(tmp_path):

@@ -82,6 +82,12 @@ class DecoupledArm:
                         f"{robot.file}: the axes of joints {j + 1} and {k + 1} do not intersect "
                         f"(distance {dist:.4g} m at q = {np.round(q, 3).tolist()}): not a "
                         "decoupled arm")
+            wrist_axes = [e for e, _ in axes[3:]]
+            if all(np.linalg.norm(np.cross(a, b)) < INTERSECT_TOL
+                   for a, b in itertools.combinations(wrist_axes, 2)):
+                raise NotDecoupledError(
+                    f"{robot.file}: the axes of joints 4, 5 and 6 are one line (at q = "
+                    f"{np.round(q, 3).tolist()}): no wrist centre, not a decoupled arm")
         # |u2 x u3| / elbow_length is the elbow distance: for revolute joints 2, 3 the
         # distance between their axes (then, for parallel axes, the elbow distance is C's
         # distance from the plane of the two axes); 1 for a prismatic joint (unit column)
@@ -105,7 +111,8 @@ class DecoupledArm:
         if self.kin.revolute[2]:
             return e3
         n = np.cross(e2, e3)
-        return n / np.linalg.norm(n)
+        size = np.linalg.norm(n)
+        return n / size if size > INTERSECT_TOL else e2   # parallel slides: no fixed plane
 
     def wrist_center(self, q) -> np.ndarray:
         """The point C where the axes of joints 4, 5, 6 meet (3,), base frame: the least-

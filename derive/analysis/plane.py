@@ -24,31 +24,35 @@ NAMES = ("x0", "y0", "z0")
 
 @dataclass(frozen=True)
 class Plane:
-    """The plane of a planar arm: its normal is base axis `k`, spanned by u, w."""
+    """The plane of a planar arm: its normal is `sign` times base axis `k` (the direction
+    of the revolute axes), spanned by the base axes u, w with (u, w, normal) right-handed,
+    so that a revolute joint's column is [1; E r_i] whichever way the axes point."""
 
     k: int
+    sign: int = 1
 
     @property
     def u(self) -> int:
-        return (self.k + 1) % 3
+        return (self.k + 1) % 3 if self.sign > 0 else (self.k + 2) % 3
 
     @property
     def w(self) -> int:
-        return (self.k + 2) % 3
-
-    @property
-    def rows(self) -> list[int]:
-        """The rows of [omega; v] kept: omega_k, v_u, v_w."""
-        return [self.k, 3 + self.u, 3 + self.w]
+        return (self.k + 2) % 3 if self.sign > 0 else (self.k + 1) % 3
 
     @property
     def name(self) -> str:
-        return f"the {NAMES[self.u]}-{NAMES[self.w]} plane"
+        a, b = sorted((self.u, self.w))
+        normal = ("" if self.sign > 0 else "-") + NAMES[self.k]
+        return f"the {NAMES[a]}-{NAMES[b]} plane (revolute axes along {normal})"
 
     @property
     def S(self) -> np.ndarray:
-        """The row selection, 3 x 6: J_p = S J, t_p = S t, w = S^T w_p."""
-        return np.eye(6)[self.rows]
+        """The reduction, 3 x 6: J_p = S J, t_p = S t, w_p = S w and back w = S^T w_p
+        (rows: omega about the normal, v_u, v_w)."""
+        S = np.zeros((3, 6))
+        S[0, self.k] = self.sign
+        S[1, 3 + self.u] = S[2, 3 + self.w] = 1.0
+        return S
 
 
 def plane(kin: Kinematics, q) -> Plane | None:
@@ -62,9 +66,10 @@ def plane(kin: Kinematics, q) -> Plane | None:
     scale = max(1.0, float(np.abs(J).max()))
     first = int(np.flatnonzero(kin.revolute)[0])
     k = int(np.argmax(np.abs(J[:3, first])))
+    sign = 1 if J[k, first] > 0 else -1
     for x in configurations:
         J = kin.jacobian(x)
         off = [i for i in range(3) if i != k]
         if np.abs(J[off]).max() > PLANAR_TOL * scale or np.abs(J[3 + k]).max() > PLANAR_TOL * scale:
             return None
-    return Plane(k)
+    return Plane(k, sign)

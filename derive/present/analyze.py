@@ -37,25 +37,51 @@ class ProblemError(ValueError):
     """A problem's input does not fit the arm (wrong count, a rate problem without qd)."""
 
 
+# closed_form looks for x = (p + r sqrt(k)) / d with these k and |r|, d up to SMALL
+ROOTS = (2, 3)
+SMALL = 12
+CLOSED_TOL = 1e-12
+
+
 def closed_form(x: float) -> str | None:
-    """A short exact form of x with a square root (1 - sqrt(2) for -0.41421356...), or
-    None: printed beside a number so that a worked example reads as on paper."""
-    if not math.isfinite(x) or abs(x - round(x)) < 1e-12:
+    """A short exact form of x with a square root, (p + r sqrt(k)) / d with k in ROOTS and
+    small integers ("1 - √2" for -0.41421356..., "√2/2", "(1 + √3)/2"), or None: printed
+    beside a number so that a worked example reads as on paper. A direct search: the
+    smallest d, then the smallest |r|, within CLOSED_TOL relative."""
+    if not math.isfinite(x) or abs(x) > 1e6 or abs(x - round(x)) < CLOSED_TOL * max(1.0, abs(x)):
         return None
-    e = sp.nsimplify(x, [sp.sqrt(2), sp.sqrt(3)], tolerance=1e-12 * max(1.0, abs(x)))
-    if not e.has(sp.Pow) or abs(float(e) - x) > 1e-12 * max(1.0, abs(x)):
-        return None
-    text = sp.pretty(e, use_unicode=True)
-    return text if len(text) <= 12 and "\n" not in text else None
+    tol = CLOSED_TOL * max(1.0, abs(x))
+    for d in range(1, SMALL + 1):
+        for size in range(1, SMALL + 1):
+            for r in (size, -size):
+                for k in ROOTS:
+                    p = x * d - r * math.sqrt(k)
+                    if abs(p - round(p)) < tol * d and abs(round(p)) <= SMALL * d:
+                        return _root_text(round(p), r, k, d)
+    return None
+
+
+def _root_text(p: int, r: int, k: int, d: int) -> str:
+    root = f"{'' if abs(r) == 1 else abs(r)}√{k}"
+    if p == 0:
+        top = ("-" if r < 0 else "") + root
+        return top if d == 1 else f"{top}/{d}"
+    top = f"{p} {'-' if r < 0 else '+'} {root}"
+    return top if d == 1 else f"({top})/{d}"
 
 
 def _number(x: float) -> str:
-    x = 0.0 if abs(x) < 5e-16 else float(x)     # no -0 and 1e-17 for zeros
+    x = float(x) + 0.0                          # no -0
     exact = closed_form(x)
     return f"{x:.6g}" + (f" (= {exact})" if exact else "")
 
 
 def _vector(values, units: list[str] | None = None) -> str:
+    """(v1 unit, v2 unit, ...); entries below 1e-14 of the largest are round-off of a
+    zero and print as 0."""
+    values = np.asarray(values, float)
+    size = float(np.abs(values).max()) if values.size else 0.0
+    values = np.where(np.abs(values) < 1e-14 * size, 0.0, values)
     parts = [_number(v) + (f" {u}" if u else "") for v, u in
              zip(values, units or [""] * len(values))]
     return "(" + ", ".join(parts) + ")"
@@ -94,15 +120,21 @@ class Problems:
     def _angular(self) -> float:
         return math.pi / 180 if self.deg else 1.0
 
-    def _space(self, sizes6: int) -> int:
-        return 3 if self.plane is not None else sizes6
+    def _screw_in(self, values, option: str) -> np.ndarray:
+        """A user's twist or wrench, 6 values ([omega; v], [n; f]) or for a planar arm 3
+        (in its plane), as the spatial 6-vector."""
+        values = np.asarray(values, float)
+        if self.plane is not None and values.size == 3:
+            return self.plane.S.T @ values
+        if values.size != 6:
+            sizes = "3 (in the plane) or 6" if self.plane is not None else "6"
+            raise ProblemError(f"{option}: expected {sizes} values for {self.robot.name}, "
+                               f"got {values.size}")
+        return values
 
     def _twist_in(self, values, option: str) -> np.ndarray:
-        """A user's twist (6 or, planar, 3 values) as [omega; v] (6,) in SI."""
-        t = self._count(values, self._space(6), option)
-        if self.plane is not None:
-            t = self.plane.S.T @ t
-        out = t.copy()
+        """A user's twist as [omega; v] (6,) in SI (angular part from deg/s with --deg)."""
+        out = self._screw_in(values, option).copy()
         out[:3] *= self._angular
         return out
 
@@ -112,15 +144,14 @@ class Problems:
         angle = "deg" if self.deg else "rad"
         ang, lin = f"{angle}/s{rate}", f"m/s{rate}"
         if self.plane is not None:
-            p = self.plane
-            return (f"ω = {_number(t[p.k])} {ang}, v = {_vector(t[3 + np.array([p.u, p.w])])} "
-                    f"{lin}")
+            tp = self.plane.S @ t
+            return f"ω = {_number(tp[0])} {ang}, v = {_vector(tp[1:])} {lin}"
         return f"ω = {_vector(t[:3])} {ang}, v = {_vector(t[3:])} {lin}"
 
     def _wrench_out(self, w) -> str:
         if self.plane is not None:
-            p = self.plane
-            return f"n = {_number(w[p.k])} N·m, f = {_vector(w[3 + np.array([p.u, p.w])])} N"
+            wp = self.plane.S @ w
+            return f"n = {_number(wp[0])} N·m, f = {_vector(wp[1:])} N"
         return f"n = {_vector(w[:3])} N·m, f = {_vector(w[3:])} N"
 
     def _joints_out(self, x, rate: str | None = None) -> str:
@@ -133,12 +164,22 @@ class Problems:
         J = self.J
         np.set_printoptions(precision=6, suppress=True, linewidth=120)
         lines = [f"{self.robot.name} at q = {self._joints_out(self.q)}"]
+        placed = [name for name in ("base", "tool")
+                  if any(v != 0 for part in getattr(self.robot, name) for v in part)]
+        if placed:
+            lines.append(f"note: the arm is analysed at the origin of frame {self.n} in its base "
+                         f"frame; the table's {' and '.join(placed)} (which the generated "
+                         "jacobian includes) are not applied")
         if self.plane is not None:
             p = self.plane
             Jp = p.S @ J
-            lines.append(f"planar arm in {p.name}: twists (ω, v_{'xyz'[p.u]}, v_{'xyz'[p.w]}), "
-                         f"wrenches (n, f_{'xyz'[p.u]}, f_{'xyz'[p.w]}); J (3 x {self.n}, "
-                         "columns [1; E r_i] for revolute joints, E = [[0, -1], [1, 0]]):")
+            u, w = "xyz"[p.u], "xyz"[p.w]
+            # [1; E r_i] where a revolute axis points along the normal, [-1; -E r_i] against
+            along = Jp[0, self.revolute] > 0
+            columns = "[1; E r_i]" if along.all() else "[±1; ±E r_i] (− for axes against it)"
+            lines.append(f"planar arm in {p.name}: twists (ω, v_{u}, v_{w}), "
+                         f"wrenches (n, f_{u}, f_{w}); J (3 x {self.n}, "
+                         f"columns {columns} for revolute joints, E = [[0, -1], [1, 0]]):")
             lines.append(str(Jp))
             if Jp.shape == (3, 3):
                 lines.append(f"det J = {self._planar_det()}{np.linalg.det(Jp):.6g}")
@@ -156,7 +197,7 @@ class Problems:
     def _planar_det(self) -> str:
         """The lecture's closed form of det J for a DH planar 3R arm, as a prefix."""
         g = self.kin.geometry
-        planar_dh = self.revolute.all() and np.all(g[:, [1, 2, 3]] == 0)
+        planar_dh = self.revolute.all() and bool(np.all(g[:, [1, 2, 3]] == 0))
         return "a1 a2 sin θ2 = " if planar_dh else ""
 
     def decoupled_lines(self) -> list[str]:
@@ -213,7 +254,9 @@ class Problems:
         qd = self._count(qd, self.n, "--qd") * self.scale
         tdot = self._twist_in(tdot, "--twist-rate")
         Jdot = self.kin.jacobian_dot(self.q, qd)
-        if self.plane is not None:
+        if self.arm is not None:     # J qdd = tdot - Jdot qd, frame n's origin: two 3x3 systems
+            qdd = self.arm.joint_rates(self.q, tdot - Jdot @ qd, point="tool")
+        elif self.plane is not None:
             qdd = analysis.joint_accelerations(self._matrix(), self.plane.S @ Jdot, qd,
                                                self.plane.S @ tdot)
         else:
@@ -233,8 +276,6 @@ class Problems:
                 f"{self.n}) with Jᵀ w = τ{self._least_squares(True)}: {self._wrench_out(w)}")
 
     def torques(self, wrench) -> str:
-        w = self._count(wrench, self._space(6), "--wrench")
-        if self.plane is not None:
-            w = self.plane.S.T @ w
+        w = self._screw_in(wrench, "--wrench")
         tau = analysis.torques(self.J, w)
         return f"statics: joint torques τ = Jᵀ w: {_vector(tau, self.torque_units)}"

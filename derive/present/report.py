@@ -69,7 +69,7 @@ def _figure(kin: Kinematics, q: np.ndarray, title: str, plane=None) -> str:
         ax.set_ylabel(f"{'xyz'[w]}0 (m)")
         ax.grid(alpha=0.3)
         ax.legend(loc="lower left", fontsize=8)
-        caption = f"{title}; in {plane.name}, the axes normal to it"
+        caption = f"{title}; in {plane.name}"
     else:
         fig = plt.figure(figsize=(5.5, 5))
         ax = fig.add_subplot(projection="3d")
@@ -119,8 +119,10 @@ def _mathml(label: str, value) -> str:
     """`label = value` as display MathML, its sum broken into lines of LINE_CHARS."""
     rows = []
     for k, line in enumerate(_lines(value)):
+        sign = "<mo>+</mo>" if k else ""
+        if k and line[0].could_extract_minus_sign():    # "− a + b", not "+ −a + b"
+            line, sign = [-line[0]] + line[1:], "<mo>−</mo>"
         body = sp.mathml(sp.Add(*line, evaluate=False), printer="presentation")
-        sign = "" if k == 0 else "<mo>+</mo>"
         head = f"<mi>{escape_html(label)}</mi><mo>=</mo>" if k == 0 else ""
         rows.append(f"<mtr><mtd>{head}</mtd><mtd>{sign}{body}</mtd></mtr>")
     return (f'<div class="math"><math display="block"><mtable columnalign="right left">'

@@ -33,7 +33,7 @@ TERMS = ("M", "Mdot", "dTdq", "dVdq", "C", "tau", "friction", "Delta", "dtau_dq"
 DERIVATIVE_TERMS = ("dtau_dq", "dtau_dqd", "dg_dq")    # need derive_model(derivatives=True)
 # A float is read back as p/q (or p/q pi) when within this relative distance of it and q
 # is at most MAX_DENOMINATOR: what a table's "1/12" or "pi/2" became in float64.
-EXACT_TOL = 1e-12
+EXACT_TOL = 1e-14
 MAX_DENOMINATOR = 360
 
 
@@ -56,7 +56,9 @@ def exact_number(x: float) -> sp.Expr:
     x = float(x)
     if not math.isfinite(x):
         return sp.Float(x)
-    if x == int(x) and abs(x) < 2 ** 53:
+    if abs(x) >= 2 ** 53:                 # beyond float64's integers: its 15 digits
+        return sp.Rational(f"{x:.15g}")
+    if x == int(x):
         return sp.Integer(int(x))
     for factor, unit in ((1.0, sp.S.One), (math.pi, sp.pi)):
         r = sp.Rational(x / factor).limit_denominator(MAX_DENOMINATOR)
@@ -82,8 +84,12 @@ def decimals(expr, halves: bool = False):
     fractions (1/12) as fractions."""
     if isinstance(expr, sp.MatrixBase):
         return expr.applyfunc(lambda e: decimals(e, halves))
+    expr = sp.sympify(expr)
+    # not the coefficients of pi (pi/10, not 0.1 pi) nor exponents (x**(1/5))
+    keep = {a for m in expr.atoms(sp.Mul) if m.has(sp.pi) for a in m.args if a.is_Rational}
+    keep |= {p.exp for p in expr.atoms(sp.Pow) if p.exp.is_Rational}
     swap = {r: sp.Float(f"{float(r):.15g}", 15)     # printed short by render
-            for r in sp.sympify(expr).atoms(sp.Rational)
+            for r in expr.atoms(sp.Rational) - keep
             if _terminating(r.q) or (halves and r.q in (2, 4))}
     return expr.xreplace(swap) if swap else expr
 
@@ -195,7 +201,8 @@ def steps(model: Model) -> list[tuple[str, object]]:
     out.append(("13) ∂Δ/∂q̇", readable(model, dDelta)))
     coulomb_note = ""
     if any(e != 0 for e in fc):
-        out.append(("    Coulomb friction τ_C, a generalized force (it has no Δ)", exact(fc)))
+        out.append(("    Coulomb friction τ_C, a generalized force (it has no Δ)",
+                    decimals(exact(fc))))
         coulomb_note = " + τ_C"
     out.append(("14) power supplied Π = τᵀ q̇ (τ = ∂Π/∂q̇)", power(tau, v)))
     lhs = ddt_p - model.dTdq + model.dVdq + dDelta + fc

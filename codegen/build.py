@@ -532,6 +532,9 @@ def _build(folder: Path, manifest: dict, cache, notes: list[str]) -> tuple[Path,
     if not include.is_file():
         raise BuildError(f"backend 'c' needs the Python headers: {include} is missing "
                          "(e.g. apt install python3-dev)")
+    # the first load compiles for seconds: say so, once per build, as `generate` does
+    print(f"eomgen: compiling the C backend of {name} (once; cached in {root})", file=sys.stderr,
+          flush=True)
     built = _compile(cc, manifest, module, source, header, so_name)
     entry = root / key
     with tempfile.TemporaryDirectory(dir=root, prefix=".build-") as tmp:

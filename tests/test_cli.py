@@ -303,7 +303,8 @@ def test_report_plot_full_disk_leaves_no_temporary(tmp_path, monkeypatch, capsys
     monkeypatch.setattr(os, fails, real)
     err = capsys.readouterr().err
     assert code == 2, err
-    assert err == "eomgen: error: x.out: No space left on device\n"
+    # (the report may first say that it compiles the C backend)
+    assert err.endswith("eomgen: error: x.out: No space left on device\n") and err.count("error") == 1
     assert sorted(os.listdir(work)) == ["x.out"]
     assert (work / "x.out").read_bytes() == b"previous"
 

@@ -181,7 +181,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="value of a table symbol (default: seeded random values in [0.5, 1.5])")
     _source_options(a)
 
-    pl = sub.add_parser("plot", help="draw both inverse-kinematics branches of a planar 3R arm",
+    pl = sub.add_parser("plot", help="draw every inverse-kinematics solution of a planar 3R arm",
                         description="Solve the inverse kinematics of the planar 3R arm SOURCE at "
                                     "the pose X Y PHI and draw every solution into a PNG (needs "
                                     "matplotlib: pip install 'eomgen[plot]').")
@@ -237,7 +237,7 @@ def _parser() -> argparse.ArgumentParser:
     i.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     _source_options(i)
 
-    sub.add_parser("list", help="list the bundled robots (the zoo)")
+    sub.add_parser("list", help="list the bundled robots (the zoo): joints, convention, source")
     for command in sub.choices.values():
         command._negative_number_matcher = negative
     return p
@@ -335,7 +335,7 @@ def _generate(args) -> int:
     backend = _backends(args.backend)
     progress = _Progress(args.quiet)
     robot = _load(args)
-    progress(f"read {robot.file}: {robot.name}, {robot.n} joints ({robot.joint_types}), "
+    progress(f"read {robot.file}: {robot.name}, {robot.joints} ({robot.joint_types}), "
              f"{robot.convention} DH")
     model = _model(args, robot, progress if args.verbose else None)
     progress(f"derived the equations of motion ({len(model.program.definitions)} intermediates)")
@@ -467,7 +467,7 @@ def _identify(args) -> int:
 
 
 def _check(args) -> int:
-    from .verify.check import compare, format_table
+    from .verify.check import compare, format_table, pinocchio_available
     from .verify.backends import numeric
     from .export import BuildError, generate, load
     _check_states(args.states)
@@ -506,6 +506,9 @@ def _check(args) -> int:
                            params=params or None, use_pinocchio=not args.no_pinocchio)
             tables.append((f"{robot.name} ({backend})", rows))
     progress("compared")
+    if not args.no_pinocchio and not pinocchio_available():
+        print("eomgen: Pinocchio not used: it is not installed (pip install pin, or "
+              "pip install -e '.[test]'); the other references were checked", file=sys.stderr)
     if params:
         print("params: " + ", ".join(f"{k}={v:.6g}" for k, v in params.items()))
     print("\n\n".join(format_table(name, rows) for name, rows in tables))
@@ -667,9 +670,13 @@ def _report(args) -> int:
 
 
 def _list(args) -> int:
+    width = 100
     for name in zoo_names():
         robot = load_robot(name)
-        print(f"{name:<10} {robot.n} joints  {robot.joint_types:<8} {robot.convention}")
+        line = f"{name:<10} {robot.joints:<9} {robot.joint_types:<8} {robot.convention:<9} "
+        source = " ".join(robot.source.split())       # where the numbers come from
+        room = max(20, width - len(line))
+        print(line + (source if len(source) <= room else source[:room - 1] + "…"))
     return EXIT_OK
 
 

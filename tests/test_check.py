@@ -563,3 +563,24 @@ def test_the_singular_rule_is_a_pivot_below_1e_12_of_the_diagonal():
     assert singular(np.array([[1.0, 1.0], [1.0, 1.0 + 1e-13]]))
     assert not singular(np.array([[1.0, 1.0], [1.0, 1.0 + 1e-9]]))
     assert not singular(np.array([[1e-3, 1.0], [1.0, 1e-3]]))     # indefinite, regular
+
+
+def test_check_says_when_pinocchio_is_not_used(tmp_path):
+    """Without Pinocchio importable, `eomgen check` says it was not used and how to add it
+    (a shadowing package that fails to import stands in for its absence)."""
+    import os
+    import subprocess
+    import sys
+    from tests.conftest import REPO
+    fake = tmp_path / "site"
+    (fake / "pinocchio").mkdir(parents=True)
+    (fake / "pinocchio" / "__init__.py").write_text("raise ImportError('no pinocchio here')\n")
+    env = {**os.environ, "PYTHONPATH": f"{fake}{os.pathsep}{REPO}"}
+    r = subprocess.run([sys.executable, "-m", "derive", "check", "planar2r", "--states", "2", "-q",
+                        "--backend", "numpy"], capture_output=True, text=True, env=env, cwd=REPO)
+    assert r.returncode == 0 and "0 failed" in r.stdout, r.stderr
+    assert "eomgen: Pinocchio not used: it is not installed (pip install pin" in r.stderr
+    assert "Pinocchio" not in r.stdout                 # no row claims it
+    r = subprocess.run([sys.executable, "-m", "derive", "check", "planar2r", "--states", "2", "-q",
+                        "--backend", "numpy"], capture_output=True, text=True, cwd=REPO)
+    assert "Pinocchio not used" not in r.stderr and "Pinocchio" in r.stdout

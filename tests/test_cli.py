@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import codegen
+from derive import load_robot
 from derive.cli import main
 from tests.conftest import REPO, ZOO
 
@@ -23,6 +24,17 @@ def test_list(capsys):
     out = capsys.readouterr().out
     for name in ZOO:
         assert name in out
+    assert "puma560    6 joints  RRRRRR   standard  Robotics Toolbox for Python" in out
+    assert max(len(line) for line in out.splitlines()) <= 100
+
+
+def test_one_joint_reads_one_joint(tmp_path):
+    from derive import robot_from_dict
+    from derive.export import generate
+    arm = robot_from_dict(name="pendulum", links=[dict(joint="R", a=0.5, alpha=0, d=0, mass=2.0)])
+    assert arm.joints == "1 joint" and load_robot("puma560").joints == "6 joints"
+    folder, _ = generate(arm, tmp_path, backend=[])
+    assert "pendulum: 1 joint (R)," in (folder / "pendulum.py").read_text()[:400]
 
 
 def test_generate_import_and_compare(tmp_path, capsys):

@@ -14,6 +14,19 @@ from derive.export import generate
 from tests.conftest import GENERATED, REPO, ZOO
 
 UPDATE = "for r in {robots}; do eomgen generate $r; done"
+# the SymPy release whose output generated/ holds (the test extra pins it, pyproject.toml)
+GOLDEN_SYMPY = "1.14.0"
+golden = pytest.mark.skipif(
+    __import__("sympy").__version__ != GOLDEN_SYMPY,
+    reason=f"generated/ holds SymPy {GOLDEN_SYMPY}'s bytes (other supported releases are "
+           "compared numerically: tests/test_sympy_versions.py)")
+
+
+def test_the_test_extra_pins_the_golden_sympy():
+    import tomllib
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    assert f"sympy=={GOLDEN_SYMPY}" in project["optional-dependencies"]["test"]
+    assert any(d.startswith("sympy>=") for d in project["dependencies"])
 
 
 def _compare(fresh_root, names):
@@ -32,6 +45,7 @@ def _compare(fresh_root, names):
 
 
 @pytest.mark.slow
+@golden
 def test_generated_folder_is_up_to_date(tmp_path):
     for name in ZOO:
         generate(load_robot(name), tmp_path)
@@ -40,6 +54,7 @@ def test_generated_folder_is_up_to_date(tmp_path):
                           + UPDATE.format(robots=" ".join(ZOO)) + "\n" + "\n".join(problems))
 
 
+@golden
 @pytest.mark.parametrize("seed", ["0", "12345"])
 def test_byte_identical_under_hash_seeds(tmp_path, seed):
     env = {**os.environ, "PYTHONHASHSEED": seed}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -78,18 +79,57 @@ def test_six_joints_skip_the_formulas(tmp_path):
     assert "<h2>Symbolic terms</h2>" not in text and "<h2>Timing</h2>" in text
 
 
-@pytest.mark.skipif(CHROMIUM is None, reason="no Chromium (Debian: apt install chromium)")
+# .ci/run installs Chromium and sets this: there the test must run, not skip
+REQUIRED = os.environ.get("EOMGEN_REQUIRE_CHROMIUM") == "1"
+# Injected into a copy of the page (the report itself has no script): what the browser
+# laid out, written into the DOM that --dump-dom prints.
+PROBE = """<pre id="probe"></pre><script>
+window.addEventListener("load", () => {
+  const box = e => e.getBoundingClientRect();
+  document.getElementById("probe").textContent = JSON.stringify({
+    images: [...document.images].map(i => [i.complete, i.naturalWidth, box(i).width]),
+    fractions: [...document.querySelectorAll("mfrac")].map(f => box(f).height),
+    identifiers: [...document.querySelectorAll("mi")].map(f => box(f).height),
+    formulas: [...document.querySelectorAll("math")].map(m => [box(m).width, box(m).height]),
+    scroll: document.documentElement.scrollWidth, inner: window.innerWidth});
+});
+</script>"""
+
+
+def _chromium(tmp_path, *args):
+    return subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                           "--no-first-run", "--disable-background-networking",
+                           "--disable-component-update", "--disable-sync", "--enable-logging=stderr",
+                           "--v=0", f"--user-data-dir={tmp_path / 'profile'}",
+                           "--window-size=1100,2000", *args],
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.skipif(CHROMIUM is None and not REQUIRED,
+                    reason="no Chromium (Debian: apt install chromium)")
 def test_renders_in_headless_chromium(page, tmp_path):
+    """What a reader sees in a real browser: no console messages, a page that is not
+    blank, both drawings decoded at full size, the MathML laid out as mathematics
+    (fractions stacked: taller than the identifiers beside them) and nothing wider than
+    the window (no sideways scrolling)."""
+    assert CHROMIUM, "EOMGEN_REQUIRE_CHROMIUM=1 but no chromium on PATH"
     import matplotlib.image as mpimg
     shot = tmp_path / "shot.png"
-    r = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                        "--no-first-run", "--disable-background-networking",
-                        "--disable-component-update", "--disable-sync", "--enable-logging=stderr",
-                        "--v=0", f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1100,2000",
-                        f"--screenshot={shot}", page.as_uri()],
-                       capture_output=True, text=True, timeout=120)
+    r = _chromium(tmp_path, f"--screenshot={shot}", page.as_uri())
     assert shot.is_file(), r.stderr[-2000:]
     console = [line for line in r.stderr.splitlines() if "CONSOLE" in line]
     assert console == []                              # no console errors or messages
     img = mpimg.imread(shot)
     assert img.shape[0] > 1000 and img.std() > 0.05   # not blank
+    probed = tmp_path / "probed.html"
+    probed.write_text(page.read_text().replace("</body>", PROBE + "</body>"))
+    r = _chromium(tmp_path, "--dump-dom", probed.as_uri())
+    found = re.search(r'<pre id="probe">([^<]+)</pre>', r.stdout)
+    assert found, r.stderr[-2000:]
+    seen = json.loads(found.group(1).replace("&quot;", '"'))
+    assert len(seen["images"]) == 2 and all(done and width >= 400 and shown >= 400
+                                            for done, width, shown in seen["images"])
+    assert len(seen["formulas"]) >= 8 and all(w > 50 and h > 10 for w, h in seen["formulas"])
+    fractions, identifiers = sorted(seen["fractions"]), sorted(seen["identifiers"])
+    assert fractions and fractions[len(fractions) // 2] > 1.5 * identifiers[len(identifiers) // 2]
+    assert seen["scroll"] <= seen["inner"]

@@ -159,7 +159,7 @@ def _timing(f, *args, number: int = 200) -> float:
 
 def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool = True) -> str:
     """The report page of `model` (numeric table), as HTML text."""
-    from ..verify.check import compare
+    from ..verify.check import compare, pinocchio_available
     from ..export import BuildError, generate, load, model_ops
     from .steps import MAX_JOINTS, plain, readable
     robot = model.robot
@@ -167,7 +167,7 @@ def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool 
         raise ValueError(f"{robot.file}: the report needs a numeric table; it has symbols")
     kin = Kinematics(robot)
     parts = [f"<h1>{escape_html(robot.name)}: equations of motion</h1>",
-             f"<p>{robot.n} joints ({robot.joint_types}), {robot.convention} DH, from "
+             f"<p>{robot.joints} ({robot.joint_types}), {robot.convention} DH, from "
              f"<code>{escape_html(robot.file)}</code> (sha256 <code>{robot.digest[:16]}…</code>), "
              f"eomgen {__version__}, SymPy {sp.__version__}.</p>"]
     if robot.source:
@@ -205,8 +205,14 @@ def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool 
         folder, _ = generate(robot, tmp, model=model, backend="all")
         gen = load(folder, backend="numpy")
         check = compare(model, gen, states=states, seed=seed, use_pinocchio=use_pinocchio)
+        if not use_pinocchio:
+            used = " Pinocchio not used (--no-pinocchio)."
+        elif not pinocchio_available():
+            used = " Pinocchio not used: it is not installed (pip install pin)."
+        else:
+            used = ""
         parts += ["<h2>Check against independent references</h2>",
-                  f"<p>{states} seeded random states; relative errors.</p>",
+                  f"<p>{states} seeded random states; relative errors.{used}</p>",
                   _table(["quantity", "reference", "max error", "tolerance", "result"],
                          [[r.quantity, r.reference, f"{r.error:.1e}", f"{r.tolerance:.0e}",
                            f'<span class="{"ok" if r.ok else "bad"}">{"ok" if r.ok else "FAILED"}</span>']

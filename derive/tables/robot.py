@@ -155,6 +155,11 @@ class Robot:
     def joint_types(self) -> str:
         return "".join(link.joint for link in self.links)
 
+    @property
+    def joints(self) -> str:
+        """"1 joint", "6 joints": the count as text."""
+        return f"{self.n} joint" + ("" if self.n == 1 else "s")
+
 
 def rpy_matrix(roll, pitch, yaw) -> sp.Matrix:
     """Rz(yaw) Ry(pitch) Rx(roll), 3x3: URDF's `rpy` (fixed axes x, y, z in turn)."""

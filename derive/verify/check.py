@@ -330,6 +330,15 @@ def _symbolic_rows(model, gen, x, v, a, extra, params, record, sc):
                ev.matrix(model.dg_dq), sc.gravity)
 
 
+def pinocchio_available() -> bool:
+    """Whether Pinocchio imports (compare uses it when it does)."""
+    try:
+        import pinocchio  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
 def _pinocchio_rows(model, gen, num, q, qd, qdd, tau, extra, params, record, scales, fd_gen,
                     fd_ref):
     try:

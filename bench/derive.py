@@ -192,6 +192,7 @@ def main() -> None:
         ax2.loglog(ns, [r[k] for r in rows], "o-", label=label)
     ax2.set_xlabel("joints")
     ax2.set_ylabel("operations after CSE")
+    ax2.set_title("generated code")
     ax2.legend()
     from matplotlib.ticker import NullFormatter, ScalarFormatter
     ticks = [n for n in ns if n in (2, 3, 4, 6, 8, 10, 12)]
@@ -199,8 +200,15 @@ def main() -> None:
         ax.set_xticks(ticks, [str(n) for n in ticks])
         ax.xaxis.set_minor_formatter(NullFormatter())
         ax.grid(True, which="both", alpha=0.3)
-    ax1.yaxis.set_major_formatter(ScalarFormatter())
+    # a log axis over one decade needs its own ticks: 1, 2, 5 of every decade in range
+    times = [r[1] for r in rows]
+    lo, hi = min(times), max(times)
+    steps = [m * 10.0 ** e for e in range(-2, 4) for m in (1, 2, 5)]
+    ax1.set_yticks([t for t in steps if lo / 1.5 <= t <= hi * 1.5],
+                   [f"{t:g}" for t in steps if lo / 1.5 <= t <= hi * 1.5])
     ax1.yaxis.set_minor_formatter(NullFormatter())
+    ax2.yaxis.set_major_formatter(ScalarFormatter())  # 100, 1000, 10000: plain numbers
+    ax2.yaxis.set_minor_formatter(NullFormatter())
     fig.tight_layout()
     fig.savefig(args.plot, dpi=110)
     print(f"\nplot: {args.plot}")

@@ -621,20 +621,24 @@ def _plot(args) -> int:
         import matplotlib.pyplot as plt
     except ImportError:
         raise UsageError("eomgen plot needs matplotlib: pip install 'eomgen[plot]'") from None
-    fig, ax = plt.subplots(figsize=(5, 5))
+    fig, ax = plt.subplots(figsize=(6, 6))
     reach = sum(arm.a)
     for k, theta in enumerate(solutions):
         pts = arm.points(theta)
         label = ", ".join(f"{math.degrees(t):.1f}°" for t in theta)
-        ax.plot(pts[:, 0], pts[:, 1], "o-", lw=3, label=f"branch {k + 1}: θ = ({label})")
-    ax.plot([x], [y], "k*", ms=12, label="target")
+        ax.plot(pts[:, 0], pts[:, 1], "o-", lw=3, label=f"solution {k + 1}: θ = ({label})")
+    ax.plot([x], [y], "k*", ms=12, label=f"target, φ = {math.degrees(phi):.1f}° (arrow)")
     ax.arrow(x, y, 0.15 * reach * math.cos(phi), 0.15 * reach * math.sin(phi), width=0.004 * reach,
              color="k")
-    ax.add_patch(plt.Circle((0, 0), reach, fill=False, ls=":", color="grey"))
+    ax.add_patch(plt.Circle((0, 0), reach, fill=False, ls=":", color="grey",
+                            label=f"reach a1 + a2 + a3 = {reach:g} m"))
     ax.set_aspect("equal")
     ax.set_xlim(-1.1 * reach, 1.1 * reach)
     ax.set_ylim(-1.1 * reach, 1.1 * reach)
-    ax.set_title(f"{robot.name}: inverse kinematics of (x, y, φ) = ({x:g}, {y:g}, {phi:g})")
+    ax.set_xlabel("x0 (m)")
+    ax.set_ylabel("y0 (m)")
+    ax.set_title(f"{robot.name}: inverse kinematics of x = {x:g} m, y = {y:g} m, "
+                 f"φ = {math.degrees(phi):.1f}°", fontsize=10)
     ax.legend(loc="lower left", fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()

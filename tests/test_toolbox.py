@@ -64,9 +64,8 @@ def test_kinematics_equal_the_toolboxs(name):
 
 
 def test_puma_reads_as_the_zoo_table():
-    """The toolbox's Puma560 converts to the zoo's table link for link (which was written
-    from an earlier release of it by hand: d1 was 0.672 m there, 0.67183 m in 1.5), and
-    its named configurations come along."""
+    """The toolbox's Puma560 converts to the zoo's table link for link (d1 = 26.45 in =
+    0.67183 m: the zoo once had 0.672), and its named configurations come along."""
     robot = robot_from_toolbox(rtb.models.DH.Puma560())
     zoo = load_robot("puma560")
     assert robot.name == "puma560" and robot.convention == "standard"
@@ -74,12 +73,35 @@ def test_puma_reads_as_the_zoo_table():
         assert ours.joint == theirs.joint
         for field in ("a", "d", "theta", "mass", "motor_inertia", "gear_ratio"):
             assert float(getattr(ours, field)) == pytest.approx(float(getattr(theirs, field)),
-                                                                rel=1e-3, abs=1e-12)
+                                                                rel=1e-12, abs=1e-12)
         assert np.allclose(np.array(ours.inertia, float), np.array(theirs.inertia, float))
         assert np.allclose(ours.limits, theirs.limits)
     assert dict(robot.configurations).keys() == dict(zoo.configurations).keys()
     for k, q in zoo.configurations:
         assert np.allclose(dict(robot.configurations)[k], q)
+
+
+@pytest.mark.parametrize("name, model, dynamics", [
+    ("puma560", "Puma560", True), ("stanford", "Stanford", True), ("panda", "Panda", True),
+    ("ur5", "UR5", False)])      # the UR5's inertias: the zoo's cylinders (the toolbox has 0)
+def test_zoo_tables_equal_their_sources(name, model, dynamics):
+    """Each zoo table whose source is a toolbox model holds that model's numbers, link by
+    link, to round-off: DH constants, masses, centres of mass and (where the source has
+    them) inertias, drives and friction."""
+    theirs = getattr(rtb.models.DH, model)()
+    zoo = load_robot(name)
+    for i, (L, link) in enumerate(zip(theirs.links, zoo.links), start=1):
+        offset = L.offset if link.revolute else L.theta
+        pairs = {"a": (link.a, L.a), "alpha": (link.alpha, L.alpha), "mass": (link.mass, L.m),
+                 "d": (link.d, L.d if link.revolute else L.offset), "theta": (link.theta, offset)}
+        for field, (ours, want) in pairs.items():
+            assert float(ours) == pytest.approx(want, rel=1e-12, abs=1e-12), (name, i, field)
+        assert np.allclose(np.array(link.com, float), L.r, rtol=0, atol=1e-12), (name, i, "com")
+        if dynamics:
+            assert np.allclose(np.array(link.inertia_matrix(), float), L.I, atol=1e-12), (name, i)
+            for field, want in (("motor_inertia", L.Jm), ("gear_ratio", L.G), ("viscous", L.B)):
+                assert float(getattr(link, field)) == pytest.approx(want, rel=1e-12), (name, i, field)
+            assert np.allclose(np.array(link.coulomb, float), L.Tc, atol=1e-12), (name, i, "Tc")
 
 
 def test_gravity_on_a_turned_base_is_the_gradient_of_the_toolboxs_potential():

@@ -4,12 +4,14 @@ CasADi code.
 It knows nothing of robots, only the intermediate representation.
 """
 
+from typing import Callable
+
 from . import text
 from .emit_c import emit_c
 from .emit_casadi import emit_casadi
 from .emit_jax import emit_jax
 from .emit_numpy import emit_numpy
-from .lower import lower_module, module_ops
+from .lower import LoweredFunction, lower_module, module_ops
 from .ir import (IDENTITY, ZERO, Argument, Call, CompositeSpec, Factor, FunctionSpec, Let,
                  ModuleSpec, Output, Result, Solve, SolveSpec, validate)
 from .build import BuildError
@@ -27,7 +29,8 @@ __all__ = ["Argument", "Call", "FunctionSpec", "ModuleSpec", "Output", "SolveSpe
 
 # The emitters, in the order their files are made; "all" is numpy and C (what generated/
 # holds); JAX and CasADi are emitted when named.
-EMITTERS = {"numpy": emit_numpy, "c": emit_c, "jax": emit_jax, "casadi": emit_casadi}
+EMITTERS: dict[str, Callable[[ModuleSpec, dict[str, LoweredFunction]], dict[str, str]]] = {
+    "numpy": emit_numpy, "c": emit_c, "jax": emit_jax, "casadi": emit_casadi}
 BACKENDS = (*EMITTERS, "all")
 
 

@@ -520,6 +520,7 @@ def _build(folder: Path, manifest: dict, cache, notes: list[str]) -> tuple[Path,
         notes.append(f"refused the cached build {why}; building {name} in {root}")
         state, why, data = _inspect(root / key, so_name)
     if state == OK:
+        assert data is not None                   # _inspect gives OK with the bytes
         return root / key / so_name, data
     if state == FOREIGN:
         raise BuildError(f"{name}: refused the cached build {why}")
@@ -546,6 +547,7 @@ def _build(folder: Path, manifest: dict, cache, notes: list[str]) -> tuple[Path,
     state, why, data = _inspect(entry, so_name)   # what is imported is what was verified
     if state != OK:
         raise BuildError(f"{name}: the build in {entry} fails verification: {why}")
+    assert data is not None
     return entry / so_name, data
 
 

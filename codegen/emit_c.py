@@ -179,7 +179,7 @@ def _split_function(prefix: str, lf: LoweredFunction):
               for k, e in enumerate(entries)]
     chunks = [steps[i:i + PART_STATEMENTS] for i in range(0, len(steps), PART_STATEMENTS)]
     defined = {step[1]: n for n, chunk in enumerate(chunks) for step in chunk if step[0] == "let"}
-    slots = {}
+    slots: dict[sp.Symbol, int] = {}
     for n, chunk in enumerate(chunks):
         for _, _, e in chunk:
             for x in sorted(e.free_symbols, key=lambda x: x.name):
@@ -245,7 +245,7 @@ _IDENT = re.compile(r"\b[A-Za-z_]\w*\b")
 class _LanePrinter(_Printer):
     """_Printer with sin and cos as eomgen_sin/eomgen_cos; records their arguments."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__()
         self.trig_arguments: list[str] = []
 
@@ -399,7 +399,7 @@ def _composite_body(prefix: str, f: CompositeSpec, functions: dict) -> list[str]
     defined = {name: k for k, step in enumerate(f.steps)
                for name in (step.names if isinstance(step, Let) else
                             (step.name,) if isinstance(step, Solve) else ())}
-    direct = {}
+    direct: dict[str, str] = {}       # output name: the value computed into its memory
     for out in f.outputs:
         layout = block_layout(f, out, shapes)
         block = layout[0][4]
@@ -480,12 +480,11 @@ def _solve_body(prefix: str, f: SolveSpec) -> list[str]:
     """Every call first, into local arrays (`out` may be an argument's memory), then the
     right-hand side, the factorisation and the substitution, and out last."""
     n = f.shape[0]
-    calls = [k for k, (_, term) in enumerate(f.rhs) if isinstance(term, Call)]
+    calls = {k: term for k, (_, term) in enumerate(f.rhs) if isinstance(term, Call)}
     lines = ["double A[" + str(n * n) + "], b[" + str(n) + "]"
              + "".join(f", t{k}[{n}]" for k in calls) + ";", "int i;"]
     lines.append(f"{prefix}_{f.matrix.function}({', '.join(f.matrix.arguments)}, A);")
-    for k in calls:
-        term = f.rhs[k][1]
+    for k, term in calls.items():
         lines.append(f"{prefix}_{term.function}({', '.join(term.arguments)}, t{k});")
     lines.append(f"for (i = 0; i < {n}; ++i) "
                  + _rhs_lines(f, "i", lambda k, t: f"t{k}[i]" if k in calls else f"{t}[i]")[0])
@@ -525,7 +524,7 @@ def _solve_batch(prefix: str, f: SolveSpec) -> tuple[str, ...]:
     elimination in a lane loop too."""
     n = f.shape[0]
     sizes = {a.name: a.size for a in f.arguments}
-    calls = [k for k, (_, term) in enumerate(f.rhs) if isinstance(term, Call)]
+    calls = {k: term for k, (_, term) in enumerate(f.rhs) if isinstance(term, Call)}
 
     def batch_call(call: Call, into: str) -> str:
         args = ", ".join(f"{a} + i * {sizes[a]}" for a in call.arguments)
@@ -537,7 +536,7 @@ def _solve_batch(prefix: str, f: SolveSpec) -> tuple[str, ...]:
              f"for (i = 0; i < count; i += {LANES}) {{",
              f"    m = count - i < {LANES} ? (int)(count - i) : {LANES};",
              "    " + batch_call(f.matrix, "A")]
-    lines += ["    " + batch_call(f.rhs[k][1], f"t{k}") for k in calls]
+    lines += ["    " + batch_call(term, f"t{k}") for k, term in calls.items()]
     lines += [f"    for (k = 0; k < {LANES}; ++k) {{   /* lanes past the end repeat the first state */",
               "        s = k < m ? k : 0;",
               f"        for (j = 0; j < {n * n}; ++j) A_l[j][k] = A[s * {n * n} + j];",

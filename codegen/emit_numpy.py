@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import textwrap
 from dataclasses import dataclass
+from typing import Any, Callable
 
 import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.pycode import PythonCodePrinter
 
 from .ir import (IDENTITY, RCOND, ZERO, Call, CompositeSpec, Factor, FunctionSpec, Let,
-                 ModuleSpec, SolveSpec, block_layout, value_shapes)
+                 ModuleSpec, SolveSpec, block_layout, output_shapes, value_shapes)
 from .lower import LoweredFunction, lower_module, ops_table
 from .templating import render
 from .text import python_doc
@@ -54,6 +55,7 @@ class _Function:
     signature: str
     doc: str
     body: tuple[str, ...]
+    returns: str = ""       # the return annotation, " -> ...", or nothing
 
 
 def _index(shape: tuple[int, ...], flat: int) -> str:
@@ -128,7 +130,7 @@ def _scalar_lines(lf: LoweredFunction, printer: _ScalarPrinter) -> list[str]:
 def _function_lines(lf: LoweredFunction, printer: _Printer) -> list[str]:
     f = lf.spec
     lines = prelude(f)
-    shape = lines.pop()
+    batch_shape = lines.pop()
     # one state (no batch axes): the scalar path, about ten times faster than numpy's
     # per-operation overhead on arrays of one element
     single_state = " and ".join(f"{a.name}.ndim == 1" for a in f.arguments)
@@ -136,7 +138,7 @@ def _function_lines(lf: LoweredFunction, printer: _Printer) -> list[str]:
     # (math raises on inf where numpy gives NaN: such a state takes the array path)
     lines += ["_threads(threads)", f"if {single_state}:", "    try:",
               f"        return {scalar_name(f)}({unpack})", "    except ValueError:",
-              "        pass", shape]
+              "        pass", batch_shape]
     for a in f.arguments:
         for k, s in enumerate(a.symbols):
             lines.append(f"{printer.doprint(s)} = {a.name}[..., {k}]")
@@ -250,14 +252,62 @@ class Dialect:
     template: str
     convention: tuple[str, ...]
     singular: str
-    function_lines: object
-    composite_lines: object
-    solve_lines: object
-    doc: object = None
+    function_lines: Callable[[LoweredFunction], list[str]]
+    composite_lines: Callable[[CompositeSpec, dict[str, Any]], list[str]]
+    solve_lines: Callable[[SolveSpec], list[str]]
+    doc: Callable[[Any, str], str] | None = None
     # (signature, body) of a FunctionSpec's one-state path `scalar_name(f)`, if any
-    scalar: object = None
-    # keyword-only parameters after the arguments (numpy: the C backend's threads=)
-    keywords: str = ""
+    scalar: Callable[[LoweredFunction], tuple[str, list[str]]] | None = None
+    # parameters after the arguments (numpy: "*" and the C backend's threads=)
+    keywords: tuple[str, ...] = ()
+    # the annotations of the public signatures, if any: the type of every argument and
+    # that of one result (a function of several results returns a tuple of them); a
+    # dialect that has them also annotates the constants that the spec types
+    argument_type: str = ""
+    result_type: str = ""
+
+
+# The longest line of a `def` before its parameters wrap, as the docstrings wrap.
+DEF_WIDTH = 88
+
+
+def _fill(params: list[str], indent: int, tail: int) -> list[str]:
+    """`params` joined by ", " into lines of at most DEF_WIDTH characters after `indent`
+    columns, each line followed by a comma but the last by `tail` characters."""
+    rows: list[list[str]] = [[]]
+    for k, p in enumerate(params):
+        end = tail if k == len(params) - 1 else len(",")
+        if rows[-1] and indent + len(", ".join(rows[-1] + [p])) + end > DEF_WIDTH:
+            rows.append([p])
+        else:
+            rows[-1].append(p)
+    return [", ".join(row) for row in rows]
+
+
+def _signature(f, dialect: Dialect, annotation: str) -> str:
+    """The parameters of the public function `f`: its arguments, annotated if the
+    dialect annotates, then the dialect's keywords. Where `def <name>(...)<annotation>:`
+    is longer than DEF_WIDTH they wrap at commas, continued under the first; where even
+    that is too long (a long name or result), they go on lines of their own below the
+    name, indented, and the closing parenthesis on the next."""
+    typed = f": {dialect.argument_type}" if dialect.argument_type else ""
+    params = [a.name + typed for a in f.arguments] + list(dialect.keywords)
+    start = len(f"def {f.name}(")
+    aligned = (",\n" + " " * start).join(_fill(params, start, len(f"){annotation}:")))
+    if max(map(len, f"def {f.name}({aligned}){annotation}:".splitlines())) <= DEF_WIDTH:
+        return aligned
+    return "\n    " + ",\n    ".join(_fill(params, 4, 0)) + "\n"
+
+
+def _returns(f, dialect: Dialect) -> str:
+    """The return annotation of the public function `f` (" -> T", or for several results
+    " -> tuple[T, T, ...]"), or "" if the dialect does not annotate."""
+    if not dialect.result_type:
+        return ""
+    count = len(output_shapes(f))
+    if count == 1:
+        return f" -> {dialect.result_type}"
+    return f" -> tuple[{', '.join([dialect.result_type] * count)}]"
 
 
 def python_module(spec: ModuleSpec, lowered: dict[str, LoweredFunction], dialect: Dialect,
@@ -278,17 +328,21 @@ def python_module(spec: ModuleSpec, lowered: dict[str, LoweredFunction], dialect
             body = dialect.composite_lines(f, by_name)
         else:
             extra, body = dialect.singular, dialect.solve_lines(f)
-        signature = ", ".join(a.name for a in f.arguments) + dialect.keywords
-        functions.append(_Function(f.name, signature, doc_of(f, extra), tuple(body)))
+        annotation = _returns(f, dialect)
+        functions.append(_Function(f.name, _signature(f, dialect, annotation), doc_of(f, extra),
+                                   tuple(body), annotation))
         if isinstance(f, FunctionSpec) and dialect.scalar is not None:
             signature, body = dialect.scalar(lowered[f.name])
             functions.append(_Function(scalar_name(f), signature,
                                        f"`{f.name}` at one state, as Python floats.", tuple(body)))
     doc = dialect.convention + (("",) + spec.doc if spec.doc else ()) + ("",) \
         + tuple(ops_table(spec, lowered))
+    types = dict(spec.constant_types) if dialect.argument_type else {}
+    constants = [f"{k}: {types[k]} = {v!r}" if k in types else f"{k} = {v!r}"
+                 for k, v in spec.constants]
     return render(dialect.template, header=[python_doc(line) for line in spec.header],
                   rcond=f"{RCOND:g}", doc=[python_doc(line) for line in doc],
-                  constants=[f"{k} = {v!r}" for k, v in spec.constants], functions=functions,
+                  constants=constants, functions=functions,
                   names=[k for k, _ in spec.constants] + [f.name for f in spec.functions],
                   **context)
 
@@ -303,7 +357,8 @@ def emit_numpy(spec: ModuleSpec, lowered: dict[str, LoweredFunction] | None = No
                                          _scalar_lines(lf, scalar)),
                       # accepted and ignored, so that code written for C runs on numpy
                       # (the fallback of backend="auto")
-                      keywords=", *, threads=None",
+                      keywords=("*", "threads: int | None = None"),
+                      argument_type="ArrayLike", result_type="numpy.ndarray",
                       doc=lambda f, extra: docstring(f, extra, threads=True))
     module = python_module(spec, lowered, dialect)
     init = render("numpy/__init__.py.jinja", header=[python_doc(line) for line in spec.header],

@@ -15,6 +15,7 @@ only symbols that an argument or a local declares.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 import sympy as sp
@@ -205,7 +206,7 @@ def output_shapes(f) -> tuple[tuple[str, tuple[int, ...]], ...]:
 def value_shapes(f: CompositeSpec, functions: dict) -> dict[str, tuple[int, ...]]:
     """{value name: shape} of every argument and step result of the composite `f`, given
     the module's {name: function}; SpecError when a step does not fit."""
-    shapes = {a.name: (a.size,) for a in f.arguments}
+    shapes: dict[str, tuple[int, ...]] = {a.name: (a.size,) for a in f.arguments}
     factored: set[str] = set()
 
     def known(name: str, where: str) -> tuple[int, ...]:
@@ -261,7 +262,8 @@ def value_shapes(f: CompositeSpec, functions: dict) -> dict[str, tuple[int, ...]
     return shapes
 
 
-def block_layout(f: CompositeSpec, out: Result, shapes: dict, factored=()) -> list:
+def block_layout(f: CompositeSpec, out: Result, shapes: dict,
+                 factored=()) -> list[tuple[int, int, int, int, str]]:
     """[(row offset, column offset, rows, columns, block)] of an assembled output, after
     checking that the blocks fit its shape; a one-axis output is one (n,) value."""
     if len(out.shape) == 1:
@@ -281,10 +283,10 @@ def block_layout(f: CompositeSpec, out: Result, shapes: dict, factored=()) -> li
             if b not in (ZERO, IDENTITY) and len(shapes.get(b, ())) != 2:
                 raise SpecError(f"{f.name}: block {b!r} of {out.name} is not a known matrix")
     # sizes from the named blocks, then identities (square), then the one remainder
-    rows = [None] * len(grid)
-    widths = [None] * len(grid[0])
+    rows: list[int | None] = [None] * len(grid)
+    widths: list[int | None] = [None] * len(grid[0])
 
-    def settle(sizes, axis):
+    def settle(sizes: list[int | None], axis: int) -> None:
         for i in range(len(sizes)):
             line = grid[i] if axis == 0 else [r[i] for r in grid]
             seen = {shapes[b][axis] for b in line if b not in (ZERO, IDENTITY)}
@@ -303,17 +305,20 @@ def block_layout(f: CompositeSpec, out: Result, shapes: dict, factored=()) -> li
     for sizes, total in ((rows, out.shape[0]), (widths, out.shape[1])):
         if sizes.count(None) == 1:
             sizes[sizes.index(None)] = total - sum(s for s in sizes if s is not None)
-    if None in rows or None in widths or (sum(rows), sum(widths)) != out.shape \
-            or min(rows + widths) <= 0:
+    heights = [s for s in rows if s is not None]
+    lengths = [s for s in widths if s is not None]
+    if len(heights) < len(rows) or len(lengths) < len(widths) \
+            or (sum(heights), sum(lengths)) != out.shape or min(heights + lengths) <= 0:
         raise SpecError(f"{f.name}: the blocks of {out.name} do not make shape {out.shape}")
-    blocks_ok = all(b in (ZERO, IDENTITY) or shapes[b] == (rows[i], widths[j])
+    blocks_ok = all(b in (ZERO, IDENTITY) or shapes[b] == (heights[i], lengths[j])
                     for i, r in enumerate(grid) for j, b in enumerate(r))
     if not blocks_ok:
         raise SpecError(f"{f.name}: a block of {out.name} does not fit its row and column")
-    layout, r0 = [], 0
-    for height, row in zip(rows, grid):
+    layout: list[tuple[int, int, int, int, str]] = []
+    r0 = 0
+    for height, row in zip(heights, grid):
         c0 = 0
-        for width, block in zip(widths, row):
+        for width, block in zip(lengths, row):
             if block == IDENTITY and height != width:
                 raise SpecError(f"{f.name}: an identity block of {out.name} is not square")
             layout.append((r0, c0, height, width, block))
@@ -324,13 +329,20 @@ def block_layout(f: CompositeSpec, out: Result, shapes: dict, factored=()) -> li
 
 @dataclass(frozen=True)
 class ModuleSpec:
-    """A module: its name, header lines, constants (name, value) and functions."""
+    """A module: its name, header lines, constants (name, value) and functions; the
+    Python type of some constants (name, annotation text), which the Python emitters
+    that annotate write (a constant without one is written without an annotation)."""
 
     name: str
     header: tuple[str, ...]
     constants: tuple[tuple[str, object], ...]
     functions: tuple[FunctionSpec | SolveSpec | CompositeSpec, ...]
     doc: tuple[str, ...] = field(default=())
+    constant_types: tuple[tuple[str, str], ...] = field(default=())
+
+
+# A constant's type: names, subscripts and unions (`tuple[tuple[float, float] | None, ...]`).
+_ANNOTATION = re.compile(r"[A-Za-z_][A-Za-z0-9_.\[\], |()]*\Z")
 
 
 class SpecError(ValueError):
@@ -387,6 +399,12 @@ def validate(spec: ModuleSpec) -> None:
                 for a in c.arguments:
                     if a not in [x.name for x in f.arguments]:
                         raise SpecError(f"{f.name}: passes undeclared argument {a!r}")
+    constants = {k for k, _ in spec.constants}
+    for k, annotation in spec.constant_types:
+        if k not in constants:
+            raise SpecError(f"a type is given for {k!r}, which is not a constant")
+        if not _ANNOTATION.match(annotation):
+            raise SpecError(f"{k}: the type {annotation[:80]!r} is not a plain annotation")
 
 
 def callees(f) -> list[str]:

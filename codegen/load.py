@@ -209,12 +209,12 @@ def _load_optional(folder: Path, manifest: dict, backend: str) -> ModuleType:
                                   f"pip install '{extra}'", name=package)
     module = _import_python(folder, manifest, file, backend)
     # the functions that solve with M: NaN, not an exception, at a singular M here
-    module.solving = tuple(f["name"] for f in manifest["interface"]["functions"]
-                           if f.get("solve"))
+    setattr(module, "solving", tuple(f["name"] for f in manifest["interface"]["functions"]
+                                     if f.get("solve")))
     if backend == "casadi":
         # what numpy returns, which CasADi's n x 1 columns and 1 x 1 scalars do not say
-        module.shapes = {f["name"]: tuple(tuple(o["shape"]) for o in outputs(f))
-                         for f in manifest["interface"]["functions"]}
+        setattr(module, "shapes", {f["name"]: tuple(tuple(o["shape"]) for o in outputs(f))
+                                   for f in manifest["interface"]["functions"]})
     return module
 
 
@@ -231,7 +231,7 @@ def _import_python(folder: Path, manifest: dict, file: str, backend: str) -> Mod
         raise FileNotFoundError(f"{source}: cannot be imported")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    module.backend = backend
+    setattr(module, "backend", backend)
     sys.modules[module_name] = module
     return module
 
@@ -259,8 +259,8 @@ def _load_c(folder: Path, manifest: dict, cache, notes: list[str]) -> ModuleType
     api = manifest["interface"]
     for key, value in api["constants"].items():
         setattr(module, key, frozen(value))
-    module.backend = "c"
-    module.__all__ = [*api["constants"], *(f["name"] for f in api["functions"])]
+    setattr(module, "backend", "c")
+    setattr(module, "__all__", [*api["constants"], *(f["name"] for f in api["functions"])])
     sys.modules[module_name] = module
     return module
 
@@ -283,6 +283,7 @@ def _import_verified(name: str, module_name: str, path: Path, data: bytes) -> Mo
             f.write(data)
         loader = importlib.machinery.ExtensionFileLoader(module_name, copy)
         spec = importlib.util.spec_from_file_location(module_name, copy, loader=loader)
+        assert spec is not None                   # a spec always, given the loader
         module = importlib.util.module_from_spec(spec)
         loader.exec_module(module)
     except Exception as exc:

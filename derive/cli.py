@@ -667,7 +667,8 @@ def _report(args) -> int:
     out = args.output or f"{robot.name}-report.html"
     check_file_target(out)               # before the derivation: fail fast
     model = derive_model(robot, progress=lambda stage: progress(f"derived {stage}"))
-    out = write(model, out, states=args.states, use_pinocchio=not args.no_pinocchio)
+    out = write(model, out, states=args.states, use_pinocchio=not args.no_pinocchio,
+                progress=progress)
     progress("wrote the report")
     print(out)
     return EXIT_OK

@@ -64,6 +64,18 @@ HOW = {
 }
 
 
+# The Python type of each constant of the generated API, for the annotations of the
+# Python modules that have them (numpy).
+CONSTANT_TYPES = {
+    "name": "str", "n": "int", "joint_types": "str", "convention": "str",
+    "param_names": "tuple[str, ...]",
+    "joint_limits": "tuple[tuple[float, float] | None, ...]",
+    "configurations": "dict[str, tuple[float, ...]]",
+    "parameter_names": "tuple[str, ...]", "inertial_parameters": "tuple[float, ...]",
+    "base_parameter_names": "tuple[str, ...]", "base_parameters": "tuple[float, ...]",
+}
+
+
 def _trig_locals(robot: Robot):
     q, _, _ = symbols.joint_symbols(robot.n)
     s, c = symbols.trig_atoms(robot.n)
@@ -93,10 +105,12 @@ def module_spec(model: Model) -> ModuleSpec:
     where, axes = (("the tool frame in the world (the table's base and tool)", "world axes")
                    if placed else ("the last frame {n} in the base frame {0}", "base-frame axes"))
     point = "the tool frame's origin" if placed else "the origin of frame {n}"
-    functions = (
+    functions: tuple[FunctionSpec | SolveSpec | CompositeSpec, ...] = (
         fn("fk", ("q",), model.fk, (4, 4), f"Pose of {where}: 4x4 homogeneous transform."),
         fn("jacobian", ("q",), model.jacobian, (6, n),
-           f"Geometric Jacobian of {point}, 6 x n, rows [omega; v], {axes}."),
+           f"Geometric Jacobian of {point}, 6 x n, rows [omega; v] (angular first), {axes}. "
+           "The Robotics Toolbox's jacob0 and Pinocchio order the rows [v; omega]: "
+           "J[..., [3, 4, 5, 0, 1, 2], :]."),
         fn("jacobian_dot", ("q", "qd"), model.jacobian_dot, (6, n),
            f"Time derivative of `jacobian`, 6 x n, rows [omega; v], {axes}."),
         fn("M", ("q",), model.eom_M, (n, n),
@@ -110,7 +124,9 @@ def module_spec(model: Model) -> ModuleSpec:
            "Coriolis matrix C(q, qd), n x n, Christoffel form: Mdot - 2C is skew-symmetric "
            "and C qd = Mdot qd - dT/dq."),
         fn("friction", ("qd",), model.friction, (n,),
-           "Joint friction torque, (n,): G^2 B qd + |G| Tc(sign qd); zero at qd = 0."),
+           "Joint friction torque, (n,): G^2 B qd + |G| Tc(sign qd); zero at qd = 0. The "
+           "torque the drives add to overcome friction (the Robotics Toolbox's friction() "
+           "returns its negative)."),
         fn("kinetic_energy", ("q", "qd"), model.T, (), "Kinetic energy T, scalar (J)."),
         fn("potential_energy", ("q",), model.V, (),
            "Potential energy V, scalar (J), zero with every centre of mass at the base origin."),
@@ -155,6 +171,9 @@ def module_spec(model: Model) -> ModuleSpec:
         f"{codegen.text.clean(robot.file)}",
         f"(sha256 {robot.digest}).",
         "Do not edit: regenerate with `eomgen generate` from that table.",
+        "",
+        "Conventions: Jacobians and twists [omega; v] (angular first), world axes; SI units,",
+        "angles in radians; friction is the torque the drives add (tau includes it).",
     )
     paragraphs = []
     if model.param_symbols:
@@ -168,10 +187,11 @@ def module_spec(model: Model) -> ModuleSpec:
             "see derive.core.inertia.", 88)
     if robot.source:                    # a stranger's text: codegen.text cleans and caps it
         paragraphs.append(codegen.text.paragraph("Data: " + robot.source, 88))
-    constants = (("name", robot.name), ("n", n), ("joint_types", robot.joint_types),
-                 ("convention", robot.convention), ("param_names", model.param_names),
-                 ("joint_limits", tuple(link.limits for link in robot.links)),
-                 ("configurations", dict(robot.configurations)))
+    constants: tuple[tuple[str, object], ...] = (
+        ("name", robot.name), ("n", n), ("joint_types", robot.joint_types),
+        ("convention", robot.convention), ("param_names", model.param_names),
+        ("joint_limits", tuple(link.limits for link in robot.links)),
+        ("configurations", dict(robot.configurations)))
     if reg is not None:
         constants += (("parameter_names", reg.names), ("inertial_parameters", reg.values),
                       ("base_parameter_names", reg.base_names),
@@ -182,7 +202,8 @@ def module_spec(model: Model) -> ModuleSpec:
             "(I_c - m_i [c_i x]^2), then motor inertia Jm_i and friction B_i, Tcp_i, Tcn_i "
             "where the table has them; base parameters by QR of Y at random states.", 88))
     doc = [line for k, p in enumerate(paragraphs) for line in ([""] if k else []) + p]
-    return ModuleSpec(robot.name, header, constants, functions, tuple(doc))
+    types = tuple((k, CONSTANT_TYPES[k]) for k, _ in constants)
+    return ModuleSpec(robot.name, header, constants, functions, tuple(doc), types)
 
 
 # What the derivatives do with Coulomb friction, for their docstrings.

@@ -11,6 +11,7 @@ analysis, present) reads a Model.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import sympy as sp
 
@@ -24,6 +25,10 @@ from .core.program import Program
 from .dynamics import lagrange, newton_euler, regroup
 from .dynamics.energy import kinetic_energy, mass_matrix, rayleigh
 from .tables.robot import Robot
+
+if TYPE_CHECKING:                      # imported where they are derived, on demand
+    from .dynamics.noc import NOC
+    from .dynamics.regressor import Regressor
 
 
 @dataclass(frozen=True)
@@ -64,8 +69,8 @@ class Model:
     eom_M: sp.Matrix | None = None
     eom_nonlinear: sp.Matrix | None = None
     eom_tau: sp.Matrix | None = None
-    noc: object = None   # derive.dynamics.noc.NOC with method "noc": T, Tdot, the dyads, C
-    regressor: object = None   # derive.dynamics.regressor.Regressor when asked for
+    noc: NOC | None = None   # with method "noc": T, Tdot, the dyads, C
+    regressor: Regressor | None = None   # when asked for
     dtau_dq: sp.Matrix | None = None    # (n, n) d eom_tau / d q, when derivatives are asked for
     dtau_dqd: sp.Matrix | None = None   # (n, n) d eom_tau / d qd
     dg_dq: sp.Matrix | None = None      # (n, n) d dVdq / d q (derive.dynamics.derivatives)

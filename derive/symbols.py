@@ -26,7 +26,7 @@ _C_MACRO_PATTERN = re.compile(r"(M|FP|HUGE|MATH)_\w*\Z")
 # would shadow or a macro would replace.
 _RESERVED_NAMES = frozenset("""
 pi sqrt sin cos numpy np math params q qd qdd tau out shape name n param_names
-jax casadi warnings abs
+jax casadi warnings abs ArrayLike
 auto break case char const continue default do double else enum extern float for
 goto if inline int long register restrict return short signed sizeof static struct
 switch typedef union unsigned void volatile while bool true false NULL size_t

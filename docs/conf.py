@@ -30,6 +30,7 @@ html_static_path = ["_static"]
 html_css_files = ["eomgen.css"]
 autodoc_member_order = "bysource"
 autodoc_typehints = "signature"
+autodoc_type_aliases = {"ArrayLike": "numpy.typing.ArrayLike"}
 
 
 def _verbatim(app, what, name, obj, options, lines):

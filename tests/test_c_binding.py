@@ -199,7 +199,10 @@ def test_signature_and_docs(c_module):
     m = c_module("puma560")
     assert str(inspect.signature(m.inverse_dynamics)) == "(q, qd, qdd, *, threads=None)"
     numpy_module = codegen.load(GENERATED / "puma560", backend="numpy")
-    assert inspect.signature(numpy_module.inverse_dynamics) == inspect.signature(m.inverse_dynamics)
+
+    def parameters(f):          # the numpy module's annotations aside (C's text has none)
+        return [(p.name, p.kind, p.default) for p in inspect.signature(f).parameters.values()]
+    assert parameters(numpy_module.inverse_dynamics) == parameters(m.inverse_dynamics)
     q = np.zeros(6)
     assert np.array_equal(numpy_module.inverse_dynamics(q, q, q, threads=2),
                           numpy_module.inverse_dynamics(q, q, q))

@@ -291,6 +291,13 @@ def test_small_robots_pass(tmp_path, name):
     assert not any(r.reference.startswith(SINGULAR_REFERENCE) for r in rows)
 
 
+def test_compare_asks_for_the_values_of_symbolic_inertia(tmp_path):
+    model = derive_model(load_robot("planar2r"), symbolic_inertia=True)
+    folder, _ = generate(model.robot, tmp_path, model=model, backend="numpy")
+    with pytest.raises(ValueError, match="values needed for the model's params: m1, mx1"):
+        compare(model, codegen.load(folder, backend="numpy"), states=2, use_pinocchio=False)
+
+
 # -- a wrong module fails ------------------------------------------------------------
 
 

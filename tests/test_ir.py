@@ -76,6 +76,16 @@ def test_validate_refuses_cycles_and_bad_output_names():
         validate(_module(many))
 
 
+def test_validate_refuses_a_type_of_no_constant_and_one_that_is_not_plain():
+    import dataclasses
+    good = dataclasses.replace(_module(), constant_types=(("n", "int"),))
+    validate(good)
+    with pytest.raises(SpecError, match="not a constant"):
+        validate(dataclasses.replace(good, constant_types=(("m", "int"),)))
+    with pytest.raises(SpecError, match="not a plain annotation"):
+        validate(dataclasses.replace(good, constant_types=(("n", "int = 3\nimport os"),)))
+
+
 def test_numpy_returns_a_tuple_and_copies_a_value_returned_twice(tmp_path):
     spec = _module(_composite(GOOD_STEPS, (Result("p", (2, 2), (("ai",),)),
                                            Result("q", (2, 2), (("ai",),)))))

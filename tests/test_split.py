@@ -48,7 +48,7 @@ def test_parts_compute_what_numpy_computes(split, table):
     source = (folder / f"{robot.name}.c").read_text()
     assert source.count("_part1_(") >= 3          # several functions in several parts
     c, py = codegen.load(folder, backend="c"), codegen.load(folder, backend="numpy")
-    names = [f for f in dir(py) if not f.startswith("_") and callable(getattr(py, f))]
+    names = sorted(f for f in py.__all__ if callable(getattr(py, f)))   # (not ArrayLike)
     for k, fname in enumerate(names):
         args = call_arguments(robot, py, getattr(py, fname), seed=80 + k, count=3)
         for got, want in zip(as_tuple(getattr(c, fname)(*args)), as_tuple(getattr(py, fname)(*args))):

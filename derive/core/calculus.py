@@ -67,6 +67,8 @@ class Derivative:
         if e.is_Symbol:
             if e in self.rules:
                 return self.rules[e]
+            # depends(e) holds for a symbol of no rule only through the program
+            assert self.program is not None
             d = self(self.program.definitions[e])
             return self.program.bind(f"{e.name}_{self.tag}", d)
         if e.is_Add:

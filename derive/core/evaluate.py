@@ -32,9 +32,9 @@ class Evaluator:
     """Evaluates expressions in the given symbol values and program definitions."""
 
     def __init__(self, values: Mapping[sp.Symbol, float],
-                 definitions: Mapping[sp.Symbol, sp.Expr] = ()):
+                 definitions: Mapping[sp.Symbol, sp.Expr] | None = None):
         self.values = dict(values)
-        self.definitions = dict(definitions)
+        self.definitions = dict(definitions or {})
         self.memo: dict[sp.Basic, float] = {}
 
     def __call__(self, e: sp.Basic) -> float:

@@ -47,7 +47,7 @@ import sympy as sp
 
 from ..core.inertia import PARAMETER_NAMES, Body, carry, from_com
 from ..core.program import Program
-from ..tables.robot import Robot
+from ..tables.robot import Link, Robot
 
 _ZERO3 = sp.zeros(3, 1)
 
@@ -67,7 +67,8 @@ def joint_frame_robot(robot: Robot) -> Robot:
     {n}."""
     if robot.convention == "modified":
         return robot
-    links, prev = [], None
+    links = []
+    prev: Link | None = None
     for link in robot.links:
         a, alpha = (prev.a, prev.alpha) if prev is not None else (sp.S.Zero, sp.S.Zero)
         links.append(dataclasses.replace(link, a=a, alpha=alpha))
@@ -104,8 +105,8 @@ def regroup(robot: Robot, bodies: tuple[Body, ...], program: Program) -> tuple[B
     to it (both in frame {j}, named _mT{j}, ...), carried into {J_j}, is split into the
     part that stays (named _mR{j}, ...) and the part S_j that moves to link j-1, carried
     into frame {j-1}."""
-    out: list[Body] = [None] * robot.n
-    received = None
+    out: dict[int, Body] = {}            # by link index, filled tip to base
+    received: Body | None = None         # what link j+1 moves to link j
     for j in reversed(range(robot.n)):
         link = robot.links[j]
         b = bodies[j] if received is None else _add(bodies[j], received)
@@ -141,7 +142,7 @@ def regroup(robot: Robot, bodies: tuple[Body, ...], program: Program) -> tuple[B
         if not link.revolute and link.origin is None:
             R, p = R * _rot_z(link.theta), _ZERO3
         received = carry(moved, R, p, program, f"S{j + 1}", products=False)
-    return tuple(out)
+    return tuple(out[j] for j in range(robot.n))
 
 
 def bind(program: Program, bodies: tuple[Body, ...], tag: str = "R",

@@ -100,6 +100,7 @@ class Problems:
         self.q = self._count(q, self.n, "--q") * self.scale
         self.J = self.kin.jacobian(self.q)
         self.plane = plane(self.kin, self.q)
+        self.arm: DecoupledArm | None
         try:
             self.arm = DecoupledArm(robot, params)
         except NotDecoupledError as exc:

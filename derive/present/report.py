@@ -15,6 +15,7 @@ import io
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import sympy as sp
@@ -72,18 +73,21 @@ def _figure(kin: Kinematics, q: np.ndarray, title: str, plane=None) -> str:
         caption = f"{title}; in {plane.name}"
     else:
         fig = plt.figure(figsize=(5.5, 5))
-        ax = fig.add_subplot(projection="3d")
-        ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "o-", lw=3, color="#3366aa")
+        # an Axes3D, which matplotlib's types do not say (add_subplot gives Axes, and
+        # mpl_toolkits has no types)
+        ax3: Any = fig.add_subplot(projection="3d")
+        ax3.plot(pts[:, 0], pts[:, 1], pts[:, 2], "o-", lw=3, color="#3366aa")
         for F in frames:                                  # each frame's z axis, short
             o, z = F[:3, 3], F[:3, 2] * 0.15 * reach
-            ax.plot([o[0], o[0] + z[0]], [o[1], o[1] + z[1]], [o[2], o[2] + z[2]], color="#cc5500")
-        ax.set_xlim(-reach, reach)
-        ax.set_ylim(-reach, reach)
-        ax.set_zlim(-reach, reach)
-        ax.set_xlabel("x0 (m)")
-        ax.set_ylabel("y0 (m)")
-        ax.set_zlabel("z0 (m)", labelpad=6)
-        ax.locator_params(nbins=5)
+            ax3.plot([o[0], o[0] + z[0]], [o[1], o[1] + z[1]], [o[2], o[2] + z[2]], color="#cc5500")
+        ax3.set_xlim(-reach, reach)
+        ax3.set_ylim(-reach, reach)
+        ax3.set_zlim(-reach, reach)
+        ax3.set_xlabel("x0 (m)")
+        ax3.set_ylabel("y0 (m)")
+        ax3.set_zlabel("z0 (m)", labelpad=6)
+        ax3.locator_params(nbins=5)
+        ax = ax3
         caption = f"{title}; orange: the z axes of the frames"
     ax.set_title(title, fontsize=10)
     fig.tight_layout()
@@ -104,7 +108,9 @@ def _lines(value) -> list:
     """The terms of `value` grouped into lines of at most LINE_CHARS characters each
     (a term longer than that is a line of its own)."""
     terms = sp.Add.make_args(value) if isinstance(value, sp.Add) else (value,)
-    lines, line, width = [], [], 0
+    lines: list[list[sp.Basic]] = []
+    line: list[sp.Basic] = []
+    width = 0
     for t in terms:
         w = len(sp.sstr(t))
         if line and width + w > LINE_CHARS:
@@ -157,8 +163,11 @@ def _timing(f, *args, number: int = 200) -> float:
     return best
 
 
-def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool = True) -> str:
-    """The report page of `model` (numeric table), as HTML text."""
+def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool = True,
+           progress=None) -> str:
+    """The report page of `model` (numeric table), as HTML text; `progress` is called
+    with a short message as each slow part (drawings, formulas, check, timing) starts."""
+    progress = progress or (lambda message: None)
     from ..verify.check import compare, pinocchio_available
     from ..export import BuildError, generate, load, model_ops
     from .steps import MAX_JOINTS, plain, readable
@@ -185,10 +194,12 @@ def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool 
     rng = np.random.default_rng(seed)
     q_random = rng.uniform(-1, 1, robot.n)
     flat = plane(kin, np.zeros(robot.n))
+    progress("drawing the arm")
     parts += ["<h2>The arm</h2>", _figure(kin, np.zeros(robot.n), "q = 0", flat),
               _figure(kin, q_random, "q = " + ", ".join(f"{x:.2f}" for x in q_random) + " rad",
                       flat)]
     if robot.n <= MAX_JOINTS:
+        progress("simplifying the symbolic terms")
         parts += ["<h2>Symbolic terms</h2>",
                   "<p>In sin and cos of the joint angles q (rad), SI units, entry by entry "
                   "(M is symmetric: its upper triangle).</p>",
@@ -204,6 +215,7 @@ def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool 
     with tempfile.TemporaryDirectory(prefix="eomgen-report-") as tmp:
         folder, _ = generate(robot, tmp, model=model, backend="all")
         gen = load(folder, backend="numpy")
+        progress("checking against the independent references")
         check = compare(model, gen, states=states, seed=seed, use_pinocchio=use_pinocchio)
         if not use_pinocchio:
             used = " Pinocchio not used (--no-pinocchio)."
@@ -224,6 +236,7 @@ def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool 
             parts.append(f"<p>C backend not timed: {escape_html(str(exc))}</p>")
         x, v, a = rng.uniform(-1, 1, (3, robot.n))
         rows = []
+        progress("timing the generated functions")
         for fn, args in (("M", (x,)), ("inverse_dynamics", (x, v, a)),
                          ("forward_dynamics", (x, v, a))):
             rows.append([fn] + [f"{_timing(getattr(m, fn), *args) * 1e6:.2f}" for m in backends.values()])

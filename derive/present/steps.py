@@ -212,8 +212,11 @@ def steps(model: Model) -> list[tuple[str, object]]:
 
 
 def noc_steps(model: Model) -> list[tuple[str, object]]:
-    """The natural orthogonal complement's steps (derive.dynamics.noc), in order."""
+    """The natural orthogonal complement's steps (derive.dynamics.noc), in order; a
+    model derived with method "noc" (ValueError otherwise)."""
     noc, n = model.noc, model.robot.n
+    if noc is None:
+        raise ValueError(f"noc_steps: derive the model with method 'noc', not {model.method!r}")
     _, qd, qdd = symbols.joint_symbols(n)
     v, a = sp.Matrix(qd), sp.Matrix(qdd)
     delta = -model.friction

@@ -59,6 +59,7 @@ def _tokens(text: str) -> list[tuple[str, str]]:
             raise TableError(f"unexpected character {text[pos:].lstrip()[0]!r} "
                              f"in expression {text!r}")
         kind = m.lastgroup
+        assert kind is not None             # every alternative of _TOKEN is a named group
         out.append((kind, m.group(kind)))
         pos = m.end()
     return out
@@ -232,7 +233,9 @@ class _Parser:
         """A decimal literal, exactly; its power of ten is bounded before it is built."""
         if len(literal) > 40:
             raise self.fail("number literal too long")
-        whole, frac, exp10 = _LITERAL.match(literal).groups()
+        match = _LITERAL.match(literal)
+        assert match is not None            # a num token of _TOKEN is a _LITERAL
+        whole, frac, exp10 = match.groups()
         digits, frac = (whole or "") + (frac or ""), frac or ""
         mantissa = int(digits or "0")
         if mantissa == 0:

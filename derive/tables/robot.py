@@ -96,7 +96,9 @@ class Link:
         return self.joint == "R"
 
     def origin_frame(self) -> tuple[sp.Matrix, sp.Matrix]:
-        """(R 3x3, p 3x1) of `origin`."""
+        """(R 3x3, p 3x1) of `origin`; TypeError for a link of DH constants (no origin)."""
+        if self.origin is None:
+            raise TypeError("origin_frame: the link has DH constants, not an origin")
         return sp.Matrix(3, 3, self.origin[:9]), sp.Matrix(self.origin[9:])
 
     def inertia_matrix(self) -> sp.Matrix:
@@ -657,8 +659,9 @@ class _Builder:
             return sp.Integer(value)
         if not math.isfinite(value):
             raise self.error(field, f"expected a finite number, got {value}")
-        if value == 0 and _nonzero_digits(getattr(value, "text", "")):
-            raise self.error(field, f"the number {value.text} underflows to 0 in float64")
+        text = getattr(value, "text", "")     # a _Float's literal
+        if value == 0 and _nonzero_digits(text):
+            raise self.error(field, f"the number {text} underflows to 0 in float64")
         self.magnitude(value, field)
         if value.is_integer() and abs(value) <= 2 ** 53:     # an exact integer of float64
             return sp.Integer(int(value))

@@ -183,7 +183,7 @@ def parse_urdf(raw: bytes, display: str, *, base=None, tip=None, lock=None, name
         raise TableError(f"not well-formed XML: {str(exc)[:200]}", file=display) from None
     if root.tag != "robot":
         raise rd.error(f"<{root.tag[:40]}>", "expected a <robot> root element")
-    links = {}
+    links: dict[str, ET.Element] = {}
     for link in root.findall("link"):
         lname = link.get("name")
         if not lname:
@@ -191,7 +191,11 @@ def parse_urdf(raw: bytes, display: str, *, base=None, tip=None, lock=None, name
         if lname in links:
             raise rd.error(f"<link {lname}>", "defined twice")
         links[lname] = link
-    joints, children, parented = {}, {}, set()
+    joints: dict[str, ET.Element] = {}
+    children: dict[str, list[str]] = {}         # link: the joints below it
+    parent_link: dict[str, str] = {}            # joint: the links it joins
+    child_link: dict[str, str] = {}
+    parented: set[str] = set()
     for joint in root.findall("joint"):
         jname = joint.get("name")
         if not jname:
@@ -199,20 +203,22 @@ def parse_urdf(raw: bytes, display: str, *, base=None, tip=None, lock=None, name
         kind = joint.get("type")
         parent = joint.find("parent")
         child = joint.find("child")
+        up = parent.get("link") if parent is not None else None
+        down = child.get("link") if child is not None else None
         where = f"<joint {jname}>"
-        if parent is None or child is None or parent.get("link") not in links \
-                or child.get("link") not in links:
+        if up is None or down is None or up not in links or down not in links:
             raise rd.error(f"{where} <parent>/<child>", "expected links defined in the file")
         if kind not in (*MOVING, "fixed", "floating", "planar"):
             raise rd.error(f"{where} type", f"expected revolute, continuous, prismatic or fixed, got {kind!r}")
-        if child.get("link") in parented:
-            raise rd.error(where, f"link {child.get('link')[:80]!r} has two parents")
+        if down in parented:
+            raise rd.error(where, f"link {down[:80]!r} has two parents")
         if jname in joints:
             raise rd.error(where, "defined twice")
-        parented.add(child.get("link"))
+        parented.add(down)
         joints[jname] = joint
-        children.setdefault(parent.get("link"), []).append(jname)
-    child_of = {j.find("child").get("link"): jn for jn, j in joints.items()}
+        parent_link[jname], child_link[jname] = up, down
+        children.setdefault(up, []).append(jname)
+    child_of = {lk: jn for jn, lk in child_link.items()}
     roots = [lk for lk in links if lk not in child_of]
     if len(roots) != 1:
         raise rd.error("<robot>", f"expected one root link, found {len(roots)}: {', '.join(roots[:8])}")
@@ -224,12 +230,12 @@ def parse_urdf(raw: bytes, display: str, *, base=None, tip=None, lock=None, name
     while stack:
         lk = stack.pop()
         below.append(lk)
-        for j in children.get(lk, []):
-            child_link = joints[j].find("child").get("link")
-            if child_link in seen:
-                raise rd.error("<robot>", f"link {child_link[:80]!r} is reached twice (a cycle)")
-            seen.add(child_link)
-            stack.append(child_link)
+        for jn in children.get(lk, []):
+            below_j = child_link[jn]
+            if below_j in seen:
+                raise rd.error("<robot>", f"link {below_j[:80]!r} is reached twice (a cycle)")
+            seen.add(below_j)
+            stack.append(below_j)
     if base == roots[0] and len(below) != len(links):
         lost = sorted(set(links) - set(below))
         raise rd.error("<robot>", f"links not connected to the root {base!r} (a cycle?): "
@@ -250,13 +256,13 @@ def parse_urdf(raw: bytes, display: str, *, base=None, tip=None, lock=None, name
             raise rd.error("--base", f"the joint {jn[:80]!r} between the root and {base[:80]!r} "
                                      "moves; the base must be fixed to the root")
         world_T = rd.origin(joints[jn], f"<joint {jn}>") @ world_T
-        lk = joints[jn].find("parent").get("link")
+        lk = parent_link[jn]
     # chain: joints from base to tip
     chain, lk = [], tip
     while lk != base:
         jn = child_of[lk]
         chain.append(jn)
-        lk = joints[jn].find("parent").get("link")
+        lk = parent_link[jn]
     chain.reverse()
     moving = [jn for jn in chain if joints[jn].get("type") in MOVING]
     for jn in chain:
@@ -310,9 +316,9 @@ def parse_urdf(raw: bytes, display: str, *, base=None, tip=None, lock=None, name
                 if j.get("type") in ("floating", "planar"):
                     raise rd.error(f"<joint {jn}> type", f"a {j.get('type')} joint below the chain "
                                                          "is not supported")
-                child_link = j.find("child").get("link")
-                placed[child_link] = (lk, joint_transform(jn, float(lock.get(jn, 0.0))))
-                stack.append(child_link)
+                below_j = child_link[jn]
+                placed[below_j] = (lk, joint_transform(jn, float(lock.get(jn, 0.0))))
+                stack.append(below_j)
         body = {lk: rd.inertial(links[lk]) for lk in order}
         for lk in reversed(order[1:]):                # children into parents, leaves first
             parent, T = placed[lk]
@@ -328,7 +334,7 @@ def parse_urdf(raw: bytes, display: str, *, base=None, tip=None, lock=None, name
     segments = [[(np.eye(4), base)]]
     for jn in chain:
         j = joints[jn]
-        childl = j.find("child").get("link")
+        childl = child_link[jn]
         origin = rd.origin(j, f"<joint {jn}>")
         if j.get("type") == "fixed":
             link_T = link_T @ origin

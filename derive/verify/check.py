@@ -174,7 +174,11 @@ def compare(model: Model, gen: ModuleType, *, states: int = 10, seed: int = 0,
     robot = model.robot
     num = NumericRobot(robot, params)
     names = model.param_names
-    pvec = np.array([params[p] for p in names]) if names else None
+    given = params or {}
+    missing = [p for p in names if p not in given]      # symbolic inertia: m1, mx1, ...
+    if missing:
+        raise ValueError(f"values needed for the model's params: {', '.join(missing)}")
+    pvec = np.array([given[p] for p in names]) if names else None
     extra = (pvec,) if pvec is not None else ()
     q, qd, qdd, tau = sample_states(model, states, seed)
     worst: dict[tuple[str, str], Row] = {}

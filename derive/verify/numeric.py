@@ -70,13 +70,14 @@ class NumericRobot:
 
     # -- kinematics -------------------------------------------------------------------
     def _link(self, i: int, qi: float) -> np.ndarray:
-        if self.origins[i] is not None:   # ^{i-1}T_{J_i}, then the motion about/along z
+        origin = self.origins[i]
+        if origin is not None:            # ^{i-1}T_{J_i}, then the motion about/along z
             M = np.eye(4)
             if self.revolute[i]:
                 M[:2, :2] = [[np.cos(qi), -np.sin(qi)], [np.sin(qi), np.cos(qi)]]
             else:
                 M[2, 3] = qi
-            return self.origins[i] @ M
+            return origin @ M
         a, alpha, d, theta = self.geometry[i]
         if self.revolute[i]:
             theta = theta + qi

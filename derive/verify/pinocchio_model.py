@@ -38,10 +38,11 @@ def build(robot: Robot, params: dict[str, float] | None = None):
     for i in range(num.n):
         a, alpha, d, theta = num.geometry[i]
         Rz, Rx = _dh(a, alpha, d, theta)
-        if num.origins[i] is not None:
+        origin = num.origins[i]
+        if origin is not None:
             # ^{i-1}T_i = origin * [joint motion about z_i]
-            T = num.origins[i]
-            joint_placement, body_placement = placement * pin.SE3(T[:3, :3], T[:3, 3]), pin.SE3.Identity()
+            joint_placement = placement * pin.SE3(origin[:3, :3], origin[:3, 3])
+            body_placement = pin.SE3.Identity()
         elif num.standard:
             # ^{i-1}T_i = [joint motion about z_{i-1}] * Rz(theta) Tz(d) Tx(a) Rx(alpha)
             fixed = pin.SE3(Rz @ Rx, Rz @ np.array([a, 0.0, d]))

@@ -63,6 +63,17 @@ def _load(args):
     return load_urdf(args.source, base=args.base, tip=args.tip, lock=lock)
 
 
+# `eomgen analyze`'s problems: option, metavar, help
+ANALYZE_PROBLEMS = (
+    ("--qd", "QD", "joint rates: print the twist t = J qd"),
+    ("--twist", "T", "a twist (6 values, 3 for a planar arm): print the joint rates"),
+    ("--qdd", "QDD", "joint accelerations (with --qd): print the twist rate J qdd + Jdot qd"),
+    ("--twist-rate", "TD", "a twist rate (with --qd): print the joint accelerations"),
+    ("--tau", "TAU", "joint torques/forces (N m, N): print the wrench they hold statically"),
+    ("--wrench", "W", "a wrench [n; f] (6 values, 3 for a planar arm): print the joint torques"),
+)
+
+
 def _derivation_options(p: argparse.ArgumentParser) -> None:
     """The options of what is derived, shared by generate, check and show."""
     p.add_argument("--symbolic-inertia", action="store_true",
@@ -165,18 +176,8 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--deg", action="store_true",
                    help="revolute joint values, joint rates and angular velocities in degrees "
                         "(deg, deg/s, deg/s^2), in and out")
-    a.add_argument("--qd", nargs="+", type=float, metavar="QD",
-                   help="joint rates: print the twist t = J qd")
-    a.add_argument("--twist", nargs="+", type=float, metavar="T",
-                   help="a twist (6 values, 3 for a planar arm): print the joint rates")
-    a.add_argument("--qdd", nargs="+", type=float, metavar="QDD",
-                   help="joint accelerations (with --qd): print the twist rate J qdd + Jdot qd")
-    a.add_argument("--twist-rate", nargs="+", type=float, metavar="TD",
-                   help="a twist rate (with --qd): print the joint accelerations")
-    a.add_argument("--tau", nargs="+", type=float, metavar="TAU",
-                   help="joint torques/forces (N m, N): print the wrench they hold statically")
-    a.add_argument("--wrench", nargs="+", type=float, metavar="W",
-                   help="a wrench [n; f] (6 values, 3 for a planar arm): print the joint torques")
+    for option, metavar, text in ANALYZE_PROBLEMS:
+        a.add_argument(option, nargs="+", type=float, metavar=metavar, help=text)
     a.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="value of a table symbol (default: seeded random values in [0.5, 1.5])")
     _source_options(a)

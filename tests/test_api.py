@@ -83,3 +83,14 @@ def test_compile_model_refuses_an_unknown_backend_before_any_work(tmp_path):
     with pytest.raises(ValueError, match="unknown backend 'fortran'"):
         compile_model(derive_model(robot_from_dict(PENDULUM)), backend="fortran", outdir=tmp_path)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_readme_jacobian_example():
+    """README's first Jacobian: rows [omega; v] of the 0.5 m pendulum's tip, by hand
+    [0, 0, 1, -0.5 sin q, 0.5 cos q, 0], and the one-line swap to [v; omega]."""
+    pend = compile_model(derive_model(robot_from_dict(PENDULUM)), backend="numpy")
+    q = 0.3
+    by_hand = np.array([0, 0, 1, -0.5 * np.sin(q), 0.5 * np.cos(q), 0])
+    J = pend.jacobian([q])
+    assert J.shape == (6, 1) and np.allclose(J.ravel(), by_hand, rtol=0, atol=1e-15)
+    assert np.allclose(J[[3, 4, 5, 0, 1, 2]].ravel(), np.r_[by_hand[3:], by_hand[:3]])

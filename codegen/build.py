@@ -101,6 +101,10 @@ def native() -> bool:
     return sys.platform.startswith("linux") and os.environ.get("EOMGEN_NATIVE", "1") != "0"
 
 
+# Set to "1", this environment variable silences the one line a build prints on stderr.
+QUIET = "EOMGEN_QUIET"
+
+
 def compile_flags() -> tuple[str, ...]:
     """Optimisation flags of a build (without -fPIC -shared): what bench/ uses too."""
     return OPTIMISE + (NATIVE if native() else ())
@@ -534,8 +538,10 @@ def _build(folder: Path, manifest: dict, cache, notes: list[str]) -> tuple[Path,
         raise BuildError(f"backend 'c' needs the Python headers: {include} is missing "
                          "(e.g. apt install python3-dev)")
     # the first load compiles for seconds: say so, once per build, as `generate` does
-    print(f"eomgen: compiling the C backend of {name} (once; cached in {root})", file=sys.stderr,
-          flush=True)
+    # (EOMGEN_QUIET=1, which `eomgen ... -q` sets, silences it)
+    if os.environ.get(QUIET) != "1":
+        print(f"eomgen: compiling the C backend of {name} (once; cached in {root})",
+              file=sys.stderr, flush=True)
     built = _compile(cc, manifest, module, source, header, so_name)
     entry = root / key
     with tempfile.TemporaryDirectory(dir=root, prefix=".build-") as tmp:

@@ -508,8 +508,8 @@ def _check(args) -> int:
             tables.append((f"{robot.name} ({backend})", rows))
     progress("compared")
     if not args.no_pinocchio and not pinocchio_available():
-        print("eomgen: Pinocchio not used: it is not installed (pip install pin, or "
-              "pip install -e '.[test]'); the other references were checked", file=sys.stderr)
+        print("eomgen: Pinocchio not used: it is not installed (pip install pin); the other "
+              "references were checked", file=sys.stderr)
     if params:
         print("params: " + ", ".join(f"{k}={v:.6g}" for k, v in params.items()))
     print("\n\n".join(format_table(name, rows) for name, rows in tables))
@@ -676,13 +676,12 @@ def _report(args) -> int:
 
 
 def _list(args) -> int:
-    width = 100
+    import textwrap
     for name in zoo_names():
         robot = load_robot(name)
-        line = f"{name:<10} {robot.joints:<9} {robot.joint_types:<8} {robot.convention:<9} "
-        source = " ".join(robot.source.split())       # where the numbers come from
-        room = max(20, width - len(line))
-        print(line + (source if len(source) <= room else source[:room - 1] + "…"))
+        print(f"{name:<10} {robot.joints:<9} {robot.joint_types:<8} {robot.convention}")
+        source = " ".join(robot.source.split())       # where the numbers come from, in full
+        print(textwrap.fill(source, 96, initial_indent="    ", subsequent_indent="    "))
     return EXIT_OK
 
 
@@ -700,6 +699,9 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 def main(argv: list[str] | None = None) -> int:
     """The eomgen command line; returns the exit status (0, 1, 2 or 3)."""
     args = _parser().parse_args(argv)
+    if getattr(args, "quiet", False):       # -q: no progress, nor the build's line
+        import os
+        os.environ["EOMGEN_QUIET"] = "1"
     if not args.debug:
         import warnings
         warnings.showwarning = _one_line_warning

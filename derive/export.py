@@ -109,8 +109,8 @@ def module_spec(model: Model) -> ModuleSpec:
         fn("fk", ("q",), model.fk, (4, 4), f"Pose of {where}: 4x4 homogeneous transform."),
         fn("jacobian", ("q",), model.jacobian, (6, n),
            f"Geometric Jacobian of {point}, 6 x n, rows [omega; v] (angular first), {axes}. "
-           "The Robotics Toolbox's jacob0 and Pinocchio order the rows [v; omega]: "
-           "J[..., [3, 4, 5, 0, 1, 2], :]."),
+           "The Robotics Toolbox's jacob0 and Pinocchio order the rows [v; omega]: take "
+           "rows 3, 4, 5 then 0, 1, 2 (numpy: J[..., [3, 4, 5, 0, 1, 2], :])."),
         fn("jacobian_dot", ("q", "qd"), model.jacobian_dot, (6, n),
            f"Time derivative of `jacobian`, 6 x n, rows [omega; v], {axes}."),
         fn("M", ("q",), model.eom_M, (n, n),
@@ -172,8 +172,10 @@ def module_spec(model: Model) -> ModuleSpec:
         f"(sha256 {robot.digest}).",
         "Do not edit: regenerate with `eomgen generate` from that table.",
         "",
-        "Conventions: Jacobians and twists [omega; v] (angular first), world axes; SI units,",
-        "angles in radians; friction is the torque the drives add (tau includes it).",
+        "Conventions: Jacobians and twists [omega; v] (angular first), world axes (the",
+        "Robotics Toolbox and Pinocchio: [v; omega], rows 3-5 then 0-2); SI units, angles in",
+        "radians; friction is the torque the drives add (tau includes it; the toolbox's",
+        "friction() is its negative).",
     )
     paragraphs = []
     if model.param_symbols:

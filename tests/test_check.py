@@ -588,6 +588,7 @@ def test_check_says_when_pinocchio_is_not_used(tmp_path):
     assert r.returncode == 0 and "0 failed" in r.stdout, r.stderr
     assert "eomgen: Pinocchio not used: it is not installed (pip install pin" in r.stderr
     assert "Pinocchio" not in r.stdout                 # no row claims it
+    pytest.importorskip("pinocchio")
     r = subprocess.run([sys.executable, "-m", "derive", "check", "planar2r", "--states", "2", "-q",
                         "--backend", "numpy"], capture_output=True, text=True, cwd=REPO)
     assert "Pinocchio not used" not in r.stderr and "Pinocchio" in r.stdout

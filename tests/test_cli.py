@@ -24,7 +24,8 @@ def test_list(capsys):
     out = capsys.readouterr().out
     for name in ZOO:
         assert name in out
-    assert "puma560    6 joints  RRRRRR   standard  Robotics Toolbox for Python" in out
+    assert "puma560    6 joints  RRRRRR   standard\n    Robotics Toolbox for Python" in out
+    assert "roboticstoolbox/models/DH/Panda.py" in out.replace("\n    ", " ")   # in full
     assert max(len(line) for line in out.splitlines()) <= 100
 
 
@@ -382,3 +383,36 @@ def test_generate_check_and_show_derivatives(tmp_path):
     assert r.returncode == 0 and "dg_dq of planar2r" in r.stdout and "sin" in r.stdout
     r = run("show", "planar2r", "--derivatives", "-q")
     assert "linearize" in r.stdout and "LDL^T" in r.stdout
+
+
+def test_the_first_c_build_says_so_once_and_q_silences_it(tmp_path):
+    import os
+    env = {**os.environ, "EOMGEN_CACHE": str(tmp_path / "cache")}
+    env.pop("EOMGEN_QUIET", None)
+    args = [sys.executable, "-m", "derive", "check", "planar2r", "--states", "1", "--backend", "c"]
+    first = subprocess.run(args, capture_output=True, text=True, env=env, cwd=REPO)
+    again = subprocess.run(args, capture_output=True, text=True, env=env, cwd=REPO)
+    quiet = subprocess.run(args + ["-q"], capture_output=True, text=True, cwd=REPO,
+                           env={**env, "EOMGEN_CACHE": str(tmp_path / "other")})
+    assert first.returncode == again.returncode == quiet.returncode == 0, first.stderr
+    assert first.stderr.count("eomgen: compiling the C backend of planar2r (once; cached in") == 1
+    assert "compiling" not in again.stderr and "compiling" not in quiet.stderr
+
+
+def test_report_says_what_it_does_and_when_pinocchio_is_not_used(tmp_path):
+    """Progress on stderr while the page is made; the page says Pinocchio was not used
+    when it does not import (a shadowing package that fails to import stands in)."""
+    import os
+    pytest.importorskip("matplotlib")
+    fake = tmp_path / "site"
+    (fake / "pinocchio").mkdir(parents=True)
+    (fake / "pinocchio" / "__init__.py").write_text("raise ImportError('no pinocchio here')\n")
+    env = {**os.environ, "PYTHONPATH": f"{fake}{os.pathsep}{REPO}"}
+    out = tmp_path / "p.html"
+    r = subprocess.run([sys.executable, "-m", "derive", "report", "planar2r", "-o", str(out),
+                        "--states", "1"], capture_output=True, text=True, env=env, cwd=REPO)
+    assert r.returncode == 0, r.stderr
+    for stage in ("drawing the arm", "simplifying the symbolic terms",
+                  "checking against the independent references", "timing the generated functions"):
+        assert stage in r.stderr, stage
+    assert "Pinocchio not used: it is not installed (pip install pin)." in out.read_text()

@@ -97,7 +97,8 @@ window.addEventListener("load", () => {
 
 
 def _chromium(tmp_path, *args):
-    return subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+    return subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu",
+                           "--disable-dev-shm-usage", "--disable-quic",
                            "--no-first-run", "--disable-background-networking",
                            "--disable-component-update", "--disable-sync", "--enable-logging=stderr",
                            "--v=0", f"--user-data-dir={tmp_path / 'profile'}",

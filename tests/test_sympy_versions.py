@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 
 import codegen
-from tests.conftest import GENERATED, REPO, rel, states
+from tests.conftest import GENERATED, REPO, ZOO, rel, states
 from derive import load_robot
 
-OLDEST = "1.13.3"          # the oldest release of pyproject's range sympy>=1.13
-ROBOTS = ("planar3r", "stanford", "puma560")
+OLDEST = "1.13.3"          # the oldest release of pyproject's range sympy>=1.13.3
+ROBOTS = ZOO
 
 
 @pytest.mark.slow
@@ -47,3 +47,9 @@ def test_oldest_sympy_generates_the_same_functions(tmp_path):
                         ("forward_dynamics", (q, qd, qdd)), ("jacobian_dot", (q, qd)),
                         ("fk", (q,)), ("coriolis", (q, qd))):
             assert rel(getattr(old, f)(*args), getattr(new, f)(*args)) < 1e-12, (name, f)
+
+
+def test_the_range_starts_at_the_release_tested():
+    import tomllib
+    dependencies = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["dependencies"]
+    assert any(d.startswith(f"sympy>={OLDEST},") for d in dependencies), dependencies

@@ -90,6 +90,10 @@ def test_zoo_tables_equal_their_sources(name, model, dynamics):
     them) inertias, drives and friction."""
     theirs = getattr(rtb.models.DH, model)()
     zoo = load_robot(name)
+    assert len(theirs.links) == zoo.n
+    if dynamics:                       # the toolbox's named configurations, where it is the source
+        for key, q in zoo.configurations:
+            assert np.allclose(theirs.configs[key], q, rtol=0, atol=1e-12), (name, key)
     for i, (L, link) in enumerate(zip(theirs.links, zoo.links), start=1):
         offset = L.offset if link.revolute else L.theta
         pairs = {"a": (link.a, L.a), "alpha": (link.alpha, L.alpha), "mass": (link.mass, L.m),

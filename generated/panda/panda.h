@@ -5,8 +5,10 @@
  * (sha256 d49a71b1ee4f0b16aa3e87c5d34629495e61a6df4768caf4720f552ebcbfb7f1).
  * Do not edit: regenerate with `eomgen generate` from that table.
  * 
- * Conventions: Jacobians and twists [omega; v] (angular first), world axes; SI units,
- * angles in radians; friction is the torque the drives add (tau includes it).
+ * Conventions: Jacobians and twists [omega; v] (angular first), world axes (the
+ * Robotics Toolbox and Pinocchio: [v; omega], rows 3-5 then 0-2); SI units, angles in
+ * radians; friction is the torque the drives add (tau includes it; the toolbox's
+ * friction() is its negative).
  *
  * Data: Kinematics: Franka Emika, "Robot and interface specifications" (control
  * parameters); masses, centres of mass and inertia tensors (about the centre of mass) as
@@ -73,7 +75,7 @@ void panda_fk_batch(size_t count, const double *q, double *out);
 /*
  * Geometric Jacobian of the origin of frame {n}, 6 x n, rows [omega; v] (angular
  * first), base-frame axes. The Robotics Toolbox's jacob0 and Pinocchio order the rows
- * [v; omega]: J[..., [3, 4, 5, 0, 1, 2], :].
+ * [v; omega]: take rows 3, 4, 5 then 0, 1, 2 (numpy: J[..., [3, 4, 5, 0, 1, 2], :]).
  * q: 7 doubles (joint positions (rad or m))
  * out: 42 doubles, 6 x 7, row-major
  * Cost: 192 ops (82 add, 98 mul, 0 div, 12 function).

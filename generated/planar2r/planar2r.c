@@ -5,8 +5,10 @@
  * (sha256 08145b312eed87dc4edae7a8ca5ddeb36db409adc75b0efd271006f7b3b9704b).
  * Do not edit: regenerate with `eomgen generate` from that table.
  * 
- * Conventions: Jacobians and twists [omega; v] (angular first), world axes; SI units,
- * angles in radians; friction is the torque the drives add (tau includes it).
+ * Conventions: Jacobians and twists [omega; v] (angular first), world axes (the
+ * Robotics Toolbox and Pinocchio: [v; omega], rows 3-5 then 0-2); SI units, angles in
+ * radians; friction is the torque the drives add (tau includes it; the toolbox's
+ * friction() is its negative).
  */
 #include <float.h>
 #include <math.h>

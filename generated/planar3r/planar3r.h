@@ -5,8 +5,10 @@
  * (sha256 b0717b92e6b6c0fec106e58ca5880006a31967e67b735b9ae9da99d619e96f6c).
  * Do not edit: regenerate with `eomgen generate` from that table.
  * 
- * Conventions: Jacobians and twists [omega; v] (angular first), world axes; SI units,
- * angles in radians; friction is the torque the drives add (tau includes it).
+ * Conventions: Jacobians and twists [omega; v] (angular first), world axes (the
+ * Robotics Toolbox and Pinocchio: [v; omega], rows 3-5 then 0-2); SI units, angles in
+ * radians; friction is the torque the drives add (tau includes it; the toolbox's
+ * friction() is its negative).
  *
  * Data: Textbook example (the lecture's planar 3R manipulator): links are uniform thin
  * rods of length a = 1 m and mass 1 kg, centre of mass at mid-length, inertia m a^2/12
@@ -71,7 +73,7 @@ void planar3r_fk_batch(size_t count, const double *q, double *out);
 /*
  * Geometric Jacobian of the origin of frame {n}, 6 x n, rows [omega; v] (angular
  * first), base-frame axes. The Robotics Toolbox's jacob0 and Pinocchio order the rows
- * [v; omega]: J[..., [3, 4, 5, 0, 1, 2], :].
+ * [v; omega]: take rows 3, 4, 5 then 0, 1, 2 (numpy: J[..., [3, 4, 5, 0, 1, 2], :]).
  * q: 3 doubles (joint positions (rad or m))
  * out: 18 doubles, 6 x 3, row-major
  * Cost: 34 ops (18 add, 10 mul, 0 div, 6 function).

@@ -5,8 +5,10 @@
  * (sha256 aa46b89ae8fc88081640dc34e162c8b7878b9cedb301bc0c7433858ae617010c).
  * Do not edit: regenerate with `eomgen generate` from that table.
  * 
- * Conventions: Jacobians and twists [omega; v] (angular first), world axes; SI units,
- * angles in radians; friction is the torque the drives add (tau includes it).
+ * Conventions: Jacobians and twists [omega; v] (angular first), world axes (the
+ * Robotics Toolbox and Pinocchio: [v; omega], rows 3-5 then 0-2); SI units, angles in
+ * radians; friction is the torque the drives add (tau includes it; the toolbox's
+ * friction() is its negative).
  */
 #include <float.h>
 #include <math.h>

@@ -5,8 +5,10 @@
  * (sha256 aa46b89ae8fc88081640dc34e162c8b7878b9cedb301bc0c7433858ae617010c).
  * Do not edit: regenerate with `eomgen generate` from that table.
  * 
- * Conventions: Jacobians and twists [omega; v] (angular first), world axes; SI units,
- * angles in radians; friction is the torque the drives add (tau includes it).
+ * Conventions: Jacobians and twists [omega; v] (angular first), world axes (the
+ * Robotics Toolbox and Pinocchio: [v; omega], rows 3-5 then 0-2); SI units, angles in
+ * radians; friction is the torque the drives add (tau includes it; the toolbox's
+ * friction() is its negative).
  *
  * Data: Robotics Toolbox for Python, roboticstoolbox/models/DH/Puma560.py (P. Corke):
  * kinematic and dynamic parameters from P. Corke and B. Armstrong-Helouvry, "A search for
@@ -73,7 +75,7 @@ void puma560_fk_batch(size_t count, const double *q, double *out);
 /*
  * Geometric Jacobian of the origin of frame {n}, 6 x n, rows [omega; v] (angular
  * first), base-frame axes. The Robotics Toolbox's jacob0 and Pinocchio order the rows
- * [v; omega]: J[..., [3, 4, 5, 0, 1, 2], :].
+ * [v; omega]: take rows 3, 4, 5 then 0, 1, 2 (numpy: J[..., [3, 4, 5, 0, 1, 2], :]).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
  * Cost: 121 ops (46 add, 65 mul, 0 div, 10 function).

@@ -5,8 +5,10 @@
  * (sha256 6d0c9afa1f5226a97748937ff2370fe3e39ec981237f73fc82a6fe93871c9d52).
  * Do not edit: regenerate with `eomgen generate` from that table.
  * 
- * Conventions: Jacobians and twists [omega; v] (angular first), world axes; SI units,
- * angles in radians; friction is the torque the drives add (tau includes it).
+ * Conventions: Jacobians and twists [omega; v] (angular first), world axes (the
+ * Robotics Toolbox and Pinocchio: [v; omega], rows 3-5 then 0-2); SI units, angles in
+ * radians; friction is the torque the drives add (tau includes it; the toolbox's
+ * friction() is its negative).
  *
  * Data: Robotics Toolbox for Python, roboticstoolbox/models/DH/Stanford.py (P. Corke):
  * kinematics from Stanford AIM-177, figure 2.3; dynamics from R. Paul, "Robot
@@ -73,7 +75,7 @@ void stanford_fk_batch(size_t count, const double *q, double *out);
 /*
  * Geometric Jacobian of the origin of frame {n}, 6 x n, rows [omega; v] (angular
  * first), base-frame axes. The Robotics Toolbox's jacob0 and Pinocchio order the rows
- * [v; omega]: J[..., [3, 4, 5, 0, 1, 2], :].
+ * [v; omega]: take rows 3, 4, 5 then 0, 1, 2 (numpy: J[..., [3, 4, 5, 0, 1, 2], :]).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
  * Cost: 54 ops (17 add, 29 mul, 0 div, 8 function).

@@ -5,8 +5,10 @@
  * (sha256 38183665f6a5b23e79e4d0d6b6392048d8f90716c2ede8ae6730327131d15827).
  * Do not edit: regenerate with `eomgen generate` from that table.
  * 
- * Conventions: Jacobians and twists [omega; v] (angular first), world axes; SI units,
- * angles in radians; friction is the torque the drives add (tau includes it).
+ * Conventions: Jacobians and twists [omega; v] (angular first), world axes (the
+ * Robotics Toolbox and Pinocchio: [v; omega], rows 3-5 then 0-2); SI units, angles in
+ * radians; friction is the torque the drives add (tau includes it; the toolbox's
+ * friction() is its negative).
  */
 #include <float.h>
 #include <math.h>

@@ -60,11 +60,13 @@ def _line_distance(e1, o1, e2, o2) -> float:
 class DecoupledArm:
     """A 6-joint arm whose last three joint axes meet at a point (robot: a Robot)."""
 
-    def __init__(self, robot: Robot, params: dict[str, float] | None = None):
+    def __init__(self, robot: Robot, params: dict[str, float] | None = None,
+                 kin: Kinematics | None = None):
+        """`kin`: the robot's Kinematics with `params`, if already built (else built)."""
         if robot.n != 6:
             raise NotDecoupledError(f"{robot.file}: a decoupled arm has 6 joints, this one {robot.n}")
         self.robot = robot
-        self.kin = Kinematics(robot, params)
+        self.kin = kin or Kinematics(robot, params)
         wrist = [j for j in (3, 4, 5) if not self.kin.revolute[j]]
         if wrist:
             raise NotDecoupledError(f"{robot.file}: joint {wrist[0] + 1} is prismatic; the wrist "

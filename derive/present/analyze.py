@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import sympy as sp
 
 from .. import analysis
 from ..analysis.decoupled import DecoupledArm, NotDecoupledError
@@ -102,7 +101,7 @@ class Problems:
         self.plane = plane(self.kin, self.q)
         self.arm: DecoupledArm | None
         try:
-            self.arm = DecoupledArm(robot, params)
+            self.arm = DecoupledArm(robot, params, kin=self.kin)   # the same chain, once
         except NotDecoupledError as exc:
             self.arm, self.not_decoupled = None, str(exc)
         angle = "deg" if deg else "rad"

@@ -217,8 +217,8 @@ def noc_steps(model: Model) -> list[tuple[str, object]]:
     noc, n = model.noc, model.robot.n
     if noc is None:
         raise ValueError(f"noc_steps: derive the model with method 'noc', not {model.method!r}")
-    _, qd, qdd = symbols.joint_symbols(n)
-    v, a = sp.Matrix(qd), sp.Matrix(qdd)
+    _, _, qdd = symbols.joint_symbols(n)
+    a = sp.Matrix(qdd)
     delta = -model.friction
     return [
         ("1) twist-shaping matrix T (6n × n): the stacked twists t = T q̇", readable(model, noc.T)),

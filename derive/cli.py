@@ -84,6 +84,9 @@ def _derivation_options(p: argparse.ArgumentParser) -> None:
                         "newton-euler: the fewest operations); all agree")
     p.add_argument("--regressor", action="store_true",
                    help="also generate regressor and base_regressor (identification; see README)")
+    p.add_argument("--base-parameters", action="store_true",
+                   help="also generate inverse_dynamics_base, the torques as a function of the "
+                        "base parameters (implies --regressor; see README)")
     p.add_argument("--derivatives", action="store_true",
                    help="also generate inverse_dynamics_derivatives, forward_dynamics_derivatives, "
                         "Minv, gravity_derivatives and linearize (optimal control; see README)")
@@ -317,7 +320,8 @@ def _model(args, robot, progress=None):
     stage = (lambda name: progress(f"derived {name}")) if progress else None
     derivatives = args.derivatives or getattr(args, "term", None) in DERIVATIVE_TERMS
     return derive_model(robot, symbolic_inertia=args.symbolic_inertia, method=args.method,
-                        progress=stage, regressor=args.regressor, derivatives=derivatives)
+                        progress=stage, regressor=args.regressor, derivatives=derivatives,
+                        base_parameters=args.base_parameters)
 
 
 def _backends(named: list[str] | None) -> tuple[str, ...]:

@@ -163,6 +163,18 @@ def module_spec(model: Model) -> ModuleSpec:
                f"Base regressor Y_b, n x {b} (independent columns of Y): inverse_dynamics = "
                "Y_b base_parameters; columns in the order of base_parameter_names."),
         )
+        if reg.tau_base is not None:
+            base = Argument("base_params", reg.base_symbols,
+                            "base parameters, in the order of base_parameter_names")
+            functions += (FunctionSpec(
+                "inverse_dynamics_base",
+                f"Joint torques tau(q, qd, qdd, base_params), (n,), as a function of the b = {b} "
+                "base parameters (the table's are base_parameters; identified ones from "
+                "identify): Y_b base_params, by Newton-Euler on the regrouped parameters with "
+                "the dependent ones zero (Khalil and Kleinfinger's customized Newton-Euler), "
+                "motors and friction included.",
+                tuple(args[a] for a in ("q", "qd", "qdd")) + (base,) + tuple(args[a] for a in extra),
+                Output.from_matrix(reg.tau_base, (n,)), trig, program),)
     header = (
         f"Equations of motion of {robot.name}: {robot.joints} ({robot.joint_types}), "
         f"{robot.convention} DH.",
@@ -290,6 +302,7 @@ def manifest_meta(model: Model) -> dict:
             "param_names": list(model.param_names),
             "symbolic_inertia": len(model.param_symbols) > len(robot.params),
             "method": model.method, "regressor": model.regressor is not None,
+            "base_parameters": model.regressor is not None and model.regressor.tau_base is not None,
             "derivatives": model.derivatives}
 
 

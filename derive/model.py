@@ -106,7 +106,7 @@ METHODS = ("newton-euler", "lagrange", "noc")
 
 def derive_model(robot: Robot, method: str = "newton-euler", *, symbolic_inertia: bool = False,
                  regressor: bool = False, derivatives: bool = False, mass: str = "crba",
-                 progress=None) -> Model:
+                 base_parameters: bool = False, progress=None) -> Model:
     """Derive every quantity of `Model` for `robot`.
 
     method: how the generated M, nonlinear_effects and inverse_dynamics are written:
@@ -123,6 +123,9 @@ def derive_model(robot: Robot, method: str = "newton-euler", *, symbolic_inertia
     progress: called with a short stage name as each stage ends.
     regressor: also derive the inertial-parameter regressor and the base parameters
     (derive.dynamics.regressor), for a numeric table.
+    base_parameters: also (implies regressor) the joint torques as a function of the
+    base parameters (derive.dynamics.regressor.base_inverse_dynamics), for the generated
+    inverse_dynamics_base.
     derivatives: also derive d tau/d q, d tau/d qd of eom_tau and d g/d q
     (derive.dynamics.derivatives), for the generated *_derivatives, Minv and linearize.
     """
@@ -184,10 +187,13 @@ def derive_model(robot: Robot, method: str = "newton-euler", *, symbolic_inertia
         d = derive_derivatives(robot, program, el.dq, eom[2], el.dVdq)
         progress("derivatives of tau and g")
     reg = None
-    if regressor:
-        from .dynamics.regressor import regressor as derive_regressor
+    if regressor or base_parameters:
+        from .dynamics.regressor import base_inverse_dynamics, regressor as derive_regressor
         reg = derive_regressor(robot, program, w)
         progress("regressor and base parameters")
+        if base_parameters:
+            reg = base_inverse_dynamics(robot, program, wj, reg)
+            progress("torques on the base parameters")
     return Model(robot=table, chain=ch, program=program, fk=fk(ch), jacobian=J, jacobian_dot=Jdot, M=M,
                  Mdot=el.Mdot, dTdq=el.dTdq, dVdq=el.dVdq, C=el.C, friction=fr,
                  T=kinetic_energy(M, qd), V=el.V, rnea_tau=rnea_tau, rnea_nonlinear=rnea_nonlinear,

@@ -18,10 +18,18 @@ random states and stacked into W; a QR decomposition of W marks column k depende
 base regressor Y_b; the others are combinations W_d = W_b beta, so that
 Y pi = Y_b pi_b with pi_b = pi_independent + beta pi_dependent. b is the numerical rank
 of W.
+
+Torques on the base parameters (`base_inverse_dynamics`): since Y pi depends on pi only
+through pi_b, tau(q, qd, qdd, pi_b) is Newton-Euler on the parameters pi_independent = pi_b
+and pi_dependent = 0. Run on the regrouped parameters in the joint frames (Khalil and
+Kleinfinger's customized Newton-Euler, derive.dynamics.regroup), every term of a zero
+parameter drops out: 642 operations for the Puma 560 with its motors and friction, against
+1206 for Y_b alone and 662 for tau on the 60 parameters of --symbolic-inertia.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,7 +42,7 @@ from ..core.evaluate import Evaluator, state_values
 from ..core.program import Program
 from ..errors import TableError
 from ..tables.robot import Robot
-from . import newton_euler
+from . import newton_euler, regroup
 
 RANK_TOL = 1e-8          # |R_kk| / max |R_jj| below this: a dependent column
 STATES = 24              # random states stacked for the rank
@@ -51,6 +59,9 @@ class Regressor:
     base_index: tuple[int, ...]
     base_names: tuple[str, ...]
     base_values: tuple[float, ...]
+    # with base_inverse_dynamics: tau (n x 1) in the symbols of the base parameters
+    tau_base: sp.Matrix | None = None
+    base_symbols: tuple[sp.Symbol, ...] = ()
 
     @property
     def Yb(self) -> sp.Matrix:
@@ -176,3 +187,32 @@ def _base(robot, program, Y, names, values):
         base_names.append(" ".join(terms))
         base_values.append(float(values[k] + beta[row] @ values[dependent]))
     return index, tuple(base_names), tuple(base_values)
+
+
+def base_inverse_dynamics(robot: Robot, program: Program, wj, reg: Regressor,
+                          known_zero: bool = False) -> Regressor:
+    """`reg` with tau_base: the joint torques (n x 1) as a function of the base
+    parameters, symbols _pb1, ..., _pbb (reg.base_symbols, in the order of
+    reg.base_names), by Newton-Euler on the regrouped parameters in the joint frames of
+    `robot` (`wj`: their angular velocities, newton_euler.velocities of
+    regroup.joint_frame_robot(robot) in `program`), motors and friction from their
+    regressor columns. Equals reg.Yb @ pi_b for every pi_b."""
+    n = robot.n
+    _, _, qdd = symbols.joint_symbols(n)
+    base = tuple(sp.Symbol(f"_pb{k + 1}", real=True) for k in range(len(reg.base_index)))
+    by_column = {k: s for k, s, v in zip(reg.base_index, base, reg.base_values)
+                 if not (known_zero and v == 0.0)}
+    rigid = 10 * n
+    raw = [by_column.get(k, sp.S.Zero) for k in range(rigid)]
+    bodies = []
+    for i in range(n):
+        m, hx, hy, hz, xx, xy, xz, yy, yz, zz = raw[10 * i: 10 * i + 10]
+        bodies.append(inertia.Body(m, sp.Matrix([hx, hy, hz]),
+                                   sp.Matrix([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])))
+    jrobot = regroup.joint_frame_robot(robot)
+    jbodies = regroup.regroup(robot, tuple(bodies), program, prefix="b")
+    tau = newton_euler.rnea(jrobot, program, wj, qdd, "bp", jbodies)
+    for k, (_, _, column) in enumerate(_drive_columns(robot), rigid):
+        if k in by_column:
+            tau += by_column[k] * column
+    return dataclasses.replace(reg, tau_base=tau, base_symbols=base)

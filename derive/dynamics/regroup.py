@@ -96,10 +96,12 @@ def _rot_z(theta) -> sp.Matrix:
     return sp.Matrix([[ct, -st, 0], [st, ct, 0], [0, 0, 1]])
 
 
-def regroup(robot: Robot, bodies: tuple[Body, ...], program: Program) -> tuple[Body, ...]:
+def regroup(robot: Robot, bodies: tuple[Body, ...], program: Program,
+            prefix: str = "") -> tuple[Body, ...]:
     """The regrouped parameters of `robot`'s links (`bodies`: link frames, about o_j),
     each in its joint frame {J_j} (axes of `joint_frame_robot(robot)`), named in
-    `program` (`bind`).
+    `program` (`bind`; `prefix` after each name's kind, so that two regroupings of
+    different bodies can share a program: _mT{prefix}{j}, ...).
 
     Tip to base, as Khalil's recursive formulas: link j's body plus what link j+1 moved
     to it (both in frame {j}, named _mT{j}, ...), carried into {J_j}, is split into the
@@ -110,21 +112,21 @@ def regroup(robot: Robot, bodies: tuple[Body, ...], program: Program) -> tuple[B
     for j in reversed(range(robot.n)):
         link = robot.links[j]
         b = bodies[j] if received is None else _add(bodies[j], received)
-        b = Body(program.bind(f"_mT{j + 1}", b.m), b.h, b.I)
+        b = Body(program.bind(f"_mT{prefix}{j + 1}", b.m), b.h, b.I)
         if robot.convention == "standard":      # ^{J_j}T_j = Tx(a_j) Rx(alpha_j)
             b = carry(b, _rot_x(link.alpha), sp.Matrix([link.a, 0, 0]), program,
-                      f"J{j + 1}", products=False)
+                      f"J{prefix}{j + 1}", products=False)
         if link.revolute:
             yy = b.I[1, 1]
             kept = Body(sp.S.Zero, sp.Matrix([b.h[0], b.h[1], 0]),
                         sp.expand(b.I - sp.diag(yy, yy, 0)))
-            yy = program.bind(f"_IyyS{j + 1}", yy)
-            moved = Body(b.m, sp.Matrix([0, 0, program.bind(f"_mzS{j + 1}", b.h[2])]),
+            yy = program.bind(f"_IyyS{prefix}{j + 1}", yy)
+            moved = Body(b.m, sp.Matrix([0, 0, program.bind(f"_mzS{prefix}{j + 1}", b.h[2])]),
                          sp.diag(yy, yy, 0))
         else:
             kept = Body(b.m, b.h, sp.zeros(3, 3))
             moved = Body(sp.S.Zero, _ZERO3, b.I)
-        out[j] = bind(program, (kept,), "R", first=j + 1)[0]
+        out[j] = bind(program, (kept,), "R" + prefix, first=j + 1)[0]
         if j == 0:
             break                     # the base does not move: S_1 has no effect
         # ^{j-1}T_{J_j}: S_j is symmetric about z_{J_j} (revolute), so Rz(theta_j)
@@ -141,7 +143,7 @@ def regroup(robot: Robot, bodies: tuple[Body, ...], program: Program) -> tuple[B
                 p = p + R * sp.Matrix([0, 0, link.d])
         if not link.revolute and link.origin is None:
             R, p = R * _rot_z(link.theta), _ZERO3
-        received = carry(moved, R, p, program, f"S{j + 1}", products=False)
+        received = carry(moved, R, p, program, f"S{prefix}{j + 1}", products=False)
     return tuple(out[j] for j in range(robot.n))
 
 

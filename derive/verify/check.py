@@ -190,6 +190,7 @@ def compare(model: Model, gen: ModuleType, *, states: int = 10, seed: int = 0,
         if key not in worst or not err <= worst[key].error:
             worst[key] = Row(quantity, reference, err, tol)
 
+    rng_pb = np.random.default_rng(seed + 1)    # random base parameters (inverse_dynamics_base)
     scales, fd_gen, fd_ref = [], [], []     # per state; None where M is singular
     gen_singular, ref_singular, borderline = [], [], []
     for k in range(states):
@@ -248,6 +249,18 @@ def compare(model: Model, gen: ModuleType, *, states: int = 10, seed: int = 0,
                    @ np.array(gen.inertial_parameters), num.rnea(x, v, a), sc.tau)
             record("base_regressor", "RNEA (numpy): Y_b pi_b", gen.base_regressor(x, v, a, *extra)
                    @ np.array(gen.base_parameters), num.rnea(x, v, a), sc.tau)
+        if hasattr(gen, "inverse_dynamics_base"):
+            record("inverse_dynamics_base", "RNEA (numpy): tau(pi_b)",
+                   gen.inverse_dynamics_base(x, v, a, np.array(gen.base_parameters), *extra),
+                   num.rnea(x, v, a), sc.tau)
+            # any pi_b, not only the table's: against the base regressor (a link-frame
+            # Newton-Euler differentiated by each parameter)
+            b = len(gen.base_parameters)
+            pb = (np.array(gen.base_parameters) * rng_pb.uniform(0.5, 1.5, b)
+                  + rng_pb.uniform(-0.1, 0.1, b))     # zeros too become nonzero
+            record("inverse_dynamics_base", "base_regressor: Y_b pi_b, random pi_b",
+                   gen.inverse_dynamics_base(x, v, a, pb, *extra),
+                   gen.base_regressor(x, v, a, *extra) @ pb, sc.tau)
     if any(gen_singular) or any(ref_singular):
         disagree = sum(g != r and not b for g, r, b in zip(gen_singular, ref_singular, borderline))
         reference = f"{SINGULAR_REFERENCE} at {sum(ref_singular)} of {states} states"

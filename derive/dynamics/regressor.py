@@ -189,8 +189,7 @@ def _base(robot, program, Y, names, values):
     return index, tuple(base_names), tuple(base_values)
 
 
-def base_inverse_dynamics(robot: Robot, program: Program, wj, reg: Regressor,
-                          known_zero: bool = False) -> Regressor:
+def base_inverse_dynamics(robot: Robot, program: Program, wj, reg: Regressor) -> Regressor:
     """`reg` with tau_base: the joint torques (n x 1) as a function of the base
     parameters, symbols _pb1, ..., _pbb (reg.base_symbols, in the order of
     reg.base_names), by Newton-Euler on the regrouped parameters in the joint frames of
@@ -200,8 +199,7 @@ def base_inverse_dynamics(robot: Robot, program: Program, wj, reg: Regressor,
     n = robot.n
     _, _, qdd = symbols.joint_symbols(n)
     base = tuple(sp.Symbol(f"_pb{k + 1}", real=True) for k in range(len(reg.base_index)))
-    by_column = {k: s for k, s, v in zip(reg.base_index, base, reg.base_values)
-                 if not (known_zero and v == 0.0)}
+    by_column = dict(zip(reg.base_index, base))
     rigid = 10 * n
     raw = [by_column.get(k, sp.S.Zero) for k in range(rigid)]
     bodies = []

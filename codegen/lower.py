@@ -12,6 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import sympy as sp
+
+from .common_args import share_common_arguments
 from .ir import (Call, Factor, FunctionSpec, Let, ModuleSpec, Solve, SolveSpec, needed_locals,
                  value_shapes)
 
@@ -286,9 +288,39 @@ def lower(spec: FunctionSpec) -> LoweredFunction:
         body.append((sym, new))
     outputs = [rebuild(e) for e in entries]
     body.extend(rebuild.temps[emitted:])
+    first = len(rebuild.temps)
+    for _ in range(ROUNDS):
+        body, outputs, first = _common_arguments(body, outputs, first)
     local_defs = needed_locals(spec, [e for _, e in body] + outputs)
     ops = count_ops([e for _, e in local_defs] + [e for _, e in body] + outputs)
     return LoweredFunction(spec, local_defs, tuple(body), tuple(outputs), ops)
+
+
+# Rounds of the second pass: a product shared in one round can make two sums equal in the
+# next (c1 s2 named, then -c1 s2 - c2 s1 and t + c2 s1 share it).
+ROUNDS = 3
+
+
+def _common_arguments(body: list, outputs: list, first: int) -> tuple[list, list, int]:
+    """One round of the second pass (codegen.common_args), each new temporary placed just
+    before the first statement that uses it: (body, outputs, the next temporary's number);
+    the program as it was if that is not shorter."""
+    new, rewritten = share_common_arguments(body, outputs, first)
+    if not new:
+        return body, outputs, first
+    before: dict[int, list] = {}
+    for sym, e, k in new:
+        before.setdefault(min(k, len(body)), []).append((sym, e))
+    out = []
+    for k, (sym, _) in enumerate(body):
+        out += before.get(k, [])
+        out.append((sym, rewritten[k]))
+    out += before.get(len(body), [])
+    outputs2 = rewritten[len(body):]
+    if (count_ops([e for _, e in out] + outputs2).total
+            >= count_ops([e for _, e in body] + outputs).total):
+        return body, outputs, first
+    return out, outputs2, first + len(new)
 
 
 def lower_module(spec: ModuleSpec) -> dict[str, LoweredFunction]:

@@ -45,3 +45,61 @@ def test_shared_coefficients_are_grouped_and_values_kept():
         v = dict(zip((x, y, z, w), rng.normal(size=4)))
         got = float(f.entries[0].xreplace(v).doit())
         assert got == pytest.approx(float(expr.xreplace(v)), rel=1e-15)
+
+
+def _value(f, v):
+    """The lowered function evaluated in plain float arithmetic, statement by statement."""
+    env = {k: sp.Float(float(a), 30) for k, a in v.items()}
+    for s, e in f.locals + f.temporaries:
+        env[s] = sp.Float(float(sp.sympify(e).xreplace(env).doit()), 30)
+    return [float(sp.sympify(e).xreplace(env).doit()) for e in f.entries]
+
+
+def _lowered_many(exprs):
+    args = (Argument("v", (x, y, z, w), "inputs"),)
+    out = Output.from_matrix(sp.Matrix(exprs), (len(exprs),))
+    return lower(FunctionSpec("f", "", args, out, (), ()))
+
+
+def test_shared_arguments_of_sums_and_products():
+    """The second pass (codegen.common_args): sums sharing two terms and products sharing
+    two factors name them once; a sum of negated terms shares with the sum itself; the
+    values stay those of the expressions."""
+    cases = [
+        ([x * y + z + w, x * y + z - w], 1 + 1 + 1 + 1),        # x*y + z shared: 4, not 5
+        ([x * y * z, x * y * w], 3),                             # x*y shared
+        ([-x * y - z * w, x * y + z * w + x], 1 + 1 + 1 + 1 + 1),  # -(t) and t + x
+    ]
+    rng = np.random.default_rng(82)
+    for exprs, total in cases:
+        f = _lowered_many(exprs)
+        assert f.ops.total == total, (exprs, f.temporaries, f.entries)
+        for _ in range(3):
+            v = dict(zip((x, y, z, w), rng.normal(size=4)))
+            want = [float(e.xreplace(v)) for e in exprs]
+            assert _value(f, v) == pytest.approx(want, rel=1e-14)
+
+
+def test_second_pass_keeps_values_on_random_programs():
+    """Random sums of products over a few symbols, many sharing terms: every output is
+    its expression's value, and the pass never costs operations (against the first
+    pass alone, ROUNDS = 0)."""
+    import codegen.lower as lower_module
+    rng = np.random.default_rng(83)
+    atoms = [x, y, z, w, sp.sin(x), sp.cos(y)]
+    for _ in range(20):
+        exprs = []
+        for _ in range(6):
+            terms = [sp.Mul(*[atoms[k] for k in rng.choice(6, size=rng.integers(1, 4), replace=False)])
+                     * int(rng.choice([-2, -1, 1, 3])) for _ in range(rng.integers(2, 6))]
+            exprs.append(sp.Add(*terms))
+        f = _lowered_many(exprs)
+        v = dict(zip((x, y, z, w), rng.normal(size=4)))
+        want = [float(e.xreplace(v)) for e in exprs]
+        assert _value(f, v) == pytest.approx(want, rel=1e-12, abs=1e-12)
+        saved = lower_module.ROUNDS
+        try:
+            lower_module.ROUNDS = 0
+            assert f.ops.total <= _lowered_many(exprs).ops.total
+        finally:
+            lower_module.ROUNDS = saved

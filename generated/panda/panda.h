@@ -20,19 +20,19 @@
  *   function             adds   muls  divs funcs  total
  *   fk                     56     80     0    14    150
  *   jacobian               82     98     0    12    192
- *   jacobian_dot          210    318     0    12    540
- *   M                     231    286     0    12    529
- *   Mdot                  612    977     0    12   1601
- *   dTdq                 1030   1379     0    12   2421
- *   gravity               105    144     0    12    261
- *   coriolis             1184   1470     0    12   2666
+ *   jacobian_dot          210    250     0    12    472
+ *   M                     220    250     0    12    482
+ *   Mdot                  571    639     0    12   1222
+ *   dTdq                  944   1121     0    12   2077
+ *   gravity               102    137     0    12    251
+ *   coriolis             1098   1197     0    12   2307
  *   friction                0      0     0     0      0
- *   kinetic_energy        279    343     0    12    634
+ *   kinetic_energy        268    307     0    12    587
  *   potential_energy       32     40     0    12     84
- *   nonlinear_effects     425    434     0    12    871
- *   dynamics              656    720     0    12   1388
- *   inverse_dynamics      442    445     0    12    899
- *   forward_dynamics      796    881     7    24   1708
+ *   nonlinear_effects     399    379     0    12    790
+ *   dynamics              619    629     0    12   1260
+ *   inverse_dynamics      413    390     0    12    815
+ *   forward_dynamics      759    790     7    24   1580
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -93,7 +93,7 @@ void panda_jacobian_batch(size_t count, const double *q, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 42 doubles, 6 x 7, row-major
- * Cost: 540 ops (210 add, 318 mul, 0 div, 12 function).
+ * Cost: 472 ops (210 add, 250 mul, 0 div, 12 function).
  */
 void panda_jacobian_dot(const double *q, const double *qd, double *out);
 
@@ -108,7 +108,7 @@ void panda_jacobian_dot_batch(size_t count, const double *q, const double *qd, d
  * bodies).
  * q: 7 doubles (joint positions (rad or m))
  * out: 49 doubles, 7 x 7, row-major
- * Cost: 529 ops (231 add, 286 mul, 0 div, 12 function).
+ * Cost: 482 ops (220 add, 250 mul, 0 div, 12 function).
  */
 void panda_M(const double *q, double *out);
 
@@ -123,7 +123,7 @@ void panda_M_batch(size_t count, const double *q, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 49 doubles, 7 x 7, row-major
- * Cost: 1601 ops (612 add, 977 mul, 0 div, 12 function).
+ * Cost: 1222 ops (571 add, 639 mul, 0 div, 12 function).
  */
 void panda_Mdot(const double *q, const double *qd, double *out);
 
@@ -138,7 +138,7 @@ void panda_Mdot_batch(size_t count, const double *q, const double *qd, double *o
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 7 doubles, 7, row-major
- * Cost: 2421 ops (1030 add, 1379 mul, 0 div, 12 function).
+ * Cost: 2077 ops (944 add, 1121 mul, 0 div, 12 function).
  */
 void panda_dTdq(const double *q, const double *qd, double *out);
 
@@ -152,7 +152,7 @@ void panda_dTdq_batch(size_t count, const double *q, const double *qd, double *o
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
  * q: 7 doubles (joint positions (rad or m))
  * out: 7 doubles, 7, row-major
- * Cost: 261 ops (105 add, 144 mul, 0 div, 12 function).
+ * Cost: 251 ops (102 add, 137 mul, 0 div, 12 function).
  */
 void panda_gravity(const double *q, double *out);
 
@@ -168,7 +168,7 @@ void panda_gravity_batch(size_t count, const double *q, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 49 doubles, 7 x 7, row-major
- * Cost: 2666 ops (1184 add, 1470 mul, 0 div, 12 function).
+ * Cost: 2307 ops (1098 add, 1197 mul, 0 div, 12 function).
  */
 void panda_coriolis(const double *q, const double *qd, double *out);
 
@@ -199,7 +199,7 @@ void panda_friction_batch(size_t count, const double *qd, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 634 ops (279 add, 343 mul, 0 div, 12 function).
+ * Cost: 587 ops (268 add, 307 mul, 0 div, 12 function).
  */
 void panda_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -229,7 +229,7 @@ void panda_potential_energy_batch(size_t count, const double *q, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 7 doubles, 7, row-major
- * Cost: 871 ops (425 add, 434 mul, 0 div, 12 function).
+ * Cost: 790 ops (399 add, 379 mul, 0 div, 12 function).
  */
 void panda_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -247,7 +247,7 @@ void panda_nonlinear_effects_batch(size_t count, const double *q, const double *
  * qd: 7 doubles (joint velocities)
  * M_: 49 doubles, 7 x 7, row-major
  * h_: 7 doubles, 7, row-major
- * Cost: 1388 ops (656 add, 720 mul, 0 div, 12 function).
+ * Cost: 1260 ops (619 add, 629 mul, 0 div, 12 function).
  */
 void panda_dynamics(const double *q, const double *qd, double *M_, double *h_);
 
@@ -265,7 +265,7 @@ void panda_dynamics_batch(size_t count, const double *q, const double *qd, doubl
  * qd: 7 doubles (joint velocities)
  * qdd: 7 doubles (joint accelerations)
  * out: 7 doubles, 7, row-major
- * Cost: 899 ops (442 add, 445 mul, 0 div, 12 function).
+ * Cost: 815 ops (413 add, 390 mul, 0 div, 12 function).
  */
 void panda_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

@@ -136,21 +136,26 @@ void planar2r_fk(const double *q, double *out)
     const double c2 = cos(q2);
     const double t0_ = c1*c2;
     const double t1_ = -s1*s2;
-    const double t2_ = t0_ + t1_;
-    const double R2_00_ = t2_;
-    const double R2_01_ = -c1*s2 - c2*s1;
-    const double t3_ = c1*s2;
-    const double t4_ = c2*s1;
-    const double R2_10_ = t3_ + t4_;
-    const double R2_11_ = t2_;
-    const double p2_0_ = c1 + t0_ + t1_;
-    const double p2_1_ = s1 + t3_ + t4_;
-    out[0] = R2_00_;
+    const double t5_ = t0_ + t1_;
+    const double t2_ = t5_;
+    const double R2_00_ = t5_;
+    const double t7_ = c1*s2;
+    const double t8_ = c2*s1;
+    const double t9_ = t7_ + t8_;
+    const double R2_01_ = -t9_;
+    const double t3_ = t7_;
+    const double t4_ = t8_;
+    const double t6_ = t9_;
+    const double R2_10_ = t6_;
+    const double R2_11_ = t5_;
+    const double p2_0_ = c1 + t5_;
+    const double p2_1_ = s1 + t6_;
+    out[0] = t5_;
     out[1] = R2_01_;
     out[2] = 0;
     out[3] = p2_0_;
-    out[4] = R2_10_;
-    out[5] = R2_11_;
+    out[4] = t6_;
+    out[5] = t5_;
     out[6] = 0;
     out[7] = p2_1_;
     out[8] = 0;
@@ -185,21 +190,26 @@ void planar2r_fk_batch(size_t count, const double *q, double *out)
             const double c2 = eomgen_cos(q2);
             const double t0_ = c1*c2;
             const double t1_ = -s1*s2;
-            const double t2_ = t0_ + t1_;
-            const double R2_00_ = t2_;
-            const double R2_01_ = -c1*s2 - c2*s1;
-            const double t3_ = c1*s2;
-            const double t4_ = c2*s1;
-            const double R2_10_ = t3_ + t4_;
-            const double R2_11_ = t2_;
-            const double p2_0_ = c1 + t0_ + t1_;
-            const double p2_1_ = s1 + t3_ + t4_;
-            out_lanes[0][k] = R2_00_;
+            const double t5_ = t0_ + t1_;
+            const double t2_ = t5_;
+            const double R2_00_ = t5_;
+            const double t7_ = c1*s2;
+            const double t8_ = c2*s1;
+            const double t9_ = t7_ + t8_;
+            const double R2_01_ = -t9_;
+            const double t3_ = t7_;
+            const double t4_ = t8_;
+            const double t6_ = t9_;
+            const double R2_10_ = t6_;
+            const double R2_11_ = t5_;
+            const double p2_0_ = c1 + t5_;
+            const double p2_1_ = s1 + t6_;
+            out_lanes[0][k] = t5_;
             out_lanes[1][k] = R2_01_;
             out_lanes[2][k] = 0;
             out_lanes[3][k] = p2_0_;
-            out_lanes[4][k] = R2_10_;
-            out_lanes[5][k] = R2_11_;
+            out_lanes[4][k] = t6_;
+            out_lanes[5][k] = t5_;
             out_lanes[6][k] = 0;
             out_lanes[7][k] = p2_1_;
             out_lanes[8][k] = 0;
@@ -305,9 +315,13 @@ void planar2r_jacobian_dot(const double *q, const double *qd, double *out)
     const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
-    const double t0_ = c1*qd1;
-    const double p2_1_t_ = t0_ + c1*c2*qd1 + c1*c2*qd2 - qd1*s1*s2 - qd2*s1*s2;
-    const double p2_0_t_ = -qd1*s1 - c1*qd1*s2 - c1*qd2*s2 - c2*qd1*s1 - c2*qd2*s1;
+    const double t1_ = c1*qd1;
+    const double t0_ = t1_;
+    const double t2_ = c1*qd2;
+    const double t3_ = s1*s2;
+    const double p2_1_t_ = t0_ + c2*t1_ + c2*t2_ - qd1*t3_ - qd2*t3_;
+    const double t4_ = qd1*s1;
+    const double p2_0_t_ = -(t4_ + s2*t1_ + s2*t2_ + c2*t4_ + c2*qd2*s1);
     out[0] = 0;
     out[1] = 0;
     out[2] = 0;
@@ -317,7 +331,7 @@ void planar2r_jacobian_dot(const double *q, const double *qd, double *out)
     out[6] = -p2_1_t_;
     out[7] = -p2_1_t_ + t0_;
     out[8] = p2_0_t_;
-    out[9] = p2_0_t_ + qd1*s1;
+    out[9] = p2_0_t_ + t4_;
     out[10] = 0;
     out[11] = 0;
 }
@@ -345,9 +359,13 @@ void planar2r_jacobian_dot_batch(size_t count, const double *q, const double *qd
             const double c1 = eomgen_cos(q1);
             const double s2 = eomgen_sin(q2);
             const double c2 = eomgen_cos(q2);
-            const double t0_ = c1*qd1;
-            const double p2_1_t_ = t0_ + c1*c2*qd1 + c1*c2*qd2 - qd1*s1*s2 - qd2*s1*s2;
-            const double p2_0_t_ = -qd1*s1 - c1*qd1*s2 - c1*qd2*s2 - c2*qd1*s1 - c2*qd2*s1;
+            const double t1_ = c1*qd1;
+            const double t0_ = t1_;
+            const double t2_ = c1*qd2;
+            const double t3_ = s1*s2;
+            const double p2_1_t_ = t0_ + c2*t1_ + c2*t2_ - qd1*t3_ - qd2*t3_;
+            const double t4_ = qd1*s1;
+            const double p2_0_t_ = -(t4_ + s2*t1_ + s2*t2_ + c2*t4_ + c2*qd2*s1);
             out_lanes[0][k] = 0;
             out_lanes[1][k] = 0;
             out_lanes[2][k] = 0;
@@ -357,7 +375,7 @@ void planar2r_jacobian_dot_batch(size_t count, const double *q, const double *qd
             out_lanes[6][k] = -p2_1_t_;
             out_lanes[7][k] = -p2_1_t_ + t0_;
             out_lanes[8][k] = p2_0_t_;
-            out_lanes[9][k] = p2_0_t_ + qd1*s1;
+            out_lanes[9][k] = p2_0_t_ + t4_;
             out_lanes[10][k] = 0;
             out_lanes[11][k] = 0;
             far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0) ? 0.0 : 1.0;
@@ -426,8 +444,9 @@ void planar2r_Mdot(const double *q, const double *qd, double *out)
     const double q2 = q[1];
     const double qd2 = qd[1];
     const double s2 = sin(q2);
-    const double Ic1_22_t_ = -1.0*qd2*s2;
-    const double Sn2_1_2_t_ = -0.5*qd2*s2;
+    const double t0_ = qd2*s2;
+    const double Ic1_22_t_ = -1.0*t0_;
+    const double Sn2_1_2_t_ = -0.5*t0_;
     out[0] = Ic1_22_t_;
     out[1] = Sn2_1_2_t_;
     out[2] = Sn2_1_2_t_;
@@ -452,8 +471,9 @@ void planar2r_Mdot_batch(size_t count, const double *q, const double *qd, double
             const double q2 = q_lanes[1][k];
             const double qd2 = qd_lanes[1][k];
             const double s2 = eomgen_sin(q2);
-            const double Ic1_22_t_ = -1.0*qd2*s2;
-            const double Sn2_1_2_t_ = -0.5*qd2*s2;
+            const double t0_ = qd2*s2;
+            const double Ic1_22_t_ = -1.0*t0_;
+            const double Sn2_1_2_t_ = -0.5*t0_;
             out_lanes[0][k] = Ic1_22_t_;
             out_lanes[1][k] = Sn2_1_2_t_;
             out_lanes[2][k] = Sn2_1_2_t_;
@@ -478,8 +498,9 @@ void planar2r_dTdq(const double *q, const double *qd, double *out)
     const double qd1 = qd[0];
     const double qd2 = qd[1];
     const double s2 = sin(q2);
+    const double t0_ = qd2*s2;
     out[0] = 0;
-    out[1] = (1.0/2.0)*qd1*(-0.5*qd2*s2 - 1.0*qd1*s2) - 0.25*qd1*qd2*s2;
+    out[1] = (1.0/2.0)*qd1*(-(0.5*t0_ + 1.0*qd1*s2)) - 0.25*qd1*t0_;
 }
 
 void planar2r_dTdq_batch(size_t count, const double *q, const double *qd, double *out)
@@ -501,8 +522,9 @@ void planar2r_dTdq_batch(size_t count, const double *q, const double *qd, double
             const double qd1 = qd_lanes[0][k];
             const double qd2 = qd_lanes[1][k];
             const double s2 = eomgen_sin(q2);
+            const double t0_ = qd2*s2;
             out_lanes[0][k] = 0;
-            out_lanes[1][k] = (1.0/2.0)*qd1*(-0.5*qd2*s2 - 1.0*qd1*s2) - 0.25*qd1*qd2*s2;
+            out_lanes[1][k] = (1.0/2.0)*qd1*(-(0.5*t0_ + 1.0*qd1*s2)) - 0.25*qd1*t0_;
             far_lanes[k] = (fabs(q2) <= 1024.0) ? 0.0 : 1.0;
         }
         for (k = 0; k < m; ++k) {
@@ -526,13 +548,14 @@ void planar2r_gravity(const double *q, double *out)
     const double c2 = cos(q2);
     const double t0_ = c1*c2;
     const double t1_ = -s1*s2;
-    const double p2_1_q1_ = c1 + t0_ + t1_;
-    const double t2_ = t0_ + t1_;
+    const double t3_ = t0_ + t1_;
+    const double p2_1_q1_ = c1 + t3_;
+    const double t2_ = t3_;
     const double R2_10_q1_ = t2_;
     const double p2_1_q2_ = t2_;
     const double R2_10_q2_ = t2_;
-    out[0] = 4.905*(c1 - R2_10_q1_) + 9.81*p2_1_q1_;
-    out[1] = 9.81*p2_1_q2_ - 4.905*R2_10_q2_;
+    out[0] = 4.905*(c1 - t2_) + 9.81*p2_1_q1_;
+    out[1] = 9.81*t2_ - 4.905*t2_;
 }
 
 void planar2r_gravity_batch(size_t count, const double *q, double *out)
@@ -557,13 +580,14 @@ void planar2r_gravity_batch(size_t count, const double *q, double *out)
             const double c2 = eomgen_cos(q2);
             const double t0_ = c1*c2;
             const double t1_ = -s1*s2;
-            const double p2_1_q1_ = c1 + t0_ + t1_;
-            const double t2_ = t0_ + t1_;
+            const double t3_ = t0_ + t1_;
+            const double p2_1_q1_ = c1 + t3_;
+            const double t2_ = t3_;
             const double R2_10_q1_ = t2_;
             const double p2_1_q2_ = t2_;
             const double R2_10_q2_ = t2_;
-            out_lanes[0][k] = 4.905*(c1 - R2_10_q1_) + 9.81*p2_1_q1_;
-            out_lanes[1][k] = 9.81*p2_1_q2_ - 4.905*R2_10_q2_;
+            out_lanes[0][k] = 4.905*(c1 - t2_) + 9.81*p2_1_q1_;
+            out_lanes[1][k] = 9.81*t2_ - 4.905*t2_;
             far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0) ? 0.0 : 1.0;
         }
         for (k = 0; k < m; ++k) {
@@ -585,9 +609,10 @@ void planar2r_coriolis(const double *q, const double *qd, double *out)
     const double qd2 = qd[1];
     const double s2 = sin(q2);
     const double t0_ = -0.5*qd2*s2;
+    const double t1_ = qd1*s2;
     out[0] = t0_;
-    out[1] = -0.5*qd1*s2 + t0_;
-    out[2] = 0.5*qd1*s2;
+    out[1] = -0.5*t1_ + t0_;
+    out[2] = 0.5*t1_;
     out[3] = 0;
 }
 
@@ -611,9 +636,10 @@ void planar2r_coriolis_batch(size_t count, const double *q, const double *qd, do
             const double qd2 = qd_lanes[1][k];
             const double s2 = eomgen_sin(q2);
             const double t0_ = -0.5*qd2*s2;
+            const double t1_ = qd1*s2;
             out_lanes[0][k] = t0_;
-            out_lanes[1][k] = -0.5*qd1*s2 + t0_;
-            out_lanes[2][k] = 0.5*qd1*s2;
+            out_lanes[1][k] = -0.5*t1_ + t0_;
+            out_lanes[2][k] = 0.5*t1_;
             out_lanes[3][k] = 0;
             far_lanes[k] = (fabs(q2) <= 1024.0) ? 0.0 : 1.0;
         }
@@ -670,8 +696,9 @@ void planar2r_potential_energy(const double *q, double *out)
     const double c2 = cos(q2);
     const double t0_ = c1*s2;
     const double t1_ = c2*s1;
-    const double R2_10_ = t0_ + t1_;
-    const double p2_1_ = s1 + t0_ + t1_;
+    const double t2_ = t0_ + t1_;
+    const double R2_10_ = t2_;
+    const double p2_1_ = s1 + t2_;
     out[0] = 4.905*(s1 - R2_10_) + 9.81*p2_1_;
 }
 
@@ -697,8 +724,9 @@ void planar2r_potential_energy_batch(size_t count, const double *q, double *out)
             const double c2 = eomgen_cos(q2);
             const double t0_ = c1*s2;
             const double t1_ = c2*s1;
-            const double R2_10_ = t0_ + t1_;
-            const double p2_1_ = s1 + t0_ + t1_;
+            const double t2_ = t0_ + t1_;
+            const double R2_10_ = t2_;
+            const double p2_1_ = s1 + t2_;
             out_lanes[0][k] = 4.905*(s1 - R2_10_) + 9.81*p2_1_;
             far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0) ? 0.0 : 1.0;
         }

@@ -16,17 +16,17 @@
  * 
  * Operations after common-subexpression elimination:
  *   function             adds   muls  divs funcs  total
- *   fk                      9      6     0     4     19
+ *   fk                      6      4     0     4     14
  *   jacobian                7      4     0     4     15
- *   jacobian_dot           12     19     0     4     35
+ *   jacobian_dot           12     13     0     4     29
  *   M                       2      2     0     1      5
- *   Mdot                    0      4     0     1      5
- *   dTdq                    3      9     0     1     13
- *   gravity                 7      6     0     4     17
- *   coriolis                1      6     0     1      8
+ *   Mdot                    0      3     0     1      4
+ *   dTdq                    3      8     0     1     12
+ *   gravity                 6      6     0     4     16
+ *   coriolis                1      5     0     1      7
  *   friction                0      0     0     0      0
  *   kinetic_energy          5      9     0     1     15
- *   potential_energy        5      4     0     4     13
+ *   potential_energy        4      4     0     4     12
  *   nonlinear_effects      10     15     0     4     29
  *   dynamics               12     17     0     4     33
  *   inverse_dynamics       16     18     0     4     38
@@ -60,7 +60,7 @@ extern "C" {
  * Pose of the last frame {n} in the base frame {0}: 4x4 homogeneous transform.
  * q: 2 doubles (joint positions (rad or m))
  * out: 16 doubles, 4 x 4, row-major
- * Cost: 19 ops (9 add, 6 mul, 0 div, 4 function).
+ * Cost: 14 ops (6 add, 4 mul, 0 div, 4 function).
  */
 void planar2r_fk(const double *q, double *out);
 
@@ -91,7 +91,7 @@ void planar2r_jacobian_batch(size_t count, const double *q, double *out);
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 12 doubles, 6 x 2, row-major
- * Cost: 35 ops (12 add, 19 mul, 0 div, 4 function).
+ * Cost: 29 ops (12 add, 13 mul, 0 div, 4 function).
  */
 void planar2r_jacobian_dot(const double *q, const double *qd, double *out);
 
@@ -121,7 +121,7 @@ void planar2r_M_batch(size_t count, const double *q, double *out);
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 4 doubles, 2 x 2, row-major
- * Cost: 5 ops (0 add, 4 mul, 0 div, 1 function).
+ * Cost: 4 ops (0 add, 3 mul, 0 div, 1 function).
  */
 void planar2r_Mdot(const double *q, const double *qd, double *out);
 
@@ -136,7 +136,7 @@ void planar2r_Mdot_batch(size_t count, const double *q, const double *qd, double
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 2 doubles, 2, row-major
- * Cost: 13 ops (3 add, 9 mul, 0 div, 1 function).
+ * Cost: 12 ops (3 add, 8 mul, 0 div, 1 function).
  */
 void planar2r_dTdq(const double *q, const double *qd, double *out);
 
@@ -150,7 +150,7 @@ void planar2r_dTdq_batch(size_t count, const double *q, const double *qd, double
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
  * q: 2 doubles (joint positions (rad or m))
  * out: 2 doubles, 2, row-major
- * Cost: 17 ops (7 add, 6 mul, 0 div, 4 function).
+ * Cost: 16 ops (6 add, 6 mul, 0 div, 4 function).
  */
 void planar2r_gravity(const double *q, double *out);
 
@@ -166,7 +166,7 @@ void planar2r_gravity_batch(size_t count, const double *q, double *out);
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 4 doubles, 2 x 2, row-major
- * Cost: 8 ops (1 add, 6 mul, 0 div, 1 function).
+ * Cost: 7 ops (1 add, 5 mul, 0 div, 1 function).
  */
 void planar2r_coriolis(const double *q, const double *qd, double *out);
 
@@ -211,7 +211,7 @@ void planar2r_kinetic_energy_batch(size_t count, const double *q, const double *
  * Potential energy V, scalar (J), zero with every centre of mass at the base origin.
  * q: 2 doubles (joint positions (rad or m))
  * out: 1 doubles, scalar, row-major
- * Cost: 13 ops (5 add, 4 mul, 0 div, 4 function).
+ * Cost: 12 ops (4 add, 4 mul, 0 div, 4 function).
  */
 void planar2r_potential_energy(const double *q, double *out);
 

@@ -21,17 +21,17 @@ about axes through it normal to the rod. Gravity acts along -y0. Units SI.
 
 Operations after common-subexpression elimination:
   function             adds   muls  divs funcs  total
-  fk                      9      6     0     4     19
+  fk                      6      4     0     4     14
   jacobian                7      4     0     4     15
-  jacobian_dot           12     19     0     4     35
+  jacobian_dot           12     13     0     4     29
   M                       2      2     0     1      5
-  Mdot                    0      4     0     1      5
-  dTdq                    3      9     0     1     13
-  gravity                 7      6     0     4     17
-  coriolis                1      6     0     1      8
+  Mdot                    0      3     0     1      4
+  dTdq                    3      8     0     1     12
+  gravity                 6      6     0     4     16
+  coriolis                1      5     0     1      7
   friction                0      0     0     0      0
   kinetic_energy          5      9     0     1     15
-  potential_energy        5      4     0     4     13
+  potential_energy        4      4     0     4     12
   nonlinear_effects      10     15     0     4     29
   dynamics               12     17     0     4     33
   inverse_dynamics       16     18     0     4     38
@@ -194,7 +194,7 @@ def fk(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     q: array (..., 2): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 19 ops (9 add, 6 mul, 0 div, 4 function).
+    Cost: 14 ops (6 add, 4 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'fk', 'q')
     _threads(threads)
@@ -212,21 +212,26 @@ def fk(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     c2 = numpy.cos(q2)
     _t0 = c1*c2
     _t1 = -s1*s2
-    _t2 = _t0 + _t1
-    _R2_00 = _t2
-    _R2_01 = -c1*s2 - c2*s1
-    _t3 = c1*s2
-    _t4 = c2*s1
-    _R2_10 = _t3 + _t4
-    _R2_11 = _t2
-    _p2_0 = c1 + _t0 + _t1
-    _p2_1 = s1 + _t3 + _t4
+    _t5 = _t0 + _t1
+    _t2 = _t5
+    _R2_00 = _t5
+    _t7 = c1*s2
+    _t8 = c2*s1
+    _t9 = _t7 + _t8
+    _R2_01 = -_t9
+    _t3 = _t7
+    _t4 = _t8
+    _t6 = _t9
+    _R2_10 = _t6
+    _R2_11 = _t5
+    _p2_0 = c1 + _t5
+    _p2_1 = s1 + _t6
     out = numpy.zeros(shape + (4, 4))
-    out[..., 0, 0] = _R2_00
+    out[..., 0, 0] = _t5
     out[..., 0, 1] = _R2_01
     out[..., 0, 3] = _p2_0
-    out[..., 1, 0] = _R2_10
-    out[..., 1, 1] = _R2_11
+    out[..., 1, 0] = _t6
+    out[..., 1, 1] = _t5
     out[..., 1, 3] = _p2_1
     out[..., 2, 2] = 1
     out[..., 3, 3] = 1
@@ -242,16 +247,21 @@ def _fk_1(q1, q2):
     c2 = math.cos(q2)
     _t0 = c1*c2
     _t1 = -s1*s2
-    _t2 = _t0 + _t1
-    _R2_00 = _t2
-    _R2_01 = -c1*s2 - c2*s1
-    _t3 = c1*s2
-    _t4 = c2*s1
-    _R2_10 = _t3 + _t4
-    _R2_11 = _t2
-    _p2_0 = c1 + _t0 + _t1
-    _p2_1 = s1 + _t3 + _t4
-    return numpy.array([_R2_00, _R2_01, 0.0, _p2_0, _R2_10, _R2_11, 0.0, _p2_1, 0.0, 0.0, 1, 0.0, 0.0, 0.0, 0.0, 1], dtype=float).reshape((4, 4))
+    _t5 = _t0 + _t1
+    _t2 = _t5
+    _R2_00 = _t5
+    _t7 = c1*s2
+    _t8 = c2*s1
+    _t9 = _t7 + _t8
+    _R2_01 = -_t9
+    _t3 = _t7
+    _t4 = _t8
+    _t6 = _t9
+    _R2_10 = _t6
+    _R2_11 = _t5
+    _p2_0 = c1 + _t5
+    _p2_1 = s1 + _t6
+    return numpy.array([_t5, _R2_01, 0.0, _p2_0, _t6, _t5, 0.0, _p2_1, 0.0, 0.0, 1, 0.0, 0.0, 0.0, 0.0, 1], dtype=float).reshape((4, 4))
 
 
 def jacobian(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
@@ -312,7 +322,7 @@ def jacobian_dot(q: ArrayLike, qd: ArrayLike, *,
     qd: array (..., 2): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 35 ops (12 add, 19 mul, 0 div, 4 function).
+    Cost: 29 ops (12 add, 13 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'jacobian_dot', 'q')
     qd = _argument(qd, 2, 'jacobian_dot', 'qd')
@@ -331,14 +341,18 @@ def jacobian_dot(q: ArrayLike, qd: ArrayLike, *,
     c1 = numpy.cos(q1)
     s2 = numpy.sin(q2)
     c2 = numpy.cos(q2)
-    _t0 = c1*qd1
-    _p2_1_t = _t0 + c1*c2*qd1 + c1*c2*qd2 - qd1*s1*s2 - qd2*s1*s2
-    _p2_0_t = -qd1*s1 - c1*qd1*s2 - c1*qd2*s2 - c2*qd1*s1 - c2*qd2*s1
+    _t1 = c1*qd1
+    _t0 = _t1
+    _t2 = c1*qd2
+    _t3 = s1*s2
+    _p2_1_t = _t0 + c2*_t1 + c2*_t2 - qd1*_t3 - qd2*_t3
+    _t4 = qd1*s1
+    _p2_0_t = -(_t4 + s2*_t1 + s2*_t2 + c2*_t4 + c2*qd2*s1)
     out = numpy.zeros(shape + (6, 2))
     out[..., 3, 0] = -_p2_1_t
     out[..., 3, 1] = -_p2_1_t + _t0
     out[..., 4, 0] = _p2_0_t
-    out[..., 4, 1] = _p2_0_t + qd1*s1
+    out[..., 4, 1] = _p2_0_t + _t4
     return out
 
 
@@ -349,10 +363,14 @@ def _jacobian_dot_1(q1, q2, qd1, qd2):
     c1 = math.cos(q1)
     s2 = math.sin(q2)
     c2 = math.cos(q2)
-    _t0 = c1*qd1
-    _p2_1_t = _t0 + c1*c2*qd1 + c1*c2*qd2 - qd1*s1*s2 - qd2*s1*s2
-    _p2_0_t = -qd1*s1 - c1*qd1*s2 - c1*qd2*s2 - c2*qd1*s1 - c2*qd2*s1
-    return numpy.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -_p2_1_t, -_p2_1_t + _t0, _p2_0_t, _p2_0_t + qd1*s1, 0.0, 0.0], dtype=float).reshape((6, 2))
+    _t1 = c1*qd1
+    _t0 = _t1
+    _t2 = c1*qd2
+    _t3 = s1*s2
+    _p2_1_t = _t0 + c2*_t1 + c2*_t2 - qd1*_t3 - qd2*_t3
+    _t4 = qd1*s1
+    _p2_0_t = -(_t4 + s2*_t1 + s2*_t2 + c2*_t4 + c2*qd2*s1)
+    return numpy.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -_p2_1_t, -_p2_1_t + _t0, _p2_0_t, _p2_0_t + _t4, 0.0, 0.0], dtype=float).reshape((6, 2))
 
 
 def M(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
@@ -403,7 +421,7 @@ def Mdot(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.nd
     qd: array (..., 2): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 5 ops (0 add, 4 mul, 0 div, 1 function).
+    Cost: 4 ops (0 add, 3 mul, 0 div, 1 function).
     """
     q = _argument(q, 2, 'Mdot', 'q')
     qd = _argument(qd, 2, 'Mdot', 'qd')
@@ -419,8 +437,9 @@ def Mdot(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.nd
     qd1 = qd[..., 0]
     qd2 = qd[..., 1]
     s2 = numpy.sin(q2)
-    _Ic1_22_t = -1.0*qd2*s2
-    _Sn2_1_2_t = -0.5*qd2*s2
+    _t0 = qd2*s2
+    _Ic1_22_t = -1.0*_t0
+    _Sn2_1_2_t = -0.5*_t0
     out = numpy.zeros(shape + (2, 2))
     out[..., 0, 0] = _Ic1_22_t
     out[..., 0, 1] = _Sn2_1_2_t
@@ -432,8 +451,9 @@ def _Mdot_1(q1, q2, qd1, qd2):
     """`Mdot` at one state, as Python floats.
     """
     s2 = math.sin(q2)
-    _Ic1_22_t = -1.0*qd2*s2
-    _Sn2_1_2_t = -0.5*qd2*s2
+    _t0 = qd2*s2
+    _Ic1_22_t = -1.0*_t0
+    _Sn2_1_2_t = -0.5*_t0
     return numpy.array([_Ic1_22_t, _Sn2_1_2_t, _Sn2_1_2_t, 0.0], dtype=float).reshape((2, 2))
 
 
@@ -445,7 +465,7 @@ def dTdq(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.nd
     qd: array (..., 2): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 13 ops (3 add, 9 mul, 0 div, 1 function).
+    Cost: 12 ops (3 add, 8 mul, 0 div, 1 function).
     """
     q = _argument(q, 2, 'dTdq', 'q')
     qd = _argument(qd, 2, 'dTdq', 'qd')
@@ -461,8 +481,9 @@ def dTdq(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.nd
     qd1 = qd[..., 0]
     qd2 = qd[..., 1]
     s2 = numpy.sin(q2)
+    _t0 = qd2*s2
     out = numpy.zeros(shape + (2,))
-    out[..., 1] = (1/2)*qd1*(-0.5*qd2*s2 - 1.0*qd1*s2) - 0.25*qd1*qd2*s2
+    out[..., 1] = (1/2)*qd1*(-(0.5*_t0 + 1.0*qd1*s2)) - 0.25*qd1*_t0
     return out
 
 
@@ -470,7 +491,8 @@ def _dTdq_1(q1, q2, qd1, qd2):
     """`dTdq` at one state, as Python floats.
     """
     s2 = math.sin(q2)
-    return numpy.array([0.0, (1/2)*qd1*(-0.5*qd2*s2 - 1.0*qd1*s2) - 0.25*qd1*qd2*s2], dtype=float)
+    _t0 = qd2*s2
+    return numpy.array([0.0, (1/2)*qd1*(-(0.5*_t0 + 1.0*qd1*s2)) - 0.25*qd1*_t0], dtype=float)
 
 
 def gravity(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
@@ -480,7 +502,7 @@ def gravity(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     q: array (..., 2): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 17 ops (7 add, 6 mul, 0 div, 4 function).
+    Cost: 16 ops (6 add, 6 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'gravity', 'q')
     _threads(threads)
@@ -498,14 +520,15 @@ def gravity(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     c2 = numpy.cos(q2)
     _t0 = c1*c2
     _t1 = -s1*s2
-    _p2_1_q1 = c1 + _t0 + _t1
-    _t2 = _t0 + _t1
+    _t3 = _t0 + _t1
+    _p2_1_q1 = c1 + _t3
+    _t2 = _t3
     _R2_10_q1 = _t2
     _p2_1_q2 = _t2
     _R2_10_q2 = _t2
     out = numpy.zeros(shape + (2,))
-    out[..., 0] = 4.905*(c1 - _R2_10_q1) + 9.81*_p2_1_q1
-    out[..., 1] = 9.81*_p2_1_q2 - 4.905*_R2_10_q2
+    out[..., 0] = 4.905*(c1 - _t2) + 9.81*_p2_1_q1
+    out[..., 1] = 9.81*_t2 - 4.905*_t2
     return out
 
 
@@ -518,12 +541,13 @@ def _gravity_1(q1, q2):
     c2 = math.cos(q2)
     _t0 = c1*c2
     _t1 = -s1*s2
-    _p2_1_q1 = c1 + _t0 + _t1
-    _t2 = _t0 + _t1
+    _t3 = _t0 + _t1
+    _p2_1_q1 = c1 + _t3
+    _t2 = _t3
     _R2_10_q1 = _t2
     _p2_1_q2 = _t2
     _R2_10_q2 = _t2
-    return numpy.array([4.905*(c1 - _R2_10_q1) + 9.81*_p2_1_q1, 9.81*_p2_1_q2 - 4.905*_R2_10_q2], dtype=float)
+    return numpy.array([4.905*(c1 - _t2) + 9.81*_p2_1_q1, 9.81*_t2 - 4.905*_t2], dtype=float)
 
 
 def coriolis(q: ArrayLike, qd: ArrayLike, *,
@@ -536,7 +560,7 @@ def coriolis(q: ArrayLike, qd: ArrayLike, *,
     qd: array (..., 2): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 8 ops (1 add, 6 mul, 0 div, 1 function).
+    Cost: 7 ops (1 add, 5 mul, 0 div, 1 function).
     """
     q = _argument(q, 2, 'coriolis', 'q')
     qd = _argument(qd, 2, 'coriolis', 'qd')
@@ -553,10 +577,11 @@ def coriolis(q: ArrayLike, qd: ArrayLike, *,
     qd2 = qd[..., 1]
     s2 = numpy.sin(q2)
     _t0 = -0.5*qd2*s2
+    _t1 = qd1*s2
     out = numpy.zeros(shape + (2, 2))
     out[..., 0, 0] = _t0
-    out[..., 0, 1] = -0.5*qd1*s2 + _t0
-    out[..., 1, 0] = 0.5*qd1*s2
+    out[..., 0, 1] = -0.5*_t1 + _t0
+    out[..., 1, 0] = 0.5*_t1
     return out
 
 
@@ -565,7 +590,8 @@ def _coriolis_1(q1, q2, qd1, qd2):
     """
     s2 = math.sin(q2)
     _t0 = -0.5*qd2*s2
-    return numpy.array([_t0, -0.5*qd1*s2 + _t0, 0.5*qd1*s2, 0.0], dtype=float).reshape((2, 2))
+    _t1 = qd1*s2
+    return numpy.array([_t0, -0.5*_t1 + _t0, 0.5*_t1, 0.0], dtype=float).reshape((2, 2))
 
 
 def friction(qd: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
@@ -647,7 +673,7 @@ def potential_energy(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarr
     q: array (..., 2): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 13 ops (5 add, 4 mul, 0 div, 4 function).
+    Cost: 12 ops (4 add, 4 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'potential_energy', 'q')
     _threads(threads)
@@ -665,8 +691,9 @@ def potential_energy(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarr
     c2 = numpy.cos(q2)
     _t0 = c1*s2
     _t1 = c2*s1
-    _R2_10 = _t0 + _t1
-    _p2_1 = s1 + _t0 + _t1
+    _t2 = _t0 + _t1
+    _R2_10 = _t2
+    _p2_1 = s1 + _t2
     out = numpy.zeros(shape + ())
     out[...] = 4.905*(s1 - _R2_10) + 9.81*_p2_1
     return out
@@ -681,8 +708,9 @@ def _potential_energy_1(q1, q2):
     c2 = math.cos(q2)
     _t0 = c1*s2
     _t1 = c2*s1
-    _R2_10 = _t0 + _t1
-    _p2_1 = s1 + _t0 + _t1
+    _t2 = _t0 + _t1
+    _R2_10 = _t2
+    _p2_1 = s1 + _t2
     return numpy.array(4.905*(s1 - _R2_10) + 9.81*_p2_1, dtype=float)
 
 

@@ -16,21 +16,21 @@
  * 
  * Operations after common-subexpression elimination:
  *   function             adds   muls  divs funcs  total
- *   fk                     17     14     0     6     37
- *   jacobian               18     10     0     6     34
- *   jacobian_dot           40     45     0     6     91
- *   M                      10      9     0     4     23
- *   Mdot                   15     20     0     4     39
- *   dTdq                   19     35     0     4     58
- *   gravity                23     18     0     6     47
- *   coriolis               21     37     0     4     62
+ *   fk                     12     10     0     6     28
+ *   jacobian               15      8     0     6     29
+ *   jacobian_dot           33     24     0     6     63
+ *   M                       9      9     0     4     22
+ *   Mdot                   11     17     0     4     32
+ *   dTdq                   17     32     0     4     53
+ *   gravity                17     13     0     6     36
+ *   coriolis               19     33     0     4     56
  *   friction                0      0     0     0      0
- *   kinetic_energy         18     22     0     4     44
- *   potential_energy       11      8     0     6     25
+ *   kinetic_energy         17     22     0     4     43
+ *   potential_energy        9      8     0     6     23
  *   nonlinear_effects      22     25     0     6     53
- *   dynamics               32     34     0     6     72
+ *   dynamics               31     34     0     6     71
  *   inverse_dynamics       32     31     0     6     69
- *   forward_dynamics       46     51     3    10    110
+ *   forward_dynamics       45     51     3    10    109
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -60,7 +60,7 @@ extern "C" {
  * Pose of the last frame {n} in the base frame {0}: 4x4 homogeneous transform.
  * q: 3 doubles (joint positions (rad or m))
  * out: 16 doubles, 4 x 4, row-major
- * Cost: 37 ops (17 add, 14 mul, 0 div, 6 function).
+ * Cost: 28 ops (12 add, 10 mul, 0 div, 6 function).
  */
 void planar3r_fk(const double *q, double *out);
 
@@ -76,7 +76,7 @@ void planar3r_fk_batch(size_t count, const double *q, double *out);
  * [v; omega]: take rows 3, 4, 5 then 0, 1, 2 (numpy: J[..., [3, 4, 5, 0, 1, 2], :]).
  * q: 3 doubles (joint positions (rad or m))
  * out: 18 doubles, 6 x 3, row-major
- * Cost: 34 ops (18 add, 10 mul, 0 div, 6 function).
+ * Cost: 29 ops (15 add, 8 mul, 0 div, 6 function).
  */
 void planar3r_jacobian(const double *q, double *out);
 
@@ -91,7 +91,7 @@ void planar3r_jacobian_batch(size_t count, const double *q, double *out);
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 18 doubles, 6 x 3, row-major
- * Cost: 91 ops (40 add, 45 mul, 0 div, 6 function).
+ * Cost: 63 ops (33 add, 24 mul, 0 div, 6 function).
  */
 void planar3r_jacobian_dot(const double *q, const double *qd, double *out);
 
@@ -106,7 +106,7 @@ void planar3r_jacobian_dot_batch(size_t count, const double *q, const double *qd
  * bodies).
  * q: 3 doubles (joint positions (rad or m))
  * out: 9 doubles, 3 x 3, row-major
- * Cost: 23 ops (10 add, 9 mul, 0 div, 4 function).
+ * Cost: 22 ops (9 add, 9 mul, 0 div, 4 function).
  */
 void planar3r_M(const double *q, double *out);
 
@@ -121,7 +121,7 @@ void planar3r_M_batch(size_t count, const double *q, double *out);
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 9 doubles, 3 x 3, row-major
- * Cost: 39 ops (15 add, 20 mul, 0 div, 4 function).
+ * Cost: 32 ops (11 add, 17 mul, 0 div, 4 function).
  */
 void planar3r_Mdot(const double *q, const double *qd, double *out);
 
@@ -136,7 +136,7 @@ void planar3r_Mdot_batch(size_t count, const double *q, const double *qd, double
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 3 doubles, 3, row-major
- * Cost: 58 ops (19 add, 35 mul, 0 div, 4 function).
+ * Cost: 53 ops (17 add, 32 mul, 0 div, 4 function).
  */
 void planar3r_dTdq(const double *q, const double *qd, double *out);
 
@@ -150,7 +150,7 @@ void planar3r_dTdq_batch(size_t count, const double *q, const double *qd, double
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
  * q: 3 doubles (joint positions (rad or m))
  * out: 3 doubles, 3, row-major
- * Cost: 47 ops (23 add, 18 mul, 0 div, 6 function).
+ * Cost: 36 ops (17 add, 13 mul, 0 div, 6 function).
  */
 void planar3r_gravity(const double *q, double *out);
 
@@ -166,7 +166,7 @@ void planar3r_gravity_batch(size_t count, const double *q, double *out);
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 9 doubles, 3 x 3, row-major
- * Cost: 62 ops (21 add, 37 mul, 0 div, 4 function).
+ * Cost: 56 ops (19 add, 33 mul, 0 div, 4 function).
  */
 void planar3r_coriolis(const double *q, const double *qd, double *out);
 
@@ -197,7 +197,7 @@ void planar3r_friction_batch(size_t count, const double *qd, double *out);
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 44 ops (18 add, 22 mul, 0 div, 4 function).
+ * Cost: 43 ops (17 add, 22 mul, 0 div, 4 function).
  */
 void planar3r_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -211,7 +211,7 @@ void planar3r_kinetic_energy_batch(size_t count, const double *q, const double *
  * Potential energy V, scalar (J), zero with every centre of mass at the base origin.
  * q: 3 doubles (joint positions (rad or m))
  * out: 1 doubles, scalar, row-major
- * Cost: 25 ops (11 add, 8 mul, 0 div, 6 function).
+ * Cost: 23 ops (9 add, 8 mul, 0 div, 6 function).
  */
 void planar3r_potential_energy(const double *q, double *out);
 
@@ -245,7 +245,7 @@ void planar3r_nonlinear_effects_batch(size_t count, const double *q, const doubl
  * qd: 3 doubles (joint velocities)
  * M_: 9 doubles, 3 x 3, row-major
  * h_: 3 doubles, 3, row-major
- * Cost: 72 ops (32 add, 34 mul, 0 div, 6 function).
+ * Cost: 71 ops (31 add, 34 mul, 0 div, 6 function).
  */
 void planar3r_dynamics(const double *q, const double *qd, double *M_, double *h_);
 

@@ -21,21 +21,21 @@ about axes through it normal to the rod. Gravity acts along -y0. Units SI.
 
 Operations after common-subexpression elimination:
   function             adds   muls  divs funcs  total
-  fk                     17     14     0     6     37
-  jacobian               18     10     0     6     34
-  jacobian_dot           40     45     0     6     91
-  M                      10      9     0     4     23
-  Mdot                   15     20     0     4     39
-  dTdq                   19     35     0     4     58
-  gravity                23     18     0     6     47
-  coriolis               21     37     0     4     62
+  fk                     12     10     0     6     28
+  jacobian               15      8     0     6     29
+  jacobian_dot           33     24     0     6     63
+  M                       9      9     0     4     22
+  Mdot                   11     17     0     4     32
+  dTdq                   17     32     0     4     53
+  gravity                17     13     0     6     36
+  coriolis               19     33     0     4     56
   friction                0      0     0     0      0
-  kinetic_energy         18     22     0     4     44
-  potential_energy       11      8     0     6     25
+  kinetic_energy         17     22     0     4     43
+  potential_energy        9      8     0     6     23
   nonlinear_effects      22     25     0     6     53
-  dynamics               32     34     0     6     72
+  dynamics               31     34     0     6     71
   inverse_dynamics       32     31     0     6     69
-  forward_dynamics       46     51     3    10    110
+  forward_dynamics       45     51     3    10    109
   (forward_dynamics: the functions called, then the LDL^T
    factorisation and the substitutions)
 """
@@ -194,7 +194,7 @@ def fk(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     q: array (..., 3): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 37 ops (17 add, 14 mul, 0 div, 6 function).
+    Cost: 28 ops (12 add, 10 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'fk', 'q')
     _threads(threads)
@@ -215,30 +215,39 @@ def fk(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     c3 = numpy.cos(q3)
     _t0 = c1*c2
     _t1 = -s1*s2
-    _t2 = _t0 + _t1
-    _R2_00 = _t2
-    _R2_01 = -c1*s2 - c2*s1
-    _t3 = c1*s2
-    _t4 = c2*s1
-    _R2_10 = _t3 + _t4
-    _R2_11 = _t2
-    _p2_0 = c1 + _t0 + _t1
-    _p2_1 = s1 + _t3 + _t4
-    _t5 = _R2_00*c3
+    _t9 = _t0 + _t1
+    _t2 = _t9
+    _R2_00 = _t9
+    _t13 = c1*s2
+    _t14 = c2*s1
+    _t17 = _t13 + _t14
+    _R2_01 = -_t17
+    _t3 = _t13
+    _t4 = _t14
+    _t10 = _t17
+    _R2_10 = _t10
+    _R2_11 = _t9
+    _p2_0 = c1 + _t9
+    _p2_1 = s1 + _t10
+    _t15 = _t9*c3
+    _t5 = _t15
     _t6 = _R2_01*s3
-    _R3_00 = _t5 + _t6
-    _R3_01 = _R2_01*c3 - _R2_00*s3
-    _t7 = _R2_10*c3
-    _t8 = _R2_11*s3
-    _R3_10 = _t7 + _t8
-    _R3_11 = _R2_11*c3 - _R2_10*s3
-    _p3_0 = _p2_0 + _t5 + _t6
-    _p3_1 = _p2_1 + _t7 + _t8
+    _t11 = _t15 + _t6
+    _R3_00 = _t11
+    _t16 = _t9*s3
+    _R3_01 = _R2_01*c3 - _t16
+    _t7 = _t10*c3
+    _t8 = _t16
+    _t12 = _t7 + _t16
+    _R3_10 = _t12
+    _R3_11 = _t15 - _t10*s3
+    _p3_0 = _p2_0 + _t11
+    _p3_1 = _p2_1 + _t12
     out = numpy.zeros(shape + (4, 4))
-    out[..., 0, 0] = _R3_00
+    out[..., 0, 0] = _t11
     out[..., 0, 1] = _R3_01
     out[..., 0, 3] = _p3_0
-    out[..., 1, 0] = _R3_10
+    out[..., 1, 0] = _t12
     out[..., 1, 1] = _R3_11
     out[..., 1, 3] = _p3_1
     out[..., 2, 2] = 1
@@ -257,26 +266,35 @@ def _fk_1(q1, q2, q3):
     c3 = math.cos(q3)
     _t0 = c1*c2
     _t1 = -s1*s2
-    _t2 = _t0 + _t1
-    _R2_00 = _t2
-    _R2_01 = -c1*s2 - c2*s1
-    _t3 = c1*s2
-    _t4 = c2*s1
-    _R2_10 = _t3 + _t4
-    _R2_11 = _t2
-    _p2_0 = c1 + _t0 + _t1
-    _p2_1 = s1 + _t3 + _t4
-    _t5 = _R2_00*c3
+    _t9 = _t0 + _t1
+    _t2 = _t9
+    _R2_00 = _t9
+    _t13 = c1*s2
+    _t14 = c2*s1
+    _t17 = _t13 + _t14
+    _R2_01 = -_t17
+    _t3 = _t13
+    _t4 = _t14
+    _t10 = _t17
+    _R2_10 = _t10
+    _R2_11 = _t9
+    _p2_0 = c1 + _t9
+    _p2_1 = s1 + _t10
+    _t15 = _t9*c3
+    _t5 = _t15
     _t6 = _R2_01*s3
-    _R3_00 = _t5 + _t6
-    _R3_01 = _R2_01*c3 - _R2_00*s3
-    _t7 = _R2_10*c3
-    _t8 = _R2_11*s3
-    _R3_10 = _t7 + _t8
-    _R3_11 = _R2_11*c3 - _R2_10*s3
-    _p3_0 = _p2_0 + _t5 + _t6
-    _p3_1 = _p2_1 + _t7 + _t8
-    return numpy.array([_R3_00, _R3_01, 0.0, _p3_0, _R3_10, _R3_11, 0.0, _p3_1, 0.0, 0.0, 1, 0.0, 0.0, 0.0, 0.0, 1], dtype=float).reshape((4, 4))
+    _t11 = _t15 + _t6
+    _R3_00 = _t11
+    _t16 = _t9*s3
+    _R3_01 = _R2_01*c3 - _t16
+    _t7 = _t10*c3
+    _t8 = _t16
+    _t12 = _t7 + _t16
+    _R3_10 = _t12
+    _R3_11 = _t15 - _t10*s3
+    _p3_0 = _p2_0 + _t11
+    _p3_1 = _p2_1 + _t12
+    return numpy.array([_t11, _R3_01, 0.0, _p3_0, _t12, _R3_11, 0.0, _p3_1, 0.0, 0.0, 1, 0.0, 0.0, 0.0, 0.0, 1], dtype=float).reshape((4, 4))
 
 
 def jacobian(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
@@ -288,7 +306,7 @@ def jacobian(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     q: array (..., 3): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 34 ops (18 add, 10 mul, 0 div, 6 function).
+    Cost: 29 ops (15 add, 8 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'jacobian', 'q')
     _threads(threads)
@@ -309,17 +327,22 @@ def jacobian(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     c3 = numpy.cos(q3)
     _t0 = c1*c2
     _t1 = -s1*s2
-    _t2 = _t0 + _t1
-    _R2_00 = _t2
-    _R2_01 = -c1*s2 - c2*s1
-    _t3 = c1*s2
-    _t4 = c2*s1
-    _R2_10 = _t3 + _t4
-    _R2_11 = _t2
-    _p2_0 = c1 + _t0 + _t1
-    _p2_1 = s1 + _t3 + _t4
-    _p3_0 = _p2_0 + _R2_00*c3 + _R2_01*s3
-    _p3_1 = _p2_1 + _R2_10*c3 + _R2_11*s3
+    _t5 = _t0 + _t1
+    _t2 = _t5
+    _R2_00 = _t5
+    _t7 = c1*s2
+    _t8 = c2*s1
+    _t9 = _t7 + _t8
+    _R2_01 = -_t9
+    _t3 = _t7
+    _t4 = _t8
+    _t6 = _t9
+    _R2_10 = _t6
+    _R2_11 = _t5
+    _p2_0 = c1 + _t5
+    _p2_1 = s1 + _t6
+    _p3_0 = _p2_0 + _t5*c3 + _R2_01*s3
+    _p3_1 = _p2_1 + _t6*c3 + _t5*s3
     out = numpy.zeros(shape + (6, 3))
     out[..., 2, 0] = 1
     out[..., 2, 1] = 1
@@ -344,17 +367,22 @@ def _jacobian_1(q1, q2, q3):
     c3 = math.cos(q3)
     _t0 = c1*c2
     _t1 = -s1*s2
-    _t2 = _t0 + _t1
-    _R2_00 = _t2
-    _R2_01 = -c1*s2 - c2*s1
-    _t3 = c1*s2
-    _t4 = c2*s1
-    _R2_10 = _t3 + _t4
-    _R2_11 = _t2
-    _p2_0 = c1 + _t0 + _t1
-    _p2_1 = s1 + _t3 + _t4
-    _p3_0 = _p2_0 + _R2_00*c3 + _R2_01*s3
-    _p3_1 = _p2_1 + _R2_10*c3 + _R2_11*s3
+    _t5 = _t0 + _t1
+    _t2 = _t5
+    _R2_00 = _t5
+    _t7 = c1*s2
+    _t8 = c2*s1
+    _t9 = _t7 + _t8
+    _R2_01 = -_t9
+    _t3 = _t7
+    _t4 = _t8
+    _t6 = _t9
+    _R2_10 = _t6
+    _R2_11 = _t5
+    _p2_0 = c1 + _t5
+    _p2_1 = s1 + _t6
+    _p3_0 = _p2_0 + _t5*c3 + _R2_01*s3
+    _p3_1 = _p2_1 + _t6*c3 + _t5*s3
     return numpy.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1, 1, 1, -_p3_1, s1 - _p3_1, _p2_1 - _p3_1, _p3_0, _p3_0 - c1, _p3_0 - _p2_0, 0.0, 0.0, 0.0], dtype=float).reshape((6, 3))
 
 
@@ -367,7 +395,7 @@ def jacobian_dot(q: ArrayLike, qd: ArrayLike, *,
     qd: array (..., 3): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 91 ops (40 add, 45 mul, 0 div, 6 function).
+    Cost: 63 ops (33 add, 24 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'jacobian_dot', 'q')
     qd = _argument(qd, 3, 'jacobian_dot', 'qd')
@@ -390,35 +418,49 @@ def jacobian_dot(q: ArrayLike, qd: ArrayLike, *,
     c2 = numpy.cos(q2)
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
-    _t0 = c1*c2 - s1*s2
+    _t13 = c1*c2
+    _t14 = s1*s2
+    _t0 = _t13 - _t14
     _R2_00 = _t0
-    _R2_01 = -c1*s2 - c2*s1
-    _R2_10 = c1*s2 + c2*s1
+    _t15 = c1*s2
+    _t16 = c2*s1
+    _t24 = _t15 + _t16
+    _R2_01 = -_t24
+    _R2_10 = _t24
     _R2_11 = _t0
     _t1 = c1*qd1
-    _t2 = c1*c2*qd1
-    _t3 = c1*c2*qd2
-    _t4 = -qd1*s1*s2
-    _t5 = -qd2*s1*s2
-    _p2_1_t = _t1 + _t2 + _t3 + _t4 + _t5
-    _R2_10_t = _t2 + _t3 + _t4 + _t5
-    _t6 = -c1*qd1*s2
-    _t7 = -c1*qd2*s2
-    _t8 = -c2*qd1*s1
-    _t9 = -c2*qd2*s1
-    _t10 = _t6 + _t7 + _t8 + _t9
-    _R2_11_t = _t10
-    _p3_1_t = _p2_1_t + _R2_10_t*c3 + _R2_11_t*s3 + _R2_11*c3*qd3 - _R2_10*qd3*s3
-    _p2_0_t = -qd1*s1 + _t6 + _t7 + _t8 + _t9
-    _R2_00_t = _t10
-    _R2_01_t = qd1*s1*s2 + qd2*s1*s2 - c1*c2*qd1 - c1*c2*qd2
-    _p3_0_t = _p2_0_t + _R2_00_t*c3 + _R2_01_t*s3 + _R2_01*c3*qd3 - _R2_00*qd3*s3
+    _t17 = qd1*_t13
+    _t2 = _t17
+    _t18 = qd2*_t13
+    _t3 = _t18
+    _t19 = qd1*_t14
+    _t4 = -_t19
+    _t20 = qd2*_t14
+    _t5 = -_t20
+    _t11 = _t17 + _t18 + _t4 + _t5
+    _p2_1_t = _t1 + _t11
+    _R2_10_t = _t11
+    _t6 = -qd1*_t15
+    _t7 = -qd2*_t15
+    _t8 = -qd1*_t16
+    _t9 = -qd2*_t16
+    _t12 = _t6 + _t7 + _t8 + _t9
+    _t10 = _t12
+    _R2_11_t = _t12
+    _t21 = c3*qd3
+    _t22 = qd3*s3
+    _p3_1_t = _p2_1_t + _t11*c3 + _t12*s3 + _t0*_t21 - _R2_10*_t22
+    _t23 = qd1*s1
+    _p2_0_t = -_t23 + _t12
+    _R2_00_t = _t12
+    _R2_01_t = _t19 + _t20 - _t17 - _t18
+    _p3_0_t = _p2_0_t + _t12*c3 + _R2_01_t*s3 + _R2_01*_t21 - _t0*_t22
     out = numpy.zeros(shape + (6, 3))
     out[..., 3, 0] = -_p3_1_t
     out[..., 3, 1] = -_p3_1_t + _t1
     out[..., 3, 2] = _p2_1_t - _p3_1_t
     out[..., 4, 0] = _p3_0_t
-    out[..., 4, 1] = _p3_0_t + qd1*s1
+    out[..., 4, 1] = _p3_0_t + _t23
     out[..., 4, 2] = _p3_0_t - _p2_0_t
     return out
 
@@ -432,30 +474,44 @@ def _jacobian_dot_1(q1, q2, q3, qd1, qd2, qd3):
     c2 = math.cos(q2)
     s3 = math.sin(q3)
     c3 = math.cos(q3)
-    _t0 = c1*c2 - s1*s2
+    _t13 = c1*c2
+    _t14 = s1*s2
+    _t0 = _t13 - _t14
     _R2_00 = _t0
-    _R2_01 = -c1*s2 - c2*s1
-    _R2_10 = c1*s2 + c2*s1
+    _t15 = c1*s2
+    _t16 = c2*s1
+    _t24 = _t15 + _t16
+    _R2_01 = -_t24
+    _R2_10 = _t24
     _R2_11 = _t0
     _t1 = c1*qd1
-    _t2 = c1*c2*qd1
-    _t3 = c1*c2*qd2
-    _t4 = -qd1*s1*s2
-    _t5 = -qd2*s1*s2
-    _p2_1_t = _t1 + _t2 + _t3 + _t4 + _t5
-    _R2_10_t = _t2 + _t3 + _t4 + _t5
-    _t6 = -c1*qd1*s2
-    _t7 = -c1*qd2*s2
-    _t8 = -c2*qd1*s1
-    _t9 = -c2*qd2*s1
-    _t10 = _t6 + _t7 + _t8 + _t9
-    _R2_11_t = _t10
-    _p3_1_t = _p2_1_t + _R2_10_t*c3 + _R2_11_t*s3 + _R2_11*c3*qd3 - _R2_10*qd3*s3
-    _p2_0_t = -qd1*s1 + _t6 + _t7 + _t8 + _t9
-    _R2_00_t = _t10
-    _R2_01_t = qd1*s1*s2 + qd2*s1*s2 - c1*c2*qd1 - c1*c2*qd2
-    _p3_0_t = _p2_0_t + _R2_00_t*c3 + _R2_01_t*s3 + _R2_01*c3*qd3 - _R2_00*qd3*s3
-    return numpy.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -_p3_1_t, -_p3_1_t + _t1, _p2_1_t - _p3_1_t, _p3_0_t, _p3_0_t + qd1*s1, _p3_0_t - _p2_0_t, 0.0, 0.0, 0.0], dtype=float).reshape((6, 3))
+    _t17 = qd1*_t13
+    _t2 = _t17
+    _t18 = qd2*_t13
+    _t3 = _t18
+    _t19 = qd1*_t14
+    _t4 = -_t19
+    _t20 = qd2*_t14
+    _t5 = -_t20
+    _t11 = _t17 + _t18 + _t4 + _t5
+    _p2_1_t = _t1 + _t11
+    _R2_10_t = _t11
+    _t6 = -qd1*_t15
+    _t7 = -qd2*_t15
+    _t8 = -qd1*_t16
+    _t9 = -qd2*_t16
+    _t12 = _t6 + _t7 + _t8 + _t9
+    _t10 = _t12
+    _R2_11_t = _t12
+    _t21 = c3*qd3
+    _t22 = qd3*s3
+    _p3_1_t = _p2_1_t + _t11*c3 + _t12*s3 + _t0*_t21 - _R2_10*_t22
+    _t23 = qd1*s1
+    _p2_0_t = -_t23 + _t12
+    _R2_00_t = _t12
+    _R2_01_t = _t19 + _t20 - _t17 - _t18
+    _p3_0_t = _p2_0_t + _t12*c3 + _R2_01_t*s3 + _R2_01*_t21 - _t0*_t22
+    return numpy.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -_p3_1_t, -_p3_1_t + _t1, _p2_1_t - _p3_1_t, _p3_0_t, _p3_0_t + _t23, _p3_0_t - _p2_0_t, 0.0, 0.0, 0.0], dtype=float).reshape((6, 3))
 
 
 def M(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
@@ -466,7 +522,7 @@ def M(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     q: array (..., 3): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 23 ops (10 add, 9 mul, 0 div, 4 function).
+    Cost: 22 ops (9 add, 9 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'M', 'q')
     _threads(threads)
@@ -487,9 +543,10 @@ def M(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     _Ic2_22 = 1.6666666666666665 + 1.0*c3
     _t0 = _hc2_0*c2
     _t1 = -0.5*s2*s3
-    _Rhc2_0 = _t0 + _t1
+    _t2 = _t0 + _t1
+    _Rhc2_0 = _t2
     _Ic1_22 = 2.3333333333333335 + _Ic2_22 + 2*_Rhc2_0
-    _Sn2_1_2 = _Ic2_22 + _t0 + _t1
+    _Sn2_1_2 = _Ic2_22 + _t2
     _Sn3_2_2 = 0.3333333333333333 + 0.5*c3
     _Sn3_1_2 = _Sn3_2_2 + 0.5*c2*c3 + _t1
     out = numpy.zeros(shape + (3, 3))
@@ -516,9 +573,10 @@ def _M_1(q1, q2, q3):
     _Ic2_22 = 1.6666666666666665 + 1.0*c3
     _t0 = _hc2_0*c2
     _t1 = -0.5*s2*s3
-    _Rhc2_0 = _t0 + _t1
+    _t2 = _t0 + _t1
+    _Rhc2_0 = _t2
     _Ic1_22 = 2.3333333333333335 + _Ic2_22 + 2*_Rhc2_0
-    _Sn2_1_2 = _Ic2_22 + _t0 + _t1
+    _Sn2_1_2 = _Ic2_22 + _t2
     _Sn3_2_2 = 0.3333333333333333 + 0.5*c3
     _Sn3_1_2 = _Sn3_2_2 + 0.5*c2*c3 + _t1
     return numpy.array([_Ic1_22, _Sn2_1_2, _Sn3_1_2, _Sn2_1_2, _Ic2_22, _Sn3_2_2, _Sn3_1_2, _Sn3_2_2, 0.3333333333333333], dtype=float).reshape((3, 3))
@@ -532,7 +590,7 @@ def Mdot(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.nd
     qd: array (..., 3): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 39 ops (15 add, 20 mul, 0 div, 4 function).
+    Cost: 32 ops (11 add, 17 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'Mdot', 'q')
     qd = _argument(qd, 3, 'Mdot', 'qd')
@@ -554,27 +612,31 @@ def Mdot(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.nd
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
     _hc2_0 = 1.5 + 0.5*c3
-    _Ic2_22_t = -1.0*qd3*s3
-    _t0 = -0.5*qd3*s3
+    _t6 = qd3*s3
+    _Ic2_22_t = -1.0*_t6
+    _t0 = -0.5*_t6
     _hc2_0_t = _t0
-    _t1 = _hc2_0_t*c2
-    _t2 = -_hc2_0*qd2*s2
+    _t1 = _t0*c2
+    _t7 = qd2*s2
+    _t2 = -_hc2_0*_t7
     _t3 = -0.5*c2*qd2*s3
     _t4 = -0.5*c3*qd3*s2
-    _Rhc2_0_t = _t1 + _t2 + _t3 + _t4
-    _Ic1_22_t = _Ic2_22_t + 2*_Rhc2_0_t
-    _Sn2_1_2_t = _Ic2_22_t + _t1 + _t2 + _t3 + _t4
+    _t8 = _t3 + _t4
+    _t5 = _t1 + _t2 + _t8
+    _Rhc2_0_t = _t5
+    _Ic1_22_t = _Ic2_22_t + 2*_t5
+    _Sn2_1_2_t = _Ic2_22_t + _t5
     _Sn3_2_2_t = _t0
-    _Sn3_1_2_t = _Sn3_2_2_t + _t3 + 0.5*(-c2*qd3*s3 - c3*qd2*s2) + _t4
+    _Sn3_1_2_t = _t0 + 0.5*(-(c2*_t6 + c3*_t7)) + _t8
     out = numpy.zeros(shape + (3, 3))
     out[..., 0, 0] = _Ic1_22_t
     out[..., 0, 1] = _Sn2_1_2_t
     out[..., 0, 2] = _Sn3_1_2_t
     out[..., 1, 0] = _Sn2_1_2_t
     out[..., 1, 1] = _Ic2_22_t
-    out[..., 1, 2] = _Sn3_2_2_t
+    out[..., 1, 2] = _t0
     out[..., 2, 0] = _Sn3_1_2_t
-    out[..., 2, 1] = _Sn3_2_2_t
+    out[..., 2, 1] = _t0
     return out
 
 
@@ -586,19 +648,23 @@ def _Mdot_1(q1, q2, q3, qd1, qd2, qd3):
     s3 = math.sin(q3)
     c3 = math.cos(q3)
     _hc2_0 = 1.5 + 0.5*c3
-    _Ic2_22_t = -1.0*qd3*s3
-    _t0 = -0.5*qd3*s3
+    _t6 = qd3*s3
+    _Ic2_22_t = -1.0*_t6
+    _t0 = -0.5*_t6
     _hc2_0_t = _t0
-    _t1 = _hc2_0_t*c2
-    _t2 = -_hc2_0*qd2*s2
+    _t1 = _t0*c2
+    _t7 = qd2*s2
+    _t2 = -_hc2_0*_t7
     _t3 = -0.5*c2*qd2*s3
     _t4 = -0.5*c3*qd3*s2
-    _Rhc2_0_t = _t1 + _t2 + _t3 + _t4
-    _Ic1_22_t = _Ic2_22_t + 2*_Rhc2_0_t
-    _Sn2_1_2_t = _Ic2_22_t + _t1 + _t2 + _t3 + _t4
+    _t8 = _t3 + _t4
+    _t5 = _t1 + _t2 + _t8
+    _Rhc2_0_t = _t5
+    _Ic1_22_t = _Ic2_22_t + 2*_t5
+    _Sn2_1_2_t = _Ic2_22_t + _t5
     _Sn3_2_2_t = _t0
-    _Sn3_1_2_t = _Sn3_2_2_t + _t3 + 0.5*(-c2*qd3*s3 - c3*qd2*s2) + _t4
-    return numpy.array([_Ic1_22_t, _Sn2_1_2_t, _Sn3_1_2_t, _Sn2_1_2_t, _Ic2_22_t, _Sn3_2_2_t, _Sn3_1_2_t, _Sn3_2_2_t, 0.0], dtype=float).reshape((3, 3))
+    _Sn3_1_2_t = _t0 + 0.5*(-(c2*_t6 + c3*_t7)) + _t8
+    return numpy.array([_Ic1_22_t, _Sn2_1_2_t, _Sn3_1_2_t, _Sn2_1_2_t, _Ic2_22_t, _t0, _Sn3_1_2_t, _t0, 0.0], dtype=float).reshape((3, 3))
 
 
 def dTdq(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
@@ -609,7 +675,7 @@ def dTdq(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.nd
     qd: array (..., 3): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 58 ops (19 add, 35 mul, 0 div, 4 function).
+    Cost: 53 ops (17 add, 32 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'dTdq', 'q')
     qd = _argument(qd, 3, 'dTdq', 'qd')
@@ -636,15 +702,19 @@ def dTdq(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.nd
     _Rhc2_0_q2 = _t1
     _Sn2_1_2_q2 = _t1
     _t2 = -0.5*c3*s2
-    _t3 = _t0 + _t2
+    _t4 = _t0 + _t2
+    _t3 = _t4
     _Sn3_1_2_q2 = _t3
     _Rhc2_0_q3 = _t3
-    _Ic1_22_q3 = 2*_Rhc2_0_q3 - 1.0*s3
-    _Sn2_1_2_q3 = -1.0*s3 + _t0 + _t2
-    _Sn3_1_2_q3 = -0.5*s3 + _t0 + _t2
+    _Ic1_22_q3 = 2*_t3 - 1.0*s3
+    _Sn2_1_2_q3 = -1.0*s3 + _t4
+    _Sn3_1_2_q3 = -0.5*s3 + _t4
+    _t5 = _t1*qd2
+    _t6 = _t3*qd3
+    _t7 = qd2*s3
     out = numpy.zeros(shape + (3,))
-    out[..., 1] = (1/2)*(qd1*(_Sn2_1_2_q2*qd2 + _Sn3_1_2_q2*qd3 + 2*_Rhc2_0_q2*qd1) + _Sn2_1_2_q2*qd1*qd2 + _Sn3_1_2_q2*qd1*qd3)
-    out[..., 2] = (1/2)*(qd1*(_Ic1_22_q3*qd1 + _Sn2_1_2_q3*qd2 + _Sn3_1_2_q3*qd3) + qd2*(_Sn2_1_2_q3*qd1 - 0.5*qd3*s3 - 1.0*qd2*s3) + qd3*(_Sn3_1_2_q3*qd1 - 0.5*qd2*s3))
+    out[..., 1] = (1/2)*(qd1*(_t5 + _t6 + 2*_t1*qd1) + qd1*_t5 + qd1*_t6)
+    out[..., 2] = (1/2)*(qd1*(_Ic1_22_q3*qd1 + _Sn2_1_2_q3*qd2 + _Sn3_1_2_q3*qd3) + qd2*(_Sn2_1_2_q3*qd1 - 0.5*qd3*s3 - 1.0*_t7) + qd3*(_Sn3_1_2_q3*qd1 - 0.5*_t7))
     return out
 
 
@@ -661,13 +731,17 @@ def _dTdq_1(q1, q2, q3, qd1, qd2, qd3):
     _Rhc2_0_q2 = _t1
     _Sn2_1_2_q2 = _t1
     _t2 = -0.5*c3*s2
-    _t3 = _t0 + _t2
+    _t4 = _t0 + _t2
+    _t3 = _t4
     _Sn3_1_2_q2 = _t3
     _Rhc2_0_q3 = _t3
-    _Ic1_22_q3 = 2*_Rhc2_0_q3 - 1.0*s3
-    _Sn2_1_2_q3 = -1.0*s3 + _t0 + _t2
-    _Sn3_1_2_q3 = -0.5*s3 + _t0 + _t2
-    return numpy.array([0.0, (1/2)*(qd1*(_Sn2_1_2_q2*qd2 + _Sn3_1_2_q2*qd3 + 2*_Rhc2_0_q2*qd1) + _Sn2_1_2_q2*qd1*qd2 + _Sn3_1_2_q2*qd1*qd3), (1/2)*(qd1*(_Ic1_22_q3*qd1 + _Sn2_1_2_q3*qd2 + _Sn3_1_2_q3*qd3) + qd2*(_Sn2_1_2_q3*qd1 - 0.5*qd3*s3 - 1.0*qd2*s3) + qd3*(_Sn3_1_2_q3*qd1 - 0.5*qd2*s3))], dtype=float)
+    _Ic1_22_q3 = 2*_t3 - 1.0*s3
+    _Sn2_1_2_q3 = -1.0*s3 + _t4
+    _Sn3_1_2_q3 = -0.5*s3 + _t4
+    _t5 = _t1*qd2
+    _t6 = _t3*qd3
+    _t7 = qd2*s3
+    return numpy.array([0.0, (1/2)*(qd1*(_t5 + _t6 + 2*_t1*qd1) + qd1*_t5 + qd1*_t6), (1/2)*(qd1*(_Ic1_22_q3*qd1 + _Sn2_1_2_q3*qd2 + _Sn3_1_2_q3*qd3) + qd2*(_Sn2_1_2_q3*qd1 - 0.5*qd3*s3 - 1.0*_t7) + qd3*(_Sn3_1_2_q3*qd1 - 0.5*_t7))], dtype=float)
 
 
 def gravity(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
@@ -677,7 +751,7 @@ def gravity(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     q: array (..., 3): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 47 ops (23 add, 18 mul, 0 div, 6 function).
+    Cost: 36 ops (17 add, 13 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'gravity', 'q')
     _threads(threads)
@@ -696,33 +770,43 @@ def gravity(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     c2 = numpy.cos(q2)
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
-    _R2_10 = c1*s2 + c2*s1
+    _t12 = c1*s2
+    _t13 = c2*s1
+    _t16 = _t12 + _t13
+    _R2_10 = _t16
     _t0 = c1*c2
     _t1 = -s1*s2
-    _t2 = _t0 + _t1
-    _R2_11 = _t2
-    _p2_1_q1 = c1 + _t0 + _t1
-    _R2_10_q1 = _t2
-    _t3 = -c1*s2 - c2*s1
+    _t9 = _t0 + _t1
+    _t2 = _t9
+    _R2_11 = _t9
+    _p2_1_q1 = c1 + _t9
+    _R2_10_q1 = _t9
+    _t3 = -_t16
     _R2_11_q1 = _t3
-    _t4 = _R2_10_q1*c3
-    _t5 = _R2_11_q1*s3
-    _p3_1_q1 = _p2_1_q1 + _t4 + _t5
-    _R3_10_q1 = _t4 + _t5
-    _p2_1_q2 = _t2
-    _R2_10_q2 = _t2
+    _t14 = _t9*c3
+    _t4 = _t14
+    _t15 = _t3*s3
+    _t5 = _t15
+    _t17 = _t14 + _t15
+    _t10 = _t17
+    _p3_1_q1 = _p2_1_q1 + _t10
+    _R3_10_q1 = _t10
+    _p2_1_q2 = _t9
+    _R2_10_q2 = _t9
     _R2_11_q2 = _t3
-    _t6 = _R2_10_q2*c3
-    _t7 = _R2_11_q2*s3
-    _p3_1_q2 = _p2_1_q2 + _t6 + _t7
-    _R3_10_q2 = _t6 + _t7
-    _t8 = _R2_11*c3 - _R2_10*s3
+    _t6 = _t14
+    _t7 = _t15
+    _t11 = _t17
+    _t18 = _t9 + _t11
+    _p3_1_q2 = _t18
+    _R3_10_q2 = _t11
+    _t8 = _t14 - _R2_10*s3
     _p3_1_q3 = _t8
     _R3_10_q3 = _t8
     out = numpy.zeros(shape + (3,))
-    out[..., 0] = 4.905*(c1 - _R2_10_q1 - _R3_10_q1) + 9.81*(_p2_1_q1 + _p3_1_q1)
-    out[..., 1] = 9.81*(_p2_1_q2 + _p3_1_q2) + 4.905*(-_R2_10_q2 - _R3_10_q2)
-    out[..., 2] = 9.81*_p3_1_q3 - 4.905*_R3_10_q3
+    out[..., 0] = 4.905*(c1 - _t9 - _t10) + 9.81*(_p2_1_q1 + _p3_1_q1)
+    out[..., 1] = 9.81*(_t9 + _p3_1_q2) + 4.905*(-_t18)
+    out[..., 2] = 9.81*_t8 - 4.905*_t8
     return out
 
 
@@ -735,30 +819,40 @@ def _gravity_1(q1, q2, q3):
     c2 = math.cos(q2)
     s3 = math.sin(q3)
     c3 = math.cos(q3)
-    _R2_10 = c1*s2 + c2*s1
+    _t12 = c1*s2
+    _t13 = c2*s1
+    _t16 = _t12 + _t13
+    _R2_10 = _t16
     _t0 = c1*c2
     _t1 = -s1*s2
-    _t2 = _t0 + _t1
-    _R2_11 = _t2
-    _p2_1_q1 = c1 + _t0 + _t1
-    _R2_10_q1 = _t2
-    _t3 = -c1*s2 - c2*s1
+    _t9 = _t0 + _t1
+    _t2 = _t9
+    _R2_11 = _t9
+    _p2_1_q1 = c1 + _t9
+    _R2_10_q1 = _t9
+    _t3 = -_t16
     _R2_11_q1 = _t3
-    _t4 = _R2_10_q1*c3
-    _t5 = _R2_11_q1*s3
-    _p3_1_q1 = _p2_1_q1 + _t4 + _t5
-    _R3_10_q1 = _t4 + _t5
-    _p2_1_q2 = _t2
-    _R2_10_q2 = _t2
+    _t14 = _t9*c3
+    _t4 = _t14
+    _t15 = _t3*s3
+    _t5 = _t15
+    _t17 = _t14 + _t15
+    _t10 = _t17
+    _p3_1_q1 = _p2_1_q1 + _t10
+    _R3_10_q1 = _t10
+    _p2_1_q2 = _t9
+    _R2_10_q2 = _t9
     _R2_11_q2 = _t3
-    _t6 = _R2_10_q2*c3
-    _t7 = _R2_11_q2*s3
-    _p3_1_q2 = _p2_1_q2 + _t6 + _t7
-    _R3_10_q2 = _t6 + _t7
-    _t8 = _R2_11*c3 - _R2_10*s3
+    _t6 = _t14
+    _t7 = _t15
+    _t11 = _t17
+    _t18 = _t9 + _t11
+    _p3_1_q2 = _t18
+    _R3_10_q2 = _t11
+    _t8 = _t14 - _R2_10*s3
     _p3_1_q3 = _t8
     _R3_10_q3 = _t8
-    return numpy.array([4.905*(c1 - _R2_10_q1 - _R3_10_q1) + 9.81*(_p2_1_q1 + _p3_1_q1), 9.81*(_p2_1_q2 + _p3_1_q2) + 4.905*(-_R2_10_q2 - _R3_10_q2), 9.81*_p3_1_q3 - 4.905*_R3_10_q3], dtype=float)
+    return numpy.array([4.905*(c1 - _t9 - _t10) + 9.81*(_p2_1_q1 + _p3_1_q1), 9.81*(_t9 + _p3_1_q2) + 4.905*(-_t18), 9.81*_t8 - 4.905*_t8], dtype=float)
 
 
 def coriolis(q: ArrayLike, qd: ArrayLike, *,
@@ -771,7 +865,7 @@ def coriolis(q: ArrayLike, qd: ArrayLike, *,
     qd: array (..., 3): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 62 ops (21 add, 37 mul, 0 div, 4 function).
+    Cost: 56 ops (19 add, 33 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'coriolis', 'q')
     qd = _argument(qd, 3, 'coriolis', 'qd')
@@ -798,25 +892,30 @@ def coriolis(q: ArrayLike, qd: ArrayLike, *,
     _Rhc2_0_q2 = _t1
     _Sn2_1_2_q2 = _t1
     _t2 = -0.5*c3*s2
-    _t3 = _t0 + _t2
+    _t8 = _t0 + _t2
+    _t3 = _t8
     _Sn3_1_2_q2 = _t3
     _Rhc2_0_q3 = _t3
-    _Ic1_22_q3 = 2*_Rhc2_0_q3 - 1.0*s3
-    _Sn2_1_2_q3 = -1.0*s3 + _t0 + _t2
-    _Sn3_1_2_q3 = -0.5*s3 + _t0 + _t2
-    _t4 = _Sn2_1_2_q3 + _Sn3_1_2_q2
-    _t5 = _Sn2_1_2_q3 - _Sn3_1_2_q2
+    _Ic1_22_q3 = 2*_t3 - 1.0*s3
+    _Sn2_1_2_q3 = -1.0*s3 + _t8
+    _Sn3_1_2_q3 = -0.5*s3 + _t8
+    _t4 = _Sn2_1_2_q3 + _t3
+    _t5 = _Sn2_1_2_q3 - _t3
     _t6 = -0.5*qd3*s3
-    _t7 = _Sn3_1_2_q2 - _Sn2_1_2_q3
+    _t7 = _t3 - _Sn2_1_2_q3
+    _t9 = _t1*qd2
+    _t10 = _t1*qd1
+    _t11 = _Ic1_22_q3*qd1
+    _t12 = qd2*s3
     out = numpy.zeros(shape + (3, 3))
-    out[..., 0, 0] = _Rhc2_0_q2*qd2 + (1/2)*_Ic1_22_q3*qd3
-    out[..., 0, 1] = _Rhc2_0_q2*qd1 + _Sn2_1_2_q2*qd2 + (1/2)*qd3*_t4
-    out[..., 0, 2] = _Sn3_1_2_q3*qd3 + (1/2)*(_Ic1_22_q3*qd1 + qd2*_t4)
-    out[..., 1, 0] = (1/2)*qd3*_t5 - _Rhc2_0_q2*qd1
+    out[..., 0, 0] = _t9 + (1/2)*_Ic1_22_q3*qd3
+    out[..., 0, 1] = _t10 + _t9 + (1/2)*qd3*_t4
+    out[..., 0, 2] = _Sn3_1_2_q3*qd3 + (1/2)*(_t11 + qd2*_t4)
+    out[..., 1, 0] = (1/2)*qd3*_t5 - _t10
     out[..., 1, 1] = _t6
-    out[..., 1, 2] = (1/2)*qd1*_t5 - 0.5*qd2*s3 + _t6
-    out[..., 2, 0] = (1/2)*(qd2*_t7 - _Ic1_22_q3*qd1)
-    out[..., 2, 1] = (1/2)*qd1*_t7 + 0.5*qd2*s3
+    out[..., 1, 2] = (1/2)*qd1*_t5 - 0.5*_t12 + _t6
+    out[..., 2, 0] = (1/2)*(qd2*_t7 - _t11)
+    out[..., 2, 1] = (1/2)*qd1*_t7 + 0.5*_t12
     return out
 
 
@@ -833,17 +932,22 @@ def _coriolis_1(q1, q2, q3, qd1, qd2, qd3):
     _Rhc2_0_q2 = _t1
     _Sn2_1_2_q2 = _t1
     _t2 = -0.5*c3*s2
-    _t3 = _t0 + _t2
+    _t8 = _t0 + _t2
+    _t3 = _t8
     _Sn3_1_2_q2 = _t3
     _Rhc2_0_q3 = _t3
-    _Ic1_22_q3 = 2*_Rhc2_0_q3 - 1.0*s3
-    _Sn2_1_2_q3 = -1.0*s3 + _t0 + _t2
-    _Sn3_1_2_q3 = -0.5*s3 + _t0 + _t2
-    _t4 = _Sn2_1_2_q3 + _Sn3_1_2_q2
-    _t5 = _Sn2_1_2_q3 - _Sn3_1_2_q2
+    _Ic1_22_q3 = 2*_t3 - 1.0*s3
+    _Sn2_1_2_q3 = -1.0*s3 + _t8
+    _Sn3_1_2_q3 = -0.5*s3 + _t8
+    _t4 = _Sn2_1_2_q3 + _t3
+    _t5 = _Sn2_1_2_q3 - _t3
     _t6 = -0.5*qd3*s3
-    _t7 = _Sn3_1_2_q2 - _Sn2_1_2_q3
-    return numpy.array([_Rhc2_0_q2*qd2 + (1/2)*_Ic1_22_q3*qd3, _Rhc2_0_q2*qd1 + _Sn2_1_2_q2*qd2 + (1/2)*qd3*_t4, _Sn3_1_2_q3*qd3 + (1/2)*(_Ic1_22_q3*qd1 + qd2*_t4), (1/2)*qd3*_t5 - _Rhc2_0_q2*qd1, _t6, (1/2)*qd1*_t5 - 0.5*qd2*s3 + _t6, (1/2)*(qd2*_t7 - _Ic1_22_q3*qd1), (1/2)*qd1*_t7 + 0.5*qd2*s3, 0.0], dtype=float).reshape((3, 3))
+    _t7 = _t3 - _Sn2_1_2_q3
+    _t9 = _t1*qd2
+    _t10 = _t1*qd1
+    _t11 = _Ic1_22_q3*qd1
+    _t12 = qd2*s3
+    return numpy.array([_t9 + (1/2)*_Ic1_22_q3*qd3, _t10 + _t9 + (1/2)*qd3*_t4, _Sn3_1_2_q3*qd3 + (1/2)*(_t11 + qd2*_t4), (1/2)*qd3*_t5 - _t10, _t6, (1/2)*qd1*_t5 - 0.5*_t12 + _t6, (1/2)*(qd2*_t7 - _t11), (1/2)*qd1*_t7 + 0.5*_t12, 0.0], dtype=float).reshape((3, 3))
 
 
 def friction(qd: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
@@ -887,7 +991,7 @@ def kinetic_energy(q: ArrayLike, qd: ArrayLike, *,
     qd: array (..., 3): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 44 ops (18 add, 22 mul, 0 div, 4 function).
+    Cost: 43 ops (17 add, 22 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'kinetic_energy', 'q')
     qd = _argument(qd, 3, 'kinetic_energy', 'qd')
@@ -912,9 +1016,10 @@ def kinetic_energy(q: ArrayLike, qd: ArrayLike, *,
     _Ic2_22 = 1.6666666666666665 + 1.0*c3
     _t0 = _hc2_0*c2
     _t1 = -0.5*s2*s3
-    _Rhc2_0 = _t0 + _t1
+    _t2 = _t0 + _t1
+    _Rhc2_0 = _t2
     _Ic1_22 = 2.3333333333333335 + _Ic2_22 + 2*_Rhc2_0
-    _Sn2_1_2 = _Ic2_22 + _t0 + _t1
+    _Sn2_1_2 = _Ic2_22 + _t2
     _Sn3_2_2 = 0.3333333333333333 + 0.5*c3
     _Sn3_1_2 = _Sn3_2_2 + 0.5*c2*c3 + _t1
     out = numpy.zeros(shape + ())
@@ -933,9 +1038,10 @@ def _kinetic_energy_1(q1, q2, q3, qd1, qd2, qd3):
     _Ic2_22 = 1.6666666666666665 + 1.0*c3
     _t0 = _hc2_0*c2
     _t1 = -0.5*s2*s3
-    _Rhc2_0 = _t0 + _t1
+    _t2 = _t0 + _t1
+    _Rhc2_0 = _t2
     _Ic1_22 = 2.3333333333333335 + _Ic2_22 + 2*_Rhc2_0
-    _Sn2_1_2 = _Ic2_22 + _t0 + _t1
+    _Sn2_1_2 = _Ic2_22 + _t2
     _Sn3_2_2 = 0.3333333333333333 + 0.5*c3
     _Sn3_1_2 = _Sn3_2_2 + 0.5*c2*c3 + _t1
     return numpy.array((1/2)*(qd1*(_Ic1_22*qd1 + _Sn2_1_2*qd2 + _Sn3_1_2*qd3) + qd2*(_Ic2_22*qd2 + _Sn2_1_2*qd1 + _Sn3_2_2*qd3) + qd3*(0.3333333333333333*qd3 + _Sn3_1_2*qd1 + _Sn3_2_2*qd2)), dtype=float)
@@ -948,7 +1054,7 @@ def potential_energy(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarr
     q: array (..., 3): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 25 ops (11 add, 8 mul, 0 div, 6 function).
+    Cost: 23 ops (9 add, 8 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'potential_energy', 'q')
     _threads(threads)
@@ -969,13 +1075,15 @@ def potential_energy(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarr
     c3 = numpy.cos(q3)
     _t0 = c1*s2
     _t1 = c2*s1
-    _R2_10 = _t0 + _t1
+    _t4 = _t0 + _t1
+    _R2_10 = _t4
     _R2_11 = c1*c2 - s1*s2
-    _p2_1 = s1 + _t0 + _t1
+    _p2_1 = s1 + _t4
     _t2 = _R2_10*c3
     _t3 = _R2_11*s3
-    _R3_10 = _t2 + _t3
-    _p3_1 = _p2_1 + _t2 + _t3
+    _t5 = _t2 + _t3
+    _R3_10 = _t5
+    _p3_1 = _p2_1 + _t5
     out = numpy.zeros(shape + ())
     out[...] = 4.905*(s1 - _R2_10 - _R3_10) + 9.81*(_p2_1 + _p3_1)
     return out
@@ -992,13 +1100,15 @@ def _potential_energy_1(q1, q2, q3):
     c3 = math.cos(q3)
     _t0 = c1*s2
     _t1 = c2*s1
-    _R2_10 = _t0 + _t1
+    _t4 = _t0 + _t1
+    _R2_10 = _t4
     _R2_11 = c1*c2 - s1*s2
-    _p2_1 = s1 + _t0 + _t1
+    _p2_1 = s1 + _t4
     _t2 = _R2_10*c3
     _t3 = _R2_11*s3
-    _R3_10 = _t2 + _t3
-    _p3_1 = _p2_1 + _t2 + _t3
+    _t5 = _t2 + _t3
+    _R3_10 = _t5
+    _p3_1 = _p2_1 + _t5
     return numpy.array(4.905*(s1 - _R2_10 - _R3_10) + 9.81*(_p2_1 + _p3_1), dtype=float)
 
 
@@ -1105,7 +1215,7 @@ def dynamics(q: ArrayLike, qd: ArrayLike, *,
     qd: array (..., 3): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Returns the tuple (M (..., 3, 3), h (..., 3)). Cost: 72 ops (32 add, 34 mul, 0 div,
+    Returns the tuple (M (..., 3, 3), h (..., 3)). Cost: 71 ops (31 add, 34 mul, 0 div,
     6 function).
     """
     q = _argument(q, 3, 'dynamics', 'q')
@@ -1133,9 +1243,10 @@ def dynamics(q: ArrayLike, qd: ArrayLike, *,
     _Ic2_22 = 1.6666666666666665 + 1.0*c3
     _t0 = _hc2_0*c2
     _t1 = -0.5*s2*s3
-    _Rhc2_0 = _t0 + _t1
+    _t2 = _t0 + _t1
+    _Rhc2_0 = _t2
     _Ic1_22 = 2.3333333333333335 + _Ic2_22 + 2*_Rhc2_0
-    _Sn2_1_2 = _Ic2_22 + _t0 + _t1
+    _Sn2_1_2 = _Ic2_22 + _t2
     _Sn3_2_2 = 0.3333333333333333 + 0.5*c3
     _Sn3_1_2 = _Sn3_2_2 + 0.5*c2*c3 + _t1
     _wJ2_2 = qd1 + qd2
@@ -1188,9 +1299,10 @@ def _dynamics_1(q1, q2, q3, qd1, qd2, qd3):
     _Ic2_22 = 1.6666666666666665 + 1.0*c3
     _t0 = _hc2_0*c2
     _t1 = -0.5*s2*s3
-    _Rhc2_0 = _t0 + _t1
+    _t2 = _t0 + _t1
+    _Rhc2_0 = _t2
     _Ic1_22 = 2.3333333333333335 + _Ic2_22 + 2*_Rhc2_0
-    _Sn2_1_2 = _Ic2_22 + _t0 + _t1
+    _Sn2_1_2 = _Ic2_22 + _t2
     _Sn3_2_2 = 0.3333333333333333 + 0.5*c3
     _Sn3_1_2 = _Sn3_2_2 + 0.5*c2*c3 + _t1
     _wJ2_2 = qd1 + qd2

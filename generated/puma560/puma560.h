@@ -18,21 +18,21 @@
  * 
  * Operations after common-subexpression elimination:
  *   function             adds   muls  divs funcs  total
- *   fk                     39     69     0    12    120
- *   jacobian               46     65     0    10    121
- *   jacobian_dot          125    228     0    10    363
- *   M                     107    155     0    10    272
- *   Mdot                  267    479     0    10    756
- *   dTdq                  357    545     0    10    912
- *   gravity                25     38     0     8     71
- *   coriolis              423    615     0    10   1048
+ *   fk                     36     61     0    12    109
+ *   jacobian               43     57     0    10    110
+ *   jacobian_dot          111    142     0    10    263
+ *   M                     102    136     0    10    248
+ *   Mdot                  242    318     0    10    570
+ *   dTdq                  327    426     0    10    763
+ *   gravity                21     29     0     8     58
+ *   coriolis              386    476     0    10    872
  *   friction                6      6     0     6     18
- *   kinetic_energy        138    193     0    10    341
- *   potential_energy       14     20     0     7     41
- *   nonlinear_effects     184    226     0    16    426
- *   dynamics              291    381     0    16    688
- *   inverse_dynamics      203    239     0    16    458
- *   forward_dynamics      382    487     6    26    901
+ *   kinetic_energy        133    174     0    10    317
+ *   potential_energy       13     18     0     7     38
+ *   nonlinear_effects     184    215     0    16    415
+ *   dynamics              286    351     0    16    653
+ *   inverse_dynamics      203    228     0    16    447
+ *   forward_dynamics      377    457     6    26    866
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -62,7 +62,7 @@ extern "C" {
  * Pose of the last frame {n} in the base frame {0}: 4x4 homogeneous transform.
  * q: 6 doubles (joint positions (rad or m))
  * out: 16 doubles, 4 x 4, row-major
- * Cost: 120 ops (39 add, 69 mul, 0 div, 12 function).
+ * Cost: 109 ops (36 add, 61 mul, 0 div, 12 function).
  */
 void puma560_fk(const double *q, double *out);
 
@@ -78,7 +78,7 @@ void puma560_fk_batch(size_t count, const double *q, double *out);
  * [v; omega]: take rows 3, 4, 5 then 0, 1, 2 (numpy: J[..., [3, 4, 5, 0, 1, 2], :]).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 121 ops (46 add, 65 mul, 0 div, 10 function).
+ * Cost: 110 ops (43 add, 57 mul, 0 div, 10 function).
  */
 void puma560_jacobian(const double *q, double *out);
 
@@ -93,7 +93,7 @@ void puma560_jacobian_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 363 ops (125 add, 228 mul, 0 div, 10 function).
+ * Cost: 263 ops (111 add, 142 mul, 0 div, 10 function).
  */
 void puma560_jacobian_dot(const double *q, const double *qd, double *out);
 
@@ -108,7 +108,7 @@ void puma560_jacobian_dot_batch(size_t count, const double *q, const double *qd,
  * bodies).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 272 ops (107 add, 155 mul, 0 div, 10 function).
+ * Cost: 248 ops (102 add, 136 mul, 0 div, 10 function).
  */
 void puma560_M(const double *q, double *out);
 
@@ -123,7 +123,7 @@ void puma560_M_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 756 ops (267 add, 479 mul, 0 div, 10 function).
+ * Cost: 570 ops (242 add, 318 mul, 0 div, 10 function).
  */
 void puma560_Mdot(const double *q, const double *qd, double *out);
 
@@ -138,7 +138,7 @@ void puma560_Mdot_batch(size_t count, const double *q, const double *qd, double 
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 912 ops (357 add, 545 mul, 0 div, 10 function).
+ * Cost: 763 ops (327 add, 426 mul, 0 div, 10 function).
  */
 void puma560_dTdq(const double *q, const double *qd, double *out);
 
@@ -152,7 +152,7 @@ void puma560_dTdq_batch(size_t count, const double *q, const double *qd, double 
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
  * q: 6 doubles (joint positions (rad or m))
  * out: 6 doubles, 6, row-major
- * Cost: 71 ops (25 add, 38 mul, 0 div, 8 function).
+ * Cost: 58 ops (21 add, 29 mul, 0 div, 8 function).
  */
 void puma560_gravity(const double *q, double *out);
 
@@ -168,7 +168,7 @@ void puma560_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 1048 ops (423 add, 615 mul, 0 div, 10 function).
+ * Cost: 872 ops (386 add, 476 mul, 0 div, 10 function).
  */
 void puma560_coriolis(const double *q, const double *qd, double *out);
 
@@ -199,7 +199,7 @@ void puma560_friction_batch(size_t count, const double *qd, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 341 ops (138 add, 193 mul, 0 div, 10 function).
+ * Cost: 317 ops (133 add, 174 mul, 0 div, 10 function).
  */
 void puma560_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -213,7 +213,7 @@ void puma560_kinetic_energy_batch(size_t count, const double *q, const double *q
  * Potential energy V, scalar (J), zero with every centre of mass at the base origin.
  * q: 6 doubles (joint positions (rad or m))
  * out: 1 doubles, scalar, row-major
- * Cost: 41 ops (14 add, 20 mul, 0 div, 7 function).
+ * Cost: 38 ops (13 add, 18 mul, 0 div, 7 function).
  */
 void puma560_potential_energy(const double *q, double *out);
 
@@ -229,7 +229,7 @@ void puma560_potential_energy_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 426 ops (184 add, 226 mul, 0 div, 16 function).
+ * Cost: 415 ops (184 add, 215 mul, 0 div, 16 function).
  */
 void puma560_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -247,7 +247,7 @@ void puma560_nonlinear_effects_batch(size_t count, const double *q, const double
  * qd: 6 doubles (joint velocities)
  * M_: 36 doubles, 6 x 6, row-major
  * h_: 6 doubles, 6, row-major
- * Cost: 688 ops (291 add, 381 mul, 0 div, 16 function).
+ * Cost: 653 ops (286 add, 351 mul, 0 div, 16 function).
  */
 void puma560_dynamics(const double *q, const double *qd, double *M_, double *h_);
 
@@ -265,7 +265,7 @@ void puma560_dynamics_batch(size_t count, const double *q, const double *qd, dou
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 458 ops (203 add, 239 mul, 0 div, 16 function).
+ * Cost: 447 ops (203 add, 228 mul, 0 div, 16 function).
  */
 void puma560_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

@@ -20,19 +20,19 @@
  *   function             adds   muls  divs funcs  total
  *   fk                     21     43     0    10     74
  *   jacobian               17     29     0     8     54
- *   jacobian_dot           50    111     0     8    169
- *   M                      85    111     0     8    204
- *   Mdot                  174    314     0     8    496
- *   dTdq                  231    347     0     8    586
- *   gravity                11     19     0     6     36
- *   coriolis              282    399     0     8    689
+ *   jacobian_dot           50     78     0     8    136
+ *   M                      82    101     0     8    191
+ *   Mdot                  161    214     0     8    383
+ *   dTdq                  225    287     0     8    520
+ *   gravity                11     18     0     6     35
+ *   coriolis              274    325     0     8    607
  *   friction                0      0     0     0      0
- *   kinetic_energy        110    148     0     8    266
+ *   kinetic_energy        107    137     0     8    252
  *   potential_energy        8      9     0     6     23
- *   nonlinear_effects     162    199     0     8    369
- *   dynamics              247    310     0     8    565
- *   inverse_dynamics      178    216     0     8    402
- *   forward_dynamics      338    416     6    16    776
+ *   nonlinear_effects     160    185     0     8    353
+ *   dynamics              242    286     0     8    536
+ *   inverse_dynamics      177    200     0     8    385
+ *   forward_dynamics      333    392     6    16    747
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -93,7 +93,7 @@ void stanford_jacobian_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 169 ops (50 add, 111 mul, 0 div, 8 function).
+ * Cost: 136 ops (50 add, 78 mul, 0 div, 8 function).
  */
 void stanford_jacobian_dot(const double *q, const double *qd, double *out);
 
@@ -108,7 +108,7 @@ void stanford_jacobian_dot_batch(size_t count, const double *q, const double *qd
  * bodies).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 204 ops (85 add, 111 mul, 0 div, 8 function).
+ * Cost: 191 ops (82 add, 101 mul, 0 div, 8 function).
  */
 void stanford_M(const double *q, double *out);
 
@@ -123,7 +123,7 @@ void stanford_M_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 496 ops (174 add, 314 mul, 0 div, 8 function).
+ * Cost: 383 ops (161 add, 214 mul, 0 div, 8 function).
  */
 void stanford_Mdot(const double *q, const double *qd, double *out);
 
@@ -138,7 +138,7 @@ void stanford_Mdot_batch(size_t count, const double *q, const double *qd, double
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 586 ops (231 add, 347 mul, 0 div, 8 function).
+ * Cost: 520 ops (225 add, 287 mul, 0 div, 8 function).
  */
 void stanford_dTdq(const double *q, const double *qd, double *out);
 
@@ -152,7 +152,7 @@ void stanford_dTdq_batch(size_t count, const double *q, const double *qd, double
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
  * q: 6 doubles (joint positions (rad or m))
  * out: 6 doubles, 6, row-major
- * Cost: 36 ops (11 add, 19 mul, 0 div, 6 function).
+ * Cost: 35 ops (11 add, 18 mul, 0 div, 6 function).
  */
 void stanford_gravity(const double *q, double *out);
 
@@ -168,7 +168,7 @@ void stanford_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 689 ops (282 add, 399 mul, 0 div, 8 function).
+ * Cost: 607 ops (274 add, 325 mul, 0 div, 8 function).
  */
 void stanford_coriolis(const double *q, const double *qd, double *out);
 
@@ -199,7 +199,7 @@ void stanford_friction_batch(size_t count, const double *qd, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 266 ops (110 add, 148 mul, 0 div, 8 function).
+ * Cost: 252 ops (107 add, 137 mul, 0 div, 8 function).
  */
 void stanford_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -229,7 +229,7 @@ void stanford_potential_energy_batch(size_t count, const double *q, double *out)
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 369 ops (162 add, 199 mul, 0 div, 8 function).
+ * Cost: 353 ops (160 add, 185 mul, 0 div, 8 function).
  */
 void stanford_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -247,7 +247,7 @@ void stanford_nonlinear_effects_batch(size_t count, const double *q, const doubl
  * qd: 6 doubles (joint velocities)
  * M_: 36 doubles, 6 x 6, row-major
  * h_: 6 doubles, 6, row-major
- * Cost: 565 ops (247 add, 310 mul, 0 div, 8 function).
+ * Cost: 536 ops (242 add, 286 mul, 0 div, 8 function).
  */
 void stanford_dynamics(const double *q, const double *qd, double *M_, double *h_);
 
@@ -265,7 +265,7 @@ void stanford_dynamics_batch(size_t count, const double *q, const double *qd, do
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 402 ops (178 add, 216 mul, 0 div, 8 function).
+ * Cost: 385 ops (177 add, 200 mul, 0 div, 8 function).
  */
 void stanford_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

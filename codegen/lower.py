@@ -291,9 +291,22 @@ def lower(spec: FunctionSpec) -> LoweredFunction:
     first = len(rebuild.temps)
     for _ in range(ROUNDS):
         body, outputs, first = _common_arguments(body, outputs, first)
+    body = _used(body, outputs)
     local_defs = needed_locals(spec, [e for _, e in body] + outputs)
     ops = count_ops([e for _, e in local_defs] + [e for _, e in body] + outputs)
     return LoweredFunction(spec, local_defs, tuple(body), tuple(outputs), ops)
+
+
+def _used(body: list, outputs: list) -> list:
+    """`body` without the statements nothing reads (aliases the second pass read
+    through)."""
+    need = set().union(*(sp.sympify(e).free_symbols for e in outputs)) if outputs else set()
+    kept = []
+    for sym, e in reversed(body):
+        if sym in need:
+            kept.append((sym, e))
+            need |= e.free_symbols
+    return kept[::-1]
 
 
 # Rounds of the second pass: a product shared in one round can make two sums equal in the

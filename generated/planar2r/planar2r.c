@@ -137,17 +137,11 @@ void planar2r_fk(const double *q, double *out)
     const double t0_ = c1*c2;
     const double t1_ = -s1*s2;
     const double t5_ = t0_ + t1_;
-    const double t2_ = t5_;
-    const double R2_00_ = t5_;
     const double t7_ = c1*s2;
     const double t8_ = c2*s1;
     const double t9_ = t7_ + t8_;
     const double R2_01_ = -t9_;
-    const double t3_ = t7_;
-    const double t4_ = t8_;
     const double t6_ = t9_;
-    const double R2_10_ = t6_;
-    const double R2_11_ = t5_;
     const double p2_0_ = c1 + t5_;
     const double p2_1_ = s1 + t6_;
     out[0] = t5_;
@@ -191,17 +185,11 @@ void planar2r_fk_batch(size_t count, const double *q, double *out)
             const double t0_ = c1*c2;
             const double t1_ = -s1*s2;
             const double t5_ = t0_ + t1_;
-            const double t2_ = t5_;
-            const double R2_00_ = t5_;
             const double t7_ = c1*s2;
             const double t8_ = c2*s1;
             const double t9_ = t7_ + t8_;
             const double R2_01_ = -t9_;
-            const double t3_ = t7_;
-            const double t4_ = t8_;
             const double t6_ = t9_;
-            const double R2_10_ = t6_;
-            const double R2_11_ = t5_;
             const double p2_0_ = c1 + t5_;
             const double p2_1_ = s1 + t6_;
             out_lanes[0][k] = t5_;
@@ -551,9 +539,6 @@ void planar2r_gravity(const double *q, double *out)
     const double t3_ = t0_ + t1_;
     const double p2_1_q1_ = c1 + t3_;
     const double t2_ = t3_;
-    const double R2_10_q1_ = t2_;
-    const double p2_1_q2_ = t2_;
-    const double R2_10_q2_ = t2_;
     out[0] = 4.905*(c1 - t2_) + 9.81*p2_1_q1_;
     out[1] = 9.81*t2_ - 4.905*t2_;
 }
@@ -583,9 +568,6 @@ void planar2r_gravity_batch(size_t count, const double *q, double *out)
             const double t3_ = t0_ + t1_;
             const double p2_1_q1_ = c1 + t3_;
             const double t2_ = t3_;
-            const double R2_10_q1_ = t2_;
-            const double p2_1_q2_ = t2_;
-            const double R2_10_q2_ = t2_;
             out_lanes[0][k] = 4.905*(c1 - t2_) + 9.81*p2_1_q1_;
             out_lanes[1][k] = 9.81*t2_ - 4.905*t2_;
             far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0) ? 0.0 : 1.0;

@@ -1,18 +1,23 @@
 """Common arguments of sums and products: the second pass of lowering.
 
-After codegen.lower's pass every repeated node is a temporary, but two sums that share
-some of their terms (a + b + c and a + b + d) or two products that share some factors
-(x y z and x y w) are different nodes. This pass, a greedy one like the `opt_cse` step of
-SymPy's `cse`, takes each sum (then each product) in program order, finds the later one
-that shares the most of its arguments, and names the shared ones a new temporary
-(t = a + b), which every sum holding all of them then uses: k shared arguments save k - 1
-operations at each use after the first. Nodes are handled as mutable lists, never
-re-evaluated by SymPy, so the first pass's coefficient grouping stays as it was.
+After codegen.lower's first pass every repeated node is a temporary, but two sums that
+share some of their terms (a + b + c and a + b + d) or two products that share some
+factors (x y z and x y w) are different nodes. This pass, a greedy one like the
+`opt_cse` step of SymPy's `cse`, takes each sum (then each product) in program order,
+weighs the later ones that share the most of its arguments (TRIES of them) by the
+operations naming the shared ones would save, (k - 1)(users - 1) for k arguments, and
+names the best a new temporary (t = a + b), which every node holding all of them then
+reads. Nodes are handled as mutable lists, never re-evaluated by SymPy (whose Mul would
+distribute 0.5 (a + b) again); rewritten sums regroup their coefficients
+(`group_coefficients`).
 
-Only atoms can be shared (every composite argument is already unique: a repeated one is a
-temporary), and of those in a product only symbols (numeric coefficients and reciprocals
-are the printer's). A sum whose shared terms are all negated would need one negation more
-and is left alone. Deterministic: every choice follows program order.
+Shared are atoms and number-times-atom terms (2 x) in sums (every other composite
+argument is unique: a repeated one is already a temporary), symbols and coefficients
+other than +-1 in products. A sum of negated terms is read as -(their sum), the same
+operations, so that it can share terms with the sum itself; a shared set of only negated
+terms is left alone. A symbol defined as another is read as that one (aliases hide shared
+terms). `inline_single_use` then writes each temporary read once into its reader, where a
+negation folds into a subtraction. Deterministic: every choice follows program order.
 """
 
 from __future__ import annotations
@@ -20,28 +25,80 @@ from __future__ import annotations
 import sympy as sp
 
 
+def group_coefficients(terms: list) -> sp.Expr:
+    """A sum with the terms that share a numeric coefficient (up to sign, other than 1)
+    grouped: 0.43*a - 0.43*b + c becomes 0.43*(a - b) + c, one multiplication fewer (and
+    -0.43*a - 0.43*b becomes -0.43*(a + b)). The first pass (codegen.lower) and the second
+    use it."""
+    groups: dict[sp.Number, list] = {}
+    for t in terms:
+        if t.is_Mul and t.args[0].is_Number and abs(t.args[0]) != 1:
+            groups.setdefault(abs(t.args[0]), []).append(t)
+    if all(len(g) < 2 for g in groups.values()):
+        return sp.Add(*terms, evaluate=False)
+    out, done = [], set()
+    for t in terms:
+        g = groups.get(abs(t.args[0])) if t.is_Mul and t.args[0].is_Number else None
+        if g is None or len(g) < 2:
+            out.append(t)
+            continue
+        if id(g) in done:
+            continue
+        done.add(id(g))
+        c = abs(t.args[0])
+        if all(u.args[0] < 0 for u in g):      # -0.5 a - 0.5 b: -0.5 (a + b), no negation
+            c = -c
+        inner = []
+        for u in g:
+            rest = u.args[1:]
+            core = rest[0] if len(rest) == 1 else sp.Mul(*rest, evaluate=False)
+            inner.append(core if (u.args[0] > 0) == (c > 0) else sp.Mul(-1, core, evaluate=False))
+        out.append(sp.Mul(c, sp.Add(*inner, evaluate=False), evaluate=False))
+    return out[0] if len(out) == 1 else sp.Add(*out, evaluate=False)
+
+
 class _Node:
-    """A composite expression with its arguments as a list: atoms, cheap SymPy terms
-    (-x, 2*x) or _Nodes; `stmt` is the statement it belongs to."""
+    """A composite expression with its arguments as a list: atoms, negated atoms (-x, as
+    SymPy) or _Nodes; `stmt` is the statement it belongs to. A number times an atom (2 x)
+    has a `key` by which sums match it; `dead` once a sum gave it away; `touched` when
+    its arguments are no longer the expression's own (then it is rebuilt)."""
 
-    __slots__ = ("expr", "op", "args", "stmt")
+    __slots__ = ("expr", "op", "args", "stmt", "key", "dead", "touched", "keys")
 
-    def __init__(self, expr: sp.Basic, args: list, stmt: int):
+    def __init__(self, expr: sp.Basic, args: list, stmt: int, key=None, touched=False):
         self.expr, self.op, self.args, self.stmt = expr, expr.func, args, stmt
+        self.key, self.dead, self.touched, self.keys = key, False, touched, None
+
+
+def _number(n: sp.Number):
+    """A hashable stand-in for a SymPy number (hashing Floats is slow)."""
+    return ("f", n._mpf_) if n.is_Float else ("q", n.p, n.q)
 
 
 def _convert(e: sp.Basic, stmt: int, nodes: list[_Node], alias: dict):
-    """`e` as a _Node tree (atoms and cheap terms stay SymPy), nodes collected; a sum of
-    negated terms becomes -(their sum) (the same operations), so that it can share
-    terms with the sum itself (as SymPy's cse does)."""
+    """`e` as a _Node tree, nodes collected; a sum of negated terms becomes -(their sum)
+    (the same operations), so that it can share terms with the sum itself (as SymPy's
+    cse does)."""
     if e.is_Atom:
         return alias.get(e, e)
     if _cheap(e):
-        return e.func(e.args[0], alias.get(e.args[1], e.args[1]), evaluate=False)
+        c, atom = e.args[0], alias.get(e.args[1], e.args[1])
+        if c == -1:
+            return e if atom is e.args[1] else sp.Mul(c, atom, evaluate=False)
+        node = _Node(e, [c, atom], stmt, (_number(c), atom), atom is not e.args[1])
+        nodes.append(node)
+        return node
+    touched = False
     if e.is_Add and all(_negated(a) for a in e.args):
         e = sp.Mul(sp.S.NegativeOne, sp.Add(*map(_negate, e.args), evaluate=False),
                    evaluate=False)
-    node = _Node(e, [_convert(a, stmt, nodes, alias) for a in e.args], stmt)
+        touched = True
+    args = [_convert(a, stmt, nodes, alias) for a in e.args]
+    if touched:                        # the new sum: its coefficients may group now
+        args[1].touched = True
+    touched = touched or any(a is not b if not isinstance(a, _Node) else a.touched
+                             for a, b in zip(args, e.args))
+    node = _Node(e, args, stmt, touched=touched)
     nodes.append(node)
     return node
 
@@ -62,67 +119,112 @@ def _rebuild(x) -> sp.Basic:
     if not isinstance(x, _Node):
         return x
     args = [_rebuild(a) for a in x.args]
+    if not x.touched and all(a is b for a, b in zip(args, x.expr.args)):
+        return x.expr
     if x.op in (sp.Add, sp.Mul):
         if len(args) == 1:
             return args[0]
-        return x.op(*args, evaluate=False)
+        return group_coefficients(args) if x.op is sp.Add else sp.Mul(*args, evaluate=False)
     if all(a is b for a, b in zip(args, x.expr.args)):
         return x.expr
     return x.op(*args, evaluate=False) if x.op is sp.Pow else x.op(*args)
 
 
-def _shareable(op, a) -> bool:
+def _key(op, a):
+    """What `a`, an argument of an `op` node, is matched by; None: not shareable. A sum
+    shares atoms and terms a number times an atom (unchanged); a product shares symbols
+    and coefficients (0.5 c2 c3 reads t = 0.5 c3) other than -1 (free in a sum) and 1."""
     if op is sp.Add:
-        return not isinstance(a, _Node)
-    return isinstance(a, sp.Symbol)
+        if not isinstance(a, _Node):
+            return a
+        if a.key is not None and not a.dead and len(a.args) == 2 and a.args[1] is a.key[1]:
+            return a.key
+        return None
+    if isinstance(a, sp.Symbol):
+        return a
+    if isinstance(a, sp.Number) and a != 1 and a != -1:
+        return _number(a)
+    return None
 
 
 def _negated(a) -> bool:
+    if isinstance(a, _Node):
+        return a.key is not None and a.args[0] < 0
     return isinstance(a, sp.Basic) and a.is_Mul and a.args[0].is_Number and a.args[0] < 0
+
+
+def _keys(op, nd: _Node) -> dict:
+    """The shareable arguments of `nd` by key, in order (the first of equal ones);
+    cached until its arguments change."""
+    if nd.keys is None:
+        out: dict = {}
+        for a in nd.args:
+            k = _key(op, a)
+            if k is not None and k not in out:
+                out[k] = a
+        nd.keys = out
+    return nd.keys
+
+
+# How many partners of a node (those sharing the most arguments with it) the greedy
+# matching weighs, by the operations each shared set would save.
+TRIES = 4
 
 
 def _share(op, nodes: list[_Node], fresh, defs: list) -> None:
     """Greedy matching of the `op` nodes' shareable arguments (module docstring); new
     temporaries go to `defs` as (symbol, _Node) in creation order."""
-    cands = [nd for nd in nodes if nd.op is op]
+    cands = [nd for nd in nodes if nd.op is op and not nd.dead]
+    for nd in cands:
+        nd.keys = None
     posting: dict = {}
     for k, nd in enumerate(cands):
-        for a in dict.fromkeys(a for a in nd.args if _shareable(op, a)):
-            posting.setdefault(a, []).append(k)
+        for key in _keys(op, nd):
+            posting.setdefault(key, []).append(k)
     for i, nd in enumerate(cands):
         while True:
-            own = [a for a in dict.fromkeys(nd.args) if _shareable(op, a)]
+            own = _keys(op, nd)
             if len(own) < 2:
                 break
             counts: dict[int, int] = {}
-            for a in own:
-                for j in posting.get(a, ()):
+            for key in own:
+                for j in posting.get(key, ()):
                     if j > i:
                         counts[j] = counts.get(j, 0) + 1
-            best = None
-            for j, c in sorted(counts.items(), key=lambda jc: (-jc[1], jc[0])):
-                if c < 2 or (best is not None and c <= len(best[1])):
+            best = None          # the shared set that saves the most: (k - 1)(users - 1)
+            for j, c in sorted(counts.items(), key=lambda jc: (-jc[1], jc[0]))[:TRIES]:
+                if c < 2:
                     break
-                other = set(cands[j].args)
-                common = [a for a in own if a in other]
-                if op is sp.Add and all(_negated(a) for a in common):
+                other = _keys(op, cands[j])
+                common = [key for key in own if key in other]
+                if len(common) < 2 or (op is sp.Add and all(_negated(own[key]) for key in common)):
                     continue
-                if len(common) >= 2 and (best is None or len(common) > len(best[1])):
-                    best = (j, common)
+                shared = set(common)
+                users = [i] + [k for k in sorted(set.intersection(*(set(posting[key]) for key in common)))
+                               if k > i and shared <= _keys(op, cands[k]).keys()]
+                gain = (len(common) - 1) * (len(users) - 1)
+                if best is None or gain > best[0]:
+                    best = (gain, common, shared, users)
             if best is None:
                 break
-            j, common = best
-            shared = set(common)
-            users = [i] + [k for k in sorted(set.intersection(*(set(posting[a]) for a in common)))
-                           if k > i and shared <= set(cands[k].args)]
+            _, common, shared, users = best
             t = fresh()
-            body = _Node(op(*common, evaluate=False), list(common), min(cands[k].stmt for k in users))
+            parts = [own[key] for key in common]          # user i's objects
+            body = _Node(op(*map(_rebuild, parts), evaluate=False), parts,
+                         min(cands[k].stmt for k in users), touched=True)
             defs.append((t, body))
             for k in users:
-                u = cands[k]
-                u.args = [a for a in u.args if a not in shared] + [t]
+                u, left, kept = cands[k], set(shared), []
+                for a in u.args:
+                    key = _key(op, a)
+                    if key in left:
+                        left.discard(key)         # one occurrence each (x x y -> x t)
+                        if k != i and isinstance(a, _Node):
+                            a.dead = True
+                    else:
+                        kept.append(a)
+                u.args, u.touched, u.keys = kept + [t], True, None
                 posting.setdefault(t, []).append(k)
-            nd = cands[i]
 
 
 def share_common_arguments(body: list[tuple[sp.Symbol, sp.Basic]], outputs: list[sp.Basic],
@@ -151,3 +253,41 @@ def share_common_arguments(body: list[tuple[sp.Symbol, sp.Basic]], outputs: list
     _share(sp.Mul, nodes, fresh, defs)
     new = [(sym, _rebuild(body), body.stmt) for sym, body in defs]
     return new, [_rebuild(t) for t in trees]
+
+
+def inline_single_use(body: list[tuple[sp.Symbol, sp.Basic]], outputs: list[sp.Basic],
+                      temporaries: set) -> tuple[list, list]:
+    """`body` and `outputs` with each of `temporaries` that is read exactly once written
+    into its reader instead (never more operations; a negated product then folds into
+    the sum that reads it, x - y z for t = -y z, x + t). Named definitions stay."""
+    uses: dict = {}
+    for e in [e for _, e in body] + list(outputs):
+        stack = [e]
+        while stack:
+            a = stack.pop()
+            if a in temporaries:
+                uses[a] = uses.get(a, 0) + 1
+            elif not a.is_Atom:
+                stack.extend(a.args)
+    single = {s: e for s, e in body if s in temporaries and uses.get(s, 0) == 1}
+    if not single:
+        return body, outputs
+    memo: dict = {}
+
+    def sub(e):
+        if e in single:
+            if e not in memo:
+                memo[e] = sub(single[e])
+            return memo[e]
+        if e.is_Atom:
+            return e
+        args = [sub(a) for a in e.args]
+        if all(a is b for a, b in zip(args, e.args)):
+            return e
+        if e.is_Add:
+            return group_coefficients(args)
+        if e.is_Mul or e.is_Pow:
+            return e.func(*args, evaluate=False)
+        return e.func(*args)
+    new_body = [(s, sub(e)) for s, e in body if s not in single]
+    return new_body, [sub(e) for e in outputs]

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .common_args import share_common_arguments
+from .common_args import group_coefficients, inline_single_use, share_common_arguments
 from .ir import (Call, Factor, FunctionSpec, Let, ModuleSpec, Solve, SolveSpec, needed_locals,
                  value_shapes)
 
@@ -180,8 +180,8 @@ def _negative(e: sp.Basic) -> bool:
 
 
 def _is_cheap(e: sp.Basic) -> bool:
-    """Not worth a temporary: an atom, or a number times an atom (-x, 2*x)."""
-    return e.is_Atom or (e.is_Mul and len(e.args) == 2 and e.args[0].is_Number
+    """Not worth a temporary: an atom, or a negated atom (-x, free in a sum)."""
+    return e.is_Atom or (e.is_Mul and len(e.args) == 2 and e.args[0] == -1
                          and e.args[1].is_Atom)
 
 
@@ -236,38 +236,10 @@ class _Rebuilder:
         if e.is_Pow and args[1].is_Integer and 2 <= args[1] <= 4:
             return sp.Mul(*([args[0]] * int(args[1])), evaluate=False)
         if e.is_Add:
-            return _factor_coefficients(args)
+            return group_coefficients(args)
         if e.is_Mul or e.is_Pow:
             return e.func(*args, evaluate=False)
         return e.func(*args) if any(a is not b for a, b in zip(args, e.args)) else e
-
-
-def _factor_coefficients(terms: list) -> sp.Expr:
-    """A sum with the terms that share a numeric coefficient (up to sign, other than 1)
-    grouped: 0.43*a - 0.43*b + c becomes 0.43*(a - b) + c, one multiplication fewer."""
-    groups: dict[sp.Number, list] = {}
-    for t in terms:
-        if t.is_Mul and t.args[0].is_Number and abs(t.args[0]) != 1:
-            groups.setdefault(abs(t.args[0]), []).append(t)
-    if all(len(g) < 2 for g in groups.values()):
-        return sp.Add(*terms, evaluate=False)
-    out, done = [], set()
-    for t in terms:
-        g = groups.get(abs(t.args[0])) if t.is_Mul and t.args[0].is_Number else None
-        if g is None or len(g) < 2:
-            out.append(t)
-            continue
-        if id(g) in done:
-            continue
-        done.add(id(g))
-        c = abs(t.args[0])
-        inner = []
-        for u in g:
-            rest = u.args[1:]
-            core = rest[0] if len(rest) == 1 else sp.Mul(*rest, evaluate=False)
-            inner.append(core if u.args[0] > 0 else sp.Mul(-1, core, evaluate=False))
-        out.append(sp.Mul(c, sp.Add(*inner, evaluate=False), evaluate=False))
-    return out[0] if len(out) == 1 else sp.Add(*out, evaluate=False)
 
 
 def lower(spec: FunctionSpec) -> LoweredFunction:
@@ -289,12 +261,55 @@ def lower(spec: FunctionSpec) -> LoweredFunction:
     outputs = [rebuild(e) for e in entries]
     body.extend(rebuild.temps[emitted:])
     first = len(rebuild.temps)
+    total = count_ops([e for _, e in body] + outputs).total
     for _ in range(ROUNDS):
-        body, outputs, first = _common_arguments(body, outputs, first)
+        body, outputs, first, total, changed = _common_arguments(body, outputs, first, total)
+        body, outputs = _inline(body, outputs, first)
+        if not changed:
+            break
     body = _used(body, outputs)
     local_defs = needed_locals(spec, [e for _, e in body] + outputs)
     ops = count_ops([e for _, e in local_defs] + [e for _, e in body] + outputs)
     return LoweredFunction(spec, local_defs, tuple(body), tuple(outputs), ops)
+
+
+def _placed(new: list, end: int) -> dict[int, list]:
+    """{statement index: the new temporaries to emit just before it, in an order where
+    each follows those it reads}. A temporary goes before its first reader; one that
+    another reads goes no later than that one (a product named inside a shared sum
+    after the sum was)."""
+    slot = {sym: min(k, end) for sym, _, k in new}
+    reads = {sym: [d for d in e.free_symbols if d in slot] for sym, e, _ in new}
+    changed = True
+    while changed:
+        changed = False
+        for sym, _, _ in new:
+            for d in reads[sym]:
+                if slot[d] > slot[sym]:
+                    slot[d], changed = slot[sym], True
+    before: dict[int, list] = {}
+    done: set = set()
+    pending = [(sym, e) for sym, e, _ in new]
+    while pending:                                # stable topological order
+        rest = []
+        for sym, e in pending:
+            if all(d in done for d in reads[sym]):
+                before.setdefault(slot[sym], []).append((sym, e))
+                done.add(sym)
+            else:
+                rest.append((sym, e))
+        if len(rest) == len(pending):
+            raise AssertionError("codegen.common_args: temporaries read each other")
+        pending = rest
+    return before
+
+
+def _inline(body: list, outputs: list, count: int) -> tuple[list, list]:
+    """Temporaries _t0 .. _t{count - 1} read once, written into their reader
+    (codegen.common_args.inline_single_use: never more operations)."""
+    temps = {s for s, _ in body if s.name.startswith("_t") and s.name[2:].isdigit()
+             and int(s.name[2:]) < count}
+    return inline_single_use(body, outputs, temps)
 
 
 def _used(body: list, outputs: list) -> list:
@@ -314,26 +329,25 @@ def _used(body: list, outputs: list) -> list:
 ROUNDS = 3
 
 
-def _common_arguments(body: list, outputs: list, first: int) -> tuple[list, list, int]:
+def _common_arguments(body: list, outputs: list, first: int, total: int):
     """One round of the second pass (codegen.common_args), each new temporary placed just
-    before the first statement that uses it: (body, outputs, the next temporary's number);
-    the program as it was if that is not shorter."""
+    before the first statement that uses it: (body, outputs, the next temporary's number,
+    the operations, whether it changed anything); the program as it was, of `total`
+    operations, if that is not shorter."""
     new, rewritten = share_common_arguments(body, outputs, first)
     if not new:
-        return body, outputs, first
-    before: dict[int, list] = {}
-    for sym, e, k in new:
-        before.setdefault(min(k, len(body)), []).append((sym, e))
+        return body, outputs, first, total, False
+    before = _placed(new, len(body))
     out = []
     for k, (sym, _) in enumerate(body):
         out += before.get(k, [])
         out.append((sym, rewritten[k]))
     out += before.get(len(body), [])
     outputs2 = rewritten[len(body):]
-    if (count_ops([e for _, e in out] + outputs2).total
-            >= count_ops([e for _, e in body] + outputs).total):
-        return body, outputs, first
-    return out, outputs2, first + len(new)
+    ops = count_ops([e for _, e in out] + outputs2).total
+    if ops >= total:
+        return body, outputs, first, total, False
+    return out, outputs2, first + len(new), ops, True
 
 
 def lower_module(spec: ModuleSpec) -> dict[str, LoweredFunction]:

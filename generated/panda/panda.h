@@ -21,18 +21,18 @@
  *   fk                     56     80     0    14    150
  *   jacobian               82     98     0    12    192
  *   jacobian_dot          210    250     0    12    472
- *   M                     220    250     0    12    482
- *   Mdot                  571    639     0    12   1222
- *   dTdq                  944   1121     0    12   2077
+ *   M                     214    243     0    12    469
+ *   Mdot                  550    627     0    12   1189
+ *   dTdq                  910   1076     0    12   1998
  *   gravity               102    137     0    12    251
- *   coriolis             1098   1197     0    12   2307
+ *   coriolis             1064   1152     0    12   2228
  *   friction                0      0     0     0      0
- *   kinetic_energy        268    307     0    12    587
+ *   kinetic_energy        262    300     0    12    574
  *   potential_energy       32     40     0    12     84
- *   nonlinear_effects     399    379     0    12    790
- *   dynamics              619    629     0    12   1260
- *   inverse_dynamics      413    390     0    12    815
- *   forward_dynamics      759    790     7    24   1580
+ *   nonlinear_effects     390    379     0    12    781
+ *   dynamics              604    620     0    12   1236
+ *   inverse_dynamics      402    390     0    12    804
+ *   forward_dynamics      744    783     7    24   1558
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -108,7 +108,7 @@ void panda_jacobian_dot_batch(size_t count, const double *q, const double *qd, d
  * bodies).
  * q: 7 doubles (joint positions (rad or m))
  * out: 49 doubles, 7 x 7, row-major
- * Cost: 482 ops (220 add, 250 mul, 0 div, 12 function).
+ * Cost: 469 ops (214 add, 243 mul, 0 div, 12 function).
  */
 void panda_M(const double *q, double *out);
 
@@ -123,7 +123,7 @@ void panda_M_batch(size_t count, const double *q, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 49 doubles, 7 x 7, row-major
- * Cost: 1222 ops (571 add, 639 mul, 0 div, 12 function).
+ * Cost: 1189 ops (550 add, 627 mul, 0 div, 12 function).
  */
 void panda_Mdot(const double *q, const double *qd, double *out);
 
@@ -138,7 +138,7 @@ void panda_Mdot_batch(size_t count, const double *q, const double *qd, double *o
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 7 doubles, 7, row-major
- * Cost: 2077 ops (944 add, 1121 mul, 0 div, 12 function).
+ * Cost: 1998 ops (910 add, 1076 mul, 0 div, 12 function).
  */
 void panda_dTdq(const double *q, const double *qd, double *out);
 
@@ -168,7 +168,7 @@ void panda_gravity_batch(size_t count, const double *q, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 49 doubles, 7 x 7, row-major
- * Cost: 2307 ops (1098 add, 1197 mul, 0 div, 12 function).
+ * Cost: 2228 ops (1064 add, 1152 mul, 0 div, 12 function).
  */
 void panda_coriolis(const double *q, const double *qd, double *out);
 
@@ -199,7 +199,7 @@ void panda_friction_batch(size_t count, const double *qd, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 587 ops (268 add, 307 mul, 0 div, 12 function).
+ * Cost: 574 ops (262 add, 300 mul, 0 div, 12 function).
  */
 void panda_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -229,7 +229,7 @@ void panda_potential_energy_batch(size_t count, const double *q, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 7 doubles, 7, row-major
- * Cost: 790 ops (399 add, 379 mul, 0 div, 12 function).
+ * Cost: 781 ops (390 add, 379 mul, 0 div, 12 function).
  */
 void panda_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -247,7 +247,7 @@ void panda_nonlinear_effects_batch(size_t count, const double *q, const double *
  * qd: 7 doubles (joint velocities)
  * M_: 49 doubles, 7 x 7, row-major
  * h_: 7 doubles, 7, row-major
- * Cost: 1260 ops (619 add, 629 mul, 0 div, 12 function).
+ * Cost: 1236 ops (604 add, 620 mul, 0 div, 12 function).
  */
 void panda_dynamics(const double *q, const double *qd, double *M_, double *h_);
 
@@ -265,7 +265,7 @@ void panda_dynamics_batch(size_t count, const double *q, const double *qd, doubl
  * qd: 7 doubles (joint velocities)
  * qdd: 7 doubles (joint accelerations)
  * out: 7 doubles, 7, row-major
- * Cost: 815 ops (413 add, 390 mul, 0 div, 12 function).
+ * Cost: 804 ops (402 add, 390 mul, 0 div, 12 function).
  */
 void panda_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

@@ -134,12 +134,8 @@ void planar2r_fk(const double *q, double *out)
     const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
-    const double t0_ = c1*c2;
-    const double t1_ = -s1*s2;
-    const double t5_ = t0_ + t1_;
-    const double t7_ = c1*s2;
-    const double t8_ = c2*s1;
-    const double t9_ = t7_ + t8_;
+    const double t5_ = c1*c2 - s1*s2;
+    const double t9_ = c1*s2 + c2*s1;
     const double R2_01_ = -t9_;
     const double t6_ = t9_;
     const double p2_0_ = c1 + t5_;
@@ -182,12 +178,8 @@ void planar2r_fk_batch(size_t count, const double *q, double *out)
             const double c1 = eomgen_cos(q1);
             const double s2 = eomgen_sin(q2);
             const double c2 = eomgen_cos(q2);
-            const double t0_ = c1*c2;
-            const double t1_ = -s1*s2;
-            const double t5_ = t0_ + t1_;
-            const double t7_ = c1*s2;
-            const double t8_ = c2*s1;
-            const double t9_ = t7_ + t8_;
+            const double t5_ = c1*c2 - s1*s2;
+            const double t9_ = c1*s2 + c2*s1;
             const double R2_01_ = -t9_;
             const double t6_ = t9_;
             const double p2_0_ = c1 + t5_;
@@ -306,10 +298,10 @@ void planar2r_jacobian_dot(const double *q, const double *qd, double *out)
     const double t1_ = c1*qd1;
     const double t0_ = t1_;
     const double t2_ = c1*qd2;
-    const double t3_ = s1*s2;
-    const double p2_1_t_ = t0_ + c2*t1_ + c2*t2_ - qd1*t3_ - qd2*t3_;
-    const double t4_ = qd1*s1;
-    const double p2_0_t_ = -(t4_ + s2*t1_ + s2*t2_ + c2*t4_ + c2*qd2*s1);
+    const double t3_ = qd1*s1;
+    const double t4_ = qd2*s1;
+    const double p2_1_t_ = t0_ + c2*t1_ + c2*t2_ - s2*t3_ - s2*t4_;
+    const double p2_0_t_ = -(t3_ + s2*t1_ + s2*t2_ + c2*t3_ + c2*t4_);
     out[0] = 0;
     out[1] = 0;
     out[2] = 0;
@@ -319,7 +311,7 @@ void planar2r_jacobian_dot(const double *q, const double *qd, double *out)
     out[6] = -p2_1_t_;
     out[7] = -p2_1_t_ + t0_;
     out[8] = p2_0_t_;
-    out[9] = p2_0_t_ + t4_;
+    out[9] = p2_0_t_ + t3_;
     out[10] = 0;
     out[11] = 0;
 }
@@ -350,10 +342,10 @@ void planar2r_jacobian_dot_batch(size_t count, const double *q, const double *qd
             const double t1_ = c1*qd1;
             const double t0_ = t1_;
             const double t2_ = c1*qd2;
-            const double t3_ = s1*s2;
-            const double p2_1_t_ = t0_ + c2*t1_ + c2*t2_ - qd1*t3_ - qd2*t3_;
-            const double t4_ = qd1*s1;
-            const double p2_0_t_ = -(t4_ + s2*t1_ + s2*t2_ + c2*t4_ + c2*qd2*s1);
+            const double t3_ = qd1*s1;
+            const double t4_ = qd2*s1;
+            const double p2_1_t_ = t0_ + c2*t1_ + c2*t2_ - s2*t3_ - s2*t4_;
+            const double p2_0_t_ = -(t3_ + s2*t1_ + s2*t2_ + c2*t3_ + c2*t4_);
             out_lanes[0][k] = 0;
             out_lanes[1][k] = 0;
             out_lanes[2][k] = 0;
@@ -363,7 +355,7 @@ void planar2r_jacobian_dot_batch(size_t count, const double *q, const double *qd
             out_lanes[6][k] = -p2_1_t_;
             out_lanes[7][k] = -p2_1_t_ + t0_;
             out_lanes[8][k] = p2_0_t_;
-            out_lanes[9][k] = p2_0_t_ + t4_;
+            out_lanes[9][k] = p2_0_t_ + t3_;
             out_lanes[10][k] = 0;
             out_lanes[11][k] = 0;
             far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0) ? 0.0 : 1.0;
@@ -534,9 +526,7 @@ void planar2r_gravity(const double *q, double *out)
     const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
-    const double t0_ = c1*c2;
-    const double t1_ = -s1*s2;
-    const double t3_ = t0_ + t1_;
+    const double t3_ = c1*c2 - s1*s2;
     const double p2_1_q1_ = c1 + t3_;
     const double t2_ = t3_;
     out[0] = 4.905*(c1 - t2_) + 9.81*p2_1_q1_;
@@ -563,9 +553,7 @@ void planar2r_gravity_batch(size_t count, const double *q, double *out)
             const double c1 = eomgen_cos(q1);
             const double s2 = eomgen_sin(q2);
             const double c2 = eomgen_cos(q2);
-            const double t0_ = c1*c2;
-            const double t1_ = -s1*s2;
-            const double t3_ = t0_ + t1_;
+            const double t3_ = c1*c2 - s1*s2;
             const double p2_1_q1_ = c1 + t3_;
             const double t2_ = t3_;
             out_lanes[0][k] = 4.905*(c1 - t2_) + 9.81*p2_1_q1_;
@@ -590,11 +578,11 @@ void planar2r_coriolis(const double *q, const double *qd, double *out)
     const double qd1 = qd[0];
     const double qd2 = qd[1];
     const double s2 = sin(q2);
-    const double t0_ = -0.5*qd2*s2;
-    const double t1_ = qd1*s2;
+    const double t1_ = -0.5*s2;
+    const double t0_ = qd2*t1_;
     out[0] = t0_;
-    out[1] = -0.5*t1_ + t0_;
-    out[2] = 0.5*t1_;
+    out[1] = qd1*t1_ + t0_;
+    out[2] = 0.5*qd1*s2;
     out[3] = 0;
 }
 
@@ -617,11 +605,11 @@ void planar2r_coriolis_batch(size_t count, const double *q, const double *qd, do
             const double qd1 = qd_lanes[0][k];
             const double qd2 = qd_lanes[1][k];
             const double s2 = eomgen_sin(q2);
-            const double t0_ = -0.5*qd2*s2;
-            const double t1_ = qd1*s2;
+            const double t1_ = -0.5*s2;
+            const double t0_ = qd2*t1_;
             out_lanes[0][k] = t0_;
-            out_lanes[1][k] = -0.5*t1_ + t0_;
-            out_lanes[2][k] = 0.5*t1_;
+            out_lanes[1][k] = qd1*t1_ + t0_;
+            out_lanes[2][k] = 0.5*qd1*s2;
             out_lanes[3][k] = 0;
             far_lanes[k] = (fabs(q2) <= 1024.0) ? 0.0 : 1.0;
         }
@@ -676,9 +664,7 @@ void planar2r_potential_energy(const double *q, double *out)
     const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
-    const double t0_ = c1*s2;
-    const double t1_ = c2*s1;
-    const double t2_ = t0_ + t1_;
+    const double t2_ = c1*s2 + c2*s1;
     const double R2_10_ = t2_;
     const double p2_1_ = s1 + t2_;
     out[0] = 4.905*(s1 - R2_10_) + 9.81*p2_1_;
@@ -704,9 +690,7 @@ void planar2r_potential_energy_batch(size_t count, const double *q, double *out)
             const double c1 = eomgen_cos(q1);
             const double s2 = eomgen_sin(q2);
             const double c2 = eomgen_cos(q2);
-            const double t0_ = c1*s2;
-            const double t1_ = c2*s1;
-            const double t2_ = t0_ + t1_;
+            const double t2_ = c1*s2 + c2*s1;
             const double R2_10_ = t2_;
             const double p2_1_ = s1 + t2_;
             out_lanes[0][k] = 4.905*(s1 - R2_10_) + 9.81*p2_1_;
@@ -738,13 +722,15 @@ void planar2r_nonlinear_effects(const double *q, const double *qd, double *out)
     const double h_U1_00_ = -qd1*qd1;
     const double h_aA2_0_ = h_U1_00_ + 9.81*s1;
     const double h_U2_00_ = -wJ2_2_*wJ2_2_;
-    const double h_vd2_0_ = h_aA2_0_*c2 + 9.81*c1*s2;
-    const double h_vd2_1_ = -h_aA2_0_*s2 + 9.81*c1*c2;
+    const double t1_ = 9.81*c1;
+    const double h_vd2_0_ = h_aA2_0_*c2 + s2*t1_;
+    const double h_vd2_1_ = -h_aA2_0_*s2 + c2*t1_;
     const double h_F2_0_ = h_vd2_0_ + 0.5*h_U2_00_;
     const double h_fp1_1_ = h_F2_0_*s2 + h_vd2_1_*c2;
-    const double h_n1_2_ = h_fp1_1_ + 0.5*h_vd2_1_ + 4.905*c1;
+    const double t0_ = 0.5*h_vd2_1_;
+    const double h_n1_2_ = h_fp1_1_ + t0_ + 4.905*c1;
     out[0] = h_n1_2_;
-    out[1] = 0.5*h_vd2_1_;
+    out[1] = t0_;
 }
 
 void planar2r_nonlinear_effects_batch(size_t count, const double *q, const double *qd, double *out)
@@ -774,13 +760,15 @@ void planar2r_nonlinear_effects_batch(size_t count, const double *q, const doubl
             const double h_U1_00_ = -qd1*qd1;
             const double h_aA2_0_ = h_U1_00_ + 9.81*s1;
             const double h_U2_00_ = -wJ2_2_*wJ2_2_;
-            const double h_vd2_0_ = h_aA2_0_*c2 + 9.81*c1*s2;
-            const double h_vd2_1_ = -h_aA2_0_*s2 + 9.81*c1*c2;
+            const double t1_ = 9.81*c1;
+            const double h_vd2_0_ = h_aA2_0_*c2 + s2*t1_;
+            const double h_vd2_1_ = -h_aA2_0_*s2 + c2*t1_;
             const double h_F2_0_ = h_vd2_0_ + 0.5*h_U2_00_;
             const double h_fp1_1_ = h_F2_0_*s2 + h_vd2_1_*c2;
-            const double h_n1_2_ = h_fp1_1_ + 0.5*h_vd2_1_ + 4.905*c1;
+            const double t0_ = 0.5*h_vd2_1_;
+            const double h_n1_2_ = h_fp1_1_ + t0_ + 4.905*c1;
             out_lanes[0][k] = h_n1_2_;
-            out_lanes[1][k] = 0.5*h_vd2_1_;
+            out_lanes[1][k] = t0_;
             far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0) ? 0.0 : 1.0;
         }
         for (k = 0; k < m; ++k) {
@@ -811,17 +799,19 @@ void planar2r_dynamics(const double *q, const double *qd, double *M_, double *h_
     const double h_U1_00_ = -qd1*qd1;
     const double h_aA2_0_ = h_U1_00_ + 9.81*s1;
     const double h_U2_00_ = -wJ2_2_*wJ2_2_;
-    const double h_vd2_0_ = h_aA2_0_*c2 + 9.81*c1*s2;
-    const double h_vd2_1_ = -h_aA2_0_*s2 + 9.81*c1*c2;
+    const double t1_ = 9.81*c1;
+    const double h_vd2_0_ = h_aA2_0_*c2 + s2*t1_;
+    const double h_vd2_1_ = -h_aA2_0_*s2 + c2*t1_;
     const double h_F2_0_ = h_vd2_0_ + 0.5*h_U2_00_;
     const double h_fp1_1_ = h_F2_0_*s2 + h_vd2_1_*c2;
-    const double h_n1_2_ = h_fp1_1_ + 0.5*h_vd2_1_ + 4.905*c1;
+    const double t0_ = 0.5*h_vd2_1_;
+    const double h_n1_2_ = h_fp1_1_ + t0_ + 4.905*c1;
     M_[0] = Ic1_22_;
     M_[1] = Sn2_1_2_;
     M_[2] = Sn2_1_2_;
     M_[3] = 0.3333333333333333;
     h_[0] = h_n1_2_;
-    h_[1] = 0.5*h_vd2_1_;
+    h_[1] = t0_;
 }
 
 void planar2r_dynamics_batch(size_t count, const double *q, const double *qd, double *M_, double *h_)
@@ -853,17 +843,19 @@ void planar2r_dynamics_batch(size_t count, const double *q, const double *qd, do
             const double h_U1_00_ = -qd1*qd1;
             const double h_aA2_0_ = h_U1_00_ + 9.81*s1;
             const double h_U2_00_ = -wJ2_2_*wJ2_2_;
-            const double h_vd2_0_ = h_aA2_0_*c2 + 9.81*c1*s2;
-            const double h_vd2_1_ = -h_aA2_0_*s2 + 9.81*c1*c2;
+            const double t1_ = 9.81*c1;
+            const double h_vd2_0_ = h_aA2_0_*c2 + s2*t1_;
+            const double h_vd2_1_ = -h_aA2_0_*s2 + c2*t1_;
             const double h_F2_0_ = h_vd2_0_ + 0.5*h_U2_00_;
             const double h_fp1_1_ = h_F2_0_*s2 + h_vd2_1_*c2;
-            const double h_n1_2_ = h_fp1_1_ + 0.5*h_vd2_1_ + 4.905*c1;
+            const double t0_ = 0.5*h_vd2_1_;
+            const double h_n1_2_ = h_fp1_1_ + t0_ + 4.905*c1;
             M__lanes[0][k] = Ic1_22_;
             M__lanes[1][k] = Sn2_1_2_;
             M__lanes[2][k] = Sn2_1_2_;
             M__lanes[3][k] = 0.3333333333333333;
             h__lanes[0][k] = h_n1_2_;
-            h__lanes[1][k] = 0.5*h_vd2_1_;
+            h__lanes[1][k] = t0_;
             far_lanes[k] = (fabs(q1) <= 1024.0 && fabs(q2) <= 1024.0) ? 0.0 : 1.0;
         }
         for (k = 0; k < m; ++k) {
@@ -894,10 +886,11 @@ void planar2r_inverse_dynamics(const double *q, const double *qd, const double *
     const double c2 = cos(q2);
     const double wJ2_2_ = qd1 + qd2;
     const double id_U1_00_ = -qd1*qd1;
-    const double id_F1_1_ = 0.5*qdd1 + 9.81*c1;
+    const double t0_ = 9.81*c1;
+    const double id_F1_1_ = 0.5*qdd1 + t0_;
     const double id_N1_2_ = 0.5*id_F1_1_ + 0.08333333333333333*qdd1;
     const double id_aA2_0_ = id_U1_00_ + 9.81*s1;
-    const double id_aA2_1_ = qdd1 + 9.81*c1;
+    const double id_aA2_1_ = qdd1 + t0_;
     const double id_wd2_2_ = qdd1 + qdd2;
     const double id_U2_00_ = -wJ2_2_*wJ2_2_;
     const double id_vd2_0_ = id_aA2_0_*c2 + id_aA2_1_*s2;
@@ -939,10 +932,11 @@ void planar2r_inverse_dynamics_batch(size_t count, const double *q, const double
             const double c2 = eomgen_cos(q2);
             const double wJ2_2_ = qd1 + qd2;
             const double id_U1_00_ = -qd1*qd1;
-            const double id_F1_1_ = 0.5*qdd1 + 9.81*c1;
+            const double t0_ = 9.81*c1;
+            const double id_F1_1_ = 0.5*qdd1 + t0_;
             const double id_N1_2_ = 0.5*id_F1_1_ + 0.08333333333333333*qdd1;
             const double id_aA2_0_ = id_U1_00_ + 9.81*s1;
-            const double id_aA2_1_ = qdd1 + 9.81*c1;
+            const double id_aA2_1_ = qdd1 + t0_;
             const double id_wd2_2_ = qdd1 + qdd2;
             const double id_U2_00_ = -wJ2_2_*wJ2_2_;
             const double id_vd2_0_ = id_aA2_0_*c2 + id_aA2_1_*s2;

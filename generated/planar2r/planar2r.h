@@ -16,21 +16,21 @@
  * 
  * Operations after common-subexpression elimination:
  *   function             adds   muls  divs funcs  total
- *   fk                      6      4     0     4     14
+ *   fk                      5      4     0     4     13
  *   jacobian                7      4     0     4     15
- *   jacobian_dot           12     13     0     4     29
+ *   jacobian_dot           12     12     0     4     28
  *   M                       2      2     0     1      5
  *   Mdot                    0      3     0     1      4
  *   dTdq                    3      8     0     1     12
- *   gravity                 6      6     0     4     16
+ *   gravity                 5      6     0     4     15
  *   coriolis                1      5     0     1      7
  *   friction                0      0     0     0      0
  *   kinetic_energy          5      9     0     1     15
  *   potential_energy        4      4     0     4     12
- *   nonlinear_effects      10     15     0     4     29
- *   dynamics               12     17     0     4     33
- *   inverse_dynamics       16     18     0     4     38
- *   forward_dynamics       17     23     2     5     47
+ *   nonlinear_effects      10     13     0     4     27
+ *   dynamics               12     15     0     4     31
+ *   inverse_dynamics       16     17     0     4     37
+ *   forward_dynamics       17     21     2     5     45
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -60,7 +60,7 @@ extern "C" {
  * Pose of the last frame {n} in the base frame {0}: 4x4 homogeneous transform.
  * q: 2 doubles (joint positions (rad or m))
  * out: 16 doubles, 4 x 4, row-major
- * Cost: 14 ops (6 add, 4 mul, 0 div, 4 function).
+ * Cost: 13 ops (5 add, 4 mul, 0 div, 4 function).
  */
 void planar2r_fk(const double *q, double *out);
 
@@ -91,7 +91,7 @@ void planar2r_jacobian_batch(size_t count, const double *q, double *out);
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 12 doubles, 6 x 2, row-major
- * Cost: 29 ops (12 add, 13 mul, 0 div, 4 function).
+ * Cost: 28 ops (12 add, 12 mul, 0 div, 4 function).
  */
 void planar2r_jacobian_dot(const double *q, const double *qd, double *out);
 
@@ -150,7 +150,7 @@ void planar2r_dTdq_batch(size_t count, const double *q, const double *qd, double
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
  * q: 2 doubles (joint positions (rad or m))
  * out: 2 doubles, 2, row-major
- * Cost: 16 ops (6 add, 6 mul, 0 div, 4 function).
+ * Cost: 15 ops (5 add, 6 mul, 0 div, 4 function).
  */
 void planar2r_gravity(const double *q, double *out);
 
@@ -227,7 +227,7 @@ void planar2r_potential_energy_batch(size_t count, const double *q, double *out)
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * out: 2 doubles, 2, row-major
- * Cost: 29 ops (10 add, 15 mul, 0 div, 4 function).
+ * Cost: 27 ops (10 add, 13 mul, 0 div, 4 function).
  */
 void planar2r_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -245,7 +245,7 @@ void planar2r_nonlinear_effects_batch(size_t count, const double *q, const doubl
  * qd: 2 doubles (joint velocities)
  * M_: 4 doubles, 2 x 2, row-major
  * h_: 2 doubles, 2, row-major
- * Cost: 33 ops (12 add, 17 mul, 0 div, 4 function).
+ * Cost: 31 ops (12 add, 15 mul, 0 div, 4 function).
  */
 void planar2r_dynamics(const double *q, const double *qd, double *M_, double *h_);
 
@@ -263,7 +263,7 @@ void planar2r_dynamics_batch(size_t count, const double *q, const double *qd, do
  * qd: 2 doubles (joint velocities)
  * qdd: 2 doubles (joint accelerations)
  * out: 2 doubles, 2, row-major
- * Cost: 38 ops (16 add, 18 mul, 0 div, 4 function).
+ * Cost: 37 ops (16 add, 17 mul, 0 div, 4 function).
  */
 void planar2r_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

@@ -21,21 +21,21 @@ about axes through it normal to the rod. Gravity acts along -y0. Units SI.
 
 Operations after common-subexpression elimination:
   function             adds   muls  divs funcs  total
-  fk                      6      4     0     4     14
+  fk                      5      4     0     4     13
   jacobian                7      4     0     4     15
-  jacobian_dot           12     13     0     4     29
+  jacobian_dot           12     12     0     4     28
   M                       2      2     0     1      5
   Mdot                    0      3     0     1      4
   dTdq                    3      8     0     1     12
-  gravity                 6      6     0     4     16
+  gravity                 5      6     0     4     15
   coriolis                1      5     0     1      7
   friction                0      0     0     0      0
   kinetic_energy          5      9     0     1     15
   potential_energy        4      4     0     4     12
-  nonlinear_effects      10     15     0     4     29
-  dynamics               12     17     0     4     33
-  inverse_dynamics       16     18     0     4     38
-  forward_dynamics       17     23     2     5     47
+  nonlinear_effects      10     13     0     4     27
+  dynamics               12     15     0     4     31
+  inverse_dynamics       16     17     0     4     37
+  forward_dynamics       17     21     2     5     45
   (forward_dynamics: the functions called, then the LDL^T
    factorisation and the substitutions)
 """
@@ -194,7 +194,7 @@ def fk(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     q: array (..., 2): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 14 ops (6 add, 4 mul, 0 div, 4 function).
+    Cost: 13 ops (5 add, 4 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'fk', 'q')
     _threads(threads)
@@ -210,12 +210,8 @@ def fk(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     c1 = numpy.cos(q1)
     s2 = numpy.sin(q2)
     c2 = numpy.cos(q2)
-    _t0 = c1*c2
-    _t1 = -s1*s2
-    _t5 = _t0 + _t1
-    _t7 = c1*s2
-    _t8 = c2*s1
-    _t9 = _t7 + _t8
+    _t5 = c1*c2 - s1*s2
+    _t9 = c1*s2 + c2*s1
     _R2_01 = -_t9
     _t6 = _t9
     _p2_0 = c1 + _t5
@@ -239,12 +235,8 @@ def _fk_1(q1, q2):
     c1 = math.cos(q1)
     s2 = math.sin(q2)
     c2 = math.cos(q2)
-    _t0 = c1*c2
-    _t1 = -s1*s2
-    _t5 = _t0 + _t1
-    _t7 = c1*s2
-    _t8 = c2*s1
-    _t9 = _t7 + _t8
+    _t5 = c1*c2 - s1*s2
+    _t9 = c1*s2 + c2*s1
     _R2_01 = -_t9
     _t6 = _t9
     _p2_0 = c1 + _t5
@@ -310,7 +302,7 @@ def jacobian_dot(q: ArrayLike, qd: ArrayLike, *,
     qd: array (..., 2): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 29 ops (12 add, 13 mul, 0 div, 4 function).
+    Cost: 28 ops (12 add, 12 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'jacobian_dot', 'q')
     qd = _argument(qd, 2, 'jacobian_dot', 'qd')
@@ -332,15 +324,15 @@ def jacobian_dot(q: ArrayLike, qd: ArrayLike, *,
     _t1 = c1*qd1
     _t0 = _t1
     _t2 = c1*qd2
-    _t3 = s1*s2
-    _p2_1_t = _t0 + c2*_t1 + c2*_t2 - qd1*_t3 - qd2*_t3
-    _t4 = qd1*s1
-    _p2_0_t = -(_t4 + s2*_t1 + s2*_t2 + c2*_t4 + c2*qd2*s1)
+    _t3 = qd1*s1
+    _t4 = qd2*s1
+    _p2_1_t = _t0 + c2*_t1 + c2*_t2 - s2*_t3 - s2*_t4
+    _p2_0_t = -(_t3 + s2*_t1 + s2*_t2 + c2*_t3 + c2*_t4)
     out = numpy.zeros(shape + (6, 2))
     out[..., 3, 0] = -_p2_1_t
     out[..., 3, 1] = -_p2_1_t + _t0
     out[..., 4, 0] = _p2_0_t
-    out[..., 4, 1] = _p2_0_t + _t4
+    out[..., 4, 1] = _p2_0_t + _t3
     return out
 
 
@@ -354,11 +346,11 @@ def _jacobian_dot_1(q1, q2, qd1, qd2):
     _t1 = c1*qd1
     _t0 = _t1
     _t2 = c1*qd2
-    _t3 = s1*s2
-    _p2_1_t = _t0 + c2*_t1 + c2*_t2 - qd1*_t3 - qd2*_t3
-    _t4 = qd1*s1
-    _p2_0_t = -(_t4 + s2*_t1 + s2*_t2 + c2*_t4 + c2*qd2*s1)
-    return numpy.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -_p2_1_t, -_p2_1_t + _t0, _p2_0_t, _p2_0_t + _t4, 0.0, 0.0], dtype=float).reshape((6, 2))
+    _t3 = qd1*s1
+    _t4 = qd2*s1
+    _p2_1_t = _t0 + c2*_t1 + c2*_t2 - s2*_t3 - s2*_t4
+    _p2_0_t = -(_t3 + s2*_t1 + s2*_t2 + c2*_t3 + c2*_t4)
+    return numpy.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -_p2_1_t, -_p2_1_t + _t0, _p2_0_t, _p2_0_t + _t3, 0.0, 0.0], dtype=float).reshape((6, 2))
 
 
 def M(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
@@ -490,7 +482,7 @@ def gravity(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     q: array (..., 2): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 16 ops (6 add, 6 mul, 0 div, 4 function).
+    Cost: 15 ops (5 add, 6 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'gravity', 'q')
     _threads(threads)
@@ -506,9 +498,7 @@ def gravity(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     c1 = numpy.cos(q1)
     s2 = numpy.sin(q2)
     c2 = numpy.cos(q2)
-    _t0 = c1*c2
-    _t1 = -s1*s2
-    _t3 = _t0 + _t1
+    _t3 = c1*c2 - s1*s2
     _p2_1_q1 = c1 + _t3
     _t2 = _t3
     out = numpy.zeros(shape + (2,))
@@ -524,9 +514,7 @@ def _gravity_1(q1, q2):
     c1 = math.cos(q1)
     s2 = math.sin(q2)
     c2 = math.cos(q2)
-    _t0 = c1*c2
-    _t1 = -s1*s2
-    _t3 = _t0 + _t1
+    _t3 = c1*c2 - s1*s2
     _p2_1_q1 = c1 + _t3
     _t2 = _t3
     return numpy.array([4.905*(c1 - _t2) + 9.81*_p2_1_q1, 9.81*_t2 - 4.905*_t2], dtype=float)
@@ -558,12 +546,12 @@ def coriolis(q: ArrayLike, qd: ArrayLike, *,
     qd1 = qd[..., 0]
     qd2 = qd[..., 1]
     s2 = numpy.sin(q2)
-    _t0 = -0.5*qd2*s2
-    _t1 = qd1*s2
+    _t1 = -0.5*s2
+    _t0 = qd2*_t1
     out = numpy.zeros(shape + (2, 2))
     out[..., 0, 0] = _t0
-    out[..., 0, 1] = -0.5*_t1 + _t0
-    out[..., 1, 0] = 0.5*_t1
+    out[..., 0, 1] = qd1*_t1 + _t0
+    out[..., 1, 0] = 0.5*qd1*s2
     return out
 
 
@@ -571,9 +559,9 @@ def _coriolis_1(q1, q2, qd1, qd2):
     """`coriolis` at one state, as Python floats.
     """
     s2 = math.sin(q2)
-    _t0 = -0.5*qd2*s2
-    _t1 = qd1*s2
-    return numpy.array([_t0, -0.5*_t1 + _t0, 0.5*_t1, 0.0], dtype=float).reshape((2, 2))
+    _t1 = -0.5*s2
+    _t0 = qd2*_t1
+    return numpy.array([_t0, qd1*_t1 + _t0, 0.5*qd1*s2, 0.0], dtype=float).reshape((2, 2))
 
 
 def friction(qd: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
@@ -671,9 +659,7 @@ def potential_energy(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarr
     c1 = numpy.cos(q1)
     s2 = numpy.sin(q2)
     c2 = numpy.cos(q2)
-    _t0 = c1*s2
-    _t1 = c2*s1
-    _t2 = _t0 + _t1
+    _t2 = c1*s2 + c2*s1
     _R2_10 = _t2
     _p2_1 = s1 + _t2
     out = numpy.zeros(shape + ())
@@ -688,9 +674,7 @@ def _potential_energy_1(q1, q2):
     c1 = math.cos(q1)
     s2 = math.sin(q2)
     c2 = math.cos(q2)
-    _t0 = c1*s2
-    _t1 = c2*s1
-    _t2 = _t0 + _t1
+    _t2 = c1*s2 + c2*s1
     _R2_10 = _t2
     _p2_1 = s1 + _t2
     return numpy.array(4.905*(s1 - _R2_10) + 9.81*_p2_1, dtype=float)
@@ -706,7 +690,7 @@ def nonlinear_effects(q: ArrayLike, qd: ArrayLike, *,
     qd: array (..., 2): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 29 ops (10 add, 15 mul, 0 div, 4 function).
+    Cost: 27 ops (10 add, 13 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'nonlinear_effects', 'q')
     qd = _argument(qd, 2, 'nonlinear_effects', 'qd')
@@ -729,14 +713,16 @@ def nonlinear_effects(q: ArrayLike, qd: ArrayLike, *,
     _h_U1_00 = -qd1*qd1
     _h_aA2_0 = _h_U1_00 + 9.81*s1
     _h_U2_00 = -_wJ2_2*_wJ2_2
-    _h_vd2_0 = _h_aA2_0*c2 + 9.81*c1*s2
-    _h_vd2_1 = -_h_aA2_0*s2 + 9.81*c1*c2
+    _t1 = 9.81*c1
+    _h_vd2_0 = _h_aA2_0*c2 + s2*_t1
+    _h_vd2_1 = -_h_aA2_0*s2 + c2*_t1
     _h_F2_0 = _h_vd2_0 + 0.5*_h_U2_00
     _h_fp1_1 = _h_F2_0*s2 + _h_vd2_1*c2
-    _h_n1_2 = _h_fp1_1 + 0.5*_h_vd2_1 + 4.905*c1
+    _t0 = 0.5*_h_vd2_1
+    _h_n1_2 = _h_fp1_1 + _t0 + 4.905*c1
     out = numpy.zeros(shape + (2,))
     out[..., 0] = _h_n1_2
-    out[..., 1] = 0.5*_h_vd2_1
+    out[..., 1] = _t0
     return out
 
 
@@ -751,12 +737,14 @@ def _nonlinear_effects_1(q1, q2, qd1, qd2):
     _h_U1_00 = -qd1*qd1
     _h_aA2_0 = _h_U1_00 + 9.81*s1
     _h_U2_00 = -_wJ2_2*_wJ2_2
-    _h_vd2_0 = _h_aA2_0*c2 + 9.81*c1*s2
-    _h_vd2_1 = -_h_aA2_0*s2 + 9.81*c1*c2
+    _t1 = 9.81*c1
+    _h_vd2_0 = _h_aA2_0*c2 + s2*_t1
+    _h_vd2_1 = -_h_aA2_0*s2 + c2*_t1
     _h_F2_0 = _h_vd2_0 + 0.5*_h_U2_00
     _h_fp1_1 = _h_F2_0*s2 + _h_vd2_1*c2
-    _h_n1_2 = _h_fp1_1 + 0.5*_h_vd2_1 + 4.905*c1
-    return numpy.array([_h_n1_2, 0.5*_h_vd2_1], dtype=float)
+    _t0 = 0.5*_h_vd2_1
+    _h_n1_2 = _h_fp1_1 + _t0 + 4.905*c1
+    return numpy.array([_h_n1_2, _t0], dtype=float)
 
 
 def dynamics(q: ArrayLike, qd: ArrayLike, *,
@@ -770,7 +758,7 @@ def dynamics(q: ArrayLike, qd: ArrayLike, *,
     qd: array (..., 2): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Returns the tuple (M (..., 2, 2), h (..., 2)). Cost: 33 ops (12 add, 17 mul, 0 div,
+    Returns the tuple (M (..., 2, 2), h (..., 2)). Cost: 31 ops (12 add, 15 mul, 0 div,
     4 function).
     """
     q = _argument(q, 2, 'dynamics', 'q')
@@ -796,11 +784,13 @@ def dynamics(q: ArrayLike, qd: ArrayLike, *,
     _h_U1_00 = -qd1*qd1
     _h_aA2_0 = _h_U1_00 + 9.81*s1
     _h_U2_00 = -_wJ2_2*_wJ2_2
-    _h_vd2_0 = _h_aA2_0*c2 + 9.81*c1*s2
-    _h_vd2_1 = -_h_aA2_0*s2 + 9.81*c1*c2
+    _t1 = 9.81*c1
+    _h_vd2_0 = _h_aA2_0*c2 + s2*_t1
+    _h_vd2_1 = -_h_aA2_0*s2 + c2*_t1
     _h_F2_0 = _h_vd2_0 + 0.5*_h_U2_00
     _h_fp1_1 = _h_F2_0*s2 + _h_vd2_1*c2
-    _h_n1_2 = _h_fp1_1 + 0.5*_h_vd2_1 + 4.905*c1
+    _t0 = 0.5*_h_vd2_1
+    _h_n1_2 = _h_fp1_1 + _t0 + 4.905*c1
     M_ = numpy.zeros(shape + (2, 2))
     M_[..., 0, 0] = _Ic1_22
     M_[..., 0, 1] = _Sn2_1_2
@@ -808,7 +798,7 @@ def dynamics(q: ArrayLike, qd: ArrayLike, *,
     M_[..., 1, 1] = 0.3333333333333333
     h_ = numpy.zeros(shape + (2,))
     h_[..., 0] = _h_n1_2
-    h_[..., 1] = 0.5*_h_vd2_1
+    h_[..., 1] = _t0
     return M_, h_
 
 
@@ -825,12 +815,14 @@ def _dynamics_1(q1, q2, qd1, qd2):
     _h_U1_00 = -qd1*qd1
     _h_aA2_0 = _h_U1_00 + 9.81*s1
     _h_U2_00 = -_wJ2_2*_wJ2_2
-    _h_vd2_0 = _h_aA2_0*c2 + 9.81*c1*s2
-    _h_vd2_1 = -_h_aA2_0*s2 + 9.81*c1*c2
+    _t1 = 9.81*c1
+    _h_vd2_0 = _h_aA2_0*c2 + s2*_t1
+    _h_vd2_1 = -_h_aA2_0*s2 + c2*_t1
     _h_F2_0 = _h_vd2_0 + 0.5*_h_U2_00
     _h_fp1_1 = _h_F2_0*s2 + _h_vd2_1*c2
-    _h_n1_2 = _h_fp1_1 + 0.5*_h_vd2_1 + 4.905*c1
-    return numpy.array([_Ic1_22, _Sn2_1_2, _Sn2_1_2, 0.3333333333333333], dtype=float).reshape((2, 2)), numpy.array([_h_n1_2, 0.5*_h_vd2_1], dtype=float)
+    _t0 = 0.5*_h_vd2_1
+    _h_n1_2 = _h_fp1_1 + _t0 + 4.905*c1
+    return numpy.array([_Ic1_22, _Sn2_1_2, _Sn2_1_2, 0.3333333333333333], dtype=float).reshape((2, 2)), numpy.array([_h_n1_2, _t0], dtype=float)
 
 
 def inverse_dynamics(q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
@@ -844,7 +836,7 @@ def inverse_dynamics(q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
     qdd: array (..., 2): joint accelerations
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 38 ops (16 add, 18 mul, 0 div, 4 function).
+    Cost: 37 ops (16 add, 17 mul, 0 div, 4 function).
     """
     q = _argument(q, 2, 'inverse_dynamics', 'q')
     qd = _argument(qd, 2, 'inverse_dynamics', 'qd')
@@ -868,10 +860,11 @@ def inverse_dynamics(q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
     c2 = numpy.cos(q2)
     _wJ2_2 = qd1 + qd2
     _id_U1_00 = -qd1*qd1
-    _id_F1_1 = 0.5*qdd1 + 9.81*c1
+    _t0 = 9.81*c1
+    _id_F1_1 = 0.5*qdd1 + _t0
     _id_N1_2 = 0.5*_id_F1_1 + 0.08333333333333333*qdd1
     _id_aA2_0 = _id_U1_00 + 9.81*s1
-    _id_aA2_1 = qdd1 + 9.81*c1
+    _id_aA2_1 = qdd1 + _t0
     _id_wd2_2 = qdd1 + qdd2
     _id_U2_00 = -_wJ2_2*_wJ2_2
     _id_vd2_0 = _id_aA2_0*c2 + _id_aA2_1*s2
@@ -896,10 +889,11 @@ def _inverse_dynamics_1(q1, q2, qd1, qd2, qdd1, qdd2):
     c2 = math.cos(q2)
     _wJ2_2 = qd1 + qd2
     _id_U1_00 = -qd1*qd1
-    _id_F1_1 = 0.5*qdd1 + 9.81*c1
+    _t0 = 9.81*c1
+    _id_F1_1 = 0.5*qdd1 + _t0
     _id_N1_2 = 0.5*_id_F1_1 + 0.08333333333333333*qdd1
     _id_aA2_0 = _id_U1_00 + 9.81*s1
-    _id_aA2_1 = qdd1 + 9.81*c1
+    _id_aA2_1 = qdd1 + _t0
     _id_wd2_2 = qdd1 + qdd2
     _id_U2_00 = -_wJ2_2*_wJ2_2
     _id_vd2_0 = _id_aA2_0*c2 + _id_aA2_1*s2

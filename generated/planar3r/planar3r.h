@@ -16,21 +16,21 @@
  * 
  * Operations after common-subexpression elimination:
  *   function             adds   muls  divs funcs  total
- *   fk                     12     10     0     6     28
- *   jacobian               15      8     0     6     29
- *   jacobian_dot           33     24     0     6     63
- *   M                       9      9     0     4     22
- *   Mdot                   11     17     0     4     32
- *   dTdq                   17     32     0     4     53
- *   gravity                17     13     0     6     36
- *   coriolis               19     33     0     4     56
+ *   fk                     11     10     0     6     27
+ *   jacobian               14      8     0     6     28
+ *   jacobian_dot           28     24     0     6     58
+ *   M                       9      7     0     4     20
+ *   Mdot                    9     16     0     4     29
+ *   dTdq                   17     28     0     4     49
+ *   gravity                15     13     0     6     34
+ *   coriolis               19     27     0     4     50
  *   friction                0      0     0     0      0
- *   kinetic_energy         17     22     0     4     43
+ *   kinetic_energy         17     20     0     4     41
  *   potential_energy        9      8     0     6     23
- *   nonlinear_effects      22     25     0     6     53
- *   dynamics               31     34     0     6     71
- *   inverse_dynamics       32     31     0     6     69
- *   forward_dynamics       45     51     3    10    109
+ *   nonlinear_effects      22     24     0     6     52
+ *   dynamics               31     31     0     6     68
+ *   inverse_dynamics       32     30     0     6     68
+ *   forward_dynamics       45     48     3    10    106
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -60,7 +60,7 @@ extern "C" {
  * Pose of the last frame {n} in the base frame {0}: 4x4 homogeneous transform.
  * q: 3 doubles (joint positions (rad or m))
  * out: 16 doubles, 4 x 4, row-major
- * Cost: 28 ops (12 add, 10 mul, 0 div, 6 function).
+ * Cost: 27 ops (11 add, 10 mul, 0 div, 6 function).
  */
 void planar3r_fk(const double *q, double *out);
 
@@ -76,7 +76,7 @@ void planar3r_fk_batch(size_t count, const double *q, double *out);
  * [v; omega]: take rows 3, 4, 5 then 0, 1, 2 (numpy: J[..., [3, 4, 5, 0, 1, 2], :]).
  * q: 3 doubles (joint positions (rad or m))
  * out: 18 doubles, 6 x 3, row-major
- * Cost: 29 ops (15 add, 8 mul, 0 div, 6 function).
+ * Cost: 28 ops (14 add, 8 mul, 0 div, 6 function).
  */
 void planar3r_jacobian(const double *q, double *out);
 
@@ -91,7 +91,7 @@ void planar3r_jacobian_batch(size_t count, const double *q, double *out);
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 18 doubles, 6 x 3, row-major
- * Cost: 63 ops (33 add, 24 mul, 0 div, 6 function).
+ * Cost: 58 ops (28 add, 24 mul, 0 div, 6 function).
  */
 void planar3r_jacobian_dot(const double *q, const double *qd, double *out);
 
@@ -106,7 +106,7 @@ void planar3r_jacobian_dot_batch(size_t count, const double *q, const double *qd
  * bodies).
  * q: 3 doubles (joint positions (rad or m))
  * out: 9 doubles, 3 x 3, row-major
- * Cost: 22 ops (9 add, 9 mul, 0 div, 4 function).
+ * Cost: 20 ops (9 add, 7 mul, 0 div, 4 function).
  */
 void planar3r_M(const double *q, double *out);
 
@@ -121,7 +121,7 @@ void planar3r_M_batch(size_t count, const double *q, double *out);
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 9 doubles, 3 x 3, row-major
- * Cost: 32 ops (11 add, 17 mul, 0 div, 4 function).
+ * Cost: 29 ops (9 add, 16 mul, 0 div, 4 function).
  */
 void planar3r_Mdot(const double *q, const double *qd, double *out);
 
@@ -136,7 +136,7 @@ void planar3r_Mdot_batch(size_t count, const double *q, const double *qd, double
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 3 doubles, 3, row-major
- * Cost: 53 ops (17 add, 32 mul, 0 div, 4 function).
+ * Cost: 49 ops (17 add, 28 mul, 0 div, 4 function).
  */
 void planar3r_dTdq(const double *q, const double *qd, double *out);
 
@@ -150,7 +150,7 @@ void planar3r_dTdq_batch(size_t count, const double *q, const double *qd, double
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
  * q: 3 doubles (joint positions (rad or m))
  * out: 3 doubles, 3, row-major
- * Cost: 36 ops (17 add, 13 mul, 0 div, 6 function).
+ * Cost: 34 ops (15 add, 13 mul, 0 div, 6 function).
  */
 void planar3r_gravity(const double *q, double *out);
 
@@ -166,7 +166,7 @@ void planar3r_gravity_batch(size_t count, const double *q, double *out);
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 9 doubles, 3 x 3, row-major
- * Cost: 56 ops (19 add, 33 mul, 0 div, 4 function).
+ * Cost: 50 ops (19 add, 27 mul, 0 div, 4 function).
  */
 void planar3r_coriolis(const double *q, const double *qd, double *out);
 
@@ -197,7 +197,7 @@ void planar3r_friction_batch(size_t count, const double *qd, double *out);
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 43 ops (17 add, 22 mul, 0 div, 4 function).
+ * Cost: 41 ops (17 add, 20 mul, 0 div, 4 function).
  */
 void planar3r_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -227,7 +227,7 @@ void planar3r_potential_energy_batch(size_t count, const double *q, double *out)
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * out: 3 doubles, 3, row-major
- * Cost: 53 ops (22 add, 25 mul, 0 div, 6 function).
+ * Cost: 52 ops (22 add, 24 mul, 0 div, 6 function).
  */
 void planar3r_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -245,7 +245,7 @@ void planar3r_nonlinear_effects_batch(size_t count, const double *q, const doubl
  * qd: 3 doubles (joint velocities)
  * M_: 9 doubles, 3 x 3, row-major
  * h_: 3 doubles, 3, row-major
- * Cost: 71 ops (31 add, 34 mul, 0 div, 6 function).
+ * Cost: 68 ops (31 add, 31 mul, 0 div, 6 function).
  */
 void planar3r_dynamics(const double *q, const double *qd, double *M_, double *h_);
 
@@ -263,7 +263,7 @@ void planar3r_dynamics_batch(size_t count, const double *q, const double *qd, do
  * qd: 3 doubles (joint velocities)
  * qdd: 3 doubles (joint accelerations)
  * out: 3 doubles, 3, row-major
- * Cost: 69 ops (32 add, 31 mul, 0 div, 6 function).
+ * Cost: 68 ops (32 add, 30 mul, 0 div, 6 function).
  */
 void planar3r_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

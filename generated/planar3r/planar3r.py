@@ -21,21 +21,21 @@ about axes through it normal to the rod. Gravity acts along -y0. Units SI.
 
 Operations after common-subexpression elimination:
   function             adds   muls  divs funcs  total
-  fk                     12     10     0     6     28
-  jacobian               15      8     0     6     29
-  jacobian_dot           33     24     0     6     63
-  M                       9      9     0     4     22
-  Mdot                   11     17     0     4     32
-  dTdq                   17     32     0     4     53
-  gravity                17     13     0     6     36
-  coriolis               19     33     0     4     56
+  fk                     11     10     0     6     27
+  jacobian               14      8     0     6     28
+  jacobian_dot           28     24     0     6     58
+  M                       9      7     0     4     20
+  Mdot                    9     16     0     4     29
+  dTdq                   17     28     0     4     49
+  gravity                15     13     0     6     34
+  coriolis               19     27     0     4     50
   friction                0      0     0     0      0
-  kinetic_energy         17     22     0     4     43
+  kinetic_energy         17     20     0     4     41
   potential_energy        9      8     0     6     23
-  nonlinear_effects      22     25     0     6     53
-  dynamics               31     34     0     6     71
-  inverse_dynamics       32     31     0     6     69
-  forward_dynamics       45     51     3    10    109
+  nonlinear_effects      22     24     0     6     52
+  dynamics               31     31     0     6     68
+  inverse_dynamics       32     30     0     6     68
+  forward_dynamics       45     48     3    10    106
   (forward_dynamics: the functions called, then the LDL^T
    factorisation and the substitutions)
 """
@@ -194,7 +194,7 @@ def fk(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     q: array (..., 3): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 28 ops (12 add, 10 mul, 0 div, 6 function).
+    Cost: 27 ops (11 add, 10 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'fk', 'q')
     _threads(threads)
@@ -213,23 +213,17 @@ def fk(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     c2 = numpy.cos(q2)
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
-    _t0 = c1*c2
-    _t1 = -s1*s2
-    _t9 = _t0 + _t1
-    _t13 = c1*s2
-    _t14 = c2*s1
-    _t17 = _t13 + _t14
+    _t9 = c1*c2 - s1*s2
+    _t17 = c1*s2 + c2*s1
     _R2_01 = -_t17
     _t10 = _t17
     _p2_0 = c1 + _t9
     _p2_1 = s1 + _t10
     _t15 = _t9*c3
-    _t6 = _R2_01*s3
-    _t11 = _t15 + _t6
+    _t11 = _t15 + _R2_01*s3
     _t16 = _t9*s3
     _R3_01 = _R2_01*c3 - _t16
-    _t7 = _t10*c3
-    _t12 = _t7 + _t16
+    _t12 = _t10*c3 + _t16
     _R3_11 = _t15 - _t10*s3
     _p3_0 = _p2_0 + _t11
     _p3_1 = _p2_1 + _t12
@@ -254,23 +248,17 @@ def _fk_1(q1, q2, q3):
     c2 = math.cos(q2)
     s3 = math.sin(q3)
     c3 = math.cos(q3)
-    _t0 = c1*c2
-    _t1 = -s1*s2
-    _t9 = _t0 + _t1
-    _t13 = c1*s2
-    _t14 = c2*s1
-    _t17 = _t13 + _t14
+    _t9 = c1*c2 - s1*s2
+    _t17 = c1*s2 + c2*s1
     _R2_01 = -_t17
     _t10 = _t17
     _p2_0 = c1 + _t9
     _p2_1 = s1 + _t10
     _t15 = _t9*c3
-    _t6 = _R2_01*s3
-    _t11 = _t15 + _t6
+    _t11 = _t15 + _R2_01*s3
     _t16 = _t9*s3
     _R3_01 = _R2_01*c3 - _t16
-    _t7 = _t10*c3
-    _t12 = _t7 + _t16
+    _t12 = _t10*c3 + _t16
     _R3_11 = _t15 - _t10*s3
     _p3_0 = _p2_0 + _t11
     _p3_1 = _p2_1 + _t12
@@ -286,7 +274,7 @@ def jacobian(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     q: array (..., 3): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 29 ops (15 add, 8 mul, 0 div, 6 function).
+    Cost: 28 ops (14 add, 8 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'jacobian', 'q')
     _threads(threads)
@@ -305,12 +293,8 @@ def jacobian(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     c2 = numpy.cos(q2)
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
-    _t0 = c1*c2
-    _t1 = -s1*s2
-    _t5 = _t0 + _t1
-    _t7 = c1*s2
-    _t8 = c2*s1
-    _t9 = _t7 + _t8
+    _t5 = c1*c2 - s1*s2
+    _t9 = c1*s2 + c2*s1
     _R2_01 = -_t9
     _t6 = _t9
     _p2_0 = c1 + _t5
@@ -339,12 +323,8 @@ def _jacobian_1(q1, q2, q3):
     c2 = math.cos(q2)
     s3 = math.sin(q3)
     c3 = math.cos(q3)
-    _t0 = c1*c2
-    _t1 = -s1*s2
-    _t5 = _t0 + _t1
-    _t7 = c1*s2
-    _t8 = c2*s1
-    _t9 = _t7 + _t8
+    _t5 = c1*c2 - s1*s2
+    _t9 = c1*s2 + c2*s1
     _R2_01 = -_t9
     _t6 = _t9
     _p2_0 = c1 + _t5
@@ -363,7 +343,7 @@ def jacobian_dot(q: ArrayLike, qd: ArrayLike, *,
     qd: array (..., 3): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 63 ops (33 add, 24 mul, 0 div, 6 function).
+    Cost: 58 ops (28 add, 24 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'jacobian_dot', 'q')
     qd = _argument(qd, 3, 'jacobian_dot', 'qd')
@@ -398,16 +378,10 @@ def jacobian_dot(q: ArrayLike, qd: ArrayLike, *,
     _t17 = qd1*_t13
     _t18 = qd2*_t13
     _t19 = qd1*_t14
-    _t4 = -_t19
     _t20 = qd2*_t14
-    _t5 = -_t20
-    _t11 = _t17 + _t18 + _t4 + _t5
+    _t11 = _t17 + _t18 - _t19 - _t20
     _p2_1_t = _t1 + _t11
-    _t6 = -qd1*_t15
-    _t7 = -qd2*_t15
-    _t8 = -qd1*_t16
-    _t9 = -qd2*_t16
-    _t12 = _t6 + _t7 + _t8 + _t9
+    _t12 = -(qd1*_t15 + qd2*_t15 + qd1*_t16 + qd2*_t16)
     _t21 = c3*qd3
     _t22 = qd3*s3
     _p3_1_t = _p2_1_t + _t11*c3 + _t12*s3 + _t0*_t21 - _R2_10*_t22
@@ -446,16 +420,10 @@ def _jacobian_dot_1(q1, q2, q3, qd1, qd2, qd3):
     _t17 = qd1*_t13
     _t18 = qd2*_t13
     _t19 = qd1*_t14
-    _t4 = -_t19
     _t20 = qd2*_t14
-    _t5 = -_t20
-    _t11 = _t17 + _t18 + _t4 + _t5
+    _t11 = _t17 + _t18 - _t19 - _t20
     _p2_1_t = _t1 + _t11
-    _t6 = -qd1*_t15
-    _t7 = -qd2*_t15
-    _t8 = -qd1*_t16
-    _t9 = -qd2*_t16
-    _t12 = _t6 + _t7 + _t8 + _t9
+    _t12 = -(qd1*_t15 + qd2*_t15 + qd1*_t16 + qd2*_t16)
     _t21 = c3*qd3
     _t22 = qd3*s3
     _p3_1_t = _p2_1_t + _t11*c3 + _t12*s3 + _t0*_t21 - _R2_10*_t22
@@ -474,7 +442,7 @@ def M(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     q: array (..., 3): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 22 ops (9 add, 9 mul, 0 div, 4 function).
+    Cost: 20 ops (9 add, 7 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'M', 'q')
     _threads(threads)
@@ -491,16 +459,17 @@ def M(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     c2 = numpy.cos(q2)
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
-    _hc2_0 = 1.5 + 0.5*c3
+    _t4 = 0.5*c3
+    _t0 = _t4
+    _hc2_0 = 1.5 + _t0
     _Ic2_22 = 1.6666666666666665 + 1.0*c3
-    _t0 = _hc2_0*c2
-    _t1 = -0.5*s2*s3
-    _t2 = _t0 + _t1
-    _Rhc2_0 = _t2
+    _t2 = -0.5*s2*s3
+    _t3 = _hc2_0*c2 + _t2
+    _Rhc2_0 = _t3
     _Ic1_22 = 2.3333333333333335 + _Ic2_22 + 2*_Rhc2_0
-    _Sn2_1_2 = _Ic2_22 + _t2
-    _Sn3_2_2 = 0.3333333333333333 + 0.5*c3
-    _Sn3_1_2 = _Sn3_2_2 + 0.5*c2*c3 + _t1
+    _Sn2_1_2 = _Ic2_22 + _t3
+    _Sn3_2_2 = 0.3333333333333333 + _t0
+    _Sn3_1_2 = _Sn3_2_2 + c2*_t4 + _t2
     out = numpy.zeros(shape + (3, 3))
     out[..., 0, 0] = _Ic1_22
     out[..., 0, 1] = _Sn2_1_2
@@ -521,16 +490,17 @@ def _M_1(q1, q2, q3):
     c2 = math.cos(q2)
     s3 = math.sin(q3)
     c3 = math.cos(q3)
-    _hc2_0 = 1.5 + 0.5*c3
+    _t4 = 0.5*c3
+    _t0 = _t4
+    _hc2_0 = 1.5 + _t0
     _Ic2_22 = 1.6666666666666665 + 1.0*c3
-    _t0 = _hc2_0*c2
-    _t1 = -0.5*s2*s3
-    _t2 = _t0 + _t1
-    _Rhc2_0 = _t2
+    _t2 = -0.5*s2*s3
+    _t3 = _hc2_0*c2 + _t2
+    _Rhc2_0 = _t3
     _Ic1_22 = 2.3333333333333335 + _Ic2_22 + 2*_Rhc2_0
-    _Sn2_1_2 = _Ic2_22 + _t2
-    _Sn3_2_2 = 0.3333333333333333 + 0.5*c3
-    _Sn3_1_2 = _Sn3_2_2 + 0.5*c2*c3 + _t1
+    _Sn2_1_2 = _Ic2_22 + _t3
+    _Sn3_2_2 = 0.3333333333333333 + _t0
+    _Sn3_1_2 = _Sn3_2_2 + c2*_t4 + _t2
     return numpy.array([_Ic1_22, _Sn2_1_2, _Sn3_1_2, _Sn2_1_2, _Ic2_22, _Sn3_2_2, _Sn3_1_2, _Sn3_2_2, 0.3333333333333333], dtype=float).reshape((3, 3))
 
 
@@ -542,7 +512,7 @@ def Mdot(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.nd
     qd: array (..., 3): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 32 ops (11 add, 17 mul, 0 div, 4 function).
+    Cost: 29 ops (9 add, 16 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'Mdot', 'q')
     qd = _argument(qd, 3, 'Mdot', 'qd')
@@ -567,16 +537,12 @@ def Mdot(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.nd
     _t6 = qd3*s3
     _Ic2_22_t = -1.0*_t6
     _t0 = -0.5*_t6
-    _t1 = _t0*c2
     _t7 = qd2*s2
-    _t2 = -_hc2_0*_t7
-    _t3 = -0.5*c2*qd2*s3
-    _t4 = -0.5*c3*qd3*s2
-    _t8 = _t3 + _t4
-    _t5 = _t1 + _t2 + _t8
+    _t8 = -0.5*(c2*qd2*s3 + c3*qd3*s2)
+    _t5 = _t0*c2 - _hc2_0*_t7 + _t8
     _Ic1_22_t = _Ic2_22_t + 2*_t5
     _Sn2_1_2_t = _Ic2_22_t + _t5
-    _Sn3_1_2_t = _t0 + 0.5*(-(c2*_t6 + c3*_t7)) + _t8
+    _Sn3_1_2_t = _t0 - 0.5*(c2*_t6 + c3*_t7) + _t8
     out = numpy.zeros(shape + (3, 3))
     out[..., 0, 0] = _Ic1_22_t
     out[..., 0, 1] = _Sn2_1_2_t
@@ -600,16 +566,12 @@ def _Mdot_1(q1, q2, q3, qd1, qd2, qd3):
     _t6 = qd3*s3
     _Ic2_22_t = -1.0*_t6
     _t0 = -0.5*_t6
-    _t1 = _t0*c2
     _t7 = qd2*s2
-    _t2 = -_hc2_0*_t7
-    _t3 = -0.5*c2*qd2*s3
-    _t4 = -0.5*c3*qd3*s2
-    _t8 = _t3 + _t4
-    _t5 = _t1 + _t2 + _t8
+    _t8 = -0.5*(c2*qd2*s3 + c3*qd3*s2)
+    _t5 = _t0*c2 - _hc2_0*_t7 + _t8
     _Ic1_22_t = _Ic2_22_t + 2*_t5
     _Sn2_1_2_t = _Ic2_22_t + _t5
-    _Sn3_1_2_t = _t0 + 0.5*(-(c2*_t6 + c3*_t7)) + _t8
+    _Sn3_1_2_t = _t0 - 0.5*(c2*_t6 + c3*_t7) + _t8
     return numpy.array([_Ic1_22_t, _Sn2_1_2_t, _Sn3_1_2_t, _Sn2_1_2_t, _Ic2_22_t, _t0, _Sn3_1_2_t, _t0, 0.0], dtype=float).reshape((3, 3))
 
 
@@ -621,7 +583,7 @@ def dTdq(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.nd
     qd: array (..., 3): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 53 ops (17 add, 32 mul, 0 div, 4 function).
+    Cost: 49 ops (17 add, 28 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'dTdq', 'q')
     qd = _argument(qd, 3, 'dTdq', 'qd')
@@ -643,20 +605,21 @@ def dTdq(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.nd
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
     _hc2_0 = 1.5 + 0.5*c3
-    _t0 = -0.5*c2*s3
+    _t6 = -0.5*s3
+    _t0 = c2*_t6
     _t1 = -_hc2_0*s2 + _t0
-    _t2 = -0.5*c3*s2
-    _t4 = _t0 + _t2
-    _t3 = _t4
-    _Ic1_22_q3 = 2*_t3 - 1.0*s3
-    _Sn2_1_2_q3 = -1.0*s3 + _t4
-    _Sn3_1_2_q3 = -0.5*s3 + _t4
-    _t5 = _t1*qd2
-    _t6 = _t3*qd3
-    _t7 = qd2*s3
+    _t5 = _t0 - 0.5*c3*s2
+    _t3 = _t5
+    _t7 = -1.0*s3
+    _t4 = _t7
+    _Ic1_22_q3 = 2*_t3 + _t4
+    _Sn2_1_2_q3 = _t4 + _t5
+    _Sn3_1_2_q3 = _t6 + _t5
+    _t8 = _t1*qd2
+    _t9 = _t3*qd3
     out = numpy.zeros(shape + (3,))
-    out[..., 1] = (1/2)*(qd1*(_t5 + _t6 + 2*_t1*qd1) + qd1*_t5 + qd1*_t6)
-    out[..., 2] = (1/2)*(qd1*(_Ic1_22_q3*qd1 + _Sn2_1_2_q3*qd2 + _Sn3_1_2_q3*qd3) + qd2*(_Sn2_1_2_q3*qd1 - 0.5*qd3*s3 - 1.0*_t7) + qd3*(_Sn3_1_2_q3*qd1 - 0.5*_t7))
+    out[..., 1] = (1/2)*(qd1*(_t8 + _t9 + 2*_t1*qd1) + qd1*_t8 + qd1*_t9)
+    out[..., 2] = (1/2)*(qd1*(_Ic1_22_q3*qd1 + _Sn2_1_2_q3*qd2 + _Sn3_1_2_q3*qd3) + qd2*(_Sn2_1_2_q3*qd1 + qd3*_t6 + qd2*_t7) + qd3*(_Sn3_1_2_q3*qd1 + qd2*_t6))
     return out
 
 
@@ -668,18 +631,19 @@ def _dTdq_1(q1, q2, q3, qd1, qd2, qd3):
     s3 = math.sin(q3)
     c3 = math.cos(q3)
     _hc2_0 = 1.5 + 0.5*c3
-    _t0 = -0.5*c2*s3
+    _t6 = -0.5*s3
+    _t0 = c2*_t6
     _t1 = -_hc2_0*s2 + _t0
-    _t2 = -0.5*c3*s2
-    _t4 = _t0 + _t2
-    _t3 = _t4
-    _Ic1_22_q3 = 2*_t3 - 1.0*s3
-    _Sn2_1_2_q3 = -1.0*s3 + _t4
-    _Sn3_1_2_q3 = -0.5*s3 + _t4
-    _t5 = _t1*qd2
-    _t6 = _t3*qd3
-    _t7 = qd2*s3
-    return numpy.array([0.0, (1/2)*(qd1*(_t5 + _t6 + 2*_t1*qd1) + qd1*_t5 + qd1*_t6), (1/2)*(qd1*(_Ic1_22_q3*qd1 + _Sn2_1_2_q3*qd2 + _Sn3_1_2_q3*qd3) + qd2*(_Sn2_1_2_q3*qd1 - 0.5*qd3*s3 - 1.0*_t7) + qd3*(_Sn3_1_2_q3*qd1 - 0.5*_t7))], dtype=float)
+    _t5 = _t0 - 0.5*c3*s2
+    _t3 = _t5
+    _t7 = -1.0*s3
+    _t4 = _t7
+    _Ic1_22_q3 = 2*_t3 + _t4
+    _Sn2_1_2_q3 = _t4 + _t5
+    _Sn3_1_2_q3 = _t6 + _t5
+    _t8 = _t1*qd2
+    _t9 = _t3*qd3
+    return numpy.array([0.0, (1/2)*(qd1*(_t8 + _t9 + 2*_t1*qd1) + qd1*_t8 + qd1*_t9), (1/2)*(qd1*(_Ic1_22_q3*qd1 + _Sn2_1_2_q3*qd2 + _Sn3_1_2_q3*qd3) + qd2*(_Sn2_1_2_q3*qd1 + qd3*_t6 + qd2*_t7) + qd3*(_Sn3_1_2_q3*qd1 + qd2*_t6))], dtype=float)
 
 
 def gravity(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
@@ -689,7 +653,7 @@ def gravity(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     q: array (..., 3): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 36 ops (17 add, 13 mul, 0 div, 6 function).
+    Cost: 34 ops (15 add, 13 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'gravity', 'q')
     _threads(threads)
@@ -708,18 +672,13 @@ def gravity(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     c2 = numpy.cos(q2)
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
-    _t12 = c1*s2
-    _t13 = c2*s1
-    _t16 = _t12 + _t13
+    _t16 = c1*s2 + c2*s1
     _R2_10 = _t16
-    _t0 = c1*c2
-    _t1 = -s1*s2
-    _t9 = _t0 + _t1
+    _t9 = c1*c2 - s1*s2
     _p2_1_q1 = c1 + _t9
     _t3 = -_t16
     _t14 = _t9*c3
-    _t15 = _t3*s3
-    _t17 = _t14 + _t15
+    _t17 = _t14 + _t3*s3
     _t10 = _t17
     _p3_1_q1 = _p2_1_q1 + _t10
     _t11 = _t17
@@ -728,7 +687,7 @@ def gravity(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     _t8 = _t14 - _R2_10*s3
     out = numpy.zeros(shape + (3,))
     out[..., 0] = 4.905*(c1 - _t9 - _t10) + 9.81*(_p2_1_q1 + _p3_1_q1)
-    out[..., 1] = 9.81*(_t9 + _p3_1_q2) + 4.905*(-_t18)
+    out[..., 1] = 9.81*(_t9 + _p3_1_q2) - 4.905*_t18
     out[..., 2] = 9.81*_t8 - 4.905*_t8
     return out
 
@@ -742,25 +701,20 @@ def _gravity_1(q1, q2, q3):
     c2 = math.cos(q2)
     s3 = math.sin(q3)
     c3 = math.cos(q3)
-    _t12 = c1*s2
-    _t13 = c2*s1
-    _t16 = _t12 + _t13
+    _t16 = c1*s2 + c2*s1
     _R2_10 = _t16
-    _t0 = c1*c2
-    _t1 = -s1*s2
-    _t9 = _t0 + _t1
+    _t9 = c1*c2 - s1*s2
     _p2_1_q1 = c1 + _t9
     _t3 = -_t16
     _t14 = _t9*c3
-    _t15 = _t3*s3
-    _t17 = _t14 + _t15
+    _t17 = _t14 + _t3*s3
     _t10 = _t17
     _p3_1_q1 = _p2_1_q1 + _t10
     _t11 = _t17
     _t18 = _t9 + _t11
     _p3_1_q2 = _t18
     _t8 = _t14 - _R2_10*s3
-    return numpy.array([4.905*(c1 - _t9 - _t10) + 9.81*(_p2_1_q1 + _p3_1_q1), 9.81*(_t9 + _p3_1_q2) + 4.905*(-_t18), 9.81*_t8 - 4.905*_t8], dtype=float)
+    return numpy.array([4.905*(c1 - _t9 - _t10) + 9.81*(_p2_1_q1 + _p3_1_q1), 9.81*(_t9 + _p3_1_q2) - 4.905*_t18, 9.81*_t8 - 4.905*_t8], dtype=float)
 
 
 def coriolis(q: ArrayLike, qd: ArrayLike, *,
@@ -773,7 +727,7 @@ def coriolis(q: ArrayLike, qd: ArrayLike, *,
     qd: array (..., 3): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 56 ops (19 add, 33 mul, 0 div, 4 function).
+    Cost: 50 ops (19 add, 27 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'coriolis', 'q')
     qd = _argument(qd, 3, 'coriolis', 'qd')
@@ -795,31 +749,33 @@ def coriolis(q: ArrayLike, qd: ArrayLike, *,
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
     _hc2_0 = 1.5 + 0.5*c3
-    _t0 = -0.5*c2*s3
+    _t10 = -0.5*s3
+    _t0 = c2*_t10
     _t1 = -_hc2_0*s2 + _t0
-    _t2 = -0.5*c3*s2
-    _t8 = _t0 + _t2
-    _t3 = _t8
-    _Ic1_22_q3 = 2*_t3 - 1.0*s3
-    _Sn2_1_2_q3 = -1.0*s3 + _t8
-    _Sn3_1_2_q3 = -0.5*s3 + _t8
-    _t4 = _Sn2_1_2_q3 + _t3
-    _t5 = _Sn2_1_2_q3 - _t3
-    _t6 = -0.5*qd3*s3
-    _t7 = _t3 - _Sn2_1_2_q3
-    _t9 = _t1*qd2
-    _t10 = _t1*qd1
-    _t11 = _Ic1_22_q3*qd1
-    _t12 = qd2*s3
+    _t9 = _t0 - 0.5*c3*s2
+    _t3 = _t9
+    _t4 = -1.0*s3
+    _Ic1_22_q3 = 2*_t3 + _t4
+    _Sn2_1_2_q3 = _t4 + _t9
+    _Sn3_1_2_q3 = _t10 + _t9
+    _t5 = _Sn2_1_2_q3 + _t3
+    _t6 = _Sn2_1_2_q3 - _t3
+    _t7 = qd3*_t10
+    _t8 = _t3 - _Sn2_1_2_q3
+    _t11 = _t1*qd2
+    _t12 = (1/2)*qd3
+    _t13 = _t1*qd1
+    _t14 = _Ic1_22_q3*qd1
+    _t15 = (1/2)*qd1
     out = numpy.zeros(shape + (3, 3))
-    out[..., 0, 0] = _t9 + (1/2)*_Ic1_22_q3*qd3
-    out[..., 0, 1] = _t10 + _t9 + (1/2)*qd3*_t4
-    out[..., 0, 2] = _Sn3_1_2_q3*qd3 + (1/2)*(_t11 + qd2*_t4)
-    out[..., 1, 0] = (1/2)*qd3*_t5 - _t10
-    out[..., 1, 1] = _t6
-    out[..., 1, 2] = (1/2)*qd1*_t5 - 0.5*_t12 + _t6
-    out[..., 2, 0] = (1/2)*(qd2*_t7 - _t11)
-    out[..., 2, 1] = (1/2)*qd1*_t7 + 0.5*_t12
+    out[..., 0, 0] = _t11 + _Ic1_22_q3*_t12
+    out[..., 0, 1] = _t13 + _t11 + _t5*_t12
+    out[..., 0, 2] = _Sn3_1_2_q3*qd3 + (1/2)*(_t14 + qd2*_t5)
+    out[..., 1, 0] = _t6*_t12 - _t13
+    out[..., 1, 1] = _t7
+    out[..., 1, 2] = _t6*_t15 + qd2*_t10 + _t7
+    out[..., 2, 0] = (1/2)*(qd2*_t8 - _t14)
+    out[..., 2, 1] = _t8*_t15 + 0.5*qd2*s3
     return out
 
 
@@ -831,23 +787,25 @@ def _coriolis_1(q1, q2, q3, qd1, qd2, qd3):
     s3 = math.sin(q3)
     c3 = math.cos(q3)
     _hc2_0 = 1.5 + 0.5*c3
-    _t0 = -0.5*c2*s3
+    _t10 = -0.5*s3
+    _t0 = c2*_t10
     _t1 = -_hc2_0*s2 + _t0
-    _t2 = -0.5*c3*s2
-    _t8 = _t0 + _t2
-    _t3 = _t8
-    _Ic1_22_q3 = 2*_t3 - 1.0*s3
-    _Sn2_1_2_q3 = -1.0*s3 + _t8
-    _Sn3_1_2_q3 = -0.5*s3 + _t8
-    _t4 = _Sn2_1_2_q3 + _t3
-    _t5 = _Sn2_1_2_q3 - _t3
-    _t6 = -0.5*qd3*s3
-    _t7 = _t3 - _Sn2_1_2_q3
-    _t9 = _t1*qd2
-    _t10 = _t1*qd1
-    _t11 = _Ic1_22_q3*qd1
-    _t12 = qd2*s3
-    return numpy.array([_t9 + (1/2)*_Ic1_22_q3*qd3, _t10 + _t9 + (1/2)*qd3*_t4, _Sn3_1_2_q3*qd3 + (1/2)*(_t11 + qd2*_t4), (1/2)*qd3*_t5 - _t10, _t6, (1/2)*qd1*_t5 - 0.5*_t12 + _t6, (1/2)*(qd2*_t7 - _t11), (1/2)*qd1*_t7 + 0.5*_t12, 0.0], dtype=float).reshape((3, 3))
+    _t9 = _t0 - 0.5*c3*s2
+    _t3 = _t9
+    _t4 = -1.0*s3
+    _Ic1_22_q3 = 2*_t3 + _t4
+    _Sn2_1_2_q3 = _t4 + _t9
+    _Sn3_1_2_q3 = _t10 + _t9
+    _t5 = _Sn2_1_2_q3 + _t3
+    _t6 = _Sn2_1_2_q3 - _t3
+    _t7 = qd3*_t10
+    _t8 = _t3 - _Sn2_1_2_q3
+    _t11 = _t1*qd2
+    _t12 = (1/2)*qd3
+    _t13 = _t1*qd1
+    _t14 = _Ic1_22_q3*qd1
+    _t15 = (1/2)*qd1
+    return numpy.array([_t11 + _Ic1_22_q3*_t12, _t13 + _t11 + _t5*_t12, _Sn3_1_2_q3*qd3 + (1/2)*(_t14 + qd2*_t5), _t6*_t12 - _t13, _t7, _t6*_t15 + qd2*_t10 + _t7, (1/2)*(qd2*_t8 - _t14), _t8*_t15 + 0.5*qd2*s3, 0.0], dtype=float).reshape((3, 3))
 
 
 def friction(qd: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
@@ -891,7 +849,7 @@ def kinetic_energy(q: ArrayLike, qd: ArrayLike, *,
     qd: array (..., 3): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 43 ops (17 add, 22 mul, 0 div, 4 function).
+    Cost: 41 ops (17 add, 20 mul, 0 div, 4 function).
     """
     q = _argument(q, 3, 'kinetic_energy', 'q')
     qd = _argument(qd, 3, 'kinetic_energy', 'qd')
@@ -912,16 +870,17 @@ def kinetic_energy(q: ArrayLike, qd: ArrayLike, *,
     c2 = numpy.cos(q2)
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
-    _hc2_0 = 1.5 + 0.5*c3
+    _t4 = 0.5*c3
+    _t0 = _t4
+    _hc2_0 = 1.5 + _t0
     _Ic2_22 = 1.6666666666666665 + 1.0*c3
-    _t0 = _hc2_0*c2
-    _t1 = -0.5*s2*s3
-    _t2 = _t0 + _t1
-    _Rhc2_0 = _t2
+    _t2 = -0.5*s2*s3
+    _t3 = _hc2_0*c2 + _t2
+    _Rhc2_0 = _t3
     _Ic1_22 = 2.3333333333333335 + _Ic2_22 + 2*_Rhc2_0
-    _Sn2_1_2 = _Ic2_22 + _t2
-    _Sn3_2_2 = 0.3333333333333333 + 0.5*c3
-    _Sn3_1_2 = _Sn3_2_2 + 0.5*c2*c3 + _t1
+    _Sn2_1_2 = _Ic2_22 + _t3
+    _Sn3_2_2 = 0.3333333333333333 + _t0
+    _Sn3_1_2 = _Sn3_2_2 + c2*_t4 + _t2
     out = numpy.zeros(shape + ())
     out[...] = (1/2)*(qd1*(_Ic1_22*qd1 + _Sn2_1_2*qd2 + _Sn3_1_2*qd3) + qd2*(_Ic2_22*qd2 + _Sn2_1_2*qd1 + _Sn3_2_2*qd3) + qd3*(0.3333333333333333*qd3 + _Sn3_1_2*qd1 + _Sn3_2_2*qd2))
     return out
@@ -934,16 +893,17 @@ def _kinetic_energy_1(q1, q2, q3, qd1, qd2, qd3):
     c2 = math.cos(q2)
     s3 = math.sin(q3)
     c3 = math.cos(q3)
-    _hc2_0 = 1.5 + 0.5*c3
+    _t4 = 0.5*c3
+    _t0 = _t4
+    _hc2_0 = 1.5 + _t0
     _Ic2_22 = 1.6666666666666665 + 1.0*c3
-    _t0 = _hc2_0*c2
-    _t1 = -0.5*s2*s3
-    _t2 = _t0 + _t1
-    _Rhc2_0 = _t2
+    _t2 = -0.5*s2*s3
+    _t3 = _hc2_0*c2 + _t2
+    _Rhc2_0 = _t3
     _Ic1_22 = 2.3333333333333335 + _Ic2_22 + 2*_Rhc2_0
-    _Sn2_1_2 = _Ic2_22 + _t2
-    _Sn3_2_2 = 0.3333333333333333 + 0.5*c3
-    _Sn3_1_2 = _Sn3_2_2 + 0.5*c2*c3 + _t1
+    _Sn2_1_2 = _Ic2_22 + _t3
+    _Sn3_2_2 = 0.3333333333333333 + _t0
+    _Sn3_1_2 = _Sn3_2_2 + c2*_t4 + _t2
     return numpy.array((1/2)*(qd1*(_Ic1_22*qd1 + _Sn2_1_2*qd2 + _Sn3_1_2*qd3) + qd2*(_Ic2_22*qd2 + _Sn2_1_2*qd1 + _Sn3_2_2*qd3) + qd3*(0.3333333333333333*qd3 + _Sn3_1_2*qd1 + _Sn3_2_2*qd2)), dtype=float)
 
 
@@ -973,15 +933,11 @@ def potential_energy(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarr
     c2 = numpy.cos(q2)
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
-    _t0 = c1*s2
-    _t1 = c2*s1
-    _t4 = _t0 + _t1
+    _t4 = c1*s2 + c2*s1
     _R2_10 = _t4
     _R2_11 = c1*c2 - s1*s2
     _p2_1 = s1 + _t4
-    _t2 = _R2_10*c3
-    _t3 = _R2_11*s3
-    _t5 = _t2 + _t3
+    _t5 = _R2_10*c3 + _R2_11*s3
     _R3_10 = _t5
     _p3_1 = _p2_1 + _t5
     out = numpy.zeros(shape + ())
@@ -998,15 +954,11 @@ def _potential_energy_1(q1, q2, q3):
     c2 = math.cos(q2)
     s3 = math.sin(q3)
     c3 = math.cos(q3)
-    _t0 = c1*s2
-    _t1 = c2*s1
-    _t4 = _t0 + _t1
+    _t4 = c1*s2 + c2*s1
     _R2_10 = _t4
     _R2_11 = c1*c2 - s1*s2
     _p2_1 = s1 + _t4
-    _t2 = _R2_10*c3
-    _t3 = _R2_11*s3
-    _t5 = _t2 + _t3
+    _t5 = _R2_10*c3 + _R2_11*s3
     _R3_10 = _t5
     _p3_1 = _p2_1 + _t5
     return numpy.array(4.905*(s1 - _R2_10 - _R3_10) + 9.81*(_p2_1 + _p3_1), dtype=float)
@@ -1022,7 +974,7 @@ def nonlinear_effects(q: ArrayLike, qd: ArrayLike, *,
     qd: array (..., 3): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 53 ops (22 add, 25 mul, 0 div, 6 function).
+    Cost: 52 ops (22 add, 24 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'nonlinear_effects', 'q')
     qd = _argument(qd, 3, 'nonlinear_effects', 'qd')
@@ -1050,8 +1002,9 @@ def nonlinear_effects(q: ArrayLike, qd: ArrayLike, *,
     _h_U1_00 = -qd1*qd1
     _h_aA2_0 = _h_U1_00 + 9.81*s1
     _h_U2_00 = -_wJ2_2*_wJ2_2
-    _h_vd2_0 = _h_aA2_0*c2 + 9.81*c1*s2
-    _h_vd2_1 = -_h_aA2_0*s2 + 9.81*c1*c2
+    _t1 = 9.81*c1
+    _h_vd2_0 = _h_aA2_0*c2 + s2*_t1
+    _h_vd2_1 = -_h_aA2_0*s2 + c2*_t1
     _h_F2_0 = _h_vd2_0 + 0.5*_h_U2_00
     _h_aA3_0 = _h_U2_00 + _h_vd2_0
     _h_U3_00 = -_wJ3_2*_wJ3_2
@@ -1062,13 +1015,14 @@ def nonlinear_effects(q: ArrayLike, qd: ArrayLike, *,
     _h_fp2_1 = _h_F3_0*s3 + _h_vd3_1*c3
     _h_f2_0 = _h_F2_0 + _h_fp2_0
     _h_f2_1 = _h_fp2_1 + _h_vd2_1
-    _h_n2_2 = _h_fp2_1 + 0.5*(_h_vd2_1 + _h_vd3_1)
+    _t0 = 0.5*_h_vd3_1
+    _h_n2_2 = _h_fp2_1 + 0.5*_h_vd2_1 + _t0
     _h_fp1_1 = _h_f2_0*s2 + _h_f2_1*c2
     _h_n1_2 = _h_fp1_1 + _h_n2_2 + 4.905*c1
     out = numpy.zeros(shape + (3,))
     out[..., 0] = _h_n1_2
     out[..., 1] = _h_n2_2
-    out[..., 2] = 0.5*_h_vd3_1
+    out[..., 2] = _t0
     return out
 
 
@@ -1086,8 +1040,9 @@ def _nonlinear_effects_1(q1, q2, q3, qd1, qd2, qd3):
     _h_U1_00 = -qd1*qd1
     _h_aA2_0 = _h_U1_00 + 9.81*s1
     _h_U2_00 = -_wJ2_2*_wJ2_2
-    _h_vd2_0 = _h_aA2_0*c2 + 9.81*c1*s2
-    _h_vd2_1 = -_h_aA2_0*s2 + 9.81*c1*c2
+    _t1 = 9.81*c1
+    _h_vd2_0 = _h_aA2_0*c2 + s2*_t1
+    _h_vd2_1 = -_h_aA2_0*s2 + c2*_t1
     _h_F2_0 = _h_vd2_0 + 0.5*_h_U2_00
     _h_aA3_0 = _h_U2_00 + _h_vd2_0
     _h_U3_00 = -_wJ3_2*_wJ3_2
@@ -1098,10 +1053,11 @@ def _nonlinear_effects_1(q1, q2, q3, qd1, qd2, qd3):
     _h_fp2_1 = _h_F3_0*s3 + _h_vd3_1*c3
     _h_f2_0 = _h_F2_0 + _h_fp2_0
     _h_f2_1 = _h_fp2_1 + _h_vd2_1
-    _h_n2_2 = _h_fp2_1 + 0.5*(_h_vd2_1 + _h_vd3_1)
+    _t0 = 0.5*_h_vd3_1
+    _h_n2_2 = _h_fp2_1 + 0.5*_h_vd2_1 + _t0
     _h_fp1_1 = _h_f2_0*s2 + _h_f2_1*c2
     _h_n1_2 = _h_fp1_1 + _h_n2_2 + 4.905*c1
-    return numpy.array([_h_n1_2, _h_n2_2, 0.5*_h_vd3_1], dtype=float)
+    return numpy.array([_h_n1_2, _h_n2_2, _t0], dtype=float)
 
 
 def dynamics(q: ArrayLike, qd: ArrayLike, *,
@@ -1115,7 +1071,7 @@ def dynamics(q: ArrayLike, qd: ArrayLike, *,
     qd: array (..., 3): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Returns the tuple (M (..., 3, 3), h (..., 3)). Cost: 71 ops (31 add, 34 mul, 0 div,
+    Returns the tuple (M (..., 3, 3), h (..., 3)). Cost: 68 ops (31 add, 31 mul, 0 div,
     6 function).
     """
     q = _argument(q, 3, 'dynamics', 'q')
@@ -1139,23 +1095,25 @@ def dynamics(q: ArrayLike, qd: ArrayLike, *,
     c2 = numpy.cos(q2)
     s3 = numpy.sin(q3)
     c3 = numpy.cos(q3)
-    _hc2_0 = 1.5 + 0.5*c3
+    _t5 = 0.5*c3
+    _t0 = _t5
+    _hc2_0 = 1.5 + _t0
     _Ic2_22 = 1.6666666666666665 + 1.0*c3
-    _t0 = _hc2_0*c2
-    _t1 = -0.5*s2*s3
-    _t2 = _t0 + _t1
-    _Rhc2_0 = _t2
+    _t2 = -0.5*s2*s3
+    _t4 = _hc2_0*c2 + _t2
+    _Rhc2_0 = _t4
     _Ic1_22 = 2.3333333333333335 + _Ic2_22 + 2*_Rhc2_0
-    _Sn2_1_2 = _Ic2_22 + _t2
-    _Sn3_2_2 = 0.3333333333333333 + 0.5*c3
-    _Sn3_1_2 = _Sn3_2_2 + 0.5*c2*c3 + _t1
+    _Sn2_1_2 = _Ic2_22 + _t4
+    _Sn3_2_2 = 0.3333333333333333 + _t0
+    _Sn3_1_2 = _Sn3_2_2 + c2*_t5 + _t2
     _wJ2_2 = qd1 + qd2
     _wJ3_2 = _wJ2_2 + qd3
     _h_U1_00 = -qd1*qd1
     _h_aA2_0 = _h_U1_00 + 9.81*s1
     _h_U2_00 = -_wJ2_2*_wJ2_2
-    _h_vd2_0 = _h_aA2_0*c2 + 9.81*c1*s2
-    _h_vd2_1 = -_h_aA2_0*s2 + 9.81*c1*c2
+    _t6 = 9.81*c1
+    _h_vd2_0 = _h_aA2_0*c2 + s2*_t6
+    _h_vd2_1 = -_h_aA2_0*s2 + c2*_t6
     _h_F2_0 = _h_vd2_0 + 0.5*_h_U2_00
     _h_aA3_0 = _h_U2_00 + _h_vd2_0
     _h_U3_00 = -_wJ3_2*_wJ3_2
@@ -1166,7 +1124,8 @@ def dynamics(q: ArrayLike, qd: ArrayLike, *,
     _h_fp2_1 = _h_F3_0*s3 + _h_vd3_1*c3
     _h_f2_0 = _h_F2_0 + _h_fp2_0
     _h_f2_1 = _h_fp2_1 + _h_vd2_1
-    _h_n2_2 = _h_fp2_1 + 0.5*(_h_vd2_1 + _h_vd3_1)
+    _t3 = 0.5*_h_vd3_1
+    _h_n2_2 = _h_fp2_1 + 0.5*_h_vd2_1 + _t3
     _h_fp1_1 = _h_f2_0*s2 + _h_f2_1*c2
     _h_n1_2 = _h_fp1_1 + _h_n2_2 + 4.905*c1
     M_ = numpy.zeros(shape + (3, 3))
@@ -1182,7 +1141,7 @@ def dynamics(q: ArrayLike, qd: ArrayLike, *,
     h_ = numpy.zeros(shape + (3,))
     h_[..., 0] = _h_n1_2
     h_[..., 1] = _h_n2_2
-    h_[..., 2] = 0.5*_h_vd3_1
+    h_[..., 2] = _t3
     return M_, h_
 
 
@@ -1195,23 +1154,25 @@ def _dynamics_1(q1, q2, q3, qd1, qd2, qd3):
     c2 = math.cos(q2)
     s3 = math.sin(q3)
     c3 = math.cos(q3)
-    _hc2_0 = 1.5 + 0.5*c3
+    _t5 = 0.5*c3
+    _t0 = _t5
+    _hc2_0 = 1.5 + _t0
     _Ic2_22 = 1.6666666666666665 + 1.0*c3
-    _t0 = _hc2_0*c2
-    _t1 = -0.5*s2*s3
-    _t2 = _t0 + _t1
-    _Rhc2_0 = _t2
+    _t2 = -0.5*s2*s3
+    _t4 = _hc2_0*c2 + _t2
+    _Rhc2_0 = _t4
     _Ic1_22 = 2.3333333333333335 + _Ic2_22 + 2*_Rhc2_0
-    _Sn2_1_2 = _Ic2_22 + _t2
-    _Sn3_2_2 = 0.3333333333333333 + 0.5*c3
-    _Sn3_1_2 = _Sn3_2_2 + 0.5*c2*c3 + _t1
+    _Sn2_1_2 = _Ic2_22 + _t4
+    _Sn3_2_2 = 0.3333333333333333 + _t0
+    _Sn3_1_2 = _Sn3_2_2 + c2*_t5 + _t2
     _wJ2_2 = qd1 + qd2
     _wJ3_2 = _wJ2_2 + qd3
     _h_U1_00 = -qd1*qd1
     _h_aA2_0 = _h_U1_00 + 9.81*s1
     _h_U2_00 = -_wJ2_2*_wJ2_2
-    _h_vd2_0 = _h_aA2_0*c2 + 9.81*c1*s2
-    _h_vd2_1 = -_h_aA2_0*s2 + 9.81*c1*c2
+    _t6 = 9.81*c1
+    _h_vd2_0 = _h_aA2_0*c2 + s2*_t6
+    _h_vd2_1 = -_h_aA2_0*s2 + c2*_t6
     _h_F2_0 = _h_vd2_0 + 0.5*_h_U2_00
     _h_aA3_0 = _h_U2_00 + _h_vd2_0
     _h_U3_00 = -_wJ3_2*_wJ3_2
@@ -1222,10 +1183,11 @@ def _dynamics_1(q1, q2, q3, qd1, qd2, qd3):
     _h_fp2_1 = _h_F3_0*s3 + _h_vd3_1*c3
     _h_f2_0 = _h_F2_0 + _h_fp2_0
     _h_f2_1 = _h_fp2_1 + _h_vd2_1
-    _h_n2_2 = _h_fp2_1 + 0.5*(_h_vd2_1 + _h_vd3_1)
+    _t3 = 0.5*_h_vd3_1
+    _h_n2_2 = _h_fp2_1 + 0.5*_h_vd2_1 + _t3
     _h_fp1_1 = _h_f2_0*s2 + _h_f2_1*c2
     _h_n1_2 = _h_fp1_1 + _h_n2_2 + 4.905*c1
-    return numpy.array([_Ic1_22, _Sn2_1_2, _Sn3_1_2, _Sn2_1_2, _Ic2_22, _Sn3_2_2, _Sn3_1_2, _Sn3_2_2, 0.3333333333333333], dtype=float).reshape((3, 3)), numpy.array([_h_n1_2, _h_n2_2, 0.5*_h_vd3_1], dtype=float)
+    return numpy.array([_Ic1_22, _Sn2_1_2, _Sn3_1_2, _Sn2_1_2, _Ic2_22, _Sn3_2_2, _Sn3_1_2, _Sn3_2_2, 0.3333333333333333], dtype=float).reshape((3, 3)), numpy.array([_h_n1_2, _h_n2_2, _t3], dtype=float)
 
 
 def inverse_dynamics(q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
@@ -1239,7 +1201,7 @@ def inverse_dynamics(q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
     qdd: array (..., 3): joint accelerations
     threads: accepted as the C backend takes it; numpy computes on one
 
-    Cost: 69 ops (32 add, 31 mul, 0 div, 6 function).
+    Cost: 68 ops (32 add, 30 mul, 0 div, 6 function).
     """
     q = _argument(q, 3, 'inverse_dynamics', 'q')
     qd = _argument(qd, 3, 'inverse_dynamics', 'qd')
@@ -1269,10 +1231,11 @@ def inverse_dynamics(q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
     _wJ2_2 = qd1 + qd2
     _wJ3_2 = _wJ2_2 + qd3
     _id_U1_00 = -qd1*qd1
-    _id_F1_1 = 0.5*qdd1 + 9.81*c1
+    _t0 = 9.81*c1
+    _id_F1_1 = 0.5*qdd1 + _t0
     _id_N1_2 = 0.5*_id_F1_1 + 0.08333333333333333*qdd1
     _id_aA2_0 = _id_U1_00 + 9.81*s1
-    _id_aA2_1 = qdd1 + 9.81*c1
+    _id_aA2_1 = qdd1 + _t0
     _id_wd2_2 = qdd1 + qdd2
     _id_U2_00 = -_wJ2_2*_wJ2_2
     _id_vd2_0 = _id_aA2_0*c2 + _id_aA2_1*s2
@@ -1315,10 +1278,11 @@ def _inverse_dynamics_1(q1, q2, q3, qd1, qd2, qd3, qdd1, qdd2, qdd3):
     _wJ2_2 = qd1 + qd2
     _wJ3_2 = _wJ2_2 + qd3
     _id_U1_00 = -qd1*qd1
-    _id_F1_1 = 0.5*qdd1 + 9.81*c1
+    _t0 = 9.81*c1
+    _id_F1_1 = 0.5*qdd1 + _t0
     _id_N1_2 = 0.5*_id_F1_1 + 0.08333333333333333*qdd1
     _id_aA2_0 = _id_U1_00 + 9.81*s1
-    _id_aA2_1 = qdd1 + 9.81*c1
+    _id_aA2_1 = qdd1 + _t0
     _id_wd2_2 = qdd1 + qdd2
     _id_U2_00 = -_wJ2_2*_wJ2_2
     _id_vd2_0 = _id_aA2_0*c2 + _id_aA2_1*s2

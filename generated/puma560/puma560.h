@@ -20,19 +20,19 @@
  *   function             adds   muls  divs funcs  total
  *   fk                     36     61     0    12    109
  *   jacobian               43     57     0    10    110
- *   jacobian_dot          111    142     0    10    263
- *   M                     102    136     0    10    248
- *   Mdot                  242    318     0    10    570
- *   dTdq                  327    426     0    10    763
- *   gravity                21     29     0     8     58
- *   coriolis              386    476     0    10    872
+ *   jacobian_dot          110    143     0    10    263
+ *   M                      99    127     0    10    236
+ *   Mdot                  228    309     0    10    547
+ *   dTdq                  318    404     0    10    732
+ *   gravity                20     27     0     8     55
+ *   coriolis              375    454     0    10    839
  *   friction                6      6     0     6     18
- *   kinetic_energy        133    174     0    10    317
+ *   kinetic_energy        130    165     0    10    305
  *   potential_energy       13     18     0     7     38
- *   nonlinear_effects     184    215     0    16    415
- *   dynamics              286    351     0    16    653
- *   inverse_dynamics      203    228     0    16    447
- *   forward_dynamics      377    457     6    26    866
+ *   nonlinear_effects     184    214     0    16    414
+ *   dynamics              283    341     0    16    640
+ *   inverse_dynamics      203    227     0    16    446
+ *   forward_dynamics      374    447     6    26    853
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -93,7 +93,7 @@ void puma560_jacobian_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 263 ops (111 add, 142 mul, 0 div, 10 function).
+ * Cost: 263 ops (110 add, 143 mul, 0 div, 10 function).
  */
 void puma560_jacobian_dot(const double *q, const double *qd, double *out);
 
@@ -108,7 +108,7 @@ void puma560_jacobian_dot_batch(size_t count, const double *q, const double *qd,
  * bodies).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 248 ops (102 add, 136 mul, 0 div, 10 function).
+ * Cost: 236 ops (99 add, 127 mul, 0 div, 10 function).
  */
 void puma560_M(const double *q, double *out);
 
@@ -123,7 +123,7 @@ void puma560_M_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 570 ops (242 add, 318 mul, 0 div, 10 function).
+ * Cost: 547 ops (228 add, 309 mul, 0 div, 10 function).
  */
 void puma560_Mdot(const double *q, const double *qd, double *out);
 
@@ -138,7 +138,7 @@ void puma560_Mdot_batch(size_t count, const double *q, const double *qd, double 
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 763 ops (327 add, 426 mul, 0 div, 10 function).
+ * Cost: 732 ops (318 add, 404 mul, 0 div, 10 function).
  */
 void puma560_dTdq(const double *q, const double *qd, double *out);
 
@@ -152,7 +152,7 @@ void puma560_dTdq_batch(size_t count, const double *q, const double *qd, double 
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
  * q: 6 doubles (joint positions (rad or m))
  * out: 6 doubles, 6, row-major
- * Cost: 58 ops (21 add, 29 mul, 0 div, 8 function).
+ * Cost: 55 ops (20 add, 27 mul, 0 div, 8 function).
  */
 void puma560_gravity(const double *q, double *out);
 
@@ -168,7 +168,7 @@ void puma560_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 872 ops (386 add, 476 mul, 0 div, 10 function).
+ * Cost: 839 ops (375 add, 454 mul, 0 div, 10 function).
  */
 void puma560_coriolis(const double *q, const double *qd, double *out);
 
@@ -199,7 +199,7 @@ void puma560_friction_batch(size_t count, const double *qd, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 317 ops (133 add, 174 mul, 0 div, 10 function).
+ * Cost: 305 ops (130 add, 165 mul, 0 div, 10 function).
  */
 void puma560_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -229,7 +229,7 @@ void puma560_potential_energy_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 415 ops (184 add, 215 mul, 0 div, 16 function).
+ * Cost: 414 ops (184 add, 214 mul, 0 div, 16 function).
  */
 void puma560_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -247,7 +247,7 @@ void puma560_nonlinear_effects_batch(size_t count, const double *q, const double
  * qd: 6 doubles (joint velocities)
  * M_: 36 doubles, 6 x 6, row-major
  * h_: 6 doubles, 6, row-major
- * Cost: 653 ops (286 add, 351 mul, 0 div, 16 function).
+ * Cost: 640 ops (283 add, 341 mul, 0 div, 16 function).
  */
 void puma560_dynamics(const double *q, const double *qd, double *M_, double *h_);
 
@@ -265,7 +265,7 @@ void puma560_dynamics_batch(size_t count, const double *q, const double *qd, dou
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 447 ops (203 add, 228 mul, 0 div, 16 function).
+ * Cost: 446 ops (203 add, 227 mul, 0 div, 16 function).
  */
 void puma560_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

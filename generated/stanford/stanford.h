@@ -20,19 +20,19 @@
  *   function             adds   muls  divs funcs  total
  *   fk                     21     43     0    10     74
  *   jacobian               17     29     0     8     54
- *   jacobian_dot           50     78     0     8    136
- *   M                      82    101     0     8    191
- *   Mdot                  161    214     0     8    383
- *   dTdq                  225    287     0     8    520
+ *   jacobian_dot           50     79     0     8    137
+ *   M                      81     91     0     8    180
+ *   Mdot                  158    208     0     8    374
+ *   dTdq                  224    273     0     8    505
  *   gravity                11     18     0     6     35
- *   coriolis              274    325     0     8    607
+ *   coriolis              273    312     0     8    593
  *   friction                0      0     0     0      0
- *   kinetic_energy        107    137     0     8    252
+ *   kinetic_energy        106    128     0     8    242
  *   potential_energy        8      9     0     6     23
- *   nonlinear_effects     160    185     0     8    353
- *   dynamics              242    286     0     8    536
- *   inverse_dynamics      177    200     0     8    385
- *   forward_dynamics      333    392     6    16    747
+ *   nonlinear_effects     159    184     0     8    351
+ *   dynamics              240    275     0     8    523
+ *   inverse_dynamics      177    199     0     8    384
+ *   forward_dynamics      331    381     6    16    734
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -93,7 +93,7 @@ void stanford_jacobian_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 136 ops (50 add, 78 mul, 0 div, 8 function).
+ * Cost: 137 ops (50 add, 79 mul, 0 div, 8 function).
  */
 void stanford_jacobian_dot(const double *q, const double *qd, double *out);
 
@@ -108,7 +108,7 @@ void stanford_jacobian_dot_batch(size_t count, const double *q, const double *qd
  * bodies).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 191 ops (82 add, 101 mul, 0 div, 8 function).
+ * Cost: 180 ops (81 add, 91 mul, 0 div, 8 function).
  */
 void stanford_M(const double *q, double *out);
 
@@ -123,7 +123,7 @@ void stanford_M_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 383 ops (161 add, 214 mul, 0 div, 8 function).
+ * Cost: 374 ops (158 add, 208 mul, 0 div, 8 function).
  */
 void stanford_Mdot(const double *q, const double *qd, double *out);
 
@@ -138,7 +138,7 @@ void stanford_Mdot_batch(size_t count, const double *q, const double *qd, double
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 520 ops (225 add, 287 mul, 0 div, 8 function).
+ * Cost: 505 ops (224 add, 273 mul, 0 div, 8 function).
  */
 void stanford_dTdq(const double *q, const double *qd, double *out);
 
@@ -168,7 +168,7 @@ void stanford_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 607 ops (274 add, 325 mul, 0 div, 8 function).
+ * Cost: 593 ops (273 add, 312 mul, 0 div, 8 function).
  */
 void stanford_coriolis(const double *q, const double *qd, double *out);
 
@@ -199,7 +199,7 @@ void stanford_friction_batch(size_t count, const double *qd, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 252 ops (107 add, 137 mul, 0 div, 8 function).
+ * Cost: 242 ops (106 add, 128 mul, 0 div, 8 function).
  */
 void stanford_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -229,7 +229,7 @@ void stanford_potential_energy_batch(size_t count, const double *q, double *out)
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 353 ops (160 add, 185 mul, 0 div, 8 function).
+ * Cost: 351 ops (159 add, 184 mul, 0 div, 8 function).
  */
 void stanford_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -247,7 +247,7 @@ void stanford_nonlinear_effects_batch(size_t count, const double *q, const doubl
  * qd: 6 doubles (joint velocities)
  * M_: 36 doubles, 6 x 6, row-major
  * h_: 6 doubles, 6, row-major
- * Cost: 536 ops (242 add, 286 mul, 0 div, 8 function).
+ * Cost: 523 ops (240 add, 275 mul, 0 div, 8 function).
  */
 void stanford_dynamics(const double *q, const double *qd, double *M_, double *h_);
 
@@ -265,7 +265,7 @@ void stanford_dynamics_batch(size_t count, const double *q, const double *qd, do
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 385 ops (177 add, 200 mul, 0 div, 8 function).
+ * Cost: 384 ops (177 add, 199 mul, 0 div, 8 function).
  */
 void stanford_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

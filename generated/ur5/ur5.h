@@ -19,21 +19,21 @@
  * 
  * Operations after common-subexpression elimination:
  *   function             adds   muls  divs funcs  total
- *   fk                     44     64     0    12    120
- *   jacobian               64     71     0    10    145
- *   jacobian_dot          165    180     0    10    355
- *   M                      93    135     0    10    238
- *   Mdot                  227    306     0    10    543
- *   dTdq                  310    403     0    10    723
- *   gravity                30     37     0     8     75
- *   coriolis              363    448     0    10    821
+ *   fk                     41     64     0    12    117
+ *   jacobian               61     71     0    10    142
+ *   jacobian_dot          162    180     0    10    352
+ *   M                      90    125     0    10    225
+ *   Mdot                  219    302     0    10    531
+ *   dTdq                  298    384     0    10    692
+ *   gravity                30     35     0     8     73
+ *   coriolis              351    429     0    10    790
  *   friction                0      0     0     0      0
- *   kinetic_energy        126    168     0    10    304
- *   potential_energy       18     21     0     7     46
- *   nonlinear_effects     181    225     0    10    416
- *   dynamics              274    360     0    10    644
- *   inverse_dynamics      194    233     0    10    437
- *   forward_dynamics      365    466     6    20    857
+ *   kinetic_energy        123    164     0    10    297
+ *   potential_energy       17     21     0     7     45
+ *   nonlinear_effects     181    224     0    10    415
+ *   dynamics              271    349     0    10    630
+ *   inverse_dynamics      194    232     0    10    436
+ *   forward_dynamics      362    455     6    20    843
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -63,7 +63,7 @@ extern "C" {
  * Pose of the last frame {n} in the base frame {0}: 4x4 homogeneous transform.
  * q: 6 doubles (joint positions (rad or m))
  * out: 16 doubles, 4 x 4, row-major
- * Cost: 120 ops (44 add, 64 mul, 0 div, 12 function).
+ * Cost: 117 ops (41 add, 64 mul, 0 div, 12 function).
  */
 void ur5_fk(const double *q, double *out);
 
@@ -79,7 +79,7 @@ void ur5_fk_batch(size_t count, const double *q, double *out);
  * [v; omega]: take rows 3, 4, 5 then 0, 1, 2 (numpy: J[..., [3, 4, 5, 0, 1, 2], :]).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 145 ops (64 add, 71 mul, 0 div, 10 function).
+ * Cost: 142 ops (61 add, 71 mul, 0 div, 10 function).
  */
 void ur5_jacobian(const double *q, double *out);
 
@@ -94,7 +94,7 @@ void ur5_jacobian_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 355 ops (165 add, 180 mul, 0 div, 10 function).
+ * Cost: 352 ops (162 add, 180 mul, 0 div, 10 function).
  */
 void ur5_jacobian_dot(const double *q, const double *qd, double *out);
 
@@ -109,7 +109,7 @@ void ur5_jacobian_dot_batch(size_t count, const double *q, const double *qd, dou
  * bodies).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 238 ops (93 add, 135 mul, 0 div, 10 function).
+ * Cost: 225 ops (90 add, 125 mul, 0 div, 10 function).
  */
 void ur5_M(const double *q, double *out);
 
@@ -124,7 +124,7 @@ void ur5_M_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 543 ops (227 add, 306 mul, 0 div, 10 function).
+ * Cost: 531 ops (219 add, 302 mul, 0 div, 10 function).
  */
 void ur5_Mdot(const double *q, const double *qd, double *out);
 
@@ -139,7 +139,7 @@ void ur5_Mdot_batch(size_t count, const double *q, const double *qd, double *out
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 723 ops (310 add, 403 mul, 0 div, 10 function).
+ * Cost: 692 ops (298 add, 384 mul, 0 div, 10 function).
  */
 void ur5_dTdq(const double *q, const double *qd, double *out);
 
@@ -153,7 +153,7 @@ void ur5_dTdq_batch(size_t count, const double *q, const double *qd, double *out
  * Gravity torque dV/dq, (n,): the torque that holds the arm still.
  * q: 6 doubles (joint positions (rad or m))
  * out: 6 doubles, 6, row-major
- * Cost: 75 ops (30 add, 37 mul, 0 div, 8 function).
+ * Cost: 73 ops (30 add, 35 mul, 0 div, 8 function).
  */
 void ur5_gravity(const double *q, double *out);
 
@@ -169,7 +169,7 @@ void ur5_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 821 ops (363 add, 448 mul, 0 div, 10 function).
+ * Cost: 790 ops (351 add, 429 mul, 0 div, 10 function).
  */
 void ur5_coriolis(const double *q, const double *qd, double *out);
 
@@ -200,7 +200,7 @@ void ur5_friction_batch(size_t count, const double *qd, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 304 ops (126 add, 168 mul, 0 div, 10 function).
+ * Cost: 297 ops (123 add, 164 mul, 0 div, 10 function).
  */
 void ur5_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -214,7 +214,7 @@ void ur5_kinetic_energy_batch(size_t count, const double *q, const double *qd, d
  * Potential energy V, scalar (J), zero with every centre of mass at the base origin.
  * q: 6 doubles (joint positions (rad or m))
  * out: 1 doubles, scalar, row-major
- * Cost: 46 ops (18 add, 21 mul, 0 div, 7 function).
+ * Cost: 45 ops (17 add, 21 mul, 0 div, 7 function).
  */
 void ur5_potential_energy(const double *q, double *out);
 
@@ -230,7 +230,7 @@ void ur5_potential_energy_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 416 ops (181 add, 225 mul, 0 div, 10 function).
+ * Cost: 415 ops (181 add, 224 mul, 0 div, 10 function).
  */
 void ur5_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -248,7 +248,7 @@ void ur5_nonlinear_effects_batch(size_t count, const double *q, const double *qd
  * qd: 6 doubles (joint velocities)
  * M_: 36 doubles, 6 x 6, row-major
  * h_: 6 doubles, 6, row-major
- * Cost: 644 ops (274 add, 360 mul, 0 div, 10 function).
+ * Cost: 630 ops (271 add, 349 mul, 0 div, 10 function).
  */
 void ur5_dynamics(const double *q, const double *qd, double *M_, double *h_);
 
@@ -266,7 +266,7 @@ void ur5_dynamics_batch(size_t count, const double *q, const double *qd, double 
  * qd: 6 doubles (joint velocities)
  * qdd: 6 doubles (joint accelerations)
  * out: 6 doubles, 6, row-major
- * Cost: 437 ops (194 add, 233 mul, 0 div, 10 function).
+ * Cost: 436 ops (194 add, 232 mul, 0 div, 10 function).
  */
 void ur5_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *out);
 

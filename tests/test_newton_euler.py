@@ -108,4 +108,5 @@ def test_newton_euler_is_shorter_than_lagrange():
                          Output.from_matrix(expr, (robot.n,)), _trig_locals(robot),
                          tuple(model.program.items()))
         return lower(f).ops.total
-    assert 3 * ops(model.rnea_tau) < ops(model.tau)   # 458 against 2004 when written
+    # 446 against 1317 (458 against 2004 before the second CSE pass shortened both)
+    assert 2.5 * ops(model.rnea_tau) < ops(model.tau)

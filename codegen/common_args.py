@@ -67,7 +67,8 @@ class _Node:
 
     def __init__(self, expr: sp.Basic, args: list, stmt: int, key=None, touched=False):
         self.expr, self.op, self.args, self.stmt = expr, expr.func, args, stmt
-        self.key, self.dead, self.touched, self.keys = key, False, touched, None
+        self.key, self.dead, self.touched = key, False, touched
+        self.keys: dict | None = None
 
 
 def _number(n: sp.Number):
@@ -156,14 +157,15 @@ def _negated(a) -> bool:
 def _keys(op, nd: _Node) -> dict:
     """The shareable arguments of `nd` by key, in order (the first of equal ones);
     cached until its arguments change."""
-    if nd.keys is None:
-        out: dict = {}
-        for a in nd.args:
-            k = _key(op, a)
-            if k is not None and k not in out:
-                out[k] = a
-        nd.keys = out
-    return nd.keys
+    if nd.keys is not None:
+        return nd.keys
+    out: dict = {}
+    for a in nd.args:
+        k = _key(op, a)
+        if k is not None and k not in out:
+            out[k] = a
+    nd.keys = out
+    return out
 
 
 # How many partners of a node (those sharing the most arguments with it) the greedy

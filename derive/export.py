@@ -174,7 +174,7 @@ def module_spec(model: Model) -> ModuleSpec:
                 "the dependent ones zero (Khalil and Kleinfinger's customized Newton-Euler), "
                 "motors and friction included.",
                 tuple(args[a] for a in ("q", "qd", "qdd")) + (base,) + tuple(args[a] for a in extra),
-                Output.from_matrix(reg.tau_base, (n,)), trig, program),)
+                (Output.from_matrix(reg.tau_base, (n,)),), trig, program),)
     header = (
         f"Equations of motion of {robot.name}: {robot.joints} ({robot.joint_types}), "
         f"{robot.convention} DH.",

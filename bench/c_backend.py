@@ -10,7 +10,8 @@ Prints, per robot, nanoseconds per call (min and median over repeats) of
   - forward_dynamics, one call, vs pinocchio.aba;
   - the C functions alone, timed in C (clock_gettime around a loop over 256 states);
   - the binding mechanism: the CPython extension vs ctypes calling the same symbol, and
-    vs cffi's API mode when cffi is installed;
+    vs cffi's API mode when cffi is installed; and the floor of any binding, an extension
+    function that only returns a new n x n array;
 and the operation counts of the generated functions. Our M and tau include motor
 inertia and friction (Puma560); Pinocchio's do not, so the comparison favours it.
 """
@@ -146,6 +147,49 @@ def cffi_M(folder: Path, name: str, n: int, tmp: Path):
     return M
 
 
+FLOOR = r"""
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
+#include <numpy/arrayobject.h>
+/* What any binding of M(q) must do at least: take one exact float64 array of n entries
+   and return a new n x n array (left uninitialised: no computation). */
+static PyObject *floor_M(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{{
+    npy_intp dims[2] = {{{n}, {n}}};
+    (void)self;
+    if (nargs != 1 || !PyArray_CheckExact(args[0]) || PyArray_TYPE((PyArrayObject *)args[0]) != NPY_DOUBLE
+        || PyArray_SIZE((PyArrayObject *)args[0]) != {n}) {{
+        PyErr_SetString(PyExc_TypeError, "floor_M: one float64 array of {n}");
+        return NULL;
+    }}
+    return PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+}}
+static PyMethodDef methods[] = {{{{"M", (PyCFunction)(void (*)(void))floor_M, METH_FASTCALL, ""}},
+                                 {{NULL, NULL, 0, NULL}}}};
+static struct PyModuleDef module = {{PyModuleDef_HEAD_INIT, "{module}", "", -1, methods}};
+PyMODINIT_FUNC PyInit_{module}(void) {{ import_array(); return PyModule_Create(&module); }}
+"""
+
+
+def floor_M(n: int, tmp: Path):
+    """The binding floor (FLOOR): a CPython extension function that takes q and returns
+    a new n x n array without computing anything, built with the extension's flags."""
+    import importlib.util
+    import sysconfig
+    module = f"_bench_floor{n}"
+    src = tmp / f"{module}.c"
+    src.write_text(FLOOR.format(n=n, module=module))
+    so = tmp / (module + sysconfig.get_config_var("EXT_SUFFIX"))
+    subprocess.run([*compiler(), *compile_flags(), "-shared", "-fPIC",
+                    f"-I{sysconfig.get_paths()['include']}", f"-I{np.get_include()}",
+                    str(src), "-o", str(so)], check=True)
+    spec = importlib.util.spec_from_file_location(module, so)
+    lib = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(lib)
+    return lib.M
+
+
 def bench(name: str, folder: Path | None = None) -> list[tuple[str, str, str, str]]:
     import pinocchio as pin
     folder = folder or REPO / "generated" / name
@@ -199,6 +243,15 @@ def bench(name: str, folder: Path | None = None) -> list[tuple[str, str, str, st
     assert np.array_equal(via_ctypes(q), gen.M(q))
     row("M via ctypes on the same .so (vs the extension)", per_call(lambda: via_ctypes(q), 20000),
         per_call(lambda: gen.M(q), 20000))
+    with tempfile.TemporaryDirectory() as tmp:
+        floor = floor_M(n, Path(tmp))
+        row("binding floor: an extension that returns a new n x n array and computes "
+            "nothing (vs M from Python)", per_call(lambda: floor(q), 20000),
+            per_call(lambda: gen.M(q), 20000))
+        row("  and M from Python less that floor, vs pinocchio.crba",
+            tuple(a - b for a, b in zip(per_call(lambda: gen.M(q), 20000),
+                                        per_call(lambda: floor(q), 20000))),
+            per_call(lambda: pin.crba(model, data, q), 20000))
     with tempfile.TemporaryDirectory() as tmp:
         via_cffi = cffi_M(folder, cname, n, Path(tmp))
         if via_cffi is not None:

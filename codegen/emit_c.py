@@ -483,9 +483,13 @@ def _solve_body(prefix: str, f: SolveSpec) -> list[str]:
     calls = {k: term for k, (_, term) in enumerate(f.rhs) if isinstance(term, Call)}
     lines = ["double A[" + str(n * n) + "], b[" + str(n) + "]"
              + "".join(f", t{k}[{n}]" for k in calls) + ";", "int i;"]
-    lines.append(f"{prefix}_{f.matrix.function}({', '.join(f.matrix.arguments)}, A);")
-    for k, term in calls.items():
-        lines.append(f"{prefix}_{term.function}({', '.join(term.arguments)}, t{k});")
+    if f.together is not None:
+        outs = ", ".join(["A"] + [f"t{k}" for k in calls])
+        lines.append(f"{prefix}_{f.together.function}({', '.join(f.together.arguments)}, {outs});")
+    else:
+        lines.append(f"{prefix}_{f.matrix.function}({', '.join(f.matrix.arguments)}, A);")
+        for k, term in calls.items():
+            lines.append(f"{prefix}_{term.function}({', '.join(term.arguments)}, t{k});")
     lines.append(f"for (i = 0; i < {n}; ++i) "
                  + _rhs_lines(f, "i", lambda k, t: f"t{k}[i]" if k in calls else f"{t}[i]")[0])
     lines.append(f"if ({_ldl_name(prefix, f)}(A, b) != 0) return -1;")
@@ -534,9 +538,12 @@ def _solve_batch(prefix: str, f: SolveSpec) -> tuple[str, ...]:
              + f", A_l[{n * n}][{LANES}], b_l[{n}][{LANES}], bad_l[{LANES}];",
              "size_t i;", "int j, k, m, s, status = 0;",
              f"for (i = 0; i < count; i += {LANES}) {{",
-             f"    m = count - i < {LANES} ? (int)(count - i) : {LANES};",
-             "    " + batch_call(f.matrix, "A")]
-    lines += ["    " + batch_call(term, f"t{k}") for k, term in calls.items()]
+             f"    m = count - i < {LANES} ? (int)(count - i) : {LANES};"]
+    if f.together is not None:
+        lines.append("    " + batch_call(f.together, ", ".join(["A"] + [f"t{k}" for k in calls])))
+    else:
+        lines.append("    " + batch_call(f.matrix, "A"))
+        lines += ["    " + batch_call(term, f"t{k}") for k, term in calls.items()]
     lines += [f"    for (k = 0; k < {LANES}; ++k) {{   /* lanes past the end repeat the first state */",
               "        s = k < m ? k : 0;",
               f"        for (j = 0; j < {n * n}; ++j) A_l[j][k] = A[s * {n * n} + j];",

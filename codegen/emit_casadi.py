@@ -16,7 +16,7 @@ import re
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
-from .emit_numpy import Dialect, docstring, python_module, solve_rhs
+from .emit_numpy import Dialect, docstring, python_module, solve_rhs, together_lines
 from .ir import (IDENTITY, RCOND, ZERO, CompositeSpec, Factor, Let, ModuleSpec,
                  SolveSpec, SpecError, block_layout, callees, output_shapes, value_shapes)
 from .lower import LoweredFunction, lower_module
@@ -187,9 +187,11 @@ def _composite_lines(f: CompositeSpec, functions: dict) -> list[str]:
 
 def _solve_lines(f: SolveSpec) -> list[str]:
     lines = _symbols(f)
-    lines.append(f"A = {f.matrix.function}({', '.join(f.matrix.arguments)})")
-    lines.append(f"b = {solve_rhs(f.rhs)}")
-    lines.append(_function(f, ["_substitute(_factor(A), b)"]))
+    pre, matrix, rhs = together_lines(f, "_results")
+    lines += pre
+    lines.append(f"_A = {matrix}")
+    lines.append(f"_b = {solve_rhs(rhs)}")
+    lines.append(_function(f, ["_substitute(_factor(_A), _b)"]))
     return lines
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import sympy as sp
 from sympy.printing.numpy import JaxPrinter
 
-from .emit_numpy import Dialect, prelude, python_module, solve_rhs
+from .emit_numpy import Dialect, prelude, python_module, solve_rhs, together_lines
 from .ir import (IDENTITY, RCOND, ZERO, CompositeSpec, Factor, Let, ModuleSpec,
                  SolveSpec, SpecError, block_layout, value_shapes)
 from .lower import LoweredFunction, lower_module
@@ -128,10 +128,11 @@ def _composite_lines(f: CompositeSpec, functions: dict) -> list[str]:
 
 def _solve_lines(f: SolveSpec) -> list[str]:
     lines = prelude(f, JNP)
-    lines.append(f"A = {JNP}.broadcast_to({f.matrix.function}({', '.join(f.matrix.arguments)}), "
-                 f"shape + {f.shape * 2!r})")
-    lines.append(f"b = {JNP}.broadcast_to({solve_rhs(f.rhs)}, shape + {f.shape!r})")
-    lines.append("return _substitute(_factor(A), b)")
+    pre, matrix, rhs = together_lines(f)
+    lines += pre
+    lines.append(f"_A = {JNP}.broadcast_to({matrix}, shape + {f.shape * 2!r})")
+    lines.append(f"_b = {JNP}.broadcast_to({solve_rhs(rhs)}, shape + {f.shape!r})")
+    lines.append("return _substitute(_factor(_A), _b)")
     return lines
 
 

@@ -222,11 +222,30 @@ def _term(t: str | Call) -> str:
     return t if isinstance(t, str) else f"{t.function}({', '.join(t.arguments)})"
 
 
+def together_lines(f: SolveSpec, results: str = "") -> tuple[list[str], str, tuple]:
+    """A SolveSpec's `together` call as a line binding its results (none without one;
+    `results` wraps the call, e.g. CasADi's _results), the matrix's text and the
+    right-hand side with each Call term replaced by the name bound to its value."""
+    if f.together is None:
+        return [], _term(f.matrix), f.rhs
+    names, rhs = ["_matrix"], []
+    for k, (sign, t) in enumerate(f.rhs):
+        if isinstance(t, Call):
+            names.append(f"_term{k}")
+            rhs.append((sign, f"_term{k}"))
+        else:
+            rhs.append((sign, t))
+    call = f"{results}({_term(f.together)})" if results else _term(f.together)
+    return [f"{', '.join(names)} = {call}"], "_matrix", tuple(rhs)
+
+
 def _solve_lines(f: SolveSpec) -> list[str]:
     lines = ["_threads(threads)"] + prelude(f)
-    lines.append(f"A = numpy.broadcast_to({_term(f.matrix)}, shape + {f.shape * 2!r})")
-    lines.append(f"b = numpy.broadcast_to({solve_rhs(f.rhs)}, shape + {f.shape!r})")
-    lines.append("return _solve(A, b)")
+    pre, matrix, rhs = together_lines(f)
+    lines += pre
+    lines.append(f"_A = numpy.broadcast_to({matrix}, shape + {f.shape * 2!r})")
+    lines.append(f"_b = numpy.broadcast_to({solve_rhs(rhs)}, shape + {f.shape!r})")
+    lines.append("return _solve(_A, _b)")
     return lines
 
 

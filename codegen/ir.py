@@ -120,7 +120,9 @@ RCOND = 1e-12
 @dataclass(frozen=True)
 class SolveSpec:
     """x = solve(matrix, sum(sign * term)); each term an argument name or a Call. The
-    matrix is singular by the RCOND rule."""
+    matrix is singular by the RCOND rule. `together`, when given, is one call whose
+    outputs are, in order, the matrix and the value of each Call term: emitters make it
+    instead of those calls (one program, whose intermediates they share)."""
 
     name: str
     doc: str
@@ -128,6 +130,15 @@ class SolveSpec:
     matrix: Call
     rhs: tuple[tuple[int, str | Call], ...]
     shape: tuple[int, ...]
+    together: Call | None = None
+
+    @property
+    def calls(self) -> tuple[Call, ...]:
+        """The calls the emitted function makes: `together`, or the matrix's and each
+        Call term's."""
+        if self.together is not None:
+            return (self.together,)
+        return (self.matrix,) + tuple(t for _, t in self.rhs if isinstance(t, Call))
 
 
 # The steps of a CompositeSpec. Values are named arrays: the arguments, the results of
@@ -393,6 +404,14 @@ def validate(spec: ModuleSpec) -> None:
                 raise SpecError(f"{f.name}: an output has the name of a value")
         if isinstance(f, SolveSpec):
             calls = [f.matrix] + [t for _, t in f.rhs if isinstance(t, Call)]
+            if f.together is not None:
+                calls.append(f.together)
+                if f.together.function in functions:
+                    shapes = [shape for _, shape in output_shapes(functions[f.together.function])]
+                    want = [f.shape * 2] + [f.shape] * (len(calls) - 2)
+                    if shapes != want:
+                        raise SpecError(f"{f.name}: {f.together.function} returns shapes {shapes}, "
+                                        f"not the matrix's and the terms' {want}")
             for c in calls:
                 if c.function not in names:
                     raise SpecError(f"{f.name}: calls unknown function {c.function!r}")
@@ -410,7 +429,7 @@ def validate(spec: ModuleSpec) -> None:
 def callees(f) -> list[str]:
     """The names of the functions `f` calls (none for a FunctionSpec), in order."""
     if isinstance(f, SolveSpec):
-        return [f.matrix.function] + [t.function for _, t in f.rhs if isinstance(t, Call)]
+        return [c.function for c in f.calls]
     if isinstance(f, CompositeSpec):
         return [s.call.function for s in f.steps if isinstance(s, Let)]
     return []

@@ -88,7 +88,7 @@ def module_ops(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[st
         total = OpCount()
         if isinstance(f, SolveSpec):
             n = f.shape[0]
-            calls = [f.matrix] + [t for _, t in f.rhs if isinstance(t, Call)]
+            calls = list(f.calls)
             own = _plus(_factor_ops(n), _solve_ops(n, 1), OpCount(adds=n * (len(f.rhs) - 1)))
         else:
             shapes = value_shapes(f, functions)

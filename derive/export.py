@@ -144,11 +144,11 @@ def module_spec(model: Model) -> ModuleSpec:
            f"({how['tau']})."),
         SolveSpec("forward_dynamics",
                   "Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear "
-                  "solve of M.",
+                  "solve of M (LDL^T), M and the nonlinear effects from one call of dynamics.",
                   tuple(args[a] for a in ("q", "qd", "tau") + extra),
                   Call("M", ("q",) + extra),
                   ((1, "tau"), (-1, Call("nonlinear_effects", ("q", "qd") + extra))),
-                  (n,)),
+                  (n,), together=Call("dynamics", ("q", "qd") + extra)),
     )
     if model.derivatives:
         functions += _derivative_functions(model, fn, args, extra)

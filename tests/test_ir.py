@@ -130,3 +130,33 @@ def test_c_outputs_may_overlap_the_inputs(tmp_path):
     others = [buf([0.0] * 4) for _ in range(2)]
     assert c.arm_forward_dynamics_derivatives(big, buf(qd), buf(tau), big, *others) == 0
     assert list(big) == list(outs[0]) and list(others[1]) == list(outs[2])
+
+
+def test_a_solve_with_its_terms_from_one_call(tmp_path):
+    """SolveSpec.together: the matrix and the right-hand side's Call terms from one
+    multi-output function (forward_dynamics from dynamics) give the numbers of the
+    separate calls, in numpy and C, one state and a batch; validate refuses a call of
+    the wrong shapes."""
+    from codegen import SolveSpec
+    h = FunctionSpec("h", "", (X,), Output.from_matrix(sp.Matrix([x1 * x2, x2 - 1]), (2,)))
+    both = FunctionSpec("both", "", (X,), (
+        Output.from_matrix(sp.Matrix([[2 + x1 ** 2, x2], [x2, 3.0]]), (2, 2), name="A"),
+        Output.from_matrix(sp.Matrix([x1 * x2, x2 - 1]), (2,), name="h")))
+    rhs = ((1, "x"), (-1, Call("h", ("x",))))
+    apart = SolveSpec("apart", "", (X,), Call("A", ("x",)), rhs, (2,))
+    fused = SolveSpec("fused", "", (X,), Call("A", ("x",)), rhs, (2,), together=Call("both", ("x",)))
+    spec = ModuleSpec("m", ("test",), (("n", 2),), (MATRIX, h, both, apart, fused))
+    validate(spec)
+    with pytest.raises(SpecError, match="returns shapes"):
+        validate(ModuleSpec("m", ("test",), (("n", 2),), (MATRIX, h, PAIR, SolveSpec(
+            "bad", "", (X,), Call("A", ("x",)), rhs, (2,), together=Call("pair", ("x",))))))
+    folder, _ = codegen.generate(spec, tmp_path, meta={}, backend="all")
+    xs = np.random.default_rng(84).normal(size=(9, 2))
+    want = [np.linalg.solve([[2 + a * a, b], [b, 3.0]], [a - a * b, b - (b - 1)]) for a, b in xs]
+    for backend in ("numpy", "c"):
+        m = codegen.load(folder, backend=backend)
+        assert np.allclose(m.fused(xs), want, rtol=1e-13, atol=0)
+        assert np.allclose(m.fused(xs[0]), want[0], rtol=1e-13, atol=0)
+        assert np.allclose(m.fused(xs), m.apart(xs), rtol=1e-14, atol=0)
+    text = (folder / "m.c").read_text()
+    assert "m_both(x, A, t1);" in text and "m_both_batch(" in text

@@ -32,7 +32,7 @@
  *   nonlinear_effects     390    379     0    12    781
  *   dynamics              604    620     0    12   1236
  *   inverse_dynamics      402    390     0    12    804
- *   forward_dynamics      744    783     7    24   1558
+ *   forward_dynamics      744    781     7    12   1544
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -277,7 +277,7 @@ void panda_inverse_dynamics_batch(size_t count, const double *q, const double *q
 
 /*
  * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve of
- * M.
+ * M (LDL^T), M and the nonlinear effects from one call of dynamics.
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * tau: 7 doubles (joint torques or forces)

@@ -37,7 +37,7 @@ Operations after common-subexpression elimination:
   nonlinear_effects     390    379     0    12    781
   dynamics              604    620     0    12   1236
   inverse_dynamics      402    390     0    12    804
-  forward_dynamics      744    783     7    24   1558
+  forward_dynamics      744    781     7    12   1544
   (forward_dynamics: the functions called, then the LDL^T
    factorisation and the substitutions)
 """
@@ -8422,7 +8422,7 @@ def _inverse_dynamics_1(q1, q2, q3, q4, q5, q6, q7, qd1, qd2, qd3, qd4, qd5, qd6
 def forward_dynamics(q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
                      threads: int | None = None) -> numpy.ndarray:
     """Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve of
-    M.
+    M (LDL^T), M and the nonlinear effects from one call of dynamics.
 
     Arguments:
     q: array (..., 7): joint positions (rad or m)
@@ -8438,6 +8438,7 @@ def forward_dynamics(q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
     qd = _argument(qd, 7, 'forward_dynamics', 'qd')
     tau = _argument(tau, 7, 'forward_dynamics', 'tau')
     shape = numpy.broadcast_shapes(q.shape[:-1], qd.shape[:-1], tau.shape[:-1])
-    A = numpy.broadcast_to(M(q), shape + (7, 7))
-    b = numpy.broadcast_to(tau - nonlinear_effects(q, qd), shape + (7,))
-    return _solve(A, b)
+    _matrix, _term1 = dynamics(q, qd)
+    _A = numpy.broadcast_to(_matrix, shape + (7, 7))
+    _b = numpy.broadcast_to(tau - _term1, shape + (7,))
+    return _solve(_A, _b)

@@ -964,8 +964,7 @@ int planar2r_forward_dynamics(const double *q, const double *qd, const double *t
 {
     double A[4], b[2], t1[2];
     int i;
-    planar2r_M(q, A);
-    planar2r_nonlinear_effects(q, qd, t1);
+    planar2r_dynamics(q, qd, A, t1);
     for (i = 0; i < 2; ++i) b[i] = tau[i] - t1[i];
     if (planar2r_forward_dynamics_ldl_(A, b) != 0) return -1;
     for (i = 0; i < 2; ++i) out[i] = b[i];
@@ -979,8 +978,7 @@ int planar2r_forward_dynamics_batch(size_t count, const double *q, const double 
     int j, k, m, s, status = 0;
     for (i = 0; i < count; i += 8) {
         m = count - i < 8 ? (int)(count - i) : 8;
-        planar2r_M_batch((size_t)m, q + i * 2, A);
-        planar2r_nonlinear_effects_batch((size_t)m, q + i * 2, qd + i * 2, t1);
+        planar2r_dynamics_batch((size_t)m, q + i * 2, qd + i * 2, A, t1);
         for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
             s = k < m ? k : 0;
             for (j = 0; j < 4; ++j) A_l[j][k] = A[s * 4 + j];

@@ -30,7 +30,7 @@
  *   nonlinear_effects      10     13     0     4     27
  *   dynamics               12     15     0     4     31
  *   inverse_dynamics       16     17     0     4     37
- *   forward_dynamics       17     21     2     5     45
+ *   forward_dynamics       17     21     2     4     44
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -275,7 +275,7 @@ void planar2r_inverse_dynamics_batch(size_t count, const double *q, const double
 
 /*
  * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve of
- * M.
+ * M (LDL^T), M and the nonlinear effects from one call of dynamics.
  * q: 2 doubles (joint positions (rad or m))
  * qd: 2 doubles (joint velocities)
  * tau: 2 doubles (joint torques or forces)

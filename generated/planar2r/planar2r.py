@@ -35,7 +35,7 @@ Operations after common-subexpression elimination:
   nonlinear_effects      10     13     0     4     27
   dynamics               12     15     0     4     31
   inverse_dynamics       16     17     0     4     37
-  forward_dynamics       17     21     2     5     45
+  forward_dynamics       17     21     2     4     44
   (forward_dynamics: the functions called, then the LDL^T
    factorisation and the substitutions)
 """
@@ -909,7 +909,7 @@ def _inverse_dynamics_1(q1, q2, qd1, qd2, qdd1, qdd2):
 def forward_dynamics(q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
                      threads: int | None = None) -> numpy.ndarray:
     """Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve of
-    M.
+    M (LDL^T), M and the nonlinear effects from one call of dynamics.
 
     Arguments:
     q: array (..., 2): joint positions (rad or m)
@@ -925,6 +925,7 @@ def forward_dynamics(q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
     qd = _argument(qd, 2, 'forward_dynamics', 'qd')
     tau = _argument(tau, 2, 'forward_dynamics', 'tau')
     shape = numpy.broadcast_shapes(q.shape[:-1], qd.shape[:-1], tau.shape[:-1])
-    A = numpy.broadcast_to(M(q), shape + (2, 2))
-    b = numpy.broadcast_to(tau - nonlinear_effects(q, qd), shape + (2,))
-    return _solve(A, b)
+    _matrix, _term1 = dynamics(q, qd)
+    _A = numpy.broadcast_to(_matrix, shape + (2, 2))
+    _b = numpy.broadcast_to(tau - _term1, shape + (2,))
+    return _solve(_A, _b)

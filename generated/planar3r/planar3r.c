@@ -1367,8 +1367,7 @@ int planar3r_forward_dynamics(const double *q, const double *qd, const double *t
 {
     double A[9], b[3], t1[3];
     int i;
-    planar3r_M(q, A);
-    planar3r_nonlinear_effects(q, qd, t1);
+    planar3r_dynamics(q, qd, A, t1);
     for (i = 0; i < 3; ++i) b[i] = tau[i] - t1[i];
     if (planar3r_forward_dynamics_ldl_(A, b) != 0) return -1;
     for (i = 0; i < 3; ++i) out[i] = b[i];
@@ -1382,8 +1381,7 @@ int planar3r_forward_dynamics_batch(size_t count, const double *q, const double 
     int j, k, m, s, status = 0;
     for (i = 0; i < count; i += 8) {
         m = count - i < 8 ? (int)(count - i) : 8;
-        planar3r_M_batch((size_t)m, q + i * 3, A);
-        planar3r_nonlinear_effects_batch((size_t)m, q + i * 3, qd + i * 3, t1);
+        planar3r_dynamics_batch((size_t)m, q + i * 3, qd + i * 3, A, t1);
         for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
             s = k < m ? k : 0;
             for (j = 0; j < 9; ++j) A_l[j][k] = A[s * 9 + j];

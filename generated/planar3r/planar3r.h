@@ -30,7 +30,7 @@
  *   nonlinear_effects      22     24     0     6     52
  *   dynamics               31     31     0     6     68
  *   inverse_dynamics       32     30     0     6     68
- *   forward_dynamics       45     48     3    10    106
+ *   forward_dynamics       45     48     3     6    102
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -275,7 +275,7 @@ void planar3r_inverse_dynamics_batch(size_t count, const double *q, const double
 
 /*
  * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve of
- * M.
+ * M (LDL^T), M and the nonlinear effects from one call of dynamics.
  * q: 3 doubles (joint positions (rad or m))
  * qd: 3 doubles (joint velocities)
  * tau: 3 doubles (joint torques or forces)

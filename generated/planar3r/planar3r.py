@@ -35,7 +35,7 @@ Operations after common-subexpression elimination:
   nonlinear_effects      22     24     0     6     52
   dynamics               31     31     0     6     68
   inverse_dynamics       32     30     0     6     68
-  forward_dynamics       45     48     3    10    106
+  forward_dynamics       45     48     3     6    102
   (forward_dynamics: the functions called, then the LDL^T
    factorisation and the substitutions)
 """
@@ -1312,7 +1312,7 @@ def _inverse_dynamics_1(q1, q2, q3, qd1, qd2, qd3, qdd1, qdd2, qdd3):
 def forward_dynamics(q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
                      threads: int | None = None) -> numpy.ndarray:
     """Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve of
-    M.
+    M (LDL^T), M and the nonlinear effects from one call of dynamics.
 
     Arguments:
     q: array (..., 3): joint positions (rad or m)
@@ -1328,6 +1328,7 @@ def forward_dynamics(q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
     qd = _argument(qd, 3, 'forward_dynamics', 'qd')
     tau = _argument(tau, 3, 'forward_dynamics', 'tau')
     shape = numpy.broadcast_shapes(q.shape[:-1], qd.shape[:-1], tau.shape[:-1])
-    A = numpy.broadcast_to(M(q), shape + (3, 3))
-    b = numpy.broadcast_to(tau - nonlinear_effects(q, qd), shape + (3,))
-    return _solve(A, b)
+    _matrix, _term1 = dynamics(q, qd)
+    _A = numpy.broadcast_to(_matrix, shape + (3, 3))
+    _b = numpy.broadcast_to(tau - _term1, shape + (3,))
+    return _solve(_A, _b)

@@ -4496,8 +4496,7 @@ int puma560_forward_dynamics(const double *q, const double *qd, const double *ta
 {
     double A[36], b[6], t1[6];
     int i;
-    puma560_M(q, A);
-    puma560_nonlinear_effects(q, qd, t1);
+    puma560_dynamics(q, qd, A, t1);
     for (i = 0; i < 6; ++i) b[i] = tau[i] - t1[i];
     if (puma560_forward_dynamics_ldl_(A, b) != 0) return -1;
     for (i = 0; i < 6; ++i) out[i] = b[i];
@@ -4511,8 +4510,7 @@ int puma560_forward_dynamics_batch(size_t count, const double *q, const double *
     int j, k, m, s, status = 0;
     for (i = 0; i < count; i += 8) {
         m = count - i < 8 ? (int)(count - i) : 8;
-        puma560_M_batch((size_t)m, q + i * 6, A);
-        puma560_nonlinear_effects_batch((size_t)m, q + i * 6, qd + i * 6, t1);
+        puma560_dynamics_batch((size_t)m, q + i * 6, qd + i * 6, A, t1);
         for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
             s = k < m ? k : 0;
             for (j = 0; j < 36; ++j) A_l[j][k] = A[s * 36 + j];

@@ -32,7 +32,7 @@
  *   nonlinear_effects     184    214     0    16    414
  *   dynamics              283    341     0    16    640
  *   inverse_dynamics      203    227     0    16    446
- *   forward_dynamics      374    447     6    26    853
+ *   forward_dynamics      374    447     6    16    843
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -277,7 +277,7 @@ void puma560_inverse_dynamics_batch(size_t count, const double *q, const double 
 
 /*
  * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve of
- * M.
+ * M (LDL^T), M and the nonlinear effects from one call of dynamics.
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * tau: 6 doubles (joint torques or forces)

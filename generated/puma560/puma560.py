@@ -37,7 +37,7 @@ Operations after common-subexpression elimination:
   nonlinear_effects     184    214     0    16    414
   dynamics              283    341     0    16    640
   inverse_dynamics      203    227     0    16    446
-  forward_dynamics      374    447     6    26    853
+  forward_dynamics      374    447     6    16    843
   (forward_dynamics: the functions called, then the LDL^T
    factorisation and the substitutions)
 """
@@ -4616,7 +4616,7 @@ def _inverse_dynamics_1(q1, q2, q3, q4, q5, q6, qd1, qd2, qd3, qd4, qd5, qd6, qd
 def forward_dynamics(q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
                      threads: int | None = None) -> numpy.ndarray:
     """Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve of
-    M.
+    M (LDL^T), M and the nonlinear effects from one call of dynamics.
 
     Arguments:
     q: array (..., 6): joint positions (rad or m)
@@ -4632,6 +4632,7 @@ def forward_dynamics(q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
     qd = _argument(qd, 6, 'forward_dynamics', 'qd')
     tau = _argument(tau, 6, 'forward_dynamics', 'tau')
     shape = numpy.broadcast_shapes(q.shape[:-1], qd.shape[:-1], tau.shape[:-1])
-    A = numpy.broadcast_to(M(q), shape + (6, 6))
-    b = numpy.broadcast_to(tau - nonlinear_effects(q, qd), shape + (6,))
-    return _solve(A, b)
+    _matrix, _term1 = dynamics(q, qd)
+    _A = numpy.broadcast_to(_matrix, shape + (6, 6))
+    _b = numpy.broadcast_to(tau - _term1, shape + (6,))
+    return _solve(_A, _b)

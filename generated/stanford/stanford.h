@@ -32,7 +32,7 @@
  *   nonlinear_effects     159    184     0     8    351
  *   dynamics              240    275     0     8    523
  *   inverse_dynamics      177    199     0     8    384
- *   forward_dynamics      331    381     6    16    734
+ *   forward_dynamics      331    381     6     8    726
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -277,7 +277,7 @@ void stanford_inverse_dynamics_batch(size_t count, const double *q, const double
 
 /*
  * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve of
- * M.
+ * M (LDL^T), M and the nonlinear effects from one call of dynamics.
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * tau: 6 doubles (joint torques or forces)

@@ -33,7 +33,7 @@
  *   nonlinear_effects     181    224     0    10    415
  *   dynamics              271    349     0    10    630
  *   inverse_dynamics      194    232     0    10    436
- *   forward_dynamics      362    455     6    20    843
+ *   forward_dynamics      362    455     6    10    833
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -278,7 +278,7 @@ void ur5_inverse_dynamics_batch(size_t count, const double *q, const double *qd,
 
 /*
  * Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve of
- * M.
+ * M (LDL^T), M and the nonlinear effects from one call of dynamics.
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * tau: 6 doubles (joint torques or forces)

@@ -18,6 +18,7 @@ of more than SPLIT_OPS operations is compiled in parts (_split_function).
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import textwrap
 from dataclasses import dataclass
@@ -522,10 +523,16 @@ def _lane_ldl_lines(n: int) -> list[str]:
     return lines
 
 
-def _solve_batch(prefix: str, f: SolveSpec) -> tuple[str, ...]:
+def _solve_batch(prefix: str, f: SolveSpec, laned: set[str]) -> tuple[str, ...]:
     """LANES states at a time: the matrix and the called terms by their batch entry
     points (lane loops) into local blocks, transposed into [entry][lane] blocks, and the
-    elimination in a lane loop too."""
+    elimination in a lane loop too. `together` only if its batch runs in lanes (`laned`:
+    the names of the functions whose batches do), else the separate calls, if theirs do
+    (the Panda's dynamics is over LANE_MAX_OPS, its M and nonlinear effects are not)."""
+    separate = [f.matrix] + [t for _, t in f.rhs if isinstance(t, Call)]
+    if f.together is not None and f.together.function not in laned and all(
+            c.function in laned for c in separate):
+        f = dataclasses.replace(f, together=None)
     n = f.shape[0]
     sizes = {a.name: a.size for a in f.arguments}
     calls = {k: term for k, (_, term) in enumerate(f.rhs) if isinstance(term, Call)}
@@ -613,6 +620,9 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
     functions, helpers = [], []
     lanes = trig = parted = False
     by_name = {f.name: f for f in spec.functions}
+    lane_bodies = {f.name: _lane_batch(prefix, lowered[f.name]) for f in spec.functions
+                   if isinstance(f, FunctionSpec)}
+    laned = {name for name, body in lane_bodies.items() if body is not None}
     for f in spec.functions:
         sig, batch_doc, batch_body = _batch(prefix, f)
         if isinstance(f, FunctionSpec):
@@ -624,7 +634,7 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
             else:
                 helpers += split[0]
                 body, parted = tuple(split[1]), True
-            lane = _lane_batch(prefix, lf)
+            lane = lane_bodies[f.name]
             if lane is not None:
                 batch_body, lanes = lane, True
                 trig = trig or any("eomgen_sin(" in x or "eomgen_cos(" in x for x in lane)
@@ -633,7 +643,7 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
         else:
             doc, body = _doc(f), tuple(_solve_body(prefix, f))
             helpers.append(_ldl_helper(prefix, f))
-            batch_body, lanes = _solve_batch(prefix, f), True
+            batch_body, lanes = _solve_batch(prefix, f, laned), True
         functions.append(_CFunction(f.name, _signature(prefix, f),
                                     tuple(map(c_comment, doc)), body, can_fail(f), sig,
                                     tuple(map(c_comment, batch_doc)), batch_body))

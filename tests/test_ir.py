@@ -160,3 +160,28 @@ def test_a_solve_with_its_terms_from_one_call(tmp_path):
         assert np.allclose(m.fused(xs), m.apart(xs), rtol=1e-14, atol=0)
     text = (folder / "m.c").read_text()
     assert "m_both(x, A, t1);" in text and "m_both_batch(" in text
+
+
+def test_a_solve_batch_calls_apart_when_only_the_parts_run_in_lanes(tmp_path, monkeypatch):
+    """A `together` function over LANE_MAX_OPS has no lane loop; the batch then takes the
+    matrix and the terms from their own (laned) batches, the single state from `together`
+    (the Panda: dynamics 1236 operations, M 469 and nonlinear effects 781)."""
+    import importlib
+    from codegen import SolveSpec
+    from codegen.lower import lower_module
+    emit_c = importlib.import_module("codegen.emit_c")     # the module, not the function
+    h = FunctionSpec("h", "", (X,), Output.from_matrix(sp.Matrix([x1 * x2, x2 - 1]), (2,)))
+    both = FunctionSpec("both", "", (X,), (
+        Output.from_matrix(sp.Matrix([[2 + x1 ** 2, x2], [x2, 3.0]]), (2, 2), name="A"),
+        Output.from_matrix(sp.Matrix([x1 * x2, x2 - 1]), (2,), name="h")))
+    fused = SolveSpec("fused", "", (X,), Call("A", ("x",)), ((1, "x"), (-1, Call("h", ("x",)))),
+                      (2,), together=Call("both", ("x",)))
+    spec = ModuleSpec("m", ("test",), (("n", 2),), (MATRIX, h, both, fused))
+    ops = {k: lf.ops.total for k, lf in lower_module(spec).items()}
+    assert ops["both"] > max(ops["A"], ops["h"])
+    monkeypatch.setattr(emit_c, "LANE_MAX_OPS", max(ops["A"], ops["h"]))
+    text = emit_c.emit_c(spec, lower_module(spec))["m.c"]
+    batch = text[text.index("int m_fused_batch("):]
+    assert "m_A_batch((size_t)m" in batch and "m_h_batch((size_t)m" in batch
+    assert "m_both_batch" not in batch
+    assert "m_both(x, A, t1);" in text

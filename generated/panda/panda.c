@@ -6013,7 +6013,8 @@ int panda_forward_dynamics_batch(size_t count, const double *q, const double *qd
     int j, k, m, s, status = 0;
     for (i = 0; i < count; i += 8) {
         m = count - i < 8 ? (int)(count - i) : 8;
-        panda_dynamics_batch((size_t)m, q + i * 7, qd + i * 7, A, t1);
+        panda_M_batch((size_t)m, q + i * 7, A);
+        panda_nonlinear_effects_batch((size_t)m, q + i * 7, qd + i * 7, t1);
         for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
             s = k < m ? k : 0;
             for (j = 0; j < 49; ++j) A_l[j][k] = A[s * 49 + j];

@@ -154,16 +154,28 @@ def _negated(a) -> bool:
     return isinstance(a, sp.Basic) and a.is_Mul and a.args[0].is_Number and a.args[0] < 0
 
 
-def _keys(op, nd: _Node) -> dict:
-    """The shareable arguments of `nd` by key, in order (the first of equal ones);
-    cached until its arguments change."""
-    if nd.keys is not None:
-        return nd.keys
-    out: dict = {}
+def _arg_keys(op, nd: _Node) -> list:
+    """The key of each argument of `nd` (None: not shareable), with the occurrence of an
+    argument that repeats: x x y has (x, 0), (x, 1), (y, 0), so that it shares x x with
+    x x z (a square, which the first pass wrote as a product)."""
+    seen: dict = {}
+    out = []
     for a in nd.args:
         k = _key(op, a)
-        if k is not None and k not in out:
-            out[k] = a
+        if k is not None:
+            n = seen.get(k, 0)
+            seen[k] = n + 1
+            k = (k, n)
+        out.append(k)
+    return out
+
+
+def _keys(op, nd: _Node) -> dict:
+    """The shareable arguments of `nd` by key (`_arg_keys`), in order; cached until its
+    arguments change."""
+    if nd.keys is not None:
+        return nd.keys
+    out = {k: a for k, a in zip(_arg_keys(op, nd), nd.args) if k is not None}
     nd.keys = out
     return out
 
@@ -216,17 +228,15 @@ def _share(op, nodes: list[_Node], fresh, defs: list) -> None:
                          min(cands[k].stmt for k in users), touched=True)
             defs.append((t, body))
             for k in users:
-                u, left, kept = cands[k], set(shared), []
-                for a in u.args:
-                    key = _key(op, a)
-                    if key in left:
-                        left.discard(key)         # one occurrence each (x x y -> x t)
+                u, kept = cands[k], []
+                for a, key in zip(u.args, _arg_keys(op, u)):
+                    if key in shared:
                         if k != i and isinstance(a, _Node):
                             a.dead = True
                     else:
                         kept.append(a)
                 u.args, u.touched, u.keys = kept + [t], True, None
-                posting.setdefault(t, []).append(k)
+                posting.setdefault((t, 0), []).append(k)      # (t is new: one occurrence)
 
 
 def share_common_arguments(body: list[tuple[sp.Symbol, sp.Basic]], outputs: list[sp.Basic],
@@ -260,8 +270,10 @@ def share_common_arguments(body: list[tuple[sp.Symbol, sp.Basic]], outputs: list
 def inline_single_use(body: list[tuple[sp.Symbol, sp.Basic]], outputs: list[sp.Basic],
                       temporaries: set) -> tuple[list, list]:
     """`body` and `outputs` with each of `temporaries` that is read exactly once written
-    into its reader instead (never more operations; a negated product then folds into
-    the sum that reads it, x - y z for t = -y z, x + t). Named definitions stay."""
+    into its reader instead (a negated product then folds into the sum that reads it,
+    x - y z for t = -y z, x + t; a sum whose terms all become negative costs a negation
+    more, which the caller weighs). Named definitions stay; `body` itself when nothing
+    is read once."""
     uses: dict = {}
     for e in [e for _, e in body] + list(outputs):
         stack = [e]

@@ -264,7 +264,7 @@ def lower(spec: FunctionSpec) -> LoweredFunction:
     total = count_ops([e for _, e in body] + outputs).total
     for _ in range(ROUNDS):
         body, outputs, first, total, changed = _common_arguments(body, outputs, first, total)
-        body, outputs = _inline(body, outputs, first)
+        body, outputs, total = _inline(body, outputs, first, total)
         if not changed:
             break
     body = _used(body, outputs)
@@ -304,12 +304,20 @@ def _placed(new: list, end: int) -> dict[int, list]:
     return before
 
 
-def _inline(body: list, outputs: list, count: int) -> tuple[list, list]:
+def _inline(body: list, outputs: list, count: int, total: int) -> tuple[list, list, int]:
     """Temporaries _t0 .. _t{count - 1} read once, written into their reader
-    (codegen.common_args.inline_single_use: never more operations)."""
+    (codegen.common_args.inline_single_use), if that is not longer than the program's
+    `total` operations: (body, outputs, their operations). (It can be longer: t1 = -0.5 a,
+    t2 = -0.3 b, t1 + t2 is three operations, -0.5 a - 0.3 b four, a negation more.)"""
     temps = {s for s, _ in body if s.name.startswith("_t") and s.name[2:].isdigit()
              and int(s.name[2:]) < count}
-    return inline_single_use(body, outputs, temps)
+    new_body, new_outputs = inline_single_use(body, outputs, temps)
+    if new_body is body:
+        return body, outputs, total
+    ops = count_ops([e for _, e in new_body] + new_outputs).total
+    if ops > total:
+        return body, outputs, total
+    return new_body, new_outputs, ops
 
 
 def _used(body: list, outputs: list) -> list:

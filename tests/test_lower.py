@@ -69,6 +69,7 @@ def test_shared_arguments_of_sums_and_products():
         ([x * y + z + w, x * y + z - w], 1 + 1 + 1 + 1),        # x*y + z shared: 4, not 5
         ([x * y * z, x * y * w], 3),                             # x*y shared
         ([-x * y - z * w, x * y + z * w + x], 1 + 1 + 1 + 1 + 1),  # -(t) and t + x
+        ([x ** 2 * y, x ** 3 * z], 4),                           # x*x shared with x*x*x
     ]
     rng = np.random.default_rng(82)
     for exprs, total in cases:
@@ -103,3 +104,15 @@ def test_second_pass_keeps_values_on_random_programs():
             assert f.ops.total <= _lowered_many(exprs).ops.total
         finally:
             lower_module.ROUNDS = saved
+
+
+def test_inlining_is_kept_only_when_it_is_not_longer():
+    """t1 = -0.5 a, t2 = -0.3 b, t3 = t1 + t2 read twice: writing t1 and t2 into t3 gives
+    -0.5 a - 0.3 b, a negation more, so the program stays as it was."""
+    import codegen.lower as lower_module
+    a, b, c, d = sp.symbols("a b c d", real=True)
+    t1, t2, t3 = sp.symbols("_t1 _t2 _t3", real=True)
+    body = [(t1, -sp.Float("0.5") * a), (t2, -sp.Float("0.3") * b), (t3, t1 + t2)]
+    outputs = [t3 * c, t3 * d]
+    total = count_ops([e for _, e in body] + outputs).total
+    assert lower_module._inline(body, outputs, 4, total) == (body, outputs, total)

@@ -29,10 +29,10 @@
  *   friction                0      0     0     0      0
  *   kinetic_energy        262    300     0    12    574
  *   potential_energy       32     40     0    12     84
- *   nonlinear_effects     390    379     0    12    781
- *   dynamics              604    620     0    12   1236
+ *   nonlinear_effects     389    379     0    12    780
+ *   dynamics              603    620     0    12   1235
  *   inverse_dynamics      402    390     0    12    804
- *   forward_dynamics      744    781     7    12   1544
+ *   forward_dynamics      743    781     7    12   1543
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -229,7 +229,7 @@ void panda_potential_energy_batch(size_t count, const double *q, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 7 doubles, 7, row-major
- * Cost: 781 ops (390 add, 379 mul, 0 div, 12 function).
+ * Cost: 780 ops (389 add, 379 mul, 0 div, 12 function).
  */
 void panda_nonlinear_effects(const double *q, const double *qd, double *out);
 
@@ -247,7 +247,7 @@ void panda_nonlinear_effects_batch(size_t count, const double *q, const double *
  * qd: 7 doubles (joint velocities)
  * M_: 49 doubles, 7 x 7, row-major
  * h_: 7 doubles, 7, row-major
- * Cost: 1236 ops (604 add, 620 mul, 0 div, 12 function).
+ * Cost: 1235 ops (603 add, 620 mul, 0 div, 12 function).
  */
 void panda_dynamics(const double *q, const double *qd, double *M_, double *h_);
 

@@ -23,9 +23,9 @@
  *   jacobian_dot          110    143     0    10    263
  *   M                      99    127     0    10    236
  *   Mdot                  228    309     0    10    547
- *   dTdq                  318    404     0    10    732
+ *   dTdq                  317    405     0    10    732
  *   gravity                20     27     0     8     55
- *   coriolis              375    454     0    10    839
+ *   coriolis              374    455     0    10    839
  *   friction                6      6     0     6     18
  *   kinetic_energy        130    165     0    10    305
  *   potential_energy       13     18     0     7     38
@@ -138,7 +138,7 @@ void puma560_Mdot_batch(size_t count, const double *q, const double *qd, double 
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 732 ops (318 add, 404 mul, 0 div, 10 function).
+ * Cost: 732 ops (317 add, 405 mul, 0 div, 10 function).
  */
 void puma560_dTdq(const double *q, const double *qd, double *out);
 
@@ -168,7 +168,7 @@ void puma560_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 839 ops (375 add, 454 mul, 0 div, 10 function).
+ * Cost: 839 ops (374 add, 455 mul, 0 div, 10 function).
  */
 void puma560_coriolis(const double *q, const double *qd, double *out);
 

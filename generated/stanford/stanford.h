@@ -25,7 +25,7 @@
  *   Mdot                  158    208     0     8    374
  *   dTdq                  224    273     0     8    505
  *   gravity                11     18     0     6     35
- *   coriolis              273    312     0     8    593
+ *   coriolis              271    312     0     8    591
  *   friction                0      0     0     0      0
  *   kinetic_energy        106    128     0     8    242
  *   potential_energy        8      9     0     6     23
@@ -168,7 +168,7 @@ void stanford_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 593 ops (273 add, 312 mul, 0 div, 8 function).
+ * Cost: 591 ops (271 add, 312 mul, 0 div, 8 function).
  */
 void stanford_coriolis(const double *q, const double *qd, double *out);
 

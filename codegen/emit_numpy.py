@@ -236,7 +236,9 @@ def together_lines(f: SolveSpec, results: str = "") -> tuple[list[str], str, tup
         else:
             rhs.append((sign, t))
     call = f"{results}({_term(f.together)})" if results else _term(f.together)
-    return [f"{', '.join(names)} = {call}"], "_matrix", tuple(rhs)
+    # a wrapper returns a tuple, also of one result
+    bound = ", ".join(names) + ("," if results and len(names) == 1 else "")
+    return [f"{bound} = {call}"], "_matrix", tuple(rhs)
 
 
 def _solve_lines(f: SolveSpec) -> list[str]:

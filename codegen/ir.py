@@ -428,8 +428,9 @@ def validate(spec: ModuleSpec) -> None:
 
 def callees(f) -> list[str]:
     """The names of the functions `f` calls (none for a FunctionSpec), in order."""
-    if isinstance(f, SolveSpec):
-        return [c.function for c in f.calls]
+    if isinstance(f, SolveSpec):      # every call an emitter may make (C's batch may
+        names = [f.matrix.function] + [t.function for _, t in f.rhs if isinstance(t, Call)]
+        return names + ([f.together.function] if f.together is not None else [])  # go apart)
     if isinstance(f, CompositeSpec):
         return [s.call.function for s in f.steps if isinstance(s, Let)]
     return []

@@ -185,3 +185,18 @@ def test_a_solve_batch_calls_apart_when_only_the_parts_run_in_lanes(tmp_path, mo
     assert "m_A_batch((size_t)m" in batch and "m_h_batch((size_t)m" in batch
     assert "m_both_batch" not in batch
     assert "m_both(x, A, t1);" in text
+
+
+def test_a_together_call_of_the_matrix_alone_in_every_python_backend(tmp_path):
+    """`together` may return the matrix only (no Call term): CasADi's wrapper returns a
+    tuple of one, which must be unpacked (a review found the module failing at import)."""
+    from codegen import SolveSpec
+    casadi = pytest.importorskip("casadi")
+    s = SolveSpec("s", "", (X,), Call("A", ("x",)), ((1, "x"),), (2,), together=Call("A", ("x",)))
+    spec = ModuleSpec("m", ("test",), (("n", 2),), (MATRIX, s))
+    validate(spec)
+    folder, _ = codegen.generate(spec, tmp_path, meta={}, backend="numpy,casadi")
+    want = np.linalg.solve([[2 + 0.09, -0.4], [-0.4, 3.0]], [0.3, -0.4])
+    assert np.allclose(codegen.load(folder, backend="numpy").s([0.3, -0.4]), want, rtol=1e-14)
+    got = codegen.load(folder, backend="casadi").s(casadi.DM([0.3, -0.4]))
+    assert np.allclose(np.array(got).ravel(), want, rtol=1e-14)

@@ -23,8 +23,8 @@ Torques on the base parameters (`base_inverse_dynamics`): since Y pi depends on 
 through pi_b, tau(q, qd, qdd, pi_b) is Newton-Euler on the parameters pi_independent = pi_b
 and pi_dependent = 0. Run on the regrouped parameters in the joint frames (Khalil and
 Kleinfinger's customized Newton-Euler, derive.dynamics.regroup), every term of a zero
-parameter drops out: 642 operations for the Puma 560 with its motors and friction, against
-1206 for Y_b alone and 662 for tau on the 60 parameters of --symbolic-inertia.
+parameter drops out: 639 operations for the Puma 560 with its motors and friction, against
+1087 for Y_b alone and 658 for tau on the 60 parameters of --symbolic-inertia.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from .common_args import group_coefficients, inline_single_use, share_common_arguments
-from .ir import (Call, Factor, FunctionSpec, Let, ModuleSpec, Solve, SolveSpec, needed_locals,
+from .ir import (Factor, FunctionSpec, Let, ModuleSpec, Solve, SolveSpec, needed_locals,
                  value_shapes)
 
 

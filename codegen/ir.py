@@ -428,9 +428,10 @@ def validate(spec: ModuleSpec) -> None:
 
 def callees(f) -> list[str]:
     """The names of the functions `f` calls (none for a FunctionSpec), in order."""
-    if isinstance(f, SolveSpec):      # every call an emitter may make (C's batch may
+    if isinstance(f, SolveSpec):
+        # every call an emitter may make: C's batch calls apart when `together` has no lanes
         names = [f.matrix.function] + [t.function for _, t in f.rhs if isinstance(t, Call)]
-        return names + ([f.together.function] if f.together is not None else [])  # go apart)
+        return names + ([f.together.function] if f.together is not None else [])
     if isinstance(f, CompositeSpec):
         return [s.call.function for s in f.steps if isinstance(s, Let)]
     return []

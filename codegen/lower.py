@@ -3,8 +3,10 @@
 A LoweredFunction is straight-line code: the locals it needs (e.g. s1 = sin(q1)), then its
 definitions and temporaries _t0, _t1, ... in dependency order, then the output entries.
 Nodes are rebuilt without re-evaluation (SymPy's own `cse` re-evaluates every node it
-rebuilds, which dominated the run time); integer powers 2..4 become products. The
-operation count is stored with the function.
+rebuilds, which dominated the run time); integer powers 2..4 become products. A second
+pass (codegen.common_args) then shares the common arguments of sums and products that
+are different nodes, in up to ROUNDS rounds, each kept only if shorter. The operation
+count is stored with the function.
 """
 
 from __future__ import annotations

@@ -3,15 +3,17 @@
     python bench/c_backend.py [robot ...]        (default: puma560 panda; needs `pin`)
 
 Prints, per robot, nanoseconds per call (min and median over repeats) of
-  - single calls from Python: M vs pinocchio.crba, inverse_dynamics vs pinocchio.rnea;
+  - single calls from Python, as a user writes them (timeit statements, no lambda): M vs
+    pinocchio.crba, inverse_dynamics vs pinocchio.rnea, forward_dynamics vs
+    pinocchio.aba, each also with out= (results into preallocated arrays, as Pinocchio
+    writes into its Data);
   - a batch of 20 000 states: inverse_dynamics on (20000, n) arrays vs
     pinocchio.rneaInParallel on one thread, forward_dynamics vs abaInParallel, M alone,
     and the throughput of two threads over one;
-  - forward_dynamics, one call, vs pinocchio.aba;
   - the C functions alone, timed in C (clock_gettime around a loop over 256 states);
   - the binding mechanism: the CPython extension vs ctypes calling the same symbol, and
     vs cffi's API mode when cffi is installed; and the floor of any binding, an extension
-    function that only returns a new n x n array;
+    function that only returns a new n x n array (or, with out=, checks and returns it);
 and the operation counts of the generated functions. Our M and tau include motor
 inertia and friction (Puma560); Pinocchio's do not, so the comparison favours it.
 """
@@ -65,8 +67,11 @@ int main(void) {{
 """
 
 
-def per_call(f, number, repeat=7):
-    times = [t / number * 1e9 for t in timeit.repeat(f, number=number, repeat=repeat)]
+def per_call(f, number, repeat=7, names=None):
+    """(min, median) ns of one call of f: a callable, or a statement (a call as a user
+    writes it, without a lambda's ~30 ns around it) evaluated in `names`."""
+    times = [t / number * 1e9 for t in timeit.repeat(f, number=number, repeat=repeat,
+                                                    globals=names)]
     return min(times), statistics.median(times)
 
 
@@ -153,7 +158,9 @@ FLOOR = r"""
 #define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
 #include <numpy/arrayobject.h>
 /* What any binding of M(q) must do at least: take one exact float64 array of n entries
-   and return a new n x n array (left uninitialised: no computation). */
+   and return a new n x n array (left uninitialised: no computation); and with out=, take
+   it by keyword, check it is an exact C-contiguous writeable float64 array of n x n
+   entries and return it. */
 static PyObject *floor_M(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {{
     npy_intp dims[2] = {{{n}, {n}}};
@@ -165,7 +172,28 @@ static PyObject *floor_M(PyObject *self, PyObject *const *args, Py_ssize_t nargs
     }}
     return PyArray_SimpleNew(2, dims, NPY_DOUBLE);
 }}
+static PyObject *floor_M_out(PyObject *self, PyObject *const *args, Py_ssize_t nargs,
+                             PyObject *kwnames)
+{{
+    PyArrayObject *o;
+    (void)self;
+    if (nargs != 1 || !kwnames || PyTuple_GET_SIZE(kwnames) != 1 || !PyArray_CheckExact(args[0])
+        || PyArray_TYPE((PyArrayObject *)args[0]) != NPY_DOUBLE
+        || PyArray_SIZE((PyArrayObject *)args[0]) != {n} || !PyArray_CheckExact(args[1])) {{
+        PyErr_SetString(PyExc_TypeError, "floor_M_out: one float64 array of {n}, and out=");
+        return NULL;
+    }}
+    o = (PyArrayObject *)args[1];
+    if (PyArray_TYPE(o) != NPY_DOUBLE || !PyArray_ISCARRAY(o) || PyArray_SIZE(o) != {n} * {n}) {{
+        PyErr_SetString(PyExc_TypeError, "floor_M_out: out must be a float64 array of {n} x {n}");
+        return NULL;
+    }}
+    Py_INCREF(o);
+    return (PyObject *)o;
+}}
 static PyMethodDef methods[] = {{{{"M", (PyCFunction)(void (*)(void))floor_M, METH_FASTCALL, ""}},
+                                 {{"M_out", (PyCFunction)(void (*)(void))floor_M_out,
+                                   METH_FASTCALL | METH_KEYWORDS, ""}},
                                  {{NULL, NULL, 0, NULL}}}};
 static struct PyModuleDef module = {{PyModuleDef_HEAD_INIT, "{module}", "", -1, methods}};
 PyMODINIT_FUNC PyInit_{module}(void) {{ import_array(); return PyModule_Create(&module); }}
@@ -173,8 +201,9 @@ PyMODINIT_FUNC PyInit_{module}(void) {{ import_array(); return PyModule_Create(&
 
 
 def floor_M(n: int, tmp: Path):
-    """The binding floor (FLOOR): a CPython extension function that takes q and returns
-    a new n x n array without computing anything, built with the extension's flags."""
+    """The binding floor (FLOOR): CPython extension functions that take q and return a
+    new n x n array, or take q and out= and return out, without computing anything,
+    built with the extension's flags; (the first, the second)."""
     import importlib.util
     import sysconfig
     module = f"_bench_floor{n}"
@@ -187,7 +216,7 @@ def floor_M(n: int, tmp: Path):
     spec = importlib.util.spec_from_file_location(module, so)
     lib = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(lib)
-    return lib.M
+    return lib.M, lib.M_out
 
 
 def bench(name: str, folder: Path | None = None) -> list[tuple[str, str, str, str]]:
@@ -206,11 +235,23 @@ def bench(name: str, folder: Path | None = None) -> list[tuple[str, str, str, st
                      f"{theirs[0]:.0f} / {theirs[1]:.0f}" if theirs else "",
                      f"{ours[0] / theirs[0]:.2f}" if theirs else ""))
 
-    row("M(q), one call from Python", per_call(lambda: gen.M(q), 20000),
-        per_call(lambda: pin.crba(model, data, q), 20000))
-    row("inverse_dynamics, one call from Python",
-        per_call(lambda: gen.inverse_dynamics(q, qd, qdd), 20000),
-        per_call(lambda: pin.rnea(model, data, q, qd, qdd), 20000))
+    M_out, tau_out, qdd_out = np.empty((n, n)), np.empty(n), np.empty(n)
+    tau0 = gen.inverse_dynamics(q, qd, qdd) + 1.0
+    names = {"gen": gen, "pin": pin, "model": model, "data": data, "q": q, "qd": qd,
+             "qdd": qdd, "tau0": tau0, "M_out": M_out, "tau_out": tau_out, "qdd_out": qdd_out}
+
+    def call(statement):
+        return per_call(statement, 20000, names=names)
+
+    crba, rnea = call("pin.crba(model, data, q)"), call("pin.rnea(model, data, q, qd, qdd)")
+    aba = call("pin.aba(model, data, q, qd, tau0)")
+    row("M(q), one call from Python", call("gen.M(q)"), crba)
+    row("  the same with out= (no new array)", call("gen.M(q, out=M_out)"), crba)
+    row("inverse_dynamics, one call from Python", call("gen.inverse_dynamics(q, qd, qdd)"), rnea)
+    row("  the same with out=", call("gen.inverse_dynamics(q, qd, qdd, out=tau_out)"), rnea)
+    row("forward_dynamics vs aba, one call from Python",
+        call("gen.forward_dynamics(q, qd, tau0)"), aba)
+    row("  the same with out=", call("gen.forward_dynamics(q, qd, tau0, out=qdd_out)"), aba)
     Q, QD, QDD = rng.uniform(-1, 1, (3, BATCH, n))
     pool = pin.ModelPool(model, 1)
     Qf, QDf, QDDf = (np.asfortranarray(x.T) for x in (Q, QD, QDD))
@@ -223,9 +264,6 @@ def bench(name: str, folder: Path | None = None) -> list[tuple[str, str, str, st
     row(f"inverse_dynamics, batch of {BATCH}, per state, 1 thread", ours, theirs)
     TAU = gen.inverse_dynamics(Q, QD, QDD) + rng.uniform(-1, 1, (BATCH, n))
     TAUf = np.asfortranarray(TAU.T)
-    row("forward_dynamics vs aba, one call from Python",
-        per_call(lambda: gen.forward_dynamics(q, qd, TAU[0]), 20000),
-        per_call(lambda: pin.aba(model, data, q, qd, TAU[0]), 20000))
     ours = [t / BATCH for t in per_call(lambda: gen.forward_dynamics(Q, QD, TAU, threads=1), 1, 9)]
     theirs = [t / BATCH for t in per_call(lambda: pin.abaInParallel(1, pool, Qf, QDf, TAUf), 1, 9)]
     row(f"forward_dynamics vs abaInParallel, batch of {BATCH}, per state, 1 thread", ours, theirs)
@@ -244,14 +282,11 @@ def bench(name: str, folder: Path | None = None) -> list[tuple[str, str, str, st
     row("M via ctypes on the same .so (vs the extension)", per_call(lambda: via_ctypes(q), 20000),
         per_call(lambda: gen.M(q), 20000))
     with tempfile.TemporaryDirectory() as tmp:
-        floor = floor_M(n, Path(tmp))
+        names["floor"], names["floor_out"] = floor_M(n, Path(tmp))
         row("binding floor: an extension that returns a new n x n array and computes "
-            "nothing (vs M from Python)", per_call(lambda: floor(q), 20000),
-            per_call(lambda: gen.M(q), 20000))
-        row("  and M from Python less that floor, vs pinocchio.crba",
-            tuple(a - b for a, b in zip(per_call(lambda: gen.M(q), 20000),
-                                        per_call(lambda: floor(q), 20000))),
-            per_call(lambda: pin.crba(model, data, q), 20000))
+            "nothing (vs M from Python)", call("floor(q)"), call("gen.M(q)"))
+        row("  and with out=: it checks out and returns it (vs M with out=)",
+            call("floor_out(q, out=M_out)"), call("gen.M(q, out=M_out)"))
     with tempfile.TemporaryDirectory() as tmp:
         via_cffi = cffi_M(folder, cname, n, Path(tmp))
         if via_cffi is not None:

@@ -70,7 +70,7 @@ from pathlib import Path
 import numpy
 
 from .emit_c import LANES
-from .emit_numpy import SINGULAR
+from .emit_numpy import OUT_DOC, SINGULAR
 from .ir import MAX_OUTPUTS, RCOND
 from .manifest import outputs
 from .templating import render
@@ -423,7 +423,8 @@ def render_binding(manifest: dict, module: str) -> str:
                  for a in f["arguments"]]
         lines.append("    threads: the threads a large batch is split across (default: the "
                      "cores this process may use; results do not depend on it)")
-        doc = (f"{f['name']}({args}, *, threads=None)\n--\n\n{f['doc']}\n\nArguments:\n"
+        lines.append("    out: " + OUT_DOC[len(outs) > 1])
+        doc = (f"{f['name']}({args}, *, threads=None, out=None)\n--\n\n{f['doc']}\n\nArguments:\n"
                + "\n".join(lines))
         if len(outs) > 1:
             doc += ("\n\nReturns the tuple (" + ", ".join(

@@ -24,6 +24,14 @@ from .text import python_doc
 SINGULAR = ("Raises numpy.linalg.LinAlgError when the matrix is singular: a pivot of its "
             f"elimination (LDL^T, no pivoting) at most {RCOND:g} of its largest diagonal entry.")
 
+# The out= keyword of the numpy and C backends, in their docstrings: for one result, and
+# for several.
+OUT_DOC = ("an array the result is written into and returned (float64, C-contiguous, "
+           "writeable, of the result's shape with the batch axes first); default: a new one",
+           "a tuple of arrays the results are written into and returned, one per result "
+           "(float64, C-contiguous, writeable, each of its result's shape with the batch axes "
+           "first); default: new ones")
+
 # The calling convention of this backend, for the module docstring.
 CONVENTION = (
     "Every function takes arrays whose last axis is the argument vector; leading (batch)",
@@ -251,12 +259,20 @@ def _solve_lines(f: SolveSpec) -> list[str]:
     return lines
 
 
+def _out_lines(f) -> list[str]:
+    """The first lines of a numpy function: with out=, the call without it, stored."""
+    call = ", ".join([a.name for a in f.arguments] + ["threads=threads"])
+    return ["if out is not None:", f"    return _store(out, {f.name}({call}), {f.name!r})"]
+
+
 def docstring(f, extra: str = "", threads: bool = False) -> str:
     args = "\n".join("    " + python_doc(f"{a.name}: array (..., {a.size})"
                                           f"{': ' + a.doc if a.doc else ''}")
                      for a in f.arguments)
     if threads:
         args += "\n    threads: accepted as the C backend takes it; numpy computes on one"
+        out = "out: " + OUT_DOC[len(output_shapes(f)) > 1]
+        args += "\n    " + "\n        ".join(map(python_doc, textwrap.wrap(out, 80)))
     text = "\n    ".join(map(python_doc, textwrap.wrap(f.doc, 84)))
     text += f"\n\n    Arguments:\n{args}"
     more = "\n    ".join(map(python_doc, textwrap.wrap(extra, 84)))
@@ -373,12 +389,15 @@ def emit_numpy(spec: ModuleSpec, lowered: dict[str, LoweredFunction] | None = No
     printer, scalar = _Printer(), _ScalarPrinter()
     lowered = lowered if lowered is not None else lower_module(spec)
     dialect = Dialect("numpy/module.py.jinja", CONVENTION, SINGULAR,
-                      lambda lf: _function_lines(lf, printer), _composite_lines, _solve_lines,
+                      lambda lf: _out_lines(lf.spec) + _function_lines(lf, printer),
+                      lambda f, by_name: _out_lines(f) + _composite_lines(f, by_name),
+                      lambda f: _out_lines(f) + _solve_lines(f),
                       scalar=lambda lf: (_scalar_signature(lf.spec, scalar),
                                          _scalar_lines(lf, scalar)),
-                      # accepted and ignored, so that code written for C runs on numpy
-                      # (the fallback of backend="auto")
-                      keywords=("*", "threads: int | None = None"),
+                      # threads= accepted and ignored, so that code written for C runs on
+                      # numpy (the fallback of backend="auto"); out= checked as C checks it
+                      keywords=("*", "threads: int | None = None",
+                                "out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None"),
                       argument_type="ArrayLike", result_type="numpy.ndarray",
                       doc=lambda f, extra: docstring(f, extra, threads=True))
     module = python_module(spec, lowered, dialect)

@@ -197,7 +197,7 @@ def test_cached_build_needs_no_compiler(tmp_path, monkeypatch, cache, c_module):
 def test_signature_and_docs(c_module):
     import inspect
     m = c_module("puma560")
-    assert str(inspect.signature(m.inverse_dynamics)) == "(q, qd, qdd, *, threads=None)"
+    assert str(inspect.signature(m.inverse_dynamics)) == "(q, qd, qdd, *, threads=None, out=None)"
     numpy_module = codegen.load(GENERATED / "puma560", backend="numpy")
 
     def parameters(f):          # the numpy module's annotations aside (C's text has none)

@@ -199,14 +199,15 @@ def test_threads_from_python_threads(puma):
     assert all(np.array_equal(g, want) for g in got)
 
 
-def test_threads_name_cannot_collide(planar, tmp_path):
-    """An argument named threads (a hand-edited manifest) would shadow the keyword: the
-    binding refuses to build."""
+@pytest.mark.parametrize("keyword", ["threads", "out"])
+def test_keyword_names_cannot_collide(planar, tmp_path, keyword):
+    """An argument named threads or out (a hand-edited manifest) would shadow the
+    keyword: the binding refuses to build."""
     folder, _ = planar
     copy = tmp_path / folder.name
     shutil.copytree(folder, copy)
     manifest = json.loads((copy / "manifest.json").read_text())
-    manifest["interface"]["functions"][0]["arguments"][0]["name"] = "threads"
+    manifest["interface"]["functions"][0]["arguments"][0]["name"] = keyword
     (copy / "manifest.json").write_text(json.dumps(manifest))
-    with pytest.raises(BuildError, match="collide with the threads= keyword"):
+    with pytest.raises(BuildError, match="an argument named threads or out would collide"):
         codegen.load(copy, backend="c", cache=tmp_path / "cache")

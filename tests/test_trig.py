@@ -1,0 +1,55 @@
+"""derive.core.trig.pythagoras: s_i² + c_i² = 1 in sums, and what it saves in the code."""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from derive import load_robot
+from derive.core.trig import pythagoras
+from derive.export import module_spec
+from derive.model import derive_model
+from codegen.lower import lower
+
+s1, c1, s2, c2, a, b = sp.symbols("s1 c1 s2 c2 a b", real=True)
+x = sp.Symbol("x", real=True)
+
+
+def test_pairs_of_the_same_factor_and_joint():
+    assert pythagoras(0.5 * s1**2 + 0.5 * c1**2 + a) == a + 0.5
+    assert pythagoras(a * b * s1**2 + a * b * c1**2 - b) == a * b - b
+    assert pythagoras(a * (s1**2 + c1**2) + 1) == a + 1          # a sum inside a product
+    assert pythagoras(s1**2 * c1**2 + s1**2 + c1**2) == s1**2 * c1**2 + 1
+    assert pythagoras(s1**2 + c1**2 + s1**2 * a + c1**2 * a) == a + 1
+
+
+def test_everything_else_unchanged():
+    for e in [s1**2 + c2**2,                 # different joints
+              2 * s1**2 + 3 * c1**2,         # different factors
+              a * s1**2 + b * c1**2,
+              s1**2 - c1**2,
+              s1 + c1, s1**4 + c1**4,
+              sp.sin(x)**2 + sp.cos(x)**2,   # functions: the derivations never make them
+              a + b]:
+        assert pythagoras(e) == e
+
+
+def test_exact_at_random_angles():
+    import random
+    rng = random.Random(5)
+    e = (0.3 * s1**2 * s2 + 0.3 * c1**2 * s2 + a * c2**2 + a * s2**2 * b
+         + (b * s1**2 + b * c1**2) * c2)
+    for _ in range(20):
+        t1, t2, va, vb = (rng.uniform(-3, 3) for _ in range(4))
+        values = {s1: sp.sin(t1), c1: sp.cos(t1), s2: sp.sin(t2), c2: sp.cos(t2), a: va, b: vb}
+        assert abs(float(e.subs(values)) - float(pythagoras(e).subs(values))) < 1e-12
+
+
+def test_puma_wrist_needs_no_sixth_angle():
+    """The Puma 560's last link is symmetric about its axis (Ixx = Iyy), so M does not
+    depend on q6: with the identity, its code computes neither sin q6 nor cos q6."""
+    model = derive_model(load_robot("puma560"))
+    spec = {f.name: f for f in module_spec(model).functions}
+    text = str([e for _, e in lower(spec["M"]).temporaries]
+               + list(lower(spec["M"]).spec.entries))
+    assert "s6" not in text and "c6" not in text
+    assert lower(spec["M"]).ops.functions == 8         # sin and cos of q2..q5

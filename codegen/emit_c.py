@@ -337,10 +337,10 @@ def _factor_lines(A: str, n: int) -> list[str]:
     registers): numpy's _factor in the same order. Each pivot d_k is checked, then
     replaced by 1/d_k (multiplications instead of divisions later), and the multipliers
     are kept below the diagonal."""
-    lines = [f"/* {A} = LDL^T by Gaussian elimination without pivoting (stable for positive",
-             f"   definite M): singular when a pivot |d_k| <= {RCOND:g} max_j |M_jj|; NaN is not",
-             "   singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers",
-             "   below. */",
+    lines = [f"/* {A} = LDL^T of its lower triangle (M is symmetric), without pivoting (stable",
+             f"   for positive definite M): singular when a pivot |d_k| <= {RCOND:g} max_j |M_jj|;",
+             "   NaN is not singular, it propagates. Kept: 1/d_k on the diagonal, L's",
+             "   multipliers below; the upper triangle is neither read nor written. */",
              "tol = 0.0;",
              f"for (i = 0; i < {n}; ++i) {{   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */",
              f"    const double d = fabs({A}[i * {n} + i]);",
@@ -360,27 +360,39 @@ def _eliminate(n: int, at, singular: str, m: str) -> list[str]:
         d = at(k * n + k)
         lines.append(singular.format(d=d))
         lines.append(f"{d} = 1.0 / {d};")
-        for i in range(k + 1, n):
+        # the lower triangle of the rest, A_ij -= l_ik A_jk (j <= i), with the column
+        # still unscaled where it is read: the rows from the last, so that row i's
+        # multiplier replaces A_ik after the rows below it have read it
+        for i in range(n - 1, k, -1):
             row = [f"{m} = {at(i * n + k)} * {d};"]
-            row += [f"{at(i * n + j)} -= {m} * {at(k * n + j)};" for j in range(k + 1, n)]
+            row += [f"{at(i * n + j)} -= {m} * {at(j * n + k)};" for j in range(k + 1, i + 1)]
             lines.append(" ".join(row + [f"{at(i * n + k)} = {m};"]))
+    return lines
+
+
+def _substitution(n: int, F, X) -> list[str]:
+    """One right-hand side's forward and back substitution for the factored F (`F(e)`
+    the C of its row-major entry e, `X(i)` of the right-hand side's entry i), on locals
+    x0..x{n-1} declared first: L y = b, then x = D^-1 y - L^T x, the order of numpy's
+    _substitute."""
+    x = [f"x{i}" for i in range(n)]
+    lines = ["double " + ", ".join(f"{x[i]} = {X(i)}" for i in range(n)) + ";"]
+    for i in range(1, n):
+        lines.append(f"{x[i]} = {x[i]}" + "".join(f" - {F(i * n + j)} * {x[j]}"
+                                                 for j in range(i)) + ";")
+    for i in range(n - 1, -1, -1):
+        lines.append(f"{x[i]} = {x[i]} * {F(i * n + i)}"
+                     + "".join(f" - {F(j * n + i)} * {x[j]}" for j in range(i + 1, n)) + ";")
     return lines
 
 
 def _substitute_lines(F: str, X: str, n: int, cols: int) -> list[str]:
     """X (n x cols, row-major) := A^-1 X for F the factored A: forward and back
     substitution a column at a time, unrolled, in the order of numpy's _substitute."""
-    x = [f"x{i}" for i in range(n)]
-    lines = [f"for (c = 0; c < {cols}; ++c) {{",
-             "    double " + ", ".join(f"{x[i]} = {X}[{i * cols} + c]" for i in range(n)) + ";"]
-    for i in range(1, n):
-        lines.append(f"    {x[i]} = {x[i]}" + "".join(f" - {F}[{i * n + j}] * {x[j]}"
-                                                       for j in range(i)) + ";")
-    for i in range(n - 1, -1, -1):
-        rest = "".join(f" - {F}[{i * n + j}] * {x[j]}" for j in range(i + 1, n))
-        value = f"({x[i]}{rest})" if rest else x[i]
-        lines.append(f"    {x[i]} = {value} * {F}[{i * n + i}];")
-    lines.append("    " + " ".join(f"{X}[{i * cols} + c] = {x[i]};" for i in range(n)))
+    lines = [f"for (c = 0; c < {cols}; ++c) {{"]
+    lines += ["    " + line for line in _substitution(n, lambda e: f"{F}[{e}]",
+                                                      lambda i: f"{X}[{i * cols} + c]")]
+    lines.append("    " + " ".join(f"{X}[{i * cols} + c] = x{i};" for i in range(n)))
     lines.append("}")
     return lines
 
@@ -511,15 +523,8 @@ def _lane_ldl_lines(n: int) -> list[str]:
         lines.append(f"d = fabs({a(i * n + i)}); tol = (d > tol || d != d) ? d : tol;")
     lines.append(f"tol *= {RCOND!r};")
     lines += _eliminate(n, a, "bad = (fabs({d}) <= tol) ? 1.0 : bad;", "mul")
-    x = [f"x{i}" for i in range(n)]
-    lines.append("double " + ", ".join(f"{x[i]} = b_l[{i}][k]" for i in range(n)) + ";")
-    for i in range(1, n):
-        lines.append(f"{x[i]} = {x[i]}" + "".join(f" - {a(i * n + j)} * {x[j]}" for j in range(i)) + ";")
-    for i in range(n - 1, -1, -1):
-        rest = "".join(f" - {a(i * n + j)} * {x[j]}" for j in range(i + 1, n))
-        value = f"({x[i]}{rest})" if rest else x[i]
-        lines.append(f"{x[i]} = {value} * {a(i * n + i)};")
-    lines.append(" ".join(f"b_l[{i}][k] = {x[i]};" for i in range(n)) + " bad_l[k] = bad;")
+    lines += _substitution(n, a, lambda i: f"b_l[{i}][k]")
+    lines.append(" ".join(f"b_l[{i}][k] = x{i};" for i in range(n)) + " bad_l[k] = bad;")
     return lines
 
 

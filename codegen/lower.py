@@ -119,10 +119,10 @@ def _plus(*counts: OpCount) -> OpCount:
 
 
 def _factor_ops(n: int) -> OpCount:
-    """LDL^T without pivoting, reciprocal pivots: n divisions; per pivot k and row i > k
-    one multiplier and n - k - 1 multiply-subtracts."""
+    """LDL^T of the lower triangle without pivoting, reciprocal pivots: n divisions; per
+    pivot k and row i > k one multiplier and i - k multiply-subtracts."""
     rows = sum(n - k - 1 for k in range(n))
-    updates = sum((n - k - 1) ** 2 for k in range(n))
+    updates = sum(i - k for k in range(n) for i in range(k + 1, n))
     return OpCount(adds=updates, muls=rows + updates, divs=n)
 
 

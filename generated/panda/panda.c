@@ -100,10 +100,10 @@ static int panda_forward_dynamics_ldl_(double *A, double *b)
     double m, tol;
     int i, c;
     (void)m;
-    /* A = LDL^T by Gaussian elimination without pivoting (stable for positive
-       definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|; NaN is not
-       singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers
-       below. */
+    /* A = LDL^T of its lower triangle (M is symmetric), without pivoting (stable
+       for positive definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|;
+       NaN is not singular, it propagates. Kept: 1/d_k on the diagonal, L's
+       multipliers below; the upper triangle is neither read nor written. */
     tol = 0.0;
     for (i = 0; i < 7; ++i) {   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */
         const double d = fabs(A[i * 7 + i]);
@@ -112,37 +112,37 @@ static int panda_forward_dynamics_ldl_(double *A, double *b)
     tol *= 1e-12;
     if (fabs(A[0]) <= tol) return -1;
     A[0] = 1.0 / A[0];
-    m = A[7] * A[0]; A[8] -= m * A[1]; A[9] -= m * A[2]; A[10] -= m * A[3]; A[11] -= m * A[4]; A[12] -= m * A[5]; A[13] -= m * A[6]; A[7] = m;
-    m = A[14] * A[0]; A[15] -= m * A[1]; A[16] -= m * A[2]; A[17] -= m * A[3]; A[18] -= m * A[4]; A[19] -= m * A[5]; A[20] -= m * A[6]; A[14] = m;
-    m = A[21] * A[0]; A[22] -= m * A[1]; A[23] -= m * A[2]; A[24] -= m * A[3]; A[25] -= m * A[4]; A[26] -= m * A[5]; A[27] -= m * A[6]; A[21] = m;
-    m = A[28] * A[0]; A[29] -= m * A[1]; A[30] -= m * A[2]; A[31] -= m * A[3]; A[32] -= m * A[4]; A[33] -= m * A[5]; A[34] -= m * A[6]; A[28] = m;
-    m = A[35] * A[0]; A[36] -= m * A[1]; A[37] -= m * A[2]; A[38] -= m * A[3]; A[39] -= m * A[4]; A[40] -= m * A[5]; A[41] -= m * A[6]; A[35] = m;
-    m = A[42] * A[0]; A[43] -= m * A[1]; A[44] -= m * A[2]; A[45] -= m * A[3]; A[46] -= m * A[4]; A[47] -= m * A[5]; A[48] -= m * A[6]; A[42] = m;
+    m = A[42] * A[0]; A[43] -= m * A[7]; A[44] -= m * A[14]; A[45] -= m * A[21]; A[46] -= m * A[28]; A[47] -= m * A[35]; A[48] -= m * A[42]; A[42] = m;
+    m = A[35] * A[0]; A[36] -= m * A[7]; A[37] -= m * A[14]; A[38] -= m * A[21]; A[39] -= m * A[28]; A[40] -= m * A[35]; A[35] = m;
+    m = A[28] * A[0]; A[29] -= m * A[7]; A[30] -= m * A[14]; A[31] -= m * A[21]; A[32] -= m * A[28]; A[28] = m;
+    m = A[21] * A[0]; A[22] -= m * A[7]; A[23] -= m * A[14]; A[24] -= m * A[21]; A[21] = m;
+    m = A[14] * A[0]; A[15] -= m * A[7]; A[16] -= m * A[14]; A[14] = m;
+    m = A[7] * A[0]; A[8] -= m * A[7]; A[7] = m;
     if (fabs(A[8]) <= tol) return -1;
     A[8] = 1.0 / A[8];
-    m = A[15] * A[8]; A[16] -= m * A[9]; A[17] -= m * A[10]; A[18] -= m * A[11]; A[19] -= m * A[12]; A[20] -= m * A[13]; A[15] = m;
-    m = A[22] * A[8]; A[23] -= m * A[9]; A[24] -= m * A[10]; A[25] -= m * A[11]; A[26] -= m * A[12]; A[27] -= m * A[13]; A[22] = m;
-    m = A[29] * A[8]; A[30] -= m * A[9]; A[31] -= m * A[10]; A[32] -= m * A[11]; A[33] -= m * A[12]; A[34] -= m * A[13]; A[29] = m;
-    m = A[36] * A[8]; A[37] -= m * A[9]; A[38] -= m * A[10]; A[39] -= m * A[11]; A[40] -= m * A[12]; A[41] -= m * A[13]; A[36] = m;
-    m = A[43] * A[8]; A[44] -= m * A[9]; A[45] -= m * A[10]; A[46] -= m * A[11]; A[47] -= m * A[12]; A[48] -= m * A[13]; A[43] = m;
+    m = A[43] * A[8]; A[44] -= m * A[15]; A[45] -= m * A[22]; A[46] -= m * A[29]; A[47] -= m * A[36]; A[48] -= m * A[43]; A[43] = m;
+    m = A[36] * A[8]; A[37] -= m * A[15]; A[38] -= m * A[22]; A[39] -= m * A[29]; A[40] -= m * A[36]; A[36] = m;
+    m = A[29] * A[8]; A[30] -= m * A[15]; A[31] -= m * A[22]; A[32] -= m * A[29]; A[29] = m;
+    m = A[22] * A[8]; A[23] -= m * A[15]; A[24] -= m * A[22]; A[22] = m;
+    m = A[15] * A[8]; A[16] -= m * A[15]; A[15] = m;
     if (fabs(A[16]) <= tol) return -1;
     A[16] = 1.0 / A[16];
-    m = A[23] * A[16]; A[24] -= m * A[17]; A[25] -= m * A[18]; A[26] -= m * A[19]; A[27] -= m * A[20]; A[23] = m;
-    m = A[30] * A[16]; A[31] -= m * A[17]; A[32] -= m * A[18]; A[33] -= m * A[19]; A[34] -= m * A[20]; A[30] = m;
-    m = A[37] * A[16]; A[38] -= m * A[17]; A[39] -= m * A[18]; A[40] -= m * A[19]; A[41] -= m * A[20]; A[37] = m;
-    m = A[44] * A[16]; A[45] -= m * A[17]; A[46] -= m * A[18]; A[47] -= m * A[19]; A[48] -= m * A[20]; A[44] = m;
+    m = A[44] * A[16]; A[45] -= m * A[23]; A[46] -= m * A[30]; A[47] -= m * A[37]; A[48] -= m * A[44]; A[44] = m;
+    m = A[37] * A[16]; A[38] -= m * A[23]; A[39] -= m * A[30]; A[40] -= m * A[37]; A[37] = m;
+    m = A[30] * A[16]; A[31] -= m * A[23]; A[32] -= m * A[30]; A[30] = m;
+    m = A[23] * A[16]; A[24] -= m * A[23]; A[23] = m;
     if (fabs(A[24]) <= tol) return -1;
     A[24] = 1.0 / A[24];
-    m = A[31] * A[24]; A[32] -= m * A[25]; A[33] -= m * A[26]; A[34] -= m * A[27]; A[31] = m;
-    m = A[38] * A[24]; A[39] -= m * A[25]; A[40] -= m * A[26]; A[41] -= m * A[27]; A[38] = m;
-    m = A[45] * A[24]; A[46] -= m * A[25]; A[47] -= m * A[26]; A[48] -= m * A[27]; A[45] = m;
+    m = A[45] * A[24]; A[46] -= m * A[31]; A[47] -= m * A[38]; A[48] -= m * A[45]; A[45] = m;
+    m = A[38] * A[24]; A[39] -= m * A[31]; A[40] -= m * A[38]; A[38] = m;
+    m = A[31] * A[24]; A[32] -= m * A[31]; A[31] = m;
     if (fabs(A[32]) <= tol) return -1;
     A[32] = 1.0 / A[32];
-    m = A[39] * A[32]; A[40] -= m * A[33]; A[41] -= m * A[34]; A[39] = m;
-    m = A[46] * A[32]; A[47] -= m * A[33]; A[48] -= m * A[34]; A[46] = m;
+    m = A[46] * A[32]; A[47] -= m * A[39]; A[48] -= m * A[46]; A[46] = m;
+    m = A[39] * A[32]; A[40] -= m * A[39]; A[39] = m;
     if (fabs(A[40]) <= tol) return -1;
     A[40] = 1.0 / A[40];
-    m = A[47] * A[40]; A[48] -= m * A[41]; A[47] = m;
+    m = A[47] * A[40]; A[48] -= m * A[47]; A[47] = m;
     if (fabs(A[48]) <= tol) return -1;
     A[48] = 1.0 / A[48];
     for (c = 0; c < 1; ++c) {
@@ -154,12 +154,12 @@ static int panda_forward_dynamics_ldl_(double *A, double *b)
         x5 = x5 - A[35] * x0 - A[36] * x1 - A[37] * x2 - A[38] * x3 - A[39] * x4;
         x6 = x6 - A[42] * x0 - A[43] * x1 - A[44] * x2 - A[45] * x3 - A[46] * x4 - A[47] * x5;
         x6 = x6 * A[48];
-        x5 = (x5 - A[41] * x6) * A[40];
-        x4 = (x4 - A[33] * x5 - A[34] * x6) * A[32];
-        x3 = (x3 - A[25] * x4 - A[26] * x5 - A[27] * x6) * A[24];
-        x2 = (x2 - A[17] * x3 - A[18] * x4 - A[19] * x5 - A[20] * x6) * A[16];
-        x1 = (x1 - A[9] * x2 - A[10] * x3 - A[11] * x4 - A[12] * x5 - A[13] * x6) * A[8];
-        x0 = (x0 - A[1] * x1 - A[2] * x2 - A[3] * x3 - A[4] * x4 - A[5] * x5 - A[6] * x6) * A[0];
+        x5 = x5 * A[40] - A[47] * x6;
+        x4 = x4 * A[32] - A[39] * x5 - A[46] * x6;
+        x3 = x3 * A[24] - A[31] * x4 - A[38] * x5 - A[45] * x6;
+        x2 = x2 * A[16] - A[23] * x3 - A[30] * x4 - A[37] * x5 - A[44] * x6;
+        x1 = x1 * A[8] - A[15] * x2 - A[22] * x3 - A[29] * x4 - A[36] * x5 - A[43] * x6;
+        x0 = x0 * A[0] - A[7] * x1 - A[14] * x2 - A[21] * x3 - A[28] * x4 - A[35] * x5 - A[42] * x6;
         b[0 + c] = x0; b[1 + c] = x1; b[2 + c] = x2; b[3 + c] = x3; b[4 + c] = x4; b[5 + c] = x5; b[6 + c] = x6;
     }
     return 0;
@@ -6037,37 +6037,37 @@ int panda_forward_dynamics_batch(size_t count, const double *q, const double *qd
             tol *= 1e-12;
             bad = (fabs(A_l[0][k]) <= tol) ? 1.0 : bad;
             A_l[0][k] = 1.0 / A_l[0][k];
-            mul = A_l[7][k] * A_l[0][k]; A_l[8][k] -= mul * A_l[1][k]; A_l[9][k] -= mul * A_l[2][k]; A_l[10][k] -= mul * A_l[3][k]; A_l[11][k] -= mul * A_l[4][k]; A_l[12][k] -= mul * A_l[5][k]; A_l[13][k] -= mul * A_l[6][k]; A_l[7][k] = mul;
-            mul = A_l[14][k] * A_l[0][k]; A_l[15][k] -= mul * A_l[1][k]; A_l[16][k] -= mul * A_l[2][k]; A_l[17][k] -= mul * A_l[3][k]; A_l[18][k] -= mul * A_l[4][k]; A_l[19][k] -= mul * A_l[5][k]; A_l[20][k] -= mul * A_l[6][k]; A_l[14][k] = mul;
-            mul = A_l[21][k] * A_l[0][k]; A_l[22][k] -= mul * A_l[1][k]; A_l[23][k] -= mul * A_l[2][k]; A_l[24][k] -= mul * A_l[3][k]; A_l[25][k] -= mul * A_l[4][k]; A_l[26][k] -= mul * A_l[5][k]; A_l[27][k] -= mul * A_l[6][k]; A_l[21][k] = mul;
-            mul = A_l[28][k] * A_l[0][k]; A_l[29][k] -= mul * A_l[1][k]; A_l[30][k] -= mul * A_l[2][k]; A_l[31][k] -= mul * A_l[3][k]; A_l[32][k] -= mul * A_l[4][k]; A_l[33][k] -= mul * A_l[5][k]; A_l[34][k] -= mul * A_l[6][k]; A_l[28][k] = mul;
-            mul = A_l[35][k] * A_l[0][k]; A_l[36][k] -= mul * A_l[1][k]; A_l[37][k] -= mul * A_l[2][k]; A_l[38][k] -= mul * A_l[3][k]; A_l[39][k] -= mul * A_l[4][k]; A_l[40][k] -= mul * A_l[5][k]; A_l[41][k] -= mul * A_l[6][k]; A_l[35][k] = mul;
-            mul = A_l[42][k] * A_l[0][k]; A_l[43][k] -= mul * A_l[1][k]; A_l[44][k] -= mul * A_l[2][k]; A_l[45][k] -= mul * A_l[3][k]; A_l[46][k] -= mul * A_l[4][k]; A_l[47][k] -= mul * A_l[5][k]; A_l[48][k] -= mul * A_l[6][k]; A_l[42][k] = mul;
+            mul = A_l[42][k] * A_l[0][k]; A_l[43][k] -= mul * A_l[7][k]; A_l[44][k] -= mul * A_l[14][k]; A_l[45][k] -= mul * A_l[21][k]; A_l[46][k] -= mul * A_l[28][k]; A_l[47][k] -= mul * A_l[35][k]; A_l[48][k] -= mul * A_l[42][k]; A_l[42][k] = mul;
+            mul = A_l[35][k] * A_l[0][k]; A_l[36][k] -= mul * A_l[7][k]; A_l[37][k] -= mul * A_l[14][k]; A_l[38][k] -= mul * A_l[21][k]; A_l[39][k] -= mul * A_l[28][k]; A_l[40][k] -= mul * A_l[35][k]; A_l[35][k] = mul;
+            mul = A_l[28][k] * A_l[0][k]; A_l[29][k] -= mul * A_l[7][k]; A_l[30][k] -= mul * A_l[14][k]; A_l[31][k] -= mul * A_l[21][k]; A_l[32][k] -= mul * A_l[28][k]; A_l[28][k] = mul;
+            mul = A_l[21][k] * A_l[0][k]; A_l[22][k] -= mul * A_l[7][k]; A_l[23][k] -= mul * A_l[14][k]; A_l[24][k] -= mul * A_l[21][k]; A_l[21][k] = mul;
+            mul = A_l[14][k] * A_l[0][k]; A_l[15][k] -= mul * A_l[7][k]; A_l[16][k] -= mul * A_l[14][k]; A_l[14][k] = mul;
+            mul = A_l[7][k] * A_l[0][k]; A_l[8][k] -= mul * A_l[7][k]; A_l[7][k] = mul;
             bad = (fabs(A_l[8][k]) <= tol) ? 1.0 : bad;
             A_l[8][k] = 1.0 / A_l[8][k];
-            mul = A_l[15][k] * A_l[8][k]; A_l[16][k] -= mul * A_l[9][k]; A_l[17][k] -= mul * A_l[10][k]; A_l[18][k] -= mul * A_l[11][k]; A_l[19][k] -= mul * A_l[12][k]; A_l[20][k] -= mul * A_l[13][k]; A_l[15][k] = mul;
-            mul = A_l[22][k] * A_l[8][k]; A_l[23][k] -= mul * A_l[9][k]; A_l[24][k] -= mul * A_l[10][k]; A_l[25][k] -= mul * A_l[11][k]; A_l[26][k] -= mul * A_l[12][k]; A_l[27][k] -= mul * A_l[13][k]; A_l[22][k] = mul;
-            mul = A_l[29][k] * A_l[8][k]; A_l[30][k] -= mul * A_l[9][k]; A_l[31][k] -= mul * A_l[10][k]; A_l[32][k] -= mul * A_l[11][k]; A_l[33][k] -= mul * A_l[12][k]; A_l[34][k] -= mul * A_l[13][k]; A_l[29][k] = mul;
-            mul = A_l[36][k] * A_l[8][k]; A_l[37][k] -= mul * A_l[9][k]; A_l[38][k] -= mul * A_l[10][k]; A_l[39][k] -= mul * A_l[11][k]; A_l[40][k] -= mul * A_l[12][k]; A_l[41][k] -= mul * A_l[13][k]; A_l[36][k] = mul;
-            mul = A_l[43][k] * A_l[8][k]; A_l[44][k] -= mul * A_l[9][k]; A_l[45][k] -= mul * A_l[10][k]; A_l[46][k] -= mul * A_l[11][k]; A_l[47][k] -= mul * A_l[12][k]; A_l[48][k] -= mul * A_l[13][k]; A_l[43][k] = mul;
+            mul = A_l[43][k] * A_l[8][k]; A_l[44][k] -= mul * A_l[15][k]; A_l[45][k] -= mul * A_l[22][k]; A_l[46][k] -= mul * A_l[29][k]; A_l[47][k] -= mul * A_l[36][k]; A_l[48][k] -= mul * A_l[43][k]; A_l[43][k] = mul;
+            mul = A_l[36][k] * A_l[8][k]; A_l[37][k] -= mul * A_l[15][k]; A_l[38][k] -= mul * A_l[22][k]; A_l[39][k] -= mul * A_l[29][k]; A_l[40][k] -= mul * A_l[36][k]; A_l[36][k] = mul;
+            mul = A_l[29][k] * A_l[8][k]; A_l[30][k] -= mul * A_l[15][k]; A_l[31][k] -= mul * A_l[22][k]; A_l[32][k] -= mul * A_l[29][k]; A_l[29][k] = mul;
+            mul = A_l[22][k] * A_l[8][k]; A_l[23][k] -= mul * A_l[15][k]; A_l[24][k] -= mul * A_l[22][k]; A_l[22][k] = mul;
+            mul = A_l[15][k] * A_l[8][k]; A_l[16][k] -= mul * A_l[15][k]; A_l[15][k] = mul;
             bad = (fabs(A_l[16][k]) <= tol) ? 1.0 : bad;
             A_l[16][k] = 1.0 / A_l[16][k];
-            mul = A_l[23][k] * A_l[16][k]; A_l[24][k] -= mul * A_l[17][k]; A_l[25][k] -= mul * A_l[18][k]; A_l[26][k] -= mul * A_l[19][k]; A_l[27][k] -= mul * A_l[20][k]; A_l[23][k] = mul;
-            mul = A_l[30][k] * A_l[16][k]; A_l[31][k] -= mul * A_l[17][k]; A_l[32][k] -= mul * A_l[18][k]; A_l[33][k] -= mul * A_l[19][k]; A_l[34][k] -= mul * A_l[20][k]; A_l[30][k] = mul;
-            mul = A_l[37][k] * A_l[16][k]; A_l[38][k] -= mul * A_l[17][k]; A_l[39][k] -= mul * A_l[18][k]; A_l[40][k] -= mul * A_l[19][k]; A_l[41][k] -= mul * A_l[20][k]; A_l[37][k] = mul;
-            mul = A_l[44][k] * A_l[16][k]; A_l[45][k] -= mul * A_l[17][k]; A_l[46][k] -= mul * A_l[18][k]; A_l[47][k] -= mul * A_l[19][k]; A_l[48][k] -= mul * A_l[20][k]; A_l[44][k] = mul;
+            mul = A_l[44][k] * A_l[16][k]; A_l[45][k] -= mul * A_l[23][k]; A_l[46][k] -= mul * A_l[30][k]; A_l[47][k] -= mul * A_l[37][k]; A_l[48][k] -= mul * A_l[44][k]; A_l[44][k] = mul;
+            mul = A_l[37][k] * A_l[16][k]; A_l[38][k] -= mul * A_l[23][k]; A_l[39][k] -= mul * A_l[30][k]; A_l[40][k] -= mul * A_l[37][k]; A_l[37][k] = mul;
+            mul = A_l[30][k] * A_l[16][k]; A_l[31][k] -= mul * A_l[23][k]; A_l[32][k] -= mul * A_l[30][k]; A_l[30][k] = mul;
+            mul = A_l[23][k] * A_l[16][k]; A_l[24][k] -= mul * A_l[23][k]; A_l[23][k] = mul;
             bad = (fabs(A_l[24][k]) <= tol) ? 1.0 : bad;
             A_l[24][k] = 1.0 / A_l[24][k];
-            mul = A_l[31][k] * A_l[24][k]; A_l[32][k] -= mul * A_l[25][k]; A_l[33][k] -= mul * A_l[26][k]; A_l[34][k] -= mul * A_l[27][k]; A_l[31][k] = mul;
-            mul = A_l[38][k] * A_l[24][k]; A_l[39][k] -= mul * A_l[25][k]; A_l[40][k] -= mul * A_l[26][k]; A_l[41][k] -= mul * A_l[27][k]; A_l[38][k] = mul;
-            mul = A_l[45][k] * A_l[24][k]; A_l[46][k] -= mul * A_l[25][k]; A_l[47][k] -= mul * A_l[26][k]; A_l[48][k] -= mul * A_l[27][k]; A_l[45][k] = mul;
+            mul = A_l[45][k] * A_l[24][k]; A_l[46][k] -= mul * A_l[31][k]; A_l[47][k] -= mul * A_l[38][k]; A_l[48][k] -= mul * A_l[45][k]; A_l[45][k] = mul;
+            mul = A_l[38][k] * A_l[24][k]; A_l[39][k] -= mul * A_l[31][k]; A_l[40][k] -= mul * A_l[38][k]; A_l[38][k] = mul;
+            mul = A_l[31][k] * A_l[24][k]; A_l[32][k] -= mul * A_l[31][k]; A_l[31][k] = mul;
             bad = (fabs(A_l[32][k]) <= tol) ? 1.0 : bad;
             A_l[32][k] = 1.0 / A_l[32][k];
-            mul = A_l[39][k] * A_l[32][k]; A_l[40][k] -= mul * A_l[33][k]; A_l[41][k] -= mul * A_l[34][k]; A_l[39][k] = mul;
-            mul = A_l[46][k] * A_l[32][k]; A_l[47][k] -= mul * A_l[33][k]; A_l[48][k] -= mul * A_l[34][k]; A_l[46][k] = mul;
+            mul = A_l[46][k] * A_l[32][k]; A_l[47][k] -= mul * A_l[39][k]; A_l[48][k] -= mul * A_l[46][k]; A_l[46][k] = mul;
+            mul = A_l[39][k] * A_l[32][k]; A_l[40][k] -= mul * A_l[39][k]; A_l[39][k] = mul;
             bad = (fabs(A_l[40][k]) <= tol) ? 1.0 : bad;
             A_l[40][k] = 1.0 / A_l[40][k];
-            mul = A_l[47][k] * A_l[40][k]; A_l[48][k] -= mul * A_l[41][k]; A_l[47][k] = mul;
+            mul = A_l[47][k] * A_l[40][k]; A_l[48][k] -= mul * A_l[47][k]; A_l[47][k] = mul;
             bad = (fabs(A_l[48][k]) <= tol) ? 1.0 : bad;
             A_l[48][k] = 1.0 / A_l[48][k];
             double x0 = b_l[0][k], x1 = b_l[1][k], x2 = b_l[2][k], x3 = b_l[3][k], x4 = b_l[4][k], x5 = b_l[5][k], x6 = b_l[6][k];
@@ -6078,12 +6078,12 @@ int panda_forward_dynamics_batch(size_t count, const double *q, const double *qd
             x5 = x5 - A_l[35][k] * x0 - A_l[36][k] * x1 - A_l[37][k] * x2 - A_l[38][k] * x3 - A_l[39][k] * x4;
             x6 = x6 - A_l[42][k] * x0 - A_l[43][k] * x1 - A_l[44][k] * x2 - A_l[45][k] * x3 - A_l[46][k] * x4 - A_l[47][k] * x5;
             x6 = x6 * A_l[48][k];
-            x5 = (x5 - A_l[41][k] * x6) * A_l[40][k];
-            x4 = (x4 - A_l[33][k] * x5 - A_l[34][k] * x6) * A_l[32][k];
-            x3 = (x3 - A_l[25][k] * x4 - A_l[26][k] * x5 - A_l[27][k] * x6) * A_l[24][k];
-            x2 = (x2 - A_l[17][k] * x3 - A_l[18][k] * x4 - A_l[19][k] * x5 - A_l[20][k] * x6) * A_l[16][k];
-            x1 = (x1 - A_l[9][k] * x2 - A_l[10][k] * x3 - A_l[11][k] * x4 - A_l[12][k] * x5 - A_l[13][k] * x6) * A_l[8][k];
-            x0 = (x0 - A_l[1][k] * x1 - A_l[2][k] * x2 - A_l[3][k] * x3 - A_l[4][k] * x4 - A_l[5][k] * x5 - A_l[6][k] * x6) * A_l[0][k];
+            x5 = x5 * A_l[40][k] - A_l[47][k] * x6;
+            x4 = x4 * A_l[32][k] - A_l[39][k] * x5 - A_l[46][k] * x6;
+            x3 = x3 * A_l[24][k] - A_l[31][k] * x4 - A_l[38][k] * x5 - A_l[45][k] * x6;
+            x2 = x2 * A_l[16][k] - A_l[23][k] * x3 - A_l[30][k] * x4 - A_l[37][k] * x5 - A_l[44][k] * x6;
+            x1 = x1 * A_l[8][k] - A_l[15][k] * x2 - A_l[22][k] * x3 - A_l[29][k] * x4 - A_l[36][k] * x5 - A_l[43][k] * x6;
+            x0 = x0 * A_l[0][k] - A_l[7][k] * x1 - A_l[14][k] * x2 - A_l[21][k] * x3 - A_l[28][k] * x4 - A_l[35][k] * x5 - A_l[42][k] * x6;
             b_l[0][k] = x0; b_l[1][k] = x1; b_l[2][k] = x2; b_l[3][k] = x3; b_l[4][k] = x4; b_l[5][k] = x5; b_l[6][k] = x6; bad_l[k] = bad;
         }
         for (k = 0; k < m; ++k) {

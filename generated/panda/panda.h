@@ -32,7 +32,7 @@
  *   nonlinear_effects     389    379     0    12    780
  *   dynamics              603    620     0    12   1235
  *   inverse_dynamics      402    390     0    12    804
- *   forward_dynamics      743    781     7    12   1543
+ *   forward_dynamics      708    746     7    12   1473
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *

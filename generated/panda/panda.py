@@ -37,7 +37,7 @@ Operations after common-subexpression elimination:
   nonlinear_effects     389    379     0    12    780
   dynamics              603    620     0    12   1235
   inverse_dynamics      402    390     0    12    804
-  forward_dynamics      743    781     7    12   1543
+  forward_dynamics      708    746     7    12   1473
   (forward_dynamics: the functions called, then the LDL^T
    factorisation and the substitutions)
 """
@@ -83,17 +83,58 @@ def _threads(threads):
         raise ValueError(f"threads must be a positive integer, got {threads!r}")
 
 
+def _store(out, result, function: str):
+    """out= of `function`: its result (an array, or a tuple of them) copied into out and
+    out returned, with the C backend's checks: one float64, C-contiguous, writeable array
+    of exactly its result's shape per result (for several a tuple; for one the array or
+    a tuple of one), the arrays not sharing memory with each other."""
+    several = isinstance(result, tuple)
+    results = result if several else (result,)
+    if isinstance(out, tuple) and len(out) == len(results):
+        outs = out
+    elif not several and not isinstance(out, tuple):
+        outs = (out,)
+    elif not several:
+        raise TypeError(f"{function}: out must be a float64 array (or a tuple of one), "
+                        f"got a tuple of {len(out)}")
+    else:
+        got = f"a tuple of {len(out)}" if isinstance(out, tuple) else _type_name(out)
+        raise TypeError(f"{function}: out must be a tuple of {len(results)} float64 arrays, "
+                        f"one per result, got {got}")
+    for k, (o, r) in enumerate(zip(outs, results)):
+        if not isinstance(o, numpy.ndarray) or o.dtype != numpy.float64:
+            got = f"one of dtype {o.dtype}" if isinstance(o, numpy.ndarray) else _type_name(o)
+            raise TypeError(f"{function}: out must be a float64 array of shape {r.shape}, "
+                            f"got {got}")
+        if o.shape != r.shape:
+            raise ValueError(f"{function}: out must have shape {r.shape}, got {o.shape}")
+        if not (o.flags.c_contiguous and o.flags.writeable and o.flags.aligned):
+            raise ValueError(f"{function}: out must be C-contiguous and writeable")
+        if any(numpy.may_share_memory(o, p) and o.size and p.size for p in outs[:k]):
+            raise ValueError(f"{function}: the out arrays must not share memory")
+    for o, r in zip(outs, results):
+        o[...] = r
+    return tuple(outs) if several else outs[0]
+
+
+def _type_name(x) -> str:
+    """The name of x's type as CPython's errors give it (numpy.ndarray, list)."""
+    t = type(x)
+    return t.__qualname__ if t.__module__ == "builtins" else f"{t.__module__}.{t.__qualname__}"
+
+
 def _solve(A, b):
     """Solve A x = b over the batch axes, A (..., n, n) symmetric (M), b (..., n)."""
     return _substitute(_factor(A), b)
 
 
 def _factor(A):
-    """A (..., n, n) symmetric (M) factored by Gaussian elimination without pivoting
-    (LDL^T, stable for positive definite A), the algorithm of the C backend: 1/d_k on the
-    diagonal, U above it, the multipliers below. A is singular when a pivot |d_k| <= 1e-12
-    max_j |A_jj| at some state, which raises numpy.linalg.LinAlgError. A NaN pivot is not
-    singular: NaN propagates to the solution, without a warning.
+    """A (..., n, n) symmetric (M) factored as LDL^T from its lower triangle, without
+    pivoting (stable for positive definite A), the algorithm of the C backend: 1/d_k on
+    the diagonal, L's multipliers below it; the upper triangle is scratch. A is singular
+    when a pivot |d_k| <= 1e-12 max_j |A_jj| at some state, which raises
+    numpy.linalg.LinAlgError. A NaN pivot is not singular: NaN propagates to the
+    solution, without a warning.
     """
     A = numpy.array(A, dtype=float)
     if A.ndim == 2:
@@ -110,8 +151,10 @@ def _factor(A):
                     "a pivot of the elimination is at most 1e-12 of the largest diagonal entry")
             r = 1.0 / d
             A[..., k, k] = r
-            m = A[..., k + 1:, k] * r[..., None]
-            A[..., k + 1:, k + 1:] -= m[..., :, None] * A[..., None, k, k + 1:]
+            column = A[..., k + 1:, k]
+            m = column * r[..., None]
+            # A_ij -= l_ik A_jk: on the lower triangle what C does (the rest is not read)
+            A[..., k + 1:, k + 1:] -= m[..., :, None] * column[..., None, :]
             A[..., k + 1:, k] = m
     return A
 
@@ -131,12 +174,12 @@ def _factor_1(a):
                 "1e-12 of the largest diagonal entry")
         r = 1.0 / d if d else math.copysign(math.inf, d)   # as numpy: 1/0 is inf
         a[k][k] = r
-        row = a[k]
+        column = [a[i][k] for i in range(n)]
         for i in range(k + 1, n):
-            m = a[i][k] * r
+            m = column[i] * r
             ai = a[i]
-            for j in range(k + 1, n):
-                ai[j] -= m * row[j]
+            for j in range(k + 1, i + 1):
+                ai[j] -= m * column[j]
             ai[k] = m
     return numpy.array(a, dtype=float)
 
@@ -150,11 +193,10 @@ def _substitute_1(F, b, vector):
             for i in range(k + 1, n):
                 x[i] -= F[i][k] * x[k]
         for k in range(n - 1, -1, -1):
-            s = x[k]
-            row = F[k]
+            s = x[k] * F[k][k]
             for j in range(k + 1, n):
-                s = s - row[j] * x[j]
-            x[k] = s * row[k]
+                s = s - F[j][k] * x[j]
+            x[k] = s
         return numpy.array(x, dtype=float)
     x = [list(r) for r in b]
     for k in range(n):
@@ -163,16 +205,17 @@ def _substitute_1(F, b, vector):
             f = F[i][k]
             x[i] = [u - f * v for u, v in zip(x[i], xk)]
     for k in range(n - 1, -1, -1):
-        s = x[k]
+        s = [u * F[k][k] for u in x[k]]
         for j in range(k + 1, n):
-            f = F[k][j]
+            f = F[j][k]
             s = [u - f * v for u, v in zip(s, x[j])]
-        x[k] = [u * F[k][k] for u in s]
+        x[k] = s
     return numpy.array(x, dtype=float)
 
 
 def _substitute(F, b):
-    """x with A x = b for F = _factor(A) (..., n, n), b (..., n) or (..., n, k)."""
+    """x with A x = b for F = _factor(A) (..., n, n), b (..., n) or (..., n, k): L y = b,
+    then x = D^-1 y - L^T x, reading F's lower triangle only."""
     vector = b.ndim == F.ndim - 1
     if F.ndim == 2:
         return _substitute_1(F.tolist(), b.tolist(), vector)
@@ -182,22 +225,27 @@ def _substitute(F, b):
         for k in range(n):
             x[..., k + 1:, :] -= F[..., k + 1:, k, None] * x[..., k, None, :]
         for k in range(n - 1, -1, -1):
-            s = x[..., k, :]
+            s = x[..., k, :] * F[..., k, k, None]
             for j in range(k + 1, n):
-                s = s - F[..., k, j, None] * x[..., j, :]
-            x[..., k, :] = s * F[..., k, k, None]
+                s = s - F[..., j, k, None] * x[..., j, :]
+            x[..., k, :] = s
     return x[..., 0] if vector else x
 
 
-def fk(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def fk(q: ArrayLike, *, threads: int | None = None,
+       out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None) -> numpy.ndarray:
     """Pose of the last frame {n} in the base frame {0}: 4x4 homogeneous transform.
 
     Arguments:
     q: array (..., 7): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 150 ops (56 add, 80 mul, 0 div, 14 function).
     """
+    if out is not None:
+        return _store(out, fk(q, threads=threads), 'fk')
     q = _argument(q, 7, 'fk', 'q')
     _threads(threads)
     if q.ndim == 1:
@@ -352,7 +400,10 @@ def _fk_1(q1, q2, q3, q4, q5, q6, q7):
     return numpy.array([_R7_00, _R7_01, -_R6_01, _p7_0, _R7_10, _R7_11, -_R6_11, _p7_1, _R7_20, _R7_21, -_R6_21, _p7_2, 0.0, 0.0, 0.0, 1], dtype=float).reshape((4, 4))
 
 
-def jacobian(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def jacobian(
+    q: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Geometric Jacobian of the origin of frame {n}, 6 x n, rows [omega; v] (angular
     first), base-frame axes. The Robotics Toolbox's jacob0 and Pinocchio order the rows
     [v; omega]: take rows 3, 4, 5 then 0, 1, 2 (numpy: J[..., [3, 4, 5, 0, 1, 2], :]).
@@ -360,9 +411,13 @@ def jacobian(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     Arguments:
     q: array (..., 7): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 192 ops (82 add, 98 mul, 0 div, 12 function).
     """
+    if out is not None:
+        return _store(out, jacobian(q, threads=threads), 'jacobian')
     q = _argument(q, 7, 'jacobian', 'q')
     _threads(threads)
     if q.ndim == 1:
@@ -543,17 +598,23 @@ def _jacobian_1(q1, q2, q3, q4, q5, q6, q7):
     return numpy.array([0.0, -s1, -_R2_01, -_R3_01, _R4_01, -_R5_01, -_R6_01, 0.0, c1, -_R2_11, -_R3_11, _R4_11, -_R5_11, -_R6_11, 1, 0.0, c2, -_R3_21, _R4_21, -_R5_21, -_R6_21, -_p7_1, c1*_t0, -_R2_11*_t1 - c2*_t2, _R3_21*_t3 - _R3_11*_t4, _R4_11*_t5 - _R4_21*_t6, _R5_21*_t6 - _R5_11*_t5, 0.0, _p7_0, s1*_t0, _R2_01*_t1 + c2*_t7, _R3_01*_t4 - _R3_21*_t8, _R4_21*_t9 - _R4_01*_t5, _R5_01*_t5 - _R5_21*_t9, 0.0, 0.0, -_p7_0*c1 - _p7_1*s1, _R2_11*_t7 - _R2_01*_t2, _R3_11*_t8 - _R3_01*_t3, _R4_01*_t6 - _R4_11*_t9, _R5_11*_t9 - _R5_01*_t6, 0.0], dtype=float).reshape((6, 7))
 
 
-def jacobian_dot(q: ArrayLike, qd: ArrayLike, *,
-                 threads: int | None = None) -> numpy.ndarray:
+def jacobian_dot(
+    q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Time derivative of `jacobian`, 6 x n, rows [omega; v], base-frame axes.
 
     Arguments:
     q: array (..., 7): joint positions (rad or m)
     qd: array (..., 7): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 472 ops (210 add, 250 mul, 0 div, 12 function).
     """
+    if out is not None:
+        return _store(out, jacobian_dot(q, qd, threads=threads), 'jacobian_dot')
     q = _argument(q, 7, 'jacobian_dot', 'q')
     qd = _argument(qd, 7, 'jacobian_dot', 'qd')
     _threads(threads)
@@ -943,16 +1004,21 @@ def _jacobian_dot_1(q1, q2, q3, q4, q5, q6, q7, qd1, qd2, qd3, qd4, qd5, qd6, qd
     return numpy.array([0.0, -_t71, -_R2_01_t, -_R3_01_t, _R4_01_t, -_R5_01_t, -_R6_01_t, 0.0, -_t72, -_R2_11_t, -_R3_11_t, _R4_11_t, -_R5_11_t, -_R6_11_t, 0.0, 0.0, -_t70, -_R3_21_t, _R4_21_t, -_R5_21_t, -_R6_21_t, -_p7_1_t, _p7_2_t*c1 - _t0*_t72, -_R2_11*_t1 - _R2_11_t*_t2 - c2*_t3 + _t4*_t70, _R3_21*_t5 + _R3_21_t*_t6 - _R3_11*_t7 - _R3_11_t*_t8, _R4_11*_t9 + _R4_11_t*_t10 - _R4_21*_t11 - _R4_21_t*_t12, _R5_21*_t11 + _R5_21_t*_t12 - _R5_11*_t9 - _R5_11_t*_t10, 0.0, _p7_0_t, _p7_2_t*s1 + _t0*_t71, _R2_01*_t1 + _R2_01_t*_t2 + c2*_t13 - _t14*_t70, _R3_01*_t7 + _R3_01_t*_t8 - _R3_21*_t15 - _R3_21_t*_t16, _R4_21*_t17 + _R4_21_t*_t18 - _R4_01*_t9 - _R4_01_t*_t10, _R5_01*_t9 + _R5_01_t*_t10 - _R5_21*_t17 - _R5_21_t*_t18, 0.0, 0.0, -_p7_0_t*c1 - _p7_1_t*s1 + _p7_0*_t72 - _p7_1*_t71, _R2_11*_t13 + _R2_11_t*_t14 - _R2_01*_t3 - _R2_01_t*_t4, _R3_11*_t15 + _R3_11_t*_t16 - _R3_01*_t5 - _R3_01_t*_t6, _R4_01*_t11 + _R4_01_t*_t12 - _R4_11*_t17 - _R4_11_t*_t18, _R5_11*_t17 + _R5_11_t*_t18 - _R5_01*_t11 - _R5_01_t*_t12, 0.0], dtype=float).reshape((6, 7))
 
 
-def M(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def M(q: ArrayLike, *, threads: int | None = None,
+      out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None) -> numpy.ndarray:
     """Generalized inertia matrix M(q), n x n, motor inertia included (composite rigid
     bodies).
 
     Arguments:
     q: array (..., 7): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 469 ops (214 add, 243 mul, 0 div, 12 function).
     """
+    if out is not None:
+        return _store(out, M(q, threads=threads), 'M')
     q = _argument(q, 7, 'M', 'q')
     _threads(threads)
     if q.ndim == 1:
@@ -1391,16 +1457,21 @@ def _M_1(q1, q2, q3, q4, q5, q6, q7):
     return numpy.array([_Ic1_22, _Sn2_1_2, _Sn3_1_2, _Sn4_1_2, _Sn5_1_2, _Sn6_1_2, _Sn7_1_2, _Sn2_1_2, _Ic2_22, _Sn3_2_2, _Sn4_2_2, _Sn5_2_2, _Sn6_2_2, _Sn7_2_2, _Sn3_1_2, _Sn3_2_2, _Ic3_22, _Sn4_3_2, _Sn5_3_2, _Sn6_3_2, _Sn7_3_2, _Sn4_1_2, _Sn4_2_2, _Sn4_3_2, _Ic4_22, _Sn5_4_2, _Sn6_4_2, _Sn7_4_2, _Sn5_1_2, _Sn5_2_2, _Sn5_3_2, _Sn5_4_2, _Ic5_22, _Sn6_5_2, _Sn7_5_2, _Sn6_1_2, _Sn6_2_2, _Sn6_3_2, _Sn6_4_2, _Sn6_5_2, _Ic6_22, _Sn7_6_2, _Sn7_1_2, _Sn7_2_2, _Sn7_3_2, _Sn7_4_2, _Sn7_5_2, _Sn7_6_2, 0.004909651967360946], dtype=float).reshape((7, 7))
 
 
-def Mdot(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def Mdot(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+         out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None) -> numpy.ndarray:
     """Time derivative of M, n x n.
 
     Arguments:
     q: array (..., 7): joint positions (rad or m)
     qd: array (..., 7): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 1189 ops (550 add, 627 mul, 0 div, 12 function).
     """
+    if out is not None:
+        return _store(out, Mdot(q, qd, threads=threads), 'Mdot')
     q = _argument(q, 7, 'Mdot', 'q')
     qd = _argument(qd, 7, 'Mdot', 'qd')
     _threads(threads)
@@ -2458,16 +2529,21 @@ def _Mdot_1(q1, q2, q3, q4, q5, q6, q7, qd1, qd2, qd3, qd4, qd5, qd6, qd7):
     return numpy.array([_Ic1_22_t, _Sn2_1_2_t, _Sn3_1_2_t, _Sn4_1_2_t, _Sn5_1_2_t, _Sn6_1_2_t, _Sn7_1_2_t, _Sn2_1_2_t, _Ic2_22_t, _Sn3_2_2_t, _Sn4_2_2_t, _Sn5_2_2_t, _Sn6_2_2_t, _Sn7_2_2_t, _Sn3_1_2_t, _Sn3_2_2_t, _Ic3_22_t, _Sn4_3_2_t, _Sn5_3_2_t, _Sn6_3_2_t, _Sn7_3_2_t, _Sn4_1_2_t, _Sn4_2_2_t, _Sn4_3_2_t, _Ic4_22_t, _Sn5_4_2_t, _Sn6_4_2_t, _Sn7_4_2_t, _Sn5_1_2_t, _Sn5_2_2_t, _Sn5_3_2_t, _Sn5_4_2_t, _Ic5_22_t, _Sn6_5_2_t, _Sn7_5_2_t, _Sn6_1_2_t, _Sn6_2_2_t, _Sn6_3_2_t, _Sn6_4_2_t, _Sn6_5_2_t, _Ic6_22_t, _Sn7_6_2_t, _Sn7_1_2_t, _Sn7_2_2_t, _Sn7_3_2_t, _Sn7_4_2_t, _Sn7_5_2_t, _Sn7_6_2_t, 0.0], dtype=float).reshape((7, 7))
 
 
-def dTdq(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def dTdq(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+         out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None) -> numpy.ndarray:
     """Partial derivative of the kinetic energy by q, (n,).
 
     Arguments:
     q: array (..., 7): joint positions (rad or m)
     qd: array (..., 7): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 1998 ops (910 add, 1076 mul, 0 div, 12 function).
     """
+    if out is not None:
+        return _store(out, dTdq(q, qd, threads=threads), 'dTdq')
     q = _argument(q, 7, 'dTdq', 'q')
     qd = _argument(qd, 7, 'dTdq', 'qd')
     _threads(threads)
@@ -3845,15 +3921,22 @@ def _dTdq_1(q1, q2, q3, q4, q5, q6, q7, qd1, qd2, qd3, qd4, qd5, qd6, qd7):
     return numpy.array([0.0, (1/2)*(qd1*(_Ic1_22_q2*qd1 + _t324 + _t325 + _t326 + _t327 + _t328 + _t329) + qd1*_t324 + qd1*_t325 + qd1*_t326 + qd1*_t327 + qd1*_t328 + qd1*_t329), (1/2)*(qd1*(_Ic1_22_q3*qd1 + _Sn2_1_2_q3*qd2 + _Sn3_1_2_q3*qd3 + _Sn4_1_2_q3*qd4 + _Sn5_1_2_q3*qd5 + _Sn6_1_2_q3*qd6 + _Sn7_1_2_q3*qd7) + qd2*(_Ic2_22_q3*qd2 + _Sn2_1_2_q3*qd1 + _t56*qd3 + _t58*qd4 + _t62*qd5 + _t69*qd6 + _t80*qd7) + qd3*(_Sn3_1_2_q3*qd1 + _t56*qd2) + qd4*(_Sn4_1_2_q3*qd1 + _t58*qd2) + qd5*(_Sn5_1_2_q3*qd1 + _t62*qd2) + qd6*(_Sn6_1_2_q3*qd1 + _t69*qd2) + qd7*(_Sn7_1_2_q3*qd1 + _t80*qd2)), (1/2)*(qd1*(_Ic1_22_q4*qd1 + _Sn2_1_2_q4*qd2 + _Sn3_1_2_q4*qd3 + _Sn4_1_2_q4*qd4 + _Sn5_1_2_q4*qd5 + _Sn6_1_2_q4*qd6 + _Sn7_1_2_q4*qd7) + qd2*(_Ic2_22_q4*qd2 + _Sn2_1_2_q4*qd1 + _Sn3_2_2_q4*qd3 + _Sn4_2_2_q4*qd4 + _Sn5_2_2_q4*qd5 + _Sn6_2_2_q4*qd6 + _Sn7_2_2_q4*qd7) + qd3*(_Ic3_22_q4*qd3 + _Sn3_1_2_q4*qd1 + _Sn3_2_2_q4*qd2 + _t37*qd4 + _t61*qd5 + _t68*qd6 + _t79*qd7) + qd4*(_Sn4_1_2_q4*qd1 + _Sn4_2_2_q4*qd2 + _t37*qd3) + qd5*(_Sn5_1_2_q4*qd1 + _Sn5_2_2_q4*qd2 + _t61*qd3) + qd6*(_Sn6_1_2_q4*qd1 + _Sn6_2_2_q4*qd2 + _t68*qd3) + qd7*(_Sn7_1_2_q4*qd1 + _Sn7_2_2_q4*qd2 + _t79*qd3)), (1/2)*(qd1*(_Ic1_22_q5*qd1 + _Sn2_1_2_q5*qd2 + _Sn3_1_2_q5*qd3 + _Sn4_1_2_q5*qd4 + _Sn5_1_2_q5*qd5 + _Sn6_1_2_q5*qd6 + _Sn7_1_2_q5*qd7) + qd2*(_Ic2_22_q5*qd2 + _Sn2_1_2_q5*qd1 + _Sn3_2_2_q5*qd3 + _Sn4_2_2_q5*qd4 + _Sn5_2_2_q5*qd5 + _Sn6_2_2_q5*qd6 + _Sn7_2_2_q5*qd7) + qd3*(_Ic3_22_q5*qd3 + _Sn3_1_2_q5*qd1 + _Sn3_2_2_q5*qd2 + _t355*qd4 + _Sn5_3_2_q5*qd5 + _Sn6_3_2_q5*qd6 + _Sn7_3_2_q5*qd7) + qd4*(_Ic4_22_q5*qd4 + _Sn4_1_2_q5*qd1 + _Sn4_2_2_q5*qd2 + _t355*qd3 + _Sn5_4_2_q5*qd5 + _Sn6_4_2_q5*qd6 + _Sn7_4_2_q5*qd7) + qd5*(_Sn5_1_2_q5*qd1 + _Sn5_2_2_q5*qd2 + _Sn5_3_2_q5*qd3 + _Sn5_4_2_q5*qd4) + qd6*(_Sn6_1_2_q5*qd1 + _Sn6_2_2_q5*qd2 + _Sn6_3_2_q5*qd3 + _Sn6_4_2_q5*qd4) + qd7*(_Sn7_1_2_q5*qd1 + _Sn7_2_2_q5*qd2 + _Sn7_3_2_q5*qd3 + _Sn7_4_2_q5*qd4)), (1/2)*(qd1*(_Ic1_22_q6*qd1 + _Sn2_1_2_q6*qd2 + _Sn3_1_2_q6*qd3 + _Sn4_1_2_q6*qd4 + _Sn5_1_2_q6*qd5 + _Sn6_1_2_q6*qd6 + _Sn7_1_2_q6*qd7) + qd2*(_Ic2_22_q6*qd2 + _Sn2_1_2_q6*qd1 + _Sn3_2_2_q6*qd3 + _Sn4_2_2_q6*qd4 + _Sn5_2_2_q6*qd5 + _Sn6_2_2_q6*qd6 + _Sn7_2_2_q6*qd7) + qd3*(_Ic3_22_q6*qd3 + _Sn3_1_2_q6*qd1 + _Sn3_2_2_q6*qd2 + _t358*qd4 + _Sn5_3_2_q6*qd5 + _Sn6_3_2_q6*qd6 + _Sn7_3_2_q6*qd7) + qd4*(_Ic4_22_q6*qd4 + _Sn4_1_2_q6*qd1 + _Sn4_2_2_q6*qd2 + _t358*qd3 + _Sn5_4_2_q6*qd5 + _Sn6_4_2_q6*qd6 + _Sn7_4_2_q6*qd7) + qd5*(_Ic5_22_q6*qd5 + _Sn5_1_2_q6*qd1 + _Sn5_2_2_q6*qd2 + _Sn5_3_2_q6*qd3 + _Sn5_4_2_q6*qd4 + _t14*qd6 + _t73*qd7) + qd6*(_Sn6_1_2_q6*qd1 + _Sn6_2_2_q6*qd2 + _Sn6_3_2_q6*qd3 + _Sn6_4_2_q6*qd4 + _t14*qd5) + qd7*(_Sn7_1_2_q6*qd1 + _Sn7_2_2_q6*qd2 + _Sn7_3_2_q6*qd3 + _Sn7_4_2_q6*qd4 + _t73*qd5)), (1/2)*(qd1*(_Ic1_22_q7*qd1 + _Sn2_1_2_q7*qd2 + _Sn3_1_2_q7*qd3 + _Sn4_1_2_q7*qd4 + _Sn5_1_2_q7*qd5 + _Sn6_1_2_q7*qd6 + _Sn7_1_2_q7*qd7) + qd2*(_Ic2_22_q7*qd2 + _Sn2_1_2_q7*qd1 + _Sn3_2_2_q7*qd3 + _Sn4_2_2_q7*qd4 + _Sn5_2_2_q7*qd5 + _Sn6_2_2_q7*qd6 + _Sn7_2_2_q7*qd7) + qd3*(_Ic3_22_q7*qd3 + _Sn3_1_2_q7*qd1 + _Sn3_2_2_q7*qd2 + _t364*qd4 + _Sn5_3_2_q7*qd5 + _Sn6_3_2_q7*qd6 + _Sn7_3_2_q7*qd7) + qd4*(_Ic4_22_q7*qd4 + _Sn4_1_2_q7*qd1 + _Sn4_2_2_q7*qd2 + _t364*qd3 + _Sn5_4_2_q7*qd5 + _Sn6_4_2_q7*qd6 + _Sn7_4_2_q7*qd7) + qd5*(_Ic5_22_q7*qd5 + _Sn5_1_2_q7*qd1 + _Sn5_2_2_q7*qd2 + _Sn5_3_2_q7*qd3 + _Sn5_4_2_q7*qd4 + _t363*qd6 + _Sn7_5_2_q7*qd7) + qd6*(_Ic6_22_q7*qd6 + _Sn6_1_2_q7*qd1 + _Sn6_2_2_q7*qd2 + _Sn6_3_2_q7*qd3 + _Sn6_4_2_q7*qd4 + _t363*qd5 + _t71*qd7) + qd7*(_Sn7_1_2_q7*qd1 + _Sn7_2_2_q7*qd2 + _Sn7_3_2_q7*qd3 + _Sn7_4_2_q7*qd4 + _Sn7_5_2_q7*qd5 + _t71*qd6))], dtype=float)
 
 
-def gravity(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def gravity(
+    q: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Gravity torque dV/dq, (n,): the torque that holds the arm still.
 
     Arguments:
     q: array (..., 7): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 251 ops (102 add, 137 mul, 0 div, 12 function).
     """
+    if out is not None:
+        return _store(out, gravity(q, threads=threads), 'gravity')
     q = _argument(q, 7, 'gravity', 'q')
     _threads(threads)
     if q.ndim == 1:
@@ -4021,8 +4104,10 @@ def _gravity_1(q1, q2, q3, q4, q5, q6, q7):
     return numpy.array([0.0, 0.01993386669246*c2 + 28.37543481*_p5_2_q2 + 3.2129978989254298*_R4_21_q2 + 0.09680653610810996*_R6_21_q2 + 7.21547082*_p7_2_q2 + 0.9833702597779501*_R6_20_q2 + 35.19724995*_p4_2_q2 + 0.2769078007531801*_R3_21_q2 + 0.66581089427925*_R5_21_q2 + 0.07588510661394*_R7_20_q2 + 0.87156675099432*_R3_20_q2 - 1.8714377798415*_R4_20_q2 - 8.08451866357272*s2 - 0.14375311619778*_R5_20_q2 - 0.030680181926639998*_R7_21_q2, 28.37543481*_p5_2_q3 + 3.2129978989254298*_R4_21_q3 + 0.09680653610810996*_R6_21_q3 + 7.21547082*_p7_2_q3 + 0.9833702597779501*_R6_20_q3 + 0.2769078007531801*_t3 + 0.66581089427925*_R5_21_q3 + 0.07588510661394*_R7_20_q3 + 3.77533987186932*_t0 - 1.8714377798415*_R4_20_q3 - 0.14375311619778*_R5_20_q3 - 0.030680181926639998*_R7_21_q3, 28.37543481*_p5_2_q4 + 3.2129978989254298*_R4_21_q4 + 0.09680653610810996*_R6_21_q4 + 7.21547082*_p7_2_q4 + 0.9833702597779501*_R6_20_q4 + 0.66581089427925*_R5_21_q4 + 0.07588510661394*_R7_20_q4 - 1.8714377798415*_t1 - 0.14375311619778*_R5_20_q4 - 0.030680181926639998*_R7_21_q4, 0.09680653610810996*_R6_21_q5 + 7.21547082*_p7_2_q5 + 0.9833702597779501*_R6_20_q5 + 0.66581089427925*_R5_21_q5 + 0.07588510661394*_R7_20_q5 - 0.14375311619778*_t2 - 0.030680181926639998*_R7_21_q5, 0.09680653610810996*_R6_21_q6 + 7.21547082*_p7_2_q6 + 0.9833702597779501*_R6_20_q6 + 0.07588510661394*_R7_20_q6 - 0.030680181926639998*_R7_21_q6, 0.07588510661394*_R7_20_q7 - 0.030680181926639998*_R7_21_q7], dtype=float)
 
 
-def coriolis(q: ArrayLike, qd: ArrayLike, *,
-             threads: int | None = None) -> numpy.ndarray:
+def coriolis(
+    q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Coriolis matrix C(q, qd), n x n, Christoffel form: Mdot - 2C is skew-symmetric and C
     qd = Mdot qd - dT/dq.
 
@@ -4030,9 +4115,13 @@ def coriolis(q: ArrayLike, qd: ArrayLike, *,
     q: array (..., 7): joint positions (rad or m)
     qd: array (..., 7): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 2228 ops (1064 add, 1152 mul, 0 div, 12 function).
     """
+    if out is not None:
+        return _store(out, coriolis(q, qd, threads=threads), 'coriolis')
     q = _argument(q, 7, 'coriolis', 'q')
     qd = _argument(qd, 7, 'coriolis', 'qd')
     _threads(threads)
@@ -5692,7 +5781,10 @@ def _coriolis_1(q1, q2, q3, q4, q5, q6, q7, qd1, qd2, qd3, qd4, qd5, qd6, qd7):
     return numpy.array([(1/2)*(_Ic1_22_q2*qd2 + _Ic1_22_q3*qd3 + _Ic1_22_q4*qd4 + _Ic1_22_q5*qd5 + _Ic1_22_q6*qd6 + _Ic1_22_q7*qd7), _Sn2_1_2_q2*qd2 + (1/2)*(_t429 + qd3*_t132 + qd4*_t133 + qd5*_t134 + qd6*_t135 + qd7*_t136), _Sn3_1_2_q3*qd3 + (1/2)*(_t430 + qd2*_t132 + qd4*_t137 + qd5*_t138 + qd6*_t139 + qd7*_t140), _Sn4_1_2_q4*qd4 + (1/2)*(_t431 + qd2*_t133 + qd3*_t137 + qd5*_t141 + qd6*_t142 + qd7*_t143), _Sn5_1_2_q5*qd5 + (1/2)*(_t432 + qd2*_t134 + qd3*_t138 + qd4*_t141 + qd6*_t144 + qd7*_t145), _Sn6_1_2_q6*qd6 + (1/2)*(_t433 + qd2*_t135 + qd3*_t139 + qd4*_t142 + qd5*_t144 + qd7*_t146), _Sn7_1_2_q7*qd7 + (1/2)*(_t434 + qd2*_t136 + qd3*_t140 + qd4*_t143 + qd5*_t145 + qd6*_t146), (1/2)*(qd3*_t147 + qd4*_t148 + qd5*_t149 + qd6*_t150 + qd7*_t151 - _t429), (1/2)*(_Ic2_22_q3*qd3 + _Ic2_22_q4*qd4 + _Ic2_22_q5*qd5 + _Ic2_22_q6*qd6 + _Ic2_22_q7*qd7), _t56*qd3 + (1/2)*(_t435 + qd1*_t147 + qd4*_t152 + qd5*_t153 + qd6*_t154 + qd7*_t155), _Sn4_2_2_q4*qd4 + (1/2)*(_t436 + qd1*_t148 + qd3*_t152 + qd5*_t156 + qd6*_t157 + qd7*_t158), _Sn5_2_2_q5*qd5 + (1/2)*(_t437 + qd1*_t149 + qd3*_t153 + qd4*_t156 + qd6*_t159 + qd7*_t160), _Sn6_2_2_q6*qd6 + (1/2)*(_t438 + qd1*_t150 + qd3*_t154 + qd4*_t157 + qd5*_t159 + qd7*_t161), _Sn7_2_2_q7*qd7 + (1/2)*(_t439 + qd1*_t151 + qd3*_t155 + qd4*_t158 + qd5*_t160 + qd6*_t161), (1/2)*(qd2*_t162 + qd4*_t163 + qd5*_t164 + qd6*_t165 + qd7*_t166 - _t430), (1/2)*(qd1*_t162 + qd4*_t167 + qd5*_t168 + qd6*_t169 + qd7*_t170 - _t435), (1/2)*(_Ic3_22_q4*qd4 + _Ic3_22_q5*qd5 + _Ic3_22_q6*qd6 + _Ic3_22_q7*qd7), _t37*qd4 + (1/2)*(_t440 + qd1*_t163 + qd2*_t167 + qd5*_t171 + qd6*_t172 + qd7*_t173), _Sn5_3_2_q5*qd5 + (1/2)*(_t441 + qd1*_t164 + qd2*_t168 + qd4*_t171 + qd6*_t174 + qd7*_t175), _Sn6_3_2_q6*qd6 + (1/2)*(_t442 + qd1*_t165 + qd2*_t169 + qd4*_t172 + qd5*_t174 + qd7*_t176), _Sn7_3_2_q7*qd7 + (1/2)*(_t443 + qd1*_t166 + qd2*_t170 + qd4*_t173 + qd5*_t175 + qd6*_t176), (1/2)*(qd2*_t177 + qd3*_t178 + qd5*_t179 + qd6*_t180 + qd7*_t181 - _t431), (1/2)*(qd1*_t177 + qd3*_t182 + qd5*_t183 + qd6*_t184 + qd7*_t185 - _t436), (1/2)*(qd1*_t178 + qd2*_t182 + qd5*_t186 + qd6*_t187 + qd7*_t188 - _t440), (1/2)*(_Ic4_22_q5*qd5 + _Ic4_22_q6*qd6 + _Ic4_22_q7*qd7), _Sn5_4_2_q5*qd5 + (1/2)*(_t444 + qd1*_t179 + qd2*_t183 + qd3*_t186 + qd6*_t189 + qd7*_t190), _Sn6_4_2_q6*qd6 + (1/2)*(_t445 + qd1*_t180 + qd2*_t184 + qd3*_t187 + qd5*_t189 + qd7*_t191), _Sn7_4_2_q7*qd7 + (1/2)*(_t446 + qd1*_t181 + qd2*_t185 + qd3*_t188 + qd5*_t190 + qd6*_t191), (1/2)*(qd2*_t192 + qd3*_t193 + qd4*_t194 + qd6*_t195 + qd7*_t196 - _t432), (1/2)*(qd1*_t192 + qd3*_t197 + qd4*_t198 + qd6*_t199 + qd7*_t200 - _t437), (1/2)*(qd1*_t193 + qd2*_t197 + qd4*_t201 + qd6*_t202 + qd7*_t203 - _t441), (1/2)*(qd1*_t194 + qd2*_t198 + qd3*_t201 + qd6*_t204 + qd7*_t205 - _t444), (1/2)*(_Ic5_22_q6*qd6 + _Ic5_22_q7*qd7), _t14*qd6 + (1/2)*(_t447 + qd1*_t195 + qd2*_t199 + qd3*_t202 + qd4*_t204 + qd7*_t206), _Sn7_5_2_q7*qd7 + (1/2)*(_t448 + qd1*_t196 + qd2*_t200 + qd3*_t203 + qd4*_t205 + qd6*_t206), (1/2)*(qd2*_t207 + qd3*_t208 + qd4*_t209 + qd5*_t210 + qd7*_t211 - _t433), (1/2)*(qd1*_t207 + qd3*_t212 + qd4*_t213 + qd5*_t214 + qd7*_t215 - _t438), (1/2)*(qd1*_t208 + qd2*_t212 + qd4*_t216 + qd5*_t217 + qd7*_t218 - _t442), (1/2)*(qd1*_t209 + qd2*_t213 + qd3*_t216 + qd5*_t219 + qd7*_t220 - _t445), (1/2)*(qd1*_t210 + qd2*_t214 + qd3*_t217 + qd4*_t219 + qd7*_t221 - _t447), (1/2)*_Ic6_22_q7*qd7, _t71*qd7 + (1/2)*(_t449 + qd1*_t211 + qd2*_t215 + qd3*_t218 + qd4*_t220 + qd5*_t221), (1/2)*(qd2*_t222 + qd3*_t223 + qd4*_t224 + qd5*_t225 + qd6*_t226 - _t434), (1/2)*(qd1*_t222 + qd3*_t227 + qd4*_t228 + qd5*_t229 + qd6*_t230 - _t439), (1/2)*(qd1*_t223 + qd2*_t227 + qd4*_t231 + qd5*_t232 + qd6*_t233 - _t443), (1/2)*(qd1*_t224 + qd2*_t228 + qd3*_t231 + qd5*_t234 + qd6*_t235 - _t446), (1/2)*(qd1*_t225 + qd2*_t229 + qd3*_t232 + qd4*_t234 + qd6*_t236 - _t448), (1/2)*(qd1*_t226 + qd2*_t230 + qd3*_t233 + qd4*_t235 + qd5*_t236 - _t449), 0.0], dtype=float).reshape((7, 7))
 
 
-def friction(qd: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def friction(
+    qd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Joint friction torque, (n,): G^2 B qd + |G| Tc(sign qd); zero at qd = 0. The torque
     the drives add to overcome friction (the Robotics Toolbox's friction() returns its
     negative).
@@ -5700,9 +5792,13 @@ def friction(qd: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     Arguments:
     qd: array (..., 7): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 0 ops (0 add, 0 mul, 0 div, 0 function).
     """
+    if out is not None:
+        return _store(out, friction(qd, threads=threads), 'friction')
     qd = _argument(qd, 7, 'friction', 'qd')
     _threads(threads)
     if qd.ndim == 1:
@@ -5728,17 +5824,23 @@ def _friction_1(qd1, qd2, qd3, qd4, qd5, qd6, qd7):
     return numpy.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], dtype=float)
 
 
-def kinetic_energy(q: ArrayLike, qd: ArrayLike, *,
-                   threads: int | None = None) -> numpy.ndarray:
+def kinetic_energy(
+    q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Kinetic energy T, scalar (J).
 
     Arguments:
     q: array (..., 7): joint positions (rad or m)
     qd: array (..., 7): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 574 ops (262 add, 300 mul, 0 div, 12 function).
     """
+    if out is not None:
+        return _store(out, kinetic_energy(q, qd, threads=threads), 'kinetic_energy')
     q = _argument(q, 7, 'kinetic_energy', 'q')
     qd = _argument(qd, 7, 'kinetic_energy', 'qd')
     _threads(threads)
@@ -6137,15 +6239,22 @@ def _kinetic_energy_1(q1, q2, q3, q4, q5, q6, q7, qd1, qd2, qd3, qd4, qd5, qd6, 
     return numpy.array((1/2)*(qd1*(_Ic1_22*qd1 + _Sn2_1_2*qd2 + _Sn3_1_2*qd3 + _Sn4_1_2*qd4 + _Sn5_1_2*qd5 + _Sn6_1_2*qd6 + _Sn7_1_2*qd7) + qd2*(_Ic2_22*qd2 + _Sn2_1_2*qd1 + _Sn3_2_2*qd3 + _Sn4_2_2*qd4 + _Sn5_2_2*qd5 + _Sn6_2_2*qd6 + _Sn7_2_2*qd7) + qd3*(_Ic3_22*qd3 + _Sn3_1_2*qd1 + _Sn3_2_2*qd2 + _Sn4_3_2*qd4 + _Sn5_3_2*qd5 + _Sn6_3_2*qd6 + _Sn7_3_2*qd7) + qd4*(_Ic4_22*qd4 + _Sn4_1_2*qd1 + _Sn4_2_2*qd2 + _Sn4_3_2*qd3 + _Sn5_4_2*qd5 + _Sn6_4_2*qd6 + _Sn7_4_2*qd7) + qd5*(_Ic5_22*qd5 + _Sn5_1_2*qd1 + _Sn5_2_2*qd2 + _Sn5_3_2*qd3 + _Sn5_4_2*qd4 + _Sn6_5_2*qd6 + _Sn7_5_2*qd7) + qd6*(_Ic6_22*qd6 + _Sn6_1_2*qd1 + _Sn6_2_2*qd2 + _Sn6_3_2*qd3 + _Sn6_4_2*qd4 + _Sn6_5_2*qd5 + _Sn7_6_2*qd7) + qd7*(0.004909651967360946*qd7 + _Sn7_1_2*qd1 + _Sn7_2_2*qd2 + _Sn7_3_2*qd3 + _Sn7_4_2*qd4 + _Sn7_5_2*qd5 + _Sn7_6_2*qd6)), dtype=float)
 
 
-def potential_energy(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def potential_energy(
+    q: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Potential energy V, scalar (J), zero with every centre of mass at the base origin.
 
     Arguments:
     q: array (..., 7): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 84 ops (32 add, 40 mul, 0 div, 12 function).
     """
+    if out is not None:
+        return _store(out, potential_energy(q, threads=threads), 'potential_energy')
     q = _argument(q, 7, 'potential_energy', 'q')
     _threads(threads)
     if q.ndim == 1:
@@ -6224,8 +6333,10 @@ def _potential_energy_1(q1, q2, q3, q4, q5, q6, q7):
     return numpy.array(18.3512151153 + 0.01993386669246*s2 + 28.37543481*_p5_2 + 3.2129978989254298*_R4_21 + 0.09680653610810996*_R6_21 + 7.21547082*_p7_2 + 0.9833702597779501*_R6_20 + 35.19724995*_p4_2 + 0.2769078007531801*_R3_21 + 0.66581089427925*_R5_21 + 0.07588510661394*_R7_20 + 0.87156675099432*_R3_20 + 31.67260524*_p3_2 - 1.8714377798415*_R4_20 - 0.14375311619778*_R5_20 - 1.92402459226728*c2 - 0.030680181926639998*_R7_21, dtype=float)
 
 
-def nonlinear_effects(q: ArrayLike, qd: ArrayLike, *,
-                      threads: int | None = None) -> numpy.ndarray:
+def nonlinear_effects(
+    q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction (computed by
     recursive Newton-Euler).
 
@@ -6233,9 +6344,13 @@ def nonlinear_effects(q: ArrayLike, qd: ArrayLike, *,
     q: array (..., 7): joint positions (rad or m)
     qd: array (..., 7): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 780 ops (389 add, 379 mul, 0 div, 12 function).
     """
+    if out is not None:
+        return _store(out, nonlinear_effects(q, qd, threads=threads), 'nonlinear_effects')
     q = _argument(q, 7, 'nonlinear_effects', 'q')
     qd = _argument(qd, 7, 'nonlinear_effects', 'qd')
     _threads(threads)
@@ -6814,8 +6929,10 @@ def _nonlinear_effects_1(q1, q2, q3, q4, q5, q6, q7, qd1, qd2, qd3, qd4, qd5, qd
     return numpy.array([_h_n1_2, _h_n2_2, _h_n3_2, _h_n4_2, _h_n5_2, _h_n6_2, _h_N7_2], dtype=float)
 
 
-def dynamics(q: ArrayLike, qd: ArrayLike, *,
-             threads: int | None = None) -> tuple[numpy.ndarray, numpy.ndarray]:
+def dynamics(
+    q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> tuple[numpy.ndarray, numpy.ndarray]:
     """M(q), n x n, and nonlinear_effects(q, qd), (n,), in one call that evaluates their
     common terms once, like Pinocchio's computeAllTerms (M: composite rigid bodies; the
     nonlinear effects computed by recursive Newton-Euler).
@@ -6824,10 +6941,15 @@ def dynamics(q: ArrayLike, qd: ArrayLike, *,
     q: array (..., 7): joint positions (rad or m)
     qd: array (..., 7): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: a tuple of arrays the results are written into and returned, one per result
+        (float64, C-contiguous, writeable, each of its result's shape with the batch
+        axes first); default: new ones
 
     Returns the tuple (M (..., 7, 7), h (..., 7)). Cost: 1235 ops (603 add, 620 mul, 0
     div, 12 function).
     """
+    if out is not None:
+        return _store(out, dynamics(q, qd, threads=threads), 'dynamics')
     q = _argument(q, 7, 'dynamics', 'q')
     qd = _argument(qd, 7, 'dynamics', 'qd')
     _threads(threads)
@@ -7800,8 +7922,10 @@ def _dynamics_1(q1, q2, q3, q4, q5, q6, q7, qd1, qd2, qd3, qd4, qd5, qd6, qd7):
     return numpy.array([_Ic1_22, _Sn2_1_2, _Sn3_1_2, _Sn4_1_2, _Sn5_1_2, _Sn6_1_2, _Sn7_1_2, _Sn2_1_2, _Ic2_22, _Sn3_2_2, _Sn4_2_2, _Sn5_2_2, _Sn6_2_2, _Sn7_2_2, _Sn3_1_2, _Sn3_2_2, _Ic3_22, _Sn4_3_2, _Sn5_3_2, _Sn6_3_2, _Sn7_3_2, _Sn4_1_2, _Sn4_2_2, _Sn4_3_2, _Ic4_22, _Sn5_4_2, _Sn6_4_2, _Sn7_4_2, _Sn5_1_2, _Sn5_2_2, _Sn5_3_2, _Sn5_4_2, _Ic5_22, _Sn6_5_2, _Sn7_5_2, _Sn6_1_2, _Sn6_2_2, _Sn6_3_2, _Sn6_4_2, _Sn6_5_2, _Ic6_22, _Sn7_6_2, _Sn7_1_2, _Sn7_2_2, _Sn7_3_2, _Sn7_4_2, _Sn7_5_2, _Sn7_6_2, 0.004909651967360946], dtype=float).reshape((7, 7)), numpy.array([_h_n1_2, _h_n2_2, _h_n3_2, _h_n4_2, _h_n5_2, _h_n6_2, _h_N7_2], dtype=float)
 
 
-def inverse_dynamics(q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
-                     threads: int | None = None) -> numpy.ndarray:
+def inverse_dynamics(
+    q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) (computed by
     recursive Newton-Euler).
 
@@ -7810,9 +7934,13 @@ def inverse_dynamics(q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
     qd: array (..., 7): joint velocities
     qdd: array (..., 7): joint accelerations
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 804 ops (402 add, 390 mul, 0 div, 12 function).
     """
+    if out is not None:
+        return _store(out, inverse_dynamics(q, qd, qdd, threads=threads), 'inverse_dynamics')
     q = _argument(q, 7, 'inverse_dynamics', 'q')
     qd = _argument(qd, 7, 'inverse_dynamics', 'qd')
     qdd = _argument(qdd, 7, 'inverse_dynamics', 'qdd')
@@ -8423,8 +8551,10 @@ def _inverse_dynamics_1(q1, q2, q3, q4, q5, q6, q7, qd1, qd2, qd3, qd4, qd5, qd6
     return numpy.array([_id_n1_2, _id_n2_2, _id_n3_2, _id_n4_2, _id_n5_2, _id_n6_2, _id_N7_2], dtype=float)
 
 
-def forward_dynamics(q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
-                     threads: int | None = None) -> numpy.ndarray:
+def forward_dynamics(
+    q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve of
     M (LDL^T), M and the nonlinear effects from one call of dynamics.
 
@@ -8433,10 +8563,14 @@ def forward_dynamics(q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
     qd: array (..., 7): joint velocities
     tau: array (..., 7): joint torques or forces
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Raises numpy.linalg.LinAlgError when the matrix is singular: a pivot of its
     elimination (LDL^T, no pivoting) at most 1e-12 of its largest diagonal entry.
     """
+    if out is not None:
+        return _store(out, forward_dynamics(q, qd, tau, threads=threads), 'forward_dynamics')
     _threads(threads)
     q = _argument(q, 7, 'forward_dynamics', 'q')
     qd = _argument(qd, 7, 'forward_dynamics', 'qd')

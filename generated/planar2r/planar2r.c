@@ -100,10 +100,10 @@ static int planar2r_forward_dynamics_ldl_(double *A, double *b)
     double m, tol;
     int i, c;
     (void)m;
-    /* A = LDL^T by Gaussian elimination without pivoting (stable for positive
-       definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|; NaN is not
-       singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers
-       below. */
+    /* A = LDL^T of its lower triangle (M is symmetric), without pivoting (stable
+       for positive definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|;
+       NaN is not singular, it propagates. Kept: 1/d_k on the diagonal, L's
+       multipliers below; the upper triangle is neither read nor written. */
     tol = 0.0;
     for (i = 0; i < 2; ++i) {   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */
         const double d = fabs(A[i * 2 + i]);
@@ -112,14 +112,14 @@ static int planar2r_forward_dynamics_ldl_(double *A, double *b)
     tol *= 1e-12;
     if (fabs(A[0]) <= tol) return -1;
     A[0] = 1.0 / A[0];
-    m = A[2] * A[0]; A[3] -= m * A[1]; A[2] = m;
+    m = A[2] * A[0]; A[3] -= m * A[2]; A[2] = m;
     if (fabs(A[3]) <= tol) return -1;
     A[3] = 1.0 / A[3];
     for (c = 0; c < 1; ++c) {
         double x0 = b[0 + c], x1 = b[1 + c];
         x1 = x1 - A[2] * x0;
         x1 = x1 * A[3];
-        x0 = (x0 - A[1] * x1) * A[0];
+        x0 = x0 * A[0] - A[2] * x1;
         b[0 + c] = x0; b[1 + c] = x1;
     }
     return 0;
@@ -993,13 +993,13 @@ int planar2r_forward_dynamics_batch(size_t count, const double *q, const double 
             tol *= 1e-12;
             bad = (fabs(A_l[0][k]) <= tol) ? 1.0 : bad;
             A_l[0][k] = 1.0 / A_l[0][k];
-            mul = A_l[2][k] * A_l[0][k]; A_l[3][k] -= mul * A_l[1][k]; A_l[2][k] = mul;
+            mul = A_l[2][k] * A_l[0][k]; A_l[3][k] -= mul * A_l[2][k]; A_l[2][k] = mul;
             bad = (fabs(A_l[3][k]) <= tol) ? 1.0 : bad;
             A_l[3][k] = 1.0 / A_l[3][k];
             double x0 = b_l[0][k], x1 = b_l[1][k];
             x1 = x1 - A_l[2][k] * x0;
             x1 = x1 * A_l[3][k];
-            x0 = (x0 - A_l[1][k] * x1) * A_l[0][k];
+            x0 = x0 * A_l[0][k] - A_l[2][k] * x1;
             b_l[0][k] = x0; b_l[1][k] = x1; bad_l[k] = bad;
         }
         for (k = 0; k < m; ++k) {

@@ -81,17 +81,58 @@ def _threads(threads):
         raise ValueError(f"threads must be a positive integer, got {threads!r}")
 
 
+def _store(out, result, function: str):
+    """out= of `function`: its result (an array, or a tuple of them) copied into out and
+    out returned, with the C backend's checks: one float64, C-contiguous, writeable array
+    of exactly its result's shape per result (for several a tuple; for one the array or
+    a tuple of one), the arrays not sharing memory with each other."""
+    several = isinstance(result, tuple)
+    results = result if several else (result,)
+    if isinstance(out, tuple) and len(out) == len(results):
+        outs = out
+    elif not several and not isinstance(out, tuple):
+        outs = (out,)
+    elif not several:
+        raise TypeError(f"{function}: out must be a float64 array (or a tuple of one), "
+                        f"got a tuple of {len(out)}")
+    else:
+        got = f"a tuple of {len(out)}" if isinstance(out, tuple) else _type_name(out)
+        raise TypeError(f"{function}: out must be a tuple of {len(results)} float64 arrays, "
+                        f"one per result, got {got}")
+    for k, (o, r) in enumerate(zip(outs, results)):
+        if not isinstance(o, numpy.ndarray) or o.dtype != numpy.float64:
+            got = f"one of dtype {o.dtype}" if isinstance(o, numpy.ndarray) else _type_name(o)
+            raise TypeError(f"{function}: out must be a float64 array of shape {r.shape}, "
+                            f"got {got}")
+        if o.shape != r.shape:
+            raise ValueError(f"{function}: out must have shape {r.shape}, got {o.shape}")
+        if not (o.flags.c_contiguous and o.flags.writeable and o.flags.aligned):
+            raise ValueError(f"{function}: out must be C-contiguous and writeable")
+        if any(numpy.may_share_memory(o, p) and o.size and p.size for p in outs[:k]):
+            raise ValueError(f"{function}: the out arrays must not share memory")
+    for o, r in zip(outs, results):
+        o[...] = r
+    return tuple(outs) if several else outs[0]
+
+
+def _type_name(x) -> str:
+    """The name of x's type as CPython's errors give it (numpy.ndarray, list)."""
+    t = type(x)
+    return t.__qualname__ if t.__module__ == "builtins" else f"{t.__module__}.{t.__qualname__}"
+
+
 def _solve(A, b):
     """Solve A x = b over the batch axes, A (..., n, n) symmetric (M), b (..., n)."""
     return _substitute(_factor(A), b)
 
 
 def _factor(A):
-    """A (..., n, n) symmetric (M) factored by Gaussian elimination without pivoting
-    (LDL^T, stable for positive definite A), the algorithm of the C backend: 1/d_k on the
-    diagonal, U above it, the multipliers below. A is singular when a pivot |d_k| <= 1e-12
-    max_j |A_jj| at some state, which raises numpy.linalg.LinAlgError. A NaN pivot is not
-    singular: NaN propagates to the solution, without a warning.
+    """A (..., n, n) symmetric (M) factored as LDL^T from its lower triangle, without
+    pivoting (stable for positive definite A), the algorithm of the C backend: 1/d_k on
+    the diagonal, L's multipliers below it; the upper triangle is scratch. A is singular
+    when a pivot |d_k| <= 1e-12 max_j |A_jj| at some state, which raises
+    numpy.linalg.LinAlgError. A NaN pivot is not singular: NaN propagates to the
+    solution, without a warning.
     """
     A = numpy.array(A, dtype=float)
     if A.ndim == 2:
@@ -108,8 +149,10 @@ def _factor(A):
                     "a pivot of the elimination is at most 1e-12 of the largest diagonal entry")
             r = 1.0 / d
             A[..., k, k] = r
-            m = A[..., k + 1:, k] * r[..., None]
-            A[..., k + 1:, k + 1:] -= m[..., :, None] * A[..., None, k, k + 1:]
+            column = A[..., k + 1:, k]
+            m = column * r[..., None]
+            # A_ij -= l_ik A_jk: on the lower triangle what C does (the rest is not read)
+            A[..., k + 1:, k + 1:] -= m[..., :, None] * column[..., None, :]
             A[..., k + 1:, k] = m
     return A
 
@@ -129,12 +172,12 @@ def _factor_1(a):
                 "1e-12 of the largest diagonal entry")
         r = 1.0 / d if d else math.copysign(math.inf, d)   # as numpy: 1/0 is inf
         a[k][k] = r
-        row = a[k]
+        column = [a[i][k] for i in range(n)]
         for i in range(k + 1, n):
-            m = a[i][k] * r
+            m = column[i] * r
             ai = a[i]
-            for j in range(k + 1, n):
-                ai[j] -= m * row[j]
+            for j in range(k + 1, i + 1):
+                ai[j] -= m * column[j]
             ai[k] = m
     return numpy.array(a, dtype=float)
 
@@ -148,11 +191,10 @@ def _substitute_1(F, b, vector):
             for i in range(k + 1, n):
                 x[i] -= F[i][k] * x[k]
         for k in range(n - 1, -1, -1):
-            s = x[k]
-            row = F[k]
+            s = x[k] * F[k][k]
             for j in range(k + 1, n):
-                s = s - row[j] * x[j]
-            x[k] = s * row[k]
+                s = s - F[j][k] * x[j]
+            x[k] = s
         return numpy.array(x, dtype=float)
     x = [list(r) for r in b]
     for k in range(n):
@@ -161,16 +203,17 @@ def _substitute_1(F, b, vector):
             f = F[i][k]
             x[i] = [u - f * v for u, v in zip(x[i], xk)]
     for k in range(n - 1, -1, -1):
-        s = x[k]
+        s = [u * F[k][k] for u in x[k]]
         for j in range(k + 1, n):
-            f = F[k][j]
+            f = F[j][k]
             s = [u - f * v for u, v in zip(s, x[j])]
-        x[k] = [u * F[k][k] for u in s]
+        x[k] = s
     return numpy.array(x, dtype=float)
 
 
 def _substitute(F, b):
-    """x with A x = b for F = _factor(A) (..., n, n), b (..., n) or (..., n, k)."""
+    """x with A x = b for F = _factor(A) (..., n, n), b (..., n) or (..., n, k): L y = b,
+    then x = D^-1 y - L^T x, reading F's lower triangle only."""
     vector = b.ndim == F.ndim - 1
     if F.ndim == 2:
         return _substitute_1(F.tolist(), b.tolist(), vector)
@@ -180,22 +223,27 @@ def _substitute(F, b):
         for k in range(n):
             x[..., k + 1:, :] -= F[..., k + 1:, k, None] * x[..., k, None, :]
         for k in range(n - 1, -1, -1):
-            s = x[..., k, :]
+            s = x[..., k, :] * F[..., k, k, None]
             for j in range(k + 1, n):
-                s = s - F[..., k, j, None] * x[..., j, :]
-            x[..., k, :] = s * F[..., k, k, None]
+                s = s - F[..., j, k, None] * x[..., j, :]
+            x[..., k, :] = s
     return x[..., 0] if vector else x
 
 
-def fk(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def fk(q: ArrayLike, *, threads: int | None = None,
+       out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None) -> numpy.ndarray:
     """Pose of the last frame {n} in the base frame {0}: 4x4 homogeneous transform.
 
     Arguments:
     q: array (..., 2): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 13 ops (5 add, 4 mul, 0 div, 4 function).
     """
+    if out is not None:
+        return _store(out, fk(q, threads=threads), 'fk')
     q = _argument(q, 2, 'fk', 'q')
     _threads(threads)
     if q.ndim == 1:
@@ -244,7 +292,10 @@ def _fk_1(q1, q2):
     return numpy.array([_t5, _R2_01, 0.0, _p2_0, _t6, _t5, 0.0, _p2_1, 0.0, 0.0, 1, 0.0, 0.0, 0.0, 0.0, 1], dtype=float).reshape((4, 4))
 
 
-def jacobian(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def jacobian(
+    q: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Geometric Jacobian of the origin of frame {n}, 6 x n, rows [omega; v] (angular
     first), base-frame axes. The Robotics Toolbox's jacob0 and Pinocchio order the rows
     [v; omega]: take rows 3, 4, 5 then 0, 1, 2 (numpy: J[..., [3, 4, 5, 0, 1, 2], :]).
@@ -252,9 +303,13 @@ def jacobian(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     Arguments:
     q: array (..., 2): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 15 ops (7 add, 4 mul, 0 div, 4 function).
     """
+    if out is not None:
+        return _store(out, jacobian(q, threads=threads), 'jacobian')
     q = _argument(q, 2, 'jacobian', 'q')
     _threads(threads)
     if q.ndim == 1:
@@ -293,17 +348,23 @@ def _jacobian_1(q1, q2):
     return numpy.array([0.0, 0.0, 0.0, 0.0, 1, 1, -_p2_1, s1 - _p2_1, _p2_0, _p2_0 - c1, 0.0, 0.0], dtype=float).reshape((6, 2))
 
 
-def jacobian_dot(q: ArrayLike, qd: ArrayLike, *,
-                 threads: int | None = None) -> numpy.ndarray:
+def jacobian_dot(
+    q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Time derivative of `jacobian`, 6 x n, rows [omega; v], base-frame axes.
 
     Arguments:
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 28 ops (12 add, 12 mul, 0 div, 4 function).
     """
+    if out is not None:
+        return _store(out, jacobian_dot(q, qd, threads=threads), 'jacobian_dot')
     q = _argument(q, 2, 'jacobian_dot', 'q')
     qd = _argument(qd, 2, 'jacobian_dot', 'qd')
     _threads(threads)
@@ -353,16 +414,21 @@ def _jacobian_dot_1(q1, q2, qd1, qd2):
     return numpy.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -_p2_1_t, -_p2_1_t + _t0, _p2_0_t, _p2_0_t + _t3, 0.0, 0.0], dtype=float).reshape((6, 2))
 
 
-def M(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def M(q: ArrayLike, *, threads: int | None = None,
+      out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None) -> numpy.ndarray:
     """Generalized inertia matrix M(q), n x n, motor inertia included (composite rigid
     bodies).
 
     Arguments:
     q: array (..., 2): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 5 ops (2 add, 2 mul, 0 div, 1 function).
     """
+    if out is not None:
+        return _store(out, M(q, threads=threads), 'M')
     q = _argument(q, 2, 'M', 'q')
     _threads(threads)
     if q.ndim == 1:
@@ -393,16 +459,21 @@ def _M_1(q1, q2):
     return numpy.array([_Ic1_22, _Sn2_1_2, _Sn2_1_2, 0.3333333333333333], dtype=float).reshape((2, 2))
 
 
-def Mdot(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def Mdot(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+         out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None) -> numpy.ndarray:
     """Time derivative of M, n x n.
 
     Arguments:
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 4 ops (0 add, 3 mul, 0 div, 1 function).
     """
+    if out is not None:
+        return _store(out, Mdot(q, qd, threads=threads), 'Mdot')
     q = _argument(q, 2, 'Mdot', 'q')
     qd = _argument(qd, 2, 'Mdot', 'qd')
     _threads(threads)
@@ -437,16 +508,21 @@ def _Mdot_1(q1, q2, qd1, qd2):
     return numpy.array([_Ic1_22_t, _Sn2_1_2_t, _Sn2_1_2_t, 0.0], dtype=float).reshape((2, 2))
 
 
-def dTdq(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def dTdq(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+         out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None) -> numpy.ndarray:
     """Partial derivative of the kinetic energy by q, (n,).
 
     Arguments:
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 12 ops (3 add, 8 mul, 0 div, 1 function).
     """
+    if out is not None:
+        return _store(out, dTdq(q, qd, threads=threads), 'dTdq')
     q = _argument(q, 2, 'dTdq', 'q')
     qd = _argument(qd, 2, 'dTdq', 'qd')
     _threads(threads)
@@ -475,15 +551,22 @@ def _dTdq_1(q1, q2, qd1, qd2):
     return numpy.array([0.0, (1/2)*qd1*(-(0.5*_t0 + 1.0*qd1*s2)) - 0.25*qd1*_t0], dtype=float)
 
 
-def gravity(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def gravity(
+    q: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Gravity torque dV/dq, (n,): the torque that holds the arm still.
 
     Arguments:
     q: array (..., 2): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 15 ops (5 add, 6 mul, 0 div, 4 function).
     """
+    if out is not None:
+        return _store(out, gravity(q, threads=threads), 'gravity')
     q = _argument(q, 2, 'gravity', 'q')
     _threads(threads)
     if q.ndim == 1:
@@ -520,8 +603,10 @@ def _gravity_1(q1, q2):
     return numpy.array([4.905*(c1 - _t2) + 9.81*_p2_1_q1, 9.81*_t2 - 4.905*_t2], dtype=float)
 
 
-def coriolis(q: ArrayLike, qd: ArrayLike, *,
-             threads: int | None = None) -> numpy.ndarray:
+def coriolis(
+    q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Coriolis matrix C(q, qd), n x n, Christoffel form: Mdot - 2C is skew-symmetric and C
     qd = Mdot qd - dT/dq.
 
@@ -529,9 +614,13 @@ def coriolis(q: ArrayLike, qd: ArrayLike, *,
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 7 ops (1 add, 5 mul, 0 div, 1 function).
     """
+    if out is not None:
+        return _store(out, coriolis(q, qd, threads=threads), 'coriolis')
     q = _argument(q, 2, 'coriolis', 'q')
     qd = _argument(qd, 2, 'coriolis', 'qd')
     _threads(threads)
@@ -564,7 +653,10 @@ def _coriolis_1(q1, q2, qd1, qd2):
     return numpy.array([_t0, qd1*_t1 + _t0, 0.5*qd1*s2, 0.0], dtype=float).reshape((2, 2))
 
 
-def friction(qd: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def friction(
+    qd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Joint friction torque, (n,): G^2 B qd + |G| Tc(sign qd); zero at qd = 0. The torque
     the drives add to overcome friction (the Robotics Toolbox's friction() returns its
     negative).
@@ -572,9 +664,13 @@ def friction(qd: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     Arguments:
     qd: array (..., 2): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 0 ops (0 add, 0 mul, 0 div, 0 function).
     """
+    if out is not None:
+        return _store(out, friction(qd, threads=threads), 'friction')
     qd = _argument(qd, 2, 'friction', 'qd')
     _threads(threads)
     if qd.ndim == 1:
@@ -595,17 +691,23 @@ def _friction_1(qd1, qd2):
     return numpy.array([0.0, 0.0], dtype=float)
 
 
-def kinetic_energy(q: ArrayLike, qd: ArrayLike, *,
-                   threads: int | None = None) -> numpy.ndarray:
+def kinetic_energy(
+    q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Kinetic energy T, scalar (J).
 
     Arguments:
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 15 ops (5 add, 9 mul, 0 div, 1 function).
     """
+    if out is not None:
+        return _store(out, kinetic_energy(q, qd, threads=threads), 'kinetic_energy')
     q = _argument(q, 2, 'kinetic_energy', 'q')
     qd = _argument(qd, 2, 'kinetic_energy', 'qd')
     _threads(threads)
@@ -636,15 +738,22 @@ def _kinetic_energy_1(q1, q2, qd1, qd2):
     return numpy.array((1/2)*(qd1*(_Ic1_22*qd1 + _Sn2_1_2*qd2) + qd2*(0.3333333333333333*qd2 + _Sn2_1_2*qd1)), dtype=float)
 
 
-def potential_energy(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def potential_energy(
+    q: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Potential energy V, scalar (J), zero with every centre of mass at the base origin.
 
     Arguments:
     q: array (..., 2): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 12 ops (4 add, 4 mul, 0 div, 4 function).
     """
+    if out is not None:
+        return _store(out, potential_energy(q, threads=threads), 'potential_energy')
     q = _argument(q, 2, 'potential_energy', 'q')
     _threads(threads)
     if q.ndim == 1:
@@ -680,8 +789,10 @@ def _potential_energy_1(q1, q2):
     return numpy.array(4.905*(s1 - _R2_10) + 9.81*_p2_1, dtype=float)
 
 
-def nonlinear_effects(q: ArrayLike, qd: ArrayLike, *,
-                      threads: int | None = None) -> numpy.ndarray:
+def nonlinear_effects(
+    q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction (computed by
     recursive Newton-Euler).
 
@@ -689,9 +800,13 @@ def nonlinear_effects(q: ArrayLike, qd: ArrayLike, *,
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 27 ops (10 add, 13 mul, 0 div, 4 function).
     """
+    if out is not None:
+        return _store(out, nonlinear_effects(q, qd, threads=threads), 'nonlinear_effects')
     q = _argument(q, 2, 'nonlinear_effects', 'q')
     qd = _argument(qd, 2, 'nonlinear_effects', 'qd')
     _threads(threads)
@@ -747,8 +862,10 @@ def _nonlinear_effects_1(q1, q2, qd1, qd2):
     return numpy.array([_h_n1_2, _t0], dtype=float)
 
 
-def dynamics(q: ArrayLike, qd: ArrayLike, *,
-             threads: int | None = None) -> tuple[numpy.ndarray, numpy.ndarray]:
+def dynamics(
+    q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> tuple[numpy.ndarray, numpy.ndarray]:
     """M(q), n x n, and nonlinear_effects(q, qd), (n,), in one call that evaluates their
     common terms once, like Pinocchio's computeAllTerms (M: composite rigid bodies; the
     nonlinear effects computed by recursive Newton-Euler).
@@ -757,10 +874,15 @@ def dynamics(q: ArrayLike, qd: ArrayLike, *,
     q: array (..., 2): joint positions (rad or m)
     qd: array (..., 2): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: a tuple of arrays the results are written into and returned, one per result
+        (float64, C-contiguous, writeable, each of its result's shape with the batch
+        axes first); default: new ones
 
     Returns the tuple (M (..., 2, 2), h (..., 2)). Cost: 31 ops (12 add, 15 mul, 0 div,
     4 function).
     """
+    if out is not None:
+        return _store(out, dynamics(q, qd, threads=threads), 'dynamics')
     q = _argument(q, 2, 'dynamics', 'q')
     qd = _argument(qd, 2, 'dynamics', 'qd')
     _threads(threads)
@@ -825,8 +947,10 @@ def _dynamics_1(q1, q2, qd1, qd2):
     return numpy.array([_Ic1_22, _Sn2_1_2, _Sn2_1_2, 0.3333333333333333], dtype=float).reshape((2, 2)), numpy.array([_h_n1_2, _t0], dtype=float)
 
 
-def inverse_dynamics(q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
-                     threads: int | None = None) -> numpy.ndarray:
+def inverse_dynamics(
+    q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) (computed by
     recursive Newton-Euler).
 
@@ -835,9 +959,13 @@ def inverse_dynamics(q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
     qd: array (..., 2): joint velocities
     qdd: array (..., 2): joint accelerations
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 37 ops (16 add, 17 mul, 0 div, 4 function).
     """
+    if out is not None:
+        return _store(out, inverse_dynamics(q, qd, qdd, threads=threads), 'inverse_dynamics')
     q = _argument(q, 2, 'inverse_dynamics', 'q')
     qd = _argument(qd, 2, 'inverse_dynamics', 'qd')
     qdd = _argument(qdd, 2, 'inverse_dynamics', 'qdd')
@@ -906,8 +1034,10 @@ def _inverse_dynamics_1(q1, q2, qd1, qd2, qdd1, qdd2):
     return numpy.array([_id_n1_2, _id_N2_2], dtype=float)
 
 
-def forward_dynamics(q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
-                     threads: int | None = None) -> numpy.ndarray:
+def forward_dynamics(
+    q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve of
     M (LDL^T), M and the nonlinear effects from one call of dynamics.
 
@@ -916,10 +1046,14 @@ def forward_dynamics(q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
     qd: array (..., 2): joint velocities
     tau: array (..., 2): joint torques or forces
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Raises numpy.linalg.LinAlgError when the matrix is singular: a pivot of its
     elimination (LDL^T, no pivoting) at most 1e-12 of its largest diagonal entry.
     """
+    if out is not None:
+        return _store(out, forward_dynamics(q, qd, tau, threads=threads), 'forward_dynamics')
     _threads(threads)
     q = _argument(q, 2, 'forward_dynamics', 'q')
     qd = _argument(qd, 2, 'forward_dynamics', 'qd')

@@ -100,10 +100,10 @@ static int planar3r_forward_dynamics_ldl_(double *A, double *b)
     double m, tol;
     int i, c;
     (void)m;
-    /* A = LDL^T by Gaussian elimination without pivoting (stable for positive
-       definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|; NaN is not
-       singular, it propagates. Kept: 1/d_k on the diagonal, U above, the multipliers
-       below. */
+    /* A = LDL^T of its lower triangle (M is symmetric), without pivoting (stable
+       for positive definite M): singular when a pivot |d_k| <= 1e-12 max_j |M_jj|;
+       NaN is not singular, it propagates. Kept: 1/d_k on the diagonal, L's
+       multipliers below; the upper triangle is neither read nor written. */
     tol = 0.0;
     for (i = 0; i < 3; ++i) {   /* tol = max_j |M_jj|; NaN wins, as in numpy.max */
         const double d = fabs(A[i * 3 + i]);
@@ -112,11 +112,11 @@ static int planar3r_forward_dynamics_ldl_(double *A, double *b)
     tol *= 1e-12;
     if (fabs(A[0]) <= tol) return -1;
     A[0] = 1.0 / A[0];
-    m = A[3] * A[0]; A[4] -= m * A[1]; A[5] -= m * A[2]; A[3] = m;
-    m = A[6] * A[0]; A[7] -= m * A[1]; A[8] -= m * A[2]; A[6] = m;
+    m = A[6] * A[0]; A[7] -= m * A[3]; A[8] -= m * A[6]; A[6] = m;
+    m = A[3] * A[0]; A[4] -= m * A[3]; A[3] = m;
     if (fabs(A[4]) <= tol) return -1;
     A[4] = 1.0 / A[4];
-    m = A[7] * A[4]; A[8] -= m * A[5]; A[7] = m;
+    m = A[7] * A[4]; A[8] -= m * A[7]; A[7] = m;
     if (fabs(A[8]) <= tol) return -1;
     A[8] = 1.0 / A[8];
     for (c = 0; c < 1; ++c) {
@@ -124,8 +124,8 @@ static int planar3r_forward_dynamics_ldl_(double *A, double *b)
         x1 = x1 - A[3] * x0;
         x2 = x2 - A[6] * x0 - A[7] * x1;
         x2 = x2 * A[8];
-        x1 = (x1 - A[5] * x2) * A[4];
-        x0 = (x0 - A[1] * x1 - A[2] * x2) * A[0];
+        x1 = x1 * A[4] - A[7] * x2;
+        x0 = x0 * A[0] - A[3] * x1 - A[6] * x2;
         b[0 + c] = x0; b[1 + c] = x1; b[2 + c] = x2;
     }
     return 0;
@@ -1397,19 +1397,19 @@ int planar3r_forward_dynamics_batch(size_t count, const double *q, const double 
             tol *= 1e-12;
             bad = (fabs(A_l[0][k]) <= tol) ? 1.0 : bad;
             A_l[0][k] = 1.0 / A_l[0][k];
-            mul = A_l[3][k] * A_l[0][k]; A_l[4][k] -= mul * A_l[1][k]; A_l[5][k] -= mul * A_l[2][k]; A_l[3][k] = mul;
-            mul = A_l[6][k] * A_l[0][k]; A_l[7][k] -= mul * A_l[1][k]; A_l[8][k] -= mul * A_l[2][k]; A_l[6][k] = mul;
+            mul = A_l[6][k] * A_l[0][k]; A_l[7][k] -= mul * A_l[3][k]; A_l[8][k] -= mul * A_l[6][k]; A_l[6][k] = mul;
+            mul = A_l[3][k] * A_l[0][k]; A_l[4][k] -= mul * A_l[3][k]; A_l[3][k] = mul;
             bad = (fabs(A_l[4][k]) <= tol) ? 1.0 : bad;
             A_l[4][k] = 1.0 / A_l[4][k];
-            mul = A_l[7][k] * A_l[4][k]; A_l[8][k] -= mul * A_l[5][k]; A_l[7][k] = mul;
+            mul = A_l[7][k] * A_l[4][k]; A_l[8][k] -= mul * A_l[7][k]; A_l[7][k] = mul;
             bad = (fabs(A_l[8][k]) <= tol) ? 1.0 : bad;
             A_l[8][k] = 1.0 / A_l[8][k];
             double x0 = b_l[0][k], x1 = b_l[1][k], x2 = b_l[2][k];
             x1 = x1 - A_l[3][k] * x0;
             x2 = x2 - A_l[6][k] * x0 - A_l[7][k] * x1;
             x2 = x2 * A_l[8][k];
-            x1 = (x1 - A_l[5][k] * x2) * A_l[4][k];
-            x0 = (x0 - A_l[1][k] * x1 - A_l[2][k] * x2) * A_l[0][k];
+            x1 = x1 * A_l[4][k] - A_l[7][k] * x2;
+            x0 = x0 * A_l[0][k] - A_l[3][k] * x1 - A_l[6][k] * x2;
             b_l[0][k] = x0; b_l[1][k] = x1; b_l[2][k] = x2; bad_l[k] = bad;
         }
         for (k = 0; k < m; ++k) {

@@ -30,7 +30,7 @@
  *   nonlinear_effects      22     24     0     6     52
  *   dynamics               31     31     0     6     68
  *   inverse_dynamics       32     30     0     6     68
- *   forward_dynamics       45     48     3     6    102
+ *   forward_dynamics       44     47     3     6    100
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *

@@ -21,18 +21,18 @@
  *   fk                     36     61     0    12    109
  *   jacobian               43     57     0    10    110
  *   jacobian_dot          110    143     0    10    263
- *   M                      99    127     0    10    236
- *   Mdot                  228    309     0    10    547
- *   dTdq                  317    405     0    10    732
+ *   M                      90    122     0     8    220
+ *   Mdot                  210    293     0     8    511
+ *   dTdq                  303    398     0     8    709
  *   gravity                20     27     0     8     55
- *   coriolis              374    455     0    10    839
+ *   coriolis              360    448     0     8    816
  *   friction                6      6     0     6     18
- *   kinetic_energy        130    165     0    10    305
+ *   kinetic_energy        121    160     0     8    289
  *   potential_energy       13     18     0     7     38
  *   nonlinear_effects     184    214     0    16    414
- *   dynamics              283    341     0    16    640
+ *   dynamics              274    336     0    16    626
  *   inverse_dynamics      203    227     0    16    446
- *   forward_dynamics      374    447     6    16    843
+ *   forward_dynamics      345    422     6    16    789
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -108,7 +108,7 @@ void puma560_jacobian_dot_batch(size_t count, const double *q, const double *qd,
  * bodies).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 236 ops (99 add, 127 mul, 0 div, 10 function).
+ * Cost: 220 ops (90 add, 122 mul, 0 div, 8 function).
  */
 void puma560_M(const double *q, double *out);
 
@@ -123,7 +123,7 @@ void puma560_M_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 547 ops (228 add, 309 mul, 0 div, 10 function).
+ * Cost: 511 ops (210 add, 293 mul, 0 div, 8 function).
  */
 void puma560_Mdot(const double *q, const double *qd, double *out);
 
@@ -138,7 +138,7 @@ void puma560_Mdot_batch(size_t count, const double *q, const double *qd, double 
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 732 ops (317 add, 405 mul, 0 div, 10 function).
+ * Cost: 709 ops (303 add, 398 mul, 0 div, 8 function).
  */
 void puma560_dTdq(const double *q, const double *qd, double *out);
 
@@ -168,7 +168,7 @@ void puma560_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 839 ops (374 add, 455 mul, 0 div, 10 function).
+ * Cost: 816 ops (360 add, 448 mul, 0 div, 8 function).
  */
 void puma560_coriolis(const double *q, const double *qd, double *out);
 
@@ -199,7 +199,7 @@ void puma560_friction_batch(size_t count, const double *qd, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 305 ops (130 add, 165 mul, 0 div, 10 function).
+ * Cost: 289 ops (121 add, 160 mul, 0 div, 8 function).
  */
 void puma560_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -247,7 +247,7 @@ void puma560_nonlinear_effects_batch(size_t count, const double *q, const double
  * qd: 6 doubles (joint velocities)
  * M_: 36 doubles, 6 x 6, row-major
  * h_: 6 doubles, 6, row-major
- * Cost: 640 ops (283 add, 341 mul, 0 div, 16 function).
+ * Cost: 626 ops (274 add, 336 mul, 0 div, 16 function).
  */
 void puma560_dynamics(const double *q, const double *qd, double *M_, double *h_);
 

@@ -21,18 +21,18 @@
  *   fk                     21     43     0    10     74
  *   jacobian               17     29     0     8     54
  *   jacobian_dot           50     79     0     8    137
- *   M                      81     91     0     8    180
- *   Mdot                  158    208     0     8    374
- *   dTdq                  224    273     0     8    505
+ *   M                      74     85     0     6    165
+ *   Mdot                  143    195     0     6    344
+ *   dTdq                  211    268     0     6    485
  *   gravity                11     18     0     6     35
- *   coriolis              271    312     0     8    591
+ *   coriolis              258    307     0     6    571
  *   friction                0      0     0     0      0
- *   kinetic_energy        106    128     0     8    242
+ *   kinetic_energy         99    122     0     6    227
  *   potential_energy        8      9     0     6     23
  *   nonlinear_effects     159    184     0     8    351
- *   dynamics              240    275     0     8    523
+ *   dynamics              233    269     0     8    510
  *   inverse_dynamics      177    199     0     8    384
- *   forward_dynamics      331    381     6     8    726
+ *   forward_dynamics      304    355     6     8    673
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -108,7 +108,7 @@ void stanford_jacobian_dot_batch(size_t count, const double *q, const double *qd
  * bodies).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 180 ops (81 add, 91 mul, 0 div, 8 function).
+ * Cost: 165 ops (74 add, 85 mul, 0 div, 6 function).
  */
 void stanford_M(const double *q, double *out);
 
@@ -123,7 +123,7 @@ void stanford_M_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 374 ops (158 add, 208 mul, 0 div, 8 function).
+ * Cost: 344 ops (143 add, 195 mul, 0 div, 6 function).
  */
 void stanford_Mdot(const double *q, const double *qd, double *out);
 
@@ -138,7 +138,7 @@ void stanford_Mdot_batch(size_t count, const double *q, const double *qd, double
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 505 ops (224 add, 273 mul, 0 div, 8 function).
+ * Cost: 485 ops (211 add, 268 mul, 0 div, 6 function).
  */
 void stanford_dTdq(const double *q, const double *qd, double *out);
 
@@ -168,7 +168,7 @@ void stanford_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 591 ops (271 add, 312 mul, 0 div, 8 function).
+ * Cost: 571 ops (258 add, 307 mul, 0 div, 6 function).
  */
 void stanford_coriolis(const double *q, const double *qd, double *out);
 
@@ -199,7 +199,7 @@ void stanford_friction_batch(size_t count, const double *qd, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 242 ops (106 add, 128 mul, 0 div, 8 function).
+ * Cost: 227 ops (99 add, 122 mul, 0 div, 6 function).
  */
 void stanford_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -247,7 +247,7 @@ void stanford_nonlinear_effects_batch(size_t count, const double *q, const doubl
  * qd: 6 doubles (joint velocities)
  * M_: 36 doubles, 6 x 6, row-major
  * h_: 6 doubles, 6, row-major
- * Cost: 523 ops (240 add, 275 mul, 0 div, 8 function).
+ * Cost: 510 ops (233 add, 269 mul, 0 div, 8 function).
  */
 void stanford_dynamics(const double *q, const double *qd, double *M_, double *h_);
 

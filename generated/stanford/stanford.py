@@ -26,18 +26,18 @@ Operations after common-subexpression elimination:
   fk                     21     43     0    10     74
   jacobian               17     29     0     8     54
   jacobian_dot           50     79     0     8    137
-  M                      81     91     0     8    180
-  Mdot                  158    208     0     8    374
-  dTdq                  224    273     0     8    505
+  M                      74     85     0     6    165
+  Mdot                  143    195     0     6    344
+  dTdq                  211    268     0     6    485
   gravity                11     18     0     6     35
-  coriolis              271    312     0     8    591
+  coriolis              258    307     0     6    571
   friction                0      0     0     0      0
-  kinetic_energy        106    128     0     8    242
+  kinetic_energy         99    122     0     6    227
   potential_energy        8      9     0     6     23
   nonlinear_effects     159    184     0     8    351
-  dynamics              240    275     0     8    523
+  dynamics              233    269     0     8    510
   inverse_dynamics      177    199     0     8    384
-  forward_dynamics      331    381     6     8    726
+  forward_dynamics      304    355     6     8    673
   (forward_dynamics: the functions called, then the LDL^T
    factorisation and the substitutions)
 """
@@ -83,17 +83,58 @@ def _threads(threads):
         raise ValueError(f"threads must be a positive integer, got {threads!r}")
 
 
+def _store(out, result, function: str):
+    """out= of `function`: its result (an array, or a tuple of them) copied into out and
+    out returned, with the C backend's checks: one float64, C-contiguous, writeable array
+    of exactly its result's shape per result (for several a tuple; for one the array or
+    a tuple of one), the arrays not sharing memory with each other."""
+    several = isinstance(result, tuple)
+    results = result if several else (result,)
+    if isinstance(out, tuple) and len(out) == len(results):
+        outs = out
+    elif not several and not isinstance(out, tuple):
+        outs = (out,)
+    elif not several:
+        raise TypeError(f"{function}: out must be a float64 array (or a tuple of one), "
+                        f"got a tuple of {len(out)}")
+    else:
+        got = f"a tuple of {len(out)}" if isinstance(out, tuple) else _type_name(out)
+        raise TypeError(f"{function}: out must be a tuple of {len(results)} float64 arrays, "
+                        f"one per result, got {got}")
+    for k, (o, r) in enumerate(zip(outs, results)):
+        if not isinstance(o, numpy.ndarray) or o.dtype != numpy.float64:
+            got = f"one of dtype {o.dtype}" if isinstance(o, numpy.ndarray) else _type_name(o)
+            raise TypeError(f"{function}: out must be a float64 array of shape {r.shape}, "
+                            f"got {got}")
+        if o.shape != r.shape:
+            raise ValueError(f"{function}: out must have shape {r.shape}, got {o.shape}")
+        if not (o.flags.c_contiguous and o.flags.writeable and o.flags.aligned):
+            raise ValueError(f"{function}: out must be C-contiguous and writeable")
+        if any(numpy.may_share_memory(o, p) and o.size and p.size for p in outs[:k]):
+            raise ValueError(f"{function}: the out arrays must not share memory")
+    for o, r in zip(outs, results):
+        o[...] = r
+    return tuple(outs) if several else outs[0]
+
+
+def _type_name(x) -> str:
+    """The name of x's type as CPython's errors give it (numpy.ndarray, list)."""
+    t = type(x)
+    return t.__qualname__ if t.__module__ == "builtins" else f"{t.__module__}.{t.__qualname__}"
+
+
 def _solve(A, b):
     """Solve A x = b over the batch axes, A (..., n, n) symmetric (M), b (..., n)."""
     return _substitute(_factor(A), b)
 
 
 def _factor(A):
-    """A (..., n, n) symmetric (M) factored by Gaussian elimination without pivoting
-    (LDL^T, stable for positive definite A), the algorithm of the C backend: 1/d_k on the
-    diagonal, U above it, the multipliers below. A is singular when a pivot |d_k| <= 1e-12
-    max_j |A_jj| at some state, which raises numpy.linalg.LinAlgError. A NaN pivot is not
-    singular: NaN propagates to the solution, without a warning.
+    """A (..., n, n) symmetric (M) factored as LDL^T from its lower triangle, without
+    pivoting (stable for positive definite A), the algorithm of the C backend: 1/d_k on
+    the diagonal, L's multipliers below it; the upper triangle is scratch. A is singular
+    when a pivot |d_k| <= 1e-12 max_j |A_jj| at some state, which raises
+    numpy.linalg.LinAlgError. A NaN pivot is not singular: NaN propagates to the
+    solution, without a warning.
     """
     A = numpy.array(A, dtype=float)
     if A.ndim == 2:
@@ -110,8 +151,10 @@ def _factor(A):
                     "a pivot of the elimination is at most 1e-12 of the largest diagonal entry")
             r = 1.0 / d
             A[..., k, k] = r
-            m = A[..., k + 1:, k] * r[..., None]
-            A[..., k + 1:, k + 1:] -= m[..., :, None] * A[..., None, k, k + 1:]
+            column = A[..., k + 1:, k]
+            m = column * r[..., None]
+            # A_ij -= l_ik A_jk: on the lower triangle what C does (the rest is not read)
+            A[..., k + 1:, k + 1:] -= m[..., :, None] * column[..., None, :]
             A[..., k + 1:, k] = m
     return A
 
@@ -131,12 +174,12 @@ def _factor_1(a):
                 "1e-12 of the largest diagonal entry")
         r = 1.0 / d if d else math.copysign(math.inf, d)   # as numpy: 1/0 is inf
         a[k][k] = r
-        row = a[k]
+        column = [a[i][k] for i in range(n)]
         for i in range(k + 1, n):
-            m = a[i][k] * r
+            m = column[i] * r
             ai = a[i]
-            for j in range(k + 1, n):
-                ai[j] -= m * row[j]
+            for j in range(k + 1, i + 1):
+                ai[j] -= m * column[j]
             ai[k] = m
     return numpy.array(a, dtype=float)
 
@@ -150,11 +193,10 @@ def _substitute_1(F, b, vector):
             for i in range(k + 1, n):
                 x[i] -= F[i][k] * x[k]
         for k in range(n - 1, -1, -1):
-            s = x[k]
-            row = F[k]
+            s = x[k] * F[k][k]
             for j in range(k + 1, n):
-                s = s - row[j] * x[j]
-            x[k] = s * row[k]
+                s = s - F[j][k] * x[j]
+            x[k] = s
         return numpy.array(x, dtype=float)
     x = [list(r) for r in b]
     for k in range(n):
@@ -163,16 +205,17 @@ def _substitute_1(F, b, vector):
             f = F[i][k]
             x[i] = [u - f * v for u, v in zip(x[i], xk)]
     for k in range(n - 1, -1, -1):
-        s = x[k]
+        s = [u * F[k][k] for u in x[k]]
         for j in range(k + 1, n):
-            f = F[k][j]
+            f = F[j][k]
             s = [u - f * v for u, v in zip(s, x[j])]
-        x[k] = [u * F[k][k] for u in s]
+        x[k] = s
     return numpy.array(x, dtype=float)
 
 
 def _substitute(F, b):
-    """x with A x = b for F = _factor(A) (..., n, n), b (..., n) or (..., n, k)."""
+    """x with A x = b for F = _factor(A) (..., n, n), b (..., n) or (..., n, k): L y = b,
+    then x = D^-1 y - L^T x, reading F's lower triangle only."""
     vector = b.ndim == F.ndim - 1
     if F.ndim == 2:
         return _substitute_1(F.tolist(), b.tolist(), vector)
@@ -182,22 +225,27 @@ def _substitute(F, b):
         for k in range(n):
             x[..., k + 1:, :] -= F[..., k + 1:, k, None] * x[..., k, None, :]
         for k in range(n - 1, -1, -1):
-            s = x[..., k, :]
+            s = x[..., k, :] * F[..., k, k, None]
             for j in range(k + 1, n):
-                s = s - F[..., k, j, None] * x[..., j, :]
-            x[..., k, :] = s * F[..., k, k, None]
+                s = s - F[..., j, k, None] * x[..., j, :]
+            x[..., k, :] = s
     return x[..., 0] if vector else x
 
 
-def fk(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def fk(q: ArrayLike, *, threads: int | None = None,
+       out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None) -> numpy.ndarray:
     """Pose of the last frame {n} in the base frame {0}: 4x4 homogeneous transform.
 
     Arguments:
     q: array (..., 6): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 74 ops (21 add, 43 mul, 0 div, 10 function).
     """
+    if out is not None:
+        return _store(out, fk(q, threads=threads), 'fk')
     q = _argument(q, 6, 'fk', 'q')
     _threads(threads)
     if q.ndim == 1:
@@ -305,7 +353,10 @@ def _fk_1(q1, q2, q3, q4, q5, q6):
     return numpy.array([_R6_00, _R6_01, _R5_02, _p3_0, _R6_10, _R6_11, _R5_12, _p3_1, _R6_20, _R6_21, _R5_22, _p3_2, 0.0, 0.0, 0.0, 1], dtype=float).reshape((4, 4))
 
 
-def jacobian(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def jacobian(
+    q: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Geometric Jacobian of the origin of frame {n}, 6 x n, rows [omega; v] (angular
     first), base-frame axes. The Robotics Toolbox's jacob0 and Pinocchio order the rows
     [v; omega]: take rows 3, 4, 5 then 0, 1, 2 (numpy: J[..., [3, 4, 5, 0, 1, 2], :]).
@@ -313,9 +364,13 @@ def jacobian(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     Arguments:
     q: array (..., 6): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 54 ops (17 add, 29 mul, 0 div, 8 function).
     """
+    if out is not None:
+        return _store(out, jacobian(q, threads=threads), 'jacobian')
     q = _argument(q, 6, 'jacobian', 'q')
     _threads(threads)
     if q.ndim == 1:
@@ -410,17 +465,23 @@ def _jacobian_1(q1, q2, q3, q4, q5, q6):
     return numpy.array([0.0, -s1, 0.0, _R2_02, _R4_02, _R5_02, 0.0, c1, 0.0, _R2_12, _R4_12, _R5_12, 1, 0.0, 0.0, c2, _R4_22, _R5_22, -_p3_1, c1*_t0, _R2_02, 0.0, 0.0, 0.0, _p3_0, s1*_t0, _R2_12, 0.0, 0.0, 0.0, 0.0, -_p3_0*c1 - _p3_1*s1, c2, 0.0, 0.0, 0.0], dtype=float).reshape((6, 6))
 
 
-def jacobian_dot(q: ArrayLike, qd: ArrayLike, *,
-                 threads: int | None = None) -> numpy.ndarray:
+def jacobian_dot(
+    q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Time derivative of `jacobian`, 6 x n, rows [omega; v], base-frame axes.
 
     Arguments:
     q: array (..., 6): joint positions (rad or m)
     qd: array (..., 6): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 137 ops (50 add, 79 mul, 0 div, 8 function).
     """
+    if out is not None:
+        return _store(out, jacobian_dot(q, qd, threads=threads), 'jacobian_dot')
     q = _argument(q, 6, 'jacobian_dot', 'q')
     qd = _argument(qd, 6, 'jacobian_dot', 'qd')
     _threads(threads)
@@ -579,16 +640,21 @@ def _jacobian_dot_1(q1, q2, q3, q4, q5, q6, qd1, qd2, qd3, qd4, qd5, qd6):
     return numpy.array([0.0, -_t17, 0.0, _R2_02_t, _R4_02_t, _R5_02_t, 0.0, -_t19, 0.0, _R2_12_t, _R4_12_t, _R5_12_t, 0.0, 0.0, 0.0, _t0, _R4_22_t, _R5_22_t, -_p3_1_t, _p3_2_t*c1 - _t1*_t19, _R2_02_t, 0.0, 0.0, 0.0, _p3_0_t, _p3_2_t*s1 + _t1*_t17, _R2_12_t, 0.0, 0.0, 0.0, 0.0, -_p3_0_t*c1 - _p3_1_t*s1 + _p3_0*_t19 - _p3_1*_t17, _t0, 0.0, 0.0, 0.0], dtype=float).reshape((6, 6))
 
 
-def M(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def M(q: ArrayLike, *, threads: int | None = None,
+      out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None) -> numpy.ndarray:
     """Generalized inertia matrix M(q), n x n, motor inertia included (composite rigid
     bodies).
 
     Arguments:
     q: array (..., 6): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
-    Cost: 180 ops (81 add, 91 mul, 0 div, 8 function).
+    Cost: 165 ops (74 add, 85 mul, 0 div, 6 function).
     """
+    if out is not None:
+        return _store(out, M(q, threads=threads), 'M')
     q = _argument(q, 6, 'M', 'q')
     _threads(threads)
     if q.ndim == 1:
@@ -609,34 +675,28 @@ def M(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     c4 = numpy.cos(q4)
     s5 = numpy.sin(q5)
     c5 = numpy.cos(q5)
-    s6 = numpy.sin(q6)
-    c6 = numpy.cos(q6)
-    _t13 = 1.24460716*(c6*c6 + s6*s6)
-    _Ic5_00 = 0.20482994999999998 + _t13
-    _Ic5_22 = 0.00040567 + _t13
-    _RIc5_00 = _Ic5_00*c5
-    _RIc5_20 = -_Ic5_00*s5
-    _t15 = 0.79443*c5
-    _hc4_2 = -0.09936 + _t15
-    _Ic4_00 = 0.0142904 + 0.20212427999999996*(s5*s5) + _RIc5_00*c5
-    _Ic4_02 = -_RIc5_00*s5 + 0.20212427999999996*c5*s5
-    _Ic4_11 = 0.01014112 + _Ic5_22
+    _t14 = 0.79443*c5
+    _hc4_2 = -0.09936 + _t14
+    _t0 = c5*c5
+    _t1 = s5*s5
+    _Ic4_00 = 0.0142904 + 1.4494371099999999*_t0 + 0.20212427999999996*_t1
+    _Ic4_02 = -1.2473128299999998*c5*s5
     _t2 = -0.0010697399999999998*c5
     _Ic4_12 = -0.00536544 + _t2
-    _Ic4_22 = 0.00414928 + 0.20212427999999996*(c5*c5) - _RIc5_20*s5
-    _t16 = s4*s5
-    _RIc4_00 = _Ic4_00*c4 + 0.0010697399999999998*_t16
-    _t17 = c4*s5
-    _t3 = -0.0010697399999999998*_t17
-    _RIc4_01 = -_Ic4_11*s4 + _t3
+    _Ic4_22 = 0.00414928 + 1.4494371099999999*_t1 + 0.20212427999999996*_t0
+    _t15 = s4*s5
+    _RIc4_00 = _Ic4_00*c4 + 0.0010697399999999998*_t15
+    _t16 = c4*s5
+    _t3 = -0.0010697399999999998*_t16
+    _RIc4_01 = -1.2551539499999997*s4 + _t3
     _t4 = _Ic4_02*c4 - _Ic4_12*s4
     _RIc4_10 = _Ic4_00*s4 + _t3
-    _t5 = -0.0010697399999999998*_t16
-    _RIc4_11 = _Ic4_11*c4 + _t5
+    _t5 = -0.0010697399999999998*_t15
+    _RIc4_11 = 1.2551539499999997*c4 + _t5
     _t6 = _Ic4_02*s4 + _Ic4_12*c4
-    _t7 = -0.29825999999999997*s4 + 0.79443*_t17
-    _t22 = 0.29825999999999997*c4 + 0.79443*_t16
-    _Rhc4_1 = _t22
+    _t7 = -0.29825999999999997*s4 + 0.79443*_t16
+    _t21 = 0.29825999999999997*c4 + 0.79443*_t15
+    _Rhc4_1 = _t21
     _hc3_0 = 0.13134099999999999 + _t7
     _hc3_2 = -27.39975 + _hc4_2
     _Ic3_00 = 179.15618824999999 + _RIc4_00*c4 - _RIc4_01*s4
@@ -647,39 +707,38 @@ def M(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     _Ic3_22 = 0.0086662223 + _Ic4_22 + _t8
     _hc2_1 = -(_hc3_2 + 6.470000000000001*q3)
     _hc2_2 = -5.28054 - _hc3_0
-    _t14 = 6.470000000000001*(q3*q3) + 2*_hc3_2*q3
-    _Ic2_00 = 5.67368916 + _Ic3_11 + _t14
+    _t13 = 6.470000000000001*(q3*q3) + 2*_hc3_2*q3
+    _Ic2_00 = 5.67368916 + _Ic3_11 + _t13
     _Ic2_01 = -_t6 + _Rhc4_1*q3
     _Ic2_11 = 5.66568916 + _Ic3_22
     _Ic2_12 = _Ic3_02 - _hc3_0*q3
-    _Ic2_22 = 0.018 + _Ic3_00 + _t14
+    _Ic2_22 = 0.018 + _Ic3_00 + _t13
     _RIc2_20 = -(_Ic2_00*s2 + _Ic2_01*c2)
     _RIc2_21 = -(_Ic2_01*s2 + _Ic2_11*c2)
     _Ic1_22 = 0.6406929025 + 0.308*_hc2_2 - _RIc2_20*s2 - _RIc2_21*c2
     _Sn2_1_2 = _Ic3_01*s2 - _Ic2_12*c2 + 0.154*(_Rhc4_1*s2 + _hc2_1*c2)
     _Sn3_1_2 = -0.99638*s2 + _hc3_0*s2
-    _Sf4_3_0 = -_t22
-    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t17
+    _Sf4_3_0 = -_t21
+    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t16
     _Sn4_2_0 = _t6 + _Sf4_3_0*q3
     _Sn4_2_2 = -_t4 + _t7*q3
-    _t20 = -0.154*c2
-    _Sn4_1_2 = _Sn4_3_2*c2 - _Sn4_2_0*s2 + _t7*_t20
-    _Sf5_3_0 = c4*_t15
-    _Sf5_3_1 = s4*_t15
-    _Sn5_3_0 = -_Ic5_22*s4 + _t3
-    _Sn5_3_1 = 0.016126928999999998*s5 + _Ic5_22*c4 + _t5
+    _t19 = -0.154*c2
+    _Sn4_1_2 = _Sn4_3_2*c2 - _Sn4_2_0*s2 + _t7*_t19
+    _Sf5_3_0 = c4*_t14
+    _Sf5_3_1 = s4*_t14
+    _Sn5_3_0 = -1.2450128299999998*s4 + _t3
+    _Sn5_3_1 = 0.016126928999999998*s5 + 1.2450128299999998*c4 + _t5
     _Sn5_3_2 = _t2 + 0.016126928999999998*c5*s4
     _Sn5_2_0 = _Sn5_3_1 + _Sf5_3_0*q3
     _Sn5_2_2 = -_Sn5_3_0 + _Sf5_3_1*q3
-    _Sn5_1_2 = _Sn5_3_2*c2 - _Sn5_2_0*s2 + 0.12234221999999999*s2*s5 + _Sf5_3_1*_t20
-    _Sn6_3_0 = 0.0003*_t17
-    _Sn6_3_1 = 0.0003*_t16
-    _t21 = 0.0003*c5
-    _Sn6_1_2 = -_Sn6_3_1*s2 + c2*_t21
+    _Sn5_1_2 = _Sn5_3_2*c2 - _Sn5_2_0*s2 + 0.12234221999999999*s2*s5 + _Sf5_3_1*_t19
+    _Sn6_3_0 = 0.0003*_t16
+    _Sn6_3_1 = 0.0003*_t15
+    _t20 = 0.0003*c5
+    _Sn6_1_2 = -_Sn6_3_1*s2 + c2*_t20
     _M1_1 = 0.953 + _Ic1_22
     _M2_2 = 2.193 + _Ic2_22
     _M4_4 = 0.106 + _Ic4_22
-    _M5_5 = 0.097 + _Ic5_22
     _t11 = -0.79443*s5
     out = numpy.zeros(shape + (6, 6))
     out[..., 0, 0] = _M1_1
@@ -702,15 +761,15 @@ def M(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     out[..., 3, 1] = _Sn4_2_2
     out[..., 3, 3] = _M4_4
     out[..., 3, 4] = _t2
-    out[..., 3, 5] = _t21
+    out[..., 3, 5] = _t20
     out[..., 4, 0] = _Sn5_1_2
     out[..., 4, 1] = _Sn5_2_2
     out[..., 4, 2] = _t11
     out[..., 4, 3] = _t2
-    out[..., 4, 4] = _M5_5
+    out[..., 4, 4] = 1.3420128299999998
     out[..., 5, 0] = _Sn6_1_2
     out[..., 5, 1] = -_Sn6_3_0
-    out[..., 5, 3] = _t21
+    out[..., 5, 3] = _t20
     out[..., 5, 5] = 0.020300000000000002
     return out
 
@@ -724,34 +783,28 @@ def _M_1(q1, q2, q3, q4, q5, q6):
     c4 = math.cos(q4)
     s5 = math.sin(q5)
     c5 = math.cos(q5)
-    s6 = math.sin(q6)
-    c6 = math.cos(q6)
-    _t13 = 1.24460716*(c6*c6 + s6*s6)
-    _Ic5_00 = 0.20482994999999998 + _t13
-    _Ic5_22 = 0.00040567 + _t13
-    _RIc5_00 = _Ic5_00*c5
-    _RIc5_20 = -_Ic5_00*s5
-    _t15 = 0.79443*c5
-    _hc4_2 = -0.09936 + _t15
-    _Ic4_00 = 0.0142904 + 0.20212427999999996*(s5*s5) + _RIc5_00*c5
-    _Ic4_02 = -_RIc5_00*s5 + 0.20212427999999996*c5*s5
-    _Ic4_11 = 0.01014112 + _Ic5_22
+    _t14 = 0.79443*c5
+    _hc4_2 = -0.09936 + _t14
+    _t0 = c5*c5
+    _t1 = s5*s5
+    _Ic4_00 = 0.0142904 + 1.4494371099999999*_t0 + 0.20212427999999996*_t1
+    _Ic4_02 = -1.2473128299999998*c5*s5
     _t2 = -0.0010697399999999998*c5
     _Ic4_12 = -0.00536544 + _t2
-    _Ic4_22 = 0.00414928 + 0.20212427999999996*(c5*c5) - _RIc5_20*s5
-    _t16 = s4*s5
-    _RIc4_00 = _Ic4_00*c4 + 0.0010697399999999998*_t16
-    _t17 = c4*s5
-    _t3 = -0.0010697399999999998*_t17
-    _RIc4_01 = -_Ic4_11*s4 + _t3
+    _Ic4_22 = 0.00414928 + 1.4494371099999999*_t1 + 0.20212427999999996*_t0
+    _t15 = s4*s5
+    _RIc4_00 = _Ic4_00*c4 + 0.0010697399999999998*_t15
+    _t16 = c4*s5
+    _t3 = -0.0010697399999999998*_t16
+    _RIc4_01 = -1.2551539499999997*s4 + _t3
     _t4 = _Ic4_02*c4 - _Ic4_12*s4
     _RIc4_10 = _Ic4_00*s4 + _t3
-    _t5 = -0.0010697399999999998*_t16
-    _RIc4_11 = _Ic4_11*c4 + _t5
+    _t5 = -0.0010697399999999998*_t15
+    _RIc4_11 = 1.2551539499999997*c4 + _t5
     _t6 = _Ic4_02*s4 + _Ic4_12*c4
-    _t7 = -0.29825999999999997*s4 + 0.79443*_t17
-    _t22 = 0.29825999999999997*c4 + 0.79443*_t16
-    _Rhc4_1 = _t22
+    _t7 = -0.29825999999999997*s4 + 0.79443*_t16
+    _t21 = 0.29825999999999997*c4 + 0.79443*_t15
+    _Rhc4_1 = _t21
     _hc3_0 = 0.13134099999999999 + _t7
     _hc3_2 = -27.39975 + _hc4_2
     _Ic3_00 = 179.15618824999999 + _RIc4_00*c4 - _RIc4_01*s4
@@ -762,53 +815,57 @@ def _M_1(q1, q2, q3, q4, q5, q6):
     _Ic3_22 = 0.0086662223 + _Ic4_22 + _t8
     _hc2_1 = -(_hc3_2 + 6.470000000000001*q3)
     _hc2_2 = -5.28054 - _hc3_0
-    _t14 = 6.470000000000001*(q3*q3) + 2*_hc3_2*q3
-    _Ic2_00 = 5.67368916 + _Ic3_11 + _t14
+    _t13 = 6.470000000000001*(q3*q3) + 2*_hc3_2*q3
+    _Ic2_00 = 5.67368916 + _Ic3_11 + _t13
     _Ic2_01 = -_t6 + _Rhc4_1*q3
     _Ic2_11 = 5.66568916 + _Ic3_22
     _Ic2_12 = _Ic3_02 - _hc3_0*q3
-    _Ic2_22 = 0.018 + _Ic3_00 + _t14
+    _Ic2_22 = 0.018 + _Ic3_00 + _t13
     _RIc2_20 = -(_Ic2_00*s2 + _Ic2_01*c2)
     _RIc2_21 = -(_Ic2_01*s2 + _Ic2_11*c2)
     _Ic1_22 = 0.6406929025 + 0.308*_hc2_2 - _RIc2_20*s2 - _RIc2_21*c2
     _Sn2_1_2 = _Ic3_01*s2 - _Ic2_12*c2 + 0.154*(_Rhc4_1*s2 + _hc2_1*c2)
     _Sn3_1_2 = -0.99638*s2 + _hc3_0*s2
-    _Sf4_3_0 = -_t22
-    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t17
+    _Sf4_3_0 = -_t21
+    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t16
     _Sn4_2_0 = _t6 + _Sf4_3_0*q3
     _Sn4_2_2 = -_t4 + _t7*q3
-    _t20 = -0.154*c2
-    _Sn4_1_2 = _Sn4_3_2*c2 - _Sn4_2_0*s2 + _t7*_t20
-    _Sf5_3_0 = c4*_t15
-    _Sf5_3_1 = s4*_t15
-    _Sn5_3_0 = -_Ic5_22*s4 + _t3
-    _Sn5_3_1 = 0.016126928999999998*s5 + _Ic5_22*c4 + _t5
+    _t19 = -0.154*c2
+    _Sn4_1_2 = _Sn4_3_2*c2 - _Sn4_2_0*s2 + _t7*_t19
+    _Sf5_3_0 = c4*_t14
+    _Sf5_3_1 = s4*_t14
+    _Sn5_3_0 = -1.2450128299999998*s4 + _t3
+    _Sn5_3_1 = 0.016126928999999998*s5 + 1.2450128299999998*c4 + _t5
     _Sn5_3_2 = _t2 + 0.016126928999999998*c5*s4
     _Sn5_2_0 = _Sn5_3_1 + _Sf5_3_0*q3
     _Sn5_2_2 = -_Sn5_3_0 + _Sf5_3_1*q3
-    _Sn5_1_2 = _Sn5_3_2*c2 - _Sn5_2_0*s2 + 0.12234221999999999*s2*s5 + _Sf5_3_1*_t20
-    _Sn6_3_0 = 0.0003*_t17
-    _Sn6_3_1 = 0.0003*_t16
-    _t21 = 0.0003*c5
-    _Sn6_1_2 = -_Sn6_3_1*s2 + c2*_t21
+    _Sn5_1_2 = _Sn5_3_2*c2 - _Sn5_2_0*s2 + 0.12234221999999999*s2*s5 + _Sf5_3_1*_t19
+    _Sn6_3_0 = 0.0003*_t16
+    _Sn6_3_1 = 0.0003*_t15
+    _t20 = 0.0003*c5
+    _Sn6_1_2 = -_Sn6_3_1*s2 + c2*_t20
     _M1_1 = 0.953 + _Ic1_22
     _M2_2 = 2.193 + _Ic2_22
     _M4_4 = 0.106 + _Ic4_22
-    _M5_5 = 0.097 + _Ic5_22
     _t11 = -0.79443*s5
-    return numpy.array([_M1_1, _Sn2_1_2, _Sn3_1_2, _Sn4_1_2, _Sn5_1_2, _Sn6_1_2, _Sn2_1_2, _M2_2, -_Rhc4_1, _Sn4_2_2, _Sn5_2_2, -_Sn6_3_0, _Sn3_1_2, -_Rhc4_1, 7.252000000000001, 0.0, _t11, 0.0, _Sn4_1_2, _Sn4_2_2, 0.0, _M4_4, _t2, _t21, _Sn5_1_2, _Sn5_2_2, _t11, _t2, _M5_5, 0.0, _Sn6_1_2, -_Sn6_3_0, 0.0, _t21, 0.0, 0.020300000000000002], dtype=float).reshape((6, 6))
+    return numpy.array([_M1_1, _Sn2_1_2, _Sn3_1_2, _Sn4_1_2, _Sn5_1_2, _Sn6_1_2, _Sn2_1_2, _M2_2, -_Rhc4_1, _Sn4_2_2, _Sn5_2_2, -_Sn6_3_0, _Sn3_1_2, -_Rhc4_1, 7.252000000000001, 0.0, _t11, 0.0, _Sn4_1_2, _Sn4_2_2, 0.0, _M4_4, _t2, _t20, _Sn5_1_2, _Sn5_2_2, _t11, _t2, 1.3420128299999998, 0.0, _Sn6_1_2, -_Sn6_3_0, 0.0, _t20, 0.0, 0.020300000000000002], dtype=float).reshape((6, 6))
 
 
-def Mdot(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def Mdot(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+         out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None) -> numpy.ndarray:
     """Time derivative of M, n x n.
 
     Arguments:
     q: array (..., 6): joint positions (rad or m)
     qd: array (..., 6): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
-    Cost: 374 ops (158 add, 208 mul, 0 div, 8 function).
+    Cost: 344 ops (143 add, 195 mul, 0 div, 6 function).
     """
+    if out is not None:
+        return _store(out, Mdot(q, qd, threads=threads), 'Mdot')
     q = _argument(q, 6, 'Mdot', 'q')
     qd = _argument(qd, 6, 'Mdot', 'qd')
     _threads(threads)
@@ -836,145 +893,130 @@ def Mdot(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.nd
     c4 = numpy.cos(q4)
     s5 = numpy.sin(q5)
     c5 = numpy.cos(q5)
-    s6 = numpy.sin(q6)
-    c6 = numpy.cos(q6)
-    _t24 = 1.24460716*(c6*c6 + s6*s6)
-    _Ic5_00 = 0.20482994999999998 + _t24
-    _Ic5_22 = 0.00040567 + _t24
-    _t28 = _Ic5_00*c5
-    _t29 = _Ic5_00*s5
-    _RIc5_20 = -_t29
-    _t30 = 0.79443*c5
-    _hc4_2 = -0.09936 + _t30
-    _t2 = s5*s5
-    _t31 = _t28*c5
-    _Ic4_00 = 0.0142904 + 0.20212427999999996*_t2 + _t31
-    _t32 = _t28*s5
-    _t33 = c5*s5
-    _Ic4_02 = -_t32 + 0.20212427999999996*_t33
-    _Ic4_11 = 0.01014112 + _Ic5_22
-    _t34 = -0.0010697399999999998*c5
-    _Ic4_12 = -0.00536544 + _t34
-    _t4 = c5*c5
-    _Ic4_22 = 0.00414928 + 0.20212427999999996*_t4 - _RIc5_20*s5
-    _t35 = _Ic4_00*c4
-    _t36 = s4*s5
-    _t37 = 0.0010697399999999998*_t36
-    _RIc4_00 = _t35 + _t37
-    _t38 = c4*s5
-    _t39 = -0.0010697399999999998*_t38
-    _t40 = _Ic4_11*s4
-    _RIc4_01 = -_t40 + _t39
-    _t41 = _Ic4_02*c4
-    _t42 = _Ic4_12*s4
-    _RIc4_02 = _t41 - _t42
-    _t43 = _Ic4_00*s4
-    _RIc4_10 = _t43 + _t39
-    _t6 = -0.0010697399999999998*_t36
-    _t44 = _Ic4_11*c4
-    _RIc4_11 = _t44 + _t6
-    _t45 = _Ic4_02*s4
-    _t46 = _Ic4_12*c4
-    _t7 = _t45 + _t46
-    _t47 = -0.29825999999999997*s4
-    _t8 = _t47 + 0.79443*_t38
-    _t72 = 0.29825999999999997*c4 + 0.79443*_t36
-    _Rhc4_1 = _t72
-    _hc3_0 = 0.13134099999999999 + _t8
+    _t25 = 0.79443*c5
+    _hc4_2 = -0.09936 + _t25
+    _t0 = c5*c5
+    _t1 = s5*s5
+    _Ic4_00 = 0.0142904 + 1.4494371099999999*_t0 + 0.20212427999999996*_t1
+    _t26 = c5*s5
+    _Ic4_02 = -1.2473128299999998*_t26
+    _t27 = -0.0010697399999999998*c5
+    _Ic4_12 = -0.00536544 + _t27
+    _Ic4_22 = 0.00414928 + 1.4494371099999999*_t1 + 0.20212427999999996*_t0
+    _t28 = _Ic4_00*c4
+    _t29 = s4*s5
+    _t30 = 0.0010697399999999998*_t29
+    _RIc4_00 = _t28 + _t30
+    _t31 = c4*s5
+    _t32 = -0.0010697399999999998*_t31
+    _t33 = -1.2551539499999997*s4
+    _RIc4_01 = _t33 + _t32
+    _t34 = _Ic4_02*c4
+    _t35 = _Ic4_12*s4
+    _RIc4_02 = _t34 - _t35
+    _t36 = _Ic4_00*s4
+    _RIc4_10 = _t36 + _t32
+    _t4 = -0.0010697399999999998*_t29
+    _RIc4_11 = 1.2551539499999997*c4 + _t4
+    _t37 = _Ic4_02*s4
+    _t38 = _Ic4_12*c4
+    _t5 = _t37 + _t38
+    _t39 = -0.29825999999999997*s4
+    _t6 = _t39 + 0.79443*_t31
+    _t63 = 0.29825999999999997*c4 + 0.79443*_t29
+    _Rhc4_1 = _t63
+    _hc3_0 = 0.13134099999999999 + _t6
     _hc3_2 = -27.39975 + _hc4_2
-    _t50 = _RIc4_00*s4
-    _t51 = _RIc4_01*c4
-    _Ic3_01 = -0.0203*_Rhc4_1 + _t50 + _t51
+    _t42 = _RIc4_00*s4
+    _t43 = _RIc4_01*c4
+    _Ic3_01 = -0.0203*_Rhc4_1 + _t42 + _t43
     _Ic3_02 = 0.556214925 + _RIc4_02 - 0.0203*_hc4_2
-    _t9 = 0.0406*_t8
-    _Ic3_11 = 179.1588544723 + _t9 + _RIc4_10*s4 + _RIc4_11*c4
-    _Ic3_22 = 0.0086662223 + _Ic4_22 + _t9
+    _t7 = 0.0406*_t6
+    _Ic3_11 = 179.1588544723 + _t7 + _RIc4_10*s4 + _RIc4_11*c4
+    _Ic3_22 = 0.0086662223 + _Ic4_22 + _t7
     _hc2_1 = -(_hc3_2 + 6.470000000000001*q3)
-    _t52 = 2*_hc3_2
-    _Ic2_00 = 5.67368916 + _Ic3_11 + 6.470000000000001*(q3*q3) + q3*_t52
-    _Ic2_01 = -_t7 + _Rhc4_1*q3
+    _t44 = 2*_hc3_2
+    _Ic2_00 = 5.67368916 + _Ic3_11 + 6.470000000000001*(q3*q3) + q3*_t44
+    _Ic2_01 = -_t5 + _Rhc4_1*q3
     _Ic2_11 = 5.66568916 + _Ic3_22
     _Ic2_12 = _Ic3_02 - _hc3_0*q3
-    _t53 = _Ic2_01*c2
-    _RIc2_20 = -(_Ic2_00*s2 + _t53)
-    _t54 = _Ic2_01*s2
-    _RIc2_21 = -(_t54 + _Ic2_11*c2)
-    _Sf4_3_0 = -_t72
-    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t38
-    _Sn4_2_0 = _t7 + _Sf4_3_0*q3
-    _Sf5_3_0 = c4*_t30
-    _Sf5_3_1 = s4*_t30
-    _t55 = _Ic5_22*c4
-    _Sn5_3_1 = 0.016126928999999998*s5 + _t55 + _t6
-    _t56 = c5*s4
-    _Sn5_3_2 = _t34 + 0.016126928999999998*_t56
+    _t45 = _Ic2_01*c2
+    _RIc2_20 = -(_Ic2_00*s2 + _t45)
+    _t46 = _Ic2_01*s2
+    _RIc2_21 = -(_t46 + _Ic2_11*c2)
+    _Sf4_3_0 = -_t63
+    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t31
+    _Sn4_2_0 = _t5 + _Sf4_3_0*q3
+    _Sf5_3_0 = c4*_t25
+    _Sf5_3_1 = s4*_t25
+    _Sn5_3_1 = 0.016126928999999998*s5 + 1.2450128299999998*c4 + _t4
+    _t47 = c5*s4
+    _Sn5_3_2 = _t27 + 0.016126928999999998*_t47
     _Sn5_2_0 = _Sn5_3_1 + _Sf5_3_0*q3
-    _Sn6_3_1 = 0.0003*_t36
-    _t57 = c4*qd4
-    _t76 = c5*qd5
-    _t73 = c4*_t76 - qd4*_t36
-    _t10 = -0.29825999999999997*_t57 + 0.79443*_t73
-    _RIc5_00_t = -qd5*_t29
-    _t60 = 0.4042485599999999*qd5*_t33
-    _Ic4_00_t = _RIc5_00_t*c5 - qd5*_t32 + _t60
-    _t61 = qd5*_t34
-    _t25 = qd4*_t37 + c4*_t61
-    _RIc4_10_t = _Ic4_00_t*s4 + qd4*_t35 + _t25
-    _t26 = qd4*_t39 + s4*_t61
-    _RIc4_11_t = -qd4*_t40 + _t26
-    _t15 = 0.0406*_t10
-    _t62 = qd4*s4
-    _Ic3_11_t = _t15 + _RIc4_10_t*s4 + _RIc4_11_t*c4 + _RIc4_10*_t57 - _RIc4_11*_t62
-    _t63 = qd5*s5
-    _hc4_2_t = -0.79443*_t63
-    _t27 = qd3*_t52 + 2*_hc4_2_t*q3 + 12.940000000000001*q3*qd3
-    _Ic2_00_t = _Ic3_11_t + _t27
-    _Ic4_02_t = -_RIc5_00_t*s5 + 0.20212427999999996*(qd5*_t4 - qd5*_t2) - qd5*_t31
-    _t19 = 0.0010697399999999998*_t63
-    _t20 = _Ic4_02_t*s4 + _t19*c4 + qd4*_t41 - qd4*_t42
-    _t74 = qd4*_t38 + qd5*_t56
-    _Rhc4_1_t = qd4*_t47 + 0.79443*_t74
-    _Ic2_01_t = -_t20 + _Rhc4_1*qd3 + _Rhc4_1_t*q3
-    _t66 = c2*qd2
-    _RIc2_20_t = -_Ic2_00_t*s2 - _Ic2_01_t*c2 + qd2*_t54 - _Ic2_00*_t66
-    _RIc5_20_t = -qd5*_t28
-    _Ic4_22_t = -(_RIc5_20_t*s5 + _RIc5_20*_t76 + _t60)
-    _Ic3_22_t = _Ic4_22_t + _t15
-    _t67 = qd2*s2
-    _RIc2_21_t = -_Ic2_01_t*s2 - _Ic3_22_t*c2 + _Ic2_11*_t67 - qd2*_t53
-    _Ic1_22_t = -0.308*_t10 - _RIc2_20_t*s2 - _RIc2_21_t*c2 + _RIc2_21*_t67 - _RIc2_20*_t66
-    _RIc4_00_t = _Ic4_00_t*c4 - qd4*_t43 + 0.0010697399999999998*_t74
-    _RIc4_01_t = -qd4*_t44 + _t25
-    _Ic3_01_t = -0.0203*_Rhc4_1_t + _RIc4_00_t*s4 + _RIc4_01_t*c4 + _RIc4_00*_t57 - _RIc4_01*_t62
-    _t21 = _Ic4_02_t*c4 - _t19*s4 - qd4*_t45 - qd4*_t46
-    _Ic3_02_t = _t21 - 0.0203*_hc4_2_t
-    _t68 = _t10*q3
-    _Ic2_12_t = _Ic3_02_t - _t68 - _hc3_0*qd3
+    _Sn6_3_1 = 0.0003*_t29
+    _t48 = c4*qd4
+    _t67 = c5*qd5
+    _t64 = c4*_t67 - qd4*_t29
+    _t8 = -0.29825999999999997*_t48 + 0.79443*_t64
+    _t51 = qd5*_t26
+    _Ic4_00_t = -2.4946256599999996*_t51
+    _t52 = qd5*_t27
+    _t22 = qd4*_t30 + c4*_t52
+    _RIc4_10_t = _Ic4_00_t*s4 + qd4*_t28 + _t22
+    _t23 = qd4*_t32 + s4*_t52
+    _RIc4_11_t = qd4*_t33 + _t23
+    _t13 = 0.0406*_t8
+    _t53 = qd4*s4
+    _Ic3_11_t = _t13 + _RIc4_10_t*s4 + _RIc4_11_t*c4 + _RIc4_10*_t48 - _RIc4_11*_t53
+    _t54 = qd5*s5
+    _hc4_2_t = -0.79443*_t54
+    _t24 = qd3*_t44 + 2*_hc4_2_t*q3 + 12.940000000000001*q3*qd3
+    _Ic2_00_t = _Ic3_11_t + _t24
+    _Ic4_02_t = 1.2473128299999998*(qd5*_t1 - qd5*_t0)
+    _t17 = 0.0010697399999999998*_t54
+    _t18 = _Ic4_02_t*s4 + _t17*c4 + qd4*_t34 - qd4*_t35
+    _t65 = qd4*_t31 + qd5*_t47
+    _Rhc4_1_t = qd4*_t39 + 0.79443*_t65
+    _Ic2_01_t = -_t18 + _Rhc4_1*qd3 + _Rhc4_1_t*q3
+    _t57 = c2*qd2
+    _RIc2_20_t = -_Ic2_00_t*s2 - _Ic2_01_t*c2 + qd2*_t46 - _Ic2_00*_t57
+    _Ic4_22_t = 2.4946256599999996*_t51
+    _Ic3_22_t = _Ic4_22_t + _t13
+    _t58 = qd2*s2
+    _RIc2_21_t = -_Ic2_01_t*s2 - _Ic3_22_t*c2 + _Ic2_11*_t58 - qd2*_t45
+    _Ic1_22_t = -0.308*_t8 - _RIc2_20_t*s2 - _RIc2_21_t*c2 + _RIc2_21*_t58 - _RIc2_20*_t57
+    _RIc4_00_t = _Ic4_00_t*c4 - qd4*_t36 + 0.0010697399999999998*_t65
+    _RIc4_01_t = -1.2551539499999997*_t48 + _t22
+    _Ic3_01_t = -0.0203*_Rhc4_1_t + _RIc4_00_t*s4 + _RIc4_01_t*c4 + _RIc4_00*_t48 - _RIc4_01*_t53
+    _t19 = _Ic4_02_t*c4 - _t17*s4 - qd4*_t37 - qd4*_t38
+    _Ic3_02_t = _t19 - 0.0203*_hc4_2_t
+    _t59 = _t8*q3
+    _Ic2_12_t = _Ic3_02_t - _t59 - _hc3_0*qd3
     _hc2_1_t = -(_hc4_2_t + 6.470000000000001*qd3)
-    _Sn2_1_2_t = _Ic3_01_t*s2 - _Ic2_12_t*c2 + 0.154*(_Rhc4_1_t*s2 + _hc2_1_t*c2 + _Rhc4_1*_t66 - _hc2_1*_t67) + _Ic2_12*_t67 + _Ic3_01*_t66
-    _Sn3_1_2_t = _t10*s2 - 0.99638*_t66 + _hc3_0*_t66
-    _Sn4_3_2_t = _Ic4_22_t - 0.006054677999999999*_t57 + 0.016126928999999998*_t73
-    _Sf4_3_0_t = 0.29825999999999997*_t62 - 0.79443*_t74
-    _Sn4_2_0_t = _t20 + _Sf4_3_0*qd3 + _Sf4_3_0_t*q3
-    _Sn4_1_2_t = _Sn4_3_2_t*c2 - _Sn4_2_0_t*s2 + 0.154*(-_t10*c2 + _t8*_t67) - _Sn4_2_0*_t66 - _Sn4_3_2*_t67
-    _t75 = c5*_t57 - qd5*_t36
-    _Sn5_3_2_t = _t19 + 0.016126928999999998*_t75
-    _t71 = _t76
-    _Sn5_3_1_t = 0.016126928999999998*_t71 - _Ic5_22*_t62 + _t26
-    _Sf5_3_0_t = -0.79443*(qd5*_t38 + qd4*_t56)
+    _Sn2_1_2_t = _Ic3_01_t*s2 - _Ic2_12_t*c2 + 0.154*(_Rhc4_1_t*s2 + _hc2_1_t*c2 + _Rhc4_1*_t57 - _hc2_1*_t58) + _Ic2_12*_t58 + _Ic3_01*_t57
+    _Sn3_1_2_t = _t8*s2 - 0.99638*_t57 + _hc3_0*_t57
+    _Sn4_3_2_t = _Ic4_22_t - 0.006054677999999999*_t48 + 0.016126928999999998*_t64
+    _Sf4_3_0_t = 0.29825999999999997*_t53 - 0.79443*_t65
+    _Sn4_2_0_t = _t18 + _Sf4_3_0*qd3 + _Sf4_3_0_t*q3
+    _Sn4_1_2_t = _Sn4_3_2_t*c2 - _Sn4_2_0_t*s2 + 0.154*(-_t8*c2 + _t6*_t58) - _Sn4_2_0*_t57 - _Sn4_3_2*_t58
+    _t66 = c5*_t48 - qd5*_t29
+    _Sn5_3_2_t = _t17 + 0.016126928999999998*_t66
+    _t62 = _t67
+    _Sn5_3_1_t = 0.016126928999999998*_t62 - 1.2450128299999998*_t53 + _t23
+    _Sf5_3_0_t = -0.79443*(qd5*_t31 + qd4*_t47)
     _Sn5_2_0_t = _Sn5_3_1_t + _Sf5_3_0*qd3 + _Sf5_3_0_t*q3
-    _Sf5_3_1_t = 0.79443*_t75
-    _Sn5_1_2_t = _Sn5_3_2_t*c2 - _Sn5_2_0_t*s2 + 0.154*(-_Sf5_3_1_t*c2 + _Sf5_3_1*_t67) - _Sn5_2_0*_t66 - _Sn5_3_2*_t67 + 0.12234221999999999*(s5*_t66 + s2*_t71)
-    _Sn6_3_1_t = 0.0003*_t74
-    _Sn6_1_2_t = -(_Sn6_3_1_t*s2 + _Sn6_3_1*_t66 + 0.0003*(c2*_t63 + c5*_t67))
-    _Ic3_00_t = _RIc4_00_t*c4 - _RIc4_01_t*s4 - qd4*_t50 - qd4*_t51
-    _Ic2_22_t = _Ic3_00_t + _t27
-    _Sn4_2_2_t = -_t21 + _t8*qd3 + _t68
-    _Sn5_3_0_t = -qd4*_t55 + _t25
+    _Sf5_3_1_t = 0.79443*_t66
+    _Sn5_1_2_t = _Sn5_3_2_t*c2 - _Sn5_2_0_t*s2 + 0.154*(-_Sf5_3_1_t*c2 + _Sf5_3_1*_t58) - _Sn5_2_0*_t57 - _Sn5_3_2*_t58 + 0.12234221999999999*(s5*_t57 + s2*_t62)
+    _Sn6_3_1_t = 0.0003*_t65
+    _Sn6_1_2_t = -(_Sn6_3_1_t*s2 + _Sn6_3_1*_t57 + 0.0003*(c2*_t54 + c5*_t58))
+    _Ic3_00_t = _RIc4_00_t*c4 - _RIc4_01_t*s4 - qd4*_t42 - qd4*_t43
+    _Ic2_22_t = _Ic3_00_t + _t24
+    _Sn4_2_2_t = -_t19 + _t6*qd3 + _t59
+    _Sn5_3_0_t = -1.2450128299999998*_t48 + _t22
     _Sn5_2_2_t = -_Sn5_3_0_t + _Sf5_3_1*qd3 + _Sf5_3_1_t*q3
-    _Sn6_3_0_t = 0.0003*_t73
-    _t22 = -0.79443*_t71
-    _t23 = -0.0003*_t63
+    _Sn6_3_0_t = 0.0003*_t64
+    _t20 = -0.79443*_t62
+    _t21 = -0.0003*_t54
     out = numpy.zeros(shape + (6, 6))
     out[..., 0, 0] = _Ic1_22_t
     out[..., 0, 1] = _Sn2_1_2_t
@@ -990,19 +1032,19 @@ def Mdot(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.nd
     out[..., 1, 5] = -_Sn6_3_0_t
     out[..., 2, 0] = _Sn3_1_2_t
     out[..., 2, 1] = -_Rhc4_1_t
-    out[..., 2, 4] = _t22
+    out[..., 2, 4] = _t20
     out[..., 3, 0] = _Sn4_1_2_t
     out[..., 3, 1] = _Sn4_2_2_t
     out[..., 3, 3] = _Ic4_22_t
-    out[..., 3, 4] = _t19
-    out[..., 3, 5] = _t23
+    out[..., 3, 4] = _t17
+    out[..., 3, 5] = _t21
     out[..., 4, 0] = _Sn5_1_2_t
     out[..., 4, 1] = _Sn5_2_2_t
-    out[..., 4, 2] = _t22
-    out[..., 4, 3] = _t19
+    out[..., 4, 2] = _t20
+    out[..., 4, 3] = _t17
     out[..., 5, 0] = _Sn6_1_2_t
     out[..., 5, 1] = -_Sn6_3_0_t
-    out[..., 5, 3] = _t23
+    out[..., 5, 3] = _t21
     return out
 
 
@@ -1015,158 +1057,148 @@ def _Mdot_1(q1, q2, q3, q4, q5, q6, qd1, qd2, qd3, qd4, qd5, qd6):
     c4 = math.cos(q4)
     s5 = math.sin(q5)
     c5 = math.cos(q5)
-    s6 = math.sin(q6)
-    c6 = math.cos(q6)
-    _t24 = 1.24460716*(c6*c6 + s6*s6)
-    _Ic5_00 = 0.20482994999999998 + _t24
-    _Ic5_22 = 0.00040567 + _t24
-    _t28 = _Ic5_00*c5
-    _t29 = _Ic5_00*s5
-    _RIc5_20 = -_t29
-    _t30 = 0.79443*c5
-    _hc4_2 = -0.09936 + _t30
-    _t2 = s5*s5
-    _t31 = _t28*c5
-    _Ic4_00 = 0.0142904 + 0.20212427999999996*_t2 + _t31
-    _t32 = _t28*s5
-    _t33 = c5*s5
-    _Ic4_02 = -_t32 + 0.20212427999999996*_t33
-    _Ic4_11 = 0.01014112 + _Ic5_22
-    _t34 = -0.0010697399999999998*c5
-    _Ic4_12 = -0.00536544 + _t34
-    _t4 = c5*c5
-    _Ic4_22 = 0.00414928 + 0.20212427999999996*_t4 - _RIc5_20*s5
-    _t35 = _Ic4_00*c4
-    _t36 = s4*s5
-    _t37 = 0.0010697399999999998*_t36
-    _RIc4_00 = _t35 + _t37
-    _t38 = c4*s5
-    _t39 = -0.0010697399999999998*_t38
-    _t40 = _Ic4_11*s4
-    _RIc4_01 = -_t40 + _t39
-    _t41 = _Ic4_02*c4
-    _t42 = _Ic4_12*s4
-    _RIc4_02 = _t41 - _t42
-    _t43 = _Ic4_00*s4
-    _RIc4_10 = _t43 + _t39
-    _t6 = -0.0010697399999999998*_t36
-    _t44 = _Ic4_11*c4
-    _RIc4_11 = _t44 + _t6
-    _t45 = _Ic4_02*s4
-    _t46 = _Ic4_12*c4
-    _t7 = _t45 + _t46
-    _t47 = -0.29825999999999997*s4
-    _t8 = _t47 + 0.79443*_t38
-    _t72 = 0.29825999999999997*c4 + 0.79443*_t36
-    _Rhc4_1 = _t72
-    _hc3_0 = 0.13134099999999999 + _t8
+    _t25 = 0.79443*c5
+    _hc4_2 = -0.09936 + _t25
+    _t0 = c5*c5
+    _t1 = s5*s5
+    _Ic4_00 = 0.0142904 + 1.4494371099999999*_t0 + 0.20212427999999996*_t1
+    _t26 = c5*s5
+    _Ic4_02 = -1.2473128299999998*_t26
+    _t27 = -0.0010697399999999998*c5
+    _Ic4_12 = -0.00536544 + _t27
+    _Ic4_22 = 0.00414928 + 1.4494371099999999*_t1 + 0.20212427999999996*_t0
+    _t28 = _Ic4_00*c4
+    _t29 = s4*s5
+    _t30 = 0.0010697399999999998*_t29
+    _RIc4_00 = _t28 + _t30
+    _t31 = c4*s5
+    _t32 = -0.0010697399999999998*_t31
+    _t33 = -1.2551539499999997*s4
+    _RIc4_01 = _t33 + _t32
+    _t34 = _Ic4_02*c4
+    _t35 = _Ic4_12*s4
+    _RIc4_02 = _t34 - _t35
+    _t36 = _Ic4_00*s4
+    _RIc4_10 = _t36 + _t32
+    _t4 = -0.0010697399999999998*_t29
+    _RIc4_11 = 1.2551539499999997*c4 + _t4
+    _t37 = _Ic4_02*s4
+    _t38 = _Ic4_12*c4
+    _t5 = _t37 + _t38
+    _t39 = -0.29825999999999997*s4
+    _t6 = _t39 + 0.79443*_t31
+    _t63 = 0.29825999999999997*c4 + 0.79443*_t29
+    _Rhc4_1 = _t63
+    _hc3_0 = 0.13134099999999999 + _t6
     _hc3_2 = -27.39975 + _hc4_2
-    _t50 = _RIc4_00*s4
-    _t51 = _RIc4_01*c4
-    _Ic3_01 = -0.0203*_Rhc4_1 + _t50 + _t51
+    _t42 = _RIc4_00*s4
+    _t43 = _RIc4_01*c4
+    _Ic3_01 = -0.0203*_Rhc4_1 + _t42 + _t43
     _Ic3_02 = 0.556214925 + _RIc4_02 - 0.0203*_hc4_2
-    _t9 = 0.0406*_t8
-    _Ic3_11 = 179.1588544723 + _t9 + _RIc4_10*s4 + _RIc4_11*c4
-    _Ic3_22 = 0.0086662223 + _Ic4_22 + _t9
+    _t7 = 0.0406*_t6
+    _Ic3_11 = 179.1588544723 + _t7 + _RIc4_10*s4 + _RIc4_11*c4
+    _Ic3_22 = 0.0086662223 + _Ic4_22 + _t7
     _hc2_1 = -(_hc3_2 + 6.470000000000001*q3)
-    _t52 = 2*_hc3_2
-    _Ic2_00 = 5.67368916 + _Ic3_11 + 6.470000000000001*(q3*q3) + q3*_t52
-    _Ic2_01 = -_t7 + _Rhc4_1*q3
+    _t44 = 2*_hc3_2
+    _Ic2_00 = 5.67368916 + _Ic3_11 + 6.470000000000001*(q3*q3) + q3*_t44
+    _Ic2_01 = -_t5 + _Rhc4_1*q3
     _Ic2_11 = 5.66568916 + _Ic3_22
     _Ic2_12 = _Ic3_02 - _hc3_0*q3
-    _t53 = _Ic2_01*c2
-    _RIc2_20 = -(_Ic2_00*s2 + _t53)
-    _t54 = _Ic2_01*s2
-    _RIc2_21 = -(_t54 + _Ic2_11*c2)
-    _Sf4_3_0 = -_t72
-    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t38
-    _Sn4_2_0 = _t7 + _Sf4_3_0*q3
-    _Sf5_3_0 = c4*_t30
-    _Sf5_3_1 = s4*_t30
-    _t55 = _Ic5_22*c4
-    _Sn5_3_1 = 0.016126928999999998*s5 + _t55 + _t6
-    _t56 = c5*s4
-    _Sn5_3_2 = _t34 + 0.016126928999999998*_t56
+    _t45 = _Ic2_01*c2
+    _RIc2_20 = -(_Ic2_00*s2 + _t45)
+    _t46 = _Ic2_01*s2
+    _RIc2_21 = -(_t46 + _Ic2_11*c2)
+    _Sf4_3_0 = -_t63
+    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t31
+    _Sn4_2_0 = _t5 + _Sf4_3_0*q3
+    _Sf5_3_0 = c4*_t25
+    _Sf5_3_1 = s4*_t25
+    _Sn5_3_1 = 0.016126928999999998*s5 + 1.2450128299999998*c4 + _t4
+    _t47 = c5*s4
+    _Sn5_3_2 = _t27 + 0.016126928999999998*_t47
     _Sn5_2_0 = _Sn5_3_1 + _Sf5_3_0*q3
-    _Sn6_3_1 = 0.0003*_t36
-    _t57 = c4*qd4
-    _t76 = c5*qd5
-    _t73 = c4*_t76 - qd4*_t36
-    _t10 = -0.29825999999999997*_t57 + 0.79443*_t73
-    _RIc5_00_t = -qd5*_t29
-    _t60 = 0.4042485599999999*qd5*_t33
-    _Ic4_00_t = _RIc5_00_t*c5 - qd5*_t32 + _t60
-    _t61 = qd5*_t34
-    _t25 = qd4*_t37 + c4*_t61
-    _RIc4_10_t = _Ic4_00_t*s4 + qd4*_t35 + _t25
-    _t26 = qd4*_t39 + s4*_t61
-    _RIc4_11_t = -qd4*_t40 + _t26
-    _t15 = 0.0406*_t10
-    _t62 = qd4*s4
-    _Ic3_11_t = _t15 + _RIc4_10_t*s4 + _RIc4_11_t*c4 + _RIc4_10*_t57 - _RIc4_11*_t62
-    _t63 = qd5*s5
-    _hc4_2_t = -0.79443*_t63
-    _t27 = qd3*_t52 + 2*_hc4_2_t*q3 + 12.940000000000001*q3*qd3
-    _Ic2_00_t = _Ic3_11_t + _t27
-    _Ic4_02_t = -_RIc5_00_t*s5 + 0.20212427999999996*(qd5*_t4 - qd5*_t2) - qd5*_t31
-    _t19 = 0.0010697399999999998*_t63
-    _t20 = _Ic4_02_t*s4 + _t19*c4 + qd4*_t41 - qd4*_t42
-    _t74 = qd4*_t38 + qd5*_t56
-    _Rhc4_1_t = qd4*_t47 + 0.79443*_t74
-    _Ic2_01_t = -_t20 + _Rhc4_1*qd3 + _Rhc4_1_t*q3
-    _t66 = c2*qd2
-    _RIc2_20_t = -_Ic2_00_t*s2 - _Ic2_01_t*c2 + qd2*_t54 - _Ic2_00*_t66
-    _RIc5_20_t = -qd5*_t28
-    _Ic4_22_t = -(_RIc5_20_t*s5 + _RIc5_20*_t76 + _t60)
-    _Ic3_22_t = _Ic4_22_t + _t15
-    _t67 = qd2*s2
-    _RIc2_21_t = -_Ic2_01_t*s2 - _Ic3_22_t*c2 + _Ic2_11*_t67 - qd2*_t53
-    _Ic1_22_t = -0.308*_t10 - _RIc2_20_t*s2 - _RIc2_21_t*c2 + _RIc2_21*_t67 - _RIc2_20*_t66
-    _RIc4_00_t = _Ic4_00_t*c4 - qd4*_t43 + 0.0010697399999999998*_t74
-    _RIc4_01_t = -qd4*_t44 + _t25
-    _Ic3_01_t = -0.0203*_Rhc4_1_t + _RIc4_00_t*s4 + _RIc4_01_t*c4 + _RIc4_00*_t57 - _RIc4_01*_t62
-    _t21 = _Ic4_02_t*c4 - _t19*s4 - qd4*_t45 - qd4*_t46
-    _Ic3_02_t = _t21 - 0.0203*_hc4_2_t
-    _t68 = _t10*q3
-    _Ic2_12_t = _Ic3_02_t - _t68 - _hc3_0*qd3
+    _Sn6_3_1 = 0.0003*_t29
+    _t48 = c4*qd4
+    _t67 = c5*qd5
+    _t64 = c4*_t67 - qd4*_t29
+    _t8 = -0.29825999999999997*_t48 + 0.79443*_t64
+    _t51 = qd5*_t26
+    _Ic4_00_t = -2.4946256599999996*_t51
+    _t52 = qd5*_t27
+    _t22 = qd4*_t30 + c4*_t52
+    _RIc4_10_t = _Ic4_00_t*s4 + qd4*_t28 + _t22
+    _t23 = qd4*_t32 + s4*_t52
+    _RIc4_11_t = qd4*_t33 + _t23
+    _t13 = 0.0406*_t8
+    _t53 = qd4*s4
+    _Ic3_11_t = _t13 + _RIc4_10_t*s4 + _RIc4_11_t*c4 + _RIc4_10*_t48 - _RIc4_11*_t53
+    _t54 = qd5*s5
+    _hc4_2_t = -0.79443*_t54
+    _t24 = qd3*_t44 + 2*_hc4_2_t*q3 + 12.940000000000001*q3*qd3
+    _Ic2_00_t = _Ic3_11_t + _t24
+    _Ic4_02_t = 1.2473128299999998*(qd5*_t1 - qd5*_t0)
+    _t17 = 0.0010697399999999998*_t54
+    _t18 = _Ic4_02_t*s4 + _t17*c4 + qd4*_t34 - qd4*_t35
+    _t65 = qd4*_t31 + qd5*_t47
+    _Rhc4_1_t = qd4*_t39 + 0.79443*_t65
+    _Ic2_01_t = -_t18 + _Rhc4_1*qd3 + _Rhc4_1_t*q3
+    _t57 = c2*qd2
+    _RIc2_20_t = -_Ic2_00_t*s2 - _Ic2_01_t*c2 + qd2*_t46 - _Ic2_00*_t57
+    _Ic4_22_t = 2.4946256599999996*_t51
+    _Ic3_22_t = _Ic4_22_t + _t13
+    _t58 = qd2*s2
+    _RIc2_21_t = -_Ic2_01_t*s2 - _Ic3_22_t*c2 + _Ic2_11*_t58 - qd2*_t45
+    _Ic1_22_t = -0.308*_t8 - _RIc2_20_t*s2 - _RIc2_21_t*c2 + _RIc2_21*_t58 - _RIc2_20*_t57
+    _RIc4_00_t = _Ic4_00_t*c4 - qd4*_t36 + 0.0010697399999999998*_t65
+    _RIc4_01_t = -1.2551539499999997*_t48 + _t22
+    _Ic3_01_t = -0.0203*_Rhc4_1_t + _RIc4_00_t*s4 + _RIc4_01_t*c4 + _RIc4_00*_t48 - _RIc4_01*_t53
+    _t19 = _Ic4_02_t*c4 - _t17*s4 - qd4*_t37 - qd4*_t38
+    _Ic3_02_t = _t19 - 0.0203*_hc4_2_t
+    _t59 = _t8*q3
+    _Ic2_12_t = _Ic3_02_t - _t59 - _hc3_0*qd3
     _hc2_1_t = -(_hc4_2_t + 6.470000000000001*qd3)
-    _Sn2_1_2_t = _Ic3_01_t*s2 - _Ic2_12_t*c2 + 0.154*(_Rhc4_1_t*s2 + _hc2_1_t*c2 + _Rhc4_1*_t66 - _hc2_1*_t67) + _Ic2_12*_t67 + _Ic3_01*_t66
-    _Sn3_1_2_t = _t10*s2 - 0.99638*_t66 + _hc3_0*_t66
-    _Sn4_3_2_t = _Ic4_22_t - 0.006054677999999999*_t57 + 0.016126928999999998*_t73
-    _Sf4_3_0_t = 0.29825999999999997*_t62 - 0.79443*_t74
-    _Sn4_2_0_t = _t20 + _Sf4_3_0*qd3 + _Sf4_3_0_t*q3
-    _Sn4_1_2_t = _Sn4_3_2_t*c2 - _Sn4_2_0_t*s2 + 0.154*(-_t10*c2 + _t8*_t67) - _Sn4_2_0*_t66 - _Sn4_3_2*_t67
-    _t75 = c5*_t57 - qd5*_t36
-    _Sn5_3_2_t = _t19 + 0.016126928999999998*_t75
-    _t71 = _t76
-    _Sn5_3_1_t = 0.016126928999999998*_t71 - _Ic5_22*_t62 + _t26
-    _Sf5_3_0_t = -0.79443*(qd5*_t38 + qd4*_t56)
+    _Sn2_1_2_t = _Ic3_01_t*s2 - _Ic2_12_t*c2 + 0.154*(_Rhc4_1_t*s2 + _hc2_1_t*c2 + _Rhc4_1*_t57 - _hc2_1*_t58) + _Ic2_12*_t58 + _Ic3_01*_t57
+    _Sn3_1_2_t = _t8*s2 - 0.99638*_t57 + _hc3_0*_t57
+    _Sn4_3_2_t = _Ic4_22_t - 0.006054677999999999*_t48 + 0.016126928999999998*_t64
+    _Sf4_3_0_t = 0.29825999999999997*_t53 - 0.79443*_t65
+    _Sn4_2_0_t = _t18 + _Sf4_3_0*qd3 + _Sf4_3_0_t*q3
+    _Sn4_1_2_t = _Sn4_3_2_t*c2 - _Sn4_2_0_t*s2 + 0.154*(-_t8*c2 + _t6*_t58) - _Sn4_2_0*_t57 - _Sn4_3_2*_t58
+    _t66 = c5*_t48 - qd5*_t29
+    _Sn5_3_2_t = _t17 + 0.016126928999999998*_t66
+    _t62 = _t67
+    _Sn5_3_1_t = 0.016126928999999998*_t62 - 1.2450128299999998*_t53 + _t23
+    _Sf5_3_0_t = -0.79443*(qd5*_t31 + qd4*_t47)
     _Sn5_2_0_t = _Sn5_3_1_t + _Sf5_3_0*qd3 + _Sf5_3_0_t*q3
-    _Sf5_3_1_t = 0.79443*_t75
-    _Sn5_1_2_t = _Sn5_3_2_t*c2 - _Sn5_2_0_t*s2 + 0.154*(-_Sf5_3_1_t*c2 + _Sf5_3_1*_t67) - _Sn5_2_0*_t66 - _Sn5_3_2*_t67 + 0.12234221999999999*(s5*_t66 + s2*_t71)
-    _Sn6_3_1_t = 0.0003*_t74
-    _Sn6_1_2_t = -(_Sn6_3_1_t*s2 + _Sn6_3_1*_t66 + 0.0003*(c2*_t63 + c5*_t67))
-    _Ic3_00_t = _RIc4_00_t*c4 - _RIc4_01_t*s4 - qd4*_t50 - qd4*_t51
-    _Ic2_22_t = _Ic3_00_t + _t27
-    _Sn4_2_2_t = -_t21 + _t8*qd3 + _t68
-    _Sn5_3_0_t = -qd4*_t55 + _t25
+    _Sf5_3_1_t = 0.79443*_t66
+    _Sn5_1_2_t = _Sn5_3_2_t*c2 - _Sn5_2_0_t*s2 + 0.154*(-_Sf5_3_1_t*c2 + _Sf5_3_1*_t58) - _Sn5_2_0*_t57 - _Sn5_3_2*_t58 + 0.12234221999999999*(s5*_t57 + s2*_t62)
+    _Sn6_3_1_t = 0.0003*_t65
+    _Sn6_1_2_t = -(_Sn6_3_1_t*s2 + _Sn6_3_1*_t57 + 0.0003*(c2*_t54 + c5*_t58))
+    _Ic3_00_t = _RIc4_00_t*c4 - _RIc4_01_t*s4 - qd4*_t42 - qd4*_t43
+    _Ic2_22_t = _Ic3_00_t + _t24
+    _Sn4_2_2_t = -_t19 + _t6*qd3 + _t59
+    _Sn5_3_0_t = -1.2450128299999998*_t48 + _t22
     _Sn5_2_2_t = -_Sn5_3_0_t + _Sf5_3_1*qd3 + _Sf5_3_1_t*q3
-    _Sn6_3_0_t = 0.0003*_t73
-    _t22 = -0.79443*_t71
-    _t23 = -0.0003*_t63
-    return numpy.array([_Ic1_22_t, _Sn2_1_2_t, _Sn3_1_2_t, _Sn4_1_2_t, _Sn5_1_2_t, _Sn6_1_2_t, _Sn2_1_2_t, _Ic2_22_t, -_Rhc4_1_t, _Sn4_2_2_t, _Sn5_2_2_t, -_Sn6_3_0_t, _Sn3_1_2_t, -_Rhc4_1_t, 0.0, 0.0, _t22, 0.0, _Sn4_1_2_t, _Sn4_2_2_t, 0.0, _Ic4_22_t, _t19, _t23, _Sn5_1_2_t, _Sn5_2_2_t, _t22, _t19, 0.0, 0.0, _Sn6_1_2_t, -_Sn6_3_0_t, 0.0, _t23, 0.0, 0.0], dtype=float).reshape((6, 6))
+    _Sn6_3_0_t = 0.0003*_t64
+    _t20 = -0.79443*_t62
+    _t21 = -0.0003*_t54
+    return numpy.array([_Ic1_22_t, _Sn2_1_2_t, _Sn3_1_2_t, _Sn4_1_2_t, _Sn5_1_2_t, _Sn6_1_2_t, _Sn2_1_2_t, _Ic2_22_t, -_Rhc4_1_t, _Sn4_2_2_t, _Sn5_2_2_t, -_Sn6_3_0_t, _Sn3_1_2_t, -_Rhc4_1_t, 0.0, 0.0, _t20, 0.0, _Sn4_1_2_t, _Sn4_2_2_t, 0.0, _Ic4_22_t, _t17, _t21, _Sn5_1_2_t, _Sn5_2_2_t, _t20, _t17, 0.0, 0.0, _Sn6_1_2_t, -_Sn6_3_0_t, 0.0, _t21, 0.0, 0.0], dtype=float).reshape((6, 6))
 
 
-def dTdq(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def dTdq(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+         out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None) -> numpy.ndarray:
     """Partial derivative of the kinetic energy by q, (n,).
 
     Arguments:
     q: array (..., 6): joint positions (rad or m)
     qd: array (..., 6): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
-    Cost: 505 ops (224 add, 273 mul, 0 div, 8 function).
+    Cost: 485 ops (211 add, 268 mul, 0 div, 6 function).
     """
+    if out is not None:
+        return _store(out, dTdq(q, qd, threads=threads), 'dTdq')
     q = _argument(q, 6, 'dTdq', 'q')
     qd = _argument(qd, 6, 'dTdq', 'qd')
     _threads(threads)
@@ -1194,187 +1226,173 @@ def dTdq(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None) -> numpy.nd
     c4 = numpy.cos(q4)
     s5 = numpy.sin(q5)
     c5 = numpy.cos(q5)
-    s6 = numpy.sin(q6)
-    c6 = numpy.cos(q6)
-    _t37 = 1.24460716*(c6*c6 + s6*s6)
-    _Ic5_00 = 0.20482994999999998 + _t37
-    _Ic5_22 = 0.00040567 + _t37
-    _t38 = _Ic5_00*c5
-    _t2 = -_Ic5_00*s5
-    _t39 = 0.79443*c5
-    _hc4_2 = -0.09936 + _t39
-    _t3 = s5*s5
-    _t40 = _t38*c5
-    _Ic4_00 = 0.0142904 + 0.20212427999999996*_t3 + _t40
-    _t4 = -_t38*s5
-    _t41 = c5*s5
-    _Ic4_02 = _t4 + 0.20212427999999996*_t41
-    _Ic4_11 = 0.01014112 + _Ic5_22
-    _t42 = -0.0010697399999999998*c5
-    _Ic4_12 = -0.00536544 + _t42
-    _t83 = 0.20212427999999996*(c5*c5) - _t2*s5
-    _Ic4_22 = 0.00414928 + _t83
-    _t44 = s4*s5
-    _t7 = 0.0010697399999999998*_t44
-    _t8 = _Ic4_00*c4 + _t7
-    _t45 = c4*s5
-    _t9 = -0.0010697399999999998*_t45
-    _t10 = -_Ic4_11*s4 + _t9
-    _t11 = _Ic4_02*c4 - _Ic4_12*s4
-    _t46 = _Ic4_00*s4
-    _RIc4_10 = _t46 + _t9
-    _t12 = -0.0010697399999999998*_t44
-    _t47 = _Ic4_11*c4
-    _RIc4_11 = _t47 + _t12
-    _t84 = _Ic4_02*s4 + _Ic4_12*c4
-    _t13 = _t84
-    _t14 = -0.29825999999999997*s4 + 0.79443*_t45
-    _Rhc4_1 = 0.29825999999999997*c4 + 0.79443*_t44
-    _hc3_0 = 0.13134099999999999 + _t14
+    _t33 = 0.79443*c5
+    _hc4_2 = -0.09936 + _t33
+    _t0 = c5*c5
+    _t1 = s5*s5
+    _Ic4_00 = 0.0142904 + 1.4494371099999999*_t0 + 0.20212427999999996*_t1
+    _t34 = c5*s5
+    _Ic4_02 = -1.2473128299999998*_t34
+    _t35 = -0.0010697399999999998*c5
+    _Ic4_12 = -0.00536544 + _t35
+    _Ic4_22 = 0.00414928 + 1.4494371099999999*_t1 + 0.20212427999999996*_t0
+    _t36 = s4*s5
+    _t3 = 0.0010697399999999998*_t36
+    _t4 = _Ic4_00*c4 + _t3
+    _t37 = c4*s5
+    _t5 = -0.0010697399999999998*_t37
+    _t6 = -1.2551539499999997*s4 + _t5
+    _t7 = _Ic4_02*c4 - _Ic4_12*s4
+    _t38 = _Ic4_00*s4
+    _RIc4_10 = _t38 + _t5
+    _t8 = -0.0010697399999999998*_t36
+    _RIc4_11 = 1.2551539499999997*c4 + _t8
+    _t71 = _Ic4_02*s4 + _Ic4_12*c4
+    _t9 = _t71
+    _t10 = -0.29825999999999997*s4 + 0.79443*_t37
+    _Rhc4_1 = 0.29825999999999997*c4 + 0.79443*_t36
+    _hc3_0 = 0.13134099999999999 + _t10
     _hc3_2 = -27.39975 + _hc4_2
-    _t50 = _t8*s4
-    _t51 = _t10*c4
-    _t85 = _t50 + _t51
-    _Ic3_01 = -0.0203*_Rhc4_1 + _t85
-    _Ic3_02 = 0.556214925 + _t11 - 0.0203*_hc4_2
-    _t15 = 0.0406*_t14
-    _Ic3_11 = 179.1588544723 + _t15 + _RIc4_10*s4 + _RIc4_11*c4
-    _Ic3_22 = 0.0086662223 + _Ic4_22 + _t15
+    _t41 = _t4*s4
+    _t42 = _t6*c4
+    _t72 = _t41 + _t42
+    _Ic3_01 = -0.0203*_Rhc4_1 + _t72
+    _Ic3_02 = 0.556214925 + _t7 - 0.0203*_hc4_2
+    _t11 = 0.0406*_t10
+    _Ic3_11 = 179.1588544723 + _t11 + _RIc4_10*s4 + _RIc4_11*c4
+    _Ic3_22 = 0.0086662223 + _Ic4_22 + _t11
     _hc2_1 = -(_hc3_2 + 6.470000000000001*q3)
-    _t52 = 2*_hc3_2
-    _Ic2_00 = 5.67368916 + _Ic3_11 + 6.470000000000001*(q3*q3) + q3*_t52
-    _Ic2_01 = -_t13 + _Rhc4_1*q3
+    _t43 = 2*_hc3_2
+    _Ic2_00 = 5.67368916 + _Ic3_11 + 6.470000000000001*(q3*q3) + q3*_t43
+    _Ic2_01 = -_t9 + _Rhc4_1*q3
     _Ic2_11 = 5.66568916 + _Ic3_22
     _Ic2_12 = _Ic3_02 - _hc3_0*q3
-    _t16 = -_Ic2_01*c2
-    _RIc2_20 = -_Ic2_00*s2 + _t16
-    _t53 = _Ic2_01*s2
-    _RIc2_21 = -(_t53 + _Ic2_11*c2)
-    _t17 = -0.79443*_t44
-    _t18 = -0.29825999999999997*c4 + _t17
-    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t45
-    _t54 = _t18*q3
-    _Sn4_2_0 = _t13 + _t54
-    _t19 = c4*_t39
-    _t20 = s4*_t39
-    _t21 = 0.016126928999999998*s5
-    _t55 = _Ic5_22*c4
-    _Sn5_3_1 = _t21 + _t55 + _t12
-    _t56 = c5*s4
-    _Sn5_3_2 = _t42 + 0.016126928999999998*_t56
-    _t57 = _t19*q3
-    _Sn5_2_0 = _Sn5_3_1 + _t57
-    _Sn6_3_1 = 0.0003*_t44
-    _RIc2_20_q2 = _t53 - _Ic2_00*c2
-    _RIc2_21_q2 = _Ic2_11*s2 + _t16
+    _t12 = -_Ic2_01*c2
+    _RIc2_20 = -_Ic2_00*s2 + _t12
+    _t44 = _Ic2_01*s2
+    _RIc2_21 = -(_t44 + _Ic2_11*c2)
+    _t13 = -0.79443*_t36
+    _t14 = -0.29825999999999997*c4 + _t13
+    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t37
+    _t45 = _t14*q3
+    _Sn4_2_0 = _t9 + _t45
+    _t15 = c4*_t33
+    _t16 = s4*_t33
+    _t17 = 0.016126928999999998*s5
+    _Sn5_3_1 = _t17 + 1.2450128299999998*c4 + _t8
+    _t46 = c5*s4
+    _Sn5_3_2 = _t35 + 0.016126928999999998*_t46
+    _t47 = _t15*q3
+    _Sn5_2_0 = _Sn5_3_1 + _t47
+    _Sn6_3_1 = 0.0003*_t36
+    _RIc2_20_q2 = _t44 - _Ic2_00*c2
+    _RIc2_21_q2 = _Ic2_11*s2 + _t12
     _Ic1_22_q2 = _RIc2_21*s2 - _RIc2_20*c2 - _RIc2_20_q2*s2 - _RIc2_21_q2*c2
-    _t58 = _Rhc4_1*c2
-    _Sn2_1_2_q2 = _Ic2_12*s2 + _Ic3_01*c2 + 0.154*(_t58 - _hc2_1*s2)
-    _t22 = -0.99638*c2 + _hc3_0*c2
-    _t59 = 0.154*s2
-    _t60 = _t14*_t59
-    _Sn4_1_2_q2 = -_Sn4_2_0*c2 - _Sn4_3_2*s2 + _t60
-    _t61 = c2*s5
-    _t86 = _t20*_t59 + 0.12234221999999999*_t61
-    _Sn5_1_2_q2 = -_Sn5_2_0*c2 - _Sn5_3_2*s2 + _t86
-    _t63 = c5*s2
-    _Sn6_1_2_q2 = -(_Sn6_3_1*c2 + 0.0003*_t63)
-    _t24 = _t52 + 12.940000000000001*q3
-    _RIc2_20_q3 = -(_t24*s2 + _t58)
+    _t48 = _Rhc4_1*c2
+    _Sn2_1_2_q2 = _Ic2_12*s2 + _Ic3_01*c2 + 0.154*(_t48 - _hc2_1*s2)
+    _t18 = -0.99638*c2 + _hc3_0*c2
+    _t49 = 0.154*s2
+    _t50 = _t10*_t49
+    _Sn4_1_2_q2 = -_Sn4_2_0*c2 - _Sn4_3_2*s2 + _t50
+    _t51 = c2*s5
+    _t73 = _t16*_t49 + 0.12234221999999999*_t51
+    _Sn5_1_2_q2 = -_Sn5_2_0*c2 - _Sn5_3_2*s2 + _t73
+    _t53 = c5*s2
+    _Sn6_1_2_q2 = -(_Sn6_3_1*c2 + 0.0003*_t53)
+    _t20 = _t43 + 12.940000000000001*q3
+    _RIc2_20_q3 = -(_t20*s2 + _t48)
     _RIc2_21_q3 = -_Rhc4_1*s2
     _Ic1_22_q3 = -(_RIc2_20_q3*s2 + _RIc2_21_q3*c2)
-    _t64 = _t18*s2
-    _Sn4_1_2_q3 = -_t64
-    _t65 = _t19*s2
-    _Sn5_1_2_q3 = -_t65
-    _t66 = 0.0406*_t18
-    _Ic3_11_q4 = _t66 + _RIc4_10*c4 - _RIc4_11*s4 + _t85
-    _Ic2_01_q4 = -_t11 + _t14*q3
+    _t54 = _t14*s2
+    _Sn4_1_2_q3 = -_t54
+    _t55 = _t15*s2
+    _Sn5_1_2_q3 = -_t55
+    _t56 = 0.0406*_t14
+    _Ic3_11_q4 = _t56 + _RIc4_10*c4 - _RIc4_11*s4 + _t72
+    _Ic2_01_q4 = -_t7 + _t10*q3
     _RIc2_20_q4 = -(_Ic2_01_q4*c2 + _Ic3_11_q4*s2)
-    _RIc2_21_q4 = -(_Ic2_01_q4*s2 + c2*_t66)
-    _Ic1_22_q4 = -(0.308*_t18 + _RIc2_20_q4*s2 + _RIc2_21_q4*c2)
-    _t25 = 0.0010697399999999998*_t45
-    _RIc4_00_q4 = -_t46 + _t25
-    _RIc4_01_q4 = -_t47 + _t7
-    _Ic3_01_q4 = -0.0203*_t14 + _t8*c4 + _RIc4_00_q4*s4 + _RIc4_01_q4*c4 - _t10*s4
-    _t26 = -_t84
-    _Ic2_12_q4 = _t26 - _t54
-    _Sn2_1_2_q4 = _Ic3_01_q4*s2 - _Ic2_12_q4*c2 + _t60
-    _t27 = -0.016126928999999998*_t44
-    _Sn4_3_2_q4 = -0.006054677999999999*c4 + _t27
-    _t28 = -0.79443*_t45
-    _Sf4_3_0_q4 = 0.29825999999999997*s4 + _t28
-    _Sn4_2_0_q4 = _t11 + _Sf4_3_0_q4*q3
-    _t67 = -0.154*c2
-    _Sn4_1_2_q4 = _Sn4_3_2_q4*c2 - _Sn4_2_0_q4*s2 + _t18*_t67
-    _t68 = 0.016126928999999998*c5
-    _t29 = c4*_t68
-    _Sn5_3_1_q4 = -_Ic5_22*s4 + _t9
-    _t30 = -0.79443*_t56
-    _t69 = _t30*q3
-    _Sn5_2_0_q4 = _Sn5_3_1_q4 + _t69
-    _t70 = _t19*_t67
-    _Sn5_1_2_q4 = _t29*c2 - _Sn5_2_0_q4*s2 + _t70
-    _Sn6_3_1_q4 = 0.0003*_t45
+    _RIc2_21_q4 = -(_Ic2_01_q4*s2 + c2*_t56)
+    _Ic1_22_q4 = -(0.308*_t14 + _RIc2_20_q4*s2 + _RIc2_21_q4*c2)
+    _t21 = 0.0010697399999999998*_t37
+    _RIc4_00_q4 = -_t38 + _t21
+    _RIc4_01_q4 = -1.2551539499999997*c4 + _t3
+    _Ic3_01_q4 = -0.0203*_t10 + _t4*c4 + _RIc4_00_q4*s4 + _RIc4_01_q4*c4 - _t6*s4
+    _t22 = -_t71
+    _Ic2_12_q4 = _t22 - _t45
+    _Sn2_1_2_q4 = _Ic3_01_q4*s2 - _Ic2_12_q4*c2 + _t50
+    _t23 = -0.016126928999999998*_t36
+    _Sn4_3_2_q4 = -0.006054677999999999*c4 + _t23
+    _t24 = -0.79443*_t37
+    _Sf4_3_0_q4 = 0.29825999999999997*s4 + _t24
+    _Sn4_2_0_q4 = _t7 + _Sf4_3_0_q4*q3
+    _t57 = -0.154*c2
+    _Sn4_1_2_q4 = _Sn4_3_2_q4*c2 - _Sn4_2_0_q4*s2 + _t14*_t57
+    _t58 = 0.016126928999999998*c5
+    _t25 = c4*_t58
+    _Sn5_3_1_q4 = -1.2450128299999998*s4 + _t5
+    _t26 = -0.79443*_t46
+    _t59 = _t26*q3
+    _Sn5_2_0_q4 = _Sn5_3_1_q4 + _t59
+    _t60 = _t15*_t57
+    _Sn5_1_2_q4 = _t25*c2 - _Sn5_2_0_q4*s2 + _t60
+    _Sn6_3_1_q4 = 0.0003*_t37
     _Sn6_1_2_q4 = -_Sn6_3_1_q4*s2
-    _Ic3_00_q4 = _RIc4_00_q4*c4 - _t50 - _t51 - _RIc4_01_q4*s4
-    _Sn4_2_2_q4 = -_t26 + _t54
-    _Sn5_3_0_q4 = -_t55 + _t7
-    _Sn5_2_2_q4 = -_Sn5_3_0_q4 + _t57
-    _Sn6_3_0_q4 = -0.0003*_t44
-    _t87 = _t2*c5 + 0.4042485599999999*_t41
-    _Ic4_00_q5 = _t4 + _t87
-    _t31 = c4*_t42
-    _RIc4_10_q5 = _Ic4_00_q5*s4 + _t31
-    _t32 = s4*_t42
-    _t33 = 0.0406*_t19
-    _Ic3_11_q5 = _t33 + _RIc4_10_q5*s4 + _t32*c4
-    _t34 = -1.58886*q3*s5
-    _Ic2_00_q5 = _Ic3_11_q5 + _t34
-    _Ic4_02_q5 = -0.20212427999999996*_t3 - _t40 + _t83
-    _t35 = _Ic4_02_q5*s4 + _t25
-    _Ic2_01_q5 = -_t35 + _t20*q3
+    _Ic3_00_q4 = _RIc4_00_q4*c4 - _t41 - _t42 - _RIc4_01_q4*s4
+    _Sn4_2_2_q4 = -_t22 + _t45
+    _Sn5_3_0_q4 = -1.2450128299999998*c4 + _t3
+    _Sn5_2_2_q4 = -_Sn5_3_0_q4 + _t47
+    _Sn6_3_0_q4 = -0.0003*_t36
+    _Ic4_00_q5 = -2.4946256599999996*_t34
+    _t27 = c4*_t35
+    _RIc4_10_q5 = _Ic4_00_q5*s4 + _t27
+    _t28 = s4*_t35
+    _t29 = 0.0406*_t15
+    _Ic3_11_q5 = _t29 + _RIc4_10_q5*s4 + _t28*c4
+    _t30 = -1.58886*q3*s5
+    _Ic2_00_q5 = _Ic3_11_q5 + _t30
+    _Ic4_02_q5 = 1.2473128299999998*(_t1 - _t0)
+    _t31 = _Ic4_02_q5*s4 + _t21
+    _Ic2_01_q5 = -_t31 + _t16*q3
     _RIc2_20_q5 = -(_Ic2_00_q5*s2 + _Ic2_01_q5*c2)
-    _RIc5_20_q5 = -_t38
-    _Ic4_22_q5 = -(_RIc5_20_q5*s5 + _t87)
-    _Ic3_22_q5 = _Ic4_22_q5 + _t33
+    _Ic4_22_q5 = 2.4946256599999996*_t34
+    _Ic3_22_q5 = _Ic4_22_q5 + _t29
     _RIc2_21_q5 = -(_Ic2_01_q5*s2 + _Ic3_22_q5*c2)
-    _Ic1_22_q5 = -(0.308*_t19 + _RIc2_20_q5*s2 + _RIc2_21_q5*c2)
-    _RIc4_00_q5 = _Ic4_00_q5*c4 + 0.0010697399999999998*_t56
-    _Ic3_01_q5 = -0.0203*_t20 + _RIc4_00_q5*s4 + _t31*c4
-    _t36 = _Ic4_02_q5*c4 + _t12
-    _Ic3_02_q5 = _t36 + _t21
-    _Ic2_12_q5 = _Ic3_02_q5 - _t57
-    _Sn2_1_2_q5 = _Ic3_01_q5*s2 - _Ic2_12_q5*c2 + _t86
-    _Sn4_3_2_q5 = _Ic4_22_q5 + _t29
-    _Sn4_2_0_q5 = _t35 + _t69
-    _Sn4_1_2_q5 = _Sn4_3_2_q5*c2 - _Sn4_2_0_q5*s2 + _t70
-    _t73 = 0.0010697399999999998*s5
-    _Sn5_3_2_q5 = _t73 + _t27
-    _Sn5_3_1_q5 = _t68 + _t32
-    _Sn5_2_0_q5 = _Sn5_3_1_q5 + _t28*q3
-    _Sn5_1_2_q5 = _Sn5_3_2_q5*c2 - _Sn5_2_0_q5*s2 + 0.12234221999999999*_t63 + _t17*_t67
-    _Sn6_3_1_q5 = 0.0003*_t56
-    _Sn6_1_2_q5 = -(_Sn6_3_1_q5*s2 + 0.0003*_t61)
-    _Ic3_00_q5 = _RIc4_00_q5*c4 - _t31*s4
-    _Ic2_22_q5 = _Ic3_00_q5 + _t34
-    _Sn4_2_2_q5 = -_t36 + _t57
-    _Sn5_2_2_q5 = -_t31 + _t17*q3
+    _Ic1_22_q5 = -(0.308*_t15 + _RIc2_20_q5*s2 + _RIc2_21_q5*c2)
+    _RIc4_00_q5 = _Ic4_00_q5*c4 + 0.0010697399999999998*_t46
+    _Ic3_01_q5 = -0.0203*_t16 + _RIc4_00_q5*s4 + _t27*c4
+    _t32 = _Ic4_02_q5*c4 + _t8
+    _Ic3_02_q5 = _t32 + _t17
+    _Ic2_12_q5 = _Ic3_02_q5 - _t47
+    _Sn2_1_2_q5 = _Ic3_01_q5*s2 - _Ic2_12_q5*c2 + _t73
+    _Sn4_3_2_q5 = _Ic4_22_q5 + _t25
+    _Sn4_2_0_q5 = _t31 + _t59
+    _Sn4_1_2_q5 = _Sn4_3_2_q5*c2 - _Sn4_2_0_q5*s2 + _t60
+    _t61 = 0.0010697399999999998*s5
+    _Sn5_3_2_q5 = _t61 + _t23
+    _Sn5_3_1_q5 = _t58 + _t28
+    _Sn5_2_0_q5 = _Sn5_3_1_q5 + _t24*q3
+    _Sn5_1_2_q5 = _Sn5_3_2_q5*c2 - _Sn5_2_0_q5*s2 + 0.12234221999999999*_t53 + _t13*_t57
+    _Sn6_3_1_q5 = 0.0003*_t46
+    _Sn6_1_2_q5 = -(_Sn6_3_1_q5*s2 + 0.0003*_t51)
+    _Ic3_00_q5 = _RIc4_00_q5*c4 - _t27*s4
+    _Ic2_22_q5 = _Ic3_00_q5 + _t30
+    _Sn4_2_2_q5 = -_t32 + _t47
+    _Sn5_2_2_q5 = -_t27 + _t13*q3
     _Sn6_3_0_q5 = 0.0003*c4*c5
-    _t74 = _Sn2_1_2_q2*qd2
-    _t75 = _t22*qd3
-    _t76 = _Sn4_1_2_q2*qd4
-    _t77 = _Sn5_1_2_q2*qd5
-    _t78 = _Sn6_1_2_q2*qd6
-    _t79 = _t14*qd2
-    _t80 = _t20*qd2
-    _t81 = -0.79443*c5
-    _t82 = -0.0003*s5
+    _t62 = _Sn2_1_2_q2*qd2
+    _t63 = _t18*qd3
+    _t64 = _Sn4_1_2_q2*qd4
+    _t65 = _Sn5_1_2_q2*qd5
+    _t66 = _Sn6_1_2_q2*qd6
+    _t67 = _t10*qd2
+    _t68 = _t16*qd2
+    _t69 = -0.79443*c5
+    _t70 = -0.0003*s5
     out = numpy.zeros(shape + (6,))
-    out[..., 1] = (1/2)*(qd1*(_Ic1_22_q2*qd1 + _t74 + _t75 + _t76 + _t77 + _t78) + qd1*_t74 + qd1*_t75 + qd1*_t76 + qd1*_t77 + qd1*_t78)
-    out[..., 2] = (1/2)*(qd1*(_Ic1_22_q3*qd1 + _t22*qd2 + _Sn4_1_2_q3*qd4 + _Sn5_1_2_q3*qd5) + qd2*(_t24*qd2 + _t14*qd4 + _t20*qd5 + _t22*qd1) + qd4*(_t79 + _Sn4_1_2_q3*qd1) + qd5*(_t80 + _Sn5_1_2_q3*qd1))
-    out[..., 3] = (1/2)*(qd1*(_Ic1_22_q4*qd1 + _Sn2_1_2_q4*qd2 + _t64*qd3 + _Sn4_1_2_q4*qd4 + _Sn5_1_2_q4*qd5 + _Sn6_1_2_q4*qd6) + qd2*(_Ic3_00_q4*qd2 + _Sn2_1_2_q4*qd1 + _Sn4_2_2_q4*qd4 + _Sn5_2_2_q4*qd5 - _t14*qd3 - _Sn6_3_0_q4*qd6) + qd3*(_t64*qd1 - _t79) + qd4*(_Sn4_1_2_q4*qd1 + _Sn4_2_2_q4*qd2) + qd5*(_Sn5_1_2_q4*qd1 + _Sn5_2_2_q4*qd2) + qd6*(_Sn6_1_2_q4*qd1 - _Sn6_3_0_q4*qd2))
-    out[..., 4] = (1/2)*(qd1*(_Ic1_22_q5*qd1 + _Sn2_1_2_q5*qd2 + _t65*qd3 + _Sn4_1_2_q5*qd4 + _Sn5_1_2_q5*qd5 + _Sn6_1_2_q5*qd6) + qd2*(_Ic2_22_q5*qd2 + _Sn2_1_2_q5*qd1 + _Sn4_2_2_q5*qd4 + _Sn5_2_2_q5*qd5 - _t20*qd3 - _Sn6_3_0_q5*qd6) + qd3*(_t65*qd1 - _t80 + qd5*_t81) + qd4*(_Ic4_22_q5*qd4 + _Sn4_1_2_q5*qd1 + _Sn4_2_2_q5*qd2 + qd5*_t73 + qd6*_t82) + qd5*(_Sn5_1_2_q5*qd1 + _Sn5_2_2_q5*qd2 + qd4*_t73 + qd3*_t81) + qd6*(_Sn6_1_2_q5*qd1 - _Sn6_3_0_q5*qd2 + qd4*_t82))
+    out[..., 1] = (1/2)*(qd1*(_Ic1_22_q2*qd1 + _t62 + _t63 + _t64 + _t65 + _t66) + qd1*_t62 + qd1*_t63 + qd1*_t64 + qd1*_t65 + qd1*_t66)
+    out[..., 2] = (1/2)*(qd1*(_Ic1_22_q3*qd1 + _t18*qd2 + _Sn4_1_2_q3*qd4 + _Sn5_1_2_q3*qd5) + qd2*(_t20*qd2 + _t10*qd4 + _t16*qd5 + _t18*qd1) + qd4*(_t67 + _Sn4_1_2_q3*qd1) + qd5*(_t68 + _Sn5_1_2_q3*qd1))
+    out[..., 3] = (1/2)*(qd1*(_Ic1_22_q4*qd1 + _Sn2_1_2_q4*qd2 + _t54*qd3 + _Sn4_1_2_q4*qd4 + _Sn5_1_2_q4*qd5 + _Sn6_1_2_q4*qd6) + qd2*(_Ic3_00_q4*qd2 + _Sn2_1_2_q4*qd1 + _Sn4_2_2_q4*qd4 + _Sn5_2_2_q4*qd5 - _t10*qd3 - _Sn6_3_0_q4*qd6) + qd3*(_t54*qd1 - _t67) + qd4*(_Sn4_1_2_q4*qd1 + _Sn4_2_2_q4*qd2) + qd5*(_Sn5_1_2_q4*qd1 + _Sn5_2_2_q4*qd2) + qd6*(_Sn6_1_2_q4*qd1 - _Sn6_3_0_q4*qd2))
+    out[..., 4] = (1/2)*(qd1*(_Ic1_22_q5*qd1 + _Sn2_1_2_q5*qd2 + _t55*qd3 + _Sn4_1_2_q5*qd4 + _Sn5_1_2_q5*qd5 + _Sn6_1_2_q5*qd6) + qd2*(_Ic2_22_q5*qd2 + _Sn2_1_2_q5*qd1 + _Sn4_2_2_q5*qd4 + _Sn5_2_2_q5*qd5 - _t16*qd3 - _Sn6_3_0_q5*qd6) + qd3*(_t55*qd1 - _t68 + qd5*_t69) + qd4*(_Ic4_22_q5*qd4 + _Sn4_1_2_q5*qd1 + _Sn4_2_2_q5*qd2 + qd5*_t61 + qd6*_t70) + qd5*(_Sn5_1_2_q5*qd1 + _Sn5_2_2_q5*qd2 + qd4*_t61 + qd3*_t69) + qd6*(_Sn6_1_2_q5*qd1 - _Sn6_3_0_q5*qd2 + qd4*_t70))
     return out
 
 
@@ -1387,194 +1405,187 @@ def _dTdq_1(q1, q2, q3, q4, q5, q6, qd1, qd2, qd3, qd4, qd5, qd6):
     c4 = math.cos(q4)
     s5 = math.sin(q5)
     c5 = math.cos(q5)
-    s6 = math.sin(q6)
-    c6 = math.cos(q6)
-    _t37 = 1.24460716*(c6*c6 + s6*s6)
-    _Ic5_00 = 0.20482994999999998 + _t37
-    _Ic5_22 = 0.00040567 + _t37
-    _t38 = _Ic5_00*c5
-    _t2 = -_Ic5_00*s5
-    _t39 = 0.79443*c5
-    _hc4_2 = -0.09936 + _t39
-    _t3 = s5*s5
-    _t40 = _t38*c5
-    _Ic4_00 = 0.0142904 + 0.20212427999999996*_t3 + _t40
-    _t4 = -_t38*s5
-    _t41 = c5*s5
-    _Ic4_02 = _t4 + 0.20212427999999996*_t41
-    _Ic4_11 = 0.01014112 + _Ic5_22
-    _t42 = -0.0010697399999999998*c5
-    _Ic4_12 = -0.00536544 + _t42
-    _t83 = 0.20212427999999996*(c5*c5) - _t2*s5
-    _Ic4_22 = 0.00414928 + _t83
-    _t44 = s4*s5
-    _t7 = 0.0010697399999999998*_t44
-    _t8 = _Ic4_00*c4 + _t7
-    _t45 = c4*s5
-    _t9 = -0.0010697399999999998*_t45
-    _t10 = -_Ic4_11*s4 + _t9
-    _t11 = _Ic4_02*c4 - _Ic4_12*s4
-    _t46 = _Ic4_00*s4
-    _RIc4_10 = _t46 + _t9
-    _t12 = -0.0010697399999999998*_t44
-    _t47 = _Ic4_11*c4
-    _RIc4_11 = _t47 + _t12
-    _t84 = _Ic4_02*s4 + _Ic4_12*c4
-    _t13 = _t84
-    _t14 = -0.29825999999999997*s4 + 0.79443*_t45
-    _Rhc4_1 = 0.29825999999999997*c4 + 0.79443*_t44
-    _hc3_0 = 0.13134099999999999 + _t14
+    _t33 = 0.79443*c5
+    _hc4_2 = -0.09936 + _t33
+    _t0 = c5*c5
+    _t1 = s5*s5
+    _Ic4_00 = 0.0142904 + 1.4494371099999999*_t0 + 0.20212427999999996*_t1
+    _t34 = c5*s5
+    _Ic4_02 = -1.2473128299999998*_t34
+    _t35 = -0.0010697399999999998*c5
+    _Ic4_12 = -0.00536544 + _t35
+    _Ic4_22 = 0.00414928 + 1.4494371099999999*_t1 + 0.20212427999999996*_t0
+    _t36 = s4*s5
+    _t3 = 0.0010697399999999998*_t36
+    _t4 = _Ic4_00*c4 + _t3
+    _t37 = c4*s5
+    _t5 = -0.0010697399999999998*_t37
+    _t6 = -1.2551539499999997*s4 + _t5
+    _t7 = _Ic4_02*c4 - _Ic4_12*s4
+    _t38 = _Ic4_00*s4
+    _RIc4_10 = _t38 + _t5
+    _t8 = -0.0010697399999999998*_t36
+    _RIc4_11 = 1.2551539499999997*c4 + _t8
+    _t71 = _Ic4_02*s4 + _Ic4_12*c4
+    _t9 = _t71
+    _t10 = -0.29825999999999997*s4 + 0.79443*_t37
+    _Rhc4_1 = 0.29825999999999997*c4 + 0.79443*_t36
+    _hc3_0 = 0.13134099999999999 + _t10
     _hc3_2 = -27.39975 + _hc4_2
-    _t50 = _t8*s4
-    _t51 = _t10*c4
-    _t85 = _t50 + _t51
-    _Ic3_01 = -0.0203*_Rhc4_1 + _t85
-    _Ic3_02 = 0.556214925 + _t11 - 0.0203*_hc4_2
-    _t15 = 0.0406*_t14
-    _Ic3_11 = 179.1588544723 + _t15 + _RIc4_10*s4 + _RIc4_11*c4
-    _Ic3_22 = 0.0086662223 + _Ic4_22 + _t15
+    _t41 = _t4*s4
+    _t42 = _t6*c4
+    _t72 = _t41 + _t42
+    _Ic3_01 = -0.0203*_Rhc4_1 + _t72
+    _Ic3_02 = 0.556214925 + _t7 - 0.0203*_hc4_2
+    _t11 = 0.0406*_t10
+    _Ic3_11 = 179.1588544723 + _t11 + _RIc4_10*s4 + _RIc4_11*c4
+    _Ic3_22 = 0.0086662223 + _Ic4_22 + _t11
     _hc2_1 = -(_hc3_2 + 6.470000000000001*q3)
-    _t52 = 2*_hc3_2
-    _Ic2_00 = 5.67368916 + _Ic3_11 + 6.470000000000001*(q3*q3) + q3*_t52
-    _Ic2_01 = -_t13 + _Rhc4_1*q3
+    _t43 = 2*_hc3_2
+    _Ic2_00 = 5.67368916 + _Ic3_11 + 6.470000000000001*(q3*q3) + q3*_t43
+    _Ic2_01 = -_t9 + _Rhc4_1*q3
     _Ic2_11 = 5.66568916 + _Ic3_22
     _Ic2_12 = _Ic3_02 - _hc3_0*q3
-    _t16 = -_Ic2_01*c2
-    _RIc2_20 = -_Ic2_00*s2 + _t16
-    _t53 = _Ic2_01*s2
-    _RIc2_21 = -(_t53 + _Ic2_11*c2)
-    _t17 = -0.79443*_t44
-    _t18 = -0.29825999999999997*c4 + _t17
-    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t45
-    _t54 = _t18*q3
-    _Sn4_2_0 = _t13 + _t54
-    _t19 = c4*_t39
-    _t20 = s4*_t39
-    _t21 = 0.016126928999999998*s5
-    _t55 = _Ic5_22*c4
-    _Sn5_3_1 = _t21 + _t55 + _t12
-    _t56 = c5*s4
-    _Sn5_3_2 = _t42 + 0.016126928999999998*_t56
-    _t57 = _t19*q3
-    _Sn5_2_0 = _Sn5_3_1 + _t57
-    _Sn6_3_1 = 0.0003*_t44
-    _RIc2_20_q2 = _t53 - _Ic2_00*c2
-    _RIc2_21_q2 = _Ic2_11*s2 + _t16
+    _t12 = -_Ic2_01*c2
+    _RIc2_20 = -_Ic2_00*s2 + _t12
+    _t44 = _Ic2_01*s2
+    _RIc2_21 = -(_t44 + _Ic2_11*c2)
+    _t13 = -0.79443*_t36
+    _t14 = -0.29825999999999997*c4 + _t13
+    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t37
+    _t45 = _t14*q3
+    _Sn4_2_0 = _t9 + _t45
+    _t15 = c4*_t33
+    _t16 = s4*_t33
+    _t17 = 0.016126928999999998*s5
+    _Sn5_3_1 = _t17 + 1.2450128299999998*c4 + _t8
+    _t46 = c5*s4
+    _Sn5_3_2 = _t35 + 0.016126928999999998*_t46
+    _t47 = _t15*q3
+    _Sn5_2_0 = _Sn5_3_1 + _t47
+    _Sn6_3_1 = 0.0003*_t36
+    _RIc2_20_q2 = _t44 - _Ic2_00*c2
+    _RIc2_21_q2 = _Ic2_11*s2 + _t12
     _Ic1_22_q2 = _RIc2_21*s2 - _RIc2_20*c2 - _RIc2_20_q2*s2 - _RIc2_21_q2*c2
-    _t58 = _Rhc4_1*c2
-    _Sn2_1_2_q2 = _Ic2_12*s2 + _Ic3_01*c2 + 0.154*(_t58 - _hc2_1*s2)
-    _t22 = -0.99638*c2 + _hc3_0*c2
-    _t59 = 0.154*s2
-    _t60 = _t14*_t59
-    _Sn4_1_2_q2 = -_Sn4_2_0*c2 - _Sn4_3_2*s2 + _t60
-    _t61 = c2*s5
-    _t86 = _t20*_t59 + 0.12234221999999999*_t61
-    _Sn5_1_2_q2 = -_Sn5_2_0*c2 - _Sn5_3_2*s2 + _t86
-    _t63 = c5*s2
-    _Sn6_1_2_q2 = -(_Sn6_3_1*c2 + 0.0003*_t63)
-    _t24 = _t52 + 12.940000000000001*q3
-    _RIc2_20_q3 = -(_t24*s2 + _t58)
+    _t48 = _Rhc4_1*c2
+    _Sn2_1_2_q2 = _Ic2_12*s2 + _Ic3_01*c2 + 0.154*(_t48 - _hc2_1*s2)
+    _t18 = -0.99638*c2 + _hc3_0*c2
+    _t49 = 0.154*s2
+    _t50 = _t10*_t49
+    _Sn4_1_2_q2 = -_Sn4_2_0*c2 - _Sn4_3_2*s2 + _t50
+    _t51 = c2*s5
+    _t73 = _t16*_t49 + 0.12234221999999999*_t51
+    _Sn5_1_2_q2 = -_Sn5_2_0*c2 - _Sn5_3_2*s2 + _t73
+    _t53 = c5*s2
+    _Sn6_1_2_q2 = -(_Sn6_3_1*c2 + 0.0003*_t53)
+    _t20 = _t43 + 12.940000000000001*q3
+    _RIc2_20_q3 = -(_t20*s2 + _t48)
     _RIc2_21_q3 = -_Rhc4_1*s2
     _Ic1_22_q3 = -(_RIc2_20_q3*s2 + _RIc2_21_q3*c2)
-    _t64 = _t18*s2
-    _Sn4_1_2_q3 = -_t64
-    _t65 = _t19*s2
-    _Sn5_1_2_q3 = -_t65
-    _t66 = 0.0406*_t18
-    _Ic3_11_q4 = _t66 + _RIc4_10*c4 - _RIc4_11*s4 + _t85
-    _Ic2_01_q4 = -_t11 + _t14*q3
+    _t54 = _t14*s2
+    _Sn4_1_2_q3 = -_t54
+    _t55 = _t15*s2
+    _Sn5_1_2_q3 = -_t55
+    _t56 = 0.0406*_t14
+    _Ic3_11_q4 = _t56 + _RIc4_10*c4 - _RIc4_11*s4 + _t72
+    _Ic2_01_q4 = -_t7 + _t10*q3
     _RIc2_20_q4 = -(_Ic2_01_q4*c2 + _Ic3_11_q4*s2)
-    _RIc2_21_q4 = -(_Ic2_01_q4*s2 + c2*_t66)
-    _Ic1_22_q4 = -(0.308*_t18 + _RIc2_20_q4*s2 + _RIc2_21_q4*c2)
-    _t25 = 0.0010697399999999998*_t45
-    _RIc4_00_q4 = -_t46 + _t25
-    _RIc4_01_q4 = -_t47 + _t7
-    _Ic3_01_q4 = -0.0203*_t14 + _t8*c4 + _RIc4_00_q4*s4 + _RIc4_01_q4*c4 - _t10*s4
-    _t26 = -_t84
-    _Ic2_12_q4 = _t26 - _t54
-    _Sn2_1_2_q4 = _Ic3_01_q4*s2 - _Ic2_12_q4*c2 + _t60
-    _t27 = -0.016126928999999998*_t44
-    _Sn4_3_2_q4 = -0.006054677999999999*c4 + _t27
-    _t28 = -0.79443*_t45
-    _Sf4_3_0_q4 = 0.29825999999999997*s4 + _t28
-    _Sn4_2_0_q4 = _t11 + _Sf4_3_0_q4*q3
-    _t67 = -0.154*c2
-    _Sn4_1_2_q4 = _Sn4_3_2_q4*c2 - _Sn4_2_0_q4*s2 + _t18*_t67
-    _t68 = 0.016126928999999998*c5
-    _t29 = c4*_t68
-    _Sn5_3_1_q4 = -_Ic5_22*s4 + _t9
-    _t30 = -0.79443*_t56
-    _t69 = _t30*q3
-    _Sn5_2_0_q4 = _Sn5_3_1_q4 + _t69
-    _t70 = _t19*_t67
-    _Sn5_1_2_q4 = _t29*c2 - _Sn5_2_0_q4*s2 + _t70
-    _Sn6_3_1_q4 = 0.0003*_t45
+    _RIc2_21_q4 = -(_Ic2_01_q4*s2 + c2*_t56)
+    _Ic1_22_q4 = -(0.308*_t14 + _RIc2_20_q4*s2 + _RIc2_21_q4*c2)
+    _t21 = 0.0010697399999999998*_t37
+    _RIc4_00_q4 = -_t38 + _t21
+    _RIc4_01_q4 = -1.2551539499999997*c4 + _t3
+    _Ic3_01_q4 = -0.0203*_t10 + _t4*c4 + _RIc4_00_q4*s4 + _RIc4_01_q4*c4 - _t6*s4
+    _t22 = -_t71
+    _Ic2_12_q4 = _t22 - _t45
+    _Sn2_1_2_q4 = _Ic3_01_q4*s2 - _Ic2_12_q4*c2 + _t50
+    _t23 = -0.016126928999999998*_t36
+    _Sn4_3_2_q4 = -0.006054677999999999*c4 + _t23
+    _t24 = -0.79443*_t37
+    _Sf4_3_0_q4 = 0.29825999999999997*s4 + _t24
+    _Sn4_2_0_q4 = _t7 + _Sf4_3_0_q4*q3
+    _t57 = -0.154*c2
+    _Sn4_1_2_q4 = _Sn4_3_2_q4*c2 - _Sn4_2_0_q4*s2 + _t14*_t57
+    _t58 = 0.016126928999999998*c5
+    _t25 = c4*_t58
+    _Sn5_3_1_q4 = -1.2450128299999998*s4 + _t5
+    _t26 = -0.79443*_t46
+    _t59 = _t26*q3
+    _Sn5_2_0_q4 = _Sn5_3_1_q4 + _t59
+    _t60 = _t15*_t57
+    _Sn5_1_2_q4 = _t25*c2 - _Sn5_2_0_q4*s2 + _t60
+    _Sn6_3_1_q4 = 0.0003*_t37
     _Sn6_1_2_q4 = -_Sn6_3_1_q4*s2
-    _Ic3_00_q4 = _RIc4_00_q4*c4 - _t50 - _t51 - _RIc4_01_q4*s4
-    _Sn4_2_2_q4 = -_t26 + _t54
-    _Sn5_3_0_q4 = -_t55 + _t7
-    _Sn5_2_2_q4 = -_Sn5_3_0_q4 + _t57
-    _Sn6_3_0_q4 = -0.0003*_t44
-    _t87 = _t2*c5 + 0.4042485599999999*_t41
-    _Ic4_00_q5 = _t4 + _t87
-    _t31 = c4*_t42
-    _RIc4_10_q5 = _Ic4_00_q5*s4 + _t31
-    _t32 = s4*_t42
-    _t33 = 0.0406*_t19
-    _Ic3_11_q5 = _t33 + _RIc4_10_q5*s4 + _t32*c4
-    _t34 = -1.58886*q3*s5
-    _Ic2_00_q5 = _Ic3_11_q5 + _t34
-    _Ic4_02_q5 = -0.20212427999999996*_t3 - _t40 + _t83
-    _t35 = _Ic4_02_q5*s4 + _t25
-    _Ic2_01_q5 = -_t35 + _t20*q3
+    _Ic3_00_q4 = _RIc4_00_q4*c4 - _t41 - _t42 - _RIc4_01_q4*s4
+    _Sn4_2_2_q4 = -_t22 + _t45
+    _Sn5_3_0_q4 = -1.2450128299999998*c4 + _t3
+    _Sn5_2_2_q4 = -_Sn5_3_0_q4 + _t47
+    _Sn6_3_0_q4 = -0.0003*_t36
+    _Ic4_00_q5 = -2.4946256599999996*_t34
+    _t27 = c4*_t35
+    _RIc4_10_q5 = _Ic4_00_q5*s4 + _t27
+    _t28 = s4*_t35
+    _t29 = 0.0406*_t15
+    _Ic3_11_q5 = _t29 + _RIc4_10_q5*s4 + _t28*c4
+    _t30 = -1.58886*q3*s5
+    _Ic2_00_q5 = _Ic3_11_q5 + _t30
+    _Ic4_02_q5 = 1.2473128299999998*(_t1 - _t0)
+    _t31 = _Ic4_02_q5*s4 + _t21
+    _Ic2_01_q5 = -_t31 + _t16*q3
     _RIc2_20_q5 = -(_Ic2_00_q5*s2 + _Ic2_01_q5*c2)
-    _RIc5_20_q5 = -_t38
-    _Ic4_22_q5 = -(_RIc5_20_q5*s5 + _t87)
-    _Ic3_22_q5 = _Ic4_22_q5 + _t33
+    _Ic4_22_q5 = 2.4946256599999996*_t34
+    _Ic3_22_q5 = _Ic4_22_q5 + _t29
     _RIc2_21_q5 = -(_Ic2_01_q5*s2 + _Ic3_22_q5*c2)
-    _Ic1_22_q5 = -(0.308*_t19 + _RIc2_20_q5*s2 + _RIc2_21_q5*c2)
-    _RIc4_00_q5 = _Ic4_00_q5*c4 + 0.0010697399999999998*_t56
-    _Ic3_01_q5 = -0.0203*_t20 + _RIc4_00_q5*s4 + _t31*c4
-    _t36 = _Ic4_02_q5*c4 + _t12
-    _Ic3_02_q5 = _t36 + _t21
-    _Ic2_12_q5 = _Ic3_02_q5 - _t57
-    _Sn2_1_2_q5 = _Ic3_01_q5*s2 - _Ic2_12_q5*c2 + _t86
-    _Sn4_3_2_q5 = _Ic4_22_q5 + _t29
-    _Sn4_2_0_q5 = _t35 + _t69
-    _Sn4_1_2_q5 = _Sn4_3_2_q5*c2 - _Sn4_2_0_q5*s2 + _t70
-    _t73 = 0.0010697399999999998*s5
-    _Sn5_3_2_q5 = _t73 + _t27
-    _Sn5_3_1_q5 = _t68 + _t32
-    _Sn5_2_0_q5 = _Sn5_3_1_q5 + _t28*q3
-    _Sn5_1_2_q5 = _Sn5_3_2_q5*c2 - _Sn5_2_0_q5*s2 + 0.12234221999999999*_t63 + _t17*_t67
-    _Sn6_3_1_q5 = 0.0003*_t56
-    _Sn6_1_2_q5 = -(_Sn6_3_1_q5*s2 + 0.0003*_t61)
-    _Ic3_00_q5 = _RIc4_00_q5*c4 - _t31*s4
-    _Ic2_22_q5 = _Ic3_00_q5 + _t34
-    _Sn4_2_2_q5 = -_t36 + _t57
-    _Sn5_2_2_q5 = -_t31 + _t17*q3
+    _Ic1_22_q5 = -(0.308*_t15 + _RIc2_20_q5*s2 + _RIc2_21_q5*c2)
+    _RIc4_00_q5 = _Ic4_00_q5*c4 + 0.0010697399999999998*_t46
+    _Ic3_01_q5 = -0.0203*_t16 + _RIc4_00_q5*s4 + _t27*c4
+    _t32 = _Ic4_02_q5*c4 + _t8
+    _Ic3_02_q5 = _t32 + _t17
+    _Ic2_12_q5 = _Ic3_02_q5 - _t47
+    _Sn2_1_2_q5 = _Ic3_01_q5*s2 - _Ic2_12_q5*c2 + _t73
+    _Sn4_3_2_q5 = _Ic4_22_q5 + _t25
+    _Sn4_2_0_q5 = _t31 + _t59
+    _Sn4_1_2_q5 = _Sn4_3_2_q5*c2 - _Sn4_2_0_q5*s2 + _t60
+    _t61 = 0.0010697399999999998*s5
+    _Sn5_3_2_q5 = _t61 + _t23
+    _Sn5_3_1_q5 = _t58 + _t28
+    _Sn5_2_0_q5 = _Sn5_3_1_q5 + _t24*q3
+    _Sn5_1_2_q5 = _Sn5_3_2_q5*c2 - _Sn5_2_0_q5*s2 + 0.12234221999999999*_t53 + _t13*_t57
+    _Sn6_3_1_q5 = 0.0003*_t46
+    _Sn6_1_2_q5 = -(_Sn6_3_1_q5*s2 + 0.0003*_t51)
+    _Ic3_00_q5 = _RIc4_00_q5*c4 - _t27*s4
+    _Ic2_22_q5 = _Ic3_00_q5 + _t30
+    _Sn4_2_2_q5 = -_t32 + _t47
+    _Sn5_2_2_q5 = -_t27 + _t13*q3
     _Sn6_3_0_q5 = 0.0003*c4*c5
-    _t74 = _Sn2_1_2_q2*qd2
-    _t75 = _t22*qd3
-    _t76 = _Sn4_1_2_q2*qd4
-    _t77 = _Sn5_1_2_q2*qd5
-    _t78 = _Sn6_1_2_q2*qd6
-    _t79 = _t14*qd2
-    _t80 = _t20*qd2
-    _t81 = -0.79443*c5
-    _t82 = -0.0003*s5
-    return numpy.array([0.0, (1/2)*(qd1*(_Ic1_22_q2*qd1 + _t74 + _t75 + _t76 + _t77 + _t78) + qd1*_t74 + qd1*_t75 + qd1*_t76 + qd1*_t77 + qd1*_t78), (1/2)*(qd1*(_Ic1_22_q3*qd1 + _t22*qd2 + _Sn4_1_2_q3*qd4 + _Sn5_1_2_q3*qd5) + qd2*(_t24*qd2 + _t14*qd4 + _t20*qd5 + _t22*qd1) + qd4*(_t79 + _Sn4_1_2_q3*qd1) + qd5*(_t80 + _Sn5_1_2_q3*qd1)), (1/2)*(qd1*(_Ic1_22_q4*qd1 + _Sn2_1_2_q4*qd2 + _t64*qd3 + _Sn4_1_2_q4*qd4 + _Sn5_1_2_q4*qd5 + _Sn6_1_2_q4*qd6) + qd2*(_Ic3_00_q4*qd2 + _Sn2_1_2_q4*qd1 + _Sn4_2_2_q4*qd4 + _Sn5_2_2_q4*qd5 - _t14*qd3 - _Sn6_3_0_q4*qd6) + qd3*(_t64*qd1 - _t79) + qd4*(_Sn4_1_2_q4*qd1 + _Sn4_2_2_q4*qd2) + qd5*(_Sn5_1_2_q4*qd1 + _Sn5_2_2_q4*qd2) + qd6*(_Sn6_1_2_q4*qd1 - _Sn6_3_0_q4*qd2)), (1/2)*(qd1*(_Ic1_22_q5*qd1 + _Sn2_1_2_q5*qd2 + _t65*qd3 + _Sn4_1_2_q5*qd4 + _Sn5_1_2_q5*qd5 + _Sn6_1_2_q5*qd6) + qd2*(_Ic2_22_q5*qd2 + _Sn2_1_2_q5*qd1 + _Sn4_2_2_q5*qd4 + _Sn5_2_2_q5*qd5 - _t20*qd3 - _Sn6_3_0_q5*qd6) + qd3*(_t65*qd1 - _t80 + qd5*_t81) + qd4*(_Ic4_22_q5*qd4 + _Sn4_1_2_q5*qd1 + _Sn4_2_2_q5*qd2 + qd5*_t73 + qd6*_t82) + qd5*(_Sn5_1_2_q5*qd1 + _Sn5_2_2_q5*qd2 + qd4*_t73 + qd3*_t81) + qd6*(_Sn6_1_2_q5*qd1 - _Sn6_3_0_q5*qd2 + qd4*_t82)), 0.0], dtype=float)
+    _t62 = _Sn2_1_2_q2*qd2
+    _t63 = _t18*qd3
+    _t64 = _Sn4_1_2_q2*qd4
+    _t65 = _Sn5_1_2_q2*qd5
+    _t66 = _Sn6_1_2_q2*qd6
+    _t67 = _t10*qd2
+    _t68 = _t16*qd2
+    _t69 = -0.79443*c5
+    _t70 = -0.0003*s5
+    return numpy.array([0.0, (1/2)*(qd1*(_Ic1_22_q2*qd1 + _t62 + _t63 + _t64 + _t65 + _t66) + qd1*_t62 + qd1*_t63 + qd1*_t64 + qd1*_t65 + qd1*_t66), (1/2)*(qd1*(_Ic1_22_q3*qd1 + _t18*qd2 + _Sn4_1_2_q3*qd4 + _Sn5_1_2_q3*qd5) + qd2*(_t20*qd2 + _t10*qd4 + _t16*qd5 + _t18*qd1) + qd4*(_t67 + _Sn4_1_2_q3*qd1) + qd5*(_t68 + _Sn5_1_2_q3*qd1)), (1/2)*(qd1*(_Ic1_22_q4*qd1 + _Sn2_1_2_q4*qd2 + _t54*qd3 + _Sn4_1_2_q4*qd4 + _Sn5_1_2_q4*qd5 + _Sn6_1_2_q4*qd6) + qd2*(_Ic3_00_q4*qd2 + _Sn2_1_2_q4*qd1 + _Sn4_2_2_q4*qd4 + _Sn5_2_2_q4*qd5 - _t10*qd3 - _Sn6_3_0_q4*qd6) + qd3*(_t54*qd1 - _t67) + qd4*(_Sn4_1_2_q4*qd1 + _Sn4_2_2_q4*qd2) + qd5*(_Sn5_1_2_q4*qd1 + _Sn5_2_2_q4*qd2) + qd6*(_Sn6_1_2_q4*qd1 - _Sn6_3_0_q4*qd2)), (1/2)*(qd1*(_Ic1_22_q5*qd1 + _Sn2_1_2_q5*qd2 + _t55*qd3 + _Sn4_1_2_q5*qd4 + _Sn5_1_2_q5*qd5 + _Sn6_1_2_q5*qd6) + qd2*(_Ic2_22_q5*qd2 + _Sn2_1_2_q5*qd1 + _Sn4_2_2_q5*qd4 + _Sn5_2_2_q5*qd5 - _t16*qd3 - _Sn6_3_0_q5*qd6) + qd3*(_t55*qd1 - _t68 + qd5*_t69) + qd4*(_Ic4_22_q5*qd4 + _Sn4_1_2_q5*qd1 + _Sn4_2_2_q5*qd2 + qd5*_t61 + qd6*_t70) + qd5*(_Sn5_1_2_q5*qd1 + _Sn5_2_2_q5*qd2 + qd4*_t61 + qd3*_t69) + qd6*(_Sn6_1_2_q5*qd1 - _Sn6_3_0_q5*qd2 + qd4*_t70)), 0.0], dtype=float)
 
 
-def gravity(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def gravity(
+    q: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Gravity torque dV/dq, (n,): the torque that holds the arm still.
 
     Arguments:
     q: array (..., 6): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 35 ops (11 add, 18 mul, 0 div, 6 function).
     """
+    if out is not None:
+        return _store(out, gravity(q, threads=threads), 'gravity')
     q = _argument(q, 6, 'gravity', 'q')
     _threads(threads)
     if q.ndim == 1:
@@ -1635,8 +1646,10 @@ def _gravity_1(q1, q2, q3, q4, q5, q6):
     return numpy.array([0.0, 269.76626910000005*s2 + 63.47070000000001*_p3_2_q2 + 2.9259305999999996*_R4_22_q2 + 7.7933583*_R5_22_q2, 63.47070000000001*c2, 2.9259305999999996*_R4_22_q4 + 7.7933583*_R5_22_q4, 7.7933583*_R5_22_q5, 0.0], dtype=float)
 
 
-def coriolis(q: ArrayLike, qd: ArrayLike, *,
-             threads: int | None = None) -> numpy.ndarray:
+def coriolis(
+    q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Coriolis matrix C(q, qd), n x n, Christoffel form: Mdot - 2C is skew-symmetric and C
     qd = Mdot qd - dT/dq.
 
@@ -1644,9 +1657,13 @@ def coriolis(q: ArrayLike, qd: ArrayLike, *,
     q: array (..., 6): joint positions (rad or m)
     qd: array (..., 6): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
-    Cost: 591 ops (271 add, 312 mul, 0 div, 8 function).
+    Cost: 571 ops (258 add, 307 mul, 0 div, 6 function).
     """
+    if out is not None:
+        return _store(out, coriolis(q, qd, threads=threads), 'coriolis')
     q = _argument(q, 6, 'coriolis', 'q')
     qd = _argument(qd, 6, 'coriolis', 'qd')
     _threads(threads)
@@ -1674,255 +1691,241 @@ def coriolis(q: ArrayLike, qd: ArrayLike, *,
     c4 = numpy.cos(q4)
     s5 = numpy.sin(q5)
     c5 = numpy.cos(q5)
-    s6 = numpy.sin(q6)
-    c6 = numpy.cos(q6)
-    _t68 = 1.24460716*(c6*c6 + s6*s6)
-    _Ic5_00 = 0.20482994999999998 + _t68
-    _Ic5_22 = 0.00040567 + _t68
-    _t73 = _Ic5_00*c5
-    _t2 = -_Ic5_00*s5
-    _t74 = 0.79443*c5
-    _hc4_2 = -0.09936 + _t74
-    _t3 = s5*s5
-    _t75 = _t73*c5
-    _Ic4_00 = 0.0142904 + 0.20212427999999996*_t3 + _t75
-    _t4 = -_t73*s5
-    _t76 = c5*s5
-    _Ic4_02 = _t4 + 0.20212427999999996*_t76
-    _Ic4_11 = 0.01014112 + _Ic5_22
-    _t77 = -0.0010697399999999998*c5
-    _Ic4_12 = -0.00536544 + _t77
-    _t129 = 0.20212427999999996*(c5*c5) - _t2*s5
-    _Ic4_22 = 0.00414928 + _t129
-    _t79 = s4*s5
-    _t7 = 0.0010697399999999998*_t79
-    _t8 = _Ic4_00*c4 + _t7
-    _t80 = c4*s5
-    _t9 = -0.0010697399999999998*_t80
-    _t10 = -_Ic4_11*s4 + _t9
-    _t11 = _Ic4_02*c4 - _Ic4_12*s4
-    _t81 = _Ic4_00*s4
-    _RIc4_10 = _t81 + _t9
-    _t12 = -0.0010697399999999998*_t79
-    _t82 = _Ic4_11*c4
-    _RIc4_11 = _t82 + _t12
-    _t130 = _Ic4_02*s4 + _Ic4_12*c4
-    _t13 = _t130
-    _t14 = -0.29825999999999997*s4 + 0.79443*_t80
-    _Rhc4_1 = 0.29825999999999997*c4 + 0.79443*_t79
-    _hc3_0 = 0.13134099999999999 + _t14
+    _t68 = 0.79443*c5
+    _hc4_2 = -0.09936 + _t68
+    _t0 = c5*c5
+    _t1 = s5*s5
+    _Ic4_00 = 0.0142904 + 1.4494371099999999*_t0 + 0.20212427999999996*_t1
+    _t69 = c5*s5
+    _Ic4_02 = -1.2473128299999998*_t69
+    _t70 = -0.0010697399999999998*c5
+    _Ic4_12 = -0.00536544 + _t70
+    _Ic4_22 = 0.00414928 + 1.4494371099999999*_t1 + 0.20212427999999996*_t0
+    _t71 = s4*s5
+    _t3 = 0.0010697399999999998*_t71
+    _t4 = _Ic4_00*c4 + _t3
+    _t72 = c4*s5
+    _t5 = -0.0010697399999999998*_t72
+    _t6 = -1.2551539499999997*s4 + _t5
+    _t7 = _Ic4_02*c4 - _Ic4_12*s4
+    _t73 = _Ic4_00*s4
+    _RIc4_10 = _t73 + _t5
+    _t8 = -0.0010697399999999998*_t71
+    _RIc4_11 = 1.2551539499999997*c4 + _t8
+    _t117 = _Ic4_02*s4 + _Ic4_12*c4
+    _t9 = _t117
+    _t10 = -0.29825999999999997*s4 + 0.79443*_t72
+    _Rhc4_1 = 0.29825999999999997*c4 + 0.79443*_t71
+    _hc3_0 = 0.13134099999999999 + _t10
     _hc3_2 = -27.39975 + _hc4_2
-    _t85 = _t8*s4
-    _t86 = _t10*c4
-    _t131 = _t85 + _t86
-    _Ic3_01 = -0.0203*_Rhc4_1 + _t131
-    _Ic3_02 = 0.556214925 + _t11 - 0.0203*_hc4_2
-    _t15 = 0.0406*_t14
-    _Ic3_11 = 179.1588544723 + _t15 + _RIc4_10*s4 + _RIc4_11*c4
-    _Ic3_22 = 0.0086662223 + _Ic4_22 + _t15
+    _t76 = _t4*s4
+    _t77 = _t6*c4
+    _t118 = _t76 + _t77
+    _Ic3_01 = -0.0203*_Rhc4_1 + _t118
+    _Ic3_02 = 0.556214925 + _t7 - 0.0203*_hc4_2
+    _t11 = 0.0406*_t10
+    _Ic3_11 = 179.1588544723 + _t11 + _RIc4_10*s4 + _RIc4_11*c4
+    _Ic3_22 = 0.0086662223 + _Ic4_22 + _t11
     _hc2_1 = -(_hc3_2 + 6.470000000000001*q3)
-    _t87 = 2*_hc3_2
-    _Ic2_00 = 5.67368916 + _Ic3_11 + 6.470000000000001*(q3*q3) + q3*_t87
-    _Ic2_01 = -_t13 + _Rhc4_1*q3
+    _t78 = 2*_hc3_2
+    _Ic2_00 = 5.67368916 + _Ic3_11 + 6.470000000000001*(q3*q3) + q3*_t78
+    _Ic2_01 = -_t9 + _Rhc4_1*q3
     _Ic2_11 = 5.66568916 + _Ic3_22
     _Ic2_12 = _Ic3_02 - _hc3_0*q3
-    _t16 = -_Ic2_01*c2
-    _RIc2_20 = -_Ic2_00*s2 + _t16
-    _t88 = _Ic2_01*s2
-    _RIc2_21 = -(_t88 + _Ic2_11*c2)
-    _t17 = -0.79443*_t79
-    _t18 = -0.29825999999999997*c4 + _t17
-    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t80
-    _t89 = _t18*q3
-    _Sn4_2_0 = _t13 + _t89
-    _t19 = c4*_t74
-    _t20 = s4*_t74
-    _t21 = 0.016126928999999998*s5
-    _t90 = _Ic5_22*c4
-    _Sn5_3_1 = _t21 + _t90 + _t12
-    _t91 = c5*s4
-    _Sn5_3_2 = _t77 + 0.016126928999999998*_t91
-    _t92 = _t19*q3
-    _Sn5_2_0 = _Sn5_3_1 + _t92
-    _Sn6_3_1 = 0.0003*_t79
-    _RIc2_20_q2 = _t88 - _Ic2_00*c2
-    _RIc2_21_q2 = _Ic2_11*s2 + _t16
+    _t12 = -_Ic2_01*c2
+    _RIc2_20 = -_Ic2_00*s2 + _t12
+    _t79 = _Ic2_01*s2
+    _RIc2_21 = -(_t79 + _Ic2_11*c2)
+    _t13 = -0.79443*_t71
+    _t14 = -0.29825999999999997*c4 + _t13
+    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t72
+    _t80 = _t14*q3
+    _Sn4_2_0 = _t9 + _t80
+    _t15 = c4*_t68
+    _t16 = s4*_t68
+    _t17 = 0.016126928999999998*s5
+    _Sn5_3_1 = _t17 + 1.2450128299999998*c4 + _t8
+    _t81 = c5*s4
+    _Sn5_3_2 = _t70 + 0.016126928999999998*_t81
+    _t82 = _t15*q3
+    _Sn5_2_0 = _Sn5_3_1 + _t82
+    _Sn6_3_1 = 0.0003*_t71
+    _RIc2_20_q2 = _t79 - _Ic2_00*c2
+    _RIc2_21_q2 = _Ic2_11*s2 + _t12
     _Ic1_22_q2 = _RIc2_21*s2 - _RIc2_20*c2 - _RIc2_20_q2*s2 - _RIc2_21_q2*c2
-    _t93 = _Rhc4_1*c2
-    _Sn2_1_2_q2 = _Ic2_12*s2 + _Ic3_01*c2 + 0.154*(_t93 - _hc2_1*s2)
-    _t22 = -0.99638*c2 + _hc3_0*c2
-    _t94 = 0.154*s2
-    _t95 = _t14*_t94
-    _Sn4_1_2_q2 = -_Sn4_2_0*c2 - _Sn4_3_2*s2 + _t95
-    _t96 = c2*s5
-    _t132 = _t20*_t94 + 0.12234221999999999*_t96
-    _Sn5_1_2_q2 = -_Sn5_2_0*c2 - _Sn5_3_2*s2 + _t132
-    _t98 = c5*s2
-    _Sn6_1_2_q2 = -(_Sn6_3_1*c2 + 0.0003*_t98)
-    _t24 = _t87 + 12.940000000000001*q3
-    _RIc2_20_q3 = -(_t24*s2 + _t93)
+    _t83 = _Rhc4_1*c2
+    _Sn2_1_2_q2 = _Ic2_12*s2 + _Ic3_01*c2 + 0.154*(_t83 - _hc2_1*s2)
+    _t18 = -0.99638*c2 + _hc3_0*c2
+    _t84 = 0.154*s2
+    _t85 = _t10*_t84
+    _Sn4_1_2_q2 = -_Sn4_2_0*c2 - _Sn4_3_2*s2 + _t85
+    _t86 = c2*s5
+    _t119 = _t16*_t84 + 0.12234221999999999*_t86
+    _Sn5_1_2_q2 = -_Sn5_2_0*c2 - _Sn5_3_2*s2 + _t119
+    _t88 = c5*s2
+    _Sn6_1_2_q2 = -(_Sn6_3_1*c2 + 0.0003*_t88)
+    _t20 = _t78 + 12.940000000000001*q3
+    _RIc2_20_q3 = -(_t20*s2 + _t83)
     _RIc2_21_q3 = -_Rhc4_1*s2
     _Ic1_22_q3 = -(_RIc2_20_q3*s2 + _RIc2_21_q3*c2)
-    _t99 = _t18*s2
-    _Sn4_1_2_q3 = -_t99
-    _t100 = _t19*s2
-    _Sn5_1_2_q3 = -_t100
-    _t101 = 0.0406*_t18
-    _Ic3_11_q4 = _t101 + _RIc4_10*c4 - _RIc4_11*s4 + _t131
-    _Ic2_01_q4 = -_t11 + _t14*q3
+    _t89 = _t14*s2
+    _Sn4_1_2_q3 = -_t89
+    _t90 = _t15*s2
+    _Sn5_1_2_q3 = -_t90
+    _t91 = 0.0406*_t14
+    _Ic3_11_q4 = _t91 + _RIc4_10*c4 - _RIc4_11*s4 + _t118
+    _Ic2_01_q4 = -_t7 + _t10*q3
     _RIc2_20_q4 = -(_Ic2_01_q4*c2 + _Ic3_11_q4*s2)
-    _RIc2_21_q4 = -(_Ic2_01_q4*s2 + c2*_t101)
-    _Ic1_22_q4 = -(0.308*_t18 + _RIc2_20_q4*s2 + _RIc2_21_q4*c2)
-    _t25 = 0.0010697399999999998*_t80
-    _RIc4_00_q4 = -_t81 + _t25
-    _RIc4_01_q4 = -_t82 + _t7
-    _Ic3_01_q4 = -0.0203*_t14 + _t8*c4 + _RIc4_00_q4*s4 + _RIc4_01_q4*c4 - _t10*s4
-    _t26 = -_t130
-    _Ic2_12_q4 = _t26 - _t89
-    _Sn2_1_2_q4 = _Ic3_01_q4*s2 - _Ic2_12_q4*c2 + _t95
-    _t27 = -0.016126928999999998*_t79
-    _Sn4_3_2_q4 = -0.006054677999999999*c4 + _t27
-    _t28 = -0.79443*_t80
-    _Sf4_3_0_q4 = 0.29825999999999997*s4 + _t28
-    _Sn4_2_0_q4 = _t11 + _Sf4_3_0_q4*q3
-    _t102 = -0.154*c2
-    _Sn4_1_2_q4 = _Sn4_3_2_q4*c2 - _Sn4_2_0_q4*s2 + _t18*_t102
-    _t103 = 0.016126928999999998*c5
-    _t29 = c4*_t103
-    _Sn5_3_1_q4 = -_Ic5_22*s4 + _t9
-    _t30 = -0.79443*_t91
-    _t104 = _t30*q3
-    _Sn5_2_0_q4 = _Sn5_3_1_q4 + _t104
-    _t105 = _t19*_t102
-    _Sn5_1_2_q4 = _t29*c2 - _Sn5_2_0_q4*s2 + _t105
-    _Sn6_3_1_q4 = 0.0003*_t80
+    _RIc2_21_q4 = -(_Ic2_01_q4*s2 + c2*_t91)
+    _Ic1_22_q4 = -(0.308*_t14 + _RIc2_20_q4*s2 + _RIc2_21_q4*c2)
+    _t21 = 0.0010697399999999998*_t72
+    _RIc4_00_q4 = -_t73 + _t21
+    _RIc4_01_q4 = -1.2551539499999997*c4 + _t3
+    _Ic3_01_q4 = -0.0203*_t10 + _t4*c4 + _RIc4_00_q4*s4 + _RIc4_01_q4*c4 - _t6*s4
+    _t22 = -_t117
+    _Ic2_12_q4 = _t22 - _t80
+    _Sn2_1_2_q4 = _Ic3_01_q4*s2 - _Ic2_12_q4*c2 + _t85
+    _t23 = -0.016126928999999998*_t71
+    _Sn4_3_2_q4 = -0.006054677999999999*c4 + _t23
+    _t24 = -0.79443*_t72
+    _Sf4_3_0_q4 = 0.29825999999999997*s4 + _t24
+    _Sn4_2_0_q4 = _t7 + _Sf4_3_0_q4*q3
+    _t92 = -0.154*c2
+    _Sn4_1_2_q4 = _Sn4_3_2_q4*c2 - _Sn4_2_0_q4*s2 + _t14*_t92
+    _t93 = 0.016126928999999998*c5
+    _t25 = c4*_t93
+    _Sn5_3_1_q4 = -1.2450128299999998*s4 + _t5
+    _t26 = -0.79443*_t81
+    _t94 = _t26*q3
+    _Sn5_2_0_q4 = _Sn5_3_1_q4 + _t94
+    _t95 = _t15*_t92
+    _Sn5_1_2_q4 = _t25*c2 - _Sn5_2_0_q4*s2 + _t95
+    _Sn6_3_1_q4 = 0.0003*_t72
     _Sn6_1_2_q4 = -_Sn6_3_1_q4*s2
-    _Ic3_00_q4 = _RIc4_00_q4*c4 - _t85 - _t86 - _RIc4_01_q4*s4
-    _Sn4_2_2_q4 = -_t26 + _t89
-    _Sn5_3_0_q4 = -_t90 + _t7
-    _Sn5_2_2_q4 = -_Sn5_3_0_q4 + _t92
-    _Sn6_3_0_q4 = -0.0003*_t79
-    _t133 = _t2*c5 + 0.4042485599999999*_t76
-    _Ic4_00_q5 = _t4 + _t133
-    _t31 = c4*_t77
-    _RIc4_10_q5 = _Ic4_00_q5*s4 + _t31
-    _t32 = s4*_t77
-    _t33 = 0.0406*_t19
-    _Ic3_11_q5 = _t33 + _RIc4_10_q5*s4 + _t32*c4
-    _t34 = -1.58886*q3*s5
-    _Ic2_00_q5 = _Ic3_11_q5 + _t34
-    _Ic4_02_q5 = -0.20212427999999996*_t3 - _t75 + _t129
-    _t35 = _Ic4_02_q5*s4 + _t25
-    _Ic2_01_q5 = -_t35 + _t20*q3
+    _Ic3_00_q4 = _RIc4_00_q4*c4 - _t76 - _t77 - _RIc4_01_q4*s4
+    _Sn4_2_2_q4 = -_t22 + _t80
+    _Sn5_3_0_q4 = -1.2450128299999998*c4 + _t3
+    _Sn5_2_2_q4 = -_Sn5_3_0_q4 + _t82
+    _Sn6_3_0_q4 = -0.0003*_t71
+    _Ic4_00_q5 = -2.4946256599999996*_t69
+    _t27 = c4*_t70
+    _RIc4_10_q5 = _Ic4_00_q5*s4 + _t27
+    _t28 = s4*_t70
+    _t29 = 0.0406*_t15
+    _Ic3_11_q5 = _t29 + _RIc4_10_q5*s4 + _t28*c4
+    _t30 = -1.58886*q3*s5
+    _Ic2_00_q5 = _Ic3_11_q5 + _t30
+    _Ic4_02_q5 = 1.2473128299999998*(_t1 - _t0)
+    _t31 = _Ic4_02_q5*s4 + _t21
+    _Ic2_01_q5 = -_t31 + _t16*q3
     _RIc2_20_q5 = -(_Ic2_00_q5*s2 + _Ic2_01_q5*c2)
-    _RIc5_20_q5 = -_t73
-    _Ic4_22_q5 = -(_RIc5_20_q5*s5 + _t133)
-    _Ic3_22_q5 = _Ic4_22_q5 + _t33
+    _Ic4_22_q5 = 2.4946256599999996*_t69
+    _Ic3_22_q5 = _Ic4_22_q5 + _t29
     _RIc2_21_q5 = -(_Ic2_01_q5*s2 + _Ic3_22_q5*c2)
-    _Ic1_22_q5 = -(0.308*_t19 + _RIc2_20_q5*s2 + _RIc2_21_q5*c2)
-    _RIc4_00_q5 = _Ic4_00_q5*c4 + 0.0010697399999999998*_t91
-    _Ic3_01_q5 = -0.0203*_t20 + _RIc4_00_q5*s4 + _t31*c4
-    _t36 = _Ic4_02_q5*c4 + _t12
-    _Ic3_02_q5 = _t36 + _t21
-    _Ic2_12_q5 = _Ic3_02_q5 - _t92
-    _Sn2_1_2_q5 = _Ic3_01_q5*s2 - _Ic2_12_q5*c2 + _t132
-    _Sn4_3_2_q5 = _Ic4_22_q5 + _t29
-    _Sn4_2_0_q5 = _t35 + _t104
-    _Sn4_1_2_q5 = _Sn4_3_2_q5*c2 - _Sn4_2_0_q5*s2 + _t105
-    _t108 = 0.0010697399999999998*s5
-    _Sn5_3_2_q5 = _t108 + _t27
-    _Sn5_3_1_q5 = _t103 + _t32
-    _Sn5_2_0_q5 = _Sn5_3_1_q5 + _t28*q3
-    _Sn5_1_2_q5 = _Sn5_3_2_q5*c2 - _Sn5_2_0_q5*s2 + 0.12234221999999999*_t98 + _t17*_t102
-    _Sn6_3_1_q5 = 0.0003*_t91
-    _Sn6_1_2_q5 = -(_Sn6_3_1_q5*s2 + 0.0003*_t96)
-    _Ic3_00_q5 = _RIc4_00_q5*c4 - _t31*s4
-    _Ic2_22_q5 = _Ic3_00_q5 + _t34
-    _Sn4_2_2_q5 = -_t36 + _t92
-    _Sn5_2_2_q5 = -_t31 + _t17*q3
+    _Ic1_22_q5 = -(0.308*_t15 + _RIc2_20_q5*s2 + _RIc2_21_q5*c2)
+    _RIc4_00_q5 = _Ic4_00_q5*c4 + 0.0010697399999999998*_t81
+    _Ic3_01_q5 = -0.0203*_t16 + _RIc4_00_q5*s4 + _t27*c4
+    _t32 = _Ic4_02_q5*c4 + _t8
+    _Ic3_02_q5 = _t32 + _t17
+    _Ic2_12_q5 = _Ic3_02_q5 - _t82
+    _Sn2_1_2_q5 = _Ic3_01_q5*s2 - _Ic2_12_q5*c2 + _t119
+    _Sn4_3_2_q5 = _Ic4_22_q5 + _t25
+    _Sn4_2_0_q5 = _t31 + _t94
+    _Sn4_1_2_q5 = _Sn4_3_2_q5*c2 - _Sn4_2_0_q5*s2 + _t95
+    _t96 = 0.0010697399999999998*s5
+    _Sn5_3_2_q5 = _t96 + _t23
+    _Sn5_3_1_q5 = _t93 + _t28
+    _Sn5_2_0_q5 = _Sn5_3_1_q5 + _t24*q3
+    _Sn5_1_2_q5 = _Sn5_3_2_q5*c2 - _Sn5_2_0_q5*s2 + 0.12234221999999999*_t88 + _t13*_t92
+    _Sn6_3_1_q5 = 0.0003*_t81
+    _Sn6_1_2_q5 = -(_Sn6_3_1_q5*s2 + 0.0003*_t86)
+    _Ic3_00_q5 = _RIc4_00_q5*c4 - _t27*s4
+    _Ic2_22_q5 = _Ic3_00_q5 + _t30
+    _Sn4_2_2_q5 = -_t32 + _t82
+    _Sn5_2_2_q5 = -_t27 + _t13*q3
     _Sn6_3_0_q5 = 0.0003*c4*c5
-    _t37 = _t22 + _t22
-    _t38 = _Sn2_1_2_q4 + _Sn4_1_2_q2
-    _t39 = _Sn2_1_2_q5 + _Sn5_1_2_q2
-    _t40 = _t99 + _Sn4_1_2_q3
-    _t41 = _t100 + _Sn5_1_2_q3
-    _t42 = _Sn4_1_2_q5 + _Sn5_1_2_q4
-    _t43 = (1/2)*(_Sn6_1_2_q2*qd2 + _Sn6_1_2_q4*qd4 + _Sn6_1_2_q5*qd5)
-    _t69 = _t22 - _t22
-    _t45 = _Sn2_1_2_q4 - _Sn4_1_2_q2
-    _t46 = _Sn2_1_2_q5 - _Sn5_1_2_q2
-    _t47 = _t14 - _t14
-    _t48 = _t20 - _t20
-    _t49 = _Sn4_2_2_q5 + _Sn5_2_2_q4
-    _t53 = _t99 - _Sn4_1_2_q3
-    _t54 = _t100 - _Sn5_1_2_q3
-    _t70 = _t14 + _t14
-    _t55 = -_t70
-    _t71 = _t20 + _t20
-    _t56 = -_t71
-    _t57 = _Sn4_1_2_q2 - _Sn2_1_2_q4
-    _t58 = _Sn4_1_2_q3 - _t99
-    _t59 = _Sn4_1_2_q5 - _Sn5_1_2_q4
-    _t61 = _Sn4_2_2_q5 - _Sn5_2_2_q4
-    _t109 = -0.00015*s5
-    _t62 = qd5*_t109
-    _t63 = _Sn5_1_2_q2 - _Sn2_1_2_q5
-    _t64 = _Sn5_1_2_q3 - _t100
-    _t65 = _Sn5_1_2_q4 - _Sn4_1_2_q5
-    _t67 = _Sn5_2_2_q4 - _Sn4_2_2_q5
-    _t72 = -1/2*(_Sn6_3_0_q4*qd4 + _Sn6_3_0_q5*qd5)
-    _t110 = _Ic1_22_q2*qd1
-    _t111 = _Sn6_1_2_q2*qd6
-    _t112 = _Ic1_22_q3*qd1
-    _t113 = _Ic1_22_q4*qd1
-    _t114 = _Sn6_1_2_q4*qd6
-    _t115 = _Ic1_22_q5*qd1
-    _t116 = _Sn6_1_2_q5*qd6
-    _t117 = _t24*qd2
-    _t118 = _Ic3_00_q4*qd2
-    _t119 = _Sn6_3_0_q4*qd6
-    _t120 = _Ic2_22_q5*qd2
-    _t121 = _Sn6_3_0_q5*qd6
-    _t122 = _Sn6_1_2_q2*qd1
-    _t123 = _Ic4_22_q5*qd4
-    _t124 = _Sn6_3_0_q4*qd2
-    _t125 = _Sn6_1_2_q4*qd1
-    _t126 = 0.00015*s5
-    _t127 = _Sn6_3_0_q5*qd2
-    _t128 = _Sn6_1_2_q5*qd1
-    _t134 = qd1*_t69
+    _t33 = _t18 + _t18
+    _t34 = _Sn2_1_2_q4 + _Sn4_1_2_q2
+    _t35 = _Sn2_1_2_q5 + _Sn5_1_2_q2
+    _t36 = _t89 + _Sn4_1_2_q3
+    _t37 = _t90 + _Sn5_1_2_q3
+    _t38 = _Sn4_1_2_q5 + _Sn5_1_2_q4
+    _t39 = (1/2)*(_Sn6_1_2_q2*qd2 + _Sn6_1_2_q4*qd4 + _Sn6_1_2_q5*qd5)
+    _t64 = _t18 - _t18
+    _t41 = _Sn2_1_2_q4 - _Sn4_1_2_q2
+    _t42 = _Sn2_1_2_q5 - _Sn5_1_2_q2
+    _t43 = _t10 - _t10
+    _t44 = _t16 - _t16
+    _t45 = _Sn4_2_2_q5 + _Sn5_2_2_q4
+    _t49 = _t89 - _Sn4_1_2_q3
+    _t50 = _t90 - _Sn5_1_2_q3
+    _t65 = _t10 + _t10
+    _t51 = -_t65
+    _t66 = _t16 + _t16
+    _t52 = -_t66
+    _t53 = _Sn4_1_2_q2 - _Sn2_1_2_q4
+    _t54 = _Sn4_1_2_q3 - _t89
+    _t55 = _Sn4_1_2_q5 - _Sn5_1_2_q4
+    _t57 = _Sn4_2_2_q5 - _Sn5_2_2_q4
+    _t97 = -0.00015*s5
+    _t58 = qd5*_t97
+    _t59 = _Sn5_1_2_q2 - _Sn2_1_2_q5
+    _t60 = _Sn5_1_2_q3 - _t90
+    _t61 = _Sn5_1_2_q4 - _Sn4_1_2_q5
+    _t63 = _Sn5_2_2_q4 - _Sn4_2_2_q5
+    _t67 = -1/2*(_Sn6_3_0_q4*qd4 + _Sn6_3_0_q5*qd5)
+    _t98 = _Ic1_22_q2*qd1
+    _t99 = _Sn6_1_2_q2*qd6
+    _t100 = _Ic1_22_q3*qd1
+    _t101 = _Ic1_22_q4*qd1
+    _t102 = _Sn6_1_2_q4*qd6
+    _t103 = _Ic1_22_q5*qd1
+    _t104 = _Sn6_1_2_q5*qd6
+    _t105 = _t20*qd2
+    _t106 = _Ic3_00_q4*qd2
+    _t107 = _Sn6_3_0_q4*qd6
+    _t108 = _Ic2_22_q5*qd2
+    _t109 = _Sn6_3_0_q5*qd6
+    _t110 = _Sn6_1_2_q2*qd1
+    _t111 = _Ic4_22_q5*qd4
+    _t112 = _Sn6_3_0_q4*qd2
+    _t113 = _Sn6_1_2_q4*qd1
+    _t114 = 0.00015*s5
+    _t115 = _Sn6_3_0_q5*qd2
+    _t116 = _Sn6_1_2_q5*qd1
+    _t120 = qd1*_t64
     out = numpy.zeros(shape + (6, 6))
     out[..., 0, 0] = (1/2)*(_Ic1_22_q2*qd2 + _Ic1_22_q3*qd3 + _Ic1_22_q4*qd4 + _Ic1_22_q5*qd5)
-    out[..., 0, 1] = _Sn2_1_2_q2*qd2 + (1/2)*(_t110 + _t111 + qd3*_t37 + qd4*_t38 + qd5*_t39)
-    out[..., 0, 2] = (1/2)*(_t112 + qd2*_t37 + qd4*_t40 + qd5*_t41)
-    out[..., 0, 3] = _Sn4_1_2_q4*qd4 + (1/2)*(_t113 + _t114 + qd2*_t38 + qd3*_t40 + qd5*_t42)
-    out[..., 0, 4] = _Sn5_1_2_q5*qd5 + (1/2)*(_t115 + _t116 + qd2*_t39 + qd3*_t41 + qd4*_t42)
-    out[..., 0, 5] = _t43
-    out[..., 1, 0] = (1/2)*(qd3*_t69 + qd4*_t45 + qd5*_t46 - _t110 - _t111)
-    out[..., 1, 1] = (1/2)*(_t24*qd3 + _Ic2_22_q5*qd5 + _Ic3_00_q4*qd4)
-    out[..., 1, 2] = (1/2)*(_t117 + _t134 + qd4*_t47 + qd5*_t48)
-    out[..., 1, 3] = _Sn4_2_2_q4*qd4 + (1/2)*(_t118 + qd1*_t45 + qd3*_t47 + qd5*_t49 - _t119)
-    out[..., 1, 4] = _Sn5_2_2_q5*qd5 + (1/2)*(_t120 + qd1*_t46 + qd3*_t48 + qd4*_t49 - _t121)
-    out[..., 1, 5] = -1/2*_t122 + _t72
-    out[..., 2, 0] = (1/2)*(qd2*_t69 + qd4*_t53 + qd5*_t54 - _t112)
-    out[..., 2, 1] = (1/2)*(_t134 + qd4*_t55 + qd5*_t56 - _t117)
-    out[..., 2, 3] = (1/2)*(qd1*_t53 + qd2*_t55)
-    out[..., 2, 4] = (1/2)*(qd1*_t54 + qd2*_t56) - 0.79443*c5*qd5
-    out[..., 3, 0] = (1/2)*(qd2*_t57 + qd3*_t58 + qd5*_t59 - _t113 - _t114)
-    out[..., 3, 1] = (1/2)*(_t119 + qd1*_t57 + qd3*_t70 + qd5*_t61 - _t118)
-    out[..., 3, 2] = (1/2)*(qd1*_t58 + qd2*_t70)
+    out[..., 0, 1] = _Sn2_1_2_q2*qd2 + (1/2)*(_t98 + _t99 + qd3*_t33 + qd4*_t34 + qd5*_t35)
+    out[..., 0, 2] = (1/2)*(_t100 + qd2*_t33 + qd4*_t36 + qd5*_t37)
+    out[..., 0, 3] = _Sn4_1_2_q4*qd4 + (1/2)*(_t101 + _t102 + qd2*_t34 + qd3*_t36 + qd5*_t38)
+    out[..., 0, 4] = _Sn5_1_2_q5*qd5 + (1/2)*(_t103 + _t104 + qd2*_t35 + qd3*_t37 + qd4*_t38)
+    out[..., 0, 5] = _t39
+    out[..., 1, 0] = (1/2)*(qd3*_t64 + qd4*_t41 + qd5*_t42 - _t98 - _t99)
+    out[..., 1, 1] = (1/2)*(_t20*qd3 + _Ic2_22_q5*qd5 + _Ic3_00_q4*qd4)
+    out[..., 1, 2] = (1/2)*(_t105 + _t120 + qd4*_t43 + qd5*_t44)
+    out[..., 1, 3] = _Sn4_2_2_q4*qd4 + (1/2)*(_t106 + qd1*_t41 + qd3*_t43 + qd5*_t45 - _t107)
+    out[..., 1, 4] = _Sn5_2_2_q5*qd5 + (1/2)*(_t108 + qd1*_t42 + qd3*_t44 + qd4*_t45 - _t109)
+    out[..., 1, 5] = -1/2*_t110 + _t67
+    out[..., 2, 0] = (1/2)*(qd2*_t64 + qd4*_t49 + qd5*_t50 - _t100)
+    out[..., 2, 1] = (1/2)*(_t120 + qd4*_t51 + qd5*_t52 - _t105)
+    out[..., 2, 3] = (1/2)*(qd1*_t49 + qd2*_t51)
+    out[..., 2, 4] = (1/2)*(qd1*_t50 + qd2*_t52) - 0.79443*c5*qd5
+    out[..., 3, 0] = (1/2)*(qd2*_t53 + qd3*_t54 + qd5*_t55 - _t101 - _t102)
+    out[..., 3, 1] = (1/2)*(_t107 + qd1*_t53 + qd3*_t65 + qd5*_t57 - _t106)
+    out[..., 3, 2] = (1/2)*(qd1*_t54 + qd2*_t65)
     out[..., 3, 3] = (1/2)*_Ic4_22_q5*qd5
-    out[..., 3, 4] = (1/2)*(_t123 + qd1*_t59 + qd2*_t61) + qd5*_t108 + qd6*_t109
-    out[..., 3, 5] = (1/2)*(_t124 - _t125) + _t62
-    out[..., 4, 0] = (1/2)*(qd2*_t63 + qd3*_t64 + qd4*_t65 - _t115 - _t116)
-    out[..., 4, 1] = (1/2)*(_t121 + qd1*_t63 + qd3*_t71 + qd4*_t67 - _t120)
-    out[..., 4, 2] = (1/2)*(qd1*_t64 + qd2*_t71)
-    out[..., 4, 3] = (1/2)*(qd1*_t65 + qd2*_t67 - _t123) + qd6*_t126
-    out[..., 4, 5] = (1/2)*(_t127 - _t128) + qd4*_t126
-    out[..., 5, 0] = _t43
-    out[..., 5, 1] = (1/2)*_t122 + _t72
-    out[..., 5, 3] = (1/2)*(_t125 - _t124) + _t62
-    out[..., 5, 4] = (1/2)*(_t128 - _t127) + qd4*_t109
+    out[..., 3, 4] = (1/2)*(_t111 + qd1*_t55 + qd2*_t57) + qd5*_t96 + qd6*_t97
+    out[..., 3, 5] = (1/2)*(_t112 - _t113) + _t58
+    out[..., 4, 0] = (1/2)*(qd2*_t59 + qd3*_t60 + qd4*_t61 - _t103 - _t104)
+    out[..., 4, 1] = (1/2)*(_t109 + qd1*_t59 + qd3*_t66 + qd4*_t63 - _t108)
+    out[..., 4, 2] = (1/2)*(qd1*_t60 + qd2*_t66)
+    out[..., 4, 3] = (1/2)*(qd1*_t61 + qd2*_t63 - _t111) + qd6*_t114
+    out[..., 4, 5] = (1/2)*(_t115 - _t116) + qd4*_t114
+    out[..., 5, 0] = _t39
+    out[..., 5, 1] = (1/2)*_t110 + _t67
+    out[..., 5, 3] = (1/2)*(_t113 - _t112) + _t58
+    out[..., 5, 4] = (1/2)*(_t116 - _t115) + qd4*_t97
     return out
 
 
@@ -1935,227 +1938,216 @@ def _coriolis_1(q1, q2, q3, q4, q5, q6, qd1, qd2, qd3, qd4, qd5, qd6):
     c4 = math.cos(q4)
     s5 = math.sin(q5)
     c5 = math.cos(q5)
-    s6 = math.sin(q6)
-    c6 = math.cos(q6)
-    _t68 = 1.24460716*(c6*c6 + s6*s6)
-    _Ic5_00 = 0.20482994999999998 + _t68
-    _Ic5_22 = 0.00040567 + _t68
-    _t73 = _Ic5_00*c5
-    _t2 = -_Ic5_00*s5
-    _t74 = 0.79443*c5
-    _hc4_2 = -0.09936 + _t74
-    _t3 = s5*s5
-    _t75 = _t73*c5
-    _Ic4_00 = 0.0142904 + 0.20212427999999996*_t3 + _t75
-    _t4 = -_t73*s5
-    _t76 = c5*s5
-    _Ic4_02 = _t4 + 0.20212427999999996*_t76
-    _Ic4_11 = 0.01014112 + _Ic5_22
-    _t77 = -0.0010697399999999998*c5
-    _Ic4_12 = -0.00536544 + _t77
-    _t129 = 0.20212427999999996*(c5*c5) - _t2*s5
-    _Ic4_22 = 0.00414928 + _t129
-    _t79 = s4*s5
-    _t7 = 0.0010697399999999998*_t79
-    _t8 = _Ic4_00*c4 + _t7
-    _t80 = c4*s5
-    _t9 = -0.0010697399999999998*_t80
-    _t10 = -_Ic4_11*s4 + _t9
-    _t11 = _Ic4_02*c4 - _Ic4_12*s4
-    _t81 = _Ic4_00*s4
-    _RIc4_10 = _t81 + _t9
-    _t12 = -0.0010697399999999998*_t79
-    _t82 = _Ic4_11*c4
-    _RIc4_11 = _t82 + _t12
-    _t130 = _Ic4_02*s4 + _Ic4_12*c4
-    _t13 = _t130
-    _t14 = -0.29825999999999997*s4 + 0.79443*_t80
-    _Rhc4_1 = 0.29825999999999997*c4 + 0.79443*_t79
-    _hc3_0 = 0.13134099999999999 + _t14
+    _t68 = 0.79443*c5
+    _hc4_2 = -0.09936 + _t68
+    _t0 = c5*c5
+    _t1 = s5*s5
+    _Ic4_00 = 0.0142904 + 1.4494371099999999*_t0 + 0.20212427999999996*_t1
+    _t69 = c5*s5
+    _Ic4_02 = -1.2473128299999998*_t69
+    _t70 = -0.0010697399999999998*c5
+    _Ic4_12 = -0.00536544 + _t70
+    _Ic4_22 = 0.00414928 + 1.4494371099999999*_t1 + 0.20212427999999996*_t0
+    _t71 = s4*s5
+    _t3 = 0.0010697399999999998*_t71
+    _t4 = _Ic4_00*c4 + _t3
+    _t72 = c4*s5
+    _t5 = -0.0010697399999999998*_t72
+    _t6 = -1.2551539499999997*s4 + _t5
+    _t7 = _Ic4_02*c4 - _Ic4_12*s4
+    _t73 = _Ic4_00*s4
+    _RIc4_10 = _t73 + _t5
+    _t8 = -0.0010697399999999998*_t71
+    _RIc4_11 = 1.2551539499999997*c4 + _t8
+    _t117 = _Ic4_02*s4 + _Ic4_12*c4
+    _t9 = _t117
+    _t10 = -0.29825999999999997*s4 + 0.79443*_t72
+    _Rhc4_1 = 0.29825999999999997*c4 + 0.79443*_t71
+    _hc3_0 = 0.13134099999999999 + _t10
     _hc3_2 = -27.39975 + _hc4_2
-    _t85 = _t8*s4
-    _t86 = _t10*c4
-    _t131 = _t85 + _t86
-    _Ic3_01 = -0.0203*_Rhc4_1 + _t131
-    _Ic3_02 = 0.556214925 + _t11 - 0.0203*_hc4_2
-    _t15 = 0.0406*_t14
-    _Ic3_11 = 179.1588544723 + _t15 + _RIc4_10*s4 + _RIc4_11*c4
-    _Ic3_22 = 0.0086662223 + _Ic4_22 + _t15
+    _t76 = _t4*s4
+    _t77 = _t6*c4
+    _t118 = _t76 + _t77
+    _Ic3_01 = -0.0203*_Rhc4_1 + _t118
+    _Ic3_02 = 0.556214925 + _t7 - 0.0203*_hc4_2
+    _t11 = 0.0406*_t10
+    _Ic3_11 = 179.1588544723 + _t11 + _RIc4_10*s4 + _RIc4_11*c4
+    _Ic3_22 = 0.0086662223 + _Ic4_22 + _t11
     _hc2_1 = -(_hc3_2 + 6.470000000000001*q3)
-    _t87 = 2*_hc3_2
-    _Ic2_00 = 5.67368916 + _Ic3_11 + 6.470000000000001*(q3*q3) + q3*_t87
-    _Ic2_01 = -_t13 + _Rhc4_1*q3
+    _t78 = 2*_hc3_2
+    _Ic2_00 = 5.67368916 + _Ic3_11 + 6.470000000000001*(q3*q3) + q3*_t78
+    _Ic2_01 = -_t9 + _Rhc4_1*q3
     _Ic2_11 = 5.66568916 + _Ic3_22
     _Ic2_12 = _Ic3_02 - _hc3_0*q3
-    _t16 = -_Ic2_01*c2
-    _RIc2_20 = -_Ic2_00*s2 + _t16
-    _t88 = _Ic2_01*s2
-    _RIc2_21 = -(_t88 + _Ic2_11*c2)
-    _t17 = -0.79443*_t79
-    _t18 = -0.29825999999999997*c4 + _t17
-    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t80
-    _t89 = _t18*q3
-    _Sn4_2_0 = _t13 + _t89
-    _t19 = c4*_t74
-    _t20 = s4*_t74
-    _t21 = 0.016126928999999998*s5
-    _t90 = _Ic5_22*c4
-    _Sn5_3_1 = _t21 + _t90 + _t12
-    _t91 = c5*s4
-    _Sn5_3_2 = _t77 + 0.016126928999999998*_t91
-    _t92 = _t19*q3
-    _Sn5_2_0 = _Sn5_3_1 + _t92
-    _Sn6_3_1 = 0.0003*_t79
-    _RIc2_20_q2 = _t88 - _Ic2_00*c2
-    _RIc2_21_q2 = _Ic2_11*s2 + _t16
+    _t12 = -_Ic2_01*c2
+    _RIc2_20 = -_Ic2_00*s2 + _t12
+    _t79 = _Ic2_01*s2
+    _RIc2_21 = -(_t79 + _Ic2_11*c2)
+    _t13 = -0.79443*_t71
+    _t14 = -0.29825999999999997*c4 + _t13
+    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t72
+    _t80 = _t14*q3
+    _Sn4_2_0 = _t9 + _t80
+    _t15 = c4*_t68
+    _t16 = s4*_t68
+    _t17 = 0.016126928999999998*s5
+    _Sn5_3_1 = _t17 + 1.2450128299999998*c4 + _t8
+    _t81 = c5*s4
+    _Sn5_3_2 = _t70 + 0.016126928999999998*_t81
+    _t82 = _t15*q3
+    _Sn5_2_0 = _Sn5_3_1 + _t82
+    _Sn6_3_1 = 0.0003*_t71
+    _RIc2_20_q2 = _t79 - _Ic2_00*c2
+    _RIc2_21_q2 = _Ic2_11*s2 + _t12
     _Ic1_22_q2 = _RIc2_21*s2 - _RIc2_20*c2 - _RIc2_20_q2*s2 - _RIc2_21_q2*c2
-    _t93 = _Rhc4_1*c2
-    _Sn2_1_2_q2 = _Ic2_12*s2 + _Ic3_01*c2 + 0.154*(_t93 - _hc2_1*s2)
-    _t22 = -0.99638*c2 + _hc3_0*c2
-    _t94 = 0.154*s2
-    _t95 = _t14*_t94
-    _Sn4_1_2_q2 = -_Sn4_2_0*c2 - _Sn4_3_2*s2 + _t95
-    _t96 = c2*s5
-    _t132 = _t20*_t94 + 0.12234221999999999*_t96
-    _Sn5_1_2_q2 = -_Sn5_2_0*c2 - _Sn5_3_2*s2 + _t132
-    _t98 = c5*s2
-    _Sn6_1_2_q2 = -(_Sn6_3_1*c2 + 0.0003*_t98)
-    _t24 = _t87 + 12.940000000000001*q3
-    _RIc2_20_q3 = -(_t24*s2 + _t93)
+    _t83 = _Rhc4_1*c2
+    _Sn2_1_2_q2 = _Ic2_12*s2 + _Ic3_01*c2 + 0.154*(_t83 - _hc2_1*s2)
+    _t18 = -0.99638*c2 + _hc3_0*c2
+    _t84 = 0.154*s2
+    _t85 = _t10*_t84
+    _Sn4_1_2_q2 = -_Sn4_2_0*c2 - _Sn4_3_2*s2 + _t85
+    _t86 = c2*s5
+    _t119 = _t16*_t84 + 0.12234221999999999*_t86
+    _Sn5_1_2_q2 = -_Sn5_2_0*c2 - _Sn5_3_2*s2 + _t119
+    _t88 = c5*s2
+    _Sn6_1_2_q2 = -(_Sn6_3_1*c2 + 0.0003*_t88)
+    _t20 = _t78 + 12.940000000000001*q3
+    _RIc2_20_q3 = -(_t20*s2 + _t83)
     _RIc2_21_q3 = -_Rhc4_1*s2
     _Ic1_22_q3 = -(_RIc2_20_q3*s2 + _RIc2_21_q3*c2)
-    _t99 = _t18*s2
-    _Sn4_1_2_q3 = -_t99
-    _t100 = _t19*s2
-    _Sn5_1_2_q3 = -_t100
-    _t101 = 0.0406*_t18
-    _Ic3_11_q4 = _t101 + _RIc4_10*c4 - _RIc4_11*s4 + _t131
-    _Ic2_01_q4 = -_t11 + _t14*q3
+    _t89 = _t14*s2
+    _Sn4_1_2_q3 = -_t89
+    _t90 = _t15*s2
+    _Sn5_1_2_q3 = -_t90
+    _t91 = 0.0406*_t14
+    _Ic3_11_q4 = _t91 + _RIc4_10*c4 - _RIc4_11*s4 + _t118
+    _Ic2_01_q4 = -_t7 + _t10*q3
     _RIc2_20_q4 = -(_Ic2_01_q4*c2 + _Ic3_11_q4*s2)
-    _RIc2_21_q4 = -(_Ic2_01_q4*s2 + c2*_t101)
-    _Ic1_22_q4 = -(0.308*_t18 + _RIc2_20_q4*s2 + _RIc2_21_q4*c2)
-    _t25 = 0.0010697399999999998*_t80
-    _RIc4_00_q4 = -_t81 + _t25
-    _RIc4_01_q4 = -_t82 + _t7
-    _Ic3_01_q4 = -0.0203*_t14 + _t8*c4 + _RIc4_00_q4*s4 + _RIc4_01_q4*c4 - _t10*s4
-    _t26 = -_t130
-    _Ic2_12_q4 = _t26 - _t89
-    _Sn2_1_2_q4 = _Ic3_01_q4*s2 - _Ic2_12_q4*c2 + _t95
-    _t27 = -0.016126928999999998*_t79
-    _Sn4_3_2_q4 = -0.006054677999999999*c4 + _t27
-    _t28 = -0.79443*_t80
-    _Sf4_3_0_q4 = 0.29825999999999997*s4 + _t28
-    _Sn4_2_0_q4 = _t11 + _Sf4_3_0_q4*q3
-    _t102 = -0.154*c2
-    _Sn4_1_2_q4 = _Sn4_3_2_q4*c2 - _Sn4_2_0_q4*s2 + _t18*_t102
-    _t103 = 0.016126928999999998*c5
-    _t29 = c4*_t103
-    _Sn5_3_1_q4 = -_Ic5_22*s4 + _t9
-    _t30 = -0.79443*_t91
-    _t104 = _t30*q3
-    _Sn5_2_0_q4 = _Sn5_3_1_q4 + _t104
-    _t105 = _t19*_t102
-    _Sn5_1_2_q4 = _t29*c2 - _Sn5_2_0_q4*s2 + _t105
-    _Sn6_3_1_q4 = 0.0003*_t80
+    _RIc2_21_q4 = -(_Ic2_01_q4*s2 + c2*_t91)
+    _Ic1_22_q4 = -(0.308*_t14 + _RIc2_20_q4*s2 + _RIc2_21_q4*c2)
+    _t21 = 0.0010697399999999998*_t72
+    _RIc4_00_q4 = -_t73 + _t21
+    _RIc4_01_q4 = -1.2551539499999997*c4 + _t3
+    _Ic3_01_q4 = -0.0203*_t10 + _t4*c4 + _RIc4_00_q4*s4 + _RIc4_01_q4*c4 - _t6*s4
+    _t22 = -_t117
+    _Ic2_12_q4 = _t22 - _t80
+    _Sn2_1_2_q4 = _Ic3_01_q4*s2 - _Ic2_12_q4*c2 + _t85
+    _t23 = -0.016126928999999998*_t71
+    _Sn4_3_2_q4 = -0.006054677999999999*c4 + _t23
+    _t24 = -0.79443*_t72
+    _Sf4_3_0_q4 = 0.29825999999999997*s4 + _t24
+    _Sn4_2_0_q4 = _t7 + _Sf4_3_0_q4*q3
+    _t92 = -0.154*c2
+    _Sn4_1_2_q4 = _Sn4_3_2_q4*c2 - _Sn4_2_0_q4*s2 + _t14*_t92
+    _t93 = 0.016126928999999998*c5
+    _t25 = c4*_t93
+    _Sn5_3_1_q4 = -1.2450128299999998*s4 + _t5
+    _t26 = -0.79443*_t81
+    _t94 = _t26*q3
+    _Sn5_2_0_q4 = _Sn5_3_1_q4 + _t94
+    _t95 = _t15*_t92
+    _Sn5_1_2_q4 = _t25*c2 - _Sn5_2_0_q4*s2 + _t95
+    _Sn6_3_1_q4 = 0.0003*_t72
     _Sn6_1_2_q4 = -_Sn6_3_1_q4*s2
-    _Ic3_00_q4 = _RIc4_00_q4*c4 - _t85 - _t86 - _RIc4_01_q4*s4
-    _Sn4_2_2_q4 = -_t26 + _t89
-    _Sn5_3_0_q4 = -_t90 + _t7
-    _Sn5_2_2_q4 = -_Sn5_3_0_q4 + _t92
-    _Sn6_3_0_q4 = -0.0003*_t79
-    _t133 = _t2*c5 + 0.4042485599999999*_t76
-    _Ic4_00_q5 = _t4 + _t133
-    _t31 = c4*_t77
-    _RIc4_10_q5 = _Ic4_00_q5*s4 + _t31
-    _t32 = s4*_t77
-    _t33 = 0.0406*_t19
-    _Ic3_11_q5 = _t33 + _RIc4_10_q5*s4 + _t32*c4
-    _t34 = -1.58886*q3*s5
-    _Ic2_00_q5 = _Ic3_11_q5 + _t34
-    _Ic4_02_q5 = -0.20212427999999996*_t3 - _t75 + _t129
-    _t35 = _Ic4_02_q5*s4 + _t25
-    _Ic2_01_q5 = -_t35 + _t20*q3
+    _Ic3_00_q4 = _RIc4_00_q4*c4 - _t76 - _t77 - _RIc4_01_q4*s4
+    _Sn4_2_2_q4 = -_t22 + _t80
+    _Sn5_3_0_q4 = -1.2450128299999998*c4 + _t3
+    _Sn5_2_2_q4 = -_Sn5_3_0_q4 + _t82
+    _Sn6_3_0_q4 = -0.0003*_t71
+    _Ic4_00_q5 = -2.4946256599999996*_t69
+    _t27 = c4*_t70
+    _RIc4_10_q5 = _Ic4_00_q5*s4 + _t27
+    _t28 = s4*_t70
+    _t29 = 0.0406*_t15
+    _Ic3_11_q5 = _t29 + _RIc4_10_q5*s4 + _t28*c4
+    _t30 = -1.58886*q3*s5
+    _Ic2_00_q5 = _Ic3_11_q5 + _t30
+    _Ic4_02_q5 = 1.2473128299999998*(_t1 - _t0)
+    _t31 = _Ic4_02_q5*s4 + _t21
+    _Ic2_01_q5 = -_t31 + _t16*q3
     _RIc2_20_q5 = -(_Ic2_00_q5*s2 + _Ic2_01_q5*c2)
-    _RIc5_20_q5 = -_t73
-    _Ic4_22_q5 = -(_RIc5_20_q5*s5 + _t133)
-    _Ic3_22_q5 = _Ic4_22_q5 + _t33
+    _Ic4_22_q5 = 2.4946256599999996*_t69
+    _Ic3_22_q5 = _Ic4_22_q5 + _t29
     _RIc2_21_q5 = -(_Ic2_01_q5*s2 + _Ic3_22_q5*c2)
-    _Ic1_22_q5 = -(0.308*_t19 + _RIc2_20_q5*s2 + _RIc2_21_q5*c2)
-    _RIc4_00_q5 = _Ic4_00_q5*c4 + 0.0010697399999999998*_t91
-    _Ic3_01_q5 = -0.0203*_t20 + _RIc4_00_q5*s4 + _t31*c4
-    _t36 = _Ic4_02_q5*c4 + _t12
-    _Ic3_02_q5 = _t36 + _t21
-    _Ic2_12_q5 = _Ic3_02_q5 - _t92
-    _Sn2_1_2_q5 = _Ic3_01_q5*s2 - _Ic2_12_q5*c2 + _t132
-    _Sn4_3_2_q5 = _Ic4_22_q5 + _t29
-    _Sn4_2_0_q5 = _t35 + _t104
-    _Sn4_1_2_q5 = _Sn4_3_2_q5*c2 - _Sn4_2_0_q5*s2 + _t105
-    _t108 = 0.0010697399999999998*s5
-    _Sn5_3_2_q5 = _t108 + _t27
-    _Sn5_3_1_q5 = _t103 + _t32
-    _Sn5_2_0_q5 = _Sn5_3_1_q5 + _t28*q3
-    _Sn5_1_2_q5 = _Sn5_3_2_q5*c2 - _Sn5_2_0_q5*s2 + 0.12234221999999999*_t98 + _t17*_t102
-    _Sn6_3_1_q5 = 0.0003*_t91
-    _Sn6_1_2_q5 = -(_Sn6_3_1_q5*s2 + 0.0003*_t96)
-    _Ic3_00_q5 = _RIc4_00_q5*c4 - _t31*s4
-    _Ic2_22_q5 = _Ic3_00_q5 + _t34
-    _Sn4_2_2_q5 = -_t36 + _t92
-    _Sn5_2_2_q5 = -_t31 + _t17*q3
+    _Ic1_22_q5 = -(0.308*_t15 + _RIc2_20_q5*s2 + _RIc2_21_q5*c2)
+    _RIc4_00_q5 = _Ic4_00_q5*c4 + 0.0010697399999999998*_t81
+    _Ic3_01_q5 = -0.0203*_t16 + _RIc4_00_q5*s4 + _t27*c4
+    _t32 = _Ic4_02_q5*c4 + _t8
+    _Ic3_02_q5 = _t32 + _t17
+    _Ic2_12_q5 = _Ic3_02_q5 - _t82
+    _Sn2_1_2_q5 = _Ic3_01_q5*s2 - _Ic2_12_q5*c2 + _t119
+    _Sn4_3_2_q5 = _Ic4_22_q5 + _t25
+    _Sn4_2_0_q5 = _t31 + _t94
+    _Sn4_1_2_q5 = _Sn4_3_2_q5*c2 - _Sn4_2_0_q5*s2 + _t95
+    _t96 = 0.0010697399999999998*s5
+    _Sn5_3_2_q5 = _t96 + _t23
+    _Sn5_3_1_q5 = _t93 + _t28
+    _Sn5_2_0_q5 = _Sn5_3_1_q5 + _t24*q3
+    _Sn5_1_2_q5 = _Sn5_3_2_q5*c2 - _Sn5_2_0_q5*s2 + 0.12234221999999999*_t88 + _t13*_t92
+    _Sn6_3_1_q5 = 0.0003*_t81
+    _Sn6_1_2_q5 = -(_Sn6_3_1_q5*s2 + 0.0003*_t86)
+    _Ic3_00_q5 = _RIc4_00_q5*c4 - _t27*s4
+    _Ic2_22_q5 = _Ic3_00_q5 + _t30
+    _Sn4_2_2_q5 = -_t32 + _t82
+    _Sn5_2_2_q5 = -_t27 + _t13*q3
     _Sn6_3_0_q5 = 0.0003*c4*c5
-    _t37 = _t22 + _t22
-    _t38 = _Sn2_1_2_q4 + _Sn4_1_2_q2
-    _t39 = _Sn2_1_2_q5 + _Sn5_1_2_q2
-    _t40 = _t99 + _Sn4_1_2_q3
-    _t41 = _t100 + _Sn5_1_2_q3
-    _t42 = _Sn4_1_2_q5 + _Sn5_1_2_q4
-    _t43 = (1/2)*(_Sn6_1_2_q2*qd2 + _Sn6_1_2_q4*qd4 + _Sn6_1_2_q5*qd5)
-    _t69 = _t22 - _t22
-    _t45 = _Sn2_1_2_q4 - _Sn4_1_2_q2
-    _t46 = _Sn2_1_2_q5 - _Sn5_1_2_q2
-    _t47 = _t14 - _t14
-    _t48 = _t20 - _t20
-    _t49 = _Sn4_2_2_q5 + _Sn5_2_2_q4
-    _t53 = _t99 - _Sn4_1_2_q3
-    _t54 = _t100 - _Sn5_1_2_q3
-    _t70 = _t14 + _t14
-    _t55 = -_t70
-    _t71 = _t20 + _t20
-    _t56 = -_t71
-    _t57 = _Sn4_1_2_q2 - _Sn2_1_2_q4
-    _t58 = _Sn4_1_2_q3 - _t99
-    _t59 = _Sn4_1_2_q5 - _Sn5_1_2_q4
-    _t61 = _Sn4_2_2_q5 - _Sn5_2_2_q4
-    _t109 = -0.00015*s5
-    _t62 = qd5*_t109
-    _t63 = _Sn5_1_2_q2 - _Sn2_1_2_q5
-    _t64 = _Sn5_1_2_q3 - _t100
-    _t65 = _Sn5_1_2_q4 - _Sn4_1_2_q5
-    _t67 = _Sn5_2_2_q4 - _Sn4_2_2_q5
-    _t72 = -1/2*(_Sn6_3_0_q4*qd4 + _Sn6_3_0_q5*qd5)
-    _t110 = _Ic1_22_q2*qd1
-    _t111 = _Sn6_1_2_q2*qd6
-    _t112 = _Ic1_22_q3*qd1
-    _t113 = _Ic1_22_q4*qd1
-    _t114 = _Sn6_1_2_q4*qd6
-    _t115 = _Ic1_22_q5*qd1
-    _t116 = _Sn6_1_2_q5*qd6
-    _t117 = _t24*qd2
-    _t118 = _Ic3_00_q4*qd2
-    _t119 = _Sn6_3_0_q4*qd6
-    _t120 = _Ic2_22_q5*qd2
-    _t121 = _Sn6_3_0_q5*qd6
-    _t122 = _Sn6_1_2_q2*qd1
-    _t123 = _Ic4_22_q5*qd4
-    _t124 = _Sn6_3_0_q4*qd2
-    _t125 = _Sn6_1_2_q4*qd1
-    _t126 = 0.00015*s5
-    _t127 = _Sn6_3_0_q5*qd2
-    _t128 = _Sn6_1_2_q5*qd1
-    _t134 = qd1*_t69
-    return numpy.array([(1/2)*(_Ic1_22_q2*qd2 + _Ic1_22_q3*qd3 + _Ic1_22_q4*qd4 + _Ic1_22_q5*qd5), _Sn2_1_2_q2*qd2 + (1/2)*(_t110 + _t111 + qd3*_t37 + qd4*_t38 + qd5*_t39), (1/2)*(_t112 + qd2*_t37 + qd4*_t40 + qd5*_t41), _Sn4_1_2_q4*qd4 + (1/2)*(_t113 + _t114 + qd2*_t38 + qd3*_t40 + qd5*_t42), _Sn5_1_2_q5*qd5 + (1/2)*(_t115 + _t116 + qd2*_t39 + qd3*_t41 + qd4*_t42), _t43, (1/2)*(qd3*_t69 + qd4*_t45 + qd5*_t46 - _t110 - _t111), (1/2)*(_t24*qd3 + _Ic2_22_q5*qd5 + _Ic3_00_q4*qd4), (1/2)*(_t117 + _t134 + qd4*_t47 + qd5*_t48), _Sn4_2_2_q4*qd4 + (1/2)*(_t118 + qd1*_t45 + qd3*_t47 + qd5*_t49 - _t119), _Sn5_2_2_q5*qd5 + (1/2)*(_t120 + qd1*_t46 + qd3*_t48 + qd4*_t49 - _t121), -1/2*_t122 + _t72, (1/2)*(qd2*_t69 + qd4*_t53 + qd5*_t54 - _t112), (1/2)*(_t134 + qd4*_t55 + qd5*_t56 - _t117), 0.0, (1/2)*(qd1*_t53 + qd2*_t55), (1/2)*(qd1*_t54 + qd2*_t56) - 0.79443*c5*qd5, 0.0, (1/2)*(qd2*_t57 + qd3*_t58 + qd5*_t59 - _t113 - _t114), (1/2)*(_t119 + qd1*_t57 + qd3*_t70 + qd5*_t61 - _t118), (1/2)*(qd1*_t58 + qd2*_t70), (1/2)*_Ic4_22_q5*qd5, (1/2)*(_t123 + qd1*_t59 + qd2*_t61) + qd5*_t108 + qd6*_t109, (1/2)*(_t124 - _t125) + _t62, (1/2)*(qd2*_t63 + qd3*_t64 + qd4*_t65 - _t115 - _t116), (1/2)*(_t121 + qd1*_t63 + qd3*_t71 + qd4*_t67 - _t120), (1/2)*(qd1*_t64 + qd2*_t71), (1/2)*(qd1*_t65 + qd2*_t67 - _t123) + qd6*_t126, 0.0, (1/2)*(_t127 - _t128) + qd4*_t126, _t43, (1/2)*_t122 + _t72, 0.0, (1/2)*(_t125 - _t124) + _t62, (1/2)*(_t128 - _t127) + qd4*_t109, 0.0], dtype=float).reshape((6, 6))
+    _t33 = _t18 + _t18
+    _t34 = _Sn2_1_2_q4 + _Sn4_1_2_q2
+    _t35 = _Sn2_1_2_q5 + _Sn5_1_2_q2
+    _t36 = _t89 + _Sn4_1_2_q3
+    _t37 = _t90 + _Sn5_1_2_q3
+    _t38 = _Sn4_1_2_q5 + _Sn5_1_2_q4
+    _t39 = (1/2)*(_Sn6_1_2_q2*qd2 + _Sn6_1_2_q4*qd4 + _Sn6_1_2_q5*qd5)
+    _t64 = _t18 - _t18
+    _t41 = _Sn2_1_2_q4 - _Sn4_1_2_q2
+    _t42 = _Sn2_1_2_q5 - _Sn5_1_2_q2
+    _t43 = _t10 - _t10
+    _t44 = _t16 - _t16
+    _t45 = _Sn4_2_2_q5 + _Sn5_2_2_q4
+    _t49 = _t89 - _Sn4_1_2_q3
+    _t50 = _t90 - _Sn5_1_2_q3
+    _t65 = _t10 + _t10
+    _t51 = -_t65
+    _t66 = _t16 + _t16
+    _t52 = -_t66
+    _t53 = _Sn4_1_2_q2 - _Sn2_1_2_q4
+    _t54 = _Sn4_1_2_q3 - _t89
+    _t55 = _Sn4_1_2_q5 - _Sn5_1_2_q4
+    _t57 = _Sn4_2_2_q5 - _Sn5_2_2_q4
+    _t97 = -0.00015*s5
+    _t58 = qd5*_t97
+    _t59 = _Sn5_1_2_q2 - _Sn2_1_2_q5
+    _t60 = _Sn5_1_2_q3 - _t90
+    _t61 = _Sn5_1_2_q4 - _Sn4_1_2_q5
+    _t63 = _Sn5_2_2_q4 - _Sn4_2_2_q5
+    _t67 = -1/2*(_Sn6_3_0_q4*qd4 + _Sn6_3_0_q5*qd5)
+    _t98 = _Ic1_22_q2*qd1
+    _t99 = _Sn6_1_2_q2*qd6
+    _t100 = _Ic1_22_q3*qd1
+    _t101 = _Ic1_22_q4*qd1
+    _t102 = _Sn6_1_2_q4*qd6
+    _t103 = _Ic1_22_q5*qd1
+    _t104 = _Sn6_1_2_q5*qd6
+    _t105 = _t20*qd2
+    _t106 = _Ic3_00_q4*qd2
+    _t107 = _Sn6_3_0_q4*qd6
+    _t108 = _Ic2_22_q5*qd2
+    _t109 = _Sn6_3_0_q5*qd6
+    _t110 = _Sn6_1_2_q2*qd1
+    _t111 = _Ic4_22_q5*qd4
+    _t112 = _Sn6_3_0_q4*qd2
+    _t113 = _Sn6_1_2_q4*qd1
+    _t114 = 0.00015*s5
+    _t115 = _Sn6_3_0_q5*qd2
+    _t116 = _Sn6_1_2_q5*qd1
+    _t120 = qd1*_t64
+    return numpy.array([(1/2)*(_Ic1_22_q2*qd2 + _Ic1_22_q3*qd3 + _Ic1_22_q4*qd4 + _Ic1_22_q5*qd5), _Sn2_1_2_q2*qd2 + (1/2)*(_t98 + _t99 + qd3*_t33 + qd4*_t34 + qd5*_t35), (1/2)*(_t100 + qd2*_t33 + qd4*_t36 + qd5*_t37), _Sn4_1_2_q4*qd4 + (1/2)*(_t101 + _t102 + qd2*_t34 + qd3*_t36 + qd5*_t38), _Sn5_1_2_q5*qd5 + (1/2)*(_t103 + _t104 + qd2*_t35 + qd3*_t37 + qd4*_t38), _t39, (1/2)*(qd3*_t64 + qd4*_t41 + qd5*_t42 - _t98 - _t99), (1/2)*(_t20*qd3 + _Ic2_22_q5*qd5 + _Ic3_00_q4*qd4), (1/2)*(_t105 + _t120 + qd4*_t43 + qd5*_t44), _Sn4_2_2_q4*qd4 + (1/2)*(_t106 + qd1*_t41 + qd3*_t43 + qd5*_t45 - _t107), _Sn5_2_2_q5*qd5 + (1/2)*(_t108 + qd1*_t42 + qd3*_t44 + qd4*_t45 - _t109), -1/2*_t110 + _t67, (1/2)*(qd2*_t64 + qd4*_t49 + qd5*_t50 - _t100), (1/2)*(_t120 + qd4*_t51 + qd5*_t52 - _t105), 0.0, (1/2)*(qd1*_t49 + qd2*_t51), (1/2)*(qd1*_t50 + qd2*_t52) - 0.79443*c5*qd5, 0.0, (1/2)*(qd2*_t53 + qd3*_t54 + qd5*_t55 - _t101 - _t102), (1/2)*(_t107 + qd1*_t53 + qd3*_t65 + qd5*_t57 - _t106), (1/2)*(qd1*_t54 + qd2*_t65), (1/2)*_Ic4_22_q5*qd5, (1/2)*(_t111 + qd1*_t55 + qd2*_t57) + qd5*_t96 + qd6*_t97, (1/2)*(_t112 - _t113) + _t58, (1/2)*(qd2*_t59 + qd3*_t60 + qd4*_t61 - _t103 - _t104), (1/2)*(_t109 + qd1*_t59 + qd3*_t66 + qd4*_t63 - _t108), (1/2)*(qd1*_t60 + qd2*_t66), (1/2)*(qd1*_t61 + qd2*_t63 - _t111) + qd6*_t114, 0.0, (1/2)*(_t115 - _t116) + qd4*_t114, _t39, (1/2)*_t110 + _t67, 0.0, (1/2)*(_t113 - _t112) + _t58, (1/2)*(_t116 - _t115) + qd4*_t97, 0.0], dtype=float).reshape((6, 6))
 
 
-def friction(qd: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def friction(
+    qd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Joint friction torque, (n,): G^2 B qd + |G| Tc(sign qd); zero at qd = 0. The torque
     the drives add to overcome friction (the Robotics Toolbox's friction() returns its
     negative).
@@ -2163,9 +2155,13 @@ def friction(qd: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
     Arguments:
     qd: array (..., 6): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 0 ops (0 add, 0 mul, 0 div, 0 function).
     """
+    if out is not None:
+        return _store(out, friction(qd, threads=threads), 'friction')
     qd = _argument(qd, 6, 'friction', 'qd')
     _threads(threads)
     if qd.ndim == 1:
@@ -2190,17 +2186,23 @@ def _friction_1(qd1, qd2, qd3, qd4, qd5, qd6):
     return numpy.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0], dtype=float)
 
 
-def kinetic_energy(q: ArrayLike, qd: ArrayLike, *,
-                   threads: int | None = None) -> numpy.ndarray:
+def kinetic_energy(
+    q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Kinetic energy T, scalar (J).
 
     Arguments:
     q: array (..., 6): joint positions (rad or m)
     qd: array (..., 6): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
-    Cost: 242 ops (106 add, 128 mul, 0 div, 8 function).
+    Cost: 227 ops (99 add, 122 mul, 0 div, 6 function).
     """
+    if out is not None:
+        return _store(out, kinetic_energy(q, qd, threads=threads), 'kinetic_energy')
     q = _argument(q, 6, 'kinetic_energy', 'q')
     qd = _argument(qd, 6, 'kinetic_energy', 'qd')
     _threads(threads)
@@ -2228,34 +2230,28 @@ def kinetic_energy(q: ArrayLike, qd: ArrayLike, *,
     c4 = numpy.cos(q4)
     s5 = numpy.sin(q5)
     c5 = numpy.cos(q5)
-    s6 = numpy.sin(q6)
-    c6 = numpy.cos(q6)
-    _t11 = 1.24460716*(c6*c6 + s6*s6)
-    _Ic5_00 = 0.20482994999999998 + _t11
-    _Ic5_22 = 0.00040567 + _t11
-    _RIc5_00 = _Ic5_00*c5
-    _RIc5_20 = -_Ic5_00*s5
-    _t13 = 0.79443*c5
-    _hc4_2 = -0.09936 + _t13
-    _Ic4_00 = 0.0142904 + 0.20212427999999996*(s5*s5) + _RIc5_00*c5
-    _Ic4_02 = -_RIc5_00*s5 + 0.20212427999999996*c5*s5
-    _Ic4_11 = 0.01014112 + _Ic5_22
-    _t14 = -0.0010697399999999998*c5
-    _Ic4_12 = -0.00536544 + _t14
-    _Ic4_22 = 0.00414928 + 0.20212427999999996*(c5*c5) - _RIc5_20*s5
-    _t15 = s4*s5
-    _RIc4_00 = _Ic4_00*c4 + 0.0010697399999999998*_t15
-    _t16 = c4*s5
-    _t3 = -0.0010697399999999998*_t16
-    _RIc4_01 = -_Ic4_11*s4 + _t3
+    _t12 = 0.79443*c5
+    _hc4_2 = -0.09936 + _t12
+    _t0 = c5*c5
+    _t1 = s5*s5
+    _Ic4_00 = 0.0142904 + 1.4494371099999999*_t0 + 0.20212427999999996*_t1
+    _Ic4_02 = -1.2473128299999998*c5*s5
+    _t13 = -0.0010697399999999998*c5
+    _Ic4_12 = -0.00536544 + _t13
+    _Ic4_22 = 0.00414928 + 1.4494371099999999*_t1 + 0.20212427999999996*_t0
+    _t14 = s4*s5
+    _RIc4_00 = _Ic4_00*c4 + 0.0010697399999999998*_t14
+    _t15 = c4*s5
+    _t3 = -0.0010697399999999998*_t15
+    _RIc4_01 = -1.2551539499999997*s4 + _t3
     _t4 = _Ic4_02*c4 - _Ic4_12*s4
     _RIc4_10 = _Ic4_00*s4 + _t3
-    _t5 = -0.0010697399999999998*_t15
-    _RIc4_11 = _Ic4_11*c4 + _t5
+    _t5 = -0.0010697399999999998*_t14
+    _RIc4_11 = 1.2551539499999997*c4 + _t5
     _t6 = _Ic4_02*s4 + _Ic4_12*c4
-    _t7 = -0.29825999999999997*s4 + 0.79443*_t16
-    _t22 = 0.29825999999999997*c4 + 0.79443*_t15
-    _Rhc4_1 = _t22
+    _t7 = -0.29825999999999997*s4 + 0.79443*_t15
+    _t21 = 0.29825999999999997*c4 + 0.79443*_t14
+    _Rhc4_1 = _t21
     _hc3_0 = 0.13134099999999999 + _t7
     _hc3_2 = -27.39975 + _hc4_2
     _Ic3_00 = 179.15618824999999 + _RIc4_00*c4 - _RIc4_01*s4
@@ -2266,42 +2262,41 @@ def kinetic_energy(q: ArrayLike, qd: ArrayLike, *,
     _Ic3_22 = 0.0086662223 + _Ic4_22 + _t8
     _hc2_1 = -(_hc3_2 + 6.470000000000001*q3)
     _hc2_2 = -5.28054 - _hc3_0
-    _t12 = 6.470000000000001*(q3*q3) + 2*_hc3_2*q3
-    _Ic2_00 = 5.67368916 + _Ic3_11 + _t12
+    _t11 = 6.470000000000001*(q3*q3) + 2*_hc3_2*q3
+    _Ic2_00 = 5.67368916 + _Ic3_11 + _t11
     _Ic2_01 = -_t6 + _Rhc4_1*q3
     _Ic2_11 = 5.66568916 + _Ic3_22
     _Ic2_12 = _Ic3_02 - _hc3_0*q3
-    _Ic2_22 = 0.018 + _Ic3_00 + _t12
+    _Ic2_22 = 0.018 + _Ic3_00 + _t11
     _RIc2_20 = -(_Ic2_00*s2 + _Ic2_01*c2)
     _RIc2_21 = -(_Ic2_01*s2 + _Ic2_11*c2)
     _Ic1_22 = 0.6406929025 + 0.308*_hc2_2 - _RIc2_20*s2 - _RIc2_21*c2
     _Sn2_1_2 = _Ic3_01*s2 - _Ic2_12*c2 + 0.154*(_Rhc4_1*s2 + _hc2_1*c2)
     _Sn3_1_2 = -0.99638*s2 + _hc3_0*s2
-    _Sf4_3_0 = -_t22
-    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t16
+    _Sf4_3_0 = -_t21
+    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t15
     _Sn4_2_0 = _t6 + _Sf4_3_0*q3
     _Sn4_2_2 = -_t4 + _t7*q3
-    _t19 = -0.154*c2
-    _Sn4_1_2 = _Sn4_3_2*c2 - _Sn4_2_0*s2 + _t7*_t19
-    _Sf5_3_0 = c4*_t13
-    _Sf5_3_1 = s4*_t13
-    _Sn5_3_0 = -_Ic5_22*s4 + _t3
-    _Sn5_3_1 = 0.016126928999999998*s5 + _Ic5_22*c4 + _t5
-    _Sn5_3_2 = _t14 + 0.016126928999999998*c5*s4
+    _t18 = -0.154*c2
+    _Sn4_1_2 = _Sn4_3_2*c2 - _Sn4_2_0*s2 + _t7*_t18
+    _Sf5_3_0 = c4*_t12
+    _Sf5_3_1 = s4*_t12
+    _Sn5_3_0 = -1.2450128299999998*s4 + _t3
+    _Sn5_3_1 = 0.016126928999999998*s5 + 1.2450128299999998*c4 + _t5
+    _Sn5_3_2 = _t13 + 0.016126928999999998*c5*s4
     _Sn5_2_0 = _Sn5_3_1 + _Sf5_3_0*q3
     _Sn5_2_2 = -_Sn5_3_0 + _Sf5_3_1*q3
-    _Sn5_1_2 = _Sn5_3_2*c2 - _Sn5_2_0*s2 + 0.12234221999999999*s2*s5 + _Sf5_3_1*_t19
-    _Sn6_3_0 = 0.0003*_t16
-    _Sn6_3_1 = 0.0003*_t15
-    _t20 = 0.0003*c5
-    _Sn6_1_2 = -_Sn6_3_1*s2 + c2*_t20
+    _Sn5_1_2 = _Sn5_3_2*c2 - _Sn5_2_0*s2 + 0.12234221999999999*s2*s5 + _Sf5_3_1*_t18
+    _Sn6_3_0 = 0.0003*_t15
+    _Sn6_3_1 = 0.0003*_t14
+    _t19 = 0.0003*c5
+    _Sn6_1_2 = -_Sn6_3_1*s2 + c2*_t19
     _M1_1 = 0.953 + _Ic1_22
     _M2_2 = 2.193 + _Ic2_22
     _M4_4 = 0.106 + _Ic4_22
-    _M5_5 = 0.097 + _Ic5_22
-    _t21 = -0.79443*s5
+    _t20 = -0.79443*s5
     out = numpy.zeros(shape + ())
-    out[...] = (1/2)*(qd1*(_M1_1*qd1 + _Sn2_1_2*qd2 + _Sn3_1_2*qd3 + _Sn4_1_2*qd4 + _Sn5_1_2*qd5 + _Sn6_1_2*qd6) + qd2*(_M2_2*qd2 + _Sn2_1_2*qd1 + _Sn4_2_2*qd4 + _Sn5_2_2*qd5 - _Rhc4_1*qd3 - _Sn6_3_0*qd6) + qd3*(7.252000000000001*qd3 + _Sn3_1_2*qd1 - _Rhc4_1*qd2 + qd5*_t21) + qd4*(_M4_4*qd4 + _Sn4_1_2*qd1 + _Sn4_2_2*qd2 + qd6*_t20 + qd5*_t14) + qd5*(_M5_5*qd5 + _Sn5_1_2*qd1 + _Sn5_2_2*qd2 + qd3*_t21 + qd4*_t14) + qd6*(0.020300000000000002*qd6 + _Sn6_1_2*qd1 - _Sn6_3_0*qd2 + qd4*_t20))
+    out[...] = (1/2)*(qd1*(_M1_1*qd1 + _Sn2_1_2*qd2 + _Sn3_1_2*qd3 + _Sn4_1_2*qd4 + _Sn5_1_2*qd5 + _Sn6_1_2*qd6) + qd2*(_M2_2*qd2 + _Sn2_1_2*qd1 + _Sn4_2_2*qd4 + _Sn5_2_2*qd5 - _Rhc4_1*qd3 - _Sn6_3_0*qd6) + qd3*(7.252000000000001*qd3 + _Sn3_1_2*qd1 - _Rhc4_1*qd2 + qd5*_t20) + qd4*(_M4_4*qd4 + _Sn4_1_2*qd1 + _Sn4_2_2*qd2 + qd6*_t19 + qd5*_t13) + qd5*(1.3420128299999998*qd5 + _Sn5_1_2*qd1 + _Sn5_2_2*qd2 + qd3*_t20 + qd4*_t13) + qd6*(0.020300000000000002*qd6 + _Sn6_1_2*qd1 - _Sn6_3_0*qd2 + qd4*_t19))
     return out
 
 
@@ -2314,34 +2309,28 @@ def _kinetic_energy_1(q1, q2, q3, q4, q5, q6, qd1, qd2, qd3, qd4, qd5, qd6):
     c4 = math.cos(q4)
     s5 = math.sin(q5)
     c5 = math.cos(q5)
-    s6 = math.sin(q6)
-    c6 = math.cos(q6)
-    _t11 = 1.24460716*(c6*c6 + s6*s6)
-    _Ic5_00 = 0.20482994999999998 + _t11
-    _Ic5_22 = 0.00040567 + _t11
-    _RIc5_00 = _Ic5_00*c5
-    _RIc5_20 = -_Ic5_00*s5
-    _t13 = 0.79443*c5
-    _hc4_2 = -0.09936 + _t13
-    _Ic4_00 = 0.0142904 + 0.20212427999999996*(s5*s5) + _RIc5_00*c5
-    _Ic4_02 = -_RIc5_00*s5 + 0.20212427999999996*c5*s5
-    _Ic4_11 = 0.01014112 + _Ic5_22
-    _t14 = -0.0010697399999999998*c5
-    _Ic4_12 = -0.00536544 + _t14
-    _Ic4_22 = 0.00414928 + 0.20212427999999996*(c5*c5) - _RIc5_20*s5
-    _t15 = s4*s5
-    _RIc4_00 = _Ic4_00*c4 + 0.0010697399999999998*_t15
-    _t16 = c4*s5
-    _t3 = -0.0010697399999999998*_t16
-    _RIc4_01 = -_Ic4_11*s4 + _t3
+    _t12 = 0.79443*c5
+    _hc4_2 = -0.09936 + _t12
+    _t0 = c5*c5
+    _t1 = s5*s5
+    _Ic4_00 = 0.0142904 + 1.4494371099999999*_t0 + 0.20212427999999996*_t1
+    _Ic4_02 = -1.2473128299999998*c5*s5
+    _t13 = -0.0010697399999999998*c5
+    _Ic4_12 = -0.00536544 + _t13
+    _Ic4_22 = 0.00414928 + 1.4494371099999999*_t1 + 0.20212427999999996*_t0
+    _t14 = s4*s5
+    _RIc4_00 = _Ic4_00*c4 + 0.0010697399999999998*_t14
+    _t15 = c4*s5
+    _t3 = -0.0010697399999999998*_t15
+    _RIc4_01 = -1.2551539499999997*s4 + _t3
     _t4 = _Ic4_02*c4 - _Ic4_12*s4
     _RIc4_10 = _Ic4_00*s4 + _t3
-    _t5 = -0.0010697399999999998*_t15
-    _RIc4_11 = _Ic4_11*c4 + _t5
+    _t5 = -0.0010697399999999998*_t14
+    _RIc4_11 = 1.2551539499999997*c4 + _t5
     _t6 = _Ic4_02*s4 + _Ic4_12*c4
-    _t7 = -0.29825999999999997*s4 + 0.79443*_t16
-    _t22 = 0.29825999999999997*c4 + 0.79443*_t15
-    _Rhc4_1 = _t22
+    _t7 = -0.29825999999999997*s4 + 0.79443*_t15
+    _t21 = 0.29825999999999997*c4 + 0.79443*_t14
+    _Rhc4_1 = _t21
     _hc3_0 = 0.13134099999999999 + _t7
     _hc3_2 = -27.39975 + _hc4_2
     _Ic3_00 = 179.15618824999999 + _RIc4_00*c4 - _RIc4_01*s4
@@ -2352,52 +2341,58 @@ def _kinetic_energy_1(q1, q2, q3, q4, q5, q6, qd1, qd2, qd3, qd4, qd5, qd6):
     _Ic3_22 = 0.0086662223 + _Ic4_22 + _t8
     _hc2_1 = -(_hc3_2 + 6.470000000000001*q3)
     _hc2_2 = -5.28054 - _hc3_0
-    _t12 = 6.470000000000001*(q3*q3) + 2*_hc3_2*q3
-    _Ic2_00 = 5.67368916 + _Ic3_11 + _t12
+    _t11 = 6.470000000000001*(q3*q3) + 2*_hc3_2*q3
+    _Ic2_00 = 5.67368916 + _Ic3_11 + _t11
     _Ic2_01 = -_t6 + _Rhc4_1*q3
     _Ic2_11 = 5.66568916 + _Ic3_22
     _Ic2_12 = _Ic3_02 - _hc3_0*q3
-    _Ic2_22 = 0.018 + _Ic3_00 + _t12
+    _Ic2_22 = 0.018 + _Ic3_00 + _t11
     _RIc2_20 = -(_Ic2_00*s2 + _Ic2_01*c2)
     _RIc2_21 = -(_Ic2_01*s2 + _Ic2_11*c2)
     _Ic1_22 = 0.6406929025 + 0.308*_hc2_2 - _RIc2_20*s2 - _RIc2_21*c2
     _Sn2_1_2 = _Ic3_01*s2 - _Ic2_12*c2 + 0.154*(_Rhc4_1*s2 + _hc2_1*c2)
     _Sn3_1_2 = -0.99638*s2 + _hc3_0*s2
-    _Sf4_3_0 = -_t22
-    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t16
+    _Sf4_3_0 = -_t21
+    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t15
     _Sn4_2_0 = _t6 + _Sf4_3_0*q3
     _Sn4_2_2 = -_t4 + _t7*q3
-    _t19 = -0.154*c2
-    _Sn4_1_2 = _Sn4_3_2*c2 - _Sn4_2_0*s2 + _t7*_t19
-    _Sf5_3_0 = c4*_t13
-    _Sf5_3_1 = s4*_t13
-    _Sn5_3_0 = -_Ic5_22*s4 + _t3
-    _Sn5_3_1 = 0.016126928999999998*s5 + _Ic5_22*c4 + _t5
-    _Sn5_3_2 = _t14 + 0.016126928999999998*c5*s4
+    _t18 = -0.154*c2
+    _Sn4_1_2 = _Sn4_3_2*c2 - _Sn4_2_0*s2 + _t7*_t18
+    _Sf5_3_0 = c4*_t12
+    _Sf5_3_1 = s4*_t12
+    _Sn5_3_0 = -1.2450128299999998*s4 + _t3
+    _Sn5_3_1 = 0.016126928999999998*s5 + 1.2450128299999998*c4 + _t5
+    _Sn5_3_2 = _t13 + 0.016126928999999998*c5*s4
     _Sn5_2_0 = _Sn5_3_1 + _Sf5_3_0*q3
     _Sn5_2_2 = -_Sn5_3_0 + _Sf5_3_1*q3
-    _Sn5_1_2 = _Sn5_3_2*c2 - _Sn5_2_0*s2 + 0.12234221999999999*s2*s5 + _Sf5_3_1*_t19
-    _Sn6_3_0 = 0.0003*_t16
-    _Sn6_3_1 = 0.0003*_t15
-    _t20 = 0.0003*c5
-    _Sn6_1_2 = -_Sn6_3_1*s2 + c2*_t20
+    _Sn5_1_2 = _Sn5_3_2*c2 - _Sn5_2_0*s2 + 0.12234221999999999*s2*s5 + _Sf5_3_1*_t18
+    _Sn6_3_0 = 0.0003*_t15
+    _Sn6_3_1 = 0.0003*_t14
+    _t19 = 0.0003*c5
+    _Sn6_1_2 = -_Sn6_3_1*s2 + c2*_t19
     _M1_1 = 0.953 + _Ic1_22
     _M2_2 = 2.193 + _Ic2_22
     _M4_4 = 0.106 + _Ic4_22
-    _M5_5 = 0.097 + _Ic5_22
-    _t21 = -0.79443*s5
-    return numpy.array((1/2)*(qd1*(_M1_1*qd1 + _Sn2_1_2*qd2 + _Sn3_1_2*qd3 + _Sn4_1_2*qd4 + _Sn5_1_2*qd5 + _Sn6_1_2*qd6) + qd2*(_M2_2*qd2 + _Sn2_1_2*qd1 + _Sn4_2_2*qd4 + _Sn5_2_2*qd5 - _Rhc4_1*qd3 - _Sn6_3_0*qd6) + qd3*(7.252000000000001*qd3 + _Sn3_1_2*qd1 - _Rhc4_1*qd2 + qd5*_t21) + qd4*(_M4_4*qd4 + _Sn4_1_2*qd1 + _Sn4_2_2*qd2 + qd6*_t20 + qd5*_t14) + qd5*(_M5_5*qd5 + _Sn5_1_2*qd1 + _Sn5_2_2*qd2 + qd3*_t21 + qd4*_t14) + qd6*(0.020300000000000002*qd6 + _Sn6_1_2*qd1 - _Sn6_3_0*qd2 + qd4*_t20)), dtype=float)
+    _t20 = -0.79443*s5
+    return numpy.array((1/2)*(qd1*(_M1_1*qd1 + _Sn2_1_2*qd2 + _Sn3_1_2*qd3 + _Sn4_1_2*qd4 + _Sn5_1_2*qd5 + _Sn6_1_2*qd6) + qd2*(_M2_2*qd2 + _Sn2_1_2*qd1 + _Sn4_2_2*qd4 + _Sn5_2_2*qd5 - _Rhc4_1*qd3 - _Sn6_3_0*qd6) + qd3*(7.252000000000001*qd3 + _Sn3_1_2*qd1 - _Rhc4_1*qd2 + qd5*_t20) + qd4*(_M4_4*qd4 + _Sn4_1_2*qd1 + _Sn4_2_2*qd2 + qd6*_t19 + qd5*_t13) + qd5*(1.3420128299999998*qd5 + _Sn5_1_2*qd1 + _Sn5_2_2*qd2 + qd3*_t20 + qd4*_t13) + qd6*(0.020300000000000002*qd6 + _Sn6_1_2*qd1 - _Sn6_3_0*qd2 + qd4*_t19)), dtype=float)
 
 
-def potential_energy(q: ArrayLike, *, threads: int | None = None) -> numpy.ndarray:
+def potential_energy(
+    q: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Potential energy V, scalar (J), zero with every centre of mass at the base origin.
 
     Arguments:
     q: array (..., 6): joint positions (rad or m)
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 23 ops (8 add, 9 mul, 0 div, 6 function).
     """
+    if out is not None:
+        return _store(out, potential_energy(q, threads=threads), 'potential_energy')
     q = _argument(q, 6, 'potential_energy', 'q')
     _threads(threads)
     if q.ndim == 1:
@@ -2443,8 +2438,10 @@ def _potential_energy_1(q1, q2, q3, q4, q5, q6):
     return numpy.array(56.20173525 + 63.47070000000001*_p3_2 + 2.9259305999999996*_R4_22 + 7.7933583*_R5_22 - 269.76626910000005*c2, dtype=float)
 
 
-def nonlinear_effects(q: ArrayLike, qd: ArrayLike, *,
-                      threads: int | None = None) -> numpy.ndarray:
+def nonlinear_effects(
+    q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction (computed by
     recursive Newton-Euler).
 
@@ -2452,9 +2449,13 @@ def nonlinear_effects(q: ArrayLike, qd: ArrayLike, *,
     q: array (..., 6): joint positions (rad or m)
     qd: array (..., 6): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 351 ops (159 add, 184 mul, 0 div, 8 function).
     """
+    if out is not None:
+        return _store(out, nonlinear_effects(q, qd, threads=threads), 'nonlinear_effects')
     q = _argument(q, 6, 'nonlinear_effects', 'q')
     qd = _argument(qd, 6, 'nonlinear_effects', 'qd')
     _threads(threads)
@@ -2766,8 +2767,10 @@ def _nonlinear_effects_1(q1, q2, q3, q4, q5, q6, qd1, qd2, qd3, qd4, qd5, qd6):
     return numpy.array([_h_n1_2, _h_n2_2, _h_f3_2, _h_n4_2, _h_n5_2, -0.0003*_h_wd5_1], dtype=float)
 
 
-def dynamics(q: ArrayLike, qd: ArrayLike, *,
-             threads: int | None = None) -> tuple[numpy.ndarray, numpy.ndarray]:
+def dynamics(
+    q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> tuple[numpy.ndarray, numpy.ndarray]:
     """M(q), n x n, and nonlinear_effects(q, qd), (n,), in one call that evaluates their
     common terms once, like Pinocchio's computeAllTerms (M: composite rigid bodies; the
     nonlinear effects computed by recursive Newton-Euler).
@@ -2776,10 +2779,15 @@ def dynamics(q: ArrayLike, qd: ArrayLike, *,
     q: array (..., 6): joint positions (rad or m)
     qd: array (..., 6): joint velocities
     threads: accepted as the C backend takes it; numpy computes on one
+    out: a tuple of arrays the results are written into and returned, one per result
+        (float64, C-contiguous, writeable, each of its result's shape with the batch
+        axes first); default: new ones
 
-    Returns the tuple (M (..., 6, 6), h (..., 6)). Cost: 523 ops (240 add, 275 mul, 0
+    Returns the tuple (M (..., 6, 6), h (..., 6)). Cost: 510 ops (233 add, 269 mul, 0
     div, 8 function).
     """
+    if out is not None:
+        return _store(out, dynamics(q, qd, threads=threads), 'dynamics')
     q = _argument(q, 6, 'dynamics', 'q')
     qd = _argument(qd, 6, 'dynamics', 'qd')
     _threads(threads)
@@ -2809,32 +2817,28 @@ def dynamics(q: ArrayLike, qd: ArrayLike, *,
     c5 = numpy.cos(q5)
     s6 = numpy.sin(q6)
     c6 = numpy.cos(q6)
-    _t23 = 1.24460716*(c6*c6 + s6*s6)
-    _Ic5_00 = 0.20482994999999998 + _t23
-    _Ic5_22 = 0.00040567 + _t23
-    _RIc5_00 = _Ic5_00*c5
-    _RIc5_20 = -_Ic5_00*s5
-    _t25 = 0.79443*c5
-    _hc4_2 = -0.09936 + _t25
-    _Ic4_00 = 0.0142904 + 0.20212427999999996*(s5*s5) + _RIc5_00*c5
-    _Ic4_02 = -_RIc5_00*s5 + 0.20212427999999996*c5*s5
-    _Ic4_11 = 0.01014112 + _Ic5_22
+    _t24 = 0.79443*c5
+    _hc4_2 = -0.09936 + _t24
+    _t0 = c5*c5
+    _t1 = s5*s5
+    _Ic4_00 = 0.0142904 + 1.4494371099999999*_t0 + 0.20212427999999996*_t1
+    _Ic4_02 = -1.2473128299999998*c5*s5
     _t2 = -0.0010697399999999998*c5
     _Ic4_12 = -0.00536544 + _t2
-    _Ic4_22 = 0.00414928 + 0.20212427999999996*(c5*c5) - _RIc5_20*s5
-    _t26 = s4*s5
-    _RIc4_00 = _Ic4_00*c4 + 0.0010697399999999998*_t26
-    _t27 = c4*s5
-    _t3 = -0.0010697399999999998*_t27
-    _RIc4_01 = -_Ic4_11*s4 + _t3
+    _Ic4_22 = 0.00414928 + 1.4494371099999999*_t1 + 0.20212427999999996*_t0
+    _t25 = s4*s5
+    _RIc4_00 = _Ic4_00*c4 + 0.0010697399999999998*_t25
+    _t26 = c4*s5
+    _t3 = -0.0010697399999999998*_t26
+    _RIc4_01 = -1.2551539499999997*s4 + _t3
     _t4 = _Ic4_02*c4 - _Ic4_12*s4
     _RIc4_10 = _Ic4_00*s4 + _t3
-    _t5 = -0.0010697399999999998*_t26
-    _RIc4_11 = _Ic4_11*c4 + _t5
+    _t5 = -0.0010697399999999998*_t25
+    _RIc4_11 = 1.2551539499999997*c4 + _t5
     _t6 = _Ic4_02*s4 + _Ic4_12*c4
-    _t7 = -0.29825999999999997*s4 + 0.79443*_t27
-    _t43 = 0.29825999999999997*c4 + 0.79443*_t26
-    _Rhc4_1 = _t43
+    _t7 = -0.29825999999999997*s4 + 0.79443*_t26
+    _t42 = 0.29825999999999997*c4 + 0.79443*_t25
+    _Rhc4_1 = _t42
     _hc3_0 = 0.13134099999999999 + _t7
     _hc3_2 = -27.39975 + _hc4_2
     _Ic3_00 = 179.15618824999999 + _RIc4_00*c4 - _RIc4_01*s4
@@ -2845,39 +2849,38 @@ def dynamics(q: ArrayLike, qd: ArrayLike, *,
     _Ic3_22 = 0.0086662223 + _Ic4_22 + _t8
     _hc2_1 = -(_hc3_2 + 6.470000000000001*q3)
     _hc2_2 = -5.28054 - _hc3_0
-    _t24 = 6.470000000000001*(q3*q3) + 2*_hc3_2*q3
-    _Ic2_00 = 5.67368916 + _Ic3_11 + _t24
+    _t23 = 6.470000000000001*(q3*q3) + 2*_hc3_2*q3
+    _Ic2_00 = 5.67368916 + _Ic3_11 + _t23
     _Ic2_01 = -_t6 + _Rhc4_1*q3
     _Ic2_11 = 5.66568916 + _Ic3_22
     _Ic2_12 = _Ic3_02 - _hc3_0*q3
-    _Ic2_22 = 0.018 + _Ic3_00 + _t24
+    _Ic2_22 = 0.018 + _Ic3_00 + _t23
     _RIc2_20 = -(_Ic2_00*s2 + _Ic2_01*c2)
     _RIc2_21 = -(_Ic2_01*s2 + _Ic2_11*c2)
     _Ic1_22 = 0.6406929025 + 0.308*_hc2_2 - _RIc2_20*s2 - _RIc2_21*c2
     _Sn2_1_2 = _Ic3_01*s2 - _Ic2_12*c2 + 0.154*(_Rhc4_1*s2 + _hc2_1*c2)
     _Sn3_1_2 = -0.99638*s2 + _hc3_0*s2
-    _Sf4_3_0 = -_t43
-    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t27
+    _Sf4_3_0 = -_t42
+    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t26
     _Sn4_2_0 = _t6 + _Sf4_3_0*q3
     _Sn4_2_2 = -_t4 + _t7*q3
-    _t30 = -0.154*c2
-    _Sn4_1_2 = _Sn4_3_2*c2 - _Sn4_2_0*s2 + _t7*_t30
-    _Sf5_3_0 = c4*_t25
-    _Sf5_3_1 = s4*_t25
-    _Sn5_3_0 = -_Ic5_22*s4 + _t3
-    _Sn5_3_1 = 0.016126928999999998*s5 + _Ic5_22*c4 + _t5
+    _t29 = -0.154*c2
+    _Sn4_1_2 = _Sn4_3_2*c2 - _Sn4_2_0*s2 + _t7*_t29
+    _Sf5_3_0 = c4*_t24
+    _Sf5_3_1 = s4*_t24
+    _Sn5_3_0 = -1.2450128299999998*s4 + _t3
+    _Sn5_3_1 = 0.016126928999999998*s5 + 1.2450128299999998*c4 + _t5
     _Sn5_3_2 = _t2 + 0.016126928999999998*c5*s4
     _Sn5_2_0 = _Sn5_3_1 + _Sf5_3_0*q3
     _Sn5_2_2 = -_Sn5_3_0 + _Sf5_3_1*q3
-    _Sn5_1_2 = _Sn5_3_2*c2 - _Sn5_2_0*s2 + 0.12234221999999999*s2*s5 + _Sf5_3_1*_t30
-    _Sn6_3_0 = 0.0003*_t27
-    _Sn6_3_1 = 0.0003*_t26
-    _t31 = 0.0003*c5
-    _Sn6_1_2 = -_Sn6_3_1*s2 + c2*_t31
+    _Sn5_1_2 = _Sn5_3_2*c2 - _Sn5_2_0*s2 + 0.12234221999999999*s2*s5 + _Sf5_3_1*_t29
+    _Sn6_3_0 = 0.0003*_t26
+    _Sn6_3_1 = 0.0003*_t25
+    _t30 = 0.0003*c5
+    _Sn6_1_2 = -_Sn6_3_1*s2 + c2*_t30
     _M1_1 = 0.953 + _Ic1_22
     _M2_2 = 2.193 + _Ic2_22
     _M4_4 = 0.106 + _Ic4_22
-    _M5_5 = 0.097 + _Ic5_22
     _wJ2_0 = -qd1*s2
     _wJ2_1 = -c2*qd1
     _wJ4_0 = _wJ2_0*s4 - c4*qd2
@@ -2890,44 +2893,44 @@ def dynamics(q: ArrayLike, qd: ArrayLike, *,
     _wJ6_1 = _wJ5_2*c6 - _wJ5_0*s6
     _wJ6_2 = qd6 - _wJ5_1
     _h_U1_11 = -qd1*qd1
-    _t32 = _wJ2_1*qd2
-    _t33 = _wJ2_0*qd2
-    _t12 = -_t33
-    _t34 = _wJ2_0*_wJ2_1
-    _h_U2_02 = _t12 + _t33
+    _t31 = _wJ2_1*qd2
+    _t32 = _wJ2_0*qd2
+    _t12 = -_t32
+    _t33 = _wJ2_0*_wJ2_1
+    _h_U2_02 = _t12 + _t32
     _t13 = -_wJ2_0*_wJ2_0
     _t14 = _t13 - qd2*qd2
-    _t15 = -_t32 + _t32
-    _t16 = _t32 + _t32
+    _t15 = -_t31 + _t31
+    _t16 = _t31 + _t31
     _h_F2_0 = -(49.1481*s2 + 5.28054*_h_U2_02)
     _h_F2_1 = -(49.1481*c2 + 5.28054*_t15)
-    _h_N2_0 = 1.054*_h_F2_1 + 0.108*_t32 - 0.082*_t32
-    _h_N2_1 = 0.1*_t12 - 1.054*_h_F2_0 + 0.09*_t33
-    _h_N2_2 = -0.007999999999999993*_t34
-    _h_aA3_0 = -(9.81*s2 + _t34*q3)
+    _h_N2_0 = 1.054*_h_F2_1 + 0.108*_t31 - 0.082*_t31
+    _h_N2_1 = 0.1*_t12 - 1.054*_h_F2_0 + 0.09*_t32
+    _h_N2_2 = -0.007999999999999993*_t33
+    _h_aA3_0 = -(9.81*s2 + _t33*q3)
     _h_aA3_1 = -(9.81*c2 + _t14*q3)
     _h_aA3_2 = 0.154*_h_U1_11 - _t16*q3
     _h_U3_00 = _t13 - _wJ2_1*_wJ2_1
     _h_U3_10 = -_t12 + _t12
-    _h_U3_12 = -_t34
-    _t35 = 2*qd3
-    _h_vd3_0 = -_h_aA3_2 + _wJ2_0*_t35
-    _h_vd3_1 = _h_aA3_0 + qd2*_t35
+    _h_U3_12 = -_t33
+    _t34 = 2*qd3
+    _h_vd3_0 = -_h_aA3_2 + _wJ2_0*_t34
+    _h_vd3_1 = _h_aA3_0 + qd2*_t34
     _h_F3_0 = 4.25*_h_vd3_0 + 0.08627499999999999*_h_U3_00 - 27.39975*_t16
     _h_F3_1 = 4.25*_h_vd3_1 + 0.08627499999999999*_h_U3_10 - 27.39975*_h_U3_12
     _h_F3_2 = 0.08627499999999999*_t15 - 4.25*_h_aA3_1 - 27.39975*_t14
-    _h_N3_0 = 6.447*_h_F3_1 + 2.504*_t34
-    _h_N3_1 = 2.51*_t32 - 0.0203*_h_F3_2 - 6.447*_h_F3_0 + 2.504*_t32
+    _h_N3_0 = 6.447*_h_F3_1 + 2.504*_t33
+    _h_N3_1 = 2.51*_t31 - 0.0203*_h_F3_2 - 6.447*_h_F3_0 + 2.504*_t31
     _h_N3_2 = 0.0203*_h_F3_1 - 0.006*_t12
     _h_aA4_0 = _h_vd3_0 + 0.0203*_h_U3_00
     _h_aA4_1 = _h_vd3_1 + 0.0203*_h_U3_10
     _h_aA4_2 = -_h_aA3_1 + 0.0203*_t15
-    _h_wd4_0 = _t32*s4 + _wJ4_1*qd4
-    _h_wd4_1 = _t32*c4 - _wJ4_0*qd4
-    _t44 = _t12 + _wJ4_0*_wJ4_1
-    _h_U4_01 = _t44
-    _t45 = _h_wd4_1 + _wJ4_0*_wJ4_2
-    _h_U4_02 = _t45
+    _h_wd4_0 = _t31*s4 + _wJ4_1*qd4
+    _h_wd4_1 = _t31*c4 - _wJ4_0*qd4
+    _t43 = _t12 + _wJ4_0*_wJ4_1
+    _h_U4_01 = _t43
+    _t44 = _h_wd4_1 + _wJ4_0*_wJ4_2
+    _h_U4_02 = _t44
     _t17 = -_wJ4_0*_wJ4_0
     _h_U4_11 = _t17 - _wJ4_2*_wJ4_2
     _t18 = _wJ4_1*_wJ4_2
@@ -2940,42 +2943,42 @@ def dynamics(q: ArrayLike, qd: ArrayLike, *,
     _h_F4_1 = 1.08*_h_vd4_1 - 0.09936*_h_U4_12 - 0.058320000000000004*_h_U4_11
     _h_F4_2 = 1.08*_h_aA4_2 - 0.09936*_h_U4_22 - 0.058320000000000004*_h_U4_21
     _h_N4_0 = 0.002*_h_wd4_0 + 0.092*_h_F4_1 - 0.054*_h_F4_2
-    _h_N4_1 = 0.001*_t45 - 0.092*_h_F4_0
-    _h_N4_2 = 0.054*_h_F4_0 - 0.001*_t44
+    _h_N4_1 = 0.001*_t44 - 0.092*_h_F4_0
+    _h_N4_2 = 0.054*_h_F4_0 - 0.001*_t43
     _h_wd5_0 = _t12*s5 + _h_wd4_0*c5 + _wJ5_1*qd5
     _h_wd5_1 = _t12*c5 - _h_wd4_0*s5 - _wJ5_0*qd5
-    _t38 = _wJ5_0*_wJ5_1
-    _h_U5_01 = -_h_wd4_1 + _t38
-    _t39 = _wJ5_0*_wJ5_2
-    _h_U5_02 = _h_wd5_1 + _t39
+    _t37 = _wJ5_0*_wJ5_1
+    _h_U5_01 = -_h_wd4_1 + _t37
+    _t38 = _wJ5_0*_wJ5_2
+    _h_U5_02 = _h_wd5_1 + _t38
     _t19 = -_wJ5_0*_wJ5_0
     _h_U5_11 = _t19 - _wJ5_2*_wJ5_2
-    _t40 = _wJ5_1*_wJ5_2
-    _h_U5_12 = -_h_wd5_0 + _t40
-    _h_U5_21 = _h_wd5_0 + _t40
+    _t39 = _wJ5_1*_wJ5_2
+    _h_U5_12 = -_h_wd5_0 + _t39
+    _h_U5_21 = _h_wd5_0 + _t39
     _h_U5_22 = _t19 - _wJ5_1*_wJ5_1
     _h_vd5_0 = _h_vd4_0*c5 - _h_aA4_2*s5
     _h_vd5_1 = -(_h_aA4_2*c5 + _h_vd4_0*s5)
     _h_F5_0 = 0.63*_h_vd5_0 + 0.35657999999999995*_h_U5_02 - 0.00189*_h_U5_01
     _h_F5_1 = 0.63*_h_vd5_1 + 0.35657999999999995*_h_U5_12 - 0.00189*_h_U5_11
     _h_F5_2 = 0.63*_h_vd4_1 + 0.35657999999999995*_h_U5_22 - 0.00189*_h_U5_21
-    _h_N5_0 = 0.003*(_h_wd5_0 - _h_F5_2) - 0.566*_h_F5_1 + 0.0004*_t40
-    _h_N5_1 = 0.566*_h_F5_0 + 0.0026*_t39
-    _h_N5_2 = 0.003*(_h_F5_0 - _t38) + 0.0004*_h_wd4_1
+    _h_N5_0 = 0.003*(_h_wd5_0 - _h_F5_2) - 0.566*_h_F5_1 + 0.0004*_t39
+    _h_N5_1 = 0.566*_h_F5_0 + 0.0026*_t38
+    _h_N5_2 = 0.003*(_h_F5_0 - _t37) + 0.0004*_h_wd4_1
     _h_wd6_0 = _h_wd4_1*s6 + _h_wd5_0*c6 + _wJ6_1*qd6
     _h_wd6_1 = _h_wd4_1*c6 - _h_wd5_0*s6 - _wJ6_0*qd6
-    _t41 = _wJ6_0*_wJ6_2
-    _h_U6_02 = _h_wd6_1 + _t41
-    _t42 = _wJ6_1*_wJ6_2
-    _h_U6_12 = -_h_wd6_0 + _t42
+    _t40 = _wJ6_0*_wJ6_2
+    _h_U6_02 = _h_wd6_1 + _t40
+    _t41 = _wJ6_1*_wJ6_2
+    _h_U6_12 = -_h_wd6_0 + _t41
     _h_U6_22 = -(_wJ6_0*_wJ6_0 + _wJ6_1*_wJ6_1)
     _h_vd6_0 = _h_vd4_1*s6 + _h_vd5_0*c6
     _h_vd6_1 = _h_vd4_1*c6 - _h_vd5_0*s6
     _h_F6_0 = 0.51*_h_vd6_0 + 0.79254*_h_U6_02
     _h_F6_1 = 0.51*_h_vd6_1 + 0.79254*_h_U6_12
     _h_F6_2 = 0.79254*_h_U6_22 - 0.51*_h_vd5_1
-    _h_N6_0 = 0.013*_h_wd6_0 - 1.554*_h_F6_1 - 0.0127*_t42
-    _h_N6_1 = 1.554*_h_F6_0 + 0.013*_h_wd6_1 + 0.0127*_t41
+    _h_N6_0 = 0.013*_h_wd6_0 - 1.554*_h_F6_1 - 0.0127*_t41
+    _h_N6_1 = 1.554*_h_F6_0 + 0.013*_h_wd6_1 + 0.0127*_t40
     _h_fp5_0 = _h_F6_0*c6 - _h_F6_1*s6
     _h_fp5_2 = _h_F6_0*s6 + _h_F6_1*c6
     _h_f5_0 = _h_F5_0 + _h_fp5_0
@@ -3029,15 +3032,15 @@ def dynamics(q: ArrayLike, qd: ArrayLike, *,
     M_[..., 3, 1] = _Sn4_2_2
     M_[..., 3, 3] = _M4_4
     M_[..., 3, 4] = _t2
-    M_[..., 3, 5] = _t31
+    M_[..., 3, 5] = _t30
     M_[..., 4, 0] = _Sn5_1_2
     M_[..., 4, 1] = _Sn5_2_2
     M_[..., 4, 2] = _t21
     M_[..., 4, 3] = _t2
-    M_[..., 4, 4] = _M5_5
+    M_[..., 4, 4] = 1.3420128299999998
     M_[..., 5, 0] = _Sn6_1_2
     M_[..., 5, 1] = -_Sn6_3_0
-    M_[..., 5, 3] = _t31
+    M_[..., 5, 3] = _t30
     M_[..., 5, 5] = 0.020300000000000002
     h_ = numpy.zeros(shape + (6,))
     h_[..., 0] = _h_n1_2
@@ -3060,32 +3063,28 @@ def _dynamics_1(q1, q2, q3, q4, q5, q6, qd1, qd2, qd3, qd4, qd5, qd6):
     c5 = math.cos(q5)
     s6 = math.sin(q6)
     c6 = math.cos(q6)
-    _t23 = 1.24460716*(c6*c6 + s6*s6)
-    _Ic5_00 = 0.20482994999999998 + _t23
-    _Ic5_22 = 0.00040567 + _t23
-    _RIc5_00 = _Ic5_00*c5
-    _RIc5_20 = -_Ic5_00*s5
-    _t25 = 0.79443*c5
-    _hc4_2 = -0.09936 + _t25
-    _Ic4_00 = 0.0142904 + 0.20212427999999996*(s5*s5) + _RIc5_00*c5
-    _Ic4_02 = -_RIc5_00*s5 + 0.20212427999999996*c5*s5
-    _Ic4_11 = 0.01014112 + _Ic5_22
+    _t24 = 0.79443*c5
+    _hc4_2 = -0.09936 + _t24
+    _t0 = c5*c5
+    _t1 = s5*s5
+    _Ic4_00 = 0.0142904 + 1.4494371099999999*_t0 + 0.20212427999999996*_t1
+    _Ic4_02 = -1.2473128299999998*c5*s5
     _t2 = -0.0010697399999999998*c5
     _Ic4_12 = -0.00536544 + _t2
-    _Ic4_22 = 0.00414928 + 0.20212427999999996*(c5*c5) - _RIc5_20*s5
-    _t26 = s4*s5
-    _RIc4_00 = _Ic4_00*c4 + 0.0010697399999999998*_t26
-    _t27 = c4*s5
-    _t3 = -0.0010697399999999998*_t27
-    _RIc4_01 = -_Ic4_11*s4 + _t3
+    _Ic4_22 = 0.00414928 + 1.4494371099999999*_t1 + 0.20212427999999996*_t0
+    _t25 = s4*s5
+    _RIc4_00 = _Ic4_00*c4 + 0.0010697399999999998*_t25
+    _t26 = c4*s5
+    _t3 = -0.0010697399999999998*_t26
+    _RIc4_01 = -1.2551539499999997*s4 + _t3
     _t4 = _Ic4_02*c4 - _Ic4_12*s4
     _RIc4_10 = _Ic4_00*s4 + _t3
-    _t5 = -0.0010697399999999998*_t26
-    _RIc4_11 = _Ic4_11*c4 + _t5
+    _t5 = -0.0010697399999999998*_t25
+    _RIc4_11 = 1.2551539499999997*c4 + _t5
     _t6 = _Ic4_02*s4 + _Ic4_12*c4
-    _t7 = -0.29825999999999997*s4 + 0.79443*_t27
-    _t43 = 0.29825999999999997*c4 + 0.79443*_t26
-    _Rhc4_1 = _t43
+    _t7 = -0.29825999999999997*s4 + 0.79443*_t26
+    _t42 = 0.29825999999999997*c4 + 0.79443*_t25
+    _Rhc4_1 = _t42
     _hc3_0 = 0.13134099999999999 + _t7
     _hc3_2 = -27.39975 + _hc4_2
     _Ic3_00 = 179.15618824999999 + _RIc4_00*c4 - _RIc4_01*s4
@@ -3096,39 +3095,38 @@ def _dynamics_1(q1, q2, q3, q4, q5, q6, qd1, qd2, qd3, qd4, qd5, qd6):
     _Ic3_22 = 0.0086662223 + _Ic4_22 + _t8
     _hc2_1 = -(_hc3_2 + 6.470000000000001*q3)
     _hc2_2 = -5.28054 - _hc3_0
-    _t24 = 6.470000000000001*(q3*q3) + 2*_hc3_2*q3
-    _Ic2_00 = 5.67368916 + _Ic3_11 + _t24
+    _t23 = 6.470000000000001*(q3*q3) + 2*_hc3_2*q3
+    _Ic2_00 = 5.67368916 + _Ic3_11 + _t23
     _Ic2_01 = -_t6 + _Rhc4_1*q3
     _Ic2_11 = 5.66568916 + _Ic3_22
     _Ic2_12 = _Ic3_02 - _hc3_0*q3
-    _Ic2_22 = 0.018 + _Ic3_00 + _t24
+    _Ic2_22 = 0.018 + _Ic3_00 + _t23
     _RIc2_20 = -(_Ic2_00*s2 + _Ic2_01*c2)
     _RIc2_21 = -(_Ic2_01*s2 + _Ic2_11*c2)
     _Ic1_22 = 0.6406929025 + 0.308*_hc2_2 - _RIc2_20*s2 - _RIc2_21*c2
     _Sn2_1_2 = _Ic3_01*s2 - _Ic2_12*c2 + 0.154*(_Rhc4_1*s2 + _hc2_1*c2)
     _Sn3_1_2 = -0.99638*s2 + _hc3_0*s2
-    _Sf4_3_0 = -_t43
-    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t27
+    _Sf4_3_0 = -_t42
+    _Sn4_3_2 = _Ic4_22 - 0.006054677999999999*s4 + 0.016126928999999998*_t26
     _Sn4_2_0 = _t6 + _Sf4_3_0*q3
     _Sn4_2_2 = -_t4 + _t7*q3
-    _t30 = -0.154*c2
-    _Sn4_1_2 = _Sn4_3_2*c2 - _Sn4_2_0*s2 + _t7*_t30
-    _Sf5_3_0 = c4*_t25
-    _Sf5_3_1 = s4*_t25
-    _Sn5_3_0 = -_Ic5_22*s4 + _t3
-    _Sn5_3_1 = 0.016126928999999998*s5 + _Ic5_22*c4 + _t5
+    _t29 = -0.154*c2
+    _Sn4_1_2 = _Sn4_3_2*c2 - _Sn4_2_0*s2 + _t7*_t29
+    _Sf5_3_0 = c4*_t24
+    _Sf5_3_1 = s4*_t24
+    _Sn5_3_0 = -1.2450128299999998*s4 + _t3
+    _Sn5_3_1 = 0.016126928999999998*s5 + 1.2450128299999998*c4 + _t5
     _Sn5_3_2 = _t2 + 0.016126928999999998*c5*s4
     _Sn5_2_0 = _Sn5_3_1 + _Sf5_3_0*q3
     _Sn5_2_2 = -_Sn5_3_0 + _Sf5_3_1*q3
-    _Sn5_1_2 = _Sn5_3_2*c2 - _Sn5_2_0*s2 + 0.12234221999999999*s2*s5 + _Sf5_3_1*_t30
-    _Sn6_3_0 = 0.0003*_t27
-    _Sn6_3_1 = 0.0003*_t26
-    _t31 = 0.0003*c5
-    _Sn6_1_2 = -_Sn6_3_1*s2 + c2*_t31
+    _Sn5_1_2 = _Sn5_3_2*c2 - _Sn5_2_0*s2 + 0.12234221999999999*s2*s5 + _Sf5_3_1*_t29
+    _Sn6_3_0 = 0.0003*_t26
+    _Sn6_3_1 = 0.0003*_t25
+    _t30 = 0.0003*c5
+    _Sn6_1_2 = -_Sn6_3_1*s2 + c2*_t30
     _M1_1 = 0.953 + _Ic1_22
     _M2_2 = 2.193 + _Ic2_22
     _M4_4 = 0.106 + _Ic4_22
-    _M5_5 = 0.097 + _Ic5_22
     _wJ2_0 = -qd1*s2
     _wJ2_1 = -c2*qd1
     _wJ4_0 = _wJ2_0*s4 - c4*qd2
@@ -3141,44 +3139,44 @@ def _dynamics_1(q1, q2, q3, q4, q5, q6, qd1, qd2, qd3, qd4, qd5, qd6):
     _wJ6_1 = _wJ5_2*c6 - _wJ5_0*s6
     _wJ6_2 = qd6 - _wJ5_1
     _h_U1_11 = -qd1*qd1
-    _t32 = _wJ2_1*qd2
-    _t33 = _wJ2_0*qd2
-    _t12 = -_t33
-    _t34 = _wJ2_0*_wJ2_1
-    _h_U2_02 = _t12 + _t33
+    _t31 = _wJ2_1*qd2
+    _t32 = _wJ2_0*qd2
+    _t12 = -_t32
+    _t33 = _wJ2_0*_wJ2_1
+    _h_U2_02 = _t12 + _t32
     _t13 = -_wJ2_0*_wJ2_0
     _t14 = _t13 - qd2*qd2
-    _t15 = -_t32 + _t32
-    _t16 = _t32 + _t32
+    _t15 = -_t31 + _t31
+    _t16 = _t31 + _t31
     _h_F2_0 = -(49.1481*s2 + 5.28054*_h_U2_02)
     _h_F2_1 = -(49.1481*c2 + 5.28054*_t15)
-    _h_N2_0 = 1.054*_h_F2_1 + 0.108*_t32 - 0.082*_t32
-    _h_N2_1 = 0.1*_t12 - 1.054*_h_F2_0 + 0.09*_t33
-    _h_N2_2 = -0.007999999999999993*_t34
-    _h_aA3_0 = -(9.81*s2 + _t34*q3)
+    _h_N2_0 = 1.054*_h_F2_1 + 0.108*_t31 - 0.082*_t31
+    _h_N2_1 = 0.1*_t12 - 1.054*_h_F2_0 + 0.09*_t32
+    _h_N2_2 = -0.007999999999999993*_t33
+    _h_aA3_0 = -(9.81*s2 + _t33*q3)
     _h_aA3_1 = -(9.81*c2 + _t14*q3)
     _h_aA3_2 = 0.154*_h_U1_11 - _t16*q3
     _h_U3_00 = _t13 - _wJ2_1*_wJ2_1
     _h_U3_10 = -_t12 + _t12
-    _h_U3_12 = -_t34
-    _t35 = 2*qd3
-    _h_vd3_0 = -_h_aA3_2 + _wJ2_0*_t35
-    _h_vd3_1 = _h_aA3_0 + qd2*_t35
+    _h_U3_12 = -_t33
+    _t34 = 2*qd3
+    _h_vd3_0 = -_h_aA3_2 + _wJ2_0*_t34
+    _h_vd3_1 = _h_aA3_0 + qd2*_t34
     _h_F3_0 = 4.25*_h_vd3_0 + 0.08627499999999999*_h_U3_00 - 27.39975*_t16
     _h_F3_1 = 4.25*_h_vd3_1 + 0.08627499999999999*_h_U3_10 - 27.39975*_h_U3_12
     _h_F3_2 = 0.08627499999999999*_t15 - 4.25*_h_aA3_1 - 27.39975*_t14
-    _h_N3_0 = 6.447*_h_F3_1 + 2.504*_t34
-    _h_N3_1 = 2.51*_t32 - 0.0203*_h_F3_2 - 6.447*_h_F3_0 + 2.504*_t32
+    _h_N3_0 = 6.447*_h_F3_1 + 2.504*_t33
+    _h_N3_1 = 2.51*_t31 - 0.0203*_h_F3_2 - 6.447*_h_F3_0 + 2.504*_t31
     _h_N3_2 = 0.0203*_h_F3_1 - 0.006*_t12
     _h_aA4_0 = _h_vd3_0 + 0.0203*_h_U3_00
     _h_aA4_1 = _h_vd3_1 + 0.0203*_h_U3_10
     _h_aA4_2 = -_h_aA3_1 + 0.0203*_t15
-    _h_wd4_0 = _t32*s4 + _wJ4_1*qd4
-    _h_wd4_1 = _t32*c4 - _wJ4_0*qd4
-    _t44 = _t12 + _wJ4_0*_wJ4_1
-    _h_U4_01 = _t44
-    _t45 = _h_wd4_1 + _wJ4_0*_wJ4_2
-    _h_U4_02 = _t45
+    _h_wd4_0 = _t31*s4 + _wJ4_1*qd4
+    _h_wd4_1 = _t31*c4 - _wJ4_0*qd4
+    _t43 = _t12 + _wJ4_0*_wJ4_1
+    _h_U4_01 = _t43
+    _t44 = _h_wd4_1 + _wJ4_0*_wJ4_2
+    _h_U4_02 = _t44
     _t17 = -_wJ4_0*_wJ4_0
     _h_U4_11 = _t17 - _wJ4_2*_wJ4_2
     _t18 = _wJ4_1*_wJ4_2
@@ -3191,42 +3189,42 @@ def _dynamics_1(q1, q2, q3, q4, q5, q6, qd1, qd2, qd3, qd4, qd5, qd6):
     _h_F4_1 = 1.08*_h_vd4_1 - 0.09936*_h_U4_12 - 0.058320000000000004*_h_U4_11
     _h_F4_2 = 1.08*_h_aA4_2 - 0.09936*_h_U4_22 - 0.058320000000000004*_h_U4_21
     _h_N4_0 = 0.002*_h_wd4_0 + 0.092*_h_F4_1 - 0.054*_h_F4_2
-    _h_N4_1 = 0.001*_t45 - 0.092*_h_F4_0
-    _h_N4_2 = 0.054*_h_F4_0 - 0.001*_t44
+    _h_N4_1 = 0.001*_t44 - 0.092*_h_F4_0
+    _h_N4_2 = 0.054*_h_F4_0 - 0.001*_t43
     _h_wd5_0 = _t12*s5 + _h_wd4_0*c5 + _wJ5_1*qd5
     _h_wd5_1 = _t12*c5 - _h_wd4_0*s5 - _wJ5_0*qd5
-    _t38 = _wJ5_0*_wJ5_1
-    _h_U5_01 = -_h_wd4_1 + _t38
-    _t39 = _wJ5_0*_wJ5_2
-    _h_U5_02 = _h_wd5_1 + _t39
+    _t37 = _wJ5_0*_wJ5_1
+    _h_U5_01 = -_h_wd4_1 + _t37
+    _t38 = _wJ5_0*_wJ5_2
+    _h_U5_02 = _h_wd5_1 + _t38
     _t19 = -_wJ5_0*_wJ5_0
     _h_U5_11 = _t19 - _wJ5_2*_wJ5_2
-    _t40 = _wJ5_1*_wJ5_2
-    _h_U5_12 = -_h_wd5_0 + _t40
-    _h_U5_21 = _h_wd5_0 + _t40
+    _t39 = _wJ5_1*_wJ5_2
+    _h_U5_12 = -_h_wd5_0 + _t39
+    _h_U5_21 = _h_wd5_0 + _t39
     _h_U5_22 = _t19 - _wJ5_1*_wJ5_1
     _h_vd5_0 = _h_vd4_0*c5 - _h_aA4_2*s5
     _h_vd5_1 = -(_h_aA4_2*c5 + _h_vd4_0*s5)
     _h_F5_0 = 0.63*_h_vd5_0 + 0.35657999999999995*_h_U5_02 - 0.00189*_h_U5_01
     _h_F5_1 = 0.63*_h_vd5_1 + 0.35657999999999995*_h_U5_12 - 0.00189*_h_U5_11
     _h_F5_2 = 0.63*_h_vd4_1 + 0.35657999999999995*_h_U5_22 - 0.00189*_h_U5_21
-    _h_N5_0 = 0.003*(_h_wd5_0 - _h_F5_2) - 0.566*_h_F5_1 + 0.0004*_t40
-    _h_N5_1 = 0.566*_h_F5_0 + 0.0026*_t39
-    _h_N5_2 = 0.003*(_h_F5_0 - _t38) + 0.0004*_h_wd4_1
+    _h_N5_0 = 0.003*(_h_wd5_0 - _h_F5_2) - 0.566*_h_F5_1 + 0.0004*_t39
+    _h_N5_1 = 0.566*_h_F5_0 + 0.0026*_t38
+    _h_N5_2 = 0.003*(_h_F5_0 - _t37) + 0.0004*_h_wd4_1
     _h_wd6_0 = _h_wd4_1*s6 + _h_wd5_0*c6 + _wJ6_1*qd6
     _h_wd6_1 = _h_wd4_1*c6 - _h_wd5_0*s6 - _wJ6_0*qd6
-    _t41 = _wJ6_0*_wJ6_2
-    _h_U6_02 = _h_wd6_1 + _t41
-    _t42 = _wJ6_1*_wJ6_2
-    _h_U6_12 = -_h_wd6_0 + _t42
+    _t40 = _wJ6_0*_wJ6_2
+    _h_U6_02 = _h_wd6_1 + _t40
+    _t41 = _wJ6_1*_wJ6_2
+    _h_U6_12 = -_h_wd6_0 + _t41
     _h_U6_22 = -(_wJ6_0*_wJ6_0 + _wJ6_1*_wJ6_1)
     _h_vd6_0 = _h_vd4_1*s6 + _h_vd5_0*c6
     _h_vd6_1 = _h_vd4_1*c6 - _h_vd5_0*s6
     _h_F6_0 = 0.51*_h_vd6_0 + 0.79254*_h_U6_02
     _h_F6_1 = 0.51*_h_vd6_1 + 0.79254*_h_U6_12
     _h_F6_2 = 0.79254*_h_U6_22 - 0.51*_h_vd5_1
-    _h_N6_0 = 0.013*_h_wd6_0 - 1.554*_h_F6_1 - 0.0127*_t42
-    _h_N6_1 = 1.554*_h_F6_0 + 0.013*_h_wd6_1 + 0.0127*_t41
+    _h_N6_0 = 0.013*_h_wd6_0 - 1.554*_h_F6_1 - 0.0127*_t41
+    _h_N6_1 = 1.554*_h_F6_0 + 0.013*_h_wd6_1 + 0.0127*_t40
     _h_fp5_0 = _h_F6_0*c6 - _h_F6_1*s6
     _h_fp5_2 = _h_F6_0*s6 + _h_F6_1*c6
     _h_f5_0 = _h_F5_0 + _h_fp5_0
@@ -3259,11 +3257,13 @@ def _dynamics_1(q1, q2, q3, q4, q5, q6, qd1, qd2, qd3, qd4, qd5, qd6):
     _h_fp1_0 = _h_f2_0*c2 - _h_f2_1*s2
     _h_n1_2 = -(0.154*_h_fp1_0 + _h_n2_0*s2 + _h_n2_1*c2)
     _t21 = -0.79443*s5
-    return numpy.array([_M1_1, _Sn2_1_2, _Sn3_1_2, _Sn4_1_2, _Sn5_1_2, _Sn6_1_2, _Sn2_1_2, _M2_2, -_Rhc4_1, _Sn4_2_2, _Sn5_2_2, -_Sn6_3_0, _Sn3_1_2, -_Rhc4_1, 7.252000000000001, 0.0, _t21, 0.0, _Sn4_1_2, _Sn4_2_2, 0.0, _M4_4, _t2, _t31, _Sn5_1_2, _Sn5_2_2, _t21, _t2, _M5_5, 0.0, _Sn6_1_2, -_Sn6_3_0, 0.0, _t31, 0.0, 0.020300000000000002], dtype=float).reshape((6, 6)), numpy.array([_h_n1_2, _h_n2_2, _h_f3_2, _h_n4_2, _h_n5_2, -0.0003*_h_wd5_1], dtype=float)
+    return numpy.array([_M1_1, _Sn2_1_2, _Sn3_1_2, _Sn4_1_2, _Sn5_1_2, _Sn6_1_2, _Sn2_1_2, _M2_2, -_Rhc4_1, _Sn4_2_2, _Sn5_2_2, -_Sn6_3_0, _Sn3_1_2, -_Rhc4_1, 7.252000000000001, 0.0, _t21, 0.0, _Sn4_1_2, _Sn4_2_2, 0.0, _M4_4, _t2, _t30, _Sn5_1_2, _Sn5_2_2, _t21, _t2, 1.3420128299999998, 0.0, _Sn6_1_2, -_Sn6_3_0, 0.0, _t30, 0.0, 0.020300000000000002], dtype=float).reshape((6, 6)), numpy.array([_h_n1_2, _h_n2_2, _h_f3_2, _h_n4_2, _h_n5_2, -0.0003*_h_wd5_1], dtype=float)
 
 
-def inverse_dynamics(q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
-                     threads: int | None = None) -> numpy.ndarray:
+def inverse_dynamics(
+    q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) (computed by
     recursive Newton-Euler).
 
@@ -3272,9 +3272,13 @@ def inverse_dynamics(q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
     qd: array (..., 6): joint velocities
     qdd: array (..., 6): joint accelerations
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Cost: 384 ops (177 add, 199 mul, 0 div, 8 function).
     """
+    if out is not None:
+        return _store(out, inverse_dynamics(q, qd, qdd, threads=threads), 'inverse_dynamics')
     q = _argument(q, 6, 'inverse_dynamics', 'q')
     qd = _argument(qd, 6, 'inverse_dynamics', 'qd')
     qdd = _argument(qdd, 6, 'inverse_dynamics', 'qdd')
@@ -3615,8 +3619,10 @@ def _inverse_dynamics_1(q1, q2, q3, q4, q5, q6, qd1, qd2, qd3, qd4, qd5, qd6, qd
     return numpy.array([_id_n1_2 + 0.953*qdd1, _id_n2_2 + 2.193*qdd2, _id_f3_2 + 0.782*qdd3, _id_n4_2 + 0.106*qdd4, _id_n5_2 + 0.097*qdd5, 0.0003*_id_wd6_2 + 0.02*qdd6], dtype=float)
 
 
-def forward_dynamics(q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
-                     threads: int | None = None) -> numpy.ndarray:
+def forward_dynamics(
+    q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, threads: int | None = None,
+    out: numpy.ndarray | tuple[numpy.ndarray, ...] | None = None
+) -> numpy.ndarray:
     """Joint accelerations qdd = M^-1 (tau - nonlinear_effects), (n,), by a linear solve of
     M (LDL^T), M and the nonlinear effects from one call of dynamics.
 
@@ -3625,10 +3631,14 @@ def forward_dynamics(q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
     qd: array (..., 6): joint velocities
     tau: array (..., 6): joint torques or forces
     threads: accepted as the C backend takes it; numpy computes on one
+    out: an array the result is written into and returned (float64, C-contiguous,
+        writeable, of the result's shape with the batch axes first); default: a new one
 
     Raises numpy.linalg.LinAlgError when the matrix is singular: a pivot of its
     elimination (LDL^T, no pivoting) at most 1e-12 of its largest diagonal entry.
     """
+    if out is not None:
+        return _store(out, forward_dynamics(q, qd, tau, threads=threads), 'forward_dynamics')
     _threads(threads)
     q = _argument(q, 6, 'forward_dynamics', 'q')
     qd = _argument(qd, 6, 'forward_dynamics', 'qd')

@@ -22,18 +22,18 @@
  *   fk                     41     64     0    12    117
  *   jacobian               61     71     0    10    142
  *   jacobian_dot          162    180     0    10    352
- *   M                      90    125     0    10    225
- *   Mdot                  219    302     0    10    531
- *   dTdq                  298    384     0    10    692
+ *   M                      85    119     0     8    212
+ *   Mdot                  207    288     0     8    503
+ *   dTdq                  287    377     0     8    672
  *   gravity                30     35     0     8     73
- *   coriolis              351    429     0    10    790
+ *   coriolis              340    422     0     8    770
  *   friction                0      0     0     0      0
- *   kinetic_energy        123    164     0    10    297
+ *   kinetic_energy        118    158     0     8    284
  *   potential_energy       17     21     0     7     45
  *   nonlinear_effects     181    224     0    10    415
- *   dynamics              271    349     0    10    630
+ *   dynamics              266    343     0    10    619
  *   inverse_dynamics      194    232     0    10    436
- *   forward_dynamics      362    455     6    10    833
+ *   forward_dynamics      337    429     6    10    782
  *   (forward_dynamics: the functions called, then the LDL^T
  *    factorisation and the substitutions)
  *
@@ -109,7 +109,7 @@ void ur5_jacobian_dot_batch(size_t count, const double *q, const double *qd, dou
  * bodies).
  * q: 6 doubles (joint positions (rad or m))
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 225 ops (90 add, 125 mul, 0 div, 10 function).
+ * Cost: 212 ops (85 add, 119 mul, 0 div, 8 function).
  */
 void ur5_M(const double *q, double *out);
 
@@ -124,7 +124,7 @@ void ur5_M_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 531 ops (219 add, 302 mul, 0 div, 10 function).
+ * Cost: 503 ops (207 add, 288 mul, 0 div, 8 function).
  */
 void ur5_Mdot(const double *q, const double *qd, double *out);
 
@@ -139,7 +139,7 @@ void ur5_Mdot_batch(size_t count, const double *q, const double *qd, double *out
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 6 doubles, 6, row-major
- * Cost: 692 ops (298 add, 384 mul, 0 div, 10 function).
+ * Cost: 672 ops (287 add, 377 mul, 0 div, 8 function).
  */
 void ur5_dTdq(const double *q, const double *qd, double *out);
 
@@ -169,7 +169,7 @@ void ur5_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 790 ops (351 add, 429 mul, 0 div, 10 function).
+ * Cost: 770 ops (340 add, 422 mul, 0 div, 8 function).
  */
 void ur5_coriolis(const double *q, const double *qd, double *out);
 
@@ -200,7 +200,7 @@ void ur5_friction_batch(size_t count, const double *qd, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 1 doubles, scalar, row-major
- * Cost: 297 ops (123 add, 164 mul, 0 div, 10 function).
+ * Cost: 284 ops (118 add, 158 mul, 0 div, 8 function).
  */
 void ur5_kinetic_energy(const double *q, const double *qd, double *out);
 
@@ -248,7 +248,7 @@ void ur5_nonlinear_effects_batch(size_t count, const double *q, const double *qd
  * qd: 6 doubles (joint velocities)
  * M_: 36 doubles, 6 x 6, row-major
  * h_: 6 doubles, 6, row-major
- * Cost: 630 ops (271 add, 349 mul, 0 div, 10 function).
+ * Cost: 619 ops (266 add, 343 mul, 0 div, 10 function).
  */
 void ur5_dynamics(const double *q, const double *qd, double *M_, double *h_);
 

@@ -164,7 +164,15 @@ BAD = [
     ("dynamics", "(np.empty((3, 3)), np.empty((3, 3)))", ValueError,
      "dynamics: out must have shape (3,), got (3, 3)"),
     ("dynamics", "_sharing()", ValueError, "dynamics: the out arrays must not share memory"),
+    # a class defined in Python: C names it by its bare name, numpy must too
+    ("dynamics", "_Buffer()", TypeError,
+     "dynamics: out must be a tuple of 2 float64 arrays, one per result, got _Buffer"),
+    ("M", "_Buffer()", TypeError, "M: out must be a float64 array of shape (3, 3), got _Buffer"),
 ]
+
+
+class _Buffer:
+    pass
 
 
 def _read_only(shape):

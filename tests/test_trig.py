@@ -20,6 +20,19 @@ def test_pairs_of_the_same_factor_and_joint():
     assert pythagoras(a * (s1**2 + c1**2) + 1) == a + 1          # a sum inside a product
     assert pythagoras(s1**2 * c1**2 + s1**2 + c1**2) == s1**2 * c1**2 + 1
     assert pythagoras(s1**2 + c1**2 + s1**2 * a + c1**2 * a) == a + 1
+    # what one round leaves pairs again: (s1² + c1²)(s2² + c2²) a expanded is a
+    assert pythagoras(a * s1**2 * s2**2 + a * c1**2 * s2**2 + a * s1**2 * c2**2
+                      + a * c1**2 * c2**2) == a
+    # a term that could pair under two joints pairs once
+    assert pythagoras(s1**2 * s2**2 + c1**2 * s2**2 + s1**2 * c2**2) == s2**2 + s1**2 * c2**2 \
+        or pythagoras(s1**2 * s2**2 + c1**2 * s2**2 + s1**2 * c2**2) == s1**2 + c1**2 * s2**2
+
+
+def test_untouched_trees_are_returned_as_they_are():
+    e = sp.Mul(2, sp.Add(a, b), evaluate=False)      # no square: not even re-evaluated
+    assert pythagoras(e) is e
+    e = sp.Add(a * s1**2, sp.Mul(2, sp.Add(a, b), evaluate=False), evaluate=False)
+    assert pythagoras(e) is e
 
 
 def test_everything_else_unchanged():
@@ -53,3 +66,4 @@ def test_puma_wrist_needs_no_sixth_angle():
                + list(lower(spec["M"]).spec.entries))
     assert "s6" not in text and "c6" not in text
     assert lower(spec["M"]).ops.functions == 8         # sin and cos of q2..q5
+

@@ -1,6 +1,6 @@
 """When M is singular: the rule the generated forward_dynamics applies, numpy and C alike.
 
-Gaussian elimination without pivoting on the symmetric M (LDL^T, stable for a positive
+LDL^T without pivoting of the symmetric M from its lower triangle (stable for a positive
 definite M); M is singular when a pivot |d_k| is at most RCOND times M's largest
 diagonal entry. A NaN pivot is not singular: NaN propagates.
 """
@@ -18,8 +18,8 @@ RCOND = 1e-12
 
 
 def pivot_ratio(M) -> float:
-    """min_k |d_k| / max_j |M_jj| over the pivots d_k of Gaussian elimination without
-    pivoting on M, stopping at the first pivot at or below RCOND (0 when the diagonal
+    """min_k |d_k| / max_j |M_jj| over the pivots d_k of LDL^T without pivoting of M's
+    lower triangle, stopping at the first pivot at or below RCOND (0 when the diagonal
     is all zero; NaN when its diagonal holds NaN). M is singular when this is <= RCOND."""
     A = np.array(M, dtype=float)
     big = float(np.max(np.abs(np.diag(A))))
@@ -33,7 +33,10 @@ def pivot_ratio(M) -> float:
         worst = min(worst, abs(float(d)) / big)
         if worst <= RCOND:
             break
-        A[k + 1:, k + 1:] -= np.outer(A[k + 1:, k] / d, A[k, k + 1:])
+        # as the generated code: the multipliers by the reciprocal pivot, the lower
+        # triangle updated from the column (the upper is not read)
+        column = A[k + 1:, k].copy()
+        A[k + 1:, k + 1:] -= np.outer(column * (1.0 / d), column)
     return worst
 
 

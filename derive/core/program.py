@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .trig import pythagoras
-
 
 class Program:
     """An ordered list of definitions symbol := expression (topologically sorted)."""
@@ -23,9 +21,8 @@ class Program:
         self.definitions: dict[sp.Symbol, sp.Expr] = {}
 
     def bind(self, name: str, expr: sp.Expr) -> sp.Expr:
-        """A symbol standing for `expr` (with sin² + cos² = 1 applied), or `expr` itself
-        when it is too small to name."""
-        expr = pythagoras(sp.sympify(expr))
+        """A symbol standing for `expr`, or `expr` itself when it is too small to name."""
+        expr = sp.sympify(expr)
         if _trivial(expr):
             return expr
         sym = sp.Symbol(name, real=True)

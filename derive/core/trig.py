@@ -6,7 +6,10 @@ is symmetric about its joint axis (Ixx = Iyy: a rotor, a cylinder, the Puma's wr
 contributes I (s² + c²) to its composite inertia when rotated into the previous frame;
 without the identity, the generated code computes that sum, and the sine and cosine of
 the angle, to get 1. `sp.trigsimp` would find it but takes far too long on a program;
-this rule is linear in the terms of each sum and changes nothing else.
+this rule is linear in the terms of each sum and changes nothing else. It is applied
+where the sum arises, to the composite inertias of derive.dynamics.newton_euler.crba
+(on every bound expression it cost a 12-joint chain 16 % of its derivation time for
+nothing more); M's derivatives, C and T inherit it.
 """
 
 from __future__ import annotations
@@ -20,19 +23,28 @@ _ATOM = re.compile(r"([sc])(\d+)\Z")     # derive.symbols.trig_atoms; no table s
 
 def pythagoras(expr: sp.Expr) -> sp.Expr:
     """`expr` with every pair of terms r·s_i² + r·c_i² of a sum (the same factor r, the
-    same joint i) replaced by r, in every sum of the tree."""
+    same joint i) replaced by r, in every sum of the tree, until no pair is left (the
+    terms a replacement leaves may pair again: a s1² s2² + a c1² s2² + a s1² c2² +
+    a c1² c2² is a). Subtrees without such a pair are returned as they are."""
+    expr = sp.sympify(expr)
+    if not any(_square(p) for p in expr.atoms(sp.Pow)):
+        return expr
     memo: dict[sp.Basic, sp.Basic] = {}
 
     def go(e):
         hit = memo.get(e)
         if hit is None:
-            hit = e if not e.args else e.func(*[go(a) for a in e.args])
-            if hit.is_Add:
-                hit = _in_sum(hit)
+            args = [go(a) for a in e.args]
+            hit = e.func(*args) if any(a is not b for a, b in zip(args, e.args)) else e
+            while hit.is_Add:
+                fewer = _in_sum(hit)
+                if fewer is hit:
+                    break
+                hit = fewer
             memo[e] = hit
         return hit
 
-    return go(sp.sympify(expr))
+    return go(expr)
 
 
 def _square(f) -> tuple[str, str] | None:
@@ -45,23 +57,30 @@ def _square(f) -> tuple[str, str] | None:
 
 
 def _in_sum(e: sp.Add) -> sp.Expr:
-    found: dict[tuple, int] = {}       # (joint, r, "s" or "c") -> its first term's index
+    """One round: the terms paired in order (each with the first unused partner), or e
+    itself when no pair is found."""
+    waiting: dict[tuple, list[int]] = {}     # (joint, r, "s" or "c") -> unpaired terms
     used: set[int] = set()
     ones: list[sp.Expr] = []
     for k, term in enumerate(e.args):
         factors = sp.Mul.make_args(term)
+        keys = []
         for j, f in enumerate(factors):
             square = _square(f)
-            if square is None:
-                continue
-            kind, joint = square
-            rest = sp.Mul(*factors[:j], *factors[j + 1:])
-            other = found.get((joint, rest, "c" if kind == "s" else "s"))
-            if other is not None and other not in used and k not in used:
-                used.update((other, k))
+            if square is not None:
+                kind, joint = square
+                keys.append((joint, sp.Mul(*factors[:j], *factors[j + 1:]), kind))
+        for joint, rest, kind in keys:
+            partners = waiting.get((joint, rest, "c" if kind == "s" else "s"), [])
+            while partners and partners[0] in used:
+                partners.pop(0)
+            if partners:
+                used.update((partners.pop(0), k))
                 ones.append(rest)
                 break
-            found.setdefault((joint, rest, kind), k)
+        else:
+            for key in keys:
+                waiting.setdefault(key, []).append(k)
     if not ones:
         return e
     return sp.Add(*(t for k, t in enumerate(e.args) if k not in used), *ones)

@@ -48,6 +48,7 @@ from .. import symbols
 from ..core.inertia import Body, carry, skew as _skew
 from ..core.kinematics import cross, link_transform
 from ..core.program import Program
+from ..core.trig import pythagoras
 from ..tables.robot import Robot
 
 Z = sp.Matrix([0, 0, 1])
@@ -199,7 +200,8 @@ def crba(robot: Robot, program: Program, bodies: tuple[Body, ...]) -> sp.Matrix:
         moved = carry(Body(m, h, I), jt.R, jt.p, program, f"c{i + 2}", diagonal=False)
         comp[i][0] = program.bind(f"_mc{i + 1}", comp[i][0] + m)
         comp[i][1] = program.bind_matrix(f"_hc{i + 1}", sp.expand(comp[i][1] + moved.h))
-        I_new = sp.expand(comp[i][2] + moved.I)
+        # s² + c² = 1: a link symmetric about its axis leaves I (s² + c²) here
+        I_new = sp.expand(comp[i][2] + moved.I).applyfunc(pythagoras)
         comp[i][2] = _bind_symmetric(program, f"_Ic{i + 1}", I_new)
 
     def unit_twist(jt):

@@ -67,3 +67,19 @@ def test_puma_wrist_needs_no_sixth_angle():
     assert "s6" not in text and "c6" not in text
     assert lower(spec["M"]).ops.functions == 8         # sin and cos of q2..q5
 
+
+def test_coriolis_reads_named_half_velocities_from_four_joints():
+    """C's entries read q̇_i / 2 named once (from derive.dynamics.lagrange.HALVED_FROM
+    joints): the Puma 560's coriolis needs no halving per entry, and C q̇ is still
+    Ṁ q̇ − ∂T/∂q (the numbers are checked against Pinocchio elsewhere)."""
+    from derive.core.program import Program
+    from derive.dynamics.lagrange import HALVED_FROM
+    program = Program()
+    half = sp.Symbol("qd1", real=True) / 2
+    assert program.bind("_x", half) == half                  # too small to name...
+    assert program.bind("_h", half, always=True) == sp.Symbol("_h", real=True)   # ...unless asked
+    assert program.bind("_a", a, always=True) == a           # an atom never
+    model = derive_model(load_robot("puma560"))
+    assert model.robot.n >= HALVED_FROM
+    names = {str(s) for s in model.C.free_symbols}
+    assert {f"_hqd{i}" for i in range(1, 7)} <= names

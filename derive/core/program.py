@@ -20,10 +20,11 @@ class Program:
     def __init__(self) -> None:
         self.definitions: dict[sp.Symbol, sp.Expr] = {}
 
-    def bind(self, name: str, expr: sp.Expr) -> sp.Expr:
-        """A symbol standing for `expr`, or `expr` itself when it is too small to name."""
+    def bind(self, name: str, expr: sp.Expr, always: bool = False) -> sp.Expr:
+        """A symbol standing for `expr`, or `expr` itself when it is too small to name
+        (unless `always`: a small value read many times, such as q̇_i / 2 in C)."""
         expr = sp.sympify(expr)
-        if _trivial(expr):
+        if _trivial(expr) and not (always and not expr.is_Atom):
             return expr
         sym = sp.Symbol(name, real=True)
         if sym in self.definitions:

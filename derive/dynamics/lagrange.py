@@ -98,6 +98,10 @@ class Terms:
     C: sp.Matrix
 
 
+# The fewest joints for which C reads named half velocities (terms).
+HALVED_FROM = 4
+
+
 def terms(robot: Robot, ch: Chain, program: Program, M: sp.Matrix, bodies) -> Terms:
     """Mdot, dT/dq, V, dV/dq and the Christoffel C of M (n, n), by the rules above;
     `bodies` are the links' inertias (derive.core.inertia) for V."""
@@ -111,11 +115,18 @@ def terms(robot: Robot, ch: Chain, program: Program, M: sp.Matrix, bodies) -> Te
     dTdq = sp.Matrix([(v.T * dM[k] * v)[0, 0] / 2 for k in range(n)])
     V = potential_energy(ch, bodies)
     dVdq = sp.Matrix([d(V) for d in dq])
+    # From 4 joints on, the halved velocities are named once, so that each entry of C
+    # needs no halving of its own (measured: Stanford 571 -> 551 operations, Puma 560
+    # 816 -> 793, Panda 2 228 -> 2 193, a 4-joint chain 470 -> 462). Below, the halving
+    # mostly folds into numeric coefficients for free and the names cost more (planar
+    # 2R 7 -> 9, 3R 50 -> 53).
+    half = [program.bind(f"_hqd{i + 1}", qd[i] / 2, always=True) if n >= HALVED_FROM
+            else qd[i] / 2 for i in range(n)]
     C = sp.zeros(n, n)
     for k in range(n):
         for j in range(n):
-            C[k, j] = sp.Add(*[(dM[i][k, j] + dM[j][k, i] - dM[k][i, j]) * qd[i]
-                               for i in range(n)]) / 2
+            C[k, j] = sp.Add(*[(dM[i][k, j] + dM[j][k, i] - dM[k][i, j]) * half[i]
+                               for i in range(n)])
     return Terms(dq, ddt, Mdot, dTdq, V, dVdq, C)
 
 

@@ -25,7 +25,7 @@
  *   Mdot                  550    627     0    12   1189
  *   dTdq                  910   1076     0    12   1998
  *   gravity               102    137     0    12    251
- *   coriolis             1064   1152     0    12   2228
+ *   coriolis             1064   1117     0    12   2193
  *   friction                0      0     0     0      0
  *   kinetic_energy        262    300     0    12    574
  *   potential_energy       32     40     0    12     84
@@ -168,7 +168,7 @@ void panda_gravity_batch(size_t count, const double *q, double *out);
  * q: 7 doubles (joint positions (rad or m))
  * qd: 7 doubles (joint velocities)
  * out: 49 doubles, 7 x 7, row-major
- * Cost: 2228 ops (1064 add, 1152 mul, 0 div, 12 function).
+ * Cost: 2193 ops (1064 add, 1117 mul, 0 div, 12 function).
  */
 void panda_coriolis(const double *q, const double *qd, double *out);
 

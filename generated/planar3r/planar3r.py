@@ -116,9 +116,12 @@ def _store(out, result, function: str):
 
 
 def _type_name(x) -> str:
-    """The name of x's type as CPython's errors give it (numpy.ndarray, list)."""
+    """The name of x's type as CPython's C code gives it (tp_name): numpy.ndarray, list,
+    and for a class defined in Python (a heap type) its bare name."""
     t = type(x)
-    return t.__qualname__ if t.__module__ == "builtins" else f"{t.__module__}.{t.__qualname__}"
+    if t.__flags__ & (1 << 9) or t.__module__ == "builtins":     # Py_TPFLAGS_HEAPTYPE
+        return t.__name__
+    return f"{t.__module__}.{t.__name__}"
 
 
 def _solve(A, b):

@@ -25,7 +25,7 @@
  *   Mdot                  210    293     0     8    511
  *   dTdq                  303    398     0     8    709
  *   gravity                20     27     0     8     55
- *   coriolis              360    448     0     8    816
+ *   coriolis              366    419     0     8    793
  *   friction                6      6     0     6     18
  *   kinetic_energy        121    160     0     8    289
  *   potential_energy       13     18     0     7     38
@@ -168,7 +168,7 @@ void puma560_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 816 ops (360 add, 448 mul, 0 div, 8 function).
+ * Cost: 793 ops (366 add, 419 mul, 0 div, 8 function).
  */
 void puma560_coriolis(const double *q, const double *qd, double *out);
 

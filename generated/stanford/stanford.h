@@ -25,7 +25,7 @@
  *   Mdot                  143    195     0     6    344
  *   dTdq                  211    268     0     6    485
  *   gravity                11     18     0     6     35
- *   coriolis              258    307     0     6    571
+ *   coriolis              259    286     0     6    551
  *   friction                0      0     0     0      0
  *   kinetic_energy         99    122     0     6    227
  *   potential_energy        8      9     0     6     23
@@ -168,7 +168,7 @@ void stanford_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 571 ops (258 add, 307 mul, 0 div, 6 function).
+ * Cost: 551 ops (259 add, 286 mul, 0 div, 6 function).
  */
 void stanford_coriolis(const double *q, const double *qd, double *out);
 

@@ -26,7 +26,7 @@
  *   Mdot                  207    288     0     8    503
  *   dTdq                  287    377     0     8    672
  *   gravity                30     35     0     8     73
- *   coriolis              340    422     0     8    770
+ *   coriolis              340    401     0     8    749
  *   friction                0      0     0     0      0
  *   kinetic_energy        118    158     0     8    284
  *   potential_energy       17     21     0     7     45
@@ -169,7 +169,7 @@ void ur5_gravity_batch(size_t count, const double *q, double *out);
  * q: 6 doubles (joint positions (rad or m))
  * qd: 6 doubles (joint velocities)
  * out: 36 doubles, 6 x 6, row-major
- * Cost: 770 ops (340 add, 422 mul, 0 div, 8 function).
+ * Cost: 749 ops (340 add, 401 mul, 0 div, 8 function).
  */
 void ur5_coriolis(const double *q, const double *qd, double *out);
 

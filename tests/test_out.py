@@ -14,6 +14,7 @@ from derive import load_robot
 from derive.export import generate
 from derive.model import derive_model
 from tests.conftest import DATA, rel, states
+from tests.test_c_binding import SINGULAR     # a one-link arm without mass: M is singular
 
 needs_cc = pytest.mark.skipif(not any(shutil.which(c) for c in ("cc", "gcc", "clang")),
                               reason="no C compiler on PATH")
@@ -229,23 +230,12 @@ def test_out_subclass_and_keyword_arguments(planar3r, backend):
     assert np.array_equal(out, gen.inverse_dynamics(q[0], qd[0], qdd[0]))
 
 
-MASSLESS = """name = "massless"
-convention = "standard"
-[[links]]
-joint = "revolute"
-a = 1.0
-alpha = 0.0
-d = 0.0
-mass = 0.0
-"""
-
-
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_singular_with_out(tmp_path, backend):
     """A singular M (a massless link) is the same LinAlgError with out=, one state (the
     fast path) and a batch (its contents are then unspecified)."""
     table = tmp_path / "massless.toml"
-    table.write_text(MASSLESS)
+    table.write_text(SINGULAR)
     with pytest.warns(UserWarning, match="singular"):
         folder, _ = generate(load_robot(str(table)), tmp_path / "out")
     gen = codegen.load(folder, backend=backend)

@@ -75,6 +75,17 @@ def per_call(f, number, repeat=7, names=None):
     return min(times), statistics.median(times)
 
 
+def interleaved(statements, names, number=20000, rounds=7):
+    """{statement: (min, median) ns per call}, the statements timed in turn, `rounds`
+    times: a burst of load on this shared VM then slows one round of every statement,
+    not all the repeats of one."""
+    times = {s: [] for s in statements}
+    for _ in range(rounds):
+        for s in statements:
+            times[s].append(timeit.timeit(s, number=number, globals=names) / number * 1e9)
+    return {s: (min(t), statistics.median(t)) for s, t in times.items()}
+
+
 def c_alone(folder: Path, name: str, n: int) -> tuple[tuple[float, float], tuple[float, float]]:
     cc = compiler()
     with tempfile.TemporaryDirectory() as tmp:
@@ -240,8 +251,16 @@ def bench(name: str, folder: Path | None = None) -> list[tuple[str, str, str, st
     names = {"gen": gen, "pin": pin, "model": model, "data": data, "q": q, "qd": qd,
              "qdd": qdd, "tau0": tau0, "M_out": M_out, "tau_out": tau_out, "qdd_out": qdd_out}
 
+    single = interleaved([
+        "pin.crba(model, data, q)", "pin.rnea(model, data, q, qd, qdd)",
+        "pin.aba(model, data, q, qd, tau0)", "gen.M(q)", "gen.M(q, out=M_out)",
+        "gen.inverse_dynamics(q, qd, qdd)", "gen.inverse_dynamics(q, qd, qdd, out=tau_out)",
+        "gen.forward_dynamics(q, qd, tau0)", "gen.forward_dynamics(q, qd, tau0, out=qdd_out)"],
+        names)
+
     def call(statement):
-        return per_call(statement, 20000, names=names)
+        return single[statement] if statement in single else per_call(statement, 20000,
+                                                                     names=names)
 
     crba, rnea = call("pin.crba(model, data, q)"), call("pin.rnea(model, data, q, qd, qdd)")
     aba = call("pin.aba(model, data, q, qd, tau0)")

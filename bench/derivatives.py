@@ -369,13 +369,21 @@ def bench(name: str, tmp: Path, pin_exe: Path | None) -> None:
 
     solved = ops["M"] + ops["nonlinear_effects"] + ops["inverse_dynamics_derivatives"]
     fdd_ops = f"{solved} + LDLᵀ + 4 solves"
+    pin_single = (per_call(lambda: pin.computeRNEADerivatives(pm, data, q, qd, qdd)),
+                   per_call(lambda: pin.computeABADerivatives(pm, data, q, qd, tau)))
     row("inverse_dynamics_derivatives / computeRNEADerivatives",
-        per_call(lambda: gen.inverse_dynamics_derivatives(q, qd, qdd)),
-        per_call(lambda: pin.computeRNEADerivatives(pm, data, q, qd, qdd)),
+        per_call(lambda: gen.inverse_dynamics_derivatives(q, qd, qdd)), pin_single[0],
         ops["inverse_dynamics_derivatives"])
     row("forward_dynamics_derivatives / computeABADerivatives",
-        per_call(lambda: gen.forward_dynamics_derivatives(q, qd, tau)),
-        per_call(lambda: pin.computeABADerivatives(pm, data, q, qd, tau)), fdd_ops)
+        per_call(lambda: gen.forward_dynamics_derivatives(q, qd, tau)), pin_single[1], fdd_ops)
+    # out= (the caller's arrays, as Pinocchio writes into its Data): no new result arrays
+    outs = tuple(np.empty((n, n)) for _ in range(3))
+    row("  inverse_dynamics_derivatives with out=",
+        per_call(lambda: gen.inverse_dynamics_derivatives(q, qd, qdd, out=outs[:2])),
+        pin_single[0], ops["inverse_dynamics_derivatives"])
+    row("  forward_dynamics_derivatives with out=",
+        per_call(lambda: gen.forward_dynamics_derivatives(q, qd, tau, out=outs)),
+        pin_single[1], fdd_ops)
     row("Minv / computeMinverse", per_call(lambda: gen.Minv(q)),
         per_call(lambda: pin.computeMinverse(pm, data, q)), f"{ops['M']} + LDLᵀ + 1 solve")
     row("gravity_derivatives / computeGeneralizedGravityDerivatives",

@@ -489,6 +489,14 @@ def _rhs_lines(f: SolveSpec, index: str, value) -> list[str]:
     return [f"b[{index}] = {expr};"]
 
 
+def _solve_calls(f: SolveSpec, calls: dict[int, Call]) -> list[tuple[Call, str]]:
+    """What a SolveSpec's C calls first, each with the arrays it writes: `together` into
+    the matrix A and each Call term k's t<k>, or the matrix and the terms apart."""
+    if f.together is not None:
+        return [(f.together, ", ".join(["A"] + [f"t{k}" for k in calls]))]
+    return [(f.matrix, "A")] + [(term, f"t{k}") for k, term in calls.items()]
+
+
 def _solve_body(prefix: str, f: SolveSpec) -> list[str]:
     """Every call first, into local arrays (`out` may be an argument's memory), then the
     right-hand side, the factorisation and the substitution, and out last."""
@@ -496,13 +504,8 @@ def _solve_body(prefix: str, f: SolveSpec) -> list[str]:
     calls = {k: term for k, (_, term) in enumerate(f.rhs) if isinstance(term, Call)}
     lines = ["double A[" + str(n * n) + "], b[" + str(n) + "]"
              + "".join(f", t{k}[{n}]" for k in calls) + ";", "int i;"]
-    if f.together is not None:
-        outs = ", ".join(["A"] + [f"t{k}" for k in calls])
-        lines.append(f"{prefix}_{f.together.function}({', '.join(f.together.arguments)}, {outs});")
-    else:
-        lines.append(f"{prefix}_{f.matrix.function}({', '.join(f.matrix.arguments)}, A);")
-        for k, term in calls.items():
-            lines.append(f"{prefix}_{term.function}({', '.join(term.arguments)}, t{k});")
+    for call, outs in _solve_calls(f, calls):
+        lines.append(f"{prefix}_{call.function}({', '.join(call.arguments)}, {outs});")
     lines.append(f"for (i = 0; i < {n}; ++i) "
                  + _rhs_lines(f, "i", lambda k, t: f"t{k}[i]" if k in calls else f"{t}[i]")[0])
     lines.append(f"if ({_ldl_name(prefix, f)}(A, b) != 0) return -1;")
@@ -551,11 +554,7 @@ def _solve_batch(prefix: str, f: SolveSpec, laned: set[str]) -> tuple[str, ...]:
              "size_t i;", "int j, k, m, s, status = 0;",
              f"for (i = 0; i < count; i += {LANES}) {{",
              f"    m = count - i < {LANES} ? (int)(count - i) : {LANES};"]
-    if f.together is not None:
-        lines.append("    " + batch_call(f.together, ", ".join(["A"] + [f"t{k}" for k in calls])))
-    else:
-        lines.append("    " + batch_call(f.matrix, "A"))
-        lines += ["    " + batch_call(term, f"t{k}") for k, term in calls.items()]
+    lines += ["    " + batch_call(call, outs) for call, outs in _solve_calls(f, calls)]
     lines += [f"    for (k = 0; k < {LANES}; ++k) {{   /* lanes past the end repeat the first state */",
               "        s = k < m ? k : 0;",
               f"        for (j = 0; j < {n * n}; ++j) A_l[j][k] = A[s * {n * n} + j];",

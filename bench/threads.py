@@ -3,7 +3,7 @@ against Pinocchio's rneaInParallel / abaInParallel.
 
     python bench/threads.py [robot ...]          (default: puma560 panda)
 
-Prints, per robot, a Markdown table: microseconds per state (min and median of 7
+Prints, per robot, a Markdown table: microseconds per state (min and median of 21
 repeats) of inverse_dynamics and forward_dynamics on a batch of 20 000 states with
 threads=1 and threads=2, and the throughput ratio (1 thread's time over 2 threads', by
 min); Pinocchio's parallel RNEA and ABA on the same states with 1 and 2 threads when the
@@ -39,7 +39,7 @@ from derive import load_robot  # noqa: E402
 from derive.export import generate  # noqa: E402
 
 BATCH = 20000
-REPEAT = 7
+REPEAT = 21     # a shared VM: the min of more repeats is steadier
 THREADS = (1, 2)
 
 

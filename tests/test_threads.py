@@ -79,10 +79,9 @@ def test_threads_bit_identical(puma, fn):
     for threads in THREADS + (None,):
         assert _equal(_fresh(f, args, threads, want), want), (fn, threads)
     assert _equal(f(*args), want), fn
-    # each state is the single-state function's to rounding (the batch runs in SIMD
-    # lanes, tests/test_lanes.py), also at every chunk boundary
-    cuts = {t * (COUNT // n) + min(t, COUNT % n) for n in THREADS for t in range(n)}
-    for i in sorted(cuts | {i - 1 for i in cuts if i} | {COUNT - 1}):
+    # every state is the single-state function's to rounding (the batch runs in SIMD
+    # lanes, tests/test_lanes.py), wherever the threads' pieces begin and end
+    for i in range(COUNT):
         one = f(*(a[i] for a in args))
         assert all(np.abs(w[i] - o).max() <= 1e-14 * np.abs(o).max()
                    for w, o in zip(_results(want), _results(one))), (fn, i)

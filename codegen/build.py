@@ -86,8 +86,12 @@ from .text import c_comment, c_string
 # must (Coulomb friction's sign, the lane sine's quadrant), where the target has no
 # masked operations. A fused a*b + c rounds once where the two operations rounded twice,
 # so results may differ in the last bit from a build without it (the tests allow for
-# rounding); FP exception flags are not part of our interface.
-OPTIMISE = ("-O2", "-ffp-contract=fast", "-fno-trapping-math")
+# rounding); FP exception flags are not part of our interface. -fno-tree-slp-vectorize:
+# gcc's basic-block vectoriser packs a single state's scalar statements into vectors, which
+# with -march=native made straight-line code slower (Puma 560 in C: M 106 -> 70 ns,
+# dynamics 205 -> 126 without it); the lane loops use the loop vectoriser, which stays on.
+# clang takes the same spelling.
+OPTIMISE = ("-O2", "-ffp-contract=fast", "-fno-trapping-math", "-fno-tree-slp-vectorize")
 FLAGS = ("-std=c99", *OPTIMISE, "-pthread", "-fPIC", "-shared")
 # Tuned for the CPU that builds (on the Puma 560's inverse dynamics, 240 -> 202 ns per
 # state here: FMA and wider registers); the cache key then names that CPU, so a cache

@@ -44,7 +44,7 @@ THREADS = (1, 2)
 
 
 def min_chunk() -> int:
-    """MIN_CHUNK of the binding template: the fewest states a thread is given."""
+    """MIN_CHUNK of the binding template: a batch gets one thread per MIN_CHUNK states."""
     text = (REPO / "codegen" / "templates" / "c" / "binding.c.jinja").read_text()
     return int(re.search(r"#define MIN_CHUNK (\d+)", text).group(1))
 

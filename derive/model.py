@@ -184,7 +184,7 @@ def derive_model(robot: Robot, method: str = "newton-euler", *, symbolic_inertia
     d = None
     if derivatives:
         from .dynamics.derivatives import derivatives as derive_derivatives
-        d = derive_derivatives(robot, program, el.dq, eom[2], el.dVdq, el.C)
+        d = derive_derivatives(robot, el.dq, eom[2], el.dVdq, el.C)
         progress("derivatives of tau and g")
     reg = None
     if regressor or base_parameters:

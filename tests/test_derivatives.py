@@ -250,7 +250,9 @@ def test_singular_M_raises_like_forward_dynamics(tmp_path, backend):
 
 
 def test_methods_give_the_same_derivatives(tmp_path):
-    """tau written by Newton-Euler, Lagrange or the NOC: the same derivatives."""
+    """tau written by Newton-Euler, Lagrange or the NOC: the same derivatives (d tau/d q
+    differentiates each method's tau; d tau/d qd is 2C + D for all three, checked against
+    Pinocchio and central differences in the tests above)."""
     robot = _robot("random-modified-12")
     q, qd, qdd = states(robot, count=3, seed=8)
     got = []

@@ -20,10 +20,10 @@ from tests.conftest import DATA, REPO, states
 pytestmark = [pytest.mark.cc, pytest.mark.skipif(
     not any(shutil.which(c) for c in ("cc", "gcc", "clang")), reason="no C compiler on PATH")]
 
-# the binding's fewest states per thread
+# a batch gets one thread per MIN_CHUNK states
 MIN_CHUNK = int(re.search(r"#define MIN_CHUNK (\d+)", (
     REPO / "codegen" / "templates" / "c" / "binding.c.jinja").read_text()).group(1))
-# 7 chunks of at least MIN_CHUNK states, of unequal lengths: threads=7 really runs 7
+# room for 7 threads, and a length that is no multiple of the threads' pieces or of LANES
 COUNT = 7 * MIN_CHUNK + 13
 THREADS = (1, 2, 3, 7)
 
@@ -121,8 +121,8 @@ def _singular_params(gen, count, at):
 @pytest.mark.parametrize("broadcast", [False, True])
 @pytest.mark.parametrize("where", [1 / 2, 5 / 6])
 def test_threads_singular(planar, broadcast, where):
-    """One singular state in the middle (the calling thread's chunk with threads=2, a
-    second thread's with 3) or near the end (a second and a third thread's)."""
+    """One singular state in the middle or near the end of a batch shared among 2, 3
+    or 7 threads (whichever takes the piece holding it)."""
     _, gen = planar
     count = 3 * MIN_CHUNK + 5
     at = int(count * where)

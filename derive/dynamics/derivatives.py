@@ -12,10 +12,11 @@ over, and a joint's motion reaches only the quantities that depend on it. d tau 
 is M(q).
 
 dtau_dqd needs no pass of its own: tau = M qdd + h(q, qd) + g + friction, where h =
-C(q, qd) qd is a quadratic form in qd, h_i = sum_jk Gamma_ijk qd_j qd_k, whose Christoffel
-symbols Gamma_ijk are symmetric in j and k; so d h / d qd = 2 C, C the Christoffel
-Coriolis matrix the model already has (Panda: 6 823 -> 5 877 operations for both
-results, against forward mode on qd). Friction: the viscous term adds D = G^2 B, the
+C(q, qd) qd is a quadratic form in qd: in derive.dynamics.lagrange's notation,
+h_k = sum_ij Gamma_ijk qd_i qd_j with Christoffel symbols symmetric in i and j, so
+dh_k/dqd_j = 2 sum_i Gamma_ijk qd_i = 2 C_kj, C the Christoffel Coriolis matrix the model
+already has (Panda: 6 823 -> 5 877 operations for both results, against forward mode on
+qd). Motor inertia adds G^2 Jm qdd, nothing in qd. Friction: the viscous term adds D = G^2 B, the
 Hessian of Rayleigh's dissipation function, on the diagonal; Coulomb friction is piecewise
 constant in qd, so its derivative is 0 away from qd = 0 (and does not exist at qd = 0,
 where the generated code also returns 0).
@@ -33,7 +34,6 @@ import sympy as sp
 
 from .. import symbols
 from ..core.calculus import Derivative
-from ..core.program import Program
 from ..tables.robot import Robot
 from .energy import rayleigh
 
@@ -62,11 +62,12 @@ def velocity_jacobian(robot: Robot, coriolis: sp.Matrix) -> sp.Matrix:
                                     lambda i, j: sp.diff(delta, qd[i], qd[j]))
 
 
-def derivatives(robot: Robot, program: Program, dq: list[Derivative], tau: sp.Matrix,
-                gravity: sp.Matrix, coriolis: sp.Matrix) -> Derivatives:
+def derivatives(robot: Robot, dq: list[Derivative], tau: sp.Matrix, gravity: sp.Matrix,
+                coriolis: sp.Matrix) -> Derivatives:
     """The partial derivatives of `tau` (n, 1) and `gravity` (n, 1); `dq` are the
-    operators d/dq_k of derive.dynamics.lagrange.partials on `program`, `coriolis` the
-    Christoffel C (n, n) of the same model (derive.dynamics.lagrange.terms)."""
+    operators d/dq_k of derive.dynamics.lagrange.partials on the program they are
+    written in, `coriolis` the Christoffel C (n, n) of the same model
+    (derive.dynamics.lagrange.terms)."""
     return Derivatives(dtau_dq=jacobian_by(dq, tau),
                        dtau_dqd=velocity_jacobian(robot, coriolis),
                        dg_dq=jacobian_by(dq, gravity))

@@ -281,7 +281,9 @@ def _lane_batch(prefix: str, lf: LoweredFunction) -> tuple[str, ...] | None:
     outs = out_names(f)
     results = [(o, [printer.doprint(e) for e in entries])
                for o, (_, entries) in zip(outs, lf.outputs())]
-    text = " ".join([e for _, e in statements] + [e for _, es in results for e in es])
+    # "; " between statements: with " ", one ending in a name and the next starting with
+    # "(" read as a call
+    text = "; ".join([e for _, e in statements] + [e for _, es in results for e in es])
     loaded = [a for a in f.arguments if any(x in used for x in a.symbols)]
     if set(_CALL.findall(text)) - _LANE_CALLS or not loaded:   # (constants: nothing to gain)
         return None

@@ -178,6 +178,23 @@ def test_broadcast_batches_run_in_lanes_like_contiguous_ones(fresh_module):
     assert np.array_equal(gen.inverse_dynamics(q, qd[0], qdd), want)
 
 
+def test_every_small_straight_line_function_runs_in_lanes(fresh_module):
+    """The Puma 560's straight-line functions of at most LANE_MAX_OPS operations all get a
+    lane loop. (The test for calls that do not vectorise once read an identifier at the end
+    of one statement and a parenthesis at the start of the next as a call, and left
+    coriolis and kinetic_energy, whose statements end in the half velocities, in the
+    plain loop.)"""
+    fresh_module("puma560", "numpy")
+    source = (fresh_module.folder[("puma560", False)] / "puma560.c").read_text()
+    bodies = dict(re.findall(r"^(?:void|int) puma560_(\w+)_batch\(size_t count[^)]*\)\n\{\n(.*?)\n\}",
+                             source, re.S | re.M))
+    small = ["fk", "jacobian", "jacobian_dot", "M", "Mdot", "dTdq", "gravity", "coriolis",
+             "friction", "kinetic_energy", "potential_energy", "nonlinear_effects", "dynamics",
+             "inverse_dynamics", "gravity_derivatives"]
+    plain = [f for f in small if "LANES states at a time" not in bodies[f]]
+    assert not plain, plain
+
+
 @pytest.mark.skipif(CC is None or "free software foundation" not in subprocess.run(
     [CC, "--version"], capture_output=True, text=True).stdout.lower(), reason="gcc's report")
 def test_gcc_vectorises_every_lane_loop(fresh_module):

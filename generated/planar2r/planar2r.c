@@ -651,8 +651,36 @@ void planar2r_kinetic_energy(const double *q, const double *qd, double *out)
 
 void planar2r_kinetic_energy_batch(size_t count, const double *q, const double *qd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) planar2r_kinetic_energy(q + i * 2, qd + i * 2, out + i * 1);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[2][8], qd_lanes[2][8], out_lanes[1][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 2; ++j) q_lanes[j][k] = q[s * 2 + j];
+            for (j = 0; j < 2; ++j) qd_lanes[j][k] = qd[s * 2 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double c2 = eomgen_cos(q2);
+            const double Ic1_22_ = 1.6666666666666665 + 1.0*c2;
+            const double Sn2_1_2_ = 0.3333333333333333 + 0.5*c2;
+            out_lanes[0][k] = (1.0/2.0)*(qd1*(Ic1_22_*qd1 + Sn2_1_2_*qd2) + qd2*(0.3333333333333333*qd2 + Sn2_1_2_*qd1));
+            far_lanes[k] = (fabs(q2) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                planar2r_kinetic_energy(q + (i + k) * 2, qd + (i + k) * 2, out + (i + k) * 1);
+                continue;
+            }
+            for (j = 0; j < 1; ++j) out[(i + k) * 1 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void planar2r_potential_energy(const double *q, double *out)

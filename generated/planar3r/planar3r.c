@@ -859,8 +859,66 @@ void planar3r_coriolis(const double *q, const double *qd, double *out)
 
 void planar3r_coriolis_batch(size_t count, const double *q, const double *qd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) planar3r_coriolis(q + i * 3, qd + i * 3, out + i * 9);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[3][8], qd_lanes[3][8], out_lanes[9][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 3; ++j) q_lanes[j][k] = q[s * 3 + j];
+            for (j = 0; j < 3; ++j) qd_lanes[j][k] = qd[s * 3 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double hc2_0_ = 1.5 + 0.5*c3;
+            const double t10_ = -0.5*s3;
+            const double t0_ = c2*t10_;
+            const double t1_ = -hc2_0_*s2 + t0_;
+            const double t9_ = t0_ - 0.5*c3*s2;
+            const double t3_ = t9_;
+            const double t4_ = -1.0*s3;
+            const double Ic1_22_q3_ = 2*t3_ + t4_;
+            const double Sn2_1_2_q3_ = t4_ + t9_;
+            const double Sn3_1_2_q3_ = t10_ + t9_;
+            const double t5_ = Sn2_1_2_q3_ + t3_;
+            const double t6_ = Sn2_1_2_q3_ - t3_;
+            const double t7_ = qd3*t10_;
+            const double t8_ = t3_ - Sn2_1_2_q3_;
+            const double t11_ = t1_*qd2;
+            const double t12_ = (1.0/2.0)*qd3;
+            const double t13_ = t1_*qd1;
+            const double t14_ = Ic1_22_q3_*qd1;
+            const double t15_ = (1.0/2.0)*qd1;
+            out_lanes[0][k] = t11_ + Ic1_22_q3_*t12_;
+            out_lanes[1][k] = t13_ + t11_ + t5_*t12_;
+            out_lanes[2][k] = Sn3_1_2_q3_*qd3 + (1.0/2.0)*(t14_ + qd2*t5_);
+            out_lanes[3][k] = t6_*t12_ - t13_;
+            out_lanes[4][k] = t7_;
+            out_lanes[5][k] = t6_*t15_ + qd2*t10_ + t7_;
+            out_lanes[6][k] = (1.0/2.0)*(qd2*t8_ - t14_);
+            out_lanes[7][k] = t8_*t15_ + 0.5*qd2*s3;
+            out_lanes[8][k] = 0;
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                planar3r_coriolis(q + (i + k) * 3, qd + (i + k) * 3, out + (i + k) * 9);
+                continue;
+            }
+            for (j = 0; j < 9; ++j) out[(i + k) * 9 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void planar3r_friction(const double *qd, double *out)
@@ -906,8 +964,50 @@ void planar3r_kinetic_energy(const double *q, const double *qd, double *out)
 
 void planar3r_kinetic_energy_batch(size_t count, const double *q, const double *qd, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; ++i) planar3r_kinetic_energy(q + i * 3, qd + i * 3, out + i * 1);
+    /* LANES states at a time, [entry][lane] blocks: see the header */
+    double q_lanes[3][8], qd_lanes[3][8], out_lanes[1][8], far_lanes[8];
+    size_t i, s;
+    int k, j, m;
+    for (i = 0; i < count; i += 8) {
+        m = count - i < 8 ? (int)(count - i) : 8;
+        for (k = 0; k < 8; ++k) {   /* lanes past the end repeat the first state */
+            s = i + (k < m ? (size_t)k : 0);
+            for (j = 0; j < 3; ++j) q_lanes[j][k] = q[s * 3 + j];
+            for (j = 0; j < 3; ++j) qd_lanes[j][k] = qd[s * 3 + j];
+        }
+        EOMGEN_LANE_LOOP
+        for (k = 0; k < 8; ++k) {
+            const double q2 = q_lanes[1][k];
+            const double q3 = q_lanes[2][k];
+            const double qd1 = qd_lanes[0][k];
+            const double qd2 = qd_lanes[1][k];
+            const double qd3 = qd_lanes[2][k];
+            const double s2 = eomgen_sin(q2);
+            const double c2 = eomgen_cos(q2);
+            const double s3 = eomgen_sin(q3);
+            const double c3 = eomgen_cos(q3);
+            const double t4_ = 0.5*c3;
+            const double t0_ = t4_;
+            const double hc2_0_ = 1.5 + t0_;
+            const double Ic2_22_ = 1.6666666666666665 + 1.0*c3;
+            const double t2_ = -0.5*s2*s3;
+            const double t3_ = hc2_0_*c2 + t2_;
+            const double Rhc2_0_ = t3_;
+            const double Ic1_22_ = 2.3333333333333335 + Ic2_22_ + 2*Rhc2_0_;
+            const double Sn2_1_2_ = Ic2_22_ + t3_;
+            const double Sn3_2_2_ = 0.3333333333333333 + t0_;
+            const double Sn3_1_2_ = Sn3_2_2_ + c2*t4_ + t2_;
+            out_lanes[0][k] = (1.0/2.0)*(qd1*(Ic1_22_*qd1 + Sn2_1_2_*qd2 + Sn3_1_2_*qd3) + qd2*(Ic2_22_*qd2 + Sn2_1_2_*qd1 + Sn3_2_2_*qd3) + qd3*(0.3333333333333333*qd3 + Sn3_1_2_*qd1 + Sn3_2_2_*qd2));
+            far_lanes[k] = (fabs(q2) <= 1024.0 && fabs(q3) <= 1024.0) ? 0.0 : 1.0;
+        }
+        for (k = 0; k < m; ++k) {
+            if (far_lanes[k] != 0.0) {   /* beyond eomgen_sin's range, or not finite */
+                planar3r_kinetic_energy(q + (i + k) * 3, qd + (i + k) * 3, out + (i + k) * 1);
+                continue;
+            }
+            for (j = 0; j < 1; ++j) out[(i + k) * 1 + j] = out_lanes[j][k];
+        }
+    }
 }
 
 void planar3r_potential_energy(const double *q, double *out)

@@ -231,11 +231,12 @@ LANES = 8
 TRIG_LIMIT = 1024.0
 # Functions of more operations keep the plain loop: a lane copy compiles two to three
 # times as slowly as the single-state body, per operation, and the large functions of
-# long chains are where build time is already the limit (the Puma 560 with --derivatives,
-# gcc 12 here: 2.3 s without lanes, 4.7 s with this limit, about 6 s with lanes
-# everywhere), while the gain is in the functions batches are made of (M, tau, h, fk, J:
-# 100-1 000 operations on the zoo's arms).
-LANE_MAX_OPS = 1100
+# long chains are where build time is already the limit. At 2 500 (gcc 12 here) the
+# Panda's dynamics, coriolis, Mdot and dTdq (1 189-2 193 operations) run 3.8-6.3x faster
+# per state in a batch than in the plain loop, for 0.65 s more C build with
+# --derivatives (5.9 -> 6.6 s); a 12-joint chain builds in 13.3 s instead of 10.9 and
+# 291 MB instead of 251 (its larger functions keep the plain loop); 1 100 before.
+LANE_MAX_OPS = 2500
 # Calls a lane loop may contain: anything else (libm's pow, sqrt, exp, ...) would stop
 # the compiler vectorising it, and the batch loops the single-state function instead.
 _LANE_CALLS = {"eomgen_sin", "eomgen_cos", "fabs"}
@@ -538,7 +539,8 @@ def _solve_batch(prefix: str, f: SolveSpec, laned: set[str]) -> tuple[str, ...]:
     points (lane loops) into local blocks, transposed into [entry][lane] blocks, and the
     elimination in a lane loop too. `together` only if its batch runs in lanes (`laned`:
     the names of the functions whose batches do), else the separate calls, if theirs do
-    (the Panda's dynamics is over LANE_MAX_OPS, its M and nonlinear effects are not)."""
+    (a long chain's dynamics may be over LANE_MAX_OPS where its M and nonlinear effects
+    are not)."""
     separate = [f.matrix] + [t for _, t in f.rhs if isinstance(t, Call)]
     if f.together is not None and f.together.function not in laned and all(
             c.function in laned for c in separate):

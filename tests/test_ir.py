@@ -165,7 +165,8 @@ def test_a_solve_with_its_terms_from_one_call(tmp_path):
 def test_a_solve_batch_calls_apart_when_only_the_parts_run_in_lanes(tmp_path, monkeypatch):
     """A `together` function over LANE_MAX_OPS has no lane loop; the batch then takes the
     matrix and the terms from their own (laned) batches, the single state from `together`
-    (the Panda: dynamics 1236 operations, M 469 and nonlinear effects 781)."""
+    (as for the Panda's dynamics, 1 235 operations against M's 469 and h's 780, when
+    LANE_MAX_OPS was 1 100)."""
     import importlib
     from codegen import SolveSpec
     from codegen.lower import lower_module

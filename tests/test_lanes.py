@@ -179,8 +179,8 @@ def test_broadcast_batches_run_in_lanes_like_contiguous_ones(fresh_module):
 
 
 def test_every_small_straight_line_function_runs_in_lanes(fresh_module):
-    """The Puma 560's straight-line functions of at most LANE_MAX_OPS operations all get a
-    lane loop. (The test for calls that do not vectorise once read an identifier at the end
+    """The Puma 560's straight-line functions, all of at most LANE_MAX_OPS operations (the
+    derivatives: 2 305), get a lane loop. (The test for calls that do not vectorise once read an identifier at the end
     of one statement and a parenthesis at the start of the next as a call, and left
     coriolis and kinetic_energy, whose statements end in the half velocities, in the
     plain loop.)"""
@@ -190,7 +190,7 @@ def test_every_small_straight_line_function_runs_in_lanes(fresh_module):
                              source, re.S | re.M))
     small = ["fk", "jacobian", "jacobian_dot", "M", "Mdot", "dTdq", "gravity", "coriolis",
              "friction", "kinetic_energy", "potential_energy", "nonlinear_effects", "dynamics",
-             "inverse_dynamics", "gravity_derivatives"]
+             "inverse_dynamics", "gravity_derivatives", "inverse_dynamics_derivatives"]
     plain = [f for f in small if "LANES states at a time" not in bodies[f]]
     assert not plain, plain
 

@@ -231,12 +231,13 @@ LANES = 8
 TRIG_LIMIT = 1024.0
 # Functions of more operations keep the plain loop: a lane copy compiles two to three
 # times as slowly as the single-state body, per operation, and the large functions of
-# long chains are where build time is already the limit. At 2 500 (gcc 12 here) the
+# long chains are where build time is already the limit. At 6 000 (gcc 12 here) the
 # Panda's dynamics, coriolis, Mdot and dTdq (1 189-2 193 operations) run 3.8-6.3x faster
-# per state in a batch than in the plain loop, for 0.65 s more C build with
-# --derivatives (5.9 -> 6.6 s); a 12-joint chain builds in 13.3 s instead of 10.9 and
-# 291 MB instead of 251 (its larger functions keep the plain loop); 1 100 before.
-LANE_MAX_OPS = 2500
+# per state in a batch than in the plain loop, and its inverse_dynamics_derivatives
+# (5 877) 5x (1 461 -> 285 ns), for 2.4 s more C build with --derivatives (5.9 -> 8.3 s);
+# a 12-joint chain builds in 13.8 s instead of 10.9 and 337 MB instead of 251, a 20-joint
+# one in 40 s and 456 MB (their larger functions keep the plain loop); 1 100 before.
+LANE_MAX_OPS = 6000
 # Calls a lane loop may contain: anything else (libm's pow, sqrt, exp, ...) would stop
 # the compiler vectorising it, and the batch loops the single-state function instead.
 _LANE_CALLS = {"eomgen_sin", "eomgen_cos", "fabs"}

@@ -180,10 +180,10 @@ def test_broadcast_batches_run_in_lanes_like_contiguous_ones(fresh_module):
 
 def test_every_small_straight_line_function_runs_in_lanes(fresh_module):
     """The Puma 560's straight-line functions, all of at most LANE_MAX_OPS operations (the
-    derivatives: 2 305), get a lane loop. (The test for calls that do not vectorise once read an identifier at the end
-    of one statement and a parenthesis at the start of the next as a call, and left
-    coriolis and kinetic_energy, whose statements end in the half velocities, in the
-    plain loop.)"""
+    derivatives: 2 305), get a lane loop. (The test for calls that do not vectorise once
+    read an identifier at the end of one statement and a parenthesis at the start of the
+    next as a call, and left coriolis and kinetic_energy, whose statements end in the half
+    velocities, in the plain loop.)"""
     fresh_module("puma560", "numpy")
     source = (fresh_module.folder[("puma560", False)] / "puma560.c").read_text()
     bodies = dict(re.findall(r"^(?:void|int) puma560_(\w+)_batch\(size_t count[^)]*\)\n\{\n(.*?)\n\}",

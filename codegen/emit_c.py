@@ -12,7 +12,9 @@ Every function also has a batch entry point `<module>_<function>_batch(size_t co
 ...)`: the same arguments, each holding `count` consecutive states. Straight-line
 functions of at most LANE_MAX_OPS operations run them LANES at a time in SIMD lanes
 (_lane_batch), solves run their matrix and terms that way and the elimination in lanes
-too (_solve_batch); the others loop the single-state function. A straight-line function
+too (_solve_batch), composites call their functions' batch entry points LANES states at a
+time and solve state by state (_composite_batch); the others loop the single-state
+function. A straight-line function
 of more than SPLIT_OPS operations is compiled in parts (_split_function).
 """
 
@@ -336,11 +338,11 @@ def _lane_batch(prefix: str, lf: LoweredFunction) -> tuple[str, ...] | None:
     return tuple([f"(void){a};" for a in unread] + lines)
 
 
-def _factor_lines(A: str, n: int) -> list[str]:
+def _factor_lines(A: str, n: int, singular: str = "return -1;") -> list[str]:
     """Factor the n x n array A in place, unrolled (constant indices keep it in
-    registers): numpy's _factor in the same order. Each pivot d_k is checked, then
-    replaced by 1/d_k (multiplications instead of divisions later), and the multipliers
-    are kept below the diagonal."""
+    registers): numpy's _factor in the same order. Each pivot d_k is checked (`singular`:
+    the statement for a pivot at most tol), then replaced by 1/d_k (multiplications
+    instead of divisions later), and the multipliers are kept below the diagonal."""
     lines = [f"/* {A} = LDL^T of its lower triangle (M is symmetric), without pivoting (stable",
              f"   for positive definite M): singular when a pivot |d_k| <= {RCOND:g} max_j |M_jj|;",
              "   NaN is not singular, it propagates. Kept: 1/d_k on the diagonal, L's",
@@ -351,7 +353,7 @@ def _factor_lines(A: str, n: int) -> list[str]:
              "    if (d > tol || isnan(d)) tol = d;",
              "}",
              f"tol *= {RCOND!r};"]
-    return lines + _eliminate(n, lambda e: f"{A}[{e}]", "if (fabs({d}) <= tol) return -1;", "m")
+    return lines + _eliminate(n, lambda e: f"{A}[{e}]", "if (fabs({d}) <= tol) " + singular, "m")
 
 
 def _eliminate(n: int, at, singular: str, m: str) -> list[str]:
@@ -401,56 +403,47 @@ def _substitute_lines(F: str, X: str, n: int, cols: int) -> list[str]:
     return lines
 
 
-def _composite_body(prefix: str, f: CompositeSpec, functions: dict) -> list[str]:
-    """Numeric glue in C on stack arrays: values are <name>_ (a value that is an output
-    by itself is computed in its output pointer), see codegen.ir.CompositeSpec."""
-    shapes = value_shapes(f, functions)
+def _direct(f: CompositeSpec, shapes: dict) -> dict[str, str]:
+    """{output name: the value computed in its memory}: a value that is an output by
+    itself, computed once no later step reads an argument (the caller's out may be an
+    argument's memory)."""
     args = {a.name for a in f.arguments}
-    outs = dict(zip((o.name for o in f.outputs), out_names(f)))
-    storage = {a: a for a in args}
-    # a value may be computed in its output pointer only once no later step reads an
-    # argument: the caller's out may be an argument's memory
     reads = [k for k, step in enumerate(f.steps)
              if isinstance(step, Let) and set(step.call.arguments) & args]
     last_read = max(reads, default=-1)
     defined = {name: k for k, step in enumerate(f.steps)
                for name in (step.names if isinstance(step, Let) else
                             (step.name,) if isinstance(step, Solve) else ())}
-    direct: dict[str, str] = {}       # output name: the value computed into its memory
+    direct: dict[str, str] = {}
     for out in f.outputs:
         layout = block_layout(f, out, shapes)
         block = layout[0][4]
         if len(layout) == 1 and block not in args and block not in direct.values() \
                 and block not in (ZERO, IDENTITY) and defined[block] > last_read:
             direct[out.name] = block
-            storage[block] = outs[out.name]
-    local = [v for v in shapes if v not in storage]
-    lines = ["double m, tol;", "int i, j, c;", "(void)i;", "(void)j;", "(void)c;",
-             "(void)m;", "(void)tol;"]
-    if local:
-        lines.insert(0, "double " + ", ".join(f"{v}_[{size_of(shapes[v])}]" for v in local) + ";")
-    for v in local:
-        storage[v] = v + "_"
-    for step in f.steps:
-        if isinstance(step, Let):
-            callee = functions[step.call.function]
-            call = (f"{prefix}_{callee.name}("
-                    + ", ".join([storage[a] for a in step.call.arguments]
-                                + [storage[n] for n in step.names]) + ")")
-            lines.append(f"if ({call} != 0) return -1;" if can_fail(callee) else call + ";")
-        elif isinstance(step, Factor):
-            lines += _factor_lines(storage[step.matrix], shapes[step.matrix][0])
-        else:
-            shape = shapes[step.name]
-            n, cols = shape[0], (shape[1] if len(shape) == 2 else 1)
-            terms = []
-            for sign, t in step.rhs:
-                value = f"(i % {n + 1} == 0 ? 1.0 : 0.0)" if t == IDENTITY else f"{storage[t]}[i]"
-                terms.append(("- " if sign < 0 else "+ ") + value)
-            rhs = " ".join(terms)
-            rhs = rhs[2:] if rhs.startswith("+ ") else "-" + rhs[2:]
-            lines.append(f"for (i = 0; i < {size_of(shape)}; ++i) {storage[step.name]}[i] = {rhs};")
-            lines += _substitute_lines(storage[step.matrix], storage[step.name], n, cols)
+    return direct
+
+
+def _glue_lines(step, storage: dict, shapes: dict, singular: str) -> list[str]:
+    """A Factor or Solve step of a composite on the arrays `storage` names."""
+    if isinstance(step, Factor):
+        return _factor_lines(storage[step.matrix], shapes[step.matrix][0], singular)
+    shape = shapes[step.name]
+    n, cols = shape[0], (shape[1] if len(shape) == 2 else 1)
+    terms = []
+    for sign, t in step.rhs:
+        value = f"(i % {n + 1} == 0 ? 1.0 : 0.0)" if t == IDENTITY else f"{storage[t]}[i]"
+        terms.append(("- " if sign < 0 else "+ ") + value)
+    rhs = " ".join(terms)
+    rhs = rhs[2:] if rhs.startswith("+ ") else "-" + rhs[2:]
+    return ([f"for (i = 0; i < {size_of(shape)}; ++i) {storage[step.name]}[i] = {rhs};"]
+            + _substitute_lines(storage[step.matrix], storage[step.name], n, cols))
+
+
+def _assembly_lines(f: CompositeSpec, outs: dict, storage: dict, shapes: dict,
+                    direct: dict) -> list[str]:
+    """The outputs not computed in place, assembled from their blocks."""
+    lines = []
     for out in f.outputs:
         if out.name in direct:
             continue
@@ -465,8 +458,128 @@ def _composite_body(prefix: str, f: CompositeSpec, functions: dict) -> list[str]
             else:
                 lines.append(f"for (i = 0; i < {h}; ++i) for (j = 0; j < {w}; ++j) "
                              f"{o}[({r0} + i) * {cols} + {c0} + j] = {storage[block]}[i * {w} + j];")
+    return lines
+
+
+_GLUE_LOCALS = ["double m, tol;", "int i, j, c;", "(void)i;", "(void)j;", "(void)c;",
+                "(void)m;", "(void)tol;"]
+
+
+def _composite_body(prefix: str, f: CompositeSpec, functions: dict) -> list[str]:
+    """Numeric glue in C on stack arrays: values are <name>_ (a value that is an output
+    by itself is computed in its output pointer), see codegen.ir.CompositeSpec."""
+    shapes = value_shapes(f, functions)
+    outs = dict(zip((o.name for o in f.outputs), out_names(f)))
+    direct = _direct(f, shapes)
+    storage = {a.name: a.name for a in f.arguments}
+    storage.update({v: outs[o] for o, v in direct.items()})
+    local = [v for v in shapes if v not in storage]
+    lines = list(_GLUE_LOCALS)
+    if local:
+        lines.insert(0, "double " + ", ".join(f"{v}_[{size_of(shapes[v])}]" for v in local) + ";")
+    storage.update({v: v + "_" for v in local})
+    for step in f.steps:
+        if isinstance(step, Let):
+            callee = functions[step.call.function]
+            call = (f"{prefix}_{callee.name}("
+                    + ", ".join([storage[a] for a in step.call.arguments]
+                                + [storage[n] for n in step.names]) + ")")
+            lines.append(f"if ({call} != 0) return -1;" if can_fail(callee) else call + ";")
+        else:
+            lines += _glue_lines(step, storage, shapes, "return -1;")
+    lines += _assembly_lines(f, outs, storage, shapes, direct)
     lines.append("return 0;")
     return lines
+
+
+# The most doubles a blocked composite batch keeps on the stack (its values for LANES
+# states); a composite with more loops its single-state function.
+BLOCK_MAX_DOUBLES = 8192
+
+
+def _composite_batch(prefix: str, f: CompositeSpec, functions: dict,
+                     blocked: set[str]) -> tuple[str, ...] | None:
+    """The batch of a composite LANES states at a time: each Let by its callee's batch
+    entry point on the block (so the lane loops of the functions it calls do the work),
+    the factorisations, solves and assembly state by state; None (loop the single-state
+    function) when no callee's batch is better than a loop (`blocked`: the names of the
+    functions whose batches are, lane loops, solves and blocked composites) or the block
+    would not fit BLOCK_MAX_DOUBLES. A singular state is skipped from its factorisation
+    on (its results are undefined) and the batch returns -1; the others are solved."""
+    lets = [step for step in f.steps if isinstance(step, Let)]
+    if not any(step.call.function in blocked for step in lets):
+        return None
+    shapes = value_shapes(f, functions)
+    outs = dict(zip((o.name for o in f.outputs), out_names(f)))
+    sizes = {v: size_of(shape) for v, shape in shapes.items()}
+    direct = _direct(f, shapes)
+    in_place = {v: outs[o] for o, v in direct.items()}
+    args = {a.name for a in f.arguments}
+    local = [v for v in shapes if v not in args and v not in in_place]
+    if LANES * sum(sizes[v] for v in local) > BLOCK_MAX_DOUBLES:
+        return None
+    n = max([shape[0] for shape in shapes.values()] + [1])
+    names = (set(shapes) | set(outs.values()) | {f"{v}_" for v in local}
+             | {"count", "i", "j", "c", "m", "tol", "d"} | {f"x{k}" for k in range(n)})
+    b, s, e = (_fresh(x, names) for x in ("b", "s", "e"))
+    status, bad = _fresh("status", names), _fresh("bad", names)
+    block = {v: (f"{v}_" if v in local else f"{in_place.get(v, v)} + {b} * {sizes[v]}")
+             for v in shapes}        # a value's LANES states: the callees' arguments
+    one = {v: _fresh(f"{v}_s", names) for v in shapes}      # and one state's, in the glue
+    one_out = {r.name: _fresh(f"{outs[r.name]}s", names) for r in f.outputs}
+    at = {one[v]: (f"{v}_ + {s} * {sizes[v]}" if v in local
+                   else f"{in_place.get(v, v)} + ({b} + {s}) * {sizes[v]}") for v in shapes}
+    at.update({one_out[r.name]: f"{outs[r.name]} + ({b} + {s}) * {size_of(r.shape)}"
+               for r in f.outputs})
+    constant = {one[a] for a in args}
+
+    def per_state(used: list[str], glue: list[str], skip: bool) -> list[str]:
+        """A loop over the block's states running `glue` on the pointers `used`."""
+        decl = [("const double" if x in constant else "double") + f" *const {x} = {at[x]};"
+                for x in dict.fromkeys(used)]
+        head = [f"    if ({bad}[{s}]) continue;"] if skip else []
+        return ([f"for ({s} = 0; {s} < {e}; ++{s}) {{"] + ["    " + x for x in decl] + head
+                + ["    " + x for x in glue] + ["}"])
+
+    lines = ["/* LANES states at a time: each call by its batch entry point (lane loops), the",
+             "   elimination and solves state by state */"]
+    if local:   # zeroed: a singular state's later values are then read, never indeterminate
+        lines.append("double " + ", ".join(f"{v}_[{LANES * sizes[v]}] = {{0}}" for v in local) + ";")
+    solves = any(not isinstance(step, Let) for step in f.steps)   # (else no state is bad)
+    lines += _GLUE_LOCALS + [f"size_t {b};", f"int {s}, {e}, {status} = 0"
+                             + (f", {bad}[{LANES}];" if solves else ";")]
+    lines.append(f"for ({b} = 0; {b} < count; {b} += {LANES}) {{")
+    body = [f"{e} = count - {b} < {LANES} ? (int)(count - {b}) : {LANES};"]
+    if solves:
+        body.append(f"for ({s} = 0; {s} < {e}; ++{s}) {bad}[{s}] = 0;")
+    singular = f"{{{{ {bad}[{s}] = 1; {status} = -1; continue; }}}}"   # (braces: str.format)
+    k = 0
+    while k < len(f.steps):
+        step = f.steps[k]
+        if isinstance(step, Let):
+            callee = functions[step.call.function]
+            call = (f"{prefix}_{callee.name}_batch((size_t){e}, "
+                    + ", ".join([block[a] for a in step.call.arguments]
+                                + [block[x] for x in step.names]) + ")")
+            body.append(f"if ({call} != 0) {status} = -1;" if can_fail(callee) else call + ";")
+            k += 1
+            continue
+        glue, used = [], []
+        while k < len(f.steps) and not isinstance(f.steps[k], Let):
+            step = f.steps[k]
+            glue += _glue_lines(step, one, shapes, singular)
+            used += [one[v] for v in ([step.matrix] if isinstance(step, Factor) else
+                     [step.name, step.matrix] + [t for _, t in step.rhs if t != IDENTITY])]
+            k += 1
+        body += per_state(used, glue, True)
+    assembly = _assembly_lines(f, one_out, one, shapes, direct)
+    if assembly:
+        used = [one[blk] for out in f.outputs if out.name not in direct
+                for *_, blk in block_layout(f, out, shapes) if blk not in (ZERO, IDENTITY)]
+        used += [one_out[out.name] for out in f.outputs if out.name not in direct]
+        body += per_state(used, assembly, False)
+    lines += ["    " + line for line in body] + ["}", f"return {status};"]
+    return tuple(lines)
 
 
 def _ldl_name(prefix: str, f: SolveSpec) -> str:
@@ -632,6 +745,13 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
     lane_bodies = {f.name: _lane_batch(prefix, lowered[f.name]) for f in spec.functions
                    if isinstance(f, FunctionSpec)}
     laned = {name for name, body in lane_bodies.items() if body is not None}
+    blocked = laned | {f.name for f in spec.functions if isinstance(f, SolveSpec)}
+    composite_batches = {}
+    for f in spec.functions:
+        if isinstance(f, CompositeSpec):
+            composite_batches[f.name] = _composite_batch(prefix, f, by_name, blocked)
+            if composite_batches[f.name] is not None:
+                blocked.add(f.name)
     for f in spec.functions:
         sig, batch_doc, batch_body = _batch(prefix, f)
         if isinstance(f, FunctionSpec):
@@ -649,6 +769,7 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
                 trig = trig or any("eomgen_sin(" in x or "eomgen_cos(" in x for x in lane)
         elif isinstance(f, CompositeSpec):
             doc, body = _doc(f), tuple(_composite_body(prefix, f, by_name))
+            batch_body = composite_batches[f.name] or batch_body
         else:
             doc, body = _doc(f), tuple(_solve_body(prefix, f))
             helpers.append(_ldl_helper(prefix, f))

@@ -18,7 +18,7 @@ from derive.export import generate
 from derive.model import derive_model
 from derive.tables.robot import parse_table
 from derive.verify.numeric import NumericRobot
-from tests.conftest import GENERATED, ZOO, rel, states
+from tests.conftest import DATA, GENERATED, ZOO, rel, states
 from tests.test_newton_euler import random_table
 
 TOL = 1e-10
@@ -397,3 +397,42 @@ def test_dynamics_returns_M_and_h_together(backend):
     assert rel(M1, M[2]) < 1e-14 and rel(h1, h[2]) < 1e-14     # C: batches run in SIMD lanes
     with pytest.raises(ValueError, match="dynamics: qd must have shape"):
         gen.dynamics(q, qd[:, :5])
+
+
+def test_batches_of_the_solving_derivatives_with_a_singular_state(tmp_path):
+    """The C batches of forward_dynamics_derivatives, linearize and Minv run LANES states
+    at a time (the calls by their lane batches, the solves state by state): a singular
+    state anywhere in a block (its first, last, or the first of the next) makes the batch
+    return -1 and leaves every other state what the single-state function gives; from
+    Python, the LinAlgError of forward_dynamics."""
+    import ctypes
+    from codegen.emit_c import LANES
+    from tests.test_threads import _singular_params
+    robot = load_robot(str(DATA / "planar2r_symbolic.toml"))
+    folder, _ = generate(robot, tmp_path, backend="c", model=derive_model(robot, derivatives=True))
+    gen = codegen.load(folder, backend="c")
+    lib = ctypes.CDLL(gen.__file__)
+    count = 2 * LANES + 3
+    q, qd, tau = states(robot, count=count, seed=41)
+    for at in (0, LANES - 1, LANES, count - 1):
+        params = _singular_params(gen, count, at)
+        for name in ("forward_dynamics_derivatives", "linearize", "Minv"):
+            f = getattr(gen, name)
+            args = (q, params) if name == "Minv" else (q, qd, tau, params)
+            with pytest.raises(np.linalg.LinAlgError, match="singular"):
+                f(*args)
+            shapes = [r.shape for r in _results(f(*(a[(at + 1) % count] for a in args)))]
+            outs = [np.full((count,) + shape, np.nan) for shape in shapes]
+            batch = getattr(lib, f"{gen.name}_{name}_batch")
+            batch.restype = ctypes.c_int
+            flat = [np.ascontiguousarray(a, dtype=float) for a in args]
+            status = batch(ctypes.c_size_t(count), *(a.ctypes.data_as(ctypes.c_void_p) for a in flat + outs))
+            assert status == -1, (name, at)
+            for i in set(range(count)) - {at}:
+                one = _results(f(*(a[i] for a in args)))
+                for o, b in zip(one, outs):
+                    assert np.abs(b[i] - o).max() <= 1e-14 * np.abs(o).max(), (name, at, i)
+
+
+def _results(x):
+    return x if isinstance(x, tuple) else (x,)

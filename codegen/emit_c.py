@@ -12,10 +12,10 @@ Every function also has a batch entry point `<module>_<function>_batch(size_t co
 ...)`: the same arguments, each holding `count` consecutive states. Straight-line
 functions of at most LANE_MAX_OPS operations run them LANES at a time in SIMD lanes
 (_lane_batch), solves run their matrix and terms that way and the elimination in lanes
-too (_solve_batch), composites call their functions' batch entry points LANES states at a
-time and solve state by state (_composite_batch); the others loop the single-state
-function. A straight-line function
-of more than SPLIT_OPS operations is compiled in parts (_split_function).
+too (_solve_batch), composites call their functions' batch entry points LANES states at
+a time and solve state by state (_composite_batch); the others loop the single-state
+function. A straight-line function of more than SPLIT_OPS operations is compiled in
+parts (_split_function).
 """
 
 from __future__ import annotations
@@ -409,7 +409,8 @@ def _direct(f: CompositeSpec, shapes: dict) -> dict[str, str]:
     argument's memory)."""
     args = {a.name for a in f.arguments}
     reads = [k for k, step in enumerate(f.steps)
-             if isinstance(step, Let) and set(step.call.arguments) & args]
+             if isinstance(step, Let) and set(step.call.arguments) & args
+             or isinstance(step, Solve) and {t for _, t in step.rhs} & args]
     last_read = max(reads, default=-1)
     defined = {name: k for k, step in enumerate(f.steps)
                for name in (step.names if isinstance(step, Let) else
@@ -493,7 +494,10 @@ def _composite_body(prefix: str, f: CompositeSpec, functions: dict) -> list[str]
 
 
 # The most doubles a blocked composite batch keeps on the stack (its values for LANES
-# states); a composite with more loops its single-state function.
+# states, 64 KiB); a composite with more loops its single-state function. Composites
+# nest (linearize calls forward_dynamics_derivatives), so a batch's stack is that of
+# each level plus the lane frame of what it calls: the Puma's linearize_batch 7 + 8 +
+# 18 kB (gcc -fstack-usage), at most about 2 x 64 KiB plus a lane frame.
 BLOCK_MAX_DOUBLES = 8192
 
 
@@ -505,7 +509,9 @@ def _composite_batch(prefix: str, f: CompositeSpec, functions: dict,
     function) when no callee's batch is better than a loop (`blocked`: the names of the
     functions whose batches are, lane loops, solves and blocked composites) or the block
     would not fit BLOCK_MAX_DOUBLES. A singular state is skipped from its factorisation
-    on (its results are undefined) and the batch returns -1; the others are solved."""
+    on (its results are unspecified; later calls still compute it) and the batch returns
+    -1; so does a callee's batch that returns -1, whose state's later results are then
+    unspecified too. The other states are solved."""
     lets = [step for step in f.steps if isinstance(step, Let)]
     if not any(step.call.function in blocked for step in lets):
         return None
@@ -543,8 +549,15 @@ def _composite_batch(prefix: str, f: CompositeSpec, functions: dict,
 
     lines = ["/* LANES states at a time: each call by its batch entry point (lane loops), the",
              "   elimination and solves state by state */"]
-    if local:   # zeroed: a singular state's later values are then read, never indeterminate
-        lines.append("double " + ", ".join(f"{v}_[{LANES * sizes[v]}] = {{0}}" for v in local) + ";")
+    # a straight-line callee's batch writes its values for every state; what the glue
+    # solves for, and what a callee that can fail returns, is zeroed, so that a skipped
+    # (singular) state's is never read indeterminate
+    solved = {step.name for step in f.steps if isinstance(step, Solve)} | {
+        x for step in f.steps if isinstance(step, Let) and can_fail(functions[step.call.function])
+        for x in step.names}
+    if local:
+        lines.append("double " + ", ".join(f"{v}_[{LANES * sizes[v]}]" + (" = {0}" if v in solved else "")
+                                           for v in local) + ";")
     solves = any(not isinstance(step, Let) for step in f.steps)   # (else no state is bad)
     lines += _GLUE_LOCALS + [f"size_t {b};", f"int {s}, {e}, {status} = 0"
                              + (f", {bad}[{LANES}];" if solves else ";")]

@@ -132,6 +132,37 @@ def test_c_outputs_may_overlap_the_inputs(tmp_path):
     assert list(big) == list(outs[0]) and list(others[1]) == list(outs[2])
 
 
+@pytest.mark.skipif(compiler() is None, reason="no C compiler")
+def test_c_a_value_solved_before_an_argument_is_read_again_is_not_computed_in_out(tmp_path):
+    """A composite whose output y is solved before a later Solve reads the argument x: y is
+    not computed in its out (which may be x's memory), in the single-state function and
+    in the batch. (Only calls were counted as reading arguments once.)"""
+    import importlib
+    from codegen.lower import lower_module
+    emit_c = importlib.import_module("codegen.emit_c")     # the module, not the function
+    late = _composite((Let(("a",), Call("A", ("x",))), Factor("a"),
+                       Solve("y", "a", ((1, IDENTITY),)), Solve("z", "a", ((1, "x"),))),
+                      (Result("yy", (2, 2), (("y",),)), Result("zz", (2,), (("z",),))),
+                      name="late")
+    spec = _module(late)
+    for name, text in emit_c.emit_c(spec, lower_module(spec)).items():
+        (tmp_path / name).write_text(text)
+    lib = tmp_path / "m.so"
+    subprocess.run([compiler()[0], "-std=c99", "-O1", "-shared", "-fPIC", str(tmp_path / "m.c"),
+                    "-o", str(lib), "-lm"], check=True)
+    c = ctypes.CDLL(str(lib))
+    x = np.array([0.3, -0.7])
+    A = np.array([[2 + x[0] ** 2, x[1]], [x[1], 3.0]])
+    for call in (lambda *a: c.m_late(*a), lambda *a: c.m_late_batch(ctypes.c_size_t(1), *a)):
+        big = np.zeros(4)
+        big[:2] = x                                # yy over x's memory
+        zz = np.zeros(2)
+        assert call(big.ctypes.data_as(ctypes.c_void_p), big.ctypes.data_as(ctypes.c_void_p),
+                    zz.ctypes.data_as(ctypes.c_void_p)) == 0
+        assert np.allclose(big.reshape(2, 2), np.linalg.inv(A), rtol=1e-14)
+        assert np.allclose(zz, np.linalg.solve(A, x), rtol=1e-14)
+
+
 def test_a_solve_with_its_terms_from_one_call(tmp_path):
     """SolveSpec.together: the matrix and the right-hand side's Call terms from one
     multi-output function (forward_dynamics from dynamics) give the numbers of the

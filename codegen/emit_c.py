@@ -579,10 +579,13 @@ def _composite_batch(prefix: str, f: CompositeSpec, functions: dict,
             continue
         glue, used = [], []
         while k < len(f.steps) and not isinstance(f.steps[k], Let):
-            step = f.steps[k]
-            glue += _glue_lines(step, one, shapes, singular)
-            used += [one[v] for v in ([step.matrix] if isinstance(step, Factor) else
-                     [step.name, step.matrix] + [t for _, t in step.rhs if t != IDENTITY])]
+            part = f.steps[k]
+            glue += _glue_lines(part, one, shapes, singular)
+            if isinstance(part, Factor):
+                used.append(one[part.matrix])
+            elif isinstance(part, Solve):
+                used += [one[v] for v in [part.name, part.matrix]
+                         + [t for _, t in part.rhs if t != IDENTITY]]
             k += 1
         body += per_state(used, glue, True)
     assembly = _assembly_lines(f, one_out, one, shapes, direct)

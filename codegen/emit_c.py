@@ -462,6 +462,18 @@ def _assembly_lines(f: CompositeSpec, outs: dict, storage: dict, shapes: dict,
     return lines
 
 
+def _let_line(prefix: str, step: Let, functions: dict, storage: dict, count: str | None,
+              failed: str) -> str:
+    """A Let step's call on the arrays `storage` names: of its callee, or of the callee's
+    batch entry point on `count` states; `failed` runs when it reports a singular matrix."""
+    callee = functions[step.call.function]
+    head = (f"{prefix}_{callee.name}_batch((size_t){count}, " if count
+            else f"{prefix}_{callee.name}(")
+    call = head + ", ".join([storage[a] for a in step.call.arguments]
+                            + [storage[x] for x in step.names]) + ")"
+    return f"if ({call} != 0) {failed}" if can_fail(callee) else call + ";"
+
+
 _GLUE_LOCALS = ["double m, tol;", "int i, j, c;", "(void)i;", "(void)j;", "(void)c;",
                 "(void)m;", "(void)tol;"]
 
@@ -481,11 +493,7 @@ def _composite_body(prefix: str, f: CompositeSpec, functions: dict) -> list[str]
     storage.update({v: v + "_" for v in local})
     for step in f.steps:
         if isinstance(step, Let):
-            callee = functions[step.call.function]
-            call = (f"{prefix}_{callee.name}("
-                    + ", ".join([storage[a] for a in step.call.arguments]
-                                + [storage[n] for n in step.names]) + ")")
-            lines.append(f"if ({call} != 0) return -1;" if can_fail(callee) else call + ";")
+            lines.append(_let_line(prefix, step, functions, storage, None, "return -1;"))
         else:
             lines += _glue_lines(step, storage, shapes, "return -1;")
     lines += _assembly_lines(f, outs, storage, shapes, direct)
@@ -570,11 +578,7 @@ def _composite_batch(prefix: str, f: CompositeSpec, functions: dict,
     while k < len(f.steps):
         step = f.steps[k]
         if isinstance(step, Let):
-            callee = functions[step.call.function]
-            call = (f"{prefix}_{callee.name}_batch((size_t){e}, "
-                    + ", ".join([block[a] for a in step.call.arguments]
-                                + [block[x] for x in step.names]) + ")")
-            body.append(f"if ({call} != 0) {status} = -1;" if can_fail(callee) else call + ";")
+            body.append(_let_line(prefix, step, functions, block, e, f"{status} = -1;"))
             k += 1
             continue
         glue, used = [], []

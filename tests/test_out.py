@@ -99,7 +99,9 @@ def test_out_with_broadcasting_and_params(symbolic, backend):
     M_, h_ = np.empty((4, 3, 2, 2)), np.empty((4, 3, 2))
     M, h = gen.dynamics(q, qd, params, out=(M_, h_))
     assert M is M_ and h is h_
-    assert np.array_equal(M, gen.M(q, params)) or rel(M, gen.M(q, params)) < 1e-14
+    want = gen.dynamics(q, qd, params)            # the same program without out=: exact
+    assert np.array_equal(M, want[0]) and np.array_equal(h, want[1])
+    assert rel(M, gen.M(q, params)) < 1e-14       # and M's own program, to rounding
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

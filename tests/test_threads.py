@@ -4,8 +4,12 @@ bit-identical whatever the thread count, the same LinAlgError, checked values.""
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
+import subprocess
+import sys
+import textwrap
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -29,10 +33,15 @@ THREADS = (1, 2, 3, 7)
 
 
 @pytest.fixture(scope="module")
-def puma(tmp_path_factory):
-    robot = load_robot("puma560")
-    folder, _ = generate(robot, tmp_path_factory.mktemp("threads-puma"), backend="c")
-    return robot, codegen.load(folder, backend="c")
+def puma_folder(tmp_path_factory):
+    folder, _ = generate(load_robot("puma560"), tmp_path_factory.mktemp("threads-puma"),
+                         backend="c")
+    return folder
+
+
+@pytest.fixture(scope="module")
+def puma(puma_folder):
+    return load_robot("puma560"), codegen.load(puma_folder, backend="c")
 
 
 @pytest.fixture(scope="module")
@@ -193,9 +202,65 @@ def test_threads_from_python_threads(puma):
     robot, gen = puma
     args = _arguments(robot, gen, COUNT, seed=38)["forward_dynamics"]
     want = gen.forward_dynamics(*args, threads=1)
-    with ThreadPoolExecutor(4) as pool:
-        got = list(pool.map(lambda t: gen.forward_dynamics(*args, threads=t), [2, 3, None, 7]))
+    with ThreadPoolExecutor(4) as pool:   # one holds the binding's pool, the others spawn
+        got = list(pool.map(lambda t: gen.forward_dynamics(*args, threads=t),
+                            [2, 3, None, 7] * 3))
     assert all(np.array_equal(g, want) for g in got)
+
+
+def _tasks() -> int:
+    return len(os.listdir("/proc/self/task"))
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="needs Linux's /proc")
+def test_pool_threads_are_kept(puma):
+    """The workers of a threaded call stay for the next calls: no thread per call."""
+    robot, gen = puma
+    args = _arguments(robot, gen, COUNT, seed=39)["inverse_dynamics"]
+    want = gen.inverse_dynamics(*args, threads=1)
+    assert np.array_equal(gen.inverse_dynamics(*args, threads=7), want)
+    kept = _tasks()                               # with the 6 workers threads=7 wants
+    for t in (2, 3, 2, 7, 3):
+        assert np.array_equal(gen.inverse_dynamics(*args, threads=t), want)
+    assert _tasks() == kept
+
+
+@pytest.mark.skipif(not hasattr(os, "fork") or not os.path.isdir("/proc/self/task"),
+                    reason="needs fork and Linux's /proc")
+def test_pool_after_fork(puma_folder, puma, tmp_path):
+    """A child forked after the pool started has none of its workers: it starts its own,
+    and its results are those of one thread (a subprocess, so that pytest's threads do
+    not fork)."""
+    robot, gen = puma
+    args = _arguments(robot, gen, COUNT, seed=40)["forward_dynamics"]
+    np.save(tmp_path / "args.npy", np.stack(args))
+    code = textwrap.dedent(f"""
+        import os, sys
+        import numpy as np
+        sys.path.insert(0, {str(REPO)!r})
+        import codegen
+        gen = codegen.load({str(puma_folder)!r}, backend="c")
+        args = list(np.load({str(tmp_path / "args.npy")!r}))
+        tasks = lambda: len(os.listdir("/proc/self/task"))
+        want = gen.forward_dynamics(*args, threads=1)
+        first = tasks()
+        assert np.array_equal(gen.forward_dynamics(*args, threads=2), want)
+        assert tasks() == first + 1, "threads=2: one worker"
+        for t in (3, 2, 3):
+            assert np.array_equal(gen.forward_dynamics(*args, threads=t), want)
+        assert tasks() == first + 2, "threads=3: two workers, kept"
+        pid = os.fork()
+        if pid == 0:
+            alone = tasks()
+            ok = np.array_equal(gen.forward_dynamics(*args, threads=2), want)
+            started = tasks() - alone
+            os._exit(0 if ok and alone == 1 and started == 1 else 1)
+        _, status = os.waitpid(pid, 0)
+        sys.exit(os.waitstatus_to_exitcode(status))
+    """)
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 0, run.stderr
 
 
 @pytest.mark.parametrize("keyword", ["threads", "out"])

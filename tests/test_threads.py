@@ -9,7 +9,6 @@ import re
 import shutil
 import subprocess
 import sys
-import textwrap
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -208,59 +207,89 @@ def test_threads_from_python_threads(puma):
     assert all(np.array_equal(g, want) for g in got)
 
 
-def _tasks() -> int:
-    return len(os.listdir("/proc/self/task"))
+# Run in a fresh interpreter (so that its threads are only the pool's, and forking is
+# safe): the pool's workers are counted in /proc/self/task and their CPU time on their clocks.
+_POOL_SCRIPT = """
+import os, sys, threading, time
+import numpy as np
+sys.path.insert(0, {repo!r})
+import codegen
+gen = codegen.load({folder!r}, backend="c")
+args = list(np.load({args!r}))
+f = gen.forward_dynamics
+want = f(*args, threads=1)
 
+def tasks():
+    return sorted(int(t) for t in os.listdir("/proc/self/task"))
 
-@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="needs Linux's /proc")
-def test_pool_threads_are_kept(puma):
-    """The workers of a threaded call stay for the next calls: no thread per call."""
-    robot, gen = puma
-    args = _arguments(robot, gen, COUNT, seed=39)["inverse_dynamics"]
-    want = gen.inverse_dynamics(*args, threads=1)
-    assert np.array_equal(gen.inverse_dynamics(*args, threads=7), want)
-    kept = _tasks()                               # with the 6 workers threads=7 wants
-    for t in (2, 3, 2, 7, 3):
-        assert np.array_equal(gen.inverse_dynamics(*args, threads=t), want)
-    assert _tasks() == kept
+def cpu(tid):      # the thread's CPU time, ns (Linux's clock id of a thread)
+    return time.clock_gettime_ns((~tid << 3) | 6)
+
+base = tasks()
+assert np.array_equal(f(*args, threads=2), want)
+assert len(tasks()) == len(base) + 1, "threads=2 starts one worker"
+assert np.array_equal(f(*args, threads=7), want)
+workers = [t for t in tasks() if t not in base]
+assert len(workers) == 6, f"threads=7 has six workers, not {{len(workers)}}"
+for t in (2, 3, 7, 2, 3):
+    assert np.array_equal(f(*args, threads=t), want)
+assert len(tasks()) == len(base) + 6, "the workers are kept: no thread per call"
+
+# the workers threads=2 does not use sleep: no spinning after calls that woke them
+time.sleep(0.05)
+before = {{t: cpu(t) for t in workers}}
+for _ in range(40):
+    assert np.array_equal(f(*args, threads=2), want)
+    time.sleep(0.0005)
+spent = sorted((cpu(t) - before[t]) / 1e6 for t in workers)
+assert sum(spent[:-1]) < 10, f"unused workers took {{spent[:-1]}} ms"
+
+# a forked child has no workers: it starts its own; forks while another thread calls
+stop = threading.Event()
+def busy():
+    while not stop.is_set():
+        assert np.array_equal(f(*args, threads=2), want)
+caller = threading.Thread(target=busy)
+caller.start()
+children = []
+for k in range(12):
+    pid = os.fork()
+    if pid == 0:
+        alone = len(tasks())
+        ok = np.array_equal(f(*args, threads=2), want)
+        os._exit(0 if ok and alone == 1 and len(tasks()) == 2 else 1)
+    children.append(pid)
+    time.sleep(0.003)
+stop.set()
+caller.join()
+deadline = time.monotonic() + 60
+while children and time.monotonic() < deadline:
+    for pid in list(children):
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            assert os.waitstatus_to_exitcode(status) == 0, "a forked child failed"
+            children.remove(pid)
+    time.sleep(0.01)
+for pid in children:
+    os.kill(pid, 9)
+assert not children, "a forked child hung"
+"""
 
 
 @pytest.mark.skipif(not hasattr(os, "fork") or not os.path.isdir("/proc/self/task"),
                     reason="needs fork and Linux's /proc")
-def test_pool_after_fork(puma_folder, puma, tmp_path):
-    """A child forked after the pool started has none of its workers: it starts its own,
-    and its results are those of one thread (a subprocess, so that pytest's threads do
-    not fork)."""
+def test_pool(puma_folder, puma, tmp_path):
+    """The binding's pool: one worker per extra thread, kept for the next calls, the
+    unused ones asleep; a forked child (also one forked while a call runs) starts its own;
+    every result is the one-thread result."""
     robot, gen = puma
     args = _arguments(robot, gen, COUNT, seed=40)["forward_dynamics"]
     np.save(tmp_path / "args.npy", np.stack(args))
-    code = textwrap.dedent(f"""
-        import os, sys
-        import numpy as np
-        sys.path.insert(0, {str(REPO)!r})
-        import codegen
-        gen = codegen.load({str(puma_folder)!r}, backend="c")
-        args = list(np.load({str(tmp_path / "args.npy")!r}))
-        tasks = lambda: len(os.listdir("/proc/self/task"))
-        want = gen.forward_dynamics(*args, threads=1)
-        first = tasks()
-        assert np.array_equal(gen.forward_dynamics(*args, threads=2), want)
-        assert tasks() == first + 1, "threads=2: one worker"
-        for t in (3, 2, 3):
-            assert np.array_equal(gen.forward_dynamics(*args, threads=t), want)
-        assert tasks() == first + 2, "threads=3: two workers, kept"
-        pid = os.fork()
-        if pid == 0:
-            alone = tasks()
-            ok = np.array_equal(gen.forward_dynamics(*args, threads=2), want)
-            started = tasks() - alone
-            os._exit(0 if ok and alone == 1 and started == 1 else 1)
-        _, status = os.waitpid(pid, 0)
-        sys.exit(os.waitstatus_to_exitcode(status))
-    """)
+    code = _POOL_SCRIPT.format(repo=str(REPO), folder=str(puma_folder),
+                               args=str(tmp_path / "args.npy"))
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=120)
-    assert run.returncode == 0, run.stderr
+                         timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
 
 
 @pytest.mark.parametrize("keyword", ["threads", "out"])

@@ -25,6 +25,18 @@ from __future__ import annotations
 import sympy as sp
 
 
+def rebuild(func, args: list) -> sp.Basic:
+    """func(*args) as the lowering writes a node whose arguments it rewrote: a sum through
+    group_coefficients, a product or power unevaluated (no reordering, no assumption
+    queries), anything else (sin, cos, Piecewise, ...) evaluated. The one rule of every
+    rewrite in codegen.lower and here."""
+    if func is sp.Add:
+        return group_coefficients(args)
+    if func is sp.Mul or func is sp.Pow:
+        return func(*args, evaluate=False)
+    return func(*args)
+
+
 def group_coefficients(terms: list) -> sp.Expr:
     """A sum with the terms that share a numeric coefficient (up to sign, other than 1)
     grouped: 0.43*a - 0.43*b + c becomes 0.43*(a - b) + c, one multiplication fewer (and
@@ -123,12 +135,10 @@ def _rebuild(x) -> sp.Basic:
     if not x.touched and all(a is b for a, b in zip(args, x.expr.args)):
         return x.expr
     if x.op in (sp.Add, sp.Mul):
-        if len(args) == 1:
-            return args[0]
-        return group_coefficients(args) if x.op is sp.Add else sp.Mul(*args, evaluate=False)
+        return args[0] if len(args) == 1 else rebuild(x.op, args)
     if all(a is b for a, b in zip(args, x.expr.args)):
         return x.expr
-    return x.op(*args, evaluate=False) if x.op is sp.Pow else x.op(*args)
+    return rebuild(x.op, args)
 
 
 def _key(op, a):
@@ -296,12 +306,6 @@ def inline_single_use(body: list[tuple[sp.Symbol, sp.Basic]], outputs: list[sp.B
         if e.is_Atom:
             return e
         args = [sub(a) for a in e.args]
-        if all(a is b for a, b in zip(args, e.args)):
-            return e
-        if e.is_Add:
-            return group_coefficients(args)
-        if e.is_Mul or e.is_Pow:
-            return e.func(*args, evaluate=False)
-        return e.func(*args)
+        return e if all(a is b for a, b in zip(args, e.args)) else rebuild(e.func, args)
     new_body = [(s, sub(e)) for s, e in body if s not in single]
     return new_body, [sub(e) for e in outputs]

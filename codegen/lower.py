@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .common_args import group_coefficients, inline_single_use, share_common_arguments
+from .common_args import inline_single_use, rebuild, share_common_arguments
 from .ir import (Factor, FunctionSpec, Let, ModuleSpec, Solve, SolveSpec, needed_locals,
                  value_shapes)
 
@@ -237,11 +237,9 @@ class _Rebuilder:
     def _node(e: sp.Basic, args: list) -> sp.Basic:
         if e.is_Pow and args[1].is_Integer and 2 <= args[1] <= 4:
             return sp.Mul(*([args[0]] * int(args[1])), evaluate=False)
-        if e.is_Add:
-            return group_coefficients(args)
-        if e.is_Mul or e.is_Pow:
-            return e.func(*args, evaluate=False)
-        return e.func(*args) if any(a is not b for a, b in zip(args, e.args)) else e
+        if e.is_Add or e.is_Mul or e.is_Pow or any(a is not b for a, b in zip(args, e.args)):
+            return rebuild(e.func, args)
+        return e
 
 
 def lower(spec: FunctionSpec) -> LoweredFunction:

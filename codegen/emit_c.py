@@ -505,7 +505,8 @@ def _composite_body(prefix: str, f: CompositeSpec, functions: dict) -> list[str]
 # states, 64 KiB); a composite with more loops its single-state function. Composites
 # nest (linearize calls forward_dynamics_derivatives), so a batch's stack is that of
 # each level plus the lane frame of what it calls: the Puma's linearize_batch 7 + 8 +
-# 18 kB (gcc -fstack-usage), at most about 2 x 64 KiB plus a lane frame.
+# 18 kB (gcc -fstack-usage), at most about 2 x 64 KiB plus a lane frame (an 18-joint
+# chain's: 62 + 68 kB and its inverse_dynamics_derivatives' 60; README states the need).
 BLOCK_MAX_DOUBLES = 8192
 
 
@@ -517,9 +518,10 @@ def _composite_batch(prefix: str, f: CompositeSpec, functions: dict,
     function) when no callee's batch is better than a loop (`blocked`: the names of the
     functions whose batches are, lane loops, solves and blocked composites) or the block
     would not fit BLOCK_MAX_DOUBLES. A singular state is skipped from its factorisation
-    on (its results are unspecified; later calls still compute it) and the batch returns
-    -1; so does a callee's batch that returns -1, whose state's later results are then
-    unspecified too. The other states are solved."""
+    on (later calls still compute it), its results are NaN and the batch returns -1; so
+    does a callee's batch that returns -1, whose NaN then propagates into what is computed
+    from it (linearize: the blocks from the solve, not the zeros and the identity). The
+    other states are solved."""
     lets = [step for step in f.steps if isinstance(step, Let)]
     if not any(step.call.function in blocked for step in lets):
         return None
@@ -598,6 +600,11 @@ def _composite_batch(prefix: str, f: CompositeSpec, functions: dict,
                 for *_, blk in block_layout(f, out, shapes) if blk not in (ZERO, IDENTITY)]
         used += [one_out[out.name] for out in f.outputs if out.name not in direct]
         body += per_state(used, assembly, False)
+    if solves:     # a singular state's results are NaN (the assembly read undefined values)
+        fill = [f"for (j = 0; j < {size_of(r.shape)}; ++j) {one_out[r.name]}[j] = NAN;"
+                for r in f.outputs]
+        body += per_state([one_out[r.name] for r in f.outputs], [f"if ({bad}[{s}]) {{"]
+                          + ["    " + x for x in fill] + ["}"], False)
     lines += ["    " + line for line in body] + ["}", f"return {status};"]
     return tuple(lines)
 
@@ -702,7 +709,10 @@ def _solve_batch(prefix: str, f: SolveSpec, laned: set[str]) -> tuple[str, ...]:
               "    }", "    EOMGEN_LANE_LOOP", f"    for (k = 0; k < {LANES}; ++k) {{"]
     lines += ["        " + line for line in _lane_ldl_lines(n)]
     lines += ["    }", "    for (k = 0; k < m; ++k) {",
-              "        if (bad_l[k] != 0.0) {", "            status = -1;", "            continue;",
+              "        if (bad_l[k] != 0.0) {   /* singular: NaN, which tells the caller which */",
+              "            status = -1;",
+              f"            for (j = 0; j < {n}; ++j) out[(i + (size_t)k) * {n} + j] = NAN;",
+              "            continue;",
               "        }",
               f"        for (j = 0; j < {n}; ++j) out[(i + (size_t)k) * {n} + j] = b_l[j][k];",
               "    }", "}", "return status;"]
@@ -716,8 +726,8 @@ def _batch_doc(f) -> tuple[str, ...]:
              f"(count x size), and each output count consecutive results ({outs} doubles)."]
     if can_fail(f):
         lines.append("Returns 0, or -1 when the matrix is singular at some state (a pivot of "
-                     f"the elimination without pivoting |d_k| <= {RCOND:g} max_j |M_jj|; its out is "
-                     "undefined, the others are solved).")
+                     f"the elimination without pivoting |d_k| <= {RCOND:g} max_j |M_jj|): that "
+                     "state's results from the solve are NaN, the others are solved.")
     return tuple(line for text in lines for line in textwrap.wrap(text, 84))
 
 

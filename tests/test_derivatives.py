@@ -403,8 +403,10 @@ def test_batches_of_the_solving_derivatives_with_a_singular_state(tmp_path):
     """The C batches of forward_dynamics_derivatives, linearize and Minv run LANES states
     at a time (the calls by their lane batches, the solves state by state): a singular
     state anywhere in a block (its first, last, or the first of the next) makes the batch
-    return -1 and leaves every other state what the single-state function gives; from
-    Python, the LinAlgError of forward_dynamics."""
+    return -1, gives the singular state NaN where its results come from a solve (all of
+    them but linearize's zero and identity blocks) and leaves every other state what the
+    single-state function gives; from Python, the LinAlgError of forward_dynamics. The
+    outputs start as 7.0: neither untouched memory nor another state's values pass."""
     import ctypes
     from codegen.emit_c import LANES
     from tests.test_threads import _singular_params
@@ -416,18 +418,26 @@ def test_batches_of_the_solving_derivatives_with_a_singular_state(tmp_path):
     q, qd, tau = states(robot, count=count, seed=41)
     for at in (0, LANES - 1, LANES, count - 1):
         params = _singular_params(gen, count, at)
-        for name in ("forward_dynamics_derivatives", "linearize", "Minv"):
+        for name in ("forward_dynamics", "forward_dynamics_derivatives", "linearize", "Minv"):
             f = getattr(gen, name)
             args = (q, params) if name == "Minv" else (q, qd, tau, params)
             with pytest.raises(np.linalg.LinAlgError, match="singular"):
                 f(*args)
             shapes = [r.shape for r in _results(f(*(a[(at + 1) % count] for a in args)))]
-            outs = [np.full((count,) + shape, np.nan) for shape in shapes]
+            outs = [np.full((count,) + shape, 7.0) for shape in shapes]
             batch = getattr(lib, f"{gen.name}_{name}_batch")
             batch.restype = ctypes.c_int
             flat = [np.ascontiguousarray(a, dtype=float) for a in args]
             status = batch(ctypes.c_size_t(count), *(a.ctypes.data_as(ctypes.c_void_p) for a in flat + outs))
             assert status == -1, (name, at)
+            if name == "linearize":     # A = [[0, I], [dqdd_dq, dqdd_dqd]], B = [[0], [Minv]]
+                n = robot.n
+                A, B = outs[0][at], outs[1][at]
+                assert np.array_equal(A[:n], np.hstack([np.zeros((n, n)), np.eye(n)]))
+                assert np.array_equal(B[:n], np.zeros((n, n)))
+                assert np.isnan(A[n:]).all() and np.isnan(B[n:]).all(), (name, at)
+            else:
+                assert all(np.isnan(b[at]).all() for b in outs), (name, at)
             for i in set(range(count)) - {at}:
                 one = _results(f(*(a[i] for a in args)))
                 for o, b in zip(one, outs):

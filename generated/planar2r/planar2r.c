@@ -1031,8 +1031,9 @@ int planar2r_forward_dynamics_batch(size_t count, const double *q, const double 
             b_l[0][k] = x0; b_l[1][k] = x1; bad_l[k] = bad;
         }
         for (k = 0; k < m; ++k) {
-            if (bad_l[k] != 0.0) {
+            if (bad_l[k] != 0.0) {   /* singular: NaN, which tells the caller which */
                 status = -1;
+                for (j = 0; j < 2; ++j) out[(i + (size_t)k) * 2 + j] = NAN;
                 continue;
             }
             for (j = 0; j < 2; ++j) out[(i + (size_t)k) * 2 + j] = b_l[j][k];

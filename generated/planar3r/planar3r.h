@@ -290,8 +290,8 @@ int planar3r_forward_dynamics(const double *q, const double *qd, const double *t
  * forward_dynamics at `count` states: each argument holds count consecutive vectors
  * (count x size), and each output count consecutive results (out count x 3 doubles).
  * Returns 0, or -1 when the matrix is singular at some state (a pivot of the
- * elimination without pivoting |d_k| <= 1e-12 max_j |M_jj|; its out is undefined, the
- * others are solved).
+ * elimination without pivoting |d_k| <= 1e-12 max_j |M_jj|): that state's results from
+ * the solve are NaN, the others are solved.
  */
 int planar3r_forward_dynamics_batch(size_t count, const double *q, const double *qd, const double *tau, double *out);
 

@@ -5066,8 +5066,9 @@ int puma560_forward_dynamics_batch(size_t count, const double *q, const double *
             b_l[0][k] = x0; b_l[1][k] = x1; b_l[2][k] = x2; b_l[3][k] = x3; b_l[4][k] = x4; b_l[5][k] = x5; bad_l[k] = bad;
         }
         for (k = 0; k < m; ++k) {
-            if (bad_l[k] != 0.0) {
+            if (bad_l[k] != 0.0) {   /* singular: NaN, which tells the caller which */
                 status = -1;
+                for (j = 0; j < 6; ++j) out[(i + (size_t)k) * 6 + j] = NAN;
                 continue;
             }
             for (j = 0; j < 6; ++j) out[(i + (size_t)k) * 6 + j] = b_l[j][k];

@@ -765,8 +765,29 @@ def _constants(prefix: str, constants) -> list[str]:
     return lines
 
 
+# Names an argument may not have in C: the language's keywords, <math.h>'s names the
+# code calls, and the fixed locals of the solves' and composites' bodies and batches
+# (the lane loops take fresh names instead).
+_C_RESERVED = frozenset("""auto break case char const continue default do double else enum
+    extern float for goto if inline int long register restrict return short signed sizeof
+    static struct switch typedef union unsigned void volatile while sin cos tan asin acos
+    atan atan2 sinh cosh tanh exp log sqrt pow fabs floor ceil isnan NAN INFINITY count
+    out A b A_l b_l bad_l i j k m s c d e tol mul status bad""".split())
+_C_NUMBERED = re.compile(r"[tx]\d+\Z")        # the solves' t<k> and x<k>
+
+
+def _check_names(spec: ModuleSpec) -> None:
+    for f in spec.functions:
+        for a in f.arguments:
+            if a.name in _C_RESERVED or _C_NUMBERED.match(a.name):
+                raise SpecError(f"{f.name}: argument name {a.name!r} is a name the C code "
+                                "uses (a keyword, <math.h>'s or a local)")
+
+
 def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, str]:
-    """Render `spec` as {relative path: text}: `<name>.h` and `<name>.c`."""
+    """Render `spec` as {relative path: text}: `<name>.h` and `<name>.c`; SpecError for an
+    argument name the C code itself uses."""
+    _check_names(spec)
     printer = _Printer()
     prefix = spec.name
     functions, helpers = [], []

@@ -15,6 +15,7 @@ only symbols that an argument or a local declares.
 
 from __future__ import annotations
 
+import keyword
 import re
 from dataclasses import dataclass, field
 
@@ -360,14 +361,27 @@ class SpecError(ValueError):
     """A ModuleSpec that the emitters cannot emit."""
 
 
+def _plain(name, what: str) -> None:
+    """Function and argument names are pasted into every backend's code as identifiers:
+    plain ones (no leading or trailing underscore, which the emitters' own names use),
+    and no Python keyword."""
+    if (not isinstance(name, str) or not name.isidentifier() or not name.isascii()
+            or name.startswith("_") or name.endswith("_") or keyword.iskeyword(name)):
+        raise SpecError(f"{what} {name!r} is not a plain identifier")
+
+
 def validate(spec: ModuleSpec) -> None:
-    """Raise SpecError if a function uses an undeclared symbol or calls an unknown one."""
+    """Raise SpecError if a function or argument name is no plain identifier, or a
+    function uses an undeclared symbol or calls an unknown one."""
     names = set()
     for f in spec.functions:
+        _plain(f.name, "function name")
         if f.name in names:
             raise SpecError(f"function {f.name!r} defined twice")
         names.add(f.name)
         arg_names = [a.name for a in f.arguments]
+        for name in arg_names:
+            _plain(name, f"{f.name}: argument name")
         if len(set(arg_names)) != len(arg_names):
             raise SpecError(f"{f.name}: repeated argument name")
         declared = {s for a in f.arguments for s in a.symbols}

@@ -86,6 +86,28 @@ def test_validate_refuses_a_type_of_no_constant_and_one_that_is_not_plain():
         validate(dataclasses.replace(good, constant_types=(("n", "int = 3\nimport os"),)))
 
 
+@pytest.mark.parametrize("name", ["lambda", "_x", "x_", "a b", "x;y", "\u00e4", ""])
+def test_validate_refuses_names_that_are_not_plain(name):
+    """Function and argument names are pasted into every backend as identifiers."""
+    y = Argument(name, (x1, x2))
+    with pytest.raises(SpecError, match="argument name .* not a plain identifier"):
+        validate(_module(FunctionSpec("f", "", (y,), Output.from_matrix(x1, ()))))
+    with pytest.raises(SpecError, match="function name .* not a plain identifier"):
+        validate(_module(FunctionSpec(name, "", (X,), Output.from_matrix(x1, ()))))
+
+
+@pytest.mark.parametrize("name", ["m", "int", "t1", "x0", "count", "sin", "status"])
+def test_c_refuses_an_argument_named_as_its_own_code(name, tmp_path):
+    """An argument named as a C keyword, a <math.h> function or a local of the solves
+    and composites would not compile: the C emitter says so, numpy takes it."""
+    y = Argument(name, (x1, x2))
+    spec = _module(FunctionSpec("f", "", (y,), Output.from_matrix(x1 * x2, ())))
+    with pytest.raises(SpecError, match=f"argument name '{name}' is a name the C code uses"):
+        codegen.generate(spec, tmp_path / "c", meta={}, backend="c")
+    folder, _ = codegen.generate(spec, tmp_path / "numpy", meta={}, backend="numpy")
+    assert codegen.load(folder, backend="numpy").f([2.0, 3.0]) == 6.0
+
+
 def test_numpy_returns_a_tuple_and_copies_a_value_returned_twice(tmp_path):
     spec = _module(_composite(GOOD_STEPS, (Result("p", (2, 2), (("ai",),)),
                                            Result("q", (2, 2), (("ai",),)))))

@@ -227,8 +227,7 @@ def value_shapes(f: CompositeSpec, functions: dict) -> dict[str, tuple[int, ...]
         return shapes[name]
 
     def new(name: str, shape: tuple[int, ...]) -> None:
-        if not name.isidentifier() or name.startswith("_") or name.endswith("_"):
-            raise SpecError(f"{f.name}: value name {name!r} is not a plain identifier")
+        _plain(name, f"{f.name}: value name", strict=False)
         if name in shapes or name in functions:
             raise SpecError(f"{f.name}: value {name!r} is defined twice or is a function")
         shapes[name] = shape
@@ -361,12 +360,14 @@ class SpecError(ValueError):
     """A ModuleSpec that the emitters cannot emit."""
 
 
-def _plain(name, what: str) -> None:
-    """Function and argument names are pasted into every backend's code as identifiers:
-    plain ones (no leading or trailing underscore, which the emitters' own names use),
-    and no Python keyword."""
-    if (not isinstance(name, str) or not name.isidentifier() or not name.isascii()
-            or name.startswith("_") or name.endswith("_") or keyword.iskeyword(name)):
+def _plain(name, what: str, strict: bool = True) -> None:
+    """Names pasted into the backends' code must be plain identifiers: no leading or
+    trailing underscore, which the emitters' own names use. `strict` (function and
+    argument names, which every backend's signatures carry): also ASCII and no Python
+    keyword."""
+    if (not isinstance(name, str) or not name.isidentifier() or name.startswith("_")
+            or name.endswith("_")
+            or strict and (not name.isascii() or keyword.iskeyword(name))):
         raise SpecError(f"{what} {name!r} is not a plain identifier")
 
 
@@ -405,8 +406,7 @@ def validate(spec: ModuleSpec) -> None:
         if len(results) > MAX_OUTPUTS:
             raise SpecError(f"{f.name}: {len(results)} outputs, at most {MAX_OUTPUTS}")
         for name in results:
-            if not name.isidentifier() or name.startswith("_") or name.endswith("_"):
-                raise SpecError(f"{f.name}: output name {name!r} is not a plain identifier")
+            _plain(name, f"{f.name}: output name", strict=False)
     _check_acyclic(functions)
     for f in spec.functions:
         if isinstance(f, CompositeSpec):

@@ -772,16 +772,19 @@ _C_RESERVED = frozenset("""auto break case char const continue default do double
     extern float for goto if inline int long register restrict return short signed sizeof
     static struct switch typedef union unsigned void volatile while sin cos tan asin acos
     atan atan2 sinh cosh tanh exp log sqrt pow fabs floor ceil isnan NAN INFINITY count
-    out A b A_l b_l bad_l i j k m s c d e tol mul status bad""".split())
+    out A b A_l b_l bad_l i j k m s c d e tol mul status bad size_t""".split())
 _C_NUMBERED = re.compile(r"[tx]\d+\Z")        # the solves' t<k> and x<k>
 
 
 def _check_names(spec: ModuleSpec) -> None:
+    """The module's own names are <name>_... (functions) and <NAME>_... (constants), the
+    shared helpers' eomgen_... and EOMGEN_...: an argument may be none of them."""
+    prefixes = (f"{spec.name}_", f"{spec.name.upper()}_", "eomgen_", "EOMGEN_")
     for f in spec.functions:
         for a in f.arguments:
-            if a.name in _C_RESERVED or _C_NUMBERED.match(a.name):
+            if a.name in _C_RESERVED or _C_NUMBERED.match(a.name) or a.name.startswith(prefixes):
                 raise SpecError(f"{f.name}: argument name {a.name!r} is a name the C code "
-                                "uses (a keyword, <math.h>'s or a local)")
+                                "uses (a keyword, <math.h>'s, a local or one of the module's)")
 
 
 def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, str]:

@@ -15,6 +15,7 @@ only symbols that an argument or a local declares.
 
 from __future__ import annotations
 
+import builtins
 import keyword
 import re
 from dataclasses import dataclass, field
@@ -371,6 +372,14 @@ def _plain(name, what: str, strict: bool = True) -> None:
         raise SpecError(f"{what} {name!r} is not a plain identifier")
 
 
+# Names the Python backends' function bodies use besides the arguments: the API's
+# keywords, the modules they import, their glue locals, and Python's builtins (an
+# argument of that name would shadow them, or repeat a parameter).
+PYTHON_RESERVED = frozenset({"out", "threads", "numpy", "math", "operator", "jax", "casadi",
+                             "warnings", "shape", "dtype", "ArrayLike", "annotations"}
+                            | set(dir(builtins)))
+
+
 def validate(spec: ModuleSpec) -> None:
     """Raise SpecError if a function or argument name is no plain identifier, or a
     function uses an undeclared symbol or calls an unknown one."""
@@ -383,6 +392,9 @@ def validate(spec: ModuleSpec) -> None:
         arg_names = [a.name for a in f.arguments]
         for name in arg_names:
             _plain(name, f"{f.name}: argument name")
+            if name in PYTHON_RESERVED:
+                raise SpecError(f"{f.name}: argument name {name!r} is a name the generated "
+                                "code uses (a keyword of the API, a module or a builtin)")
         if len(set(arg_names)) != len(arg_names):
             raise SpecError(f"{f.name}: repeated argument name")
         declared = {s for a in f.arguments for s in a.symbols}

@@ -96,10 +96,23 @@ def test_validate_refuses_names_that_are_not_plain(name):
         validate(_module(FunctionSpec(name, "", (X,), Output.from_matrix(x1, ()))))
 
 
-@pytest.mark.parametrize("name", ["m", "int", "t1", "x0", "count", "sin", "status"])
+@pytest.mark.parametrize("name", ["out", "threads", "numpy", "math", "shape", "len", "float",
+                                  "jax", "casadi", "dtype"])
+def test_validate_refuses_an_argument_named_as_the_python_code(name):
+    """An argument named as a keyword of the generated API, a module the Python backends
+    import, one of their glue locals or a builtin would shadow it (or repeat `out`)."""
+    y = Argument(name, (x1, x2))
+    with pytest.raises(SpecError, match=f"argument name '{name}' is a name the generated code"):
+        validate(_module(FunctionSpec("f", "", (y,), Output.from_matrix(x1 * x2, ()))))
+
+
+@pytest.mark.parametrize("name", ["m", "double", "t1", "x0", "count", "sin", "status", "size_t",
+                                  "eomgen_sin", "EOMGEN_LANE_LOOP", "m_f", "M_N"])
 def test_c_refuses_an_argument_named_as_its_own_code(name, tmp_path):
-    """An argument named as a C keyword, a <math.h> function or a local of the solves
-    and composites would not compile: the C emitter says so, numpy takes it."""
+    """An argument named as a C keyword, a <math.h> function, a local of the solves
+    and composites, a function or constant of the module (m_..., M_...) or a shared
+    helper (eomgen_..., EOMGEN_...) would not compile or would shadow it: the C emitter
+    says so, numpy takes it."""
     y = Argument(name, (x1, x2))
     spec = _module(FunctionSpec("f", "", (y,), Output.from_matrix(x1 * x2, ())))
     with pytest.raises(SpecError, match=f"argument name '{name}' is a name the C code uses"):
@@ -148,10 +161,16 @@ def test_c_outputs_may_overlap_the_inputs(tmp_path):
         assert list(args[which]) == list(ref)
     outs = [buf([0.0] * 4) for _ in range(3)]
     assert c.arm_forward_dynamics_derivatives(buf(q), buf(qd), buf(tau), *outs) == 0
-    big = buf(q + [0.0, 0.0])                    # q, then room for dqdd_dq (4 doubles)
-    others = [buf([0.0] * 4) for _ in range(2)]
-    assert c.arm_forward_dynamics_derivatives(big, buf(qd), buf(tau), big, *others) == 0
-    assert list(big) == list(outs[0]) and list(others[1]) == list(outs[2])
+    want = [list(o) for o in outs]
+    assert all(any(v != 0.0 for v in w) for w in want)
+    for which in range(3):                       # each output over q, qd, then tau
+        for slot in range(3):
+            args = [buf(v) for v in (q, qd, tau)]
+            args[which] = buf((q, qd, tau)[which] + [0.0, 0.0])   # room for 4 doubles
+            results = [buf([0.0] * 4) for _ in range(3)]
+            results[slot] = args[which]
+            assert c.arm_forward_dynamics_derivatives(*args, *results) == 0
+            assert [list(r) for r in results] == want, (which, slot)
 
 
 @pytest.mark.skipif(compiler() is None, reason="no C compiler")
@@ -234,11 +253,27 @@ def test_a_solve_batch_calls_apart_when_only_the_parts_run_in_lanes(tmp_path, mo
     ops = {k: lf.ops.total for k, lf in lower_module(spec).items()}
     assert ops["both"] > max(ops["A"], ops["h"])
     monkeypatch.setattr(emit_c, "LANE_MAX_OPS", max(ops["A"], ops["h"]))
-    text = emit_c.emit_c(spec, lower_module(spec))["m.c"]
+    files = emit_c.emit_c(spec, lower_module(spec))
+    text = files["m.c"]
     batch = text[text.index("int m_fused_batch("):]
     assert "m_A_batch((size_t)m" in batch and "m_h_batch((size_t)m" in batch
     assert "m_both_batch" not in batch
     assert "m_both(x, A, t1);" in text
+    if compiler() is None:
+        return
+    for name, source in files.items():             # and it computes the solve
+        (tmp_path / name).write_text(source)
+    lib = tmp_path / "m.so"
+    subprocess.run([compiler()[0], "-std=c99", "-O1", "-shared", "-fPIC", str(tmp_path / "m.c"),
+                    "-o", str(lib), "-lm"], check=True)
+    c = ctypes.CDLL(str(lib))
+    count = 2 * emit_c.LANES + 3                   # two blocks and a tail
+    xs = np.random.default_rng(85).normal(size=(count, 2))
+    want = [np.linalg.solve([[2 + a * a, b], [b, 3.0]], [a - a * b, b - (b - 1)]) for a, b in xs]
+    got = np.zeros((count, 2))
+    assert c.m_fused_batch(ctypes.c_size_t(count), xs.ctypes.data_as(ctypes.c_void_p),
+                           got.ctypes.data_as(ctypes.c_void_p)) == 0
+    assert np.allclose(got, want, rtol=1e-13, atol=0)
 
 
 def test_a_together_call_of_the_matrix_alone_in_every_python_backend(tmp_path):

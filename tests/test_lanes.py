@@ -68,13 +68,15 @@ def test_lane_sine_and_cosine_within_two_ulp(one_revolute):
                         rng.uniform(-1e-3, 1e-3, 500), _hard_arguments(),
                         [0.0, -0.0, 1e-300, 5e-324, 1e-8, TRIG_LIMIT, -TRIG_LIMIT]])
     s, c = _lane_sin_cos(gen, x)
-    worst = 0.0
+    assert np.isfinite(s).all() and np.isfinite(c).all()      # max() would skip a NaN
+    errors = []
     with mpmath.workprec(160):
         for xi, si, ci in zip(x, s, c):
             X = mpmath.mpf(float(xi))
             exact_s, exact_c = mpmath.sin(X), mpmath.cos(X)
-            worst = max(worst, _ulps(si, exact_s) if exact_s else abs(si), _ulps(ci, exact_c))
-    assert worst <= 2.0, worst
+            errors += [_ulps(si, exact_s) if exact_s else abs(si), _ulps(ci, exact_c)]
+    errors = np.array(errors, float)
+    assert (errors <= 2.0).all(), errors.max()
 
 
 def test_the_sign_of_zero(one_revolute):

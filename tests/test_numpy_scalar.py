@@ -11,18 +11,35 @@ from tests.conftest import CASES, as_tuple, call_arguments, rel
 
 
 @pytest.mark.parametrize("name, symbolic", CASES)
-def test_one_state_equals_its_row_of_a_batch(fresh_module, name, symbolic):
+def test_one_state_equals_its_row_of_a_batch(fresh_module, monkeypatch, name, symbolic):
+    """Each straight-line function's one-state code (_<f>_1) is what answers a state: a
+    ValueError in it would fall back to the array path and compare that with itself."""
     robot = load_robot(name)
     gen = fresh_module(name, "numpy", symbolic)
+    answered: list[str] = []
+
+    def spy(fname, real):
+        def one_state(*args):
+            result = real(*args)         # raises through: the test sees no fallback
+            answered.append(fname)
+            return result
+        return one_state
+    scalar = [f for f in gen.__all__ if hasattr(gen, f"_{f}_1")]
+    assert "inverse_dynamics" in scalar and "M" in scalar
+    for fname in scalar:
+        monkeypatch.setattr(gen, f"_{fname}_1", spy(fname, getattr(gen, f"_{fname}_1")))
     for k, fname in enumerate(f for f in gen.__all__ if callable(getattr(gen, f))):
         f = getattr(gen, fname)
         batch_args = call_arguments(robot, gen, f, seed=40 + k, count=3)
         batch = as_tuple(f(*batch_args))
+        answered.clear()
         for i in range(3):
             one = as_tuple(f(*[a[i] if a.ndim == 2 else a for a in batch_args]))
             for o, b in zip(one, batch):
                 assert o.dtype == np.float64 and o.shape == b.shape[1:], fname
                 assert rel(o, b[i]) < 1e-14, fname
+        if fname in scalar:
+            assert answered == [fname] * 3, fname
 
 
 def test_the_scalar_path_is_taken_for_one_state_only(fresh_module, monkeypatch):
@@ -48,9 +65,11 @@ def test_inf_and_threads_behave_as_the_batch_path_and_c(fresh_module):
     """math raises on inf where numpy gives NaN: one state with an inf takes the array
     path; threads= is checked as in C (and ignored)."""
     gen = fresh_module("planar3r", "numpy")
-    q = np.array([np.inf, 0.2, 0.3])
+    q = np.array([0.1, np.inf, 0.3])         # M depends on q2 (not on q1)
+    with pytest.raises(ValueError):
+        gen._M_1(*q.tolist())                 # the scalar path cannot take it
     one, batch = gen.M(q), gen.M(q[None])[0]
-    assert np.array_equal(np.isnan(one), np.isnan(batch))
+    assert np.isnan(one).any() and np.array_equal(one, batch, equal_nan=True)
     assert np.array_equal(gen.M(q[1:].tolist() + [0.1], threads=2), gen.M([0.2, 0.3, 0.1]))
     for bad, error in ((0, ValueError), (True, TypeError), (1.5, TypeError)):
         with pytest.raises(error, match="threads must be a positive integer"):

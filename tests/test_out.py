@@ -178,10 +178,19 @@ class _Buffer:
     pass
 
 
+SENTINEL = 7.0
+
+
 def _read_only(shape):
-    a = np.empty(shape)
+    a = np.full(shape, SENTINEL)
     a.flags.writeable = False
     return a
+
+
+def _arrays(out):
+    """The numpy arrays in an out= value (an array or a tuple of them)."""
+    items = out if isinstance(out, tuple) else (out,)
+    return [a for a in items if isinstance(a, np.ndarray)]
 
 
 def _sharing():
@@ -199,9 +208,14 @@ def test_bad_out_refused_alike(planar3r, backend, function, out, error, message)
     q, qd = states(robot, count=1, seed=64)[:2]
     args = {"M": (q[0],), "gravity": (q[0],), "kinetic_energy": (q[0], qd[0]),
             "dynamics": (q[0], qd[0])}[function]
+    out = eval(out)
+    for a in _arrays(out):
+        if a.flags.writeable:
+            a[...] = SENTINEL
     with pytest.raises(error) as caught:
-        getattr(gen, function)(*args, out=eval(out))
+        getattr(gen, function)(*args, out=out)
     assert str(caught.value) == message
+    assert all((a == SENTINEL).all() for a in _arrays(out))
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

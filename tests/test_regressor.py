@@ -6,6 +6,7 @@ inverse_dynamics_base against the numpy reference of robots with other inertias.
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -189,10 +190,35 @@ def test_inverse_dynamics_base(name, generated):
 
 def test_inverse_dynamics_base_operations():
     """Fewer operations than tau on the symbolic-inertia parameters (the regrouped ones,
-    all 10 n nonzero) and the module attributes it needs; the C backend equals numpy."""
+    all 10 n nonzero)."""
     from derive.export import model_ops
     robot = _robot("random-standard-3")
     model = derive_model(robot, base_parameters=True)
     ops, _ = model_ops(model)
     full, _ = model_ops(derive_model(robot, symbolic_inertia=True))
     assert ops["inverse_dynamics_base"].total < full["inverse_dynamics"].total
+
+
+def test_c_regressor_and_inverse_dynamics_base(tmp_path):
+    """The C backend's regressor, base_regressor and inverse_dynamics_base, on one state
+    and on a batch past two SIMD blocks (with a broadcast pi_b and one per state), against
+    the numeric RNEA of the table and Y_b pi_b: motors and friction included."""
+    from codegen.emit_c import LANES
+    robot = load_robot(str(Path(__file__).parent / "data" / "friction2r.toml"))
+    model = derive_model(robot, base_parameters=True)
+    folder, _ = generate(robot, tmp_path, model=model, backend="numpy,c")
+    gen = load(folder, backend="c")
+    assert gen.__name__.startswith("_eomgen_")          # the extension, not numpy
+    num = NumericRobot(robot)
+    count = 2 * LANES + 3
+    q, qd, qdd = states(robot, count=count, seed=69)
+    qd[3, 0] = 0.0                                      # Coulomb friction at rest on joint 1
+    pi, pb = np.array(gen.inertial_parameters), np.array(gen.base_parameters)
+    want = np.array([num.rnea(*x) for x in zip(q, qd, qdd)])
+    Y, Yb = gen.regressor(q, qd, qdd), gen.base_regressor(q, qd, qdd)
+    assert rel(Y @ pi, want) < 1e-12 and rel(Yb @ pb, want) < 1e-12
+    assert rel(gen.inverse_dynamics_base(q, qd, qdd, pb), want) < 1e-12          # broadcast
+    assert rel(gen.inverse_dynamics_base(q[5], qd[5], qdd[5], pb), want[5]) < 1e-12
+    other = np.random.default_rng(70).normal(size=(count, len(pb)))
+    assert rel(gen.inverse_dynamics_base(q, qd, qdd, other),
+               np.einsum("knb,kb->kn", Yb, other)) < 1e-12

@@ -28,9 +28,11 @@ ROBOTS = ["planar3r", str(DATA / "friction2r.toml"), str(DATA / "symbolic_pi.tom
 
 @pytest.fixture(scope="module")
 def split(tmp_path_factory):
-    """{table: (robot, folder)} generated with parts of 5 statements above 40 operations."""
-    saved = emit_c.SPLIT_OPS, emit_c.PART_STATEMENTS
-    emit_c.SPLIT_OPS, emit_c.PART_STATEMENTS = 40, 5
+    """{table: (robot, folder)} generated with parts of 5 statements above 40 operations,
+    and, as for the large functions that split (SPLIT_OPS > LANE_MAX_OPS), no lane loop
+    above 40: their batches loop over the single-state function in parts."""
+    saved = emit_c.SPLIT_OPS, emit_c.PART_STATEMENTS, emit_c.LANE_MAX_OPS
+    emit_c.SPLIT_OPS, emit_c.PART_STATEMENTS, emit_c.LANE_MAX_OPS = 40, 5, 40
     try:
         out = {}
         for table in ROBOTS:
@@ -39,7 +41,7 @@ def split(tmp_path_factory):
             out[table] = robot, folder
         return out
     finally:
-        emit_c.SPLIT_OPS, emit_c.PART_STATEMENTS = saved
+        emit_c.SPLIT_OPS, emit_c.PART_STATEMENTS, emit_c.LANE_MAX_OPS = saved
 
 
 @pytest.mark.parametrize("table", ROBOTS)
@@ -47,10 +49,12 @@ def test_parts_compute_what_numpy_computes(split, table):
     robot, folder = split[table]
     source = (folder / f"{robot.name}.c").read_text()
     assert source.count("_part1_(") >= 3          # several functions in several parts
+    assert "\n        EOMGEN_LANE_LOOP\n" in source   # the small ones in lanes
     c, py = codegen.load(folder, backend="c"), codegen.load(folder, backend="numpy")
     names = sorted(f for f in py.__all__ if callable(getattr(py, f)))   # (not ArrayLike)
+    count = 2 * emit_c.LANES + 3          # the batch entry points (from MIN_LANES states)
     for k, fname in enumerate(names):
-        args = call_arguments(robot, py, getattr(py, fname), seed=80 + k, count=3)
+        args = call_arguments(robot, py, getattr(py, fname), seed=80 + k, count=count)
         for got, want in zip(as_tuple(getattr(c, fname)(*args)), as_tuple(getattr(py, fname)(*args))):
             assert rel(got, want) < 1e-13, fname
         one = [a[1] if a.ndim == 2 else a for a in args]        # the single-state function

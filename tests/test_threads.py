@@ -78,6 +78,20 @@ def _equal(a, b):
                                     for x, y in zip(a, b))
 
 
+@pytest.mark.parametrize("fn", ["M", "forward_dynamics", "dynamics"])
+def test_out_on_a_batch_split_across_threads(puma, fn):
+    """out= on a batch that three threads share: every state written, into out (NaN
+    first, so a state no thread writes shows), equal to the one-thread result."""
+    robot, gen = puma
+    args = _arguments(robot, gen, COUNT, seed=38)[fn]
+    f = getattr(gen, fn)
+    want = f(*args, threads=1)
+    out = tuple(np.full(r.shape, np.nan) for r in _results(want))
+    got = f(*args, threads=3, out=out if isinstance(want, tuple) else out[0])
+    assert all(g is o for g, o in zip(_results(got), out))
+    assert _equal(got, want)
+
+
 @pytest.mark.parametrize("fn", ["inverse_dynamics", "M", "forward_dynamics", "dynamics"])
 def test_threads_bit_identical(puma, fn):
     robot, gen = puma
@@ -129,8 +143,8 @@ def _singular_params(gen, count, at):
 @pytest.mark.parametrize("broadcast", [False, True])
 @pytest.mark.parametrize("where", [1 / 2, 5 / 6])
 def test_threads_singular(planar, broadcast, where):
-    """One singular state in the middle or near the end of a batch shared among 2, 3
-    or 7 threads (whichever takes the piece holding it)."""
+    """One singular state in the middle or near the end of a batch shared among 2 or 3
+    threads (whichever takes the piece holding it; threads=None: the cores)."""
     _, gen = planar
     count = 3 * MIN_CHUNK + 5
     at = int(count * where)
@@ -226,8 +240,14 @@ def cpu(tid):      # the thread's CPU time, ns (Linux's clock id of a thread)
     return time.clock_gettime_ns((~tid << 3) | 6)
 
 base = tasks()
+small = 2 * {min_chunk} - 1           # too few states to split: no worker
+assert np.array_equal(f(*(a[:small] for a in args), threads=7), want[:small])
+assert tasks() == base, "threads=7 on 2 MIN_CHUNK - 1 states starts no worker"
+mid = 3 * {min_chunk} + 5             # one thread per MIN_CHUNK states: three
+assert np.array_equal(f(*(a[:mid] for a in args), threads=7), want[:mid])
+assert len(tasks()) == len(base) + 2, "threads=7 on 3 MIN_CHUNK + 5 states: two workers"
 assert np.array_equal(f(*args, threads=2), want)
-assert len(tasks()) == len(base) + 1, "threads=2 starts one worker"
+assert len(tasks()) == len(base) + 2, "threads=2 takes a kept worker"
 assert np.array_equal(f(*args, threads=7), want)
 workers = [t for t in tasks() if t not in base]
 assert len(workers) == 6, f"threads=7 has six workers, not {{len(workers)}}"
@@ -279,14 +299,14 @@ assert not children, "a forked child hung"
 @pytest.mark.skipif(not hasattr(os, "fork") or not os.path.isdir("/proc/self/task"),
                     reason="needs fork and Linux's /proc")
 def test_pool(puma_folder, puma, tmp_path):
-    """The binding's pool: one worker per extra thread, kept for the next calls, the
-    unused ones asleep; a forked child (also one forked while a call runs) starts its own;
+    """The binding's pool: one worker per extra thread (none for a batch too small to
+    split, one thread per MIN_CHUNK states), kept for the next calls, the unused ones asleep; a forked child (also one forked while a call runs) starts its own;
     every result is the one-thread result."""
     robot, gen = puma
     args = _arguments(robot, gen, COUNT, seed=40)["forward_dynamics"]
     np.save(tmp_path / "args.npy", np.stack(args))
     code = _POOL_SCRIPT.format(repo=str(REPO), folder=str(puma_folder),
-                               args=str(tmp_path / "args.npy"))
+                               args=str(tmp_path / "args.npy"), min_chunk=MIN_CHUNK)
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=300)
     assert run.returncode == 0, run.stderr[-2000:]

@@ -768,23 +768,37 @@ def _constants(prefix: str, constants) -> list[str]:
 # Names an argument may not have in C: the language's keywords, <math.h>'s names the
 # code calls, and the fixed locals of the solves' and composites' bodies and batches
 # (the lane loops take fresh names instead).
-_C_RESERVED = frozenset("""auto break case char const continue default do double else enum
+_C_WORDS = frozenset("""auto break case char const continue default do double else enum
     extern float for goto if inline int long register restrict return short signed sizeof
     static struct switch typedef union unsigned void volatile while sin cos tan asin acos
-    atan atan2 sinh cosh tanh exp log sqrt pow fabs floor ceil isnan NAN INFINITY count
-    out A b A_l b_l bad_l i j k m s c d e tol mul status bad size_t""".split())
+    atan atan2 sinh cosh tanh exp log sqrt pow fabs floor ceil isnan NAN INFINITY
+    size_t""".split())
+# the fixed locals of the solves' and composites' bodies and batches
+_C_LOCALS = frozenset("count out A b A_l b_l bad_l i j k m s c d e tol mul status bad".split())
 _C_NUMBERED = re.compile(r"[tx]\d+\Z")        # the solves' t<k> and x<k>
+_C_MACROS = re.compile(r"(M|FP|HUGE|MATH|FLT|DBL|LDBL)_\w*\Z")   # <math.h>'s, <float.h>'s
 
 
 def _check_names(spec: ModuleSpec) -> None:
     """The module's own names are <name>_... (functions) and <NAME>_... (constants), the
-    shared helpers' eomgen_... and EOMGEN_...: an argument may be none of them."""
+    shared helpers' eomgen_... and EOMGEN_...: an argument may be none of them, nor a
+    keyword, a name of <math.h> or <float.h>, or a local of the glue code; a symbol of
+    an argument (a local of the functions that read it) none but the locals, which the
+    lane code steers clear of."""
     prefixes = (f"{spec.name}_", f"{spec.name.upper()}_", "eomgen_", "EOMGEN_")
+
+    def clash(name: str) -> bool:
+        return name in _C_WORDS or bool(_C_MACROS.match(name)) or name.startswith(prefixes)
     for f in spec.functions:
         for a in f.arguments:
-            if a.name in _C_RESERVED or _C_NUMBERED.match(a.name) or a.name.startswith(prefixes):
+            if clash(a.name) or a.name in _C_LOCALS or _C_NUMBERED.match(a.name):
                 raise SpecError(f"{f.name}: argument name {a.name!r} is a name the C code "
                                 "uses (a keyword, <math.h>'s, a local or one of the module's)")
+            for x in a.symbols:
+                if clash(c_name(x)):
+                    raise SpecError(f"{f.name}: symbol {c_name(x)!r} of argument {a.name!r} "
+                                    "is a name the C code uses (a keyword, a macro of "
+                                    "<math.h> or <float.h>, or one of the module's)")
 
 
 def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, str]:

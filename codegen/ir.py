@@ -380,10 +380,20 @@ PYTHON_RESERVED = frozenset({"out", "threads", "numpy", "math", "operator", "jax
                             | set(dir(builtins)))
 
 
+_NOT_FINITE = (sp.zoo, sp.oo, sp.S.NegativeInfinity, sp.nan)
+
+
+def _check_finite(function: str, what: str, expr: sp.Expr) -> None:
+    """No backend can print an infinite or undefined constant as a number."""
+    if expr.has(*_NOT_FINITE):
+        raise SpecError(f"{function}: {what} has a constant that is not finite")
+
+
 def validate(spec: ModuleSpec) -> None:
     """Raise SpecError if a function or argument name is no plain identifier, or a
     function uses an undeclared symbol or calls an unknown one."""
     names = set()
+    finite: set[sp.Symbol] = set()        # locals already found finite (shared programs)
     for f in spec.functions:
         _plain(f.name, "function name")
         if f.name in names:
@@ -405,6 +415,11 @@ def validate(spec: ModuleSpec) -> None:
                 if missing:
                     raise SpecError(f"{f.name}: local {sym} uses undeclared {sorted(map(str, missing))}")
                 declared.add(sym)
+                if sym not in finite:
+                    _check_finite(f.name, f"local {sym}", expr)
+                    finite.add(sym)
+            for index, e in enumerate(f.entries):
+                _check_finite(f.name, f"output entry {index}", e)
             used = set().union(*(e.free_symbols for e in f.entries))
             missing = used - declared
             if missing:

@@ -198,7 +198,7 @@ def _swap_into_place(tmp: Path, target: Path, root: Path, name: str) -> None:
                 os.rename(tmp, target)
                 return
             if _exchange(tmp, target):
-                shutil.rmtree(tmp, ignore_errors=True)     # tmp now holds the old folder
+                _discard(tmp)               # tmp now holds the old folder (or a link to one)
                 return
             old = Path(tempfile.mkdtemp(prefix=f".{name}.old-{os.getpid()}-", dir=root))
             os.rename(target, old / name)
@@ -247,7 +247,19 @@ def _remove_stale(root: Path, name: str) -> None:
             except (IndexError, ValueError):
                 continue
             if pid != os.getpid() and not _alive(pid):
-                shutil.rmtree(path, ignore_errors=True)
+                _discard(path)
+
+
+def _discard(path: Path) -> None:
+    """Remove the folder at `path`, or the symbolic link there (not what it points to:
+    an output folder that was a link to one is replaced by a real folder)."""
+    if path.is_symlink():
+        try:
+            path.unlink()
+        except OSError:
+            pass
+    else:
+        shutil.rmtree(path, ignore_errors=True)
 
 
 def _alive(pid: int) -> bool:

@@ -14,7 +14,7 @@ import time
 import traceback
 
 from . import __version__
-from .errors import TableError
+from .errors import TableError, one_line
 from .present.steps import DERIVATIVE_TERMS, TERMS
 from .tables.robot import MAX_MAGNITUDE, MIN_MAGNITUDE, load_robot, zoo_names
 
@@ -59,7 +59,7 @@ def _load(args):
             raise UsageError(f"--lock: expected JOINT=VALUE, got {pair!r}") from None
         if not eq or not joint:
             raise UsageError(f"--lock: expected JOINT=VALUE, got {pair!r}")
-        _finite("--lock", [lock[joint]])
+        _finite("--lock", [lock[joint]], MAX_JOINT_VALUE)
     return load_urdf(args.source, base=args.base, tip=args.tip, lock=lock)
 
 
@@ -269,7 +269,7 @@ def _configuration(robot, words: list[str]) -> list[float]:
                          f"({known}), got {bad[:40]!r}") from None
     if len(values) != robot.n:
         raise UsageError(f"--q: expected {robot.n} joint values for {robot.name}, got {len(values)}")
-    _finite("--q", values)
+    _finite("--q", values, MAX_JOINT_VALUE)
     return values
 
 
@@ -281,11 +281,17 @@ def _is_number(word: str) -> bool:
     return True
 
 
-def _finite(option: str, values) -> None:
+MAX_JOINT_VALUE = 1e6     # rad or m: a joint value beyond it is a typo, and overflows
+
+
+def _finite(option: str, values, limit: float | None = None) -> None:
     import math
     for v in values:
         if not math.isfinite(v):
             raise UsageError(f"{option}: expected finite numbers, got {v}")
+        if limit is not None and abs(v) > limit:
+            raise UsageError(f"{option}: expected numbers of magnitude at most {limit:g}, "
+                             f"got {v:g}")
 
 
 def _params(robot, pairs: list[str], seed: int) -> dict[str, float]:
@@ -501,7 +507,7 @@ def _check(args) -> int:
             except BuildError as exc:
                 if named != ["all"]:
                     raise UsageError(str(exc)) from None
-                print(f"eomgen: C backend not checked: {exc}", file=sys.stderr)
+                print(f"eomgen: C backend not checked: {one_line(exc)}", file=sys.stderr)
                 continue
             except ModuleNotFoundError as exc:
                 raise UsageError(f"--backend {backend}: {exc}") from None
@@ -563,9 +569,7 @@ def _analyze(args) -> int:
     for option in ("qd", "twist", "qdd", "twist_rate", "tau", "wrench"):
         name = f"--{option.replace('_', '-')}"
         values = getattr(args, option) or []
-        _finite(name, values)
-        if any(abs(v) > MAX_MAGNITUDE for v in values):
-            raise UsageError(f"{name}: expected numbers of magnitude at most {MAX_MAGNITUDE:g}")
+        _finite(name, values, MAX_MAGNITUDE)
     if (args.qdd or args.twist_rate) and not args.qd:
         raise UsageError("--qdd and --twist-rate need the joint rates --qd (Jdot depends on them)")
     q = _configuration(robot, args.q)
@@ -697,7 +701,7 @@ def _os_error(exc: OSError) -> str:
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None):
-    print(f"eomgen: warning: {message}", file=sys.stderr)
+    print(f"eomgen: warning: {one_line(message)}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -717,7 +721,7 @@ def main(argv: list[str] | None = None) -> int:
     except (TableError, UsageError, OutputError) as exc:
         if args.debug:
             traceback.print_exc()
-        print(f"eomgen: error: {exc}", file=sys.stderr)
+        print(f"eomgen: error: {one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("eomgen: interrupted", file=sys.stderr)
@@ -729,12 +733,12 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:           # the environment: paths, permissions, a full disk
         if args.debug:
             traceback.print_exc()
-        print(f"eomgen: error: {_os_error(exc)}", file=sys.stderr)
+        print(f"eomgen: error: {one_line(_os_error(exc))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as exc:  # noqa: BLE001 -- one line for users, traceback with --debug
         if args.debug:
             traceback.print_exc()
-        print(f"eomgen: internal error: {type(exc).__name__}: {exc} (rerun with --debug)",
+        print(f"eomgen: internal error: {type(exc).__name__}: {one_line(exc)} (rerun with --debug)",
               file=sys.stderr)
         return EXIT_INTERNAL
 

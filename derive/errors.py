@@ -1,10 +1,24 @@
 """The one error type for bad robot tables and expressions.
 
 A `TableError` renders as a single line naming the file, the link (1-based) and the
-field, and what was expected; the CLI prints it and exits with status 2.
+field, and what was expected; the CLI prints it and exits with status 2. What a table
+puts into a message (a key, a name) may hold newlines, terminal escapes or megabytes:
+`one_line` escapes and caps it.
 """
 
 from __future__ import annotations
+
+MAX_MESSAGE = 800          # characters of a message shown; the rest is counted
+
+
+def one_line(text: object, limit: int = MAX_MESSAGE) -> str:
+    """`text` on one line: characters that do not print (newlines, tabs, ESC, BEL, the
+    bidirectional controls, U+2028) as Python escapes, and at most `limit` characters."""
+    raw = str(text)
+    out = "".join(ch if ch.isprintable() else ascii(ch)[1:-1] for ch in raw[:limit])
+    if len(out) > limit or len(raw) > limit:
+        out = f"{out[:limit]}... ({len(raw)} characters in all)"
+    return out
 
 
 def location(file: str | None, link: int | None, field: str | None) -> str:
@@ -38,7 +52,7 @@ class TableError(ValueError):
     def _render(self) -> str:
         # "file: link 2, field 'mass': expected ..."
         where = location(self.file, self.link, self.field)
-        return f"{where}: {self.message}" if where else self.message
+        return one_line(f"{where}: {self.message}" if where else self.message)
 
     def located(self, *, file: str | None = None, link: int | None = None,
                 field: str | None = None) -> "TableError":

@@ -539,7 +539,7 @@ def test_headers_in_the_folder_do_not_shadow_the_system(tmp_path, header, plante
     assert got["backend"] == "c" and same_M(got["M"])
 
 
-DATETIME = b"""name = "datetime"
+PYMEM = b"""name = "pymem"
 [[links]]
 joint = "R"
 a = 1.0
@@ -551,16 +551,17 @@ mass = 1.0
 
 @needs_cc
 def test_robot_named_like_a_python_header(tmp_path, monkeypatch):
-    """`#include "datetime.h"` in the binding is the robot's header, not Python's."""
+    """`#include "pymem.h"` in the binding is the robot's header, not Python's (a robot
+    may not be named as a module, like datetime, whose header Python also has)."""
     from derive.export import generate
     from derive.tables.robot import parse_table
-    folder, _ = generate(parse_table(DATETIME, "datetime.toml", suffix=".toml"), tmp_path / "out")
+    folder, _ = generate(parse_table(PYMEM, "pymem.toml", suffix=".toml"), tmp_path / "out")
     monkeypatch.setenv("CC", shlex.join([*compiler(), "-Werror=implicit-function-declaration"]))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         c = codegen.load(folder, backend="c", cache=tmp_path / "cache")
     py = codegen.load(folder, backend="numpy")
-    assert c.backend == "c" and c.name == "datetime"
+    assert c.backend == "c" and c.name == "pymem"
     q = np.array([[0.3], [-1.2], [2.0]])
     assert np.allclose(c.M(q), py.M(q), rtol=1e-12, atol=0)
     assert np.allclose(c.M([0.3]), py.M([0.3]), rtol=1e-12, atol=0)

@@ -216,8 +216,30 @@ def test_constants_are_folded_in_float64_not_evaluated_by_sympy():
     for _ in range(8):
         value = math.sin(1e300 * value)
     assert float(robot.links[0].theta) == value
-    exact = parse_table(arm("theta", '"cos(pi/4) + sin(pi/3)"'), "t.toml", suffix=".toml")
-    assert exact.links[0].theta == (sp.sqrt(2) + sp.sqrt(3)) / 2   # multiples of pi: exact
+    exact = parse_table(arm("theta", '"-3*pi/4"'), "t.toml", suffix=".toml")
+    assert exact.links[0].theta == -3 * sp.pi / 4           # a rational multiple of pi: exact
+    roots = parse_table(arm("theta", '"cos(pi/4) + sin(pi/3)"'), "t.toml", suffix=".toml")
+    assert roots.links[0].theta == sp.Float((2 ** 0.5 + 3 ** 0.5) / 2)   # others: float64
+    with_symbol = parse_table(arm("theta", '"L*cos(pi/4)"'), "t.toml", suffix=".toml")
+    assert with_symbol.links[0].theta == sp.Symbol("L", real=True) * sp.sqrt(2) / 2
+
+
+def test_numbers_whose_expansion_explodes():
+    """A power of a sum of roots is one float64; a power of a sum of symbols that would
+    expand into more than MAX_EXPANDED_TERMS terms is refused, before SymPy expands it;
+    the budget counts an expression's expansion."""
+    def length(text):
+        return arm("viscous", "0.5").replace(b"a = 1.0", f'a = "{text}"'.encode())
+    roots = "(sqrt(2)+sqrt(3)+sqrt(5)+sqrt(7)+sqrt(11)+sqrt(13))**16/1e18"
+    robot = parse_table(length(roots).replace(b"mass = 1.0", f'mass = "{roots}"'.encode()),
+                        "t.toml", suffix=".toml")
+    want = sum(k ** 0.5 for k in (2, 3, 5, 7, 11, 13)) ** 16 / 1e18
+    assert robot.links[0].a.is_Float and abs(float(robot.links[0].a) / want - 1) < 1e-13
+    assert "expands into about 969 terms (at most 64)" in bounded(
+        lambda: parse_table(length("(w+x+y+z)**16"), "t.toml", suffix=".toml"))
+    assert "more than 24 operations together" in bounded(     # 3 ops written, 33 expanded
+        lambda: parse_table(length("(w+x+y)**3"), "t.toml", suffix=".toml"))
+    parse_table(length("(w+x)**2"), "t.toml", suffix=".toml")          # 3 terms: fine
 
 
 def test_symbolic_expressions_have_a_budget():
@@ -421,3 +443,36 @@ def test_large_integer_valued_numbers_keep_their_value_in_c(tmp_path):
     assert abs(c.fk(q)[0, 3] - 1e20 * math.cos(0.3)) <= 1e-15 * 1e20
     assert (c.fk(q) == py.fk(q)).all() and (c.M(q) == py.M(q)).all()
     assert c.fk(q)[2, 3] == 3e9
+
+
+def test_second_review_findings_stay_fixed(tmp_path):
+    """Keys with newlines and terminal escapes, and huge ones, in one short line; symbol
+    names that the C defines itself (<float.h>, the module's helpers and prefix); robot
+    names of modules; --q beyond 1e6; a symbolic link as the output folder."""
+    for key, shown in (('"a\\nb"', "'a\\nb'"), ('"\\u001b[2J\\u0007"', "'\\x1b[2J\\x07'")):
+        message = str(bounded(lambda: parse_table(arm(key, "1"), "t.toml", suffix=".toml")))
+        assert message.isprintable() and shown in message, message
+    huge = str(bounded(lambda: parse_table(arm('"' + "k" * 100_000 + '"', "1"), "t.toml",
+                                           suffix=".toml")))
+    assert len(huge) < 1000 and huge.endswith("characters in all)")
+    for symbol in ("DBL_MAX", "FLT_EVAL_METHOD", "EOMGEN_ROUND", "eomgen_sin"):
+        assert "is reserved" in str(bounded(lambda: parse_table(
+            arm("viscous", f'"{symbol}"'), "t.toml", suffix=".toml")))
+    for symbol in ("arm_M", "ARM_N"):
+        assert "has the prefix of the generated C's names for robot 'arm'" in str(bounded(
+            lambda: parse_table(arm("viscous", f'"{symbol}"'), "t.toml", suffix=".toml")))
+    for name in ("typing", "json", "scipy"):
+        assert "is the name of a Python module" in str(bounded(lambda: parse_table(
+            arm("viscous", "0.5").replace(b'name = "arm"', f'name = "{name}"'.encode()),
+            "t.toml", suffix=".toml")))
+    run = subprocess.run([sys.executable, "-m", "derive", "analyze", "stanford", "--q", "0", "0",
+                          "1e308", "0", "0", "0"], capture_output=True, text=True)
+    assert run.returncode == 2 and "--q: expected numbers of magnitude at most 1e+06" in run.stderr
+    real, out = tmp_path / "real", tmp_path / "out"
+    generate(load_robot("planar2r"), real, backend="numpy")
+    out.mkdir()
+    (out / "planar2r").symlink_to(real / "planar2r")
+    for _ in range(2):
+        generate(load_robot("planar2r"), out, backend="numpy")
+    assert sorted(p.name for p in out.iterdir()) == ["planar2r"]      # nothing left behind
+    assert not (out / "planar2r").is_symlink() and (real / "planar2r" / "manifest.json").is_file()

@@ -289,3 +289,25 @@ def test_a_together_call_of_the_matrix_alone_in_every_python_backend(tmp_path):
     assert np.allclose(codegen.load(folder, backend="numpy").s([0.3, -0.4]), want, rtol=1e-14)
     got = codegen.load(folder, backend="casadi").s(casadi.DM([0.3, -0.4]))
     assert np.allclose(np.array(got).ravel(), want, rtol=1e-14)
+
+
+def test_validate_refuses_constants_that_are_not_finite():
+    """inf or nan in an output or a local (a derivation whose constants overflowed)
+    has no number to print in any backend."""
+    for bad in (sp.oo, sp.Float(float("inf")), sp.nan, sp.zoo):
+        with pytest.raises(SpecError, match="has a constant that is not finite"):
+            validate(_module(FunctionSpec("f", "", (X,), Output.from_matrix(x1 * bad, ()))))
+        t = sp.Symbol("t")
+        with pytest.raises(SpecError, match="local t has a constant that is not finite"):
+            validate(_module(FunctionSpec("f", "", (X,), Output.from_matrix(t + x1, ()),
+                                          definitions=((t, x2 * bad),))))
+
+
+def test_c_refuses_a_symbol_named_as_its_own_code(tmp_path):
+    """A symbol of an argument is a local of the C that reads it: a macro of <float.h>,
+    a helper of the module or a name of the module's own would break the build."""
+    for name in ("DBL_MAX", "FLT_EVAL_METHOD", "EOMGEN_ROUND", "eomgen_sin", "m_A", "M_N"):
+        y = Argument("y", (sp.Symbol(name), x2))
+        spec = _module(FunctionSpec("f", "", (y,), Output.from_matrix(sp.Symbol(name) * x2, ())))
+        with pytest.raises(SpecError, match=f"symbol '{name}' of argument 'y' is a name the C"):
+            codegen.generate(spec, tmp_path / name, meta={}, backend="c")

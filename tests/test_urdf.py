@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from derive import TableError, compile_model, derive_model
+from derive.errors import TableWarning
 from derive.tables.urdf import load_urdf, parse_urdf
 from tests.conftest import REPO, rel
 
@@ -280,3 +281,33 @@ def test_a_base_below_fixed_joints_keeps_the_world():
     moving = raw.replace(b'name="ja1" type="fixed"', b'name="ja1" type="continuous"')
     with pytest.raises(TableError, match="'ja1' between the root and 'a2' moves"):
         parse_urdf(moving, "m.urdf", base="a2", tip="t")
+
+
+def test_second_review_findings_stay_fixed(tmp_path):
+    """A finger locked far out (its moved inertia overflows), robot names that are
+    reserved or a module's, digits of other scripts: one-line TableErrors; --lock and
+    --q take joint values up to 1e6 only."""
+    with pytest.raises(TableError, match=r"<joint j4>': the inertia of what moves with it .* "
+                                         r"out of range"):
+        parse_urdf(GOOD, "arm.urdf", tip="tcp", lock={"finger_joint": 1e200})
+    assert parse_urdf(GOOD, "arm.urdf", tip="tcp", lock={"finger_joint": 1e6}).n == 4
+    for name, why in (("if", "is reserved"), ("typing", "is the name of a Python module"),
+                      ("scipy", "is the name of a Python module")):
+        named = GOOD.replace(b'<robot name="axes_arm">', f'<robot name="{name}">'.encode())
+        with pytest.raises(TableError, match=f"<robot> name': '{name}' \\(from the URDF\\) {why}"):
+            parse_urdf(named, "arm.urdf", tip="tcp")
+    bengali = GOOD.replace(b'<mass value="2.5"/>', '<mass value="\u09e8.5"/>'.encode())
+    with pytest.raises(TableError, match="expected 1 number"):
+        parse_urdf(bengali, "arm.urdf", tip="tcp")
+    inverted = GOOD.replace(b'lower="-2.5" upper="2.5"', b'lower="2.5" upper="-2.5"')
+    assert inverted != GOOD
+    with pytest.warns(TableWarning, match="lower 2.5 is not below upper -2.5; the joint is "
+                                          "taken as unlimited"):
+        assert parse_urdf(inverted, "arm.urdf", tip="tcp").links[0].limits is None
+    path = tmp_path / "arm.urdf"
+    path.write_bytes(GOOD)
+    for option in (["--lock", "finger_joint=1e300"], ["--lock", "finger_joint=2e6"]):
+        run = subprocess.run([sys.executable, "-m", "derive", "show", str(path), "--tip", "tcp",
+                              *option, "-q"], capture_output=True, text=True)
+        assert run.returncode == 2 and run.stderr.count("\n") == 1, run.stderr
+        assert "--lock: expected numbers of magnitude at most 1e+06" in run.stderr

@@ -15,6 +15,7 @@ import math
 import os
 import re
 import stat
+import sys
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -28,6 +29,40 @@ from ..errors import TableError, TableWarning, location
 from .expr import NAME_PATTERN, parse_expression
 
 ROBOT_NAME = re.compile(r"[a-z_][a-z0-9_]*\Z")
+# A robot's name is its output folder's, a Python package: run from the folder above it,
+# it would shadow a module of that name (a robot "typing" breaks `import numpy` there).
+_MODULE_NAMES = frozenset(sys.stdlib_module_names) | frozenset("""
+    generated derive codegen numpy sympy mpmath jinja2 markupsafe scipy jax jaxlib casadi
+    pinocchio pin eigenpy hppfcl coal roboticstoolbox spatialmath spatialgeometry dask
+    distributed zarr numcodecs matplotlib hypothesis pytest setuptools pip""".split())
+
+
+def _expanded_terms(e: sp.Basic) -> int:
+    """An upper bound on the terms of sp.expand(e) (a power of a sum by the count of
+    multisets), the largest over e and every subexpression; a function's argument is
+    expanded on its own."""
+    def terms(node: sp.Basic) -> int:
+        if node.is_Add:
+            return sum(terms(a) for a in node.args)
+        if node.is_Mul:
+            out = 1
+            for a in node.args:
+                out *= terms(a)
+            return out
+        if node.is_Pow and node.exp.is_Integer and node.exp > 1:
+            return math.comb(terms(node.base) + int(node.exp) - 1, int(node.exp))
+        return 1
+    return max(terms(node) for node in sp.preorder_traversal(e))
+
+
+def reserved_name(name: str) -> str:
+    """Why `name` may not be a robot's name ("" if it may): the names the generated code
+    uses (derive.symbols.is_reserved), and those of modules its package would shadow."""
+    if symbols.is_reserved(name):
+        return "is reserved (a name the generated code uses)"
+    if name in _MODULE_NAMES:
+        return "is the name of a Python module (its output package would shadow it)"
+    return ""
 MAX_JOINTS = 32
 MAX_TABLE_BYTES = 1 << 20         # 1 MiB: a 32-joint table with comments is under 20 kB
 MAX_NESTING = 64                  # brackets; a table needs 3 (links, inertia tensor rows)
@@ -39,6 +74,9 @@ MIN_MAGNITUDE, MAX_MAGNITUDE = 1e-30, 1e30
 # derivation's work (16 fields of 3-term sums, 32 operations, take 9 s; of 6-term sums,
 # 80 operations, 70 s); a single symbol counts as none.
 MAX_SYMBOLIC_OPS = 24
+# ... counted on their expansion, which may have at most this many terms (estimated
+# before SymPy expands anything: (w + x + y + z)**16 would have 969)
+MAX_EXPANDED_TERMS = 64
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
 # A float angle this close to a multiple of pi/2 is taken as exact, so that
 # `alpha = 1.5707963267948966` (math.pi/2 pasted from Python) gives cos(alpha) = 0.
@@ -385,7 +423,8 @@ def _first_line(exc: BaseException) -> str:
 
 
 def _unknown(key: str, allowed: tuple[str, ...]) -> str:
-    near = difflib.get_close_matches(key, allowed, n=1)
+    # (difflib is quadratic: a megabyte key would take seconds; no field is that long)
+    near = difflib.get_close_matches(key, allowed, n=1) if len(key) <= 64 else []
     hint = f" (did you mean '{near[0]}'?)" if near else ""
     return f"unknown field{hint}; expected one of: {', '.join(allowed)}"
 
@@ -440,8 +479,9 @@ class _Builder:
         if not isinstance(name, str) or not ROBOT_NAME.match(name) or len(name) > 64:
             raise self.error("name", f"expected a C identifier in lower case "
                                      f"([a-z_][a-z0-9_]*, at most 64 characters), got {name!r}")
-        if symbols.is_reserved(name) or name in ("generated", "derive", "codegen"):
-            raise self.error("name", f"{name!r} is reserved; choose another robot name")
+        why = reserved_name(name)
+        if why:
+            raise self.error("name", f"{name!r} {why}; choose another robot name")
         convention = data.get("convention", "standard")
         if convention not in _CONVENTIONS:
             raise self.error("convention", f"expected 'standard' or 'modified', got {convention!r}")
@@ -471,6 +511,11 @@ class _Builder:
         base = self.placement(data.get("base", {}), "base")
         tool = self.placement(data.get("tool", {}), "tool")
         payload = self.payload(data.get("payload"))
+        for p in self.params:          # the generated C's names: <name>_M, <NAME>_N, ...
+            if p.startswith((f"{name}_", f"{name.upper()}_")):
+                raise self.error("name", f"symbol {p!r} has the prefix of the generated C's "
+                                         f"names for robot {name!r} ({name}_..., "
+                                         f"{name.upper()}_...); rename the symbol")
         # the dynamics run in base-frame axes: g_0 = R_base^T g_world
         g0 = tuple(rpy_matrix(*base[1]).T * sp.Matrix(gravity)) if any(base[1]) else gravity
         return Robot(name=name, convention=convention, gravity=tuple(g0),
@@ -561,7 +606,8 @@ class _Builder:
         for key in row:
             if key not in _LINK_FIELDS and key not in _ALIASES and key != "offset":
                 aliases = (*_ALIASES, "offset")
-                near = difflib.get_close_matches(key, _LINK_FIELDS + aliases, n=1)
+                near = (difflib.get_close_matches(key, _LINK_FIELDS + aliases, n=1)
+                        if len(key) <= 64 else [])       # (see _unknown)
                 hint = f" (did you mean '{near[0]}'?)" if near else ""
                 raise self.error(key, f"unknown field{hint}; expected one of: "
                                       f"{', '.join(_LINK_FIELDS)} (or the Robotics Toolbox's "
@@ -640,12 +686,22 @@ class _Builder:
                 if e.has(sp.zoo, sp.nan, sp.oo, -sp.oo) or not e.is_real:
                     raise self.error(field, f"expression {value!r} is not a finite real number")
                 self.magnitude(float(e), field)
-                if e.is_Rational:
+                # exact only as a rational multiple of pi (an angle: cos(pi/2) is exactly
+                # 0); any other number is its float64 value, which no expansion in the
+                # derivation can blow up (a power of a sum of roots would)
+                if not (e / sp.pi).is_Rational:
                     e = sp.Float(float(e))
             else:
                 for number in e.atoms(sp.Number):
                     self.magnitude(float(number), field)
-                self.symbolic_ops += int(sp.count_ops(e))
+                terms = _expanded_terms(e)
+                if terms > MAX_EXPANDED_TERMS:
+                    raise self.error(field, f"expression {value!r} expands into about {terms} "
+                                            f"terms (at most {MAX_EXPANDED_TERMS}); make a "
+                                            "combination one symbol instead")
+                # the derivation multiplies expressions out: they cost what their
+                # expansion has
+                self.symbolic_ops += int(max(sp.count_ops(e), sp.count_ops(sp.expand(e))))
                 if self.symbolic_ops > MAX_SYMBOLIC_OPS:
                     raise self.error(field, f"the table's expressions with symbols have more than "
                                             f"{MAX_SYMBOLIC_OPS} operations together (each "

@@ -23,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import math
 import re
+import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,13 +31,13 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 
-from ..errors import TableError
-from .robot import MAX_JOINTS, Link, Robot, _Builder, read_table_file
+from ..errors import TableError, TableWarning
+from .robot import MAX_JOINTS, MAX_MAGNITUDE, Link, Robot, _Builder, read_table_file, reserved_name
 from .toolbox import _xyz_rpy
 
 MAX_URDF_BYTES = 8 << 20          # 8 MiB: published arms are under 200 kB
 MAX_ELEMENTS = 200_000
-_NUMBER = re.compile(r"\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*\Z")
+_NUMBER = re.compile(r"\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*\Z", re.ASCII)
 MOVING = ("revolute", "continuous", "prismatic")
 
 
@@ -350,6 +351,10 @@ def parse_urdf(raw: bytes, display: str, *, base=None, tip=None, lock=None, name
             hi = rd.floats(limit, "upper", 1, f"<joint {jn}> <limit>")[0]
             if lo < hi:
                 limits = (float(lo), float(hi))
+            else:
+                warnings.warn(f"{display}: <joint {jn}> <limit>: lower {lo:g} is not below "
+                              f"upper {hi:g}; the joint is taken as unlimited",
+                              TableWarning, stacklevel=2)
         dyn = j.find("dynamics")
         damping = rd.floats(dyn, "damping", 1, f"<joint {jn}> <dynamics>", [0.0])[0]
         friction = rd.floats(dyn, "friction", 1, f"<joint {jn}> <dynamics>", [0.0])[0]
@@ -364,6 +369,12 @@ def parse_urdf(raw: bytes, display: str, *, base=None, tip=None, lock=None, name
         body = _Inertial.zero()
         for T, lk in segments[i]:
             body = body.plus(rigid_body(lk).moved(T))
+        # each input was in range; what they add up to (a locked finger far out) may not be
+        for v in (body.m, *body.c, *body.I.reshape(-1)):
+            if not math.isfinite(v) or abs(v) > MAX_MAGNITUDE:
+                raise rd.error(f"<joint {jn}>", f"the inertia of what moves with it (its links, "
+                                                f"what is fixed or locked to them) is out of "
+                                                f"range ({v:.6g}; at most {MAX_MAGNITUDE:g})")
         out_links.append(Link(
             joint="P" if kind == "prismatic" else "R", a=_ZERO, alpha=_ZERO, d=_ZERO,
             theta=_ZERO, mass=_num(body.m), com=tuple(_num(x) for x in body.c),
@@ -378,7 +389,12 @@ def parse_urdf(raw: bytes, display: str, *, base=None, tip=None, lock=None, name
     placed = _xyz_rpy(world_T)
     base_placement = (tuple(_num(x) for x in placed["xyz"]), tuple(_num(x) for x in placed["rpy"]))
     gravity = tuple(_num(x) for x in world_T[:3, :3].T @ np.array([0.0, 0.0, -9.81]))
-    return Robot(name=name or _name(root.get("name") or Path(display).stem),
+    name = name or _name(root.get("name") or Path(display).stem)
+    why = reserved_name(name)
+    if why:
+        raise rd.error("<robot> name", f"{name!r} (from the URDF) {why}; rename the robot "
+                                       "in the file")
+    return Robot(name=name,
                  convention="modified", gravity=gravity, links=tuple(out_links), params=(),
                  source=f"URDF {Path(display).name}: {base} to {tip}",
                  file=Path(display).name, digest=hashlib.sha256(raw).hexdigest(),

@@ -141,6 +141,30 @@ def _singular_params(gen, count, at):
 
 
 @pytest.mark.parametrize("broadcast", [False, True])
+def test_a_singular_state_in_a_batch_below_min_lanes(planar, broadcast):
+    """Fewer than MIN_LANES states, without and with a broadcast argument (the binding's
+    two single-state loops): a singular state raises, the others are the one-state
+    results."""
+    _, gen = planar
+    count, at = 3, 1
+    params = _singular_params(gen, count, at)
+    rng = np.random.default_rng(39)
+    q = rng.uniform(-1, 1, (count, 2))
+    qd, tau = (rng.uniform(-1, 1, 2) if broadcast else rng.uniform(-1, 1, (count, 2))
+               for _ in range(2))
+    with pytest.raises(np.linalg.LinAlgError, match="forward_dynamics: M is singular"):
+        gen.forward_dynamics(q, qd, tau, params)
+    for k in (0, 2):
+        one = gen.forward_dynamics(q[k], qd if broadcast else qd[k], tau if broadcast else tau[k],
+                                   params[k])
+        params_ok = np.delete(params, at, axis=0)
+        rows = gen.forward_dynamics(np.delete(q, at, axis=0), qd if broadcast else
+                                    np.delete(qd, at, axis=0), tau if broadcast else
+                                    np.delete(tau, at, axis=0), params_ok)
+        assert np.array_equal(rows[0 if k == 0 else 1], one)
+
+
+@pytest.mark.parametrize("broadcast", [False, True])
 @pytest.mark.parametrize("where", [1 / 2, 5 / 6])
 def test_threads_singular(planar, broadcast, where):
     """One singular state in the middle or near the end of a batch shared among 2 or 3

@@ -780,15 +780,19 @@ _C_MACROS = re.compile(r"(M|FP|HUGE|MATH|FLT|DBL|LDBL)_\w*\Z")   # <math.h>'s, <
 
 
 def _check_names(spec: ModuleSpec) -> None:
-    """The module's own names are <name>_... (functions) and <NAME>_... (constants), the
-    shared helpers' eomgen_... and EOMGEN_...: an argument may be none of them, nor a
+    """The module's own names are <name>_<function>[_batch] and <NAME>_<CONSTANT> (its
+    other helpers end in "_", as no argument does), the shared helpers' eomgen_... and
+    EOMGEN_...: an argument may be none of them, nor a
     keyword, a name of <math.h> or <float.h>, or a local of the glue code; a symbol of
     an argument (a local of the functions that read it) none but the locals, which the
     lane code steers clear of."""
-    prefixes = (f"{spec.name}_", f"{spec.name.upper()}_", "eomgen_", "EOMGEN_")
+    prefix, upper = spec.name, spec.name.upper()
+    own = {f"EOMGEN_{upper}_H"} | {f"{upper}_{k.upper()}" for k, _ in spec.constants}
+    own |= {f"{prefix}_{f.name}{tail}" for f in spec.functions for tail in ("", "_batch")}
 
     def clash(name: str) -> bool:
-        return name in _C_WORDS or bool(_C_MACROS.match(name)) or name.startswith(prefixes)
+        return (name in _C_WORDS or name in own or bool(_C_MACROS.match(name))
+                or name.startswith(("eomgen_", "EOMGEN_")))
     for f in spec.functions:
         for a in f.arguments:
             if clash(a.name) or a.name in _C_LOCALS or _C_NUMBERED.match(a.name):

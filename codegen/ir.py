@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import builtins
 import keyword
+import math
 import re
 from dataclasses import dataclass, field
 
@@ -384,16 +385,25 @@ _NOT_FINITE = (sp.zoo, sp.oo, sp.S.NegativeInfinity, sp.nan)
 
 
 def _check_finite(function: str, what: str, expr: sp.Expr) -> None:
-    """No backend can print an infinite or undefined constant as a number."""
-    if expr.has(*_NOT_FINITE):
-        raise SpecError(f"{function}: {what} has a constant that is not finite")
+    """No backend can print an infinite or undefined constant, nor a number beyond
+    float64's range (Float("1e400"), 10**400), as a number."""
+    bad = expr.has(*_NOT_FINITE)
+    for number in () if bad else expr.atoms(sp.Float, sp.Rational):
+        try:
+            bad = not math.isfinite(float(number))
+        except OverflowError:
+            bad = True
+        if bad:
+            break
+    if bad:
+        raise SpecError(f"{function}: {what} has a constant that is not finite in float64")
 
 
 def validate(spec: ModuleSpec) -> None:
     """Raise SpecError if a function or argument name is no plain identifier, or a
     function uses an undeclared symbol or calls an unknown one."""
     names = set()
-    finite: set[sp.Symbol] = set()        # locals already found finite (shared programs)
+    finite: set[tuple[sp.Symbol, sp.Expr]] = set()     # locals found finite (shared programs)
     for f in spec.functions:
         _plain(f.name, "function name")
         if f.name in names:
@@ -415,9 +425,9 @@ def validate(spec: ModuleSpec) -> None:
                 if missing:
                     raise SpecError(f"{f.name}: local {sym} uses undeclared {sorted(map(str, missing))}")
                 declared.add(sym)
-                if sym not in finite:
+                if (sym, expr) not in finite:
                     _check_finite(f.name, f"local {sym}", expr)
-                    finite.add(sym)
+                    finite.add((sym, expr))
             for index, e in enumerate(f.entries):
                 _check_finite(f.name, f"output entry {index}", e)
             used = set().union(*(e.free_symbols for e in f.entries))

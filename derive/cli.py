@@ -14,7 +14,7 @@ import time
 import traceback
 
 from . import __version__
-from .errors import TableError, one_line
+from .errors import MAX_MESSAGE, TableError, one_line
 from .present.steps import DERIVATIVE_TERMS, TERMS
 from .tables.robot import MAX_MAGNITUDE, MIN_MAGNITUDE, load_robot, zoo_names
 
@@ -54,7 +54,7 @@ def _load(args):
     for pair in args.lock:
         joint, eq, value = pair.partition("=")
         try:
-            lock[joint] = float(value)
+            lock[joint] = number(value)
         except ValueError:
             raise UsageError(f"--lock: expected JOINT=VALUE, got {pair!r}") from None
         if not eq or not joint:
@@ -92,8 +92,27 @@ def _derivation_options(p: argparse.ArgumentParser) -> None:
                         "Minv, gravity_derivatives and linearize (optimal control; see README)")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with its errors on one line: they quote what was typed."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {one_line(message, 2 * MAX_MESSAGE)}\n")
+
+
+_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?|[-+]?(inf|nan)", re.ASCII | re.I)
+
+
+def number(text: str) -> float:
+    """A number typed on the command line: ASCII digits, as in a table (float() also
+    reads other scripts' digits and underscores); inf and nan are read, for _finite."""
+    if not _NUMBER.fullmatch(text.strip()):
+        raise ValueError(f"not a number: {text!r}")
+    return float(text)
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="eomgen",
         description="Symbolic equations of motion of serial manipulators from a DH table, "
                     "emitted as verified numpy, C, JAX and CasADi code.")
@@ -180,7 +199,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="revolute joint values, joint rates and angular velocities in degrees "
                         "(deg, deg/s, deg/s^2), in and out")
     for option, metavar, text in ANALYZE_PROBLEMS:
-        a.add_argument(option, nargs="+", type=float, metavar=metavar, help=text)
+        a.add_argument(option, nargs="+", type=number, metavar=metavar, help=text)
     a.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="value of a table symbol (default: seeded random values in [0.5, 1.5])")
     _source_options(a)
@@ -190,7 +209,7 @@ def _parser() -> argparse.ArgumentParser:
                                     "the pose X Y PHI and draw every solution into a PNG (needs "
                                     "matplotlib: pip install 'eomgen[plot]').")
     pl.add_argument("source", metavar="SOURCE", help="table file or zoo robot name (planar 3R)")
-    pl.add_argument("--pose", type=float, nargs=3, required=True, metavar=("X", "Y", "PHI"),
+    pl.add_argument("--pose", type=number, nargs=3, required=True, metavar=("X", "Y", "PHI"),
                     help="end-effector position (m) and orientation (rad)")
     pl.add_argument("-o", "--output", default=None, help="PNG file (default: <name>-ik.png)")
 
@@ -231,7 +250,7 @@ def _parser() -> argparse.ArgumentParser:
     i.add_argument("--weighted", action="store_true",
                    help="weighted least squares: each joint's rows divided by its residual "
                         "RMS of a first, unweighted solve")
-    i.add_argument("--differentiate", type=float, metavar="RATE",
+    i.add_argument("--differentiate", type=number, metavar="RATE",
                    help="the log has q and tau only, sampled at RATE Hz: qd and qdd are "
                         "Savitzky-Golay derivatives of q (zero phase; see --window)")
     i.add_argument("--window", type=int, default=21,
@@ -261,7 +280,7 @@ def _configuration(robot, words: list[str]) -> list[float]:
     if len(words) == 1 and words[0] in named:
         return list(named[words[0]])
     try:
-        values = [float(w) for w in words]
+        values = [number(w) for w in words]
     except ValueError:
         bad = next(w for w in words if not _is_number(w))
         known = ", ".join(named) or "none in this table"
@@ -275,7 +294,7 @@ def _configuration(robot, words: list[str]) -> list[float]:
 
 def _is_number(word: str) -> bool:
     try:
-        float(word)
+        number(word)
     except ValueError:
         return False
     return True
@@ -305,7 +324,7 @@ def _params(robot, pairs: list[str], seed: int) -> dict[str, float]:
             raise UsageError(f"--param {name!r}: the table has no symbol of that name "
                              f"(symbols: {', '.join(robot.params) or 'none'})")
         try:
-            values[name] = float(value)
+            values[name] = number(value)
         except ValueError:
             raise UsageError(f"--param {name}: expected a number, got {value!r}") from None
         v = values[name]
@@ -507,7 +526,8 @@ def _check(args) -> int:
             except BuildError as exc:
                 if named != ["all"]:
                     raise UsageError(str(exc)) from None
-                print(f"eomgen: C backend not checked: {one_line(exc)}", file=sys.stderr)
+                print(f"eomgen: C backend not checked: {one_line(exc, 2 * MAX_MESSAGE)}",
+                      file=sys.stderr)
                 continue
             except ModuleNotFoundError as exc:
                 raise UsageError(f"--backend {backend}: {exc}") from None
@@ -701,7 +721,7 @@ def _os_error(exc: OSError) -> str:
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None):
-    print(f"eomgen: warning: {one_line(message)}", file=sys.stderr)
+    print(f"eomgen: warning: {one_line(message, 2 * MAX_MESSAGE)}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -721,7 +741,7 @@ def main(argv: list[str] | None = None) -> int:
     except (TableError, UsageError, OutputError) as exc:
         if args.debug:
             traceback.print_exc()
-        print(f"eomgen: error: {one_line(exc)}", file=sys.stderr)
+        print(f"eomgen: error: {one_line(exc, 2 * MAX_MESSAGE)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("eomgen: interrupted", file=sys.stderr)
@@ -733,12 +753,13 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:           # the environment: paths, permissions, a full disk
         if args.debug:
             traceback.print_exc()
-        print(f"eomgen: error: {one_line(_os_error(exc))}", file=sys.stderr)
+        print(f"eomgen: error: {one_line(_os_error(exc), 2 * MAX_MESSAGE)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as exc:  # noqa: BLE001 -- one line for users, traceback with --debug
         if args.debug:
             traceback.print_exc()
-        print(f"eomgen: internal error: {type(exc).__name__}: {one_line(exc)} (rerun with --debug)",
+        print(f"eomgen: internal error: {type(exc).__name__}: {one_line(exc, 2 * MAX_MESSAGE)} "
+              "(rerun with --debug)",
               file=sys.stderr)
         return EXIT_INTERNAL
 

@@ -9,6 +9,7 @@ puts into a message (a key, a name) may hold newlines, terminal escapes or megab
 from __future__ import annotations
 
 MAX_MESSAGE = 800          # characters of a message shown; the rest is counted
+MAX_FIELD = 80             # of a field's name in it (an unknown key may be any string)
 
 
 def one_line(text: object, limit: int = MAX_MESSAGE) -> str:
@@ -28,7 +29,7 @@ def location(file: str | None, link: int | None, field: str | None) -> str:
     if link is not None:
         where.append(f"link {link}")
     if field:
-        where.append(f"field '{field}'")
+        where.append(f"field '{one_line(field, MAX_FIELD)}'")
     if where:
         parts.append(", ".join(where))
     return ": ".join(parts)

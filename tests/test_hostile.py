@@ -235,8 +235,11 @@ def test_numbers_whose_expansion_explodes():
                         "t.toml", suffix=".toml")
     want = sum(k ** 0.5 for k in (2, 3, 5, 7, 11, 13)) ** 16 / 1e18
     assert robot.links[0].a.is_Float and abs(float(robot.links[0].a) / want - 1) < 1e-13
-    assert "expands into about 969 terms (at most 64)" in bounded(
-        lambda: parse_table(length("(w+x+y+z)**16"), "t.toml", suffix=".toml"))
+    for bomb in ("(w+x+y+z)**16", "1/(a+b+c+d+e+f+g+h)**16", "(a+b+c+d+e+f+g+h)**15.5",
+                 "((w+x+y+z)**-8+v)**-8", "(((((((((x+y)**16+x)**16+x)**16+x)**16+x)**16+x)**16"
+                 "+x)**16+x)**16+x)**16"):
+        assert "expands into more than 64 terms" in bounded(
+            lambda: parse_table(length(bomb), "t.toml", suffix=".toml"))
     assert "more than 24 operations together" in bounded(     # 3 ops written, 33 expanded
         lambda: parse_table(length("(w+x+y)**3"), "t.toml", suffix=".toml"))
     parse_table(length("(w+x)**2"), "t.toml", suffix=".toml")          # 3 terms: fine
@@ -454,7 +457,7 @@ def test_second_review_findings_stay_fixed(tmp_path):
         assert message.isprintable() and shown in message, message
     huge = str(bounded(lambda: parse_table(arm('"' + "k" * 100_000 + '"', "1"), "t.toml",
                                            suffix=".toml")))
-    assert len(huge) < 1000 and huge.endswith("characters in all)")
+    assert len(huge) < 1000 and "characters in all)" in huge and "unknown field" in huge
     for symbol in ("DBL_MAX", "FLT_EVAL_METHOD", "EOMGEN_ROUND", "eomgen_sin"):
         assert "is reserved" in str(bounded(lambda: parse_table(
             arm("viscous", f'"{symbol}"'), "t.toml", suffix=".toml")))
@@ -468,6 +471,15 @@ def test_second_review_findings_stay_fixed(tmp_path):
     run = subprocess.run([sys.executable, "-m", "derive", "analyze", "stanford", "--q", "0", "0",
                           "1e308", "0", "0", "0"], capture_output=True, text=True)
     assert run.returncode == 2 and "--q: expected numbers of magnitude at most 1e+06" in run.stderr
+    for argv, shown in ((["show", "planar2r", "--x\n\x1b[31mRED"], "--x\\n\\x1b[31mRED"),
+                        (["analyze", "planar2r", "--q", "\u09ea", "1_0"], "got '\u09ea'"),
+                        (["analyze", "planar2r", "--q", "0", "0", "--qd", "1_0", "2"],
+                         "invalid number value: '1_0'")):
+        run = subprocess.run([sys.executable, "-m", "derive", *argv], capture_output=True,
+                             text=True)
+        error = run.stderr.splitlines()[-1]
+        assert run.returncode == 2 and shown in error and error.isprintable(), run.stderr
+        assert "\x1b" not in run.stderr
     real, out = tmp_path / "real", tmp_path / "out"
     generate(load_robot("planar2r"), real, backend="numpy")
     out.mkdir()

@@ -294,20 +294,40 @@ def test_a_together_call_of_the_matrix_alone_in_every_python_backend(tmp_path):
 def test_validate_refuses_constants_that_are_not_finite():
     """inf or nan in an output or a local (a derivation whose constants overflowed)
     has no number to print in any backend."""
-    for bad in (sp.oo, sp.Float(float("inf")), sp.nan, sp.zoo):
+    t = sp.Symbol("t")
+    for bad in (sp.oo, sp.Float(float("inf")), sp.nan, sp.zoo, sp.Float("1e400"),
+                sp.Integer(10) ** 400, sp.Rational(1, 10 ** 400) * sp.Integer(10) ** 800):
         with pytest.raises(SpecError, match="has a constant that is not finite"):
             validate(_module(FunctionSpec("f", "", (X,), Output.from_matrix(x1 * bad, ()))))
-        t = sp.Symbol("t")
         with pytest.raises(SpecError, match="local t has a constant that is not finite"):
             validate(_module(FunctionSpec("f", "", (X,), Output.from_matrix(t + x1, ()),
                                           definitions=((t, x2 * bad),))))
+        # the same local name, finite in one function and not in the next
+        good = FunctionSpec("g", "", (X,), Output.from_matrix(t + x1, ()), definitions=((t, x2),))
+        with pytest.raises(SpecError, match="f: local t has a constant that is not finite"):
+            validate(_module(good, FunctionSpec("f", "", (X,), Output.from_matrix(t + x1, ()),
+                                                definitions=((t, x2 * bad),))))
+    validate(_module(FunctionSpec("f", "", (X,), Output.from_matrix(x1 * sp.Float("1e300"), ()))))
 
 
 def test_c_refuses_a_symbol_named_as_its_own_code(tmp_path):
     """A symbol of an argument is a local of the C that reads it: a macro of <float.h>,
     a helper of the module or a name of the module's own would break the build."""
-    for name in ("DBL_MAX", "FLT_EVAL_METHOD", "EOMGEN_ROUND", "eomgen_sin", "m_A", "M_N"):
+    for name in ("DBL_MAX", "FLT_EVAL_METHOD", "EOMGEN_ROUND", "eomgen_sin", "m_A", "m_A_batch",
+                 "M_N", "EOMGEN_M_H"):
         y = Argument("y", (sp.Symbol(name), x2))
         spec = _module(FunctionSpec("f", "", (y,), Output.from_matrix(sp.Symbol(name) * x2, ())))
         with pytest.raises(SpecError, match=f"symbol '{name}' of argument 'y' is a name the C"):
             codegen.generate(spec, tmp_path / name, meta={}, backend="c")
+
+
+def test_c_takes_arguments_that_merely_start_as_the_module(tmp_path):
+    """Only the module's actual names clash: a robot named `base` keeps its argument
+    base_params, one named pb1 the base-parameter symbols _pb1 (C: pb1_)."""
+    from codegen.lower import lower_module
+    for module, symbol in (("base", sp.Symbol("_pb1")), ("pb1", sp.Symbol("_pb1"))):
+        y = Argument("base_params", (symbol, x2))
+        spec = ModuleSpec(module, ("test",), (("n", 2),),
+                          (FunctionSpec("f", "", (y,), Output.from_matrix(symbol * x2, ())),))
+        files = codegen.emit_c(spec, lower_module(spec))
+        assert f"{module}_f(const double *base_params" in files[f"{module}.c"]

@@ -34,25 +34,37 @@ ROBOT_NAME = re.compile(r"[a-z_][a-z0-9_]*\Z")
 _MODULE_NAMES = frozenset(sys.stdlib_module_names) | frozenset("""
     generated derive codegen numpy sympy mpmath jinja2 markupsafe scipy jax jaxlib casadi
     pinocchio pin eigenpy hppfcl coal roboticstoolbox spatialmath spatialgeometry dask
-    distributed zarr numcodecs matplotlib hypothesis pytest setuptools pip""".split())
+    distributed zarr numcodecs matplotlib hypothesis pytest setuptools pip pandas yaml
+    requests tqdm toolz psutil tornado mypy IPython ipython jupyter test""".split())
 
 
-def _expanded_terms(e: sp.Basic) -> int:
-    """An upper bound on the terms of sp.expand(e) (a power of a sum by the count of
-    multisets), the largest over e and every subexpression; a function's argument is
-    expanded on its own."""
+def _expanded_terms(e: sp.Basic, cap: int) -> int:
+    """An upper bound on the terms of sp.expand(e), or cap + 1 if it is above cap (the
+    counts of nested powers grow too fast to compute): a power of a sum by the count of
+    multisets, with |exponent| rounded down (expand multiplies out the integer part of a
+    fractional power, and a negative power's denominator); the largest over e and every
+    subexpression, since a function's argument is expanded on its own."""
+    memo: dict[sp.Basic, int] = {}
+
     def terms(node: sp.Basic) -> int:
+        if node in memo:
+            return memo[node]
+        out = 1
         if node.is_Add:
-            return sum(terms(a) for a in node.args)
-        if node.is_Mul:
-            out = 1
+            out = sum(terms(a) for a in node.args)
+        elif node.is_Mul:
             for a in node.args:
                 out *= terms(a)
-            return out
-        if node.is_Pow and node.exp.is_Integer and node.exp > 1:
-            return math.comb(terms(node.base) + int(node.exp) - 1, int(node.exp))
-        return 1
-    return max(terms(node) for node in sp.preorder_traversal(e))
+                if out > cap:
+                    break
+        elif node.is_Pow and node.exp.is_Number and abs(node.exp) >= 1:
+            base, k = terms(node.base), int(abs(node.exp))
+            out = cap + 1 if base > cap else math.comb(base + k - 1, k)
+        for a in node.args:           # a function's argument, an exponent: on their own
+            out = max(out, terms(a))
+        memo[node] = out = min(out, cap + 1)
+        return out
+    return terms(e)
 
 
 def reserved_name(name: str) -> str:
@@ -694,11 +706,11 @@ class _Builder:
             else:
                 for number in e.atoms(sp.Number):
                     self.magnitude(float(number), field)
-                terms = _expanded_terms(e)
+                terms = _expanded_terms(e, MAX_EXPANDED_TERMS)
                 if terms > MAX_EXPANDED_TERMS:
-                    raise self.error(field, f"expression {value!r} expands into about {terms} "
-                                            f"terms (at most {MAX_EXPANDED_TERMS}); make a "
-                                            "combination one symbol instead")
+                    raise self.error(field, f"expression {value!r} expands into more than "
+                                            f"{MAX_EXPANDED_TERMS} terms; make a combination "
+                                            "one symbol instead")
                 # the derivation multiplies expressions out: they cost what their
                 # expansion has
                 self.symbolic_ops += int(max(sp.count_ops(e), sp.count_ops(sp.expand(e))))

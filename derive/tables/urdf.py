@@ -389,11 +389,13 @@ def parse_urdf(raw: bytes, display: str, *, base=None, tip=None, lock=None, name
     placed = _xyz_rpy(world_T)
     base_placement = (tuple(_num(x) for x in placed["xyz"]), tuple(_num(x) for x in placed["rpy"]))
     gravity = tuple(_num(x) for x in world_T[:3, :3].T @ np.array([0.0, 0.0, -9.81]))
+    given = name is not None
     name = name or _name(root.get("name") or Path(display).stem)
     why = reserved_name(name)
     if why:
-        raise rd.error("<robot> name", f"{name!r} (from the URDF) {why}; rename the robot "
-                                       "in the file")
+        raise rd.error("<robot> name", f"{name!r} ({'given' if given else 'from the URDF'}) "
+                                       f"{why}; " + ("choose another" if given else
+                                                     "rename the robot in the file"))
     return Robot(name=name,
                  convention="modified", gravity=gravity, links=tuple(out_links), params=(),
                  source=f"URDF {Path(display).name}: {base} to {tip}",

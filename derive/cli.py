@@ -95,7 +95,7 @@ def _derivation_options(p: argparse.ArgumentParser) -> None:
 class _Parser(argparse.ArgumentParser):
     """argparse, with its errors on one line: they quote what was typed."""
 
-    def error(self, message: str):  # type: ignore[override]
+    def error(self, message: str):
         self.print_usage(sys.stderr)
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {one_line(message, 2 * MAX_MESSAGE)}\n")
 

@@ -16,7 +16,7 @@ import traceback
 from . import __version__
 from .errors import MAX_MESSAGE, TableError, one_line
 from .present.steps import DERIVATIVE_TERMS, TERMS
-from .tables.robot import MAX_MAGNITUDE, MIN_MAGNITUDE, load_robot, zoo_names
+from .tables.robot import MAX_MAGNITUDE, MIN_MAGNITUDE, NUMBER_PATTERN, load_robot, zoo_names
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
@@ -100,12 +100,12 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {one_line(message, 2 * MAX_MESSAGE)}\n")
 
 
-_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?|[-+]?(inf|nan)", re.ASCII | re.I)
+_NUMBER = re.compile(rf"{NUMBER_PATTERN}|[-+]?(?:inf|nan)", re.ASCII | re.IGNORECASE)
 
 
 def number(text: str) -> float:
-    """A number typed on the command line: ASCII digits, as in a table (float() also
-    reads other scripts' digits and underscores); inf and nan are read, for _finite."""
+    """A number typed on the command line, as a URDF's (NUMBER_PATTERN); inf and nan
+    are read too, for _finite to name them."""
     if not _NUMBER.fullmatch(text.strip()):
         raise ValueError(f"not a number: {text!r}")
     return float(text)

@@ -29,6 +29,9 @@ from ..errors import TableError, TableWarning, location
 from .expr import NAME_PATTERN, parse_expression
 
 ROBOT_NAME = re.compile(r"[a-z_][a-z0-9_]*\Z")
+# A number written as text (a URDF attribute, a command-line value): ASCII digits only,
+# no underscores (float() takes both: Bengali four is 4, "1_0" is 10); compile with re.ASCII.
+NUMBER_PATTERN = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 # A robot's name is its output folder's, a Python package: run from the folder above it,
 # it would shadow a module of that name (a robot "typing" breaks `import numpy` there).
 _MODULE_NAMES = frozenset(sys.stdlib_module_names) | frozenset("""

@@ -32,12 +32,13 @@ import numpy as np
 import sympy as sp
 
 from ..errors import TableError, TableWarning
-from .robot import MAX_JOINTS, MAX_MAGNITUDE, Link, Robot, _Builder, read_table_file, reserved_name
+from .robot import (MAX_JOINTS, MAX_MAGNITUDE, NUMBER_PATTERN, Link, Robot, _Builder,
+                    read_table_file, reserved_name)
 from .toolbox import _xyz_rpy
 
 MAX_URDF_BYTES = 8 << 20          # 8 MiB: published arms are under 200 kB
 MAX_ELEMENTS = 200_000
-_NUMBER = re.compile(r"\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*\Z", re.ASCII)
+_NUMBER = re.compile(rf"\s*{NUMBER_PATTERN}\s*\Z", re.ASCII)
 MOVING = ("revolute", "continuous", "prismatic")
 
 

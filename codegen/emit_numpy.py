@@ -144,7 +144,7 @@ def _function_lines(lf: LoweredFunction, printer: _Printer) -> list[str]:
     single_state = " and ".join(f"{a.name}.ndim == 1" for a in f.arguments)
     unpack = ", ".join(f"*{a.name}.tolist()" for a in f.arguments)
     # (math raises on inf where numpy gives NaN: such a state takes the array path)
-    lines += ["_threads(threads)", f"if {single_state}:", "    try:",
+    lines += [f"_threads(threads, {f.name!r})", f"if {single_state}:", "    try:",
               f"        return {scalar_name(f)}({unpack})", "    except ValueError:",
               "        pass", batch_shape]
     for a in f.arguments:
@@ -181,7 +181,7 @@ def _composite_lines(f: CompositeSpec, functions: dict) -> list[str]:
     def ref(name: str) -> str:
         return name if name in args else name + "_"
 
-    lines = ["_threads(threads)"] + prelude(f)
+    lines = [f"_threads(threads, {f.name!r})"] + prelude(f)
     for step in f.steps:
         if isinstance(step, Let):
             call = f"{step.call.function}({', '.join(map(ref, step.call.arguments))})"
@@ -250,7 +250,7 @@ def together_lines(f: SolveSpec, results: str = "") -> tuple[list[str], str, tup
 
 
 def _solve_lines(f: SolveSpec) -> list[str]:
-    lines = ["_threads(threads)"] + prelude(f)
+    lines = [f"_threads(threads, {f.name!r})"] + prelude(f)
     pre, matrix, rhs = together_lines(f)
     lines += pre
     lines.append(f"_A = numpy.broadcast_to({matrix}, shape + {f.shape * 2!r})")

@@ -117,7 +117,7 @@ def test_broadcasting_and_conversions(c_module, zoo_module):
     (lambda m: m.M(1.0), ValueError, r"M: q must have shape \(\.\.\., 6\), got \(\)"),
     (lambda m: m.M(np.zeros((2, 7))), ValueError, r"got \(2, 7\)"),
     (lambda m: m.M(np.zeros(6, complex)), TypeError, r"M: q must be a float64 array"),
-    (lambda m: m.M(["a"] * 6), TypeError, r"M: q must be a float64 array"),
+    (lambda m: m.M(["a"] * 6), ValueError, r"could not convert string to float"),
     (lambda m: m.M(), TypeError, r"M\(\) missing required argument 'q'"),
     (lambda m: m.M(np.zeros(6), np.zeros(6)), TypeError, r"M\(\) takes 1 arguments"),
     (lambda m: m.M(x=np.zeros(6)), TypeError, r"unexpected keyword argument 'x'"),
@@ -128,6 +128,38 @@ def test_broadcasting_and_conversions(c_module, zoo_module):
 def test_refuses_bad_arguments(c_module, call, error, message):
     with pytest.raises(error, match=message):
         call(c_module("puma560"))
+
+
+class _Interrupting:
+    """A number whose conversion is interrupted (Ctrl-C while numpy reads a list)."""
+
+    def __float__(self):
+        raise KeyboardInterrupt
+
+
+@pytest.mark.parametrize("backend", ["c", "numpy"])
+def test_conversion_errors_are_numpys(cache, backend):
+    """An argument numpy converts only unsafely (complex, object, strings, longdouble)
+    is a TypeError naming the function and the argument, with numpy's error as its cause
+    in C; any other error of the conversion (a ragged list's ValueError, a KeyboardInterrupt
+    or MemoryError raised inside it) is raised as it was, as numpy raises it; threads=
+    that is no integer scalar names the function."""
+    m = codegen.load(GENERATED / "planar2r", backend=backend, cache=cache)
+    for bad in (np.zeros(2, complex), np.array([0.3, 0.5], object), np.zeros(2, np.longdouble),
+                np.array(["1", "2"])):
+        with pytest.raises(TypeError, match=r"M: q must be a float64 array \(\.\.\., 2\), "
+                                            r"convertible by a safe cast") as info:
+            m.M(bad)
+        assert backend == "numpy" or info.value.__cause__ is not None
+    with pytest.raises(ValueError):
+        m.M([[0.3, 0.5], [1.0]])
+    with pytest.raises(KeyboardInterrupt):
+        m.M([_Interrupting(), 1.0])
+    with pytest.raises(OverflowError):
+        m.M([10 ** 400, 1.0])
+    with pytest.raises(TypeError, match=r"M: threads must be a positive integer, got array\(\[2\]\)"):
+        m.M([0.3, 0.5], threads=np.array([2]))
+    assert np.array_equal(m.M(np.array([0.3, 0.5], np.float32)), m.M([np.float32(0.3), np.float32(0.5)]))
 
 
 SINGULAR = """name = "massless"

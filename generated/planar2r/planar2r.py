@@ -60,14 +60,18 @@ configurations: dict[str, tuple[float, ...]] = {}
 
 
 def _argument(x: ArrayLike, size: int, function: str, label: str) -> numpy.ndarray:
-    """x as a float array of shape (..., size), or a clear ValueError."""
+    """x as a float array of shape (..., size), or a clear ValueError; an array only by
+    a safe cast, as in the C backend (not complex, object, strings or longdouble)."""
+    if isinstance(x, numpy.ndarray) and not numpy.can_cast(x.dtype, numpy.float64, "safe"):
+        raise TypeError(f"{function}: {label} must be a float64 array (..., {size}), "
+                        f"convertible by a safe cast: got one of dtype {x.dtype}")
     a = numpy.asarray(x, dtype=float)
     if a.ndim == 0 or a.shape[-1] != size:
         raise ValueError(f"{function}: {label} must have shape (..., {size}), got {a.shape}")
     return a
 
 
-def _threads(threads):
+def _threads(threads, function: str):
     """threads= as the C backend checks it (numpy ignores its value)."""
     if threads is None:
         return
@@ -76,9 +80,10 @@ def _threads(threads):
             raise TypeError
         count = operator.index(threads)
     except TypeError:
-        raise TypeError(f"threads must be a positive integer, got {threads!r}") from None
+        raise TypeError(f"{function}: threads must be a positive integer, "
+                        f"got {threads!r}") from None
     if count < 1:
-        raise ValueError(f"threads must be a positive integer, got {threads!r}")
+        raise ValueError(f"{function}: threads must be a positive integer, got {threads!r}")
 
 
 def _store(out, result, function: str):
@@ -248,7 +253,7 @@ def fk(q: ArrayLike, *, threads: int | None = None,
     if out is not None:
         return _store(out, fk(q, threads=threads), 'fk')
     q = _argument(q, 2, 'fk', 'q')
-    _threads(threads)
+    _threads(threads, 'fk')
     if q.ndim == 1:
         try:
             return _fk_1(*q.tolist())
@@ -314,7 +319,7 @@ def jacobian(
     if out is not None:
         return _store(out, jacobian(q, threads=threads), 'jacobian')
     q = _argument(q, 2, 'jacobian', 'q')
-    _threads(threads)
+    _threads(threads, 'jacobian')
     if q.ndim == 1:
         try:
             return _jacobian_1(*q.tolist())
@@ -370,7 +375,7 @@ def jacobian_dot(
         return _store(out, jacobian_dot(q, qd, threads=threads), 'jacobian_dot')
     q = _argument(q, 2, 'jacobian_dot', 'q')
     qd = _argument(qd, 2, 'jacobian_dot', 'qd')
-    _threads(threads)
+    _threads(threads, 'jacobian_dot')
     if q.ndim == 1 and qd.ndim == 1:
         try:
             return _jacobian_dot_1(*q.tolist(), *qd.tolist())
@@ -433,7 +438,7 @@ def M(q: ArrayLike, *, threads: int | None = None,
     if out is not None:
         return _store(out, M(q, threads=threads), 'M')
     q = _argument(q, 2, 'M', 'q')
-    _threads(threads)
+    _threads(threads, 'M')
     if q.ndim == 1:
         try:
             return _M_1(*q.tolist())
@@ -479,7 +484,7 @@ def Mdot(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
         return _store(out, Mdot(q, qd, threads=threads), 'Mdot')
     q = _argument(q, 2, 'Mdot', 'q')
     qd = _argument(qd, 2, 'Mdot', 'qd')
-    _threads(threads)
+    _threads(threads, 'Mdot')
     if q.ndim == 1 and qd.ndim == 1:
         try:
             return _Mdot_1(*q.tolist(), *qd.tolist())
@@ -528,7 +533,7 @@ def dTdq(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
         return _store(out, dTdq(q, qd, threads=threads), 'dTdq')
     q = _argument(q, 2, 'dTdq', 'q')
     qd = _argument(qd, 2, 'dTdq', 'qd')
-    _threads(threads)
+    _threads(threads, 'dTdq')
     if q.ndim == 1 and qd.ndim == 1:
         try:
             return _dTdq_1(*q.tolist(), *qd.tolist())
@@ -571,7 +576,7 @@ def gravity(
     if out is not None:
         return _store(out, gravity(q, threads=threads), 'gravity')
     q = _argument(q, 2, 'gravity', 'q')
-    _threads(threads)
+    _threads(threads, 'gravity')
     if q.ndim == 1:
         try:
             return _gravity_1(*q.tolist())
@@ -626,7 +631,7 @@ def coriolis(
         return _store(out, coriolis(q, qd, threads=threads), 'coriolis')
     q = _argument(q, 2, 'coriolis', 'q')
     qd = _argument(qd, 2, 'coriolis', 'qd')
-    _threads(threads)
+    _threads(threads, 'coriolis')
     if q.ndim == 1 and qd.ndim == 1:
         try:
             return _coriolis_1(*q.tolist(), *qd.tolist())
@@ -675,7 +680,7 @@ def friction(
     if out is not None:
         return _store(out, friction(qd, threads=threads), 'friction')
     qd = _argument(qd, 2, 'friction', 'qd')
-    _threads(threads)
+    _threads(threads, 'friction')
     if qd.ndim == 1:
         try:
             return _friction_1(*qd.tolist())
@@ -713,7 +718,7 @@ def kinetic_energy(
         return _store(out, kinetic_energy(q, qd, threads=threads), 'kinetic_energy')
     q = _argument(q, 2, 'kinetic_energy', 'q')
     qd = _argument(qd, 2, 'kinetic_energy', 'qd')
-    _threads(threads)
+    _threads(threads, 'kinetic_energy')
     if q.ndim == 1 and qd.ndim == 1:
         try:
             return _kinetic_energy_1(*q.tolist(), *qd.tolist())
@@ -758,7 +763,7 @@ def potential_energy(
     if out is not None:
         return _store(out, potential_energy(q, threads=threads), 'potential_energy')
     q = _argument(q, 2, 'potential_energy', 'q')
-    _threads(threads)
+    _threads(threads, 'potential_energy')
     if q.ndim == 1:
         try:
             return _potential_energy_1(*q.tolist())
@@ -812,7 +817,7 @@ def nonlinear_effects(
         return _store(out, nonlinear_effects(q, qd, threads=threads), 'nonlinear_effects')
     q = _argument(q, 2, 'nonlinear_effects', 'q')
     qd = _argument(qd, 2, 'nonlinear_effects', 'qd')
-    _threads(threads)
+    _threads(threads, 'nonlinear_effects')
     if q.ndim == 1 and qd.ndim == 1:
         try:
             return _nonlinear_effects_1(*q.tolist(), *qd.tolist())
@@ -888,7 +893,7 @@ def dynamics(
         return _store(out, dynamics(q, qd, threads=threads), 'dynamics')
     q = _argument(q, 2, 'dynamics', 'q')
     qd = _argument(qd, 2, 'dynamics', 'qd')
-    _threads(threads)
+    _threads(threads, 'dynamics')
     if q.ndim == 1 and qd.ndim == 1:
         try:
             return _dynamics_1(*q.tolist(), *qd.tolist())
@@ -972,7 +977,7 @@ def inverse_dynamics(
     q = _argument(q, 2, 'inverse_dynamics', 'q')
     qd = _argument(qd, 2, 'inverse_dynamics', 'qd')
     qdd = _argument(qdd, 2, 'inverse_dynamics', 'qdd')
-    _threads(threads)
+    _threads(threads, 'inverse_dynamics')
     if q.ndim == 1 and qd.ndim == 1 and qdd.ndim == 1:
         try:
             return _inverse_dynamics_1(*q.tolist(), *qd.tolist(), *qdd.tolist())
@@ -1057,7 +1062,7 @@ def forward_dynamics(
     """
     if out is not None:
         return _store(out, forward_dynamics(q, qd, tau, threads=threads), 'forward_dynamics')
-    _threads(threads)
+    _threads(threads, 'forward_dynamics')
     q = _argument(q, 2, 'forward_dynamics', 'q')
     qd = _argument(qd, 2, 'forward_dynamics', 'qd')
     tau = _argument(tau, 2, 'forward_dynamics', 'tau')

@@ -207,7 +207,7 @@ def test_threads_accepted(puma):
     for threads in (np.int64(2), 2 ** 80, 10 ** 6, None):   # huge: capped, not refused
         assert np.array_equal(gen.inverse_dynamics(q, qd, qdd, threads=threads), want)
     assert np.array_equal(gen.inverse_dynamics(qdd=qdd, threads=2, q=q, qd=qd), want)
-    with pytest.raises(TypeError, match=r"takes 3 arguments \(4 given\)"):
+    with pytest.raises(TypeError, match=r"takes 3 positional arguments but 4 were given"):
         gen.inverse_dynamics(q, qd, qdd, 2)              # keyword only
     with pytest.raises(TypeError, match="unexpected keyword argument 'thread'"):
         gen.inverse_dynamics(q, qd, qdd, thread=2)

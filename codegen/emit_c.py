@@ -765,15 +765,15 @@ def _constants(prefix: str, constants) -> list[str]:
     return lines
 
 
-# Names an argument may not have in C: the language's keywords, <math.h>'s names the
-# code calls, and the fixed locals of the solves' and composites' bodies and batches
-# (the lane loops take fresh names instead).
+# Names an argument may not have in C (_check_names): the language's keywords, <math.h>'s
+# names the code calls, and size_t
 _C_WORDS = frozenset("""auto break case char const continue default do double else enum
     extern float for goto if inline int long register restrict return short signed sizeof
     static struct switch typedef union unsigned void volatile while sin cos tan asin acos
     atan atan2 sinh cosh tanh exp log sqrt pow fabs floor ceil isnan NAN INFINITY
     size_t""".split())
-# the fixed locals of the solves' and composites' bodies and batches
+# the fixed locals of the solves' and composites' bodies and batches (the lane loops
+# take fresh names instead)
 _C_LOCALS = frozenset("count out A b A_l b_l bad_l i j k m s c d e tol mul status bad".split())
 _C_NUMBERED = re.compile(r"[tx]\d+\Z")        # the solves' t<k> and x<k>
 _C_MACROS = re.compile(r"(M|FP|HUGE|MATH|FLT|DBL|LDBL)_\w*\Z")   # <math.h>'s, <float.h>'s

@@ -92,12 +92,18 @@ def _derivation_options(p: argparse.ArgumentParser) -> None:
                         "Minv, gravity_derivatives and linearize (optimal control; see README)")
 
 
+def _shown(message: object) -> str:
+    """A message on one line for the terminal (derive.errors.one_line), with room for a
+    TableError's, which is capped already."""
+    return one_line(message, 2 * MAX_MESSAGE)
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse, with its errors on one line: they quote what was typed."""
 
     def error(self, message: str):
         self.print_usage(sys.stderr)
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {one_line(message, 2 * MAX_MESSAGE)}\n")
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {_shown(message)}\n")
 
 
 _NUMBER = re.compile(rf"{NUMBER_PATTERN}|[-+]?(?:inf|nan)", re.ASCII | re.IGNORECASE)
@@ -526,7 +532,7 @@ def _check(args) -> int:
             except BuildError as exc:
                 if named != ["all"]:
                     raise UsageError(str(exc)) from None
-                print(f"eomgen: C backend not checked: {one_line(exc, 2 * MAX_MESSAGE)}",
+                print(f"eomgen: C backend not checked: {_shown(exc)}",
                       file=sys.stderr)
                 continue
             except ModuleNotFoundError as exc:
@@ -721,7 +727,7 @@ def _os_error(exc: OSError) -> str:
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None):
-    print(f"eomgen: warning: {one_line(message, 2 * MAX_MESSAGE)}", file=sys.stderr)
+    print(f"eomgen: warning: {_shown(message)}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -741,7 +747,7 @@ def main(argv: list[str] | None = None) -> int:
     except (TableError, UsageError, OutputError) as exc:
         if args.debug:
             traceback.print_exc()
-        print(f"eomgen: error: {one_line(exc, 2 * MAX_MESSAGE)}", file=sys.stderr)
+        print(f"eomgen: error: {_shown(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("eomgen: interrupted", file=sys.stderr)
@@ -753,12 +759,12 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:           # the environment: paths, permissions, a full disk
         if args.debug:
             traceback.print_exc()
-        print(f"eomgen: error: {one_line(_os_error(exc), 2 * MAX_MESSAGE)}", file=sys.stderr)
+        print(f"eomgen: error: {_shown(_os_error(exc))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as exc:  # noqa: BLE001 -- one line for users, traceback with --debug
         if args.debug:
             traceback.print_exc()
-        print(f"eomgen: internal error: {type(exc).__name__}: {one_line(exc, 2 * MAX_MESSAGE)} "
+        print(f"eomgen: internal error: {type(exc).__name__}: {_shown(exc)} "
               "(rerun with --debug)",
               file=sys.stderr)
         return EXIT_INTERNAL

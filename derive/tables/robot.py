@@ -437,11 +437,15 @@ def _first_line(exc: BaseException) -> str:
     return (str(exc).splitlines() or [type(exc).__name__])[0]
 
 
-def _unknown(key: str, allowed: tuple[str, ...]) -> str:
-    # (difflib is quadratic: a megabyte key would take seconds; no field is that long)
+def _hint(key: str, allowed: tuple[str, ...]) -> str:
+    """" (did you mean 'mass'?)" for the nearest allowed name, or "". (difflib is
+    quadratic: a megabyte key would take seconds; no field is that long.)"""
     near = difflib.get_close_matches(key, allowed, n=1) if len(key) <= 64 else []
-    hint = f" (did you mean '{near[0]}'?)" if near else ""
-    return f"unknown field{hint}; expected one of: {', '.join(allowed)}"
+    return f" (did you mean '{near[0]}'?)" if near else ""
+
+
+def _unknown(key: str, allowed: tuple[str, ...]) -> str:
+    return f"unknown field{_hint(key, allowed)}; expected one of: {', '.join(allowed)}"
 
 
 def scale_estimate(n: int) -> tuple[float, float, float]:
@@ -621,9 +625,7 @@ class _Builder:
         for key in row:
             if key not in _LINK_FIELDS and key not in _ALIASES and key != "offset":
                 aliases = (*_ALIASES, "offset")
-                near = (difflib.get_close_matches(key, _LINK_FIELDS + aliases, n=1)
-                        if len(key) <= 64 else [])       # (see _unknown)
-                hint = f" (did you mean '{near[0]}'?)" if near else ""
+                hint = _hint(key, _LINK_FIELDS + aliases)
                 raise self.error(key, f"unknown field{hint}; expected one of: "
                                       f"{', '.join(_LINK_FIELDS)} (or the Robotics Toolbox's "
                                       f"{', '.join(aliases)})")

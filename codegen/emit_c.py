@@ -386,9 +386,12 @@ def _substitution(n: int, F, X) -> list[str]:
     for i in range(1, n):
         lines.append(f"{x[i]} = {x[i]}" + "".join(f" - {F(i * n + j)} * {x[j]}"
                                                  for j in range(i)) + ";")
+    # in the back substitution x_{i+1}, the newest, is subtracted last, so that one
+    # multiply-add of each x_i waits for it, not i of them (Panda's forward dynamics from
+    # Python: 276 -> 257 ns)
     for i in range(n - 1, -1, -1):
         lines.append(f"{x[i]} = {x[i]} * {F(i * n + i)}"
-                     + "".join(f" - {F(j * n + i)} * {x[j]}" for j in range(i + 1, n)) + ";")
+                     + "".join(f" - {F(j * n + i)} * {x[j]}" for j in range(n - 1, i, -1)) + ";")
     return lines
 
 

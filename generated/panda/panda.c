@@ -155,11 +155,11 @@ static int panda_forward_dynamics_ldl_(double *A, double *b)
         x6 = x6 - A[42] * x0 - A[43] * x1 - A[44] * x2 - A[45] * x3 - A[46] * x4 - A[47] * x5;
         x6 = x6 * A[48];
         x5 = x5 * A[40] - A[47] * x6;
-        x4 = x4 * A[32] - A[39] * x5 - A[46] * x6;
-        x3 = x3 * A[24] - A[31] * x4 - A[38] * x5 - A[45] * x6;
-        x2 = x2 * A[16] - A[23] * x3 - A[30] * x4 - A[37] * x5 - A[44] * x6;
-        x1 = x1 * A[8] - A[15] * x2 - A[22] * x3 - A[29] * x4 - A[36] * x5 - A[43] * x6;
-        x0 = x0 * A[0] - A[7] * x1 - A[14] * x2 - A[21] * x3 - A[28] * x4 - A[35] * x5 - A[42] * x6;
+        x4 = x4 * A[32] - A[46] * x6 - A[39] * x5;
+        x3 = x3 * A[24] - A[45] * x6 - A[38] * x5 - A[31] * x4;
+        x2 = x2 * A[16] - A[44] * x6 - A[37] * x5 - A[30] * x4 - A[23] * x3;
+        x1 = x1 * A[8] - A[43] * x6 - A[36] * x5 - A[29] * x4 - A[22] * x3 - A[15] * x2;
+        x0 = x0 * A[0] - A[42] * x6 - A[35] * x5 - A[28] * x4 - A[21] * x3 - A[14] * x2 - A[7] * x1;
         b[0 + c] = x0; b[1 + c] = x1; b[2 + c] = x2; b[3 + c] = x3; b[4 + c] = x4; b[5 + c] = x5; b[6 + c] = x6;
     }
     return 0;
@@ -9003,11 +9003,11 @@ int panda_forward_dynamics_batch(size_t count, const double *q, const double *qd
             x6 = x6 - A_l[42][k] * x0 - A_l[43][k] * x1 - A_l[44][k] * x2 - A_l[45][k] * x3 - A_l[46][k] * x4 - A_l[47][k] * x5;
             x6 = x6 * A_l[48][k];
             x5 = x5 * A_l[40][k] - A_l[47][k] * x6;
-            x4 = x4 * A_l[32][k] - A_l[39][k] * x5 - A_l[46][k] * x6;
-            x3 = x3 * A_l[24][k] - A_l[31][k] * x4 - A_l[38][k] * x5 - A_l[45][k] * x6;
-            x2 = x2 * A_l[16][k] - A_l[23][k] * x3 - A_l[30][k] * x4 - A_l[37][k] * x5 - A_l[44][k] * x6;
-            x1 = x1 * A_l[8][k] - A_l[15][k] * x2 - A_l[22][k] * x3 - A_l[29][k] * x4 - A_l[36][k] * x5 - A_l[43][k] * x6;
-            x0 = x0 * A_l[0][k] - A_l[7][k] * x1 - A_l[14][k] * x2 - A_l[21][k] * x3 - A_l[28][k] * x4 - A_l[35][k] * x5 - A_l[42][k] * x6;
+            x4 = x4 * A_l[32][k] - A_l[46][k] * x6 - A_l[39][k] * x5;
+            x3 = x3 * A_l[24][k] - A_l[45][k] * x6 - A_l[38][k] * x5 - A_l[31][k] * x4;
+            x2 = x2 * A_l[16][k] - A_l[44][k] * x6 - A_l[37][k] * x5 - A_l[30][k] * x4 - A_l[23][k] * x3;
+            x1 = x1 * A_l[8][k] - A_l[43][k] * x6 - A_l[36][k] * x5 - A_l[29][k] * x4 - A_l[22][k] * x3 - A_l[15][k] * x2;
+            x0 = x0 * A_l[0][k] - A_l[42][k] * x6 - A_l[35][k] * x5 - A_l[28][k] * x4 - A_l[21][k] * x3 - A_l[14][k] * x2 - A_l[7][k] * x1;
             b_l[0][k] = x0; b_l[1][k] = x1; b_l[2][k] = x2; b_l[3][k] = x3; b_l[4][k] = x4; b_l[5][k] = x5; b_l[6][k] = x6; bad_l[k] = bad;
         }
         for (k = 0; k < m; ++k) {

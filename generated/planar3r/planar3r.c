@@ -125,7 +125,7 @@ static int planar3r_forward_dynamics_ldl_(double *A, double *b)
         x2 = x2 - A[6] * x0 - A[7] * x1;
         x2 = x2 * A[8];
         x1 = x1 * A[4] - A[7] * x2;
-        x0 = x0 * A[0] - A[3] * x1 - A[6] * x2;
+        x0 = x0 * A[0] - A[6] * x2 - A[3] * x1;
         b[0 + c] = x0; b[1 + c] = x1; b[2 + c] = x2;
     }
     return 0;
@@ -1509,7 +1509,7 @@ int planar3r_forward_dynamics_batch(size_t count, const double *q, const double 
             x2 = x2 - A_l[6][k] * x0 - A_l[7][k] * x1;
             x2 = x2 * A_l[8][k];
             x1 = x1 * A_l[4][k] - A_l[7][k] * x2;
-            x0 = x0 * A_l[0][k] - A_l[3][k] * x1 - A_l[6][k] * x2;
+            x0 = x0 * A_l[0][k] - A_l[6][k] * x2 - A_l[3][k] * x1;
             b_l[0][k] = x0; b_l[1][k] = x1; b_l[2][k] = x2; bad_l[k] = bad;
         }
         for (k = 0; k < m; ++k) {

@@ -146,10 +146,10 @@ static int stanford_forward_dynamics_ldl_(double *A, double *b)
         x5 = x5 - A[30] * x0 - A[31] * x1 - A[32] * x2 - A[33] * x3 - A[34] * x4;
         x5 = x5 * A[35];
         x4 = x4 * A[28] - A[34] * x5;
-        x3 = x3 * A[21] - A[27] * x4 - A[33] * x5;
-        x2 = x2 * A[14] - A[20] * x3 - A[26] * x4 - A[32] * x5;
-        x1 = x1 * A[7] - A[13] * x2 - A[19] * x3 - A[25] * x4 - A[31] * x5;
-        x0 = x0 * A[0] - A[6] * x1 - A[12] * x2 - A[18] * x3 - A[24] * x4 - A[30] * x5;
+        x3 = x3 * A[21] - A[33] * x5 - A[27] * x4;
+        x2 = x2 * A[14] - A[32] * x5 - A[26] * x4 - A[20] * x3;
+        x1 = x1 * A[7] - A[31] * x5 - A[25] * x4 - A[19] * x3 - A[13] * x2;
+        x0 = x0 * A[0] - A[30] * x5 - A[24] * x4 - A[18] * x3 - A[12] * x2 - A[6] * x1;
         b[0 + c] = x0; b[1 + c] = x1; b[2 + c] = x2; b[3 + c] = x3; b[4 + c] = x4; b[5 + c] = x5;
     }
     return 0;
@@ -3978,10 +3978,10 @@ int stanford_forward_dynamics_batch(size_t count, const double *q, const double 
             x5 = x5 - A_l[30][k] * x0 - A_l[31][k] * x1 - A_l[32][k] * x2 - A_l[33][k] * x3 - A_l[34][k] * x4;
             x5 = x5 * A_l[35][k];
             x4 = x4 * A_l[28][k] - A_l[34][k] * x5;
-            x3 = x3 * A_l[21][k] - A_l[27][k] * x4 - A_l[33][k] * x5;
-            x2 = x2 * A_l[14][k] - A_l[20][k] * x3 - A_l[26][k] * x4 - A_l[32][k] * x5;
-            x1 = x1 * A_l[7][k] - A_l[13][k] * x2 - A_l[19][k] * x3 - A_l[25][k] * x4 - A_l[31][k] * x5;
-            x0 = x0 * A_l[0][k] - A_l[6][k] * x1 - A_l[12][k] * x2 - A_l[18][k] * x3 - A_l[24][k] * x4 - A_l[30][k] * x5;
+            x3 = x3 * A_l[21][k] - A_l[33][k] * x5 - A_l[27][k] * x4;
+            x2 = x2 * A_l[14][k] - A_l[32][k] * x5 - A_l[26][k] * x4 - A_l[20][k] * x3;
+            x1 = x1 * A_l[7][k] - A_l[31][k] * x5 - A_l[25][k] * x4 - A_l[19][k] * x3 - A_l[13][k] * x2;
+            x0 = x0 * A_l[0][k] - A_l[30][k] * x5 - A_l[24][k] * x4 - A_l[18][k] * x3 - A_l[12][k] * x2 - A_l[6][k] * x1;
             b_l[0][k] = x0; b_l[1][k] = x1; b_l[2][k] = x2; b_l[3][k] = x3; b_l[4][k] = x4; b_l[5][k] = x5; bad_l[k] = bad;
         }
         for (k = 0; k < m; ++k) {

@@ -203,7 +203,7 @@ def _substitute_1(F, b, vector):
                 x[i] -= F[i][k] * x[k]
         for k in range(n - 1, -1, -1):
             s = x[k] * F[k][k]
-            for j in range(k + 1, n):
+            for j in range(n - 1, k, -1):
                 s = s - F[j][k] * x[j]
             x[k] = s
         return numpy.array(x, dtype=float)
@@ -215,7 +215,7 @@ def _substitute_1(F, b, vector):
             x[i] = [u - f * v for u, v in zip(x[i], xk)]
     for k in range(n - 1, -1, -1):
         s = [u * F[k][k] for u in x[k]]
-        for j in range(k + 1, n):
+        for j in range(n - 1, k, -1):
             f = F[j][k]
             s = [u - f * v for u, v in zip(s, x[j])]
         x[k] = s
@@ -224,7 +224,8 @@ def _substitute_1(F, b, vector):
 
 def _substitute(F, b):
     """x with A x = b for F = _factor(A) (..., n, n), b (..., n) or (..., n, k): L y = b,
-    then x = D^-1 y - L^T x, reading F's lower triangle only."""
+    then x = D^-1 y - L^T x, reading F's lower triangle only; in the back substitution
+    x_k's sum takes the newest x_{k+1} last (in C its latency is on the chain)."""
     vector = b.ndim == F.ndim - 1
     if F.ndim == 2:
         return _substitute_1(F.tolist(), b.tolist(), vector)
@@ -235,7 +236,7 @@ def _substitute(F, b):
             x[..., k + 1:, :] -= F[..., k + 1:, k, None] * x[..., k, None, :]
         for k in range(n - 1, -1, -1):
             s = x[..., k, :] * F[..., k, k, None]
-            for j in range(k + 1, n):
+            for j in range(n - 1, k, -1):
                 s = s - F[..., j, k, None] * x[..., j, :]
             x[..., k, :] = s
     return x[..., 0] if vector else x

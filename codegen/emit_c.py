@@ -395,15 +395,37 @@ def _substitution(n: int, F, X) -> list[str]:
     return lines
 
 
-def _substitute_lines(F: str, X: str, n: int, cols: int) -> list[str]:
-    """X (n x cols, row-major) := A^-1 X for F the factored A: forward and back
-    substitution a column at a time, unrolled, in the order of numpy's _substitute."""
-    lines = [f"for (c = 0; c < {cols}; ++c) {{"]
-    lines += ["    " + line for line in _substitution(n, lambda e: f"{F}[{e}]",
-                                                      lambda i: f"{X}[{i * cols} + c]")]
-    lines.append("    " + " ".join(f"{X}[{i * cols} + c] = x{i};" for i in range(n)))
-    lines.append("}")
-    return lines
+def _substitute_lines(F: str, X: str, n: int, cols: int, rhs=None) -> list[str]:
+    """X (n x cols, row-major) := A^-1 B for F the factored A, B = X for one column,
+    else `rhs(c)` (the C of B's entry (i, c) on C's i and c): forward and back
+    substitution, unrolled, in the order of _substitution. One column: its scalar chain.
+    Several: a row at a time on a local xr (n x W, W = cols rounded up to 4, the padding
+    zeros) that B fills and X receives at the end, each step X_i -= l X_j a loop over the
+    W columns that the compiler vectorises (the same operations in the same order per
+    column; the Panda's forward_dynamics_derivatives, three solves of 7 columns, in C:
+    990 -> 910 ns)."""
+    if cols == 1:
+        lines = ["for (c = 0; c < 1; ++c) {"]
+        lines += ["    " + line for line in _substitution(n, lambda e: f"{F}[{e}]",
+                                                          lambda i: f"{X}[{i} + c]")]
+        lines.append("    " + " ".join(f"{X}[{i} + c] = x{i};" for i in range(n)))
+        return lines + ["}"]
+    w = -(-cols // 4) * 4
+
+    def step(i: int, e: int, j: int | None = None) -> str:
+        """xr_i -= F_e xr_j, or xr_i *= F_e without j"""
+        body = f"xr[{i}][c] *= m;" if j is None else f"xr[{i}][c] -= m * xr[{j}][c];"
+        return f"    m = {F}[{e}]; for (c = 0; c < {w}; ++c) {body}"
+
+    lines = ["{", f"    double xr[{n}][{w}];",
+             f"    for (i = 0; i < {n}; ++i) for (c = 0; c < {w}; ++c) "
+             f"xr[i][c] = c < {cols} ? {rhs('c')} : 0.0;"]
+    lines += [step(i, i * n + j, j) for i in range(1, n) for j in range(i)]       # L y = b
+    for i in range(n - 1, -1, -1):                                  # x = D^-1 y - L^T x
+        lines += [step(i, i * n + i)] + [step(i, j * n + i, j) for j in range(n - 1, i, -1)]
+    lines.append(f"    for (i = 0; i < {n}; ++i) for (c = 0; c < {cols}; ++c) "
+                 f"{X}[i * {cols} + c] = xr[i][c];")
+    return lines + ["}"]
 
 
 def _direct(f: CompositeSpec, shapes: dict) -> dict[str, str]:
@@ -434,14 +456,23 @@ def _glue_lines(step, storage: dict, shapes: dict, singular: str) -> list[str]:
         return _factor_lines(storage[step.matrix], shapes[step.matrix][0], singular)
     shape = shapes[step.name]
     n, cols = shape[0], (shape[1] if len(shape) == 2 else 1)
-    terms = []
-    for sign, t in step.rhs:
-        value = f"(i % {n + 1} == 0 ? 1.0 : 0.0)" if t == IDENTITY else f"{storage[t]}[i]"
-        terms.append(("- " if sign < 0 else "+ ") + value)
-    rhs = " ".join(terms)
-    rhs = rhs[2:] if rhs.startswith("+ ") else "-" + rhs[2:]
-    return ([f"for (i = 0; i < {size_of(shape)}; ++i) {storage[step.name]}[i] = {rhs};"]
-            + _substitute_lines(storage[step.matrix], storage[step.name], n, cols))
+
+    def rhs(index: str, c: str | None = None) -> str:
+        """the right-hand side's entry: flat `index`, or row i and column c"""
+        terms = []
+        for sign, t in step.rhs:
+            value = ((f"(i % {n + 1} == 0 ? 1.0 : 0.0)" if c is None else f"(i == {c} ? 1.0 : 0.0)")
+                     if t == IDENTITY else f"{storage[t]}[{index}]")
+            terms.append(("- " if sign < 0 else "+ ") + value)
+        expr = " ".join(terms)
+        return expr[2:] if expr.startswith("+ ") else "-" + expr[2:]
+
+    solve = storage[step.name]
+    if cols > 1:    # the right-hand side goes straight into the solve's rows
+        return _substitute_lines(storage[step.matrix], solve, n, cols,
+                                 lambda c: rhs(f"i * {cols} + {c}", c))
+    return ([f"for (i = 0; i < {size_of(shape)}; ++i) {solve}[i] = {rhs('i')};"]
+            + _substitute_lines(storage[step.matrix], solve, n, cols))
 
 
 def _assembly_lines(f: CompositeSpec, outs: dict, storage: dict, shapes: dict,
@@ -777,7 +808,7 @@ _C_WORDS = frozenset("""auto break case char const continue default do double el
     size_t""".split())
 # the fixed locals of the solves' and composites' bodies and batches (the lane loops
 # take fresh names instead)
-_C_LOCALS = frozenset("count out A b A_l b_l bad_l i j k m s c d e tol mul status bad".split())
+_C_LOCALS = frozenset("count out A b A_l b_l bad_l i j k m s c d e tol mul status bad xr".split())
 _C_NUMBERED = re.compile(r"[tx]\d+\Z")        # the solves' t<k> and x<k>
 _C_MACROS = re.compile(r"(M|FP|HUGE|MATH|FLT|DBL|LDBL)_\w*\Z")   # <math.h>'s, <float.h>'s
 

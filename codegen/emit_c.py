@@ -398,12 +398,10 @@ def _substitution(n: int, F, X) -> list[str]:
 def _substitute_lines(F: str, X: str, n: int, cols: int, rhs=None) -> list[str]:
     """X (n x cols, row-major) := A^-1 B for F the factored A, B = X for one column,
     else `rhs(c)` (the C of B's entry (i, c) on C's i and c): forward and back
-    substitution, unrolled, in the order of _substitution. One column: its scalar chain.
-    Several: a row at a time on a local xr (n x W, W = cols rounded up to 4, the padding
-    zeros) that B fills and X receives at the end, each step X_i -= l X_j a loop over the
-    W columns that the compiler vectorises (the same operations in the same order per
-    column; the Panda's forward_dynamics_derivatives, three solves of 7 columns, in C:
-    990 -> 910 ns)."""
+    substitution in the order of _substitution. One column: its scalar chain, unrolled.
+    Several: B fills a local xr (n x W, W = cols rounded up to 4, the padding zeros),
+    which the module's _rows_helper for its size solves a row at a time, and X receives
+    it at the end."""
     if cols == 1:
         lines = ["for (c = 0; c < 1; ++c) {"]
         lines += ["    " + line for line in _substitution(n, lambda e: f"{F}[{e}]",
@@ -411,21 +409,39 @@ def _substitute_lines(F: str, X: str, n: int, cols: int, rhs=None) -> list[str]:
         lines.append("    " + " ".join(f"{X}[{i} + c] = x{i};" for i in range(n)))
         return lines + ["}"]
     w = -(-cols // 4) * 4
+    return ["{", f"    double xr[{n}][{w}];",
+            f"    for (i = 0; i < {n}; ++i) for (c = 0; c < {w}; ++c) "
+            f"xr[i][c] = c < {cols} ? {rhs('c')} : 0.0;",
+            f"    {_rows_name(n, w)}({F}, xr);",
+            f"    for (i = 0; i < {n}; ++i) for (c = 0; c < {cols}; ++c) {X}[i * {cols} + c] = xr[i][c];",
+            "}"]
 
+
+def _rows_name(n: int, w: int) -> str:
+    return f"eomgen_rows_{n}_{w}"
+
+
+_ROWS_CALL = re.compile(r"\beomgen_rows_(\d+)_(\d+)\(")
+
+
+def _rows_helper(n: int, w: int) -> tuple[str, tuple[str, ...]]:
+    """xr := A^-1 xr for the factored n x n F, xr n x w: a row at a time, each step
+    xr_i -= l xr_j a loop over the w columns that the compiler vectorises (the same
+    operations in the same order per column as _substitution). One copy per size in a
+    module, not inlined: the Panda's forward_dynamics_derivatives solves three times, and
+    its code with the derivatives' nearly fills a 64 kB instruction cache (in C, column
+    by column and unrolled: 990 ns; a row at a time, inlined: 910; from Python with new
+    arrays: 1 450 and, with one copy, 1 250)."""
     def step(i: int, e: int, j: int | None = None) -> str:
         """xr_i -= F_e xr_j, or xr_i *= F_e without j"""
         body = f"xr[{i}][c] *= m;" if j is None else f"xr[{i}][c] -= m * xr[{j}][c];"
-        return f"    m = {F}[{e}]; for (c = 0; c < {w}; ++c) {body}"
+        return f"m = F[{e}]; for (c = 0; c < {w}; ++c) {body}"
 
-    lines = ["{", f"    double xr[{n}][{w}];",
-             f"    for (i = 0; i < {n}; ++i) for (c = 0; c < {w}; ++c) "
-             f"xr[i][c] = c < {cols} ? {rhs('c')} : 0.0;"]
+    lines = ["double m;", "int c;"]
     lines += [step(i, i * n + j, j) for i in range(1, n) for j in range(i)]       # L y = b
     for i in range(n - 1, -1, -1):                                  # x = D^-1 y - L^T x
         lines += [step(i, i * n + i)] + [step(i, j * n + i, j) for j in range(n - 1, i, -1)]
-    lines.append(f"    for (i = 0; i < {n}; ++i) for (c = 0; c < {cols}; ++c) "
-                 f"{X}[i * {cols} + c] = xr[i][c];")
-    return lines + ["}"]
+    return f"EOMGEN_ROWS {_rows_name(n, w)}(const double *F, double xr[{n}][{w}])", tuple(lines)
 
 
 def _direct(f: CompositeSpec, shapes: dict) -> dict[str, str]:
@@ -883,6 +899,9 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
         functions.append(_CFunction(f.name, _signature(prefix, f),
                                     tuple(map(c_comment, doc)), body, can_fail(f), sig,
                                     tuple(map(c_comment, batch_doc)), batch_body))
+    sizes = sorted({(int(a), int(b)) for f in functions for line in f.body + f.batch_body
+                    for a, b in _ROWS_CALL.findall(line)})
+    helpers += [_rows_helper(n, w) for n, w in sizes]
     guard = f"EOMGEN_{prefix.upper()}_H"
     consts = _constants(prefix.upper(), spec.constants)
     lines = tuple(map(c_comment, spec.header))
@@ -890,6 +909,6 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
     header = render("c/module.h.jinja", header=lines, doc=tuple(map(c_comment, doc)),
                     guard=guard, prefix=prefix.upper(), constants=consts, functions=functions)
     source = render("c/module.c.jinja", header=lines, name=prefix, functions=functions,
-                    helpers=helpers, lanes=lanes, trig=trig, parted=parted,
+                    helpers=helpers, lanes=lanes, trig=trig, parted=parted, rows=bool(sizes),
                     limit=f"{TRIG_LIMIT:g}")
     return {f"{prefix}.h": header, f"{prefix}.c": source}

@@ -331,3 +331,41 @@ def test_c_takes_arguments_that_merely_start_as_the_module(tmp_path):
                           (FunctionSpec("f", "", (y,), Output.from_matrix(symbol * x2, ())),))
         files = codegen.emit_c(spec, lower_module(spec))
         assert f"{module}_f(const double *base_params" in files[f"{module}.c"]
+
+
+@pytest.mark.skipif(compiler() is None, reason="no C compiler")
+def test_c_solves_of_several_columns_share_one_substitution_per_size(tmp_path):
+    """Two composites that each solve for a 2 x 2 inverse: the module defines the row
+    substitution for that size once (called by both, single state and batch), and a
+    module with no such solve defines none; the inverses are numpy's."""
+    import importlib
+    from codegen.lower import lower_module
+    emit_c = importlib.import_module("codegen.emit_c")     # the module, not the function
+    inverses = [_composite((Let(("a",), Call("A", ("x",))), Factor("a"),
+                            Solve("ai", "a", ((1, IDENTITY),))),
+                           (Result("inv", (2, 2), (("ai",),)),), name=name)
+                for name in ("first", "second")]
+    spec = _module(*inverses)
+    text = emit_c.emit_c(spec, lower_module(spec))["m.c"]
+    assert text.count("EOMGEN_ROWS eomgen_rows_2_4(") == 1
+    assert text.count("eomgen_rows_2_4(Mq_") + text.count("eomgen_rows_2_4(a_") >= 4
+    plain = _module(_composite(GOOD_STEPS[:2] + GOOD_STEPS[3:], (Result("yy", (2,), (("y",),)),)))
+    assert "eomgen_rows" not in emit_c.emit_c(plain, lower_module(plain))["m.c"]
+    (tmp_path / "m.c").write_text(text)
+    (tmp_path / "m.h").write_text(emit_c.emit_c(spec, lower_module(spec))["m.h"])
+    lib = tmp_path / "m.so"
+    subprocess.run([compiler()[0], "-std=c99", "-O2", "-shared", "-fPIC", str(tmp_path / "m.c"),
+                    "-o", str(lib), "-lm"], check=True)
+    c = ctypes.CDLL(str(lib))
+    xs = np.array([[0.3, -0.7], [1.2, 0.4], [-0.5, 2.0]])
+    for name in ("first", "second"):
+        out = np.full((3, 2, 2), 7.0)
+        assert getattr(c, f"m_{name}_batch")(ctypes.c_size_t(3), xs.ctypes.data_as(ctypes.c_void_p),
+                                             out.ctypes.data_as(ctypes.c_void_p)) == 0
+        one = np.full((2, 2), 7.0)
+        assert getattr(c, f"m_{name}")(xs[1].ctypes.data_as(ctypes.c_void_p),
+                                       one.ctypes.data_as(ctypes.c_void_p)) == 0
+        for k, x in enumerate(xs):
+            A = np.array([[2 + x[0] ** 2, x[1]], [x[1], 3.0]])
+            assert np.allclose(out[k], np.linalg.inv(A), rtol=1e-14, atol=0)
+        assert np.array_equal(one, out[1])

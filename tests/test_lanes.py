@@ -122,6 +122,19 @@ def test_builds_that_break_the_rounding_trick_use_libm(one_revolute, tmp_path, f
         assert abs(s - want_s) <= 1e-15 and abs(c - want_c) <= 1e-15, (s, want_s, c, want_c)
 
 
+@pytest.mark.parametrize("method, polynomial", [(0, True), (1, True), (16, True), (64, True),
+                                                (2, False), (-1, False)])
+def test_the_evaluation_methods_that_keep_the_lane_sine(one_revolute, method, polynomial):
+    """FLT_EVAL_METHOD as <float.h> reports it: double evaluated as double (0; 1, which
+    widens float only; 16, 32, 64, which gcc reports in GNU C where the CPU has AVX512-FP16)
+    keeps the polynomial sine in the lanes; 2 (x87) and -1 (unknown) take libm's."""
+    folder, _ = one_revolute
+    text = subprocess.run([CC, "-std=c99", "-E", "-w", "-U__FLT_EVAL_METHOD__",
+                           f"-D__FLT_EVAL_METHOD__={method}", str(folder / "one_revolute.c")],
+                          check=True, capture_output=True, text=True).stdout
+    assert ("eomgen_sin(q1)" in text) == polynomial
+
+
 def test_beyond_the_range_lanes_are_the_single_state_function(one_revolute):
     """|x| > TRIG_LIMIT, inf and NaN: the lane is recomputed by the single-state function
     (libm), exactly; the other lanes of the block are not disturbed."""

@@ -35,9 +35,12 @@
    the lane loops hand larger arguments, infinities and NaN to the single-state function
    and libm. The constants' additions and subtractions are written so that C's evaluation
    order (no reassociation without -ffast-math) gives exactly these roundings. */
-#if FLT_EVAL_METHOD != 0 || defined(__FAST_MATH__)
-/* Excess precision (x87) or reassociation (-ffast-math) would break the rounding below,
-   and with it every quadrant: libm's, whose calls keep the lane loops scalar. */
+#if !(FLT_EVAL_METHOD == 0 || FLT_EVAL_METHOD == 1 || FLT_EVAL_METHOD == 16 \
+      || FLT_EVAL_METHOD == 32 || FLT_EVAL_METHOD == 64) || defined(__FAST_MATH__)
+/* Excess precision for double (x87's 2, or -1: unknown) or reassociation (-ffast-math)
+   would break the rounding below, and with it every quadrant: libm's, whose calls keep
+   the lane loops scalar. (1 widens float only; 16, 32 and 64, gcc's in GNU C with
+   AVX512-FP16, evaluate _Float16 in itself and double as double.) */
 #define eomgen_sin sin
 #define eomgen_cos cos
 #else

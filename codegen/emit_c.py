@@ -431,7 +431,7 @@ def _rows_helper(n: int, w: int) -> tuple[str, tuple[str, ...]]:
     module, not inlined: the Panda's forward_dynamics_derivatives solves three times, and
     its code with the derivatives' nearly fills a 64 kB instruction cache (in C, column
     by column and unrolled: 990 ns; a row at a time, inlined: 910; from Python with new
-    arrays: 1 450 and, with one copy, 1 250)."""
+    arrays: 1 450 and, with one copy, 1 270)."""
     def step(i: int, e: int, j: int | None = None) -> str:
         """xr_i -= F_e xr_j, or xr_i *= F_e without j"""
         body = f"xr[{i}][c] *= m;" if j is None else f"xr[{i}][c] -= m * xr[{j}][c];"
@@ -837,6 +837,9 @@ def _check_names(spec: ModuleSpec) -> None:
     an argument (a local of the functions that read it) none but the locals, which the
     lane code steers clear of."""
     prefix, upper = spec.name, spec.name.upper()
+    if upper == "EOMGEN" or upper.startswith("EOMGEN_"):    # eomgen_rows_2_4, EOMGEN_ROWS
+        raise SpecError(f"module name {prefix!r}: the C code's own helpers are eomgen_... "
+                        "and EOMGEN_...")
     own = {f"EOMGEN_{upper}_H"} | {f"{upper}_{k.upper()}" for k, _ in spec.constants}
     own |= {f"{prefix}_{f.name}{tail}" for f in spec.functions for tail in ("", "_batch")}
 

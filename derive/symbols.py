@@ -19,8 +19,9 @@ import sympy as sp
 # R1_00_ in C (leading underscores before a capital are reserved in C).
 _RESERVED_PATTERN = re.compile(r"(q|qd|qdd|s|c|tau|_t)\d+\Z|_.*|.*_\Z")
 # Macros of <math.h> (M_PI, FP_NAN, HUGE_VALF, MATH_ERRNO, ...) and <float.h> (DBL_MAX,
-# FLT_EVAL_METHOD, ...), and the generated C's own helpers (EOMGEN_ROUND, eomgen_sin, ...).
-_C_MACRO_PATTERN = re.compile(r"(M|FP|HUGE|MATH|FLT|DBL|LDBL|EOMGEN)_\w*\Z|eomgen_\w*\Z")
+# FLT_EVAL_METHOD, ...), and the generated C's own helpers (EOMGEN_ROUND, eomgen_sin, ...;
+# a module named eomgen would make its functions and constants look like them).
+_C_MACRO_PATTERN = re.compile(r"(M|FP|HUGE|MATH|FLT|DBL|LDBL|EOMGEN)_\w*\Z|eomgen_\w*\Z|(?i:eomgen)\Z")
 # Names the generated numpy, JAX, CasADi and C code uses itself; the keywords of C (C99 to C23, and
 # GNU's asm and typeof) and Python; the functions and macros of <math.h> (C99, C23 and
 # glibc's GNU and POSIX extensions) and <stddef.h>, which a variable of the generated C

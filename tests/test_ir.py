@@ -107,7 +107,7 @@ def test_validate_refuses_an_argument_named_as_the_python_code(name):
 
 
 @pytest.mark.parametrize("name", ["m", "double", "t1", "x0", "count", "sin", "status", "size_t",
-                                  "eomgen_sin", "EOMGEN_LANE_LOOP", "m_f", "M_N"])
+                                  "eomgen_sin", "EOMGEN_LANE_LOOP", "m_f", "M_N", "xr"])
 def test_c_refuses_an_argument_named_as_its_own_code(name, tmp_path):
     """An argument named as a C keyword, a <math.h> function, a local of the solves
     and composites, a function or constant of the module (m_..., M_...) or a shared
@@ -321,6 +321,58 @@ def test_c_refuses_a_symbol_named_as_its_own_code(tmp_path):
             codegen.generate(spec, tmp_path / name, meta={}, backend="c")
 
 
+@pytest.mark.parametrize("module", ["eomgen", "EOMGEN", "eomgen_x"])
+def test_c_refuses_a_module_named_as_its_helpers(module, tmp_path):
+    """A module named eomgen would define eomgen_<function> and EOMGEN_<CONSTANT>: the
+    names of the C code's own helpers and macros (eomgen_rows_2_4, EOMGEN_ROWS)."""
+    spec = ModuleSpec(module, ("test",), (("rows", 2),), (MATRIX, PAIR))
+    with pytest.raises(SpecError, match=f"module name '{module}': the C code's own helpers"):
+        codegen.generate(spec, tmp_path / "out", meta={}, backend="c")
+
+
+@pytest.mark.skipif(compiler() is None, reason="no C compiler")
+def test_c_solves_a_right_hand_side_of_several_terms_and_odd_width(tmp_path):
+    """Solves of several columns whose right-hand side mixes a value, a negated value and
+    the identity, 2 and 3 columns wide (padded to 4): numpy's solve, single state and
+    batch (one state singular: -1, NaN in its slot, the others unaffected)."""
+    import importlib
+    from codegen.lower import lower_module
+    emit_c = importlib.import_module("codegen.emit_c")
+    B = FunctionSpec("B", "", (X,), Output.from_matrix(sp.Matrix([[x1, 1.5], [x1 * x2, -x2]]),
+                                                      (2, 2)))
+    W = FunctionSpec("W", "", (X,), Output.from_matrix(sp.Matrix([[1.0, x2, x1 - x2],
+                                                                  [x1, 2.0, -0.5]]), (2, 3)))
+    f = _composite((Let(("a",), Call("A", ("x",))), Let(("b",), Call("B", ("x",))),
+                    Let(("w",), Call("W", ("x",))), Factor("a"),
+                    Solve("y", "a", ((-1, "b"), (1, IDENTITY))),
+                    Solve("z", "a", ((-1, "w"),))),
+                   (Result("yy", (2, 2), (("y",),)), Result("zz", (2, 3), (("z",),))), name="mixed")
+    spec = _module(B, W, f)
+    for name, text in emit_c.emit_c(spec, lower_module(spec)).items():
+        (tmp_path / name).write_text(text)
+    lib = tmp_path / "m.so"
+    subprocess.run([compiler()[0], "-std=c99", "-O2", "-shared", "-fPIC", str(tmp_path / "m.c"),
+                    "-o", str(lib), "-lm"], check=True)
+    c = ctypes.CDLL(str(lib))
+    # A = [[2 + x1^2, x2], [x2, 3]] is singular at x1 = 0, x2 = sqrt(6)
+    xs = np.array([[0.3, -0.7], [0.0, np.sqrt(6.0)], [1.2, 0.4], [-0.5, 2.0], [2.0, 1.0]])
+    ptr = lambda a: a.ctypes.data_as(ctypes.c_void_p)    # noqa: E731
+    yy, zz = np.full((5, 2, 2), 7.0), np.full((5, 2, 3), 7.0)
+    assert c.m_mixed_batch(ctypes.c_size_t(5), ptr(xs), ptr(yy), ptr(zz)) == -1
+    for k, (u, v) in enumerate(xs):
+        if k == 1:
+            assert np.isnan(yy[k]).all() and np.isnan(zz[k]).all()
+            continue
+        A = np.array([[2 + u ** 2, v], [v, 3.0]])
+        Bk = np.array([[u, 1.5], [u * v, -v]])
+        Wk = np.array([[1.0, v, u - v], [u, 2.0, -0.5]])
+        assert np.allclose(yy[k], np.linalg.solve(A, np.eye(2) - Bk), rtol=1e-14, atol=1e-15)
+        assert np.allclose(zz[k], np.linalg.solve(A, -Wk), rtol=1e-14, atol=1e-15)
+        y1, z1 = np.full((2, 2), 7.0), np.full((2, 3), 7.0)
+        assert c.m_mixed(ptr(xs[k]), ptr(y1), ptr(z1)) == 0
+        assert np.array_equal(y1, yy[k]) and np.array_equal(z1, zz[k])
+
+
 def test_c_takes_arguments_that_merely_start_as_the_module(tmp_path):
     """Only the module's actual names clash: a robot named `base` keeps its argument
     base_params, one named pb1 the base-parameter symbols _pb1 (C: pb1_)."""
@@ -348,7 +400,7 @@ def test_c_solves_of_several_columns_share_one_substitution_per_size(tmp_path):
     spec = _module(*inverses)
     text = emit_c.emit_c(spec, lower_module(spec))["m.c"]
     assert text.count("EOMGEN_ROWS eomgen_rows_2_4(") == 1
-    assert text.count("eomgen_rows_2_4(Mq_") + text.count("eomgen_rows_2_4(a_") >= 4
+    assert text.count("eomgen_rows_2_4(a_") >= 4     # a_ and, per state, a_s
     plain = _module(_composite(GOOD_STEPS[:2] + GOOD_STEPS[3:], (Result("yy", (2,), (("y",),)),)))
     assert "eomgen_rows" not in emit_c.emit_c(plain, lower_module(plain))["m.c"]
     (tmp_path / "m.c").write_text(text)

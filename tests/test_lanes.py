@@ -122,12 +122,13 @@ def test_builds_that_break_the_rounding_trick_use_libm(one_revolute, tmp_path, f
         assert abs(s - want_s) <= 1e-15 and abs(c - want_c) <= 1e-15, (s, want_s, c, want_c)
 
 
-@pytest.mark.parametrize("method, polynomial", [(0, True), (1, True), (16, True), (64, True),
-                                                (2, False), (-1, False)])
+@pytest.mark.parametrize("method, polynomial", [(0, True), (1, True), (16, True), (32, True),
+                                                (64, True), (2, False), (-1, False), (128, False)])
 def test_the_evaluation_methods_that_keep_the_lane_sine(one_revolute, method, polynomial):
     """FLT_EVAL_METHOD as <float.h> reports it: double evaluated as double (0; 1, which
-    widens float only; 16, 32, 64, which gcc reports in GNU C where the CPU has AVX512-FP16)
-    keeps the polynomial sine in the lanes; 2 (x87) and -1 (unknown) take libm's."""
+    widens float only; 16, 32, 64: gcc reports 16 in a GNU dialect where the CPU has FP16
+    arithmetic) keeps the polynomial sine in the lanes; 2 (x87), -1 (unknown) and 128
+    (double as _Float128) take libm's."""
     folder, _ = one_revolute
     text = subprocess.run([CC, "-std=c99", "-E", "-w", "-U__FLT_EVAL_METHOD__",
                            f"-D__FLT_EVAL_METHOD__={method}", str(folder / "one_revolute.c")],

@@ -37,10 +37,12 @@
    order (no reassociation without -ffast-math) gives exactly these roundings. */
 #if !(FLT_EVAL_METHOD == 0 || FLT_EVAL_METHOD == 1 || FLT_EVAL_METHOD == 16 \
       || FLT_EVAL_METHOD == 32 || FLT_EVAL_METHOD == 64) || defined(__FAST_MATH__)
-/* Excess precision for double (x87's 2, or -1: unknown) or reassociation (-ffast-math)
-   would break the rounding below, and with it every quadrant: libm's, whose calls keep
-   the lane loops scalar. (1 widens float only; 16, 32 and 64, gcc's in GNU C with
-   AVX512-FP16, evaluate _Float16 in itself and double as double.) */
+/* Excess precision for double (2: x87), a method unknown (-1) or not one of C99's and
+   TS 18661-3's that evaluate double as double, or reassociation (-ffast-math), would
+   break the rounding below, and with it every quadrant: libm's, whose calls keep the lane
+   loops scalar. (1 widens float only; 16, 32 and 64 evaluate _Float16 and _Float32 in
+   themselves: gcc reports 16 in a GNU dialect for a CPU with FP16 arithmetic, such as
+   -march=native on AVX512-FP16.) */
 #define eomgen_sin sin
 #define eomgen_cos cos
 #else

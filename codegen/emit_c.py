@@ -408,7 +408,7 @@ def _substitute_lines(F: str, X: str, n: int, cols: int, rhs=None) -> list[str]:
                                                           lambda i: f"{X}[{i} + c]")]
         lines.append("    " + " ".join(f"{X}[{i} + c] = x{i};" for i in range(n)))
         return lines + ["}"]
-    w = -(-cols // 4) * 4
+    w = _rows_width(cols)
     return ["{", f"    double xr[{n}][{w}];",
             f"    for (i = 0; i < {n}; ++i) for (c = 0; c < {w}; ++c) "
             f"xr[i][c] = c < {cols} ? {rhs('c')} : 0.0;",
@@ -421,7 +421,22 @@ def _rows_name(n: int, w: int) -> str:
     return f"eomgen_rows_{n}_{w}"
 
 
-_ROWS_CALL = re.compile(r"\beomgen_rows_(\d+)_(\d+)\(")
+def _rows_width(cols: int) -> int:
+    """The columns of a several-column solve's xr: `cols` rounded up to 4."""
+    return -(-cols // 4) * 4
+
+
+def _rows_sizes(spec: ModuleSpec, functions: dict) -> list[tuple[int, int]]:
+    """(n, W) of every _rows_helper the module's composites call: one per size of their
+    solves of several columns (each single-state body calls it, and so does a batch)."""
+    sizes = set()
+    for f in spec.functions:
+        if isinstance(f, CompositeSpec):
+            shapes = value_shapes(f, functions)
+            sizes |= {(shapes[step.name][0], _rows_width(shapes[step.name][1]))
+                      for step in f.steps if isinstance(step, Solve)
+                      and len(shapes[step.name]) == 2 and shapes[step.name][1] > 1}
+    return sorted(sizes)
 
 
 def _rows_helper(n: int, w: int) -> tuple[str, tuple[str, ...]]:
@@ -902,8 +917,7 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
         functions.append(_CFunction(f.name, _signature(prefix, f),
                                     tuple(map(c_comment, doc)), body, can_fail(f), sig,
                                     tuple(map(c_comment, batch_doc)), batch_body))
-    sizes = sorted({(int(a), int(b)) for f in functions for line in f.body + f.batch_body
-                    for a, b in _ROWS_CALL.findall(line)})
+    sizes = _rows_sizes(spec, by_name)
     helpers += [_rows_helper(n, w) for n, w in sizes]
     guard = f"EOMGEN_{prefix.upper()}_H"
     consts = _constants(prefix.upper(), spec.constants)

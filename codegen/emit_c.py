@@ -138,11 +138,15 @@ def _function_body(lf: LoweredFunction, printer: _Printer) -> list[str]:
         for k, s in enumerate(a.symbols):
             if s in used:
                 lines.append(f"const double {c_name(s)} = {a.name}[{k}];")
-    for s, e in lf.locals + lf.temporaries:
+    for s, e in lf.locals:
         lines.append(f"const double {c_name(s)} = {printer.doprint(e)};")
-    for out, (_, entries) in zip(outs, lf.outputs()):
-        for k, e in enumerate(entries):
-            lines.append(f"{out}[{k}] = {printer.doprint(e)};")
+    # each output entry as soon as its value is known (codegen.schedule): every argument
+    # was read above, so an output that is an argument's memory is not read after
+    for step in lf.steps():
+        if step[0] == "let":
+            lines.append(f"const double {c_name(step[1])} = {printer.doprint(step[2])};")
+        else:
+            lines.append(f"{outs[step[1]]}[{step[2]}] = {printer.doprint(step[3])};")
     return lines
 
 
@@ -177,9 +181,9 @@ def _split_function(prefix: str, lf: LoweredFunction):
         return None
     f = lf.spec
     outs = out_names(f)
-    steps = [("let", s, e) for s, e in lf.locals + lf.temporaries]
-    steps += [("out", (o, k), e) for o, (_, entries) in zip(outs, lf.outputs())
-              for k, e in enumerate(entries)]
+    steps = [("let", s, e) for s, e in lf.locals]
+    steps += [("let", step[1], step[2]) if step[0] == "let"
+              else ("out", (outs[step[1]], step[2]), step[3]) for step in lf.steps()]
     chunks = [steps[i:i + PART_STATEMENTS] for i in range(0, len(steps), PART_STATEMENTS)]
     defined = {step[1]: n for n, chunk in enumerate(chunks) for step in chunk if step[0] == "let"}
     slots: dict[sp.Symbol, int] = {}

@@ -6,7 +6,8 @@ Nodes are rebuilt without re-evaluation (SymPy's own `cse` re-evaluates every no
 rebuilds, which dominated the run time); integer powers 2..4 become products. A second
 pass (codegen.common_args) then shares the common arguments of sums and products that
 are different nodes, in up to ROUNDS rounds, each kept only if shorter. The operation
-count is stored with the function.
+count is stored with the function, and codegen.schedule's order of the statements, in
+which few values are live at once (for the single-state C functions).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import sympy as sp
 from .common_args import inline_single_use, rebuild, share_common_arguments
 from .ir import (Factor, FunctionSpec, Let, ModuleSpec, Solve, SolveSpec, needed_locals,
                  value_shapes)
+from .schedule import schedule
 
 
 @dataclass(frozen=True)
@@ -40,12 +42,36 @@ class OpCount:
 @dataclass(frozen=True)
 class LoweredFunction:
     """A function after CSE: its locals, temporaries, output entries (every output's,
-    concatenated) and OpCount."""
+    concatenated, in CSE's order), OpCount, and codegen.schedule's order of them
+    (`steps`)."""
     spec: FunctionSpec
     locals: tuple[tuple[sp.Symbol, sp.Expr], ...]
     temporaries: tuple[tuple[sp.Symbol, sp.Expr], ...]
     entries: tuple[sp.Expr, ...]
     ops: OpCount
+    order: tuple[int, ...] = ()
+    stores: tuple[int, ...] = ()
+
+    def steps(self) -> list[tuple]:
+        """The temporaries and the output entries in codegen.schedule's order (`order`:
+        positions in `temporaries`; `stores`: per entry, the statements before it):
+        ("let", symbol, expression) and ("out", output number, entry number,
+        expression), each entry right after the last temporary it reads. Without a
+        schedule, the temporaries in order, then the entries."""
+        order = self.order or tuple(range(len(self.temporaries)))
+        at: dict[int, list] = {}
+        k = 0
+        for r, o in enumerate(self.spec.outputs):
+            for j in range(len(o.entries)):
+                place = self.stores[k] if self.stores else len(order)
+                at.setdefault(place, []).append(("out", r, j, self.entries[k]))
+                k += 1
+        out: list[tuple] = []
+        for n, t in enumerate(order):
+            out += at.get(n, [])
+            s, e = self.temporaries[t]
+            out.append(("let", s, e))
+        return out + at.get(len(order), [])
 
     def outputs(self):
         """[(Output, its lowered entries)] in order."""
@@ -268,9 +294,10 @@ def lower(spec: FunctionSpec) -> LoweredFunction:
         if not changed:
             break
     body = _used(body, outputs)
+    order, stores = schedule(body, outputs)
     local_defs = needed_locals(spec, [e for _, e in body] + outputs)
     ops = count_ops([e for _, e in local_defs] + [e for _, e in body] + outputs)
-    return LoweredFunction(spec, local_defs, tuple(body), tuple(outputs), ops)
+    return LoweredFunction(spec, local_defs, tuple(body), tuple(outputs), ops, order, stores)
 
 
 def _placed(new: list, end: int) -> dict[int, list]:

@@ -139,20 +139,8 @@ void planar2r_fk(const double *q, double *out)
     const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
-    const double t5_ = c1*c2 - s1*s2;
-    const double t9_ = c1*s2 + c2*s1;
-    const double R2_01_ = -t9_;
-    const double t6_ = t9_;
-    const double p2_0_ = c1 + t5_;
-    const double p2_1_ = s1 + t6_;
-    out[0] = t5_;
-    out[1] = R2_01_;
     out[2] = 0;
-    out[3] = p2_0_;
-    out[4] = t6_;
-    out[5] = t5_;
     out[6] = 0;
-    out[7] = p2_1_;
     out[8] = 0;
     out[9] = 0;
     out[10] = 1;
@@ -161,6 +149,18 @@ void planar2r_fk(const double *q, double *out)
     out[13] = 0;
     out[14] = 0;
     out[15] = 1;
+    const double t5_ = c1*c2 - s1*s2;
+    out[0] = t5_;
+    out[5] = t5_;
+    const double p2_0_ = c1 + t5_;
+    out[3] = p2_0_;
+    const double t9_ = c1*s2 + c2*s1;
+    const double R2_01_ = -t9_;
+    out[1] = R2_01_;
+    const double t6_ = t9_;
+    out[4] = t6_;
+    const double p2_1_ = s1 + t6_;
+    out[7] = p2_1_;
 }
 
 void planar2r_fk_batch(size_t count, const double *q, double *out)
@@ -226,20 +226,20 @@ void planar2r_jacobian(const double *q, double *out)
     const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
-    const double p2_0_ = c1 + c1*c2 - s1*s2;
-    const double p2_1_ = s1 + c1*s2 + c2*s1;
     out[0] = 0;
     out[1] = 0;
     out[2] = 0;
     out[3] = 0;
     out[4] = 1;
     out[5] = 1;
-    out[6] = -p2_1_;
-    out[7] = s1 - p2_1_;
-    out[8] = p2_0_;
-    out[9] = p2_0_ - c1;
     out[10] = 0;
     out[11] = 0;
+    const double p2_1_ = s1 + c1*s2 + c2*s1;
+    out[6] = -p2_1_;
+    out[7] = s1 - p2_1_;
+    const double p2_0_ = c1 + c1*c2 - s1*s2;
+    out[8] = p2_0_;
+    out[9] = p2_0_ - c1;
 }
 
 void planar2r_jacobian_batch(size_t count, const double *q, double *out)
@@ -300,6 +300,14 @@ void planar2r_jacobian_dot(const double *q, const double *qd, double *out)
     const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
+    out[0] = 0;
+    out[1] = 0;
+    out[2] = 0;
+    out[3] = 0;
+    out[4] = 0;
+    out[5] = 0;
+    out[10] = 0;
+    out[11] = 0;
     const double t1_ = c1*qd1;
     const double t0_ = t1_;
     const double t2_ = c1*qd2;
@@ -307,18 +315,10 @@ void planar2r_jacobian_dot(const double *q, const double *qd, double *out)
     const double t4_ = qd2*s1;
     const double p2_1_t_ = t0_ + c2*t1_ + c2*t2_ - s2*t3_ - s2*t4_;
     const double p2_0_t_ = -(t3_ + s2*t1_ + s2*t2_ + c2*t3_ + c2*t4_);
-    out[0] = 0;
-    out[1] = 0;
-    out[2] = 0;
-    out[3] = 0;
-    out[4] = 0;
-    out[5] = 0;
     out[6] = -p2_1_t_;
     out[7] = -p2_1_t_ + t0_;
     out[8] = p2_0_t_;
     out[9] = p2_0_t_ + t3_;
-    out[10] = 0;
-    out[11] = 0;
 }
 
 void planar2r_jacobian_dot_batch(size_t count, const double *q, const double *qd, double *out)
@@ -380,12 +380,12 @@ void planar2r_M(const double *q, double *out)
     (void)q;
     const double q2 = q[1];
     const double c2 = cos(q2);
+    out[3] = 0.3333333333333333;
     const double Ic1_22_ = 1.6666666666666665 + 1.0*c2;
-    const double Sn2_1_2_ = 0.3333333333333333 + 0.5*c2;
     out[0] = Ic1_22_;
+    const double Sn2_1_2_ = 0.3333333333333333 + 0.5*c2;
     out[1] = Sn2_1_2_;
     out[2] = Sn2_1_2_;
-    out[3] = 0.3333333333333333;
 }
 
 void planar2r_M_batch(size_t count, const double *q, double *out)
@@ -429,13 +429,13 @@ void planar2r_Mdot(const double *q, const double *qd, double *out)
     const double q2 = q[1];
     const double qd2 = qd[1];
     const double s2 = sin(q2);
+    out[3] = 0;
     const double t0_ = qd2*s2;
     const double Ic1_22_t_ = -1.0*t0_;
-    const double Sn2_1_2_t_ = -0.5*t0_;
     out[0] = Ic1_22_t_;
+    const double Sn2_1_2_t_ = -0.5*t0_;
     out[1] = Sn2_1_2_t_;
     out[2] = Sn2_1_2_t_;
-    out[3] = 0;
 }
 
 void planar2r_Mdot_batch(size_t count, const double *q, const double *qd, double *out)
@@ -483,8 +483,8 @@ void planar2r_dTdq(const double *q, const double *qd, double *out)
     const double qd1 = qd[0];
     const double qd2 = qd[1];
     const double s2 = sin(q2);
-    const double t0_ = qd2*s2;
     out[0] = 0;
+    const double t0_ = qd2*s2;
     out[1] = (1.0/2.0)*qd1*(-(0.5*t0_ + 1.0*qd1*s2)) - 0.25*qd1*t0_;
 }
 
@@ -583,12 +583,12 @@ void planar2r_coriolis(const double *q, const double *qd, double *out)
     const double qd1 = qd[0];
     const double qd2 = qd[1];
     const double s2 = sin(q2);
+    out[2] = 0.5*qd1*s2;
+    out[3] = 0;
     const double t1_ = -0.5*s2;
     const double t0_ = qd2*t1_;
     out[0] = t0_;
     out[1] = qd1*t1_ + t0_;
-    out[2] = 0.5*qd1*s2;
-    out[3] = 0;
 }
 
 void planar2r_coriolis_batch(size_t count, const double *q, const double *qd, double *out)
@@ -751,13 +751,13 @@ void planar2r_nonlinear_effects(const double *q, const double *qd, double *out)
     const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
-    const double wJ2_2_ = qd1 + qd2;
     const double h_U1_00_ = -qd1*qd1;
     const double h_aA2_0_ = h_U1_00_ + 9.81*s1;
-    const double h_U2_00_ = -wJ2_2_*wJ2_2_;
     const double t1_ = 9.81*c1;
-    const double h_vd2_0_ = h_aA2_0_*c2 + s2*t1_;
     const double h_vd2_1_ = -h_aA2_0_*s2 + c2*t1_;
+    const double h_vd2_0_ = h_aA2_0_*c2 + s2*t1_;
+    const double wJ2_2_ = qd1 + qd2;
+    const double h_U2_00_ = -wJ2_2_*wJ2_2_;
     const double h_F2_0_ = h_vd2_0_ + 0.5*h_U2_00_;
     const double h_fp1_1_ = h_F2_0_*s2 + h_vd2_1_*c2;
     const double t0_ = 0.5*h_vd2_1_;
@@ -826,23 +826,23 @@ void planar2r_dynamics(const double *q, const double *qd, double *M_, double *h_
     const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
+    M_[3] = 0.3333333333333333;
     const double Ic1_22_ = 1.6666666666666665 + 1.0*c2;
+    M_[0] = Ic1_22_;
     const double Sn2_1_2_ = 0.3333333333333333 + 0.5*c2;
-    const double wJ2_2_ = qd1 + qd2;
+    M_[1] = Sn2_1_2_;
+    M_[2] = Sn2_1_2_;
     const double h_U1_00_ = -qd1*qd1;
     const double h_aA2_0_ = h_U1_00_ + 9.81*s1;
-    const double h_U2_00_ = -wJ2_2_*wJ2_2_;
     const double t1_ = 9.81*c1;
-    const double h_vd2_0_ = h_aA2_0_*c2 + s2*t1_;
     const double h_vd2_1_ = -h_aA2_0_*s2 + c2*t1_;
+    const double h_vd2_0_ = h_aA2_0_*c2 + s2*t1_;
+    const double wJ2_2_ = qd1 + qd2;
+    const double h_U2_00_ = -wJ2_2_*wJ2_2_;
     const double h_F2_0_ = h_vd2_0_ + 0.5*h_U2_00_;
     const double h_fp1_1_ = h_F2_0_*s2 + h_vd2_1_*c2;
     const double t0_ = 0.5*h_vd2_1_;
     const double h_n1_2_ = h_fp1_1_ + t0_ + 4.905*c1;
-    M_[0] = Ic1_22_;
-    M_[1] = Sn2_1_2_;
-    M_[2] = Sn2_1_2_;
-    M_[3] = 0.3333333333333333;
     h_[0] = h_n1_2_;
     h_[1] = t0_;
 }
@@ -917,24 +917,24 @@ void planar2r_inverse_dynamics(const double *q, const double *qd, const double *
     const double c1 = cos(q1);
     const double s2 = sin(q2);
     const double c2 = cos(q2);
-    const double wJ2_2_ = qd1 + qd2;
     const double id_U1_00_ = -qd1*qd1;
+    const double id_aA2_0_ = id_U1_00_ + 9.81*s1;
     const double t0_ = 9.81*c1;
+    const double id_aA2_1_ = qdd1 + t0_;
     const double id_F1_1_ = 0.5*qdd1 + t0_;
     const double id_N1_2_ = 0.5*id_F1_1_ + 0.08333333333333333*qdd1;
-    const double id_aA2_0_ = id_U1_00_ + 9.81*s1;
-    const double id_aA2_1_ = qdd1 + t0_;
-    const double id_wd2_2_ = qdd1 + qdd2;
-    const double id_U2_00_ = -wJ2_2_*wJ2_2_;
-    const double id_vd2_0_ = id_aA2_0_*c2 + id_aA2_1_*s2;
     const double id_vd2_1_ = id_aA2_1_*c2 - id_aA2_0_*s2;
-    const double id_F2_0_ = id_vd2_0_ + 0.5*id_U2_00_;
+    const double id_vd2_0_ = id_aA2_0_*c2 + id_aA2_1_*s2;
+    const double id_wd2_2_ = qdd1 + qdd2;
     const double id_F2_1_ = id_vd2_1_ + 0.5*id_wd2_2_;
     const double id_N2_2_ = 0.5*id_F2_1_ + 0.08333333333333333*id_wd2_2_;
+    out[1] = id_N2_2_;
+    const double wJ2_2_ = qd1 + qd2;
+    const double id_U2_00_ = -wJ2_2_*wJ2_2_;
+    const double id_F2_0_ = id_vd2_0_ + 0.5*id_U2_00_;
     const double id_fp1_1_ = id_F2_0_*s2 + id_F2_1_*c2;
     const double id_n1_2_ = id_N1_2_ + id_N2_2_ + id_fp1_1_;
     out[0] = id_n1_2_;
-    out[1] = id_N2_2_;
 }
 
 void planar2r_inverse_dynamics_batch(size_t count, const double *q, const double *qd, const double *qdd, double *out)

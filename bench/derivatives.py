@@ -367,8 +367,9 @@ def bench(name: str, tmp: Path, pin_exe: Path | None) -> None:
                      f"{theirs[0]:.2f} / {theirs[1]:.2f}" if theirs else "",
                      f"{ours[0] / theirs[0]:.2f}" if theirs else "", str(count)))
 
-    solved = ops["M"] + ops["nonlinear_effects"] + ops["inverse_dynamics_derivatives"]
-    fdd_ops = f"{solved} + LDLᵀ + 4 solves"
+    # one state: dynamics_derivatives, LDL^T, the solves and dM/dq . qdd (n^3 multiply-
+    # adds); a batch calls dynamics and inverse_dynamics_derivatives instead
+    fdd_ops = f"{ops['dynamics_derivatives']} + LDLᵀ + 4 solves + dM·q̈"
     pin_single = (per_call(lambda: pin.computeRNEADerivatives(pm, data, q, qd, qdd)),
                    per_call(lambda: pin.computeABADerivatives(pm, data, q, qd, tau)))
     row("inverse_dynamics_derivatives / computeRNEADerivatives",

@@ -12,15 +12,15 @@ from .emit_casadi import emit_casadi
 from .emit_jax import emit_jax
 from .emit_numpy import emit_numpy
 from .lower import LoweredFunction, lower_module, module_ops
-from .ir import (IDENTITY, ZERO, Argument, Call, CompositeSpec, Factor, FunctionSpec, Let,
-                 ModuleSpec, Output, Result, Solve, SolveSpec, validate)
+from .ir import (IDENTITY, ZERO, Argument, Call, CompositeSpec, Contract, Factor, FunctionSpec,
+                 Let, ModuleSpec, Output, Result, Solve, SolveSpec, validate)
 from .build import BuildError
 from .load import BACKENDS as LOAD_BACKENDS, build_extension, load
 from .manifest import MANIFEST, emit_manifest, interface
 from .write import OutputError, check_file_target, check_outdir, write_file, write_folder
 
 __all__ = ["Argument", "Call", "FunctionSpec", "ModuleSpec", "Output", "SolveSpec",
-           "CompositeSpec", "Let", "Factor", "Solve", "Result", "IDENTITY", "ZERO",
+           "CompositeSpec", "Let", "Factor", "Solve", "Contract", "Result", "IDENTITY", "ZERO",
            "validate", "emit_numpy", "emit_c", "emit_jax", "emit_casadi", "BACKENDS",
            "EMITTERS", "backends", "LOAD_BACKENDS", "lower_module", "module_ops", "emit_manifest", "write_folder",
            "OutputError", "check_outdir", "check_file_target", "write_file", "load",

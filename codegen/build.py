@@ -71,7 +71,7 @@ import numpy
 
 from .emit_c import LANES
 from .emit_numpy import OUT_DOC, SINGULAR
-from .ir import MAX_OUTPUTS, RCOND
+from .ir import MAX_AXES, MAX_OUTPUTS, RCOND
 from .manifest import outputs
 from .templating import render
 from .text import c_comment, c_string
@@ -414,8 +414,9 @@ def render_binding(manifest: dict, module: str) -> str:
     for f in api["functions"]:
         outs = []
         for o in outputs(f):
-            if len(o["shape"]) > 2:
-                raise BuildError(f"{f['name']}: outputs of more than 2 axes are not supported")
+            if len(o["shape"]) > MAX_AXES:
+                raise BuildError(f"{f['name']}: outputs of more than {MAX_AXES} axes are not "
+                                 "supported")
             size = 1
             for s in o["shape"]:
                 size *= s
@@ -439,7 +440,7 @@ def render_binding(manifest: dict, module: str) -> str:
     return render("c/binding.c.jinja", name=manifest["name"], module=module, rcond=f"{RCOND:g}",
                   version=c_comment(str(manifest.get("eomgen", "?"))), functions=functions,
                   max_args=max(len(f["arguments"]) for f in functions),
-                  max_outputs=MAX_OUTPUTS, lanes=LANES)
+                  max_outputs=MAX_OUTPUTS, max_axes=MAX_AXES, lanes=LANES)
 
 
 def _includes() -> list[str]:

@@ -28,9 +28,9 @@ from dataclasses import dataclass
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
-from .ir import (IDENTITY, RCOND, ZERO, Call, CompositeSpec, Factor, FunctionSpec, Let,
-                 ModuleSpec, Solve, SolveSpec, SpecError, block_layout, can_fail, output_shapes,
-                 size_of, value_shapes)
+from .ir import (IDENTITY, RCOND, ZERO, Call, CompositeSpec, Contract, Factor, FunctionSpec,
+                 Let, ModuleSpec, Solve, SolveSpec, SpecError, block_layout, can_fail,
+                 output_shapes, size_of, value_shapes)
 from .lower import LoweredFunction, ops_table
 from .templating import render
 from .text import c_comment, c_string
@@ -432,10 +432,11 @@ def _rows_width(cols: int) -> int:
 
 def _rows_sizes(spec: ModuleSpec, functions: dict) -> list[tuple[int, int]]:
     """(n, W) of every _rows_helper the module's composites call: one per size of their
-    solves of several columns (each single-state body calls it, and so does a batch)."""
+    solves of several columns (each single-state body calls it, and so does a batch,
+    by its batch_steps where it has them)."""
     sizes = set()
-    for f in spec.functions:
-        if isinstance(f, CompositeSpec):
+    for g in spec.functions:
+        for f in ((g, g.for_batch()) if isinstance(g, CompositeSpec) else ()):
             shapes = value_shapes(f, functions)
             sizes |= {(shapes[step.name][0], _rows_width(shapes[step.name][1]))
                       for step in f.steps if isinstance(step, Solve)
@@ -470,11 +471,12 @@ def _direct(f: CompositeSpec, shapes: dict) -> dict[str, str]:
     args = {a.name for a in f.arguments}
     reads = [k for k, step in enumerate(f.steps)
              if isinstance(step, Let) and set(step.call.arguments) & args
-             or isinstance(step, Solve) and {t for _, t in step.rhs} & args]
+             or isinstance(step, Solve) and {t for _, t in step.rhs} & args
+             or isinstance(step, Contract) and {step.tensor, step.vector} & args]
     last_read = max(reads, default=-1)
     defined = {name: k for k, step in enumerate(f.steps)
                for name in (step.names if isinstance(step, Let) else
-                            (step.name,) if isinstance(step, Solve) else ())}
+                            (step.name,) if isinstance(step, (Solve, Contract)) else ())}
     direct: dict[str, str] = {}
     for out in f.outputs:
         layout = block_layout(f, out, shapes)
@@ -486,9 +488,18 @@ def _direct(f: CompositeSpec, shapes: dict) -> dict[str, str]:
 
 
 def _glue_lines(step, storage: dict, shapes: dict, singular: str) -> list[str]:
-    """A Factor or Solve step of a composite on the arrays `storage` names."""
+    """A Factor, Solve or Contract step of a composite on the arrays `storage` names."""
     if isinstance(step, Factor):
         return _factor_lines(storage[step.matrix], shapes[step.matrix][0], singular)
+    if isinstance(step, Contract):
+        # each entry's sum written out: the entries are independent, so the CPU overlaps
+        # them (the Panda's 343 multiply-adds cost nothing measurable after its solve)
+        rows, inner, cols = shapes[step.tensor]
+        t, v = storage[step.tensor], storage[step.vector]
+        total = " + ".join(f"{t}[{j * cols} + i * {inner * cols} + c] * {v}[{j}]"
+                           for j in range(inner))
+        return [f"for (i = 0; i < {rows}; ++i) for (c = 0; c < {cols}; ++c) "
+                f"{storage[step.name]}[i * {cols} + c] = {total};"]
     shape = shapes[step.name]
     n, cols = shape[0], (shape[1] if len(shape) == 2 else 1)
 
@@ -661,6 +672,8 @@ def _composite_batch(prefix: str, f: CompositeSpec, functions: dict,
             elif isinstance(part, Solve):
                 used += [one[v] for v in [part.name, part.matrix]
                          + [t for _, t in part.rhs if t != IDENTITY]]
+            elif isinstance(part, Contract):
+                used += [one[part.name], one[part.tensor], one[part.vector]]
             k += 1
         body += per_state(used, glue, True)
     assembly = _assembly_lines(f, one_out, one, shapes, direct)
@@ -893,7 +906,7 @@ def emit_c(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[str, s
     composite_batches = {}
     for f in spec.functions:
         if isinstance(f, CompositeSpec):
-            composite_batches[f.name] = _composite_batch(prefix, f, by_name, blocked)
+            composite_batches[f.name] = _composite_batch(prefix, f.for_batch(), by_name, blocked)
             if composite_batches[f.name] is not None:
                 blocked.add(f.name)
     for f in spec.functions:

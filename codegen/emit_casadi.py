@@ -17,7 +17,7 @@ import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
 from .emit_numpy import Dialect, docstring, python_module, solve_rhs, together_lines
-from .ir import (IDENTITY, RCOND, ZERO, CompositeSpec, Factor, Let, ModuleSpec,
+from .ir import (IDENTITY, RCOND, ZERO, CompositeSpec, Contract, Factor, Let, ModuleSpec,
                  SolveSpec, SpecError, block_layout, callees, output_shapes, value_shapes)
 from .lower import LoweredFunction, lower_module
 
@@ -165,6 +165,10 @@ def _composite_lines(f: CompositeSpec, functions: dict) -> list[str]:
             lines.append(f"{', '.join(names)}{',' if len(names) == 1 else ''} = _results({call})")
         elif isinstance(step, Factor):
             lines.append(f"{ref(step.matrix)} = _factor({ref(step.matrix)})")
+        elif isinstance(step, Contract):
+            _, inner, cols = shapes[step.tensor]
+            lines.append(f"{ref(step.name)} = _contract({ref(step.tensor)}, {ref(step.vector)}, "
+                         f"{inner}, {cols})")
         else:
             n = shapes[step.matrix][0]
             rhs = solve_rhs([(sign, f"casadi.SX.eye({n})" if t == IDENTITY else ref(t))

@@ -14,7 +14,7 @@ import sympy as sp
 from sympy.printing.numpy import JaxPrinter
 
 from .emit_numpy import Dialect, prelude, python_module, solve_rhs, together_lines
-from .ir import (IDENTITY, RCOND, ZERO, CompositeSpec, Factor, Let, ModuleSpec,
+from .ir import (IDENTITY, RCOND, ZERO, CompositeSpec, Contract, Factor, Let, ModuleSpec,
                  SolveSpec, SpecError, block_layout, value_shapes)
 from .lower import LoweredFunction, lower_module
 
@@ -102,6 +102,9 @@ def _composite_lines(f: CompositeSpec, functions: dict) -> list[str]:
         elif isinstance(step, Factor):
             m = ref(step.matrix)
             lines.append(f"{m} = _factor({JNP}.broadcast_to({m}, shape + {shapes[step.matrix]!r}))")
+        elif isinstance(step, Contract):   # [i, k] = sum_j T[i, j, k] v[j]
+            lines.append(f"{ref(step.name)} = {JNP}.einsum('...ijk,...j->...ik', "
+                         f"{ref(step.tensor)}, {ref(step.vector)})")
         else:
             n = shapes[step.matrix][0]
             rhs = solve_rhs([(sign, f"{JNP}.eye({n}, dtype=dtype)" if t == IDENTITY else ref(t))

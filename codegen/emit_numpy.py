@@ -14,8 +14,8 @@ import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.pycode import PythonCodePrinter
 
-from .ir import (IDENTITY, RCOND, ZERO, Call, CompositeSpec, Factor, FunctionSpec, Let,
-                 ModuleSpec, SolveSpec, block_layout, output_shapes, value_shapes)
+from .ir import (IDENTITY, RCOND, ZERO, Call, CompositeSpec, Contract, Factor, FunctionSpec,
+                 Let, ModuleSpec, SolveSpec, block_layout, output_shapes, value_shapes)
 from .lower import LoweredFunction, lower_module, ops_table
 from .templating import render
 from .text import python_doc
@@ -189,6 +189,9 @@ def _composite_lines(f: CompositeSpec, functions: dict) -> list[str]:
         elif isinstance(step, Factor):
             m = ref(step.matrix)
             lines.append(f"{m} = _factor(numpy.broadcast_to({m}, shape + {shapes[step.matrix]!r}))")
+        elif isinstance(step, Contract):   # [i, k] = sum_j T[i, j, k] v[j], a product per batch
+            lines.append(f"{ref(step.name)} = (numpy.swapaxes({ref(step.tensor)}, -1, -2) @ "
+                         f"{ref(step.vector)}[..., None, :, None])[..., 0]")
         else:
             n = shapes[step.matrix][0]
             rhs = solve_rhs([(sign, f"numpy.eye({n})" if t == IDENTITY else ref(t))

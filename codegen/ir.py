@@ -16,6 +16,7 @@ only symbols that an argument or a local declares.
 from __future__ import annotations
 
 import builtins
+import dataclasses
 import keyword
 import math
 import re
@@ -111,8 +112,10 @@ class Call:
     arguments: tuple[str, ...]
 
 
-# The most results a function may return (the C binding's fixed arrays).
-MAX_OUTPUTS = 4
+# The most results a function may return (the C binding's fixed arrays), and the most
+# axes of one result.
+MAX_OUTPUTS = 5
+MAX_AXES = 3
 
 # A SolveSpec's matrix is singular when a pivot of Gaussian elimination without pivoting
 # (LDL^T of the symmetric matrix) is at most RCOND times its largest diagonal entry;
@@ -180,6 +183,17 @@ class Solve:
 
 
 @dataclass(frozen=True)
+class Contract:
+    """name := the `tensor` value's middle axis contracted with the `vector` value:
+    name[i, k] = sum_j tensor[i, j, k] vector[j], for a tensor (r, m, c) and a vector (m,),
+    a value (r, c) (d M/d q . qdd: dM_dq[i, j, k] = d M_ij/d q_k)."""
+
+    name: str
+    tensor: str
+    vector: str
+
+
+@dataclass(frozen=True)
 class Result:
     """An output assembled from blocks: `blocks` a grid (rows of block names) of values,
     ZERO or IDENTITY; block sizes must fit together into `shape` (two axes, or one for a
@@ -194,15 +208,27 @@ class Result:
 @dataclass(frozen=True)
 class CompositeSpec:
     """A function computed from other functions of the module by `steps` (Let, Factor,
-    Solve), returning `outputs` (one array, or a tuple for several). It fails (LinAlgError,
-    C status -1) when a Factor finds its matrix singular."""
+    Solve, Contract), returning `outputs` (one array, or a tuple for several). It fails
+    (LinAlgError, C status -1) when a Factor finds its matrix singular.
+
+    batch_steps, when given, compute the same values of the outputs another way, for the
+    C batch entry point, whose calls run in SIMD lanes, where other callees can be
+    faster (the Panda's forward_dynamics_derivatives: one state faster through
+    dynamics_derivatives, a batch through dynamics and inverse_dynamics_derivatives)."""
 
     name: str
     doc: str
     arguments: tuple[Argument, ...]
-    steps: tuple[Let | Factor | Solve, ...]
+    steps: tuple[Let | Factor | Solve | Contract, ...]
     outputs: tuple[Result, ...]
     matrix: str = "M"      # the function whose matrix is factored, for error messages
+    batch_steps: tuple[Let | Factor | Solve | Contract, ...] = ()
+
+    def for_batch(self) -> "CompositeSpec":
+        """This composite with its batch_steps as its steps (itself without them)."""
+        if not self.batch_steps:
+            return self
+        return dataclasses.replace(self, steps=self.batch_steps, batch_steps=())
 
 
 def can_fail(f) -> bool:
@@ -268,6 +294,13 @@ def value_shapes(f: CompositeSpec, functions: dict) -> dict[str, tuple[int, ...]
             if any(t in factored for _, t in step.rhs):
                 raise SpecError(f"{f.name}: {step.name} adds a factored matrix")
             new(step.name, next(iter(terms)))
+        elif isinstance(step, Contract):
+            tensor = known(step.tensor, "a Contract")
+            vector = known(step.vector, "a Contract")
+            if len(tensor) != 3 or vector != tensor[1:2] or {step.tensor, step.vector} & factored:
+                raise SpecError(f"{f.name}: {step.name} contracts shapes {tensor} and {vector}, "
+                                "needs (r, m, c) and (m,)")
+            new(step.name, (tensor[0], tensor[2]))
         else:
             raise SpecError(f"{f.name}: unknown step {step!r}")
     for out in f.outputs:
@@ -442,11 +475,17 @@ def validate(spec: ModuleSpec) -> None:
         results = [name for name, _ in output_shapes(f)]
         if len(results) > MAX_OUTPUTS:
             raise SpecError(f"{f.name}: {len(results)} outputs, at most {MAX_OUTPUTS}")
+        for name, shape in output_shapes(f):
+            if len(shape) > MAX_AXES:
+                raise SpecError(f"{f.name}: output {name} has {len(shape)} axes, at most "
+                                f"{MAX_AXES}")
         for name in results:
             _plain(name, f"{f.name}: output name", strict=False)
     _check_acyclic(functions)
     for f in spec.functions:
         if isinstance(f, CompositeSpec):
+            if f.batch_steps:
+                value_shapes(f.for_batch(), functions)
             values = value_shapes(f, functions)
             out_names = [o.name for o in f.outputs]
             if len(set(out_names)) != len(out_names) or not out_names:
@@ -484,7 +523,7 @@ def callees(f) -> list[str]:
         names = [f.matrix.function] + [t.function for _, t in f.rhs if isinstance(t, Call)]
         return names + ([f.together.function] if f.together is not None else [])
     if isinstance(f, CompositeSpec):
-        return [s.call.function for s in f.steps if isinstance(s, Let)]
+        return [s.call.function for s in f.steps + f.batch_steps if isinstance(s, Let)]
     return []
 
 

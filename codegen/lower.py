@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import sympy as sp
 
 from .common_args import inline_single_use, rebuild, share_common_arguments
-from .ir import (Factor, FunctionSpec, Let, ModuleSpec, Solve, SolveSpec, needed_locals,
-                 value_shapes)
+from .ir import (Contract, Factor, FunctionSpec, Let, ModuleSpec, Solve, SolveSpec,
+                 needed_locals, value_shapes)
 from .schedule import schedule
 
 
@@ -131,6 +131,10 @@ def module_ops(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> dict[st
                     size = shape[0] * cols
                     extra = size * (len(step.rhs) - 1) + size * (step.rhs[0][0] < 0)
                     own = _plus(own, _solve_ops(shape[0], cols), OpCount(adds=extra))
+                elif isinstance(step, Contract):
+                    rows, inner, cols = shapes[step.tensor]
+                    own = _plus(own, OpCount(adds=rows * cols * (inner - 1),
+                                             muls=rows * cols * inner))
         for c in calls:
             total = _plus(total, count(c.function))
         memo[name] = _plus(total, own)

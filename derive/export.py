@@ -13,8 +13,8 @@ import warnings
 import sympy as sp
 
 import codegen
-from codegen import (IDENTITY, ZERO, Argument, Call, CompositeSpec, Factor, FunctionSpec, Let,
-                     ModuleSpec, Output, Result, Solve, SolveSpec)
+from codegen import (IDENTITY, ZERO, Argument, Call, CompositeSpec, Contract, Factor,
+                     FunctionSpec, Let, ModuleSpec, Output, Result, Solve, SolveSpec)
 
 from . import __version__, symbols
 from .core.pivots import RCOND
@@ -239,6 +239,19 @@ def _derivative_functions(model: Model, fn, args, extra) -> tuple:
                 "d tau/d qdd is M(q). Motor inertia and viscous friction included. " + COULOMB,
                 outputs=(Output.from_matrix(model.dtau_dq, (n, n), name="dtau_dq"),
                          Output.from_matrix(model.dtau_dqd, (n, n), name="dtau_dqd")))
+    dM = sp.Matrix([[model.dM_dq[k][i, j] for k in range(n)] for i in range(n) for j in range(n)])
+    dynamics = fn("dynamics_derivatives", ("q", "qd"), None, None,
+                  "M(q), n x n, nonlinear_effects h(q, qd), (n,), and their partial "
+                  "derivatives in one call that evaluates their common terms once: dh_dq = "
+                  "d h/d q and dh_dqd = d h/d qd (= d tau/d qd), each n x n (row i: h_i, column "
+                  "k: q_k or qd_k), and dM_dq, n x n x n, dM_dq[i, j, k] = d M_ij/d q_k (the "
+                  "layout of jax.jacfwd). d tau/d q = dh_dq + dM_dq . qdd, summed over j; "
+                  "forward_dynamics_derivatives uses them so. " + COULOMB,
+                  outputs=(Output.from_matrix(model.eom_M, (n, n), name="M"),
+                           Output.from_matrix(model.eom_nonlinear, (n,), name="h"),
+                           Output.from_matrix(model.dh_dq, (n, n), name="dh_dq"),
+                           Output.from_matrix(model.dtau_dqd, (n, n), name="dh_dqd"),
+                           Output((n, n, n), tuple(dM), name="dM_dq")))   # row-major
     gravity = fn("gravity_derivatives", ("q",), model.dg_dq, (n, n),
                  "Partial derivative of gravity by q, n x n (row i: g_i, column k: q_k); "
                  "symmetric, the Hessian of the potential energy.")
@@ -248,7 +261,11 @@ def _derivative_functions(model: Model, fn, args, extra) -> tuple:
         (q,) + p, (Let(("Mq",), Call("M", ("q",) + pn)), Factor("Mq"),
                    Solve("Mi", "Mq", ((1, IDENTITY),))),
         (Result("Minv", (n, n), (("Mi",),)),))
-    steps = (Let(("Mq", "h"), Call("dynamics", ("q", "qd") + pn)),
+    # one state: d tau/d q at the solved qdd without a second program, dh_dq + dM_dq .
+    # qdd (derive.dynamics.derivatives); a batch in C: dynamics and, at the solved qdd,
+    # inverse_dynamics_derivatives, whose lane loops are faster than that of
+    # dynamics_derivatives with its n^3 results (Panda, ns per state: 574 against 817)
+    batch = (Let(("Mq", "h"), Call("dynamics", ("q", "qd") + pn)),
              Factor("Mq"),
              Solve("qdd", "Mq", ((1, "tau"), (-1, "h"))),
              Let(("dtau_dq", "dtau_dqd"),
@@ -256,16 +273,24 @@ def _derivative_functions(model: Model, fn, args, extra) -> tuple:
              Solve("ddq_dq", "Mq", ((-1, "dtau_dq"),)),
              Solve("ddq_dqd", "Mq", ((-1, "dtau_dqd"),)),
              Solve("Mi", "Mq", ((1, IDENTITY),)))
+    steps = (Let(("Mq", "h", "dh_dq", "dh_dqd", "dM_dq"),
+                 Call("dynamics_derivatives", ("q", "qd") + pn)),
+             Factor("Mq"),
+             Solve("qdd", "Mq", ((1, "tau"), (-1, "h"))),
+             Contract("dM_qdd", "dM_dq", "qdd"),
+             Solve("ddq_dq", "Mq", ((-1, "dh_dq"), (-1, "dM_qdd"))),
+             Solve("ddq_dqd", "Mq", ((-1, "dh_dqd"),)),
+             Solve("Mi", "Mq", ((1, IDENTITY),)))
     fdd = CompositeSpec(
         "forward_dynamics_derivatives",
         "Partial derivatives of forward_dynamics at qdd = forward_dynamics(q, qd, tau): "
         "dqdd_dq = -M^-1 dtau_dq, dqdd_dqd = -M^-1 dtau_dqd (inverse_dynamics_derivatives at "
-        "that qdd) and dqdd_dtau = M^-1 (Minv), each n x n, with one factorisation of M "
-        "(from dynamics). "
+        "that qdd) and dqdd_dtau = M^-1 (Minv), each n x n, with one factorisation of M; "
+        "dtau_dq = dh_dq + dM_dq . qdd and dtau_dqd = dh_dqd from dynamics_derivatives. "
         + COULOMB,
         (q, qd, tau) + p, steps,
         (Result("dqdd_dq", (n, n), (("ddq_dq",),)), Result("dqdd_dqd", (n, n), (("ddq_dqd",),)),
-         Result("Minv", (n, n), (("Mi",),))))
+         Result("Minv", (n, n), (("Mi",),))), batch_steps=batch)
     linearize = CompositeSpec(
         "linearize",
         "The dynamics linearised about (q, qd, tau) for the state x = [q; qd]: "
@@ -276,7 +301,7 @@ def _derivative_functions(model: Model, fn, args, extra) -> tuple:
               Call("forward_dynamics_derivatives", ("q", "qd", "tau") + pn)),),
         (Result("A", (2 * n, 2 * n), ((ZERO, IDENTITY), ("ddq_dq", "ddq_dqd"))),
          Result("B", (2 * n, n), ((ZERO,), ("Mi",)))))
-    return (derivs, gravity, minv, fdd, linearize)
+    return (derivs, dynamics, gravity, minv, fdd, linearize)
 
 
 def lower_model(model: Model) -> dict:

@@ -74,6 +74,8 @@ class Model:
     dtau_dq: sp.Matrix | None = None    # (n, n) d eom_tau / d q, when derivatives are asked for
     dtau_dqd: sp.Matrix | None = None   # (n, n) d eom_tau / d qd
     dg_dq: sp.Matrix | None = None      # (n, n) d dVdq / d q (derive.dynamics.derivatives)
+    dh_dq: sp.Matrix | None = None      # (n, n) d eom_nonlinear / d q
+    dM_dq: tuple[sp.Matrix, ...] = ()   # n matrices (n, n): d eom_M / d q_k
     Delta: sp.Expr = sp.S.Zero    # Rayleigh's dissipation function 1/2 qd^T D qd (viscous)
 
     @property
@@ -126,8 +128,9 @@ def derive_model(robot: Robot, method: str = "newton-euler", *, symbolic_inertia
     base_parameters: also (implies regressor) the joint torques as a function of the
     base parameters (derive.dynamics.regressor.base_inverse_dynamics), for the generated
     inverse_dynamics_base.
-    derivatives: also derive d tau/d q, d tau/d qd of eom_tau and d g/d q
-    (derive.dynamics.derivatives), for the generated *_derivatives, Minv and linearize.
+    derivatives: also derive d tau/d q, d tau/d qd of eom_tau, d g/d q, d h/d q of
+    eom_nonlinear and d M/d q_k of eom_M (derive.dynamics.derivatives), for the
+    generated *_derivatives, Minv and linearize.
     """
     if method not in METHODS:
         raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
@@ -184,7 +187,7 @@ def derive_model(robot: Robot, method: str = "newton-euler", *, symbolic_inertia
     d = None
     if derivatives:
         from .dynamics.derivatives import derivatives as derive_derivatives
-        d = derive_derivatives(robot, el.dq, eom[2], el.dVdq, el.C)
+        d = derive_derivatives(robot, el.dq, eom[2], el.dVdq, el.C, eom[0], eom[1])
         progress("derivatives of tau and g")
     reg = None
     if regressor or base_parameters:
@@ -200,6 +203,7 @@ def derive_model(robot: Robot, method: str = "newton-euler", *, symbolic_inertia
                  param_symbols=params, method=method, eom_M=eom[0], eom_nonlinear=eom[1],
                  eom_tau=eom[2], noc=eom[3], regressor=reg,
                  dtau_dq=d and d.dtau_dq, dtau_dqd=d and d.dtau_dqd, dg_dq=d and d.dg_dq,
+                 dh_dq=d and d.dh_dq, dM_dq=d.dM_dq if d else (),
                  Delta=rayleigh(robot, qd))
 
 

@@ -90,6 +90,20 @@ def _check_against_pinocchio(robot, gen, count=6, seed=3):
         ddq_dtau = np.triu(ddq_dtau) + np.triu(ddq_dtau, 1).T    # C++ fills the upper half
         ddq_dv = ddq_dv - ddq_dtau @ np.diag(num.viscous)
         assert rel(X, ddq_dq) < TOL and rel(Y, ddq_dv) < TOL and rel(Mi, ddq_dtau) < TOL
+        # dynamics_derivatives: h and its derivatives are RNEA's at qdd = 0 (and ours of
+        # friction); column j of dM_dq is d(M e_j)/d q = d RNEA(q, 0, e_j)/d q - d g/d q
+        M, h, dh_dq, dh_dqd, dM_dq = gen.dynamics_derivatives(q, qd)
+        assert dM_dq.shape == (n, n, n)
+        zero = np.zeros(n)
+        hq, hv, _ = pin.computeRNEADerivatives(model, data, q, qd, zero)
+        assert rel(h, pin.rnea(model, data, q, qd, zero) + num.friction(qd)) < TOL
+        assert rel(dh_dq, hq) < TOL and rel(dh_dqd, hv + np.diag(num.viscous)) < TOL
+        assert rel(M, da) < TOL
+        # (the difference cancels gravity's terms: compared at the scale of dM_dq as a whole)
+        dg = np.array(pin.computeGeneralizedGravityDerivatives(model, data, q))
+        columns = np.stack([np.array(pin.computeRNEADerivatives(model, data, q, zero, e)[0]) - dg
+                            for e in np.eye(n)], axis=1)
+        assert rel(dM_dq, columns) < TOL
         Minv = pin.computeMinverse(model, data, q)
         assert rel(gen.Minv(q), np.triu(Minv) + np.triu(Minv, 1).T) < TOL
         assert rel(gen.gravity_derivatives(q),
@@ -145,6 +159,16 @@ def test_against_finite_differences_with_motors_and_friction(derived, name, back
         assert np.abs(X - _central(lambda x: fd(x, qd, tau), q)).max() < 1e-6 * s2
         assert np.abs(Y - _central(lambda v: fd(q, v, tau), qd)).max() < 1e-6 * s2
         assert np.abs(Mi - _central(lambda t: fd(q, qd, t), tau)).max() < 1e-6 * s2
+        # dynamics_derivatives against differences of M and h, and d tau/d q of
+        # inverse_dynamics_derivatives (a forward-mode pass) against dh_dq + dM_dq . qdd
+        M, h, dh_dq, dh_dqd, dM_dq = gen.dynamics_derivatives(q, qd)
+        assert rel(M, gen.M(q)) < 1e-14 and rel(h, gen.nonlinear_effects(q, qd)) < 1e-14
+        dM = np.stack([_central(lambda x: gen.M(x)[i], q) for i in range(robot.n)])
+        assert np.abs(dM_dq - dM).max() < 1e-6 * (np.abs(dM_dq).max() + 1)
+        assert np.abs(dh_dq - _central(lambda x: gen.nonlinear_effects(x, qd), q)).max() < 1e-6 * scale
+        assert np.abs(dh_dqd - _central(lambda v: gen.nonlinear_effects(q, v), qd)).max() < 1e-6 * scale
+        assert rel(dh_dq + np.einsum("ijk,j->ik", dM_dq, qdd), a) < 1e-12
+        assert rel(dh_dqd, b) < 1e-13
         # the inverse by numpy, and M^-1 M = I
         assert rel(gen.Minv(q), np.linalg.inv(gen.M(q))) < 1e-9
         assert rel(Mi @ gen.M(q), np.eye(robot.n)) < 1e-9
@@ -186,6 +210,7 @@ def test_c_equals_numpy_and_batches_broadcast(derived, name):
     tau = py.inverse_dynamics(q, qd, qdd)
     calls = {
         "inverse_dynamics_derivatives": (q, qd, qdd),
+        "dynamics_derivatives": (q, qd),
         "forward_dynamics_derivatives": (q, qd, tau),
         "linearize": (q, qd, tau),
         "Minv": (q,),

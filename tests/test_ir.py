@@ -11,8 +11,8 @@ import pytest
 import sympy as sp
 
 import codegen
-from codegen import (IDENTITY, ZERO, Argument, Call, CompositeSpec, Factor, FunctionSpec, Let,
-                     ModuleSpec, Output, Result, Solve)
+from codegen import (IDENTITY, ZERO, Argument, Call, CompositeSpec, Contract, Factor,
+                     FunctionSpec, Let, ModuleSpec, Output, Result, Solve)
 from codegen.build import compiler
 from codegen.ir import SpecError, validate
 
@@ -55,6 +55,8 @@ def test_a_valid_module_validates():
     ((Let(("a",), Call("A", ("x",))),), (Result("a", (2, 2), (("a",),)),), "name of a value"),
     ((Let(("s",), Call("pair", ("x",))),), (Result("o", (2,), (("s",),)),), "2 results"),
     ((Let(("a",), Call("nowhere", ("x",))),), (Result("o", (2, 2), (("a",),)),), "unknown"),
+    ((Let(("a",), Call("A", ("x",))), Contract("c", "a", "x")), (Result("o", (2, 2), (("c",),)),),
+     "contracts shapes"),
 ])
 def test_validate_refuses(steps, outputs, message):
     with pytest.raises(SpecError, match=message):
@@ -71,9 +73,12 @@ def test_validate_refuses_cycles_and_bad_output_names():
     with pytest.raises(SpecError, match="plain identifier"):
         validate(_module(bad))
     many = FunctionSpec("f", "", (X,), tuple(Output.from_matrix(x1, (), name=f"o{k}")
-                                             for k in range(5)))
-    with pytest.raises(SpecError, match="at most 4"):
+                                             for k in range(6)))
+    with pytest.raises(SpecError, match="at most 5"):
         validate(_module(many))
+    deep = FunctionSpec("f", "", (X,), (Output((1, 1, 1, 1), (x1,), name="o"),))
+    with pytest.raises(SpecError, match="4 axes, at most 3"):
+        validate(_module(deep))
 
 
 def test_validate_refuses_a_type_of_no_constant_and_one_that_is_not_plain():
@@ -421,3 +426,72 @@ def test_c_solves_of_several_columns_share_one_substitution_per_size(tmp_path):
             A = np.array([[2 + x[0] ** 2, x[1]], [x[1], 3.0]])
             assert np.allclose(out[k], np.linalg.inv(A), rtol=1e-14, atol=0)
         assert np.array_equal(one, out[1])
+
+
+TENSOR = FunctionSpec("T", "", (X,), (Output((2, 2, 2), (x1, sp.Float(2.0), x2, x1 * x2,
+                                                         sp.Float(1.5), -x1, x2 ** 2,
+                                                         sp.Float(3.0)), name="t"),))
+
+
+def test_a_contraction_in_every_backend(tmp_path):
+    """Contract: c[i, k] = sum_j T[i, j, k] x[j] of a three-axis value (a public output of
+    three axes too), numpy, C (one state, a batch, out=), JAX and CasADi where installed,
+    against numpy's einsum of T."""
+    f = _composite((Let(("t",), Call("T", ("x",))), Contract("c", "t", "x")),
+                   (Result("out", (2, 2), (("c",),)),), name="tx")
+    spec = _module(TENSOR, f)
+    validate(spec)
+    backends = ["numpy", "c"] + [b for b, m in (("jax", "jax"), ("casadi", "casadi"))
+                                 if __import__("importlib").util.find_spec(m)]
+    folder, _ = codegen.generate(spec, tmp_path, meta={}, backend=",".join(backends))
+    xs = np.array([[0.3, -0.7], [1.2, 0.4], [-0.5, 2.0]])
+    want_t = np.array([[[[u, 2.0], [v, u * v]], [[1.5, -u], [v * v, 3.0]]] for u, v in xs])
+    want = np.einsum("nijk,nj->nik", want_t, xs)
+    for backend in backends:
+        m = codegen.load(folder, backend=backend)
+        if backend == "jax":
+            import jax
+            jax.config.update("jax_enable_x64", True)      # as tests/test_jax.py does
+        if backend == "casadi":
+            import casadi
+            for k, x in enumerate(xs):
+                got = np.array(m.tx(casadi.DM(x)))
+                assert np.allclose(got, want[k], rtol=1e-14, atol=1e-15), backend
+                t = np.array(m.T(casadi.DM(x))).reshape(2, 2, 2)   # r x (m c): [i, j c + k]
+                assert np.allclose(t, want_t[k], rtol=1e-14), backend
+            continue
+        assert np.allclose(np.asarray(m.T(xs)), want_t, rtol=1e-14), backend
+        assert np.allclose(np.asarray(m.tx(xs)), want, rtol=1e-14, atol=1e-15), backend
+        assert np.allclose(np.asarray(m.tx(xs[1])), want[1], rtol=1e-14, atol=1e-15), backend
+        if backend == "c":
+            out = np.full((3, 2, 2), 7.0)
+            assert m.tx(xs, out=out) is out and np.allclose(out, want, rtol=1e-14, atol=1e-15)
+            t = np.full((3, 2, 2, 2), 7.0)
+            assert m.T(xs, out=t) is t and np.allclose(t, want_t, rtol=1e-14)
+
+
+def test_batch_steps_run_in_the_c_batch_and_are_validated(tmp_path):
+    """A composite's batch_steps are what the C batch entry point runs (here, on purpose,
+    the solve of another matrix, so that the two paths can be told apart); its steps run
+    for one state and in numpy. validate checks the batch_steps too."""
+    import dataclasses
+    A2 = FunctionSpec("A2", "", (X,), Output.from_matrix(sp.Matrix([[4 + x1 ** 2, x2],
+                                                                    [x2, 3.0]]), (2, 2)))
+    f = CompositeSpec("s", "", (X,), (Let(("a",), Call("A", ("x",))), Factor("a"),
+                                      Solve("y", "a", ((1, "x"),))),
+                      (Result("out", (2,), (("y",),)),),
+                      batch_steps=(Let(("a",), Call("A2", ("x",))), Factor("a"),
+                                   Solve("y", "a", ((1, "x"),))))
+    spec = _module(A2, f)
+    validate(spec)
+    bad = dataclasses.replace(f, batch_steps=(Let(("a",), Call("nowhere", ("x",))),))
+    with pytest.raises(SpecError, match="unknown"):
+        validate(_module(A2, bad))
+    folder, _ = codegen.generate(spec, tmp_path, meta={}, backend="numpy,c")
+    c, py = codegen.load(folder, backend="c"), codegen.load(folder, backend="numpy")
+    xs = np.array([[0.3, -0.7], [1.2, 0.4], [-0.5, 2.0]] * 4)      # 12 states: a lane block
+    one = [np.linalg.solve([[2 + u * u, v], [v, 3.0]], [u, v]) for u, v in xs]
+    two = [np.linalg.solve([[4 + u * u, v], [v, 3.0]], [u, v]) for u, v in xs]
+    assert np.allclose(c.s(xs, threads=1), two, rtol=1e-14)
+    assert np.allclose([c.s(x) for x in xs], one, rtol=1e-14)
+    assert np.allclose(py.s(xs), one, rtol=1e-14)

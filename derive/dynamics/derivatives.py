@@ -21,9 +21,19 @@ Hessian of Rayleigh's dissipation function, on the diagonal; Coulomb friction is
 constant in qd, so its derivative is 0 away from qd = 0 (and does not exist at qd = 0,
 where the generated code also returns 0).
 
-The forward dynamics' derivatives need no symbols of their own: at qdd = FD(q, qd, tau),
-d qdd / d x = -M^-1 d tau / d x for x = q, qd and d qdd / d tau = M^-1 (the generated
-forward_dynamics_derivatives solves with the factored M).
+The forward dynamics' derivatives: at qdd = FD(q, qd, tau), d qdd / d x = -M^-1 d tau / d x
+for x = q, qd and d qdd / d tau = M^-1. There qdd is known only after M is factored, so
+the generated forward_dynamics_derivatives does not call inverse_dynamics_derivatives
+(a second program from sin q up): it splits d tau / d q = dh_dq + dM_dq . qdd, with
+
+    dh_dq  (n, n):    d h / d q of the nonlinear effects h = tau(qdd = 0)
+    dM_dq  (n, n, n): dM_dq[i, j, k] = d M_ij / d q_k (the d/dq_k operators on M, which
+                      the Christoffel C already applies: shared)
+
+and takes M, h, dh_dq, dh_dqd = dtau_dqd and dM_dq from one program (the generated
+dynamics_derivatives), then (dM_dq . qdd)[i, k] = sum_j dM_dq[i, j, k] qdd_j after the
+solve. Panda: 5 917 operations for the five, against 7 112 for dynamics and
+inverse_dynamics_derivatives, and 343 multiply-adds for the product.
 """
 
 from __future__ import annotations
@@ -40,12 +50,14 @@ from .energy import rayleigh
 
 @dataclass(frozen=True)
 class Derivatives:
-    """dtau_dq, dtau_dqd and dg_dq, each (n, n): row i is output i, column k the
-    variable k."""
+    """dtau_dq, dtau_dqd, dg_dq and dh_dq, each (n, n): row i is output i, column k the
+    variable k; dM_dq: n matrices, dM_dq[k] = d M / d q_k."""
 
     dtau_dq: sp.Matrix
     dtau_dqd: sp.Matrix
     dg_dq: sp.Matrix
+    dh_dq: sp.Matrix
+    dM_dq: tuple[sp.Matrix, ...]
 
 
 def jacobian_by(partials: list[Derivative], f: sp.Matrix) -> sp.Matrix:
@@ -63,11 +75,13 @@ def velocity_jacobian(robot: Robot, coriolis: sp.Matrix) -> sp.Matrix:
 
 
 def derivatives(robot: Robot, dq: list[Derivative], tau: sp.Matrix, gravity: sp.Matrix,
-                coriolis: sp.Matrix) -> Derivatives:
-    """The partial derivatives of `tau` (n, 1) and `gravity` (n, 1); `dq` are the
-    operators d/dq_k of derive.dynamics.lagrange.partials on the program they are
-    written in, `coriolis` the Christoffel C (n, n) of the same model
-    (derive.dynamics.lagrange.terms)."""
+                coriolis: sp.Matrix, M: sp.Matrix, nonlinear: sp.Matrix) -> Derivatives:
+    """The partial derivatives of `tau` (n, 1), `gravity` (n, 1), `M` (n, n) and
+    `nonlinear` (n, 1: tau at qdd = 0); `dq` are the operators d/dq_k of
+    derive.dynamics.lagrange.partials on the program they are written in, `coriolis` the
+    Christoffel C (n, n) of the same model (derive.dynamics.lagrange.terms)."""
     return Derivatives(dtau_dq=jacobian_by(dq, tau),
                        dtau_dqd=velocity_jacobian(robot, coriolis),
-                       dg_dq=jacobian_by(dq, gravity))
+                       dg_dq=jacobian_by(dq, gravity),
+                       dh_dq=jacobian_by(dq, nonlinear),
+                       dM_dq=tuple(d.matrix(M) for d in dq))

@@ -298,6 +298,17 @@ def _derivative_rows(num, gen, x, v, a, t, extra, record, sc, regular):
     record("inverse_dynamics_derivatives", f"{fd}, dtau/dqd", dqd, ref, sc.tau, FD_TOLERANCE)
     record("gravity_derivatives", fd, gen.gravity_derivatives(x, *extra),
            _jacobian_fd(num.gravity, x), sc.gravity, FD_TOLERANCE)
+    zero = np.zeros(num.n)
+    _, _, dh_dq, dh_dqd, dM_dq = gen.dynamics_derivatives(x, v, *extra)
+    record("dynamics_derivatives", f"{fd}, dh/dq", dh_dq,
+           _jacobian_fd(lambda y: num.rnea(y, v, zero), x), sc.tau, FD_TOLERANCE)
+    ref = _jacobian_fd(lambda w: num.rnea(x, w, zero), v)
+    for k in near_zero:
+        ref[k, k] = dh_dqd[k, k]
+    record("dynamics_derivatives", f"{fd}, dh/dqd", dh_dqd, ref, sc.tau, FD_TOLERANCE)
+    record("dynamics_derivatives", f"{fd}, dM/dq", dM_dq,
+           np.stack([_jacobian_fd(lambda y: num.M(y)[i], x) for i in range(num.n)]), sc.M,
+           FD_TOLERANCE)
     if not regular:
         return
 
@@ -345,6 +356,10 @@ def _symbolic_rows(model, gen, x, v, a, extra, params, record, sc):
                ev.matrix(model.dtau_dqd), sc.tau)
         record("gravity_derivatives", ref, gen.gravity_derivatives(x, *extra),
                ev.matrix(model.dg_dq), sc.gravity)
+        _, _, dh_dq, _, dM_dq = gen.dynamics_derivatives(x, v, *extra)
+        record("dynamics_derivatives", f"{ref}, dh/dq", dh_dq, ev.matrix(model.dh_dq), sc.tau)
+        record("dynamics_derivatives", f"{ref}, dM/dq", dM_dq,
+               np.stack([ev.matrix(d) for d in model.dM_dq], axis=-1), sc.M)
 
 
 def pinocchio_available() -> bool:
@@ -414,8 +429,17 @@ def _pinocchio_derivative_rows(pin, pm, data, num, gen, x, v, a, t, extra, recor
     got_dq, got_dqd = gen.inverse_dynamics_derivatives(x, v, a, *extra)
     record("inverse_dynamics_derivatives", f"{ref}, dtau/dq", got_dq, dq, sc.tau)
     record("inverse_dynamics_derivatives", f"{ref}, dtau/dqd", got_dqd, dv + D, sc.tau)
-    record("gravity_derivatives", ref, gen.gravity_derivatives(x, *extra),
-           pin.computeGeneralizedGravityDerivatives(pm, data, x), sc.gravity)
+    dg = np.array(pin.computeGeneralizedGravityDerivatives(pm, data, x))
+    record("gravity_derivatives", ref, gen.gravity_derivatives(x, *extra), dg, sc.gravity)
+    zero = np.zeros(num.n)
+    hq, hv, _ = pin.computeRNEADerivatives(pm, data, x, v, zero)
+    _, _, dh_dq, dh_dqd, dM_dq = gen.dynamics_derivatives(x, v, *extra)
+    record("dynamics_derivatives", f"{ref}, dh/dq", dh_dq, np.array(hq), sc.tau)
+    record("dynamics_derivatives", f"{ref}, dh/dqd", dh_dqd, np.array(hv) + D, sc.tau)
+    # column j of dM/dq: d(M e_j)/dq = d RNEA(q, 0, e_j)/dq - dg/dq
+    columns = [np.array(pin.computeRNEADerivatives(pm, data, x, zero, e)[0]) - dg
+               for e in np.eye(num.n)]
+    record("dynamics_derivatives", f"{ref}, dM/dq", dM_dq, np.stack(columns, axis=1), sc.M)
     if not regular:
         return
     ddq_dq, ddq_dv, Minv = pin.computeABADerivatives(pm, data, x, v, t - num.friction(v))

@@ -26,7 +26,8 @@ SINGULAR = ("A singular M (a pivot of its elimination, LDL^T without pivoting, a
 
 CONVENTION = (
     "Every function is a casadi.Function with named inputs (the numpy backend's arguments,",
-    "in order) and named outputs; a vector of n entries is an n x 1 column, a matrix n x m.",
+    "in order) and named outputs; a vector of n entries is an n x 1 column, a matrix n x m,",
+    "a result of three axes (r, m, c) an r x (m c) matrix with [i, j, k] at column j c + k.",
     "Call it with numbers (returns DM), SX or MX; f.map(N) evaluates N states (columns).",
     "Units are SI.",
 )
@@ -203,6 +204,10 @@ def _doc(f, extra: str) -> str:
     """The builder's docstring: the numpy one, with CasADi's shapes (columns, no batch)."""
     text = docstring(f, extra)
     text = re.sub(r"array \(\.\.\., (\d+)\)", r"\1 x 1 column", text)
+    # three axes (r, m, c): an r x (m c) matrix, [i, j, k] at row i, column j c + k
+    text = re.sub(r"\(\.\.\., (\d+), (\d+), (\d+)\)",
+                  lambda m: f"({m[1]} x {int(m[2]) * int(m[3])}: [i, j, k] at column j {m[3]} + k)",
+                  text)
     return re.sub(r"\(\.\.\., (\d+), (\d+)\)", r"(\1 x \2)", text).replace("(..., ", "(")
 
 

@@ -6,8 +6,10 @@ seed), optional local definitions, and one or several named output arrays of Sym
 expressions, lowered by one common-subexpression pass. A SolveSpec is a function whose
 value is the solution x of A x = b, with A and b built from calls to other functions of
 the module and from arguments. A CompositeSpec is numeric glue over other functions:
-calls, one factorisation of a symmetric matrix, solves with it, and outputs assembled
-from blocks (forward-dynamics derivatives, linearisation).
+calls, one factorisation of a symmetric matrix, solves with it, contractions of a
+three-axis value with a vector, and outputs assembled from blocks (forward-dynamics
+derivatives, linearisation), optionally with other steps for the C batch
+(`batch_steps`). A function has at most MAX_OUTPUTS results of at most MAX_AXES axes.
 
 Nothing here knows what the functions mean; `validate` checks that every output uses
 only symbols that an argument or a local declares.
@@ -484,14 +486,12 @@ def validate(spec: ModuleSpec) -> None:
     _check_acyclic(functions)
     for f in spec.functions:
         if isinstance(f, CompositeSpec):
-            if f.batch_steps:
-                value_shapes(f.for_batch(), functions)
-            values = value_shapes(f, functions)
             out_names = [o.name for o in f.outputs]
             if len(set(out_names)) != len(out_names) or not out_names:
                 raise SpecError(f"{f.name}: outputs need distinct names")
-            if set(out_names) & set(values):
-                raise SpecError(f"{f.name}: an output has the name of a value")
+            for g in {f.steps: f, f.batch_steps: f.for_batch()}.values():    # (one if no batch)
+                if set(out_names) & set(value_shapes(g, functions)):
+                    raise SpecError(f"{f.name}: an output has the name of a value")
         if isinstance(f, SolveSpec):
             calls = [f.matrix] + [t for _, t in f.rhs if isinstance(t, Call)]
             if f.together is not None:

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import sympy as sp
 
 from .common_args import inline_single_use, rebuild, share_common_arguments
-from .ir import (Contract, Factor, FunctionSpec, Let, ModuleSpec, Solve, SolveSpec,
-                 needed_locals, value_shapes)
+from .ir import (CompositeSpec, Contract, Factor, FunctionSpec, Let, ModuleSpec, Solve,
+                 SolveSpec, needed_locals, value_shapes)
 from .schedule import schedule
 
 
@@ -56,8 +56,8 @@ class LoweredFunction:
         """The temporaries and the output entries in codegen.schedule's order (`order`:
         positions in `temporaries`; `stores`: per entry, the statements before it):
         ("let", symbol, expression) and ("out", output number, entry number,
-        expression), each entry right after the last temporary it reads. Without a
-        schedule, the temporaries in order, then the entries."""
+        expression), each entry after the last temporary it reads (right after, but for
+        ties). Without a schedule, the temporaries in order, then the entries."""
         order = self.order or tuple(range(len(self.temporaries)))
         at: dict[int, list] = {}
         k = 0
@@ -93,9 +93,12 @@ def ops_table(spec: ModuleSpec, lowered: dict[str, LoweredFunction]) -> list[str
         lines.append(f"  {name:<{width}} {o.adds:>6} {o.muls:>6} {o.divs:>5} {o.functions:>5} "
                      f"{o.total:>6}")
     solved = [f.name for f in spec.functions if not isinstance(f, FunctionSpec)]
+    contracts = any(isinstance(step, Contract) for f in spec.functions
+                    if isinstance(f, CompositeSpec) for step in f.steps)
     if solved:
         lines.append(f"  ({', '.join(solved)}: the functions called, then the LDL^T")
-        lines.append("   factorisation and the substitutions)")
+        lines.append("   factorisation, the substitutions and the contractions)" if contracts
+                     else "   factorisation and the substitutions)")
     return lines
 
 

@@ -88,8 +88,9 @@ def _derivation_options(p: argparse.ArgumentParser) -> None:
                    help="also generate inverse_dynamics_base, the torques as a function of the "
                         "base parameters (implies --regressor; see README)")
     p.add_argument("--derivatives", action="store_true",
-                   help="also generate inverse_dynamics_derivatives, forward_dynamics_derivatives, "
-                        "Minv, gravity_derivatives and linearize (optimal control; see README)")
+                   help="also generate inverse_dynamics_derivatives, dynamics_derivatives, "
+                        "forward_dynamics_derivatives, Minv, gravity_derivatives and linearize "
+                        "(optimal control; see README)")
 
 
 def _shown(message: object) -> str:
@@ -583,7 +584,8 @@ def _show(args) -> int:
     for name, o in counts.items():
         print(f"{name:<{width}} {o.adds:>7} {o.muls:>7} {o.divs:>5} {o.functions:>6} {o.total:>7}")
     print(f"\n{', '.join(solved)}: the functions they call, then the LDL^T factorisation of M "
-          "and the substitutions.")
+          "and the substitutions" + (" (forward_dynamics_derivatives and linearize: and dM/dq . "
+                                     "qdd, n^3 multiply-adds)." if model.derivatives else "."))
     return EXIT_OK
 
 

@@ -264,7 +264,7 @@ def _derivative_functions(model: Model, fn, args, extra) -> tuple:
     # one state: d tau/d q at the solved qdd without a second program, dh_dq + dM_dq .
     # qdd (derive.dynamics.derivatives); a batch in C: dynamics and, at the solved qdd,
     # inverse_dynamics_derivatives, whose lane loops are faster than that of
-    # dynamics_derivatives with its n^3 results (Panda, ns per state: 574 against 817)
+    # dynamics_derivatives with its n^3 results (Panda, ns per state: 563 against 790)
     batch = (Let(("Mq", "h"), Call("dynamics", ("q", "qd") + pn)),
              Factor("Mq"),
              Solve("qdd", "Mq", ((1, "tau"), (-1, "h"))),

@@ -487,6 +487,10 @@ def test_batch_steps_run_in_the_c_batch_and_are_validated(tmp_path):
     bad = dataclasses.replace(f, batch_steps=(Let(("a",), Call("nowhere", ("x",))),))
     with pytest.raises(SpecError, match="unknown"):
         validate(_module(A2, bad))
+    clash = dataclasses.replace(f, batch_steps=(Let(("out",), Call("A2", ("x",))), Factor("out"),
+                                                Solve("y", "out", ((1, "x"),))))
+    with pytest.raises(SpecError, match="name of a value"):
+        validate(_module(A2, clash))
     folder, _ = codegen.generate(spec, tmp_path, meta={}, backend="numpy,c")
     c, py = codegen.load(folder, backend="c"), codegen.load(folder, backend="numpy")
     xs = np.array([[0.3, -0.7], [1.2, 0.4], [-0.5, 2.0]] * 4)      # 12 states: a lane block

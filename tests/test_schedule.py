@@ -1,8 +1,8 @@
 """codegen.schedule: the order of the single-state C functions' statements. It must keep
-every statement after the values it reads and every output store after its value, be
-the same whatever the hash seed, hold fewer values live at once than CSE's order, and
-the C written in it must compute the same numbers, also when an output is an argument's
-memory."""
+every statement after the values it reads and every output store after its value, hold
+fewer values live at once than CSE's order, and the C written in it must compute the
+same numbers, also when an output is an argument's memory. (That it is the same whatever
+the hash seed: tests/test_derivatives.py and tests/test_golden.py generate under two.)"""
 
 from __future__ import annotations
 
@@ -59,7 +59,7 @@ def test_every_statement_after_what_it_reads(seed):
     body, outs = _random_program(np.random.default_rng(seed))
     order, stores = schedule(body, outs)
     _check_order(body, outs, order, stores)
-    assert schedule(body, outs) == (order, stores)        # the same twice
+    assert schedule(list(body), list(outs)) == (order, stores)      # a function of its input
 
 
 def test_an_output_of_arguments_alone_and_a_constant():

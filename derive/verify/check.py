@@ -299,7 +299,9 @@ def _derivative_rows(num, gen, x, v, a, t, extra, record, sc, regular):
     record("gravity_derivatives", fd, gen.gravity_derivatives(x, *extra),
            _jacobian_fd(num.gravity, x), sc.gravity, FD_TOLERANCE)
     zero = np.zeros(num.n)
-    _, _, dh_dq, dh_dqd, dM_dq = gen.dynamics_derivatives(x, v, *extra)
+    M, h, dh_dq, dh_dqd, dM_dq = gen.dynamics_derivatives(x, v, *extra)
+    record("dynamics_derivatives", "numpy CRBA, M", M, num.M(x), sc.M)
+    record("dynamics_derivatives", "RNEA (numpy), h", h, num.rnea(x, v, zero), sc.nonlinear)
     record("dynamics_derivatives", f"{fd}, dh/dq", dh_dq,
            _jacobian_fd(lambda y: num.rnea(y, v, zero), x), sc.tau, FD_TOLERANCE)
     ref = _jacobian_fd(lambda w: num.rnea(x, w, zero), v)

@@ -1,14 +1,13 @@
 """codegen.schedule: the order of the single-state C functions' statements. It must keep
 every statement after the values it reads and every output store after its value, hold
 fewer values live at once than CSE's order, and the C written in it must compute the
-same numbers, also when an output is an argument's memory. (That it is the same whatever
-the hash seed: tests/test_derivatives.py and tests/test_golden.py generate under two.)"""
+same numbers, also when an output is an argument's memory (tests/test_split.py). (That
+it is the same whatever the hash seed: tests/test_derivatives.py and tests/test_golden.py
+generate under two.)"""
 
 from __future__ import annotations
 
 import importlib
-import shutil
-import subprocess
 
 import numpy as np
 import pytest
@@ -21,7 +20,6 @@ from derive import derive_model, load_robot
 from derive.export import module_spec
 
 emit_c = importlib.import_module("codegen.emit_c")   # (codegen.emit_c is also a function)
-CC = next((c for c in ("cc", "gcc", "clang") if shutil.which(c)), None)
 
 
 def _random_program(rng, statements=60, inputs=4, outputs=8):
@@ -118,28 +116,3 @@ def test_c_stores_each_output_when_known():
     text = emit_c.emit_c(spec, lower_module(spec))["order.c"]
     body = text[text.index("void order_f(const double *x, double *out)"):]
     assert body.index("out[1] = ") < body.index("out[0] = ")
-
-
-@pytest.mark.cc
-@pytest.mark.skipif(CC is None, reason="no C compiler on PATH")
-def test_an_output_in_an_arguments_memory(tmp_path):
-    """out = (x0 x1, x0 + x1) written over x by the single-state function: out[0] is
-    written first, over x0, and out[1] still sees the x0 that was passed (every
-    argument is read before the first store)."""
-    x0, x1 = sp.symbols("x0 x1")
-    f = FunctionSpec("swap", "test", (Argument("x", (x0, x1)),),
-                     Output.from_matrix(sp.Matrix([x1 * x0, x0 + x1]), (2,)))
-    spec = ModuleSpec("alias", ("test",), (), (f,))
-    files = emit_c.emit_c(spec, lower_module(spec))
-    for name, text in files.items():
-        (tmp_path / name).write_text(text)
-    (tmp_path / "main.c").write_text(
-        '#include <stdio.h>\n#include "alias.h"\n'
-        "int main(void) {\n    double x[2] = {2.0, 3.0};\n    alias_swap(x, x);\n"
-        '    printf("%.17g %.17g\\n", x[0], x[1]);\n    return 0;\n}\n')
-    exe = tmp_path / "main"
-    subprocess.run([CC, "-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-o",
-                    str(exe), str(tmp_path / "main.c"), str(tmp_path / "alias.c")],
-                   check=True, capture_output=True, text=True)
-    out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()
-    assert [float(v) for v in out] == [6.0, 5.0]        # x = (2, 3): (3 * 2, 2 + 3)

@@ -68,21 +68,26 @@ def test_parts_are_strict_c99(split):
                    check=True, capture_output=True, text=True)
 
 
-def test_an_output_in_an_arguments_memory(tmp_path):
-    """out = (x1 x0, x0 + x1) written over x, in parts of one statement: the second part
-    reads x0 after the first wrote out[0] (x0's memory). The copy of the arguments made
-    before the parts keeps the x that was passed."""
+@pytest.mark.parametrize("parts", [True, False])
+def test_an_output_in_an_arguments_memory(tmp_path, parts):
+    """out = (x1 x0, x0 + x1) written over x. In parts of one statement, the second part
+    reads x0 after the first wrote out[0] (x0's memory): the copy of the arguments made
+    before the parts keeps the x that was passed. In one function (codegen.schedule's
+    order, out[0] stored as soon as known), every argument is read before the first
+    store."""
     x0, x1 = sp.symbols("x0 x1")
     f = FunctionSpec("swap", "test", (Argument("x", (x0, x1)),),
                      Output.from_matrix(sp.Matrix([x1 * x0, x0 + x1]), (2,)))
     spec = ModuleSpec("split_alias", ("test",), (), (f,))
     saved = emit_c.SPLIT_OPS, emit_c.PART_STATEMENTS
-    emit_c.SPLIT_OPS, emit_c.PART_STATEMENTS = 0, 1
+    if parts:
+        emit_c.SPLIT_OPS, emit_c.PART_STATEMENTS = 0, 1
     try:
         files = emit_c.emit_c(spec, lower_module(spec))
     finally:
         emit_c.SPLIT_OPS, emit_c.PART_STATEMENTS = saved
-    assert files["split_alias.c"].count("split_alias_swap_part1_(") == 2   # defined, called
+    # the part functions: defined and called, or none
+    assert files["split_alias.c"].count("split_alias_swap_part1_(") == (2 if parts else 0)
     for name, text in files.items():
         (tmp_path / name).write_text(text)
     (tmp_path / "main.c").write_text(MAIN)

@@ -489,7 +489,7 @@ def validate(spec: ModuleSpec) -> None:
             out_names = [o.name for o in f.outputs]
             if len(set(out_names)) != len(out_names) or not out_names:
                 raise SpecError(f"{f.name}: outputs need distinct names")
-            for g in {f.steps: f, f.batch_steps: f.for_batch()}.values():    # (one if no batch)
+            for g in (f, f.for_batch()) if f.batch_steps else (f,):
                 if set(out_names) & set(value_shapes(g, functions)):
                     raise SpecError(f"{f.name}: an output has the name of a value")
         if isinstance(f, SolveSpec):

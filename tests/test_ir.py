@@ -29,6 +29,19 @@ def _module(*functions):
     return ModuleSpec("m", ("test",), (("n", 2),), (MATRIX, PAIR) + functions)
 
 
+def _c_library(spec, tmp_path, opt="-O2"):
+    """The module's C (emitted as codegen writes it) built into a shared library, loaded."""
+    import importlib
+    from codegen.lower import lower_module
+    emit_c = importlib.import_module("codegen.emit_c")     # the module, not the function
+    for name, text in emit_c.emit_c(spec, lower_module(spec)).items():
+        (tmp_path / name).write_text(text)
+    lib = tmp_path / "m.so"
+    subprocess.run([compiler()[0], "-std=c99", opt, "-shared", "-fPIC", str(tmp_path / "m.c"),
+                    "-o", str(lib), "-lm"], check=True)
+    return ctypes.CDLL(str(lib))
+
+
 def _composite(steps, outputs, name="solved"):
     return CompositeSpec(name, "", (X,), steps, outputs)
 
@@ -183,20 +196,11 @@ def test_c_a_value_solved_before_an_argument_is_read_again_is_not_computed_in_ou
     """A composite whose output y is solved before a later Solve reads the argument x: y is
     not computed in its out (which may be x's memory), in the single-state function and
     in the batch. (Only calls were counted as reading arguments once.)"""
-    import importlib
-    from codegen.lower import lower_module
-    emit_c = importlib.import_module("codegen.emit_c")     # the module, not the function
     late = _composite((Let(("a",), Call("A", ("x",))), Factor("a"),
                        Solve("y", "a", ((1, IDENTITY),)), Solve("z", "a", ((1, "x"),))),
                       (Result("yy", (2, 2), (("y",),)), Result("zz", (2,), (("z",),))),
                       name="late")
-    spec = _module(late)
-    for name, text in emit_c.emit_c(spec, lower_module(spec)).items():
-        (tmp_path / name).write_text(text)
-    lib = tmp_path / "m.so"
-    subprocess.run([compiler()[0], "-std=c99", "-O1", "-shared", "-fPIC", str(tmp_path / "m.c"),
-                    "-o", str(lib), "-lm"], check=True)
-    c = ctypes.CDLL(str(lib))
+    c = _c_library(_module(late), tmp_path, "-O1")
     x = np.array([0.3, -0.7])
     A = np.array([[2 + x[0] ** 2, x[1]], [x[1], 3.0]])
     for call in (lambda *a: c.m_late(*a), lambda *a: c.m_late_batch(ctypes.c_size_t(1), *a)):
@@ -340,9 +344,6 @@ def test_c_solves_a_right_hand_side_of_several_terms_and_odd_width(tmp_path):
     """Solves of several columns whose right-hand side mixes a value, a negated value and
     the identity, 2 and 3 columns wide (padded to 4): numpy's solve, single state and
     batch (one state singular: -1, NaN in its slot, the others unaffected)."""
-    import importlib
-    from codegen.lower import lower_module
-    emit_c = importlib.import_module("codegen.emit_c")
     B = FunctionSpec("B", "", (X,), Output.from_matrix(sp.Matrix([[x1, 1.5], [x1 * x2, -x2]]),
                                                       (2, 2)))
     W = FunctionSpec("W", "", (X,), Output.from_matrix(sp.Matrix([[1.0, x2, x1 - x2],
@@ -352,13 +353,7 @@ def test_c_solves_a_right_hand_side_of_several_terms_and_odd_width(tmp_path):
                     Solve("y", "a", ((-1, "b"), (1, IDENTITY))),
                     Solve("z", "a", ((-1, "w"),))),
                    (Result("yy", (2, 2), (("y",),)), Result("zz", (2, 3), (("z",),))), name="mixed")
-    spec = _module(B, W, f)
-    for name, text in emit_c.emit_c(spec, lower_module(spec)).items():
-        (tmp_path / name).write_text(text)
-    lib = tmp_path / "m.so"
-    subprocess.run([compiler()[0], "-std=c99", "-O2", "-shared", "-fPIC", str(tmp_path / "m.c"),
-                    "-o", str(lib), "-lm"], check=True)
-    c = ctypes.CDLL(str(lib))
+    c = _c_library(_module(B, W, f), tmp_path)
     # A = [[2 + x1^2, x2], [x2, 3]] is singular at x1 = 0, x2 = sqrt(6)
     xs = np.array([[0.3, -0.7], [0.0, np.sqrt(6.0)], [1.2, 0.4], [-0.5, 2.0], [2.0, 1.0]])
     ptr = lambda a: a.ctypes.data_as(ctypes.c_void_p)    # noqa: E731

@@ -35,10 +35,10 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 import codegen  # noqa: E402
-from codegen.build import compile_flags, compiler  # noqa: E402
-from derive import load_robot  # noqa: E402
-from derive.tables.robot import zoo_path  # noqa: E402
-from derive.verify.pinocchio_model import build  # noqa: E402
+from eomgen.codegen.build import compile_flags, compiler  # noqa: E402
+from eomgen import load_robot  # noqa: E402
+from eomgen.derive.tables.robot import zoo_path  # noqa: E402
+from eomgen.derive.verify.pinocchio_model import build  # noqa: E402
 
 BATCH = 20000
 
@@ -121,10 +121,10 @@ def rigid_variant(name: str, tmp: Path) -> Path:
     into tmp; returns the generated folder."""
     import tomllib
 
-    from derive.export import generate
+    from eomgen.derive.export import generate
     import warnings
 
-    from derive.errors import TableWarning
+    from eomgen.derive.errors import TableWarning
     warnings.filterwarnings("ignore", category=TableWarning)   # the zoo's documented values
     data = tomllib.loads(zoo_path(name).read_text())
     data["name"] = f"{name}_rigid"

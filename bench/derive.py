@@ -50,7 +50,7 @@ def chain_table(n: int, seed: int = 0) -> dict:
 
 def timed_generate(table: Path | str, outdir: Path, *extra: str) -> tuple[float, float, dict]:
     """(seconds, peak MB, manifest) of one `eomgen generate` in a fresh process."""
-    cmd = [sys.executable, "-m", "derive", "generate", str(table), "-o", str(outdir), "-q", *extra]
+    cmd = [sys.executable, "-m", "eomgen", "generate", str(table), "-o", str(outdir), "-q", *extra]
     start = time.perf_counter()
     proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL)
     _, status, usage = os.wait4(proc.pid, 0)
@@ -110,7 +110,7 @@ def lagranges_method(robot, n: int):
 
 def truncated_table(name: str, n: int, tmp: Path) -> Path:
     import tomllib
-    from derive.tables.robot import zoo_path
+    from eomgen.derive.tables.robot import zoo_path
     data = tomllib.loads(zoo_path(name).read_text())
     data["name"] = f"{name}_{n}"
     data["links"] = data["links"][:n]
@@ -122,7 +122,7 @@ def truncated_table(name: str, n: int, tmp: Path) -> Path:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--max-joints", type=int, default=12)
-    ap.add_argument("--plot", default=str(REPO / "bench" / "derive.png"))
+    ap.add_argument("--plot", default=str(REPO / "bench" / "eomgen.derive.png"))
     ap.add_argument("--no-sympy", action="store_true", help="skip LagrangesMethod")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="eomgen-bench-derive-"))
@@ -130,7 +130,7 @@ def main() -> None:
     print("zoo: `eomgen generate` wall time and peak memory in a fresh process\n")
     print("| robot | numeric inertia | symbolic inertia | peak MB | ops M | ops tau | ops M (sym.) | ops tau (sym.) |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
-    from derive import zoo_names
+    from eomgen import zoo_names
     for name in zoo_names():
         t, mb, man = timed_generate(name, tmp / "zoo")
         ts, _, mans = timed_generate(name, tmp / "zoo-si", "--symbolic-inertia")
@@ -162,7 +162,7 @@ def main() -> None:
               f"all ops n^{slope(ns, [r[6] for r in fit]):.2f}")
 
     if not args.no_sympy:
-        from derive import load_robot
+        from eomgen import load_robot
         print("\nagainst sympy.physics.mechanics.LagrangesMethod, first joints of the Puma 560\n")
         print("| joints | LagrangesMethod | its ops M / EOM (no CSE) | eomgen generate | "
               "our ops M / tau (after CSE) | time ratio |")

@@ -27,9 +27,9 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 import codegen  # noqa: E402
-from derive import identify, load_robot, read_samples  # noqa: E402
-from derive.export import generate  # noqa: E402
-from derive.model import derive_model  # noqa: E402
+from eomgen import identify, load_robot, read_samples  # noqa: E402
+from eomgen.derive.export import generate  # noqa: E402
+from eomgen.derive.model import derive_model  # noqa: E402
 
 SAMPLES = {"planar2r": 4_000_000, "puma560": 400_000}
 CHUNK = 100_000

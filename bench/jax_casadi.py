@@ -57,9 +57,9 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 import codegen  # noqa: E402
-from derive import load_robot  # noqa: E402
-from derive.export import generate  # noqa: E402
-from derive.model import derive_model  # noqa: E402
+from eomgen import load_robot  # noqa: E402
+from eomgen.derive.export import generate  # noqa: E402
+from eomgen.derive.model import derive_model  # noqa: E402
 
 BATCH = 10000
 REPEAT = 7

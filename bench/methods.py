@@ -16,9 +16,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from derive import load_robot, zoo_names  # noqa: E402
-from derive.export import lower_model  # noqa: E402
-from derive.model import METHODS, derive_model  # noqa: E402
+from eomgen import load_robot, zoo_names  # noqa: E402
+from eomgen.derive.export import lower_model  # noqa: E402
+from eomgen.derive.model import METHODS, derive_model  # noqa: E402
 
 
 def main() -> None:

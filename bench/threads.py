@@ -35,8 +35,8 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 import codegen  # noqa: E402
-from derive import load_robot  # noqa: E402
-from derive.export import generate  # noqa: E402
+from eomgen import load_robot  # noqa: E402
+from eomgen.derive.export import generate  # noqa: E402
 
 BATCH = 20000
 REPEAT = 21     # a shared VM: the min of more repeats is steadier
@@ -97,7 +97,7 @@ def pinocchio_rows(robot, q, qd, qdd, tau) -> tuple[list[tuple[str, dict]], str 
     if not all(hasattr(pin, f) for f in ("rneaInParallel", "abaInParallel", "ModelPool")):
         return [], (f"pin {pin.__version__} has no rneaInParallel / abaInParallel "
                     "(built without OpenMP): no comparison.")
-    from derive.verify.pinocchio_model import build
+    from eomgen.derive.verify.pinocchio_model import build
     model, _, _ = build(robot, {})
     pool = pin.ModelPool(model, max(THREADS))       # one model/data per thread
     # (nq, batch) column-major: one state per contiguous column

@@ -1,4 +1,4 @@
-"""eomgen's code generator: lowers a ModuleSpec (codegen.ir) and emits numpy, C, JAX and
+"""eomgen's code generator: lowers a ModuleSpec (eomgen.codegen.ir) and emits numpy, C, JAX and
 CasADi code.
 
 It knows nothing of robots, only the intermediate representation.

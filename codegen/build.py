@@ -38,7 +38,7 @@ What is loaded is what was verified, by construction, not by path: each file is 
 once through one descriptor (opened without following a symlink or blocking on a FIFO),
 its owner, mode and type are checked with fstat on that descriptor, and the object's
 SHA-256 is computed from the very bytes read. build_verified() returns those bytes, and
-codegen.load writes them into a fresh private directory (tempfile.mkdtemp), loads
+eomgen.codegen.load writes them into a fresh private directory (tempfile.mkdtemp), loads
 (dlopen) that copy and removes it at once. Whatever happens to the cache afterwards (a
 user who may rename entries of a shared root moving our `eomgen-<uid>/` away and putting
 a library of theirs in its place between the check and the load) cannot change what is

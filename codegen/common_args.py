@@ -1,6 +1,6 @@
 """Common arguments of sums and products: the second pass of lowering.
 
-After codegen.lower's first pass every repeated node is a temporary, but two sums that
+After eomgen.codegen.lower's first pass every repeated node is a temporary, but two sums that
 share some of their terms (a + b + c and a + b + d) or two products that share some
 factors (x y z and x y w) are different nodes. This pass, a greedy one like the
 `opt_cse` step of SymPy's `cse`, takes each sum (then each product) in program order,
@@ -29,7 +29,7 @@ def rebuild(func, args: list) -> sp.Basic:
     """func(*args) as the lowering writes a node whose arguments it rewrote: a sum through
     group_coefficients, a product or power unevaluated (no reordering, no assumption
     queries), anything else (sin, cos, Piecewise, ...) evaluated. The one rule of every
-    rewrite in codegen.lower and here."""
+    rewrite in eomgen.codegen.lower and here."""
     if func is sp.Add:
         return group_coefficients(args)
     if func is sp.Mul or func is sp.Pow:
@@ -40,7 +40,7 @@ def rebuild(func, args: list) -> sp.Basic:
 def group_coefficients(terms: list) -> sp.Expr:
     """A sum with the terms that share a numeric coefficient (up to sign, other than 1)
     grouped: 0.43*a - 0.43*b + c becomes 0.43*(a - b) + c, one multiplication fewer (and
-    -0.43*a - 0.43*b becomes -0.43*(a + b)). The first pass (codegen.lower) and the second
+    -0.43*a - 0.43*b becomes -0.43*(a + b)). The first pass (eomgen.codegen.lower) and the second
     use it."""
     groups: dict[sp.Number, list] = {}
     for t in terms:

@@ -3,9 +3,9 @@ over the chunks of its arguments, on whatever scheduler is active (the local thr
 a `distributed.Client` of a LocalCluster or of a real cluster).
 
     import dask.array as da
-    import codegen.dask
+    import eomgen.codegen.dask
     q = da.from_zarr("log.zarr/q")                       # (N, n), chunked along samples
-    tau = codegen.dask.apply("generated/puma560", "inverse_dynamics", q, qd, qdd)
+    tau = eomgen.codegen.dask.apply("generated/puma560", "inverse_dynamics", q, qd, qdd)
     tau.compute()                                        # (N, n) numpy
 
 Arguments are arrays whose first axis is the samples: Dask arrays (rechunked to one
@@ -15,7 +15,7 @@ arrays without the sample axis (`params`, or one state shared by every sample), 
 to every chunk as they are. Each chunk runs through the module loaded once per process:
 every worker loads (and for C, builds or finds in its build cache) the folder once.
 The folder must be readable at the same path on the workers (a shared filesystem, or
-generate it on each machine). Needs `pip install 'eomgen[dask]'`.
+generate it on each machine). Needs Dask (`pip install 'dask[array]' distributed`).
 """
 
 from __future__ import annotations
@@ -67,7 +67,7 @@ def apply(path: str | os.PathLike, function: str, *arrays, output: str | int | N
     (samples,) + the output's shape, chunked like the first argument along the samples.
 
     output: which result of a function with several (a name such as "dtau_dq", or an
-    index); each selected output is computed by its own pass. backend: as codegen.load
+    index); each selected output is computed by its own pass. backend: as eomgen.codegen.load
     ("auto": C where it builds, else numpy). threads: threads= of each chunk's call (1: a
     worker's cores are Dask's to use).
     """

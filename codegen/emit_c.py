@@ -5,7 +5,7 @@ row-major outputs, one function per quantity named `<module>_<function>`. A Solv
 becomes a function that solves its system on stack arrays by Gaussian elimination without
 pivoting (the matrix is the symmetric M: this is LDL^T, stable for positive definite M)
 and returns 0, or -1 when the matrix is singular: a pivot |d_k| <= RCOND max_j |M_jj|,
-RCOND (codegen.ir, 1e-12). A NaN pivot is not singular: NaN propagates to out. The numpy backend's
+RCOND (eomgen.codegen.ir, 1e-12). A NaN pivot is not singular: NaN propagates to out. The numpy backend's
 _solve runs the same algorithm with the same threshold (and raises LinAlgError).
 
 Every function also has a batch entry point `<module>_<function>_batch(size_t count,
@@ -140,7 +140,7 @@ def _function_body(lf: LoweredFunction, printer: _Printer) -> list[str]:
                 lines.append(f"const double {c_name(s)} = {a.name}[{k}];")
     for s, e in lf.locals:
         lines.append(f"const double {c_name(s)} = {printer.doprint(e)};")
-    # each output entry as soon as its value is known (codegen.schedule): every argument
+    # each output entry as soon as its value is known (eomgen.codegen.schedule): every argument
     # was read above, so an output that is an argument's memory is not read after
     for step in lf.steps():
         if step[0] == "let":
@@ -560,7 +560,7 @@ _GLUE_LOCALS = ["double m, tol;", "int i, j, c;", "(void)i;", "(void)j;", "(void
 
 def _composite_body(prefix: str, f: CompositeSpec, functions: dict) -> list[str]:
     """Numeric glue in C on stack arrays: values are <name>_ (a value that is an output
-    by itself is computed in its output pointer), see codegen.ir.CompositeSpec."""
+    by itself is computed in its output pointer), see eomgen.codegen.ir.CompositeSpec."""
     shapes = value_shapes(f, functions)
     outs = dict(zip((o.name for o in f.outputs), out_names(f)))
     direct = _direct(f, shapes)

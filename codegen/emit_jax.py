@@ -4,7 +4,7 @@ The functions have the numpy backend's names, arguments and batch broadcasting, 
 pure (no in-place writes, no Python branches on values), so they compose with `jax.jit`,
 `jax.vmap`, `jax.grad`, `jax.jacfwd` and `jax.jacrev`. They compute in float64 when the
 user has enabled it (`jax.config.update("jax_enable_x64", True)`), else in float32, with
-one warning per function. A singular matrix (the RCOND rule of codegen.ir) gives NaN,
+one warning per function. A singular matrix (the RCOND rule of eomgen.codegen.ir) gives NaN,
 as `jax.numpy.linalg` does: JAX functions cannot raise on traced values.
 """
 
@@ -85,7 +85,7 @@ def _function_lines(lf: LoweredFunction, printer: _Printer) -> list[str]:
 
 
 def _composite_lines(f: CompositeSpec, functions: dict) -> list[str]:
-    """The numpy backend's steps (codegen.ir.CompositeSpec), written functionally."""
+    """The numpy backend's steps (eomgen.codegen.ir.CompositeSpec), written functionally."""
     shapes = value_shapes(f, functions)
     args = {a.name for a in f.arguments}
 

@@ -76,17 +76,25 @@ def _index(shape: tuple[int, ...], flat: int) -> str:
 
 def prelude(f, module: str = "numpy") -> list[str]:
     """The first lines of every function (also of the JAX backend, on `module`): each
-    argument checked by the module's _argument, and `shape`, the broadcast batch shape."""
+    argument checked by the module's _argument, and `shape`, the broadcast batch shape
+    (numpy: by the module's _batch, whose error names the function and the argument, as
+    the C backend's does)."""
     lines = [f"{a.name} = _argument({a.name}, {a.size}, {f.name!r}, {a.name!r})"
              for a in f.arguments]
-    batch = ", ".join(f"{a.name}.shape[:-1]" for a in f.arguments)
-    lines.append(f"shape = {module}.broadcast_shapes({batch})")
+    if len(f.arguments) == 1:
+        lines.append(f"shape = {f.arguments[0].name}.shape[:-1]")
+    elif module == "numpy":
+        names = tuple(a.name for a in f.arguments)
+        lines.append(f"shape = _batch({f.name!r}, {names!r}, {', '.join(names)})")
+    else:
+        batch = ", ".join(f"{a.name}.shape[:-1]" for a in f.arguments)
+        lines.append(f"shape = {module}.broadcast_shapes({batch})")
     return lines
 
 
 def solve_rhs(terms) -> str:
     """The text of a right-hand side sum(sign * term): each term a Python expression or a
-    codegen.ir.Call."""
+    eomgen.codegen.ir.Call."""
     text = " ".join(("- " if sign < 0 else "+ ") + _term(t) for sign, t in terms)
     return text[2:] if text.startswith("+ ") else "-" + text[2:]
 
@@ -173,7 +181,7 @@ def _function_lines(lf: LoweredFunction, printer: _Printer) -> list[str]:
 
 def _composite_lines(f: CompositeSpec, functions: dict) -> list[str]:
     """Numeric glue: the steps in order on batch arrays (values are <name>_), then the
-    outputs; see codegen.ir.CompositeSpec."""
+    outputs; see eomgen.codegen.ir.CompositeSpec."""
     shapes = value_shapes(f, functions)
     args = {a.name for a in f.arguments}
     solved: set[str] = set()

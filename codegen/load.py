@@ -18,8 +18,9 @@ from .manifest import MANIFEST, frozen, outputs, read_manifest
 
 BACKENDS = ("auto", "c", "numpy", "jax", "casadi")
 
-# The optional backends: the package each needs and the extra that installs it.
-_OPTIONAL = {"jax": ("jax", "eomgen[jax]"), "casadi": ("casadi", "eomgen[casadi]")}
+# The optional backends: the package each needs. (eomgen is not on the package index, so
+# the hint names the package, not an extra of eomgen's.)
+_OPTIONAL = {"jax": "jax", "casadi": "casadi"}
 
 
 def _manifest(path) -> tuple[Path, dict]:
@@ -139,7 +140,7 @@ def load(path: str | os.PathLike, backend: str = "auto", *,
     extra); these two have `solving`, the names of the functions that give NaN at a
     singular M, and the CasADi module `shapes`, {function: (each result's numpy shape)};
     "c" builds (once, into the build cache, see
-    codegen.build) and imports the C extension, with the same functions, argument names,
+    eomgen.codegen.build) and imports the C extension, with the same functions, argument names,
     shapes and batch broadcasting; "auto" takes C when the folder has it and it builds
     and imports, else (on any failure: compiler, cache, import) numpy with one warning
     saying why. The module has `name`, `n`, `joint_types`, `convention`, `param_names`,
@@ -166,7 +167,7 @@ def load(path: str | os.PathLike, backend: str = "auto", *,
         return _load_numpy(folder, manifest)
     if backend in _OPTIONAL:
         return _load_optional(folder, manifest, backend)
-    notes: list[str] = []              # refused cache directories, see codegen.build
+    notes: list[str] = []              # refused cache directories, see eomgen.codegen.build
     try:
         module = _load_c(folder, manifest, cache, notes)
     except BuildError as exc:
@@ -199,14 +200,14 @@ def _load_numpy(folder: Path, manifest: dict) -> ModuleType:
 def _load_optional(folder: Path, manifest: dict, backend: str) -> ModuleType:
     """The JAX or CasADi module, after checking that the folder has it and that its
     package is installed."""
-    package, extra = _OPTIONAL[backend]
+    package = _OPTIONAL[backend]
     file = f"{manifest['name']}_{backend}.py"
     if file not in manifest["files"]:
         raise FileNotFoundError(f"{folder}: generated without the {backend} backend; "
                                 f"regenerate with eomgen generate ... --backend numpy,c,{backend}")
     if importlib.util.find_spec(package) is None:
         raise ModuleNotFoundError(f"the {backend} backend needs {package}: "
-                                  f"pip install '{extra}'", name=package)
+                                  f"pip install {package}", name=package)
     module = _import_python(folder, manifest, file, backend)
     # the functions that solve with M: NaN, not an exception, at a singular M here
     setattr(module, "solving", tuple(f["name"] for f in manifest["interface"]["functions"]

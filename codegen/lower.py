@@ -4,9 +4,9 @@ A LoweredFunction is straight-line code: the locals it needs (e.g. s1 = sin(q1))
 definitions and temporaries _t0, _t1, ... in dependency order, then the output entries.
 Nodes are rebuilt without re-evaluation (SymPy's own `cse` re-evaluates every node it
 rebuilds, which dominated the run time); integer powers 2..4 become products. A second
-pass (codegen.common_args) then shares the common arguments of sums and products that
+pass (eomgen.codegen.common_args) then shares the common arguments of sums and products that
 are different nodes, in up to ROUNDS rounds, each kept only if shorter. The operation
-count is stored with the function, and codegen.schedule's order of the statements, in
+count is stored with the function, and eomgen.codegen.schedule's order of the statements, in
 which few values are live at once (for the single-state C functions).
 """
 
@@ -42,7 +42,7 @@ class OpCount:
 @dataclass(frozen=True)
 class LoweredFunction:
     """A function after CSE: its locals, temporaries, output entries (every output's,
-    concatenated, in CSE's order), OpCount, and codegen.schedule's order of them
+    concatenated, in CSE's order), OpCount, and eomgen.codegen.schedule's order of them
     (`steps`)."""
     spec: FunctionSpec
     locals: tuple[tuple[sp.Symbol, sp.Expr], ...]
@@ -53,7 +53,7 @@ class LoweredFunction:
     stores: tuple[int, ...] = ()
 
     def steps(self) -> list[tuple]:
-        """The temporaries and the output entries in codegen.schedule's order (`order`:
+        """The temporaries and the output entries in eomgen.codegen.schedule's order (`order`:
         positions in `temporaries`; `stores`: per entry, the statements before it):
         ("let", symbol, expression) and ("out", output number, entry number,
         expression), each entry after the last temporary it reads (right after, but for
@@ -333,14 +333,14 @@ def _placed(new: list, end: int) -> dict[int, list]:
             else:
                 rest.append((sym, e))
         if len(rest) == len(pending):
-            raise AssertionError("codegen.common_args: temporaries read each other")
+            raise AssertionError("eomgen.codegen.common_args: temporaries read each other")
         pending = rest
     return before
 
 
 def _inline(body: list, outputs: list, count: int, total: int) -> tuple[list, list, int]:
     """Temporaries _t0 .. _t{count - 1} read once, written into their reader
-    (codegen.common_args.inline_single_use), if that is not longer than the program's
+    (eomgen.codegen.common_args.inline_single_use), if that is not longer than the program's
     `total` operations: (body, outputs, their operations). (It can be longer: t1 = -0.5 a,
     t2 = -0.3 b, t1 + t2 is three operations, -0.5 a - 0.3 b four, a negation more.)"""
     temps = {s for s, _ in body if s.name.startswith("_t") and s.name[2:].isdigit()
@@ -372,7 +372,7 @@ ROUNDS = 3
 
 
 def _common_arguments(body: list, outputs: list, first: int, total: int):
-    """One round of the second pass (codegen.common_args), each new temporary placed just
+    """One round of the second pass (eomgen.codegen.common_args), each new temporary placed just
     before the first statement that uses it: (body, outputs, the next temporary's number,
     the operations, whether it changed anything); the program as it was, of `total`
     operations, if that is not shorter."""

@@ -83,7 +83,7 @@ def schedule(body: list[tuple[sp.Symbol, sp.Expr]], outputs: list[sp.Expr]
             if waiting[r] == 0:
                 heapq.heappush(heap, (key(r), r))
     if len(order) != total:
-        raise AssertionError("codegen.schedule: the statements read each other")
+        raise AssertionError("eomgen.codegen.schedule: the statements read each other")
     placed, stores = [], [0] * len(outputs)
     for k in order:
         if k < count:

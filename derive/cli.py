@@ -13,16 +13,34 @@ import tempfile
 import time
 import traceback
 
-from . import __version__
+from .version import __version__
 from .errors import MAX_MESSAGE, TableError, one_line
 from .present.steps import DERIVATIVE_TERMS, TERMS
-from .tables.robot import MAX_MAGNITUDE, MIN_MAGNITUDE, NUMBER_PATTERN, load_robot, zoo_names
+from .tables.load import load_robot
+from .tables.robot import MAX_MAGNITUDE, MIN_MAGNITUDE, NUMBER_PATTERN, zoo_names
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
 
 class UsageError(Exception):
     """A bad option value: reported like a table error, exit status 2."""
+
+
+class _Lines:
+    """A stream for a progress bar that redraws itself with carriage returns: each drawing
+    becomes one line (for a log file or a pipe)."""
+
+    def __init__(self, stream):
+        self.stream = stream
+
+    def write(self, text: str) -> int:
+        text = text.replace("\r", "").strip("\n")
+        if text:
+            self.stream.write(text + "\n")
+        return len(text)
+
+    def flush(self) -> None:
+        self.stream.flush()
 
 
 class _Progress:
@@ -36,7 +54,7 @@ class _Progress:
 
 
 def _source_options(p: argparse.ArgumentParser) -> None:
-    """The options of a URDF source (derive.tables.urdf.load_urdf)."""
+    """The options of a URDF source (eomgen.derive.tables.urdf.load_urdf)."""
     p.add_argument("--base", metavar="LINK", help="URDF: the chain's first link (default: the root)")
     p.add_argument("--tip", metavar="LINK", help="URDF: the chain's last link (default: the only leaf)")
     p.add_argument("--lock", action="append", default=[], metavar="JOINT=VALUE",
@@ -78,23 +96,24 @@ def _derivation_options(p: argparse.ArgumentParser) -> None:
     """The options of what is derived, shared by generate, check and show."""
     p.add_argument("--symbolic-inertia", action="store_true",
                    help="make every link's 10 inertial parameters (m, m*c, inertia about the "
-                        "frame origin) symbols, appended to params (see README)")
+                        "frame origin) symbols, appended to the generated functions' params")
     p.add_argument("--method", default="newton-euler", choices=["newton-euler", "lagrange", "noc"],
                    help="formulation of M, nonlinear_effects and inverse_dynamics (default "
                         "newton-euler: the fewest operations); all agree")
     p.add_argument("--regressor", action="store_true",
-                   help="also generate regressor and base_regressor (identification; see README)")
+                   help="also generate regressor and base_regressor, the torques' linear map of the "
+                        "inertial parameters (identification)")
     p.add_argument("--base-parameters", action="store_true",
                    help="also generate inverse_dynamics_base, the torques as a function of the "
-                        "base parameters (implies --regressor; see README)")
+                        "base parameters (implies --regressor)")
     p.add_argument("--derivatives", action="store_true",
                    help="also generate inverse_dynamics_derivatives, dynamics_derivatives, "
                         "forward_dynamics_derivatives, Minv, gravity_derivatives and linearize "
-                        "(optimal control; see README)")
+                        "(linearisation, optimal control, MPC)")
 
 
 def _shown(message: object) -> str:
-    """A message on one line for the terminal (derive.errors.one_line), with room for a
+    """A message on one line for the terminal (eomgen.derive.errors.one_line), with room for a
     TableError's, which is capped already."""
     return one_line(message, 2 * MAX_MESSAGE)
 
@@ -121,8 +140,10 @@ def number(text: str) -> float:
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="eomgen",
-        description="Symbolic equations of motion of serial manipulators from a DH table, "
-                    "emitted as verified numpy, C, JAX and CasADi code.")
+        description="Symbolic equations of motion of robot manipulators, from a "
+                    "Denavit-Hartenberg table (.toml/.json), a URDF file (.urdf) or a bundled "
+                    "robot by name, emitted as verified numpy, C, JAX and CasADi code. "
+                    "Bundled robots: " + ", ".join(zoo_names()) + ".")
     p.add_argument("--version", action="version", version=f"eomgen {__version__}")
     p.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -214,7 +235,7 @@ def _parser() -> argparse.ArgumentParser:
     pl = sub.add_parser("plot", help="draw every inverse-kinematics solution of a planar 3R arm",
                         description="Solve the inverse kinematics of the planar 3R arm SOURCE at "
                                     "the pose X Y PHI and draw every solution into a PNG (needs "
-                                    "matplotlib: pip install 'eomgen[plot]').")
+                                    "matplotlib: pip install matplotlib).")
     pl.add_argument("source", metavar="SOURCE", help="table file or zoo robot name (planar 3R)")
     pl.add_argument("--pose", type=number, nargs=3, required=True, metavar=("X", "Y", "PHI"),
                     help="end-effector position (m) and orientation (rad)")
@@ -224,7 +245,7 @@ def _parser() -> argparse.ArgumentParser:
                        description="Derive SOURCE and write one HTML page: the DH table, "
                                    "drawings of the arm, the symbolic M, g and C (up to 3 "
                                    "joints, as MathML), operation counts, the check table and "
-                                   "timings. Needs matplotlib (pip install 'eomgen[plot]').")
+                                   "timings. Needs matplotlib (pip install matplotlib).")
     r.add_argument("source", metavar="SOURCE", help="table file, URDF file or zoo robot name")
     r.add_argument("-o", "--output", default=None, help="HTML file (default: <name>-report.html)")
     r.add_argument("--states", type=int, default=5, help="random states for the check (default 5)")
@@ -240,7 +261,8 @@ def _parser() -> argparse.ArgumentParser:
                                    "qdd.npy, tau.npy (N x n each), a .zarr store with arrays "
                                    "of those names, a .npz file, or Parquet with columns "
                                    "q1..qn, qd1..qdn, qdd1..qddn, tau1..taun. Needs "
-                                   "pip install 'eomgen[dask]'.")
+                                   "Dask, distributed and SciPy (pip install 'dask[array]' distributed scipy; "
+                                   "zarr for .zarr stores, pyarrow for Parquet).")
     i.add_argument("data", metavar="DATA", help="the samples (see above)")
     i.add_argument("--robot", required=True, metavar="SOURCE",
                    help="a folder generated with --regressor, or a table, URDF file or zoo "
@@ -359,7 +381,7 @@ def _model(args, robot, progress=None):
 def _backends(named: list[str] | None) -> tuple[str, ...]:
     """The backends that --backend NAME[,NAME...] (repeatable) names; UsageError for an
     unknown one."""
-    from codegen import backends
+    from .export import backends
     try:
         return backends(",".join(named or ["all"]))
     except ValueError as exc:
@@ -383,6 +405,11 @@ def _generate(args) -> int:
             progress(f"  {name}: {f.ops}")
     total = sum(f.ops.total for f in lowered.values())
     progress(f"wrote {folder} ({total} operations in {len(lowered)} functions)")
+    import importlib.util
+    for name in ("jax", "casadi"):         # written, but not loadable here until installed
+        if name in backend and importlib.util.find_spec(name) is None:
+            print(f"eomgen: note: {folder.name}_{name}.py is written, but {name} is not "
+                  f"installed here: pip install {name} to load it", file=sys.stderr)
     print(folder)
     return EXIT_OK
 
@@ -418,7 +445,8 @@ def _identify(args) -> int:
     try:
         import dask.array  # noqa: F401
     except ImportError:
-        raise UsageError("eomgen identify needs Dask: pip install 'eomgen[dask]'") from None
+        raise UsageError("eomgen identify needs Dask: pip install 'dask[array]' distributed "
+                         "scipy") from None
     from .identify import identify
     from .export import check_file_target, generate, load, write_file
     from .model import derive_model
@@ -458,7 +486,11 @@ def _identify(args) -> int:
             if args.scheduler == "threads":
                 if not args.quiet:
                     from dask.diagnostics import ProgressBar
-                    stack.enter_context(ProgressBar(out=sys.stderr))
+                    # a terminal redraws one bar; a log gets a line every 5 s, not carriage
+                    # returns that run together into one line
+                    tty = sys.stderr.isatty()
+                    stack.enter_context(ProgressBar(out=sys.stderr if tty else _Lines(sys.stderr),
+                                                    dt=0.1 if tty else 5.0))
             else:
                 import logging                # a task failing on a worker: one line, ours
                 logging.getLogger("distributed").setLevel(logging.CRITICAL)
@@ -466,7 +498,7 @@ def _identify(args) -> int:
                     from distributed import Client, LocalCluster
                 except ImportError:
                     raise UsageError("--scheduler: needs dask.distributed: "
-                                     "pip install 'eomgen[dask]'") from None
+                                     "pip install distributed") from None
                 if args.scheduler == "local":
                     cluster = stack.enter_context(LocalCluster(
                         n_workers=args.workers or os.cpu_count() or 1, threads_per_worker=1,
@@ -657,7 +689,7 @@ def _plot(args) -> int:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
-        raise UsageError("eomgen plot needs matplotlib: pip install 'eomgen[plot]'") from None
+        raise UsageError("eomgen plot needs matplotlib: pip install matplotlib") from None
     fig, ax = plt.subplots(figsize=(6, 6))
     reach = sum(arm.a)
     for k, theta in enumerate(solutions):
@@ -694,7 +726,7 @@ def _report(args) -> int:
     from .present.report import write
     import importlib.util
     if importlib.util.find_spec("matplotlib") is None:
-        raise UsageError("eomgen report needs matplotlib: pip install 'eomgen[plot]'")
+        raise UsageError("eomgen report needs matplotlib: pip install matplotlib")
     _check_states(args.states)
     progress = _Progress(args.quiet)
     robot = _load(args)

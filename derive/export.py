@@ -8,21 +8,24 @@ from __future__ import annotations
 
 import os
 import textwrap
-import warnings
+from pathlib import Path
 
 import sympy as sp
 
-import codegen
-from codegen import (IDENTITY, ZERO, Argument, Call, CompositeSpec, Contract, Factor,
-                     FunctionSpec, Let, ModuleSpec, Output, Result, Solve, SolveSpec)
+from .. import codegen
+from ..codegen import (IDENTITY, ZERO, Argument, Call, CompositeSpec, Contract, Factor,
+                       FunctionSpec, Let, ModuleSpec, Output, Result, Solve, SolveSpec)
+from ..codegen.manifest import MANIFEST, read_manifest
 
-from . import __version__, symbols
+from . import symbols
 from .core.pivots import RCOND
-from .errors import TableWarning
+from .errors import ReplacedWarning, TableWarning, warn
 from .model import Model, derive_model, singular_everywhere
 from .tables.robot import Robot
+from .version import __version__
 
 load = codegen.load
+backends = codegen.backends
 OutputError = codegen.OutputError
 check_outdir = codegen.check_outdir
 check_file_target = codegen.check_file_target
@@ -32,9 +35,9 @@ BuildError = codegen.BuildError
 
 
 def map_over_dask(folder, function: str, *arrays, **options):
-    """codegen.dask.apply: a generated function over Dask arrays (imported on use: Dask
+    """eomgen.codegen.dask.apply: a generated function over Dask arrays (imported on use: Dask
     is an optional dependency)."""
-    from codegen.dask import apply
+    from ..codegen.dask import apply
     return apply(folder, function, *arrays, **options)
 
 
@@ -198,8 +201,8 @@ def module_spec(model: Model) -> ModuleSpec:
             "Symbolic inertia: per link i, in frame-{i} axes, m_i, the first moment "
             "(mx, my, mz)_i = m_i c_i and the inertia tensor about the frame origin o_i "
             "(Ixx, Ixy, Ixz, Iyy, Iyz, Izz)_i = I_c - m_i [c_i x]^2 (parallel-axis theorem); "
-            "see derive.core.inertia.", 88)
-    if robot.source:                    # a stranger's text: codegen.text cleans and caps it
+            "see eomgen.derive.core.inertia.", 88)
+    if robot.source:                    # a stranger's text: eomgen.codegen.text cleans and caps it
         paragraphs.append(codegen.text.paragraph("Data: " + robot.source, 88))
     constants: tuple[tuple[str, object], ...] = (
         ("name", robot.name), ("n", n), ("joint_types", robot.joint_types),
@@ -226,7 +229,7 @@ COULOMB = ("Coulomb friction is constant in qd away from qd = 0 and contributes 
 
 
 def _derivative_functions(model: Model, fn, args, extra) -> tuple:
-    """The partial derivatives of the dynamics (derive.dynamics.derivatives): the
+    """The partial derivatives of the dynamics (eomgen.derive.dynamics.derivatives): the
     symbolic ones as one multi-output function, the forward dynamics' by solving with the
     factored M (d qdd/d x = -M^-1 d tau/d x at qdd = forward_dynamics)."""
     n = model.robot.n
@@ -262,7 +265,7 @@ def _derivative_functions(model: Model, fn, args, extra) -> tuple:
                    Solve("Mi", "Mq", ((1, IDENTITY),))),
         (Result("Minv", (n, n), (("Mi",),)),))
     # one state: d tau/d q at the solved qdd without a second program, dh_dq + dM_dq .
-    # qdd (derive.dynamics.derivatives); a batch in C: dynamics and, at the solved qdd,
+    # qdd (eomgen.derive.dynamics.derivatives); a batch in C: dynamics and, at the solved qdd,
     # inverse_dynamics_derivatives, whose lane loops are faster than that of
     # dynamics_derivatives with its n^3 results (Panda, ns per state: 563 against 790)
     batch = (Let(("Mq", "h"), Call("dynamics", ("q", "qd") + pn)),
@@ -335,7 +338,7 @@ def compile_model(model: Model, backend: str = "auto", *, outdir=None, cache=Non
     """The generated functions of `model` as a module, in one call (no folder to manage):
     emitted into `outdir`/<name> when given (kept), else into a temporary folder that is
     removed once the module is loaded, then loaded with `backend` ("auto", "c", "numpy",
-    "jax" or "casadi", as codegen.load; C builds go to the build cache). From a temporary folder
+    "jax" or "casadi", as eomgen.codegen.load; C builds go to the build cache). From a temporary folder
     the numpy module's source is gone once loaded (tracebacks show no lines): give
     `outdir` to keep it."""
     import tempfile
@@ -351,19 +354,34 @@ def compile_model(model: Model, backend: str = "auto", *, outdir=None, cache=Non
         return codegen.load(folder, backend=backend, cache=cache)
 
 
+def _generated_from(folder: Path) -> str | None:
+    """The table (file name) that the module in `folder` was generated from, or None when
+    the folder holds no manifest of eomgen's (codegen.write decides what may be replaced)."""
+    try:
+        with open(folder / MANIFEST, "rb") as f:
+            table = read_manifest(f.read(1 << 20).decode("utf-8")).get("table")
+    except (OSError, ValueError):
+        return None
+    return table if isinstance(table, str) else None
+
+
 def generate(robot: Robot, outdir: str | os.PathLike = "generated", *, force: bool = False,
              model: Model | None = None, backend="all"):
     """Derive (unless `model` is given), emit and write robot's module to outdir/<name>:
-    numpy always, and the backends `backend` names (codegen.backends: "all" is numpy and
+    numpy always, and the backends `backend` names (eomgen.codegen.backends: "all" is numpy and
     C; "c", "jax", "casadi", comma-separated or a sequence).
 
     Returns (folder, {function name: LoweredFunction}).
     """
     model = model or derive_model(robot)
     if singular_everywhere(model):
-        warnings.warn(f"{robot.file}: M is singular at every sampled state (a pivot below "
-                      f"{RCOND:g} of its diagonal; e.g. a last link without mass, inertia "
-                      "or motor inertia): forward_dynamics will raise LinAlgError",
-                      TableWarning, stacklevel=2)
+        warn(f"{robot.file}: M is singular at every sampled state (a pivot below "
+             f"{RCOND:g} of its diagonal; e.g. a last link without mass, inertia "
+             "or motor inertia): forward_dynamics will raise LinAlgError",
+             TableWarning)
+    previous = _generated_from(Path(outdir) / robot.name)
+    if previous is not None and previous != robot.file:
+        warn(f"{Path(outdir) / robot.name}: replacing the module generated from {previous} "
+             f"with one from {robot.file}", ReplacedWarning)
     return codegen.generate(module_spec(model), outdir, meta=manifest_meta(model), force=force,
                             backend=backend)

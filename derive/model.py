@@ -1,17 +1,17 @@
 """The one entry to every formulation: a Robot becomes a Model of symbolic quantities.
 
-`derive_model(robot, method=...)` builds the frames and Jacobians (derive.core), the
-mass matrix by composite rigid bodies, the Euler-Lagrange terms (derive.dynamics.lagrange),
-recursive Newton-Euler (derive.dynamics.newton_euler) and, as `method` asks, M and tau
-by Euler-Lagrange or the natural orthogonal complement (derive.dynamics.noc); the
-regressor (derive.dynamics.regressor) when asked. Every later stage (export, verify,
+`derive_model(robot, method=...)` builds the frames and Jacobians (eomgen.derive.core), the
+mass matrix by composite rigid bodies, the Euler-Lagrange terms (eomgen.derive.dynamics.lagrange),
+recursive Newton-Euler (eomgen.derive.dynamics.newton_euler) and, as `method` asks, M and tau
+by Euler-Lagrange or the natural orthogonal complement (eomgen.derive.dynamics.noc); the
+regressor (eomgen.derive.dynamics.regressor) when asked. Every later stage (export, verify,
 analysis, present) reads a Model.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import sympy as sp
 
@@ -41,8 +41,8 @@ class Model:
     (Rayleigh's dissipation function, whose gradient by qd is the viscous part of
     friction) scalars.
     rnea_tau, rnea_nonlinear (n, 1): the same tau and tau(qdd = 0) by recursive
-    Newton-Euler (derive.dynamics.newton_euler) in the joint frames, on the regrouped
-    parameters with symbolic inertia (derive.dynamics.regroup), motors and friction included: fewer
+    Newton-Euler (eomgen.derive.dynamics.newton_euler) in the joint frames, on the regrouped
+    parameters with symbolic inertia (eomgen.derive.dynamics.regroup), motors and friction included: fewer
     operations.
     eom_M, eom_nonlinear, eom_tau: M, tau(qdd = 0) and tau as written by `method`
     (METHODS), which the generated M, nonlinear_effects and inverse_dynamics compute.
@@ -73,7 +73,7 @@ class Model:
     regressor: Regressor | None = None   # when asked for
     dtau_dq: sp.Matrix | None = None    # (n, n) d eom_tau / d q, when derivatives are asked for
     dtau_dqd: sp.Matrix | None = None   # (n, n) d eom_tau / d qd
-    dg_dq: sp.Matrix | None = None      # (n, n) d dVdq / d q (derive.dynamics.derivatives)
+    dg_dq: sp.Matrix | None = None      # (n, n) d dVdq / d q (eomgen.derive.dynamics.derivatives)
     dh_dq: sp.Matrix | None = None      # (n, n) d eom_nonlinear / d q
     dM_dq: tuple[sp.Matrix, ...] = ()   # n matrices (n, n): d eom_M / d q_k
     Delta: sp.Expr = sp.S.Zero    # Rayleigh's dissipation function 1/2 qd^T D qd (viscous)
@@ -114,22 +114,22 @@ def derive_model(robot: Robot, method: str = "newton-euler", *, symbolic_inertia
     method: how the generated M, nonlinear_effects and inverse_dynamics are written:
       "newton-euler" (the default, fewest operations): CRBA M, recursive Newton-Euler;
       "lagrange": M from the link Jacobians, tau = M qdd + Mdot qd - dT/dq + dV/dq + f;
-      "noc": the natural orthogonal complement (derive.dynamics.noc), M = T^T MM T,
+      "noc": the natural orthogonal complement (eomgen.derive.dynamics.noc), M = T^T MM T,
              tau = M qdd + T^T (MM Tdot + WW MM T) qd - gamma + f.
     All three give the same numbers (tested); the other terms do not depend on it.
     mass: "crba" builds M by composite rigid bodies in the joint frames
-    (derive.dynamics.regroup; fewest operations), "jacobian" from the base-frame link
-    Jacobians (derive.dynamics.energy); both are tested equal.
+    (eomgen.derive.dynamics.regroup; fewest operations), "jacobian" from the base-frame link
+    Jacobians (eomgen.derive.dynamics.energy); both are tested equal.
     symbolic_inertia: the ten inertial parameters of each link become symbols
-    (derive.core.inertia), appended to the table's in `Model.param_symbols`; needs "crba".
+    (eomgen.derive.core.inertia), appended to the table's in `Model.param_symbols`; needs "crba".
     progress: called with a short stage name as each stage ends.
     regressor: also derive the inertial-parameter regressor and the base parameters
-    (derive.dynamics.regressor), for a numeric table.
+    (eomgen.derive.dynamics.regressor), for a numeric table.
     base_parameters: also (implies regressor) the joint torques as a function of the
-    base parameters (derive.dynamics.regressor.base_inverse_dynamics), for the generated
+    base parameters (eomgen.derive.dynamics.regressor.base_inverse_dynamics), for the generated
     inverse_dynamics_base.
     derivatives: also derive d tau/d q, d tau/d qd of eom_tau, d g/d q, d h/d q of
-    eom_nonlinear and d M/d q_k of eom_M (derive.dynamics.derivatives), for the
+    eom_nonlinear and d M/d q_k of eom_M (eomgen.derive.dynamics.derivatives), for the
     generated *_derivatives, Minv and linearize.
     """
     if method not in METHODS:
@@ -150,7 +150,7 @@ def derive_model(robot: Robot, method: str = "newton-euler", *, symbolic_inertia
     else:
         bodies = inertia.numeric(robot)
     progress("frames")
-    # CRBA and Newton-Euler run in the joint frames (derive.dynamics.regroup), with symbolic
+    # CRBA and Newton-Euler run in the joint frames (eomgen.derive.dynamics.regroup), with symbolic
     # inertia on the regrouped parameters: the same M and tau in fewer operations
     jrobot = regroup.joint_frame_robot(robot)
     if symbolic_inertia:
@@ -177,10 +177,13 @@ def derive_model(robot: Robot, method: str = "newton-euler", *, symbolic_inertia
     rnea_tau = newton_euler.rnea(jrobot, program, wj, qdd, "id", jbodies) + motors + fr
     rnea_nonlinear = newton_euler.rnea(jrobot, program, wj, [0] * n, "h", jbodies) + fr
     progress("Newton-Euler")
+    # (M, nonlinear effects, tau, the natural orthogonal complement's steps or None)
+    eom: tuple[sp.Matrix, sp.Matrix, sp.Matrix, Any]
     if method == "newton-euler":
         eom = (M, rnea_nonlinear, rnea_tau, None)
     elif method == "lagrange":
-        eom = (*lagrange.lagrange_form(robot, ch, el.dq, el.ddt, el.dVdq, fr), None)
+        ML, nonlinear, tau = lagrange.lagrange_form(robot, ch, el.dq, el.ddt, el.dVdq, fr)
+        eom = (ML, nonlinear, tau, None)
     else:
         eom = _noc_terms(robot, ch, el.ddt, fr)
     progress(f"M and tau by {method}")
@@ -209,7 +212,7 @@ def derive_model(robot: Robot, method: str = "newton-euler", *, symbolic_inertia
 
 def _noc_terms(robot: Robot, ch: Chain, ddt: Derivative, fr: sp.Matrix):
     """(M, tau(qdd = 0), tau, the NOC) by the natural orthogonal complement
-    (derive.dynamics.noc)."""
+    (eomgen.derive.dynamics.noc)."""
     from .dynamics.noc import natural_orthogonal_complement
     _, _, qdd = symbols.joint_symbols(robot.n)
     noc = natural_orthogonal_complement(ch, ddt)
@@ -218,7 +221,7 @@ def _noc_terms(robot: Robot, ch: Chain, ddt: Derivative, fr: sp.Matrix):
 
 
 def singular_everywhere(model: Model, states: int = 3, seed: int = 0) -> bool:
-    """Whether the numeric model's M(q) is singular (derive.core.pivots) at `states`
+    """Whether the numeric model's M(q) is singular (eomgen.derive.core.pivots) at `states`
     seeded random q (uniform in [-pi, pi] rad and [0, 1] m): a table whose
     forward_dynamics cannot be used. False for a model with parameters."""
     import numpy as np

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-import codegen
+from eomgen import codegen
 
 REPO = Path(__file__).resolve().parent.parent
 KP, KD = 100.0, 20.0                     # critically damped, 10 rad/s

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-import codegen
+from eomgen import codegen
 
 REPO = Path(__file__).resolve().parent.parent
 

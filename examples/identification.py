@@ -16,10 +16,10 @@ import tempfile
 
 import numpy as np
 
-import codegen
-from derive import load_robot
-from derive.export import generate
-from derive.model import derive_model
+from eomgen import codegen
+from eomgen import load_robot
+from eomgen.derive.export import generate
+from eomgen.derive.model import derive_model
 
 
 def trajectory(rng, samples=1000, duration=10.0):

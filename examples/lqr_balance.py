@@ -33,9 +33,9 @@ import numpy as np
 import scipy.linalg
 import sympy as sp
 
-from derive import load_robot
-from derive.export import compile_model
-from derive.model import derive_model
+from eomgen import load_robot
+from eomgen.derive.export import compile_model
+from eomgen.derive.model import derive_model
 
 Q0 = np.array([0.0, -0.6, 0.5, 0.0, 0.5, 0.0])      # rad
 OFFSET = 0.1                                         # rad, on every joint at t = 0

@@ -42,9 +42,9 @@ from typing import NamedTuple
 import numpy as np
 import sympy as sp
 
-import codegen
-from derive import load_robot
-from derive.export import generate
+from eomgen import codegen
+from eomgen import load_robot
+from eomgen.derive.export import generate
 
 Q_START = np.array([-1.2, 0.4, -1.4, -0.6, 0.7, -0.5])    # rad
 Q_GOAL = np.array([1.0, 1.3, -2.6, 0.6, -0.5, 1.2])       # rad

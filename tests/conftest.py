@@ -1,18 +1,74 @@
-"""Shared fixtures: the repository's generated zoo modules and seeded random states."""
+"""Shared fixtures: the repository's generated zoo modules and seeded random states.
+
+Tests never write into the checkout: Python's bytecode caches (of eomgen, of the
+generated modules, of the tests, in this process and in every subprocess) go to a
+temporary folder, pytest keeps no cache (-p no:cacheprovider, pyproject.toml), and the
+session fails if the checkout holds a file at its end that it did not hold at its start.
+"""
 
 from __future__ import annotations
 
+import os
+import sys
+import tempfile
 from pathlib import Path
 
-import numpy as np
-import pytest
+# before anything of the checkout is imported (this file's own cache is removed at the end)
+if not sys.pycache_prefix:
+    sys.pycache_prefix = os.environ["PYTHONPYCACHEPREFIX"] = tempfile.mkdtemp(prefix="eomgen-pycache-")
+# Hypothesis's example database and constants, not in .hypothesis/ of the working folder
+_HYPOTHESIS = os.environ.setdefault("HYPOTHESIS_STORAGE_DIRECTORY",
+                                    tempfile.mkdtemp(prefix="eomgen-hypothesis-"))
 
-import codegen
-from derive import load_robot, zoo_names
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from eomgen import codegen  # noqa: E402
+from eomgen import load_robot, zoo_names  # noqa: E402
+
+try:
+    from hypothesis.configuration import set_hypothesis_home_dir
+    set_hypothesis_home_dir(_HYPOTHESIS)       # the plugin was imported before this file
+except ImportError:
+    pass
 
 REPO = Path(__file__).resolve().parent.parent
 GENERATED = REPO / "generated"
 ZOO = zoo_names()
+# what the checkout may hold that is not the project's: environments and install metadata
+_OUTSIDE = {".git", ".venv", "venv", ".tox", ".nox"}
+
+
+def checkout_files() -> set[str]:
+    """Every file under the checkout, but in .git and virtual environments."""
+    out = set()
+    for folder, dirs, files in os.walk(REPO):
+        dirs[:] = [d for d in dirs if d not in _OUTSIDE
+                   and not (Path(folder) / d / "pyvenv.cfg").exists()]
+        out |= {os.path.relpath(os.path.join(folder, f), REPO) for f in files}
+    return out
+
+
+def pytest_configure(config):
+    if not hasattr(config, "workerinput"):         # the controller, not an xdist worker
+        config._eomgen_files = checkout_files()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    config = session.config
+    if hasattr(config, "workerinput") or not hasattr(config, "_eomgen_files"):
+        return
+    # pytest caches this file's rewritten code beside it before it runs: not a test's doing
+    for cached in (REPO / "tests" / "__pycache__").glob("conftest.*-pytest-*.pyc"):
+        if str(cached.relative_to(REPO)) not in config._eomgen_files:
+            cached.unlink()
+    pycache = REPO / "tests" / "__pycache__"
+    if pycache.is_dir() and not any(pycache.iterdir()):
+        pycache.rmdir()
+    written = sorted(checkout_files() - config._eomgen_files)
+    if written:
+        print(f"\nthe tests wrote into the checkout: {', '.join(written[:20])}", file=sys.stderr)
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -81,8 +137,7 @@ def fresh_module(tmp_path_factory):
     def get(name, backend, symbolic=False):
         key = (name, symbolic)
         if key not in folders:
-            from derive.export import generate
-            from derive.model import derive_model
+            from eomgen import derive_model, generate
             robot = load_robot(name)
             model = derive_model(robot, derivatives=True, symbolic_inertia=symbolic)
             folders[key], _ = generate(robot, tmp_path_factory.mktemp(f"fresh-{robot.name}"), model=model,
@@ -110,7 +165,7 @@ def call_arguments(robot, gen, f, seed, count=6):
     the limits, the rest random; `params` the table's own inertial parameters where the
     module has symbolic inertia, and seeded values in [0.5, 1.5] for the table's symbols."""
     import inspect
-    from derive.core import inertia
+    from eomgen.derive.core import inertia
     q, qd, qdd = states(robot, count=count, seed=seed)
     rng = np.random.default_rng(seed + 1)
     tau = rng.uniform(-5, 5, size=q.shape)

@@ -12,11 +12,12 @@ import warnings
 import numpy as np
 import pytest
 
-from derive import analysis, load_robot
-from derive.analysis.decoupled import DecoupledArm, NotDecoupledError
-from derive.errors import TableWarning
-from derive.verify.numeric import NumericRobot
-from derive.analysis.planar import BOUNDARY_TOL, Planar3R, SingularPoseError
+from eomgen import load_robot
+from eomgen.derive import analysis
+from eomgen.derive.analysis.decoupled import DecoupledArm, NotDecoupledError
+from eomgen.derive.errors import TableWarning
+from eomgen.derive.verify.numeric import NumericRobot
+from eomgen.derive.analysis.planar import BOUNDARY_TOL, Planar3R, SingularPoseError
 from tests.conftest import DATA, GENERATED, REPO, rel
 
 ARM = Planar3R((1.0, 1.0, 1.0))
@@ -146,7 +147,7 @@ def test_decoupled_blocks_rates_and_statics(name):
 @pytest.mark.pinocchio
 def test_decoupled_jacobian_against_pinocchio():
     pin = pytest.importorskip("pinocchio")
-    from derive.verify.pinocchio_model import build
+    from eomgen.derive.verify.pinocchio_model import build
     robot = load_robot("puma560")
     arm = DecoupledArm(robot)
     pm, data, tool = build(robot, {})
@@ -168,7 +169,7 @@ def test_decoupled_point_transfer_against_pinocchio(table):
     P the tool point (0.1 m from the centre along z6 for the flange table, d6 = 0.1 m) and
     a point of the last link off and across its axis, given in base-frame axes."""
     pin = pytest.importorskip("pinocchio")
-    from derive.verify.pinocchio_model import build
+    from eomgen.derive.verify.pinocchio_model import build
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", TableWarning)      # the Puma's inertias, kept as given
         robot = load_robot(table)
@@ -269,7 +270,7 @@ def test_near_singular_warns():
 
 
 def _run(*args):
-    return subprocess.run([sys.executable, "-m", "derive", *args], cwd=REPO, capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "eomgen", *args], cwd=REPO, capture_output=True, text=True)
 
 
 def test_cli_analyze_and_plot(tmp_path):

@@ -13,14 +13,14 @@ import sys
 import numpy as np
 import pytest
 
-from derive import load_robot
-from derive.analysis.decoupled import DecoupledArm, NotDecoupledError
-from derive.verify.numeric import NumericRobot
+from eomgen import load_robot
+from eomgen.derive.analysis.decoupled import DecoupledArm, NotDecoupledError
+from eomgen.derive.verify.numeric import NumericRobot
 from tests.conftest import REPO, rel
 
 
 def _run(*args):
-    return subprocess.run([sys.executable, "-m", "derive", "analyze", *args], cwd=REPO,
+    return subprocess.run([sys.executable, "-m", "eomgen", "analyze", *args], cwd=REPO,
                           capture_output=True, text=True)
 
 
@@ -193,7 +193,7 @@ def test_planar_axes_against_the_normal(tmp_path):
 
 
 def test_closed_forms():
-    from derive.present.analyze import closed_form
+    from eomgen.derive.present.analyze import closed_form
     assert closed_form(1 - math.sqrt(2)) == "1 - √2"
     assert closed_form(math.sqrt(2) / 2) == "√2/2" and closed_form(-math.sqrt(3) / 2) == "-√3/2"
     assert closed_form((1 + math.sqrt(3)) / 2) == "(1 + √3)/2"

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-import derive
-from derive import TableError, compile_model, derive_model, load_robot, robot_from_dict
+import eomgen
+from eomgen import TableError, compile_model, derive_model, load_robot, robot_from_dict
 
 PENDULUM = dict(name="pendulum", gravity=[0.0, -9.81, 0.0],
                 links=[dict(joint="revolute", a=0.5, alpha=0.0, d=0.0, mass=2.0)])
@@ -47,8 +47,11 @@ def test_terms_are_sympy_matrices_with_the_closed_form():
 
 
 @pytest.mark.parametrize("backend", ["numpy", "auto"])
-def test_compile_model_returns_the_functions_and_leaves_no_folder(backend):
+def test_compile_model_returns_the_functions_and_leaves_no_folder(backend, tmp_path, monkeypatch):
+    # a temporary folder of this test's own: other workers compile at the same time
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     before = set(Path(tempfile.gettempdir()).glob("eomgen-compile-*"))
+    assert Path(tempfile.gettempdir()) == tmp_path
     pend = compile_model(derive_model(robot_from_dict(PENDULUM)), backend=backend)
     q = np.array([0.3])
     assert np.allclose(pend.M(q), [[0.5]], rtol=1e-15, atol=0)
@@ -68,7 +71,7 @@ def test_compile_model_into_a_folder_matches_the_committed_module(tmp_path, zoo_
 def test_the_package_exports_what_a_user_needs():
     for name in ("load_robot", "robot_from_dict", "derive_model", "compile_model", "Model",
                  "Robot", "TableError"):
-        assert getattr(derive, name).__doc__, name
+        assert getattr(eomgen, name).__doc__, name
 
 
 def test_robot_from_dict_takes_numpy_numbers_and_refuses_other_things():

@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from derive import TableError, compile_model, derive_model, robot_from_dict
-from derive.tables.robot import parse_table
+from eomgen import TableError, compile_model, derive_model, robot_from_dict
+from eomgen.derive.tables.robot import parse_table
 from tests.conftest import REPO, rel
 
 TABLE = (REPO / "tests" / "data" / "base_tool_payload.toml").read_bytes()
@@ -25,7 +25,7 @@ def _robot(convention="standard", **replace):
 @pytest.mark.parametrize("convention", ["standard", "modified"])
 def test_every_check_row_passes_with_pinocchio(convention):
     pytest.importorskip("pinocchio")
-    from derive.verify.check import compare
+    from eomgen.derive.verify.check import compare
     model = derive_model(_robot(convention), derivatives=True)
     rows = compare(model, compile_model(model, "numpy"), states=4, seed=3)
     assert any(r.reference.startswith("Pinocchio") for r in rows)

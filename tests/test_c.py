@@ -9,7 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from derive import load_robot
+from eomgen import load_robot
 from tests.conftest import GENERATED, ZOO, rel, states
 
 COMPILERS = [c for c in ("gcc", "clang") if shutil.which(c)]

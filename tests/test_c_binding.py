@@ -11,9 +11,9 @@ import warnings
 import numpy as np
 import pytest
 
-import codegen
-from codegen import BuildError
-from derive import load_robot
+from eomgen import codegen
+from eomgen.codegen import BuildError
+from eomgen import load_robot
 from tests.conftest import GENERATED, REPO, ZOO, rel, states
 
 pytestmark = [pytest.mark.cc, pytest.mark.skipif(
@@ -70,8 +70,8 @@ def test_c_matches_numpy(name, c_module, zoo_module):
 @pytest.mark.parametrize("name", ZOO)
 def test_c_matches_pinocchio(name, c_module):
     pin = pytest.importorskip("pinocchio")
-    from derive.verify.numeric import NumericRobot
-    from derive.verify.pinocchio_model import build
+    from eomgen.derive.verify.numeric import NumericRobot
+    from eomgen.derive.verify.pinocchio_model import build
     robot = load_robot(name)
     c = c_module(name)
     num = NumericRobot(robot)
@@ -112,25 +112,43 @@ def test_broadcasting_and_conversions(c_module, zoo_module):
     assert (np.isnan(c.M(nan)) == np.isnan(py.M(nan))).all()
 
 
+@pytest.mark.parametrize("backend", ["c", "numpy"])
 @pytest.mark.parametrize("call, error, message", [
     (lambda m: m.M(np.zeros(5)), ValueError, r"M: q must have shape \(\.\.\., 6\), got \(5,\)"),
     (lambda m: m.M(1.0), ValueError, r"M: q must have shape \(\.\.\., 6\), got \(\)"),
     (lambda m: m.M(np.zeros((2, 7))), ValueError, r"got \(2, 7\)"),
     (lambda m: m.M(np.zeros(6, complex)), TypeError, r"M: q must be a float64 array"),
     (lambda m: m.M(["a"] * 6), ValueError, r"could not convert string to float"),
-    (lambda m: m.M(), TypeError, r"M\(\) missing required argument 'q'"),
+    (lambda m: m.M(), TypeError, r"^M\(\) missing 1 required positional argument: 'q'$"),
+    (lambda m: m.inverse_dynamics(np.zeros(6)), TypeError, r"^inverse_dynamics\(\) missing 2 "
+     r"required positional arguments: 'qd' and 'qdd'$"),
+    (lambda m: m.inverse_dynamics(), TypeError, r"^inverse_dynamics\(\) missing 3 required "
+     r"positional arguments: 'q', 'qd', and 'qdd'$"),
+    (lambda m: m.inverse_dynamics(qd=np.zeros(6)), TypeError, r"^inverse_dynamics\(\) missing 2 "
+     r"required positional arguments: 'q' and 'qdd'$"),
     (lambda m: m.M(np.zeros(6), np.zeros(6)), TypeError,
-     r"M\(\) takes 1 positional arguments but 2 were given"),
+     r"^M\(\) takes 1 positional argument but 2 were given$"),
     (lambda m: m.coriolis(np.zeros(6), np.zeros(6), np.zeros(6), threads=None), TypeError,
-     r"coriolis\(\) takes 2 positional arguments but 3 were given"),
+     r"^coriolis\(\) takes 2 positional arguments but 3 positional arguments \(and 1 "
+     r"keyword-only argument\) were given$"),
+    (lambda m: m.coriolis(np.zeros(6), np.zeros(6), np.zeros(6)), TypeError,
+     r"^coriolis\(\) takes 2 positional arguments but 3 were given$"),
     (lambda m: m.M(x=np.zeros(6)), TypeError, r"unexpected keyword argument 'x'"),
     (lambda m: m.M(np.zeros(6), q=np.zeros(6)), TypeError, r"multiple values for argument 'q'"),
     (lambda m: m.inverse_dynamics(np.zeros((2, 6)), np.zeros((3, 6)), np.zeros(6)), ValueError,
-     r"batch shapes of the arguments do not broadcast"),
+     r"^inverse_dynamics: the batch shapes of the arguments do not broadcast \(qd has 3 along "
+     r"batch axis 0, another has 2\)$"),
+    (lambda m: m.inverse_dynamics(np.zeros((4, 1, 6)), np.zeros((5, 6)), np.zeros((4, 3, 6))),
+     ValueError, r"^inverse_dynamics: the batch shapes of the arguments do not broadcast \(qdd "
+     r"has 3 along batch axis 1, another has 5\)$"),
 ])
-def test_refuses_bad_arguments(c_module, call, error, message):
+def test_refuses_bad_arguments(c_module, backend, call, error, message):
+    """Both backends refuse a bad call with the same words (Python's own for the
+    signature), naming the function and the argument."""
+    module = c_module("puma560") if backend == "c" else codegen.load(
+        GENERATED / "puma560", backend="numpy")
     with pytest.raises(error, match=message):
-        call(c_module("puma560"))
+        call(module)
 
 
 class _Interrupting:
@@ -180,7 +198,7 @@ def _generate(table, tmp_path):
     path = tmp_path / "massless.toml"
     path.write_text(table)
     out = tmp_path / "out"
-    subprocess.run([sys.executable, "-m", "derive", "generate", str(path), "-o", str(out), "-q"],
+    subprocess.run([sys.executable, "-m", "eomgen", "generate", str(path), "-o", str(out), "-q"],
                    check=True, cwd=REPO)
     return out / "massless"
 

@@ -28,10 +28,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import codegen
-from codegen import BuildError
-from codegen import build as build_module
-from codegen.build import compiler
+from eomgen import codegen
+from eomgen.codegen import BuildError
+from eomgen.codegen import build as build_module
+from eomgen.codegen.build import compiler
 from tests.conftest import GENERATED, REPO
 
 PLANAR = GENERATED / "planar2r"
@@ -120,7 +120,7 @@ def plant(so: Path, tmp_path: Path, *, fail: bool = False, sign: bool = True,
 
 LOAD = """
 import json, sys, warnings
-import codegen
+from eomgen import codegen
 with warnings.catch_warnings(record=True) as caught:
     warnings.simplefilter("always")
     try:
@@ -137,7 +137,7 @@ print(json.dumps(out))
 
 def load_elsewhere(cache: Path, tmp_path: Path, backend: str = "c", folder: Path = PLANAR,
                    script: str = LOAD, *args: str) -> dict:
-    """codegen.load(folder: planar2r or a copy) in a fresh process with its temporary files
+    """eomgen.codegen.load(folder: planar2r or a copy) in a fresh process with its temporary files
     in tmp_path/tmp: what it loaded, or its BuildError, and its RuntimeWarnings. Nothing
     is left in tmp_path/tmp (the loaded copy, the build folder, a temporary cache)."""
     tmp = tmp_path / "tmp"
@@ -436,7 +436,7 @@ def test_concurrent_builds_both_succeed(tmp_path, monkeypatch):
     assert raced == [so] and record(so).read_text().split()[0] == sha(so)
     monkeypatch.undo()
     cache = tmp_path / "cache2"                         # and two real processes at once
-    script = "import sys, codegen; print(codegen.build_extension(sys.argv[1], cache=sys.argv[2]))"
+    script = "import sys; from eomgen import codegen; print(codegen.build_extension(sys.argv[1], cache=sys.argv[2]))"
     runs = [subprocess.Popen([sys.executable, "-c", script, str(PLANAR), str(cache)], cwd=REPO,
                              stdout=subprocess.PIPE, text=True) for _ in range(2)]
     paths = {r.communicate(timeout=600)[0].strip() for r in runs}
@@ -461,8 +461,8 @@ def test_checked_after_build(tmp_path, monkeypatch):
 # in its place: the race that loading by path loses.
 RACE = """
 import hashlib, importlib.machinery, json, os, shutil, stat, sys, tempfile, warnings
-import codegen
-from codegen import build as build_module
+from eomgen import codegen
+from eomgen.codegen import build as build_module
 folder, backend, cache, planted = sys.argv[1:5]
 real, swapped, loaded = build_module._inspect, [], []
 
@@ -553,8 +553,8 @@ mass = 1.0
 def test_robot_named_like_a_python_header(tmp_path, monkeypatch):
     """`#include "pymem.h"` in the binding is the robot's header, not Python's (a robot
     may not be named as a module, like datetime, whose header Python also has)."""
-    from derive.export import generate
-    from derive.tables.robot import parse_table
+    from eomgen.derive.export import generate
+    from eomgen.derive.tables.robot import parse_table
     folder, _ = generate(parse_table(PYMEM, "pymem.toml", suffix=".toml"), tmp_path / "out")
     monkeypatch.setenv("CC", shlex.join([*compiler(), "-Werror=implicit-function-declaration"]))
     with warnings.catch_warnings():

@@ -13,8 +13,8 @@ import pytest
 
 casadi = pytest.importorskip("casadi")
 
-import codegen  # noqa: E402
-from derive import load_robot  # noqa: E402
+from eomgen import codegen  # noqa: E402
+from eomgen import load_robot  # noqa: E402
 from tests.conftest import REPO, rel, states  # noqa: E402
 from tests.conftest import CASES, as_tuple as _tuple, call_arguments as _arguments  # noqa: E402
 
@@ -107,7 +107,7 @@ def test_singular_M_gives_nan(fresh_module):
 
 
 def test_cli_generates_and_checks_the_named_backends(tmp_path):
-    run = [sys.executable, "-m", "derive"]
+    run = [sys.executable, "-m", "eomgen"]
     out = subprocess.run(run + ["check", "planar2r", "--backend", "casadi", "--backend", "jax",
                                 "--no-pinocchio", "-q"], cwd=REPO, capture_output=True, text=True)
     assert out.returncode == 0, out.stdout + out.stderr
@@ -128,8 +128,8 @@ def test_cli_generates_and_checks_the_named_backends(tmp_path):
 @pytest.mark.parametrize("backend", ["casadi", "jax"])
 def test_compile_model_with_an_optional_backend(backend):
     pytest.importorskip(backend)
-    from derive.export import compile_model
-    from derive.model import derive_model
+    from eomgen.derive.export import compile_model
+    from eomgen.derive.model import derive_model
     gen = compile_model(derive_model(load_robot("planar2r")), backend)
     assert gen.backend == backend and gen.n == 2
     M = gen.M(np.array([0.3, -0.2]))
@@ -139,7 +139,7 @@ def test_compile_model_with_an_optional_backend(backend):
 def test_check_sees_nan_at_a_singular_M_as_singular(tmp_path):
     """JAX and CasADi give NaN where numpy raises: the check reads it as singular, so a
     massless last link passes as it does on numpy."""
-    run = [sys.executable, "-m", "derive", "check", "tests/data/planar2r_symbolic.toml",
+    run = [sys.executable, "-m", "eomgen", "check", "tests/data/planar2r_symbolic.toml",
            "--param", "m2=0", "--param", "I2=0", "--states", "3", "--no-pinocchio", "-q",
            "--backend", "jax,casadi"]
     out = subprocess.run(run, cwd=REPO, capture_output=True, text=True)
@@ -149,12 +149,12 @@ def test_check_sees_nan_at_a_singular_M_as_singular(tmp_path):
 
 def test_names_the_backends_use_are_reserved_and_unprintable_terms_refused():
     import sympy as sp
-    from derive import TableError, robot_from_dict
+    from eomgen import TableError, robot_from_dict
     for name in ("jax", "casadi", "abs"):
         with pytest.raises(TableError, match="reserved"):
             robot_from_dict(name="x", links=[{"joint": "R", "a": name, "alpha": 0, "d": 0}])
-    from codegen import Argument, FunctionSpec, ModuleSpec, Output, emit_casadi, emit_jax
-    from codegen.ir import SpecError
+    from eomgen.codegen import Argument, FunctionSpec, ModuleSpec, Output, emit_casadi, emit_jax
+    from eomgen.codegen.ir import SpecError
     x = sp.Symbol("x1", real=True)
     q = Argument("q", (x,))
 

@@ -9,13 +9,14 @@ import warnings
 import numpy as np
 import pytest
 
-import codegen
-from codegen.build import compiler
-from derive.verify.check import (FD_TOLERANCE, SINGULAR_REFERENCE, TOLERANCE, compare,
+from eomgen import codegen
+from eomgen.codegen.build import compiler
+from eomgen.derive.verify.check import (FD_TOLERANCE, SINGULAR_REFERENCE, TOLERANCE, compare,
                           relative_error, same_shape, sample_states)
-from derive.export import generate
-from derive.model import derive_model
-from derive.tables.robot import load_robot, parse_table
+from eomgen.derive.export import generate
+from eomgen.derive.model import derive_model
+from eomgen.derive.tables.load import load_robot
+from eomgen.derive.tables.robot import parse_table
 
 no_cc = pytest.mark.skipif(compiler() is None, reason="no C compiler (cc, gcc or clang)")
 
@@ -554,7 +555,7 @@ def test_solve_agrees_with_numpy_linalg(tmp_path):
 # -- singular M at generate time ---------------------------------------------------------
 
 def test_generate_warns_when_m_is_singular_everywhere(tmp_path):
-    from derive.errors import TableWarning
+    from eomgen.derive.errors import TableWarning
     with pytest.warns(TableWarning, match="singular at every sampled state"):
         generate(parse_table(MASSLESS_TIP.encode(), "tip.toml", suffix=".toml"), tmp_path,
                  backend="numpy")
@@ -564,7 +565,7 @@ def test_generate_warns_when_m_is_singular_everywhere(tmp_path):
 
 
 def test_the_singular_rule_is_a_pivot_below_1e_12_of_the_diagonal():
-    from derive.core.pivots import singular
+    from eomgen.derive.core.pivots import singular
     # pivots of diag(2, d) are 2 and d; of [[1, 1], [1, 1 + e]] they are 1 and e
     assert singular(np.diag([2.0, 1.9e-12])) and not singular(np.diag([2.0, 2.1e-12]))
     assert singular(np.array([[1.0, 1.0], [1.0, 1.0 + 1e-13]]))
@@ -583,12 +584,12 @@ def test_check_says_when_pinocchio_is_not_used(tmp_path):
     (fake / "pinocchio").mkdir(parents=True)
     (fake / "pinocchio" / "__init__.py").write_text("raise ImportError('no pinocchio here')\n")
     env = {**os.environ, "PYTHONPATH": f"{fake}{os.pathsep}{REPO}"}
-    r = subprocess.run([sys.executable, "-m", "derive", "check", "planar2r", "--states", "2", "-q",
+    r = subprocess.run([sys.executable, "-m", "eomgen", "check", "planar2r", "--states", "2", "-q",
                         "--backend", "numpy"], capture_output=True, text=True, env=env, cwd=REPO)
     assert r.returncode == 0 and "0 failed" in r.stdout, r.stderr
     assert "eomgen: Pinocchio not used: it is not installed (pip install pin" in r.stderr
     assert "Pinocchio" not in r.stdout                 # no row claims it
     pytest.importorskip("pinocchio")
-    r = subprocess.run([sys.executable, "-m", "derive", "check", "planar2r", "--states", "2", "-q",
+    r = subprocess.run([sys.executable, "-m", "eomgen", "check", "planar2r", "--states", "2", "-q",
                         "--backend", "numpy"], capture_output=True, text=True, cwd=REPO)
     assert "Pinocchio not used" not in r.stderr and "Pinocchio" in r.stdout

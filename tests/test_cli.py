@@ -8,14 +8,14 @@ import sys
 import numpy as np
 import pytest
 
-import codegen
-from derive import load_robot
-from derive.cli import main
+from eomgen import codegen
+from eomgen import load_robot
+from eomgen.derive.cli import main
 from tests.conftest import REPO, ZOO
 
 
 def run(*args, cwd=REPO):
-    return subprocess.run([sys.executable, "-m", "derive", *args], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "eomgen", *args], cwd=cwd,
                           capture_output=True, text=True)
 
 
@@ -30,8 +30,8 @@ def test_list(capsys):
 
 
 def test_one_joint_reads_one_joint(tmp_path):
-    from derive import robot_from_dict
-    from derive.export import generate
+    from eomgen import robot_from_dict
+    from eomgen.derive.export import generate
     arm = robot_from_dict(name="pendulum", links=[dict(joint="R", a=0.5, alpha=0, d=0, mass=2.0)])
     assert arm.joints == "1 joint" and load_robot("puma560").joints == "6 joints"
     folder, _ = generate(arm, tmp_path, backend=[])
@@ -128,10 +128,10 @@ def test_import_generated_from_repo_root():
 def test_check_detects_a_wrong_module(tmp_path, monkeypatch, capsys):
     """The comparison can fail: a module whose M is off by 1e-6 fails, and check exits 1."""
     import types
-    from derive import load_robot
-    from derive.verify.check import compare
-    from derive.export import generate, load
-    from derive.model import derive_model
+    from eomgen import load_robot
+    from eomgen.derive.verify.check import compare
+    from eomgen.derive.export import generate, load
+    from eomgen.derive.model import derive_model
     model = derive_model(load_robot("planar2r"))
     good = load(generate(model.robot, tmp_path, model=model)[0])
     bad = types.SimpleNamespace(**{k: getattr(good, k) for k in good.__all__})
@@ -139,8 +139,8 @@ def test_check_detects_a_wrong_module(tmp_path, monkeypatch, capsys):
     rows = {(r.quantity, r.reference): r for r in compare(model, bad, states=2, use_pinocchio=False)}
     assert not rows[("M", "CRBA (numpy)")].ok and not rows[("M", "symbolic, evaluated")].ok
     assert rows[("fk", "numeric frames")].ok
-    import derive.verify.check
-    monkeypatch.setattr(derive.verify.check, "compare", lambda *a, **k: list(rows.values()))
+    import eomgen.derive.verify.check
+    monkeypatch.setattr(eomgen.derive.verify.check, "compare", lambda *a, **k: list(rows.values()))
     assert main(["check", "planar2r", "-q"]) == 1
     assert "FAIL" in capsys.readouterr().out
 
@@ -203,8 +203,8 @@ def test_check_singular_mass_matrix_is_a_row(tmp_path, name):
     """A singular M is a row of the table (both backends agree), not an internal error:
     the module and the reference agree that M is singular, every other row passes, so
     check succeeds."""
-    from derive.verify.check import SINGULAR_REFERENCE
-    from derive.cli import EXIT_INTERNAL, EXIT_OK
+    from eomgen.derive.verify.check import SINGULAR_REFERENCE
+    from eomgen.derive.cli import EXIT_INTERNAL, EXIT_OK
     from tests.test_check import SINGULAR
     table = tmp_path / f"{name}.toml"
     table.write_text(SINGULAR[name])
@@ -278,13 +278,13 @@ def test_report_plot_refuse_a_bad_output_path(tmp_path, kind, how):
 @pytest.mark.parametrize("how", ["dot", "folder", "missing-folder", "dangling-symlink"])
 def test_report_plot_check_the_output_before_the_work(tmp_path, monkeypatch, capsys, kind, how):
     """A bad output path is refused before the derivation (report) or the drawing (plot)."""
-    import derive.model
+    import eomgen.derive.model
     args = _file_command(kind, tmp_path)
     given, _, reason = _bad_target(how, tmp_path)
 
     def never(*a, **k):
         raise AssertionError("the work started before the output path was checked")
-    monkeypatch.setattr(derive.model, "derive_model", never)
+    monkeypatch.setattr(eomgen.derive.model, "derive_model", never)
     import matplotlib.pyplot
     monkeypatch.setattr(matplotlib.pyplot, "subplots", never)
     monkeypatch.chdir(tmp_path)
@@ -389,7 +389,7 @@ def test_the_first_c_build_says_so_once_and_q_silences_it(tmp_path):
     import os
     env = {**os.environ, "EOMGEN_CACHE": str(tmp_path / "cache")}
     env.pop("EOMGEN_QUIET", None)
-    args = [sys.executable, "-m", "derive", "check", "planar2r", "--states", "1", "--backend", "c"]
+    args = [sys.executable, "-m", "eomgen", "check", "planar2r", "--states", "1", "--backend", "c"]
     first = subprocess.run(args, capture_output=True, text=True, env=env, cwd=REPO)
     again = subprocess.run(args, capture_output=True, text=True, env=env, cwd=REPO)
     quiet = subprocess.run(args + ["-q"], capture_output=True, text=True, cwd=REPO,
@@ -409,7 +409,7 @@ def test_report_says_what_it_does_and_when_pinocchio_is_not_used(tmp_path):
     (fake / "pinocchio" / "__init__.py").write_text("raise ImportError('no pinocchio here')\n")
     env = {**os.environ, "PYTHONPATH": f"{fake}{os.pathsep}{REPO}"}
     out = tmp_path / "p.html"
-    r = subprocess.run([sys.executable, "-m", "derive", "report", "planar2r", "-o", str(out),
+    r = subprocess.run([sys.executable, "-m", "eomgen", "report", "planar2r", "-o", str(out),
                         "--states", "1"], capture_output=True, text=True, env=env, cwd=REPO)
     assert r.returncode == 0, r.stderr
     for stage in ("drawing the arm", "simplifying the symbolic terms",

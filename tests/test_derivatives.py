@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 import sympy as sp
 
-import codegen
-from derive import load_robot
-from derive.export import generate
-from derive.model import derive_model
-from derive.tables.robot import parse_table
-from derive.verify.numeric import NumericRobot
+from eomgen import codegen
+from eomgen import load_robot
+from eomgen.derive.export import generate
+from eomgen.derive.model import derive_model
+from eomgen.derive.tables.robot import parse_table
+from eomgen.derive.verify.numeric import NumericRobot
 from tests.conftest import DATA, GENERATED, ZOO, rel, states
 from tests.test_newton_euler import random_table
 
@@ -63,7 +63,7 @@ def derived(tmp_path_factory):
 
 def _pinocchio(robot):
     pin = pytest.importorskip("pinocchio")
-    from derive.verify.pinocchio_model import build
+    from eomgen.derive.verify.pinocchio_model import build
     model, data, _ = build(robot)
     num = NumericRobot(robot)
     model.armature = num.armature          # motor inertia, as Pinocchio models it
@@ -292,7 +292,7 @@ def test_methods_give_the_same_derivatives(tmp_path):
 
 def test_symbolic_inertia_takes_params(tmp_path):
     """With --symbolic-inertia the derivatives take params, and equal the numeric table's."""
-    from derive.core.inertia import values
+    from eomgen.derive.core.inertia import values
     robot = load_robot("puma560")
     model = derive_model(robot, symbolic_inertia=True, derivatives=True)
     folder, _ = generate(robot, tmp_path / "sym", model=model)
@@ -314,12 +314,12 @@ def test_model_matrices_are_the_generated_ones():
     """model.dtau_dq, dtau_dqd, dg_dq evaluated symbolically: what the generated code
     computes (a test of lowering and emission; their values are checked against
     Pinocchio, finite differences and a closed form above)."""
-    from derive.core.evaluate import Evaluator, state_values
+    from eomgen.derive.core.evaluate import Evaluator, state_values
     robot = load_robot("planar3r")
     model = derive_model(robot, derivatives=True)
     assert model.derivatives and not derive_model(robot).derivatives
     assert model.dtau_dq.shape == model.dtau_dqd.shape == model.dg_dq.shape == (3, 3)
-    from derive.export import compile_model
+    from eomgen.derive.export import compile_model
     gen = compile_model(model, "numpy")
     for q, qd, qdd in zip(*states(robot, count=2, seed=6)):
         ev = Evaluator(state_values(3, q, qd, qdd), model.program.definitions)
@@ -352,7 +352,7 @@ d = 0.0
 mass = 0.6
 """
     robot = parse_table(table.encode(), "pointmass2r.toml", suffix=".toml")
-    from derive.export import compile_model
+    from eomgen.derive.export import compile_model
     gen = compile_model(derive_model(robot, derivatives=True), "numpy")
     m1, m2, l1, l2, g = 1.3, 0.6, 0.7, 0.4, 9.81
     rng = np.random.default_rng(12)
@@ -401,7 +401,7 @@ def test_byte_identical_under_hash_seeds(tmp_path):
     texts = []
     for seed in ("0", "12345"):
         out = tmp_path / seed
-        subprocess.run([sys.executable, "-m", "derive", "generate", "stanford", "--derivatives",
+        subprocess.run([sys.executable, "-m", "eomgen", "generate", "stanford", "--derivatives",
                         "-o", str(out), "-q"], check=True, cwd=REPO, capture_output=True,
                        env={**os.environ, "PYTHONHASHSEED": seed})
         texts.append({p.name: p.read_bytes() for p in (out / "stanford").iterdir()})
@@ -433,7 +433,7 @@ def test_batches_of_the_solving_derivatives_with_a_singular_state(tmp_path):
     single-state function gives; from Python, the LinAlgError of forward_dynamics. The
     outputs start as 7.0: neither untouched memory nor another state's values pass."""
     import ctypes
-    from codegen.emit_c import LANES
+    from eomgen.codegen.emit_c import LANES
     from tests.test_threads import _singular_params
     robot = load_robot(str(DATA / "planar2r_symbolic.toml"))
     folder, _ = generate(robot, tmp_path, backend="c", model=derive_model(robot, derivatives=True))

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from derive import load_robot
-from derive import symbols as S
-from derive.core.evaluate import Evaluator, state_values
-from derive.export import generate, load
-from derive.model import derive_model
-from derive.verify.numeric import NumericRobot
+from eomgen import load_robot
+from eomgen.derive import symbols as S
+from eomgen.derive.core.evaluate import Evaluator, state_values
+from eomgen.derive.export import generate, load
+from eomgen.derive.model import derive_model
+from eomgen.derive.verify.numeric import NumericRobot
 from tests.conftest import REPO, rel
 
 DATA = REPO / "tests" / "data"
@@ -109,7 +109,7 @@ def _hand_3r(q, qd, qdd):
 def test_steps_of_the_planar_3r_arm_with_friction():
     """`eomgen show --steps` for the 3R arm with drives, each step against the closed form
     above at seeded states; the last step is also the numpy reference's RNEA."""
-    from derive.present.steps import steps
+    from eomgen.derive.present.steps import steps
     robot = load_robot(FRICTION3R)
     model = derive_model(robot)
     q, qd, qdd = S.joint_symbols(3)

@@ -20,8 +20,8 @@ import shutil
 import numpy as np
 import pytest
 
-import codegen
-from derive.export import generate
+from eomgen import codegen
+from eomgen.derive.export import generate
 from tests.conftest import REPO
 
 pytest.importorskip("casadi")

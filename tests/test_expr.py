@@ -8,8 +8,8 @@ import pytest
 import sympy as sp
 from hypothesis import given, settings, strategies as st
 
-from derive.errors import TableError
-from derive.tables.expr import parse_expression
+from eomgen.derive.errors import TableError
+from eomgen.derive.tables.expr import parse_expression
 
 
 def sym(name):

@@ -8,13 +8,14 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from derive import load_robot, symbols
-from derive.dynamics.energy import power, rayleigh
-from derive.core.evaluate import Evaluator, state_values
-from derive.dynamics.lagrange import friction
-from derive.model import METHODS, derive_model
-from derive.verify.numeric import NumericRobot
-from derive.tables.robot import parse_table
+from eomgen import load_robot
+from eomgen.derive import symbols
+from eomgen.derive.dynamics.energy import power, rayleigh
+from eomgen.derive.core.evaluate import Evaluator, state_values
+from eomgen.derive.dynamics.lagrange import friction
+from eomgen.derive.model import METHODS, derive_model
+from eomgen.derive.verify.numeric import NumericRobot
+from eomgen.derive.tables.robot import parse_table
 from tests.conftest import rel, states
 from tests.test_newton_euler import random_table
 
@@ -42,7 +43,7 @@ def test_three_methods_agree_and_match_pinocchio(name):
     num = NumericRobot(robot)
     try:
         import pinocchio as pin
-        from derive.verify.pinocchio_model import build
+        from eomgen.derive.verify.pinocchio_model import build
         pm, data, _ = build(robot, {})
     except ImportError:
         pin = None
@@ -142,7 +143,7 @@ def test_alternative_form_power_and_dissipation():
     fr = friction(robot)
     assert all(abs(float(fr[i].subs(qd[i], 2) - fr[i].subs(qd[i], 1) - viscous[i].subs(qd[i], 1))) < 1e-12
                for i in range(robot.n))
-    import codegen
+    from eomgen import codegen
     from tests.conftest import GENERATED
     gen = codegen.load(GENERATED / "puma560", backend="numpy")
     x, v, a = (s[0] for s in states(robot, count=1, seed=44))
@@ -161,7 +162,7 @@ def test_alternative_form_power_and_dissipation():
 def test_default_method_has_the_fewest_operations(name):
     """The generated M, nonlinear_effects and inverse_dynamics default to Newton-Euler
     because it is the cheapest formulation of each (bench/methods.py: every zoo robot)."""
-    from derive.export import lower_model
+    from eomgen.derive.export import lower_model
     robot = load_robot(name)
     assert derive_model(robot).method == "newton-euler"
     ops = {m: lower_model(derive_model(robot, method=m)) for m in METHODS}

@@ -9,8 +9,8 @@ import sys
 
 import pytest
 
-from derive import load_robot
-from derive.export import generate
+from eomgen import load_robot
+from eomgen.derive.export import generate
 from tests.conftest import GENERATED, REPO, ZOO
 
 UPDATE = "for r in {robots}; do eomgen generate $r; done"
@@ -33,7 +33,9 @@ def _compare(fresh_root, names):
     problems = []
     for name in names:
         fresh, kept = fresh_root / name, GENERATED / name
-        files = sorted({p.name for p in fresh.iterdir()} | {p.name for p in kept.iterdir()})
+        # the files, not what Python may cache beside them (__pycache__/)
+        files = sorted({p.name for p in fresh.iterdir() if p.is_file()}
+                       | {p.name for p in kept.iterdir() if p.is_file()})
         for f in files:
             a = (kept / f).read_text() if (kept / f).exists() else ""
             b = (fresh / f).read_text() if (fresh / f).exists() else ""
@@ -59,7 +61,7 @@ def test_generated_folder_is_up_to_date(tmp_path):
 def test_byte_identical_under_hash_seeds(tmp_path, seed):
     env = {**os.environ, "PYTHONHASHSEED": seed}
     for name in ("planar3r", "stanford"):
-        subprocess.run([sys.executable, "-m", "derive", "generate", name, "-o", str(tmp_path), "-q"],
+        subprocess.run([sys.executable, "-m", "eomgen", "generate", name, "-o", str(tmp_path), "-q"],
                        check=True, env=env, cwd=REPO, capture_output=True)
     assert not _compare(tmp_path, ("planar3r", "stanford"))
 

@@ -25,12 +25,13 @@ import pytest
 import sympy as sp
 from hypothesis import given, settings, strategies as st
 
-import codegen
-from codegen import text
-from derive import cli
-from derive.errors import TableError
-from derive.export import generate
-from derive.tables.robot import MAX_TABLE_BYTES, load_robot, parse_table
+from eomgen import codegen
+from eomgen.codegen import text
+from eomgen.derive import cli
+from eomgen.derive.errors import TableError
+from eomgen.derive.export import generate
+from eomgen.derive.tables.load import load_robot
+from eomgen.derive.tables.robot import MAX_TABLE_BYTES, parse_table
 
 CC = shutil.which("gcc") or shutil.which("clang")
 CXX = shutil.which("g++") or shutil.which("clang++")
@@ -367,7 +368,7 @@ def test_header_links_from_cpp(tmp_path):
 
 def run_cli(*args, cwd=None):
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
-    return subprocess.run([sys.executable, "-m", "derive", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "eomgen", *args], capture_output=True,
                           text=True, cwd=cwd, env=env, timeout=120)
 
 
@@ -416,8 +417,8 @@ def test_full_disk_leaves_nothing_half_written(tmp_path, monkeypatch, capsys):
 
 def test_payload_in_the_html_report_stays_text(tmp_path):
     pytest.importorskip("matplotlib")
-    from derive.model import derive_model
-    from derive.present.report import write
+    from eomgen.derive.model import derive_model
+    from eomgen.derive.present.report import write
     marker = tmp_path / "PWNED"
     payload = '<script>alert(1)</script><img src=x onerror="alert(2)"> \u202e "quoted"'
     path = tmp_path / "<b>x.toml"
@@ -468,14 +469,14 @@ def test_second_review_findings_stay_fixed(tmp_path):
         assert "is the name of a Python module" in str(bounded(lambda: parse_table(
             arm("viscous", "0.5").replace(b'name = "arm"', f'name = "{name}"'.encode()),
             "t.toml", suffix=".toml")))
-    run = subprocess.run([sys.executable, "-m", "derive", "analyze", "stanford", "--q", "0", "0",
+    run = subprocess.run([sys.executable, "-m", "eomgen", "analyze", "stanford", "--q", "0", "0",
                           "1e308", "0", "0", "0"], capture_output=True, text=True)
     assert run.returncode == 2 and "--q: expected numbers of magnitude at most 1e+06" in run.stderr
     for argv, shown in ((["show", "planar2r", "--x\n\x1b[31mRED"], "--x\\n\\x1b[31mRED"),
                         (["analyze", "planar2r", "--q", "\u09ea", "1_0"], "got '\u09ea'"),
                         (["analyze", "planar2r", "--q", "0", "0", "--qd", "1_0", "2"],
                          "invalid number value: '1_0'")):
-        run = subprocess.run([sys.executable, "-m", "derive", *argv], capture_output=True,
+        run = subprocess.run([sys.executable, "-m", "eomgen", *argv], capture_output=True,
                              text=True)
         error = run.stderr.splitlines()[-1]
         assert run.returncode == 2 and shown in error and error.isprintable(), run.stderr

@@ -14,16 +14,16 @@ import sys
 import numpy as np
 import pytest
 
-import codegen
-from derive import load_robot
-from derive.export import generate
-from derive.model import derive_model
+from eomgen import codegen
+from eomgen import load_robot
+from eomgen.derive.export import generate
+from eomgen.derive.model import derive_model
 from tests.conftest import REPO
 
 da = pytest.importorskip("dask.array")
 pytest.importorskip("distributed")
-from codegen.dask import apply  # noqa: E402
-from derive.identify import identify  # noqa: E402
+from eomgen.codegen.dask import apply  # noqa: E402
+from eomgen.derive.identify import identify  # noqa: E402
 
 NOISE = 0.01
 
@@ -117,7 +117,7 @@ def _write_npy(folder, gen, count, chunk, seed):
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "derive", *map(str, args)], cwd=REPO,
+    return subprocess.run([sys.executable, "-m", "eomgen", *map(str, args)], cwd=REPO,
                           capture_output=True, text=True)
 
 
@@ -161,7 +161,7 @@ def test_ten_million_samples_on_a_local_cluster(planar, tmp_path):
     folder, gen = planar
     count = 10_000_000
     _write_npy(tmp_path / "log", gen, count, 500_000, seed=94)
-    from derive.tables.samples import read_samples
+    from eomgen.derive.tables.samples import read_samples
     with LocalCluster(n_workers=2, threads_per_worker=1, memory_limit="500MB",
                       dashboard_address=None) as cluster, Client(cluster):
         result = identify(folder, *read_samples(str(tmp_path / "log"), gen.n, 100_000))
@@ -176,7 +176,7 @@ def test_differentiate_is_the_whole_series_filter_and_the_derivative(tmp_path):
     q = sin(w t) the derivatives w cos(w t), -w^2 sin(w t) to the filter's accuracy."""
     from scipy.signal import savgol_filter
 
-    from derive.tables.samples import differentiate
+    from eomgen.derive.tables.samples import differentiate
     rate, w = 1000.0, 3.0
     t = np.arange(20_000) / rate
     q = np.stack([np.sin(w * t), np.cos(2 * w * t)], axis=1)
@@ -247,8 +247,8 @@ def test_cli_refuses_bad_samples_and_schedulers_in_one_line(planar, tmp_path):
 
 def test_a_folder_regenerated_in_place_is_loaded_afresh(tmp_path):
     """The per-process module cache is keyed by the manifest's hash, not the path."""
-    import derive
-    data = derive.load_robot("planar2r")
+    import eomgen
+    data = eomgen.load_robot("planar2r")
     q = np.full((10, 2), 0.3)
     out = {}
     for length in (1.0, 2.0):
@@ -257,7 +257,7 @@ def test_a_folder_regenerated_in_place_is_loaded_afresh(tmp_path):
                                      "gravity": [0, -9.81, 0], "links": [
                                          {"joint": "R", "a": length, "alpha": 0, "d": 0,
                                           "mass": 1, "com": [-0.5, 0, 0]}]}))
-        folder, _ = generate(derive.load_robot(str(table)), tmp_path / "gen", force=True,
+        folder, _ = generate(eomgen.load_robot(str(table)), tmp_path / "gen", force=True,
                              backend="numpy")
         out[length] = apply(folder, "fk", da.from_array(q[:, :1], chunks=5),
                             backend="numpy").compute()[0, 0, 3]

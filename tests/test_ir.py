@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 import sympy as sp
 
-import codegen
-from codegen import (IDENTITY, ZERO, Argument, Call, CompositeSpec, Contract, Factor,
+from eomgen import codegen
+from eomgen.codegen import (IDENTITY, ZERO, Argument, Call, CompositeSpec, Contract, Factor,
                      FunctionSpec, Let, ModuleSpec, Output, Result, Solve)
-from codegen.build import compiler
-from codegen.ir import SpecError, validate
+from eomgen.codegen.build import compiler
+from eomgen.codegen.ir import SpecError, validate
 
 x1, x2 = sp.symbols("x1 x2", real=True)
 X = Argument("x", (x1, x2))
@@ -32,8 +32,8 @@ def _module(*functions):
 def _c_library(spec, tmp_path, opt="-O2"):
     """The module's C (emitted as codegen writes it) built into a shared library, loaded."""
     import importlib
-    from codegen.lower import lower_module
-    emit_c = importlib.import_module("codegen.emit_c")     # the module, not the function
+    from eomgen.codegen.lower import lower_module
+    emit_c = importlib.import_module("eomgen.codegen.emit_c")     # the module, not the function
     for name, text in emit_c.emit_c(spec, lower_module(spec)).items():
         (tmp_path / name).write_text(text)
     lib = tmp_path / "m.so"
@@ -155,9 +155,9 @@ def test_numpy_returns_a_tuple_and_copies_a_value_returned_twice(tmp_path):
 def test_c_outputs_may_overlap_the_inputs(tmp_path):
     """forward_dynamics and a composite called with out = the memory of an argument give
     the numbers of separate buffers (every input is read before an output is written)."""
-    from derive import robot_from_dict
-    from derive.export import generate
-    from derive.model import derive_model
+    from eomgen import robot_from_dict
+    from eomgen.derive.export import generate
+    from eomgen.derive.model import derive_model
     arm = robot_from_dict(name="arm", gravity=[0, -9.81, 0], links=[
         dict(joint="R", a=0.5, alpha=0, d=0, mass=2.0),
         dict(joint="R", a=0.4, alpha=0, d=0, mass=1.0)])
@@ -218,7 +218,7 @@ def test_a_solve_with_its_terms_from_one_call(tmp_path):
     multi-output function (forward_dynamics from dynamics) give the numbers of the
     separate calls, in numpy and C, one state and a batch; validate refuses a call of
     the wrong shapes."""
-    from codegen import SolveSpec
+    from eomgen.codegen import SolveSpec
     h = FunctionSpec("h", "", (X,), Output.from_matrix(sp.Matrix([x1 * x2, x2 - 1]), (2,)))
     both = FunctionSpec("both", "", (X,), (
         Output.from_matrix(sp.Matrix([[2 + x1 ** 2, x2], [x2, 3.0]]), (2, 2), name="A"),
@@ -249,9 +249,9 @@ def test_a_solve_batch_calls_apart_when_only_the_parts_run_in_lanes(tmp_path, mo
     (as for the Panda's dynamics, 1 235 operations against M's 469 and h's 780, when
     LANE_MAX_OPS was 1 100)."""
     import importlib
-    from codegen import SolveSpec
-    from codegen.lower import lower_module
-    emit_c = importlib.import_module("codegen.emit_c")     # the module, not the function
+    from eomgen.codegen import SolveSpec
+    from eomgen.codegen.lower import lower_module
+    emit_c = importlib.import_module("eomgen.codegen.emit_c")     # the module, not the function
     h = FunctionSpec("h", "", (X,), Output.from_matrix(sp.Matrix([x1 * x2, x2 - 1]), (2,)))
     both = FunctionSpec("both", "", (X,), (
         Output.from_matrix(sp.Matrix([[2 + x1 ** 2, x2], [x2, 3.0]]), (2, 2), name="A"),
@@ -288,7 +288,7 @@ def test_a_solve_batch_calls_apart_when_only_the_parts_run_in_lanes(tmp_path, mo
 def test_a_together_call_of_the_matrix_alone_in_every_python_backend(tmp_path):
     """`together` may return the matrix only (no Call term): CasADi's wrapper returns a
     tuple of one, which must be unpacked (a review found the module failing at import)."""
-    from codegen import SolveSpec
+    from eomgen.codegen import SolveSpec
     casadi = pytest.importorskip("casadi")
     s = SolveSpec("s", "", (X,), Call("A", ("x",)), ((1, "x"),), (2,), together=Call("A", ("x",)))
     spec = ModuleSpec("m", ("test",), (("n", 2),), (MATRIX, s))
@@ -376,7 +376,7 @@ def test_c_solves_a_right_hand_side_of_several_terms_and_odd_width(tmp_path):
 def test_c_takes_arguments_that_merely_start_as_the_module(tmp_path):
     """Only the module's actual names clash: a robot named `base` keeps its argument
     base_params, one named pb1 the base-parameter symbols _pb1 (C: pb1_)."""
-    from codegen.lower import lower_module
+    from eomgen.codegen.lower import lower_module
     for module, symbol in (("base", sp.Symbol("_pb1")), ("pb1", sp.Symbol("_pb1"))):
         y = Argument("base_params", (symbol, x2))
         spec = ModuleSpec(module, ("test",), (("n", 2),),
@@ -391,8 +391,8 @@ def test_c_solves_of_several_columns_share_one_substitution_per_size(tmp_path):
     substitution for that size once (called by both, single state and batch), and a
     module with no such solve defines none; the inverses are numpy's."""
     import importlib
-    from codegen.lower import lower_module
-    emit_c = importlib.import_module("codegen.emit_c")     # the module, not the function
+    from eomgen.codegen.lower import lower_module
+    emit_c = importlib.import_module("eomgen.codegen.emit_c")     # the module, not the function
     inverses = [_composite((Let(("a",), Call("A", ("x",))), Factor("a"),
                             Solve("ai", "a", ((1, IDENTITY),))),
                            (Result("inv", (2, 2), (("ai",),)),), name=name)

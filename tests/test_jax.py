@@ -14,8 +14,8 @@ jax = pytest.importorskip("jax")
 jax.config.update("jax_enable_x64", True)
 import jax.numpy as jnp  # noqa: E402
 
-import codegen  # noqa: E402
-from derive import load_robot  # noqa: E402
+from eomgen import codegen  # noqa: E402
+from eomgen import load_robot  # noqa: E402
 from tests.conftest import CASES, REPO, as_tuple as _tuple, call_arguments as _arguments, rel, states  # noqa: E402
 
 @pytest.mark.parametrize("name, symbolic", CASES)
@@ -114,7 +114,7 @@ def test_missing_package_and_missing_file_are_one_line_errors(fresh_module, monk
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec",
                         lambda n, *a: None if n == "jax" else real(n, *a))
-    with pytest.raises(ModuleNotFoundError, match=r"pip install 'eomgen\[jax\]'"):
+    with pytest.raises(ModuleNotFoundError, match=r"needs jax: pip install jax$"):
         codegen.load(folder, backend="jax")
     monkeypatch.undo()
     with pytest.raises(FileNotFoundError, match="generated without the jax backend"):
@@ -122,7 +122,7 @@ def test_missing_package_and_missing_file_are_one_line_errors(fresh_module, monk
 
 
 def test_importing_eomgen_imports_neither_jax_nor_casadi():
-    code = ("import sys, codegen, derive, derive.cli, derive.export; "
+    code = ("import sys, eomgen, eomgen.derive.cli, eomgen.derive.export; "
             "assert 'jax' not in sys.modules and 'casadi' not in sys.modules, "
             "[m for m in ('jax', 'casadi') if m in sys.modules]")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=REPO)
@@ -134,7 +134,7 @@ def test_generated_text_is_deterministic(tmp_path):
     texts = []
     for seed in ("0", "12345"):
         out = tmp_path / seed
-        subprocess.run([sys.executable, "-m", "derive", "generate", "planar3r", "--derivatives",
+        subprocess.run([sys.executable, "-m", "eomgen", "generate", "planar3r", "--derivatives",
                         "--backend", "jax,casadi", "-o", str(out), "-q"], check=True, cwd=REPO,
                        capture_output=True, env={**os.environ, "PYTHONHASHSEED": seed})
         texts.append({p.name: p.read_bytes() for p in (out / "planar3r").iterdir()})

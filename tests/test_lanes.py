@@ -13,11 +13,11 @@ import mpmath
 import numpy as np
 import pytest
 
-import codegen
-from codegen.build import FLAGS
-from codegen.emit_c import LANES, TRIG_LIMIT
-from derive import load_robot
-from derive.export import generate
+from eomgen import codegen
+from eomgen.codegen.build import FLAGS
+from eomgen.codegen.emit_c import LANES, TRIG_LIMIT
+from eomgen import load_robot
+from eomgen.derive.export import generate
 from tests.conftest import CASES, DATA, REPO, as_tuple, call_arguments
 
 CC = next((c for c in ("cc", "gcc", "clang") if shutil.which(c)), None)

@@ -1,4 +1,4 @@
-"""codegen.lower: the operation count's convention, counted by hand, and the grouping of
+"""eomgen.codegen.lower: the operation count's convention, counted by hand, and the grouping of
 shared numeric coefficients, which must keep every value."""
 
 from __future__ import annotations
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from codegen import Argument, FunctionSpec, Output
-from codegen.lower import count_ops, lower
+from eomgen.codegen import Argument, FunctionSpec, Output
+from eomgen.codegen.lower import count_ops, lower
 
 x, y, z, w = sp.symbols("x y z w", real=True)
 
@@ -85,7 +85,7 @@ def test_second_pass_keeps_values_on_random_programs():
     """Random sums of products over a few symbols, many sharing terms: every output is
     its expression's value, and the pass never costs operations (against the first
     pass alone, ROUNDS = 0)."""
-    import codegen.lower as lower_module
+    import eomgen.codegen.lower as lower_module
     rng = np.random.default_rng(83)
     atoms = [x, y, z, w, sp.sin(x), sp.cos(y)]
     for _ in range(20):
@@ -109,7 +109,7 @@ def test_second_pass_keeps_values_on_random_programs():
 def test_inlining_is_kept_only_when_it_is_not_longer():
     """t1 = -0.5 a, t2 = -0.3 b, t3 = t1 + t2 read twice: writing t1 and t2 into t3 gives
     -0.5 a - 0.3 b, a negation more, so the program stays as it was."""
-    import codegen.lower as lower_module
+    import eomgen.codegen.lower as lower_module
     a, b, c, d = sp.symbols("a b c d", real=True)
     t1, t2, t3 = sp.symbols("_t1 _t2 _t3", real=True)
     body = [(t1, -sp.Float("0.5") * a), (t2, -sp.Float("0.3") * b), (t3, t1 + t2)]

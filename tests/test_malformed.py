@@ -8,9 +8,9 @@ import warnings
 
 import pytest
 
-from derive import TableError
-from derive.errors import TableWarning
-from derive.tables.robot import MAX_JOINTS, parse_table
+from eomgen import TableError
+from eomgen.derive.errors import TableWarning
+from eomgen.derive.tables.robot import MAX_JOINTS, parse_table
 
 GOOD = '''name = "arm"
 [[links]]

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from derive.core.evaluate import Evaluator, state_values
-from derive.model import derive_model
-from derive.verify.numeric import NumericRobot
-from derive.tables.robot import parse_table
+from eomgen.derive.core.evaluate import Evaluator, state_values
+from eomgen.derive.model import derive_model
+from eomgen.derive.verify.numeric import NumericRobot
+from eomgen.derive.tables.robot import parse_table
 from tests.conftest import rel
 
 
@@ -77,7 +77,7 @@ def test_three_formulations_agree(case):
 @pytest.mark.pinocchio
 def test_newton_euler_against_pinocchio(case):
     pin = pytest.importorskip("pinocchio")
-    from derive.verify.pinocchio_model import build
+    from eomgen.derive.verify.pinocchio_model import build
     robot, ne, _ = case
     num = NumericRobot(robot)
     pm, data, _ = build(robot, {})
@@ -95,10 +95,10 @@ def test_newton_euler_against_pinocchio(case):
 def test_newton_euler_is_shorter_than_lagrange():
     """The reason the generated tau comes from Newton-Euler: on the Puma560 it is far
     shorter than the Lagrange form M qdd + Mdot qd - dT/dq + dV/dq + friction."""
-    from codegen import FunctionSpec, Output
-    from codegen.lower import lower
-    from derive import load_robot
-    from derive.export import _arguments, _trig_locals
+    from eomgen.codegen import FunctionSpec, Output
+    from eomgen.codegen.lower import lower
+    from eomgen import load_robot
+    from eomgen.derive.export import _arguments, _trig_locals
     robot = load_robot("puma560")
     model = derive_model(robot)
     args = _arguments(robot)

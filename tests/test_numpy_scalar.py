@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from derive import load_robot
+from eomgen import load_robot
 from tests.conftest import CASES, as_tuple, call_arguments, rel
 
 

@@ -9,10 +9,10 @@ import shutil
 import numpy as np
 import pytest
 
-import codegen
-from derive import load_robot
-from derive.export import generate
-from derive.model import derive_model
+from eomgen import codegen
+from eomgen import load_robot
+from eomgen.derive.export import generate
+from eomgen.derive.model import derive_model
 from tests.conftest import DATA, rel, states
 from tests.test_c_binding import SINGULAR     # a one-link arm without mass: M is singular
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from derive.verify.numeric import NumericRobot
+from eomgen.derive.verify.numeric import NumericRobot
 from tests.conftest import rel, states
 
 pin = pytest.importorskip("pinocchio")
-from derive.verify.pinocchio_model import build  # noqa: E402
+from eomgen.derive.verify.pinocchio_model import build  # noqa: E402
 
 pytestmark = pytest.mark.pinocchio
 TOL = 1e-10

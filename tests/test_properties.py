@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from derive.verify.numeric import NumericRobot
+from eomgen.derive.verify.numeric import NumericRobot
 from tests.conftest import rel, states
 
 H = 1e-6

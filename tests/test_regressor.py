@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from derive import load_robot
-from derive.export import generate, load
-from derive.model import derive_model
-from derive.verify.numeric import NumericRobot
-from derive.tables.robot import parse_table
+from eomgen import load_robot
+from eomgen.derive.export import generate, load
+from eomgen.derive.model import derive_model
+from eomgen.derive.verify.numeric import NumericRobot
+from eomgen.derive.tables.robot import parse_table
 from tests.conftest import rel, states
 from tests.test_newton_euler import random_table
 
@@ -73,7 +73,7 @@ def test_regressor_against_pinocchio(name, generated):
     pi_pin the same bodies' parameters in Pinocchio's joint frames and order
     [m, mc_x, mc_y, mc_z, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]."""
     pin = pytest.importorskip("pinocchio")
-    from derive.verify.pinocchio_model import build
+    from eomgen.derive.verify.pinocchio_model import build
     robot, gen = generated(name)
     pm, data, _ = build(robot, {})
     n = robot.n
@@ -94,7 +94,7 @@ def test_regressor_against_pinocchio(name, generated):
 
 
 def _body_placement(robot, i, pin):
-    from derive.verify.pinocchio_model import _dh
+    from eomgen.derive.verify.pinocchio_model import _dh
     num = NumericRobot(robot)
     a, alpha, d, theta = num.geometry[i]
     if not num.standard:
@@ -191,7 +191,7 @@ def test_inverse_dynamics_base(name, generated):
 def test_inverse_dynamics_base_operations():
     """Fewer operations than tau on the symbolic-inertia parameters (the regrouped ones,
     all 10 n nonzero)."""
-    from derive.export import model_ops
+    from eomgen.derive.export import model_ops
     robot = _robot("random-standard-3")
     model = derive_model(robot, base_parameters=True)
     ops, _ = model_ops(model)
@@ -203,7 +203,7 @@ def test_c_regressor_and_inverse_dynamics_base(tmp_path):
     """The C backend's regressor, base_regressor and inverse_dynamics_base, on one state
     and on a batch past two SIMD blocks (with a broadcast pi_b and one per state), against
     the numeric RNEA of the table and Y_b pi_b: motors and friction included."""
-    from codegen.emit_c import LANES
+    from eomgen.codegen.emit_c import LANES
     robot = load_robot(str(Path(__file__).parent / "data" / "friction2r.toml"))
     model = derive_model(robot, base_parameters=True)
     folder, _ = generate(robot, tmp_path, model=model, backend="numpy,c")

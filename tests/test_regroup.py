@@ -7,13 +7,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from derive import load_robot, symbols
-from derive.core import inertia
-from derive.dynamics import newton_euler
-from derive.dynamics import regroup
-from derive.core.evaluate import Evaluator, state_values
-from derive.core.program import Program
-from derive.tables.robot import parse_table
+from eomgen import load_robot
+from eomgen.derive import symbols
+from eomgen.derive.core import inertia
+from eomgen.derive.dynamics import newton_euler
+from eomgen.derive.dynamics import regroup
+from eomgen.derive.core.evaluate import Evaluator, state_values
+from eomgen.derive.core.program import Program
+from eomgen.derive.tables.robot import parse_table
 from tests.conftest import rel, states
 from tests.test_newton_euler import random_table
 
@@ -59,9 +60,9 @@ def test_generated_symbolic_tau_and_M_against_pinocchio(name, tmp_path):
     """The generated --symbolic-inertia inverse_dynamics and M at random parameters
     against Pinocchio's torque regressor times the same bodies in its joint frames."""
     pin = pytest.importorskip("pinocchio")
-    from derive.export import generate, load
-    from derive.model import derive_model
-    from derive.verify.pinocchio_model import build
+    from eomgen.derive.export import generate, load
+    from eomgen.derive.model import derive_model
+    from eomgen.derive.verify.pinocchio_model import build
     from tests.test_regressor import _body_placement
     robot = _robot(name)
     folder, _ = generate(robot, tmp_path, model=derive_model(robot, symbolic_inertia=True),

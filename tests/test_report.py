@@ -20,7 +20,7 @@ CHROMIUM = next((c for c in ("chromium", "chromium-browser", "google-chrome") if
 @pytest.fixture(scope="module")
 def page(tmp_path_factory):
     out = tmp_path_factory.mktemp("report") / "planar2r.html"
-    r = subprocess.run([sys.executable, "-m", "derive", "report", "planar2r", "-o", str(out), "-q"],
+    r = subprocess.run([sys.executable, "-m", "eomgen", "report", "planar2r", "-o", str(out), "-q"],
                        cwd=REPO, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     return out
@@ -46,7 +46,7 @@ def test_exact_numbers_lines_that_fit_and_the_plane(page):
     """The table's exact numbers read back (1/12, not 0.0833333; integers without .0),
     no formula line wider than the page's LINE_CHARS, and the planar arm drawn in its
     plane."""
-    from derive.present.report import LINE_CHARS
+    from eomgen.derive.present.report import LINE_CHARS
     text = page.read_text()
     assert "<td>0, 1/12, 1/12, 0, 0, 0</td>" in text and "<td>-0.5, 0, 0</td>" in text
     assert "0.0833" not in text and "1.0</td>" not in text
@@ -62,7 +62,7 @@ def test_exact_numbers_lines_that_fit_and_the_plane(page):
 
 def test_exact_dh_angles(tmp_path):
     out = tmp_path / "puma.html"
-    r = subprocess.run([sys.executable, "-m", "derive", "report", "puma560", "-o", str(out), "-q",
+    r = subprocess.run([sys.executable, "-m", "eomgen", "report", "puma560", "-o", str(out), "-q",
                         "--no-pinocchio", "--states", "1"], cwd=REPO, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     text = out.read_text()
@@ -72,7 +72,7 @@ def test_exact_dh_angles(tmp_path):
 
 def test_six_joints_skip_the_formulas(tmp_path):
     out = tmp_path / "puma.html"
-    r = subprocess.run([sys.executable, "-m", "derive", "report", "puma560", "-o", str(out), "-q",
+    r = subprocess.run([sys.executable, "-m", "eomgen", "report", "puma560", "-o", str(out), "-q",
                         "--states", "2", "--no-pinocchio"], cwd=REPO, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     text = out.read_text()

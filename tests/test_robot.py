@@ -7,8 +7,8 @@ import json
 import pytest
 import sympy as sp
 
-from derive import TableError, load_robot
-from derive.tables.robot import parse_table, zoo_names
+from eomgen import TableError, load_robot
+from eomgen.derive.tables.robot import parse_table, zoo_names
 
 GOOD = b"""
 name = "arm"

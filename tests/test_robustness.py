@@ -19,7 +19,7 @@ from tests.conftest import GENERATED, REPO
 
 
 def _eomgen(*args, **kw):
-    return subprocess.Popen([sys.executable, "-m", "derive", *args], cwd=REPO,
+    return subprocess.Popen([sys.executable, "-m", "eomgen", *args], cwd=REPO,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
 
 
@@ -81,7 +81,7 @@ def test_stale_temporaries_of_dead_writers_are_removed(tmp_path):
 @pytest.mark.cc
 @pytest.mark.skipif(not any(shutil.which(c) for c in ("cc", "gcc", "clang")), reason="no C compiler")
 def test_concurrent_loads_share_the_build_cache(tmp_path):
-    code = ("import codegen, numpy as np, sys; m = codegen.load(sys.argv[1], backend='c', "
+    code = ("import eomgen, numpy as np, sys; m = eomgen.load(sys.argv[1], backend='c', "
             "cache=sys.argv[2]); print(repr(float(m.M(np.linspace(-1, 1, 6)).sum())))")
     cache = tmp_path / "cache"
     procs = [subprocess.Popen([sys.executable, "-c", code, str(GENERATED / "puma560"), str(cache)],
@@ -89,7 +89,7 @@ def test_concurrent_loads_share_the_build_cache(tmp_path):
              for _ in range(3)]
     outs = [p.communicate(timeout=600) for p in procs]
     assert all(p.returncode == 0 for p in procs), outs
-    import codegen
+    from eomgen import codegen
     want = codegen.load(GENERATED / "puma560", backend="numpy").M(np.linspace(-1, 1, 6)).sum()
     assert all(abs(float(o) - want) <= 1e-12 * abs(want) for o, _ in outs)
     built = [p for p in cache.rglob("*.so")]

@@ -1,4 +1,4 @@
-"""codegen.schedule: the order of the single-state C functions' statements. It must keep
+"""eomgen.codegen.schedule: the order of the single-state C functions' statements. It must keep
 every statement after the values it reads and every output store after its value, hold
 fewer values live at once than CSE's order, and the C written in it must compute the
 same numbers, also when an output is an argument's memory (tests/test_split.py). (That
@@ -13,13 +13,13 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from codegen.ir import Argument, FunctionSpec, ModuleSpec, Output
-from codegen.lower import lower, lower_module
-from codegen.schedule import schedule
-from derive import derive_model, load_robot
-from derive.export import module_spec
+from eomgen.codegen.ir import Argument, FunctionSpec, ModuleSpec, Output
+from eomgen.codegen.lower import lower, lower_module
+from eomgen.codegen.schedule import schedule
+from eomgen import derive_model, load_robot
+from eomgen.derive.export import module_spec
 
-emit_c = importlib.import_module("codegen.emit_c")   # (codegen.emit_c is also a function)
+emit_c = importlib.import_module("eomgen.codegen.emit_c")   # (codegen.emit_c is also a function)
 
 
 def _random_program(rng, statements=60, inputs=4, outputs=8):

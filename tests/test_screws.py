@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from derive import load_robot
-from derive.dynamics import screws
+from eomgen import load_robot
+from eomgen.derive.dynamics import screws
 
 
 def _residual(I, m, omega, cdot, omegad, cddot, w_working, w_constraint, flip=1):
@@ -82,7 +82,7 @@ def test_newton_euler_residual_on_the_links_of_the_puma_against_pinocchio():
     joints' wrenches as w^C vanishes, and does not with the wrong sign of W M t; the power of
     joint j's wrench on link j's twist relative to link j-1 is tau_j qd_j."""
     pin = pytest.importorskip("pinocchio")
-    from derive.verify.pinocchio_model import build
+    from eomgen.derive.verify.pinocchio_model import build
     pm, data, _ = build(load_robot("puma560"), {})
     q, qd, qdd = np.random.default_rng(59).uniform(-1.5, 1.5, (3, 6))
     tau = pin.rnea(pm, data, q, qd, qdd)

@@ -19,10 +19,11 @@ import warnings
 import numpy as np
 import pytest
 
-from derive import analysis, load_robot
-from derive.analysis.decoupled import DecoupledArm
-from derive.analysis.general import WARN_COND, SingularityWarning
-from derive.analysis.planar import Planar3R, SingularPoseError
+from eomgen import load_robot
+from eomgen.derive import analysis
+from eomgen.derive.analysis.decoupled import DecoupledArm
+from eomgen.derive.analysis.general import WARN_COND, SingularityWarning
+from eomgen.derive.analysis.planar import Planar3R, SingularPoseError
 
 # derive/tables/robots/puma560.toml (standard DH): a2, a3, d3, d4 in metres
 PUMA = dict(a2=0.4318, a3=0.0203, d3=0.15005, d4=0.4318)
@@ -96,7 +97,7 @@ def stanford():
 def irb140():
     """The toolbox's ABB IRB 140 (a model written by others) and its DecoupledArm."""
     rtb = pytest.importorskip("roboticstoolbox")
-    from derive.tables.toolbox import robot_from_toolbox
+    from eomgen.derive.tables.toolbox import robot_from_toolbox
     model = rtb.models.DH.IRB140()
     return model, DecoupledArm(robot_from_toolbox(model))
 
@@ -353,7 +354,7 @@ def test_skewed_arm_shoulder_is_the_distance_from_the_span():
     elbow distance |u2 x u3| / a2 (a2 the distance between axes 2 and 3), their product
     times a2 is |det J21|."""
     rtb = pytest.importorskip("roboticstoolbox")
-    from derive.tables.toolbox import robot_from_toolbox
+    from eomgen.derive.tables.toolbox import robot_from_toolbox
     model = rtb.DHRobot([rtb.RevoluteDH(d=0.6, alpha=math.pi / 2), rtb.RevoluteDH(a=0.43, alpha=0.3),
                          rtb.RevoluteDH(a=0.02, d=0.15, alpha=-math.pi / 2),
                          rtb.RevoluteDH(d=0.43, alpha=math.pi / 2),

@@ -11,15 +11,15 @@ import subprocess
 import pytest
 import sympy as sp
 
-import codegen
+from eomgen import codegen
 import importlib
-from codegen.ir import Argument, FunctionSpec, ModuleSpec, Output
-from codegen.lower import lower_module
-from derive import load_robot
-from derive.export import generate
+from eomgen.codegen.ir import Argument, FunctionSpec, ModuleSpec, Output
+from eomgen.codegen.lower import lower_module
+from eomgen import load_robot
+from eomgen.derive.export import generate
 from tests.conftest import DATA, as_tuple, call_arguments, rel
 
-emit_c = importlib.import_module("codegen.emit_c")   # (codegen.emit_c is also a function)
+emit_c = importlib.import_module("eomgen.codegen.emit_c")   # (codegen.emit_c is also a function)
 CC = next((c for c in ("cc", "gcc", "clang") if shutil.which(c)), None)
 pytestmark = [pytest.mark.cc, pytest.mark.skipif(CC is None, reason="no C compiler on PATH")]
 ROBOTS = ["planar3r", str(DATA / "friction2r.toml"), str(DATA / "symbolic_pi.toml")]

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
-from derive import load_robot
-from derive import symbols as S
-from derive.core.calculus import Derivative
-from derive.model import derive_model
+from eomgen import load_robot
+from eomgen.derive import symbols as S
+from eomgen.derive.core.calculus import Derivative
+from eomgen.derive.model import derive_model
 from tests.conftest import REPO
 
 TABLE = REPO / "tests" / "data" / "planar2r_symbolic.toml"
@@ -64,8 +64,8 @@ def test_chain_rule_derivative_matches_sympy_diff():
 
 def test_symbolic_table_generates_params_api(tmp_path):
     """A table with symbols gives functions taking `params`, matching the numpy reference."""
-    from derive.export import generate, load
-    from derive.verify.numeric import NumericRobot
+    from eomgen.derive.export import generate, load
+    from eomgen.derive.verify.numeric import NumericRobot
     robot = load_robot(TABLE)
     folder, _ = generate(robot, tmp_path)
     gen = load(folder)
@@ -84,7 +84,7 @@ def test_symbolic_table_generates_params_api(tmp_path):
 def test_lecture_steps_for_the_planar_2r_arm():
     """`eomgen show --steps`: each step of the lecture's example against the closed form
     written out by hand (angles relative, gravity along -y0)."""
-    from derive.present.steps import steps
+    from eomgen.derive.present.steps import steps
     robot = load_robot(TABLE)
     model = derive_model(robot)
     g, l1, m1, lc1, I1, l2, m2, lc2, I2 = sp.symbols("g l1 m1 lc1 I1 l2 m2 lc2 I2", real=True)
@@ -123,7 +123,7 @@ def test_lecture_steps_for_the_planar_2r_arm():
 def test_noc_steps_for_the_planar_2r_arm():
     """`eomgen show --steps --method noc`: M = T^T MM T, C qd, gamma and the equations of
     motion of the natural orthogonal complement against the 2R closed form by hand."""
-    from derive.present.steps import steps
+    from eomgen.derive.present.steps import steps
     model = derive_model(load_robot(TABLE), method="noc")
     g, l1, m1, lc1, I1, l2, m2, lc2, I2 = sp.symbols("g l1 m1 lc1 I1 l2 m2 lc2 I2", real=True)
     (q1, q2), (qd1, qd2), (qdd1, qdd2) = S.joint_symbols(2)
@@ -151,7 +151,7 @@ def test_noc_steps_for_the_planar_2r_arm():
 def test_exact_numbers_read_back():
     """What a table's exact entries became in float64 reads back exactly; decimals as
     written; nothing else is rounded into a fraction."""
-    from derive.present.steps import exact_number, plain, readable
+    from eomgen.derive.present.steps import exact_number, plain, readable
     assert exact_number(1 / 12) == sp.Rational(1, 12) and exact_number(4.0) == 4
     assert exact_number(3.141592653589793 / 2) == sp.pi / 2
     assert exact_number(-0.9428090415820634) == sp.Rational("-0.942809041582063")   # not 2√2/3

@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from derive import TableError, load_robot
-from derive.core import inertia
-from derive.core.evaluate import Evaluator, state_values
-from derive.export import generate, load
-from derive.model import derive_model
-from derive.tables.robot import parse_table
+from eomgen import TableError, load_robot
+from eomgen.derive.core import inertia
+from eomgen.derive.core.evaluate import Evaluator, state_values
+from eomgen.derive.export import generate, load
+from eomgen.derive.model import derive_model
+from eomgen.derive.tables.robot import parse_table
 from tests.conftest import ZOO, rel, states
 
 
@@ -114,7 +114,7 @@ def test_operation_goals_of_the_puma560():
     """Issue 4's goals for the Puma 560 with all 60 inertial parameters symbolic:
     inverse_dynamics <= 700 and M <= 600 operations after CSE (SymPyBotics: 966 and 778),
     motors and friction included; with numeric parameters, fewer still."""
-    from derive.export import lower_model
+    from eomgen.derive.export import lower_model
     robot = load_robot("puma560")
     symbolic = lower_model(derive_model(robot, symbolic_inertia=True))
     numeric = lower_model(derive_model(robot))

@@ -10,9 +10,9 @@ import sys
 
 import pytest
 
-import codegen
+from eomgen import codegen
 from tests.conftest import GENERATED, REPO, ZOO, rel, states
-from derive import load_robot
+from eomgen import load_robot
 
 OLDEST = "1.13.3"          # the oldest release of pyproject's range sympy>=1.13.3
 ROBOTS = ZOO
@@ -34,7 +34,7 @@ def test_oldest_sympy_generates_the_same_functions(tmp_path):
     assert version == OLDEST
     out = tmp_path / "out"
     for name in ROBOTS:
-        subprocess.run([str(python), "-m", "derive", "generate", name, "-o", str(out), "-q",
+        subprocess.run([str(python), "-m", "eomgen", "generate", name, "-o", str(out), "-q",
                         "--backend", "numpy"], check=True, capture_output=True, cwd=tmp_path)
         head = (out / name / f"{name}.py").read_text()[:300]
         assert f"SymPy {OLDEST}" in head

@@ -14,10 +14,10 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
-import codegen
-from codegen import BuildError
-from derive import load_robot
-from derive.export import generate
+from eomgen import codegen
+from eomgen.codegen import BuildError
+from eomgen import load_robot
+from eomgen.derive.export import generate
 from tests.conftest import DATA, REPO, states
 
 pytestmark = [pytest.mark.cc, pytest.mark.skipif(
@@ -211,7 +211,7 @@ def test_threads_accepted(puma):
         gen.inverse_dynamics(q, qd, qdd, 2)              # keyword only
     with pytest.raises(TypeError, match="unexpected keyword argument 'thread'"):
         gen.inverse_dynamics(q, qd, qdd, thread=2)
-    with pytest.raises(TypeError, match="missing required argument 'qdd'"):
+    with pytest.raises(TypeError, match="missing 1 required positional argument: 'qdd'"):
         gen.inverse_dynamics(q, qd, threads=2)
 
 
@@ -251,7 +251,7 @@ _POOL_SCRIPT = """
 import os, sys, threading, time
 import numpy as np
 sys.path.insert(0, {repo!r})
-import codegen
+from eomgen import codegen
 gen = codegen.load({folder!r}, backend="c")
 args = list(np.load({args!r}))
 f = gen.forward_dynamics

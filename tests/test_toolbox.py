@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 rtb = pytest.importorskip("roboticstoolbox")
-from derive import TableError, compile_model, derive_model, load_robot, robot_from_toolbox  # noqa: E402
-from derive.tables.robot import parse_table  # noqa: E402
+from eomgen import TableError, compile_model, derive_model, load_robot, robot_from_toolbox  # noqa: E402
+from eomgen.derive.tables.robot import parse_table  # noqa: E402
 from tests.conftest import REPO, rel  # noqa: E402
 
 # The toolbox's DH models with dynamics (masses, inertias; the Puma's motors and friction;
@@ -199,7 +199,7 @@ def test_a_table_in_the_toolboxs_field_names_is_the_toolboxs_robot():
     ({"I": [1, 2]}, "expected .Ixx, Iyy, Izz, Ixy, Iyz, Ixz., the diagonal"),
 ])
 def test_alias_errors(row, message):
-    from derive import robot_from_dict
+    from eomgen import robot_from_dict
     with pytest.raises(TableError, match=message):
         robot_from_dict(name="x", links=[{"joint": "R", "a": 1, "alpha": 0, "d": 0, **row}])
 
@@ -210,13 +210,13 @@ def test_configurations_in_the_module_and_the_cli(zoo_module):
     assert set(puma.configurations) == {"qz", "qr", "qs", "qn"}
     for k, q in puma.configurations.items():
         assert np.allclose(q, tb.configs[k])
-    by_name = subprocess.run([sys.executable, "-m", "derive", "analyze", "puma560", "--q", "qn"],
+    by_name = subprocess.run([sys.executable, "-m", "eomgen", "analyze", "puma560", "--q", "qn"],
                              cwd=REPO, capture_output=True, text=True, check=True).stdout
-    numbers = subprocess.run([sys.executable, "-m", "derive", "analyze", "puma560", "--q",
+    numbers = subprocess.run([sys.executable, "-m", "eomgen", "analyze", "puma560", "--q",
                               *map(repr, puma.configurations["qn"])],
                              cwd=REPO, capture_output=True, text=True, check=True).stdout
     assert by_name == numbers and "rank" in by_name
-    bad = subprocess.run([sys.executable, "-m", "derive", "analyze", "puma560", "--q", "qx"],
+    bad = subprocess.run([sys.executable, "-m", "eomgen", "analyze", "puma560", "--q", "qx"],
                          cwd=REPO, capture_output=True, text=True)
     assert bad.returncode == 2 and "configuration name (qz, qr, qs, qn), got 'qx'" in bad.stderr
 

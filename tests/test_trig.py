@@ -1,14 +1,14 @@
-"""derive.core.trig.pythagoras: s_i² + c_i² = 1 in sums, and what it saves in the code."""
+"""eomgen.derive.core.trig.pythagoras: s_i² + c_i² = 1 in sums, and what it saves in the code."""
 
 from __future__ import annotations
 
 import sympy as sp
 
-from derive import load_robot
-from derive.core.trig import pythagoras
-from derive.export import module_spec
-from derive.model import derive_model
-from codegen.lower import lower
+from eomgen import load_robot
+from eomgen.derive.core.trig import pythagoras
+from eomgen.derive.export import module_spec
+from eomgen.derive.model import derive_model
+from eomgen.codegen.lower import lower
 
 s1, c1, s2, c2, a, b = sp.symbols("s1 c1 s2 c2 a b", real=True)
 x = sp.Symbol("x", real=True)
@@ -72,8 +72,8 @@ def test_coriolis_reads_named_half_velocities_from_four_joints():
     """C's entries read q̇_i / 2 named once (from derive.dynamics.lagrange.HALVED_FROM
     joints): the Puma 560's coriolis needs no halving per entry, and C q̇ is still
     Ṁ q̇ − ∂T/∂q (the numbers are checked against Pinocchio elsewhere)."""
-    from derive.core.program import Program
-    from derive.dynamics.lagrange import HALVED_FROM
+    from eomgen.derive.core.program import Program
+    from eomgen.derive.dynamics.lagrange import HALVED_FROM
     program = Program()
     half = sp.Symbol("qd1", real=True) / 2
     assert program.bind("_x", half) == half                  # too small to name...

@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from derive import TableError, compile_model, derive_model
-from derive.errors import TableWarning
-from derive.tables.urdf import load_urdf, parse_urdf
+from eomgen import TableError, compile_model, derive_model
+from eomgen.derive.errors import TableWarning
+from eomgen.derive.tables.urdf import load_urdf, parse_urdf
 from tests.conftest import REPO, rel
 
 AXES = REPO / "tests" / "data" / "axes_arm.urdf"
@@ -98,7 +98,7 @@ def _check(path: Path, tip, lock, seed=0, symbolic_inertia=False):
     data = pm.createData()
     extra = ()
     if symbolic_inertia:
-        from derive.core import inertia
+        from eomgen.derive.core import inertia
         values = inertia.values(robot)
         extra = (np.array([values[p] for p in gen.param_names]),)
     B, Tc = _friction_from_the_file(path, robot).T
@@ -148,7 +148,7 @@ def test_symbolic_inertia_on_a_urdf_chain():
 
 
 def test_cli_generates_and_checks_a_urdf(tmp_path):
-    run = [sys.executable, "-m", "derive"]
+    run = [sys.executable, "-m", "eomgen"]
     out = subprocess.run(run + ["check", str(AXES), "--tip", "tcp", "--lock", "finger_joint=0.01",
                                 "--states", "3", "-q", "--backend", "numpy"],
                          cwd=REPO, capture_output=True, text=True)
@@ -209,7 +209,7 @@ def test_mimic_on_the_chain_and_size_caps():
     mimic = GOOD.replace(b'<axis xyz="0 -1 0"/>', b'<axis xyz="0 -1 0"/><mimic joint="j1"/>')
     with pytest.raises(TableError, match="a mimic joint on the chain"):
         parse_urdf(mimic, "arm.urdf", tip="tcp")
-    from derive.tables import urdf
+    from eomgen.derive.tables import urdf
     with pytest.raises(TableError, match="bytes; a URDF may have at most"):
         parse_urdf(b" " * (urdf.MAX_URDF_BYTES + 1), "big.urdf")
     many = b"<robot>" + b"<link name='a'/>" * (urdf.MAX_ELEMENTS + 1) + b"</robot>"
@@ -307,7 +307,7 @@ def test_second_review_findings_stay_fixed(tmp_path):
     path = tmp_path / "arm.urdf"
     path.write_bytes(GOOD)
     for option in (["--lock", "finger_joint=1e300"], ["--lock", "finger_joint=2e6"]):
-        run = subprocess.run([sys.executable, "-m", "derive", "show", str(path), "--tip", "tcp",
+        run = subprocess.run([sys.executable, "-m", "eomgen", "show", str(path), "--tip", "tcp",
                               *option, "-q"], capture_output=True, text=True)
         assert run.returncode == 2 and run.stderr.count("\n") == 1, run.stderr
         assert "--lock: expected numbers of magnitude at most 1e+06" in run.stderr

@@ -23,16 +23,16 @@ prismatic one) give det J21 = (u2 x u3) . u1, which splits J21's singularity in 
              parallel to axis 2.
 Both may hold at once. The one near-singularity threshold is general.WARN_COND.
 
-Numbers come from derive.analysis.frames (the symbolic chain, evaluated).
+Numbers come from eomgen.derive.analysis.frames (the symbolic chain, evaluated).
 """
 
 from __future__ import annotations
 
 import itertools
-import warnings
 
 import numpy as np
 
+from ..errors import warn
 from .frames import Kinematics
 from .general import WARN_COND, SingularityWarning
 from ..tables.robot import Robot
@@ -256,6 +256,6 @@ class DecoupledArm:
             if max(s["cond_J12"], s["cond_J21"]) >= _RANK_COND:
                 raise np.linalg.LinAlgError(f"{self.robot.name}: {where}")
             # stacklevel 3: the caller of joint_rates / wrench
-            warnings.warn(f"{self.robot.name}: near a {where}; solved anyway",
-                          SingularityWarning, stacklevel=3)
+            warn(f"{self.robot.name}: near a {where}; solved anyway",
+                 SingularityWarning)
         return self.blocks(q)

@@ -2,8 +2,8 @@
 
 The analyses (planar, decoupled, general, `eomgen analyze`, the report's drawings) need
 frames, joint axes and the geometric Jacobian at given joint values. They evaluate the
-symbolic kinematics of derive.core.kinematics, the same the generated code comes from,
-and never derive.verify's numpy reference, which stays independent of what it checks.
+symbolic kinematics of eomgen.derive.core.kinematics, the same the generated code comes from,
+and never eomgen.derive.verify's numpy reference, which stays independent of what it checks.
 
 Shapes: q (n,); frames 4x4 in the base frame {0}, i = 0..n; axes (e_j, o_j) (3,) each,
 base axes; Jacobian 6 x n, rows [omega; v], of frame {n}'s origin (a table's base and tool

@@ -12,9 +12,10 @@ otherwise; within WARN_COND of singular they warn (SingularityWarning).
 
 from __future__ import annotations
 
-import warnings
 
 import numpy as np
+
+from ..errors import warn
 
 # Condition numbers above this draw a SingularityWarning: the package's one near-
 # singularity threshold, also of decoupled.py (its blocks J12, J21) and planar.py (as
@@ -29,8 +30,8 @@ class SingularityWarning(RuntimeWarning):
 def _solve(A: np.ndarray, b: np.ndarray, what: str) -> np.ndarray:
     cond = np.linalg.cond(A) if A.size else np.inf
     if not np.isfinite(cond) or cond > WARN_COND:
-        warnings.warn(f"{what}: the Jacobian is near a singularity (condition number "
-                      f"{cond:.3g}); least-squares solution", SingularityWarning, stacklevel=3)
+        warn(f"{what}: the Jacobian is near a singularity (condition number "
+             f"{cond:.3g}); least-squares solution", SingularityWarning)
     if A.shape[0] == A.shape[1] and np.isfinite(cond) and cond <= WARN_COND:
         return np.linalg.solve(A, b)
     return np.linalg.lstsq(A, b, rcond=None)[0]

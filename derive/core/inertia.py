@@ -52,7 +52,7 @@ def carry(body: Body, R: sp.Matrix, p: sp.Matrix, program=None, tag: str = "",
         I' = R I R^T + m (|p|^2 E - p p^T) + 2 (p . Rh) E - (p Rh^T + Rh p^T),
     whose diagonal is (R I R^T)_kk + sum over l != k of t_l, t_l = p_l (m p_l + 2 Rh_l).
 
-    With a `program` (derive.core.program), `products` names R I and R h there (_RI{tag}_rc,
+    With a `program` (eomgen.derive.core.program), `products` names R I and R h there (_RI{tag}_rc,
     _Rh{tag}_r: expanding R I R^T at once would repeat the products of R I, which pays
     when R holds sines and cosines) and `diagonal` the t_l (_dI{tag}_l, which the three
     diagonal entries share: pays for parameter combinations)."""

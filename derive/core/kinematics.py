@@ -1,7 +1,7 @@
 """Link frames, forward kinematics and geometric Jacobians of a DH chain.
 
 Frames are expressed in the base frame {0}, as polynomials in the trigonometric
-atoms s_i = sin(q_i), c_i = cos(q_i) of the revolute joints (derive.symbols). `fk` and
+atoms s_i = sin(q_i), c_i = cos(q_i) of the revolute joints (eomgen.derive.symbols). `fk` and
 `jacobian` refer to the tool frame in the world: the table's `base` places {0} in the
 world and its `tool` the tool frame in {n} (both the identity by default).
 

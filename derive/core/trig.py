@@ -1,13 +1,13 @@
 """s_i² + c_i² = 1 inside sums, the one trigonometric identity the derivations apply.
 
 The derivations work with the atoms s_i = sin q_i and c_i = cos q_i as plain symbols
-(derive.symbols), so polynomial arithmetic never sees that identity. A link whose inertia
+(eomgen.derive.symbols), so polynomial arithmetic never sees that identity. A link whose inertia
 is symmetric about its joint axis (Ixx = Iyy: a rotor, a cylinder, the Puma's wrist)
 contributes I (s² + c²) to its composite inertia when rotated into the previous frame;
 without the identity, the generated code computes that sum, and the sine and cosine of
 the angle, to get 1. `sp.trigsimp` would find it but takes far too long on a program;
 this rule is linear in the terms of each sum and changes nothing else. It is applied
-where the sum arises, to the composite inertias of derive.dynamics.newton_euler.crba
+where the sum arises, to the composite inertias of eomgen.derive.dynamics.newton_euler.crba
 (on every bound expression it cost a 12-joint chain 16 % of its derivation time for
 nothing more); M's derivatives, C and T inherit it.
 """
@@ -18,7 +18,7 @@ import re
 
 import sympy as sp
 
-_ATOM = re.compile(r"([sc])(\d+)\Z")     # derive.symbols.trig_atoms; no table symbol is so named
+_ATOM = re.compile(r"([sc])(\d+)\Z")     # eomgen.derive.symbols.trig_atoms; no table symbol is so named
 
 
 def pythagoras(expr: sp.Expr) -> sp.Expr:

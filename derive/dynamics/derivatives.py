@@ -7,12 +7,12 @@
 tau is the inverse dynamics as the model's method writes it (motor inertia and friction
 included), so these are the derivatives of exactly what the generated inverse_dynamics
 computes. Each column of dtau_dq and dg_dq is one forward-mode pass of the chain-rule
-operator of derive.core.calculus over the shared program: the recursion's sharing carries
+operator of eomgen.derive.core.calculus over the shared program: the recursion's sharing carries
 over, and a joint's motion reaches only the quantities that depend on it. d tau / d qdd
 is M(q).
 
 dtau_dqd needs no pass of its own: tau = M qdd + h(q, qd) + g + friction, where h =
-C(q, qd) qd is a quadratic form in qd: in derive.dynamics.lagrange's notation,
+C(q, qd) qd is a quadratic form in qd: in eomgen.derive.dynamics.lagrange's notation,
 h_k = sum_ij Gamma_ijk qd_i qd_j with Christoffel symbols symmetric in i and j, so
 dh_k/dqd_j = 2 sum_i Gamma_ijk qd_i = 2 C_kj, C the Christoffel Coriolis matrix the model
 already has (Panda: 6 823 -> 5 877 operations for both results, against forward mode on
@@ -78,8 +78,8 @@ def derivatives(robot: Robot, dq: list[Derivative], tau: sp.Matrix, gravity: sp.
                 coriolis: sp.Matrix, M: sp.Matrix, nonlinear: sp.Matrix) -> Derivatives:
     """The partial derivatives of `tau` (n, 1), `gravity` (n, 1), `M` (n, n) and
     `nonlinear` (n, 1: tau at qdd = 0); `dq` are the operators d/dq_k of
-    derive.dynamics.lagrange.partials on the program they are written in, `coriolis` the
-    Christoffel C (n, n) of the same model (derive.dynamics.lagrange.terms)."""
+    eomgen.derive.dynamics.lagrange.partials on the program they are written in, `coriolis` the
+    Christoffel C (n, n) of the same model (eomgen.derive.dynamics.lagrange.terms)."""
     return Derivatives(dtau_dq=jacobian_by(dq, tau),
                        dtau_dqd=velocity_jacobian(robot, coriolis),
                        dg_dq=jacobian_by(dq, gravity),

@@ -54,7 +54,7 @@ def kinetic_energy(M: sp.Matrix, qd: tuple[sp.Symbol, ...]) -> sp.Expr:
 def potential_energy(ch: Chain, bodies=None) -> sp.Expr:
     """V = -sum_i m_i g^T c_i, a scalar; g is the gravity vector in base-frame axes.
 
-    With `bodies` (derive.core.inertia) it is written in their first moments instead,
+    With `bodies` (eomgen.derive.core.inertia) it is written in their first moments instead,
     m_i c_i = m_i p_i + R_i h_i, so that it is linear in the inertial parameters."""
     g = sp.Matrix(ch.robot.gravity)
     if bodies is None:

@@ -9,7 +9,7 @@ dissipation function of the viscous friction and tau_friction = dDelta/dqd + tau
 (`friction`). With Pi = tau^T qd the power supplied, the equation gives the power
 balance Pi = d(T + V)/dt + 2 Delta + qd^T tau_Coulomb.
 
-Derivatives are taken with the memoized chain-rule operator of derive.core.calculus on
+Derivatives are taken with the memoized chain-rule operator of eomgen.derive.core.calculus on
 the shared graph of M, never on expanded expressions and never with `simplify`:
   dM/dq_k  once per joint; Mdot = d/dt M in forward mode along the motion (the same
   value as sum_k qd_k dM/dq_k, in fewer operations); (dT/dq)_k = 1/2 qd^T dM/dq_k qd;
@@ -76,7 +76,7 @@ def coulomb(robot: Robot) -> sp.Matrix:
 def friction(robot: Robot) -> sp.Matrix:
     """Joint friction torque, (n, 1): dDelta/dqd + Coulomb, with Delta = 1/2 qd^T D qd
     Rayleigh's dissipation function of the viscous friction (D = diag(G_i^2 B_i),
-    derive.dynamics.energy.rayleigh), so that the Euler-Lagrange equation reads
+    eomgen.derive.dynamics.energy.rayleigh), so that the Euler-Lagrange equation reads
     d/dt(dT/dqd) - dT/dq + dV/dq + dDelta/dqd = tau - Coulomb; this is
     G^2 B qd + |G| Tc(sign qd), the Robotics Toolbox's model referred to the joint."""
     _, qd, _ = symbols.joint_symbols(robot.n)
@@ -104,7 +104,7 @@ HALVED_FROM = 4
 
 def terms(robot: Robot, ch: Chain, program: Program, M: sp.Matrix, bodies) -> Terms:
     """Mdot, dT/dq, V, dV/dq and the Christoffel C of M (n, n), by the rules above;
-    `bodies` are the links' inertias (derive.core.inertia) for V."""
+    `bodies` are the links' inertias (eomgen.derive.core.inertia) for V."""
     n = robot.n
     _, qd, _ = symbols.joint_symbols(n)
     dq = partials(robot, program)

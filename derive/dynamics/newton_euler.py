@@ -3,8 +3,8 @@
 Everything of link i is expressed in its own frame {i}, about its origin o_i, so each
 step uses only the link's local transform ^{i-1}T_i = (R_i, p_i), whose entries are
 short in s_i, c_i and mostly zero for DH geometry: that is what makes these the
-cheapest forms of tau and M (the base-frame Jacobians of derive.dynamics.energy are longer).
-derive.model runs both on the joint-frame robot of derive.dynamics.regroup, where every
+cheapest forms of tau and M (the base-frame Jacobians of eomgen.derive.dynamics.energy are longer).
+eomgen.derive.model runs both on the joint-frame robot of eomgen.derive.dynamics.regroup, where every
 joint turns about z through its frame's origin.
 
 Joint i, in frame-{i} axes: unit axis u_i through the point A_i, with r_i = o_i - A_i.
@@ -22,7 +22,7 @@ link (its six products w_j w_k are shared by every such p and by the force):
                                  (pA = p - R r; prismatic: the point o_i, pA = p)
   revolute:  vd_i = R^T a_i + U_i r
   prismatic: vd_i = R^T a_i + 2 w_i x qd u + qdd u
-  the link's momentum rate, with h = m c and I about o_i (derive.core.inertia, linear in them):
+  the link's momentum rate, with h = m c and I about o_i (eomgen.derive.core.inertia, linear in them):
   F_i = m vd_i + U_i h,  N_i = I wd_i + w_i x (I w_i) + h x vd_i
   (numeric tables: F_i = m (vd_i + U_i c), N_i = Ic wd_i + w_i x (Ic w_i) + c x F_i with
   Ic about the centre of mass: the same wrench, fewer operations)
@@ -118,7 +118,7 @@ def velocities(robot: Robot, program: Program, name: str = "_w") -> tuple[sp.Mat
 def rnea(robot: Robot, program: Program, w: tuple[sp.Matrix, ...], qdd, tag: str,
          bodies: tuple[Body, ...], gravity: bool = True) -> sp.Matrix:
     """Joint torques (n, 1) at angular velocities `w` (from `velocities`) and
-    accelerations `qdd` (symbols or zeros), for the links' `bodies` (derive.core.inertia),
+    accelerations `qdd` (symbols or zeros), for the links' `bodies` (eomgen.derive.core.inertia),
     rigid bodies only (no motors, no friction).
 
     Intermediates are named _{tag}_wd{i}_{r}, _{tag}_U{i}_{rc}, _{tag}_aA{i}_{r},
@@ -186,7 +186,7 @@ def rnea(robot: Robot, program: Program, w: tuple[sp.Matrix, ...], qdd, tag: str
 
 def crba(robot: Robot, program: Program, bodies: tuple[Body, ...]) -> sp.Matrix:
     """Generalized inertia matrix (n, n) by composite rigid bodies of the links'
-    `bodies` (derive.core.inertia), motor inertia included; the upper triangle is named
+    `bodies` (eomgen.derive.core.inertia), motor inertia included; the upper triangle is named
     _M{j}_{k} in `program`."""
     n = robot.n
     js = joints(robot)

@@ -1,7 +1,7 @@
 """The natural orthogonal complement (NOC): the equations of motion from the bodies'
 Newton-Euler equations, with the constraint wrenches eliminated.
 
-Stack the twists of the n bodies (derive.dynamics.screws) as t = [t_1; ...; t_n] (6n x 1). For a
+Stack the twists of the n bodies (eomgen.derive.dynamics.screws) as t = [t_1; ...; t_n] (6n x 1). For a
 serial chain t = T(q) qd, with the twist-shaping matrix T (6n x n) whose block i is the
 geometric Jacobian of body i's mass centre, rows [omega; cdot]. Constraint wrenches do
 no work on any admissible motion, T^T w^C = 0: T is an orthogonal complement of the

@@ -1,7 +1,7 @@
 """The inertial-parameter regressor and the base parameters, for identification.
 
 The joint torques are linear in the parameters: tau = Y(q, qd, qdd) pi. Per link i, pi
-holds the ten barycentric parameters of derive.core.inertia about the origin of frame {i},
+holds the ten barycentric parameters of eomgen.derive.core.inertia about the origin of frame {i},
 in frame-{i} axes, in the order
 
     m_i, mx_i, my_i, mz_i, Ixx_i, Ixy_i, Ixz_i, Iyy_i, Iyz_i, Izz_i
@@ -22,7 +22,7 @@ of W.
 Torques on the base parameters (`base_inverse_dynamics`): since Y pi depends on pi only
 through pi_b, tau(q, qd, qdd, pi_b) is Newton-Euler on the parameters pi_independent = pi_b
 and pi_dependent = 0. Run on the regrouped parameters in the joint frames (Khalil and
-Kleinfinger's customized Newton-Euler, derive.dynamics.regroup), every term of a zero
+Kleinfinger's customized Newton-Euler, eomgen.derive.dynamics.regroup), every term of a zero
 parameter drops out: 639 operations for the Puma 560 with its motors and friction, against
 1087 for Y_b alone and 658 for tau on the 60 parameters of --symbolic-inertia.
 """

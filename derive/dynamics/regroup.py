@@ -1,6 +1,6 @@
 """Joint frames and regrouped inertial parameters: the same dynamics, fewer operations.
 
-Two exact rewritings that Newton-Euler (derive.dynamics.newton_euler) runs on (Khalil and
+Two exact rewritings that Newton-Euler (eomgen.derive.dynamics.newton_euler) runs on (Khalil and
 Kleinfinger's customized Newton-Euler, with Gautier and Khalil's regrouping):
 
 1. Joint frames. Link j is rigidly attached to its joint frame {J_j}, whose z axis is
@@ -10,7 +10,7 @@ Kleinfinger's customized Newton-Euler, with Gautier and Khalil's regrouping):
    and ^{J_{j-1}}T_{J_j} = Tx(a_{j-1}) Rx(alpha_{j-1}) Rz(theta_j) Tz(d_j) is the
    modified-DH transform of the row (a_{j-1}, alpha_{j-1}, d_j, theta_j). So a
    standard-DH robot is the modified-DH robot of those rows (`joint_frame_robot`), each
-   link's inertia carried from {j} into {J_j} (derive.core.inertia.carry,
+   link's inertia carried from {j} into {J_j} (eomgen.derive.core.inertia.carry,
    `numeric_in_joint_frames`).
    There every joint turns about z through the origin (r = 0, u = z): rigid-body tau
    of the Puma 560 with numeric inertia costs 422 operations there, 450 in the link
@@ -28,7 +28,7 @@ Kleinfinger's customized Newton-Euler, with Gautier and Khalil's regrouping):
    prismatic joint the inertia tensor about the origin (a pure rotational inertia:
    zero mass and first moment) moves to link j-1 the same way, since the joint does
    not turn the link. These are Khalil's grouping rules for the general case; the
-   special ones (parallel axes near the base) are left to the QR of derive.dynamics.regressor.
+   special ones (parallel axes near the base) are left to the QR of eomgen.derive.dynamics.regressor.
 
 The regrouped parameters are linear combinations of the ten per link, with
 coefficients from the geometry, named in the program as they become final:

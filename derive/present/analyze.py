@@ -12,9 +12,9 @@ what was asked:
     wrench      -> the joint torques tau = J^T w          (statics)
 The wrench w = [n; f] is the one the end effector exerts on its environment (the joint
 torques hold it statically), n its moment about the origin of frame n. A planar arm is
-written in its plane (derive.analysis.plane): twists (omega, v_u, v_w), wrenches
+written in its plane (eomgen.derive.analysis.plane): twists (omega, v_u, v_w), wrenches
 (n, f_u, f_w) and the lecture's 3 x n Jacobian with columns [1; E r_i]. A decoupled arm
-is solved as the lecture's two 3 x 3 systems (derive.analysis.decoupled) and its
+is solved as the lecture's two 3 x 3 systems (eomgen.derive.analysis.decoupled) and its
 singularities are named. With `deg`, revolute joint values and angular rates (input
 and output) are in degrees.
 """

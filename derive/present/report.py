@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from .. import __version__
+from ..version import __version__
 from ..analysis.frames import Kinematics
 from ..analysis.plane import plane
 from ..export import check_file_target, escape_html, write_file
@@ -51,7 +51,7 @@ def _table(header: list[str], rows: list[list[str]], left: int = 1) -> str:
 
 def _figure(kin: Kinematics, q: np.ndarray, title: str, plane=None) -> str:
     """A drawing of the arm at q as an embedded PNG: in its plane (u, w axes of the base)
-    for a planar arm (derive.analysis.plane), in 3-D otherwise."""
+    for a planar arm (eomgen.derive.analysis.plane), in 3-D otherwise."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -212,7 +212,7 @@ def steps(model: Model) -> list[tuple[str, object]]:
 
 
 def noc_steps(model: Model) -> list[tuple[str, object]]:
-    """The natural orthogonal complement's steps (derive.dynamics.noc), in order; a
+    """The natural orthogonal complement's steps (eomgen.derive.dynamics.noc), in order; a
     model derived with method "noc" (ValueError otherwise)."""
     noc, n = model.noc, model.robot.n
     if noc is None:

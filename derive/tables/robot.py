@@ -2,7 +2,7 @@
 
 A table is TOML (primary) or JSON with the same keys; see README, "The table schema".
 Every value that may be numeric may instead be a string: an expression in the safe
-grammar of `derive.tables.expr` (``"pi/2"``) or a symbol name (``"m2"``) that stays symbolic.
+grammar of `eomgen.derive.tables.expr` (``"pi/2"``) or a symbol name (``"m2"``) that stays symbolic.
 Units are SI throughout: m, rad, kg, kg m^2, N m s/rad, N m.
 """
 
@@ -22,10 +22,11 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import sympy as sp
 
 from .. import symbols
-from ..errors import TableError, TableWarning, location
+from ..errors import TableError, TableWarning, location, one_line, warn
 from .expr import NAME_PATTERN, parse_expression
 
 ROBOT_NAME = re.compile(r"[a-z_][a-z0-9_]*\Z")
@@ -72,7 +73,7 @@ def _expanded_terms(e: sp.Basic, cap: int) -> int:
 
 def reserved_name(name: str) -> str:
     """Why `name` may not be a robot's name ("" if it may): the names the generated code
-    uses (derive.symbols.is_reserved), and those of modules its package would shadow."""
+    uses (eomgen.derive.symbols.is_reserved), and those of modules its package would shadow."""
     if symbols.is_reserved(name):
         return "is reserved (a name the generated code uses)"
     if name in _MODULE_NAMES:
@@ -233,36 +234,27 @@ def placement(xyz, rpy) -> sp.Matrix:
     return T
 
 
+def xyz_rpy(T: np.ndarray) -> dict[str, list[float]]:
+    """A 4x4 transform (numbers) as the table's {xyz, rpy}, the inverse of `placement`:
+    R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    R = T[:3, :3]
+    pitch = np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0]))
+    if np.hypot(R[0, 0], R[1, 0]) < 1e-12:          # pitch = +-pi/2: roll and yaw couple
+        roll, yaw = 0.0, np.arctan2(-R[0, 1], R[1, 1])
+    else:
+        roll, yaw = np.arctan2(R[2, 1], R[2, 2]), np.arctan2(R[1, 0], R[0, 0])
+    return {"xyz": [float(x) for x in T[:3, 3]], "rpy": [float(roll), float(pitch), float(yaw)]}
+
+
 def zoo_names() -> list[str]:
     """Names of the bundled robots."""
-    root = resources.files("derive.tables") / "robots"
+    root = resources.files(__name__.rpartition(".")[0]) / "robots"
     return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
 
 
 def zoo_path(name: str) -> Path:
     """The bundled table file of zoo robot `name`."""
-    return Path(str(resources.files("derive.tables") / "robots" / f"{name}.toml"))
-
-
-def load_robot(source: str | Path) -> Robot:
-    """Read a table file (.toml or .json), a URDF file (.urdf: derive.tables.urdf, with
-    its defaults; load_urdf for base, tip and locked joints) or a zoo robot by name;
-    validate it.
-
-    A bare zoo name (`"puma560"`, a str without a folder or suffix) always means the zoo
-    robot, whatever the working folder holds; write `./puma560` for a local file of that
-    name. A table file must be a regular file (a symlink to one is fine) of at most
-    MAX_TABLE_BYTES. Raises TableError with a one-line message naming file, link and field.
-    """
-    if isinstance(source, str) and source in zoo_names():
-        return parse_table(zoo_path(source).read_bytes(), f"{source}.toml", suffix=".toml",
-                           display=source, bundled=True)
-    path = Path(source)
-    if path.suffix.lower() == ".urdf":
-        from .urdf import load_urdf
-        return load_urdf(path)
-    raw = read_table_file(path, str(source))
-    return parse_table(raw, path.name, suffix=path.suffix.lower(), display=str(source))
+    return Path(str(resources.files(__name__.rpartition(".")[0]) / "robots" / f"{name}.toml"))
 
 
 def robot_from_dict(data: dict[str, Any] | None = None, /, **fields: Any) -> Robot:
@@ -300,8 +292,7 @@ def read_table_file(path: Path, display: str, limit: int = MAX_TABLE_BYTES) -> b
     try:
         fd = os.open(path, flags)
     except FileNotFoundError:
-        raise TableError(f"no such table file or zoo robot {display!r} "
-                         f"(zoo: {', '.join(zoo_names())})") from None
+        raise TableError(not_found(path, display)) from None
     except OSError as exc:
         raise TableError(f"cannot open: {exc.strerror}", file=display) from None
     try:
@@ -343,7 +334,7 @@ def parse_table(raw: bytes, filename: str, *, suffix: str, display: str | None =
 def _decode(raw: bytes, suffix: str, display: str) -> dict[str, Any]:
     if suffix not in (".toml", ".json"):
         raise TableError(f"unknown table format {suffix or '(no extension)'!r}: "
-                         "expected .toml or .json", file=display)
+                         "expected .toml or .json (a table) or .urdf", file=display)
     try:
         text = raw.decode("utf-8-sig")          # a byte-order mark is allowed, not needed
     except UnicodeDecodeError:
@@ -356,7 +347,8 @@ def _decode(raw: bytes, suffix: str, display: str) -> dict[str, Any]:
         try:
             return tomllib.loads(text, parse_float=_Float.parse)
         except tomllib.TOMLDecodeError as exc:
-            raise TableError(f"invalid TOML: {exc}", file=display) from None
+            raise TableError(f"invalid TOML: {exc}{_quote_hint(text, str(exc))}",
+                             file=display) from None
         except (ValueError, RecursionError) as exc:    # e.g. an integer of 5000 digits
             raise TableError(f"invalid TOML: {_first_line(exc)}", file=display) from None
     try:
@@ -433,6 +425,31 @@ def _nesting(text: str) -> int:
     return deepest
 
 
+def not_found(path: Path, display: str) -> str:
+    """The message for a source that does not exist: "no such file" for what is written
+    as a path (a folder or a suffix), else the zoo's names with the nearest one."""
+    zoo = zoo_names()
+    if len(path.parts) > 1 or path.suffix:
+        return f"{display}: no such file"
+    return (f"no such table file or zoo robot {display!r}"
+            f"{_hint(str(path), tuple(zoo))} (zoo: {', '.join(zoo)})")
+
+
+def _quote_hint(text: str, message: str) -> str:
+    """A hint for TOML's "Invalid value" at an unquoted expression (alpha = pi/2): the
+    table's expressions are strings."""
+    at = re.search(r"Invalid value \(at line (\d+), column (\d+)\)", message)
+    if not at:
+        return ""
+    line = text.splitlines()[int(at.group(1)) - 1] if int(at.group(1)) <= len(text.splitlines()) else ""
+    key, eq, value = line.partition("=")
+    value = value.split("#")[0].strip()
+    if not eq or not re.match(r"[-+(]*[A-Za-z_]", value):
+        return ""
+    return (f"; an expression or symbol is a quoted string: "
+            f"{one_line(key.strip(), 40)} = \"{one_line(value, 40)}\"")
+
+
 def _first_line(exc: BaseException) -> str:
     return (str(exc).splitlines() or [type(exc).__name__])[0]
 
@@ -483,10 +500,9 @@ class _Builder:
             raise self.error(field, "expected a positive semidefinite inertia tensor; its "
                                         f"principal moments are {', '.join(f'{e:.6g}' for e in eig)}")
         if eig[0] + eig[1] < eig[2] - 1e-9 * scale and not self.bundled:
-            import warnings
-            warnings.warn(f"{location(self.file, self.link, field)}: principal moments {eig[0]:.6g} + "
-                          f"{eig[1]:.6g} < {eig[2]:.6g} violate the triangle inequality "
-                          "(no rigid body has them); kept as given", TableWarning, stacklevel=2)
+            warn(f"{location(self.file, self.link, field)}: principal moments {eig[0]:.6g} + "
+                 f"{eig[1]:.6g} < {eig[2]:.6g} violate the triangle inequality "
+                 "(no rigid body has them); kept as given", TableWarning)
 
     def robot(self, data: dict[str, Any], filename: str, digest: str) -> Robot:
         for key in data:
@@ -671,7 +687,7 @@ class _Builder:
 
     def text(self, value: Any, field: str) -> str:
         """Free text (where the numbers come from, a label): a string of at most MAX_TEXT
-        characters. It reaches generated files only through codegen.text."""
+        characters. It reaches generated files only through eomgen.codegen.text."""
         if not isinstance(value, str):
             raise self.error(field, f"expected a string, got {type(value).__name__}")
         if len(value) > MAX_TEXT:

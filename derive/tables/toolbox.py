@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import TableError
-from .robot import Robot, parse_table
+from .robot import Robot, parse_table, xyz_rpy
 
 
 def robot_from_toolbox(robot: Any, *, name: str | None = None) -> Robot:
@@ -36,7 +36,7 @@ def robot_from_toolbox(robot: Any, *, name: str | None = None) -> Robot:
     for field in ("base", "tool"):
         T = getattr(robot, field, None)
         if T is not None and not np.allclose(_matrix(T), np.eye(4), rtol=0, atol=1e-15):
-            placements[field] = _xyz_rpy(_matrix(T))
+            placements[field] = xyz_rpy(_matrix(T))
     links = []
     for i, link in enumerate(robot.links, start=1):
         if getattr(link, "isflip", False) or getattr(link, "flip", False):
@@ -77,17 +77,6 @@ def _row(link: Any, revolute: bool) -> dict[str, Any]:
     if getattr(link, "name", None):
         row["name"] = str(link.name)
     return row
-
-
-def _xyz_rpy(T: np.ndarray) -> dict[str, list[float]]:
-    """A 4x4 transform as the table's {xyz, rpy}: R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    R = T[:3, :3]
-    pitch = np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0]))
-    if np.hypot(R[0, 0], R[1, 0]) < 1e-12:          # pitch = +-pi/2: roll and yaw couple
-        roll, yaw = 0.0, np.arctan2(-R[0, 1], R[1, 1])
-    else:
-        roll, yaw = np.arctan2(R[2, 1], R[2, 2]), np.arctan2(R[1, 0], R[0, 0])
-    return {"xyz": [float(x) for x in T[:3, 3]], "rpy": [float(roll), float(pitch), float(yaw)]}
 
 
 def _matrix(T: Any) -> np.ndarray:

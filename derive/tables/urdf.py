@@ -23,7 +23,6 @@ from __future__ import annotations
 import hashlib
 import math
 import re
-import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,10 +30,9 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 
-from ..errors import TableError, TableWarning
+from ..errors import TableError, TableWarning, warn
 from .robot import (MAX_JOINTS, MAX_MAGNITUDE, NUMBER_PATTERN, Link, Robot, _Builder,
-                    read_table_file, reserved_name)
-from .toolbox import _xyz_rpy
+                    read_table_file, reserved_name, xyz_rpy)
 
 MAX_URDF_BYTES = 8 << 20          # 8 MiB: published arms are under 200 kB
 MAX_ELEMENTS = 200_000
@@ -243,6 +241,8 @@ def parse_urdf(raw: bytes, display: str, *, base=None, tip=None, lock=None, name
         raise rd.error("<robot>", f"links not connected to the root {base!r} (a cycle?): "
                                   + ", ".join(lost[:8]))
     leaves = [lk for lk in below if lk not in children]
+    # the chain's end: the user's --tip, or the one leaf (then a fault is the robot's)
+    tip_field = "--tip" if tip is not None else "<robot>"
     if tip is None:
         if len(leaves) == 1:
             tip = leaves[0]
@@ -274,9 +274,10 @@ def parse_urdf(raw: bytes, display: str, *, base=None, tip=None, lock=None, name
         if joints[jn].find("mimic") is not None:
             raise rd.error(f"<joint {jn}> <mimic>", "a mimic joint on the chain is not supported")
     if not moving:
-        raise rd.error("--tip", f"no moving joint between {base!r} and {tip!r}")
+        raise rd.error(tip_field, f"no moving joint (revolute, continuous or prismatic) "
+                                  f"between {base[:80]!r} and {tip[:80]!r}")
     if len(moving) > MAX_JOINTS:
-        raise rd.error("--tip", f"{len(moving)} moving joints; at most {MAX_JOINTS} are supported")
+        raise rd.error(tip_field, f"{len(moving)} moving joints; at most {MAX_JOINTS} are supported")
     lock = dict(lock or {})
     for jn in lock:
         if jn not in joints:
@@ -353,9 +354,9 @@ def parse_urdf(raw: bytes, display: str, *, base=None, tip=None, lock=None, name
             if lo < hi:
                 limits = (float(lo), float(hi))
             else:
-                warnings.warn(f"{display}: <joint {jn}> <limit>: lower {lo:g} is not below "
-                              f"upper {hi:g}; the joint is taken as unlimited",
-                              TableWarning, stacklevel=2)
+                warn(f"{display}: <joint {jn}> <limit>: lower {lo:g} is not below "
+                     f"upper {hi:g}; the joint is taken as unlimited",
+                     TableWarning)
         dyn = j.find("dynamics")
         damping = rd.floats(dyn, "damping", 1, f"<joint {jn}> <dynamics>", [0.0])[0]
         friction = rd.floats(dyn, "friction", 1, f"<joint {jn}> <dynamics>", [0.0])[0]
@@ -385,9 +386,9 @@ def parse_urdf(raw: bytes, display: str, *, base=None, tip=None, lock=None, name
             coulomb=(_num(friction), _num(-friction)), limits=limits, name=jn,
             origin=tuple(_num(x) for x in (*C[:3, :3].reshape(-1), *C[:3, 3]))))
     # the base link and what is fixed to it do not move: no body of the chain
-    tool = _xyz_rpy(segments[-1][-1][0])          # the tip link's frame in frame {n}
+    tool = xyz_rpy(segments[-1][-1][0])          # the tip link's frame in frame {n}
     world_gravity = (_ZERO, _ZERO, sp.Float(-9.81))
-    placed = _xyz_rpy(world_T)
+    placed = xyz_rpy(world_T)
     base_placement = (tuple(_num(x) for x in placed["xyz"]), tuple(_num(x) for x in placed["rpy"]))
     gravity = tuple(_num(x) for x in world_T[:3, :3].T @ np.array([0.0, 0.0, -9.81]))
     given = name is not None

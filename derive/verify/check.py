@@ -2,7 +2,7 @@
 
 At seeded random states inside the joint limits, each generated function is compared
 with (a) the symbolic expressions it came from, evaluated directly, (b) the plain numpy
-reference of derive.verify.numeric (CRBA, RNEA, numeric frames) or central finite differences
+reference of eomgen.derive.verify.numeric (CRBA, RNEA, numeric frames) or central finite differences
 of it, and (c) Pinocchio when it is installed. Each row of the table is the largest
 error of a quantity against a reference over all the states.
 
@@ -285,7 +285,7 @@ def _jacobian_fd(f, x, skip=()):
 
 def _derivative_rows(num, gen, x, v, a, t, extra, record, sc, regular):
     """The derivatives of the dynamics against central differences of the numpy
-    reference (derive.verify.numeric): tau by q and qd, g by q; where M is regular, qdd
+    reference (eomgen.derive.verify.numeric): tau by q and qd, g by q; where M is regular, qdd
     by q, qd and tau and M^-1 by numpy's inverse of the reference M."""
     near_zero = {k for k, vk in enumerate(v) if abs(vk) < 10 * FD_STEP}   # Coulomb jumps
     dq, dqd = gen.inverse_dynamics_derivatives(x, v, a, *extra)

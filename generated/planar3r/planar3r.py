@@ -71,6 +71,22 @@ def _argument(x: ArrayLike, size: int, function: str, label: str) -> numpy.ndarr
     return a
 
 
+def _batch(function: str, names: tuple[str, ...], *arrays: numpy.ndarray) -> tuple[int, ...]:
+    """The broadcast shape of the arguments' batch axes (all but the last, aligned on the
+    right), or the C backend's ValueError naming the argument that does not broadcast."""
+    ndim = max(a.ndim for a in arrays) - 1
+    dims = [1] * ndim
+    for name, a in zip(names, arrays):
+        for axis, n in enumerate(a.shape[:-1], ndim - a.ndim + 1):
+            if n != dims[axis] and n != 1:
+                if dims[axis] != 1:
+                    raise ValueError(f"{function}: the batch shapes of the arguments do not "
+                                     f"broadcast ({name} has {n} along batch axis {axis}, "
+                                     f"another has {dims[axis]})")
+                dims[axis] = n
+    return tuple(dims)
+
+
 def _threads(threads, function: str):
     """threads= as the C backend checks it (numpy ignores its value)."""
     if threads is None:
@@ -260,7 +276,7 @@ def fk(q: ArrayLike, *, threads: int | None = None,
             return _fk_1(*q.tolist())
         except ValueError:
             pass
-    shape = numpy.broadcast_shapes(q.shape[:-1])
+    shape = q.shape[:-1]
     q1 = q[..., 0]
     q2 = q[..., 1]
     q3 = q[..., 2]
@@ -347,7 +363,7 @@ def jacobian(
             return _jacobian_1(*q.tolist())
         except ValueError:
             pass
-    shape = numpy.broadcast_shapes(q.shape[:-1])
+    shape = q.shape[:-1]
     q1 = q[..., 0]
     q2 = q[..., 1]
     q3 = q[..., 2]
@@ -423,7 +439,7 @@ def jacobian_dot(
             return _jacobian_dot_1(*q.tolist(), *qd.tolist())
         except ValueError:
             pass
-    shape = numpy.broadcast_shapes(q.shape[:-1], qd.shape[:-1])
+    shape = _batch('jacobian_dot', ('q', 'qd'), q, qd)
     q1 = q[..., 0]
     q2 = q[..., 1]
     q3 = q[..., 2]
@@ -526,7 +542,7 @@ def M(q: ArrayLike, *, threads: int | None = None,
             return _M_1(*q.tolist())
         except ValueError:
             pass
-    shape = numpy.broadcast_shapes(q.shape[:-1])
+    shape = q.shape[:-1]
     q1 = q[..., 0]
     q2 = q[..., 1]
     q3 = q[..., 2]
@@ -602,7 +618,7 @@ def Mdot(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
             return _Mdot_1(*q.tolist(), *qd.tolist())
         except ValueError:
             pass
-    shape = numpy.broadcast_shapes(q.shape[:-1], qd.shape[:-1])
+    shape = _batch('Mdot', ('q', 'qd'), q, qd)
     q1 = q[..., 0]
     q2 = q[..., 1]
     q3 = q[..., 2]
@@ -678,7 +694,7 @@ def dTdq(q: ArrayLike, qd: ArrayLike, *, threads: int | None = None,
             return _dTdq_1(*q.tolist(), *qd.tolist())
         except ValueError:
             pass
-    shape = numpy.broadcast_shapes(q.shape[:-1], qd.shape[:-1])
+    shape = _batch('dTdq', ('q', 'qd'), q, qd)
     q1 = q[..., 0]
     q2 = q[..., 1]
     q3 = q[..., 2]
@@ -754,7 +770,7 @@ def gravity(
             return _gravity_1(*q.tolist())
         except ValueError:
             pass
-    shape = numpy.broadcast_shapes(q.shape[:-1])
+    shape = q.shape[:-1]
     q1 = q[..., 0]
     q2 = q[..., 1]
     q3 = q[..., 2]
@@ -835,7 +851,7 @@ def coriolis(
             return _coriolis_1(*q.tolist(), *qd.tolist())
         except ValueError:
             pass
-    shape = numpy.broadcast_shapes(q.shape[:-1], qd.shape[:-1])
+    shape = _batch('coriolis', ('q', 'qd'), q, qd)
     q1 = q[..., 0]
     q2 = q[..., 1]
     q3 = q[..., 2]
@@ -931,7 +947,7 @@ def friction(
             return _friction_1(*qd.tolist())
         except ValueError:
             pass
-    shape = numpy.broadcast_shapes(qd.shape[:-1])
+    shape = qd.shape[:-1]
     qd1 = qd[..., 0]
     qd2 = qd[..., 1]
     qd3 = qd[..., 2]
@@ -970,7 +986,7 @@ def kinetic_energy(
             return _kinetic_energy_1(*q.tolist(), *qd.tolist())
         except ValueError:
             pass
-    shape = numpy.broadcast_shapes(q.shape[:-1], qd.shape[:-1])
+    shape = _batch('kinetic_energy', ('q', 'qd'), q, qd)
     q1 = q[..., 0]
     q2 = q[..., 1]
     q3 = q[..., 2]
@@ -1041,7 +1057,7 @@ def potential_energy(
             return _potential_energy_1(*q.tolist())
         except ValueError:
             pass
-    shape = numpy.broadcast_shapes(q.shape[:-1])
+    shape = q.shape[:-1]
     q1 = q[..., 0]
     q2 = q[..., 1]
     q3 = q[..., 2]
@@ -1108,7 +1124,7 @@ def nonlinear_effects(
             return _nonlinear_effects_1(*q.tolist(), *qd.tolist())
         except ValueError:
             pass
-    shape = numpy.broadcast_shapes(q.shape[:-1], qd.shape[:-1])
+    shape = _batch('nonlinear_effects', ('q', 'qd'), q, qd)
     q1 = q[..., 0]
     q2 = q[..., 1]
     q3 = q[..., 2]
@@ -1213,7 +1229,7 @@ def dynamics(
             return _dynamics_1(*q.tolist(), *qd.tolist())
         except ValueError:
             pass
-    shape = numpy.broadcast_shapes(q.shape[:-1], qd.shape[:-1])
+    shape = _batch('dynamics', ('q', 'qd'), q, qd)
     q1 = q[..., 0]
     q2 = q[..., 1]
     q3 = q[..., 2]
@@ -1349,7 +1365,7 @@ def inverse_dynamics(
             return _inverse_dynamics_1(*q.tolist(), *qd.tolist(), *qdd.tolist())
         except ValueError:
             pass
-    shape = numpy.broadcast_shapes(q.shape[:-1], qd.shape[:-1], qdd.shape[:-1])
+    shape = _batch('inverse_dynamics', ('q', 'qd', 'qdd'), q, qd, qdd)
     q1 = q[..., 0]
     q2 = q[..., 1]
     q3 = q[..., 2]
@@ -1470,7 +1486,7 @@ def forward_dynamics(
     q = _argument(q, 3, 'forward_dynamics', 'q')
     qd = _argument(qd, 3, 'forward_dynamics', 'qd')
     tau = _argument(tau, 3, 'forward_dynamics', 'tau')
-    shape = numpy.broadcast_shapes(q.shape[:-1], qd.shape[:-1], tau.shape[:-1])
+    shape = _batch('forward_dynamics', ('q', 'qd', 'tau'), q, qd, tau)
     _matrix, _term1 = dynamics(q, qd)
     _A = numpy.broadcast_to(_matrix, shape + (3, 3))
     _b = numpy.broadcast_to(tau - _term1, shape + (3,))

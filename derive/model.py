@@ -35,6 +35,10 @@ if TYPE_CHECKING:                      # imported where they are derived, on dem
 class Model:
     """Every symbolic quantity of a robot, in the atoms q, qd, qdd, s, c and params.
 
+    The matrices are Terms (eomgen.derive.core.program): computed with the program's
+    intermediates, printed written out in those atoms (model.M.written_out() expands a
+    large one too; T and V print in the intermediates: model.program.inline(model.T)).
+
     fk (4, 4) pose of the tool frame in the world (frame {n} in {0} without a base and a
     tool); jacobian, jacobian_dot (6, n), rows [omega; v], world axes, of its origin;
     M, Mdot, C (n, n) joint space; dTdq, dVdq, friction, tau (n, 1); T, V and Delta
@@ -78,6 +82,13 @@ class Model:
     dM_dq: tuple[sp.Matrix, ...] = ()   # n matrices (n, n): d eom_M / d q_k
     Delta: sp.Expr = sp.S.Zero    # Rayleigh's dissipation function 1/2 qd^T D qd (viscous)
 
+    def __post_init__(self) -> None:
+        # the matrices print written out in the named atoms (Term), small models' at least
+        for name, value in vars(self).items():
+            if isinstance(value, sp.MatrixBase):
+                object.__setattr__(self, name, self.program.term(value))
+        object.__setattr__(self, "dM_dq", tuple(self.program.term(m) for m in self.dM_dq))
+
     @property
     def derivatives(self) -> bool:
         """Whether the model has the partial derivatives of the dynamics."""
@@ -93,13 +104,13 @@ class Model:
     def nonlinear_effects(self) -> sp.Matrix:
         """tau at qdd = 0: Mdot qd - dT/dq + dV/dq + friction, (n, 1)."""
         qd = sp.Matrix(symbols.joint_symbols(self.robot.n)[1])
-        return self.Mdot * qd - self.dTdq + self.dVdq + self.friction
+        return self.program.term(self.Mdot * qd - self.dTdq + self.dVdq + self.friction)
 
     @property
     def tau(self) -> sp.Matrix:
         """Inverse dynamics, (n, 1)."""
         qdd = sp.Matrix(symbols.joint_symbols(self.robot.n)[2])
-        return self.M * qdd + self.nonlinear_effects
+        return self.program.term(self.M * qdd + self.nonlinear_effects)
 
 
 

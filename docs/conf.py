@@ -1,5 +1,5 @@
-"""Sphinx configuration of eomgen's documentation site: the README's sections as pages,
-the CLI reference generated from argparse, and the Python API from the docstrings.
+"""Sphinx configuration of eomgen's manual: its own pages (MyST Markdown), the CLI
+reference generated from argparse, and the Python API from the docstrings.
 
     sphinx-build -W -b html docs docs/_build/html      (tests/test_docs.py does this)
 """
@@ -12,17 +12,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-import derive  # noqa: E402
+import eomgen  # noqa: E402
 
 project = "eomgen"
 author = "the eomgen developers"
 copyright = "2026, the eomgen developers"
-release = derive.__version__
+release = eomgen.__version__
 extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinxarg.ext"]
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 exclude_patterns = ["_build", "dh_frames.py"]
-# the pages include README.md's sections, whose subsections start at ### under a page title
-suppress_warnings = ["myst.header"]
 myst_heading_anchors = 3
 html_theme = "alabaster"
 html_theme_options = {"page_width": "1180px", "sidebar_width": "230px"}

@@ -125,7 +125,8 @@ class DecoupledArm:
         return np.linalg.solve(A, b)
 
     def jacobian(self, q) -> np.ndarray:
-        """The 6x6 Jacobian for the twist [omega; cdot] of the wrist centre."""
+        """The 6x6 Jacobian for the twist [omega; cdot] of the wrist centre (rows: angular
+        velocity first, then the wrist centre's velocity cdot), base axes."""
         return self._columns(q)[0]
 
     def _columns(self, q) -> tuple[np.ndarray, list]:

@@ -71,7 +71,8 @@ class Kinematics:
         return self._at(q).matrix(self._jacobian)
 
     def jacobian_dot(self, q, qd) -> np.ndarray:
-        """Its time derivative along the motion with joint rates qd, 6 x n."""
+        """Its time derivative along the motion with joint rates qd, 6 x n, rows [omega; v],
+        base axes."""
         if self._jacobian_dot is None:      # derived on first use: most analyses need none
             self._jacobian_dot = time_derivative(self.robot, self.chain.program).matrix(
                 self._jacobian)

@@ -104,13 +104,14 @@ class Planar3R:
 
     # -- velocity and acceleration -----------------------------------------------------
     def jacobian(self, theta) -> np.ndarray:
-        """J (3x3): column i = [1; E r_i], r_i from joint i to the end effector."""
+        """J (3x3), rows (omega, v_x, v_y) (angular first, as the spatial [omega; v]):
+        column i = [1; E r_i], r_i from joint i to the end effector."""
         pts = self.points(theta)
         r = pts[-1] - pts[:3]
         return np.vstack([np.ones(3), (E @ r.T)])
 
     def jacobian_dot(self, theta, theta_dot) -> np.ndarray:
-        """dJ/dt (3x3): column i = [0; E rdot_i] with rdot_i = sum_{k>=i} a_k phidot_k
+        """dJ/dt (3x3), rows (omega, v_x, v_y): column i = [0; E rdot_i] with rdot_i = sum_{k>=i} a_k phidot_k
         E (cos phi_k, sin phi_k), phi_k = theta_1 + ... + theta_k."""
         theta, theta_dot = self._angles(theta), self._angles(theta_dot)
         phis, rates = np.cumsum(theta), np.cumsum(theta_dot)

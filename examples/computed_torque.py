@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from eomgen import codegen
+import eomgen
 
 REPO = Path(__file__).resolve().parent.parent
 KP, KD = 100.0, 20.0                     # critically damped, 10 rad/s
@@ -29,7 +29,7 @@ def desired(t):
 
 
 def simulate(duration: float, backend: str = "c", dt: float = 1e-3):
-    puma = codegen.load(REPO / "generated" / "puma560", backend=backend)
+    puma = eomgen.load(REPO / "generated" / "puma560", backend=backend)
     steps = int(round(duration / dt))
     q, qd = desired(0.0)[0] + 0.1, desired(0.0)[1].copy()
     errors = np.zeros((steps, 6))

@@ -15,13 +15,13 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from eomgen import codegen
+import eomgen
 
 REPO = Path(__file__).resolve().parent.parent
 
 
 def simulate(duration: float, q0=(0.5, -0.3, 0.8)):
-    arm = codegen.load(REPO / "generated" / "planar3r", backend="numpy")
+    arm = eomgen.load(REPO / "generated" / "planar3r", backend="numpy")
     zero = np.zeros(arm.n)
 
     def rhs(t, x):

@@ -16,10 +16,8 @@ import tempfile
 
 import numpy as np
 
-from eomgen import codegen
-from eomgen import load_robot
-from eomgen.derive.export import generate
-from eomgen.derive.model import derive_model
+import eomgen
+from eomgen import derive_model, generate, load_robot
 
 
 def trajectory(rng, samples=1000, duration=10.0):
@@ -37,7 +35,7 @@ def identify(noise: float, seed: int = 0):
     with tempfile.TemporaryDirectory() as tmp:
         folder, _ = generate(robot, tmp, model=derive_model(robot, regressor=True),
                              backend="numpy")
-        puma = codegen.load(folder, backend="numpy")
+        puma = eomgen.load(folder, backend="numpy")
         rng = np.random.default_rng(seed)
         _, (q, qd, qdd) = trajectory(rng)
         tau = puma.inverse_dynamics(q, qd, qdd)

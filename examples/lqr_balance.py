@@ -33,9 +33,7 @@ import numpy as np
 import scipy.linalg
 import sympy as sp
 
-from eomgen import load_robot
-from eomgen.derive.export import compile_model
-from eomgen.derive.model import derive_model
+from eomgen import compile_model, derive_model, load_robot
 
 Q0 = np.array([0.0, -0.6, 0.5, 0.0, 0.5, 0.0])      # rad
 OFFSET = 0.1                                         # rad, on every joint at t = 0

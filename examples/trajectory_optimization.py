@@ -42,9 +42,8 @@ from typing import NamedTuple
 import numpy as np
 import sympy as sp
 
-from eomgen import codegen
-from eomgen import load_robot
-from eomgen.derive.export import generate
+import eomgen
+from eomgen import generate, load_robot
 
 Q_START = np.array([-1.2, 0.4, -1.4, -0.6, 0.7, -0.5])    # rad
 Q_GOAL = np.array([1.0, 1.3, -2.6, 0.6, -0.5, 1.2])       # rad
@@ -103,11 +102,11 @@ def solve(puma, q_start=Q_START, q_goal=Q_GOAL, *, limits, duration: float = DUR
           intervals: int = INTERVALS, qd_max=QD_MAX, tau_max=TAU_MAX) -> Trajectory:
     """The minimum-effort rest-to-rest motion from q_start to q_goal (n,) in `duration` s.
 
-    `puma` is the CasADi module (codegen.load(folder, backend="casadi")) or its folder;
+    `puma` is the CasADi module (eomgen.load(folder, backend="casadi")) or its folder;
     `limits` the (lower, upper) joint positions, each (n,)."""
     import casadi
     if isinstance(puma, (str, Path)):
-        puma = codegen.load(puma, backend="casadi")
+        puma = eomgen.load(puma, backend="casadi")
     n, N, dt = puma.n, intervals, duration / intervals
     lower, upper = (np.asarray(side, float) for side in limits)
     qd_max, tau_max = np.asarray(qd_max, float), np.asarray(tau_max, float)
@@ -195,7 +194,7 @@ def main(argv=None):
     limits = position_limits(robot)
     with tempfile.TemporaryDirectory() as tmp:
         folder, _ = generate(robot, tmp, backend="numpy,casadi")
-        puma = codegen.load(folder, backend="casadi")
+        puma = eomgen.load(folder, backend="casadi")
     traj = solve(puma, limits=limits, duration=args.duration, intervals=args.intervals)
     plot(traj, limits, args.output)
     print(f"IPOPT: {traj.status} after {traj.iterations} iterations, {traj.seconds:.2f} s")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import sys
 import warnings
+from types import FrameType
 
 MAX_MESSAGE = 800          # characters of a message shown; the rest is counted
 MAX_FIELD = 80             # of a field's name in it (an unknown key may be any string)
@@ -42,7 +43,8 @@ def warn(message: str, category: type[Warning]) -> None:
     """warnings.warn attributed to the first caller outside eomgen (numpy's and the
     toolbox's convention): Python's echo of the source line then shows the user's line,
     not ours, and the warning filters see the user's module."""
-    level, frame = 2, sys._getframe(1)       # 2: the caller of warn
+    frame: FrameType | None = sys._getframe(1)
+    level = 2                                  # stacklevel 2: the caller of warn
     while frame is not None and str(frame.f_globals.get("__name__", "")).split(".")[0] == "eomgen":
         level, frame = level + 1, frame.f_back
     warnings.warn(message, category, stacklevel=level)

@@ -854,6 +854,12 @@ _C_WORDS = frozenset("""auto break case char const continue default do double el
     static struct switch typedef union unsigned void volatile while sin cos tan asin acos
     atan atan2 sinh cosh tanh exp log sqrt pow fabs floor ceil isnan NAN INFINITY
     size_t""".split())
+# the macros gcc and clang predefine without an underscore in their default (GNU)
+# dialects (`linux` is 1 there): the C must compile under -std=gnu17 as under -std=c99
+_C_PLATFORM = frozenset("""linux unix i386 i486 i586 i686 sun sparc mips vax m68k mc68000
+    mc68010 mc68020 hppa hp9000s800 hp9000s700 hp9000s300 pdp11 ultrix bsd4_2 bsd4_3 sgi
+    host_mips MIPSEB MIPSEL ns32000 sequent pyr u3b2 tahoe interdata gcos ibm370
+    powerpc PPC i860 mc88000 m88k""".split())
 # the fixed locals of the solves' and composites' bodies and batches (the lane loops
 # take fresh names instead)
 _C_LOCALS = frozenset("count out A b A_l b_l bad_l i j k m s c d e tol mul status bad xr".split())
@@ -876,7 +882,8 @@ def _check_names(spec: ModuleSpec) -> None:
     own |= {f"{prefix}_{f.name}{tail}" for f in spec.functions for tail in ("", "_batch")}
 
     def clash(name: str) -> bool:
-        return (name in _C_WORDS or name in own or bool(_C_MACROS.match(name))
+        return (name in _C_WORDS or name in _C_PLATFORM or name in own
+                or bool(_C_MACROS.match(name))
                 or name.startswith(("eomgen_", "EOMGEN_")))
     for f in spec.functions:
         for a in f.arguments:

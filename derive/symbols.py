@@ -47,11 +47,19 @@ exp10 pow10 sincos lgamma_r gamma_r scalb isinff isnanf finitef roundeven fromfp
 fmaximum fminimum fmaxmag fminmag nextup nextdown totalorder totalordermag canonicalize
 getpayload setpayload setpayloadsig llogb fadd fsub fmul fdiv ffma fsqrt daddl dsubl
 """.split()) | frozenset(keyword.kwlist) | frozenset(keyword.softkwlist)
+# The macros that gcc and clang predefine without an underscore in their default (GNU)
+# dialects, on the platforms they run on: `linux` would be `1` in the generated C.
+C_PLATFORM_MACROS = frozenset("""
+linux unix i386 i486 i586 i686 sun sparc mips vax m68k mc68000 mc68010 mc68020 hppa hp9000s800
+hp9000s700 hp9000s300 pdp11 ultrix bsd4_2 bsd4_3 sgi host_mips MIPSEB MIPSEL ns32000
+sequent pyr u3b2 tahoe interdata gcos ibm370 powerpc PPC i860 mc88000 m88k
+""".split())
 
 
 def is_reserved(name: str) -> bool:
     """True when `name` may not be used as a table parameter symbol."""
-    return (name in _RESERVED_NAMES or bool(_RESERVED_PATTERN.match(name))
+    return (name in _RESERVED_NAMES or name in C_PLATFORM_MACROS
+            or bool(_RESERVED_PATTERN.match(name))
             or bool(_C_MACRO_PATTERN.match(name)))
 
 

@@ -76,9 +76,24 @@ def reserved_name(name: str) -> str:
     uses (eomgen.derive.symbols.is_reserved), and those of modules its package would shadow."""
     if symbols.is_reserved(name):
         return "is reserved (a name the generated code uses)"
-    if name in _MODULE_NAMES:
-        return "is the name of a Python module (its output package would shadow it)"
+    if name in _MODULE_NAMES or _importable(name):
+        return ("is the name of a Python module this interpreter can import (the generated "
+                "package would shadow it for scripts run beside it)")
     return ""
+
+
+def _importable(name: str) -> bool:
+    """Whether `import name` finds a module or package here (the standard library's, an
+    installed one, one on the path), other than a folder eomgen generated itself."""
+    import importlib.util
+    try:
+        spec = importlib.util.find_spec(name)
+    except (ImportError, ValueError):
+        return False
+    if spec is None:
+        return False
+    return not any((Path(loc) / "manifest.json").is_file()
+                   for loc in spec.submodule_search_locations or ())
 MAX_JOINTS = 32
 MAX_TABLE_BYTES = 1 << 20         # 1 MiB: a 32-joint table with comments is under 20 kB
 MAX_NESTING = 64                  # brackets; a table needs 3 (links, inertia tensor rows)

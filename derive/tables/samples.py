@@ -12,15 +12,28 @@ Layouts (n the robot's joints, N the samples):
 
 A log of q and tau only (no qd, qdd) is read with `rate=`: the velocities and
 accelerations are then Savitzky-Golay derivatives of q (`differentiate`).
+
+A data file may come from anyone: what it declares (shapes, chunks, dtypes, the sizes of
+a .npz's members) is checked against the limits below before anything is read, so that
+no chunk takes more than `max_chunk_bytes` of memory (the CLI's --max-chunk-mb); a Zarr
+store may hold no device, FIFO, socket or link that leads out of it.
 """
 
 from __future__ import annotations
 
+import os
+import stat
+import zipfile
 from pathlib import Path
 
 import numpy as np
 
 NAMES = ("q", "qd", "qdd", "tau")
+MAX_SAMPLES = 10**10             # per array: 80 GB a joint at float64, on a cluster
+MAX_CHUNKS = 100_000             # per array: the task graph grows with the chunks
+MAX_CHUNK_BYTES = 256 << 20      # one chunk of one array in memory (as float64), by default
+NPZ_CHUNKS = 4                   # a .npz is read whole: at most this many chunks' bytes
+RATES = (1e-6, 1e9)              # Hz: sampling rates that --differentiate accepts
 
 
 def _npy_rows(path: str, start: int, stop: int) -> np.ndarray:
@@ -61,10 +74,14 @@ def differentiate(q, rate: float, window: int = 21, order: int = 3):
     from scipy.signal import savgol_filter
     if not (isinstance(window, int) and window >= 3 and window % 2 == 1):
         raise SamplesError(f"--window: expected an odd number of samples >= 3, got {window}")
-    if not (isinstance(order, int) and 2 <= order < window):
-        raise SamplesError(f"--order: expected 2 <= order < window ({window}), got {order}")
-    if not (rate > 0 and np.isfinite(rate)):
-        raise SamplesError(f"--differentiate: expected a sampling rate > 0 (Hz), got {rate}")
+    if not (isinstance(order, int) and 2 <= order):
+        raise SamplesError(f"order: expected an integer >= 2, got {order}")
+    if not (isinstance(window, int) and order < window):
+        raise SamplesError(f"--window: expected more samples than the filter's polynomial "
+                           f"order ({order}), got {window}")
+    if not (RATES[0] <= rate <= RATES[1]):
+        raise SamplesError(f"--differentiate: expected a sampling rate from {RATES[0]:g} to "
+                           f"{RATES[1]:g} Hz, got {rate:g}")
     if q.shape[0] < window:
         raise SamplesError(f"{q.shape[0]} samples: fewer than the window ({window})")
     half = window // 2
@@ -80,34 +97,115 @@ def differentiate(q, rate: float, window: int = 21, order: int = 3):
 
 
 def read_samples(path: str, n: int, chunk: int | None = None, *, rate: float | None = None,
-                 window: int = 21, order: int = 3):
+                 window: int = 21, order: int = 3, max_chunk_bytes: int = MAX_CHUNK_BYTES):
     """(q, qd, qdd, tau) as Dask arrays (N, n) from `path` (see the module's layouts),
     chunked along the samples by `chunk` (default: the store's chunks, or 100 000).
 
     rate: the sampling rate (Hz) of a log without velocities and accelerations: qd and
     qdd are then `differentiate(q, rate, window, order)` (and the file's own qd, qdd, if
-    it has them, are not read)."""
+    it has them, are not read). max_chunk_bytes: the memory one chunk of one array may
+    take (as float64; a .npz, read whole, NPZ_CHUNKS times this); a file that declares
+    more, or more than MAX_SAMPLES samples or MAX_CHUNKS chunks, is a SamplesError."""
     if rate is None:
-        return _read(path, n, chunk, NAMES)
-    q, tau = _read(path, n, chunk, ("q", "tau"))
+        return _read(path, n, chunk, NAMES, max_chunk_bytes)
+    q, tau = _read(path, n, chunk, ("q", "tau"), max_chunk_bytes)
     qd, qdd = differentiate(q, rate, window, order)
     return q, qd, qdd, tau
 
 
-def _read(path: str, n: int, chunk: int | None, names: tuple[str, ...]):
+def _limits(path, name: str, shape, chunk_rows: int, n: int, max_chunk_bytes: int) -> None:
+    """What an array declares, checked before it is read: at most MAX_SAMPLES samples in
+    at most MAX_CHUNKS chunks of at most max_chunk_bytes (as float64) each."""
+    samples = int(shape[0]) if len(shape) else 0
+    if samples > MAX_SAMPLES:
+        raise SamplesError(f"{path}: {name} declares {samples} samples; at most {MAX_SAMPLES}")
+    if chunk_rows < 1 or -(-samples // chunk_rows) > MAX_CHUNKS:
+        raise SamplesError(f"{path}: {name} declares chunks of {chunk_rows} samples, "
+                           f"{-(-samples // max(chunk_rows, 1))} of them; at most {MAX_CHUNKS} "
+                           "chunks (rechunk the store, or give --chunk)")
+    if chunk_rows * max(n, 1) * 8 > max_chunk_bytes:
+        raise SamplesError(f"{path}: {name} has chunks of {chunk_rows} samples, "
+                           f"{chunk_rows * n * 8 / 2**20:.0f} MiB each as float64; at most "
+                           f"{max_chunk_bytes / 2**20:.0f} MiB (--max-chunk-mb)")
+
+
+def _check_store(root: Path, entries: int) -> None:
+    """A Zarr store holds folders and regular files only, and no link out of it: a device
+    or a FIFO would be read without end, and a link could lead anywhere."""
+    inside = root.resolve()
+    count = 0
+    for folder, dirs, files in os.walk(root):
+        for name in dirs + files:
+            count += 1
+            if count > entries:
+                raise SamplesError(f"{root}: more than {entries} files; expected at most "
+                                   f"{MAX_CHUNKS} chunks an array")
+            path = Path(folder) / name
+            if path.is_symlink() and not path.resolve().is_relative_to(inside):
+                raise SamplesError(f"{path}: a link out of the store")
+            try:
+                mode = path.stat().st_mode
+            except OSError as exc:
+                raise SamplesError(f"{path}: cannot be read ({exc.strerror})") from None
+            if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+                raise SamplesError(f"{path}: a device, FIFO or socket, not a file of the store")
+
+
+def _npz_headers(path, names: tuple[str, ...], limit: int) -> dict[str, tuple]:
+    """{name: (shape, dtype)} of a .npz's members, from their .npy headers (nothing else
+    is decompressed), with their sizes as stored in the archive at most `limit` in all."""
+    out, total = {}, 0
+    with zipfile.ZipFile(path) as archive:
+        for name in names:
+            try:
+                info = archive.getinfo(f"{name}.npy")
+            except KeyError:
+                raise SamplesError(f"{path}: no array {name!r}; expected {', '.join(names)}") from None
+            total += info.file_size
+            if total > limit:
+                raise SamplesError(f"{path}: its arrays take more than {limit / 2**20:.0f} MiB "
+                                   "once decompressed; a .npz is read whole (--max-chunk-mb, "
+                                   "or a Zarr store or .npy files for more)")
+            with archive.open(info) as f:
+                version = np.lib.format.read_magic(f)
+                if version == (1, 0):
+                    shape, _, dtype = np.lib.format.read_array_header_1_0(f)
+                elif version == (2, 0):
+                    shape, _, dtype = np.lib.format.read_array_header_2_0(f)
+                else:
+                    raise SamplesError(f"{path}: {name} is a .npy of version {version}; "
+                                       "expected 1.0 or 2.0")
+            if dtype.hasobject or int(np.prod(shape, dtype=object)) * dtype.itemsize > info.file_size:
+                raise SamplesError(f"{path}: {name} declares {shape} of {dtype}, more than "
+                                   "its member holds")
+            out[name] = (shape, dtype)
+    return out
+
+
+def _read(path: str, n: int, chunk: int | None, names: tuple[str, ...],
+          max_chunk_bytes: int = MAX_CHUNK_BYTES):
     import dask.array as da
     p = Path(path)
     if not p.exists():
         raise SamplesError(f"{path}: no such file or folder")
     rows = chunk or 100_000
     if p.is_dir() and p.suffix == ".zarr":
+        _check_store(p, len(names) * (MAX_CHUNKS + 16) + 64)
         try:
-            arrays = [da.from_zarr(str(p), component=name) for name in names]
+            import zarr
+            group = zarr.open_group(str(p), mode="r")
+            stored = [group[name] for name in names]
         except ImportError:
             raise SamplesError(f"{path}: reading Zarr needs zarr: pip install zarr") from None
         except Exception as exc:  # noqa: BLE001 -- zarr's errors vary by version
             raise SamplesError(f"{path}: expected a Zarr store with arrays q, qd, qdd, tau "
                                f"({type(exc).__name__}: {exc})") from None
+        for name, z in zip(names, stored):      # declared, before a chunk is read
+            if not isinstance(z, zarr.Array):
+                raise SamplesError(f"{path}: {name} is a group; expected an array")
+            _check(path, name, z.dtype, z.shape, n)
+            _limits(path, name, z.shape, int(z.chunks[0]) if z.chunks else 0, n, max_chunk_bytes)
+        arrays = [da.from_zarr(z) for z in stored]
         if chunk:
             arrays = [a.rechunk((chunk, -1)) for a in arrays]
     elif p.is_dir() and not any(p.glob("*.parquet")):
@@ -124,10 +222,14 @@ def _read(path: str, n: int, chunk: int | None, names: tuple[str, ...]):
                 x.close()
                 raise SamplesError(f"{f}: not a .npy array (a .npz archive)")
             _check(f, name, x.dtype, x.shape, n)
+            _limits(f, name, x.shape, rows, n, max_chunk_bytes)
             arrays.append(_npy(f, x.shape, rows))
     elif p.suffix == ".npz":
-        import zipfile
         try:
+            if not p.is_file():
+                raise SamplesError(f"{path}: not a regular file")
+            for name, (shape, dtype) in _npz_headers(p, names, NPZ_CHUNKS * max_chunk_bytes).items():
+                _check(path, name, dtype, shape, n)
             with np.load(p, allow_pickle=False) as data:
                 if not hasattr(data, "files"):
                     raise SamplesError(f"{path}: not a .npz archive (a single .npy array)")
@@ -166,6 +268,7 @@ def _read(path: str, n: int, chunk: int | None, names: tuple[str, ...]):
                            "a .zarr store, a .npz file or Parquet")
     for name, a in zip(names, arrays):
         _check(path, name, a.dtype, a.shape, n)
+        _limits(path, name, a.shape, max(a.chunks[0], default=1), n, max_chunk_bytes)
     arrays = [a.astype(float) for a in arrays]
     if len({a.shape[0] for a in arrays}) != 1:
         raise SamplesError(f"{path}: {', '.join(names)} have different numbers of samples: "

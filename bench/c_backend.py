@@ -34,7 +34,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-import codegen  # noqa: E402
+from eomgen import codegen  # noqa: E402
 from eomgen.codegen.build import compile_flags, compiler  # noqa: E402
 from eomgen import load_robot  # noqa: E402
 from eomgen.derive.tables.robot import zoo_path  # noqa: E402

@@ -57,7 +57,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-import codegen  # noqa: E402
+from eomgen import codegen  # noqa: E402
 from eomgen.codegen.build import cache_dir, compile_flags, compiler, cpu_id  # noqa: E402
 from eomgen import load_robot  # noqa: E402
 from eomgen.derive.export import generate  # noqa: E402

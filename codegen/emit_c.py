@@ -586,7 +586,7 @@ def _composite_body(prefix: str, f: CompositeSpec, functions: dict) -> list[str]
 # nest (linearize calls forward_dynamics_derivatives), so a batch's stack is that of
 # each level plus the lane frame of what it calls: the Puma's linearize_batch 7 + 8 +
 # 18 kB (gcc -fstack-usage), at most about 2 x 64 KiB plus a lane frame (an 18-joint
-# chain's: 62 + 68 kB and its inverse_dynamics_derivatives' 60; README states the need).
+# chain's: 62 + 68 kB and its inverse_dynamics_derivatives' 60; docs/speed.md states the need).
 BLOCK_MAX_DOUBLES = 8192
 
 

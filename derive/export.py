@@ -7,6 +7,7 @@ argument names and order, function names, output shapes and docstrings.
 from __future__ import annotations
 
 import os
+import stat
 import textwrap
 from pathlib import Path
 
@@ -19,9 +20,9 @@ from ..codegen.manifest import MANIFEST, read_manifest
 
 from . import symbols
 from .core.pivots import RCOND
-from .errors import ReplacedWarning, TableWarning, warn
+from .errors import ReplacedWarning, TableError, TableWarning, warn
 from .model import Model, derive_model, singular_everywhere
-from .tables.robot import Robot
+from .tables.robot import Robot, zoo_names, zoo_path
 from .version import __version__
 
 load = codegen.load
@@ -90,7 +91,7 @@ def _trig_locals(robot: Robot):
 
 
 def module_spec(model: Model) -> ModuleSpec:
-    """The generated API of a robot (README, "The generated API")."""
+    """The generated API of a robot (docs/generated.md)."""
     robot = model.robot
     n = robot.n
     args = _arguments(robot, model.param_symbols)
@@ -109,40 +110,40 @@ def module_spec(model: Model) -> ModuleSpec:
                    if placed else ("the last frame {n} in the base frame {0}", "base-frame axes"))
     point = "the tool frame's origin" if placed else "the origin of frame {n}"
     functions: tuple[FunctionSpec | SolveSpec | CompositeSpec, ...] = (
-        fn("fk", ("q",), model.fk, (4, 4), f"Pose of {where}: 4x4 homogeneous transform."),
-        fn("jacobian", ("q",), model.jacobian, (6, n),
+        fn("fk", ("q",), model.forms.fk, (4, 4), f"Pose of {where}: 4x4 homogeneous transform."),
+        fn("jacobian", ("q",), model.forms.jacobian, (6, n),
            f"Geometric Jacobian of {point}, 6 x n, rows [omega; v] (angular first), {axes}. "
            "The Robotics Toolbox's jacob0 and Pinocchio order the rows [v; omega]: take "
            "rows 3, 4, 5 then 0, 1, 2 (numpy: J[..., [3, 4, 5, 0, 1, 2], :])."),
-        fn("jacobian_dot", ("q", "qd"), model.jacobian_dot, (6, n),
+        fn("jacobian_dot", ("q", "qd"), model.forms.jacobian_dot, (6, n),
            f"Time derivative of `jacobian`, 6 x n, rows [omega; v], {axes}."),
-        fn("M", ("q",), model.eom_M, (n, n),
+        fn("M", ("q",), model.forms.eom_M, (n, n),
            f"Generalized inertia matrix M(q), n x n, motor inertia included ({how['M']})."),
-        fn("Mdot", ("q", "qd"), model.Mdot, (n, n), "Time derivative of M, n x n."),
-        fn("dTdq", ("q", "qd"), model.dTdq, (n,),
+        fn("Mdot", ("q", "qd"), model.forms.Mdot, (n, n), "Time derivative of M, n x n."),
+        fn("dTdq", ("q", "qd"), model.forms.dTdq, (n,),
            "Partial derivative of the kinetic energy by q, (n,)."),
-        fn("gravity", ("q",), model.dVdq, (n,),
+        fn("gravity", ("q",), model.forms.dVdq, (n,),
            "Gravity torque dV/dq, (n,): the torque that holds the arm still."),
-        fn("coriolis", ("q", "qd"), model.C, (n, n),
+        fn("coriolis", ("q", "qd"), model.forms.C, (n, n),
            "Coriolis matrix C(q, qd), n x n, Christoffel form: Mdot - 2C is skew-symmetric "
            "and C qd = Mdot qd - dT/dq."),
-        fn("friction", ("qd",), model.friction, (n,),
+        fn("friction", ("qd",), model.forms.friction, (n,),
            "Joint friction torque, (n,): G^2 B qd + |G| Tc(sign qd); zero at qd = 0. The "
            "torque the drives add to overcome friction (the Robotics Toolbox's friction() "
            "returns its negative)."),
-        fn("kinetic_energy", ("q", "qd"), model.T, (), "Kinetic energy T, scalar (J)."),
-        fn("potential_energy", ("q",), model.V, (),
+        fn("kinetic_energy", ("q", "qd"), model.forms.T, (), "Kinetic energy T, scalar (J)."),
+        fn("potential_energy", ("q",), model.forms.V, (),
            "Potential energy V, scalar (J), zero with every centre of mass at the base origin."),
-        fn("nonlinear_effects", ("q", "qd"), model.eom_nonlinear, (n,),
+        fn("nonlinear_effects", ("q", "qd"), model.forms.eom_nonlinear, (n,),
            "Torque at zero acceleration, (n,): Mdot qd - dT/dq + dV/dq + friction "
            f"({how['tau']})."),
         fn("dynamics", ("q", "qd"), None, None,
            "M(q), n x n, and nonlinear_effects(q, qd), (n,), in one call that evaluates their "
            "common terms once, like Pinocchio's computeAllTerms "
            f"(M: {how['M']}; the nonlinear effects {how['tau']}).",
-           outputs=(Output.from_matrix(model.eom_M, (n, n), name="M"),
-                    Output.from_matrix(model.eom_nonlinear, (n,), name="h"))),
-        fn("inverse_dynamics", ("q", "qd", "qdd"), model.eom_tau, (n,),
+           outputs=(Output.from_matrix(model.forms.eom_M, (n, n), name="M"),
+                    Output.from_matrix(model.forms.eom_nonlinear, (n,), name="h"))),
+        fn("inverse_dynamics", ("q", "qd", "qdd"), model.forms.eom_tau, (n,),
            "Joint torques tau = M qdd + Mdot qd - dT/dq + dV/dq + friction, (n,) "
            f"({how['tau']})."),
         SolveSpec("forward_dynamics",
@@ -240,9 +241,9 @@ def _derivative_functions(model: Model, fn, args, extra) -> tuple:
                 "Partial derivatives of inverse_dynamics: dtau_dq = d tau/d q and dtau_dqd = "
                 "d tau/d qd, each n x n (row i: tau_i, column k: q_k or qd_k); "
                 "d tau/d qdd is M(q). Motor inertia and viscous friction included. " + COULOMB,
-                outputs=(Output.from_matrix(model.dtau_dq, (n, n), name="dtau_dq"),
-                         Output.from_matrix(model.dtau_dqd, (n, n), name="dtau_dqd")))
-    dM = sp.Matrix([[model.dM_dq[k][i, j] for k in range(n)] for i in range(n) for j in range(n)])
+                outputs=(Output.from_matrix(model.forms.dtau_dq, (n, n), name="dtau_dq"),
+                         Output.from_matrix(model.forms.dtau_dqd, (n, n), name="dtau_dqd")))
+    dM = sp.Matrix([[model.forms.dM_dq[k][i, j] for k in range(n)] for i in range(n) for j in range(n)])
     dynamics = fn("dynamics_derivatives", ("q", "qd"), None, None,
                   "M(q), n x n, nonlinear_effects h(q, qd), (n,), and their partial "
                   "derivatives in one call that evaluates their common terms once: dh_dq = "
@@ -250,12 +251,12 @@ def _derivative_functions(model: Model, fn, args, extra) -> tuple:
                   "k: q_k or qd_k), and dM_dq, n x n x n, dM_dq[i, j, k] = d M_ij/d q_k (the "
                   "layout of jax.jacfwd). d tau/d q = dh_dq + dM_dq . qdd, summed over j; "
                   "forward_dynamics_derivatives uses them so. " + COULOMB,
-                  outputs=(Output.from_matrix(model.eom_M, (n, n), name="M"),
-                           Output.from_matrix(model.eom_nonlinear, (n,), name="h"),
-                           Output.from_matrix(model.dh_dq, (n, n), name="dh_dq"),
-                           Output.from_matrix(model.dtau_dqd, (n, n), name="dh_dqd"),
+                  outputs=(Output.from_matrix(model.forms.eom_M, (n, n), name="M"),
+                           Output.from_matrix(model.forms.eom_nonlinear, (n,), name="h"),
+                           Output.from_matrix(model.forms.dh_dq, (n, n), name="dh_dq"),
+                           Output.from_matrix(model.forms.dtau_dqd, (n, n), name="dh_dqd"),
                            Output((n, n, n), tuple(dM), name="dM_dq")))   # row-major
-    gravity = fn("gravity_derivatives", ("q",), model.dg_dq, (n, n),
+    gravity = fn("gravity_derivatives", ("q",), model.forms.dg_dq, (n, n),
                  "Partial derivative of gravity by q, n x n (row i: g_i, column k: q_k); "
                  "symmetric, the Hessian of the potential energy.")
     minv = CompositeSpec(
@@ -354,15 +355,48 @@ def compile_model(model: Model, backend: str = "auto", *, outdir=None, cache=Non
         return codegen.load(folder, backend=backend, cache=cache)
 
 
+def _manifest_of(folder: Path) -> dict | None:
+    """The manifest of eomgen's in `folder`, or None (none, not eomgen's, not a regular
+    file of at most 1 MiB: a FIFO is not waited on)."""
+    path = folder / MANIFEST
+    try:
+        info = path.lstat()
+        if not stat.S_ISREG(info.st_mode) or info.st_size > 1 << 20:
+            return None
+        with open(path, "rb") as f:
+            return read_manifest(f.read(1 << 20).decode("utf-8"))
+    except (OSError, ValueError, RecursionError):
+        return None
+
+
 def _generated_from(folder: Path) -> str | None:
     """The table (file name) that the module in `folder` was generated from, or None when
     the folder holds no manifest of eomgen's (codegen.write decides what may be replaced)."""
-    try:
-        with open(folder / MANIFEST, "rb") as f:
-            table = read_manifest(f.read(1 << 20).decode("utf-8")).get("table")
-    except (OSError, ValueError):
-        return None
+    table = (_manifest_of(folder) or {}).get("table")
     return table if isinstance(table, str) else None
+
+
+def _bundled(robot: Robot) -> bool:
+    """Whether `robot` is a zoo robot as bundled (its name is the zoo's, not a module's)."""
+    import hashlib
+    return (robot.name in zoo_names()
+            and hashlib.sha256(zoo_path(robot.name).read_bytes()).hexdigest() == robot.digest)
+
+
+def importable(name: str) -> bool:
+    """Whether `import name` finds a module or package here (the standard library's, an
+    installed one, one on the path), other than a folder eomgen generated itself: a
+    package written under that name would shadow it for scripts run beside it (a folder
+    `packaging/` breaks `import dask.array`)."""
+    import importlib.util
+    try:
+        spec = importlib.util.find_spec(name)
+    except (ImportError, ValueError):
+        return False
+    if spec is None:
+        return False
+    return not any(_manifest_of(Path(loc)) is not None
+                   for loc in spec.submodule_search_locations or ())
 
 
 def generate(robot: Robot, outdir: str | os.PathLike = "generated", *, force: bool = False,
@@ -379,9 +413,14 @@ def generate(robot: Robot, outdir: str | os.PathLike = "generated", *, force: bo
              f"{RCOND:g} of its diagonal; e.g. a last link without mass, inertia "
              "or motor inertia): forward_dynamics will raise LinAlgError",
              TableWarning)
+    if not _bundled(robot) and importable(robot.name):
+        raise TableError(f"{robot.name!r} is the name of a Python module this interpreter can "
+                         "import (the generated package would shadow it for scripts run beside "
+                         "it); choose another robot name", file=robot.file, field="name")
     previous = _generated_from(Path(outdir) / robot.name)
+    written = codegen.generate(module_spec(model), outdir, meta=manifest_meta(model),
+                               force=force, backend=backend)
     if previous is not None and previous != robot.file:
-        warn(f"{Path(outdir) / robot.name}: replacing the module generated from {previous} "
+        warn(f"{Path(outdir) / robot.name}: replaced the module generated from {previous} "
              f"with one from {robot.file}", ReplacedWarning)
-    return codegen.generate(module_spec(model), outdir, meta=manifest_meta(model), force=force,
-                            backend=backend)
+    return written

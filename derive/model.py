@@ -32,12 +32,11 @@ if TYPE_CHECKING:                      # imported where they are derived, on dem
 
 
 @dataclass(frozen=True)
-class Model:
-    """Every symbolic quantity of a robot, in the atoms q, qd, qdd, s, c and params.
-
-    The matrices are Terms (eomgen.derive.core.program): computed with the program's
-    intermediates, printed written out in those atoms (model.M.written_out() expands a
-    large one too; T and V print in the intermediates: model.program.inline(model.T)).
+class Forms:
+    """The terms as the derivation writes them: expressions in the atoms q, qd, qdd, s, c
+    and params and in the intermediates of the model's program (_Ic1_22, ...), which keep
+    them small. Export, verification and the presentation compute with these; a user
+    reads Model's attributes of the same names, written out.
 
     fk (4, 4) pose of the tool frame in the world (frame {n} in {0} without a base and a
     tool); jacobian, jacobian_dot (6, n), rows [omega; v], world axes, of its origin;
@@ -45,16 +44,15 @@ class Model:
     (Rayleigh's dissipation function, whose gradient by qd is the viscous part of
     friction) scalars.
     rnea_tau, rnea_nonlinear (n, 1): the same tau and tau(qdd = 0) by recursive
-    Newton-Euler (eomgen.derive.dynamics.newton_euler) in the joint frames, on the regrouped
-    parameters with symbolic inertia (eomgen.derive.dynamics.regroup), motors and friction included: fewer
-    operations.
+    Newton-Euler (eomgen.derive.dynamics.newton_euler) in the joint frames, on the
+    regrouped parameters with symbolic inertia (eomgen.derive.dynamics.regroup), motors and
+    friction included: fewer operations.
     eom_M, eom_nonlinear, eom_tau: M, tau(qdd = 0) and tau as written by `method`
     (METHODS), which the generated M, nonlinear_effects and inverse_dynamics compute.
+    dtau_dq, dtau_dqd (n, n): d eom_tau / d q, d qd; dg_dq: d dVdq / d q; dh_dq: d
+    eom_nonlinear / d q; dM_dq: n matrices d eom_M / d q_k (with derivatives=True).
     """
 
-    robot: Robot
-    chain: Chain
-    program: Program
     fk: sp.Matrix
     jacobian: sp.Matrix
     jacobian_dot: sp.Matrix
@@ -68,50 +66,101 @@ class Model:
     V: sp.Expr
     rnea_tau: sp.Matrix
     rnea_nonlinear: sp.Matrix
+    eom_M: sp.Matrix
+    eom_nonlinear: sp.Matrix
+    eom_tau: sp.Matrix
+    dtau_dq: sp.Matrix | None = None
+    dtau_dqd: sp.Matrix | None = None
+    dg_dq: sp.Matrix | None = None
+    dh_dq: sp.Matrix | None = None
+    dM_dq: tuple[sp.Matrix, ...] = ()
+    Delta: sp.Expr = sp.S.Zero
+
+    @property
+    def nonlinear_effects(self) -> sp.Matrix:
+        """tau at qdd = 0: Mdot qd - dT/dq + dV/dq + friction, (n, 1)."""
+        qd = sp.Matrix(symbols.joint_symbols(self.M.shape[0])[1])
+        return self.Mdot * qd - self.dTdq + self.dVdq + self.friction
+
+    @property
+    def tau(self) -> sp.Matrix:
+        """Inverse dynamics, (n, 1)."""
+        qdd = sp.Matrix(symbols.joint_symbols(self.M.shape[0])[2])
+        return self.M * qdd + self.nonlinear_effects
+
+
+class _WrittenOut:
+    """Model's attribute for the term of Model.forms of the same name, written out in the
+    named atoms (every intermediate replaced by its definition) on first use, then kept."""
+
+    def __set_name__(self, owner, name: str) -> None:
+        self.name = name
+        self.__doc__ = f"forms.{name}, written out in q, qd, qdd, s, c and the parameters."
+
+    def __get__(self, model, owner=None):
+        if model is None:
+            return self
+        value = model.program.write_out(getattr(model.forms, self.name))
+        model.__dict__[self.name] = value       # kept: a frozen dataclass's own dict
+        return value
+
+
+@dataclass(frozen=True)
+class Model:
+    """Every symbolic quantity of a robot, in the atoms q, qd, qdd, s, c and params.
+
+    The terms (model.M, model.tau, model.jacobian, ... : the names and shapes of Forms)
+    are SymPy matrices and expressions written out in those atoms: c2 and s2, not the
+    program's intermediates, so that subs, diff, lambdify and printing see what they show.
+    They are written out on first use (a 6-joint arm's M in a fraction of a second, its
+    derivatives longer, and long to print); model.forms holds them as derived, in the
+    intermediates of model.program (model.program.write_out(x) writes any of them out).
+    """
+
+    robot: Robot
+    chain: Chain
+    program: Program
+    forms: Forms
     param_symbols: tuple[sp.Symbol, ...] = ()
     method: str = "newton-euler"
-    eom_M: sp.Matrix | None = None
-    eom_nonlinear: sp.Matrix | None = None
-    eom_tau: sp.Matrix | None = None
     noc: NOC | None = None   # with method "noc": T, Tdot, the dyads, C
     regressor: Regressor | None = None   # when asked for
-    dtau_dq: sp.Matrix | None = None    # (n, n) d eom_tau / d q, when derivatives are asked for
-    dtau_dqd: sp.Matrix | None = None   # (n, n) d eom_tau / d qd
-    dg_dq: sp.Matrix | None = None      # (n, n) d dVdq / d q (eomgen.derive.dynamics.derivatives)
-    dh_dq: sp.Matrix | None = None      # (n, n) d eom_nonlinear / d q
-    dM_dq: tuple[sp.Matrix, ...] = ()   # n matrices (n, n): d eom_M / d q_k
-    Delta: sp.Expr = sp.S.Zero    # Rayleigh's dissipation function 1/2 qd^T D qd (viscous)
 
-    def __post_init__(self) -> None:
-        # the matrices print written out in the named atoms (Term), small models' at least
-        for name, value in vars(self).items():
-            if isinstance(value, sp.MatrixBase):
-                object.__setattr__(self, name, self.program.term(value))
-        object.__setattr__(self, "dM_dq", tuple(self.program.term(m) for m in self.dM_dq))
+    fk = _WrittenOut()
+    jacobian = _WrittenOut()
+    jacobian_dot = _WrittenOut()
+    M = _WrittenOut()
+    Mdot = _WrittenOut()
+    dTdq = _WrittenOut()
+    dVdq = _WrittenOut()
+    C = _WrittenOut()
+    friction = _WrittenOut()
+    T = _WrittenOut()
+    V = _WrittenOut()
+    Delta = _WrittenOut()
+    rnea_tau = _WrittenOut()
+    rnea_nonlinear = _WrittenOut()
+    eom_M = _WrittenOut()
+    eom_nonlinear = _WrittenOut()
+    eom_tau = _WrittenOut()
+    dtau_dq = _WrittenOut()
+    dtau_dqd = _WrittenOut()
+    dg_dq = _WrittenOut()
+    dh_dq = _WrittenOut()
+    dM_dq = _WrittenOut()
+    nonlinear_effects = _WrittenOut()
+    tau = _WrittenOut()
 
     @property
     def derivatives(self) -> bool:
         """Whether the model has the partial derivatives of the dynamics."""
-        return self.dtau_dq is not None
+        return self.forms.dtau_dq is not None
 
     @property
     def param_names(self) -> tuple[str, ...]:
         """The names of the generated functions' `params`, in order: the table's
         symbols, then (with symbolic inertia) m1, mx1, ..., Izz1, m2, ..."""
         return tuple(s.name for s in self.param_symbols)
-
-    @property
-    def nonlinear_effects(self) -> sp.Matrix:
-        """tau at qdd = 0: Mdot qd - dT/dq + dV/dq + friction, (n, 1)."""
-        qd = sp.Matrix(symbols.joint_symbols(self.robot.n)[1])
-        return self.program.term(self.Mdot * qd - self.dTdq + self.dVdq + self.friction)
-
-    @property
-    def tau(self) -> sp.Matrix:
-        """Inverse dynamics, (n, 1)."""
-        qdd = sp.Matrix(symbols.joint_symbols(self.robot.n)[2])
-        return self.program.term(self.M * qdd + self.nonlinear_effects)
-
 
 
 METHODS = ("newton-euler", "lagrange", "noc")
@@ -211,14 +260,14 @@ def derive_model(robot: Robot, method: str = "newton-euler", *, symbolic_inertia
         if base_parameters:
             reg = base_inverse_dynamics(robot, program, wj, reg)
             progress("torques on the base parameters")
-    return Model(robot=table, chain=ch, program=program, fk=fk(ch), jacobian=J, jacobian_dot=Jdot, M=M,
-                 Mdot=el.Mdot, dTdq=el.dTdq, dVdq=el.dVdq, C=el.C, friction=fr,
-                 T=kinetic_energy(M, qd), V=el.V, rnea_tau=rnea_tau, rnea_nonlinear=rnea_nonlinear,
-                 param_symbols=params, method=method, eom_M=eom[0], eom_nonlinear=eom[1],
-                 eom_tau=eom[2], noc=eom[3], regressor=reg,
-                 dtau_dq=d and d.dtau_dq, dtau_dqd=d and d.dtau_dqd, dg_dq=d and d.dg_dq,
-                 dh_dq=d and d.dh_dq, dM_dq=d.dM_dq if d else (),
-                 Delta=rayleigh(robot, qd))
+    forms = Forms(fk=fk(ch), jacobian=J, jacobian_dot=Jdot, M=M, Mdot=el.Mdot, dTdq=el.dTdq,
+                  dVdq=el.dVdq, C=el.C, friction=fr, T=kinetic_energy(M, qd), V=el.V,
+                  rnea_tau=rnea_tau, rnea_nonlinear=rnea_nonlinear, eom_M=eom[0],
+                  eom_nonlinear=eom[1], eom_tau=eom[2],
+                  dtau_dq=d and d.dtau_dq, dtau_dqd=d and d.dtau_dqd, dg_dq=d and d.dg_dq,
+                  dh_dq=d and d.dh_dq, dM_dq=d.dM_dq if d else (), Delta=rayleigh(robot, qd))
+    return Model(robot=table, chain=ch, program=program, forms=forms, param_symbols=params,
+                 method=method, noc=eom[3], regressor=reg)
 
 
 def _noc_terms(robot: Robot, ch: Chain, ddt: Derivative, fr: sp.Matrix):
@@ -245,6 +294,6 @@ def singular_everywhere(model: Model, states: int = 3, seed: int = 0) -> bool:
         q = [rng.uniform(-np.pi, np.pi) if link.revolute else rng.uniform(0.0, 1.0)
              for link in robot.links]
         ev = Evaluator(state_values(robot.n, q, zeros, zeros), model.program.definitions)
-        if not singular(ev.matrix(model.eom_M)):
+        if not singular(ev.matrix(model.forms.eom_M)):
             return False
     return True

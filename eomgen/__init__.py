@@ -14,26 +14,36 @@ The names a user needs:
   load(folder, backend="auto") -> module       a generated folder's functions
   compile_model(model, backend="auto") -> module   generate into a temporary folder and load
   identify(...), Identification, read_samples  identification from logged samples
-  TableError, TableWarning, OutputError, BuildError, SamplesError   the errors
+  TableError, TableWarning, ReplacedWarning, OutputError, BuildError, SamplesError
+                     the errors and warnings
 
 The stages live in the subpackages eomgen.derive (robot inputs to symbolic terms) and
 eomgen.codegen (the code generator, which knows nothing of robots).
 """
 
-from .derive.version import __version__
-from .derive.errors import TableError, TableWarning
-from .derive.tables.robot import Link, Robot, robot_from_dict, zoo_names
-from .derive.tables.load import load_robot
-from .derive.tables.toolbox import robot_from_toolbox
-from .derive.tables.samples import SamplesError, read_samples
-from .derive.model import Model, derive_model
-from .derive.export import compile_model, generate
-from .derive.identify import Identification, identify    # Dask on use
-from .codegen.build import BuildError
-from .codegen.load import load
-from .codegen.write import OutputError
+from pathlib import Path as _Path
 
-__all__ = ["__version__", "TableError", "TableWarning", "Link", "Robot", "load_robot",
+# Run from a source tree (this folder beside derive/ and codegen/, as in the repository,
+# with the tree on sys.path and eomgen not installed, or installed elsewhere): the
+# subpackages are the sibling folders. An installed eomgen holds them inside itself.
+if not (_Path(__file__).parent / "derive").is_dir() and \
+        (_Path(__file__).parent.parent / "derive" / "version.py").is_file():
+    __path__.append(str(_Path(__file__).parent.parent))
+
+from .derive.version import __version__  # noqa: E402
+from .derive.errors import ReplacedWarning, TableError, TableWarning  # noqa: E402
+from .derive.tables.robot import Link, Robot, robot_from_dict, zoo_names  # noqa: E402
+from .derive.tables.load import load_robot  # noqa: E402
+from .derive.tables.toolbox import robot_from_toolbox  # noqa: E402
+from .derive.tables.samples import SamplesError, read_samples  # noqa: E402
+from .derive.model import Model, derive_model  # noqa: E402
+from .derive.export import compile_model, generate  # noqa: E402
+from .derive.identify import Identification, identify  # noqa: E402  # Dask on use
+from .codegen.build import BuildError  # noqa: E402
+from .codegen.load import load  # noqa: E402
+from .codegen.write import OutputError  # noqa: E402
+
+__all__ = ["__version__", "TableError", "TableWarning", "ReplacedWarning", "Link", "Robot", "load_robot",
            "robot_from_dict", "robot_from_toolbox", "zoo_names", "read_samples",
            "SamplesError", "Model", "derive_model", "generate", "compile_model",
            "Identification", "identify", "load", "BuildError", "OutputError"]

@@ -39,13 +39,22 @@ ZOO = zoo_names()
 _OUTSIDE = {".git", ".venv", "venv", ".tox", ".nox"}
 
 
-def checkout_files() -> set[str]:
-    """Every file under the checkout, but in .git and virtual environments."""
-    out = set()
+def checkout_files() -> dict[str, tuple[int, int]]:
+    """Every file and folder under the checkout, but in .git and virtual environments:
+    {path: (size, modification time in ns)} (folders (-1, 0))."""
+    out = {}
     for folder, dirs, files in os.walk(REPO):
         dirs[:] = [d for d in dirs if d not in _OUTSIDE
                    and not (Path(folder) / d / "pyvenv.cfg").exists()]
-        out |= {os.path.relpath(os.path.join(folder, f), REPO) for f in files}
+        for d in dirs:
+            out[os.path.relpath(os.path.join(folder, d), REPO) + "/"] = (-1, 0)
+        for f in files:
+            path = os.path.join(folder, f)
+            try:
+                info = os.lstat(path)
+            except OSError:
+                continue
+            out[os.path.relpath(path, REPO)] = (info.st_size, info.st_mtime_ns)
     return out
 
 
@@ -65,7 +74,10 @@ def pytest_sessionfinish(session, exitstatus):
     pycache = REPO / "tests" / "__pycache__"
     if pycache.is_dir() and not any(pycache.iterdir()):
         pycache.rmdir()
-    written = sorted(checkout_files() - config._eomgen_files)
+    before, after = config._eomgen_files, checkout_files()
+    written = sorted(p for p, v in after.items() if before.get(p) != v
+                     and not p.startswith(os.path.join("tests", "__pycache__", "conftest."))
+                     and p != os.path.join("tests", "__pycache__") + "/")
     if written:
         print(f"\nthe tests wrote into the checkout: {', '.join(written[:20])}", file=sys.stderr)
         session.exitstatus = pytest.ExitCode.TESTS_FAILED

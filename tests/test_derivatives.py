@@ -324,9 +324,9 @@ def test_model_matrices_are_the_generated_ones():
     for q, qd, qdd in zip(*states(robot, count=2, seed=6)):
         ev = Evaluator(state_values(3, q, qd, qdd), model.program.definitions)
         a, b = gen.inverse_dynamics_derivatives(q, qd, qdd)
-        assert rel(a, ev.matrix(model.dtau_dq)) < 1e-13
-        assert rel(b, ev.matrix(model.dtau_dqd)) < 1e-13
-        assert rel(gen.gravity_derivatives(q), ev.matrix(model.dg_dq)) < 1e-13
+        assert rel(a, ev.matrix(model.forms.dtau_dq)) < 1e-13
+        assert rel(b, ev.matrix(model.forms.dtau_dqd)) < 1e-13
+        assert rel(gen.gravity_derivatives(q), ev.matrix(model.forms.dg_dq)) < 1e-13
 
 
 def test_planar2r_closed_form():

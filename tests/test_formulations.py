@@ -52,8 +52,8 @@ def test_three_methods_agree_and_match_pinocchio(name):
         got = {}
         for method, model in models.items():
             ev = Evaluator(_values(robot, x, v, a), model.program.definitions)
-            got[method] = (ev.matrix(model.eom_M), ev.matrix(model.eom_tau)[:, 0],
-                           ev.matrix(model.eom_nonlinear)[:, 0])
+            got[method] = (ev.matrix(model.forms.eom_M), ev.matrix(model.forms.eom_tau)[:, 0],
+                           ev.matrix(model.forms.eom_nonlinear)[:, 0])
         M, tau, h = got["newton-euler"]
         for method in ("lagrange", "noc"):
             assert rel(got[method][0], M) < 1e-12, method
@@ -122,7 +122,7 @@ def test_noc_coriolis_matrix(name):
     C = np.array(ev.matrix(noc.C), float)
     assert rel(C @ v, np.array(ev.matrix(noc.Cqd), float).ravel()) < 1e-12
     assert rel(C @ v, num.rnea(x, v, np.zeros(robot.n), gravity=False, friction=False)) < 1e-12
-    S = np.array(ev.matrix(model.Mdot), float) - 2 * C
+    S = np.array(ev.matrix(model.forms.Mdot), float) - 2 * C
     assert np.abs(S + S.T).max() < 1e-12 * np.abs(S).max()
     # the system momentum and kinetic energy: T = 1/2 t^T MM t with t = T qd
     t = np.array(ev.matrix(noc.T), float) @ v

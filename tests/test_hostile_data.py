@@ -156,6 +156,20 @@ def test_a_zarr_store_may_not_hold_devices_or_links_out_of_it(planar, tmp_path):
     run, seconds = _cli("identify", tmp_path / "log.zarr", "--robot", folder, "-q", limit=MEMORY)
     _refused(run, "a device, FIFO or socket")
     assert seconds < 60
+    chunk.unlink()
+    with open(chunk, "wb") as f:                 # sparse: 300 MB long, nothing on disk
+        f.truncate(300 << 20)
+    run, seconds = _cli("identify", tmp_path / "log.zarr", "--robot", folder, "-q", limit=MEMORY)
+    _refused(run, f"{300 << 20} bytes, more than a chunk may hold")
+    assert seconds < 60
+
+
+def test_a_zarr_chunk_may_not_be_wide_either(planar, tmp_path):
+    folder, _, _ = planar
+    _zarr_store(tmp_path / "wide.zarr", (10, 2), (10, 1_000_000))
+    run, _ = _cli("identify", tmp_path / "wide.zarr", "--robot", folder, "-q", "--max-chunk-mb", 1,
+                  limit=MEMORY)
+    _refused(run, "q has chunks of shape (10, 1000000), more than 1 MiB each as float64")
 
 
 def test_a_npz_bomb_is_refused_from_its_headers(planar, tmp_path):
@@ -187,6 +201,25 @@ def test_a_npz_bomb_is_refused_from_its_headers(planar, tmp_path):
                 np.lib.format.write_array_header_1_0(f, header)
     run, _ = _cli("identify", liar, "--robot", folder, "-q", limit=MEMORY)
     _refused(run, "more than its member holds")
+
+
+def test_a_npz_member_named_like_a_key_is_not_read(planar, tmp_path):
+    """numpy's NpzFile would give a member named plain "q" for data["q"]: the reader
+    reads exactly the q.npy whose header it checked, so the archive's other members,
+    a bomb among them, are never inflated."""
+    folder, arrays, root = planar
+    sneaky = tmp_path / "sneaky.npz"
+    shutil.copy(root / "log.npz", sneaky)
+    header = np.lib.format.header_data_from_array_1_0(np.zeros((1, 2)))
+    header["shape"] = ((64 << 20) // 16, 2)
+    with zipfile.ZipFile(sneaky, "a", compression=zipfile.ZIP_DEFLATED) as z:
+        with z.open("q", "w", force_zip64=True) as f:
+            np.lib.format.write_array_header_1_0(f, header)
+            for _ in range(64):
+                f.write(bytes(1 << 20))
+    clean, _ = _cli("identify", root / "log.npz", "--robot", folder, "-q")
+    run, _ = _cli("identify", sneaky, "--robot", folder, "-q", "--max-chunk-mb", 1, limit=MEMORY)
+    assert run.returncode == 0 and run.stdout == clean.stdout, run.stderr
 
 
 # 5. the filter's options in range
@@ -226,24 +259,35 @@ def test_a_damaged_robot_folder_is_one_line(planar, tmp_path, damage):
 
 # 7. robot names that shadow importable modules
 
-@pytest.mark.parametrize("name", ["packaging", "cloudpickle", "msgpack", "json", "zarr"])
-def test_a_robot_may_not_be_named_as_an_importable_module(name):
-    with pytest.raises(TableError, match="is the name of a Python module this interpreter can "
-                                         "import"):
-        robot_from_dict(name=name, links=[dict(joint="R", a=1, alpha=0, d=0, mass=1)])
+@pytest.mark.parametrize("name", ["packaging", "cloudpickle", "msgpack", "locket"])
+def test_a_robot_may_not_be_generated_as_an_importable_module(name, tmp_path):
+    robot = robot_from_dict(name=name, links=[dict(joint="R", a=1, alpha=0, d=0, mass=1)])
+    with pytest.raises(TableError, match=f"field 'name': '{name}' is the name of a Python "
+                                         "module this interpreter can import"):
+        generate(robot, tmp_path, backend="numpy")
+    assert not (tmp_path / name).exists()
+
+
+def test_the_standard_library_names_are_refused_on_every_machine():
+    with pytest.raises(TableError, match="is the name of a Python module"):
+        robot_from_dict(name="json", links=[dict(joint="R", a=1, alpha=0, d=0, mass=1)])
 
 
 def test_a_generated_folder_beside_does_not_block_its_own_name(tmp_path, monkeypatch):
-    """Regenerating from inside the output folder's parent (where `import arm` finds the
-    generated package) is a regeneration, not a clash."""
+    """Regenerating where `import arm` finds the generated package is a regeneration, not
+    a clash; a zoo robot's name is the zoo's even where a module of that name is found."""
     table = dict(name="arm", links=[dict(joint="R", a=1, alpha=0, d=0, mass=1)])
     generate(robot_from_dict(table), tmp_path, backend="numpy")
     monkeypatch.syspath_prepend(str(tmp_path))
-    assert robot_from_dict(table).name == "arm"
+    generate(robot_from_dict(table), tmp_path, backend="numpy")
     (tmp_path / "lonely").mkdir()
     (tmp_path / "lonely" / "__init__.py").write_text("")
+    (tmp_path / "lonely" / "manifest.json").write_text('{"name": "not eomgen\'s"}')
     with pytest.raises(TableError, match="name of a Python module"):
-        robot_from_dict(dict(table, name="lonely"))
+        generate(robot_from_dict(dict(table, name="lonely")), tmp_path / "out", backend="numpy")
+    (tmp_path / "planar2r.py").write_text("")                  # a script of the user's
+    assert load_robot("planar2r").name == "planar2r"
+    generate(load_robot("planar2r"), tmp_path / "out", backend="numpy")
 
 
 # 8. the C compiles under the compilers' default dialects

@@ -60,9 +60,9 @@ def test_load_robot_takes_a_urdfs_tip_base_and_lock(tmp_path):
     whole = load_robot(path)                        # the one leaf: tcp
     one = load_robot(path, tip="l1", lock={"j2": 0.4})     # j2 is off the chain to l1
     assert whole.n == 2 and one.n == 1
-    with pytest.raises(TableError, match=r"^two\.urdf: field '--tip': no link 'nowhere'|no link"):
+    with pytest.raises(TableError, match=r"two\.urdf: field '--tip': no link 'nowhere' below"):
         load_robot(path, tip="nowhere")
-    with pytest.raises(TableError, match="apply to a URDF only"):
+    with pytest.raises(TableError, match="tip: for a URDF only"):
         load_robot("planar2r", tip="tool0")
 
 
@@ -144,7 +144,7 @@ def test_a_regeneration_from_another_source_says_so(tmp_path):
     table = tmp_path / "mine.toml"
     table.write_text('name = "planar2r"\n[[links]]\njoint = "R"\na = 1\nalpha = 0\nd = 0\nmass = 1\n')
     with pytest.warns(eomgen.derive.errors.ReplacedWarning,
-                      match=r"planar2r: replacing the module generated from planar2r\.toml with "
+                      match=r"planar2r: replaced the module generated from planar2r\.toml with "
                             r"one from mine\.toml$"):
         eomgen.generate(load_robot(str(table)), tmp_path, backend="numpy")
     with warnings.catch_warnings():
@@ -163,30 +163,37 @@ def test_a_warning_points_at_the_users_line():
     assert [w.filename for w in caught] == [__file__], [(w.filename, str(w.message)) for w in caught]
 
 
-def test_terms_print_in_the_named_atoms():
+def test_terms_are_written_in_the_named_atoms():
+    """model.M is a formula in c2 (and prints as one), what subs, diff and lambdify see;
+    the closed form of the planar 2R's M (unit rods, I = m a^2/12) is independent of the
+    derivation: M11 = 5/3 + c2, M12 = 1/3 + c2/2, M22 = 1/3."""
     model = eomgen.derive_model(load_robot("planar2r"))
-    text = str(model.M)
-    assert "_" not in text and "c2" in text, text        # no intermediate (_Ic1_22) shown
-    out = model.M.written_out()
-    assert repr(model.M) == repr(out) and sp.latex(model.M) == sp.latex(out)
-    assert sp.pretty(model.M) == sp.pretty(out) and "_" not in repr(out)
-    assert "_" not in str(model.tau) and "_" not in str(model.C)
-    # the printed form is the same matrix: a closed form of the 2R's M (unit rods, I = m a^2/12)
     c2 = sp.Symbol("c2", real=True)
-    m11 = sp.Rational(5, 3) + c2
-    printed = model.M.written_out()
-    assert abs(float((printed[0, 0] - m11).subs(c2, 0.3))) < 1e-12
-    assert abs(float((printed[0, 1] - (sp.Rational(1, 3) + c2 / 2)).subs(c2, 0.3))) < 1e-12
-    # computed with as before: the same intermediates underneath
-    assert any(s.name.startswith("_") for s in sp.Matrix(model.M).free_symbols)
+    assert model.M.free_symbols == {c2}
+    assert "_" not in str(model.M) and "_" not in str(model.C) and "Ic" not in sp.latex(model.tau)
+    closed = sp.Matrix([[sp.Rational(5, 3) + c2, sp.Rational(1, 3) + c2 / 2],
+                        [sp.Rational(1, 3) + c2 / 2, sp.Rational(1, 3)]])
+    assert max(abs(float(e)) for e in (model.M - closed).subs(c2, 0.3)) < 1e-12
+    assert max(abs(float(e)) for e in (model.M.diff(c2) - closed.diff(c2))) < 1e-12
+    M = sp.lambdify([c2], model.M)(0.7)
+    assert np.allclose(M, np.array(closed.subs(c2, 0.7), dtype=float), rtol=1e-14, atol=0)
+    assert all(s.name[0] != "_" for s in model.tau.free_symbols | model.T.free_symbols)
+    # the derivation's own form, in the program's intermediates, is still there
+    assert any(s.name.startswith("_") for s in model.forms.M.free_symbols)
+    assert model.program.write_out(model.forms.M) == model.M
 
 
-def test_a_large_term_prints_in_its_intermediates(monkeypatch):
-    from eomgen.derive.core import program
-    model = eomgen.derive_model(load_robot("planar2r"))
-    monkeypatch.setattr(program, "MAX_SHOWN_NODES", 5)
-    assert "_" in str(model.M)                             # too large to write out: as is
-    assert "_" not in str(model.M.written_out())
+@pytest.mark.slow
+def test_a_large_model_is_written_out_on_use():
+    """The Panda's M, tau and derivatives are written out when first read, in seconds."""
+    import time
+    model = eomgen.derive_model(load_robot("panda"), derivatives=True)
+    start = time.perf_counter()
+    M, tau, dtau = model.M, model.tau, model.dtau_dq
+    assert time.perf_counter() - start < 60
+    assert M.shape == (7, 7) and tau.shape == (7, 1) and dtau.shape == (7, 7)
+    assert all(s.name[0] != "_" for s in M.free_symbols | tau.free_symbols)
+    assert model.M is M                                 # kept, not written out again
 
 
 def test_the_numpy_backend_names_the_argument_that_does_not_broadcast():

@@ -109,4 +109,4 @@ def test_newton_euler_is_shorter_than_lagrange():
                          tuple(model.program.items()))
         return lower(f).ops.total
     # 446 against 1317 (458 against 2004 before the second CSE pass shortened both)
-    assert 2.5 * ops(model.rnea_tau) < ops(model.tau)
+    assert 2.5 * ops(model.forms.rnea_tau) < ops(model.forms.tau)     # as derived

@@ -81,5 +81,5 @@ def test_coriolis_reads_named_half_velocities_from_four_joints():
     assert program.bind("_a", a, always=True) == a           # an atom never
     model = derive_model(load_robot("puma560"))
     assert model.robot.n >= HALVED_FROM
-    names = {str(s) for s in model.C.free_symbols}
+    names = {str(s) for s in model.forms.C.free_symbols}        # as derived, not written out
     assert {f"_hqd{i}" for i in range(1, 7)} <= names

@@ -64,72 +64,40 @@ class Program:
         return go(sp.sympify(expr))
 
 
-    def inlined_size(self, expr: sp.Expr, limit: int) -> int:
-        """The number of nodes of `expr` once inlined (as a tree), counted without
-        inlining it; any count above `limit` is returned as limit + 1."""
-        memo: dict[sp.Basic, int] = {}
+    def write_out(self, value):
+        """`value` (an expression, a matrix, a tuple of them, or None) with every
+        intermediate replaced by its definition: in the atoms q, qd, qdd, s, c and the
+        parameters. One memo serves all its entries; iterative, for programs deeper than
+        Python's stack."""
+        if value is None:
+            return None
+        if isinstance(value, tuple):
+            return tuple(self.write_out(v) for v in value)
+        memo: dict[sp.Basic, sp.Basic] = {}
 
-        def go(e):
-            hit = memo.get(e)
-            if hit is None:
-                hit = go(self.definitions[e]) if e in self.definitions else \
-                    1 + sum(go(a) for a in e.args)
-                memo[e] = hit = min(hit, limit + 1)
-            return hit
-        try:
-            return go(sp.sympify(expr))
-        except RecursionError:            # a program deeper than Python's stack
-            return limit + 1
-
-    def term(self, matrix: sp.MatrixBase) -> Term:
-        """`matrix` (in this program's intermediates) as a Term, which prints written out."""
-        out = Term(matrix)
-        out.program = self
-        return out
-
-
-# A term is printed written out when its entries have at most this many nodes in all:
-# the planar arms' M, C and tau, not a 6-joint arm's (which would print for minutes).
-MAX_SHOWN_NODES = 20_000
-
-
-class Term(sp.MutableDenseMatrix):
-    """A matrix of a model, written in the program's intermediates (_Ic1_22, ...),
-    printed (str, repr, pprint, LaTeX, Jupyter) in the named atoms: the joint symbols, s_i
-    = sin q_i, c_i = cos q_i and the parameters. A term whose written-out form would be
-    larger than MAX_SHOWN_NODES prints in the intermediates, as does what arithmetic
-    makes of a term; `written_out()` gives the expanded matrix whatever its size."""
-
-    program: Program | None = None
-
-    def written_out(self) -> sp.Matrix:
-        """The matrix with every intermediate replaced by its definition."""
-        plain = sp.Matrix(self)
-        return plain if self.program is None else plain.applyfunc(self.program.inline)
-
-    def _shown(self) -> sp.Matrix:
-        plain = sp.Matrix(self)
-        if self.program is None or not self.program.definitions:
-            return plain
-        size = 0
-        for e in plain:
-            size += self.program.inlined_size(e, MAX_SHOWN_NODES)
-            if size > MAX_SHOWN_NODES:
-                return plain
-        return self.written_out()
-
-    def __str__(self) -> str:                # (Matrix's own __str__ skips the printers)
-        return str(self._shown())
-
-    # the printers' hooks (sympy.printing.printer.Printer._print looks for them)
-    def _sympystr(self, printer):
-        return printer._print(self._shown())
-
-    def _pretty(self, printer):
-        return printer._print(self._shown())
-
-    def _latex(self, printer):
-        return printer._print(self._shown())
+        def one(e: sp.Basic) -> sp.Basic:
+            stack = [e]
+            while stack:
+                node = stack[-1]
+                if node in memo:
+                    stack.pop()
+                    continue
+                parts = (self.definitions[node],) if node in self.definitions else node.args
+                waiting = [a for a in parts if a not in memo]
+                if waiting:
+                    stack.extend(waiting)
+                    continue
+                stack.pop()
+                if node in self.definitions:
+                    memo[node] = memo[parts[0]]
+                elif not node.args:
+                    memo[node] = node
+                else:
+                    memo[node] = node.func(*[memo[a] for a in node.args])
+            return memo[e]
+        if isinstance(value, sp.MatrixBase):
+            return sp.Matrix(value.rows, value.cols, [one(x) for x in value])
+        return one(sp.sympify(value))
 
 
 def _trivial(e: sp.Expr) -> bool:

@@ -203,9 +203,9 @@ def render(model: Model, *, states: int = 5, seed: int = 0, use_pinocchio: bool 
         parts += ["<h2>Symbolic terms</h2>",
                   "<p>In sin and cos of the joint angles q (rad), SI units, entry by entry "
                   "(M is symmetric: its upper triangle).</p>",
-                  _entries("M", readable(model, model.M), symmetric=True),
-                  _entries("g", readable(model, model.dVdq)),
-                  _entries("C", readable(model, model.C))]
+                  _entries("M", readable(model, model.forms.M), symmetric=True),
+                  _entries("g", readable(model, model.forms.dVdq)),
+                  _entries("C", readable(model, model.forms.C))]
     counts, _ = model_ops(model)
     parts += ["<h2>Operations per generated function</h2>",
               "<p>After common-subexpression elimination.</p>",

@@ -145,10 +145,10 @@ def term(model: Model, name: str) -> sp.Matrix:
     check_size(model.robot)
     if name in DERIVATIVE_TERMS and not model.derivatives:
         raise ValueError(f"{name}: derive the model with derivatives=True")
-    C = model.noc.C if model.noc is not None else model.C
-    value = {"M": model.M, "Mdot": model.Mdot, "dTdq": model.dTdq, "dVdq": model.dVdq,
-             "C": C, "tau": model.tau, "friction": model.friction, "Delta": model.Delta,
-             "dtau_dq": model.dtau_dq, "dtau_dqd": model.dtau_dqd, "dg_dq": model.dg_dq}[name]
+    C = model.noc.C if model.noc is not None else model.forms.C
+    value = {"M": model.forms.M, "Mdot": model.forms.Mdot, "dTdq": model.forms.dTdq, "dVdq": model.forms.dVdq,
+             "C": C, "tau": model.forms.tau, "friction": model.forms.friction, "Delta": model.forms.Delta,
+             "dtau_dq": model.forms.dtau_dq, "dtau_dqd": model.forms.dtau_dqd, "dg_dq": model.forms.dg_dq}[name]
     return readable(model, value)
 
 
@@ -183,21 +183,21 @@ def steps(model: Model) -> list[tuple[str, object]]:
             for i, (_, cd) in enumerate(twists, start=1)]
     out += [(f"3) |ċ{i}|²", readable(model, cd.dot(cd)))
             for i, (_, cd) in enumerate(twists, start=1)]
-    p = model.M * v
-    ddt_p = model.M * a + model.Mdot * v
-    dDelta = sp.Matrix([sp.diff(model.Delta, x) for x in qd])
+    p = model.forms.M * v
+    ddt_p = model.forms.M * a + model.forms.Mdot * v
+    dDelta = sp.Matrix([sp.diff(model.forms.Delta, x) for x in qd])
     fc = coulomb(robot)
-    out.append(("4) kinetic energy T = ½ q̇ᵀ M q̇", readable(model, model.T)))
-    out.append(("   generalized inertia matrix M = ∂²T/∂q̇²", readable(model, model.M)))
-    out.append(("5) potential energy V", readable(model, model.V)))
-    out.append(("6) Lagrangian L = T − V", readable(model, model.T - model.V)))
+    out.append(("4) kinetic energy T = ½ q̇ᵀ M q̇", readable(model, model.forms.T)))
+    out.append(("   generalized inertia matrix M = ∂²T/∂q̇²", readable(model, model.forms.M)))
+    out.append(("5) potential energy V", readable(model, model.forms.V)))
+    out.append(("6) Lagrangian L = T − V", readable(model, model.forms.T - model.forms.V)))
     out.append(("7) generalized momentum p = ∂T/∂q̇ = M q̇", readable(model, p)))
-    out.append(("8) time derivative of M, Ṁ", readable(model, model.Mdot)))
+    out.append(("8) time derivative of M, Ṁ", readable(model, model.forms.Mdot)))
     out.append(("9) d/dt(∂T/∂q̇) = M q̈ + Ṁ q̇", readable(model, ddt_p)))
-    out.append(("10) ∂T/∂q", readable(model, model.dTdq)))
-    out.append(("11) ∂V/∂q", readable(model, model.dVdq)))
+    out.append(("10) ∂T/∂q", readable(model, model.forms.dTdq)))
+    out.append(("11) ∂V/∂q", readable(model, model.forms.dVdq)))
     out.append(("12) dissipation function Δ = ½ q̇ᵀ D q̇ (viscous friction)",
-                readable(model, model.Delta)))
+                readable(model, model.forms.Delta)))
     out.append(("13) ∂Δ/∂q̇", readable(model, dDelta)))
     coulomb_note = ""
     if any(e != 0 for e in fc):
@@ -205,7 +205,7 @@ def steps(model: Model) -> list[tuple[str, object]]:
                     decimals(exact(fc))))
         coulomb_note = " + τ_C"
     out.append(("14) power supplied Π = τᵀ q̇ (τ = ∂Π/∂q̇)", power(tau, v)))
-    lhs = ddt_p - model.dTdq + model.dVdq + dDelta + fc
+    lhs = ddt_p - model.forms.dTdq + model.forms.dVdq + dDelta + fc
     out.append((f"15) equations of motion: d/dt(∂T/∂q̇) − ∂T/∂q + ∂V/∂q + ∂Δ/∂q̇{coulomb_note} = τ",
                 readable(model, lhs)))
     return out
@@ -219,7 +219,7 @@ def noc_steps(model: Model) -> list[tuple[str, object]]:
         raise ValueError(f"noc_steps: derive the model with method 'noc', not {model.method!r}")
     _, _, qdd = symbols.joint_symbols(n)
     a = sp.Matrix(qdd)
-    delta = -model.friction
+    delta = -model.forms.friction
     return [
         ("1) twist-shaping matrix T (6n × n): the stacked twists t = T q̇", readable(model, noc.T)),
         ("2) its time derivative Ṫ", readable(model, noc.Tdot)),
@@ -227,7 +227,7 @@ def noc_steps(model: Model) -> list[tuple[str, object]]:
          readable(model, noc.MM)),
         ("4) system angular-velocity dyad 𝕎 = diag(W_i), W_i = diag(Ω_i, O) (6n × 6n)",
          readable(model, noc.WW)),
-        ("5) kinetic energy T = ½ tᵀ 𝕄 t = ½ q̇ᵀ M q̇", readable(model, model.T)),
+        ("5) kinetic energy T = ½ tᵀ 𝕄 t = ½ q̇ᵀ M q̇", readable(model, model.forms.T)),
         ("6) generalized inertia matrix M = Tᵀ 𝕄 T (+ rotors)", readable(model, noc.M)),
         ("7) Coriolis matrix C = Tᵀ (𝕄 Ṫ + 𝕎 𝕄 T)", readable(model, noc.C)),
         ("8) gravity γ = Tᵀ w^G", readable(model, noc.gamma)),

@@ -34,7 +34,7 @@ def load_robot(source: str | Path, *, tip: str | None = None, base: str | None =
     if not is_urdf:
         given = [k for k, v in (("tip", tip), ("base", base), ("lock", lock)) if v]
         if given:
-            raise TableError(f"{', '.join(given)} apply to a URDF only (a table is one chain "
+            raise TableError(f"{', '.join(given)}: for a URDF only (a table is one chain "
                              "already)", file=str(source))
     if isinstance(source, str) and source in zoo_names():
         return parse_table(zoo_path(source).read_bytes(), f"{source}.toml", suffix=".toml",

@@ -1,6 +1,6 @@
 """The robot description: DH table files, their validation, and the immutable Robot.
 
-A table is TOML (primary) or JSON with the same keys; see README, "The table schema".
+A table is TOML (primary) or JSON with the same keys; the schema is docs/inputs.md's.
 Every value that may be numeric may instead be a string: an expression in the safe
 grammar of `eomgen.derive.tables.expr` (``"pi/2"``) or a symbol name (``"m2"``) that stays symbolic.
 Units are SI throughout: m, rad, kg, kg m^2, N m s/rad, N m.
@@ -76,24 +76,9 @@ def reserved_name(name: str) -> str:
     uses (eomgen.derive.symbols.is_reserved), and those of modules its package would shadow."""
     if symbols.is_reserved(name):
         return "is reserved (a name the generated code uses)"
-    if name in _MODULE_NAMES or _importable(name):
-        return ("is the name of a Python module this interpreter can import (the generated "
-                "package would shadow it for scripts run beside it)")
+    if name in _MODULE_NAMES:
+        return "is the name of a Python module (its output package would shadow it)"
     return ""
-
-
-def _importable(name: str) -> bool:
-    """Whether `import name` finds a module or package here (the standard library's, an
-    installed one, one on the path), other than a folder eomgen generated itself."""
-    import importlib.util
-    try:
-        spec = importlib.util.find_spec(name)
-    except (ImportError, ValueError):
-        return False
-    if spec is None:
-        return False
-    return not any((Path(loc) / "manifest.json").is_file()
-                   for loc in spec.submodule_search_locations or ())
 MAX_JOINTS = 32
 MAX_TABLE_BYTES = 1 << 20         # 1 MiB: a 32-joint table with comments is under 20 kB
 MAX_NESTING = 64                  # brackets; a table needs 3 (links, inertia tensor rows)
@@ -119,8 +104,7 @@ _PLACEMENT_FIELDS = ("xyz", "rpy")
 _PAYLOAD_FIELDS = ("mass", "com", "inertia")
 _LINK_FIELDS = ("joint", "a", "alpha", "d", "theta", "mass", "com", "inertia",
                 "motor_inertia", "gear_ratio", "viscous", "coulomb", "limits", "name")
-# The Robotics Toolbox's names of link fields, accepted as aliases (README, "The table
-# schema"). `offset` is the joint variable's offset: theta of a revolute joint, d of a
+# The Robotics Toolbox's names of link fields, accepted as aliases (docs/inputs.md). `offset` is the joint variable's offset: theta of a revolute joint, d of a
 # prismatic one.
 _ALIASES = {"m": "mass", "r": "com", "I": "inertia", "Jm": "motor_inertia", "G": "gear_ratio",
             "B": "viscous", "Tc": "coulomb", "qlim": "limits"}
@@ -340,7 +324,7 @@ def read_table_file(path: Path, display: str, limit: int = MAX_TABLE_BYTES) -> b
 def parse_table(raw: bytes, filename: str, *, suffix: str, display: str | None = None,
                 bundled: bool = False) -> Robot:
     """Parse the bytes of a table; `suffix` (".toml" or ".json") picks the format.
-    `bundled`: a zoo table, whose known deviations (README) draw no warnings."""
+    `bundled`: a zoo table, whose known deviations (docs/inputs.md) draw no warnings."""
     display = display or filename
     data = _decode(raw, suffix, display)
     return _Builder(display, bundled).robot(data, filename, hashlib.sha256(raw).hexdigest())

@@ -129,17 +129,19 @@ def _limits(path, name: str, shape, chunk_rows: int, n: int, max_chunk_bytes: in
                            f"{max_chunk_bytes / 2**20:.0f} MiB (--max-chunk-mb)")
 
 
-def _check_store(root: Path, entries: int) -> None:
-    """A Zarr store holds folders and regular files only, and no link out of it: a device
-    or a FIFO would be read without end, and a link could lead anywhere."""
+def _check_store(root: Path, files: int, largest: int) -> None:
+    """A Zarr store holds folders and regular files only, at most `files` files of at
+    most `largest` bytes, and no link out of it: a device or a FIFO would be read without
+    end, a sparse file of gigabytes read whole, and a link could lead anywhere."""
     inside = root.resolve()
-    count = 0
-    for folder, dirs, files in os.walk(root):
-        for name in dirs + files:
-            count += 1
-            if count > entries:
-                raise SamplesError(f"{root}: more than {entries} files; expected at most "
-                                   f"{MAX_CHUNKS} chunks an array")
+    count = folders = 0
+    for folder, dirs, names in os.walk(root):
+        folders += len(dirs)
+        count += len(names)
+        if count > files or folders > files:
+            raise SamplesError(f"{root}: more than {files} files or folders; expected at "
+                               f"most {MAX_CHUNKS} chunks an array")
+        for name in dirs + names:
             path = Path(folder) / name
             if path.is_symlink() and not path.resolve().is_relative_to(inside):
                 raise SamplesError(f"{path}: a link out of the store")
@@ -149,6 +151,25 @@ def _check_store(root: Path, entries: int) -> None:
                 raise SamplesError(f"{path}: cannot be read ({exc.strerror})") from None
             if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
                 raise SamplesError(f"{path}: a device, FIFO or socket, not a file of the store")
+            if stat.S_ISREG(mode) and path.stat().st_size > largest:
+                raise SamplesError(f"{path}: {path.stat().st_size} bytes, more than a chunk "
+                                   f"may hold ({largest})")
+
+
+def _npz_arrays(path, names: tuple[str, ...], n: int, limit: int) -> list[np.ndarray]:
+    """The members <name>.npy of a .npz, each read only once its .npy header (shape and
+    dtype) has been checked and the archive's sizes of them are at most `limit` in all;
+    read from exactly the members checked (not numpy's NpzFile, which would take a member
+    named plain "q" before "q.npy")."""
+    checked = _npz_headers(path, names, limit)
+    for name, (shape, dtype) in checked.items():
+        _check(path, name, dtype, shape, n)
+    out = []
+    with zipfile.ZipFile(path) as archive:
+        for name in names:
+            with archive.open(f"{name}.npy") as f:
+                out.append(np.lib.format.read_array(f, allow_pickle=False))
+    return out
 
 
 def _npz_headers(path, names: tuple[str, ...], limit: int) -> dict[str, tuple]:
@@ -190,13 +211,19 @@ def _read(path: str, n: int, chunk: int | None, names: tuple[str, ...],
         raise SamplesError(f"{path}: no such file or folder")
     rows = chunk or 100_000
     if p.is_dir() and p.suffix == ".zarr":
-        _check_store(p, len(names) * (MAX_CHUNKS + 16) + 64)
+        # every array's chunks, its metadata and the group's (zarr 3: c/0/0, zarr.json)
+        _check_store(p, len(NAMES) * (MAX_CHUNKS + 16) + 64, max_chunk_bytes + (1 << 20))
         try:
             import zarr
+            if int(zarr.__version__.split(".")[0]) < 3:     # zarr 2 runs codecs it names
+                raise SamplesError(f"{path}: reading Zarr needs zarr 3 or newer (zarr 2 "
+                                   "may unpickle what a store names): pip install 'zarr>=3'")
             group = zarr.open_group(str(p), mode="r")
             stored = [group[name] for name in names]
         except ImportError:
             raise SamplesError(f"{path}: reading Zarr needs zarr: pip install zarr") from None
+        except SamplesError:
+            raise
         except Exception as exc:  # noqa: BLE001 -- zarr's errors vary by version
             raise SamplesError(f"{path}: expected a Zarr store with arrays q, qd, qdd, tau "
                                f"({type(exc).__name__}: {exc})") from None
@@ -205,6 +232,10 @@ def _read(path: str, n: int, chunk: int | None, names: tuple[str, ...],
                 raise SamplesError(f"{path}: {name} is a group; expected an array")
             _check(path, name, z.dtype, z.shape, n)
             _limits(path, name, z.shape, int(z.chunks[0]) if z.chunks else 0, n, max_chunk_bytes)
+            if int(np.prod(z.chunks, dtype=object)) * 8 > max_chunk_bytes:   # a wide chunk
+                raise SamplesError(f"{path}: {name} has chunks of shape {tuple(z.chunks)}, more "
+                                   f"than {max_chunk_bytes / 2**20:.0f} MiB each as float64 "
+                                   "(--max-chunk-mb)")
         arrays = [da.from_zarr(z) for z in stored]
         if chunk:
             arrays = [a.rechunk((chunk, -1)) for a in arrays]
@@ -222,22 +253,13 @@ def _read(path: str, n: int, chunk: int | None, names: tuple[str, ...],
                 x.close()
                 raise SamplesError(f"{f}: not a .npy array (a .npz archive)")
             _check(f, name, x.dtype, x.shape, n)
-            _limits(f, name, x.shape, rows, n, max_chunk_bytes)
+            _limits(f, name, x.shape, max(min(rows, x.shape[0]), 1), n, max_chunk_bytes)
             arrays.append(_npy(f, x.shape, rows))
     elif p.suffix == ".npz":
         try:
             if not p.is_file():
                 raise SamplesError(f"{path}: not a regular file")
-            for name, (shape, dtype) in _npz_headers(p, names, NPZ_CHUNKS * max_chunk_bytes).items():
-                _check(path, name, dtype, shape, n)
-            with np.load(p, allow_pickle=False) as data:
-                if not hasattr(data, "files"):
-                    raise SamplesError(f"{path}: not a .npz archive (a single .npy array)")
-                missing = [x for x in names if x not in data.files]
-                if missing:
-                    raise SamplesError(f"{path}: no array {missing[0]!r}; expected "
-                                       f"{', '.join(names)}")
-                loaded = [np.asarray(data[x]) for x in names]
+            loaded = _npz_arrays(p, names, n, NPZ_CHUNKS * max_chunk_bytes)
         except SamplesError:
             raise
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:

@@ -1,8 +1,8 @@
 """A Robotics Toolbox for Python `DHRobot` as a Robot.
 
-The toolbox's links are read into a table (our field names; see README, "The table
-schema") and that table is validated as any other (as JSON, by `parse_table`). The toolbox is
-not imported here; the object is read through its attributes only (a, alpha, d, theta,
+The toolbox's links are read into a table (our field names; the schema is
+docs/inputs.md's) and that table is validated as any other (as JSON, by `parse_table`).
+The toolbox is not imported here; the object is read through its attributes only (a, alpha, d, theta,
 offset, sigma, mdh, m, r, I, Jm, G, B, Tc, qlim, name, base, tool, gravity, configs).
 """
 

@@ -339,29 +339,29 @@ def _symbolic_rows(model, gen, x, v, a, extra, params, record, sc):
     values.update({sp.Symbol(k, real=True): val for k, val in (params or {}).items()})
     ev = Evaluator(values, model.program.definitions)
     ref = "symbolic, evaluated"
-    record("M", ref, gen.M(x, *extra), ev.matrix(model.M), sc.M)
-    record("Mdot", ref, gen.Mdot(x, v, *extra), ev.matrix(model.Mdot), sc.Mv)
-    record("dTdq", ref, gen.dTdq(x, v, *extra), ev.matrix(model.dTdq), sc.Mvv)
-    record("coriolis", ref, gen.coriolis(x, v, *extra), ev.matrix(model.C), sc.Mv)
-    record("jacobian_dot", ref, gen.jacobian_dot(x, v, *extra), ev.matrix(model.jacobian_dot),
+    record("M", ref, gen.M(x, *extra), ev.matrix(model.forms.M), sc.M)
+    record("Mdot", ref, gen.Mdot(x, v, *extra), ev.matrix(model.forms.Mdot), sc.Mv)
+    record("dTdq", ref, gen.dTdq(x, v, *extra), ev.matrix(model.forms.dTdq), sc.Mvv)
+    record("coriolis", ref, gen.coriolis(x, v, *extra), ev.matrix(model.forms.C), sc.Mv)
+    record("jacobian_dot", ref, gen.jacobian_dot(x, v, *extra), ev.matrix(model.forms.jacobian_dot),
            sc.Jv)
     # The generated tau comes from Newton-Euler; these are the Lagrange forms.
     record("inverse_dynamics", "Lagrange form, evaluated", gen.inverse_dynamics(x, v, a, *extra),
-           ev.matrix(model.tau)[:, 0], sc.tau)
+           ev.matrix(model.forms.tau)[:, 0], sc.tau)
     record("nonlinear_effects", "Lagrange form, evaluated", gen.nonlinear_effects(x, v, *extra),
-           ev.matrix(model.nonlinear_effects)[:, 0], sc.nonlinear)
+           ev.matrix(model.forms.nonlinear_effects)[:, 0], sc.nonlinear)
     if model.derivatives and hasattr(gen, "inverse_dynamics_derivatives"):
         dq, dqd = gen.inverse_dynamics_derivatives(x, v, a, *extra)
-        record("inverse_dynamics_derivatives", f"{ref}, dtau/dq", dq, ev.matrix(model.dtau_dq),
+        record("inverse_dynamics_derivatives", f"{ref}, dtau/dq", dq, ev.matrix(model.forms.dtau_dq),
                sc.tau)
         record("inverse_dynamics_derivatives", f"{ref}, dtau/dqd", dqd,
-               ev.matrix(model.dtau_dqd), sc.tau)
+               ev.matrix(model.forms.dtau_dqd), sc.tau)
         record("gravity_derivatives", ref, gen.gravity_derivatives(x, *extra),
-               ev.matrix(model.dg_dq), sc.gravity)
+               ev.matrix(model.forms.dg_dq), sc.gravity)
         _, _, dh_dq, _, dM_dq = gen.dynamics_derivatives(x, v, *extra)
-        record("dynamics_derivatives", f"{ref}, dh/dq", dh_dq, ev.matrix(model.dh_dq), sc.tau)
+        record("dynamics_derivatives", f"{ref}, dh/dq", dh_dq, ev.matrix(model.forms.dh_dq), sc.tau)
         record("dynamics_derivatives", f"{ref}, dM/dq", dM_dq,
-               np.stack([ev.matrix(d) for d in model.dM_dq], axis=-1), sc.M)
+               np.stack([ev.matrix(d) for d in model.forms.dM_dq], axis=-1), sc.M)
 
 
 def pinocchio_available() -> bool:

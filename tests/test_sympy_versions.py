@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -27,8 +28,11 @@ def test_oldest_sympy_generates_the_same_functions(tmp_path):
                           "numpy>=1.26", "jinja2>=3.1"], capture_output=True, text=True)
     if pip.returncode != 0:
         pytest.skip(f"cannot install sympy {OLDEST}: {pip.stderr.strip()[-200:]}")
-    subprocess.run([str(python), "-m", "pip", "install", "-q", "--no-deps",
-                    "-e", str(REPO)], check=True, capture_output=True)
+    # eomgen from the source tree, not installed: an install would write its metadata
+    # (eomgen.egg-info) into the checkout
+    site = subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
+                          check=True, capture_output=True, text=True).stdout.strip()
+    (Path(site) / "eomgen-source.pth").write_text(f"{REPO}\n")
     version = subprocess.run([str(python), "-c", "import sympy; print(sympy.__version__)"],
                              check=True, capture_output=True, text=True).stdout.strip()
     assert version == OLDEST

@@ -46,23 +46,9 @@ class Program:
         return self.definitions.items()
 
     def inline(self, expr: sp.Expr) -> sp.Expr:
-        """`expr` with every intermediate replaced by its definition (memoized), for
-        printing small models; large ones grow quickly when inlined."""
-        memo: dict[sp.Basic, sp.Basic] = {}
-
-        def go(e):
-            hit = memo.get(e)
-            if hit is None:
-                if e in self.definitions:
-                    hit = go(self.definitions[e])
-                elif not e.args:
-                    hit = e
-                else:
-                    hit = e.func(*[go(a) for a in e.args])
-                memo[e] = hit
-            return hit
-        return go(sp.sympify(expr))
-
+        """`expr` with every intermediate replaced by its definition (write_out of one
+        expression)."""
+        return self.write_out(sp.sympify(expr))
 
     def write_out(self, value):
         """`value` (an expression, a matrix, a tuple of them, or None) with every
